@@ -1,0 +1,387 @@
+//! The covariance filter of a calibration (MODEL.md "Centrifuge fixture" and "Linearized
+//! error dynamics", thesis eq. 2.6–2.13).
+//!
+//! * **Grid.** Fix times and attitude events are breakpoints; each span between breakpoints
+//!   is cut into equal steps no longer than the configured step, so no step straddles an event.
+//! * **Propagation.** Between two fixes the per-step transitions are composed on the
+//!   navigation rows only — `Φ_nn ← A Φ_nn`, `Φ_ni ← A Φ_ni + B`, `Q ← A Q Aᵀ + Q_k` — which
+//!   is exact and costs a fraction of a covariance step; the covariance is then propagated
+//!   once per interval with the structured product for `Φ = [[Φ_nn, Φ_ni], [0, I]]`
+//!   (eq. 2.12): with `N = Φ_nn P_nn + Φ_ni P_in`, `M = Φ_nn P_ni + Φ_ni P_ii`,
+//!   `P_nn ← N Φ_nnᵀ + M Φ_niᵀ + Q`, `P_ni ← M`, `P_ii` unchanged.
+//! * **Update.** Position fix `z = δx + ν`, `H = [I₃ 0]`, `R = σ_p² I` (eq. 2.8–2.10),
+//!   Joseph form `P⁺ = (I − KH) P (I − KH)ᵀ + K R Kᵀ` written with H's structure as two
+//!   rank-3 corrections, then symmetrized.
+//!
+//! Nothing allocates per step; per fix only the recorded 1σ vector is allocated.
+
+use crate::attitude::{AttitudeProfile, DecisionContext};
+use crate::dynamics::{Mat9, Mat9xN, NavTransition, StepWorkspace, System};
+use crate::state::{nav, NAV_DIM};
+use nalgebra::{DMatrix, DVector, Matrix3, OMatrix, Dyn, U3};
+
+/// Filter settings.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct FilterConfig {
+    /// Calibration length (s).
+    pub duration_s: f64,
+    /// Largest integration step (s).
+    pub step_s: f64,
+}
+
+/// Why a covariance run failed.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum FilterError {
+    #[error("innovation covariance is not positive definite at t = {t_s} s")]
+    InnovationNotPositiveDefinite { t_s: f64 },
+    #[error("covariance became non-finite at t = {t_s} s")]
+    NonFinite { t_s: f64 },
+    #[error("invalid filter configuration: {0}")]
+    Config(String),
+}
+
+/// Hooks into a run, for analyses that need more than the recorded 1σ.
+pub trait FilterObserver {
+    /// After the update at fix `t_s`, with the prior and posterior covariance.
+    fn on_fix(&mut self, _t_s: f64, _p_prior: &DMatrix<f64>, _p_post: &DMatrix<f64>) {}
+}
+
+/// An observer that does nothing.
+pub struct NoObserver;
+impl FilterObserver for NoObserver {}
+
+/// What a calibration run leaves.
+#[derive(Debug, Clone, PartialEq)]
+pub struct CalibrationRecord {
+    /// t = 0 and the time of every fix.
+    pub times_s: Vec<f64>,
+    /// 1σ of every state at those times (after the update).
+    pub sigma: Vec<DVector<f64>>,
+    /// Covariance at t = 0.
+    pub p_initial: DMatrix<f64>,
+    /// Covariance at the end of the calibration (`duration_s`).
+    pub p_final: DMatrix<f64>,
+    pub duration_s: f64,
+    pub n_steps: usize,
+    pub n_fixes: usize,
+}
+
+impl CalibrationRecord {
+    pub fn final_sigma(&self) -> DVector<f64> {
+        self.p_final.diagonal().map(f64::sqrt)
+    }
+}
+
+/// Grid segment ends: the sorted union of fix times, events and the end, with duplicates
+/// (within 1e-9 s) removed. Each entry says whether a fix is taken there.
+pub fn breakpoints(fix_times: &[f64], events: &[f64], duration_s: f64) -> Vec<(f64, bool)> {
+    let mut all: Vec<(f64, bool)> = fix_times
+        .iter()
+        .filter(|t| **t > 0.0 && **t <= duration_s + 1e-9)
+        .map(|t| (*t, true))
+        .chain(
+            events
+                .iter()
+                .filter(|t| **t > 0.0 && **t < duration_s)
+                .map(|t| (*t, false)),
+        )
+        .chain(std::iter::once((duration_s, false)))
+        .collect();
+    all.sort_by(|a, b| a.0.total_cmp(&b.0));
+    let mut out: Vec<(f64, bool)> = Vec::with_capacity(all.len());
+    for (t, fix) in all {
+        match out.last_mut() {
+            Some(last) if (t - last.0).abs() < 1e-9 => last.1 |= fix,
+            _ => out.push((t, fix)),
+        }
+    }
+    out
+}
+
+/// Number of equal steps, each at most `step_s`, that cover a span of `span_s`.
+pub fn steps_in_span(span_s: f64, step_s: f64) -> usize {
+    ((span_s / step_s) - 1e-9).ceil().max(1.0) as usize
+}
+
+/// Preallocated buffers of a run.
+struct Workspace {
+    step: NavTransition,
+    interval: NavTransition,
+    step_ws: StepWorkspace,
+    scratch_ni: Mat9xN,
+    prop: PropagateWorkspace,
+    upd: UpdateWorkspace,
+}
+
+/// Scratch space for [`propagate_structured`].
+pub struct PropagateWorkspace {
+    m: Mat9xN,
+    bt: OMatrix<f64, Dyn, nalgebra::U9>,
+}
+
+impl PropagateWorkspace {
+    pub fn new(n_instrument: usize) -> Self {
+        Self {
+            m: Mat9xN::zeros(n_instrument),
+            bt: OMatrix::<f64, Dyn, nalgebra::U9>::zeros(n_instrument),
+        }
+    }
+}
+
+/// `P ← Φ P Φᵀ + Q` for `Φ = [[Φ_nn, Φ_ni], [0, I]]`, using the structure (no allocation).
+pub fn propagate_structured(p: &mut DMatrix<f64>, tr: &NavTransition, ws: &mut PropagateWorkspace) {
+    let n = p.nrows();
+    let ni = n - NAV_DIM;
+    let a = &tr.phi_nn;
+    let b = &tr.phi_ni;
+    // M = A P_ni + B P_ii
+    ws.m.gemm(1.0, a, &p.view((0, NAV_DIM), (NAV_DIM, ni)), 0.0);
+    ws.m.gemm(1.0, b, &p.view((NAV_DIM, NAV_DIM), (ni, ni)), 1.0);
+    // N = A P_nn + B P_in
+    let mut nn: Mat9 = a * p.fixed_view::<9, 9>(0, 0);
+    nn.gemm(1.0, b, &p.view((NAV_DIM, 0), (ni, NAV_DIM)), 1.0);
+    // P_nn = N Aᵀ + M Bᵀ + Q
+    ws.bt.tr_copy_from(b);
+    let mut pnn: Mat9 = nn * a.transpose() + tr.q_nn;
+    pnn.gemm(1.0, &ws.m, &ws.bt, 1.0);
+    let pnn = (pnn + pnn.transpose()) * 0.5;
+    p.fixed_view_mut::<9, 9>(0, 0).copy_from(&pnn);
+    p.view_mut((0, NAV_DIM), (NAV_DIM, ni)).copy_from(&ws.m);
+    p.view_mut((NAV_DIM, 0), (ni, NAV_DIM)).tr_copy_from(&ws.m);
+}
+
+/// Reference dense propagation `Φ P Φᵀ + Q` with the full n×n Φ (allocates; for tests and
+/// benchmarks).
+pub fn propagate_dense(p: &DMatrix<f64>, phi: &DMatrix<f64>, q_nn: &Mat9) -> DMatrix<f64> {
+    let mut out = phi * p * phi.transpose();
+    let mut q = out.fixed_view_mut::<9, 9>(0, 0);
+    q += q_nn;
+    out
+}
+
+/// Scratch space for [`update_position_fix`].
+pub struct UpdateWorkspace {
+    k: OMatrix<f64, Dyn, U3>,
+    kt: OMatrix<f64, U3, Dyn>,
+    row: OMatrix<f64, U3, Dyn>,
+    col: OMatrix<f64, Dyn, U3>,
+}
+
+impl UpdateWorkspace {
+    pub fn new(n: usize) -> Self {
+        Self {
+            k: OMatrix::<f64, Dyn, U3>::zeros(n),
+            kt: OMatrix::<f64, U3, Dyn>::zeros(n),
+            row: OMatrix::<f64, U3, Dyn>::zeros(n),
+            col: OMatrix::<f64, Dyn, U3>::zeros(n),
+        }
+    }
+}
+
+/// Joseph-form update for a 3-D position fix with `R = σ² I`, using `H = [I₃ 0]`:
+/// `K = P Hᵀ S⁻¹`, `A = P − K (HP)`, `P⁺ = A − (A Hᵀ) Kᵀ + σ² K Kᵀ` — the Joseph form
+/// `(I − KH) P (I − KH)ᵀ + K R Kᵀ` expanded. Returns `false` if S is not positive definite.
+pub fn update_position_fix(p: &mut DMatrix<f64>, sigma_m: f64, ws: &mut UpdateWorkspace) -> bool {
+    let pos = nav::POSITION_ROW;
+    let r = sigma_m * sigma_m;
+    let s: Matrix3<f64> = p.fixed_view::<3, 3>(pos, pos) + Matrix3::identity() * r;
+    let Some(chol) = s.cholesky() else {
+        return false;
+    };
+    let s_inv = chol.inverse();
+    ws.col.copy_from(&p.fixed_columns::<3>(pos));
+    ws.k.gemm(1.0, &ws.col, &s_inv, 0.0);
+    ws.row.copy_from(&p.fixed_rows::<3>(pos));
+    p.gemm(-1.0, &ws.k, &ws.row, 1.0);
+    // col ← σ² K − A Hᵀ ; P ← P + col Kᵀ
+    ws.col.copy_from(&p.fixed_columns::<3>(pos));
+    ws.col.zip_apply(&ws.k, |c, k| *c = r * k - *c);
+    ws.kt.tr_copy_from(&ws.k);
+    p.gemm(1.0, &ws.col, &ws.kt, 1.0);
+    symmetrize(p);
+    true
+}
+
+/// `P ← (P + Pᵀ)/2` in place.
+pub fn symmetrize(p: &mut DMatrix<f64>) {
+    let n = p.nrows();
+    for j in 0..n {
+        for i in (j + 1)..n {
+            let m = 0.5 * (p[(i, j)] + p[(j, i)]);
+            p[(i, j)] = m;
+            p[(j, i)] = m;
+        }
+    }
+}
+
+/// Prior covariance `diag(σ₀²)` of the system's error model.
+pub fn prior_covariance(system: &System) -> DMatrix<f64> {
+    DMatrix::from_diagonal(&system.model.prior_sigma().map(|s| s * s))
+}
+
+/// Run the covariance filter of one calibration.
+pub fn run_calibration(
+    system: &System,
+    profile: &mut dyn AttitudeProfile,
+    config: &FilterConfig,
+    p0: DMatrix<f64>,
+    observer: &mut dyn FilterObserver,
+) -> Result<CalibrationRecord, FilterError> {
+    let n = system.model.layout().dim();
+    if p0.nrows() != n || p0.ncols() != n {
+        return Err(FilterError::Config(format!(
+            "prior covariance is {}×{}, the layout has {n} states",
+            p0.nrows(),
+            p0.ncols()
+        )));
+    }
+    if !(config.step_s > 0.0 && config.duration_s > 0.0) {
+        return Err(FilterError::Config(
+            "duration and step must be positive".into(),
+        ));
+    }
+    let ni = n - NAV_DIM;
+    let mut ws = Workspace {
+        step: NavTransition::identity(ni),
+        interval: NavTransition::identity(ni),
+        step_ws: StepWorkspace::new(ni),
+        scratch_ni: Mat9xN::zeros(ni),
+        prop: PropagateWorkspace::new(ni),
+        upd: UpdateWorkspace::new(n),
+    };
+    let fix_times = system.fixture.fix_times(config.duration_s);
+    let events = profile.events(config.duration_s);
+    let grid = breakpoints(&fix_times, &events, config.duration_s);
+    let sigma_m = system.fixture.fix_sigma_m();
+
+    let mut p = p0.clone();
+    let mut p_prior = p0.clone();
+    let n_fix_total = grid.iter().filter(|g| g.1).count();
+    let mut times_s = Vec::with_capacity(n_fix_total + 1);
+    let mut sigma = Vec::with_capacity(n_fix_total + 1);
+    times_s.push(0.0);
+    sigma.push(p.diagonal().map(f64::sqrt));
+
+    let first_fix = grid.iter().find(|g| g.1).map(|g| g.0);
+    profile.decide(&DecisionContext {
+        t_s: 0.0,
+        next_t_s: first_fix,
+        p: &p,
+        system,
+    });
+
+    let mut t = 0.0;
+    let mut n_steps = 0;
+    let mut n_fixes = 0;
+    let mut pending = false;
+    for (gi, &(t_end, is_fix)) in grid.iter().enumerate() {
+        let steps = steps_in_span(t_end - t, config.step_s);
+        let h = (t_end - t) / steps as f64;
+        for i in 0..steps {
+            let tm = t + (i as f64 + 0.5) * h;
+            let k = system.kinematics(profile, tm);
+            system.step_transition(&k, h, &mut ws.step_ws, &mut ws.step);
+            ws.interval.compose_after(&ws.step, &mut ws.scratch_ni);
+        }
+        n_steps += steps;
+        pending = true;
+        t = t_end;
+        if is_fix {
+            propagate_structured(&mut p, &ws.interval, &mut ws.prop);
+            ws.interval.reset();
+            pending = false;
+            p_prior.copy_from(&p);
+            if !update_position_fix(&mut p, sigma_m, &mut ws.upd) {
+                return Err(FilterError::InnovationNotPositiveDefinite { t_s: t });
+            }
+            if !p.iter().all(|v| v.is_finite()) {
+                return Err(FilterError::NonFinite { t_s: t });
+            }
+            n_fixes += 1;
+            times_s.push(t);
+            sigma.push(p.diagonal().map(f64::sqrt));
+            observer.on_fix(t, &p_prior, &p);
+            let next = grid[gi + 1..].iter().find(|g| g.1).map(|g| g.0);
+            profile.decide(&DecisionContext {
+                t_s: t,
+                next_t_s: next,
+                p: &p,
+                system,
+            });
+        }
+    }
+    if pending {
+        propagate_structured(&mut p, &ws.interval, &mut ws.prop);
+    }
+    Ok(CalibrationRecord {
+        times_s,
+        sigma,
+        p_initial: p0,
+        p_final: p,
+        duration_s: config.duration_s,
+        n_steps,
+        n_fixes,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn random_spd(n: usize, seed: u64) -> DMatrix<f64> {
+        // A deterministic pseudo-random SPD matrix (LCG), scaled like a covariance.
+        let mut s = seed;
+        let mut next = || {
+            s = s.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            ((s >> 11) as f64 / (1u64 << 53) as f64) - 0.5
+        };
+        let a = DMatrix::from_fn(n, n, |_, _| next());
+        &a * a.transpose() + DMatrix::identity(n, n) * 0.1
+    }
+
+    #[test]
+    fn structured_propagation_equals_dense() {
+        let n = 33;
+        let ni = n - NAV_DIM;
+        let p0 = random_spd(n, 7);
+        let mut tr = NavTransition::identity(ni);
+        let big = random_spd(n, 11);
+        tr.phi_nn = big.fixed_view::<9, 9>(0, 0).into_owned();
+        tr.phi_ni.copy_from(&big.view((0, 9), (9, ni)));
+        tr.q_nn = random_spd(9, 3).fixed_view::<9, 9>(0, 0).into_owned();
+        let dense = propagate_dense(&p0, &tr.dense_phi(), &tr.q_nn);
+        let mut p = p0.clone();
+        propagate_structured(&mut p, &tr, &mut PropagateWorkspace::new(ni));
+        assert!((&p - &dense).norm() < 1e-12 * dense.norm());
+    }
+
+    #[test]
+    fn xval_joseph_update_equals_textbook_kalman_update() {
+        let n = 33;
+        let p0 = random_spd(n, 5);
+        let sigma = 0.3;
+        let mut h = DMatrix::zeros(3, n);
+        h.view_mut((0, 0), (3, 3)).fill_with_identity();
+        let r = DMatrix::identity(3, 3) * sigma * sigma;
+        let s = &h * &p0 * h.transpose() + &r;
+        let k = &p0 * h.transpose() * s.try_inverse().unwrap();
+        let ikh = DMatrix::identity(n, n) - &k * &h;
+        let joseph = &ikh * &p0 * ikh.transpose() + &k * &r * k.transpose();
+        let mut p = p0.clone();
+        assert!(update_position_fix(&mut p, sigma, &mut UpdateWorkspace::new(n)));
+        assert!((&p - &joseph).norm() < 1e-12 * joseph.norm());
+        // ... and equals the information form (P⁻¹ + Hᵀ R⁻¹ H)⁻¹.
+        let info = (p0.clone().try_inverse().unwrap() + h.transpose() * &h / (sigma * sigma))
+            .try_inverse()
+            .unwrap();
+        assert!((&p - &info).norm() < 1e-9 * info.norm());
+    }
+
+    #[test]
+    fn breakpoints_merge_fixes_and_events() {
+        let g = breakpoints(&[0.4, 0.8, 1.2], &[0.8 + 1e-12, 1.0, 5.0], 1.1);
+        assert_eq!(g, vec![(0.4, true), (0.8, true), (1.0, false), (1.1, false)]);
+        assert_eq!(steps_in_span(0.4027, 0.01), 41);
+        assert_eq!(steps_in_span(0.4, 0.01), 40);
+    }
+}

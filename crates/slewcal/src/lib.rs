@@ -1,0 +1,40 @@
+//! # slewcal
+//!
+//! Design and judge IMU calibration maneuvers on a centrifuge: a linear covariance analysis of
+//! the 33-state inertial error model of Becker (2005), *Approaches to Optimal Inertial
+//! Instrument Calibration using Slewing* (MIT), as pinned down by the project's `MODEL.md`.
+//!
+//! The library computes; it never prints and never writes files. Modules, one per concept:
+//!
+//! | module | owns |
+//! |---|---|
+//! | [`notation`] | the thesis's `[a×]`, `û`, `ũ` (eq. 2.16–2.18) |
+//! | [`earth`] | WGS-84, NED basis, Earth rate, point-mass gravity and gradient |
+//! | [`state`] | the error-state layout: named blocks with index ranges |
+//! | [`instrument`] | instrument error terms `δ = b + E(s,m,n) u` behind a trait |
+//! | [`fixture`] | the centrifuge and its position fixes (eq. 2.4–2.5) |
+//! | [`attitude`] | platform attitude profiles: stabilized, six-position, baseball stitch |
+//! | [`dynamics`] | F (eq. 2.15 / MODEL.md), Φ per step (eq. 2.13), Q |
+//! | [`filter`] | the covariance filter: grid, structured propagation, Joseph update |
+//! | [`scenario`] | the scenario file: every value, defaults, validation |
+//! | [`study`] | running a scenario's calibrations and summarizing them |
+//!
+//! ```ignore
+//! use slewcal::scenario::Scenario;
+//! let scenario = Scenario::default();
+//! let study = slewcal::study::run_study(&scenario).unwrap();
+//! let dwell = &study.calibrations[0];
+//! assert_eq!(dwell.name, "six_position");
+//! assert_eq!(dwell.record.n_fixes, 74);
+//! ```ignore
+
+pub mod attitude;
+pub mod dynamics;
+pub mod earth;
+pub mod filter;
+pub mod fixture;
+pub mod instrument;
+pub mod notation;
+pub mod scenario;
+pub mod state;
+pub mod study;
