@@ -1,1 +1,26 @@
-fn main(){}
+//! `slewcal`: design and judge IMU calibration maneuvers. A thin binary over the `slewcal`
+//! library: it parses arguments, reads and writes files, and prints tables. Exit codes: 0 on
+//! success, 2 for bad input (arguments, scenario), 1 for any other failure.
+
+mod args;
+mod commands;
+mod tables;
+
+use clap::Parser;
+use std::process::ExitCode;
+
+fn main() -> ExitCode {
+    let cli = args::Cli::parse();
+    match commands::run(cli) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(err) => {
+            eprintln!("error: {err}");
+            let mut source = std::error::Error::source(&err);
+            while let Some(s) = source {
+                eprintln!("  caused by: {s}");
+                source = s.source();
+            }
+            ExitCode::from(err.exit_code())
+        }
+    }
+}

@@ -304,7 +304,14 @@ mod tests {
             .collect();
         assert_eq!(
             downs,
-            vec![(2, 1.0), (2, -1.0), (0, 1.0), (0, -1.0), (1, 1.0), (1, -1.0)]
+            vec![
+                (2, 1.0),
+                (2, -1.0),
+                (0, 1.0),
+                (0, -1.0),
+                (1, 1.0),
+                (1, -1.0)
+            ]
         );
     }
 
@@ -325,7 +332,10 @@ mod tests {
             let rel = o[k - 1].transpose() * o[k];
             let angle_from_trace = ((rel.trace() - 1.0) / 2.0).clamp(-1.0, 1.0).acos();
             let angle = p.sample(t + 0.5).omega_ip_p.norm() * 1.0;
-            assert!((angle - angle_from_trace).abs() < 1e-7, "{angle} {angle_from_trace}");
+            assert!(
+                (angle - angle_from_trace).abs() < 1e-7,
+                "{angle} {angle_from_trace}"
+            );
         }
         assert_eq!(p.events(30.0).len(), 10);
         let ideal = SixPosition::new(&c, &o, 5.0, SwitchKind::Ideal, 1.0);

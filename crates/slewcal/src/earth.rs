@@ -180,7 +180,10 @@ mod tests {
         // Height adds along the geodetic normal (= −u_D).
         let g = Geodetic::from_degrees(42.36, -71.09, 0.0);
         let up = -g.c_ned_to_ecef().column(2).into_owned();
-        let lifted = Geodetic { height_m: 1000.0, ..g };
+        let lifted = Geodetic {
+            height_m: 1000.0,
+            ..g
+        };
         assert!((lifted.to_ecef() - g.to_ecef() - 1000.0 * up).norm() < 1e-6);
     }
 
@@ -197,7 +200,11 @@ mod tests {
             let g = Geodetic::from_degrees(lat, lon, h);
             let back = ecef_to_geodetic(&g.to_ecef());
             assert!((back.latitude_rad - g.latitude_rad).abs() < 1e-12, "{lat}");
-            assert!((back.height_m - g.height_m).abs() < 1e-6, "{lat} {h} {}", back.height_m);
+            assert!(
+                (back.height_m - g.height_m).abs() < 1e-6,
+                "{lat} {h} {}",
+                back.height_m
+            );
             if lat.abs() < 90.0 {
                 assert!((back.longitude_rad - g.longitude_rad).abs() < 1e-12);
             }

@@ -18,7 +18,7 @@
 use crate::attitude::{AttitudeProfile, DecisionContext};
 use crate::dynamics::{Mat9, Mat9xN, NavTransition, StepWorkspace, System};
 use crate::state::{nav, NAV_DIM};
-use nalgebra::{DMatrix, DVector, Matrix3, OMatrix, Dyn, U3};
+use nalgebra::{DMatrix, DVector, Dyn, Matrix3, OMatrix, U3};
 
 /// Filter settings.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -332,7 +332,9 @@ mod tests {
         // A deterministic pseudo-random SPD matrix (LCG), scaled like a covariance.
         let mut s = seed;
         let mut next = || {
-            s = s.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            s = s
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
             ((s >> 11) as f64 / (1u64 << 53) as f64) - 0.5
         };
         let a = DMatrix::from_fn(n, n, |_, _| next());
@@ -368,7 +370,11 @@ mod tests {
         let ikh = DMatrix::identity(n, n) - &k * &h;
         let joseph = &ikh * &p0 * ikh.transpose() + &k * &r * k.transpose();
         let mut p = p0.clone();
-        assert!(update_position_fix(&mut p, sigma, &mut UpdateWorkspace::new(n)));
+        assert!(update_position_fix(
+            &mut p,
+            sigma,
+            &mut UpdateWorkspace::new(n)
+        ));
         assert!((&p - &joseph).norm() < 1e-12 * joseph.norm());
         // ... and equals the information form (P⁻¹ + Hᵀ R⁻¹ H)⁻¹.
         let info = (p0.clone().try_inverse().unwrap() + h.transpose() * &h / (sigma * sigma))
@@ -380,7 +386,10 @@ mod tests {
     #[test]
     fn breakpoints_merge_fixes_and_events() {
         let g = breakpoints(&[0.4, 0.8, 1.2], &[0.8 + 1e-12, 1.0, 5.0], 1.1);
-        assert_eq!(g, vec![(0.4, true), (0.8, true), (1.0, false), (1.1, false)]);
+        assert_eq!(
+            g,
+            vec![(0.4, true), (0.8, true), (1.0, false), (1.1, false)]
+        );
         assert_eq!(steps_in_span(0.4027, 0.01), 41);
         assert_eq!(steps_in_span(0.4, 0.01), 40);
     }

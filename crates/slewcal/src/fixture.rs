@@ -111,7 +111,13 @@ mod tests {
     use super::*;
 
     fn thesis() -> Centrifuge {
-        Centrifuge::new(Geodetic::from_degrees(42.36, -71.09, 0.0), 10.0, 2.6, 6, 1e-3)
+        Centrifuge::new(
+            Geodetic::from_degrees(42.36, -71.09, 0.0),
+            10.0,
+            2.6,
+            6,
+            1e-3,
+        )
     }
 
     #[test]

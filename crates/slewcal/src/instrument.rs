@@ -179,7 +179,11 @@ impl ErrorModel {
         let terms = terms
             .into_iter()
             .map(|(term, prior_sigma)| {
-                let range = layout.block(&term.block_name()).expect("just built").range.clone();
+                let range = layout
+                    .block(&term.block_name())
+                    .expect("just built")
+                    .range
+                    .clone();
                 InstrumentBlock {
                     term,
                     range,
@@ -273,9 +277,15 @@ mod tests {
         theta.fixed_rows_mut::<3>(15).copy_from(&b);
         theta.fixed_rows_mut::<3>(18).copy_from(&n);
         let e = Matrix3::new(
-            s.x, -m.z + n.z, m.y + n.y, //
-            m.z + n.z, s.y, -m.x + n.x, //
-            -m.y + n.y, m.x + n.x, s.z,
+            s.x,
+            -m.z + n.z,
+            m.y + n.y, //
+            m.z + n.z,
+            s.y,
+            -m.x + n.x, //
+            -m.y + n.y,
+            m.x + n.x,
+            s.z,
         );
         // Misalignment enters as −[u×] m = m × u = [m×] u.
         let expected = b + e * u;
@@ -285,7 +295,10 @@ mod tests {
         };
         let got = model.reading_error(Triad::Accel, &input, &theta);
         assert!((got - expected).norm() < 1e-15, "{got} vs {expected}");
-        assert_eq!(model.reading_error(Triad::Gyro, &input, &theta), Vector3::zeros());
+        assert_eq!(
+            model.reading_error(Triad::Gyro, &input, &theta),
+            Vector3::zeros()
+        );
     }
 }
 
@@ -335,11 +348,17 @@ impl ErrorModel {
                 (Box::new(Misalignment(Gyro)), p.gyro_misalignment_rad),
                 (Box::new(ScaleFactor(Gyro)), p.gyro_scale_factor),
                 (Box::new(Bias(Gyro)), p.gyro_bias_rad_s),
-                (Box::new(NonOrthogonality(Gyro)), p.gyro_nonorthogonality_rad),
+                (
+                    Box::new(NonOrthogonality(Gyro)),
+                    p.gyro_nonorthogonality_rad,
+                ),
                 (Box::new(Misalignment(Accel)), p.accel_misalignment_rad),
                 (Box::new(ScaleFactor(Accel)), p.accel_scale_factor),
                 (Box::new(Bias(Accel)), p.accel_bias_m_s2),
-                (Box::new(NonOrthogonality(Accel)), p.accel_nonorthogonality_rad),
+                (
+                    Box::new(NonOrthogonality(Accel)),
+                    p.accel_nonorthogonality_rad,
+                ),
             ],
         )
     }

@@ -19,14 +19,17 @@
 //! | [`scenario`] | the scenario file: every value, defaults, validation |
 //! | [`study`] | running a scenario's calibrations and summarizing them |
 //!
-//! ```ignore
+//! ```
 //! use slewcal::scenario::Scenario;
 //! let scenario = Scenario::default();
 //! let study = slewcal::study::run_study(&scenario).unwrap();
 //! let dwell = &study.calibrations[0];
 //! assert_eq!(dwell.name, "six_position");
 //! assert_eq!(dwell.record.n_fixes, 74);
-//! ```ignore
+//! // The dwell keeps ω = 0, so gyro scale factor is not observed at all.
+//! let i = study.layout.index_of("gyro_scale_factor_x").unwrap();
+//! assert_eq!(dwell.record.final_sigma()[i], dwell.record.sigma[0][i]);
+//! ```
 
 pub mod attitude;
 pub mod dynamics;

@@ -1,0 +1,801 @@
+//! The scenario: every value of MODEL.md in one TOML file, with the unit in each key, the
+//! thesis defaults built in, and validation that names the key, the value and the allowed
+//! range.
+//!
+//! Parsing is strict: unknown keys, wrong types, NaN/inf and out-of-range values are errors
+//! ([`ScenarioError`]), never a silent default. A partial file is completed from the defaults,
+//! so a scenario need only hold what it changes. [`Scenario::commented_default`] renders the
+//! default scenario with a comment on every key (`slewcal scenario`).
+
+use crate::attitude::{AttitudeProfile, BaseballStitch, SixPosition, Stabilized, SwitchKind};
+use crate::dynamics::{ProcessNoise, System};
+use crate::earth::{Earth, Geodetic, MU_M3_S2, OMEGA_E_RAD_S};
+use crate::filter::FilterConfig;
+use crate::fixture::Centrifuge;
+use crate::instrument::{ErrorModel, NavPrior, ThesisPriors};
+use nalgebra::{Matrix3, Rotation3};
+use serde::{Deserialize, Serialize};
+
+/// A scenario could not be used.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum ScenarioError {
+    /// The TOML did not parse or did not fit the schema (unknown key, wrong type).
+    #[error("scenario key `{key}`: {message}")]
+    Parse { key: String, message: String },
+    /// A value outside its allowed range, or not finite.
+    #[error("scenario key `{key}` = {value} is out of range; allowed: {allowed}")]
+    Range {
+        key: String,
+        value: String,
+        allowed: String,
+    },
+}
+
+/// The Earth's constants (MODEL.md).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct EarthSection {
+    pub mu_m3_s2: f64,
+    pub rate_rad_s: f64,
+}
+
+impl Default for EarthSection {
+    fn default() -> Self {
+        Self {
+            mu_m3_s2: MU_M3_S2,
+            rate_rad_s: OMEGA_E_RAD_S,
+        }
+    }
+}
+
+/// The calibration site (geodetic, WGS-84).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct SiteSection {
+    pub latitude_deg: f64,
+    pub longitude_deg: f64,
+    pub height_m: f64,
+}
+
+impl Default for SiteSection {
+    fn default() -> Self {
+        Self {
+            latitude_deg: 42.36,
+            longitude_deg: -71.09,
+            height_m: 0.0,
+        }
+    }
+}
+
+/// The centrifuge and its position fixes (thesis §2.2).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct CentrifugeSection {
+    pub arm_length_m: f64,
+    pub arm_rate_rad_s: f64,
+    pub fixes_per_revolution: u32,
+    pub fix_sigma_m: f64,
+}
+
+impl Default for CentrifugeSection {
+    fn default() -> Self {
+        Self {
+            arm_length_m: 10.0,
+            arm_rate_rad_s: 2.6,
+            fixes_per_revolution: 6,
+            fix_sigma_m: 1e-3,
+        }
+    }
+}
+
+/// Process noise.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct NoiseSection {
+    pub vrw_m_s_sqrt_s: f64,
+    pub arw_rad_sqrt_s: f64,
+}
+
+impl Default for NoiseSection {
+    fn default() -> Self {
+        Self {
+            vrw_m_s_sqrt_s: 2e-5,
+            arw_rad_sqrt_s: 0.0,
+        }
+    }
+}
+
+/// Initial 1σ of every block (thesis appendix B).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct PriorSection {
+    pub position_m: f64,
+    pub velocity_m_s: f64,
+    pub attitude_rad: f64,
+    pub gyro_misalignment_rad: f64,
+    pub gyro_scale_factor: f64,
+    pub gyro_bias_rad_s: f64,
+    pub gyro_nonorthogonality_rad: f64,
+    pub accel_misalignment_rad: f64,
+    pub accel_scale_factor: f64,
+    pub accel_bias_m_s2: f64,
+    pub accel_nonorthogonality_rad: f64,
+}
+
+impl Default for PriorSection {
+    fn default() -> Self {
+        let p = ThesisPriors::default();
+        Self {
+            position_m: p.nav.position_m,
+            velocity_m_s: p.nav.velocity_m_s,
+            attitude_rad: p.nav.attitude_rad,
+            gyro_misalignment_rad: p.gyro_misalignment_rad,
+            gyro_scale_factor: p.gyro_scale_factor,
+            gyro_bias_rad_s: p.gyro_bias_rad_s,
+            gyro_nonorthogonality_rad: p.gyro_nonorthogonality_rad,
+            accel_misalignment_rad: p.accel_misalignment_rad,
+            accel_scale_factor: p.accel_scale_factor,
+            accel_bias_m_s2: p.accel_bias_m_s2,
+            accel_nonorthogonality_rad: p.accel_nonorthogonality_rad,
+        }
+    }
+}
+
+impl PriorSection {
+    pub fn thesis_priors(&self) -> ThesisPriors {
+        ThesisPriors {
+            nav: NavPrior {
+                position_m: self.position_m,
+                velocity_m_s: self.velocity_m_s,
+                attitude_rad: self.attitude_rad,
+            },
+            gyro_misalignment_rad: self.gyro_misalignment_rad,
+            gyro_scale_factor: self.gyro_scale_factor,
+            gyro_bias_rad_s: self.gyro_bias_rad_s,
+            gyro_nonorthogonality_rad: self.gyro_nonorthogonality_rad,
+            accel_misalignment_rad: self.accel_misalignment_rad,
+            accel_scale_factor: self.accel_scale_factor,
+            accel_bias_m_s2: self.accel_bias_m_s2,
+            accel_nonorthogonality_rad: self.accel_nonorthogonality_rad,
+        }
+    }
+}
+
+/// Length and integration step of every calibration.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct CalibrationSection {
+    pub duration_s: f64,
+    pub step_s: f64,
+}
+
+impl Default for CalibrationSection {
+    fn default() -> Self {
+        Self {
+            duration_s: 30.0,
+            step_s: 0.01,
+        }
+    }
+}
+
+/// What `slewcal study` runs.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct StudySection {
+    pub calibrations: Vec<String>,
+}
+
+impl Default for StudySection {
+    fn default() -> Self {
+        Self {
+            calibrations: vec!["six_position".into(), "baseball_stitch".into()],
+        }
+    }
+}
+
+/// The six-position dwell (§6.1).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct SixPositionSection {
+    pub switches: SwitchKind,
+    pub dwell_s: f64,
+    pub turn_s: f64,
+    /// Each slot's `C_P^L` as (roll, pitch, yaw) in degrees, `C = R_z(yaw) R_y(pitch) R_x(roll)`.
+    pub orientations_rpy_deg: Vec<[f64; 3]>,
+}
+
+impl Default for SixPositionSection {
+    fn default() -> Self {
+        Self {
+            switches: SwitchKind::Ideal,
+            dwell_s: 5.0,
+            turn_s: 1.0,
+            orientations_rpy_deg: vec![
+                [0.0, 0.0, 0.0],
+                [180.0, 0.0, 0.0],
+                [0.0, -90.0, 0.0],
+                [0.0, 90.0, 0.0],
+                [90.0, 0.0, 0.0],
+                [-90.0, 0.0, 0.0],
+            ],
+        }
+    }
+}
+
+/// The baseball-stitch slew (eq. 3.9–3.11).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct BaseballStitchSection {
+    pub rate_rad_s: f64,
+    /// `C_0` relative to the site's NED at t = 0, as (roll, pitch, yaw) in degrees.
+    pub initial_rpy_deg: [f64; 3],
+}
+
+impl Default for BaseballStitchSection {
+    fn default() -> Self {
+        Self {
+            rate_rad_s: 0.8,
+            initial_rpy_deg: [0.0; 3],
+        }
+    }
+}
+
+/// The inertially stabilized dwell (ω = 0 throughout).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
+#[serde(deny_unknown_fields, default)]
+pub struct StabilizedSection {
+    /// `C_P^L` at t = 0 as (roll, pitch, yaw) in degrees.
+    pub orientation_rpy_deg: [f64; 3],
+}
+
+/// A whole scenario.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
+#[serde(deny_unknown_fields, default)]
+pub struct Scenario {
+    pub study: StudySection,
+    pub calibration: CalibrationSection,
+    pub site: SiteSection,
+    pub centrifuge: CentrifugeSection,
+    pub noise: NoiseSection,
+    pub prior: PriorSection,
+    pub earth: EarthSection,
+    pub six_position: SixPositionSection,
+    pub baseball_stitch: BaseballStitchSection,
+    pub stabilized: StabilizedSection,
+}
+
+/// Calibration names a scenario may list, with what each is.
+pub const CALIBRATIONS: &[(&str, &str)] = &[
+    (
+        "six_position",
+        "six-position dwell, inertially stabilized (§6.1)",
+    ),
+    ("baseball_stitch", "baseball-stitch slew (§3.2)"),
+    (
+        "stabilized",
+        "inertially stabilized dwell in one orientation",
+    ),
+];
+
+/// The comment of every key, `section.key` → text (units included).
+pub const KEY_DOCS: &[(&str, &str)] = &[
+    (
+        "study.calibrations",
+        "calibrations to run, in order: six_position, baseball_stitch, stabilized",
+    ),
+    (
+        "calibration.duration_s",
+        "length of each calibration (s), > 0",
+    ),
+    (
+        "calibration.step_s",
+        "largest integration step (s), > 0 and ≤ the fix interval",
+    ),
+    (
+        "site.latitude_deg",
+        "geodetic latitude of the centrifuge (deg), −90…90",
+    ),
+    ("site.longitude_deg", "longitude (deg), −180…180"),
+    (
+        "site.height_m",
+        "height above the WGS-84 ellipsoid (m), −11000…100000",
+    ),
+    ("centrifuge.arm_length_m", "arm radius r_a (m), > 0"),
+    ("centrifuge.arm_rate_rad_s", "arm rate ω_c (rad/s), > 0"),
+    (
+        "centrifuge.fixes_per_revolution",
+        "position fixes per arm revolution, 1…1000",
+    ),
+    (
+        "centrifuge.fix_sigma_m",
+        "1σ of each axis of a position fix (m), > 0",
+    ),
+    (
+        "noise.vrw_m_s_sqrt_s",
+        "velocity random walk q_v (m/s/√s), ≥ 0",
+    ),
+    (
+        "noise.arw_rad_sqrt_s",
+        "angle random walk q_a (rad/√s), ≥ 0",
+    ),
+    ("prior.position_m", "initial 1σ of position (m), > 0"),
+    ("prior.velocity_m_s", "initial 1σ of velocity (m/s), > 0"),
+    ("prior.attitude_rad", "initial 1σ of attitude (rad), > 0"),
+    (
+        "prior.gyro_misalignment_rad",
+        "initial 1σ of gyro misalignment (rad), > 0",
+    ),
+    (
+        "prior.gyro_scale_factor",
+        "initial 1σ of gyro scale factor (dimensionless), > 0",
+    ),
+    (
+        "prior.gyro_bias_rad_s",
+        "initial 1σ of gyro bias (rad/s), > 0",
+    ),
+    (
+        "prior.gyro_nonorthogonality_rad",
+        "initial 1σ of gyro non-orthogonality (rad), > 0",
+    ),
+    (
+        "prior.accel_misalignment_rad",
+        "initial 1σ of accelerometer misalignment (rad), > 0",
+    ),
+    (
+        "prior.accel_scale_factor",
+        "initial 1σ of accelerometer scale factor (dimensionless), > 0",
+    ),
+    (
+        "prior.accel_bias_m_s2",
+        "initial 1σ of accelerometer bias (m/s²), > 0",
+    ),
+    (
+        "prior.accel_nonorthogonality_rad",
+        "initial 1σ of accelerometer non-orthogonality (rad), > 0",
+    ),
+    (
+        "earth.mu_m3_s2",
+        "gravitational parameter μ of the point-mass Earth (m³/s²), > 0",
+    ),
+    ("earth.rate_rad_s", "Earth rate Ω_E (rad/s), 0…1e-3"),
+    (
+        "six_position.switches",
+        "\"ideal\" (known instantaneous jump, the thesis) or \"flown\" (gyro-sensed turn)",
+    ),
+    ("six_position.dwell_s", "time in each orientation (s), > 0"),
+    (
+        "six_position.turn_s",
+        "length of a flown turn at the start of a slot (s), 0 < turn_s < dwell_s",
+    ),
+    (
+        "six_position.orientations_rpy_deg",
+        "each slot's C_P^L as [roll, pitch, yaw] (deg), C = Rz(yaw) Ry(pitch) Rx(roll)",
+    ),
+    (
+        "baseball_stitch.rate_rad_s",
+        "stitch rate ω (rad/s): C = C0 Rz(ωt) Rx(2ωt), 0 < |ω| ≤ 20",
+    ),
+    (
+        "baseball_stitch.initial_rpy_deg",
+        "C0 relative to the site's NED at t = 0, [roll, pitch, yaw] (deg)",
+    ),
+    (
+        "stabilized.orientation_rpy_deg",
+        "fixed C_P^L of the stabilized dwell, [roll, pitch, yaw] (deg)",
+    ),
+];
+
+/// `C = R_z(yaw) R_y(pitch) R_x(roll)` from degrees.
+pub fn rpy_deg_to_matrix(rpy: &[f64; 3]) -> Matrix3<f64> {
+    Rotation3::from_euler_angles(
+        rpy[0].to_radians(),
+        rpy[1].to_radians(),
+        rpy[2].to_radians(),
+    )
+    .into_inner()
+}
+
+struct Check<'a> {
+    key: &'a str,
+}
+
+impl Check<'_> {
+    fn err(&self, value: impl ToString, allowed: &str) -> ScenarioError {
+        ScenarioError::Range {
+            key: self.key.to_string(),
+            value: value.to_string(),
+            allowed: allowed.to_string(),
+        }
+    }
+    /// `lo < v ≤ hi` (open below) or `lo ≤ v ≤ hi`.
+    fn range(
+        &self,
+        v: f64,
+        lo: f64,
+        hi: f64,
+        open_low: bool,
+        allowed: &str,
+    ) -> Result<(), ScenarioError> {
+        let ok = v.is_finite() && (if open_low { v > lo } else { v >= lo }) && v <= hi;
+        if ok {
+            Ok(())
+        } else {
+            Err(self.err(v, allowed))
+        }
+    }
+}
+
+fn positive(key: &str, v: f64) -> Result<(), ScenarioError> {
+    Check { key }.range(v, 0.0, f64::MAX, true, "a finite number > 0")
+}
+
+fn non_negative(key: &str, v: f64) -> Result<(), ScenarioError> {
+    Check { key }.range(v, 0.0, f64::MAX, false, "a finite number ≥ 0")
+}
+
+fn finite_triple(key: &str, v: &[f64; 3]) -> Result<(), ScenarioError> {
+    for (i, x) in v.iter().enumerate() {
+        if !x.is_finite() {
+            return Err(Check {
+                key: &format!("{key}[{i}]"),
+            }
+            .err(x, "a finite angle in degrees"));
+        }
+    }
+    Ok(())
+}
+
+impl Scenario {
+    /// Parse and validate a scenario from TOML text; missing keys take the defaults.
+    pub fn from_toml_str(text: &str) -> Result<Self, ScenarioError> {
+        let de = toml::Deserializer::new(text);
+        let scenario: Scenario = serde_path_to_error::deserialize(de).map_err(|e| {
+            let key = e.path().to_string();
+            let inner = e.into_inner();
+            ScenarioError::Parse {
+                key: if key == "." {
+                    "(top level)".into()
+                } else {
+                    key
+                },
+                message: inner.message().trim().to_string(),
+            }
+        })?;
+        scenario.validate()?;
+        Ok(scenario)
+    }
+
+    /// The scenario as TOML (no comments).
+    pub fn to_toml_string(&self) -> String {
+        toml::to_string(self).expect("a scenario always serializes")
+    }
+
+    /// Check every value against its allowed range.
+    pub fn validate(&self) -> Result<(), ScenarioError> {
+        let c = &self.calibration;
+        positive("calibration.duration_s", c.duration_s)?;
+        Check {
+            key: "calibration.duration_s",
+        }
+        .range(c.duration_s, 0.0, 1e6, true, "0 < duration_s ≤ 1e6 s")?;
+        positive("calibration.step_s", c.step_s)?;
+
+        let s = &self.site;
+        Check {
+            key: "site.latitude_deg",
+        }
+        .range(
+            s.latitude_deg,
+            -90.0,
+            90.0,
+            false,
+            "−90 ≤ latitude_deg ≤ 90",
+        )?;
+        Check {
+            key: "site.longitude_deg",
+        }
+        .range(
+            s.longitude_deg,
+            -180.0,
+            180.0,
+            false,
+            "−180 ≤ longitude_deg ≤ 180",
+        )?;
+        Check {
+            key: "site.height_m",
+        }
+        .range(
+            s.height_m,
+            -11_000.0,
+            100_000.0,
+            false,
+            "−11000 ≤ height_m ≤ 100000",
+        )?;
+
+        let f = &self.centrifuge;
+        Check {
+            key: "centrifuge.arm_length_m",
+        }
+        .range(f.arm_length_m, 0.0, 1e4, true, "0 < arm_length_m ≤ 1e4 m")?;
+        Check {
+            key: "centrifuge.arm_rate_rad_s",
+        }
+        .range(
+            f.arm_rate_rad_s,
+            0.0,
+            1e3,
+            true,
+            "0 < arm_rate_rad_s ≤ 1000 rad/s",
+        )?;
+        if !(1..=1000).contains(&f.fixes_per_revolution) {
+            return Err(Check {
+                key: "centrifuge.fixes_per_revolution",
+            }
+            .err(f.fixes_per_revolution, "an integer 1…1000"));
+        }
+        positive("centrifuge.fix_sigma_m", f.fix_sigma_m)?;
+        let fix_interval_s =
+            std::f64::consts::TAU / (f.fixes_per_revolution as f64 * f.arm_rate_rad_s);
+        if c.step_s > fix_interval_s {
+            return Err(Check { key: "calibration.step_s" }.err(
+                c.step_s,
+                &format!("0 < step_s ≤ the fix interval 2π/(fixes_per_revolution·arm_rate_rad_s) = {fix_interval_s:.6} s"),
+            ));
+        }
+
+        non_negative("noise.vrw_m_s_sqrt_s", self.noise.vrw_m_s_sqrt_s)?;
+        non_negative("noise.arw_rad_sqrt_s", self.noise.arw_rad_sqrt_s)?;
+
+        let p = &self.prior;
+        for (k, v) in [
+            ("prior.position_m", p.position_m),
+            ("prior.velocity_m_s", p.velocity_m_s),
+            ("prior.attitude_rad", p.attitude_rad),
+            ("prior.gyro_misalignment_rad", p.gyro_misalignment_rad),
+            ("prior.gyro_scale_factor", p.gyro_scale_factor),
+            ("prior.gyro_bias_rad_s", p.gyro_bias_rad_s),
+            (
+                "prior.gyro_nonorthogonality_rad",
+                p.gyro_nonorthogonality_rad,
+            ),
+            ("prior.accel_misalignment_rad", p.accel_misalignment_rad),
+            ("prior.accel_scale_factor", p.accel_scale_factor),
+            ("prior.accel_bias_m_s2", p.accel_bias_m_s2),
+            (
+                "prior.accel_nonorthogonality_rad",
+                p.accel_nonorthogonality_rad,
+            ),
+        ] {
+            // A zero prior would make P₀ singular.
+            positive(k, v)?;
+        }
+
+        positive("earth.mu_m3_s2", self.earth.mu_m3_s2)?;
+        Check {
+            key: "earth.rate_rad_s",
+        }
+        .range(
+            self.earth.rate_rad_s,
+            0.0,
+            1e-3,
+            false,
+            "0 ≤ rate_rad_s ≤ 1e-3 rad/s",
+        )?;
+
+        let sp = &self.six_position;
+        positive("six_position.dwell_s", sp.dwell_s)?;
+        Check {
+            key: "six_position.turn_s",
+        }
+        .range(sp.turn_s, 0.0, sp.dwell_s, true, "0 < turn_s ≤ dwell_s")?;
+        if sp.orientations_rpy_deg.is_empty() || sp.orientations_rpy_deg.len() > 1000 {
+            return Err(Check {
+                key: "six_position.orientations_rpy_deg",
+            }
+            .err(
+                format!("a list of {}", sp.orientations_rpy_deg.len()),
+                "1…1000 [roll, pitch, yaw] triples",
+            ));
+        }
+        for (i, o) in sp.orientations_rpy_deg.iter().enumerate() {
+            finite_triple(&format!("six_position.orientations_rpy_deg[{i}]"), o)?;
+        }
+
+        let b = &self.baseball_stitch;
+        if !(b.rate_rad_s.is_finite() && b.rate_rad_s != 0.0 && b.rate_rad_s.abs() <= 20.0) {
+            return Err(Check {
+                key: "baseball_stitch.rate_rad_s",
+            }
+            .err(b.rate_rad_s, "0 < |rate_rad_s| ≤ 20 rad/s"));
+        }
+        finite_triple("baseball_stitch.initial_rpy_deg", &b.initial_rpy_deg)?;
+        finite_triple(
+            "stabilized.orientation_rpy_deg",
+            &self.stabilized.orientation_rpy_deg,
+        )?;
+
+        let names: Vec<&str> = CALIBRATIONS.iter().map(|c| c.0).collect();
+        if self.study.calibrations.is_empty() {
+            return Err(Check {
+                key: "study.calibrations",
+            }
+            .err("[]", &format!("a non-empty list of {}", names.join(", "))));
+        }
+        for (i, cal) in self.study.calibrations.iter().enumerate() {
+            let key = format!("study.calibrations[{i}]");
+            if !names.contains(&cal.as_str()) {
+                return Err(Check { key: &key }.err(
+                    format!("\"{cal}\""),
+                    &format!("one of {}", names.join(", ")),
+                ));
+            }
+            if self.study.calibrations[..i].contains(cal) {
+                return Err(
+                    Check { key: &key }.err(format!("\"{cal}\""), "each calibration at most once")
+                );
+            }
+        }
+        Ok(())
+    }
+
+    /// The default scenario as TOML with a comment on every key.
+    pub fn commented_default() -> String {
+        Self::default().commented()
+    }
+
+    /// This scenario as TOML with a comment on every key.
+    pub fn commented(&self) -> String {
+        let value = toml::Value::try_from(self).expect("a scenario always serializes");
+        let mut out = String::from(
+            "# slewcal scenario. Every key is optional; a missing key takes the value shown here\n\
+             # (the thesis defaults, Becker 2005 and MODEL.md). Units are in the key names.\n",
+        );
+        let table = value.as_table().expect("scenario is a table");
+        for (section, body) in table {
+            out.push_str(&format!("\n[{section}]\n"));
+            for (key, v) in body.as_table().expect("sections are tables") {
+                let doc = KEY_DOCS
+                    .iter()
+                    .find(|(k, _)| *k == format!("{section}.{key}"))
+                    .map(|(_, d)| *d)
+                    .unwrap_or("(undocumented)");
+                out.push_str(&format!("# {doc}\n{key} = {v}\n"));
+            }
+        }
+        out
+    }
+
+    /// The physical system: Earth, centrifuge, error model, process noise.
+    pub fn system(&self) -> System {
+        let s = &self.site;
+        let f = &self.centrifuge;
+        let site = Geodetic::from_degrees(s.latitude_deg, s.longitude_deg, s.height_m);
+        System {
+            earth: Earth {
+                mu_m3_s2: self.earth.mu_m3_s2,
+                omega_e_rad_s: self.earth.rate_rad_s,
+            },
+            fixture: Box::new(Centrifuge::new(
+                site,
+                f.arm_length_m,
+                f.arm_rate_rad_s,
+                f.fixes_per_revolution,
+                f.fix_sigma_m,
+            )),
+            model: ErrorModel::thesis(&self.prior.thesis_priors()),
+            noise: ProcessNoise {
+                vrw_m_s_sqrt_s: self.noise.vrw_m_s_sqrt_s,
+                arw_rad_sqrt_s: self.noise.arw_rad_sqrt_s,
+            },
+        }
+    }
+
+    pub fn filter_config(&self) -> FilterConfig {
+        FilterConfig {
+            duration_s: self.calibration.duration_s,
+            step_s: self.calibration.step_s,
+        }
+    }
+
+    /// The attitude profile of a named calibration, on `system`'s fixture. Since I = E at
+    /// t = 0, the site's NED frame in I at t = 0 is `C_L^E`.
+    pub fn profile(&self, name: &str, system: &System) -> Option<Box<dyn AttitudeProfile>> {
+        let c_l_to_i = system.fixture.c_ned_to_ecef();
+        match name {
+            "six_position" => {
+                let sp = &self.six_position;
+                let o: Vec<Matrix3<f64>> = sp
+                    .orientations_rpy_deg
+                    .iter()
+                    .map(rpy_deg_to_matrix)
+                    .collect();
+                Some(Box::new(SixPosition::new(
+                    &c_l_to_i,
+                    &o,
+                    sp.dwell_s,
+                    sp.switches,
+                    sp.turn_s,
+                )))
+            }
+            "baseball_stitch" => Some(Box::new(BaseballStitch {
+                c0_p_to_i: c_l_to_i * rpy_deg_to_matrix(&self.baseball_stitch.initial_rpy_deg),
+                rate_rad_s: self.baseball_stitch.rate_rad_s,
+            })),
+            "stabilized" => Some(Box::new(Stabilized {
+                c_p_to_i: c_l_to_i * rpy_deg_to_matrix(&self.stabilized.orientation_rpy_deg),
+            })),
+            _ => None,
+        }
+    }
+
+    /// The switch kind a calibration uses, where it has switches.
+    pub fn switches(&self, name: &str) -> Option<SwitchKind> {
+        (name == "six_position").then_some(self.six_position.switches)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn default_round_trips_through_commented_toml() {
+        let text = Scenario::commented_default();
+        assert!(!text.contains("(undocumented)"), "{text}");
+        assert_eq!(Scenario::from_toml_str(&text).unwrap(), Scenario::default());
+        assert_eq!(Scenario::from_toml_str("").unwrap(), Scenario::default());
+    }
+
+    #[test]
+    fn every_key_is_documented_once() {
+        let value = toml::Value::try_from(Scenario::default()).unwrap();
+        let mut keys = Vec::new();
+        for (s, body) in value.as_table().unwrap() {
+            for k in body.as_table().unwrap().keys() {
+                keys.push(format!("{s}.{k}"));
+            }
+        }
+        let docs: Vec<&str> = KEY_DOCS.iter().map(|d| d.0).collect();
+        assert_eq!(keys.len(), docs.len());
+        for k in &keys {
+            assert!(docs.contains(&k.as_str()), "{k} has no doc");
+        }
+    }
+
+    fn err(text: &str) -> ScenarioError {
+        Scenario::from_toml_str(text).unwrap_err()
+    }
+
+    #[test]
+    fn bad_values_name_their_key() {
+        let e = err("[centrifuge]\narm_rate_rad_s = 0.0\n");
+        assert!(
+            matches!(&e, ScenarioError::Range { key, .. } if key == "centrifuge.arm_rate_rad_s"),
+            "{e}"
+        );
+        let e = err("[centrifuge]\nfix_sigma_m = -1.0\n");
+        assert!(e.to_string().contains("centrifuge.fix_sigma_m"), "{e}");
+        let e = err("[prior]\ngyro_bias_rad_s = nan\n");
+        assert!(e.to_string().contains("prior.gyro_bias_rad_s"), "{e}");
+        let e = err("[noise]\nvrw_m_s_sqrt_s = inf\n");
+        assert!(e.to_string().contains("noise.vrw_m_s_sqrt_s"), "{e}");
+        let e = err("[calibration]\nstep_s = 0.5\n");
+        assert!(
+            e.to_string().contains("calibration.step_s") && e.to_string().contains("fix interval"),
+            "{e}"
+        );
+        let e = err("[centrifuge]\narm_lenght_m = 3.0\n");
+        assert!(
+            matches!(&e, ScenarioError::Parse { key, message } if key.contains("centrifuge") && message.contains("arm_lenght_m")),
+            "{e}"
+        );
+        let e = err("[centrifuge]\narm_length_m = \"ten\"\n");
+        assert!(e.to_string().contains("centrifuge.arm_length_m"), "{e}");
+        let e = err("[study]\ncalibrations = [\"six_position\", \"spin\"]\n");
+        assert!(e.to_string().contains("study.calibrations[1]"), "{e}");
+        let e = err("[six_position]\nswitches = \"magic\"\n");
+        assert!(e.to_string().contains("six_position.switches"), "{e}");
+        let e = err("[surprise]\nx = 1\n");
+        assert!(e.to_string().contains("surprise"), "{e}");
+    }
+}

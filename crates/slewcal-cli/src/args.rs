@@ -1,0 +1,30 @@
+//! Command-line arguments.
+
+use clap::{Parser, Subcommand};
+use std::path::PathBuf;
+
+/// Design and judge IMU calibration maneuvers on a centrifuge (covariance analysis of the
+/// 33-state error model of Becker 2005).
+#[derive(Debug, Parser)]
+#[command(name = "slewcal", version, about)]
+pub struct Cli {
+    #[command(subcommand)]
+    pub command: Command,
+}
+
+#[derive(Debug, Subcommand)]
+pub enum Command {
+    /// Print the default scenario as TOML, with a comment on every key.
+    Scenario,
+    /// Run every calibration the scenario lists and compare them per instrument state.
+    Study {
+        /// Scenario file (TOML); the embedded thesis default when omitted.
+        scenario: Option<PathBuf>,
+        /// Output directory for summary.json and sigma_<calibration>.csv.
+        #[arg(long, default_value = "slewcal-out")]
+        out: PathBuf,
+        /// Print summary.json to stdout instead of the tables.
+        #[arg(long)]
+        json: bool,
+    },
+}
