@@ -108,7 +108,7 @@ impl NavTransition {
     pub fn compose_after(&mut self, step: &NavTransition, scratch: &mut Mat9xN) {
         let a = &step.phi_nn;
         scratch.copy_from(&step.phi_ni);
-        scratch.gemm(1.0, a, &self.phi_ni, 1.0);
+        mul_nav_acc(scratch, a, &self.phi_ni);
         std::mem::swap(&mut self.phi_ni, scratch);
         self.phi_nn = a * self.phi_nn;
         self.q_nn = a * self.q_nn * a.transpose() + step.q_nn;
@@ -122,6 +122,16 @@ impl NavTransition {
         phi.view_mut((0, NAV_DIM), (NAV_DIM, ni))
             .copy_from(&self.phi_ni);
         phi
+    }
+}
+
+/// `out += a · b` for a 9×9 `a` and a 9×n `b`, one static 9×9 mat-vec per column: for
+/// these shapes this beats a general gemm and, unlike it, never allocates a packing buffer.
+pub fn mul_nav_acc(out: &mut Mat9xN, a: &Mat9, b: &Mat9xN) {
+    for j in 0..b.ncols() {
+        let col = a * b.fixed_view::<9, 1>(0, j);
+        let mut o = out.fixed_view_mut::<9, 1>(0, j);
+        o += col;
     }
 }
 
@@ -206,8 +216,9 @@ impl System {
         let fdt = f * dt_s;
         out.phi_nn = Mat9::identity() + fdt + fdt * fdt * 0.5;
         // Φ_ni = (I + F_nn Δt/2) F_ni Δt
-        let half = Mat9::identity() + fdt * 0.5;
-        out.phi_ni.gemm(dt_s, &half, &ws.f_ni, 0.0);
+        let half = (Mat9::identity() + fdt * 0.5) * dt_s;
+        out.phi_ni.fill(0.0);
+        mul_nav_acc(&mut out.phi_ni, &half, &ws.f_ni);
         out.q_nn = self.noise.q_nn(dt_s);
     }
 }
