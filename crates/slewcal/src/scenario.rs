@@ -445,6 +445,17 @@ fn finite_triple(key: &str, v: &[f64; 3]) -> Result<(), ScenarioError> {
     Ok(())
 }
 
+/// ` (line L, column C)` of a TOML error, where it has a position.
+fn line_col(text: &str, e: &toml::de::Error) -> String {
+    let Some(span) = e.span() else {
+        return String::new();
+    };
+    let before = &text[..span.start.min(text.len())];
+    let line = before.matches('\n').count() + 1;
+    let col = before.len() - before.rfind('\n').map_or(0, |i| i + 1) + 1;
+    format!(" (line {line}, column {col})")
+}
+
 impl Scenario {
     /// Parse and validate a scenario from TOML text; missing keys take the defaults.
     pub fn from_toml_str(text: &str) -> Result<Self, ScenarioError> {
@@ -458,7 +469,11 @@ impl Scenario {
                 } else {
                     key
                 },
-                message: inner.message().trim().to_string(),
+                message: format!(
+                    "{}{}",
+                    inner.message().trim().replace('\n', "; "),
+                    line_col(text, &inner)
+                ),
             }
         })?;
         scenario.validate()?;

@@ -1,0 +1,253 @@
+//! The `slewcal` binary itself: commands, files, exit codes, and its handling of bad input.
+
+use assert_cmd::Command;
+use std::fs;
+use std::path::Path;
+
+fn slewcal() -> Command {
+    Command::cargo_bin("slewcal").unwrap()
+}
+
+fn scenario_file(dir: &Path, text: &str) -> std::path::PathBuf {
+    let p = dir.join("scenario.toml");
+    fs::write(&p, text).unwrap();
+    p
+}
+
+/// Every kind of bad scenario exits 2, names the key, and never panics.
+#[test]
+fn bad_scenarios_exit_2_naming_the_key() {
+    let cases: &[(&str, &str, &str)] = &[
+        (
+            "unknown key",
+            "[centrifuge]\narm_lenght_m = 3.0\n",
+            "arm_lenght_m",
+        ),
+        (
+            "unknown section",
+            "[centrifug]\narm_length_m = 3.0\n",
+            "centrifug",
+        ),
+        (
+            "wrong type",
+            "[centrifuge]\narm_length_m = \"ten\"\n",
+            "centrifuge.arm_length_m",
+        ),
+        (
+            "wrong type (int for list)",
+            "[study]\ncalibrations = 3\n",
+            "study.calibrations",
+        ),
+        (
+            "NaN",
+            "[prior]\ngyro_bias_rad_s = nan\n",
+            "prior.gyro_bias_rad_s",
+        ),
+        (
+            "inf",
+            "[noise]\nvrw_m_s_sqrt_s = inf\n",
+            "noise.vrw_m_s_sqrt_s",
+        ),
+        (
+            "negative sigma",
+            "[centrifuge]\nfix_sigma_m = -0.001\n",
+            "centrifuge.fix_sigma_m",
+        ),
+        (
+            "zero prior (singular P0)",
+            "[prior]\naccel_bias_m_s2 = 0.0\n",
+            "prior.accel_bias_m_s2",
+        ),
+        (
+            "zero arm rate",
+            "[centrifuge]\narm_rate_rad_s = 0.0\n",
+            "centrifuge.arm_rate_rad_s",
+        ),
+        (
+            "step longer than fix interval",
+            "[calibration]\nstep_s = 0.5\n",
+            "calibration.step_s",
+        ),
+        (
+            "latitude out of range",
+            "[site]\nlatitude_deg = 91.0\n",
+            "site.latitude_deg",
+        ),
+        (
+            "unknown calibration",
+            "[study]\ncalibrations = [\"spin\"]\n",
+            "study.calibrations[0]",
+        ),
+        (
+            "bad switch kind",
+            "[six_position]\nswitches = \"teleport\"\n",
+            "six_position.switches",
+        ),
+        (
+            "turn longer than dwell",
+            "[six_position]\nturn_s = 6.0\n",
+            "six_position.turn_s",
+        ),
+        (
+            "negative fixes",
+            "[centrifuge]\nfixes_per_revolution = -6\n",
+            "centrifuge.fixes_per_revolution",
+        ),
+        (
+            "syntax error",
+            "[centrifuge\narm_length_m = 3.0\n",
+            "line 1",
+        ),
+    ];
+    let dir = tempfile::tempdir().unwrap();
+    for (what, text, key) in cases {
+        let path = scenario_file(dir.path(), text);
+        let out = slewcal()
+            .args(["study", path.to_str().unwrap(), "--out"])
+            .arg(dir.path().join("out"))
+            .output()
+            .unwrap();
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{what}: {stderr}");
+        assert!(
+            stderr.contains(key),
+            "{what}: stderr does not name `{key}`:\n{stderr}"
+        );
+        assert!(!stderr.contains("panicked"), "{what}: {stderr}");
+        assert!(out.stdout.is_empty(), "{what}: printed results");
+    }
+}
+
+#[test]
+fn range_errors_give_value_and_allowed_range() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = scenario_file(dir.path(), "[centrifuge]\narm_rate_rad_s = 0.0\n");
+    let out = slewcal()
+        .args(["study", path.to_str().unwrap()])
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(stderr.contains("= 0 "), "{stderr}");
+    assert!(stderr.contains("allowed: 0 < arm_rate_rad_s"), "{stderr}");
+}
+
+#[test]
+fn missing_scenario_file_exits_2() {
+    let out = slewcal()
+        .args(["study", "/nonexistent/slewcal.toml"])
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("/nonexistent/slewcal.toml"));
+}
+
+/// `slewcal scenario` → file → `slewcal study FILE` gives the same summary as the embedded
+/// default.
+#[test]
+fn printed_default_scenario_gives_identical_results() {
+    let dir = tempfile::tempdir().unwrap();
+    let printed = slewcal().arg("scenario").output().unwrap();
+    assert!(printed.status.success());
+    let text = String::from_utf8(printed.stdout).unwrap();
+    // Every key carries a comment line above it.
+    let lines: Vec<&str> = text.lines().collect();
+    for (i, l) in lines.iter().enumerate() {
+        if l.contains(" = ") && !l.starts_with('#') {
+            assert!(lines[i - 1].starts_with("# "), "key without comment: {l}");
+        }
+    }
+    let path = scenario_file(dir.path(), &text);
+    let a = dir.path().join("a");
+    let b = dir.path().join("b");
+    slewcal()
+        .args(["study", "--out"])
+        .arg(&a)
+        .assert()
+        .success();
+    slewcal()
+        .args(["study", path.to_str().unwrap(), "--out"])
+        .arg(&b)
+        .assert()
+        .success();
+    let ja = fs::read_to_string(a.join("summary.json")).unwrap();
+    let jb = fs::read_to_string(b.join("summary.json")).unwrap();
+    assert_eq!(ja, jb);
+    for cal in ["six_position", "baseball_stitch"] {
+        let name = format!("sigma_{cal}.csv");
+        assert_eq!(
+            fs::read_to_string(a.join(&name)).unwrap(),
+            fs::read_to_string(b.join(&name)).unwrap()
+        );
+    }
+}
+
+/// The files `study` writes hold what the interface promises.
+#[test]
+fn study_writes_summary_and_sigma_csv() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("out");
+    let run = slewcal()
+        .args(["study", "--out"])
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert!(run.status.success());
+    let stdout = String::from_utf8(run.stdout).unwrap();
+    assert!(stdout.contains("gyro_scale_factor_x"));
+    assert!(stdout.contains("switches: ideal"));
+
+    let j: serde_json::Value =
+        serde_json::from_str(&fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    assert!(j["slewcal_version"].is_string());
+    assert_eq!(j["scenario"]["centrifuge"]["arm_length_m"], 10.0);
+    let states = j["states"].as_array().unwrap();
+    assert_eq!(states.len(), 33);
+    assert_eq!(states[0], "position_x");
+    assert_eq!(states[32], "accel_nonorthogonality_z");
+    let cals = j["calibrations"].as_array().unwrap();
+    assert_eq!(cals.len(), 2);
+    assert_eq!(cals[0]["name"], "six_position");
+    assert_eq!(cals[0]["switches"], "ideal");
+    assert_eq!(cals[0]["duration_s"], 30.0);
+    assert_eq!(cals[0]["fixes"], 74);
+    assert_eq!(cals[0]["initial_sigma"]["position_x"], 10.0);
+    assert_eq!(cals[1]["name"], "baseball_stitch");
+    for c in cals {
+        assert_eq!(c["final_sigma"].as_object().unwrap().len(), 33);
+        assert_eq!(c["log10_improvement"].as_object().unwrap().len(), 24);
+        assert!(c["log10_improvement"]["gyro_bias_x"].is_f64());
+    }
+
+    let csv = fs::read_to_string(out.join("sigma_baseball_stitch.csv")).unwrap();
+    let rows: Vec<&str> = csv.lines().collect();
+    assert_eq!(rows.len(), 1 + 1 + 74, "header, t = 0, 74 fixes");
+    let header: Vec<&str> = rows[0].split(',').collect();
+    assert_eq!(header[0], "time_s");
+    assert_eq!(header.len(), 34);
+    let first: Vec<f64> = rows[1].split(',').map(|v| v.parse().unwrap()).collect();
+    assert_eq!(first[0], 0.0);
+    assert!((first[1] - 10.0).abs() < 1e-12);
+    // The CSV's last row agrees with summary.json's final instrument sigmas.
+    let last: Vec<f64> = rows[75].split(',').map(|v| v.parse().unwrap()).collect();
+    let i = header
+        .iter()
+        .position(|h| *h == "gyro_scale_factor_y")
+        .unwrap();
+    let fin = cals[1]["final_sigma"]["gyro_scale_factor_y"]
+        .as_f64()
+        .unwrap();
+    assert!((last[i] - fin).abs() <= 1e-8 * fin);
+}
+
+#[test]
+fn json_flag_prints_the_summary() {
+    let dir = tempfile::tempdir().unwrap();
+    let run = slewcal()
+        .args(["study", "--json", "--out"])
+        .arg(dir.path())
+        .output()
+        .unwrap();
+    assert!(run.status.success());
+    let j: serde_json::Value = serde_json::from_slice(&run.stdout).unwrap();
+    assert_eq!(j["calibrations"][1]["name"], "baseball_stitch");
+}
