@@ -251,3 +251,22 @@ fn json_flag_prints_the_summary() {
     let j: serde_json::Value = serde_json::from_slice(&run.stdout).unwrap();
     assert_eq!(j["calibrations"][1]["name"], "baseball_stitch");
 }
+
+/// The README's scenario reference lists every key of the scenario, with its default.
+#[test]
+fn readme_documents_every_scenario_key() {
+    let readme =
+        fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/../../README.md")).unwrap();
+    for (key, _) in slewcal::scenario::KEY_DOCS {
+        assert!(
+            readme.contains(&format!("| `{key}` |")),
+            "README lacks `{key}`"
+        );
+    }
+    assert!(readme.contains("cargo test --workspace"));
+    let ci = fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/../../.ci/run")).unwrap();
+    assert!(
+        ci.contains("cargo test --workspace"),
+        ".ci/run must run the README's test command"
+    );
+}

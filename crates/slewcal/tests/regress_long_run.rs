@@ -19,7 +19,7 @@ impl FilterObserver for Checker {
             let asym = (p - p.transpose()).amax();
             self.worst_asymmetry = self.worst_asymmetry.max(asym);
         }
-        if self.fixes % 100 == 0 {
+        if self.fixes.is_multiple_of(100) {
             // PD in correlation form (the raw P spans ~20 decades).
             let d = DMatrix::from_diagonal(&post.diagonal().map(|v| 1.0 / v.sqrt()));
             let c = &d * post * &d;

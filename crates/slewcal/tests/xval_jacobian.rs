@@ -444,14 +444,14 @@ impl BlockStats {
 fn mutations(sys: &System, f_an: &DMatrix<f64>) -> Vec<(String, DMatrix<f64>)> {
     let mut out = Vec::new();
     // Negate every non-zero (row block × column block).
-    for rb in 0..3 {
+    for (rb, row_name) in ROW_BLOCKS.iter().enumerate() {
         for (name, c0, c1) in column_blocks(sys) {
             let r0 = 3 * rb;
             let block = f_an.view((r0, c0), (3, c1 - c0));
             if block.amax() > 0.0 {
                 let mut m = f_an.clone();
                 m.view_mut((r0, c0), (3, c1 - c0)).neg_mut();
-                out.push((format!("−({} rows × {name})", ROW_BLOCKS[rb]), m));
+                out.push((format!("−({row_name} rows × {name})"), m));
             }
         }
     }
@@ -549,14 +549,11 @@ fn check_profile(label: &str, scenario: &Scenario, name: &str, times: &[f64]) {
         // At e = 0 the error rate vanishes (to rounding).
         let zero = DVector::zeros(eps.len());
         let g0 = error_rate(&sys, &tr, Reading::HandWritten, &zero);
-        for (rb, mag) in mags.iter().enumerate() {
-            for i in 3 * rb..3 * rb + 3 {
-                assert!(
-                    g0[i].abs() <= ROUNDOFF * f64::EPSILON * mag,
-                    "{label} t={t}: ė(0)[{i}] = {:e}",
-                    g0[i]
-                );
-            }
+        for (i, rate) in g0.iter().enumerate() {
+            assert!(
+                rate.abs() <= ROUNDOFF * f64::EPSILON * mags[i / 3],
+                "{label} t={t}: ė(0)[{i}] = {rate:e}"
+            );
         }
 
         let f_an = analytic_f(&sys, &k);
