@@ -15,9 +15,9 @@
 //! `Φ_ni = F_ni Δt + F_nn F_ni Δt²/2` (the midpoint makes it second order for time-varying F).
 //! Process noise (MODEL.md): `Q = diag(0, q_v² I, q_a² I, 0) Δt`.
 
-use crate::attitude::AttitudeProfile;
+use crate::attitude::{AttitudeProfile, AttitudeSample};
 use crate::earth::Earth;
-use crate::fixture::Fixture;
+use crate::fixture::{Fixture, FixtureSample};
 use crate::instrument::{ErrorModel, SensorInput, Triad};
 use crate::notation::skew;
 use crate::state::{nav, NAV_DIM};
@@ -149,57 +149,80 @@ impl StepWorkspace {
     }
 }
 
+/// The reference motion at `t_s` from a fixture (or flight) sample and an attitude sample.
+pub fn kinematics_of(
+    earth: &Earth,
+    t_s: f64,
+    motion: &FixtureSample,
+    att: &AttitudeSample,
+) -> Kinematics {
+    let c_p_to_e = earth.c_i_to_e(t_s) * att.c_p_to_i;
+    let f_e = earth.specific_force_e(&motion.x_e, &motion.v_e, &motion.a_e);
+    Kinematics {
+        t_s,
+        x_e: motion.x_e,
+        v_e: motion.v_e,
+        f_e,
+        c_p_to_e,
+        input: SensorInput {
+            omega_ip_p: att.omega_ip_p,
+            f_p: c_p_to_e.transpose() * f_e,
+        },
+    }
+}
+
+/// `F_nn`, the navigation block of F. It depends on the position (gravity gradient) and the
+/// specific force only, not on the attitude.
+pub fn f_nn(earth: &Earth, x_e: &Vector3<f64>, f_e: &Vector3<f64>) -> Mat9 {
+    let w = skew(&earth.omega_ie_e());
+    let mut f = Mat9::zeros();
+    f.fixed_view_mut::<3, 3>(nav::POSITION_ROW, nav::VELOCITY_ROW)
+        .copy_from(&Matrix3::identity());
+    f.fixed_view_mut::<3, 3>(nav::VELOCITY_ROW, nav::POSITION_ROW)
+        .copy_from(&(earth.gravity_gradient_e(x_e) - w * w));
+    f.fixed_view_mut::<3, 3>(nav::VELOCITY_ROW, nav::VELOCITY_ROW)
+        .copy_from(&(-2.0 * w));
+    f.fixed_view_mut::<3, 3>(nav::VELOCITY_ROW, nav::ATTITUDE_ROW)
+        .copy_from(&skew(f_e));
+    f.fixed_view_mut::<3, 3>(nav::ATTITUDE_ROW, nav::ATTITUDE_ROW)
+        .copy_from(&(-w));
+    f
+}
+
+/// `F_ni` into `out` (9 × n_i): `C S_j(f^P)` on the velocity rows of accelerometer
+/// terms, `−C S_j(ω)` on the attitude rows of gyro terms.
+pub fn f_ni_into(model: &ErrorModel, k: &Kinematics, out: &mut Mat9xN) {
+    out.fill(0.0);
+    for t in model.terms() {
+        let s = k.c_p_to_e * t.term.sensitivity(&k.input);
+        let (row, sign) = match t.term.triad() {
+            Triad::Accel => (nav::VELOCITY_ROW, 1.0),
+            Triad::Gyro => (nav::ATTITUDE_ROW, -1.0),
+        };
+        out.fixed_view_mut::<3, 3>(row, t.range.start - NAV_DIM)
+            .copy_from(&(sign * s));
+    }
+}
+
 impl System {
     /// The reference motion at `t_s` for a platform following `profile`.
     pub fn kinematics(&self, profile: &dyn AttitudeProfile, t_s: f64) -> Kinematics {
-        let fx = self.fixture.sample(t_s);
-        let att = profile.sample(t_s);
-        let c_p_to_e = self.earth.c_i_to_e(t_s) * att.c_p_to_i;
-        let f_e = self.earth.specific_force_e(&fx.x_e, &fx.v_e, &fx.a_e);
-        Kinematics {
+        kinematics_of(
+            &self.earth,
             t_s,
-            x_e: fx.x_e,
-            v_e: fx.v_e,
-            f_e,
-            c_p_to_e,
-            input: SensorInput {
-                omega_ip_p: att.omega_ip_p,
-                f_p: c_p_to_e.transpose() * f_e,
-            },
-        }
+            &self.fixture.sample(t_s),
+            &profile.sample(t_s),
+        )
     }
 
-    /// `F_nn`, the navigation block of F.
+    /// `F_nn` at `k`.
     pub fn f_nn(&self, k: &Kinematics) -> Mat9 {
-        let w = skew(&self.earth.omega_ie_e());
-        let mut f = Mat9::zeros();
-        f.fixed_view_mut::<3, 3>(nav::POSITION_ROW, nav::VELOCITY_ROW)
-            .copy_from(&Matrix3::identity());
-        f.fixed_view_mut::<3, 3>(nav::VELOCITY_ROW, nav::POSITION_ROW)
-            .copy_from(&(self.earth.gravity_gradient_e(&k.x_e) - w * w));
-        f.fixed_view_mut::<3, 3>(nav::VELOCITY_ROW, nav::VELOCITY_ROW)
-            .copy_from(&(-2.0 * w));
-        f.fixed_view_mut::<3, 3>(nav::VELOCITY_ROW, nav::ATTITUDE_ROW)
-            .copy_from(&skew(&k.f_e));
-        f.fixed_view_mut::<3, 3>(nav::ATTITUDE_ROW, nav::ATTITUDE_ROW)
-            .copy_from(&(-w));
-        f
+        f_nn(&self.earth, &k.x_e, &k.f_e)
     }
 
-    /// `F_ni` into `out` (9 × n_i): `C S_j(f^P)` on the velocity rows of accelerometer
-    /// terms, `−C S_j(ω)` on the attitude rows of gyro terms.
+    /// `F_ni` at `k` into `out`.
     pub fn f_ni_into(&self, k: &Kinematics, out: &mut Mat9xN) {
-        out.fill(0.0);
-        let i0 = NAV_DIM;
-        for t in self.model.terms() {
-            let s = k.c_p_to_e * t.term.sensitivity(&k.input);
-            let (row, sign) = match t.term.triad() {
-                Triad::Accel => (nav::VELOCITY_ROW, 1.0),
-                Triad::Gyro => (nav::ATTITUDE_ROW, -1.0),
-            };
-            out.fixed_view_mut::<3, 3>(row, t.range.start - i0)
-                .copy_from(&(sign * s));
-        }
+        f_ni_into(&self.model, k, out)
     }
 
     /// The step transition over `[t, t + dt_s]` from the kinematics at its midpoint, written
