@@ -1,0 +1,158 @@
+//! The miss covectors against the nonlinear truth (thesis eq. 2.31; MODEL.md "Mission and
+//! covector"): for each instrument-error state, fly the mission navigating with an IMU that has
+//! a small error of that kind only, and compare the navigated position error at the nominal
+//! impact time (projected on downrange and crossrange, and carried to the ground) with
+//! `λ(t₀)ᵀ δ`.
+//!
+//! The reference is the nonlinear strapdown navigator of `slewcal::truth` (RK4 on position,
+//! velocity and the attitude quaternion) fed with the true flight's readings plus the error,
+//! differenced at `±δ` so that second-order effects and common integration errors cancel.
+
+use nalgebra::{DVector, Rotation3, UnitQuaternion, Vector3};
+use slewcal::earth::{Earth, G0_M_S2};
+use slewcal::instrument::{ErrorModel, SensorInput, ThesisPriors, Triad};
+use slewcal::mission::{
+    fly, miss_covectors, CovectorConfig, CovectorForm, Flight, FlightSpec, MissionPlatform,
+};
+use slewcal::truth::{ImuReading, NavState};
+
+fn default_spec() -> FlightSpec {
+    FlightSpec {
+        launch: slewcal::earth::Geodetic::from_degrees(42.36, -71.09, 0.0),
+        azimuth_deg: 90.0,
+        initial_speed_m_s: 1.0,
+        thrust_g: 8.0,
+        burnout_altitude_m: 30_000.0,
+        impact_altitude_m: 0.0,
+        step_s: 1.0,
+        max_time_s: 5000.0,
+    }
+}
+
+/// Position at the nominal impact time, navigating with instrument errors `theta`.
+fn navigated_impact(
+    earth: &Earth,
+    model: &ErrorModel,
+    flight: &Flight,
+    platform: &MissionPlatform,
+    theta: &DVector<f64>,
+) -> Vector3<f64> {
+    let profile = platform.profile(&flight.spec.launch);
+    let t_bo = flight.burnout().t_s;
+    let t_f = flight.flight_time_s();
+    let thrust = flight.spec.thrust_g * G0_M_S2;
+    let c_p_to_e = |t: f64| earth.c_i_to_e(t) * profile.sample(t).c_p_to_i;
+    // The true readings plus their errors; `boost` says which side of burnout we are on.
+    let reading = |t: f64, boost: bool| {
+        let s = flight.sample(t);
+        let f_e = if boost {
+            thrust * s.v_e / s.v_e.norm()
+        } else {
+            Vector3::zeros()
+        };
+        let input = SensorInput {
+            omega_ip_p: profile.sample(t).omega_ip_p,
+            f_p: c_p_to_e(t).transpose() * f_e,
+        };
+        ImuReading {
+            omega_ip_p: input.omega_ip_p + model.reading_error(Triad::Gyro, &input, theta),
+            f_p: input.f_p + model.reading_error(Triad::Accel, &input, theta),
+        }
+    };
+    let n0 = &flight.nodes[0];
+    let start = NavState {
+        x_e: n0.x_e,
+        v_e: n0.v_e,
+        q_p_to_e: UnitQuaternion::from_rotation_matrix(&Rotation3::from_matrix_unchecked(
+            c_p_to_e(0.0),
+        )),
+    };
+    let h = 0.02;
+    let at_bo = start.navigate(earth, 0.0, t_bo, h, &|t| reading(t, true));
+    at_bo
+        .navigate(earth, t_bo, t_f, h, &|t| reading(t, false))
+        .x_e
+}
+
+fn check_platform(platform: MissionPlatform) {
+    let earth = Earth::default();
+    let priors = ThesisPriors::default();
+    let model = ErrorModel::thesis(&priors);
+    let flight = fly(&earth, &default_spec(), 75.0).unwrap();
+    let forms = [CovectorForm::FixedTime, CovectorForm::GroundImpact];
+    let cov = miss_covectors(
+        &model,
+        &flight,
+        &platform,
+        &forms,
+        &CovectorConfig::default(),
+    );
+    let axes = flight.miss_axes();
+    let sigma0 = model.prior_sigma();
+    let n = model.layout().dim();
+    let names = model.layout().state_names();
+
+    for (f, form) in forms.iter().enumerate() {
+        // Scale of the problem: the largest miss per prior 1σ of any instrument state.
+        let scale = model
+            .layout()
+            .instrument_range()
+            .map(|j| {
+                (cov[f].downrange_t0[j]
+                    .abs()
+                    .max(cov[f].crossrange_t0[j].abs()))
+                    * sigma0[j]
+            })
+            .fold(0.0, f64::max);
+        let mut worst = 0.0f64;
+        for j in model.layout().instrument_range() {
+            // Small enough for the miss to be linear, large enough to stand above roundoff.
+            let delta = 1e-2 * sigma0[j];
+            let mut theta = DVector::zeros(n);
+            theta[j] = delta;
+            let plus = navigated_impact(&earth, &model, &flight, &platform, &theta);
+            let minus = navigated_impact(&earth, &model, &flight, &platform, &(-theta));
+            let dx = (plus - minus) / (2.0 * delta);
+            let dx = match form {
+                CovectorForm::FixedTime => dx,
+                CovectorForm::GroundImpact => {
+                    dx - axes.v_impact_e * (axes.u_up.dot(&dx) / axes.u_up.dot(&axes.v_impact_e))
+                }
+            };
+            for (k, (u, lam)) in [
+                (axes.u_dr, &cov[f].downrange_t0),
+                (axes.u_cr, &cov[f].crossrange_t0),
+            ]
+            .into_iter()
+            .enumerate()
+            {
+                let numerical = u.dot(&dx) * sigma0[j];
+                let analytic = lam[j] * sigma0[j];
+                let err = (numerical - analytic).abs();
+                // 1e-3 of the term itself, or 1e-6 of the mission's largest term for the
+                // (near-)zero ones.
+                let tol = 1e-3 * analytic.abs().max(1e-3 * scale);
+                worst = worst.max(err / analytic.abs().max(1e-3 * scale));
+                assert!(
+                    err <= tol,
+                    "{platform:?} {form:?} {} {}: numerical {numerical:.6e} m/σ vs λ {analytic:.6e} m/σ",
+                    names[j],
+                    ["downrange", "crossrange"][k]
+                );
+            }
+        }
+        eprintln!(
+            "{platform:?} {form:?}: worst relative error {worst:.2e} (scale {scale:.3e} m per σ)"
+        );
+    }
+}
+
+#[test]
+fn xval_covector_matches_nonlinear_navigation_stabilized() {
+    check_platform(MissionPlatform::Stabilized);
+}
+
+#[test]
+fn xval_covector_matches_nonlinear_navigation_slewing() {
+    check_platform(MissionPlatform::Slewing { rate_rad_s: 0.8 });
+}
