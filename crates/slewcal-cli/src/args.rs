@@ -16,7 +16,17 @@ pub struct Cli {
 pub enum Command {
     /// Print the default scenario as TOML, with a comment on every key.
     Scenario,
-    /// Run every calibration the scenario lists and compare them per instrument state.
+    /// Solve and fly the scenario's mission; print the trajectory and the miss sensitivity to
+    /// every instrument error.
+    Mission {
+        /// Scenario file (TOML); the embedded thesis default when omitted.
+        scenario: Option<PathBuf>,
+        /// Print the missions as JSON instead of the tables.
+        #[arg(long)]
+        json: bool,
+    },
+    /// Run every calibration the scenario lists and compare them per instrument state and by
+    /// the miss they leave on each mission.
     Study {
         /// Scenario file (TOML); the embedded thesis default when omitted.
         scenario: Option<PathBuf>,

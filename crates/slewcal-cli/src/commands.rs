@@ -3,7 +3,7 @@
 use crate::args::{Cli, Command};
 use crate::tables;
 use slewcal::scenario::{Scenario, ScenarioError};
-use slewcal::study::{run_study, Study, StudyError};
+use slewcal::study::{index_file_name, run_missions, run_study, Study, StudyError};
 use std::fs;
 use std::path::{Path, PathBuf};
 
@@ -36,7 +36,7 @@ impl CliError {
     pub fn exit_code(&self) -> u8 {
         match self {
             CliError::ReadScenario { .. } | CliError::Scenario { .. } => 2,
-            CliError::Study(StudyError::Scenario(_)) => 2,
+            CliError::Study(StudyError::Scenario(_) | StudyError::Mission(_)) => 2,
             _ => 1,
         }
     }
@@ -53,7 +53,37 @@ pub fn run(cli: Cli) -> Result<(), CliError> {
             out,
             json,
         } => study(scenario.as_deref(), &out, json),
+        Command::Mission { scenario, json } => mission(scenario.as_deref(), json),
     }
+}
+
+fn mission(path: Option<&Path>, json: bool) -> Result<(), CliError> {
+    let (mut scenario, origin) = load_scenario(path)?;
+    if scenario.study.missions.is_empty() {
+        scenario.study.missions = vec!["slewing".into(), "stabilized".into()];
+    }
+    // Only the missions: no calibration is run.
+    scenario.study.calibrations.clear();
+    let system = scenario.system();
+    let (flight, missions) = run_missions(&scenario, &system).map_err(CliError::Study)?;
+    let flight = flight.expect("missions listed");
+    let study = Study {
+        scenario,
+        layout: system.model.layout().clone(),
+        flight: Some(flight),
+        missions,
+        calibrations: Vec::new(),
+    };
+    let summary = study.summary();
+    if json {
+        println!(
+            "{}",
+            serde_json::to_string_pretty(&summary.missions).expect("serializes")
+        );
+    } else {
+        print!("{}", tables::mission_report(&study, &summary, &origin));
+    }
+    Ok(())
 }
 
 /// The scenario from a file, or the embedded default; with a label saying which.
@@ -97,10 +127,17 @@ fn study(path: Option<&Path>, out: &Path, json: bool) -> Result<(), CliError> {
             &sigma_csv(&study, c),
         )?;
     }
+    for (k, (m, cov)) in study.mission_covectors().into_iter().enumerate() {
+        write(
+            &out.join(index_file_name(&m.name, cov.form)),
+            &index_csv(&study, k),
+        )?;
+    }
     if json {
         println!("{summary_json}");
     } else {
         print!("{}", tables::study_report(&study, &summary, &origin));
+        print!("{}", tables::missions_report(&summary));
         println!("\nwrote {}", out.join("summary.json").display());
     }
     Ok(())
@@ -118,6 +155,31 @@ fn sigma_csv(study: &Study, c: &slewcal::study::CalibrationRun) -> String {
         s.push_str(&format!("{t:.6}"));
         for v in sig.iter() {
             s.push_str(&format!(",{v:.9e}"));
+        }
+        s.push('\n');
+    }
+    s
+}
+
+/// `time_s` and the mission index (m²) of every calibration at t = 0 and after every fix, for
+/// entry `k` of [`Study::mission_covectors`].
+fn index_csv(study: &Study, k: usize) -> String {
+    let mut s = String::from("time_s");
+    for c in &study.calibrations {
+        s.push(',');
+        s.push_str(&c.name);
+    }
+    s.push('\n');
+    let Some(first) = study.calibrations.first() else {
+        return s;
+    };
+    for (row, t) in first.record.times_s.iter().enumerate() {
+        s.push_str(&format!("{t:.6}"));
+        for c in &study.calibrations {
+            match c.index_history[k].get(row) {
+                Some(v) => s.push_str(&format!(",{v:.9e}")),
+                None => s.push(','),
+            }
         }
         s.push('\n');
     }

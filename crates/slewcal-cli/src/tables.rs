@@ -1,7 +1,7 @@
 //! Plain-text tables for the terminal.
 
 use slewcal::state::BlockKind;
-use slewcal::study::{Study, Summary};
+use slewcal::study::{MissionResult, MissionSummary, Study, Summary};
 
 /// A left-aligned first column and right-aligned others.
 pub fn render(header: &[String], rows: &[Vec<String>]) -> String {
@@ -85,5 +85,160 @@ pub fn study_report(study: &Study, summary: &Summary, origin: &str) -> String {
         }
     }
     out.push_str(&render(&header, &rows));
+    out
+}
+
+fn g(v: f64) -> String {
+    format!("{v:.4e}")
+}
+
+/// The flight of a study (trajectory figures).
+pub fn flight_report(summary: &Summary) -> String {
+    let Some(m) = summary.missions.first() else {
+        return String::new();
+    };
+    let sc = &summary.scenario.mission;
+    format!(
+        "Flight: azimuth {az}°, {thrust} g along the velocity to {bo_alt} m, then ballistic to {imp_alt} m\n\
+         \x20 launch elevation (solved)  {el:.4}°\n\
+         \x20 burnout                    t = {bt:.3} s, speed {bs:.1} m/s, altitude {bo_alt} m\n\
+         \x20 apogee                     {ap:.0} m\n\
+         \x20 flight time                {tf:.3} s\n\
+         \x20 impact                     {lat:.5}°, {lon:.5}°\n\
+         \x20 ground range (geodesic)    {r:.1} m\n",
+        az = sc.azimuth_deg,
+        thrust = sc.thrust_g,
+        bo_alt = sc.burnout_altitude_m,
+        imp_alt = sc.impact_altitude_m,
+        el = m.launch_elevation_deg,
+        bt = m.burnout_time_s,
+        bs = m.burnout_speed_m_s,
+        ap = m.apogee_m,
+        tf = m.flight_time_s,
+        lat = m.impact_latitude_deg,
+        lon = m.impact_longitude_deg,
+        r = m.range_m,
+    )
+}
+
+fn mission_title(m: &MissionSummary) -> String {
+    format!("mission `{}`, {} covector", m.name, m.covector.as_str())
+}
+
+/// `slewcal mission`: the flight and, per mission and covector form, the miss per unit of
+/// every instrument error and per prior 1σ.
+pub fn mission_report(study: &Study, summary: &Summary, origin: &str) -> String {
+    let mut out = format!("slewcal mission — scenario: {origin}\n\n");
+    out.push_str(&flight_report(summary));
+    let sigma0 = study.scenario.system().model.prior_sigma();
+    for m in &summary.missions {
+        out.push_str(&format!(
+            "\nMiss sensitivity, {}: m per unit of each error, and m per prior 1σ\n\n",
+            mission_title(m)
+        ));
+        let header: Vec<String> = [
+            "state",
+            "unit",
+            "prior 1σ",
+            "DR m/unit",
+            "CR m/unit",
+            "DR m/σ₀",
+            "CR m/σ₀",
+        ]
+        .map(String::from)
+        .to_vec();
+        let mut rows = Vec::new();
+        for (name, dr) in &m.sensitivity.downrange {
+            let i = study.layout.index_of(name).expect("state in layout");
+            let cr = m.sensitivity.crossrange[name];
+            rows.push(vec![
+                name.clone(),
+                summary.units[name].clone(),
+                format!("{:.3e}", sigma0[i]),
+                g(*dr),
+                g(cr),
+                format!("{:.3}", dr * sigma0[i]),
+                format!("{:.3}", cr * sigma0[i]),
+            ]);
+        }
+        out.push_str(&render(&header, &rows));
+        out.push_str(&format!(
+            "uncalibrated: σ DR {:.2} m, σ CR {:.2} m, CEP {:.2} m\n",
+            m.uncalibrated.sigma_downrange_m,
+            m.uncalibrated.sigma_crossrange_m,
+            m.uncalibrated.cep_m
+        ));
+    }
+    out
+}
+
+fn result_row(r: &MissionResult, best: f64) -> Vec<String> {
+    vec![
+        r.calibration.clone(),
+        g(r.index_m2),
+        format!("{:.3}", r.sigma_downrange_m),
+        format!("{:.3}", r.sigma_crossrange_m),
+        format!("{:+.3}", r.correlation),
+        format!("{:.3}", r.cep_m),
+        if r.index_m2 == best {
+            "best".into()
+        } else {
+            format!("× {:.4}", r.index_m2 / best)
+        },
+    ]
+}
+
+/// Per mission: the index, misses and CEP each calibration leaves, and the error budget.
+pub fn missions_report(summary: &Summary) -> String {
+    if summary.missions.is_empty() {
+        return String::new();
+    }
+    let mut out = String::from("\n");
+    out.push_str(&flight_report(summary));
+    for m in &summary.missions {
+        out.push_str(&format!(
+            "\nMiss after calibration, {} (index = σ²_DR + σ²_CR of the instrument errors)\n\n",
+            mission_title(m)
+        ));
+        let header: Vec<String> = [
+            "calibration",
+            "index m²",
+            "σ DR m",
+            "σ CR m",
+            "corr",
+            "CEP m",
+            "vs best",
+        ]
+        .map(String::from)
+        .to_vec();
+        let best = m
+            .results
+            .iter()
+            .map(|r| r.index_m2)
+            .fold(f64::INFINITY, f64::min);
+        let mut rows = vec![result_row(&m.uncalibrated, best)];
+        rows.extend(m.results.iter().map(|r| result_row(r, best)));
+        out.push_str(&render(&header, &rows));
+
+        out.push_str(&format!(
+            "\nError budget, {}: miss variance by block (m²)\n\n",
+            mission_title(m)
+        ));
+        let mut header = vec!["block".to_string()];
+        for r in std::iter::once(&m.uncalibrated).chain(&m.results) {
+            header.push(format!("DR {}", r.calibration));
+            header.push(format!("CR {}", r.calibration));
+        }
+        let mut rows = Vec::new();
+        for block in m.uncalibrated.budget_m2.downrange.keys() {
+            let mut row = vec![block.clone()];
+            for r in std::iter::once(&m.uncalibrated).chain(&m.results) {
+                row.push(format!("{:.3e}", r.budget_m2.downrange[block]));
+                row.push(format!("{:.3e}", r.budget_m2.crossrange[block]));
+            }
+            rows.push(row);
+        }
+        out.push_str(&render(&header, &rows));
+    }
     out
 }

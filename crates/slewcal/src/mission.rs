@@ -466,35 +466,50 @@ pub fn solve_for_range(
     tol_m: f64,
 ) -> Result<Flight, MissionError> {
     let max_el = 89.5;
-    let coarse = *spec;
-    let range_at = |s: &FlightSpec, el: f64| fly(earth, s, el).map(|f| f.ground_range_m());
-    let r_top = range_at(&coarse, max_el)?;
+    let range_at = |el: f64| fly(earth, spec, el).map(|f| f.ground_range_m());
+    let r_top = range_at(max_el)?;
+    // Scan down the lofted branch, where the range grows as the elevation falls, until the
+    // range is passed (a bracket), or the branch ends: the range stops growing, or the flight
+    // fails (it tips over under thrust, or does not come down). At a failure the boundary is
+    // bisected, since the longest ranges lie just before it.
     let mut prev = (max_el, r_top);
-    let mut best = prev;
-    let mut el = max_el;
-    let bracket = loop {
-        el -= 1.5;
-        let r = if el > 0.5 {
-            range_at(&coarse, el).ok()
-        } else {
-            None
-        };
-        match r {
-            Some(r) if r >= range_m => break Some((el, prev.0)),
-            Some(r) if r > best.1 => {
-                best = (el, r);
-                prev = (el, r);
+    let mut bracket = None;
+    if range_m >= r_top {
+        let mut el = max_el;
+        while el > 2.0 && bracket.is_none() {
+            el -= 1.5;
+            match range_at(el) {
+                Ok(r) if r >= range_m => bracket = Some((el, prev.0)),
+                Ok(r) if r > prev.1 => prev = (el, r),
+                Ok(_) => break,
+                Err(_) => {
+                    let (mut bad, mut good) = (el, prev.0);
+                    for _ in 0..40 {
+                        let mid = 0.5 * (bad + good);
+                        match range_at(mid) {
+                            Ok(r) if r >= range_m => {
+                                bracket = Some((mid, good));
+                                break;
+                            }
+                            Ok(r) if r > prev.1 => {
+                                prev = (mid, r);
+                                good = mid;
+                            }
+                            _ => bad = mid,
+                        }
+                    }
+                    break;
+                }
             }
-            // Past the maximum (range falling) or no burnout: the target is out of reach.
-            _ => break None,
         }
-    };
-    let Some((lo, hi)) = bracket.filter(|_| range_m >= r_top) else {
+    }
+    let Some((lo, hi)) = bracket else {
+        let (max_range_elevation_deg, max_m) = lofted_branch_maximum(earth, spec, max_el, r_top);
         return Err(MissionError::Unreachable {
             requested_m: range_m,
             min_m: r_top,
-            max_m: best.1,
-            max_range_elevation_deg: best.0,
+            max_m,
+            max_range_elevation_deg,
             max_elevation_deg: max_el,
         });
     };
@@ -509,6 +524,42 @@ pub fn solve_for_range(
     }
     let el = illinois(f, a, b, 1e-12, tol_m)?;
     fly(earth, spec, el)
+}
+
+/// The largest range of the lofted branch below `max_el` and its elevation (for the message
+/// of an unreachable range): a 1.5° scan down from `max_el`, refined by golden-section search.
+fn lofted_branch_maximum(earth: &Earth, spec: &FlightSpec, max_el: f64, r_top: f64) -> (f64, f64) {
+    let range_at = |el: f64| fly(earth, spec, el).map(|f| f.ground_range_m()).ok();
+    let mut best = (max_el, r_top);
+    let mut el = max_el;
+    while el > 2.0 {
+        el -= 1.5;
+        match range_at(el) {
+            Some(r) if r > best.1 => best = (el, r),
+            _ => break,
+        }
+    }
+    // The maximum lies within 1.5° of the best scanned elevation (or at the end of the
+    // branch, where flights start to fail); refine where flights succeed.
+    let (mut a, mut b) = (best.0 - 1.5, (best.0 + 1.5).min(max_el));
+    let phi = 0.5 * (5f64.sqrt() - 1.0);
+    for _ in 0..30 {
+        let c = b - phi * (b - a);
+        let d = a + phi * (b - a);
+        let (rc, rd) = (range_at(c), range_at(d));
+        if let Some(r) = rc.filter(|r| *r > best.1) {
+            best = (c, r);
+        }
+        if let Some(r) = rd.filter(|r| *r > best.1) {
+            best = (d, r);
+        }
+        if rc.unwrap_or(f64::NEG_INFINITY) > rd.unwrap_or(f64::NEG_INFINITY) {
+            b = d;
+        } else {
+            a = c;
+        }
+    }
+    best
 }
 
 /// How the platform moves during the flight.
@@ -856,4 +907,36 @@ mod tests {
         let i15: f64 = gl.iter().map(|(x, w)| w * x.powi(15)).sum();
         assert!((i15 - 1.0 / 16.0).abs() < 1e-14);
     }
+}
+
+/// Contribution of each instrument-error block to the variance of one miss (m²): block `b`
+/// alone gives `λ_bᵀ P_bb λ_b`; what the correlations between blocks add (negative when the
+/// calibration has learnt how errors offset each other) is the entry `correlation`, so the
+/// entries sum to `λ_iᵀ P_ii λ_i`.
+pub fn budget_m2(
+    model: &ErrorModel,
+    lam: &DVector<f64>,
+    p: &DMatrix<f64>,
+) -> indexmap::IndexMap<String, f64> {
+    let r = model.layout().instrument_range();
+    let li = lam.rows(r.start, r.len());
+    let total = li.dot(&(p.view((r.start, r.start), (r.len(), r.len())) * li));
+    let mut out = indexmap::IndexMap::new();
+    let mut sum = 0.0;
+    for b in model.layout().instrument_blocks() {
+        let lb = lam.rows(b.range.start, 3);
+        let pb = p.view((b.range.start, b.range.start), (3, 3));
+        let v = lb.dot(&(pb * lb));
+        sum += v;
+        out.insert(b.name.clone(), v);
+    }
+    // Below roundoff of the sum, the remainder is zero (an uncorrelated covariance).
+    let rest = total - sum;
+    let rest = if rest.abs() <= 1e-12 * total.abs() {
+        0.0
+    } else {
+        rest
+    };
+    out.insert("correlation".to_string(), rest);
+    out
 }

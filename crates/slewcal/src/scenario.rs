@@ -13,6 +13,7 @@ use crate::earth::{Earth, Geodetic, MU_M3_S2, OMEGA_E_RAD_S};
 use crate::filter::FilterConfig;
 use crate::fixture::Centrifuge;
 use crate::instrument::{ErrorModel, NavPrior, ThesisPriors};
+use crate::mission::{CovectorConfig, CovectorForm, FlightSpec, MissionPlatform};
 use nalgebra::{Matrix3, Rotation3};
 use serde::{Deserialize, Serialize};
 
@@ -183,12 +184,65 @@ impl Default for CalibrationSection {
 #[serde(deny_unknown_fields, default)]
 pub struct StudySection {
     pub calibrations: Vec<String>,
+    /// Missions to judge the calibrations by: `slewing`, `stabilized`.
+    pub missions: Vec<String>,
+    /// Miss covector forms: `fixed_time`, `ground_impact`.
+    pub covectors: Vec<CovectorForm>,
 }
 
 impl Default for StudySection {
     fn default() -> Self {
         Self {
             calibrations: vec!["six_position".into(), "baseball_stitch".into()],
+            missions: vec!["slewing".into(), "stabilized".into()],
+            covectors: vec![CovectorForm::FixedTime, CovectorForm::GroundImpact],
+        }
+    }
+}
+
+/// The ballistic mission (thesis §2.4, MODEL.md "Mission and covector").
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct MissionSection {
+    /// Launch from the calibration site (`[site]`); if false, from `launch_*`.
+    pub launch_at_site: bool,
+    pub launch_latitude_deg: f64,
+    pub launch_longitude_deg: f64,
+    pub launch_height_m: f64,
+    pub azimuth_deg: f64,
+    pub initial_speed_m_s: f64,
+    pub thrust_g: f64,
+    pub burnout_altitude_m: f64,
+    pub impact_altitude_m: f64,
+    pub range_m: f64,
+    pub range_tolerance_m: f64,
+    pub max_step_s: f64,
+    pub max_flight_time_s: f64,
+    pub slew_rate_rad_s: f64,
+    pub covector_step_s: f64,
+    pub covector_gauss_points: u32,
+}
+
+impl Default for MissionSection {
+    fn default() -> Self {
+        let site = SiteSection::default();
+        Self {
+            launch_at_site: true,
+            launch_latitude_deg: site.latitude_deg,
+            launch_longitude_deg: site.longitude_deg,
+            launch_height_m: site.height_m,
+            azimuth_deg: 90.0,
+            initial_speed_m_s: 1.0,
+            thrust_g: 8.0,
+            burnout_altitude_m: 30_000.0,
+            impact_altitude_m: 0.0,
+            range_m: 650_000.0,
+            range_tolerance_m: 0.1,
+            max_step_s: 1.0,
+            max_flight_time_s: 5000.0,
+            slew_rate_rad_s: 0.8,
+            covector_step_s: 0.25,
+            covector_gauss_points: 6,
         }
     }
 }
@@ -262,7 +316,20 @@ pub struct Scenario {
     pub six_position: SixPositionSection,
     pub baseball_stitch: BaseballStitchSection,
     pub stabilized: StabilizedSection,
+    pub mission: MissionSection,
 }
+
+/// Mission names a scenario may list, with what each is.
+pub const MISSIONS: &[(&str, &str)] = &[
+    (
+        "slewing",
+        "baseball stitch during the flight (mission.slew_rate_rad_s)",
+    ),
+    (
+        "stabilized",
+        "inertially stabilized platform during the flight (ω = 0)",
+    ),
+];
 
 /// Calibration names a scenario may list, with what each is.
 pub const CALIBRATIONS: &[(&str, &str)] = &[
@@ -629,6 +696,7 @@ impl Scenario {
             &self.stabilized.orientation_rpy_deg,
         )?;
 
+        self.validate_mission()?;
         let names: Vec<&str> = CALIBRATIONS.iter().map(|c| c.0).collect();
         if self.study.calibrations.is_empty() {
             return Err(Check {
@@ -651,6 +719,187 @@ impl Scenario {
             }
         }
         Ok(())
+    }
+
+    fn validate_mission(&self) -> Result<(), ScenarioError> {
+        let m = &self.mission;
+        let ck = |key: &'static str| Check { key };
+        ck("mission.launch_latitude_deg").range(
+            m.launch_latitude_deg,
+            -90.0,
+            90.0,
+            false,
+            "−90 ≤ launch_latitude_deg ≤ 90",
+        )?;
+        ck("mission.launch_longitude_deg").range(
+            m.launch_longitude_deg,
+            -180.0,
+            180.0,
+            false,
+            "−180 ≤ launch_longitude_deg ≤ 180",
+        )?;
+        ck("mission.launch_height_m").range(
+            m.launch_height_m,
+            -11_000.0,
+            100_000.0,
+            false,
+            "−11000 ≤ launch_height_m ≤ 100000",
+        )?;
+        ck("mission.azimuth_deg").range(
+            m.azimuth_deg,
+            -360.0,
+            360.0,
+            false,
+            "−360 ≤ azimuth_deg ≤ 360",
+        )?;
+        ck("mission.initial_speed_m_s").range(
+            m.initial_speed_m_s,
+            0.0,
+            1e4,
+            true,
+            "0 < initial_speed_m_s ≤ 10000",
+        )?;
+        ck("mission.thrust_g").range(
+            m.thrust_g,
+            1.0,
+            100.0,
+            true,
+            "1 < thrust_g ≤ 100 (it must lift off)",
+        )?;
+        let launch_h = self.launch_site().height_m;
+        ck("mission.impact_altitude_m").range(
+            m.impact_altitude_m,
+            -11_000.0,
+            launch_h,
+            false,
+            &format!("−11000 ≤ impact_altitude_m ≤ the launch height {launch_h} m"),
+        )?;
+        ck("mission.burnout_altitude_m").range(
+            m.burnout_altitude_m,
+            launch_h,
+            1e6,
+            true,
+            &format!("the launch height {launch_h} m < burnout_altitude_m ≤ 1e6"),
+        )?;
+        ck("mission.range_m").range(
+            m.range_m,
+            0.0,
+            2e7,
+            true,
+            "0 < range_m ≤ 2e7 (half the Earth's circumference)",
+        )?;
+        ck("mission.range_tolerance_m").range(
+            m.range_tolerance_m,
+            0.0,
+            1.0,
+            true,
+            "0 < range_tolerance_m ≤ 1",
+        )?;
+        ck("mission.max_step_s").range(m.max_step_s, 0.0, 10.0, true, "0 < max_step_s ≤ 10")?;
+        ck("mission.max_flight_time_s").range(
+            m.max_flight_time_s,
+            0.0,
+            1e6,
+            true,
+            "0 < max_flight_time_s ≤ 1e6",
+        )?;
+        if !(m.slew_rate_rad_s.is_finite()
+            && m.slew_rate_rad_s != 0.0
+            && m.slew_rate_rad_s.abs() <= 20.0)
+        {
+            return Err(ck("mission.slew_rate_rad_s")
+                .err(m.slew_rate_rad_s, "0 < |slew_rate_rad_s| ≤ 20 rad/s"));
+        }
+        ck("mission.covector_step_s").range(
+            m.covector_step_s,
+            0.0,
+            1.0,
+            true,
+            "0 < covector_step_s ≤ 1",
+        )?;
+        if !(2..=16).contains(&m.covector_gauss_points) {
+            return Err(
+                ck("mission.covector_gauss_points").err(m.covector_gauss_points, "an integer 2…16")
+            );
+        }
+        let names: Vec<&str> = MISSIONS.iter().map(|c| c.0).collect();
+        for (i, name) in self.study.missions.iter().enumerate() {
+            let key = format!("study.missions[{i}]");
+            if !names.contains(&name.as_str()) {
+                return Err(Check { key: &key }.err(
+                    format!("\"{name}\""),
+                    &format!("one of {}", names.join(", ")),
+                ));
+            }
+            if self.study.missions[..i].contains(name) {
+                return Err(
+                    Check { key: &key }.err(format!("\"{name}\""), "each mission at most once")
+                );
+            }
+        }
+        for (i, form) in self.study.covectors.iter().enumerate() {
+            if self.study.covectors[..i].contains(form) {
+                return Err(Check {
+                    key: &format!("study.covectors[{i}]"),
+                }
+                .err(form.as_str(), "each form at most once"));
+            }
+        }
+        if !self.study.missions.is_empty() && self.study.covectors.is_empty() {
+            return Err(ck("study.covectors").err(
+                "[]",
+                "at least one of fixed_time, ground_impact when missions are listed",
+            ));
+        }
+        Ok(())
+    }
+
+    /// The launch site of the mission.
+    pub fn launch_site(&self) -> Geodetic {
+        let m = &self.mission;
+        if m.launch_at_site {
+            let s = &self.site;
+            Geodetic::from_degrees(s.latitude_deg, s.longitude_deg, s.height_m)
+        } else {
+            Geodetic::from_degrees(
+                m.launch_latitude_deg,
+                m.launch_longitude_deg,
+                m.launch_height_m,
+            )
+        }
+    }
+
+    /// The vehicle and launch of the mission.
+    pub fn flight_spec(&self) -> FlightSpec {
+        let m = &self.mission;
+        FlightSpec {
+            launch: self.launch_site(),
+            azimuth_deg: m.azimuth_deg,
+            initial_speed_m_s: m.initial_speed_m_s,
+            thrust_g: m.thrust_g,
+            burnout_altitude_m: m.burnout_altitude_m,
+            impact_altitude_m: m.impact_altitude_m,
+            step_s: m.max_step_s,
+            max_time_s: m.max_flight_time_s,
+        }
+    }
+
+    /// The platform of a named mission.
+    pub fn mission_platform(&self, name: &str) -> Option<MissionPlatform> {
+        match name {
+            "slewing" => Some(MissionPlatform::Slewing {
+                rate_rad_s: self.mission.slew_rate_rad_s,
+            }),
+            "stabilized" => Some(MissionPlatform::Stabilized),
+            _ => None,
+        }
+    }
+
+    pub fn covector_config(&self) -> CovectorConfig {
+        CovectorConfig {
+            step_s: self.mission.covector_step_s,
+            gauss_points: self.mission.covector_gauss_points as usize,
+        }
     }
 
     /// The default scenario as TOML with a comment on every key.

@@ -1,6 +1,7 @@
-//! A study: every calibration a scenario lists, run through the covariance filter, and its
-//! summary — the per-state measure of thesis Figures 6-1 to 6-8 (log10 of each 1σ and its
-//! improvement over the prior).
+//! A study: every calibration a scenario lists, run through the covariance filter, judged by
+//! every mission it lists — the per-state measure of thesis Figures 6-1 to 6-8 (log10 of each
+//! 1σ and its improvement over the prior), the mission index of Figures 6-9 and 6-10
+//! (`Σ_k λ_kᵀ P_ii λ_k` after every fix, §6.2), the 1σ misses, CEP and error budget.
 //!
 //! [`Summary`] is the stable interface written to `summary.json`; later capabilities add
 //! fields to it, never rename them.
@@ -8,11 +9,17 @@
 use crate::attitude::SwitchKind;
 use crate::dynamics::System;
 use crate::filter::{
-    prior_covariance, run_calibration, CalibrationRecord, FilterError, NoObserver,
+    prior_covariance, run_calibration, CalibrationRecord, FilterError, FilterObserver,
+};
+use crate::instrument::ErrorModel;
+use crate::mission::{
+    budget_m2, instrument_part, miss_covectors, solve_for_range, CovectorForm, Flight,
+    MissCovectors, MissStatistics, MissionError, MissionPlatform,
 };
 use crate::scenario::{Scenario, ScenarioError};
 use crate::state::{BlockKind, StateLayout};
 use indexmap::IndexMap;
+use nalgebra::DMatrix;
 use serde::{Deserialize, Serialize};
 
 /// Why a study failed.
@@ -20,6 +27,8 @@ use serde::{Deserialize, Serialize};
 pub enum StudyError {
     #[error(transparent)]
     Scenario(#[from] ScenarioError),
+    #[error(transparent)]
+    Mission(#[from] MissionError),
     #[error("calibration `{name}`: {source}")]
     Filter {
         name: String,
@@ -35,21 +44,99 @@ pub struct CalibrationRun {
     /// How the orientation changes, for calibrations with switches.
     pub switches: Option<SwitchKind>,
     pub record: CalibrationRecord,
+    /// Mission index (m²) at t = 0 and after every fix, per entry of
+    /// [`Study::mission_covectors`] (mission × covector form).
+    pub index_history: Vec<Vec<f64>>,
 }
 
-/// All calibrations of a scenario.
+/// A mission's flight and covectors.
+#[derive(Debug, Clone)]
+pub struct MissionRun {
+    pub name: String,
+    pub platform: MissionPlatform,
+    /// One per covector form of the scenario, in its order.
+    pub covectors: Vec<MissCovectors>,
+}
+
+/// All calibrations of a scenario, and the missions that judge them.
 #[derive(Debug, Clone)]
 pub struct Study {
     pub scenario: Scenario,
     pub layout: StateLayout,
+    /// The solved flight, when the scenario lists missions.
+    pub flight: Option<Flight>,
+    pub missions: Vec<MissionRun>,
     pub calibrations: Vec<CalibrationRun>,
 }
 
-/// Run one named calibration of a scenario on its system.
+/// Records the mission index after every fix.
+struct IndexObserver<'a> {
+    model: &'a ErrorModel,
+    covectors: Vec<&'a MissCovectors>,
+    history: Vec<Vec<f64>>,
+}
+
+impl FilterObserver for IndexObserver<'_> {
+    fn on_fix(&mut self, _t_s: f64, _prior: &DMatrix<f64>, post: &DMatrix<f64>) {
+        for (h, c) in self.history.iter_mut().zip(&self.covectors) {
+            h.push(c.index_m2(self.model, post));
+        }
+    }
+}
+
+/// Solve the scenario's flight and compute the covectors of every mission it lists.
+pub fn run_missions(
+    scenario: &Scenario,
+    system: &System,
+) -> Result<(Option<Flight>, Vec<MissionRun>), StudyError> {
+    if scenario.study.missions.is_empty() {
+        return Ok((None, Vec::new()));
+    }
+    let flight = solve_for_range(
+        &system.earth,
+        &scenario.flight_spec(),
+        scenario.mission.range_m,
+        scenario.mission.range_tolerance_m,
+    )?;
+    let missions = scenario
+        .study
+        .missions
+        .iter()
+        .map(|name| {
+            let platform = scenario
+                .mission_platform(name)
+                .expect("validated mission name");
+            MissionRun {
+                name: name.clone(),
+                platform,
+                covectors: miss_covectors(
+                    &system.model,
+                    &flight,
+                    &platform,
+                    &scenario.study.covectors,
+                    &scenario.covector_config(),
+                ),
+            }
+        })
+        .collect();
+    Ok((Some(flight), missions))
+}
+
+/// Run one named calibration of a scenario on its system (no mission index).
 pub fn run_named_calibration(
     scenario: &Scenario,
     system: &System,
     name: &str,
+) -> Result<CalibrationRun, StudyError> {
+    run_calibration_for_missions(scenario, system, name, &[])
+}
+
+/// Run one named calibration, recording the index of every mission covector after every fix.
+pub fn run_calibration_for_missions(
+    scenario: &Scenario,
+    system: &System,
+    name: &str,
+    missions: &[MissionRun],
 ) -> Result<CalibrationRun, StudyError> {
     let mut profile = scenario
         .profile(name, system)
@@ -58,12 +145,22 @@ pub fn run_named_calibration(
             value: format!("\"{name}\""),
             allowed: "a known calibration name".into(),
         })?;
+    let p0 = prior_covariance(system);
+    let covectors: Vec<&MissCovectors> = missions.iter().flat_map(|m| &m.covectors).collect();
+    let mut observer = IndexObserver {
+        model: &system.model,
+        history: covectors
+            .iter()
+            .map(|c| vec![c.index_m2(&system.model, &p0)])
+            .collect(),
+        covectors,
+    };
     let record = run_calibration(
         system,
         profile.as_mut(),
         &scenario.filter_config(),
-        prior_covariance(system),
-        &mut NoObserver,
+        p0,
+        &mut observer,
     )
     .map_err(|source| StudyError::Filter {
         name: name.to_string(),
@@ -73,6 +170,7 @@ pub fn run_named_calibration(
         name: name.to_string(),
         switches: scenario.switches(name),
         record,
+        index_history: observer.history,
     })
 }
 
@@ -80,15 +178,18 @@ pub fn run_named_calibration(
 pub fn run_study(scenario: &Scenario) -> Result<Study, StudyError> {
     scenario.validate()?;
     let system = scenario.system();
+    let (flight, missions) = run_missions(scenario, &system)?;
     let calibrations = scenario
         .study
         .calibrations
         .iter()
-        .map(|name| run_named_calibration(scenario, &system, name))
+        .map(|name| run_calibration_for_missions(scenario, &system, name, &missions))
         .collect::<Result<Vec<_>, _>>()?;
     Ok(Study {
         scenario: scenario.clone(),
         layout: system.model.layout().clone(),
+        flight,
+        missions,
         calibrations,
     })
 }
@@ -107,6 +208,56 @@ pub struct Summary {
     /// Unit of each state (`1` = dimensionless).
     pub units: StateMapStr,
     pub calibrations: Vec<CalibrationSummary>,
+    /// One entry per mission and covector form.
+    pub missions: Vec<MissionSummary>,
+}
+
+/// A downrange/crossrange pair.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct MissPair<T> {
+    pub downrange: T,
+    pub crossrange: T,
+}
+
+/// What an instrument covariance leaves of one mission's miss.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct MissionResult {
+    /// The calibration, or `uncalibrated` for the prior.
+    pub calibration: String,
+    /// `λ_DRᵀ P_ii λ_DR + λ_CRᵀ P_ii λ_CR` (m²), Figures 6-9 and 6-10.
+    pub index_m2: f64,
+    pub sigma_downrange_m: f64,
+    pub sigma_crossrange_m: f64,
+    /// Correlation coefficient of the downrange and crossrange misses.
+    pub correlation: f64,
+    /// Exact circular error probable (m).
+    pub cep_m: f64,
+    /// Variance of each miss by instrument-error block (m²), with `correlation` the rest.
+    pub budget_m2: MissPair<IndexMap<String, f64>>,
+}
+
+/// One mission and covector form in `summary.json`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct MissionSummary {
+    /// `slewing` or `stabilized`.
+    pub name: String,
+    /// `fixed_time` or `ground_impact`.
+    pub covector: CovectorForm,
+    pub launch_elevation_deg: f64,
+    /// WGS-84 geodesic ground range (m).
+    pub range_m: f64,
+    pub flight_time_s: f64,
+    pub burnout_time_s: f64,
+    pub burnout_speed_m_s: f64,
+    pub apogee_m: f64,
+    pub impact_latitude_deg: f64,
+    pub impact_longitude_deg: f64,
+    /// Miss per unit of each instrument error (m per unit): the instrument part of λ(t₀).
+    pub sensitivity: MissPair<StateMap>,
+    /// The miss with the prior instrument covariance.
+    pub uncalibrated: MissionResult,
+    /// The miss after each calibration.
+    pub results: Vec<MissionResult>,
 }
 
 /// State name → unit.
@@ -175,6 +326,89 @@ impl Study {
             states: names,
             units,
             calibrations,
+            missions: self.mission_summaries(),
         }
+    }
+
+    /// (mission, covectors) in the order of [`CalibrationRun::index_history`].
+    pub fn mission_covectors(&self) -> Vec<(&MissionRun, &MissCovectors)> {
+        self.missions
+            .iter()
+            .flat_map(|m| m.covectors.iter().map(move |c| (m, c)))
+            .collect()
+    }
+
+    fn mission_summaries(&self) -> Vec<MissionSummary> {
+        let Some(flight) = &self.flight else {
+            return Vec::new();
+        };
+        let model = self.scenario.system().model;
+        let names = self.layout.state_names();
+        let instrument = self.layout.instrument_range();
+        let p0 = self
+            .calibrations
+            .first()
+            .map(|c| c.record.p_initial.clone())
+            .unwrap_or_else(|| crate::filter::prior_covariance(&self.scenario.system()));
+        let result = |calibration: &str, c: &MissCovectors, p: &DMatrix<f64>| {
+            let st: MissStatistics = c.statistics(&model, p);
+            MissionResult {
+                calibration: calibration.to_string(),
+                index_m2: st.index_m2,
+                sigma_downrange_m: st.sigma_downrange_m,
+                sigma_crossrange_m: st.sigma_crossrange_m,
+                correlation: st.correlation,
+                cep_m: st.cep_m,
+                budget_m2: MissPair {
+                    downrange: budget_m2(&model, &c.downrange_t0, p),
+                    crossrange: budget_m2(&model, &c.crossrange_t0, p),
+                },
+            }
+        };
+        let impact = flight.impact_geodetic();
+        self.mission_covectors()
+            .into_iter()
+            .map(|(m, c)| {
+                let sens = |lam: &nalgebra::DVector<f64>| -> StateMap {
+                    let li = instrument_part(&model, lam);
+                    instrument
+                        .clone()
+                        .zip(li.iter())
+                        .map(|(i, v)| (names[i].clone(), *v))
+                        .collect()
+                };
+                MissionSummary {
+                    name: m.name.clone(),
+                    covector: c.form,
+                    launch_elevation_deg: flight.elevation_deg,
+                    range_m: flight.ground_range_m(),
+                    flight_time_s: flight.flight_time_s(),
+                    burnout_time_s: flight.burnout().t_s,
+                    burnout_speed_m_s: flight.burnout().v_e.norm(),
+                    apogee_m: flight.apogee_m,
+                    impact_latitude_deg: impact.latitude_rad.to_degrees(),
+                    impact_longitude_deg: impact.longitude_rad.to_degrees(),
+                    sensitivity: MissPair {
+                        downrange: sens(&c.downrange_t0),
+                        crossrange: sens(&c.crossrange_t0),
+                    },
+                    uncalibrated: result("uncalibrated", c, &p0),
+                    results: self
+                        .calibrations
+                        .iter()
+                        .map(|cal| result(&cal.name, c, &cal.record.p_final))
+                        .collect(),
+                }
+            })
+            .collect()
+    }
+}
+
+/// Whether a covector form is the one written to `index_<mission>.csv` (fixed time) or to
+/// `index_<mission>_<form>.csv`.
+pub fn index_file_name(mission: &str, form: CovectorForm) -> String {
+    match form {
+        CovectorForm::FixedTime => format!("index_{mission}.csv"),
+        other => format!("index_{mission}_{}.csv", other.as_str()),
     }
 }
