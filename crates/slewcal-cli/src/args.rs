@@ -15,7 +15,11 @@ pub struct Cli {
 #[derive(Debug, Subcommand)]
 pub enum Command {
     /// Print the default scenario as TOML, with a comment on every key.
-    Scenario,
+    Scenario {
+        /// Print the scenario reference as a Markdown table instead.
+        #[arg(long)]
+        markdown: bool,
+    },
     /// Solve and fly the scenario's mission; print the trajectory and the miss sensitivity to
     /// every instrument error.
     Mission {

@@ -44,8 +44,12 @@ impl CliError {
 
 pub fn run(cli: Cli) -> Result<(), CliError> {
     match cli.command {
-        Command::Scenario => {
-            print!("{}", Scenario::commented_default());
+        Command::Scenario { markdown } => {
+            if markdown {
+                print!("{}", Scenario::reference_markdown());
+            } else {
+                print!("{}", Scenario::commented_default());
+            }
             Ok(())
         }
         Command::Study {

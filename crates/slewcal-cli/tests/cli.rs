@@ -252,17 +252,18 @@ fn json_flag_prints_the_summary() {
     assert_eq!(j["calibrations"][1]["name"], "baseball_stitch");
 }
 
-/// The README's scenario reference lists every key of the scenario, with its default.
+/// The README's scenario reference is the current `slewcal scenario --markdown` (every key,
+/// its default and its meaning).
 #[test]
 fn readme_documents_every_scenario_key() {
     let readme =
         fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/../../README.md")).unwrap();
-    for (key, _) in slewcal::scenario::KEY_DOCS {
-        assert!(
-            readme.contains(&format!("| `{key}` |")),
-            "README lacks `{key}`"
-        );
-    }
+    let reference = slewcal::scenario::Scenario::reference_markdown();
+    assert!(!reference.contains("(undocumented)"));
+    assert!(
+        readme.contains(&reference),
+        "README's scenario reference is stale: paste `slewcal scenario --markdown`"
+    );
     assert!(readme.contains("cargo test --workspace"));
     let ci = fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/../../.ci/run")).unwrap();
     assert!(

@@ -834,24 +834,23 @@ impl MissCovectors {
 }
 
 /// Probability that a zero-mean 2-D Gaussian with principal standard deviations `s1 ≥ s2`
-/// lands within radius `r`: in polar coordinates,
-/// `P(r) = 1/(2π s1 s2) ∫₀^{2π} (1 − exp(−r² q(θ)/2)) / q(θ) dθ`,
-/// `q(θ) = cos²θ/s1² + sin²θ/s2²`, by the trapezoidal rule (spectrally accurate for this
-/// smooth periodic integrand).
+/// lands within radius `r`. With `x = s1 ρ cos ψ`, `y = s2 ρ sin ψ` the density is the
+/// standard normal in (ρ, ψ), and the circle is `ρ ≤ r/√(s1² cos²ψ + s2² sin²ψ)`, so
+/// `P(r) = 1/(2π) ∫₀^{2π} (1 − exp(−r² / (2 (s1² cos²ψ + s2² sin²ψ)))) dψ`,
+/// a smooth periodic integrand (even as s2 → 0), integrated by the trapezoidal rule.
 pub fn probability_within(s1: f64, s2: f64, r: f64) -> f64 {
-    let n = 512;
+    let n = 720;
     let mut sum = 0.0;
     for i in 0..n {
-        let th = std::f64::consts::TAU * (i as f64 + 0.5) / n as f64;
-        let q = (th.cos() / s1).powi(2) + (th.sin() / s2).powi(2);
-        sum += -(-0.5 * r * r * q).exp_m1() / q;
+        let psi = std::f64::consts::TAU * (i as f64 + 0.5) / n as f64;
+        let d = (s1 * psi.cos()).powi(2) + (s2 * psi.sin()).powi(2);
+        sum += -(-0.5 * r * r / d).exp_m1();
     }
-    sum * (std::f64::consts::TAU / n as f64) / (std::f64::consts::TAU * s1 * s2)
+    sum / n as f64
 }
 
 /// Exact CEP of a 2×2 covariance: the radius with `P(r) = ½`, by bisection on
-/// [`probability_within`]. Degenerate ellipses (s2 < 1e-9 s1) use the 1-D median
-/// `0.6744897… s1`.
+/// [`probability_within`]. A degenerate ellipse (s2 = 0) gives the 1-D median `0.6744897… s1`.
 pub fn cep_m(cov: &Matrix2<f64>) -> f64 {
     let e = cov.symmetric_eigenvalues();
     let s1 = e.max().max(0.0).sqrt();
@@ -859,7 +858,8 @@ pub fn cep_m(cov: &Matrix2<f64>) -> f64 {
     if s1 == 0.0 {
         return 0.0;
     }
-    if s2 < 1e-9 * s1 {
+    if s2 == 0.0 {
+        // A line: the 1-D median of |x|.
         return 0.674_489_750_196_081_7 * s1;
     }
     let (mut lo, mut hi) = (0.0, 1.2 * s1 + 1.2 * s2);

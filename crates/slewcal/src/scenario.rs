@@ -450,6 +450,24 @@ pub const KEY_DOCS: &[(&str, &str)] = &[
         "stabilized.orientation_rpy_deg",
         "fixed C_P^L of the stabilized dwell, [roll, pitch, yaw] (deg)",
     ),
+    ("study.missions", "missions to judge them by: slewing, stabilized"),
+    ("study.covectors", "miss covector forms: fixed_time (miss at the nominal impact time), ground_impact (carried to the ground)"),
+    ("mission.launch_at_site", "launch from the calibration site [site]; false: from the launch_* keys"),
+    ("mission.launch_latitude_deg", "geodetic latitude of the launch (deg), −90…90, if launch_at_site = false"),
+    ("mission.launch_longitude_deg", "longitude of the launch (deg), −180…180, if launch_at_site = false"),
+    ("mission.launch_height_m", "launch height above the ellipsoid (m), −11000…100000, if launch_at_site = false"),
+    ("mission.azimuth_deg", "launch azimuth from geodetic north (deg), −360…360"),
+    ("mission.initial_speed_m_s", "speed at launch (m/s), > 0"),
+    ("mission.thrust_g", "specific force of the boost along the ECEF velocity (g = 9.80665 m/s²), > 1"),
+    ("mission.burnout_altitude_m", "geodetic altitude where the thrust stops (m), > the launch height"),
+    ("mission.impact_altitude_m", "geodetic altitude of impact (m), −11000 … the launch height"),
+    ("mission.range_m", "requested WGS-84 geodesic ground range (m), > 0; the launch elevation is solved for it"),
+    ("mission.range_tolerance_m", "accuracy of the range solve (m), > 0 and ≤ 1"),
+    ("mission.max_step_s", "largest step of the adaptive RK4 flight integration (s), 0 < … ≤ 10"),
+    ("mission.max_flight_time_s", "give up on a flight after this time (s), > 0"),
+    ("mission.slew_rate_rad_s", "baseball-stitch rate of the slewing mission (rad/s), 0 < |ω| ≤ 20"),
+    ("mission.covector_step_s", "step of the backward covector sweep (s), 0 < … ≤ 1"),
+    ("mission.covector_gauss_points", "Gauss–Legendre points per covector step, 2…16"),
 ];
 
 /// `C = R_z(yaw) R_y(pitch) R_x(roll)` from degrees.
@@ -905,6 +923,24 @@ impl Scenario {
     /// The default scenario as TOML with a comment on every key.
     pub fn commented_default() -> String {
         Self::default().commented()
+    }
+
+    /// The scenario reference as a Markdown table: key, default, meaning (for the README).
+    pub fn reference_markdown() -> String {
+        let value = toml::Value::try_from(Self::default()).expect("a scenario always serializes");
+        let mut out = String::from("| key | default | meaning |\n|---|---|---|\n");
+        for (section, body) in value.as_table().expect("scenario is a table") {
+            for (key, v) in body.as_table().expect("sections are tables") {
+                let full = format!("{section}.{key}");
+                let doc = KEY_DOCS
+                    .iter()
+                    .find(|(k, _)| *k == full)
+                    .map(|(_, d)| d.replace('|', "\\|"))
+                    .unwrap_or_else(|| "(undocumented)".into());
+                out.push_str(&format!("| `{full}` | `{v}` | {doc} |\n"));
+            }
+        }
+        out
     }
 
     /// This scenario as TOML with a comment on every key.

@@ -92,7 +92,8 @@ fn regress_solve_for_range_hits_the_requested_range() {
 fn regress_unreachable_range_is_a_clear_error() {
     let earth = Earth::default();
     // Below the range of a (nearly) vertical launch, and beyond what the boost can give.
-    for range in [1_000.0, 15_000_000.0] {
+    // (no geodesic is longer than half a meridian, ≈ 20 004 km).
+    for range in [1_000.0, 21_000_000.0] {
         let err = solve_for_range(&earth, &spec(), range, 0.1).unwrap_err();
         match &err {
             MissionError::Unreachable { min_m, max_m, .. } => {
