@@ -20,9 +20,12 @@
 //! | `fix/propagate_interval` | one `propagate_structured` with a composed fix interval |
 //! | `calibration_30s/baseball_stitch`, `calibration_30s/six_position` | a whole `run_calibration` |
 //!
-//! After criterion, the same run prints a ratio report measured with its own timing loop
-//! (`Instant`, median over batches), because criterion's estimates are not available
-//! programmatically:
+//! After criterion, the same run prints a ratio report measured with its own timing loop,
+//! because criterion's estimates are not available programmatically: `Instant` around
+//! batches of calls, the median of several batches, in rounds where every component and the
+//! whole calibrations are measured back to back; each ratio is the median of its per-round
+//! values, so it compares numbers taken under the same machine load. It reports, with the
+//! absolute times in µs:
 //!
 //! * **structured speed-up** `dense / structured`, target **≥ 4** (judged on the
 //!   preallocated dense product, the fair one; the allocating one is printed too);
@@ -284,7 +287,7 @@ struct Ops<'a> {
 
 impl<'a> Ops<'a> {
     fn new(s: &'a Setup, prof: Box<dyn AttitudeProfile>) -> Self {
-        // A realistic half-composed interval to compose onto.
+        // A realistic composed interval to compose onto.
         let comp = s.interval.clone();
         Self {
             clock: Clock::new(s.h, s.cfg.duration_s),
@@ -476,35 +479,107 @@ fn verdict(ok: bool) -> &'static str {
     }
 }
 
+fn median(mut v: Vec<f64>) -> f64 {
+    v.sort_by(f64::total_cmp);
+    v[v.len() / 2]
+}
+
+/// One round of the report's measurements (ns), taken back to back so that the ratios
+/// compare numbers measured under the same machine load.
+struct Round {
+    structured: f64,
+    dense: f64,
+    dense_pre: f64,
+    kin: f64,
+    /// Transition cost per profile (the kinematics depend on it; nothing else does).
+    transition: [f64; 2],
+    compose: f64,
+    prop_int: f64,
+    update: f64,
+    whole: [f64; 2],
+}
+
+impl Round {
+    fn parts(&self, i: usize, n_steps: usize, n_fixes: usize) -> (f64, f64) {
+        (
+            n_steps as f64 * (self.transition[i] + self.compose),
+            n_fixes as f64 * (self.prop_int + self.update),
+        )
+    }
+}
+
 fn report(scenario: &Scenario, s: &Setup, quick: bool) {
-    let (batches, batch, cal_batch) = if quick {
-        (1, Duration::from_micros(200), Duration::from_micros(1))
+    let (rounds, batches, batch, cal_batch) = if quick {
+        (1, 1, Duration::from_micros(200), Duration::from_micros(1))
     } else {
-        (11, Duration::from_millis(25), Duration::from_millis(60))
+        (7, 5, Duration::from_millis(10), Duration::from_millis(20))
     };
     let us = |ns: f64| ns / 1e3;
     let mut ops = Ops::new(s, profile(scenario, &s.system, "baseball_stitch"));
+    let mut ops6 = Ops::new(s, profile(scenario, &s.system, "six_position"));
+    let mut profs: Vec<Box<dyn AttitudeProfile>> = PROFILES
+        .iter()
+        .map(|name| profile(scenario, &s.system, name))
+        .collect();
+    let counts: Vec<(usize, usize)> = profs
+        .iter_mut()
+        .map(|p| calibrate(&s.system, p.as_mut(), &s.cfg))
+        .collect();
 
-    let structured = median_ns(batches, batch, || ops.structured());
-    let dense = median_ns(batches, batch, || ops.dense_alloc());
-    let dense_pre = median_ns(batches, batch, || ops.dense_prealloc());
-    let kin = median_ns(batches, batch, || ops.kinematics());
-    let transition = median_ns(batches, batch, || ops.transition());
-    let compose = median_ns(batches, batch, || ops.compose());
-    let prop_int = median_ns(batches, batch, || ops.propagate_interval());
-    let update = median_ns(batches, batch, || ops.update());
+    let mut all: Vec<Round> = Vec::with_capacity(rounds);
+    for _ in 0..rounds {
+        let m = |f: &mut dyn FnMut()| median_ns(batches, batch, f);
+        let structured = m(&mut || ops.structured());
+        let dense = m(&mut || ops.dense_alloc());
+        let dense_pre = m(&mut || ops.dense_prealloc());
+        let kin = m(&mut || ops.kinematics());
+        let transition = [m(&mut || ops.transition()), m(&mut || ops6.transition())];
+        let compose = m(&mut || ops.compose());
+        let prop_int = m(&mut || ops.propagate_interval());
+        let update = m(&mut || ops.update());
+        let mut whole = [0.0; 2];
+        for (w, p) in whole.iter_mut().zip(profs.iter_mut()) {
+            *w = median_ns(batches.min(3), cal_batch, || {
+                calibrate(&s.system, p.as_mut(), &s.cfg);
+            });
+        }
+        all.push(Round {
+            structured,
+            dense,
+            dense_pre,
+            kin,
+            transition,
+            compose,
+            prop_int,
+            update,
+            whole,
+        });
+    }
+    let med = |f: &dyn Fn(&Round) -> f64| median(all.iter().map(f).collect());
 
     println!();
-    println!("== covariance ratio report (own timing: median of {batches} batches) ==");
+    println!(
+        "== covariance ratio report (own timing: {rounds} rounds × median of {batches} batches; \
+         numbers are medians over rounds, ratios medians of per-round ratios) =="
+    );
     println!(
         "one covariance step, n = {} (9 nav + {} instrument):",
         s.n, s.ni
     );
-    println!("  structured               {:>10.3} µs", us(structured));
-    println!("  dense (allocating)       {:>10.3} µs", us(dense));
-    println!("  dense (preallocated)     {:>10.3} µs", us(dense_pre));
-    let r_pre = dense_pre / structured;
-    let r_alloc = dense / structured;
+    println!(
+        "  structured               {:>10.3} µs",
+        us(med(&|r| r.structured))
+    );
+    println!(
+        "  dense (allocating)       {:>10.3} µs",
+        us(med(&|r| r.dense))
+    );
+    println!(
+        "  dense (preallocated)     {:>10.3} µs",
+        us(med(&|r| r.dense_pre))
+    );
+    let r_pre = med(&|r| r.dense_pre / r.structured);
+    let r_alloc = med(&|r| r.dense / r.structured);
     println!(
         "  speed-up dense_prealloc/structured = {r_pre:.2}×  (target ≥ 4: {})",
         verdict(r_pre >= 4.0)
@@ -512,43 +587,58 @@ fn report(scenario: &Scenario, s: &Setup, quick: bool) {
     println!(
         "  speed-up dense/structured          = {r_alloc:.2}×  (allocating dense, for reference)"
     );
-    println!("components (baseball_stitch):");
-    println!("  step kinematics only     {:>10.3} µs", us(kin));
+    println!("components:");
     println!(
-        "  step transition          {:>10.3} µs  (kinematics + step_transition)",
-        us(transition)
+        "  step kinematics only     {:>10.3} µs  (baseball_stitch)",
+        us(med(&|r| r.kin))
     );
-    println!("  step compose             {:>10.3} µs", us(compose));
-    println!("  fix propagate_interval   {:>10.3} µs", us(prop_int));
-    println!("  fix update               {:>10.3} µs", us(update));
-
-    println!("whole 30 s calibration vs n_steps·(transition + compose) + n_fixes·(propagate_interval + update):");
-    for name in PROFILES {
-        let mut prof = profile(scenario, &s.system, name);
-        let (n_steps, n_fixes) = calibrate(&s.system, prof.as_mut(), &s.cfg);
-        // Transition cost on this profile (the kinematics depend on it; the rest does not).
-        let tr = if name == "baseball_stitch" {
-            transition
-        } else {
-            let mut o = Ops::new(s, profile(scenario, &s.system, name));
-            median_ns(batches, batch, || o.transition())
-        };
-        let whole = median_ns(batches.min(7), cal_batch, || {
-            calibrate(&s.system, prof.as_mut(), &s.cfg);
-        });
-        let expected = n_steps as f64 * (tr + compose) + n_fixes as f64 * (prop_int + update);
-        let ratio = whole / expected;
+    for (i, name) in PROFILES.iter().enumerate() {
         println!(
-            "  {name:<16} n_steps = {n_steps}, n_fixes = {n_fixes}, transition = {:.3} µs",
-            us(tr)
+            "  step transition          {:>10.3} µs  (kinematics + step_transition, {name})",
+            us(med(&|r| r.transition[i]))
         );
+    }
+    println!(
+        "  step compose             {:>10.3} µs",
+        us(med(&|r| r.compose))
+    );
+    println!(
+        "  fix propagate_interval   {:>10.3} µs",
+        us(med(&|r| r.prop_int))
+    );
+    println!(
+        "  fix update               {:>10.3} µs",
+        us(med(&|r| r.update))
+    );
+    // What the filter pays per step for the covariance (compose every step, one propagation
+    // per fix interval), against a dense Φ P Φᵀ every step. For reference, not a target.
+    let (ns0, nf0) = counts[0];
+    let per_step = |r: &Round| r.compose + r.prop_int * nf0 as f64 / ns0 as f64;
+    println!(
+        "  filter covariance cost per step (compose + propagate_interval·n_fixes/n_steps) = {:.3} µs, \
+         dense_prealloc/that = {:.2}× (reference only)",
+        us(med(&per_step)),
+        med(&|r| r.dense_pre / per_step(r))
+    );
+
+    println!(
+        "whole 30 s calibration vs parts = n_steps·(transition + compose) + n_fixes·(propagate_interval + update):"
+    );
+    for (i, name) in PROFILES.iter().enumerate() {
+        let (n_steps, n_fixes) = counts[i];
+        let steps = med(&|r| r.parts(i, n_steps, n_fixes).0);
+        let fixes = med(&|r| r.parts(i, n_steps, n_fixes).1);
+        let ratio = med(&|r| {
+            let (a, b) = r.parts(i, n_steps, n_fixes);
+            r.whole[i] / (a + b)
+        });
         println!(
-            "  {:<16} whole = {:.1} µs, parts = {:.1} µs (steps {:.1} + fixes {:.1}), ratio = {ratio:.3}  (target ≤ 1.5: {})",
-            "",
-            us(whole),
-            us(expected),
-            us(n_steps as f64 * (tr + compose)),
-            us(n_fixes as f64 * (prop_int + update)),
+            "  {name:<16} n_steps = {n_steps}, n_fixes = {n_fixes}: whole = {:.1} µs, parts = {:.1} µs \
+             (steps {:.1} + fixes {:.1}), ratio = {ratio:.3}  (target ≤ 1.5: {})",
+            us(med(&|r| r.whole[i])),
+            us(steps + fixes),
+            us(steps),
+            us(fixes),
             verdict(ratio <= 1.5)
         );
     }

@@ -651,9 +651,9 @@ fn add_instrument_rate(
             Triad::Accel => &mu_v,
             Triad::Gyro => &mu_phi,
         };
-        for c in 0..lam.len() {
+        for (c, m) in mu.iter().enumerate().take(lam.len()) {
             let mut dst = out.fixed_view_mut::<3, 1>(t.range.start, c);
-            dst += s.tr_mul(&mu[c]);
+            dst += s.tr_mul(m);
         }
     }
 }
@@ -805,8 +805,8 @@ impl MissCovectors {
         let pii = p.view((r.start, r.start), (r.len(), r.len()));
         let a = instrument_part(model, &self.downrange_t0);
         let b = instrument_part(model, &self.crossrange_t0);
-        let pa = &pii * &a;
-        let pb = &pii * &b;
+        let pa = pii * &a;
+        let pb = pii * &b;
         Matrix2::new(a.dot(&pa), a.dot(&pb), b.dot(&pa), b.dot(&pb))
     }
 
@@ -874,6 +874,38 @@ pub fn cep_m(cov: &Matrix2<f64>) -> f64 {
     0.5 * (lo + hi)
 }
 
+/// Contribution of each instrument-error block to the variance of one miss (m²): block `b`
+/// alone gives `λ_bᵀ P_bb λ_b`; what the correlations between blocks add (negative when the
+/// calibration has learnt how errors offset each other) is the entry `correlation`, so the
+/// entries sum to `λ_iᵀ P_ii λ_i`.
+pub fn budget_m2(
+    model: &ErrorModel,
+    lam: &DVector<f64>,
+    p: &DMatrix<f64>,
+) -> indexmap::IndexMap<String, f64> {
+    let r = model.layout().instrument_range();
+    let li = lam.rows(r.start, r.len());
+    let total = li.dot(&(p.view((r.start, r.start), (r.len(), r.len())) * li));
+    let mut out = indexmap::IndexMap::new();
+    let mut sum = 0.0;
+    for b in model.layout().instrument_blocks() {
+        let lb = lam.rows(b.range.start, 3);
+        let pb = p.view((b.range.start, b.range.start), (3, 3));
+        let v = lb.dot(&(pb * lb));
+        sum += v;
+        out.insert(b.name.clone(), v);
+    }
+    // Below roundoff of the sum, the remainder is zero (an uncorrelated covariance).
+    let rest = total - sum;
+    let rest = if rest.abs() <= 1e-12 * total.abs() {
+        0.0
+    } else {
+        rest
+    };
+    out.insert("correlation".to_string(), rest);
+    out
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -907,36 +939,4 @@ mod tests {
         let i15: f64 = gl.iter().map(|(x, w)| w * x.powi(15)).sum();
         assert!((i15 - 1.0 / 16.0).abs() < 1e-14);
     }
-}
-
-/// Contribution of each instrument-error block to the variance of one miss (m²): block `b`
-/// alone gives `λ_bᵀ P_bb λ_b`; what the correlations between blocks add (negative when the
-/// calibration has learnt how errors offset each other) is the entry `correlation`, so the
-/// entries sum to `λ_iᵀ P_ii λ_i`.
-pub fn budget_m2(
-    model: &ErrorModel,
-    lam: &DVector<f64>,
-    p: &DMatrix<f64>,
-) -> indexmap::IndexMap<String, f64> {
-    let r = model.layout().instrument_range();
-    let li = lam.rows(r.start, r.len());
-    let total = li.dot(&(p.view((r.start, r.start), (r.len(), r.len())) * li));
-    let mut out = indexmap::IndexMap::new();
-    let mut sum = 0.0;
-    for b in model.layout().instrument_blocks() {
-        let lb = lam.rows(b.range.start, 3);
-        let pb = p.view((b.range.start, b.range.start), (3, 3));
-        let v = lb.dot(&(pb * lb));
-        sum += v;
-        out.insert(b.name.clone(), v);
-    }
-    // Below roundoff of the sum, the remainder is zero (an uncorrelated covariance).
-    let rest = total - sum;
-    let rest = if rest.abs() <= 1e-12 * total.abs() {
-        0.0
-    } else {
-        rest
-    };
-    out.insert("correlation".to_string(), rest);
-    out
 }
