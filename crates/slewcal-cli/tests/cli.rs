@@ -98,6 +98,27 @@ fn bad_scenarios_exit_2_naming_the_key() {
             "[centrifuge\narm_length_m = 3.0\n",
             "line 1",
         ),
+        (
+            "thrust too weak",
+            "[mission]\nthrust_g = 0.5\n",
+            "mission.thrust_g",
+        ),
+        (
+            "unknown mission",
+            "[study]\nmissions = [\"orbital\"]\n",
+            "study.missions[0]",
+        ),
+        (
+            "unknown covector form",
+            "[study]\ncovectors = [\"sideways\"]\n",
+            "study.covectors",
+        ),
+        (
+            "burnout below launch",
+            "[mission]\nburnout_altitude_m = -5.0\n",
+            "mission.burnout_altitude_m",
+        ),
+        ("NaN range", "[mission]\nrange_m = nan\n", "mission.range_m"),
     ];
     let dir = tempfile::tempdir().unwrap();
     for (what, text, key) in cases {
@@ -270,4 +291,172 @@ fn readme_documents_every_scenario_key() {
         ci.contains("cargo test --workspace"),
         ".ci/run must run the README's test command"
     );
+}
+
+/// `summary.json` holds one mission entry per mission and covector form, with the keys the
+/// interface promises, and the index CSVs exist with one column per calibration.
+#[test]
+fn study_writes_missions_and_index_csv() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("out");
+    let run = slewcal()
+        .args(["study", "--out"])
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert!(run.status.success());
+    let stdout = String::from_utf8(run.stdout).unwrap();
+    assert!(stdout.contains("launch elevation (solved)"));
+    assert!(stdout.contains("Error budget, mission `stabilized`, fixed_time covector"));
+
+    let j: serde_json::Value =
+        serde_json::from_str(&fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    let missions = j["missions"].as_array().unwrap();
+    let keys: Vec<(String, String)> = missions
+        .iter()
+        .map(|m| {
+            (
+                m["name"].as_str().unwrap().to_string(),
+                m["covector"].as_str().unwrap().to_string(),
+            )
+        })
+        .collect();
+    assert_eq!(
+        keys,
+        [
+            ("slewing", "fixed_time"),
+            ("slewing", "ground_impact"),
+            ("stabilized", "fixed_time"),
+            ("stabilized", "ground_impact")
+        ]
+        .map(|(a, b)| (a.to_string(), b.to_string()))
+    );
+    for m in missions {
+        for k in [
+            "launch_elevation_deg",
+            "range_m",
+            "flight_time_s",
+            "burnout_time_s",
+            "burnout_speed_m_s",
+            "apogee_m",
+        ] {
+            assert!(m[k].is_f64(), "{k}");
+        }
+        assert!((m["range_m"].as_f64().unwrap() - 650_000.0).abs() < 1.0);
+        assert_eq!(m["sensitivity"]["downrange"].as_object().unwrap().len(), 24);
+        assert!(m["sensitivity"]["crossrange"]["gyro_bias_x"].is_f64());
+        let results = m["results"].as_array().unwrap();
+        assert_eq!(results.len(), 2);
+        assert_eq!(results[0]["calibration"], "six_position");
+        for r in results {
+            for k in [
+                "index_m2",
+                "sigma_downrange_m",
+                "sigma_crossrange_m",
+                "cep_m",
+            ] {
+                assert!(r[k].as_f64().unwrap() > 0.0, "{k}");
+            }
+            // The budget's blocks and correlation add up to σ².
+            for (axis, sigma) in [
+                ("downrange", "sigma_downrange_m"),
+                ("crossrange", "sigma_crossrange_m"),
+            ] {
+                let b = r["budget_m2"][axis].as_object().unwrap();
+                assert!(b.contains_key("gyro_bias") && b.contains_key("correlation"));
+                let total: f64 = b.values().map(|v| v.as_f64().unwrap()).sum();
+                let s = r[sigma].as_f64().unwrap();
+                assert!(
+                    (total - s * s).abs() <= 1e-9 * s * s,
+                    "{axis}: {total} vs {}",
+                    s * s
+                );
+            }
+            let index = r["index_m2"].as_f64().unwrap();
+            let (d, c) = (
+                r["sigma_downrange_m"].as_f64().unwrap(),
+                r["sigma_crossrange_m"].as_f64().unwrap(),
+            );
+            assert!((index - d * d - c * c).abs() <= 1e-9 * index);
+        }
+        assert!(
+            m["uncalibrated"]["index_m2"].as_f64().unwrap()
+                >= results[0]["index_m2"].as_f64().unwrap()
+        );
+    }
+    // Thesis §6.2–6.3: the slew wins the slewing mission, the dwell the stabilized one.
+    let idx = |m: usize, c: usize| missions[m]["results"][c]["index_m2"].as_f64().unwrap();
+    assert!(
+        idx(0, 1) < idx(0, 0),
+        "slewing mission: baseball stitch should beat the dwell"
+    );
+    assert!(
+        idx(2, 0) < idx(2, 1),
+        "stabilized mission: the dwell should beat the stitch"
+    );
+
+    for name in [
+        "index_slewing.csv",
+        "index_slewing_ground_impact.csv",
+        "index_stabilized.csv",
+        "index_stabilized_ground_impact.csv",
+    ] {
+        let csv = fs::read_to_string(out.join(name)).unwrap();
+        let rows: Vec<&str> = csv.lines().collect();
+        assert_eq!(rows[0], "time_s,six_position,baseball_stitch", "{name}");
+        assert_eq!(rows.len(), 1 + 75, "{name}");
+    }
+    // The CSV's last index equals summary.json's final index (no fix after the last one
+    // changes the instrument covariance).
+    let csv = fs::read_to_string(out.join("index_stabilized.csv")).unwrap();
+    let last: Vec<f64> = csv
+        .lines()
+        .last()
+        .unwrap()
+        .split(',')
+        .map(|v| v.parse().unwrap())
+        .collect();
+    let fin = idx(2, 0);
+    assert!((last[1] - fin).abs() <= 1e-8 * fin);
+}
+
+#[test]
+fn mission_command_prints_trajectory_and_sensitivities() {
+    let run = slewcal().arg("mission").output().unwrap();
+    assert!(run.status.success());
+    let s = String::from_utf8(run.stdout).unwrap();
+    for needle in [
+        "launch elevation (solved)",
+        "burnout",
+        "apogee",
+        "flight time",
+        "impact",
+        "ground range (geodesic)    650000",
+        "Miss sensitivity, mission `slewing`, fixed_time covector",
+        "gyro_scale_factor_y",
+    ] {
+        assert!(s.contains(needle), "missing `{needle}`:\n{s}");
+    }
+    let json = slewcal().args(["mission", "--json"]).output().unwrap();
+    let j: serde_json::Value = serde_json::from_slice(&json.stdout).unwrap();
+    assert_eq!(j.as_array().unwrap().len(), 4);
+}
+
+#[test]
+fn unreachable_range_exits_2_with_the_reachable_interval() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = scenario_file(dir.path(), "[mission]\nrange_m = 1000.0\n");
+    for cmd in ["mission", "study"] {
+        let out = slewcal()
+            .args([cmd, path.to_str().unwrap(), "--json"])
+            .output()
+            .unwrap();
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{stderr}");
+        assert!(
+            stderr.contains("cannot be reached") && stderr.contains("reachable"),
+            "{stderr}"
+        );
+        assert!(!stderr.contains("panicked"));
+    }
 }

@@ -31,7 +31,7 @@
 //! `Λᵀ P_ii Λ` gives the 1σ misses and the CEP.
 
 use crate::attitude::{AttitudeProfile, BaseballStitch, Stabilized};
-use crate::dynamics::{f_nn, kinematics_of, Kinematics};
+use crate::dynamics::{f_nn, Kinematics};
 use crate::earth::{ecef_to_geodetic, Earth, Geodetic, G0_M_S2};
 use crate::fixture::FixtureSample;
 use crate::instrument::{ErrorModel, Triad};
@@ -105,6 +105,9 @@ pub struct Flight {
     pub burnout_index: usize,
     pub apogee_m: f64,
     pub apogee_time_s: f64,
+    /// Accelerations at both ends of each interval between nodes (the thrust of the
+    /// interval's phase), for the dense output.
+    interval_accel: Vec<(Vector3<f64>, Vector3<f64>)>,
     earth: Earth,
 }
 
@@ -291,13 +294,26 @@ pub fn fly(earth: &Earth, spec: &FlightSpec, elevation_deg: f64) -> Result<Fligh
         alt = alt_next;
         nodes.push(next);
     }
+    let burnout_index = burnout_index.expect("impact only after burnout");
+    let interval_accel = nodes
+        .windows(2)
+        .enumerate()
+        .map(|(i, w)| {
+            let th = if i < burnout_index { thrust } else { 0.0 };
+            (
+                accel(earth, th, &w[0].x_e, &w[0].v_e),
+                accel(earth, th, &w[1].x_e, &w[1].v_e),
+            )
+        })
+        .collect();
     Ok(Flight {
         spec: *spec,
         elevation_deg,
         nodes,
-        burnout_index: burnout_index.expect("impact only after burnout"),
+        burnout_index,
         apogee_m,
         apogee_time_s,
+        interval_accel,
         earth: *earth,
     })
 }
@@ -353,16 +369,17 @@ impl Flight {
         }
     }
 
-    /// Position, velocity and acceleration at `t_s` ∈ [0, t_f], by cubic Hermite interpolation
-    /// between the RK4 nodes (position with velocity, velocity with acceleration), the
-    /// acceleration then from the equations of motion.
-    pub fn sample(&self, t_s: f64) -> FixtureSample {
+    /// Position and velocity at `t_s` ∈ [0, t_f] by cubic Hermite interpolation between the
+    /// RK4 nodes (position with velocity, velocity with acceleration), and the thrust of the
+    /// interval.
+    fn interpolate(&self, t_s: f64) -> (Vector3<f64>, Vector3<f64>, f64) {
         let i = self
             .nodes
             .partition_point(|n| n.t_s <= t_s)
             .clamp(1, self.nodes.len() - 1)
             - 1;
         let (n0, n1) = (&self.nodes[i], &self.nodes[i + 1]);
+        let (a0, a1) = &self.interval_accel[i];
         let thrust = if self.boosting_after(i) {
             thrust_m_s2(&self.spec)
         } else {
@@ -370,8 +387,6 @@ impl Flight {
         };
         let h = n1.t_s - n0.t_s;
         let s = ((t_s - n0.t_s) / h).clamp(0.0, 1.0);
-        let a0 = accel(&self.earth, thrust, &n0.x_e, &n0.v_e);
-        let a1 = accel(&self.earth, thrust, &n1.x_e, &n1.v_e);
         let (h00, h10, h01, h11) = (
             (1.0 + 2.0 * s) * (1.0 - s) * (1.0 - s),
             s * (1.0 - s) * (1.0 - s),
@@ -380,6 +395,13 @@ impl Flight {
         );
         let x = n0.x_e * h00 + n0.v_e * (h10 * h) + n1.x_e * h01 + n1.v_e * (h11 * h);
         let v = n0.v_e * h00 + a0 * (h10 * h) + n1.v_e * h01 + a1 * (h11 * h);
+        (x, v, thrust)
+    }
+
+    /// Position, velocity and acceleration at `t_s` ∈ [0, t_f]: the dense output of the
+    /// integration, the acceleration from the equations of motion.
+    pub fn sample(&self, t_s: f64) -> FixtureSample {
+        let (x, v, thrust) = self.interpolate(t_s);
         FixtureSample {
             x_e: x,
             v_e: v,
@@ -390,11 +412,25 @@ impl Flight {
     /// Everything F depends on at `t_s`, for a platform following `profile` (whose I frame is
     /// E at launch). The specific force is the thrust itself (exactly zero in the coast).
     pub fn kinematics(&self, profile: &dyn AttitudeProfile, t_s: f64) -> Kinematics {
-        let m = self.sample(t_s);
-        let mut k = kinematics_of(&self.earth, t_s, &m, &profile.sample(t_s));
-        k.f_e = self.thrust_e(t_s, &m.v_e);
-        k.input.f_p = k.c_p_to_e.transpose() * k.f_e;
-        k
+        let (x, v, thrust) = self.interpolate(t_s);
+        let att = profile.sample(t_s);
+        let c_p_to_e = self.earth.c_i_to_e(t_s) * att.c_p_to_i;
+        let f_e = if thrust > 0.0 {
+            thrust * v / v.norm()
+        } else {
+            Vector3::zeros()
+        };
+        Kinematics {
+            t_s,
+            x_e: x,
+            v_e: v,
+            f_e,
+            c_p_to_e,
+            input: crate::instrument::SensorInput {
+                omega_ip_p: att.omega_ip_p,
+                f_p: c_p_to_e.transpose() * f_e,
+            },
+        }
     }
 
     /// The impact frame: up (geodetic normal), downrange, crossrange.
@@ -598,7 +634,7 @@ pub struct CovectorConfig {
 impl Default for CovectorConfig {
     fn default() -> Self {
         Self {
-            step_s: 0.2,
+            step_s: 0.25,
             gauss_points: 6,
         }
     }
@@ -683,8 +719,13 @@ pub fn propagate_covectors(
     // In reversed time s = t_b − t the adjoint is dλ/ds = F_nnᵀ λ.
     let rate = |f: &crate::dynamics::Mat9, l: &Vector9| f.tr_mul(l);
     let f_at = |t: f64| {
-        let m = flight.sample(t);
-        f_nn(earth, &m.x_e, &flight.thrust_e(t, &m.v_e))
+        let (x, v, thrust) = flight.interpolate(t);
+        let f_e = if thrust > 0.0 {
+            thrust * v / v.norm()
+        } else {
+            Vector3::zeros()
+        };
+        f_nn(earth, &x, &f_e)
     };
     let mut la = lam.clone();
     let mut da = lam.clone();

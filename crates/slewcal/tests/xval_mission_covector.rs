@@ -156,3 +156,47 @@ fn xval_covector_matches_nonlinear_navigation_stabilized() {
 fn xval_covector_matches_nonlinear_navigation_slewing() {
     check_platform(MissionPlatform::Slewing { rate_rad_s: 0.8 });
 }
+
+/// The default covector sweep (coarse RK4 steps with Gauss–Legendre quadrature) is converged:
+/// a ten times finer sweep changes no miss sensitivity by more than 1e-4 of the mission's
+/// largest term (per prior 1σ).
+#[test]
+fn regress_covector_sweep_is_converged() {
+    let earth = Earth::default();
+    let model = ErrorModel::thesis(&ThesisPriors::default());
+    let flight = fly(&earth, &default_spec(), 75.0).unwrap();
+    let sigma0 = model.prior_sigma();
+    let coarse_cfg = CovectorConfig::default();
+    let fine_cfg = CovectorConfig {
+        step_s: coarse_cfg.step_s / 10.0,
+        gauss_points: 8,
+    };
+    for platform in [
+        MissionPlatform::Stabilized,
+        MissionPlatform::Slewing { rate_rad_s: 0.8 },
+    ] {
+        let forms = [CovectorForm::FixedTime, CovectorForm::GroundImpact];
+        let coarse = miss_covectors(&model, &flight, &platform, &forms, &coarse_cfg);
+        let fine = miss_covectors(&model, &flight, &platform, &forms, &fine_cfg);
+        for (c, f) in coarse.iter().zip(&fine) {
+            for (lc, lf) in [
+                (&c.downrange_t0, &f.downrange_t0),
+                (&c.crossrange_t0, &f.crossrange_t0),
+            ] {
+                let scale = model
+                    .layout()
+                    .instrument_range()
+                    .map(|j| (lf[j] * sigma0[j]).abs())
+                    .fold(0.0, f64::max);
+                for j in model.layout().instrument_range() {
+                    let d = ((lc[j] - lf[j]) * sigma0[j]).abs();
+                    assert!(
+                        d <= 1e-4 * scale,
+                        "{platform:?} {:?} state {j}: {d:e} of {scale:e}",
+                        c.form
+                    );
+                }
+            }
+        }
+    }
+}
