@@ -183,7 +183,7 @@ fn result_row(r: &MissionResult, best: f64) -> Vec<String> {
         if r.index_m2 == best {
             "best".into()
         } else {
-            format!("× {:.4}", r.index_m2 / best)
+            format!("× {:.3}", r.index_m2 / best)
         },
     ]
 }
