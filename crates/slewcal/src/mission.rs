@@ -118,11 +118,16 @@ fn thrust_m_s2(spec: &FlightSpec) -> f64 {
 /// `v̇` of eq. 2.20, with the thrust on or off.
 fn accel(earth: &Earth, thrust: f64, x: &Vector3<f64>, v: &Vector3<f64>) -> Vector3<f64> {
     let w = earth.omega_ie_e();
-    let mut a = earth.gravity_e(x) - 2.0 * w.cross(v) - w.cross(&w.cross(x));
+    earth.gravity_e(x) - 2.0 * w.cross(v) - w.cross(&w.cross(x)) + thrust_vector(thrust, v)
+}
+
+/// The specific force of the boost, `T v/|v|`, or zero when the thrust is off.
+fn thrust_vector(thrust: f64, v: &Vector3<f64>) -> Vector3<f64> {
     if thrust > 0.0 {
-        a += thrust * v / v.norm();
+        thrust * v / v.norm()
+    } else {
+        Vector3::zeros()
     }
-    a
 }
 
 fn rk4(earth: &Earth, thrust: f64, n: &FlightNode, h: f64) -> FlightNode {
@@ -136,6 +141,17 @@ fn rk4(earth: &Earth, thrust: f64, n: &FlightNode, h: f64) -> FlightNode {
         x_e: n.x_e + (k1x + 2.0 * k2x + 2.0 * k3x + k4x) * (h / 6.0),
         v_e: n.v_e + (k1v + 2.0 * k2v + 2.0 * k3v + k4v) * (h / 6.0),
     }
+}
+
+/// The cubic Hermite basis `(h00, h10, h01, h11)` at `s ∈ [0, 1]`: a value interpolates as
+/// `h00 y0 + h10 h y0' + h01 y1 + h11 h y1'` over an interval of length h.
+fn hermite_basis(s: f64) -> (f64, f64, f64, f64) {
+    (
+        (1.0 + 2.0 * s) * (1.0 - s) * (1.0 - s),
+        s * (1.0 - s) * (1.0 - s),
+        s * s * (3.0 - 2.0 * s),
+        s * s * (s - 1.0),
+    )
 }
 
 fn altitude_m(x: &Vector3<f64>) -> f64 {
@@ -362,11 +378,8 @@ impl Flight {
 
     /// The thrust vector at `t_s` for the velocity `v_e` there.
     fn thrust_e(&self, t_s: f64, v_e: &Vector3<f64>) -> Vector3<f64> {
-        if t_s < self.burnout().t_s {
-            thrust_m_s2(&self.spec) * v_e / v_e.norm()
-        } else {
-            Vector3::zeros()
-        }
+        let on = t_s < self.burnout().t_s;
+        thrust_vector(if on { thrust_m_s2(&self.spec) } else { 0.0 }, v_e)
     }
 
     /// Position and velocity at `t_s` ∈ [0, t_f] by cubic Hermite interpolation between the
@@ -387,12 +400,7 @@ impl Flight {
         };
         let h = n1.t_s - n0.t_s;
         let s = ((t_s - n0.t_s) / h).clamp(0.0, 1.0);
-        let (h00, h10, h01, h11) = (
-            (1.0 + 2.0 * s) * (1.0 - s) * (1.0 - s),
-            s * (1.0 - s) * (1.0 - s),
-            s * s * (3.0 - 2.0 * s),
-            s * s * (s - 1.0),
-        );
+        let (h00, h10, h01, h11) = hermite_basis(s);
         let x = n0.x_e * h00 + n0.v_e * (h10 * h) + n1.x_e * h01 + n1.v_e * (h11 * h);
         let v = n0.v_e * h00 + a0 * (h10 * h) + n1.v_e * h01 + a1 * (h11 * h);
         (x, v, thrust)
@@ -415,11 +423,7 @@ impl Flight {
         let (x, v, thrust) = self.interpolate(t_s);
         let att = profile.sample(t_s);
         let c_p_to_e = self.earth.c_i_to_e(t_s) * att.c_p_to_i;
-        let f_e = if thrust > 0.0 {
-            thrust * v / v.norm()
-        } else {
-            Vector3::zeros()
-        };
+        let f_e = thrust_vector(thrust, &v);
         Kinematics {
             t_s,
             x_e: x,
@@ -720,11 +724,7 @@ pub fn propagate_covectors(
     let rate = |f: &crate::dynamics::Mat9, l: &Vector9| f.tr_mul(l);
     let f_at = |t: f64| {
         let (x, v, thrust) = flight.interpolate(t);
-        let f_e = if thrust > 0.0 {
-            thrust * v / v.norm()
-        } else {
-            Vector3::zeros()
-        };
+        let f_e = thrust_vector(thrust, &v);
         f_nn(earth, &x, &f_e)
     };
     let mut la = lam.clone();
@@ -755,12 +755,7 @@ pub fn propagate_covectors(
             }
             // ∫ F_niᵀ λ_n over [ta, ta + h].
             for &(s, w) in &gl {
-                let (h00, h10, h01, h11) = (
-                    (1.0 + 2.0 * s) * (1.0 - s) * (1.0 - s),
-                    s * (1.0 - s) * (1.0 - s),
-                    s * s * (3.0 - 2.0 * s),
-                    s * s * (s - 1.0),
-                );
+                let (h00, h10, h01, h11) = hermite_basis(s);
                 for c in 0..lam.len() {
                     lt[c] = la[c] * h00 + da[c] * (h10 * h) + lam[c] * h01 + db[c] * (h11 * h);
                 }
