@@ -46,6 +46,16 @@ pub fn study_report(study: &Study, summary: &Summary, origin: &str) -> String {
         summary.calibrations.first().map(|c| c.fixes).unwrap_or(0),
         sc.centrifuge.fix_sigma_m,
     );
+    out.push_str(&format!(
+        "error model: {} states, platform frame `{}` ({})\n",
+        study.layout.dim(),
+        sc.model.platform_frame.as_str(),
+        match sc.model.platform_frame {
+            slewcal::instrument::PlatformFrame::Platform => "both triads misaligned from P",
+            slewcal::instrument::PlatformFrame::Accelerometer =>
+                "P is the accelerometer triad: no accelerometer misalignment",
+        }
+    ));
     for c in &summary.calibrations {
         let sw = c
             .switches

@@ -337,30 +337,58 @@ impl Default for ThesisPriors {
     }
 }
 
+/// Which axes define the platform frame P.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum PlatformFrame {
+    /// An abstract platform frame; both triads are misaligned from it (the thesis, 33 states).
+    #[default]
+    Platform,
+    /// P is the accelerometer triad's frame: no accelerometer misalignment states (30), so a
+    /// common rotation of both triads is part of the attitude error, as in calibration tools
+    /// that define the body frame by the accelerometers.
+    Accelerometer,
+}
+
+impl PlatformFrame {
+    pub fn as_str(self) -> &'static str {
+        match self {
+            PlatformFrame::Platform => "platform",
+            PlatformFrame::Accelerometer => "accelerometer",
+        }
+    }
+}
+
 impl ErrorModel {
     /// The thesis's 33-state model in the thesis's order (§2.3): gyro misalignment, scale
     /// factor, bias, non-orthogonality, then the same four for the accelerometers.
     pub fn thesis(p: &ThesisPriors) -> Self {
+        Self::thesis_in_frame(p, PlatformFrame::Platform)
+    }
+
+    /// The thesis's model with the platform frame defined as `frame` says: with
+    /// [`PlatformFrame::Accelerometer`] the accelerometer misalignment block is left out.
+    pub fn thesis_in_frame(p: &ThesisPriors, frame: PlatformFrame) -> Self {
         use Triad::{Accel, Gyro};
-        Self::new(
-            p.nav,
-            vec![
-                (Box::new(Misalignment(Gyro)), p.gyro_misalignment_rad),
-                (Box::new(ScaleFactor(Gyro)), p.gyro_scale_factor),
-                (Box::new(Bias(Gyro)), p.gyro_bias_rad_s),
-                (
-                    Box::new(NonOrthogonality(Gyro)),
-                    p.gyro_nonorthogonality_rad,
-                ),
-                (Box::new(Misalignment(Accel)), p.accel_misalignment_rad),
-                (Box::new(ScaleFactor(Accel)), p.accel_scale_factor),
-                (Box::new(Bias(Accel)), p.accel_bias_m_s2),
-                (
-                    Box::new(NonOrthogonality(Accel)),
-                    p.accel_nonorthogonality_rad,
-                ),
-            ],
-        )
+        let mut terms: Vec<(Box<dyn ErrorTerm>, f64)> = vec![
+            (Box::new(Misalignment(Gyro)), p.gyro_misalignment_rad),
+            (Box::new(ScaleFactor(Gyro)), p.gyro_scale_factor),
+            (Box::new(Bias(Gyro)), p.gyro_bias_rad_s),
+            (
+                Box::new(NonOrthogonality(Gyro)),
+                p.gyro_nonorthogonality_rad,
+            ),
+        ];
+        if frame == PlatformFrame::Platform {
+            terms.push((Box::new(Misalignment(Accel)), p.accel_misalignment_rad));
+        }
+        terms.push((Box::new(ScaleFactor(Accel)), p.accel_scale_factor));
+        terms.push((Box::new(Bias(Accel)), p.accel_bias_m_s2));
+        terms.push((
+            Box::new(NonOrthogonality(Accel)),
+            p.accel_nonorthogonality_rad,
+        ));
+        Self::new(p.nav, terms)
     }
 }
 
@@ -388,6 +416,13 @@ mod thesis_tests {
         }
         let s = m.prior_sigma();
         assert_eq!(s[0], 10.0);
+        let a = ErrorModel::thesis_in_frame(&ThesisPriors::default(), PlatformFrame::Accelerometer);
+        assert_eq!(a.layout().dim(), 30);
+        assert!(a.layout().block("accel_misalignment").is_none());
+        assert_eq!(
+            a.layout().block("accel_scale_factor").unwrap().range.start,
+            21
+        );
         assert_eq!(s[l.index_of("gyro_bias_y").unwrap()], 4.8e-7);
         assert_eq!(s[32], 5e-5);
     }

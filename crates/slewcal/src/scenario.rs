@@ -12,7 +12,7 @@ use crate::dynamics::{ProcessNoise, System};
 use crate::earth::{Earth, Geodetic, MU_M3_S2, OMEGA_E_RAD_S};
 use crate::filter::FilterConfig;
 use crate::fixture::Centrifuge;
-use crate::instrument::{ErrorModel, NavPrior, ThesisPriors};
+use crate::instrument::{ErrorModel, NavPrior, PlatformFrame, ThesisPriors};
 use crate::mission::{CovectorConfig, CovectorForm, FlightSpec, MissionPlatform};
 use nalgebra::{Matrix3, Rotation3};
 use serde::{Deserialize, Serialize};
@@ -317,6 +317,16 @@ pub struct Scenario {
     pub baseball_stitch: BaseballStitchSection,
     pub stabilized: StabilizedSection,
     pub mission: MissionSection,
+    pub model: ModelSection,
+}
+
+/// The error model's conventions.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
+#[serde(deny_unknown_fields, default)]
+pub struct ModelSection {
+    /// `platform` (both triads misaligned from P, 33 states) or `accelerometer` (P is the
+    /// accelerometer triad, no accelerometer misalignment, 30 states).
+    pub platform_frame: PlatformFrame,
 }
 
 /// Mission names a scenario may list, with what each is.
@@ -468,6 +478,10 @@ pub const KEY_DOCS: &[(&str, &str)] = &[
     ("mission.slew_rate_rad_s", "baseball-stitch rate of the slewing mission (rad/s), 0 < |ω| ≤ 20"),
     ("mission.covector_step_s", "step of the backward covector sweep (s), 0 < … ≤ 1"),
     ("mission.covector_gauss_points", "Gauss–Legendre points per covector step, 2…16"),
+    (
+        "model.platform_frame",
+        "\"platform\" (both triads misaligned from P: 33 states, the thesis) or \"accelerometer\" (P is the accelerometer triad: no accel misalignment, 30 states)",
+    ),
 ];
 
 /// `C = R_z(yaw) R_y(pitch) R_x(roll)` from degrees.
@@ -982,7 +996,10 @@ impl Scenario {
                 f.fixes_per_revolution,
                 f.fix_sigma_m,
             )),
-            model: ErrorModel::thesis(&self.prior.thesis_priors()),
+            model: ErrorModel::thesis_in_frame(
+                &self.prior.thesis_priors(),
+                self.model.platform_frame,
+            ),
             noise: ProcessNoise {
                 vrw_m_s_sqrt_s: self.noise.vrw_m_s_sqrt_s,
                 arw_rad_sqrt_s: self.noise.arw_rad_sqrt_s,
