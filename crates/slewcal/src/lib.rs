@@ -16,6 +16,9 @@
 //! | [`attitude`] | platform attitude profiles: stabilized, six-position, baseball stitch |
 //! | [`dynamics`] | F (eq. 2.15 / MODEL.md), Φ per step (eq. 2.13), Q |
 //! | [`filter`] | the covariance filter: grid, structured propagation, Joseph update |
+//! | [`mission`] | the ballistic flight, miss covectors (eq. 2.19–2.31), index, CEP, budget |
+//! | [`analysis`] | prior-free information, unobservable combinations (eq. 4.8–4.21) |
+//! | [`truth`] | nonlinear strapdown navigation, the reference of the linear model |
 //! | [`scenario`] | the scenario file: every value, defaults, validation |
 //! | [`study`] | running a scenario's calibrations and summarizing them |
 //!
@@ -31,6 +34,7 @@
 //! assert_eq!(dwell.record.final_sigma()[i], dwell.record.sigma[0][i]);
 //! ```
 
+pub mod analysis;
 pub mod attitude;
 pub mod dynamics;
 pub mod earth;
