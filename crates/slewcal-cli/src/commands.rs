@@ -2,8 +2,9 @@
 
 use crate::args::{Cli, Command};
 use crate::tables;
+use slewcal::design::{format_rate_csv, parse_rate_csv, RateCsvError};
 use slewcal::scenario::{Scenario, ScenarioError};
-use slewcal::study::{index_file_name, run_missions, run_study, Study, StudyError};
+use slewcal::study::{index_file_name, run_file_stem, run_missions, run_study, Study, StudyError};
 use std::fs;
 use std::path::{Path, PathBuf};
 
@@ -22,6 +23,12 @@ pub enum CliError {
         #[source]
         source: ScenarioError,
     },
+    #[error("cannot use rate file {path}")]
+    RateFile {
+        path: PathBuf,
+        #[source]
+        source: RateCsvError,
+    },
     #[error(transparent)]
     Study(StudyError),
     #[error("cannot write {path}")]
@@ -35,7 +42,9 @@ pub enum CliError {
 impl CliError {
     pub fn exit_code(&self) -> u8 {
         match self {
-            CliError::ReadScenario { .. } | CliError::Scenario { .. } => 2,
+            CliError::ReadScenario { .. }
+            | CliError::Scenario { .. }
+            | CliError::RateFile { .. } => 2,
             CliError::Study(StudyError::Scenario(_) | StudyError::Mission(_)) => 2,
             _ => 1,
         }
@@ -99,10 +108,25 @@ pub fn load_scenario(path: Option<&Path>) -> Result<(Scenario, String), CliError
                 path: p.to_path_buf(),
                 source,
             })?;
-            let s = Scenario::from_toml_str(&text).map_err(|source| CliError::Scenario {
+            let mut s = Scenario::from_toml_str(&text).map_err(|source| CliError::Scenario {
                 origin: p.display().to_string(),
                 source,
             })?;
+            if !s.replay.file.is_empty() {
+                let file = p.parent().unwrap_or(Path::new(".")).join(&s.replay.file);
+                let rates = fs::read_to_string(&file)
+                    .map_err(|source| CliError::ReadScenario {
+                        path: file.clone(),
+                        source,
+                    })
+                    .and_then(|t| {
+                        parse_rate_csv(&t).map_err(|source| CliError::RateFile {
+                            path: file.clone(),
+                            source,
+                        })
+                    })?;
+                s.replay_rates = Some(rates);
+            }
             Ok((s, p.display().to_string()))
         }
     }
@@ -127,14 +151,20 @@ fn study(path: Option<&Path>, out: &Path, json: bool) -> Result<(), CliError> {
     write(&out.join("summary.json"), &summary_json)?;
     for c in &study.calibrations {
         write(
-            &out.join(format!("sigma_{}.csv", c.name)),
+            &out.join(format!("sigma_{}.csv", run_file_stem(c))),
             &sigma_csv(&study, c),
         )?;
+        if let (Some(rates), Some(_)) = (&c.slew, &c.mission) {
+            write(
+                &out.join(format!("slew_{}.csv", run_file_stem(c))),
+                &format_rate_csv(rates),
+            )?;
+        }
     }
     for (k, (m, cov)) in study.mission_covectors().into_iter().enumerate() {
         write(
             &out.join(index_file_name(&m.name, cov.form)),
-            &index_csv(&study, k),
+            &index_csv(&study, &m.name, k),
         )?;
     }
     if json {
@@ -167,19 +197,20 @@ fn sigma_csv(study: &Study, c: &slewcal::study::CalibrationRun) -> String {
 
 /// `time_s` and the mission index (m²) of every calibration at t = 0 and after every fix, for
 /// entry `k` of [`Study::mission_covectors`].
-fn index_csv(study: &Study, k: usize) -> String {
+fn index_csv(study: &Study, mission: &str, k: usize) -> String {
+    let runs: Vec<_> = study.runs_for_mission(mission).collect();
     let mut s = String::from("time_s");
-    for c in &study.calibrations {
+    for c in &runs {
         s.push(',');
         s.push_str(&c.name);
     }
     s.push('\n');
-    let Some(first) = study.calibrations.first() else {
+    let Some(first) = runs.first() else {
         return s;
     };
     for (row, t) in first.record.times_s.iter().enumerate() {
         s.push_str(&format!("{t:.6}"));
-        for c in &study.calibrations {
+        for c in &runs {
             match c.index_history[k].get(row) {
                 Some(v) => s.push_str(&format!(",{v:.9e}")),
                 None => s.push(','),

@@ -36,6 +36,14 @@ pub fn render(header: &[String], rows: &[Vec<String>]) -> String {
     out
 }
 
+/// A calibration's column label: its name, and `/mission` for a designed slew.
+fn label(c: &slewcal::study::CalibrationSummary) -> String {
+    match &c.mission {
+        Some(m) => format!("{}/{m}", c.name),
+        None => c.name.clone(),
+    }
+}
+
 /// The per-instrument-state comparison of a study (the measure of thesis Figures 6-1 to 6-8).
 pub fn study_report(study: &Study, summary: &Summary, origin: &str) -> String {
     let sc = &study.scenario;
@@ -61,40 +69,73 @@ pub fn study_report(study: &Study, summary: &Summary, origin: &str) -> String {
             .switches
             .map(|s| format!(" (switches: {})", s.as_str()))
             .unwrap_or_default();
-        out.push_str(&format!("  {}{sw}: {} steps\n", c.name, c.steps));
+        let designed = c
+            .mission
+            .as_ref()
+            .map(|m| format!(", designed for mission `{m}`"))
+            .unwrap_or_default();
+        out.push_str(&format!(
+            "  {}{sw}{designed}: {} steps\n",
+            label(c),
+            c.steps
+        ));
     }
-    out.push_str(
-        "\n1σ of each instrument error after calibration; Δ = log10(σ₀/σ), larger is better\n\n",
-    );
-    let mut header = vec!["state".to_string(), "unit".into(), "initial 1σ".into()];
-    for c in &summary.calibrations {
-        header.push(c.name.clone());
+    // Short column names: the calibrations in order, numbered, with a legend.
+    out.push_str("\ncolumns: ");
+    for (k, c) in summary.calibrations.iter().enumerate() {
+        out.push_str(&format!(
+            "{}{} = {}",
+            if k > 0 { ", " } else { "" },
+            k + 1,
+            label(c)
+        ));
     }
-    for c in &summary.calibrations {
-        header.push(format!("Δ {}", c.name));
-    }
-    let mut rows = Vec::new();
-    for b in study
+    out.push('\n');
+    let instrument: Vec<(String, String)> = study
         .layout
         .blocks()
         .iter()
         .filter(|b| b.kind == BlockKind::Instrument)
-    {
-        for i in b.range.clone() {
+        .flat_map(|b| b.range.clone())
+        .map(|i| {
             let (name, unit) = study.layout.state(i).expect("in layout");
-            let mut r = vec![name.clone(), unit.to_string()];
-            let s0 = summary.calibrations[0].initial_sigma[&name];
-            r.push(format!("{s0:.3e}"));
-            for c in &summary.calibrations {
-                r.push(format!("{:.4e}", c.final_sigma[&name]));
-            }
-            for c in &summary.calibrations {
-                r.push(format!("{:.4}", c.log10_improvement[&name]));
-            }
-            rows.push(r);
+            (name, unit.to_string())
+        })
+        .collect();
+    for (title, log) in [
+        ("1σ of each instrument error after calibration", false),
+        (
+            "Δ = log10(σ₀/σ), the improvement of each 1σ (thesis Figures 6-1 to 6-8), larger is better",
+            true,
+        ),
+    ] {
+        out.push_str(&format!("\n{title}\n\n"));
+        let mut header = vec!["state".to_string(), "unit".into()];
+        if !log {
+            header.push("initial 1σ".into());
         }
+        for k in 0..summary.calibrations.len() {
+            header.push(format!("{}", k + 1));
+        }
+        let rows: Vec<Vec<String>> = instrument
+            .iter()
+            .map(|(name, unit)| {
+                let mut r = vec![name.clone(), unit.clone()];
+                if !log {
+                    r.push(format!("{:.3e}", summary.calibrations[0].initial_sigma[name]));
+                }
+                for c in &summary.calibrations {
+                    r.push(if log {
+                        format!("{:.4}", c.log10_improvement[name])
+                    } else {
+                        format!("{:.4e}", c.final_sigma[name])
+                    });
+                }
+                r
+            })
+            .collect();
+        out.push_str(&render(&header, &rows));
     }
-    out.push_str(&render(&header, &rows));
     out
 }
 

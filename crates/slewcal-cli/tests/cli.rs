@@ -226,7 +226,28 @@ fn study_writes_summary_and_sigma_csv() {
     assert_eq!(states[0], "position_x");
     assert_eq!(states[32], "accel_nonorthogonality_z");
     let cals = j["calibrations"].as_array().unwrap();
-    assert_eq!(cals.len(), 2);
+    // The thesis's four calibrations; each designed slew once per mission.
+    let names: Vec<(String, String)> = cals
+        .iter()
+        .map(|c| {
+            (
+                c["name"].as_str().unwrap().to_string(),
+                c["mission"].as_str().unwrap_or("").to_string(),
+            )
+        })
+        .collect();
+    assert_eq!(
+        names,
+        [
+            ("six_position", ""),
+            ("baseball_stitch", ""),
+            ("optimal_slew", "slewing"),
+            ("optimal_slew", "stabilized"),
+            ("improved_optimal_slew", "slewing"),
+            ("improved_optimal_slew", "stabilized")
+        ]
+        .map(|(a, b)| (a.to_string(), b.to_string()))
+    );
     assert_eq!(cals[0]["name"], "six_position");
     assert_eq!(cals[0]["switches"], "ideal");
     assert_eq!(cals[0]["duration_s"], 30.0);
@@ -346,8 +367,19 @@ fn study_writes_missions_and_index_csv() {
         assert_eq!(m["sensitivity"]["downrange"].as_object().unwrap().len(), 24);
         assert!(m["sensitivity"]["crossrange"]["gyro_bias_x"].is_f64());
         let results = m["results"].as_array().unwrap();
-        assert_eq!(results.len(), 2);
-        assert_eq!(results[0]["calibration"], "six_position");
+        let names: Vec<&str> = results
+            .iter()
+            .map(|r| r["calibration"].as_str().unwrap())
+            .collect();
+        assert_eq!(
+            names,
+            [
+                "six_position",
+                "baseball_stitch",
+                "optimal_slew",
+                "improved_optimal_slew"
+            ]
+        );
         for r in results {
             for k in [
                 "index_m2",
@@ -403,7 +435,10 @@ fn study_writes_missions_and_index_csv() {
     ] {
         let csv = fs::read_to_string(out.join(name)).unwrap();
         let rows: Vec<&str> = csv.lines().collect();
-        assert_eq!(rows[0], "time_s,six_position,baseball_stitch", "{name}");
+        assert_eq!(
+            rows[0], "time_s,six_position,baseball_stitch,optimal_slew,improved_optimal_slew",
+            "{name}"
+        );
         assert_eq!(rows.len(), 1 + 75, "{name}");
     }
     // The CSV's last index equals summary.json's final index (no fix after the last one
@@ -459,4 +494,97 @@ fn unreachable_range_exits_2_with_the_reachable_interval() {
         );
         assert!(!stderr.contains("panicked"));
     }
+}
+
+fn csv_values(path: &Path) -> Vec<Vec<f64>> {
+    fs::read_to_string(path)
+        .unwrap()
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').map(|v| v.parse().unwrap()).collect())
+        .collect()
+}
+
+/// A designed slew's rate file, replayed as calibration `replay`, reproduces the designed
+/// slew's covariance (every 1σ at every fix), for the plain and the improved slew.
+#[test]
+fn replayed_slew_file_reproduces_the_designed_covariance() {
+    let dir = tempfile::tempdir().unwrap();
+    let design = dir.path().join("design");
+    let base = "[study]\nmissions = [\"slewing\"]\ncalibrations = [\"optimal_slew\", \"improved_optimal_slew\"]\n";
+    let path = dir.path().join("design.toml");
+    fs::write(&path, base).unwrap();
+    slewcal()
+        .args(["study", path.to_str().unwrap(), "--out"])
+        .arg(&design)
+        .assert()
+        .success();
+    for (cal, reorient) in [("optimal_slew", false), ("improved_optimal_slew", true)] {
+        let rates = design.join(format!("slew_{cal}_slewing.csv"));
+        let header = fs::read_to_string(&rates).unwrap();
+        assert!(header.starts_with("time_s,omega_x_rad_s,omega_y_rad_s,omega_z_rad_s\n"));
+        assert_eq!(header.lines().count(), 1 + 75, "t = 0 and 74 decisions");
+        let scen = dir.path().join(format!("replay_{cal}.toml"));
+        fs::write(
+            &scen,
+            format!(
+                "[study]\nmissions = [\"slewing\"]\ncalibrations = [\"replay\"]\n[replay]\nfile = \"design/slew_{cal}_slewing.csv\"\nreorient = {reorient}\n"
+            ),
+        )
+        .unwrap();
+        let out = dir.path().join(format!("out_{cal}"));
+        let run = slewcal()
+            .args(["study", scen.to_str().unwrap(), "--out"])
+            .arg(&out)
+            .output()
+            .unwrap();
+        assert!(
+            run.status.success(),
+            "{}",
+            String::from_utf8_lossy(&run.stderr)
+        );
+        let designed = csv_values(&design.join(format!("sigma_{cal}_slewing.csv")));
+        let replayed = csv_values(&out.join("sigma_replay.csv"));
+        assert_eq!(designed.len(), replayed.len());
+        for (a, b) in designed.iter().zip(&replayed) {
+            for (x, y) in a.iter().zip(b) {
+                assert!(
+                    (x - y).abs() <= 1e-12 * x.abs().max(1e-30),
+                    "{cal}: {x} vs {y}"
+                );
+            }
+        }
+    }
+}
+
+#[test]
+fn bad_rate_file_names_file_line_and_column() {
+    let dir = tempfile::tempdir().unwrap();
+    fs::write(
+        dir.path().join("rates.csv"),
+        "time_s,omega_x_rad_s,omega_y_rad_s,omega_z_rad_s\n0,0,0,0\n0.4,0.1,abc,0\n",
+    )
+    .unwrap();
+    let path = scenario_file(
+        dir.path(),
+        "[study]\nmissions = [\"slewing\"]\ncalibrations = [\"replay\"]\n[replay]\nfile = \"rates.csv\"\n",
+    );
+    let out = slewcal()
+        .args(["study", path.to_str().unwrap()])
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{stderr}");
+    assert!(
+        stderr.contains("rates.csv") && stderr.contains("line 3, column 3"),
+        "{stderr}"
+    );
+    // Without a file, replay is a scenario error naming replay.file.
+    let path = scenario_file(dir.path(), "[study]\ncalibrations = [\"replay\"]\n");
+    let out = slewcal()
+        .args(["study", path.to_str().unwrap()])
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("replay.file"));
 }

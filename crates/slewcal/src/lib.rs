@@ -36,6 +36,7 @@
 
 pub mod analysis;
 pub mod attitude;
+pub mod design;
 pub mod dynamics;
 pub mod earth;
 pub mod filter;

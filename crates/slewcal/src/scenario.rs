@@ -8,6 +8,7 @@
 //! default scenario with a comment on every key (`slewcal scenario`).
 
 use crate::attitude::{AttitudeProfile, BaseballStitch, SixPosition, Stabilized, SwitchKind};
+use crate::design::{Decisions, DesignedSlew, Reorientation, SlewCriterion};
 use crate::dynamics::{ProcessNoise, System};
 use crate::earth::{Earth, Geodetic, MU_M3_S2, OMEGA_E_RAD_S};
 use crate::filter::FilterConfig;
@@ -193,7 +194,12 @@ pub struct StudySection {
 impl Default for StudySection {
     fn default() -> Self {
         Self {
-            calibrations: vec!["six_position".into(), "baseball_stitch".into()],
+            calibrations: vec![
+                "six_position".into(),
+                "baseball_stitch".into(),
+                "optimal_slew".into(),
+                "improved_optimal_slew".into(),
+            ],
             missions: vec!["slewing".into(), "stabilized".into()],
             covectors: vec![CovectorForm::FixedTime, CovectorForm::GroundImpact],
         }
@@ -318,6 +324,69 @@ pub struct Scenario {
     pub stabilized: StabilizedSection,
     pub mission: MissionSection,
     pub model: ModelSection,
+    pub optimal_slew: OptimalSlewSection,
+    pub improved_optimal_slew: ImprovedOptimalSlewSection,
+    pub replay: ReplaySection,
+    /// The rate history of the `replay` calibration, loaded by the caller from
+    /// `replay.file` (see [`crate::design::parse_rate_csv`]); not part of the file.
+    #[serde(skip)]
+    pub replay_rates: Option<Vec<(f64, nalgebra::Vector3<f64>)>>,
+}
+
+/// The greedy optimal slew (§5.1, §6.2).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct OptimalSlewSection {
+    /// `thesis` (eq. 5.9) or `exact` (one-step drop of the mission variance).
+    pub criterion: SlewCriterion,
+    pub rate_limit_rad_s: f64,
+    /// Candidate rate levels per axis (odd, so that 0 is one).
+    pub levels: u32,
+    /// Which covector form of the mission designs the slew.
+    pub design_covector: CovectorForm,
+}
+
+impl Default for OptimalSlewSection {
+    fn default() -> Self {
+        Self {
+            criterion: SlewCriterion::Thesis,
+            rate_limit_rad_s: 0.8,
+            levels: 5,
+            design_covector: CovectorForm::FixedTime,
+        }
+    }
+}
+
+/// The improved optimal slew: the greedy slew with one reorientation (§6.2).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct ImprovedOptimalSlewSection {
+    pub reorient_at_s: f64,
+    /// Rotation vector of the reorientation in platform axes (deg): (90, 0, 0) is R_x(+90°).
+    pub rotation_deg: [f64; 3],
+    pub switches: SwitchKind,
+    pub turn_s: f64,
+}
+
+impl Default for ImprovedOptimalSlewSection {
+    fn default() -> Self {
+        Self {
+            reorient_at_s: 15.0,
+            rotation_deg: [90.0, 0.0, 0.0],
+            switches: SwitchKind::Ideal,
+            turn_s: 1.0,
+        }
+    }
+}
+
+/// Replay of a designed rate history (`slew_<calibration>_<mission>.csv`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
+#[serde(deny_unknown_fields, default)]
+pub struct ReplaySection {
+    /// Path of the rate file, relative to the scenario file; needed by calibration `replay`.
+    pub file: String,
+    /// Apply the improved slew's reorientation (`[improved_optimal_slew]`) during the replay.
+    pub reorient: bool,
 }
 
 /// The error model's conventions.
@@ -348,6 +417,18 @@ pub const CALIBRATIONS: &[(&str, &str)] = &[
         "six-position dwell, inertially stabilized (§6.1)",
     ),
     ("baseball_stitch", "baseball-stitch slew (§3.2)"),
+    (
+        "optimal_slew",
+        "greedy optimal slew designed for each mission (§5.1, §6.2)",
+    ),
+    (
+        "improved_optimal_slew",
+        "greedy optimal slew with a reorientation at 15 s (§6.2)",
+    ),
+    (
+        "replay",
+        "a designed rate history replayed from replay.file",
+    ),
     (
         "stabilized",
         "inertially stabilized dwell in one orientation",
@@ -482,6 +563,16 @@ pub const KEY_DOCS: &[(&str, &str)] = &[
         "model.platform_frame",
         "\"platform\" (both triads misaligned from P: 33 states, the thesis) or \"accelerometer\" (P is the accelerometer triad: no accel misalignment, 30 states)",
     ),
+    ("optimal_slew.criterion", "\"thesis\" (eq. 5.9, Σ_k |H P⁻ λ_k|²) or \"exact\" (the one-step drop of Σ_k λ_kᵀ P λ_k)"),
+    ("optimal_slew.rate_limit_rad_s", "bound of each body-rate axis (rad/s), > 0 and ≤ 20"),
+    ("optimal_slew.levels", "candidate rate levels per axis, evenly spread over ±rate_limit_rad_s, 1…15"),
+    ("optimal_slew.design_covector", "covector form the slew is designed with: fixed_time or ground_impact"),
+    ("improved_optimal_slew.reorient_at_s", "time of the reorientation (s), within the calibration"),
+    ("improved_optimal_slew.rotation_deg", "rotation vector of the reorientation in platform axes (deg), [90, 0, 0] = Rx(+90°)"),
+    ("improved_optimal_slew.switches", "\"ideal\" (known jump) or \"flown\" (gyro-sensed turn over turn_s)"),
+    ("improved_optimal_slew.turn_s", "length of a flown reorientation (s), > 0"),
+    ("replay.file", "rate file (time_s, omega_x_rad_s, omega_y_rad_s, omega_z_rad_s) for calibration replay, relative to the scenario"),
+    ("replay.reorient", "apply [improved_optimal_slew]'s reorientation in the replay (true for an improved slew's file)"),
 ];
 
 /// `C = R_z(yaw) R_y(pitch) R_x(roll)` from degrees.
@@ -729,6 +820,7 @@ impl Scenario {
         )?;
 
         self.validate_mission()?;
+        self.validate_slews()?;
         let names: Vec<&str> = CALIBRATIONS.iter().map(|c| c.0).collect();
         if self.study.calibrations.is_empty() {
             return Err(Check {
@@ -882,6 +974,67 @@ impl Scenario {
                 "[]",
                 "at least one of fixed_time, ground_impact when missions are listed",
             ));
+        }
+        Ok(())
+    }
+
+    fn validate_slews(&self) -> Result<(), ScenarioError> {
+        let o = &self.optimal_slew;
+        Check {
+            key: "optimal_slew.rate_limit_rad_s",
+        }
+        .range(
+            o.rate_limit_rad_s,
+            0.0,
+            20.0,
+            true,
+            "0 < rate_limit_rad_s ≤ 20",
+        )?;
+        if !(1..=15).contains(&o.levels) {
+            return Err(Check {
+                key: "optimal_slew.levels",
+            }
+            .err(o.levels, "an integer 1…15"));
+        }
+        let r = &self.improved_optimal_slew;
+        Check {
+            key: "improved_optimal_slew.reorient_at_s",
+        }
+        .range(
+            r.reorient_at_s,
+            0.0,
+            self.calibration.duration_s,
+            true,
+            "0 < reorient_at_s < calibration.duration_s",
+        )?;
+        Check {
+            key: "improved_optimal_slew.turn_s",
+        }
+        .range(r.turn_s, 0.0, 1e3, true, "0 < turn_s ≤ 1000")?;
+        finite_triple("improved_optimal_slew.rotation_deg", &r.rotation_deg)?;
+        for (i, cal) in self.study.calibrations.iter().enumerate() {
+            let key = format!("study.calibrations[{i}]");
+            if Self::is_designed(cal) && self.study.missions.is_empty() {
+                return Err(Check { key: &key }.err(
+                    format!("\"{cal}\""),
+                    "a designed slew needs at least one mission in study.missions",
+                ));
+            }
+            if Self::is_designed(cal) && !self.study.covectors.contains(&o.design_covector) {
+                return Err(Check {
+                    key: "optimal_slew.design_covector",
+                }
+                .err(
+                    o.design_covector.as_str(),
+                    "one of the forms listed in study.covectors",
+                ));
+            }
+            if cal == "replay" && self.replay.file.is_empty() && self.replay_rates.is_none() {
+                return Err(Check { key: "replay.file" }.err(
+                    "\"\"",
+                    "the path of a rate file when study.calibrations lists replay",
+                ));
+            }
         }
         Ok(())
     }
@@ -1041,13 +1194,71 @@ impl Scenario {
             "stabilized" => Some(Box::new(Stabilized {
                 c_p_to_i: c_l_to_i * rpy_deg_to_matrix(&self.stabilized.orientation_rpy_deg),
             })),
+            "replay" => {
+                let rates = self.replay_rates.clone()?;
+                let reorient = self.replay.reorient.then(|| self.reorientation());
+                Some(Box::new(DesignedSlew::new(
+                    c_l_to_i,
+                    Decisions::Replay(rates),
+                    reorient,
+                    self.calibration.step_s,
+                )))
+            }
             _ => None,
         }
     }
 
+    /// Whether a calibration is designed for a mission (one run per mission).
+    pub fn is_designed(name: &str) -> bool {
+        matches!(name, "optimal_slew" | "improved_optimal_slew")
+    }
+
+    /// The improved slew's reorientation.
+    pub fn reorientation(&self) -> Reorientation {
+        let r = &self.improved_optimal_slew;
+        Reorientation {
+            t_s: r.reorient_at_s,
+            rotation_p: nalgebra::Vector3::from(r.rotation_deg.map(f64::to_radians)),
+            kind: r.switches,
+            turn_s: r.turn_s,
+        }
+    }
+
+    /// The profile of a designed calibration, greedy against `covectors` (the mission's
+    /// downrange and crossrange covectors, full state vectors).
+    pub fn designed_profile(
+        &self,
+        name: &str,
+        system: &System,
+        covectors: Vec<nalgebra::DVector<f64>>,
+    ) -> Option<DesignedSlew> {
+        let o = &self.optimal_slew;
+        let reorient = match name {
+            "optimal_slew" => None,
+            "improved_optimal_slew" => Some(self.reorientation()),
+            _ => return None,
+        };
+        Some(DesignedSlew::new(
+            system.fixture.c_ned_to_ecef(),
+            Decisions::Greedy {
+                criterion: o.criterion,
+                covectors,
+                limit_rad_s: o.rate_limit_rad_s,
+                levels: o.levels as usize,
+            },
+            reorient,
+            self.calibration.step_s,
+        ))
+    }
+
     /// The switch kind a calibration uses, where it has switches.
     pub fn switches(&self, name: &str) -> Option<SwitchKind> {
-        (name == "six_position").then_some(self.six_position.switches)
+        match name {
+            "six_position" => Some(self.six_position.switches),
+            "improved_optimal_slew" => Some(self.improved_optimal_slew.switches),
+            "replay" if self.replay.reorient => Some(self.improved_optimal_slew.switches),
+            _ => None,
+        }
     }
 }
 

@@ -43,6 +43,10 @@ pub struct CalibrationRun {
     pub name: String,
     /// How the orientation changes, for calibrations with switches.
     pub switches: Option<SwitchKind>,
+    /// The mission a designed slew was designed for.
+    pub mission: Option<String>,
+    /// The rate history `(t, ω)` of a designed or replayed slew.
+    pub slew: Option<Vec<(f64, nalgebra::Vector3<f64>)>>,
     pub record: CalibrationRecord,
     /// Mission index (m²) at t = 0 and after every fix, per entry of
     /// [`Study::mission_covectors`] (mission × covector form).
@@ -143,8 +147,47 @@ pub fn run_calibration_for_missions(
         .ok_or_else(|| ScenarioError::Range {
             key: "study.calibrations".into(),
             value: format!("\"{name}\""),
-            allowed: "a known calibration name".into(),
+            allowed: "a known calibration name (designed slews need a mission)".into(),
         })?;
+    let mut run = run_profile(scenario, system, name, profile.as_mut(), missions)?;
+    if name == "replay" {
+        run.slew = scenario.replay_rates.clone();
+    }
+    Ok(run)
+}
+
+/// Design a calibration (`optimal_slew`, `improved_optimal_slew`) for one mission with the
+/// covectors of the scenario's design form, and run it.
+pub fn run_designed_calibration(
+    scenario: &Scenario,
+    system: &System,
+    name: &str,
+    mission: &MissionRun,
+    missions: &[MissionRun],
+) -> Result<CalibrationRun, StudyError> {
+    let form = scenario.optimal_slew.design_covector;
+    let cov = mission
+        .covectors
+        .iter()
+        .find(|c| c.form == form)
+        .expect("validated: the design form is listed");
+    let covectors = vec![cov.downrange_t0.clone(), cov.crossrange_t0.clone()];
+    let mut slew = scenario
+        .designed_profile(name, system, covectors)
+        .expect("a designed calibration name");
+    let mut run = run_profile(scenario, system, name, &mut slew, missions)?;
+    run.mission = Some(mission.name.clone());
+    run.slew = Some(slew.rate_history().to_vec());
+    Ok(run)
+}
+
+fn run_profile(
+    scenario: &Scenario,
+    system: &System,
+    name: &str,
+    profile: &mut dyn crate::attitude::AttitudeProfile,
+    missions: &[MissionRun],
+) -> Result<CalibrationRun, StudyError> {
     let p0 = prior_covariance(system);
     let covectors: Vec<&MissCovectors> = missions.iter().flat_map(|m| &m.covectors).collect();
     let mut observer = IndexObserver {
@@ -157,7 +200,7 @@ pub fn run_calibration_for_missions(
     };
     let record = run_calibration(
         system,
-        profile.as_mut(),
+        profile,
         &scenario.filter_config(),
         p0,
         &mut observer,
@@ -169,22 +212,33 @@ pub fn run_calibration_for_missions(
     Ok(CalibrationRun {
         name: name.to_string(),
         switches: scenario.switches(name),
+        mission: None,
+        slew: None,
         record,
         index_history: observer.history,
     })
 }
 
-/// Validate the scenario and run every calibration it lists, in order.
+/// Validate the scenario and run every calibration it lists, in order; a designed slew once
+/// per mission.
 pub fn run_study(scenario: &Scenario) -> Result<Study, StudyError> {
     scenario.validate()?;
     let system = scenario.system();
     let (flight, missions) = run_missions(scenario, &system)?;
-    let calibrations = scenario
-        .study
-        .calibrations
-        .iter()
-        .map(|name| run_calibration_for_missions(scenario, &system, name, &missions))
-        .collect::<Result<Vec<_>, _>>()?;
+    let mut calibrations = Vec::new();
+    for name in &scenario.study.calibrations {
+        if Scenario::is_designed(name) {
+            for m in &missions {
+                calibrations.push(run_designed_calibration(
+                    scenario, &system, name, m, &missions,
+                )?);
+            }
+        } else {
+            calibrations.push(run_calibration_for_missions(
+                scenario, &system, name, &missions,
+            )?);
+        }
+    }
     Ok(Study {
         scenario: scenario.clone(),
         layout: system.model.layout().clone(),
@@ -269,6 +323,8 @@ pub struct CalibrationSummary {
     pub name: String,
     /// `ideal` or `flown` for calibrations with switches, else null.
     pub switches: Option<SwitchKind>,
+    /// The mission a designed slew was designed for, else null.
+    pub mission: Option<String>,
     pub duration_s: f64,
     pub fixes: usize,
     pub steps: usize,
@@ -308,6 +364,7 @@ impl Study {
                 CalibrationSummary {
                     name: c.name.clone(),
                     switches: c.switches,
+                    mission: c.mission.clone(),
                     duration_s: c.record.duration_s,
                     fixes: c.record.n_fixes,
                     steps: c.record.n_steps,
@@ -328,6 +385,17 @@ impl Study {
             calibrations,
             missions: self.mission_summaries(),
         }
+    }
+
+    /// The runs that judge a mission, in the order of the scenario: every undesigned run, and
+    /// of each designed slew the one designed for that mission.
+    pub fn runs_for_mission<'a>(
+        &'a self,
+        mission: &'a str,
+    ) -> impl Iterator<Item = &'a CalibrationRun> {
+        self.calibrations
+            .iter()
+            .filter(move |c| c.mission.as_deref().is_none_or(|m| m == mission))
     }
 
     /// (mission, covectors) in the order of [`CalibrationRun::index_history`].
@@ -394,13 +462,21 @@ impl Study {
                     },
                     uncalibrated: result("uncalibrated", c, &p0),
                     results: self
-                        .calibrations
-                        .iter()
+                        .runs_for_mission(&m.name)
                         .map(|cal| result(&cal.name, c, &cal.record.p_final))
                         .collect(),
                 }
             })
             .collect()
+    }
+}
+
+/// `<calibration>` or, for a slew designed for a mission, `<calibration>_<mission>`: the
+/// stem of the run's `sigma_` and `slew_` files.
+pub fn run_file_stem(run: &CalibrationRun) -> String {
+    match &run.mission {
+        Some(m) => format!("{}_{m}", run.name),
+        None => run.name.clone(),
     }
 }
 
