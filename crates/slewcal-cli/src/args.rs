@@ -41,4 +41,35 @@ pub enum Command {
         #[arg(long)]
         json: bool,
     },
+    /// Prior-free and information analysis of one calibration (thesis §4.1–4.2): the
+    /// unobservable combinations, the weakest directions, eq. 4.11/4.15/4.21.
+    Observe {
+        /// Scenario file (TOML); the embedded thesis default when omitted.
+        scenario: Option<PathBuf>,
+        /// The calibration to analyse.
+        #[arg(long)]
+        calibration: String,
+        /// For a designed slew: the mission it is designed for (default: the first listed).
+        #[arg(long)]
+        mission: Option<String>,
+        /// Print the analysis as JSON instead of the report.
+        #[arg(long)]
+        json: bool,
+    },
+    /// Orientation design of the baseball stitch (thesis §3.3): the constant orientation that
+    /// minimizes the accelerometer errors' velocity variance along a mission covector, the
+    /// eigenvalue bound, and covariance runs of the original and the reoriented stitch.
+    Orient {
+        /// Scenario file (TOML); the embedded thesis default when omitted.
+        scenario: Option<PathBuf>,
+        /// Mission whose covector gives λ; default the first of the scenario's study.missions.
+        #[arg(long, value_parser = ["slewing", "stabilized"])]
+        mission: Option<String>,
+        /// Which covector of the mission gives λ (its velocity part at launch).
+        #[arg(long, default_value = "downrange", value_parser = ["downrange", "crossrange"])]
+        covector: String,
+        /// Print the design as JSON instead of the tables.
+        #[arg(long)]
+        json: bool,
+    },
 }

@@ -67,6 +67,18 @@ pub fn run(cli: Cli) -> Result<(), CliError> {
             json,
         } => study(scenario.as_deref(), &out, json),
         Command::Mission { scenario, json } => mission(scenario.as_deref(), json),
+        Command::Observe {
+            scenario,
+            calibration,
+            mission,
+            json,
+        } => crate::observe_cmd::run(scenario.as_deref(), &calibration, mission.as_deref(), json),
+        Command::Orient {
+            scenario,
+            mission,
+            covector,
+            json,
+        } => crate::orient_cmd::run(scenario.as_deref(), mission.as_deref(), &covector, json),
     }
 }
 

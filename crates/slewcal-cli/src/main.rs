@@ -4,6 +4,8 @@
 
 mod args;
 mod commands;
+mod observe_cmd;
+mod orient_cmd;
 mod tables;
 
 use clap::Parser;

@@ -12,7 +12,8 @@
 //! |---|---|
 //! | `covariance_step/structured` | `propagate_structured` with a one-step transition |
 //! | `covariance_step/dense` | `propagate_dense` with the precomputed 33×33 Φ (allocates) |
-//! | `covariance_step/dense_prealloc` | `Φ P Φᵀ + Q` by `gemm` into preallocated buffers, Φᵀ precomputed |
+//! | `covariance_step/dense_prealloc` | `Φ P Φᵀ + Q` by nalgebra `gemm` into preallocated buffers, Φᵀ precomputed |
+//! | `covariance_step/dense_faer` | `Φ P Φᵀ + Q` by faer `matmul` (`Par::Seq`) into preallocated buffers, on views of the same storage |
 //! | `step/transition` | one `kinematics` + `step_transition` (baseball stitch) |
 //! | `step/transition_six_position` | the same on the six-position profile |
 //! | `step/compose` | one `NavTransition::compose_after` |
@@ -27,8 +28,9 @@
 //! values, so it compares numbers taken under the same machine load. It reports, with the
 //! absolute times in µs:
 //!
-//! * **structured speed-up** `dense / structured`, target **≥ 4** (judged on the
-//!   preallocated dense product, the fair one; the allocating one is printed too);
+//! * **structured speed-up** `dense / structured`, target **≥ 4**, judged against the
+//!   *faster* of the two preallocated dense products (nalgebra `gemm`, faer `matmul`), taken
+//!   per round; the speed-up against each, and against the allocating one, is printed too;
 //! * **overhead** `calibration / parts` with
 //!   `parts = n_steps·(transition + compose) + n_fixes·(propagate_interval + update)`,
 //!   target **≤ 1.5**: the whole calibration costs what its parts cost, no hidden work.
@@ -44,9 +46,11 @@
 //! report is a quick smoke run whose numbers mean nothing.
 
 use criterion::{BenchmarkId, Criterion};
+use faer::linalg::matmul::matmul;
+use faer::{Accum, MatMut, MatRef, Par};
 use nalgebra::DMatrix;
 use slewcal::attitude::AttitudeProfile;
-use slewcal::dynamics::{Mat9, Mat9xN, NavTransition, StepWorkspace, System};
+use slewcal::dynamics::{Mat9, NavTransition, StepWorkspace, System};
 use slewcal::filter::{
     breakpoints, prior_covariance, propagate_dense, propagate_structured, run_calibration,
     steps_in_span, update_position_fix, FilterConfig, FilterObserver, NoObserver,
@@ -95,12 +99,12 @@ struct Setup {
 /// The exact inverse of `Φ = [[A, B], [0, I]]` with noise `Q`, as a [`NavTransition`]:
 /// applying it after `tr` gives back the original covariance.
 fn inverse(tr: &NavTransition) -> NavTransition {
-    let a_inv: Mat9 = tr.phi_nn.try_inverse().expect("Φ_nn is invertible");
-    NavTransition {
-        phi_nn: a_inv,
-        phi_ni: -(a_inv * &tr.phi_ni),
-        q_nn: -(a_inv * tr.q_nn * a_inv.transpose()),
-    }
+    let a_inv: Mat9 = tr.phi_nn().try_inverse().expect("Φ_nn is invertible");
+    NavTransition::from_blocks(
+        &a_inv,
+        &-(a_inv * tr.phi_ni()),
+        -(a_inv * tr.q_nn * a_inv.transpose()),
+    )
 }
 
 fn rel_err(a: &DMatrix<f64>, b: &DMatrix<f64>) -> f64 {
@@ -158,7 +162,6 @@ impl Setup {
         let mut sws = StepWorkspace::new(ni);
         let mut step = NavTransition::identity(ni);
         let mut interval = NavTransition::identity(ni);
-        let mut scratch = Mat9xN::zeros(ni);
         let mut first: Option<(NavTransition, f64)> = None;
         let mut t = t_k;
         for &(t_end, is_fix) in &grid[gi + 1..] {
@@ -167,7 +170,7 @@ impl Setup {
             for i in 0..steps {
                 let kin = system.kinematics(&*prof, t + (i as f64 + 0.5) * h);
                 system.step_transition(&kin, h, &mut sws, &mut step);
-                interval.compose_after(&step, &mut scratch);
+                interval.compose_after(&step);
                 first.get_or_insert_with(|| (step.clone(), h));
             }
             t = t_end;
@@ -199,6 +202,20 @@ impl Setup {
         let mut p = p_post.clone();
         propagate_structured(&mut p, &step, &mut ws);
         assert!(rel_err(&p, &dense) < 1e-12, "structured ≠ dense");
+        for (name, out) in [
+            ("nalgebra", {
+                let mut d = DensePrealloc::new(&step);
+                d.run(&p_post);
+                d.out
+            }),
+            ("faer", {
+                let mut d = DenseFaer::new(&step);
+                d.run(&p_post);
+                d.out
+            }),
+        ] {
+            assert!(rel_err(&out, &dense) < 1e-12, "dense {name} ≠ dense");
+        }
 
         Self {
             system,
@@ -247,6 +264,41 @@ impl DensePrealloc {
     }
 }
 
+/// The dense product by faer, `out = (Φ P) Φᵀ + Q` (`Par::Seq`), into preallocated buffers,
+/// on faer views of the nalgebra storage; Φᵀ is a transposed view (faer reads either layout).
+struct DenseFaer {
+    phi: DMatrix<f64>,
+    q: Mat9,
+    tmp: DMatrix<f64>,
+    out: DMatrix<f64>,
+}
+
+impl DenseFaer {
+    fn new(tr: &NavTransition) -> Self {
+        let phi = tr.dense_phi();
+        let n = phi.nrows();
+        Self {
+            phi,
+            q: tr.q_nn,
+            tmp: DMatrix::zeros(n, n),
+            out: DMatrix::zeros(n, n),
+        }
+    }
+
+    fn run(&mut self, p: &DMatrix<f64>) {
+        let n = p.nrows();
+        let phi = MatRef::from_column_major_slice(self.phi.as_slice(), n, n);
+        let pv = MatRef::from_column_major_slice(p.as_slice(), n, n);
+        let tmp = MatMut::from_column_major_slice_mut(self.tmp.as_mut_slice(), n, n);
+        matmul(tmp, Accum::Replace, phi, pv, 1.0, Par::Seq);
+        let tmp = MatRef::from_column_major_slice(self.tmp.as_slice(), n, n);
+        let out = MatMut::from_column_major_slice_mut(self.out.as_mut_slice(), n, n);
+        matmul(out, Accum::Replace, tmp, phi.transpose(), 1.0, Par::Seq);
+        let mut nn = self.out.fixed_view_mut::<NAV, NAV>(0, 0);
+        nn += &self.q;
+    }
+}
+
 /// Midpoint times of a calibration's steps, cycled: `t ← t + h` modulo the duration.
 struct Clock {
     t: f64,
@@ -280,8 +332,8 @@ struct Ops<'a> {
     pws: PropagateWorkspace,
     uws: UpdateWorkspace,
     comp: NavTransition,
-    scratch: Mat9xN,
     dense: DensePrealloc,
+    dense_faer: DenseFaer,
     flip: bool,
 }
 
@@ -299,8 +351,8 @@ impl<'a> Ops<'a> {
             pws: PropagateWorkspace::new(s.ni),
             uws: UpdateWorkspace::new(s.n),
             comp,
-            scratch: Mat9xN::zeros(s.ni),
             dense: DensePrealloc::new(&s.step),
+            dense_faer: DenseFaer::new(&s.step),
             flip: false,
             s,
         }
@@ -334,7 +386,7 @@ impl<'a> Ops<'a> {
         } else {
             &self.s.step_inv
         };
-        black_box(&mut self.comp).compose_after(black_box(step), &mut self.scratch);
+        black_box(&mut self.comp).compose_after(black_box(step));
     }
 
     fn structured(&mut self) {
@@ -367,6 +419,11 @@ impl<'a> Ops<'a> {
     fn dense_prealloc(&mut self) {
         self.dense.run(black_box(&self.s.p_post));
         black_box(&self.dense.out);
+    }
+
+    fn dense_faer(&mut self) {
+        self.dense_faer.run(black_box(&self.s.p_post));
+        black_box(&self.dense_faer.out);
     }
 
     fn update(&mut self) {
@@ -407,6 +464,7 @@ fn criterion_benches(c: &mut Criterion, scenario: &Scenario, s: &Setup) {
         g.bench_function("structured", |b| b.iter(|| ops.structured()));
         g.bench_function("dense", |b| b.iter(|| ops.dense_alloc()));
         g.bench_function("dense_prealloc", |b| b.iter(|| ops.dense_prealloc()));
+        g.bench_function("dense_faer", |b| b.iter(|| ops.dense_faer()));
         g.finish();
     }
     {
@@ -490,6 +548,7 @@ struct Round {
     structured: f64,
     dense: f64,
     dense_pre: f64,
+    dense_faer: f64,
     kin: f64,
     /// Transition cost per profile (the kinematics depend on it; nothing else does).
     transition: [f64; 2],
@@ -532,6 +591,7 @@ fn report(scenario: &Scenario, s: &Setup, quick: bool) {
         let structured = m(&mut || ops.structured());
         let dense = m(&mut || ops.dense_alloc());
         let dense_pre = m(&mut || ops.dense_prealloc());
+        let dense_faer = m(&mut || ops.dense_faer());
         let kin = m(&mut || ops.kinematics());
         let transition = [m(&mut || ops.transition()), m(&mut || ops6.transition())];
         let compose = m(&mut || ops.compose());
@@ -547,6 +607,7 @@ fn report(scenario: &Scenario, s: &Setup, quick: bool) {
             structured,
             dense,
             dense_pre,
+            dense_faer,
             kin,
             transition,
             compose,
@@ -575,15 +636,39 @@ fn report(scenario: &Scenario, s: &Setup, quick: bool) {
         us(med(&|r| r.dense))
     );
     println!(
-        "  dense (preallocated)     {:>10.3} µs",
+        "  dense (nalgebra, prealloc) {:>8.3} µs",
         us(med(&|r| r.dense_pre))
     );
-    let r_pre = med(&|r| r.dense_pre / r.structured);
-    let r_alloc = med(&|r| r.dense / r.structured);
     println!(
-        "  speed-up dense_prealloc/structured = {r_pre:.2}×  (target ≥ 4: {})",
-        verdict(r_pre >= 4.0)
+        "  dense (faer, prealloc)   {:>10.3} µs",
+        us(med(&|r| r.dense_faer))
     );
+    let best = |r: &Round| r.dense_pre.min(r.dense_faer);
+    let r_best = med(&|r| best(r) / r.structured);
+    let r_pre = med(&|r| r.dense_pre / r.structured);
+    let r_faer = med(&|r| r.dense_faer / r.structured);
+    let r_alloc = med(&|r| r.dense / r.structured);
+    let faster = if med(&|r| r.dense_faer - r.dense_pre) < 0.0 {
+        "faer"
+    } else {
+        "nalgebra"
+    };
+    println!(
+        "  speed-up best_dense/structured     = {r_best:.2}×  (best = the faster preallocated dense \
+         per round, mostly {faster}; target ≥ 4: {}{})",
+        verdict(r_best >= 4.0),
+        if r_best >= 4.0 {
+            String::new()
+        } else {
+            format!(
+                ", short by {:.2}× — structured would need {:.3} µs",
+                4.0 / r_best,
+                us(med(&|r| best(r) / 4.0))
+            )
+        }
+    );
+    println!("  speed-up dense_faer/structured     = {r_faer:.2}×");
+    println!("  speed-up dense_prealloc/structured = {r_pre:.2}×  (nalgebra gemm)");
     println!(
         "  speed-up dense/structured          = {r_alloc:.2}×  (allocating dense, for reference)"
     );
@@ -616,9 +701,9 @@ fn report(scenario: &Scenario, s: &Setup, quick: bool) {
     let per_step = |r: &Round| r.compose + r.prop_int * nf0 as f64 / ns0 as f64;
     println!(
         "  filter covariance cost per step (compose + propagate_interval·n_fixes/n_steps) = {:.3} µs, \
-         dense_prealloc/that = {:.2}× (reference only)",
+         best_dense/that = {:.2}× (reference only)",
         us(med(&per_step)),
-        med(&|r| r.dense_pre / per_step(r))
+        med(&|r| best(r) / per_step(r))
     );
 
     println!(

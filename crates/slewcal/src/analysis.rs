@@ -14,7 +14,9 @@
 //! eigenvalue μ of J' says how many times more the fixes tell about that direction than the
 //! prior did: μ ≪ 1 is a weakly observed direction, μ = 0 an unobservable one.
 
-use crate::state::StateLayout;
+use crate::dynamics::NavTransition;
+use crate::filter::FilterObserver;
+use crate::state::{nav, StateLayout, NAV_DIM};
 use nalgebra::{DMatrix, DVector};
 use serde::{Deserialize, Serialize};
 
@@ -86,6 +88,46 @@ impl InformationAccumulator {
     }
 }
 
+/// A filter observer that folds every fix into an [`InformationAccumulator`]: it composes
+/// the interval transitions into `Φ(tᵢ, t₀)` and adds the rows `H Φ(tᵢ, t₀)` at each fix.
+pub struct InformationObserver {
+    acc: InformationAccumulator,
+    cumulative: NavTransition,
+    sigma_m: f64,
+    rows: DMatrix<f64>,
+}
+
+impl InformationObserver {
+    /// For the prior 1σ `prior_sigma` (normalization) and position fixes of 1σ `fix_sigma_m`.
+    pub fn new(prior_sigma: DVector<f64>, fix_sigma_m: f64) -> Self {
+        let n = prior_sigma.len();
+        Self {
+            acc: InformationAccumulator::new(prior_sigma),
+            cumulative: NavTransition::identity(n - NAV_DIM),
+            sigma_m: fix_sigma_m,
+            rows: DMatrix::zeros(3, n),
+        }
+    }
+
+    pub fn accumulator(&self) -> &InformationAccumulator {
+        &self.acc
+    }
+}
+
+impl FilterObserver for InformationObserver {
+    fn on_interval(&mut self, _t_end_s: f64, transition: &NavTransition) {
+        self.cumulative.compose_after(transition);
+    }
+
+    fn on_fix(&mut self, _t_s: f64, _prior: &DMatrix<f64>, _post: &DMatrix<f64>) {
+        let n = self.rows.ncols();
+        let phi = self.cumulative.dense_phi();
+        self.rows
+            .copy_from(&phi.view((nav::POSITION_ROW, 0), (3, n)));
+        self.acc.add_fix(&self.rows, self.sigma_m);
+    }
+}
+
 /// A combination of states, `Σ cᵢ·stateᵢ`, in physical units of each state.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Combination {
@@ -140,9 +182,11 @@ pub struct Observability {
     /// Eigenvalues of the prior-normalized information `DJD`, largest first (the
     /// observability spectrum).
     pub normalized_spectrum: Vec<f64>,
-    /// Numerical rank of J.
+    /// Number of observed directions (normalized information above
+    /// [`UNOBSERVABLE_INFORMATION`]).
     pub rank: usize,
-    /// A readable basis of the unobservable combinations (null space of J).
+    /// A readable basis of the unobservable combinations (directions of J with normalized
+    /// information at most [`UNOBSERVABLE_INFORMATION`]).
     pub unobservable: Vec<Combination>,
     /// The weakest observed directions (smallest nonzero normalized information), weakest
     /// first, at most five.
@@ -162,10 +206,17 @@ pub struct Observability {
     pub correlated_pairs: Vec<CorrelatedPair>,
 }
 
-/// Singular values of Rᶠ below this fraction of the largest count as zero. Roundoff leaves
-/// ~1e-16 relative; the weakest genuinely observed directions of the thesis schedules sit
-/// above 1e-8.
-pub const NULL_TOLERANCE: f64 = 1e-11;
+/// A direction whose prior-normalized information μ is at most this counts as unobservable:
+/// the fixes add less than a millionth of what the prior knew about it. Exactly unobservable
+/// combinations of the continuous model come out at μ ~ 1e-8 (the discretization of Φ leaks
+/// a little), combinations separated only by the Earth's rotation during a short calibration
+/// at ~1e-7; the weakest genuinely observed directions of the thesis schedules are ≳ 1e-2.
+/// (Roundoff is far below: the QR factor keeps μ to ~1e-22.)
+pub const UNOBSERVABLE_INFORMATION: f64 = 1e-6;
+
+/// In a readable combination, coefficients below this fraction of the largest (in
+/// prior-normalized units) are dropped.
+pub const COEFFICIENT_CUTOFF: f64 = 1e-3;
 
 fn observability(
     r: &DMatrix<f64>,
@@ -179,8 +230,7 @@ fn observability(
     let v_t = svd.v_t.expect("requested V");
     let mut order: Vec<usize> = (0..n).collect();
     order.sort_by(|&a, &b| svd.singular_values[b].total_cmp(&svd.singular_values[a]));
-    let s_max = svd.singular_values[order[0]];
-    let is_null = |k: usize| svd.singular_values[k] <= NULL_TOLERANCE * s_max;
+    let is_null = |k: usize| svd.singular_values[k].powi(2) <= UNOBSERVABLE_INFORMATION;
     let normalized_spectrum: Vec<f64> = order
         .iter()
         .map(|&k| svd.singular_values[k].powi(2))
@@ -262,7 +312,7 @@ fn observability(
 /// elimination with the largest remaining entry as pivot, so each vector has a 1 on its own
 /// pivot state and 0 on the others'; then in physical units (`x = D z`), scaled so that its
 /// largest coefficient is ±1 (positive on the pivot), entries below 1e-9 of the largest
-/// (in normalized units) dropped.
+/// (in normalized units) below [`COEFFICIENT_CUTOFF`] dropped.
 pub fn readable_basis(
     z: &DMatrix<f64>,
     scale: &DVector<f64>,
@@ -300,7 +350,7 @@ pub fn readable_basis(
         .map(|row| {
             let norm_max = a.row(row).amax();
             let phys: Vec<(usize, f64)> = (0..n)
-                .filter(|&c| a[(row, c)].abs() > 1e-9 * norm_max)
+                .filter(|&c| a[(row, c)].abs() > COEFFICIENT_CUTOFF * norm_max)
                 .map(|c| (c, a[(row, c)] * scale[c]))
                 .collect();
             let big = phys.iter().map(|t| t.1.abs()).fold(0.0, f64::max);
@@ -406,7 +456,9 @@ mod tests {
         let mut j = DMatrix::zeros(n, n);
         let mut seed = 12345u64;
         let mut next = move || {
-            seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            seed = seed
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
             ((seed >> 11) as f64 / (1u64 << 53) as f64) - 0.5
         };
         for _ in 0..20 {

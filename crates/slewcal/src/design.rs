@@ -55,19 +55,21 @@ pub fn ramp_rotation(a: &Vector3<f64>, b: &Vector3<f64>, s: f64) -> Matrix3<f64>
 pub fn ramp_sample(a: &Vector3<f64>, b: &Vector3<f64>, s: f64) -> (Matrix3<f64>, Vector3<f64>) {
     let om = magnus(a, b, s);
     let om_dot = a + b * s + a.cross(b) * (0.25 * s * s);
-    let th = om.norm();
+    let th2 = om.norm_squared();
     let k = crate::notation::skew(&om);
-    let (c1, c2) = if th < 1e-4 {
-        // Series: (1 − cos θ)/θ² ≈ 1/2 − θ²/24, (θ − sin θ)/θ³ ≈ 1/6 − θ²/120.
-        (0.5 - th * th / 24.0, 1.0 / 6.0 - th * th / 120.0)
+    let k2 = k * k;
+    // sin θ/θ, (1 − cos θ)/θ², (θ − sin θ)/θ³, by series near 0.
+    let (s1, c1, c2) = if th2 < 1e-8 {
+        (1.0 - th2 / 6.0, 0.5 - th2 / 24.0, 1.0 / 6.0 - th2 / 120.0)
     } else {
-        (
-            (1.0 - th.cos()) / (th * th),
-            (th - th.sin()) / (th * th * th),
-        )
+        let th = th2.sqrt();
+        let (sn, cs) = th.sin_cos();
+        (sn / th, (1.0 - cs) / th2, (th - sn) / (th2 * th))
     };
-    let jr = Matrix3::identity() - k * c1 + k * k * c2;
-    (Rotation3::new(om).into_inner(), jr * om_dot)
+    // Rodrigues, exp([Ω×]) = I + (sin θ/θ) K + ((1 − cos θ)/θ²) K² (one sin/cos for both).
+    let rot = Matrix3::identity() + k * s1 + k2 * c1;
+    let jr = Matrix3::identity() - k * c1 + k2 * c2;
+    (rot, jr * om_dot)
 }
 
 /// How a designed slew scores a candidate.
@@ -286,13 +288,14 @@ impl DesignedSlew {
 /// What every candidate of one decision shares: the filter's steps over the interval, the
 /// reference motion at their midpoints, and the attitude-independent parts of Φ.
 struct IntervalBasis {
-    /// (midpoint, length) of each step, the fixture's kinematics at the midpoint with the
-    /// platform left out, and `C_I^E` there.
+    /// (midpoint, length) of each step.
     steps: Vec<(f64, f64)>,
-    kin: Vec<Kinematics>,
-    c_i_to_e: Vec<Matrix3<f64>>,
-    /// `G_j` rows of position: `Φ_nn(t₁, t_{j+1}) (I + F_nn,j Δt/2) Δt`, position rows only.
-    g_pos: Vec<OMatrix<f64, U3, nalgebra::U9>>,
+    /// What every candidate shares at step j, with `G_j = Φ_nn(t₁, t_{j+1}) (I + F_nn,j Δt/2)
+    /// Δt`: `G_j[pos, vel] C_I^E`, `−G_j[pos, att] C_I^E` and the specific force in I, so that
+    /// a candidate's `C_P^I` finishes them.
+    g_v_i: Vec<Matrix3<f64>>,
+    g_a_i: Vec<Matrix3<f64>>,
+    f_i: Vec<Vector3<f64>>,
     phi_nn: Mat9,
     q_nn: Mat9,
 }
@@ -335,11 +338,20 @@ fn interval_basis(system: &System, t0: f64, t1: f64, events: &[f64], step_s: f64
         q += m * system.noise.q_nn(h) * m.transpose();
         m *= a;
     }
+    let g_v_i = (0..steps.len())
+        .map(|j| g_pos[j].fixed_columns::<3>(nav::VELOCITY_ROW) * c_i_to_e[j])
+        .collect();
+    let g_a_i = (0..steps.len())
+        .map(|j| -(g_pos[j].fixed_columns::<3>(nav::ATTITUDE_ROW) * c_i_to_e[j]))
+        .collect();
+    let f_i = (0..steps.len())
+        .map(|j| c_i_to_e[j].transpose() * kin[j].f_e)
+        .collect();
     IntervalBasis {
         steps,
-        kin,
-        c_i_to_e,
-        g_pos,
+        g_v_i,
+        g_a_i,
+        f_i,
         phi_nn: m,
         q_nn: q,
     }
@@ -355,21 +367,20 @@ fn phi_ni_pos(system: &System, basis: &IntervalBasis, knots: &[Knot]) -> DMatrix
             k += 1;
         }
         let att = knots[k].sample(tm);
-        let c = basis.c_i_to_e[j] * att.c_p_to_i;
+        let c = &att.c_p_to_i;
         let input = crate::instrument::SensorInput {
             omega_ip_p: att.omega_ip_p,
-            f_p: c.transpose() * basis.kin[j].f_e,
+            f_p: c.transpose() * basis.f_i[j],
         };
-        // G[pos, vel] C and −G[pos, att] C: the position rows of G_j F_ni,j before S.
-        let g = &basis.g_pos[j];
-        let g_v = g.fixed_columns::<3>(nav::VELOCITY_ROW) * c;
-        let g_a = -(g.fixed_columns::<3>(nav::ATTITUDE_ROW) * c);
+        // G[pos, vel] C_P^E and −G[pos, att] C_P^E: the position rows of G_j F_ni,j before S.
+        let g_v = basis.g_v_i[j] * c;
+        let g_a = basis.g_a_i[j] * c;
         for (a, t) in acc.iter_mut().zip(terms) {
-            let s = t.term.sensitivity(&input);
-            *a += match t.term.triad() {
-                Triad::Accel => g_v * s,
-                Triad::Gyro => g_a * s,
+            let g = match t.term.triad() {
+                Triad::Accel => &g_v,
+                Triad::Gyro => &g_a,
             };
+            t.term.add_left_product(g, &input, a);
         }
     }
     let mut out = DMatrix::zeros(3, system.model.layout().instrument_dim());

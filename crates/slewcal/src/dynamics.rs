@@ -78,50 +78,286 @@ pub struct Kinematics {
     pub input: SensorInput,
 }
 
-/// Discrete transition of one step (or a composed interval): `Φ_nn`, `Φ_ni` and the
-/// accumulated `Q_nn`.
+/// Discrete transition of one step (or a composed interval): the navigation rows
+/// `T = [Φ_nn Φ_ni]` of `Φ = [[Φ_nn, Φ_ni], [0, I]]` (9 × n, n = 9 + n_i, column-major, so the
+/// navigation block is its first nine columns) and the accumulated `Q_nn`.
+///
+/// Storing T whole is what the covariance step wants (`P ← T P Tᵀ + Q` on the navigation
+/// rows, one product with P, see `filter::propagate_structured`), and composing is one
+/// uniform update of its columns.
 #[derive(Debug, Clone, PartialEq)]
 pub struct NavTransition {
-    pub phi_nn: Mat9,
-    pub phi_ni: Mat9xN,
+    /// `T = [Φ_nn Φ_ni]`, 9 × n.
+    pub phi_nav: Mat9xN,
     pub q_nn: Mat9,
 }
+
+/// `Φ_ni`, a view of columns 9.. of [`NavTransition::phi_nav`].
+pub type PhiNiView<'a> = nalgebra::MatrixView<'a, f64, U9, Dyn, nalgebra::U1, U9>;
 
 impl NavTransition {
     /// The identity transition for `n_instrument` instrument states.
     pub fn identity(n_instrument: usize) -> Self {
+        let mut phi_nav = Mat9xN::zeros(NAV_DIM + n_instrument);
+        phi_nav.fixed_columns_mut::<NAV_DIM>(0).fill_with_identity();
         Self {
-            phi_nn: Mat9::identity(),
-            phi_ni: Mat9xN::zeros(n_instrument),
+            phi_nav,
             q_nn: Mat9::zeros(),
         }
     }
 
-    pub fn reset(&mut self) {
-        self.phi_nn = Mat9::identity();
-        self.phi_ni.fill(0.0);
-        self.q_nn = Mat9::zeros();
+    /// The transition with blocks `Φ_nn`, `Φ_ni` (9 × n_i) and noise `Q_nn`.
+    pub fn from_blocks(phi_nn: &Mat9, phi_ni: &Mat9xN, q_nn: Mat9) -> Self {
+        let mut tr = Self::identity(phi_ni.ncols());
+        tr.phi_nav.fixed_columns_mut::<NAV_DIM>(0).copy_from(phi_nn);
+        tr.phi_nav
+            .columns_mut(NAV_DIM, phi_ni.ncols())
+            .copy_from(phi_ni);
+        tr.q_nn = q_nn;
+        tr
     }
 
-    /// `self ← step ∘ self`: `Φ_nn ← A Φ_nn`, `Φ_ni ← A Φ_ni + B`, `Q ← A Q Aᵀ + Q_step`.
-    /// `scratch` must have the shape of `phi_ni`.
-    pub fn compose_after(&mut self, step: &NavTransition, scratch: &mut Mat9xN) {
-        let a = &step.phi_nn;
-        scratch.copy_from(&step.phi_ni);
-        mul_nav_acc(scratch, a, &self.phi_ni);
-        std::mem::swap(&mut self.phi_ni, scratch);
-        self.phi_nn = a * self.phi_nn;
-        self.q_nn = a * self.q_nn * a.transpose() + step.q_nn;
+    /// Number of instrument states.
+    pub fn n_instrument(&self) -> usize {
+        self.phi_nav.ncols() - NAV_DIM
+    }
+
+    /// `Φ_nn` (a copy).
+    pub fn phi_nn(&self) -> Mat9 {
+        self.phi_nav.fixed_columns::<NAV_DIM>(0).into_owned()
+    }
+
+    /// `Φ_ni` (a view).
+    pub fn phi_ni(&self) -> PhiNiView<'_> {
+        self.phi_nav.columns(NAV_DIM, self.n_instrument())
+    }
+
+    pub fn reset(&mut self) {
+        self.phi_nav.as_mut_slice().fill(0.0);
+        self.phi_nav
+            .fixed_columns_mut::<NAV_DIM>(0)
+            .fill_with_identity();
+        self.q_nn.fill(0.0);
+    }
+
+    /// `self ← step ∘ self`: with the step's `A = Φ_nn`, `B = Φ_ni`,
+    /// `T ← A T + [0 | B]` (i.e. `Φ_nn ← A Φ_nn`, `Φ_ni ← A Φ_ni + B`) and
+    /// `Q ← A Q Aᵀ + Q_step`. In place, no allocation.
+    ///
+    /// Exact zeros are used, never assumed: the attitude rows of a step's A do not see
+    /// position and velocity (`A_φx = 0`, x = (δx, δv), as F's are), so a column of T whose
+    /// attitude part is zero (the position, velocity and accelerometer columns) stays so and
+    /// needs only the 6×6 `A_xx`, and the others need `A_x·` and `A_φφ`; while Q is zero (the
+    /// interval's first step) the product is skipped, and while Q's attitude rows are zero
+    /// (no angle random walk) only `A_xx Q_xx A_xxᵀ` is formed. Without those zeros the full
+    /// products are taken.
+    ///
+    /// On x86-64 with AVX2 the same code runs compiled for AVX2 (chosen at run time); it has
+    /// no fused multiply-adds, so both builds give bitwise the same result.
+    pub fn compose_after(&mut self, step: &NavTransition) {
+        let n = self.phi_nav.ncols();
+        assert_eq!(step.phi_nav.ncols(), n, "transitions of different layouts");
+        let (t, q) = (self.phi_nav.as_mut_slice(), self.q_nn.as_mut_slice());
+        compose_best(t, q, step.phi_nav.as_slice(), step.q_nn.as_slice());
     }
 
     /// The full n×n Φ (a reference for tests and benchmarks; allocates).
     pub fn dense_phi(&self) -> nalgebra::DMatrix<f64> {
-        let ni = self.phi_ni.ncols();
-        let mut phi = nalgebra::DMatrix::identity(NAV_DIM + ni, NAV_DIM + ni);
-        phi.fixed_view_mut::<9, 9>(0, 0).copy_from(&self.phi_nn);
-        phi.view_mut((0, NAV_DIM), (NAV_DIM, ni))
-            .copy_from(&self.phi_ni);
+        let n = self.phi_nav.ncols();
+        let mut phi = nalgebra::DMatrix::identity(n, n);
+        phi.rows_mut(0, NAV_DIM).copy_from(&self.phi_nav);
         phi
+    }
+}
+
+/// [`phi`], compiled for AVX2 where the CPU has it (bitwise the same result: no FMA).
+fn phi_best(f: &[f64; 81], f_ni: &[f64], dt: f64, t: &mut [f64]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        // SAFETY: the CPU supports AVX2, the only feature `phi_avx2` is compiled for.
+        return unsafe { phi_avx2(f, f_ni, dt, t) };
+    }
+    phi(f, f_ni, dt, t)
+}
+
+/// [`phi`] compiled for AVX2.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn phi_avx2(f: &[f64; 81], f_ni: &[f64], dt: f64, t: &mut [f64]) {
+    phi(f, f_ni, dt, t)
+}
+
+/// The body of [`System::step_transition`] on column-major storage: from `f` = F_nn (9 × 9)
+/// and `f_ni` = F_ni (9 × n_i), `t ← [Φ_nn Φ_ni]` (9 × (9 + n_i)) by 3×3 blocks.
+#[inline(always)]
+fn phi(f: &[f64; 81], f_ni: &[f64], dt: f64, t: &mut [f64]) {
+    const N: usize = NAV_DIM;
+    let half_dt2 = 0.5 * dt * dt;
+    let at = |r: usize, c: usize| f[r + N * c];
+    // Which 3×3 blocks of F_nn are non-zero.
+    let mut nz = [[false; 3]; 3];
+    for (rb, row) in nz.iter_mut().enumerate() {
+        for (cb, v) in row.iter_mut().enumerate() {
+            *v = (0..3).any(|j| (0..3).any(|i| at(3 * rb + i, 3 * cb + j) != 0.0));
+        }
+    }
+    // Φ_nn = I + F Δt + F² Δt²/2, (F²)_rc = Σ_k F_rk F_kc over the non-zero pairs.
+    for cb in 0..3 {
+        for rb in 0..3 {
+            let mut sq = [[0.0; 3]; 3]; // sq[j][i]: row 3rb + i, column 3cb + j
+            for kb in (0..3).filter(|&kb| nz[rb][kb] && nz[kb][cb]) {
+                for (j, sq_j) in sq.iter_mut().enumerate() {
+                    for l in 0..3 {
+                        let b = at(3 * kb + l, 3 * cb + j);
+                        for (i, v) in sq_j.iter_mut().enumerate() {
+                            *v += at(3 * rb + i, 3 * kb + l) * b;
+                        }
+                    }
+                }
+            }
+            for (j, sq_j) in sq.iter().enumerate() {
+                for (i, v) in sq_j.iter().enumerate() {
+                    let (r, c) = (3 * rb + i, 3 * cb + j);
+                    let mut m = at(r, c) * dt + v * half_dt2;
+                    if r == c {
+                        m += 1.0;
+                    }
+                    t[r + N * c] = m;
+                }
+            }
+        }
+    }
+    // Φ_ni = H F_ni with H = (I + F_nn Δt/2) Δt, H_rk = δ_rk Δt I + F_rk Δt²/2; per column of
+    // F_ni only its non-zero 3-row blocks, and of H only the non-zero blocks.
+    let mut h = [0.0; N * N];
+    for (c, h_c) in h.chunks_exact_mut(N).enumerate() {
+        for (r, v) in h_c.iter_mut().enumerate() {
+            *v = at(r, c) * half_dt2;
+            if r == c {
+                *v += dt;
+            }
+        }
+    }
+    for (x, y) in f_ni.chunks_exact(N).zip(t[N * N..].chunks_exact_mut(N)) {
+        let mut acc = [0.0; N];
+        for kb in 0..3 {
+            let xk = &x[3 * kb..3 * kb + 3];
+            if xk.iter().all(|v| *v == 0.0) {
+                continue;
+            }
+            for rb in (0..3).filter(|&rb| nz[rb][kb] || rb == kb) {
+                for (l, xl) in xk.iter().enumerate() {
+                    let h_col = &h[N * (3 * kb + l) + 3 * rb..N * (3 * kb + l) + 3 * rb + 3];
+                    for (i, hv) in h_col.iter().enumerate() {
+                        acc[3 * rb + i] += hv * xl;
+                    }
+                }
+            }
+        }
+        y.copy_from_slice(&acc);
+    }
+}
+
+/// [`compose`], compiled for AVX2 where the CPU has it (bitwise the same result: no FMA).
+fn compose_best(t: &mut [f64], q: &mut [f64], st: &[f64], sq: &[f64]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        // SAFETY: the CPU supports AVX2, the only feature `compose_avx2` is compiled for.
+        return unsafe { compose_avx2(t, q, st, sq) };
+    }
+    compose(t, q, st, sq)
+}
+
+/// [`compose`] compiled for AVX2.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn compose_avx2(t: &mut [f64], q: &mut [f64], st: &[f64], sq: &[f64]) {
+    compose(t, q, st, sq)
+}
+
+/// The body of [`NavTransition::compose_after`] on the column-major storage: `t`, `q` the
+/// composed T (9 × n) and Q (9 × 9), `st`, `sq` the step's.
+#[inline(always)]
+fn compose(t: &mut [f64], q: &mut [f64], st: &[f64], sq: &[f64]) {
+    const N: usize = NAV_DIM;
+    // A = the step's Φ_nn: a[i + 9k] = A_ik.
+    let a: &[f64; N * N] = st[..N * N].try_into().expect("9×9 block");
+    let decoupled = (0..6).all(|k| a[N * k + 6..N * k + N].iter().all(|v| *v == 0.0));
+    for (j, (col, b)) in t.chunks_exact_mut(N).zip(st.chunks_exact(N)).enumerate() {
+        let x: [f64; N] = (&*col).try_into().expect("a column");
+        let mut y = [0.0; N];
+        if j >= N {
+            y.copy_from_slice(b);
+        }
+        if !decoupled {
+            for (k, xk) in x.iter().enumerate() {
+                for i in 0..N {
+                    y[i] += a[N * k + i] * xk;
+                }
+            }
+        } else if x[6..].iter().all(|v| *v == 0.0) {
+            for (k, xk) in x[..6].iter().enumerate() {
+                for i in 0..6 {
+                    y[i] += a[N * k + i] * xk;
+                }
+            }
+        } else {
+            for (k, xk) in x.iter().enumerate() {
+                for i in 0..6 {
+                    y[i] += a[N * k + i] * xk;
+                }
+            }
+            for (k, xk) in x.iter().enumerate().skip(6) {
+                for i in 6..N {
+                    y[i] += a[N * k + i] * xk;
+                }
+            }
+        }
+        col.copy_from_slice(&y);
+    }
+    let q_att_zero = q.chunks_exact(N).enumerate().all(|(k, c)| {
+        let from = if k < 6 { 6 } else { 0 };
+        c[from..].iter().all(|v| *v == 0.0)
+    });
+    let q_zero = q_att_zero && q[..6 * N].iter().all(|v| *v == 0.0);
+    let q_old: [f64; N * N] = (&*q).try_into().expect("9×9");
+    q.copy_from_slice(sq);
+    if q_zero {
+        // A 0 Aᵀ = 0.
+    } else if decoupled && q_att_zero {
+        // Q = [[Q_xx, 0], [0, 0]] and A_φx = 0: A Q Aᵀ = [[A_xx Q_xx A_xxᵀ, 0], [0, 0]].
+        sandwich_acc::<6>(a, &q_old, q);
+    } else {
+        sandwich_acc::<N>(a, &q_old, q);
+    }
+}
+
+/// `out[..M, ..M] += A Q Aᵀ` on the leading M×M blocks of column-major 9×9 matrices.
+#[inline(always)]
+fn sandwich_acc<const M: usize>(a: &[f64; 81], q: &[f64; 81], out: &mut [f64]) {
+    const N: usize = NAV_DIM;
+    // aq = A Q, column by column: aq[:, c] = Σ_k A[:, k] Q_kc.
+    let mut aq = [[0.0; M]; M];
+    for (c, aq_c) in aq.iter_mut().enumerate() {
+        for k in 0..M {
+            let qkc = q[N * c + k];
+            for i in 0..M {
+                aq_c[i] += a[N * k + i] * qkc;
+            }
+        }
+    }
+    // out[:, c] += Σ_k aq[:, k] A_ck.
+    for c in 0..M {
+        let mut col = [0.0; M];
+        for (k, aq_k) in aq.iter().enumerate() {
+            let ack = a[N * k + c];
+            for i in 0..M {
+                col[i] += aq_k[i] * ack;
+            }
+        }
+        for i in 0..M {
+            out[N * c + i] += col[i];
+        }
     }
 }
 
@@ -226,7 +462,16 @@ impl System {
     }
 
     /// The step transition over `[t, t + dt_s]` from the kinematics at its midpoint, written
-    /// into `out` (no allocation).
+    /// into `out` (no allocation): `Φ_nn = I + F_nn Δt + F_nn² Δt²/2` and
+    /// `Φ_ni = (I + F_nn Δt/2) F_ni Δt` (module doc, eq. 2.13).
+    ///
+    /// Both are formed from the F of [`System::f_nn`] and [`System::f_ni_into`] by 3×3 blocks
+    /// (navigation rows and columns: position, velocity, attitude), skipping every block product
+    /// with an exactly zero factor: F_nn has five non-zero blocks of nine, and each column of
+    /// F_ni is non-zero on one block only (velocity rows for accelerometer terms, attitude rows
+    /// for gyro terms). The zero blocks are found in the F at hand, not assumed, so this is the
+    /// dense series with the zero terms left out. (As in [`NavTransition::compose_after`], an
+    /// AVX2 build of the same code is used where the CPU has it, bitwise the same.)
     pub fn step_transition(
         &self,
         k_mid: &Kinematics,
@@ -234,14 +479,163 @@ impl System {
         ws: &mut StepWorkspace,
         out: &mut NavTransition,
     ) {
+        let ni = ws.f_ni.ncols();
+        assert_eq!(
+            out.phi_nav.ncols(),
+            NAV_DIM + ni,
+            "workspace and transition differ"
+        );
         let f = self.f_nn(k_mid);
         self.f_ni_into(k_mid, &mut ws.f_ni);
-        let fdt = f * dt_s;
-        out.phi_nn = Mat9::identity() + fdt + fdt * fdt * 0.5;
-        // Φ_ni = (I + F_nn Δt/2) F_ni Δt
-        let half = (Mat9::identity() + fdt * 0.5) * dt_s;
-        out.phi_ni.fill(0.0);
-        mul_nav_acc(&mut out.phi_ni, &half, &ws.f_ni);
+        let f: &[f64; NAV_DIM * NAV_DIM] = f.as_slice().try_into().expect("9×9");
+        phi_best(f, ws.f_ni.as_slice(), dt_s, out.phi_nav.as_mut_slice());
         out.q_nn = self.noise.q_nn(dt_s);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::scenario::Scenario;
+    use nalgebra::DMatrix;
+
+    /// Deterministic pseudo-random numbers in [−0.5, 0.5) (LCG).
+    fn lcg(seed: u64) -> impl FnMut() -> f64 {
+        let mut s = seed;
+        move || {
+            s = s
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            ((s >> 11) as f64 / (1u64 << 53) as f64) - 0.5
+        }
+    }
+
+    /// The steps of 0.41 s of the baseball stitch at 0.01 s, for the given noise.
+    fn steps(noise: ProcessNoise) -> (System, Vec<NavTransition>) {
+        let scenario = Scenario::default();
+        let mut system = scenario.system();
+        system.noise = noise;
+        let profile = scenario.profile("baseball_stitch", &system).unwrap();
+        let ni = system.model.layout().instrument_dim();
+        let mut ws = StepWorkspace::new(ni);
+        let steps = (0..41)
+            .map(|i| {
+                let k = system.kinematics(profile.as_ref(), 7.5 + 0.01 * (i as f64 + 0.5));
+                let mut step = NavTransition::identity(ni);
+                system.step_transition(&k, 0.01, &mut ws, &mut step);
+                step
+            })
+            .collect();
+        (system, steps)
+    }
+
+    /// `Π Φ_k` and `Σ Φ(t, t_k) Q_k Φ(t, t_k)ᵀ` by dense n×n products.
+    fn dense_composition(steps: &[NavTransition]) -> (DMatrix<f64>, DMatrix<f64>) {
+        let n = steps[0].phi_nav.ncols();
+        let mut phi = DMatrix::<f64>::identity(n, n);
+        let mut q = DMatrix::<f64>::zeros(n, n);
+        for s in steps {
+            let p = s.dense_phi();
+            phi = &p * phi;
+            q = &p * q * p.transpose();
+            let mut qn = q.view_mut((0, 0), (NAV_DIM, NAV_DIM));
+            qn += s.q_nn;
+        }
+        (phi, q.view((0, 0), (NAV_DIM, NAV_DIM)).into_owned())
+    }
+
+    fn rel(a: &DMatrix<f64>, b: &DMatrix<f64>) -> f64 {
+        (a - b).norm() / b.norm()
+    }
+
+    fn check_composition(steps: &[NavTransition], what: &str) {
+        let mut c = NavTransition::identity(steps[0].n_instrument());
+        for s in steps {
+            c.compose_after(s);
+        }
+        let (phi, q) = dense_composition(steps);
+        assert!(rel(&c.dense_phi(), &phi) < 1e-14, "{what}: Φ");
+        let q_c = DMatrix::from_column_slice(NAV_DIM, NAV_DIM, c.q_nn.as_slice());
+        if q.norm() == 0.0 {
+            assert_eq!(q_c.norm(), 0.0, "{what}: Q");
+        } else {
+            assert!(rel(&q_c, &q) < 1e-14, "{what}: Q");
+        }
+    }
+
+    #[test]
+    fn compose_equals_dense_products_on_every_path() {
+        // Q = 0 throughout (skipped), Q on the position/velocity block only (the 6×6 path),
+        // Q with attitude noise (the 9×9 path); A is decoupled in all three.
+        for (noise, what) in [
+            (ProcessNoise::NONE, "no noise"),
+            (
+                ProcessNoise {
+                    vrw_m_s_sqrt_s: 2e-5,
+                    arw_rad_sqrt_s: 0.0,
+                },
+                "velocity noise",
+            ),
+            (
+                ProcessNoise {
+                    vrw_m_s_sqrt_s: 2e-5,
+                    arw_rad_sqrt_s: 3e-6,
+                },
+                "velocity and angle noise",
+            ),
+        ] {
+            let (_, steps) = steps(noise);
+            check_composition(&steps, what);
+        }
+        // Dense transitions without any zero structure: the general path.
+        let mut next = lcg(3);
+        let steps: Vec<NavTransition> = (0..5)
+            .map(|_| {
+                let mut s = NavTransition::identity(24);
+                s.phi_nav.iter_mut().for_each(|v| *v += 0.3 * next());
+                s.q_nn = Mat9::from_fn(|_, _| next());
+                s.q_nn = s.q_nn * s.q_nn.transpose();
+                s
+            })
+            .collect();
+        check_composition(&steps, "dense");
+    }
+
+    #[test]
+    fn simd_and_portable_builds_agree_bitwise() {
+        let (system, steps) = steps(ProcessNoise {
+            vrw_m_s_sqrt_s: 2e-5,
+            arw_rad_sqrt_s: 3e-6,
+        });
+        // compose_after (dispatching) against the portable body.
+        let mut a = NavTransition::identity(steps[0].n_instrument());
+        let mut b = a.clone();
+        for s in &steps {
+            a.compose_after(s);
+            compose(
+                b.phi_nav.as_mut_slice(),
+                b.q_nn.as_mut_slice(),
+                s.phi_nav.as_slice(),
+                s.q_nn.as_slice(),
+            );
+        }
+        assert_eq!(a, b);
+        // step_transition (dispatching) against the portable body.
+        let scenario = Scenario::default();
+        let profile = scenario.profile("baseball_stitch", &system).unwrap();
+        let ni = system.model.layout().instrument_dim();
+        let k = system.kinematics(profile.as_ref(), 3.3);
+        let mut ws = StepWorkspace::new(ni);
+        let mut out = NavTransition::identity(ni);
+        system.step_transition(&k, 0.01, &mut ws, &mut out);
+        let mut t = Mat9xN::zeros(NAV_DIM + ni);
+        let f = system.f_nn(&k);
+        phi(
+            f.as_slice().try_into().unwrap(),
+            ws.f_ni.as_slice(),
+            0.01,
+            t.as_mut_slice(),
+        );
+        assert_eq!(out.phi_nav, t);
     }
 }

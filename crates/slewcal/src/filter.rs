@@ -4,21 +4,26 @@
 //! * **Grid.** Fix times and attitude events are breakpoints; each span between breakpoints
 //!   is cut into equal steps no longer than the configured step, so no step straddles an event.
 //! * **Propagation.** Between two fixes the per-step transitions are composed on the
-//!   navigation rows only — `Φ_nn ← A Φ_nn`, `Φ_ni ← A Φ_ni + B`, `Q ← A Q Aᵀ + Q_k` — which
+//!   navigation rows `T = [Φ_nn Φ_ni]` only — `T ← A T + [0 | B]`, `Q ← A Q Aᵀ + Q_k` — which
 //!   is exact and costs a fraction of a covariance step; the covariance is then propagated
 //!   once per interval with the structured product for `Φ = [[Φ_nn, Φ_ni], [0, I]]`
-//!   (eq. 2.12): with `N = Φ_nn P_nn + Φ_ni P_in`, `M = Φ_nn P_ni + Φ_ni P_ii`,
-//!   `P_nn ← N Φ_nnᵀ + M Φ_niᵀ + Q`, `P_ni ← M`, `P_ii` unchanged.
+//!   (eq. 2.12) in one pass over P: `W = P Tᵀ` (n × 9, `= (T P)ᵀ`), then
+//!   `P_nn ← T W + Q`, `P_in ← W[9.., :]` (`= (Φ_nn P_ni + Φ_ni P_ii)ᵀ`), `P_ni ← P_inᵀ`,
+//!   `P_ii` unchanged.
 //! * **Update.** Position fix `z = δx + ν`, `H = [I₃ 0]`, `R = σ_p² I` (eq. 2.8–2.10),
 //!   Joseph form `P⁺ = (I − KH) P (I − KH)ᵀ + K R Kᵀ` written with H's structure as two
 //!   rank-3 corrections, then symmetrized.
 //!
-//! Nothing allocates per step; per fix only the recorded 1σ vector is allocated.
+//! The two products of the covariance step run on faer (`Par::Seq`) through views of the
+//! nalgebra storage. Nothing allocates per step; per fix only the recorded 1σ vector and the
+//! packing buffer of the update's nalgebra `gemm` are allocated.
 
 use crate::attitude::{AttitudeProfile, DecisionContext};
-use crate::dynamics::{Mat9, Mat9xN, NavTransition, StepWorkspace, System};
+use crate::dynamics::{Mat9, NavTransition, StepWorkspace, System};
 use crate::state::{nav, NAV_DIM};
-use nalgebra::{DMatrix, DVector, Dyn, Matrix3, OMatrix, U3};
+use faer::linalg::matmul::matmul;
+use faer::{Accum, MatMut, MatRef, Par};
+use nalgebra::{DMatrix, DVector, Dyn, Matrix3, OMatrix, U3, U9};
 
 /// Filter settings.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -42,6 +47,9 @@ pub enum FilterError {
 
 /// Hooks into a run, for analyses that need more than the recorded 1σ.
 pub trait FilterObserver {
+    /// The transition of the interval that ends at the fix `t_end_s`, just before the
+    /// covariance is propagated with it (for analyses that compose `Φ(tᵢ, t₀)`).
+    fn on_interval(&mut self, _t_end_s: f64, _transition: &NavTransition) {}
     /// After the update at fix `t_s`, with the prior and posterior covariance.
     fn on_fix(&mut self, _t_s: f64, _p_prior: &DMatrix<f64>, _p_post: &DMatrix<f64>) {}
 }
@@ -108,46 +116,77 @@ struct Workspace {
     step: NavTransition,
     interval: NavTransition,
     step_ws: StepWorkspace,
-    scratch_ni: Mat9xN,
     prop: PropagateWorkspace,
     upd: UpdateWorkspace,
 }
 
 /// Scratch space for [`propagate_structured`].
 pub struct PropagateWorkspace {
-    m: Mat9xN,
-    bt: OMatrix<f64, Dyn, nalgebra::U9>,
+    /// `W = P Tᵀ`, n × 9.
+    w: OMatrix<f64, Dyn, U9>,
+    p_nn: Mat9,
 }
 
 impl PropagateWorkspace {
     pub fn new(n_instrument: usize) -> Self {
         Self {
-            m: Mat9xN::zeros(n_instrument),
-            bt: OMatrix::<f64, Dyn, nalgebra::U9>::zeros(n_instrument),
+            w: OMatrix::<f64, Dyn, U9>::zeros(NAV_DIM + n_instrument),
+            p_nn: Mat9::zeros(),
         }
     }
 }
 
-/// `P ← Φ P Φᵀ + Q` for `Φ = [[Φ_nn, Φ_ni], [0, I]]`, using the structure (no allocation).
+/// `P ← Φ P Φᵀ + Q` for `Φ = [[Φ_nn, Φ_ni], [0, I]]`, using the structure (no allocation):
+/// `W = P Tᵀ`, `P_nn ← T W + Q` (symmetrized), `P_in ← W[9.., :]`, `P_ni ← P_inᵀ` with
+/// `T = [Φ_nn Φ_ni]`. P must be symmetric (`W` is `(T P)ᵀ` then); the result is exactly so.
 pub fn propagate_structured(p: &mut DMatrix<f64>, tr: &NavTransition, ws: &mut PropagateWorkspace) {
+    const N: usize = NAV_DIM;
     let n = p.nrows();
-    let ni = n - NAV_DIM;
-    let a = &tr.phi_nn;
-    let b = &tr.phi_ni;
-    // M = A P_ni + B P_ii
-    ws.m.gemm(1.0, a, &p.view((0, NAV_DIM), (NAV_DIM, ni)), 0.0);
-    ws.m.gemm(1.0, b, &p.view((NAV_DIM, NAV_DIM), (ni, ni)), 1.0);
-    // N = A P_nn + B P_in
-    let mut nn: Mat9 = a * p.fixed_view::<9, 9>(0, 0);
-    nn.gemm(1.0, b, &p.view((NAV_DIM, 0), (ni, NAV_DIM)), 1.0);
-    // P_nn = N Aᵀ + M Bᵀ + Q
-    ws.bt.tr_copy_from(b);
-    let mut pnn: Mat9 = nn * a.transpose() + tr.q_nn;
-    pnn.gemm(1.0, &ws.m, &ws.bt, 1.0);
-    let pnn = (pnn + pnn.transpose()) * 0.5;
-    p.fixed_view_mut::<9, 9>(0, 0).copy_from(&pnn);
-    p.view_mut((0, NAV_DIM), (NAV_DIM, ni)).copy_from(&ws.m);
-    p.view_mut((NAV_DIM, 0), (ni, NAV_DIM)).tr_copy_from(&ws.m);
+    assert!(
+        p.ncols() == n && tr.phi_nav.ncols() == n && ws.w.nrows() == n,
+        "P, the transition and the workspace must have the same state dimension"
+    );
+    let t = MatRef::from_column_major_slice(tr.phi_nav.as_slice(), N, n);
+    {
+        let pv = MatRef::from_column_major_slice(p.as_slice(), n, n);
+        let w = MatMut::from_column_major_slice_mut(ws.w.as_mut_slice(), n, N);
+        matmul(w, Accum::Replace, pv, t.transpose(), 1.0, Par::Seq);
+    }
+    // P_nn = T W + Q: rows 0..8 (all nine columns) in one product and the corner (8, 8) as a
+    // dot product; row 8 follows by symmetry. Eight rows are two AVX2 vectors, and faer's
+    // small-matrix kernel does 8×n×9 in about half the time of 9×n×9.
+    let w = ws.w.as_slice();
+    ws.p_nn.copy_from(&tr.q_nn);
+    {
+        let top =
+            MatMut::from_column_major_slice_with_stride_mut(ws.p_nn.as_mut_slice(), N - 1, N, N);
+        let wv = MatRef::from_column_major_slice(w, n, N);
+        matmul(top, Accum::Add, t.subrows(0, N - 1), wv, 1.0, Par::Seq);
+    }
+    let t_last = tr.phi_nav.row(N - 1);
+    let w_last = &w[n * (N - 1)..n * N];
+    ws.p_nn[(N - 1, N - 1)] += t_last.iter().zip(w_last).map(|(a, b)| a * b).sum::<f64>();
+
+    let q = ws.p_nn.as_slice();
+    let p_nn = |r: usize, c: usize| {
+        if r == N - 1 || c == N - 1 {
+            q[r.min(c) + N * (N - 1)]
+        } else {
+            0.5 * (q[r + N * c] + q[c + N * r])
+        }
+    };
+    let (nav_cols, inst_cols) = p.as_mut_slice().split_at_mut(N * n);
+    for (c, col) in nav_cols.chunks_exact_mut(n).enumerate() {
+        for (r, v) in col[..N].iter_mut().enumerate() {
+            *v = p_nn(r, c);
+        }
+        col[N..].copy_from_slice(&w[c * n + N..(c + 1) * n]);
+    }
+    for (r, w_r) in w.chunks_exact(n).enumerate() {
+        for (col, v) in inst_cols.chunks_exact_mut(n).zip(&w_r[N..]) {
+            col[r] = *v;
+        }
+    }
 }
 
 /// Reference dense propagation `Φ P Φᵀ + Q` with the full n×n Φ (allocates; for tests and
@@ -245,7 +284,6 @@ pub fn run_calibration(
         step: NavTransition::identity(ni),
         interval: NavTransition::identity(ni),
         step_ws: StepWorkspace::new(ni),
-        scratch_ni: Mat9xN::zeros(ni),
         prop: PropagateWorkspace::new(ni),
         upd: UpdateWorkspace::new(n),
     };
@@ -281,12 +319,13 @@ pub fn run_calibration(
             let tm = t + (i as f64 + 0.5) * h;
             let k = system.kinematics(profile, tm);
             system.step_transition(&k, h, &mut ws.step_ws, &mut ws.step);
-            ws.interval.compose_after(&ws.step, &mut ws.scratch_ni);
+            ws.interval.compose_after(&ws.step);
         }
         n_steps += steps;
         pending = true;
         t = t_end;
         if is_fix {
+            observer.on_interval(t, &ws.interval);
             propagate_structured(&mut p, &ws.interval, &mut ws.prop);
             ws.interval.reset();
             pending = false;
@@ -348,8 +387,7 @@ mod tests {
         let p0 = random_spd(n, 7);
         let mut tr = NavTransition::identity(ni);
         let big = random_spd(n, 11);
-        tr.phi_nn = big.fixed_view::<9, 9>(0, 0).into_owned();
-        tr.phi_ni.copy_from(&big.view((0, 9), (9, ni)));
+        tr.phi_nav.copy_from(&big.rows(0, NAV_DIM));
         tr.q_nn = random_spd(9, 3).fixed_view::<9, 9>(0, 0).into_owned();
         let dense = propagate_dense(&p0, &tr.dense_phi(), &tr.q_nn);
         let mut p = p0.clone();

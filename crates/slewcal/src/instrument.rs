@@ -64,6 +64,11 @@ pub trait ErrorTerm: Debug + Send + Sync {
     fn block_name(&self) -> String {
         format!("{}_{}", self.triad().prefix(), self.kind())
     }
+    /// `acc += g · ∂δ/∂θ` (3×3): what a design loop needs per term; terms whose sensitivity
+    /// is sparse may do it with fewer operations.
+    fn add_left_product(&self, g: &Matrix3<f64>, input: &SensorInput, acc: &mut Matrix3<f64>) {
+        *acc += g * self.sensitivity(input);
+    }
 }
 
 /// Additive bias, `∂δ/∂b = I`.
@@ -95,6 +100,9 @@ impl ErrorTerm for Bias {
     fn sensitivity(&self, _input: &SensorInput) -> Matrix3<f64> {
         Matrix3::identity()
     }
+    fn add_left_product(&self, g: &Matrix3<f64>, _input: &SensorInput, acc: &mut Matrix3<f64>) {
+        *acc += g;
+    }
 }
 
 impl ErrorTerm for ScaleFactor {
@@ -109,6 +117,14 @@ impl ErrorTerm for ScaleFactor {
     }
     fn sensitivity(&self, input: &SensorInput) -> Matrix3<f64> {
         hat(input.of(self.0))
+    }
+    fn add_left_product(&self, g: &Matrix3<f64>, input: &SensorInput, acc: &mut Matrix3<f64>) {
+        // g · diag(u): column j of g scaled by u_j.
+        let u = input.of(self.0);
+        for j in 0..3 {
+            let mut c = acc.column_mut(j);
+            c += g.column(j) * u[j];
+        }
     }
 }
 

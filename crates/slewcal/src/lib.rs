@@ -18,6 +18,7 @@
 //! | [`filter`] | the covariance filter: grid, structured propagation, Joseph update |
 //! | [`mission`] | the ballistic flight, miss covectors (eq. 2.19–2.31), index, CEP, budget |
 //! | [`analysis`] | prior-free information, unobservable combinations (eq. 4.8–4.21) |
+//! | [`orient`] | the constant orientation of a zero-mean slew, W and its bound (eq. 3.12–3.16) |
 //! | [`truth`] | nonlinear strapdown navigation, the reference of the linear model |
 //! | [`scenario`] | the scenario file: every value, defaults, validation |
 //! | [`study`] | running a scenario's calibrations and summarizing them |
@@ -44,6 +45,7 @@ pub mod fixture;
 pub mod instrument;
 pub mod mission;
 pub mod notation;
+pub mod orient;
 pub mod scenario;
 pub mod state;
 pub mod study;

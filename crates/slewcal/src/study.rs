@@ -6,6 +6,7 @@
 //! [`Summary`] is the stable interface written to `summary.json`; later capabilities add
 //! fields to it, never rename them.
 
+use crate::analysis::{InformationObserver, Observability};
 use crate::attitude::SwitchKind;
 use crate::dynamics::System;
 use crate::filter::{
@@ -48,6 +49,8 @@ pub struct CalibrationRun {
     /// The rate history `(t, ω)` of a designed or replayed slew.
     pub slew: Option<Vec<(f64, nalgebra::Vector3<f64>)>>,
     pub record: CalibrationRecord,
+    /// Prior-free and information analysis of the run (thesis §4.1–4.2).
+    pub observability: Observability,
     /// Mission index (m²) at t = 0 and after every fix, per entry of
     /// [`Study::mission_covectors`] (mission × covector form).
     pub index_history: Vec<Vec<f64>>,
@@ -181,6 +184,22 @@ pub fn run_designed_calibration(
     Ok(run)
 }
 
+/// The index history and the information of one run, observed together.
+struct RunObserver<'a> {
+    index: IndexObserver<'a>,
+    info: InformationObserver,
+}
+
+impl FilterObserver for RunObserver<'_> {
+    fn on_interval(&mut self, t_end_s: f64, transition: &crate::dynamics::NavTransition) {
+        self.info.on_interval(t_end_s, transition);
+    }
+    fn on_fix(&mut self, t_s: f64, prior: &DMatrix<f64>, post: &DMatrix<f64>) {
+        self.index.on_fix(t_s, prior, post);
+        self.info.on_fix(t_s, prior, post);
+    }
+}
+
 fn run_profile(
     scenario: &Scenario,
     system: &System,
@@ -190,13 +209,16 @@ fn run_profile(
 ) -> Result<CalibrationRun, StudyError> {
     let p0 = prior_covariance(system);
     let covectors: Vec<&MissCovectors> = missions.iter().flat_map(|m| &m.covectors).collect();
-    let mut observer = IndexObserver {
-        model: &system.model,
-        history: covectors
-            .iter()
-            .map(|c| vec![c.index_m2(&system.model, &p0)])
-            .collect(),
-        covectors,
+    let mut observer = RunObserver {
+        index: IndexObserver {
+            model: &system.model,
+            history: covectors
+                .iter()
+                .map(|c| vec![c.index_m2(&system.model, &p0)])
+                .collect(),
+            covectors,
+        },
+        info: InformationObserver::new(system.model.prior_sigma(), system.fixture.fix_sigma_m()),
     };
     let record = run_calibration(
         system,
@@ -209,13 +231,33 @@ fn run_profile(
         name: name.to_string(),
         source,
     })?;
+    // λᵀ J⁺ λ (eq. 4.15) for every mission covector, instrument part only (§6.2).
+    let mut named = Vec::new();
+    for m in missions {
+        for c in &m.covectors {
+            for (axis, lam) in [
+                ("downrange", &c.downrange_t0),
+                ("crossrange", &c.crossrange_t0),
+            ] {
+                let mut l = lam.clone();
+                l.rows_mut(0, crate::state::NAV_DIM).fill(0.0);
+                named.push((format!("{}/{}/{axis}", m.name, c.form.as_str()), l));
+            }
+        }
+    }
+    let observability =
+        observer
+            .info
+            .accumulator()
+            .analyse(system.model.layout(), &named, &record.p_final);
     Ok(CalibrationRun {
         name: name.to_string(),
         switches: scenario.switches(name),
         mission: None,
         slew: None,
         record,
-        index_history: observer.history,
+        index_history: observer.index.history,
+        observability,
     })
 }
 
@@ -334,6 +376,9 @@ pub struct CalibrationSummary {
     pub final_sigma: StateMap,
     /// `log10(σ₀/σ_final)` of every instrument state (the measure of Figures 6-1 to 6-8).
     pub log10_improvement: StateMap,
+    /// Prior-free and information figures: spectrum, unobservable combinations, weakest
+    /// directions, eq. 4.11/4.15/4.21, log det, strongly correlated pairs.
+    pub observability: Observability,
 }
 
 impl Study {
@@ -374,6 +419,7 @@ impl Study {
                         .iter()
                         .map(|&i| (names[i].clone(), (s0[i] / sf[i]).log10()))
                         .collect(),
+                    observability: c.observability.clone(),
                 }
             })
             .collect();

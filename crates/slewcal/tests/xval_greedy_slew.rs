@@ -39,12 +39,27 @@ fn check(criterion: SlewCriterion) {
     // The greedy design over the short calibration.
     let mut greedy = DesignedSlew::new(
         c0,
-        Decisions::Greedy { criterion, covectors: lams.clone(), limit_rad_s: 0.8, levels },
+        Decisions::Greedy {
+            criterion,
+            covectors: lams.clone(),
+            limit_rad_s: 0.8,
+            levels,
+        },
         None,
         step,
     );
-    let cfg = FilterConfig { duration_s: *fixes.last().unwrap(), step_s: step };
-    run_calibration(&system, &mut greedy, &cfg, p0.clone(), &mut AtFix(Vec::new())).unwrap();
+    let cfg = FilterConfig {
+        duration_s: *fixes.last().unwrap(),
+        step_s: step,
+    };
+    run_calibration(
+        &system,
+        &mut greedy,
+        &cfg,
+        p0.clone(),
+        &mut AtFix(Vec::new()),
+    )
+    .unwrap();
     let history = greedy.rate_history().to_vec();
     assert_eq!(history.len(), fixes.len() + 1);
 
@@ -56,7 +71,10 @@ fn check(criterion: SlewCriterion) {
             rates.push((t_next, *c));
             let mut replay = DesignedSlew::new(c0, Decisions::Replay(rates), None, step);
             let mut obs = AtFix(Vec::new());
-            let cfg = FilterConfig { duration_s: t_next, step_s: step };
+            let cfg = FilterConfig {
+                duration_s: t_next,
+                step_s: step,
+            };
             run_calibration(&system, &mut replay, &cfg, p0.clone(), &mut obs).unwrap();
             let (_, prior, post) = obs.0.last().unwrap();
             let score = match criterion {
@@ -94,7 +112,10 @@ fn check(criterion: SlewCriterion) {
         }
         let best = brute.iter().copied().fold(f64::NEG_INFINITY, f64::max);
         let chosen = history[k + 1].1;
-        let i = cands.iter().position(|c| (c - chosen).norm() < 1e-12).unwrap();
+        let i = cands
+            .iter()
+            .position(|c| (c - chosen).norm() < 1e-12)
+            .unwrap();
         assert!(
             (brute[i] - best).abs() <= 1e-9 * best.abs(),
             "{criterion:?} decision {k}: greedy chose {chosen:?} scoring {:e}, brute-force best {best:e}",
