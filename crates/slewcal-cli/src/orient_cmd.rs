@@ -105,7 +105,11 @@ pub fn report(d: &OrientationDesign, origin: &str) -> String {
         .map(|t| {
             vec![
                 t.name.clone(),
-                format!("{:.3e}", t.prior_sigma),
+                if t.prior_sigma > 0.0 {
+                    format!("{:.3e}", t.prior_sigma)
+                } else {
+                    "not in model".to_string()
+                },
                 format!("{:.4e}", t.k_column_norm),
             ]
         })
@@ -122,7 +126,7 @@ pub fn report(d: &OrientationDesign, origin: &str) -> String {
         .collect();
     out.push_str(&render(&header, &rows));
     out.push_str(&format!(
-        "rank {} of 9 (eigenvalues ≤ 1e-12 λ_max count as 0): on a zero-mean slew misalignment \
+        "rank {} of 9 (eigenvalues ≤ 1e-12 λ_max count as 0): on a zero-mean slew misalignment\n\
          and attitude error average out of M, so λ_min(W) = 0 to rounding\n",
         d.w_rank
     ));

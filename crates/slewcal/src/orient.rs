@@ -72,7 +72,9 @@
 //!   at launch, normalized — MODEL.md: the optimal slews use the mission covectors; §3.3's
 //!   problem is on Δv. The covector form is `optimal_slew.design_covector` (the form the optimal
 //!   slews are designed with). Its coordinates are those of E at launch, whose axes are E's,
-//!   the axes of the calibration's I (I = E at t = 0).
+//!   the axes of the calibration's I (I = E at t = 0). The navigation part of a covector obeys
+//!   `λ̇_n = −F_nnᵀ λ_n`, which does not involve the platform's attitude, so both missions give
+//!   the same λ; the mission changes only how the covariance runs are judged.
 //! * *u_F.* The thesis assumes F constant. On the centrifuge it is not: the arm's centripetal
 //!   acceleration (`r_a ω_c²`, 67.6 m/s² by default) turns with the arm. `F` is taken as the
 //!   mean over the calibration (`calibration.duration_s`) of the true specific force in I

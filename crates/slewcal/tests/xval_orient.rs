@@ -7,8 +7,8 @@ use nalgebra::{Matrix3, Rotation3, UnitQuaternion, Vector3};
 use slewcal::attitude::BaseballStitch;
 use slewcal::notation::{hat, skew, tilde};
 use slewcal::orient::{
-    cost, eigenvalues_ascending, k_matrix, kronecker_x, orientation_design, trace_bound, vec9,
-    w_matrix, Which, PERIOD_POINTS,
+    cost, eigenvalues_ascending, k_matrix, kronecker_x, minimize_over_rotations,
+    orientation_design, start_rotations, trace_bound, vec9, w_matrix, Which, PERIOD_POINTS,
 };
 use slewcal::scenario::{rpy_deg_to_matrix, Scenario};
 use slewcal::study::run_named_calibration;
@@ -216,6 +216,32 @@ fn xval_k_is_exact_for_a_few_points() {
     assert!((k_matrix(&s, 7) - k_matrix(&s, 64)).norm() < 1e-14);
     let m_fine = m_of(&s.c0_p_to_i, s.rate_rad_s, &unit_theta(11), 997);
     assert!((k_matrix(&s, PERIOD_POINTS).column(11) - vec9(&m_fine)).norm() < 1e-14);
+}
+
+#[test]
+fn minimum_does_not_depend_on_c0_or_rate() {
+    // W(C₀) = (C ⊗ C) W(I) (C ⊗ C)ᵀ and W does not depend on ω, so min over R̆ of J is the
+    // same for every stitch; the search must find the same value from its fixed starts.
+    let mut rng = Rng(8);
+    let (u_f, lam) = (rng.unit_vector(), rng.unit_vector());
+    let best = |s: &BaseballStitch| {
+        let w = w_matrix(&k_matrix(s, PERIOD_POINTS), &SIGMAS);
+        let scale = eigenvalues_ascending(&w)[8];
+        let f = |r: &Matrix3<f64>| cost(&w, r, &u_f, &lam) / scale;
+        let m = minimize_over_rotations(&f, &start_rotations());
+        m.iter().map(|m| m.value).fold(f64::INFINITY, f64::min) * scale
+    };
+    let reference = best(&BaseballStitch {
+        c0_p_to_i: Matrix3::identity(),
+        rate_rad_s: 0.8,
+    });
+    for _ in 0..3 {
+        let b = best(&stitch(&mut rng));
+        assert!(
+            (b - reference).abs() <= 1e-8 * reference,
+            "{b:e} vs {reference:e}"
+        );
+    }
 }
 
 #[test]
