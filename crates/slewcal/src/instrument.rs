@@ -69,6 +69,15 @@ pub trait ErrorTerm: Debug + Send + Sync {
     fn add_left_product(&self, g: &Matrix3<f64>, input: &SensorInput, acc: &mut Matrix3<f64>) {
         *acc += g * self.sensitivity(input);
     }
+    /// `acc += (∂δ/∂θ)ᵀ μ`: what a covector sweep needs per term.
+    fn add_transpose_product(
+        &self,
+        mu: &Vector3<f64>,
+        input: &SensorInput,
+        acc: &mut Vector3<f64>,
+    ) {
+        *acc += self.sensitivity(input).tr_mul(mu);
+    }
 }
 
 /// Additive bias, `∂δ/∂b = I`.
@@ -103,6 +112,14 @@ impl ErrorTerm for Bias {
     fn add_left_product(&self, g: &Matrix3<f64>, _input: &SensorInput, acc: &mut Matrix3<f64>) {
         *acc += g;
     }
+    fn add_transpose_product(
+        &self,
+        mu: &Vector3<f64>,
+        _input: &SensorInput,
+        acc: &mut Vector3<f64>,
+    ) {
+        *acc += mu;
+    }
 }
 
 impl ErrorTerm for ScaleFactor {
@@ -126,6 +143,14 @@ impl ErrorTerm for ScaleFactor {
             c += g.column(j) * u[j];
         }
     }
+    fn add_transpose_product(
+        &self,
+        mu: &Vector3<f64>,
+        input: &SensorInput,
+        acc: &mut Vector3<f64>,
+    ) {
+        *acc += input.of(self.0).component_mul(mu);
+    }
 }
 
 impl ErrorTerm for Misalignment {
@@ -140,6 +165,26 @@ impl ErrorTerm for Misalignment {
     }
     fn sensitivity(&self, input: &SensorInput) -> Matrix3<f64> {
         -skew(input.of(self.0))
+    }
+    fn add_left_product(&self, g: &Matrix3<f64>, input: &SensorInput, acc: &mut Matrix3<f64>) {
+        // Row r of g·(−[u×]) is (u × r)ᵀ.
+        let u = input.of(self.0);
+        for i in 0..3 {
+            let r = Vector3::new(g[(i, 0)], g[(i, 1)], g[(i, 2)]);
+            let c = u.cross(&r);
+            acc[(i, 0)] += c.x;
+            acc[(i, 1)] += c.y;
+            acc[(i, 2)] += c.z;
+        }
+    }
+    fn add_transpose_product(
+        &self,
+        mu: &Vector3<f64>,
+        input: &SensorInput,
+        acc: &mut Vector3<f64>,
+    ) {
+        // (−[u×])ᵀ μ = [u×] μ = u × μ.
+        *acc += input.of(self.0).cross(mu);
     }
 }
 
@@ -411,6 +456,31 @@ impl ErrorModel {
 #[cfg(test)]
 mod thesis_tests {
     use super::*;
+
+    /// The fast products of each term equal the products with its sensitivity matrix.
+    #[test]
+    fn specialized_products_equal_the_generic_ones() {
+        let m = ErrorModel::thesis(&ThesisPriors::default());
+        let input = SensorInput {
+            omega_ip_p: Vector3::new(0.3, -1.1, 0.7),
+            f_p: Vector3::new(-2.0, 9.0, 60.0),
+        };
+        let g = Matrix3::new(1.0, -2.0, 0.5, 0.3, 4.0, -1.5, 2.2, 0.1, -0.7);
+        let mu = Vector3::new(0.4, -0.9, 1.3);
+        for t in m.terms() {
+            let s = t.term.sensitivity(&input);
+            let mut acc = Matrix3::identity();
+            t.term.add_left_product(&g, &input, &mut acc);
+            assert!(
+                (acc - Matrix3::identity() - g * s).norm() < 1e-12,
+                "{}",
+                t.term.block_name()
+            );
+            let mut v = Vector3::new(1.0, 1.0, 1.0);
+            t.term.add_transpose_product(&mu, &input, &mut v);
+            assert!((v - Vector3::new(1.0, 1.0, 1.0) - s.transpose() * mu).norm() < 1e-12);
+        }
+    }
 
     #[test]
     fn thesis_layout_matches_section_2_3() {

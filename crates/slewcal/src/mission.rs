@@ -31,12 +31,12 @@
 //! `Λᵀ P_ii Λ` gives the 1σ misses and the CEP.
 
 use crate::attitude::{AttitudeProfile, BaseballStitch, Stabilized};
-use crate::dynamics::{f_nn, Kinematics};
+use crate::dynamics::Kinematics;
 use crate::earth::{ecef_to_geodetic, Earth, Geodetic, G0_M_S2};
 use crate::fixture::FixtureSample;
 use crate::instrument::{ErrorModel, Triad};
 use crate::state::{nav, NAV_DIM};
-use nalgebra::{DMatrix, DVector, Matrix2, Matrix3, Vector3};
+use nalgebra::{DMatrix, DVector, Matrix2, Vector3};
 use serde::{Deserialize, Serialize};
 
 /// Why a mission could not be flown.
@@ -639,7 +639,7 @@ impl Default for CovectorConfig {
     fn default() -> Self {
         Self {
             step_s: 0.25,
-            gauss_points: 6,
+            gauss_points: 4,
         }
     }
 }
@@ -669,6 +669,40 @@ pub fn gauss_legendre_unit(n: usize) -> Vec<(f64, f64)> {
 
 type Vector9 = nalgebra::SVector<f64, NAV_DIM>;
 
+/// The blocks of `F_nn` that its transpose needs: `G − [Ω×]²` (symmetric), Ω and f^E.
+struct AdjointBlocks {
+    g_minus_w2: nalgebra::Matrix3<f64>,
+    omega: Vector3<f64>,
+    f_e: Vector3<f64>,
+}
+
+impl AdjointBlocks {
+    fn new(earth: &Earth, x_e: &Vector3<f64>, f_e: &Vector3<f64>) -> Self {
+        let w = crate::notation::skew(&earth.omega_ie_e());
+        Self {
+            g_minus_w2: earth.gravity_gradient_e(x_e) - w * w,
+            omega: earth.omega_ie_e(),
+            f_e: *f_e,
+        }
+    }
+
+    /// `F_nnᵀ λ` from the blocks of [`f_nn`]: with `W = [Ω×]` (Wᵀ = −W, [f×]ᵀ = −[f×]),
+    /// `(Fᵀλ)_x = (G − W²) λ_v`, `(Fᵀλ)_v = λ_x + 2 Ω×λ_v`, `(Fᵀλ)_φ = −f×λ_v + Ω×λ_φ`.
+    fn f_nn_transpose_times(&self, l: &Vector9) -> Vector9 {
+        let lx = l.fixed_rows::<3>(nav::POSITION_ROW);
+        let lv: Vector3<f64> = l.fixed_rows::<3>(nav::VELOCITY_ROW).into_owned();
+        let lp: Vector3<f64> = l.fixed_rows::<3>(nav::ATTITUDE_ROW).into_owned();
+        let mut out = Vector9::zeros();
+        out.fixed_rows_mut::<3>(nav::POSITION_ROW)
+            .copy_from(&(self.g_minus_w2 * lv));
+        out.fixed_rows_mut::<3>(nav::VELOCITY_ROW)
+            .copy_from(&(lx + 2.0 * self.omega.cross(&lv)));
+        out.fixed_rows_mut::<3>(nav::ATTITUDE_ROW)
+            .copy_from(&(self.omega.cross(&lp) - self.f_e.cross(&lv)));
+        out
+    }
+}
+
 /// `out[:, c] += w · F_niᵀ λ_n[c]` at `k` for every covector c: `S_jᵀ (Cᵀ λ_v)` for
 /// accelerometer terms, `−S_jᵀ (Cᵀ λ_φ)` for gyro terms (the transpose of `F_ni`).
 fn add_instrument_rate(
@@ -686,14 +720,15 @@ fn add_instrument_rate(
         mu_phi[c] = -(ct * l.fixed_rows::<3>(nav::ATTITUDE_ROW)) * w;
     }
     for t in model.terms() {
-        let s: Matrix3<f64> = t.term.sensitivity(&k.input);
         let mu = match t.term.triad() {
             Triad::Accel => &mu_v,
             Triad::Gyro => &mu_phi,
         };
         for (c, m) in mu.iter().enumerate().take(lam.len()) {
+            let mut acc = Vector3::zeros();
+            t.term.add_transpose_product(m, &k.input, &mut acc);
             let mut dst = out.fixed_view_mut::<3, 1>(t.range.start, c);
-            dst += s.tr_mul(m);
+            dst += acc;
         }
     }
 }
@@ -720,12 +755,11 @@ pub fn propagate_covectors(
         .map(|c| lambda_tf.fixed_view::<NAV_DIM, 1>(0, c).into_owned())
         .collect();
     let mut out = lambda_tf.clone();
-    // In reversed time s = t_b − t the adjoint is dλ/ds = F_nnᵀ λ.
-    let rate = |f: &crate::dynamics::Mat9, l: &Vector9| f.tr_mul(l);
+    // In reversed time s = t_b − t the adjoint is dλ/ds = F_nnᵀ λ, by blocks.
+    let rate = |f: &AdjointBlocks, l: &Vector9| f.f_nn_transpose_times(l);
     let f_at = |t: f64| {
         let (x, v, thrust) = flight.interpolate(t);
-        let f_e = thrust_vector(thrust, &v);
-        f_nn(earth, &x, &f_e)
+        AdjointBlocks::new(earth, &x, &thrust_vector(thrust, &v))
     };
     let mut la = lam.clone();
     let mut da = lam.clone();
@@ -945,6 +979,7 @@ pub fn budget_m2(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::dynamics::f_nn;
 
     #[test]
     fn xval_cep_circular_and_degenerate_cases() {
@@ -964,6 +999,21 @@ mod tests {
         let c2 = cep_m(&(r * d * r.transpose()));
         assert!((c1 - c2).abs() < 1e-9);
         assert!((c1 / (0.59 * 3.0) - 1.0).abs() < 0.03, "{c1}");
+    }
+
+    /// The block formula of the adjoint equals the transpose of the full F_nn.
+    #[test]
+    fn adjoint_blocks_equal_the_transpose_of_f_nn() {
+        let earth = Earth::default();
+        let x = Geodetic::from_degrees(40.0, -60.0, 120_000.0).to_ecef();
+        let f = Vector3::new(30.0, -50.0, 12.0);
+        let l = Vector9::from_fn(|i, _| (i as f64 * 0.7).sin() + 0.1 * i as f64);
+        let want = f_nn(&earth, &x, &f).tr_mul(&l);
+        let got = AdjointBlocks::new(&earth, &x, &f).f_nn_transpose_times(&l);
+        assert!(
+            (want - got).norm() <= 1e-14 * want.norm(),
+            "{want} vs {got}"
+        );
     }
 
     #[test]

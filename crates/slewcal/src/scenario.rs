@@ -248,7 +248,7 @@ impl Default for MissionSection {
             max_flight_time_s: 5000.0,
             slew_rate_rad_s: 0.8,
             covector_step_s: 0.25,
-            covector_gauss_points: 6,
+            covector_gauss_points: 4,
         }
     }
 }
