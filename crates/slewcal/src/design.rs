@@ -359,8 +359,12 @@ fn interval_basis(system: &System, t0: f64, t1: f64, events: &[f64], step_s: f64
 
 /// `Φ_ni[pos]` (3 × n_i) over the interval for the motion given by `knots`.
 fn phi_ni_pos(system: &System, basis: &IntervalBasis, knots: &[Knot]) -> DMatrix<f64> {
-    let terms = system.model.terms();
-    let mut acc = vec![Matrix3::<f64>::zeros(); terms.len()];
+    // Per step: G[pos, vel] C_P^E, −G[pos, att] C_P^E (the position rows of G_j F_ni,j before
+    // S) and the inputs; then each term sums over the steps in one call.
+    let n = basis.steps.len();
+    let mut g_v = Vec::with_capacity(n);
+    let mut g_a = Vec::with_capacity(n);
+    let mut inputs = Vec::with_capacity(n);
     let mut k = 0;
     for (j, &(tm, _)) in basis.steps.iter().enumerate() {
         while k + 1 < knots.len() && knots[k + 1].t0 <= tm {
@@ -368,25 +372,23 @@ fn phi_ni_pos(system: &System, basis: &IntervalBasis, knots: &[Knot]) -> DMatrix
         }
         let att = knots[k].sample(tm);
         let c = &att.c_p_to_i;
-        let input = crate::instrument::SensorInput {
+        inputs.push(crate::instrument::SensorInput {
             omega_ip_p: att.omega_ip_p,
             f_p: c.transpose() * basis.f_i[j],
-        };
-        // G[pos, vel] C_P^E and −G[pos, att] C_P^E: the position rows of G_j F_ni,j before S.
-        let g_v = basis.g_v_i[j] * c;
-        let g_a = basis.g_a_i[j] * c;
-        for (a, t) in acc.iter_mut().zip(terms) {
-            let g = match t.term.triad() {
-                Triad::Accel => &g_v,
-                Triad::Gyro => &g_a,
-            };
-            t.term.add_left_product(g, &input, a);
-        }
+        });
+        g_v.push(basis.g_v_i[j] * c);
+        g_a.push(basis.g_a_i[j] * c);
     }
     let mut out = DMatrix::zeros(3, system.model.layout().instrument_dim());
-    for (a, t) in acc.iter().zip(terms) {
+    for t in system.model.terms() {
+        let g = match t.term.triad() {
+            Triad::Accel => &g_v,
+            Triad::Gyro => &g_a,
+        };
+        let mut acc = Matrix3::zeros();
+        t.term.add_left_products(g, &inputs, &mut acc);
         out.fixed_view_mut::<3, 3>(0, t.range.start - NAV_DIM)
-            .copy_from(a);
+            .copy_from(&acc);
     }
     out
 }

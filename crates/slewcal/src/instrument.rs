@@ -69,6 +69,18 @@ pub trait ErrorTerm: Debug + Send + Sync {
     fn add_left_product(&self, g: &Matrix3<f64>, input: &SensorInput, acc: &mut Matrix3<f64>) {
         *acc += g * self.sensitivity(input);
     }
+    /// `acc += Σ_j g_j · ∂δ/∂θ(input_j)`; each implementation gets its own copy of this loop,
+    /// so its `add_left_product` is inlined.
+    fn add_left_products(
+        &self,
+        g: &[Matrix3<f64>],
+        inputs: &[SensorInput],
+        acc: &mut Matrix3<f64>,
+    ) {
+        for (gj, uj) in g.iter().zip(inputs) {
+            self.add_left_product(gj, uj, acc);
+        }
+    }
     /// `acc += (∂δ/∂θ)ᵀ μ`: what a covector sweep needs per term.
     fn add_transpose_product(
         &self,
