@@ -184,6 +184,7 @@ fn study(path: Option<&Path>, out: &Path, json: bool) -> Result<(), CliError> {
     } else {
         print!("{}", tables::study_report(&study, &summary, &origin));
         print!("{}", tables::missions_report(&summary));
+        print!("{}", tables::index_history_report(&study));
         println!("\nwrote {}", out.join("summary.json").display());
     }
     Ok(())

@@ -293,3 +293,61 @@ pub fn missions_report(summary: &Summary) -> String {
     }
     out
 }
+
+/// The mission index against calibration time (thesis Figures 6-9 and 6-10, as a table): for
+/// each mission with the fixed-time covector (or the first form), the index of every
+/// calibration at t = 0 and at the fix nearest every 5 s.
+pub fn index_history_report(study: &Study) -> String {
+    let mut out = String::new();
+    let entries = study.mission_covectors();
+    for (k, (m, cov)) in entries.iter().enumerate() {
+        let first_form = entries
+            .iter()
+            .find(|(mm, _)| mm.name == m.name)
+            .map(|(_, c)| c.form);
+        if Some(cov.form) != first_form {
+            continue;
+        }
+        let runs: Vec<_> = study.runs_for_mission(&m.name).collect();
+        let Some(first) = runs.first() else {
+            continue;
+        };
+        out.push_str(&format!(
+            "\nMission index (m²) against calibration time, mission `{}`, {} covector (Figure {})\n\n",
+            m.name,
+            cov.form.as_str(),
+            if m.name == "slewing" { "6-9" } else { "6-10" }
+        ));
+        let mut header = vec!["t s".to_string()];
+        header.extend(runs.iter().map(|r| r.name.clone()));
+        let times = &first.record.times_s;
+        let duration = study.scenario.calibration.duration_s;
+        let mut picks = vec![0usize];
+        let mut target = 5.0;
+        while target <= duration + 1e-9 {
+            let i = (0..times.len())
+                .min_by(|&a, &b| {
+                    (times[a] - target)
+                        .abs()
+                        .total_cmp(&(times[b] - target).abs())
+                })
+                .unwrap_or(0);
+            if picks.last() != Some(&i) {
+                picks.push(i);
+            }
+            target += 5.0;
+        }
+        let rows: Vec<Vec<String>> = picks
+            .iter()
+            .map(|&i| {
+                let mut r = vec![format!("{:.2}", times[i])];
+                for run in &runs {
+                    r.push(format!("{:.4e}", run.index_history[k][i]));
+                }
+                r
+            })
+            .collect();
+        out.push_str(&render(&header, &rows));
+    }
+    out
+}
