@@ -202,23 +202,31 @@ fn printed_default_scenario_gives_identical_results() {
     }
 }
 
+/// `slewcal study --out OUT` on the embedded default: its stdout and `summary.json`.
+fn default_study(out: &Path) -> (String, serde_json::Value) {
+    let run = slewcal()
+        .args(["study", "--out"])
+        .arg(out)
+        .output()
+        .unwrap();
+    assert!(
+        run.status.success(),
+        "{}",
+        String::from_utf8_lossy(&run.stderr)
+    );
+    let j = serde_json::from_str(&fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    (String::from_utf8(run.stdout).unwrap(), j)
+}
+
 /// The files `study` writes hold what the interface promises.
 #[test]
 fn study_writes_summary_and_sigma_csv() {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("out");
-    let run = slewcal()
-        .args(["study", "--out"])
-        .arg(&out)
-        .output()
-        .unwrap();
-    assert!(run.status.success());
-    let stdout = String::from_utf8(run.stdout).unwrap();
+    let (stdout, j) = default_study(&out);
     assert!(stdout.contains("gyro_scale_factor_x"));
     assert!(stdout.contains("switches: ideal"));
 
-    let j: serde_json::Value =
-        serde_json::from_str(&fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
     assert!(j["slewcal_version"].is_string());
     assert_eq!(j["scenario"]["centrifuge"]["arm_length_m"], 10.0);
     let states = j["states"].as_array().unwrap();
@@ -320,18 +328,10 @@ fn readme_documents_every_scenario_key() {
 fn study_writes_missions_and_index_csv() {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("out");
-    let run = slewcal()
-        .args(["study", "--out"])
-        .arg(&out)
-        .output()
-        .unwrap();
-    assert!(run.status.success());
-    let stdout = String::from_utf8(run.stdout).unwrap();
+    let (stdout, j) = default_study(&out);
     assert!(stdout.contains("launch elevation (solved)"));
     assert!(stdout.contains("Error budget, mission `stabilized`, fixed_time covector"));
 
-    let j: serde_json::Value =
-        serde_json::from_str(&fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
     let missions = j["missions"].as_array().unwrap();
     let keys: Vec<(String, String)> = missions
         .iter()
