@@ -188,73 +188,42 @@ unsafe fn phi_avx2(f: &[f64; 81], f_ni: &[f64], dt: f64, t: &mut [f64]) {
 }
 
 /// The body of [`System::step_transition`] on column-major storage: from `f` = F_nn (9 × 9)
-/// and `f_ni` = F_ni (9 × n_i), `t ← [Φ_nn Φ_ni]` (9 × (9 + n_i)) by 3×3 blocks.
+/// and `f_ni` = F_ni (9 × n_i), `t ← [Φ_nn Φ_ni]` (9 × (9 + n_i)).
+///
+/// With `H = (I + F_nn Δt/2) Δt`, `Φ_ni = H F_ni` and, as H commutes with F_nn,
+/// `Φ_nn = I + F_nn Δt + F_nn² Δt²/2 = I + H F_nn`: so `[Φ_nn Φ_ni] = [I 0] + H [F_nn F_ni]`,
+/// formed column by column from the non-zero 3-row blocks of each column of `[F_nn F_ni]`
+/// (at most two of three: F_nn has five non-zero 3×3 blocks of nine, a column of F_ni one).
 #[inline(always)]
 fn phi(f: &[f64; 81], f_ni: &[f64], dt: f64, t: &mut [f64]) {
     const N: usize = NAV_DIM;
     let half_dt2 = 0.5 * dt * dt;
-    let at = |r: usize, c: usize| f[r + N * c];
-    // Which 3×3 blocks of F_nn are non-zero.
-    let mut nz = [[false; 3]; 3];
-    for (rb, row) in nz.iter_mut().enumerate() {
-        for (cb, v) in row.iter_mut().enumerate() {
-            *v = (0..3).any(|j| (0..3).any(|i| at(3 * rb + i, 3 * cb + j) != 0.0));
-        }
-    }
-    // Φ_nn = I + F Δt + F² Δt²/2, (F²)_rc = Σ_k F_rk F_kc over the non-zero pairs.
-    for cb in 0..3 {
-        for rb in 0..3 {
-            let mut sq = [[0.0; 3]; 3]; // sq[j][i]: row 3rb + i, column 3cb + j
-            for kb in (0..3).filter(|&kb| nz[rb][kb] && nz[kb][cb]) {
-                for (j, sq_j) in sq.iter_mut().enumerate() {
-                    for l in 0..3 {
-                        let b = at(3 * kb + l, 3 * cb + j);
-                        for (i, v) in sq_j.iter_mut().enumerate() {
-                            *v += at(3 * rb + i, 3 * kb + l) * b;
-                        }
-                    }
-                }
-            }
-            for (j, sq_j) in sq.iter().enumerate() {
-                for (i, v) in sq_j.iter().enumerate() {
-                    let (r, c) = (3 * rb + i, 3 * cb + j);
-                    let mut m = at(r, c) * dt + v * half_dt2;
-                    if r == c {
-                        m += 1.0;
-                    }
-                    t[r + N * c] = m;
-                }
-            }
-        }
-    }
-    // Φ_ni = H F_ni with H = (I + F_nn Δt/2) Δt, H_rk = δ_rk Δt I + F_rk Δt²/2; per column of
-    // F_ni only its non-zero 3-row blocks, and of H only the non-zero blocks.
     let mut h = [0.0; N * N];
-    for (c, h_c) in h.chunks_exact_mut(N).enumerate() {
-        for (r, v) in h_c.iter_mut().enumerate() {
-            *v = at(r, c) * half_dt2;
-            if r == c {
-                *v += dt;
-            }
-        }
+    for (h, f) in h.iter_mut().zip(f) {
+        *h = f * half_dt2;
     }
-    for (x, y) in f_ni.chunks_exact(N).zip(t[N * N..].chunks_exact_mut(N)) {
+    for d in 0..N {
+        h[d * (N + 1)] += dt;
+    }
+    let columns = f.chunks_exact(N).chain(f_ni.chunks_exact(N));
+    for (x, y) in columns.zip(t.chunks_exact_mut(N)) {
         let mut acc = [0.0; N];
         for kb in 0..3 {
             let xk = &x[3 * kb..3 * kb + 3];
             if xk.iter().all(|v| *v == 0.0) {
                 continue;
             }
-            for rb in (0..3).filter(|&rb| nz[rb][kb] || rb == kb) {
-                for (l, xl) in xk.iter().enumerate() {
-                    let h_col = &h[N * (3 * kb + l) + 3 * rb..N * (3 * kb + l) + 3 * rb + 3];
-                    for (i, hv) in h_col.iter().enumerate() {
-                        acc[3 * rb + i] += hv * xl;
-                    }
+            for (l, xl) in xk.iter().enumerate() {
+                let h_col: &[f64; N] = h[N * (3 * kb + l)..][..N].try_into().expect("a column");
+                for i in 0..N {
+                    acc[i] += h_col[i] * xl;
                 }
             }
         }
         y.copy_from_slice(&acc);
+    }
+    for d in 0..N {
+        t[d * (N + 1)] += 1.0;
     }
 }
 
@@ -428,7 +397,7 @@ pub fn f_nn(earth: &Earth, x_e: &Vector3<f64>, f_e: &Vector3<f64>) -> Mat9 {
 /// `F_ni` into `out` (9 × n_i): `C S_j(f^P)` on the velocity rows of accelerometer
 /// terms, `−C S_j(ω)` on the attitude rows of gyro terms.
 pub fn f_ni_into(model: &ErrorModel, k: &Kinematics, out: &mut Mat9xN) {
-    out.fill(0.0);
+    out.as_mut_slice().fill(0.0);
     for t in model.terms() {
         let s = k.c_p_to_e * t.term.sensitivity(&k.input);
         let (row, sign) = match t.term.triad() {
@@ -465,13 +434,14 @@ impl System {
     /// into `out` (no allocation): `Φ_nn = I + F_nn Δt + F_nn² Δt²/2` and
     /// `Φ_ni = (I + F_nn Δt/2) F_ni Δt` (module doc, eq. 2.13).
     ///
-    /// Both are formed from the F of [`System::f_nn`] and [`System::f_ni_into`] by 3×3 blocks
-    /// (navigation rows and columns: position, velocity, attitude), skipping every block product
-    /// with an exactly zero factor: F_nn has five non-zero blocks of nine, and each column of
-    /// F_ni is non-zero on one block only (velocity rows for accelerometer terms, attitude rows
-    /// for gyro terms). The zero blocks are found in the F at hand, not assumed, so this is the
-    /// dense series with the zero terms left out. (As in [`NavTransition::compose_after`], an
-    /// AVX2 build of the same code is used where the CPU has it, bitwise the same.)
+    /// Both are formed from the F of [`System::f_nn`] and [`System::f_ni_into`] as
+    /// `[Φ_nn Φ_ni] = [I 0] + H [F_nn F_ni]` with `H = (I + F_nn Δt/2) Δt` (the same series:
+    /// H commutes with F_nn), skipping every 3-row block of `[F_nn F_ni]` that is exactly zero:
+    /// F_nn has five non-zero 3×3 blocks of nine, and each column of F_ni is non-zero on one
+    /// block only (velocity rows for accelerometer terms, attitude rows for gyro terms). The
+    /// zero blocks are found in the F at hand, not assumed, so this is the dense series with
+    /// the zero terms left out. (As in [`NavTransition::compose_after`], an AVX2 build of the
+    /// same code is used where the CPU has it, bitwise the same.)
     pub fn step_transition(
         &self,
         k_mid: &Kinematics,
