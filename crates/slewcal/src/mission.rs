@@ -638,8 +638,8 @@ pub struct CovectorConfig {
 impl Default for CovectorConfig {
     fn default() -> Self {
         Self {
-            step_s: 0.25,
-            gauss_points: 4,
+            step_s: 0.3,
+            gauss_points: 3,
         }
     }
 }

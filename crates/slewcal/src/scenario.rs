@@ -247,8 +247,8 @@ impl Default for MissionSection {
             max_step_s: 1.0,
             max_flight_time_s: 5000.0,
             slew_rate_rad_s: 0.8,
-            covector_step_s: 0.25,
-            covector_gauss_points: 4,
+            covector_step_s: 0.3,
+            covector_gauss_points: 3,
         }
     }
 }
