@@ -330,16 +330,6 @@ fn sandwich_acc<const M: usize>(a: &[f64; 81], q: &[f64; 81], out: &mut [f64]) {
     }
 }
 
-/// `out += a · b` for a 9×9 `a` and a 9×n `b`, one static 9×9 mat-vec per column: for
-/// these shapes this beats a general gemm and, unlike it, never allocates a packing buffer.
-pub fn mul_nav_acc(out: &mut Mat9xN, a: &Mat9, b: &Mat9xN) {
-    for j in 0..b.ncols() {
-        let col = a * b.fixed_view::<9, 1>(0, j);
-        let mut o = out.fixed_view_mut::<9, 1>(0, j);
-        o += col;
-    }
-}
-
 /// Scratch space for [`System::step_transition`], allocated once.
 #[derive(Debug, Clone)]
 pub struct StepWorkspace {
