@@ -375,10 +375,14 @@ mod tests {
     }
 }
 
-/// Prior 1σ of the thesis's 33-state model (appendix B), one value per block.
-#[derive(Debug, Clone, Copy, PartialEq)]
+/// Prior 1σ of the thesis's model (appendix B), one value per block; also the scenario's
+/// `[prior]` section, so the key names carry the units.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields, default)]
 pub struct ThesisPriors {
-    pub nav: NavPrior,
+    pub position_m: f64,
+    pub velocity_m_s: f64,
+    pub attitude_rad: f64,
     pub gyro_misalignment_rad: f64,
     pub gyro_scale_factor: f64,
     pub gyro_bias_rad_s: f64,
@@ -393,11 +397,9 @@ impl Default for ThesisPriors {
     /// Thesis appendix B.
     fn default() -> Self {
         Self {
-            nav: NavPrior {
-                position_m: 10.0,
-                velocity_m_s: 0.1,
-                attitude_rad: 1e-3,
-            },
+            position_m: 10.0,
+            velocity_m_s: 0.1,
+            attitude_rad: 1e-3,
             gyro_misalignment_rad: 5e-4,
             gyro_scale_factor: 2e-4,
             gyro_bias_rad_s: 4.8e-7,
@@ -406,6 +408,17 @@ impl Default for ThesisPriors {
             accel_scale_factor: 1e-5,
             accel_bias_m_s2: 3e-4,
             accel_nonorthogonality_rad: 5e-5,
+        }
+    }
+}
+
+impl ThesisPriors {
+    /// The navigation blocks' prior.
+    pub fn nav(&self) -> NavPrior {
+        NavPrior {
+            position_m: self.position_m,
+            velocity_m_s: self.velocity_m_s,
+            attitude_rad: self.attitude_rad,
         }
     }
 }
@@ -461,7 +474,7 @@ impl ErrorModel {
             Box::new(NonOrthogonality(Accel)),
             p.accel_nonorthogonality_rad,
         ));
-        Self::new(p.nav, terms)
+        Self::new(p.nav(), terms)
     }
 }
 

@@ -13,7 +13,7 @@ use crate::dynamics::{ProcessNoise, System};
 use crate::earth::{Earth, Geodetic, MU_M3_S2, OMEGA_E_RAD_S};
 use crate::filter::FilterConfig;
 use crate::fixture::Centrifuge;
-use crate::instrument::{ErrorModel, NavPrior, PlatformFrame, ThesisPriors};
+use crate::instrument::{ErrorModel, PlatformFrame, ThesisPriors};
 use crate::mission::{CovectorConfig, CovectorForm, FlightSpec, MissionPlatform};
 use nalgebra::{Matrix3, Rotation3};
 use serde::{Deserialize, Serialize};
@@ -107,61 +107,8 @@ impl Default for NoiseSection {
     }
 }
 
-/// Initial 1σ of every block (thesis appendix B).
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields, default)]
-pub struct PriorSection {
-    pub position_m: f64,
-    pub velocity_m_s: f64,
-    pub attitude_rad: f64,
-    pub gyro_misalignment_rad: f64,
-    pub gyro_scale_factor: f64,
-    pub gyro_bias_rad_s: f64,
-    pub gyro_nonorthogonality_rad: f64,
-    pub accel_misalignment_rad: f64,
-    pub accel_scale_factor: f64,
-    pub accel_bias_m_s2: f64,
-    pub accel_nonorthogonality_rad: f64,
-}
-
-impl Default for PriorSection {
-    fn default() -> Self {
-        let p = ThesisPriors::default();
-        Self {
-            position_m: p.nav.position_m,
-            velocity_m_s: p.nav.velocity_m_s,
-            attitude_rad: p.nav.attitude_rad,
-            gyro_misalignment_rad: p.gyro_misalignment_rad,
-            gyro_scale_factor: p.gyro_scale_factor,
-            gyro_bias_rad_s: p.gyro_bias_rad_s,
-            gyro_nonorthogonality_rad: p.gyro_nonorthogonality_rad,
-            accel_misalignment_rad: p.accel_misalignment_rad,
-            accel_scale_factor: p.accel_scale_factor,
-            accel_bias_m_s2: p.accel_bias_m_s2,
-            accel_nonorthogonality_rad: p.accel_nonorthogonality_rad,
-        }
-    }
-}
-
-impl PriorSection {
-    pub fn thesis_priors(&self) -> ThesisPriors {
-        ThesisPriors {
-            nav: NavPrior {
-                position_m: self.position_m,
-                velocity_m_s: self.velocity_m_s,
-                attitude_rad: self.attitude_rad,
-            },
-            gyro_misalignment_rad: self.gyro_misalignment_rad,
-            gyro_scale_factor: self.gyro_scale_factor,
-            gyro_bias_rad_s: self.gyro_bias_rad_s,
-            gyro_nonorthogonality_rad: self.gyro_nonorthogonality_rad,
-            accel_misalignment_rad: self.accel_misalignment_rad,
-            accel_scale_factor: self.accel_scale_factor,
-            accel_bias_m_s2: self.accel_bias_m_s2,
-            accel_nonorthogonality_rad: self.accel_nonorthogonality_rad,
-        }
-    }
-}
+/// Initial 1σ of every block (thesis appendix B): the error model's own prior type.
+pub type PriorSection = ThesisPriors;
 
 /// Length and integration step of every calibration.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -1149,10 +1096,7 @@ impl Scenario {
                 f.fixes_per_revolution,
                 f.fix_sigma_m,
             )),
-            model: ErrorModel::thesis_in_frame(
-                &self.prior.thesis_priors(),
-                self.model.platform_frame,
-            ),
+            model: ErrorModel::thesis_in_frame(&self.prior, self.model.platform_frame),
             noise: ProcessNoise {
                 vrw_m_s_sqrt_s: self.noise.vrw_m_s_sqrt_s,
                 arw_rad_sqrt_s: self.noise.arw_rad_sqrt_s,
