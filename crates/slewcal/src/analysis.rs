@@ -120,10 +120,9 @@ impl FilterObserver for InformationObserver {
     }
 
     fn on_fix(&mut self, _t_s: f64, _prior: &DMatrix<f64>, _post: &DMatrix<f64>) {
-        let n = self.rows.ncols();
-        let phi = self.cumulative.dense_phi();
+        // H Φ(tᵢ, t₀): the position rows of [Φ_nn Φ_ni], without forming the full Φ.
         self.rows
-            .copy_from(&phi.view((nav::POSITION_ROW, 0), (3, n)));
+            .copy_from(&self.cumulative.phi_nav.fixed_rows::<3>(nav::POSITION_ROW));
         self.acc.add_fix(&self.rows, self.sigma_m);
     }
 }

@@ -8,6 +8,7 @@
 //! one Cholesky inverse of the (prior-normalized) information matrix.
 
 use nalgebra::{DMatrix, DVector};
+use slewcal::analysis::InformationObserver;
 use slewcal::dynamics::{NavTransition, ProcessNoise, StepWorkspace};
 use slewcal::filter::{
     breakpoints, prior_covariance, run_calibration, steps_in_span, FilterObserver,
@@ -36,6 +37,11 @@ fn check(name: &str, switches: slewcal::attitude::SwitchKind, duration_s: f64) {
     let mut last = LastFix(None);
     run_calibration(&system, profile.as_mut(), &cfg, p0.clone(), &mut last).unwrap();
     let (t_last, p_filter) = last.0.unwrap();
+    // The analysis' information, accumulated from the filter's own interval transitions.
+    let mut profile = scenario.profile(name, &system).unwrap();
+    let mut info =
+        InformationObserver::new(system.model.prior_sigma(), system.fixture.fix_sigma_m());
+    run_calibration(&system, profile.as_mut(), &cfg, p0.clone(), &mut info).unwrap();
 
     // Reference: Φ(t_i, t_0) by dense products on the same grid.
     let profile = scenario.profile(name, &system).unwrap();
@@ -65,6 +71,13 @@ fn check(name: &str, switches: slewcal::attitude::SwitchKind, duration_s: f64) {
             phi_last = phi.clone();
         }
     }
+    // The observer's D J D equals the dense reference (which also holds the prior's I).
+    let j_obs = info.accumulator().normalized_information() + DMatrix::identity(n, n);
+    let rel = (&j_obs - &info_normalized).norm() / info_normalized.norm();
+    assert!(
+        rel < 1e-10,
+        "{name}: information observer differs by {rel:e}"
+    );
     let p_t0 = &d0
         * info_normalized
             .cholesky()
