@@ -6,6 +6,8 @@ mod args;
 mod commands;
 mod observe_cmd;
 mod orient_cmd;
+#[allow(dead_code)] // wired into study and montecarlo by issues 5 and 6
+mod progress;
 mod tables;
 
 use clap::Parser;
