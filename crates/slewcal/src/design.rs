@@ -34,6 +34,8 @@ use nalgebra::{DMatrix, DVector, Matrix3, OMatrix, Rotation3, Vector3, U3};
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
+mod lanes;
+
 /// Largest spacing of the attitude knots of a ramp (s).
 pub const KNOT_S: f64 = 0.025;
 
@@ -43,9 +45,58 @@ fn magnus(a: &Vector3<f64>, b: &Vector3<f64>, s: f64) -> Vector3<f64> {
     a * s + b * (0.5 * s * s) + a.cross(b) * (s * s * s / 12.0)
 }
 
+/// `sin θ/θ`, `(1 − cos θ)/θ²` and `(θ − sin θ)/θ³` of `θ² = th2`. Below θ = 0.1 (every knot
+/// at the thesis's rates: |Ω| ≤ |ω| · KNOT_S) by their Taylor series to the θ¹⁰ term, whose
+/// remainder (< θ¹²/12! < 3e-21) is far below rounding; otherwise by `sin_cos`. This is the
+/// design loop's hot spot, and the series needs no `sqrt`, `sin_cos` or division.
+fn rodrigues_coefficients(th2: f64) -> (f64, f64, f64) {
+    if th2 < 1e-2 {
+        // Horner in x = θ² with the coefficients ±1/(2k+1)!, ±1/(2k+2)!, ±1/(2k+3)!.
+        let x = th2;
+        let s1 = 1.0
+            + x * (-1.0 / 6.0
+                + x * (1.0 / 120.0
+                    + x * (-1.0 / 5040.0 + x * (1.0 / 362880.0 + x * (-1.0 / 39916800.0)))));
+        let c1 = 0.5
+            + x * (-1.0 / 24.0
+                + x * (1.0 / 720.0
+                    + x * (-1.0 / 40320.0 + x * (1.0 / 3628800.0 + x * (-1.0 / 479001600.0)))));
+        let c2 = 1.0 / 6.0
+            + x * (-1.0 / 120.0
+                + x * (1.0 / 5040.0
+                    + x * (-1.0 / 362880.0 + x * (1.0 / 39916800.0 + x * (-1.0 / 6227020800.0)))));
+        (s1, c1, c2)
+    } else {
+        let th = th2.sqrt();
+        let (sn, cs) = th.sin_cos();
+        (sn / th, (1.0 - cs) / th2, (th - sn) / (th2 * th))
+    }
+}
+
+/// Rodrigues, `exp([Ω×]) = I + (sin θ/θ) K + ((1 − cos θ)/θ²) K²`, written with
+/// `K² = ΩΩᵀ − θ² I` so that no matrix product is formed.
+fn rodrigues(om: &Vector3<f64>, th2: f64, s1: f64, c1: f64) -> Matrix3<f64> {
+    let d = 1.0 - c1 * th2;
+    let (x, y, z) = (om.x, om.y, om.z);
+    Matrix3::new(
+        d + c1 * x * x,
+        c1 * x * y - s1 * z,
+        c1 * x * z + s1 * y,
+        c1 * y * x + s1 * z,
+        d + c1 * y * y,
+        c1 * y * z - s1 * x,
+        c1 * z * x - s1 * y,
+        c1 * z * y + s1 * x,
+        d + c1 * z * z,
+    )
+}
+
 /// `exp([Ω×])` of the Magnus expansion of a linear body rate `a + b s` over `[0, s]`.
 pub fn ramp_rotation(a: &Vector3<f64>, b: &Vector3<f64>, s: f64) -> Matrix3<f64> {
-    Rotation3::new(magnus(a, b, s)).into_inner()
+    let om = magnus(a, b, s);
+    let th2 = om.norm_squared();
+    let (s1, c1, _) = rodrigues_coefficients(th2);
+    rodrigues(&om, th2, s1, c1)
 }
 
 /// The rotation of [`ramp_rotation`] and its exact body rate `J_r(Ω) Ω̇`, with `J_r` the right
@@ -56,20 +107,11 @@ pub fn ramp_sample(a: &Vector3<f64>, b: &Vector3<f64>, s: f64) -> (Matrix3<f64>,
     let om = magnus(a, b, s);
     let om_dot = a + b * s + a.cross(b) * (0.25 * s * s);
     let th2 = om.norm_squared();
-    let k = crate::notation::skew(&om);
-    let k2 = k * k;
-    // sin θ/θ, (1 − cos θ)/θ², (θ − sin θ)/θ³, by series near 0.
-    let (s1, c1, c2) = if th2 < 1e-8 {
-        (1.0 - th2 / 6.0, 0.5 - th2 / 24.0, 1.0 / 6.0 - th2 / 120.0)
-    } else {
-        let th = th2.sqrt();
-        let (sn, cs) = th.sin_cos();
-        (sn / th, (1.0 - cs) / th2, (th - sn) / (th2 * th))
-    };
-    // Rodrigues, exp([Ω×]) = I + (sin θ/θ) K + ((1 − cos θ)/θ²) K² (one sin/cos for both).
-    let rot = Matrix3::identity() + k * s1 + k2 * c1;
-    let jr = Matrix3::identity() - k * c1 + k2 * c2;
-    (rot, jr * om_dot)
+    let (s1, c1, c2) = rodrigues_coefficients(th2);
+    // J_r Ω̇ = Ω̇ − c1 Ω×Ω̇ + c2 Ω×(Ω×Ω̇).
+    let k_dot = om.cross(&om_dot);
+    let rate = om_dot - k_dot * c1 + om.cross(&k_dot) * c2;
+    (rodrigues(&om, th2, s1, c1), rate)
 }
 
 /// How a designed slew scores a candidate.
@@ -113,19 +155,19 @@ impl Knot {
     }
 }
 
-/// Knots of the motion from `(t0, c0)` with the rate ramping from `w_start` at `t0` to
-/// `w_end` at `t1`, cut at the reorientations that fall inside.
-fn build_knots(
+/// One knot of an interval's motion, as far as it is the same for every candidate: its start
+/// and length, the constant extra body rate of a flown turn, and an ideal reorientation
+/// applied just before it.
+#[derive(Debug, Clone, PartialEq)]
+struct KnotSlot {
     t0: f64,
-    t1: f64,
-    c0: &Matrix3<f64>,
-    w_start: &Vector3<f64>,
-    w_end: &Vector3<f64>,
-    reorient: Option<&Reorientation>,
-    out: &mut Vec<Knot>,
-) -> Matrix3<f64> {
-    let ramp_b = (w_end - w_start) / (t1 - t0);
-    let rate_at = |t: f64| w_start + ramp_b * (t - t0);
+    h: f64,
+    extra: Vector3<f64>,
+    jump: Option<Matrix3<f64>>,
+}
+
+/// The knots of `[t0, t1]`: at most [`KNOT_S`] apart, cut at the reorientations inside.
+fn knot_slots(t0: f64, t1: f64, reorient: Option<&Reorientation>) -> Vec<KnotSlot> {
     // Cut points: the ends, the ideal jump or the flown turn's start and end.
     let mut cuts = vec![t0, t1];
     if let Some(r) = reorient {
@@ -145,14 +187,15 @@ fn build_knots(
     }
     cuts.sort_by(f64::total_cmp);
     cuts.dedup();
-    let mut c = *c0;
+    let mut slots = Vec::new();
     for w in cuts.windows(2) {
         let (a, bnd) = (w[0], w[1]);
-        if let Some(r) = reorient {
-            if r.kind == SwitchKind::Ideal && (a - r.t_s).abs() < 1e-12 {
-                c *= Rotation3::new(r.rotation_p).into_inner();
+        let mut jump = match reorient {
+            Some(r) if r.kind == SwitchKind::Ideal && (a - r.t_s).abs() < 1e-12 => {
+                Some(Rotation3::new(r.rotation_p).into_inner())
             }
-        }
+            _ => None,
+        };
         let extra = match reorient {
             Some(r)
                 if r.kind == SwitchKind::Flown
@@ -166,18 +209,44 @@ fn build_knots(
         let n = steps_in_span(bnd - a, KNOT_S);
         let h = (bnd - a) / n as f64;
         for i in 0..n {
-            let ts = a + i as f64 * h;
-            let k = Knot {
-                t0: ts,
-                c0: c,
-                w0: rate_at(ts) + extra,
-                b: ramp_b,
-            };
-            c = k.sample(ts + h).c_p_to_i;
-            out.push(k);
+            slots.push(KnotSlot {
+                t0: a + i as f64 * h,
+                h,
+                extra,
+                jump: jump.take(),
+            });
         }
     }
     // (A jump exactly at t1 belongs to the next interval, which starts there.)
+    slots
+}
+
+/// Knots of the motion from `(t0, c0)` with the rate ramping from `w_start` at `t0` to
+/// `w_end` at `t1`, on the given slots; returns the attitude at `t1`.
+fn build_knots(
+    slots: &[KnotSlot],
+    t0: f64,
+    t1: f64,
+    c0: &Matrix3<f64>,
+    w_start: &Vector3<f64>,
+    w_end: &Vector3<f64>,
+    out: &mut Vec<Knot>,
+) -> Matrix3<f64> {
+    let ramp_b = (w_end - w_start) / (t1 - t0);
+    let mut c = *c0;
+    for slot in slots {
+        if let Some(jump) = &slot.jump {
+            c *= jump;
+        }
+        let k = Knot {
+            t0: slot.t0,
+            c0: c,
+            w0: w_start + ramp_b * (slot.t0 - t0) + slot.extra,
+            b: ramp_b,
+        };
+        c = k.c0 * ramp_rotation(&k.w0, &k.b, slot.h);
+        out.push(k);
+    }
     c
 }
 
@@ -268,13 +337,14 @@ impl DesignedSlew {
 
     fn extend(&mut self, t1: f64, w1: Vector3<f64>) {
         let mut knots = Vec::new();
+        let slots = knot_slots(self.t_end, t1, self.reorient.as_ref());
         let c = build_knots(
+            &slots,
             self.t_end,
             t1,
             &self.c_end,
             &self.w_end,
             &w1,
-            self.reorient.as_ref(),
             &mut knots,
         );
         self.knots.extend(knots);
@@ -357,14 +427,66 @@ fn interval_basis(system: &System, t0: f64, t1: f64, events: &[f64], step_s: f64
     }
 }
 
+/// How each instrument term enters `Φ_ni[pos]`: an affine term (all of the thesis's) is
+/// finished from the triad's input moments, any other by its own per-step products.
+enum TermPlan {
+    /// The non-zero entries `(b, r, c, S_b[r, c])` of the term's `[S₀, S_x, S_y, S_z]`, so
+    /// that `Σ_b M_b S_b` costs one column update per entry (3 for a bias or scale factor, 6
+    /// for a misalignment or non-orthogonality, instead of four 3×3 products).
+    Affine(Vec<(usize, usize, usize, f64)>),
+    General,
+}
+
+fn term_plans(system: &System) -> Vec<TermPlan> {
+    system
+        .model
+        .terms()
+        .iter()
+        .map(|t| match t.term.affine_sensitivity() {
+            Some(s) => {
+                let mut entries = Vec::new();
+                for (b, sb) in s.iter().enumerate() {
+                    for c in 0..3 {
+                        for r in 0..3 {
+                            if sb[(r, c)] != 0.0 {
+                                entries.push((b, r, c, sb[(r, c)]));
+                            }
+                        }
+                    }
+                }
+                TermPlan::Affine(entries)
+            }
+            None => TermPlan::General,
+        })
+        .collect()
+}
+
+/// The input moments of both triads over an interval, `[triad][b]` with triad 0 the
+/// accelerometer (u = f) and 1 the gyro (u = ω): `M₀ = Σ_j G_j`, `M_b = Σ_j u_j,b G_j`.
+type Moments = [[Matrix3<f64>; 4]; 2];
+
 /// `Φ_ni[pos]` (3 × n_i) over the interval for the motion given by `knots`.
-fn phi_ni_pos(system: &System, basis: &IntervalBasis, knots: &[Knot]) -> DMatrix<f64> {
-    // Per step: G[pos, vel] C_P^E, −G[pos, att] C_P^E (the position rows of G_j F_ni,j before
-    // S) and the inputs; then each term sums over the steps in one call.
-    let n = basis.steps.len();
-    let mut g_v = Vec::with_capacity(n);
-    let mut g_a = Vec::with_capacity(n);
-    let mut inputs = Vec::with_capacity(n);
+///
+/// Per step j the position rows of `G_j F_ni,j` are `G_v,j ∂δ_a/∂θ(f_j)` for an accelerometer
+/// term and `G_a,j ∂δ_g/∂θ(ω_j)` for a gyro term, with `G_v,j = G_j[pos, vel] C_P^E` and
+/// `G_a,j = −G_j[pos, att] C_P^E`. For an affine term, `S(u) = S₀ + Σ_b u_b S_b`, the sum over
+/// the steps is `M₀ S₀ + Σ_b M_b S_b` ([`Moments`]): four 3×3 accumulations per triad per
+/// step, whatever the number of terms. (The batched kernel of [`lanes`] computes the same
+/// moments for several candidates at once.)
+fn phi_ni_pos(
+    system: &System,
+    basis: &IntervalBasis,
+    plans: &[TermPlan],
+    knots: &[Knot],
+) -> DMatrix<f64> {
+    let general = plans.iter().any(|p| matches!(p, TermPlan::General));
+    let n = if general { basis.steps.len() } else { 0 };
+    let (mut g_v, mut g_a, mut inputs) = (
+        Vec::with_capacity(n),
+        Vec::with_capacity(n),
+        Vec::with_capacity(n),
+    );
+    let mut moments: Moments = [[Matrix3::zeros(); 4]; 2];
     let mut k = 0;
     for (j, &(tm, _)) in basis.steps.iter().enumerate() {
         while k + 1 < knots.len() && knots[k + 1].t0 <= tm {
@@ -372,21 +494,66 @@ fn phi_ni_pos(system: &System, basis: &IntervalBasis, knots: &[Knot]) -> DMatrix
         }
         let att = knots[k].sample(tm);
         let c = &att.c_p_to_i;
-        inputs.push(crate::instrument::SensorInput {
-            omega_ip_p: att.omega_ip_p,
-            f_p: c.transpose() * basis.f_i[j],
-        });
-        g_v.push(basis.g_v_i[j] * c);
-        g_a.push(basis.g_a_i[j] * c);
+        let f_p = c.tr_mul(&basis.f_i[j]);
+        let gv = basis.g_v_i[j] * c;
+        let ga = basis.g_a_i[j] * c;
+        for (m, (g, u)) in moments
+            .iter_mut()
+            .zip([(&gv, &f_p), (&ga, &att.omega_ip_p)])
+        {
+            m[0] += g;
+            m[1] += g * u.x;
+            m[2] += g * u.y;
+            m[3] += g * u.z;
+        }
+        if general {
+            inputs.push(crate::instrument::SensorInput {
+                omega_ip_p: att.omega_ip_p,
+                f_p,
+            });
+            g_v.push(gv);
+            g_a.push(ga);
+        }
     }
-    let mut out = DMatrix::zeros(3, system.model.layout().instrument_dim());
-    for t in system.model.terms() {
-        let g = match t.term.triad() {
+    finish_phi_ni_pos(system, plans, &moments, |term, acc| {
+        let g = match term.triad() {
             Triad::Accel => &g_v,
             Triad::Gyro => &g_a,
         };
-        let mut acc = Matrix3::zeros();
-        t.term.add_left_products(g, &inputs, &mut acc);
+        term.add_left_products(g, &inputs, acc);
+    })
+}
+
+/// `Φ_ni[pos]` from the moments; a non-affine term is summed by `general`.
+fn finish_phi_ni_pos(
+    system: &System,
+    plans: &[TermPlan],
+    moments: &Moments,
+    mut general: impl FnMut(&dyn crate::instrument::ErrorTerm, &mut Matrix3<f64>),
+) -> DMatrix<f64> {
+    let mut out = DMatrix::zeros(3, system.model.layout().instrument_dim());
+    for (t, plan) in system.model.terms().iter().zip(plans) {
+        let m = match t.term.triad() {
+            Triad::Accel => &moments[0],
+            Triad::Gyro => &moments[1],
+        };
+        let acc = match plan {
+            TermPlan::Affine(entries) => {
+                // (M_b S_b)[:, c] += S_b[r, c] M_b[:, r].
+                let mut acc = Matrix3::zeros();
+                for &(b, r, c, v) in entries {
+                    for i in 0..3 {
+                        acc[(i, c)] += v * m[b][(i, r)];
+                    }
+                }
+                acc
+            }
+            TermPlan::General => {
+                let mut acc = Matrix3::zeros();
+                general(t.term.as_ref(), &mut acc);
+                acc
+            }
+        };
         out.fixed_view_mut::<3, 3>(0, t.range.start - NAV_DIM)
             .copy_from(&acc);
     }
@@ -401,7 +568,8 @@ struct ScoreBasis {
     u: Vec<Vector3<f64>>,
     w: Vec<DVector<f64>>,
     a_plus_q_r: Matrix3<f64>,
-    b: DMatrix<f64>,
+    /// The rows of B, contiguous.
+    b_rows: [Vec<f64>; 3],
     p_ii: DMatrix<f64>,
 }
 
@@ -436,28 +604,48 @@ impl ScoreBasis {
             u,
             w,
             a_plus_q_r,
-            b,
+            b_rows: std::array::from_fn(|i| b.row(i).iter().copied().collect()),
             p_ii,
         }
     }
 
+    /// The criterion for one candidate's `Φ_ni[pos]`, on its three rows as contiguous slices
+    /// (a few hundred multiply-adds; no allocation but the rows).
     fn score(&self, criterion: SlewCriterion, phi_ni_pos: &DMatrix<f64>) -> f64 {
+        fn dot(a: &[f64], b: &[f64]) -> f64 {
+            a.iter().zip(b).map(|(x, y)| x * y).sum()
+        }
+        let rows: [Vec<f64>; 3] =
+            std::array::from_fn(|i| phi_ni_pos.row(i).iter().copied().collect());
         let hp: Vec<Vector3<f64>> = self
             .u
             .iter()
             .zip(&self.w)
             .map(|(u, w)| {
-                let v = phi_ni_pos * w;
-                u + Vector3::new(v[0], v[1], v[2])
+                let w = w.as_slice();
+                u + Vector3::new(dot(&rows[0], w), dot(&rows[1], w), dot(&rows[2], w))
             })
             .collect();
         match criterion {
             SlewCriterion::Thesis => hp.iter().map(|v| v.norm_squared()).sum(),
             SlewCriterion::Exact => {
-                let bt = &self.b * phi_ni_pos.transpose();
-                let c = phi_ni_pos * &self.p_ii * phi_ni_pos.transpose();
-                let s =
-                    self.a_plus_q_r + Matrix3::from_fn(|i, j| bt[(i, j)] + bt[(j, i)] + c[(i, j)]);
+                // Y = Φ_ni[pos] P_ii by rows, row i = Σ_d Φ[i, d] P_ii[d, :] (P_ii symmetric:
+                // its rows are its contiguous columns), as axpys, which vectorize.
+                let ni = self.p_ii.ncols();
+                let y: [Vec<f64>; 3] = std::array::from_fn(|i| {
+                    let mut yi = vec![0.0; ni];
+                    for (col, &x) in self.p_ii.as_slice().chunks_exact(ni).zip(&rows[i]) {
+                        for (acc, p) in yi.iter_mut().zip(col) {
+                            *acc += x * p;
+                        }
+                    }
+                    yi
+                });
+                let b_rows = &self.b_rows;
+                let s = self.a_plus_q_r
+                    + Matrix3::from_fn(|i, j| {
+                        dot(&b_rows[i], &rows[j]) + dot(&b_rows[j], &rows[i]) + dot(&y[i], &rows[j])
+                    });
                 let s_inv = s.try_inverse().unwrap_or_else(Matrix3::zeros);
                 hp.iter().map(|v| v.dot(&(s_inv * v))).sum()
             }
@@ -491,20 +679,45 @@ impl DesignedSlew {
             &lam_i,
             system.fixture.fix_sigma_m(),
         );
+        let plans = term_plans(system);
+        let slots = knot_slots(t0, t1, self.reorient.as_ref());
+        let scalar = |w: &Vector3<f64>| {
+            let mut knots = Vec::with_capacity(slots.len());
+            build_knots(&slots, t0, t1, &self.c_end, &self.w_end, w, &mut knots);
+            sb.score(criterion, &phi_ni_pos(system, &basis, &plans, &knots))
+        };
+        if plans.iter().any(|p| matches!(p, TermPlan::General)) {
+            return candidates.par_iter().map(scalar).collect();
+        }
+        // All terms affine: the batched kernel, lanes::L candidates per call (the last
+        // batch padded with copies of its last candidate).
+        let iv = lanes::Interval {
+            basis: &basis,
+            slots: &slots,
+            t0,
+            t1,
+            c_start: &self.c_end,
+            w_start: &self.w_end,
+        };
         candidates
-            .par_iter()
-            .map(|w| {
-                let mut knots = Vec::new();
-                build_knots(
-                    t0,
-                    t1,
-                    &self.c_end,
-                    &self.w_end,
-                    w,
-                    self.reorient.as_ref(),
-                    &mut knots,
-                );
-                sb.score(criterion, &phi_ni_pos(system, &basis, &knots))
+            .par_chunks(lanes::L)
+            .flat_map_iter(|chunk| {
+                let batch: [Vector3<f64>; lanes::L] =
+                    std::array::from_fn(|l| chunk[l.min(chunk.len() - 1)]);
+                let scores: Vec<f64> = match lanes::moments(&iv, &batch) {
+                    Some(m) => m
+                        .iter()
+                        .take(chunk.len())
+                        .map(|m| {
+                            let phi = finish_phi_ni_pos(system, &plans, m, |_, _| {
+                                unreachable!("every term is affine")
+                            });
+                            sb.score(criterion, &phi)
+                        })
+                        .collect(),
+                    None => chunk.iter().map(scalar).collect(),
+                };
+                scores
             })
             .collect()
     }
@@ -697,6 +910,90 @@ pub fn parse_rate_csv(text: &str) -> Result<Vec<(f64, Vector3<f64>)>, RateCsvErr
 mod tests {
     use super::*;
 
+    /// The batched kernel against the scalar path (per-candidate knots, nalgebra products) on
+    /// intervals with no reorientation, an ideal jump and a flown turn inside; and its AVX2
+    /// build against the portable one, bit for bit.
+    #[test]
+    fn lanes_kernel_matches_the_scalar_path() {
+        let scenario = crate::scenario::Scenario::default();
+        let system = scenario.system();
+        let plans = term_plans(&system);
+        let (t0, t1) = (0.1, 0.505);
+        let c_start = Rotation3::new(Vector3::new(0.3, -0.2, 1.1)).into_inner();
+        let w_start = Vector3::new(0.2, -0.3, 0.1);
+        let batch = [
+            Vector3::new(0.8, -0.8, 0.0),
+            Vector3::zeros(),
+            Vector3::new(-0.4, 0.8, 0.4),
+            Vector3::new(0.8, 0.8, -0.8),
+        ];
+        for reorient in [
+            None,
+            Some(Reorientation {
+                t_s: 0.3,
+                rotation_p: Vector3::new(std::f64::consts::FRAC_PI_2, 0.0, 0.0),
+                kind: SwitchKind::Ideal,
+                turn_s: 0.0,
+            }),
+            Some(Reorientation {
+                t_s: 0.2,
+                rotation_p: Vector3::new(0.0, 0.3, 0.0),
+                kind: SwitchKind::Flown,
+                turn_s: 0.2,
+            }),
+        ] {
+            let events: Vec<f64> = match &reorient {
+                Some(r) if r.kind == SwitchKind::Flown => vec![r.t_s, r.t_s + r.turn_s],
+                Some(r) => vec![r.t_s],
+                None => vec![],
+            };
+            let basis = interval_basis(&system, t0, t1, &events, scenario.calibration.step_s);
+            let slots = knot_slots(t0, t1, reorient.as_ref());
+            let iv = lanes::Interval {
+                basis: &basis,
+                slots: &slots,
+                t0,
+                t1,
+                c_start: &c_start,
+                w_start: &w_start,
+            };
+            let fast = lanes::moments(&iv, &batch).expect("small knot angles");
+            let portable = lanes::moments_portable(&iv, &batch).expect("small knot angles");
+            for (l, w) in batch.iter().enumerate() {
+                for (a, b) in fast[l].iter().flatten().zip(portable[l].iter().flatten()) {
+                    assert_eq!(a, b, "AVX2 and portable builds differ");
+                }
+                let mut knots = Vec::new();
+                build_knots(&slots, t0, t1, &c_start, &w_start, w, &mut knots);
+                let scalar = phi_ni_pos(&system, &basis, &plans, &knots);
+                let batched = finish_phi_ni_pos(&system, &plans, &fast[l], |_, _| {});
+                let err = (&scalar - &batched).norm() / scalar.norm();
+                assert!(err < 1e-13, "{reorient:?} lane {l}: {err:e}");
+            }
+        }
+    }
+
+    #[test]
+    fn xval_rodrigues_series_against_sin_cos_and_nalgebra() {
+        // The series branch (θ < 0.1) against the closed forms, and the rotation against
+        // nalgebra's axis-angle, on both sides of the switch.
+        for &th in &[1e-9, 1e-4, 0.01, 0.05, 0.0999, 0.1001, 0.5, 2.0] {
+            let (s1, c1, c2) = rodrigues_coefficients(th * th);
+            let (sn, cs) = f64::sin_cos(th);
+            assert!((s1 - sn / th).abs() < 2e-16, "θ={th}");
+            // The closed forms cancel: their own rounding is ~ε/θ² and ~ε/θ³.
+            if th > 1e-3 {
+                let tol = 1e-15 + 4.0 * f64::EPSILON / (th * th * th);
+                assert!((c1 - (1.0 - cs) / (th * th)).abs() < tol, "θ={th}");
+                assert!((c2 - (th - sn) / (th * th * th)).abs() < tol, "θ={th}");
+            }
+            let om = Vector3::new(0.48, -0.6, 0.64) * th;
+            let r = rodrigues(&om, om.norm_squared(), s1, c1);
+            let reference = Rotation3::new(om).into_inner();
+            assert!((r - reference).norm() < 1e-15, "θ={th}");
+        }
+    }
+
     /// The rate `ramp_sample` returns is the derivative of its attitude (central difference),
     /// and close to the nominal ramp; integrating it (RK4 on the quaternion) over the knots of
     /// a 0.4 s ramp reproduces the knots' attitude.
@@ -716,12 +1013,12 @@ mod tests {
         let t_total = 0.4;
         let mut knots = Vec::new();
         let c_end = build_knots(
+            &knot_slots(0.0, t_total, None),
             0.0,
             t_total,
             &Matrix3::identity(),
             &a,
             &(a + b * t_total),
-            None,
             &mut knots,
         );
         let mut q = nalgebra::UnitQuaternion::identity();

@@ -81,6 +81,34 @@ pub trait ErrorTerm: Debug + Send + Sync {
             self.add_left_product(gj, uj, acc);
         }
     }
+    /// Whether `∂δ/∂θ` is affine in the triad's input, `S(u) = S₀ + Σ_b u_b S_b` (true of the
+    /// thesis's four kinds; a term quadratic in u, e.g. a g²-sensitive accelerometer error,
+    /// must keep the default `false`). Lets a design loop sum input moments over many steps
+    /// instead of forming `g · S(u)` per step.
+    fn is_affine_in_input(&self) -> bool {
+        false
+    }
+    /// `[S₀, S_x, S_y, S_z]` of an affine term (see [`ErrorTerm::is_affine_in_input`]), read
+    /// off `sensitivity` at u = 0 and at the unit vectors; `None` if the term is not affine.
+    fn affine_sensitivity(&self) -> Option<[Matrix3<f64>; 4]> {
+        if !self.is_affine_in_input() {
+            return None;
+        }
+        let at = |u: Vector3<f64>| {
+            let input = SensorInput {
+                omega_ip_p: u,
+                f_p: u,
+            };
+            self.sensitivity(&input)
+        };
+        let s0 = at(Vector3::zeros());
+        Some([
+            s0,
+            at(Vector3::x()) - s0,
+            at(Vector3::y()) - s0,
+            at(Vector3::z()) - s0,
+        ])
+    }
     /// `acc += (∂δ/∂θ)ᵀ μ`: what a covector sweep needs per term.
     fn add_transpose_product(
         &self,
@@ -108,6 +136,9 @@ pub struct NonOrthogonality(pub Triad);
 impl ErrorTerm for Bias {
     fn triad(&self) -> Triad {
         self.0
+    }
+    fn is_affine_in_input(&self) -> bool {
+        true
     }
     fn kind(&self) -> &'static str {
         "bias"
@@ -137,6 +168,9 @@ impl ErrorTerm for Bias {
 impl ErrorTerm for ScaleFactor {
     fn triad(&self) -> Triad {
         self.0
+    }
+    fn is_affine_in_input(&self) -> bool {
+        true
     }
     fn kind(&self) -> &'static str {
         "scale_factor"
@@ -168,6 +202,9 @@ impl ErrorTerm for ScaleFactor {
 impl ErrorTerm for Misalignment {
     fn triad(&self) -> Triad {
         self.0
+    }
+    fn is_affine_in_input(&self) -> bool {
+        true
     }
     fn kind(&self) -> &'static str {
         "misalignment"
@@ -203,6 +240,9 @@ impl ErrorTerm for Misalignment {
 impl ErrorTerm for NonOrthogonality {
     fn triad(&self) -> Triad {
         self.0
+    }
+    fn is_affine_in_input(&self) -> bool {
+        true
     }
     fn kind(&self) -> &'static str {
         "nonorthogonality"
@@ -320,6 +360,31 @@ impl ErrorModel {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn affine_decomposition_reproduces_every_sensitivity() {
+        // A term declared affine must satisfy S(u) = S₀ + Σ u_b S_b at any input.
+        let terms: Vec<Box<dyn ErrorTerm>> = vec![
+            Box::new(Bias(Triad::Gyro)),
+            Box::new(ScaleFactor(Triad::Accel)),
+            Box::new(Misalignment(Triad::Gyro)),
+            Box::new(NonOrthogonality(Triad::Accel)),
+        ];
+        let u = Vector3::new(0.7, -2.3, 9.1);
+        let input = SensorInput {
+            omega_ip_p: u,
+            f_p: u,
+        };
+        for t in &terms {
+            let [s0, sx, sy, sz] = t.affine_sensitivity().expect("declared affine");
+            let rebuilt = s0 + sx * u.x + sy * u.y + sz * u.z;
+            assert!(
+                (rebuilt - t.sensitivity(&input)).norm() < 1e-14,
+                "{}",
+                t.kind()
+            );
+        }
+    }
 
     #[test]
     fn xval_reading_error_is_b_plus_e_u() {
