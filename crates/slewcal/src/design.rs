@@ -973,6 +973,77 @@ mod tests {
         }
     }
 
+    /// A term that hides its affinity takes the per-step path; its scores equal those of the
+    /// moment path for the same model.
+    #[test]
+    fn non_affine_terms_take_the_per_step_path_with_the_same_scores() {
+        use crate::instrument::{ErrorModel, ErrorTerm, ScaleFactor, SensorInput, ThesisPriors};
+        #[derive(Debug)]
+        struct Opaque(ScaleFactor);
+        impl ErrorTerm for Opaque {
+            fn triad(&self) -> Triad {
+                self.0.triad()
+            }
+            fn kind(&self) -> &'static str {
+                self.0.kind()
+            }
+            fn unit(&self) -> &'static str {
+                self.0.unit()
+            }
+            fn sensitivity(&self, input: &SensorInput) -> Matrix3<f64> {
+                self.0.sensitivity(input)
+            }
+        }
+        let scenario = crate::scenario::Scenario::default();
+        let affine = scenario.system();
+        let mut opaque = scenario.system();
+        let p = ThesisPriors::default();
+        use crate::instrument::{Bias, Misalignment, NonOrthogonality};
+        use Triad::{Accel, Gyro};
+        // The thesis's order, with both scale factors hidden behind `Opaque`.
+        opaque.model = ErrorModel::new(
+            p.nav(),
+            vec![
+                (Box::new(Misalignment(Gyro)), p.gyro_misalignment_rad),
+                (Box::new(Opaque(ScaleFactor(Gyro))), p.gyro_scale_factor),
+                (Box::new(Bias(Gyro)), p.gyro_bias_rad_s),
+                (
+                    Box::new(NonOrthogonality(Gyro)),
+                    p.gyro_nonorthogonality_rad,
+                ),
+                (Box::new(Misalignment(Accel)), p.accel_misalignment_rad),
+                (Box::new(Opaque(ScaleFactor(Accel))), p.accel_scale_factor),
+                (Box::new(Bias(Accel)), p.accel_bias_m_s2),
+                (
+                    Box::new(NonOrthogonality(Accel)),
+                    p.accel_nonorthogonality_rad,
+                ),
+            ],
+        );
+        assert_eq!(
+            opaque.model.layout().state_names(),
+            affine.model.layout().state_names()
+        );
+        assert!(matches!(term_plans(&opaque)[1], TermPlan::General));
+        let p0 = crate::filter::prior_covariance(&affine);
+        let n = p0.nrows();
+        let lam = vec![DVector::from_fn(n, |i, _| {
+            ((i * 7 % 11) as f64 - 5.0) * 1e3
+        })];
+        let slew = DesignedSlew::new(Matrix3::identity(), Decisions::Replay(vec![]), None, 0.01);
+        let cands = DesignedSlew::candidate_grid(0.8, 3);
+        for criterion in [SlewCriterion::Thesis, SlewCriterion::Exact] {
+            let a = slew.score_candidates(&affine, &p0, 0.405, &cands, criterion, &lam);
+            let o = slew.score_candidates(&opaque, &p0, 0.405, &cands, criterion, &lam);
+            for (x, y) in a.iter().zip(&o) {
+                assert!(
+                    (x - y).abs() <= 1e-12 * x.abs().max(1e-300),
+                    "{criterion:?}: {x} {y}"
+                );
+            }
+        }
+    }
+
     #[test]
     fn xval_rodrigues_series_against_sin_cos_and_nalgebra() {
         // The series branch (θ < 0.1) against the closed forms, and the rotation against
