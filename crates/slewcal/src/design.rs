@@ -478,7 +478,7 @@ fn phi_ni_pos(
     basis: &IntervalBasis,
     plans: &[TermPlan],
     knots: &[Knot],
-) -> DMatrix<f64> {
+) -> PosRows {
     let general = plans.iter().any(|p| matches!(p, TermPlan::General));
     let n = if general { basis.steps.len() } else { 0 };
     let (mut g_v, mut g_a, mut inputs) = (
@@ -524,38 +524,56 @@ fn phi_ni_pos(
     })
 }
 
+/// `Φ_ni[pos]` (3 × n_i), its three rows contiguous (what the scores read).
+#[derive(Debug, Clone, PartialEq)]
+struct PosRows {
+    ni: usize,
+    data: Vec<f64>,
+}
+
+impl PosRows {
+    fn row(&self, i: usize) -> &[f64] {
+        &self.data[i * self.ni..(i + 1) * self.ni]
+    }
+}
+
 /// `Φ_ni[pos]` from the moments; a non-affine term is summed by `general`.
 fn finish_phi_ni_pos(
     system: &System,
     plans: &[TermPlan],
     moments: &Moments,
     mut general: impl FnMut(&dyn crate::instrument::ErrorTerm, &mut Matrix3<f64>),
-) -> DMatrix<f64> {
-    let mut out = DMatrix::zeros(3, system.model.layout().instrument_dim());
+) -> PosRows {
+    let ni = system.model.layout().instrument_dim();
+    let mut out = PosRows {
+        ni,
+        data: vec![0.0; 3 * ni],
+    };
     for (t, plan) in system.model.terms().iter().zip(plans) {
         let m = match t.term.triad() {
             Triad::Accel => &moments[0],
             Triad::Gyro => &moments[1],
         };
-        let acc = match plan {
+        let col0 = t.range.start - NAV_DIM;
+        match plan {
             TermPlan::Affine(entries) => {
                 // (M_b S_b)[:, c] += S_b[r, c] M_b[:, r].
-                let mut acc = Matrix3::zeros();
                 for &(b, r, c, v) in entries {
                     for i in 0..3 {
-                        acc[(i, c)] += v * m[b][(i, r)];
+                        out.data[i * ni + col0 + c] += v * m[b][(i, r)];
                     }
                 }
-                acc
             }
             TermPlan::General => {
                 let mut acc = Matrix3::zeros();
                 general(t.term.as_ref(), &mut acc);
-                acc
+                for i in 0..3 {
+                    for c in 0..3 {
+                        out.data[i * ni + col0 + c] = acc[(i, c)];
+                    }
+                }
             }
-        };
-        out.fixed_view_mut::<3, 3>(0, t.range.start - NAV_DIM)
-            .copy_from(&acc);
+        }
     }
     out
 }
@@ -609,48 +627,67 @@ impl ScoreBasis {
         }
     }
 
-    /// The criterion for one candidate's `Φ_ni[pos]`, on its three rows as contiguous slices
-    /// (a few hundred multiply-adds; no allocation but the rows).
-    fn score(&self, criterion: SlewCriterion, phi_ni_pos: &DMatrix<f64>) -> f64 {
+    /// The criterion for one candidate's `Φ_ni[pos]` (a few hundred multiply-adds).
+    fn score(&self, criterion: SlewCriterion, phi: &PosRows) -> f64 {
         fn dot(a: &[f64], b: &[f64]) -> f64 {
             a.iter().zip(b).map(|(x, y)| x * y).sum()
         }
-        let rows: [Vec<f64>; 3] =
-            std::array::from_fn(|i| phi_ni_pos.row(i).iter().copied().collect());
+        let rows: [&[f64]; 3] = std::array::from_fn(|i| phi.row(i));
         let hp: Vec<Vector3<f64>> = self
             .u
             .iter()
             .zip(&self.w)
             .map(|(u, w)| {
                 let w = w.as_slice();
-                u + Vector3::new(dot(&rows[0], w), dot(&rows[1], w), dot(&rows[2], w))
+                u + Vector3::new(dot(rows[0], w), dot(rows[1], w), dot(rows[2], w))
             })
             .collect();
         match criterion {
             SlewCriterion::Thesis => hp.iter().map(|v| v.norm_squared()).sum(),
             SlewCriterion::Exact => {
-                // Y = Φ_ni[pos] P_ii by rows, row i = Σ_d Φ[i, d] P_ii[d, :] (P_ii symmetric:
-                // its rows are its contiguous columns), as axpys, which vectorize.
-                let ni = self.p_ii.ncols();
-                let y: [Vec<f64>; 3] = std::array::from_fn(|i| {
-                    let mut yi = vec![0.0; ni];
-                    for (col, &x) in self.p_ii.as_slice().chunks_exact(ni).zip(&rows[i]) {
-                        for (acc, p) in yi.iter_mut().zip(col) {
-                            *acc += x * p;
-                        }
-                    }
-                    yi
-                });
+                let y = rows_times_symmetric(rows, self.p_ii.as_slice());
                 let b_rows = &self.b_rows;
                 let s = self.a_plus_q_r
                     + Matrix3::from_fn(|i, j| {
-                        dot(&b_rows[i], &rows[j]) + dot(&b_rows[j], &rows[i]) + dot(&y[i], &rows[j])
+                        dot(&b_rows[i], rows[j]) + dot(&b_rows[j], rows[i]) + dot(&y[i], rows[j])
                     });
                 let s_inv = s.try_inverse().unwrap_or_else(Matrix3::zeros);
                 hp.iter().map(|v| v.dot(&(s_inv * v))).sum()
             }
         }
     }
+}
+
+/// `Y = R P` for the three rows `R` and a symmetric `P` (column-major, n × n): row i of Y is
+/// `Σ_d R[i, d] P[d, :]` (P's rows are its contiguous columns), as axpys; compiled for AVX2
+/// where the CPU has it (no FMA: the same result either way).
+fn rows_times_symmetric(rows: [&[f64]; 3], p: &[f64]) -> [Vec<f64>; 3] {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        // SAFETY: the CPU supports AVX2, the only feature this build is compiled for.
+        return unsafe { rows_times_symmetric_avx2(rows, p) };
+    }
+    rows_times_symmetric_body(rows, p)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn rows_times_symmetric_avx2(rows: [&[f64]; 3], p: &[f64]) -> [Vec<f64>; 3] {
+    rows_times_symmetric_body(rows, p)
+}
+
+#[inline(always)]
+fn rows_times_symmetric_body(rows: [&[f64]; 3], p: &[f64]) -> [Vec<f64>; 3] {
+    let n = rows[0].len();
+    rows.map(|r| {
+        let mut y = vec![0.0; n];
+        for (col, &x) in p.chunks_exact(n).zip(r) {
+            for (acc, pv) in y.iter_mut().zip(col) {
+                *acc += x * pv;
+            }
+        }
+        y
+    })
 }
 
 impl DesignedSlew {
@@ -967,7 +1004,14 @@ mod tests {
                 build_knots(&slots, t0, t1, &c_start, &w_start, w, &mut knots);
                 let scalar = phi_ni_pos(&system, &basis, &plans, &knots);
                 let batched = finish_phi_ni_pos(&system, &plans, &fast[l], |_, _| {});
-                let err = (&scalar - &batched).norm() / scalar.norm();
+                let norm = |v: &[f64]| v.iter().map(|x| x * x).sum::<f64>().sqrt();
+                let diff: Vec<f64> = scalar
+                    .data
+                    .iter()
+                    .zip(&batched.data)
+                    .map(|(a, b)| a - b)
+                    .collect();
+                let err = norm(&diff) / norm(&scalar.data);
                 assert!(err < 1e-13, "{reorient:?} lane {l}: {err:e}");
             }
         }
