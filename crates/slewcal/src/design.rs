@@ -23,7 +23,7 @@
 //! navigation states, `H P⁻ λ = Φ_nn[pos] P_ni λ_i + Φ_ni[pos] P_ii λ_i`, and
 //! `H P⁻ Hᵀ = T_pos P T_posᵀ + Q_pos`, `T_pos = [Φ_nn[pos] Φ_ni[pos]]`. An error term affine in
 //! its input (all of the thesis's) enters `Φ_ni[pos]` through the triad's input moments
-//! `Σ_j u_j,b G_j` (see [`phi_ni_pos`]), and candidates are scored in parallel (rayon), four at
+//! `Σ_j u_j,b G_j` (see `phi_ni_pos`), and candidates are scored in parallel (rayon), four at
 //! a time in a structure-of-arrays kernel (`lanes`) that vectorizes. This is the same discretization as [`crate::dynamics`]'s step
 //! transition, so the chosen score is exactly what the filter then sees (a test).
 
