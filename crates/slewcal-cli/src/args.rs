@@ -37,12 +37,18 @@ pub enum Command {
     Study {
         /// Scenario file (TOML); the embedded thesis default when omitted.
         scenario: Option<PathBuf>,
-        /// Output directory for summary.json and sigma_<calibration>.csv.
+        /// Output directory for summary.json, the CSV files, figures/ and report.html.
         #[arg(long, default_value = "slewcal-out")]
         out: PathBuf,
         /// Print summary.json to stdout instead of the tables.
         #[arg(long)]
         json: bool,
+    },
+    /// Rebuild DIR/figures/ and DIR/report.html from the summary.json and CSV files that
+    /// `slewcal study --out DIR` wrote.
+    Report {
+        /// A directory written by `slewcal study --out DIR`.
+        dir: PathBuf,
     },
     /// Prior-free and information analysis of one calibration (thesis §4.1–4.2): the
     /// unobservable combinations, the weakest directions, eq. 4.11/4.15/4.21.

@@ -4,7 +4,11 @@ use crate::args::{Cli, Command};
 use crate::tables;
 use slewcal::design::{format_rate_csv, parse_rate_csv, RateCsvError};
 use slewcal::scenario::{Scenario, ScenarioError};
-use slewcal::study::{index_file_name, run_file_stem, run_missions, run_study, Study, StudyError};
+use crate::progress::Progress;
+use slewcal::study::{
+    index_file_name, run_file_stem, run_missions, run_study_with_progress, study_units, Study,
+    StudyError,
+};
 use std::fs;
 use std::path::{Path, PathBuf};
 
@@ -31,6 +35,8 @@ pub enum CliError {
     },
     #[error(transparent)]
     Study(StudyError),
+    #[error("cannot read study directory file {path}: {message}")]
+    StudyDir { path: PathBuf, message: String },
     #[error("cannot write {path}")]
     Write {
         path: PathBuf,
@@ -44,7 +50,8 @@ impl CliError {
         match self {
             CliError::ReadScenario { .. }
             | CliError::Scenario { .. }
-            | CliError::RateFile { .. } => 2,
+            | CliError::RateFile { .. }
+            | CliError::StudyDir { .. } => 2,
             CliError::Study(StudyError::Scenario(_) | StudyError::Mission(_)) => 2,
             _ => 1,
         }
@@ -52,6 +59,7 @@ impl CliError {
 }
 
 pub fn run(cli: Cli) -> Result<(), CliError> {
+    let quiet = cli.quiet;
     match cli.command {
         Command::Scenario { markdown } => {
             if markdown {
@@ -65,7 +73,8 @@ pub fn run(cli: Cli) -> Result<(), CliError> {
             scenario,
             out,
             json,
-        } => study(scenario.as_deref(), &out, json),
+        } => study(scenario.as_deref(), &out, json, quiet),
+        Command::Report { dir } => crate::report_cmd::run(&dir),
         Command::Mission { scenario, json } => mission(scenario.as_deref(), json),
         Command::Observe {
             scenario,
@@ -78,7 +87,13 @@ pub fn run(cli: Cli) -> Result<(), CliError> {
             mission,
             covector,
             json,
-        } => crate::orient_cmd::run(scenario.as_deref(), mission.as_deref(), &covector, json),
+        } => crate::orient_cmd::run(
+            scenario.as_deref(),
+            mission.as_deref(),
+            &covector,
+            json,
+            quiet,
+        ),
     }
 }
 
@@ -144,16 +159,23 @@ pub fn load_scenario(path: Option<&Path>) -> Result<(Scenario, String), CliError
     }
 }
 
-fn write(path: &Path, contents: &str) -> Result<(), CliError> {
+pub fn write(path: &Path, contents: &str) -> Result<(), CliError> {
     fs::write(path, contents).map_err(|source| CliError::Write {
         path: path.to_path_buf(),
         source,
     })
 }
 
-fn study(path: Option<&Path>, out: &Path, json: bool) -> Result<(), CliError> {
+fn study(path: Option<&Path>, out: &Path, json: bool, quiet: bool) -> Result<(), CliError> {
     let (scenario, origin) = load_scenario(path)?;
-    let study = run_study(&scenario).map_err(CliError::Study)?;
+    // Validate first: the unit count needs a valid scenario.
+    scenario
+        .validate()
+        .map_err(|e| CliError::Study(StudyError::Scenario(e)))?;
+    let progress = Progress::new(study_units(&scenario), "study", quiet);
+    let study =
+        run_study_with_progress(&scenario, &|| progress.tick()).map_err(CliError::Study)?;
+    progress.finish();
     let summary = study.summary();
     fs::create_dir_all(out).map_err(|source| CliError::Write {
         path: out.to_path_buf(),
@@ -179,13 +201,23 @@ fn study(path: Option<&Path>, out: &Path, json: bool) -> Result<(), CliError> {
             &index_csv(&study, &m.name, k),
         )?;
     }
+    write(
+        &out.join("flight.csv"),
+        &crate::study_files::flight_csv(&study.flight_profile()),
+    )?;
+    // Figures and report from the files just written: the code path of `slewcal report`.
+    crate::report_cmd::write_report(out)?;
     if json {
         println!("{summary_json}");
     } else {
         print!("{}", tables::study_report(&study, &summary, &origin));
         print!("{}", tables::missions_report(&summary));
         print!("{}", tables::index_history_report(&study));
-        println!("\nwrote {}", out.join("summary.json").display());
+        println!(
+            "\nwrote {} and {}",
+            out.join("summary.json").display(),
+            out.join("report.html").display()
+        );
     }
     Ok(())
 }

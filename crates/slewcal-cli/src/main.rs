@@ -4,10 +4,13 @@
 
 mod args;
 mod commands;
+mod figures;
 mod observe_cmd;
 mod orient_cmd;
-#[allow(dead_code)] // wired into study and montecarlo by issues 5 and 6
 mod progress;
+mod report;
+mod report_cmd;
+mod study_files;
 mod tables;
 
 use clap::Parser;

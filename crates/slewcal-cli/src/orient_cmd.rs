@@ -4,7 +4,10 @@
 
 use crate::commands::{load_scenario, CliError};
 use crate::tables::render;
-use slewcal::orient::{orientation_design, OrientError, Orientation, OrientationDesign, Which};
+use slewcal::orient::{
+    orientation_design_with_progress, start_rotations, OrientError, Orientation,
+    OrientationDesign, Which,
+};
 use slewcal::scenario::ScenarioError;
 use slewcal::study::StudyError;
 use std::path::Path;
@@ -14,6 +17,7 @@ pub fn run(
     mission: Option<&str>,
     covector: &str,
     json: bool,
+    quiet: bool,
 ) -> Result<(), CliError> {
     let (scenario, origin) = load_scenario(path)?;
     let which: Which = covector
@@ -23,7 +27,16 @@ pub fn run(
         .map(str::to_string)
         .or_else(|| scenario.study.missions.first().cloned())
         .unwrap_or_else(|| "slewing".to_string());
-    let design = orientation_design(&scenario, &mission, which).map_err(|e| match e {
+    let progress = crate::progress::Progress::new(
+        start_rotations().len() as u64,
+        "orient",
+        quiet,
+    );
+    let design = orientation_design_with_progress(&scenario, &mission, which, &|| {
+        progress.tick()
+    });
+    progress.finish();
+    let design = design.map_err(|e| match e {
         OrientError::Study(s) => CliError::Study(s),
         OrientError::UnknownMission(m) => {
             bad_input("--mission", &format!("\"{m}\""), "slewing, stabilized")

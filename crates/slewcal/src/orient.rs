@@ -459,6 +459,15 @@ pub fn minimize_over_rotations(
     f: &dyn Fn(&Matrix3<f64>) -> f64,
     starts: &[Matrix3<f64>],
 ) -> Vec<LocalMinimum> {
+    minimize_over_rotations_with_progress(f, starts, &|| {})
+}
+
+/// [`minimize_over_rotations`], calling `on_start` after each start's search (progress).
+pub fn minimize_over_rotations_with_progress(
+    f: &dyn Fn(&Matrix3<f64>) -> f64,
+    starts: &[Matrix3<f64>],
+    on_start: &(dyn Fn() + Sync),
+) -> Vec<LocalMinimum> {
     starts
         .iter()
         .map(|start| {
@@ -474,6 +483,7 @@ pub fn minimize_over_rotations(
             }
             // Re-orthonormalize the product of rotations.
             let rotation = Rotation3::from_matrix(&r0).into_inner();
+            on_start();
             LocalMinimum {
                 start: *start,
                 rotation,
@@ -691,6 +701,17 @@ pub fn orientation_design(
     mission: &str,
     covector: Which,
 ) -> Result<OrientationDesign, OrientError> {
+    orientation_design_with_progress(scenario, mission, covector, &|| {})
+}
+
+/// [`orientation_design`], calling `on_start` after the search from each of the
+/// [`start_rotations`] (progress; the library never prints).
+pub fn orientation_design_with_progress(
+    scenario: &Scenario,
+    mission: &str,
+    covector: Which,
+    on_start: &(dyn Fn() + Sync),
+) -> Result<OrientationDesign, OrientError> {
     scenario.validate()?;
     if scenario.mission_platform(mission).is_none() {
         return Err(OrientError::UnknownMission(mission.to_string()));
@@ -769,7 +790,7 @@ pub fn orientation_design(
     let scale = eig[8].max(f64::MIN_POSITIVE);
     let f = |r: &Matrix3<f64>| cost(&w, r, &u_f, &lambda) / scale;
     let starts = start_rotations();
-    let minima = minimize_over_rotations(&f, &starts);
+    let minima = minimize_over_rotations_with_progress(&f, &starts, on_start);
     let best = minima
         .iter()
         .min_by(|a, b| a.value.total_cmp(&b.value))

@@ -145,6 +145,16 @@ pub fn run_calibration_for_missions(
     name: &str,
     missions: &[MissionRun],
 ) -> Result<CalibrationRun, StudyError> {
+    calibration_for_missions(scenario, system, name, missions, &|| {})
+}
+
+fn calibration_for_missions(
+    scenario: &Scenario,
+    system: &System,
+    name: &str,
+    missions: &[MissionRun],
+    on_fix: &(dyn Fn() + Sync),
+) -> Result<CalibrationRun, StudyError> {
     let mut profile = scenario
         .profile(name, system)
         .ok_or_else(|| ScenarioError::Range {
@@ -152,7 +162,7 @@ pub fn run_calibration_for_missions(
             value: format!("\"{name}\""),
             allowed: "a known calibration name (designed slews need a mission)".into(),
         })?;
-    let mut run = run_profile(scenario, system, name, profile.as_mut(), missions)?;
+    let mut run = run_profile(scenario, system, name, profile.as_mut(), missions, on_fix)?;
     if name == "replay" {
         run.slew = scenario.replay_rates.clone();
     }
@@ -168,6 +178,17 @@ pub fn run_designed_calibration(
     mission: &MissionRun,
     missions: &[MissionRun],
 ) -> Result<CalibrationRun, StudyError> {
+    designed_calibration(scenario, system, name, mission, missions, &|| {})
+}
+
+fn designed_calibration(
+    scenario: &Scenario,
+    system: &System,
+    name: &str,
+    mission: &MissionRun,
+    missions: &[MissionRun],
+    on_fix: &(dyn Fn() + Sync),
+) -> Result<CalibrationRun, StudyError> {
     let form = scenario.optimal_slew.design_covector;
     let cov = mission
         .covectors
@@ -178,7 +199,7 @@ pub fn run_designed_calibration(
     let mut slew = scenario
         .designed_profile(name, system, covectors)
         .expect("a designed calibration name");
-    let mut run = run_profile(scenario, system, name, &mut slew, missions)?;
+    let mut run = run_profile(scenario, system, name, &mut slew, missions, on_fix)?;
     run.mission = Some(mission.name.clone());
     run.slew = Some(slew.rate_history().to_vec());
     Ok(run)
@@ -188,6 +209,8 @@ pub fn run_designed_calibration(
 struct RunObserver<'a> {
     index: IndexObserver<'a>,
     info: InformationObserver,
+    /// Told after every fix (progress).
+    on_fix: &'a (dyn Fn() + Sync),
 }
 
 impl FilterObserver for RunObserver<'_> {
@@ -197,6 +220,7 @@ impl FilterObserver for RunObserver<'_> {
     fn on_fix(&mut self, t_s: f64, prior: &DMatrix<f64>, post: &DMatrix<f64>) {
         self.index.on_fix(t_s, prior, post);
         self.info.on_fix(t_s, prior, post);
+        (self.on_fix)();
     }
 }
 
@@ -206,6 +230,7 @@ fn run_profile(
     name: &str,
     profile: &mut dyn crate::attitude::AttitudeProfile,
     missions: &[MissionRun],
+    on_fix: &(dyn Fn() + Sync),
 ) -> Result<CalibrationRun, StudyError> {
     let p0 = prior_covariance(system);
     let covectors: Vec<&MissCovectors> = missions.iter().flat_map(|m| &m.covectors).collect();
@@ -219,6 +244,7 @@ fn run_profile(
             covectors,
         },
         info: InformationObserver::new(system.model.prior_sigma(), system.fixture.fix_sigma_m()),
+        on_fix,
     };
     let record = run_calibration(
         system,
@@ -264,6 +290,38 @@ fn run_profile(
 /// Validate the scenario and run every calibration it lists, in order; a designed slew once
 /// per mission.
 pub fn run_study(scenario: &Scenario) -> Result<Study, StudyError> {
+    run_study_with_progress(scenario, &|| {})
+}
+
+/// How many units [`run_study_with_progress`] reports for a valid scenario: one per fix of
+/// every calibration run (a designed slew decides once per fix).
+pub fn study_units(scenario: &Scenario) -> u64 {
+    let system = scenario.system();
+    let fixes = system
+        .fixture
+        .fix_times(scenario.calibration.duration_s)
+        .len() as u64;
+    let runs: u64 = scenario
+        .study
+        .calibrations
+        .iter()
+        .map(|name| {
+            if Scenario::is_designed(name) {
+                scenario.study.missions.len() as u64
+            } else {
+                1
+            }
+        })
+        .sum();
+    runs * fixes
+}
+
+/// [`run_study`], calling `on_unit` after every fix of every calibration run (see
+/// [`study_units`]); the caller shows progress, the library never prints.
+pub fn run_study_with_progress(
+    scenario: &Scenario,
+    on_unit: &(dyn Fn() + Sync),
+) -> Result<Study, StudyError> {
     scenario.validate()?;
     let system = scenario.system();
     let (flight, missions) = run_missions(scenario, &system)?;
@@ -271,13 +329,13 @@ pub fn run_study(scenario: &Scenario) -> Result<Study, StudyError> {
     for name in &scenario.study.calibrations {
         if Scenario::is_designed(name) {
             for m in &missions {
-                calibrations.push(run_designed_calibration(
-                    scenario, &system, name, m, &missions,
+                calibrations.push(designed_calibration(
+                    scenario, &system, name, m, &missions, on_unit,
                 )?);
             }
         } else {
-            calibrations.push(run_calibration_for_missions(
-                scenario, &system, name, &missions,
+            calibrations.push(calibration_for_missions(
+                scenario, &system, name, &missions, on_unit,
             )?);
         }
     }
@@ -520,10 +578,91 @@ impl Study {
 /// `<calibration>` or, for a slew designed for a mission, `<calibration>_<mission>`: the
 /// stem of the run's `sigma_` and `slew_` files.
 pub fn run_file_stem(run: &CalibrationRun) -> String {
-    match &run.mission {
-        Some(m) => format!("{}_{m}", run.name),
-        None => run.name.clone(),
+    file_stem(&run.name, run.mission.as_deref())
+}
+
+fn file_stem(name: &str, mission: Option<&str>) -> String {
+    match mission {
+        Some(m) => format!("{name}_{m}"),
+        None => name.to_string(),
     }
+}
+
+impl CalibrationSummary {
+    /// The stem of the run's `sigma_` and `slew_` files, as [`run_file_stem`] names them.
+    pub fn file_stem(&self) -> String {
+        file_stem(&self.name, self.mission.as_deref())
+    }
+}
+
+/// One node of the flight, for the trajectory figure.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct FlightPoint {
+    pub time_s: f64,
+    /// WGS-84 geodesic distance from the launch point to the point below (m).
+    pub ground_range_m: f64,
+    /// Geodetic height (m).
+    pub altitude_m: f64,
+    /// Speed relative to the Earth (m/s).
+    pub speed_m_s: f64,
+}
+
+impl Study {
+    /// Every node of the solved flight (empty without missions).
+    pub fn flight_profile(&self) -> Vec<FlightPoint> {
+        let Some(flight) = &self.flight else {
+            return Vec::new();
+        };
+        flight
+            .nodes
+            .iter()
+            .map(|n| {
+                let g = crate::earth::ecef_to_geodetic(&n.x_e);
+                FlightPoint {
+                    time_s: n.t_s,
+                    ground_range_m: crate::mission::geodesic_range_m(&flight.spec.launch, &g),
+                    altitude_m: g.height_m,
+                    speed_m_s: n.v_e.norm(),
+                }
+            })
+            .collect()
+    }
+}
+
+/// The platform attitude `C_P^I` of designed calibration `name` (`optimal_slew` or
+/// `improved_optimal_slew`, with the scenario's reorientation for the latter) replayed from
+/// its rate history `rates` (a `slew_` file), at each of `times_s`: the motion the filter
+/// flew, recomputed from the file alone (the rate ramps linearly between rows).
+pub fn replayed_slew_attitude(
+    scenario: &Scenario,
+    name: &str,
+    rates: &[(f64, nalgebra::Vector3<f64>)],
+    times_s: &[f64],
+) -> Vec<nalgebra::Matrix3<f64>> {
+    use crate::attitude::{AttitudeProfile, DecisionContext};
+    use crate::design::{Decisions, DesignedSlew};
+    let system = scenario.system();
+    let reorient = (name == "improved_optimal_slew").then(|| scenario.reorientation());
+    let mut slew = DesignedSlew::new(
+        system.fixture.c_ned_to_ecef(),
+        Decisions::Replay(rates.to_vec()),
+        reorient,
+        scenario.calibration.step_s,
+    );
+    let fixes = system.fixture.fix_times(scenario.calibration.duration_s);
+    // A replay ignores the covariance; the filter's decision points are t = 0 and every fix.
+    let n = system.model.layout().dim();
+    let p = DMatrix::zeros(n, n);
+    let decision_times = std::iter::once(0.0).chain(fixes.iter().copied());
+    for (k, t) in decision_times.enumerate() {
+        slew.decide(&DecisionContext {
+            t_s: t,
+            next_t_s: fixes.get(k).copied(),
+            p: &p,
+            system: &system,
+        });
+    }
+    times_s.iter().map(|&t| slew.sample(t).c_p_to_i).collect()
 }
 
 /// Whether a covector form is the one written to `index_<mission>.csv` (fixed time) or to

@@ -1,0 +1,593 @@
+//! `report.html`: one self-contained file (inline CSS and SVG, no script, no external font or
+//! image) with the scenario, every table of the study, every figure, and an explanation of
+//! each result in the thesis's terms, all computed from a study directory read back
+//! ([`StudyFiles`]).
+
+use crate::figures::{
+    block_variance, budget_blocks, calibration_label, instrument_blocks, scenario_line, Figure,
+};
+use crate::study_files::{index_file, StudyFiles};
+use slewcal::study::{MissionResult, MissionSummary, Summary};
+
+/// Mean log10 improvement of a block at or above which the report calls it observed.
+pub const OBSERVED: f64 = 0.5;
+/// Mean log10 improvement below which the report calls a block not observed.
+pub const NOT_OBSERVED: f64 = 0.1;
+
+fn esc(s: &str) -> String {
+    s.replace('&', "&amp;")
+        .replace('<', "&lt;")
+        .replace('>', "&gt;")
+        .replace('"', "&quot;")
+}
+
+/// One HTML table with a name (`data-table`) the tests and readers can find.
+struct Html {
+    out: String,
+    tables: usize,
+}
+
+impl Html {
+    fn table(&mut self, name: &str, caption: &str, header: &[String], rows: &[Vec<String>]) {
+        self.tables += 1;
+        self.out.push_str(&format!(
+            "<table class=\"data\" data-table=\"{}\">\n<caption>{}</caption>\n<thead><tr>",
+            esc(name),
+            esc(caption)
+        ));
+        for h in header {
+            self.out.push_str(&format!("<th>{}</th>", esc(h)));
+        }
+        self.out.push_str("</tr></thead>\n<tbody>\n");
+        for r in rows {
+            self.out.push_str("<tr>");
+            for (i, c) in r.iter().enumerate() {
+                if i == 0 {
+                    self.out.push_str(&format!("<th scope=\"row\">{}</th>", esc(c)));
+                } else {
+                    self.out.push_str(&format!("<td>{}</td>", esc(c)));
+                }
+            }
+            self.out.push_str("</tr>\n");
+        }
+        self.out.push_str("</tbody>\n</table>\n");
+    }
+
+    fn figure(&mut self, f: &Figure) {
+        self.out.push_str(&format!(
+            "<figure data-figure=\"{}\">\n{}<figcaption><b>{}</b>. {} <code>figures/{}</code></figcaption>\n</figure>\n",
+            esc(&f.file),
+            f.svg,
+            esc(&f.title),
+            esc(&f.caption),
+            esc(&f.file)
+        ));
+    }
+
+    fn p(&mut self, text: &str) {
+        self.out.push_str(&format!("<p>{}</p>\n", esc(text)));
+    }
+
+    fn h(&mut self, level: u8, id: &str, text: &str) {
+        self.out.push_str(&format!(
+            "<h{level} id=\"{}\">{}</h{level}>\n",
+            esc(id),
+            esc(text)
+        ));
+    }
+
+    fn list(&mut self, items: &[String]) {
+        self.out.push_str("<ul>\n");
+        for i in items {
+            self.out.push_str(&format!("<li>{}</li>\n", esc(i)));
+        }
+        self.out.push_str("</ul>\n");
+    }
+}
+
+fn g(v: f64) -> String {
+    format!("{v:.4e}")
+}
+
+/// The scenario's values as (key path, value), flattened from its JSON form.
+fn flatten(prefix: &str, v: &serde_json::Value, out: &mut Vec<Vec<String>>) {
+    match v {
+        serde_json::Value::Object(m) => {
+            for (k, v) in m {
+                let key = if prefix.is_empty() {
+                    k.clone()
+                } else {
+                    format!("{prefix}.{k}")
+                };
+                flatten(&key, v, out);
+            }
+        }
+        other => out.push(vec![prefix.to_string(), other.to_string()]),
+    }
+}
+
+/// Mean log10 improvement of each instrument block for calibration `k`.
+fn block_improvement(summary: &Summary, k: usize) -> Vec<(String, f64)> {
+    let c = &summary.calibrations[k];
+    instrument_blocks(summary)
+        .into_iter()
+        .map(|(b, states)| {
+            let mean = states
+                .iter()
+                .map(|s| c.log10_improvement.get(s).copied().unwrap_or(0.0))
+                .sum::<f64>()
+                / states.len() as f64;
+            (b, mean)
+        })
+        .collect()
+}
+
+/// What a calibration observes, in words computed from its results.
+fn observes_text(summary: &Summary, k: usize) -> String {
+    let c = &summary.calibrations[k];
+    let blocks = block_improvement(summary, k);
+    let pick = |f: &dyn Fn(f64) -> bool| -> String {
+        let v: Vec<String> = blocks
+            .iter()
+            .filter(|(_, m)| f(*m))
+            .map(|(b, m)| format!("{b} ({m:.2})"))
+            .collect();
+        if v.is_empty() {
+            "none".into()
+        } else {
+            v.join(", ")
+        }
+    };
+    let o = &c.observability;
+    format!(
+        "{}: observes {} (mean log10 σ₀/σ ≥ {OBSERVED}); partly {}; does not observe {} \
+         (< {NOT_OBSERVED}). The information has rank {} of {} states; {} unobservable \
+         combination(s).",
+        calibration_label(c),
+        pick(&|m| m >= OBSERVED),
+        pick(&|m| (NOT_OBSERVED..OBSERVED).contains(&m)),
+        pick(&|m| m < NOT_OBSERVED),
+        o.rank,
+        summary.states.len(),
+        o.unobservable.len()
+    )
+}
+
+/// Who wins a mission: the calibration with the smallest index, against the runner-up and the
+/// prior, and the block that dominates what it leaves.
+fn winner_text(m: &MissionSummary) -> String {
+    let mut sorted: Vec<&MissionResult> = m.results.iter().collect();
+    sorted.sort_by(|a, b| a.index_m2.total_cmp(&b.index_m2));
+    let Some(best) = sorted.first() else {
+        return format!("Mission {}: no calibration was run.", m.name);
+    };
+    let mut s = format!(
+        "{} wins the {} mission with the {} covector: index {} m² (CEP {:.2} m), {:.1}× below \
+         the uncalibrated {} m²",
+        best.calibration,
+        m.name,
+        m.covector.as_str(),
+        g(best.index_m2),
+        best.cep_m,
+        m.uncalibrated.index_m2 / best.index_m2,
+        g(m.uncalibrated.index_m2)
+    );
+    if let Some(second) = sorted.get(1) {
+        s.push_str(&format!(
+            ", {:.2}× below the runner-up {} ({} m²)",
+            second.index_m2 / best.index_m2,
+            second.calibration,
+            g(second.index_m2)
+        ));
+    }
+    let blocks = budget_blocks(m);
+    if let Some((b, v)) = blocks
+        .iter()
+        .map(|b| (b, block_variance(best, b)))
+        .max_by(|a, b| a.1.total_cmp(&b.1))
+    {
+        s.push_str(&format!(
+            ". What it leaves is dominated by {b} ({} m² of σ²_DR + σ²_CR)",
+            g(v)
+        ));
+    }
+    s.push('.');
+    s
+}
+
+/// Rows of the index history at t = 0 and the row nearest every 5 s.
+fn index_rows(table: &crate::study_files::CsvTable) -> Vec<Vec<String>> {
+    let t = table.column("time_s").unwrap_or_default();
+    let Some(&t_end) = t.last() else {
+        return Vec::new();
+    };
+    let mut picks = vec![0usize];
+    let mut target = 5.0;
+    while target <= t_end + 1e-9 {
+        let i = (0..t.len())
+            .min_by(|&a, &b| (t[a] - target).abs().total_cmp(&(t[b] - target).abs()))
+            .unwrap_or(0);
+        if picks.last() != Some(&i) {
+            picks.push(i);
+        }
+        target += 5.0;
+    }
+    picks
+        .iter()
+        .map(|&i| {
+            let mut r = vec![format!("{:.2}", t[i])];
+            r.extend(table.rows[i].iter().skip(1).map(|v| g(*v)));
+            r
+        })
+        .collect()
+}
+
+fn result_row(r: &MissionResult) -> Vec<String> {
+    vec![
+        r.calibration.clone(),
+        g(r.index_m2),
+        format!("{:.3}", r.sigma_downrange_m),
+        format!("{:.3}", r.sigma_crossrange_m),
+        format!("{:+.3}", r.correlation),
+        format!("{:.3}", r.cep_m),
+    ]
+}
+
+const STYLE: &str = "body{font-family:sans-serif;max-width:1100px;margin:1em auto;padding:0 1em;color:#222}\
+table.data{border-collapse:collapse;margin:0.8em 0;font-size:0.85em}\
+table.data td,table.data th{border:1px solid #bbb;padding:2px 6px;text-align:right}\
+table.data th[scope=row]{text-align:left}caption{text-align:left;font-weight:bold;padding:4px 0}\
+figure{margin:1em 0}figure svg{max-width:100%;height:auto}figcaption{font-size:0.85em}\
+.scroll{overflow-x:auto}";
+
+/// The whole report.
+pub fn report_html(files: &StudyFiles, figures: &[Figure]) -> String {
+    let summary = &files.summary;
+    let fig = |prefix: &str| -> Vec<&Figure> {
+        figures
+            .iter()
+            .filter(|f| f.file.starts_with(prefix))
+            .collect()
+    };
+    let mut h = Html {
+        out: String::new(),
+        tables: 0,
+    };
+    h.out.push_str(&format!(
+        "<!DOCTYPE html>\n<html lang=\"en\">\n<head>\n<meta charset=\"utf-8\">\n\
+         <title>slewcal study report</title>\n<style>{STYLE}</style>\n</head>\n<body>\n"
+    ));
+    h.h(1, "top", "slewcal study report");
+    h.p(&format!(
+        "Covariance analysis of the {}-state IMU error model on a centrifuge (Becker 2005, \
+         Chapter 6), written by slewcal {} from summary.json and the CSV files beside this \
+         report. {}.",
+        summary.states.len(),
+        summary.slewcal_version,
+        scenario_line(summary)
+    ));
+    h.out.push_str(
+        "<nav><ul><li><a href=\"#scenario\">Scenario</a></li>\
+         <li><a href=\"#calibrations\">Calibrations</a></li>\
+         <li><a href=\"#instrument-errors\">Instrument errors (Figures 6-1 to 6-8)</a></li>\
+         <li><a href=\"#observability\">Observability</a></li>\
+         <li><a href=\"#missions\">Missions (Figures 6-9, 6-10)</a></li>\
+         <li><a href=\"#slews\">Greedy slews</a></li></ul></nav>\n",
+    );
+
+    // Scenario.
+    h.h(2, "scenario", "Scenario");
+    let mut rows = Vec::new();
+    flatten(
+        "",
+        &serde_json::to_value(&summary.scenario).expect("the scenario serializes"),
+        &mut rows,
+    );
+    h.out.push_str("<div class=\"scroll\">\n");
+    h.table(
+        "scenario",
+        "Every resolved scenario value",
+        &["key".into(), "value".into()],
+        &rows,
+    );
+    h.out.push_str("</div>\n");
+
+    // Calibrations.
+    h.h(2, "calibrations", "Calibrations");
+    let rows: Vec<Vec<String>> = summary
+        .calibrations
+        .iter()
+        .map(|c| {
+            vec![
+                c.file_stem(),
+                c.switches.map(|s| s.as_str().to_string()).unwrap_or_default(),
+                c.mission.clone().unwrap_or_default(),
+                format!("{}", c.duration_s),
+                c.fixes.to_string(),
+                c.steps.to_string(),
+                c.observability.rank.to_string(),
+                format!("{:.2}", c.observability.log_det_information_gain),
+            ]
+        })
+        .collect();
+    h.table(
+        "calibrations",
+        "The calibration runs",
+        &[
+            "calibration",
+            "switches",
+            "designed for",
+            "duration s",
+            "fixes",
+            "steps",
+            "rank of J",
+            "log det gain (nats)",
+        ]
+        .map(String::from),
+        &rows,
+    );
+
+    // Instrument errors.
+    h.h(
+        2,
+        "instrument-errors",
+        "Instrument errors after calibration (Figures 6-1 to 6-8)",
+    );
+    for k in 0..summary.calibrations.len() {
+        h.p(&observes_text(summary, k));
+    }
+    let states: Vec<String> = summary
+        .calibrations
+        .first()
+        .map(|c| c.log10_improvement.keys().cloned().collect())
+        .unwrap_or_default();
+    let mut header = vec!["state".to_string(), "unit".into(), "initial 1σ".into()];
+    header.extend(summary.calibrations.iter().map(|c| c.file_stem()));
+    let rows: Vec<Vec<String>> = states
+        .iter()
+        .map(|s| {
+            let mut r = vec![
+                s.clone(),
+                summary.units.get(s).cloned().unwrap_or_default(),
+                g(summary.calibrations[0].initial_sigma[s]),
+            ];
+            r.extend(summary.calibrations.iter().map(|c| g(c.final_sigma[s])));
+            r
+        })
+        .collect();
+    h.out.push_str("<div class=\"scroll\">\n");
+    h.table(
+        "final-sigma",
+        "1σ of each instrument error after calibration",
+        &header,
+        &rows,
+    );
+    let mut header = vec!["state".to_string(), "unit".into()];
+    header.extend(summary.calibrations.iter().map(|c| c.file_stem()));
+    let rows: Vec<Vec<String>> = states
+        .iter()
+        .map(|s| {
+            let mut r = vec![s.clone(), summary.units.get(s).cloned().unwrap_or_default()];
+            r.extend(
+                summary
+                    .calibrations
+                    .iter()
+                    .map(|c| format!("{:.4}", c.log10_improvement[s])),
+            );
+            r
+        })
+        .collect();
+    h.table(
+        "log10-improvement",
+        "Δ = log10(σ₀/σ), the improvement of each 1σ (the measure of Figures 6-1 to 6-8); larger is better",
+        &header,
+        &rows,
+    );
+    h.out.push_str("</div>\n");
+    for f in fig("sigma_") {
+        h.figure(f);
+    }
+
+    // Observability.
+    h.h(2, "observability", "Observability (thesis §4.1–4.2)");
+    for c in &summary.calibrations {
+        let o = &c.observability;
+        h.h(3, &format!("observability-{}", c.file_stem()), &calibration_label(c));
+        if o.unobservable.is_empty() {
+            h.p("Every direction of the state is observed by the fixes alone: the prior-free information is full rank.");
+        } else {
+            h.p(&format!(
+                "{} combination(s) stay unobservable (normalized information ≤ {:e}): only the prior knows them.",
+                o.unobservable.len(),
+                slewcal::analysis::UNOBSERVABLE_INFORMATION
+            ));
+            h.list(&o.unobservable.iter().map(|u| u.to_string()).collect::<Vec<_>>());
+        }
+        if !o.weakest.is_empty() {
+            h.p("Weakest observed directions (normalized information μ):");
+            h.list(
+                &o.weakest
+                    .iter()
+                    .map(|w| format!("μ = {:.3e}: {w}", w.normalized_information))
+                    .collect::<Vec<_>>(),
+            );
+        }
+        let mut rows = vec![
+            vec!["rank of J".to_string(), o.rank.to_string()],
+            vec!["information index tr(P₀⁻¹ + J) (eq. 4.21)".into(), g(o.information_index)],
+            vec!["log det(P₀ P_N⁻¹) (nats)".into(), format!("{:.3}", o.log_det_information_gain)],
+            vec![
+                "tr(J⁻¹) (eq. 4.11)".into(),
+                o.trace_p_prior_free.map(g).unwrap_or_else(|| "J singular".into()),
+            ],
+        ];
+        for (name, v) in &o.lambda_p_lambda_prior_free {
+            rows.push(vec![
+                format!("λᵀJ⁺λ (eq. 4.15), {name} (m²)"),
+                v.map(g).unwrap_or_else(|| "λ sees an unobservable combination".into()),
+            ]);
+        }
+        for p in &o.correlated_pairs {
+            rows.push(vec![
+                format!("correlation {} / {}", p.a, p.b),
+                format!("{:+.3}", p.correlation),
+            ]);
+        }
+        h.table(
+            &format!("observability-{}", c.file_stem()),
+            &format!("Prior-free and information figures, {}", calibration_label(c)),
+            &["quantity".into(), "value".into()],
+            &rows,
+        );
+    }
+    for f in fig("observability") {
+        h.figure(f);
+    }
+
+    // Missions.
+    h.h(2, "missions", "Missions (Figures 6-9 and 6-10)");
+    if let Some(m) = summary.missions.first() {
+        let sc = &summary.scenario.mission;
+        h.table(
+            "flight",
+            "The solved flight",
+            &["quantity".into(), "value".into()],
+            &[
+                vec!["azimuth (deg)".into(), format!("{}", sc.azimuth_deg)],
+                vec!["thrust (g)".into(), format!("{}", sc.thrust_g)],
+                vec!["launch elevation (deg)".into(), format!("{:.4}", m.launch_elevation_deg)],
+                vec!["burnout time (s)".into(), format!("{:.3}", m.burnout_time_s)],
+                vec!["burnout speed (m/s)".into(), format!("{:.1}", m.burnout_speed_m_s)],
+                vec!["apogee (m)".into(), format!("{:.0}", m.apogee_m)],
+                vec!["flight time (s)".into(), format!("{:.3}", m.flight_time_s)],
+                vec![
+                    "impact (deg)".into(),
+                    format!("{:.5}, {:.5}", m.impact_latitude_deg, m.impact_longitude_deg),
+                ],
+                vec!["ground range (m)".into(), format!("{:.1}", m.range_m)],
+            ],
+        );
+        for f in fig("flight") {
+            h.figure(f);
+        }
+    }
+    for (m, table) in summary.missions.iter().zip(&files.index) {
+        let id = index_file(m).replace(".csv", "");
+        h.h(
+            3,
+            &id,
+            &format!("Mission {}, {} covector", m.name, m.covector.as_str()),
+        );
+        h.p(&winner_text(m));
+        let mut rows = vec![result_row(&m.uncalibrated)];
+        rows.extend(m.results.iter().map(result_row));
+        h.table(
+            &format!("miss-{id}"),
+            &format!(
+                "Miss after calibration, {} mission, {} covector (index = σ²_DR + σ²_CR of the instrument errors)",
+                m.name,
+                m.covector.as_str()
+            ),
+            &["calibration", "index m²", "σ DR m", "σ CR m", "corr", "CEP m"].map(String::from),
+            &rows,
+        );
+        let results: Vec<&MissionResult> =
+            std::iter::once(&m.uncalibrated).chain(&m.results).collect();
+        let mut header = vec!["block".to_string()];
+        for r in &results {
+            header.push(format!("DR {}", r.calibration));
+            header.push(format!("CR {}", r.calibration));
+        }
+        let rows: Vec<Vec<String>> = m
+            .uncalibrated
+            .budget_m2
+            .downrange
+            .keys()
+            .map(|b| {
+                let mut row = vec![b.clone()];
+                for r in &results {
+                    row.push(format!("{:.3e}", r.budget_m2.downrange[b]));
+                    row.push(format!("{:.3e}", r.budget_m2.crossrange[b]));
+                }
+                row
+            })
+            .collect();
+        h.out.push_str("<div class=\"scroll\">\n");
+        h.table(
+            &format!("budget-{id}"),
+            &format!(
+                "Error budget, {} mission, {} covector: miss variance by block (m²)",
+                m.name,
+                m.covector.as_str()
+            ),
+            &header,
+            &rows,
+        );
+        h.out.push_str("</div>\n");
+        let mut header = vec!["t s".to_string()];
+        header.extend(table.header.iter().skip(1).cloned());
+        h.table(
+            &format!("index-{id}"),
+            &format!(
+                "Mission index (m²) against calibration time, {} mission, {} covector ({}, every 5 s)",
+                m.name,
+                m.covector.as_str(),
+                index_file(m)
+            ),
+            &header,
+            &index_rows(table),
+        );
+        let svg = index_file(m).replace(".csv", ".svg");
+        let stem = svg.trim_start_matches("index_").to_string();
+        for f in figures
+            .iter()
+            .filter(|f| f.file == svg || f.file == format!("budget_{stem}"))
+        {
+            h.figure(f);
+        }
+    }
+
+    // Slews.
+    h.h(2, "slews", "Greedy slews");
+    if files.slews.is_empty() {
+        h.p("The study designed no slew.");
+    } else {
+        h.p(&format!(
+            "Each greedy slew chooses, at t = 0 and after every fix, the body rate on a {}-level grid \
+             (|ω| ≤ {} rad/s per axis) that best reduces the {} mission covectors' variance \
+             (criterion `{}`).",
+            summary.scenario.optimal_slew.levels,
+            summary.scenario.optimal_slew.rate_limit_rad_s,
+            summary.scenario.optimal_slew.design_covector.as_str(),
+            serde_json::to_value(summary.scenario.optimal_slew.criterion)
+                .map(|v| v.as_str().unwrap_or_default().to_string())
+                .unwrap_or_default()
+        ));
+    }
+    for f in fig("slew_") {
+        h.figure(f);
+    }
+
+    // Files.
+    h.h(2, "files", "Files");
+    let mut files_list = vec!["summary.json".to_string(), "flight.csv".into()];
+    files_list.extend(
+        summary
+            .calibrations
+            .iter()
+            .map(|c| crate::study_files::sigma_file_name(&c.file_stem())),
+    );
+    files_list.extend(files.slews.iter().map(|s| {
+        crate::study_files::slew_file_name(&summary.calibrations[s.calibration].file_stem())
+    }));
+    files_list.extend(summary.missions.iter().map(index_file));
+    files_list.extend(figures.iter().map(|f| format!("figures/{}", f.file)));
+    h.p(&format!(
+        "This report holds {} tables and {} figures; the directory holds:",
+        h.tables,
+        figures.len()
+    ));
+    h.list(&files_list);
+    h.out.push_str("</body>\n</html>\n");
+    h.out
+}

@@ -1,0 +1,197 @@
+//! A study directory read back into typed data: `summary.json`, the `sigma_`, `slew_`,
+//! `index_` CSVs and `flight.csv`. `slewcal study` builds its figures and report from what
+//! this reads after writing the files, and `slewcal report DIR` from the same files alone, so
+//! the two reports are the same bytes.
+
+use crate::commands::CliError;
+use slewcal::design::parse_rate_csv;
+use slewcal::study::{index_file_name, FlightPoint, MissionSummary, Summary};
+use std::fs;
+use std::path::{Path, PathBuf};
+
+/// A numeric CSV: a header and rows of numbers (an empty field reads as NaN).
+#[derive(Debug, Clone, PartialEq)]
+pub struct CsvTable {
+    pub header: Vec<String>,
+    pub rows: Vec<Vec<f64>>,
+}
+
+impl CsvTable {
+    pub fn parse(text: &str) -> Result<CsvTable, String> {
+        let mut lines = text.lines().filter(|l| !l.trim().is_empty());
+        let header: Vec<String> = lines
+            .next()
+            .ok_or("empty file")?
+            .split(',')
+            .map(|s| s.trim().to_string())
+            .collect();
+        let mut rows = Vec::new();
+        for (i, l) in lines.enumerate() {
+            let row: Vec<f64> = l
+                .split(',')
+                .map(|f| {
+                    let f = f.trim();
+                    if f.is_empty() {
+                        Ok(f64::NAN)
+                    } else {
+                        f.parse::<f64>()
+                            .map_err(|_| format!("line {}: `{f}` is not a number", i + 2))
+                    }
+                })
+                .collect::<Result<_, _>>()?;
+            if row.len() != header.len() {
+                return Err(format!(
+                    "line {}: {} fields, the header has {}",
+                    i + 2,
+                    row.len(),
+                    header.len()
+                ));
+            }
+            rows.push(row);
+        }
+        Ok(CsvTable { header, rows })
+    }
+
+    /// The values of one column, by name.
+    pub fn column(&self, name: &str) -> Option<Vec<f64>> {
+        let j = self.header.iter().position(|h| h == name)?;
+        Some(self.rows.iter().map(|r| r[j]).collect())
+    }
+}
+
+/// A greedy slew's rate history (`slew_<stem>.csv`).
+#[derive(Debug, Clone, PartialEq)]
+pub struct SlewFile {
+    /// Index into `summary.calibrations`.
+    pub calibration: usize,
+    pub rates: Vec<(f64, nalgebra::Vector3<f64>)>,
+}
+
+/// Everything a study directory holds.
+#[derive(Debug, Clone, PartialEq)]
+pub struct StudyFiles {
+    pub summary: Summary,
+    /// `sigma_<stem>.csv`, one per entry of `summary.calibrations`, in order.
+    pub sigma: Vec<CsvTable>,
+    /// `slew_<stem>.csv` of every designed slew.
+    pub slews: Vec<SlewFile>,
+    /// `index_<mission>[_<form>].csv`, one per entry of `summary.missions`, in order.
+    pub index: Vec<CsvTable>,
+    /// `flight.csv` (empty without missions).
+    pub flight: Vec<FlightPoint>,
+}
+
+/// The header of `flight.csv`.
+pub const FLIGHT_CSV_HEADER: &str = "time_s,ground_range_m,altitude_m,speed_m_s";
+
+/// `flight.csv`: every node of the solved flight.
+pub fn flight_csv(points: &[FlightPoint]) -> String {
+    let mut s = String::from(FLIGHT_CSV_HEADER);
+    s.push('\n');
+    for p in points {
+        s.push_str(&format!(
+            "{:.6},{:.6},{:.6},{:.6}\n",
+            p.time_s, p.ground_range_m, p.altitude_m, p.speed_m_s
+        ));
+    }
+    s
+}
+
+/// The name of a calibration's sigma file.
+pub fn sigma_file_name(stem: &str) -> String {
+    format!("sigma_{stem}.csv")
+}
+
+/// The name of a designed slew's rate file.
+pub fn slew_file_name(stem: &str) -> String {
+    format!("slew_{stem}.csv")
+}
+
+/// The index file of a mission summary entry.
+pub fn index_file(m: &MissionSummary) -> String {
+    index_file_name(&m.name, m.covector)
+}
+
+fn bad(path: &Path, message: impl Into<String>) -> CliError {
+    CliError::StudyDir {
+        path: path.to_path_buf(),
+        message: message.into(),
+    }
+}
+
+fn read(path: &Path) -> Result<String, CliError> {
+    fs::read_to_string(path).map_err(|e| bad(path, e.to_string()))
+}
+
+fn table(path: PathBuf) -> Result<CsvTable, CliError> {
+    CsvTable::parse(&read(&path)?).map_err(|m| bad(&path, m))
+}
+
+impl StudyFiles {
+    /// Read a directory written by `slewcal study`.
+    pub fn read(dir: &Path) -> Result<StudyFiles, CliError> {
+        let path = dir.join("summary.json");
+        let summary: Summary =
+            serde_json::from_str(&read(&path)?).map_err(|e| bad(&path, e.to_string()))?;
+        let mut sigma = Vec::new();
+        let mut slews = Vec::new();
+        for (k, c) in summary.calibrations.iter().enumerate() {
+            let stem = c.file_stem();
+            sigma.push(table(dir.join(sigma_file_name(&stem)))?);
+            if c.mission.is_some() {
+                let path = dir.join(slew_file_name(&stem));
+                let rates = parse_rate_csv(&read(&path)?).map_err(|e| bad(&path, e.to_string()))?;
+                slews.push(SlewFile {
+                    calibration: k,
+                    rates,
+                });
+            }
+        }
+        let index = summary
+            .missions
+            .iter()
+            .map(|m| table(dir.join(index_file(m))))
+            .collect::<Result<_, _>>()?;
+        let mut flight = Vec::new();
+        if !summary.missions.is_empty() {
+            let path = dir.join("flight.csv");
+            let t = table(path.clone())?;
+            if t.header.join(",") != FLIGHT_CSV_HEADER {
+                return Err(bad(&path, format!("header must be `{FLIGHT_CSV_HEADER}`")));
+            }
+            flight = t
+                .rows
+                .iter()
+                .map(|r| FlightPoint {
+                    time_s: r[0],
+                    ground_range_m: r[1],
+                    altitude_m: r[2],
+                    speed_m_s: r[3],
+                })
+                .collect();
+        }
+        Ok(StudyFiles {
+            summary,
+            sigma,
+            slews,
+            index,
+            flight,
+        })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn csv_table_reads_numbers_and_empty_fields() {
+        let t = CsvTable::parse("time_s,a,b\n0.0,1e3,\n1.5,-2,3\n").unwrap();
+        assert_eq!(t.header, ["time_s", "a", "b"]);
+        assert_eq!(t.column("a").unwrap(), [1e3, -2.0]);
+        assert!(t.column("b").unwrap()[0].is_nan());
+        assert!(t.column("c").is_none());
+        assert!(CsvTable::parse("a,b\n1\n").is_err());
+        assert!(CsvTable::parse("a\nx\n").is_err());
+    }
+}
