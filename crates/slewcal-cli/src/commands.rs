@@ -1,10 +1,10 @@
 //! The commands: load input, call the library, write files, print tables.
 
 use crate::args::{Cli, Command};
+use crate::progress::Progress;
 use crate::tables;
 use slewcal::design::{format_rate_csv, parse_rate_csv, RateCsvError};
 use slewcal::scenario::{Scenario, ScenarioError};
-use crate::progress::Progress;
 use slewcal::study::{
     index_file_name, run_file_stem, run_missions, run_study_with_progress, study_units, Study,
     StudyError,
@@ -173,8 +173,7 @@ fn study(path: Option<&Path>, out: &Path, json: bool, quiet: bool) -> Result<(),
         .validate()
         .map_err(|e| CliError::Study(StudyError::Scenario(e)))?;
     let progress = Progress::new(study_units(&scenario), "study", quiet);
-    let study =
-        run_study_with_progress(&scenario, &|| progress.tick()).map_err(CliError::Study)?;
+    let study = run_study_with_progress(&scenario, &|| progress.tick()).map_err(CliError::Study)?;
     progress.finish();
     let summary = study.summary();
     fs::create_dir_all(out).map_err(|source| CliError::Write {

@@ -80,6 +80,8 @@ pub struct Chart {
     pub series: Vec<Series>,
     /// Tick labels of a categorical x axis: label `k` at x = k.
     pub x_categories: Option<Vec<String>>,
+    /// Where the legend goes (where the data leave room).
+    pub legend: SeriesLabelPosition,
 }
 
 const WIDTH: u32 = 860;
@@ -256,7 +258,10 @@ where
                     let mut first = true;
                     for seg in segments {
                         let drawn = ctx
-                            .draw_series(LineSeries::new(seg.iter().copied(), color.stroke_width(2)))
+                            .draw_series(LineSeries::new(
+                                seg.iter().copied(),
+                                color.stroke_width(2),
+                            ))
                             .expect("draws into a string");
                         if first {
                             drawn.label(name.as_str()).legend(move |(x, y)| {
@@ -267,14 +272,10 @@ where
                     }
                 }
                 Series::Points { name, points } => {
-                    ctx.draw_series(
-                        points
-                            .iter()
-                            .map(|&p| Circle::new(p, 6, color.filled())),
-                    )
-                    .expect("draws into a string")
-                    .label(name.as_str())
-                    .legend(move |(x, y)| Circle::new((x + 11, y), 5, color.filled()));
+                    ctx.draw_series(points.iter().map(|&p| Circle::new(p, 6, color.filled())))
+                        .expect("draws into a string")
+                        .label(name.as_str())
+                        .legend(move |(x, y)| Circle::new((x + 11, y), 5, color.filled()));
                 }
                 Series::Bars { name, bars, width } => {
                     let w = *width;
@@ -296,7 +297,7 @@ where
             .background_style(WHITE.mix(0.85))
             .border_style(BLACK)
             .label_font(("sans-serif", 12))
-            .position(SeriesLabelPosition::UpperRight)
+            .position(chart.legend.clone())
             .draw()
             .expect("draws into a string");
         root.present().expect("draws into a string");
@@ -449,19 +450,11 @@ fn sigma_figure(files: &StudyFiles, block: &str, states: &[String], runs: &[usiz
             let axis = s.rsplit('_').next().unwrap_or(s);
             series.push(Series::Line {
                 name: format!("{} {axis}", c.file_stem()),
-                segments: vec![t
-                    .iter()
-                    .zip(&sig)
-                    .map(|(t, v)| (*t, v.log10()))
-                    .collect()],
+                segments: vec![t.iter().zip(&sig).map(|(t, v)| (*t, v.log10())).collect()],
             });
         }
     }
-    let unit = summary
-        .units
-        .get(&states[0])
-        .cloned()
-        .unwrap_or_default();
+    let unit = summary.units.get(&states[0]).cloned().unwrap_or_default();
     let labels: Vec<String> = runs
         .iter()
         .map(|&k| calibration_label(&summary.calibrations[k]))
@@ -495,6 +488,7 @@ fn sigma_figure(files: &StudyFiles, block: &str, states: &[String], runs: &[usiz
         },
         series,
         x_categories: None,
+        legend: SeriesLabelPosition::LowerLeft,
     };
     Figure {
         file: format!("sigma_{block}_{}.svg", stems.join("_vs_")),
@@ -620,6 +614,7 @@ fn index_figures(files: &StudyFiles) -> Vec<Figure> {
                     },
                     series,
                     x_categories: None,
+                    legend: SeriesLabelPosition::LowerLeft,
                 }),
                 title,
             }
@@ -707,6 +702,7 @@ fn flight_figure(files: &StudyFiles) -> Option<Figure> {
             },
             series,
             x_categories: None,
+            legend: SeriesLabelPosition::LowerMiddle,
         }),
         title,
     })
@@ -730,13 +726,25 @@ pub fn azimuth_elevation(v: &nalgebra::Vector3<f64>) -> (f64, f64) {
     (az, el)
 }
 
-/// Split a path of (azimuth, elevation) where the azimuth wraps.
+/// Angle (deg) between two (azimuth, elevation) directions.
+pub fn angle_between_deg(a: (f64, f64), b: (f64, f64)) -> f64 {
+    let v = |(az, el): (f64, f64)| {
+        let (az, el) = (az.to_radians(), el.to_radians());
+        nalgebra::Vector3::new(el.cos() * az.cos(), el.cos() * az.sin(), el.sin())
+    };
+    v(a).angle(&v(b)).to_degrees()
+}
+
+/// A step of the sampled path longer than this (deg) is a jump (an ideal switch), not drawn.
+pub const PATH_JUMP_DEG: f64 = 20.0;
+
+/// Split a path of (azimuth, elevation) where the azimuth wraps or the direction jumps.
 pub fn split_at_wraps(points: &[(f64, f64)]) -> Vec<Vec<(f64, f64)>> {
     let mut out: Vec<Vec<(f64, f64)>> = vec![Vec::new()];
     for p in points {
         let cur = out.last_mut().expect("non-empty");
         if let Some(last) = cur.last() {
-            if (p.0 - last.0).abs() > 180.0 {
+            if (p.0 - last.0).abs() > 180.0 || angle_between_deg(*last, *p) > PATH_JUMP_DEG {
                 out.push(Vec::new());
             }
         }
@@ -756,8 +764,7 @@ pub fn platform_axes_path(
 ) -> [Vec<(f64, f64)>; 3] {
     let scenario = &summary.scenario;
     let c_l_to_i = scenario.system().fixture.c_ned_to_ecef();
-    let att =
-        slewcal::study::replayed_slew_attitude(scenario, &calibration.name, rates, times);
+    let att = slewcal::study::replayed_slew_attitude(scenario, &calibration.name, rates, times);
     let mut out: [Vec<(f64, f64)>; 3] = Default::default();
     for c in &att {
         let c_p_to_l = c_l_to_i.transpose() * c;
@@ -808,6 +815,7 @@ fn slew_figures(files: &StudyFiles) -> Vec<Figure> {
                 },
                 series,
                 x_categories: None,
+                legend: SeriesLabelPosition::UpperRight,
             }),
             title,
         });
@@ -849,6 +857,7 @@ fn slew_figures(files: &StudyFiles) -> Vec<Figure> {
                 },
                 series,
                 x_categories: None,
+                legend: SeriesLabelPosition::UpperRight,
             }),
             title,
         });
@@ -951,6 +960,7 @@ fn budget_figures(files: &StudyFiles) -> Vec<Figure> {
                     },
                     series,
                     x_categories: Some(blocks.iter().map(|b| short_block(b)).collect()),
+                    legend: SeriesLabelPosition::UpperRight,
                 }),
                 title,
             }
@@ -995,7 +1005,8 @@ fn spectrum_figure(files: &StudyFiles) -> Option<Figure> {
         }),
         Scale::Log,
     );
-    let title = "Observability spectrum: eigenvalues of the prior-normalized information".to_string();
+    let title =
+        "Observability spectrum: eigenvalues of the prior-normalized information".to_string();
     Some(Figure {
         file: "observability.svg".into(),
         caption: format!(
@@ -1019,6 +1030,7 @@ fn spectrum_figure(files: &StudyFiles) -> Option<Figure> {
             },
             series,
             x_categories: None,
+            legend: SeriesLabelPosition::UpperRight,
         }),
         title,
     })
@@ -1041,7 +1053,10 @@ mod tests {
 
     #[test]
     fn log_range_is_whole_decades_and_linear_range_is_padded() {
-        assert_eq!(nice_range([3e2, 4e5, 0.0, f64::NAN], Scale::Log), (1e2, 1e6));
+        assert_eq!(
+            nice_range([3e2, 4e5, 0.0, f64::NAN], Scale::Log),
+            (1e2, 1e6)
+        );
         assert_eq!(nice_range([10.0], Scale::Log), (10.0, 100.0));
         let (a, b) = nice_range([0.0, 10.0], Scale::Linear);
         assert!((a + 0.5).abs() < 1e-12 && (b - 10.5).abs() < 1e-12);
@@ -1086,6 +1101,7 @@ mod tests {
                 segments: vec![vec![(0.0, 1.0), (1.0, 10.0), (3.0, 5e3)]],
             }],
             x_categories: None,
+            legend: SeriesLabelPosition::UpperRight,
         };
         let svg = render(&chart);
         let doc = roxmltree::Document::parse(&svg).unwrap();
@@ -1131,6 +1147,8 @@ mod tests {
         let s = split_at_wraps(&[(170.0, 0.0), (179.0, 1.0), (-179.0, 2.0), (-170.0, 3.0)]);
         assert_eq!(s.len(), 2);
         assert_eq!(s[1][0], (-179.0, 2.0));
+        let s = split_at_wraps(&[(0.0, 0.0), (1.0, 0.0), (90.0, 0.0), (91.0, 0.0)]);
+        assert_eq!(s.len(), 2);
         let (az, el) = azimuth_elevation(&nalgebra::Vector3::new(0.0, 1.0, 0.0));
         assert!((az - 90.0).abs() < 1e-12 && el.abs() < 1e-12);
         let (_, el) = azimuth_elevation(&nalgebra::Vector3::new(0.0, 0.0, 1.0));

@@ -5,8 +5,8 @@
 use crate::commands::{load_scenario, CliError};
 use crate::tables::render;
 use slewcal::orient::{
-    orientation_design_with_progress, start_rotations, OrientError, Orientation,
-    OrientationDesign, Which,
+    orientation_design_with_progress, start_rotations, OrientError, Orientation, OrientationDesign,
+    Which,
 };
 use slewcal::scenario::ScenarioError;
 use slewcal::study::StudyError;
@@ -27,14 +27,8 @@ pub fn run(
         .map(str::to_string)
         .or_else(|| scenario.study.missions.first().cloned())
         .unwrap_or_else(|| "slewing".to_string());
-    let progress = crate::progress::Progress::new(
-        start_rotations().len() as u64,
-        "orient",
-        quiet,
-    );
-    let design = orientation_design_with_progress(&scenario, &mission, which, &|| {
-        progress.tick()
-    });
+    let progress = crate::progress::Progress::new(start_rotations().len() as u64, "orient", quiet);
+    let design = orientation_design_with_progress(&scenario, &mission, which, &|| progress.tick());
     progress.finish();
     let design = design.map_err(|e| match e {
         OrientError::Study(s) => CliError::Study(s),

@@ -43,7 +43,8 @@ impl Html {
             self.out.push_str("<tr>");
             for (i, c) in r.iter().enumerate() {
                 if i == 0 {
-                    self.out.push_str(&format!("<th scope=\"row\">{}</th>", esc(c)));
+                    self.out
+                        .push_str(&format!("<th scope=\"row\">{}</th>", esc(c)));
                 } else {
                     self.out.push_str(&format!("<td>{}</td>", esc(c)));
                 }
@@ -233,7 +234,8 @@ fn result_row(r: &MissionResult) -> Vec<String> {
     ]
 }
 
-const STYLE: &str = "body{font-family:sans-serif;max-width:1100px;margin:1em auto;padding:0 1em;color:#222}\
+const STYLE: &str =
+    "body{font-family:sans-serif;max-width:1100px;margin:1em auto;padding:0 1em;color:#222}\
 table.data{border-collapse:collapse;margin:0.8em 0;font-size:0.85em}\
 table.data td,table.data th{border:1px solid #bbb;padding:2px 6px;text-align:right}\
 table.data th[scope=row]{text-align:left}caption{text-align:left;font-weight:bold;padding:4px 0}\
@@ -300,7 +302,9 @@ pub fn report_html(files: &StudyFiles, figures: &[Figure]) -> String {
         .map(|c| {
             vec![
                 c.file_stem(),
-                c.switches.map(|s| s.as_str().to_string()).unwrap_or_default(),
+                c.switches
+                    .map(|s| s.as_str().to_string())
+                    .unwrap_or_default(),
                 c.mission.clone().unwrap_or_default(),
                 format!("{}", c.duration_s),
                 c.fixes.to_string(),
@@ -392,7 +396,11 @@ pub fn report_html(files: &StudyFiles, figures: &[Figure]) -> String {
     h.h(2, "observability", "Observability (thesis §4.1–4.2)");
     for c in &summary.calibrations {
         let o = &c.observability;
-        h.h(3, &format!("observability-{}", c.file_stem()), &calibration_label(c));
+        h.h(
+            3,
+            &format!("observability-{}", c.file_stem()),
+            &calibration_label(c),
+        );
         if o.unobservable.is_empty() {
             h.p("Every direction of the state is observed by the fixes alone: the prior-free information is full rank.");
         } else {
@@ -401,7 +409,12 @@ pub fn report_html(files: &StudyFiles, figures: &[Figure]) -> String {
                 o.unobservable.len(),
                 slewcal::analysis::UNOBSERVABLE_INFORMATION
             ));
-            h.list(&o.unobservable.iter().map(|u| u.to_string()).collect::<Vec<_>>());
+            h.list(
+                &o.unobservable
+                    .iter()
+                    .map(|u| u.to_string())
+                    .collect::<Vec<_>>(),
+            );
         }
         if !o.weakest.is_empty() {
             h.p("Weakest observed directions (normalized information μ):");
@@ -414,17 +427,26 @@ pub fn report_html(files: &StudyFiles, figures: &[Figure]) -> String {
         }
         let mut rows = vec![
             vec!["rank of J".to_string(), o.rank.to_string()],
-            vec!["information index tr(P₀⁻¹ + J) (eq. 4.21)".into(), g(o.information_index)],
-            vec!["log det(P₀ P_N⁻¹) (nats)".into(), format!("{:.3}", o.log_det_information_gain)],
+            vec![
+                "information index tr(P₀⁻¹ + J) (eq. 4.21)".into(),
+                g(o.information_index),
+            ],
+            vec![
+                "log det(P₀ P_N⁻¹) (nats)".into(),
+                format!("{:.3}", o.log_det_information_gain),
+            ],
             vec![
                 "tr(J⁻¹) (eq. 4.11)".into(),
-                o.trace_p_prior_free.map(g).unwrap_or_else(|| "J singular".into()),
+                o.trace_p_prior_free
+                    .map(g)
+                    .unwrap_or_else(|| "J singular".into()),
             ],
         ];
         for (name, v) in &o.lambda_p_lambda_prior_free {
             rows.push(vec![
                 format!("λᵀJ⁺λ (eq. 4.15), {name} (m²)"),
-                v.map(g).unwrap_or_else(|| "λ sees an unobservable combination".into()),
+                v.map(g)
+                    .unwrap_or_else(|| "λ sees an unobservable combination".into()),
             ]);
         }
         for p in &o.correlated_pairs {
@@ -435,7 +457,10 @@ pub fn report_html(files: &StudyFiles, figures: &[Figure]) -> String {
         }
         h.table(
             &format!("observability-{}", c.file_stem()),
-            &format!("Prior-free and information figures, {}", calibration_label(c)),
+            &format!(
+                "Prior-free and information figures, {}",
+                calibration_label(c)
+            ),
             &["quantity".into(), "value".into()],
             &rows,
         );
@@ -455,14 +480,26 @@ pub fn report_html(files: &StudyFiles, figures: &[Figure]) -> String {
             &[
                 vec!["azimuth (deg)".into(), format!("{}", sc.azimuth_deg)],
                 vec!["thrust (g)".into(), format!("{}", sc.thrust_g)],
-                vec!["launch elevation (deg)".into(), format!("{:.4}", m.launch_elevation_deg)],
-                vec!["burnout time (s)".into(), format!("{:.3}", m.burnout_time_s)],
-                vec!["burnout speed (m/s)".into(), format!("{:.1}", m.burnout_speed_m_s)],
+                vec![
+                    "launch elevation (deg)".into(),
+                    format!("{:.4}", m.launch_elevation_deg),
+                ],
+                vec![
+                    "burnout time (s)".into(),
+                    format!("{:.3}", m.burnout_time_s),
+                ],
+                vec![
+                    "burnout speed (m/s)".into(),
+                    format!("{:.1}", m.burnout_speed_m_s),
+                ],
                 vec!["apogee (m)".into(), format!("{:.0}", m.apogee_m)],
                 vec!["flight time (s)".into(), format!("{:.3}", m.flight_time_s)],
                 vec![
                     "impact (deg)".into(),
-                    format!("{:.5}, {:.5}", m.impact_latitude_deg, m.impact_longitude_deg),
+                    format!(
+                        "{:.5}, {:.5}",
+                        m.impact_latitude_deg, m.impact_longitude_deg
+                    ),
                 ],
                 vec!["ground range (m)".into(), format!("{:.1}", m.range_m)],
             ],

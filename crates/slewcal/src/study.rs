@@ -673,3 +673,55 @@ pub fn index_file_name(mission: &str, form: CovectorForm) -> String {
         other => format!("index_{mission}_{}.csv", other.as_str()),
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::attitude::AttitudeProfile;
+    use crate::filter::NoObserver;
+
+    /// Replaying a designed slew's rate history flies the attitude the greedy design flew,
+    /// through the reorientation of the improved slew too.
+    #[test]
+    fn replayed_slew_attitude_is_the_designed_attitude() {
+        let mut scenario = Scenario::default();
+        scenario.study.missions = vec!["slewing".into()];
+        let system = scenario.system();
+        let (_, missions) = run_missions(&scenario, &system).unwrap();
+        let cov = &missions[0].covectors[0];
+        for name in ["optimal_slew", "improved_optimal_slew"] {
+            let mut slew = scenario
+                .designed_profile(
+                    name,
+                    &system,
+                    vec![cov.downrange_t0.clone(), cov.crossrange_t0.clone()],
+                )
+                .unwrap();
+            run_calibration(
+                &system,
+                &mut slew,
+                &scenario.filter_config(),
+                prior_covariance(&system),
+                &mut NoObserver,
+            )
+            .unwrap();
+            let times: Vec<f64> = (0..=300).map(|i| i as f64 * 0.1).collect();
+            let replayed = replayed_slew_attitude(&scenario, name, slew.rate_history(), &times);
+            for (t, c) in times.iter().zip(&replayed) {
+                let d = (c - slew.sample(*t).c_p_to_i).abs().max();
+                assert!(d < 1e-9, "{name} at t = {t}: |ΔC| = {d:e}");
+            }
+        }
+    }
+
+    #[test]
+    fn study_units_count_every_fix_of_every_run() {
+        let scenario = Scenario::default();
+        let count = std::sync::atomic::AtomicU64::new(0);
+        run_study_with_progress(&scenario, &|| {
+            count.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+        })
+        .unwrap();
+        assert_eq!(count.into_inner(), study_units(&scenario));
+    }
+}
