@@ -154,7 +154,18 @@ pub fn to_pixel(axis: &Axis, p0: f64, p1: f64, v: f64) -> f64 {
 
 fn tick_label(v: f64, scale: Scale) -> String {
     match scale {
-        Scale::Log => format!("{v:e}"),
+        Scale::Log => {
+            // Ticks come from powf: print the decade, or three significant digits.
+            let e = v.log10();
+            if (e - e.round()).abs() < 1e-6 {
+                format!("1e{}", e.round())
+            } else {
+                let s = format!("{v:.2e}");
+                let (m, x) = s.split_once('e').unwrap_or((&s, "0"));
+                let m = m.trim_end_matches('0').trim_end_matches('.');
+                format!("{m}e{x}")
+            }
+        }
         Scale::Linear => {
             let s = format!("{v:.4}");
             let s = s.trim_end_matches('0').trim_end_matches('.');
@@ -939,12 +950,11 @@ fn budget_figures(files: &StudyFiles) -> Vec<Figure> {
                 .replace(".csv", "");
             Figure {
                 file: format!("budget_{stem}.svg"),
-                caption: format!(
-                    "σ²_DR + σ²_CR (m², log scale) each instrument-error block contributes, \
-                     uncalibrated and after each calibration (summary.json, missions[].budget_m2); \
-                     the cross-block correlation rest is not drawn; blocks contributing 0 have \
-                     no bar."
-                ),
+                caption: "σ²_DR + σ²_CR (m², log scale) each instrument-error block contributes, \
+                          uncalibrated and after each calibration (summary.json, \
+                          missions[].budget_m2); the cross-block correlation rest is not drawn; \
+                          blocks contributing 0 have no bar."
+                    .to_string(),
                 svg: render(&Chart {
                     title: title.clone(),
                     subtitle: scenario_line(summary),
@@ -1061,6 +1071,16 @@ mod tests {
         let (a, b) = nice_range([0.0, 10.0], Scale::Linear);
         assert!((a + 0.5).abs() < 1e-12 && (b - 10.5).abs() < 1e-12);
         assert_eq!(nice_range([], Scale::Linear), (0.0, 1.0));
+    }
+
+    #[test]
+    fn log_ticks_print_decades_and_short_mantissas() {
+        assert_eq!(tick_label(9.99999999996e9, Scale::Log), "1e10");
+        assert_eq!(tick_label(1e-8, Scale::Log), "1e-8");
+        assert_eq!(tick_label(2.0000001e3, Scale::Log), "2e3");
+        assert_eq!(tick_label(2.5e-3, Scale::Log), "2.5e-3");
+        assert_eq!(tick_label(-0.00001, Scale::Linear), "0");
+        assert_eq!(tick_label(2.5, Scale::Linear), "2.5");
     }
 
     #[test]

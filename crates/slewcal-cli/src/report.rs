@@ -156,13 +156,43 @@ fn observes_text(summary: &Summary, k: usize) -> String {
 
 /// Who wins a mission: the calibration with the smallest index, against the runner-up and the
 /// prior, and the block that dominates what it leaves.
-fn winner_text(m: &MissionSummary) -> String {
+fn winner_text(summary: &Summary, m: &MissionSummary) -> String {
     let mut sorted: Vec<&MissionResult> = m.results.iter().collect();
     sorted.sort_by(|a, b| a.index_m2.total_cmp(&b.index_m2));
     let Some(best) = sorted.first() else {
         return format!("Mission {}: no calibration was run.", m.name);
     };
-    let mut s = format!(
+    let blocks = budget_blocks(m);
+    let mut s = String::new();
+    if let Some((b, v)) = blocks
+        .iter()
+        .map(|b| (b, block_variance(&m.uncalibrated, b)))
+        .max_by(|a, b| a.1.total_cmp(&b.1))
+    {
+        let blind: Vec<String> = summary
+            .calibrations
+            .iter()
+            .enumerate()
+            .filter(|(_, c)| c.mission.as_deref().is_none_or(|x| x == m.name))
+            .filter(|(k, _)| {
+                block_improvement(summary, *k)
+                    .iter()
+                    .any(|(bb, i)| bb == b && *i < NOT_OBSERVED)
+            })
+            .map(|(_, c)| c.name.clone())
+            .collect();
+        s.push_str(&format!(
+            "Uncalibrated, {b} dominates the miss ({} of {} m²); {}. ",
+            g(v),
+            g(m.uncalibrated.index_m2),
+            if blind.is_empty() {
+                "every calibration observes it".to_string()
+            } else {
+                format!("{} do(es) not observe it", blind.join(", "))
+            }
+        ));
+    }
+    s.push_str(&format!(
         "{} wins the {} mission with the {} covector: index {} m² (CEP {:.2} m), {:.1}× below \
          the uncalibrated {} m²",
         best.calibration,
@@ -172,7 +202,7 @@ fn winner_text(m: &MissionSummary) -> String {
         best.cep_m,
         m.uncalibrated.index_m2 / best.index_m2,
         g(m.uncalibrated.index_m2)
-    );
+    ));
     if let Some(second) = sorted.get(1) {
         s.push_str(&format!(
             ", {:.2}× below the runner-up {} ({} m²)",
@@ -181,7 +211,6 @@ fn winner_text(m: &MissionSummary) -> String {
             g(second.index_m2)
         ));
     }
-    let blocks = budget_blocks(m);
     if let Some((b, v)) = blocks
         .iter()
         .map(|b| (b, block_variance(best, b)))
@@ -238,7 +267,7 @@ const STYLE: &str =
     "body{font-family:sans-serif;max-width:1100px;margin:1em auto;padding:0 1em;color:#222}\
 table.data{border-collapse:collapse;margin:0.8em 0;font-size:0.85em}\
 table.data td,table.data th{border:1px solid #bbb;padding:2px 6px;text-align:right}\
-table.data th[scope=row]{text-align:left}caption{text-align:left;font-weight:bold;padding:4px 0}\
+table.data th[scope=row]{text-align:left}table.data thead th{text-align:center}caption{text-align:left;font-weight:bold;padding:4px 0}\
 figure{margin:1em 0}figure svg{max-width:100%;height:auto}figcaption{font-size:0.85em}\
 .scroll{overflow-x:auto}";
 
@@ -268,13 +297,36 @@ pub fn report_html(files: &StudyFiles, figures: &[Figure]) -> String {
         summary.slewcal_version,
         scenario_line(summary)
     ));
+    if !summary.missions.is_empty() {
+        let items: Vec<String> = summary
+            .missions
+            .iter()
+            .filter_map(|m| {
+                let best = m
+                    .results
+                    .iter()
+                    .min_by(|a, b| a.index_m2.total_cmp(&b.index_m2))?;
+                Some(format!(
+                    "{} mission, {} covector: {} wins (index {} m², CEP {:.2} m)",
+                    m.name,
+                    m.covector.as_str(),
+                    best.calibration,
+                    g(best.index_m2),
+                    best.cep_m
+                ))
+            })
+            .collect();
+        h.p("Which calibration wins which mission (smallest index λ_DRᵀP_iiλ_DR + λ_CRᵀP_iiλ_CR, §6.2):");
+        h.list(&items);
+    }
     h.out.push_str(
         "<nav><ul><li><a href=\"#scenario\">Scenario</a></li>\
          <li><a href=\"#calibrations\">Calibrations</a></li>\
          <li><a href=\"#instrument-errors\">Instrument errors (Figures 6-1 to 6-8)</a></li>\
          <li><a href=\"#observability\">Observability</a></li>\
          <li><a href=\"#missions\">Missions (Figures 6-9, 6-10)</a></li>\
-         <li><a href=\"#slews\">Greedy slews</a></li></ul></nav>\n",
+         <li><a href=\"#slews\">Greedy slews</a></li>\
+         <li><a href=\"#files\">Files</a></li></ul></nav>\n",
     );
 
     // Scenario.
@@ -515,7 +567,7 @@ pub fn report_html(files: &StudyFiles, figures: &[Figure]) -> String {
             &id,
             &format!("Mission {}, {} covector", m.name, m.covector.as_str()),
         );
-        h.p(&winner_text(m));
+        h.p(&winner_text(summary, m));
         let mut rows = vec![result_row(&m.uncalibrated)];
         rows.extend(m.results.iter().map(result_row));
         h.table(
