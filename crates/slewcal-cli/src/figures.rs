@@ -84,6 +84,32 @@ pub struct Chart {
     pub legend: SeriesLabelPosition,
 }
 
+impl Chart {
+    /// `series` against calibration time `x` (s), titled, with the scenario as subtitle.
+    fn over_time(
+        summary: &Summary,
+        title: &str,
+        x: (f64, f64),
+        y: Axis,
+        series: Vec<Series>,
+        legend: SeriesLabelPosition,
+    ) -> Chart {
+        Chart {
+            title: title.to_string(),
+            subtitle: scenario_line(summary),
+            x: Axis {
+                label: "calibration time (s)".into(),
+                range: x,
+                scale: Scale::Linear,
+            },
+            y,
+            series,
+            x_categories: None,
+            legend,
+        }
+    }
+}
+
 const WIDTH: u32 = 860;
 const HEIGHT: u32 = 540;
 
@@ -484,23 +510,18 @@ fn sigma_figure(files: &StudyFiles, block: &str, states: &[String], runs: &[usiz
         .map(|&k| summary.calibrations[k].file_stem())
         .collect();
     let (x, y) = line_axes(&series, Scale::Linear);
-    let chart = Chart {
-        title: title.clone(),
-        subtitle: scenario_line(summary),
-        x: Axis {
-            label: "calibration time (s)".into(),
-            range: x,
-            scale: Scale::Linear,
-        },
-        y: Axis {
+    let chart = Chart::over_time(
+        summary,
+        &title,
+        x,
+        Axis {
             label: format!("log10 1σ ({unit})"),
             range: y,
             scale: Scale::Linear,
         },
         series,
-        x_categories: None,
-        legend: SeriesLabelPosition::LowerLeft,
-    };
+        SeriesLabelPosition::LowerLeft,
+    );
     Figure {
         file: format!("sigma_{block}_{}.svg", stems.join("_vs_")),
         title,
@@ -610,23 +631,18 @@ fn index_figures(files: &StudyFiles) -> Vec<Figure> {
                     switch_kinds(summary)
                 ),
                 file,
-                svg: render(&Chart {
-                    title: title.clone(),
-                    subtitle: scenario_line(summary),
-                    x: Axis {
-                        label: "calibration time (s)".into(),
-                        range: x,
-                        scale: Scale::Linear,
-                    },
-                    y: Axis {
+                svg: render(&Chart::over_time(
+                    summary,
+                    &title,
+                    x,
+                    Axis {
                         label: "mission index (m²)".into(),
                         range: y,
                         scale: Scale::Log,
                     },
                     series,
-                    x_categories: None,
-                    legend: SeriesLabelPosition::LowerLeft,
-                }),
+                    SeriesLabelPosition::LowerLeft,
+                )),
                 title,
             }
         })
@@ -811,23 +827,18 @@ fn slew_figures(files: &StudyFiles) -> Vec<Figure> {
                 "Body rate ω_IP^P chosen at t = 0 and after every fix (slew_{stem}.csv); the \
                  rate ramps linearly between decisions."
             ),
-            svg: render(&Chart {
-                title: title.clone(),
-                subtitle: scenario_line(summary),
-                x: Axis {
-                    label: "calibration time (s)".into(),
-                    range: x,
-                    scale: Scale::Linear,
-                },
-                y: Axis {
+            svg: render(&Chart::over_time(
+                summary,
+                &title,
+                x,
+                Axis {
                     label: "body rate (rad/s)".into(),
                     range: y,
                     scale: Scale::Linear,
                 },
                 series,
-                x_categories: None,
-                legend: SeriesLabelPosition::UpperRight,
-            }),
+                SeriesLabelPosition::UpperRight,
+            )),
             title,
         });
         let times = path_times(&slew.rates, c.duration_s);

@@ -7,6 +7,7 @@ use crate::figures::{
     block_variance, budget_blocks, calibration_label, instrument_blocks, scenario_line, Figure,
 };
 use crate::study_files::{index_file, StudyFiles};
+use crate::tables::miss_cells;
 use slewcal::study::{MissionResult, MissionSummary, Summary};
 
 /// Mean log10 improvement of a block at or above which the report calls it observed.
@@ -250,17 +251,6 @@ fn index_rows(table: &crate::study_files::CsvTable) -> Vec<Vec<String>> {
             r
         })
         .collect()
-}
-
-fn result_row(r: &MissionResult) -> Vec<String> {
-    vec![
-        r.calibration.clone(),
-        g(r.index_m2),
-        format!("{:.3}", r.sigma_downrange_m),
-        format!("{:.3}", r.sigma_crossrange_m),
-        format!("{:+.3}", r.correlation),
-        format!("{:.3}", r.cep_m),
-    ]
 }
 
 const STYLE: &str =
@@ -568,8 +558,8 @@ pub fn report_html(files: &StudyFiles, figures: &[Figure]) -> String {
             &format!("Mission {}, {} covector", m.name, m.covector.as_str()),
         );
         h.p(&winner_text(summary, m));
-        let mut rows = vec![result_row(&m.uncalibrated)];
-        rows.extend(m.results.iter().map(result_row));
+        let mut rows = vec![miss_cells(&m.uncalibrated)];
+        rows.extend(m.results.iter().map(miss_cells));
         h.table(
             &format!("miss-{id}"),
             &format!(

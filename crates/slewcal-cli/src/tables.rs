@@ -223,7 +223,8 @@ pub fn mission_report(study: &Study, summary: &Summary, origin: &str) -> String 
     out
 }
 
-fn result_row(r: &MissionResult, best: f64) -> Vec<String> {
+/// A mission result's cells: calibration, index m², σ DR m, σ CR m, correlation, CEP m.
+pub fn miss_cells(r: &MissionResult) -> Vec<String> {
     vec![
         r.calibration.clone(),
         g(r.index_m2),
@@ -231,12 +232,17 @@ fn result_row(r: &MissionResult, best: f64) -> Vec<String> {
         format!("{:.3}", r.sigma_crossrange_m),
         format!("{:+.3}", r.correlation),
         format!("{:.3}", r.cep_m),
-        if r.index_m2 == best {
-            "best".into()
-        } else {
-            format!("× {:.3}", r.index_m2 / best)
-        },
     ]
+}
+
+fn result_row(r: &MissionResult, best: f64) -> Vec<String> {
+    let mut row = miss_cells(r);
+    row.push(if r.index_m2 == best {
+        "best".into()
+    } else {
+        format!("× {:.3}", r.index_m2 / best)
+    });
+    row
 }
 
 /// Per mission: the index, misses and CEP each calibration leaves, and the error budget.
