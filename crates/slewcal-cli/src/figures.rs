@@ -14,7 +14,8 @@ use plotters::coord::ranged1d::{Ranged, ValueFormatter};
 use plotters::prelude::*;
 use slewcal::study::{CalibrationSummary, MissionSummary, Summary};
 
-/// One figure: its file name under `figures/`, a title and the SVG text.
+/// One figure: its SVG file name under `figures/` (the PNG beside it has the same stem), a
+/// title, the SVG text and the PNG bytes.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Figure {
     pub file: String,
@@ -22,6 +23,7 @@ pub struct Figure {
     /// What the figure shows, for the report.
     pub caption: String,
     pub svg: String,
+    pub png: Vec<u8>,
 }
 
 /// How an axis maps values.
@@ -184,7 +186,7 @@ fn tick_label(v: f64, scale: Scale) -> String {
             // Ticks come from powf: print the decade, or three significant digits.
             let e = v.log10();
             if (e - e.round()).abs() < 1e-6 {
-                format!("1e{}", e.round())
+                format!("1e{}", e.round() as i64)
             } else {
                 let s = format!("{v:.2e}");
                 let (m, x) = s.split_once('e').unwrap_or((&s, "0"));
@@ -204,54 +206,116 @@ fn tick_label(v: f64, scale: Scale) -> String {
     }
 }
 
-/// Draw a chart as SVG.
-pub fn render(chart: &Chart) -> String {
+/// The embedded font (DejaVu Sans, subset; `assets/LICENSE-DejaVu.txt`): plotters lays out all
+/// text with it, and the PNGs draw it. SVG text names only the generic `sans-serif` family.
+static FONT: &[u8] = include_bytes!("../assets/DejaVuSans-subset.ttf");
+
+fn register_font() {
+    static ONCE: std::sync::Once = std::sync::Once::new();
+    ONCE.call_once(|| {
+        plotters::style::register_font("sans-serif", FontStyle::Normal, FONT)
+            .unwrap_or_else(|_| panic!("the embedded font parses"));
+    });
+}
+
+type Corners = ((i32, i32), (i32, i32));
+
+/// Draw a chart on any backend; with `markers`, series are bracketed by marker texts (SVG).
+fn draw_any<DB: DrawingBackend>(
+    root: DrawingArea<DB, plotters::coord::Shift>,
+    chart: &Chart,
+    markers: bool,
+) -> Corners {
+    let (x, y) = (chart.x.range, chart.y.range);
     match (chart.x.scale, chart.y.scale) {
-        (Scale::Linear, Scale::Linear) => draw(
-            chart,
-            chart.x.range.0..chart.x.range.1,
-            chart.y.range.0..chart.y.range.1,
-        ),
-        (Scale::Linear, Scale::Log) => draw(
-            chart,
-            chart.x.range.0..chart.x.range.1,
-            (chart.y.range.0..chart.y.range.1).log_scale(),
-        ),
-        (Scale::Log, Scale::Linear) => draw(
-            chart,
-            (chart.x.range.0..chart.x.range.1).log_scale(),
-            chart.y.range.0..chart.y.range.1,
-        ),
+        (Scale::Linear, Scale::Linear) => draw(root, chart, x.0..x.1, y.0..y.1, markers),
+        (Scale::Linear, Scale::Log) => draw(root, chart, x.0..x.1, (y.0..y.1).log_scale(), markers),
+        (Scale::Log, Scale::Linear) => draw(root, chart, (x.0..x.1).log_scale(), y.0..y.1, markers),
         (Scale::Log, Scale::Log) => draw(
+            root,
             chart,
-            (chart.x.range.0..chart.x.range.1).log_scale(),
-            (chart.y.range.0..chart.y.range.1).log_scale(),
+            (x.0..x.1).log_scale(),
+            (y.0..y.1).log_scale(),
+            markers,
         ),
     }
 }
 
-fn draw<XS, YS, X, Y>(chart: &Chart, x: XS, y: YS) -> String
+/// Draw a chart as SVG.
+pub fn render(chart: &Chart) -> String {
+    register_font();
+    let mut svg = String::new();
+    let corners = draw_any(
+        SVGBackend::with_string(&mut svg, (WIDTH, HEIGHT)).into_drawing_area(),
+        chart,
+        true,
+    );
+    let ((px0, py0), (px1, py1)) = corners;
+    let scale = |s: Scale| match s {
+        Scale::Linear => "linear",
+        Scale::Log => "log",
+    };
+    let axes = format!(
+        "<g class=\"axes\" data-x-scale=\"{}\" data-x-range=\"{:e} {:e}\" data-x-pixels=\"{px0} {px1}\" \
+         data-y-scale=\"{}\" data-y-range=\"{:e} {:e}\" data-y-pixels=\"{py0} {py1}\"/>\n",
+        scale(chart.x.scale),
+        chart.x.range.0,
+        chart.x.range.1,
+        scale(chart.y.scale),
+        chart.y.range.0,
+        chart.y.range.1,
+    );
+    tag_series(&svg, &axes)
+}
+
+/// Draw a chart as PNG (RGB, the same layout as the SVG, text in the embedded font).
+pub fn render_png(chart: &Chart) -> Vec<u8> {
+    register_font();
+    let mut rgb = vec![0u8; (WIDTH * HEIGHT * 3) as usize];
+    draw_any(
+        BitMapBackend::with_buffer(&mut rgb, (WIDTH, HEIGHT)).into_drawing_area(),
+        chart,
+        false,
+    );
+    let mut out = Vec::new();
+    {
+        let mut enc = png::Encoder::new(&mut out, WIDTH, HEIGHT);
+        enc.set_color(png::ColorType::Rgb);
+        enc.set_depth(png::BitDepth::Eight);
+        enc.set_compression(png::Compression::Best);
+        let mut w = enc.write_header().expect("writes into memory");
+        w.write_image_data(&rgb).expect("writes into memory");
+    }
+    out
+}
+
+fn draw<DB, XS, YS, X, Y>(
+    root: DrawingArea<DB, plotters::coord::Shift>,
+    chart: &Chart,
+    x: XS,
+    y: YS,
+    markers: bool,
+) -> Corners
 where
+    DB: DrawingBackend,
     XS: plotters::coord::ranged1d::AsRangedCoord<CoordDescType = X, Value = f64>,
     YS: plotters::coord::ranged1d::AsRangedCoord<CoordDescType = Y, Value = f64>,
     X: Ranged<ValueType = f64> + ValueFormatter<f64>,
     Y: Ranged<ValueType = f64> + ValueFormatter<f64>,
 {
-    let mut svg = String::new();
     let corners;
     {
-        let root = SVGBackend::with_string(&mut svg, (WIDTH, HEIGHT)).into_drawing_area();
-        root.fill(&WHITE).expect("draws into a string");
+        root.fill(&WHITE).expect("draws into memory");
         let area = root
             .titled(&chart.title, ("sans-serif", 19))
-            .expect("draws into a string");
+            .expect("draws into memory");
         let mut ctx = ChartBuilder::on(&area)
             .caption(&chart.subtitle, ("sans-serif", 13))
             .margin(12)
             .x_label_area_size(48)
             .y_label_area_size(78)
             .build_cartesian_2d(x, y)
-            .expect("draws into a string");
+            .expect("draws into memory");
         let xs = chart.x.scale;
         let ys = chart.y.scale;
         let cats = chart.x_categories.clone();
@@ -277,7 +341,7 @@ where
         if let Some(c) = &chart.x_categories {
             mesh.x_labels(c.len() + 1).disable_x_mesh();
         }
-        mesh.draw().expect("draws into a string");
+        mesh.draw().expect("draws into memory");
         let (x0, x1) = chart.x.range;
         let (y0, y1) = chart.y.range;
         corners = (ctx.backend_coord(&(x0, y0)), ctx.backend_coord(&(x1, y1)));
@@ -287,9 +351,11 @@ where
             let marker = |text: String| {
                 Text::new(text, marker_at, ("sans-serif", 1).into_font().color(&BLACK))
             };
-            ctx.plotting_area()
-                .draw(&marker(format!("{BEGIN}{}@@", s.name())))
-                .expect("draws into a string");
+            if markers {
+                ctx.plotting_area()
+                    .draw(&marker(format!("{BEGIN}{}@@", s.name())))
+                    .expect("draws into memory");
+            }
             match s {
                 Series::Line { name, segments } => {
                     let mut first = true;
@@ -299,7 +365,7 @@ where
                                 seg.iter().copied(),
                                 color.stroke_width(2),
                             ))
-                            .expect("draws into a string");
+                            .expect("draws into memory");
                         if first {
                             drawn.label(name.as_str()).legend(move |(x, y)| {
                                 PathElement::new(vec![(x, y), (x + 22, y)], color.stroke_width(2))
@@ -310,7 +376,7 @@ where
                 }
                 Series::Points { name, points } => {
                     ctx.draw_series(points.iter().map(|&p| Circle::new(p, 6, color.filled())))
-                        .expect("draws into a string")
+                        .expect("draws into memory")
                         .label(name.as_str())
                         .legend(move |(x, y)| Circle::new((x + 11, y), 5, color.filled()));
                 }
@@ -319,16 +385,18 @@ where
                     ctx.draw_series(bars.iter().map(|&(bx, by)| {
                         Rectangle::new([(bx - w / 2.0, y0), (bx + w / 2.0, by)], color.filled())
                     }))
-                    .expect("draws into a string")
+                    .expect("draws into memory")
                     .label(name.as_str())
                     .legend(move |(x, y)| {
                         Rectangle::new([(x, y - 5), (x + 18, y + 5)], color.filled())
                     });
                 }
             }
-            ctx.plotting_area()
-                .draw(&marker(END.to_string()))
-                .expect("draws into a string");
+            if markers {
+                ctx.plotting_area()
+                    .draw(&marker(END.to_string()))
+                    .expect("draws into memory");
+            }
         }
         ctx.configure_series_labels()
             .background_style(WHITE.mix(0.85))
@@ -336,25 +404,10 @@ where
             .label_font(("sans-serif", 12))
             .position(chart.legend.clone())
             .draw()
-            .expect("draws into a string");
-        root.present().expect("draws into a string");
+            .expect("draws into memory");
+        root.present().expect("draws into memory");
     }
-    let ((px0, py0), (px1, py1)) = corners;
-    let scale = |s: Scale| match s {
-        Scale::Linear => "linear",
-        Scale::Log => "log",
-    };
-    let axes = format!(
-        "<g class=\"axes\" data-x-scale=\"{}\" data-x-range=\"{:e} {:e}\" data-x-pixels=\"{px0} {px1}\" \
-         data-y-scale=\"{}\" data-y-range=\"{:e} {:e}\" data-y-pixels=\"{py0} {py1}\"/>\n",
-        scale(chart.x.scale),
-        chart.x.range.0,
-        chart.x.range.1,
-        scale(chart.y.scale),
-        chart.y.range.0,
-        chart.y.range.1,
-    );
-    tag_series(&svg, &axes)
+    corners
 }
 
 /// Replace the begin/end marker texts by `class`/`data-series` attributes on every polyline,
@@ -475,7 +528,7 @@ fn thesis_block_figure(block: &str) -> Option<usize> {
 }
 
 /// Log10 1σ of a block's three states against time for the given calibrations.
-fn sigma_figure(files: &StudyFiles, block: &str, states: &[String], runs: &[usize]) -> Figure {
+fn sigma_figure(files: &StudyFiles, block: &str, states: &[String], runs: &[usize]) -> Plot {
     let summary = &files.summary;
     let mut series = Vec::new();
     for &k in runs {
@@ -522,14 +575,14 @@ fn sigma_figure(files: &StudyFiles, block: &str, states: &[String], runs: &[usiz
         series,
         SeriesLabelPosition::LowerLeft,
     );
-    Figure {
+    Plot {
         file: format!("sigma_{block}_{}.svg", stems.join("_vs_")),
         title,
         caption: format!(
             "log10 of the 1σ of each axis of {block} ({unit}) after every fix, from sigma_{}.csv.",
             stems.join(".csv and sigma_")
         ),
-        svg: render(&chart),
+        chart,
     }
 }
 
@@ -558,7 +611,7 @@ fn line_axes(series: &[Series], y_scale: Scale) -> ((f64, f64), (f64, f64)) {
 
 /// The thesis's Figures 6-1 … 6-8 (six-position against baseball stitch, per block), and the
 /// same per block for every other calibration.
-fn sigma_figures(files: &StudyFiles) -> Vec<Figure> {
+fn sigma_figures(files: &StudyFiles) -> Vec<Plot> {
     let summary = &files.summary;
     let find = |n: &str| summary.calibrations.iter().position(|c| c.name == n);
     let pair = match (find("six_position"), find("baseball_stitch")) {
@@ -585,7 +638,7 @@ fn sigma_figures(files: &StudyFiles) -> Vec<Figure> {
 
 /// Figures 6-9 and 6-10: the mission index of every calibration against time, per mission and
 /// covector form.
-fn index_figures(files: &StudyFiles) -> Vec<Figure> {
+fn index_figures(files: &StudyFiles) -> Vec<Plot> {
     let summary = &files.summary;
     summary
         .missions
@@ -622,7 +675,7 @@ fn index_figures(files: &StudyFiles) -> Vec<Figure> {
             );
             let (x, y) = line_axes(&series, Scale::Log);
             let file = crate::study_files::index_file(m).replace(".csv", ".svg");
-            Figure {
+            Plot {
                 caption: format!(
                     "Index λ_DRᵀP_iiλ_DR + λ_CRᵀP_iiλ_CR (m², log scale) of every calibration \
                      after every fix, from {}; designed slews are the ones designed for this \
@@ -631,7 +684,7 @@ fn index_figures(files: &StudyFiles) -> Vec<Figure> {
                     switch_kinds(summary)
                 ),
                 file,
-                svg: render(&Chart::over_time(
+                chart: (Chart::over_time(
                     summary,
                     &title,
                     x,
@@ -665,7 +718,7 @@ fn switch_kinds(summary: &Summary) -> String {
 }
 
 /// The flight: altitude against ground range, burnout and apogee marked.
-fn flight_figure(files: &StudyFiles) -> Option<Figure> {
+fn flight_figure(files: &StudyFiles) -> Option<Plot> {
     let m = files.summary.missions.first()?;
     let f = &files.flight;
     if f.is_empty() {
@@ -704,7 +757,7 @@ fn flight_figure(files: &StudyFiles) -> Option<Figure> {
         m.launch_elevation_deg,
         m.range_m / 1e3
     );
-    Some(Figure {
+    Some(Plot {
         file: "flight.svg".into(),
         caption: format!(
             "Every node of the solved flight (flight.csv): burnout at t = {:.2} s, {:.1} m/s; \
@@ -714,7 +767,7 @@ fn flight_figure(files: &StudyFiles) -> Option<Figure> {
             m.apogee_m / 1e3,
             m.flight_time_s
         ),
-        svg: render(&Chart {
+        chart: (Chart {
             title: title.clone(),
             subtitle: scenario_line(&files.summary),
             x: Axis {
@@ -803,7 +856,7 @@ pub fn platform_axes_path(
 }
 
 /// Each greedy slew's rate history and the path of its platform axes.
-fn slew_figures(files: &StudyFiles) -> Vec<Figure> {
+fn slew_figures(files: &StudyFiles) -> Vec<Plot> {
     let summary = &files.summary;
     let mut out = Vec::new();
     for slew in &files.slews {
@@ -821,13 +874,13 @@ fn slew_figures(files: &StudyFiles) -> Vec<Figure> {
             .collect();
         let (x, y) = line_axes(&series, Scale::Linear);
         let title = format!("Rate history of {label}, designed with the {form} covector");
-        out.push(Figure {
+        out.push(Plot {
             file: format!("slew_rate_{stem}.svg"),
             caption: format!(
                 "Body rate ω_IP^P chosen at t = 0 and after every fix (slew_{stem}.csv); the \
                  rate ramps linearly between decisions."
             ),
-            svg: render(&Chart::over_time(
+            chart: (Chart::over_time(
                 summary,
                 &title,
                 x,
@@ -852,7 +905,7 @@ fn slew_figures(files: &StudyFiles) -> Vec<Figure> {
             })
             .collect();
         let title = format!("Platform axes path of {label}, designed with the {form} covector");
-        out.push(Figure {
+        out.push(Plot {
             file: format!("slew_axes_{stem}.svg"),
             caption: format!(
                 "Azimuth and elevation of the platform's x, y, z axes in the site's NED frame at \
@@ -864,7 +917,7 @@ fn slew_figures(files: &StudyFiles) -> Vec<Figure> {
                     ""
                 }
             ),
-            svg: render(&Chart {
+            chart: (Chart {
                 title: title.clone(),
                 subtitle: scenario_line(summary),
                 x: Axis {
@@ -915,7 +968,7 @@ pub fn budget_blocks(m: &MissionSummary) -> Vec<String> {
 }
 
 /// The error budget per block, before and after each calibration.
-fn budget_figures(files: &StudyFiles) -> Vec<Figure> {
+fn budget_figures(files: &StudyFiles) -> Vec<Plot> {
     let summary = &files.summary;
     summary
         .missions
@@ -959,14 +1012,14 @@ fn budget_figures(files: &StudyFiles) -> Vec<Figure> {
             let stem = crate::study_files::index_file(m)
                 .trim_start_matches("index_")
                 .replace(".csv", "");
-            Figure {
+            Plot {
                 file: format!("budget_{stem}.svg"),
                 caption: "σ²_DR + σ²_CR (m², log scale) each instrument-error block contributes, \
                           uncalibrated and after each calibration (summary.json, \
                           missions[].budget_m2); the cross-block correlation rest is not drawn; \
                           blocks contributing 0 have no bar."
                     .to_string(),
-                svg: render(&Chart {
+                chart: (Chart {
                     title: title.clone(),
                     subtitle: scenario_line(summary),
                     x: Axis {
@@ -993,7 +1046,7 @@ fn budget_figures(files: &StudyFiles) -> Vec<Figure> {
 pub const SPECTRUM_FLOOR: f64 = 1e-12;
 
 /// The observability spectrum of every calibration.
-fn spectrum_figure(files: &StudyFiles) -> Option<Figure> {
+fn spectrum_figure(files: &StudyFiles) -> Option<Plot> {
     let summary = &files.summary;
     if summary.calibrations.is_empty() {
         return None;
@@ -1028,7 +1081,7 @@ fn spectrum_figure(files: &StudyFiles) -> Option<Figure> {
     );
     let title =
         "Observability spectrum: eigenvalues of the prior-normalized information".to_string();
-    Some(Figure {
+    Some(Plot {
         file: "observability.svg".into(),
         caption: format!(
             "Eigenvalues μ of D J D (J the information of the fixes, D the prior 1σ), largest \
@@ -1036,7 +1089,7 @@ fn spectrum_figure(files: &StudyFiles) -> Option<Figure> {
              {SPECTRUM_FLOOR:e} is not drawn, μ ≤ {:e} counts as unobservable.",
             slewcal::analysis::UNOBSERVABLE_INFORMATION
         ),
-        svg: render(&Chart {
+        chart: (Chart {
             title: title.clone(),
             subtitle: scenario_line(summary),
             x: Axis {
@@ -1057,15 +1110,32 @@ fn spectrum_figure(files: &StudyFiles) -> Option<Figure> {
     })
 }
 
-/// Every figure of a study, in report order.
+/// A figure before drawing.
+struct Plot {
+    file: String,
+    title: String,
+    caption: String,
+    chart: Chart,
+}
+
+/// Every figure of a study, in report order, drawn as SVG and PNG.
 pub fn all_figures(files: &StudyFiles) -> Vec<Figure> {
-    let mut out = sigma_figures(files);
-    out.extend(index_figures(files));
-    out.extend(flight_figure(files));
-    out.extend(slew_figures(files));
-    out.extend(budget_figures(files));
-    out.extend(spectrum_figure(files));
-    out
+    let mut plots = sigma_figures(files);
+    plots.extend(index_figures(files));
+    plots.extend(flight_figure(files));
+    plots.extend(slew_figures(files));
+    plots.extend(budget_figures(files));
+    plots.extend(spectrum_figure(files));
+    plots
+        .into_iter()
+        .map(|p| Figure {
+            svg: render(&p.chart),
+            png: render_png(&p.chart),
+            file: p.file,
+            title: p.title,
+            caption: p.caption,
+        })
+        .collect()
 }
 
 #[cfg(test)]
@@ -1088,6 +1158,7 @@ mod tests {
     fn log_ticks_print_decades_and_short_mantissas() {
         assert_eq!(tick_label(9.99999999996e9, Scale::Log), "1e10");
         assert_eq!(tick_label(1e-8, Scale::Log), "1e-8");
+        assert_eq!(tick_label(0.9999999999, Scale::Log), "1e0");
         assert_eq!(tick_label(2.0000001e3, Scale::Log), "2e3");
         assert_eq!(tick_label(2.5e-3, Scale::Log), "2.5e-3");
         assert_eq!(tick_label(-0.00001, Scale::Linear), "0");

@@ -660,7 +660,13 @@ pub fn report_html(files: &StudyFiles, figures: &[Figure]) -> String {
         crate::study_files::slew_file_name(&summary.calibrations[s.calibration].file_stem())
     }));
     files_list.extend(summary.missions.iter().map(index_file));
-    files_list.extend(figures.iter().map(|f| format!("figures/{}", f.file)));
+    files_list.extend(figures.iter().map(|f| {
+        format!(
+            "figures/{} (and {})",
+            f.file,
+            f.file.replace(".svg", ".png")
+        )
+    }));
     h.p(&format!(
         "This report holds {} tables and {} figures; the directory holds:",
         h.tables,

@@ -18,6 +18,8 @@ pub fn write_report(dir: &Path) -> Result<(), CliError> {
     })?;
     for f in &figures {
         write(&fig_dir.join(&f.file), &f.svg)?;
+        let png = fig_dir.join(f.file.replace(".svg", ".png"));
+        fs::write(&png, &f.png).map_err(|source| CliError::Write { path: png, source })?;
     }
     write(
         &dir.join("report.html"),

@@ -209,7 +209,19 @@ fn every_svg_is_well_formed_with_axes_and_series() {
     let mut n = 0;
     for e in fs::read_dir(&dir).unwrap() {
         let p = e.unwrap().path();
+        if p.extension().unwrap() == "png" {
+            // Beside every SVG, a PNG of the same figure: signature and IHDR size.
+            let b = fs::read(&p).unwrap();
+            assert_eq!(&b[..8], b"\x89PNG\r\n\x1a\n", "{}", p.display());
+            assert_eq!(&b[12..16], b"IHDR");
+            let w = u32::from_be_bytes(b[16..20].try_into().unwrap());
+            let h = u32::from_be_bytes(b[20..24].try_into().unwrap());
+            assert_eq!((w, h), (860, 540));
+            assert!(p.with_extension("svg").exists());
+            continue;
+        }
         assert_eq!(p.extension().unwrap(), "svg");
+        assert!(p.with_extension("png").exists(), "{}: no PNG", p.display());
         let svg = parse_svg(&p);
         assert!(
             !svg.lines.is_empty() || !svg.rects.is_empty(),
@@ -464,6 +476,7 @@ fn report_holds_every_figure_and_table() {
     let files: Vec<String> = fs::read_dir(&dir)
         .unwrap()
         .map(|e| e.unwrap().file_name().into_string().unwrap())
+        .filter(|f| f.ends_with(".svg"))
         .collect();
     assert_eq!(figures.len(), files.len());
     for f in &files {
