@@ -282,7 +282,8 @@ pub fn render_png(chart: &Chart) -> Vec<u8> {
         let mut enc = png::Encoder::new(&mut out, WIDTH, HEIGHT);
         enc.set_color(png::ColorType::Rgb);
         enc.set_depth(png::BitDepth::Eight);
-        enc.set_compression(png::Compression::Best);
+        enc.set_compression(png::Compression::Default);
+        enc.set_adaptive_filter(png::AdaptiveFilterType::Adaptive);
         let mut w = enc.write_header().expect("writes into memory");
         w.write_image_data(&rgb).expect("writes into memory");
     }
