@@ -256,7 +256,7 @@ fn index_rows(table: &crate::study_files::CsvTable) -> Vec<Vec<String>> {
 const STYLE: &str =
     "body{font-family:sans-serif;max-width:1100px;margin:1em auto;padding:0 1em;color:#222}\
 table.data{border-collapse:collapse;margin:0.8em 0;font-size:0.85em}\
-table.data td,table.data th{border:1px solid #bbb;padding:2px 6px;text-align:right}\
+table.data td,table.data th{border:1px solid #bbb;padding:2px 6px;text-align:right;white-space:nowrap}\
 table.data th[scope=row]{text-align:left}table.data thead th{text-align:center}caption{text-align:left;font-weight:bold;padding:4px 0}\
 figure{margin:1em 0}figure svg{max-width:100%;height:auto}figcaption{font-size:0.85em}\
 .scroll{overflow-x:auto}";
