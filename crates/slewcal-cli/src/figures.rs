@@ -1,4 +1,4 @@
-//! The study's figures, drawn with plotters as SVG from a study directory read back
+//! The study's figures, drawn with plotters as SVG and PNG from a study directory read back
 //! ([`StudyFiles`]): the thesis's Figures 6-1 to 6-8 (log10 1σ of each instrument-error block
 //! against time) and 6-9, 6-10 (mission index against time), the flight, the greedy slews'
 //! rates and platform-axes paths, the error budgets and the observability spectra.
@@ -7,7 +7,8 @@
 //! `<rect>` bars / `<circle>` markers) carrying `class="series" data-series="NAME"`, and one
 //! `<g class="axes">` element gives each axis's value range, the pixels those values map to and
 //! whether the axis is `linear` or `log` (base 10). Text is plain SVG `<text>` in the generic
-//! `sans-serif` family, so the figures render the same with whatever fonts the viewer has.
+//! `sans-serif` family, so the SVGs render with whatever fonts the viewer has; the PNGs draw
+//! the same charts on plotters' bitmap backend with the embedded DejaVu Sans subset.
 
 use crate::study_files::StudyFiles;
 use plotters::coord::ranged1d::{Ranged, ValueFormatter};
