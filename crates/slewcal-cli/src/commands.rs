@@ -2,6 +2,7 @@
 
 use crate::args::{Cli, Command};
 use crate::progress::Progress;
+use crate::study_files::{sigma_file_name, slew_file_name};
 use crate::tables;
 use slewcal::design::{format_rate_csv, parse_rate_csv, RateCsvError};
 use slewcal::scenario::{Scenario, ScenarioError};
@@ -173,8 +174,9 @@ fn study(path: Option<&Path>, out: &Path, json: bool, quiet: bool) -> Result<(),
         .validate()
         .map_err(|e| CliError::Study(StudyError::Scenario(e)))?;
     let progress = Progress::new(study_units(&scenario), "study", quiet);
-    let study = run_study_with_progress(&scenario, &|| progress.tick()).map_err(CliError::Study)?;
+    let study = run_study_with_progress(&scenario, &|| progress.tick());
     progress.finish();
+    let study = study.map_err(CliError::Study)?;
     let summary = study.summary();
     fs::create_dir_all(out).map_err(|source| CliError::Write {
         path: out.to_path_buf(),
@@ -184,12 +186,12 @@ fn study(path: Option<&Path>, out: &Path, json: bool, quiet: bool) -> Result<(),
     write(&out.join("summary.json"), &summary_json)?;
     for c in &study.calibrations {
         write(
-            &out.join(format!("sigma_{}.csv", run_file_stem(c))),
+            &out.join(sigma_file_name(&run_file_stem(c))),
             &sigma_csv(&study, c),
         )?;
         if let (Some(rates), Some(_)) = (&c.slew, &c.mission) {
             write(
-                &out.join(format!("slew_{}.csv", run_file_stem(c))),
+                &out.join(slew_file_name(&run_file_stem(c))),
                 &format_rate_csv(rates),
             )?;
         }
