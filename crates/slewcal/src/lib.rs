@@ -20,6 +20,10 @@
 //! | [`analysis`] | prior-free information, unobservable combinations (eq. 4.8–4.21) |
 //! | [`orient`] | the constant orientation of a zero-mean slew, W and its bound (eq. 3.12–3.16) |
 //! | [`truth`] | nonlinear strapdown navigation, the reference of the linear model |
+//! | [`recorded`] | recorded data: the IMU CSV (rates or increments) and the fixes CSV, with errors naming line and column |
+//! | [`sensor`] | the truth simulator: true motion, injected instrument errors, white noise (VRW/ARW), noisy fixes |
+//! | [`estimate`] | strapdown navigation from recorded readings and the closed-loop error-state Kalman filter |
+//! | [`montecarlo`] | Monte Carlo of simulate + estimate against the covariance analysis: NEES, RMS, mission miss |
 //! | [`scenario`] | the scenario file: every value, defaults, validation |
 //! | [`study`] | running a scenario's calibrations and summarizing them |
 //!
@@ -40,13 +44,17 @@ pub mod attitude;
 pub mod design;
 pub mod dynamics;
 pub mod earth;
+pub mod estimate;
 pub mod filter;
 pub mod fixture;
 pub mod instrument;
 pub mod mission;
+pub mod montecarlo;
 pub mod notation;
 pub mod orient;
+pub mod recorded;
 pub mod scenario;
+pub mod sensor;
 pub mod state;
 pub mod study;
 pub mod truth;

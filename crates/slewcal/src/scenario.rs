@@ -274,6 +274,7 @@ pub struct Scenario {
     pub optimal_slew: OptimalSlewSection,
     pub improved_optimal_slew: ImprovedOptimalSlewSection,
     pub replay: ReplaySection,
+    pub sensor: SensorSection,
     /// The rate history of the `replay` calibration, loaded by the caller from
     /// `replay.file` (see [`crate::design::parse_rate_csv`]); not part of the file.
     #[serde(skip)]
@@ -334,6 +335,27 @@ pub struct ReplaySection {
     pub file: String,
     /// Apply the improved slew's reorientation (`[improved_optimal_slew]`) during the replay.
     pub reorient: bool,
+}
+
+/// The recorded IMU data of the truth simulator and the estimator (`slewcal simulate`,
+/// `estimate`, `montecarlo`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct SensorSection {
+    /// Sample rate of the IMU (Hz), independent of `calibration.step_s`.
+    pub rate_hz: f64,
+    /// What the simulator writes: `rates` (ω in rad/s, f in m/s²) or `increments` (Δθ in rad,
+    /// Δv in m/s over each sample interval). The estimator reads either, by the header.
+    pub format: crate::recorded::ImuFormat,
+}
+
+impl Default for SensorSection {
+    fn default() -> Self {
+        Self {
+            rate_hz: 100.0,
+            format: crate::recorded::ImuFormat::Rates,
+        }
+    }
 }
 
 /// The error model's conventions.
@@ -520,6 +542,8 @@ pub const KEY_DOCS: &[(&str, &str)] = &[
     ("improved_optimal_slew.turn_s", "length of a flown reorientation (s), > 0"),
     ("replay.file", "rate file (time_s, omega_x_rad_s, omega_y_rad_s, omega_z_rad_s) for calibration replay, relative to the scenario"),
     ("replay.reorient", "apply [improved_optimal_slew]'s reorientation in the replay (true for an improved slew's file)"),
+    ("sensor.rate_hz", "IMU sample rate of the truth simulator (Hz), settable apart from calibration.step_s; 1…100000, the sample interval ≤ the fix interval"),
+    ("sensor.format", "what `simulate` writes: \"rates\" (gyro rad/s, accel m/s²) or \"increments\" (Δθ rad, Δv m/s per sample); `estimate` reads either"),
 ];
 
 /// `C = R_z(yaw) R_y(pitch) R_x(roll)` from degrees.
@@ -765,6 +789,20 @@ impl Scenario {
             "stabilized.orientation_rpy_deg",
             &self.stabilized.orientation_rpy_deg,
         )?;
+
+        Check {
+            key: "sensor.rate_hz",
+        }
+        .range(self.sensor.rate_hz, 1.0, 1e5, false, "1 ≤ rate_hz ≤ 100000")?;
+        if 1.0 / self.sensor.rate_hz > fix_interval_s {
+            return Err(Check {
+                key: "sensor.rate_hz",
+            }
+            .err(
+                self.sensor.rate_hz,
+                &format!("a sample interval ≤ the fix interval {fix_interval_s:.6} s"),
+            ));
+        }
 
         self.validate_mission()?;
         self.validate_slews()?;

@@ -1,0 +1,509 @@
+//! Calibration from recorded data: strapdown navigation in ECEF from the recorded readings and
+//! a closed-loop error-state Kalman filter on the position residuals, with the linearized
+//! model of the covariance analysis (MODEL.md "Linearized error dynamics", thesis eq. 2.1–2.15,
+//! 2.6–2.10; the same F, Φ, Q and Joseph update as [`crate::filter`]).
+//!
+//! **Readings between samples.** Each channel is reconstructed by local Lagrange interpolation
+//! over [`STENCIL`] neighbouring samples: rates directly, increments through their running sum
+//! (the interpolated integral passes through every recorded sum, so each increment is kept
+//! exactly and the rate is its derivative). Stencils never cross an attitude event of the
+//! scenario's profile that falls on a sample time: at an instantaneous (`ideal`) switch a rate
+//! row holds the value after the jump, so the interval before it is extrapolated from its own
+//! side.
+//!
+//! **Strapdown.** The grid is the sample intervals, cut at fix times and attitude events. On
+//! each step `[a, b]` the compensated rate is integrated over its four quarters by 2-point
+//! Gauss–Legendre; each half step turns the attitude by the two-sample coning rotation vector
+//! `θ = α₁ + α₂ + ⅔ α₁×α₂` and the Earth rate, `q ← exp(−Ω_E h/2) ⊗ q ⊗ exp(θ)` — exact for a
+//! constant rate. Position and velocity take one classical RK4 step of
+//! `ẋ = v, v̇ = C f + g(x) − 2Ω_E×v − Ω_E×(Ω_E×x)` with C and f at a, the midpoint and b.
+//! At an `ideal` switch the navigation applies the known jump `Ĉ ← Ĉ C_P^I(t⁻)ᵀ C_P^I(t⁺)`
+//! (φ, in E, is unchanged), as the covariance analysis assumes.
+//!
+//! **Filter.** Error state `[δx, δv, φ, ε]` with `δx = x̂ − x`, `Ĉ = (I − [φ×]) C` and
+//! `ε = θ − θ̂` the instrument errors left after compensation; readings are compensated by
+//! inverting `ũ = u + δ(u, θ̂)` (fixed point, three iterations). Φ and Q of every step come from
+//! [`System::step_transition`] at the estimated midpoint kinematics, composed over a fix
+//! interval and applied to P with the structured product; at a fix, `z = x̂ − x_fix`,
+//! `K = P⁻Hᵀ(HP⁻Hᵀ + R)⁻¹`, Joseph update, then the closed-loop reset: `x̂ ← x̂ − δx̂`,
+//! `v̂ ← v̂ − δv̂`, `Ĉ ← exp([φ̂×]) Ĉ`, `θ̂ ← θ̂ + ε̂`. The predicted 1σ is the filter's own P.
+
+use crate::attitude::AttitudeProfile;
+use crate::dynamics::{Kinematics, NavTransition, StepWorkspace, System};
+use crate::filter::{propagate_structured, update_position_fix, FilterError, PropagateWorkspace};
+use crate::filter::{symmetrize, UpdateWorkspace};
+use crate::instrument::{ErrorModel, SensorInput, Triad};
+use crate::recorded::{Fix, ImuFormat, ImuRecord, RecordedData};
+use crate::state::{nav, NAV_DIM};
+use crate::truth::NavState;
+use nalgebra::{DMatrix, DVector, Matrix3, Rotation3, UnitQuaternion, Vector3};
+
+/// Samples per interpolation stencil (degree 5 for rates; for increments the running sum is
+/// degree 5, so the rate is degree 4).
+pub const STENCIL: usize = 6;
+
+/// Why an estimate failed.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum EstimateError {
+    #[error(transparent)]
+    Filter(#[from] FilterError),
+    #[error("{0}")]
+    Data(String),
+}
+
+/// The readings of a recording as functions of time.
+pub struct Readings<'a> {
+    imu: &'a ImuRecord,
+    /// For increments, the running sums at the sample times (gyro, accel).
+    sums: Option<(Vec<Vector3<f64>>, Vec<Vector3<f64>>)>,
+    /// Node ranges `[lo, hi]` a stencil may use, for each sample interval.
+    usable: Vec<(usize, usize)>,
+}
+
+impl<'a> Readings<'a> {
+    /// `event_times`: attitude events of the profile; those on a sample time cut the stencils.
+    pub fn new(imu: &'a ImuRecord, event_times: &[f64]) -> Self {
+        let t = &imu.times_s;
+        let n = t.len();
+        let sums = (imu.format == ImuFormat::Increments).then(|| {
+            let mut g = vec![Vector3::zeros(); n];
+            let mut a = vec![Vector3::zeros(); n];
+            for i in 1..n {
+                g[i] = g[i - 1] + imu.gyro[i];
+                a[i] = a[i - 1] + imu.accel[i];
+            }
+            (g, a)
+        });
+        // Segment boundaries: sample nodes within 1e-6 of an interval of an event.
+        let mut cuts: Vec<usize> = event_times
+            .iter()
+            .filter_map(|e| {
+                let i = t.partition_point(|x| *x < *e);
+                [i.saturating_sub(1), i]
+                    .into_iter()
+                    .filter(|&k| k < n)
+                    .find(|&k| {
+                        let h = t[k.max(1)] - t[k.max(1) - 1];
+                        (t[k] - e).abs() <= 1e-6 * h
+                    })
+            })
+            .filter(|&k| k > 0 && k + 1 < n)
+            .collect();
+        cuts.sort_unstable();
+        cuts.dedup();
+        let mut usable = Vec::with_capacity(n.saturating_sub(1));
+        let mut lo = 0;
+        for &c in cuts.iter().chain(std::iter::once(&(n - 1))) {
+            // Intervals lo..c; a rate row at an event holds the value after it.
+            let hi = if c < n - 1 && sums.is_none() {
+                c - 1
+            } else {
+                c
+            };
+            for _ in lo..c {
+                usable.push((lo, hi.max(lo)));
+            }
+            lo = c;
+        }
+        Self { imu, sums, usable }
+    }
+
+    /// The sample interval containing `t` (clamped to the record).
+    pub fn interval_of(&self, t: f64) -> usize {
+        let i = self.imu.times_s.partition_point(|x| *x <= t);
+        i.saturating_sub(1).min(self.usable.len() - 1)
+    }
+
+    /// Raw (uncompensated) readings at `t`, interpolated within sample interval `j`.
+    pub fn raw(&self, t: f64, j: usize) -> SensorInput {
+        let (lo, hi) = self.usable[j];
+        let k = STENCIL.min(hi - lo + 1);
+        let start = (j + 1).saturating_sub(k / 2).clamp(lo, hi + 1 - k);
+        let times = &self.imu.times_s[start..start + k];
+        let (t0, h) = (
+            self.imu.times_s[j],
+            self.imu.times_s[j + 1] - self.imu.times_s[j],
+        );
+        let x: Vec<f64> = times.iter().map(|ti| (ti - t0) / h).collect();
+        let s = (t - t0) / h;
+        let mut g = Vector3::zeros();
+        let mut a = Vector3::zeros();
+        match &self.sums {
+            None => {
+                for (m, w) in lagrange(&x, s).into_iter().enumerate() {
+                    g += self.imu.gyro[start + m] * w;
+                    a += self.imu.accel[start + m] * w;
+                }
+            }
+            Some((sg, sa)) => {
+                for (m, w) in lagrange_derivative(&x, s).into_iter().enumerate() {
+                    g += sg[start + m] * (w / h);
+                    a += sa[start + m] * (w / h);
+                }
+            }
+        }
+        SensorInput {
+            omega_ip_p: g,
+            f_p: a,
+        }
+    }
+}
+
+/// Lagrange weights of the nodes `x` at `s`.
+fn lagrange(x: &[f64], s: f64) -> Vec<f64> {
+    (0..x.len())
+        .map(|k| {
+            x.iter()
+                .enumerate()
+                .filter(|(m, _)| *m != k)
+                .map(|(_, xm)| (s - xm) / (x[k] - xm))
+                .product()
+        })
+        .collect()
+}
+
+/// Weights of the derivative of the Lagrange interpolant at `s`.
+fn lagrange_derivative(x: &[f64], s: f64) -> Vec<f64> {
+    (0..x.len())
+        .map(|k| {
+            (0..x.len())
+                .filter(|l| *l != k)
+                .map(|l| {
+                    let rest: f64 = (0..x.len())
+                        .filter(|m| *m != k && *m != l)
+                        .map(|m| (s - x[m]) / (x[k] - x[m]))
+                        .product();
+                    rest / (x[k] - x[l])
+                })
+                .sum()
+        })
+        .collect()
+}
+
+/// Compensate raw readings for instrument errors `theta`: the `u` with `u + δ(u, θ) = ũ`.
+pub fn compensate(model: &ErrorModel, raw: &SensorInput, theta: &DVector<f64>) -> SensorInput {
+    let mut u = *raw;
+    for _ in 0..3 {
+        u = SensorInput {
+            omega_ip_p: raw.omega_ip_p - model.reading_error(Triad::Gyro, &u, theta),
+            f_p: raw.f_p - model.reading_error(Triad::Accel, &u, theta),
+        };
+    }
+    u
+}
+
+/// 2-point Gauss–Legendre nodes on [−1, 1] (weights 1).
+const GL2: [f64; 2] = [-0.577_350_269_189_625_8, 0.577_350_269_189_625_8];
+
+/// The midpoint of a strapdown step: what the linear model's F needs.
+pub struct StepMid {
+    pub kinematics: Kinematics,
+}
+
+/// One strapdown step from `a` to `b` within sample interval `j`, compensating with `theta`.
+pub fn strapdown_step(
+    system: &System,
+    readings: &Readings<'_>,
+    theta: &DVector<f64>,
+    s: &NavState,
+    a: f64,
+    b: f64,
+    j: usize,
+) -> (NavState, StepMid) {
+    let earth = &system.earth;
+    let model = &system.model;
+    let reading = |t: f64| compensate(model, &readings.raw(t, j), theta);
+    let h = b - a;
+    let m = 0.5 * (a + b);
+    // Rotation vector of each quarter, by 2-point Gauss–Legendre.
+    let quarter = |k: usize| -> Vector3<f64> {
+        let (c, r) = (a + (k as f64 + 0.5) * 0.25 * h, 0.125 * h);
+        GL2.iter().map(|x| reading(c + r * x).omega_ip_p * r).sum()
+    };
+    let q: [Vector3<f64>; 4] = std::array::from_fn(quarter);
+    let half = |p: &Vector3<f64>, r: &Vector3<f64>| p + r + p.cross(r) * (2.0 / 3.0);
+    let earth_half = UnitQuaternion::from_scaled_axis(-earth.omega_ie_e() * (0.5 * h));
+    let q_a = s.q_p_to_e;
+    let q_m = earth_half * q_a * UnitQuaternion::from_scaled_axis(half(&q[0], &q[1]));
+    let q_b = earth_half * q_m * UnitQuaternion::from_scaled_axis(half(&q[2], &q[3]));
+    let (r_a, r_m, r_b) = (reading(a), reading(m), reading(b));
+    let w = earth.omega_ie_e();
+    let d = |x: &Vector3<f64>, v: &Vector3<f64>, c: &UnitQuaternion<f64>, f: &Vector3<f64>| {
+        (
+            *v,
+            c * f + earth.gravity_e(x) - 2.0 * w.cross(v) - w.cross(&w.cross(x)),
+        )
+    };
+    let (x0, v0) = (s.x_e, s.v_e);
+    let (k1x, k1v) = d(&x0, &v0, &q_a, &r_a.f_p);
+    let (k2x, k2v) = d(
+        &(x0 + k1x * (0.5 * h)),
+        &(v0 + k1v * (0.5 * h)),
+        &q_m,
+        &r_m.f_p,
+    );
+    let (k3x, k3v) = d(
+        &(x0 + k2x * (0.5 * h)),
+        &(v0 + k2v * (0.5 * h)),
+        &q_m,
+        &r_m.f_p,
+    );
+    let (k4x, k4v) = d(&(x0 + k3x * h), &(v0 + k3v * h), &q_b, &r_b.f_p);
+    let next = NavState {
+        x_e: x0 + (k1x + 2.0 * k2x + 2.0 * k3x + k4x) * (h / 6.0),
+        v_e: v0 + (k1v + 2.0 * k2v + 2.0 * k3v + k4v) * (h / 6.0),
+        q_p_to_e: q_b,
+    };
+    let c_m = q_m.to_rotation_matrix().into_inner();
+    let mid = StepMid {
+        kinematics: Kinematics {
+            t_s: m,
+            x_e: x0 + k2x * (0.5 * h),
+            v_e: v0 + k2v * (0.5 * h),
+            f_e: c_m * r_m.f_p,
+            c_p_to_e: c_m,
+            input: r_m,
+        },
+    };
+    (next, mid)
+}
+
+/// The nominal state at `t_s`: the fixture's position and velocity, the profile's attitude.
+pub fn nominal_state(system: &System, profile: &dyn AttitudeProfile, t_s: f64) -> NavState {
+    let k = system.kinematics(profile, t_s);
+    NavState {
+        x_e: k.x_e,
+        v_e: k.v_e,
+        q_p_to_e: UnitQuaternion::from_rotation_matrix(&Rotation3::from_matrix_unchecked(
+            k.c_p_to_e,
+        )),
+    }
+}
+
+/// `state` displaced by the navigation error `e = (δx, δv, φ)`: `x + δx`, `v + δv`,
+/// `Ĉ = exp(−[φ×]) C`.
+pub fn displaced(state: &NavState, e: &[f64]) -> NavState {
+    let v3 = |i: usize| Vector3::new(e[i], e[i + 1], e[i + 2]);
+    NavState {
+        x_e: state.x_e + v3(nav::POSITION_ROW),
+        v_e: state.v_e + v3(nav::VELOCITY_ROW),
+        q_p_to_e: UnitQuaternion::from_scaled_axis(-v3(nav::ATTITUDE_ROW)) * state.q_p_to_e,
+    }
+}
+
+/// A point of the grid: a step end, and what happens there.
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum Mark {
+    None,
+    /// The index of a fix.
+    Fix(usize),
+    /// An attitude jump of the profile: `ΔC = C_P^I(t⁻)ᵀ C_P^I(t⁺)` in P.
+    Jump(Matrix3<f64>),
+}
+
+/// The steps `(a, b, sample interval)` over the whole record, and the marks, each with the
+/// index of the step at whose end it happens.
+struct Grid {
+    steps: Vec<(f64, f64, usize)>,
+    marks: Vec<(usize, Mark)>,
+}
+
+fn grid(readings: &Readings<'_>, profile: &dyn AttitudeProfile, fixes: &[Fix]) -> Grid {
+    let t = &readings.imu.times_s;
+    let (t0, t1) = (t[0], t[t.len() - 1]);
+    let mut points: Vec<(f64, Mark)> = fixes
+        .iter()
+        .enumerate()
+        .map(|(k, f)| (f.t_s, Mark::Fix(k)))
+        .collect();
+    for e in profile.events(t1) {
+        let before = profile.sample(e - 1e-9).c_p_to_i;
+        let after = profile.sample(e).c_p_to_i;
+        let jump = before.transpose() * after;
+        if (jump - Matrix3::identity()).norm() > 1e-7 {
+            points.push((e, Mark::Jump(jump)));
+        } else {
+            points.push((e, Mark::None));
+        }
+    }
+    points.extend(t[1..].iter().map(|&ti| (ti, Mark::None)));
+    points.retain(|p| p.0 > t0 && p.0 <= t1 + 1e-9);
+    points.sort_by(|a, b| a.0.total_cmp(&b.0));
+    let mut g = Grid {
+        steps: Vec::with_capacity(points.len()),
+        marks: Vec::new(),
+    };
+    let mut a = t0;
+    for (p, mark) in points {
+        if p > a + 1e-9 {
+            g.steps.push((a, p, readings.interval_of(0.5 * (a + p))));
+            a = p;
+        }
+        if mark != Mark::None {
+            g.marks.push((g.steps.len() - 1, mark));
+        }
+    }
+    g
+}
+
+/// Apply the marks of step `k` (from position `*next` of `marks` on).
+fn marks_of<'g>(marks: &'g [(usize, Mark)], next: &mut usize, k: usize) -> &'g [(usize, Mark)] {
+    let from = *next;
+    while *next < marks.len() && marks[*next].0 == k {
+        *next += 1;
+    }
+    &marks[from..*next]
+}
+
+/// Strapdown navigation alone (no filter), compensating with `theta`, from `start` at the
+/// first sample time; returns the state at every sample time.
+pub fn navigate_recorded(
+    system: &System,
+    profile: &dyn AttitudeProfile,
+    imu: &ImuRecord,
+    theta: &DVector<f64>,
+    start: NavState,
+) -> Vec<(f64, NavState)> {
+    let events = profile.events(imu.span_s().1);
+    let readings = Readings::new(imu, &events);
+    let mut s = start;
+    let mut out = vec![(imu.times_s[0], s)];
+    let g = grid(&readings, profile, &[]);
+    let mut next = 0;
+    for (k, &(a, b, j)) in g.steps.iter().enumerate() {
+        s = strapdown_step(system, &readings, theta, &s, a, b, j).0;
+        for (_, mark) in marks_of(&g.marks, &mut next, k) {
+            if let Mark::Jump(d) = mark {
+                s.q_p_to_e *= jump_quaternion(d);
+            }
+        }
+        if (readings.imu.times_s[j + 1] - b).abs() < 1e-12 {
+            out.push((b, s));
+        }
+    }
+    out
+}
+
+fn jump_quaternion(d: &Matrix3<f64>) -> UnitQuaternion<f64> {
+    UnitQuaternion::from_rotation_matrix(&Rotation3::from_matrix_unchecked(*d))
+}
+
+/// What the estimator leaves.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Estimate {
+    /// Estimated instrument errors θ̂ (full layout; the navigation part is zero).
+    pub theta: DVector<f64>,
+    /// The filter's covariance at the end of the record.
+    pub p_final: DMatrix<f64>,
+    /// The covariance at every fix after the update (only its diagonal is kept): 1σ.
+    pub sigma_at_fixes: Vec<DVector<f64>>,
+    /// The navigation state at the end of the record.
+    pub nav_final: NavState,
+    pub t_end_s: f64,
+    pub n_steps: usize,
+    pub n_fixes: usize,
+    /// RMS of the position residuals `x̂ − x_fix` before each update (m, per axis).
+    pub residual_rms_m: f64,
+    /// Mean normalized innovation squared `zᵀ S⁻¹ z` (3 expected).
+    pub nis_mean: f64,
+}
+
+/// Estimate the instrument errors from recorded data. The navigation starts at the nominal
+/// state of the scenario (fixture and `profile`) at the first sample time, displaced by
+/// `initial_error` (δx, δv, φ; nine values) when given, with the prior covariance of the
+/// system's model.
+pub fn estimate(
+    system: &System,
+    profile: &dyn AttitudeProfile,
+    data: &RecordedData,
+    initial_error: Option<&[f64]>,
+) -> Result<Estimate, EstimateError> {
+    let imu = &data.imu;
+    let (t0, t1) = imu.span_s();
+    if let Some(f) = data.fixes.iter().find(|f| f.t_s <= t0 || f.t_s > t1 + 1e-9) {
+        return Err(EstimateError::Data(format!(
+            "fix at {} s is outside the IMU's time span ({t0} s, {t1} s]",
+            f.t_s
+        )));
+    }
+    let model = &system.model;
+    let n = model.layout().dim();
+    let ni = n - NAV_DIM;
+    let events = profile.events(t1);
+    let readings = Readings::new(imu, &events);
+    let nominal = nominal_state(system, profile, t0);
+    let mut s = match initial_error {
+        Some(e) => displaced(&nominal, e),
+        None => nominal,
+    };
+    let mut theta = DVector::zeros(n);
+    let mut p = crate::filter::prior_covariance(system);
+    let mut step = NavTransition::identity(ni);
+    let mut interval = NavTransition::identity(ni);
+    let mut step_ws = StepWorkspace::new(ni);
+    let mut prop_ws = PropagateWorkspace::new(ni);
+    let mut upd_ws = UpdateWorkspace::new(n);
+    let sigma_p = system.fixture.fix_sigma_m();
+    let r = sigma_p * sigma_p;
+    let mut sigma_at_fixes = Vec::with_capacity(data.fixes.len());
+    let (mut n_steps, mut res2, mut nis) = (0, 0.0, 0.0);
+    let g = grid(&readings, profile, &data.fixes);
+    let mut next_mark = 0;
+    for (step_index, &(a, b, j)) in g.steps.iter().enumerate() {
+        let (next, mid) = strapdown_step(system, &readings, &theta, &s, a, b, j);
+        s = next;
+        system.step_transition(&mid.kinematics, b - a, &mut step_ws, &mut step);
+        interval.compose_after(&step);
+        n_steps += 1;
+        for (_, mark) in marks_of(&g.marks, &mut next_mark, step_index) {
+            match *mark {
+                Mark::None => {}
+                Mark::Jump(d) => s.q_p_to_e *= jump_quaternion(&d),
+                Mark::Fix(k) => {
+                    propagate_structured(&mut p, &interval, &mut prop_ws);
+                    interval.reset();
+                    let z = s.x_e - data.fixes[k].x_e;
+                    let sm = p.fixed_view::<3, 3>(0, 0) + Matrix3::identity() * r;
+                    let chol = sm
+                        .cholesky()
+                        .ok_or(FilterError::InnovationNotPositiveDefinite { t_s: b })?;
+                    let s_inv_z = chol.solve(&z);
+                    nis += z.dot(&s_inv_z);
+                    res2 += z.norm_squared() / 3.0;
+                    // δ̂ = K z = P⁻ Hᵀ S⁻¹ z (with the prior P, before the Joseph update).
+                    let delta = p.columns(nav::POSITION_ROW, 3) * s_inv_z;
+                    if !update_position_fix(&mut p, sigma_p, &mut upd_ws) {
+                        return Err(FilterError::InnovationNotPositiveDefinite { t_s: b }.into());
+                    }
+                    if !p.iter().all(|v| v.is_finite()) {
+                        return Err(FilterError::NonFinite { t_s: b }.into());
+                    }
+                    let v3 = |i: usize| Vector3::new(delta[i], delta[i + 1], delta[i + 2]);
+                    s.x_e -= v3(nav::POSITION_ROW);
+                    s.v_e -= v3(nav::VELOCITY_ROW);
+                    s.q_p_to_e =
+                        UnitQuaternion::from_scaled_axis(v3(nav::ATTITUDE_ROW)) * s.q_p_to_e;
+                    for i in NAV_DIM..n {
+                        theta[i] += delta[i];
+                    }
+                    sigma_at_fixes.push(p.diagonal().map(f64::sqrt));
+                }
+            }
+        }
+    }
+    propagate_structured(&mut p, &interval, &mut prop_ws);
+    symmetrize(&mut p);
+    let n_fixes = data.fixes.len();
+    let per_fix = |x: f64| if n_fixes > 0 { x / n_fixes as f64 } else { 0.0 };
+    Ok(Estimate {
+        theta,
+        p_final: p,
+        sigma_at_fixes,
+        nav_final: s,
+        t_end_s: t1,
+        n_steps,
+        n_fixes,
+        residual_rms_m: per_fix(res2).sqrt(),
+        nis_mean: per_fix(nis),
+    })
+}

@@ -1,0 +1,60 @@
+//! Strapdown navigation from recorded readings against the true centrifuge motion (MODEL.md
+//! "Centrifuge fixture"; `slewcal::estimate`): with zero instrument errors and zero noise, the
+//! navigation of a simulated 30 s, 100 Hz record follows the true position to far below the
+//! 1 mm fix noise over the whole run, without any fix — in both recorded forms (rates and
+//! increments), for a smooth slew and for the dwell's ideal (known) jumps.
+
+use nalgebra::DVector;
+use slewcal::estimate::{navigate_recorded, nominal_state};
+use slewcal::recorded::ImuFormat;
+use slewcal::scenario::Scenario;
+use slewcal::sensor::{run_rng, simulate, SimOptions};
+
+fn worst_position_error(calibration: &str, format: ImuFormat) -> f64 {
+    let scenario = Scenario::default();
+    let system = scenario.system();
+    let profile = scenario.profile(calibration, &system).unwrap();
+    let n = system.model.layout().dim();
+    let zero = DVector::zeros(n);
+    let opts = SimOptions {
+        rate_hz: 100.0,
+        format,
+        noise: false,
+    };
+    let data = simulate(
+        &system,
+        profile.as_ref(),
+        30.0,
+        &zero,
+        &opts,
+        &mut run_rng(1, 0),
+    );
+    let start = nominal_state(&system, profile.as_ref(), 0.0);
+    let states = navigate_recorded(&system, profile.as_ref(), &data.imu, &zero, start);
+    assert_eq!(states.len(), data.imu.times_s.len());
+    states
+        .iter()
+        .map(|(t, s)| (s.x_e - system.fixture.sample(*t).x_e).norm())
+        .fold(0.0, f64::max)
+}
+
+/// The fix noise is 1 mm; the navigation error must stay below 1e-2 of it for 30 s with no fix.
+const TOLERANCE_M: f64 = 1e-5;
+
+#[test]
+fn xval_strapdown_follows_the_centrifuge_baseball_stitch() {
+    for format in [ImuFormat::Rates, ImuFormat::Increments] {
+        let e = worst_position_error("baseball_stitch", format);
+        eprintln!("baseball_stitch {format:?}: worst position error {e:.3e} m over 30 s");
+        assert!(e < TOLERANCE_M, "{format:?}: {e:e} m");
+    }
+}
+
+#[test]
+fn xval_strapdown_follows_the_centrifuge_six_position_ideal_jumps() {
+    for format in [ImuFormat::Rates, ImuFormat::Increments] {
+        let e = worst_position_error("six_position", format);
+        eprintln!("six_position {format:?}: worst position error {e:.3e} m over 30 s");
+        assert!(e < TOLERANCE_M, "{format:?}: {e:e} m");
+    }
+}
