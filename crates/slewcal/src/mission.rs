@@ -848,6 +848,53 @@ pub fn miss_covectors(
         .collect()
 }
 
+/// The navigated position at the nominal impact time when the IMU has instrument errors
+/// `theta` (full state vector; only the instrument part is read): the nonlinear strapdown
+/// navigation of [`crate::truth`] (RK4, steps of at most `step_s`, burnout a breakpoint) fed
+/// with the true flight's readings plus their errors, from the true launch state.
+pub fn navigated_impact(
+    earth: &Earth,
+    model: &ErrorModel,
+    flight: &Flight,
+    platform: &MissionPlatform,
+    theta: &DVector<f64>,
+    step_s: f64,
+) -> Vector3<f64> {
+    use crate::truth::{ImuReading, NavState};
+    use nalgebra::{Rotation3, UnitQuaternion};
+    let profile = platform.profile(&flight.spec.launch);
+    let t_bo = flight.burnout().t_s;
+    let t_f = flight.flight_time_s();
+    let thrust = thrust_m_s2(&flight.spec);
+    let c_p_to_e = |t: f64| earth.c_i_to_e(t) * profile.sample(t).c_p_to_i;
+    // The true readings plus their errors; `boost` says which side of burnout we are on.
+    let reading = |t: f64, boost: bool| {
+        let s = flight.sample(t);
+        let f_e = thrust_vector(if boost { thrust } else { 0.0 }, &s.v_e);
+        let input = crate::instrument::SensorInput {
+            omega_ip_p: profile.sample(t).omega_ip_p,
+            f_p: c_p_to_e(t).transpose() * f_e,
+        };
+        let r = crate::sensor::erroneous(model, &input, theta);
+        ImuReading {
+            omega_ip_p: r.omega_ip_p,
+            f_p: r.f_p,
+        }
+    };
+    let n0 = &flight.nodes[0];
+    let start = NavState {
+        x_e: n0.x_e,
+        v_e: n0.v_e,
+        q_p_to_e: UnitQuaternion::from_rotation_matrix(&Rotation3::from_matrix_unchecked(
+            c_p_to_e(0.0),
+        )),
+    };
+    let at_bo = start.navigate(earth, 0.0, t_bo, step_s, &|t| reading(t, true));
+    at_bo
+        .navigate(earth, t_bo, t_f, step_s, &|t| reading(t, false))
+        .x_e
+}
+
 /// The miss that an instrument covariance leaves.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct MissStatistics {

@@ -4,17 +4,18 @@
 //! impact time (projected on downrange and crossrange, and carried to the ground) with
 //! `λ(t₀)ᵀ δ`.
 //!
-//! The reference is the nonlinear strapdown navigator of `slewcal::truth` (RK4 on position,
-//! velocity and the attitude quaternion) fed with the true flight's readings plus the error,
+//! The reference is `mission::navigated_impact`, the nonlinear strapdown navigator of
+//! `slewcal::truth` (RK4 on position, velocity and the attitude quaternion, 0.02 s) fed with
+//! the true flight's readings plus the error,
 //! differenced at `±δ` so that second-order effects and common integration errors cancel.
 
-use nalgebra::{DVector, Rotation3, UnitQuaternion, Vector3};
-use slewcal::earth::{Earth, G0_M_S2};
-use slewcal::instrument::{ErrorModel, SensorInput, ThesisPriors, Triad};
+use nalgebra::DVector;
+use slewcal::earth::Earth;
+use slewcal::instrument::{ErrorModel, ThesisPriors};
 use slewcal::mission::{
-    fly, miss_covectors, CovectorConfig, CovectorForm, Flight, FlightSpec, MissionPlatform,
+    fly, miss_covectors, navigated_impact, CovectorConfig, CovectorForm, FlightSpec,
+    MissionPlatform,
 };
-use slewcal::truth::{ImuReading, NavState};
 
 fn default_spec() -> FlightSpec {
     FlightSpec {
@@ -27,51 +28,6 @@ fn default_spec() -> FlightSpec {
         step_s: 1.0,
         max_time_s: 5000.0,
     }
-}
-
-/// Position at the nominal impact time, navigating with instrument errors `theta`.
-fn navigated_impact(
-    earth: &Earth,
-    model: &ErrorModel,
-    flight: &Flight,
-    platform: &MissionPlatform,
-    theta: &DVector<f64>,
-) -> Vector3<f64> {
-    let profile = platform.profile(&flight.spec.launch);
-    let t_bo = flight.burnout().t_s;
-    let t_f = flight.flight_time_s();
-    let thrust = flight.spec.thrust_g * G0_M_S2;
-    let c_p_to_e = |t: f64| earth.c_i_to_e(t) * profile.sample(t).c_p_to_i;
-    // The true readings plus their errors; `boost` says which side of burnout we are on.
-    let reading = |t: f64, boost: bool| {
-        let s = flight.sample(t);
-        let f_e = if boost {
-            thrust * s.v_e / s.v_e.norm()
-        } else {
-            Vector3::zeros()
-        };
-        let input = SensorInput {
-            omega_ip_p: profile.sample(t).omega_ip_p,
-            f_p: c_p_to_e(t).transpose() * f_e,
-        };
-        ImuReading {
-            omega_ip_p: input.omega_ip_p + model.reading_error(Triad::Gyro, &input, theta),
-            f_p: input.f_p + model.reading_error(Triad::Accel, &input, theta),
-        }
-    };
-    let n0 = &flight.nodes[0];
-    let start = NavState {
-        x_e: n0.x_e,
-        v_e: n0.v_e,
-        q_p_to_e: UnitQuaternion::from_rotation_matrix(&Rotation3::from_matrix_unchecked(
-            c_p_to_e(0.0),
-        )),
-    };
-    let h = 0.02;
-    let at_bo = start.navigate(earth, 0.0, t_bo, h, &|t| reading(t, true));
-    at_bo
-        .navigate(earth, t_bo, t_f, h, &|t| reading(t, false))
-        .x_e
 }
 
 fn check_platform(platform: MissionPlatform) {
@@ -110,8 +66,8 @@ fn check_platform(platform: MissionPlatform) {
             let delta = 1e-2 * sigma0[j];
             let mut theta = DVector::zeros(n);
             theta[j] = delta;
-            let plus = navigated_impact(&earth, &model, &flight, &platform, &theta);
-            let minus = navigated_impact(&earth, &model, &flight, &platform, &(-theta));
+            let plus = navigated_impact(&earth, &model, &flight, &platform, &theta, 0.02);
+            let minus = navigated_impact(&earth, &model, &flight, &platform, &(-theta), 0.02);
             let dx = (plus - minus) / (2.0 * delta);
             let dx = match form {
                 CovectorForm::FixedTime => dx,

@@ -1,0 +1,81 @@
+//! The estimator on a simulated record (`slewcal::sensor` → `slewcal::estimate`): it recovers
+//! injected instrument errors within 3σ of its own covariance, and that covariance agrees with
+//! the covariance-only calibration (`filter::run_calibration`) on the same linear model.
+
+use slewcal::estimate::estimate;
+use slewcal::filter::{prior_covariance, run_calibration, NoObserver};
+use slewcal::scenario::Scenario;
+use slewcal::sensor::{draw_truth, run_rng, simulate, SimOptions};
+
+fn check(calibration: &str, seed: u64) {
+    let scenario = Scenario::default();
+    let system = scenario.system();
+    let profile = scenario.profile(calibration, &system).unwrap();
+    let mut rng = run_rng(seed, 0);
+    let truth = draw_truth(&system.model, &mut rng);
+    let data = simulate(
+        &system,
+        profile.as_ref(),
+        30.0,
+        &truth,
+        &SimOptions::of(&scenario),
+        &mut rng,
+    );
+    let est = estimate(
+        &system,
+        profile.as_ref(),
+        &data,
+        Some(&truth.as_slice()[..9]),
+    )
+    .unwrap();
+    let cov = run_calibration(
+        &system,
+        scenario.profile(calibration, &system).unwrap().as_mut(),
+        &scenario.filter_config(),
+        prior_covariance(&system),
+        &mut NoObserver,
+    )
+    .unwrap();
+    let names = system.model.layout().state_names();
+    let sigma = est.p_final.diagonal().map(f64::sqrt);
+    let sigma_cov = cov.final_sigma();
+    let (mut worst, mut lo, mut hi) = (0.0f64, f64::MAX, 0.0f64);
+    for i in system.model.layout().instrument_range() {
+        let z = (truth[i] - est.theta[i]) / sigma[i];
+        worst = worst.max(z.abs());
+        let ratio = sigma[i] / sigma_cov[i];
+        lo = lo.min(ratio);
+        hi = hi.max(ratio);
+        assert!(
+            z.abs() <= 3.0,
+            "{calibration}: {} true {:.4e} estimated {:.4e} σ {:.3e} ({z:.2}σ)",
+            names[i],
+            truth[i],
+            est.theta[i],
+            sigma[i]
+        );
+    }
+    // Same linear model, kinematics from the estimated instead of the true trajectory.
+    assert!(lo > 0.98 && hi < 1.02, "σ_EKF/σ_covariance in [{lo}, {hi}]");
+    // The residuals are consistent with their predicted covariance S: the mean of zᵀS⁻¹z over
+    // N = 74 fixes has mean 3 and standard deviation √(6/N) ≈ 0.28 if the filter is right.
+    assert!(
+        (est.nis_mean - 3.0).abs() < 4.0 * (6.0 / est.n_fixes as f64).sqrt(),
+        "NIS {}",
+        est.nis_mean
+    );
+    eprintln!(
+        "{calibration}: worst |θ − θ̂|/σ = {worst:.2}, σ_EKF/σ_cov ∈ [{lo:.4}, {hi:.4}], residual RMS {:.3e} m, NIS mean {:.2} (3 expected), {} fixes",
+        est.residual_rms_m, est.nis_mean, est.n_fixes
+    );
+}
+
+#[test]
+fn xval_estimate_recovers_injected_errors_baseball_stitch() {
+    check("baseball_stitch", 2026);
+}
+
+#[test]
+fn xval_estimate_recovers_injected_errors_six_position() {
+    check("six_position", 8);
+}
