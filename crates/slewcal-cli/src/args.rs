@@ -75,4 +75,80 @@ pub enum Command {
         #[arg(long)]
         json: bool,
     },
+    /// Simulate a calibration on the nonlinear system and write its recorded data: imu.csv,
+    /// fixes.csv, truth.json (the injected instrument errors) and scenario.toml (the scenario
+    /// `estimate` needs; a designed slew is written as a replay of slew.csv).
+    Simulate {
+        /// Scenario file (TOML); the embedded thesis default when omitted.
+        scenario: Option<PathBuf>,
+        /// The calibration to simulate.
+        #[arg(long)]
+        calibration: String,
+        /// For a designed slew: the mission it is designed for (default: the first listed).
+        #[arg(long)]
+        mission: Option<String>,
+        /// Seed of the instrument errors and the noise.
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+        /// Output directory.
+        #[arg(long, default_value = "slewcal-out")]
+        out: PathBuf,
+        /// No instrument errors (all zero) instead of a draw from the prior.
+        #[arg(long)]
+        zero_errors: bool,
+        /// No white noise on the readings and the fixes.
+        #[arg(long)]
+        no_noise: bool,
+    },
+    /// Estimate every instrument error, with its 1σ, from recorded data: strapdown navigation
+    /// and a closed-loop error-state Kalman filter on the position fixes. Writes estimate.json.
+    Estimate {
+        /// Scenario file (TOML) describing the fixture and the nominal platform attitude; the
+        /// embedded thesis default when omitted.
+        scenario: Option<PathBuf>,
+        /// IMU CSV: rates (time_s, gyro_*_rad_s, accel_*_m_s2) or increments (time_s,
+        /// dtheta_*_rad, dv_*_m_s).
+        #[arg(long)]
+        imu: PathBuf,
+        /// Fixes CSV: time_s, x_m, y_m, z_m (ECEF reference position of the IMU).
+        #[arg(long)]
+        fixes: PathBuf,
+        /// The calibration profile the platform flew (default: the scenario's first).
+        #[arg(long)]
+        calibration: Option<String>,
+        /// For a designed slew: the mission it is designed for (default: the first listed).
+        #[arg(long)]
+        mission: Option<String>,
+        /// Output directory for estimate.json.
+        #[arg(long, default_value = "slewcal-out")]
+        out: PathBuf,
+        /// Print estimate.json to stdout instead of the table.
+        #[arg(long)]
+        json: bool,
+    },
+    /// Monte Carlo of one calibration on the nonlinear system: each run draws a truth,
+    /// simulates, estimates; compares the sample errors and mission misses with the covariance
+    /// analysis. Writes montecarlo_<calibration>.json.
+    Montecarlo {
+        /// Scenario file (TOML); the embedded thesis default when omitted.
+        scenario: Option<PathBuf>,
+        /// The calibration to run.
+        #[arg(long)]
+        calibration: String,
+        /// For a designed slew: the mission it is designed for (default: the first listed).
+        #[arg(long)]
+        mission: Option<String>,
+        /// Number of runs.
+        #[arg(long, default_value_t = 50)]
+        runs: usize,
+        /// Seed; run k draws from the stream (seed, k), whatever the number of threads.
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+        /// Output directory for montecarlo_<calibration>.json.
+        #[arg(long, default_value = "slewcal-out")]
+        out: PathBuf,
+        /// Print the JSON to stdout instead of the tables.
+        #[arg(long)]
+        json: bool,
+    },
 }

@@ -31,6 +31,22 @@ pub enum CliError {
     },
     #[error(transparent)]
     Study(StudyError),
+    #[error("cannot read data file {path}")]
+    ReadData {
+        path: PathBuf,
+        #[source]
+        source: std::io::Error,
+    },
+    #[error("cannot use data file {path}")]
+    DataFile {
+        path: PathBuf,
+        #[source]
+        source: slewcal::recorded::DataError,
+    },
+    #[error("cannot estimate from the recorded data")]
+    Estimate(#[source] slewcal::estimate::EstimateError),
+    #[error(transparent)]
+    MonteCarlo(slewcal::montecarlo::MonteCarloError),
     #[error("cannot write {path}")]
     Write {
         path: PathBuf,
@@ -44,14 +60,21 @@ impl CliError {
         match self {
             CliError::ReadScenario { .. }
             | CliError::Scenario { .. }
-            | CliError::RateFile { .. } => 2,
+            | CliError::RateFile { .. }
+            | CliError::ReadData { .. }
+            | CliError::DataFile { .. } => 2,
+            CliError::Estimate(slewcal::estimate::EstimateError::Data(_)) => 2,
             CliError::Study(StudyError::Scenario(_) | StudyError::Mission(_)) => 2,
+            CliError::MonteCarlo(slewcal::montecarlo::MonteCarloError::Study(
+                StudyError::Scenario(_) | StudyError::Mission(_),
+            )) => 2,
             _ => 1,
         }
     }
 }
 
 pub fn run(cli: Cli) -> Result<(), CliError> {
+    let quiet = cli.quiet;
     match cli.command {
         Command::Scenario { markdown } => {
             if markdown {
@@ -79,6 +102,58 @@ pub fn run(cli: Cli) -> Result<(), CliError> {
             covector,
             json,
         } => crate::orient_cmd::run(scenario.as_deref(), mission.as_deref(), &covector, json),
+        Command::Simulate {
+            scenario,
+            calibration,
+            mission,
+            seed,
+            out,
+            zero_errors,
+            no_noise,
+        } => crate::simulate_cmd::run(
+            scenario.as_deref(),
+            &calibration,
+            mission.as_deref(),
+            seed,
+            &out,
+            zero_errors,
+            no_noise,
+        ),
+        Command::Estimate {
+            scenario,
+            imu,
+            fixes,
+            calibration,
+            mission,
+            out,
+            json,
+        } => crate::estimate_cmd::run(
+            scenario.as_deref(),
+            &imu,
+            &fixes,
+            calibration.as_deref(),
+            mission.as_deref(),
+            &out,
+            json,
+        ),
+        Command::Montecarlo {
+            scenario,
+            calibration,
+            mission,
+            runs,
+            seed,
+            out,
+            json,
+        } => crate::montecarlo_cmd::run(
+            scenario.as_deref(),
+            &calibration,
+            mission.as_deref(),
+            runs,
+            seed,
+            &out,
+            json,
+            quiet,
+        ),
     }
 }
 
@@ -144,7 +219,15 @@ pub fn load_scenario(path: Option<&Path>) -> Result<(Scenario, String), CliError
     }
 }
 
-fn write(path: &Path, contents: &str) -> Result<(), CliError> {
+/// Create an output directory (and its parents).
+pub fn create_dir(dir: &Path) -> Result<(), CliError> {
+    fs::create_dir_all(dir).map_err(|source| CliError::Write {
+        path: dir.to_path_buf(),
+        source,
+    })
+}
+
+pub fn write(path: &Path, contents: &str) -> Result<(), CliError> {
     fs::write(path, contents).map_err(|source| CliError::Write {
         path: path.to_path_buf(),
         source,
@@ -155,10 +238,7 @@ fn study(path: Option<&Path>, out: &Path, json: bool) -> Result<(), CliError> {
     let (scenario, origin) = load_scenario(path)?;
     let study = run_study(&scenario).map_err(CliError::Study)?;
     let summary = study.summary();
-    fs::create_dir_all(out).map_err(|source| CliError::Write {
-        path: out.to_path_buf(),
-        source,
-    })?;
+    create_dir(out)?;
     let summary_json = serde_json::to_string_pretty(&summary).expect("summary serializes");
     write(&out.join("summary.json"), &summary_json)?;
     for c in &study.calibrations {

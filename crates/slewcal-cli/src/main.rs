@@ -4,10 +4,12 @@
 
 mod args;
 mod commands;
+mod estimate_cmd;
+mod montecarlo_cmd;
 mod observe_cmd;
 mod orient_cmd;
-#[allow(dead_code)] // wired into study and montecarlo by issues 5 and 6
 mod progress;
+mod simulate_cmd;
 mod tables;
 
 use clap::Parser;

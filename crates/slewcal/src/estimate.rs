@@ -402,7 +402,8 @@ pub struct Estimate {
     pub t_end_s: f64,
     pub n_steps: usize,
     pub n_fixes: usize,
-    /// RMS of the position residuals `x̂ − x_fix` before each update (m, per axis).
+    /// RMS of the position residuals `x̂ − x_fix` before each update, per axis, over the second
+    /// half of the fixes (once the initial navigation error is gone) (m).
     pub residual_rms_m: f64,
     /// Mean normalized innovation squared `zᵀ S⁻¹ z` (3 expected).
     pub nis_mean: f64,
@@ -446,7 +447,8 @@ pub fn estimate(
     let sigma_p = system.fixture.fix_sigma_m();
     let r = sigma_p * sigma_p;
     let mut sigma_at_fixes = Vec::with_capacity(data.fixes.len());
-    let (mut n_steps, mut res2, mut nis) = (0, 0.0, 0.0);
+    let (mut n_steps, mut nis) = (0, 0.0);
+    let mut residuals2 = Vec::with_capacity(data.fixes.len());
     let g = grid(&readings, profile, &data.fixes);
     let mut next_mark = 0;
     for (step_index, &(a, b, j)) in g.steps.iter().enumerate() {
@@ -469,7 +471,7 @@ pub fn estimate(
                         .ok_or(FilterError::InnovationNotPositiveDefinite { t_s: b })?;
                     let s_inv_z = chol.solve(&z);
                     nis += z.dot(&s_inv_z);
-                    res2 += z.norm_squared() / 3.0;
+                    residuals2.push(z.norm_squared() / 3.0);
                     // δ̂ = K z = P⁻ Hᵀ S⁻¹ z (with the prior P, before the Joseph update).
                     let delta = p.columns(nav::POSITION_ROW, 3) * s_inv_z;
                     if !update_position_fix(&mut p, sigma_p, &mut upd_ws) {
@@ -503,7 +505,10 @@ pub fn estimate(
         t_end_s: t1,
         n_steps,
         n_fixes,
-        residual_rms_m: per_fix(res2).sqrt(),
+        residual_rms_m: {
+            let late = &residuals2[residuals2.len() / 2..];
+            (late.iter().sum::<f64>() / late.len().max(1) as f64).sqrt()
+        },
         nis_mean: per_fix(nis),
     })
 }

@@ -52,6 +52,8 @@ pub struct PreparedCalibration {
     pub mission: Option<String>,
     pub profile: Box<dyn AttitudeProfile>,
     pub record: CalibrationRecord,
+    /// The rate history of a designed slew (what `replay.file` takes).
+    pub slew: Option<Vec<(f64, Vector3<f64>)>>,
 }
 
 /// Prepare calibration `name` of `scenario` (designed slews for `mission`, default the first
@@ -70,7 +72,7 @@ pub fn prepare_calibration(
             allowed: allowed.into(),
         })
     };
-    let (mut profile, designed_for) = if Scenario::is_designed(name) {
+    let (mut profile, designed_for, slew) = if Scenario::is_designed(name) {
         let m = match mission {
             Some(mn) => missions.iter().find(|m| m.name == mn),
             None => missions.first(),
@@ -87,7 +89,7 @@ pub fn prepare_calibration(
         replay.replay_rates = run.slew;
         replay.replay.reorient = name == "improved_optimal_slew";
         let p = replay.profile("replay", system).expect("rates given");
-        (p, Some(m.name.clone()))
+        (p, Some(m.name.clone()), replay.replay_rates)
     } else {
         let known: Vec<&str> = crate::scenario::CALIBRATIONS.iter().map(|c| c.0).collect();
         let p = scenario.profile(name, system).ok_or_else(|| {
@@ -97,7 +99,7 @@ pub fn prepare_calibration(
                 &format!("one of {} (replay needs replay.file)", known.join(", ")),
             )
         })?;
-        (p, None)
+        (p, None, None)
     };
     // The filter makes the profile's decisions (a replay extends its knots at every fix).
     let record = run_calibration(
@@ -116,6 +118,7 @@ pub fn prepare_calibration(
         mission: designed_for,
         profile,
         record,
+        slew,
     })
 }
 

@@ -1,0 +1,181 @@
+//! `slewcal estimate`: instrument errors from recorded data.
+
+use crate::commands::{create_dir, load_scenario, write, CliError};
+use crate::tables::render;
+use serde::Serialize;
+use slewcal::estimate::estimate;
+use slewcal::montecarlo::prepare_calibration;
+use slewcal::recorded::{parse_fixes_csv, parse_imu_csv, ImuFormat, RecordedData};
+use slewcal::scenario::Scenario;
+use slewcal::study::run_missions;
+use std::collections::BTreeMap;
+use std::fs;
+use std::path::Path;
+
+/// `estimate.json`.
+#[derive(Serialize)]
+struct EstimateJson {
+    slewcal_version: String,
+    imu_file: String,
+    fixes_file: String,
+    imu_format: ImuFormat,
+    calibration: String,
+    fixes: usize,
+    steps: usize,
+    /// RMS of the position residuals over the second half of the fixes (m).
+    residual_rms_m: f64,
+    /// Mean normalized innovation squared (3 expected).
+    nis_mean: f64,
+    /// How to compensate: the IMU reads `ũ = u + b + (diag(s) + [m×] + ñ) u` for true input
+    /// `u` (gyro: ω_IP^P in rad/s; accel: f^P in m/s²), ñ = [[0,n3,n2],[n3,0,n1],[n2,n1,0]];
+    /// solve for u.
+    error_model: String,
+    /// Per instrument state: estimate, its 1σ, the prior 1σ, and the covariance analysis's 1σ.
+    states: Vec<StateEstimate>,
+    /// Block name (`gyro_bias`, …) → the estimated [x, y, z].
+    compensation: BTreeMap<String, [f64; 3]>,
+}
+
+#[derive(Serialize)]
+struct StateEstimate {
+    name: String,
+    unit: String,
+    estimate: f64,
+    sigma: f64,
+    prior_sigma: f64,
+    covariance_sigma: f64,
+}
+
+/// Read and parse a data file.
+fn read(path: &Path) -> Result<String, CliError> {
+    fs::read_to_string(path).map_err(|source| CliError::ReadData {
+        path: path.to_path_buf(),
+        source,
+    })
+}
+
+/// The recorded-data set of an IMU file and a fixes file.
+pub fn load_recorded(imu: &Path, fixes: &Path) -> Result<RecordedData, CliError> {
+    let imu_rec = parse_imu_csv(&read(imu)?).map_err(|source| CliError::DataFile {
+        path: imu.to_path_buf(),
+        source,
+    })?;
+    let fixes_rec = parse_fixes_csv(&read(fixes)?, Some(imu_rec.span_s())).map_err(|source| {
+        CliError::DataFile {
+            path: fixes.to_path_buf(),
+            source,
+        }
+    })?;
+    Ok(RecordedData {
+        imu: imu_rec,
+        fixes: fixes_rec,
+    })
+}
+
+pub fn run(
+    path: Option<&Path>,
+    imu: &Path,
+    fixes: &Path,
+    calibration: Option<&str>,
+    mission: Option<&str>,
+    out: &Path,
+    json: bool,
+) -> Result<(), CliError> {
+    let (scenario, origin) = load_scenario(path)?;
+    let data = load_recorded(imu, fixes)?;
+    let system = scenario.system();
+    let name = calibration
+        .map(str::to_string)
+        .unwrap_or_else(|| scenario.study.calibrations[0].clone());
+    let missions = if Scenario::is_designed(&name) {
+        run_missions(&scenario, &system).map_err(CliError::Study)?.1
+    } else {
+        Vec::new()
+    };
+    let prepared = prepare_calibration(&scenario, &system, &name, mission, &missions)
+        .map_err(CliError::Study)?;
+    let est =
+        estimate(&system, prepared.profile.as_ref(), &data, None).map_err(CliError::Estimate)?;
+    let layout = system.model.layout();
+    let prior = system.model.prior_sigma();
+    let cov_sigma = prepared.record.final_sigma();
+    let states: Vec<StateEstimate> = layout
+        .instrument_range()
+        .map(|i| {
+            let (n, u) = layout.state(i).expect("in layout");
+            StateEstimate {
+                name: n,
+                unit: u.to_string(),
+                estimate: est.theta[i],
+                sigma: est.p_final[(i, i)].sqrt(),
+                prior_sigma: prior[i],
+                covariance_sigma: cov_sigma[i],
+            }
+        })
+        .collect();
+    let compensation = layout
+        .instrument_blocks()
+        .map(|b| {
+            let r = b.range.start;
+            (
+                b.name.clone(),
+                [est.theta[r], est.theta[r + 1], est.theta[r + 2]],
+            )
+        })
+        .collect();
+    let report = EstimateJson {
+        slewcal_version: env!("CARGO_PKG_VERSION").to_string(),
+        imu_file: imu.display().to_string(),
+        fixes_file: fixes.display().to_string(),
+        imu_format: data.imu.format,
+        calibration: name.clone(),
+        fixes: est.n_fixes,
+        steps: est.n_steps,
+        residual_rms_m: est.residual_rms_m,
+        nis_mean: est.nis_mean,
+        error_model: "reading = u + b + (diag(s) + [m×] + ñ) u, ñ = [[0,n3,n2],[n3,0,n1],[n2,n1,0]]; compensate by solving for u".into(),
+        states,
+        compensation,
+    };
+    let text = serde_json::to_string_pretty(&report).expect("serializes");
+    create_dir(out)?;
+    let file = out.join("estimate.json");
+    write(&file, &text)?;
+    if json {
+        println!("{text}");
+        return Ok(());
+    }
+    let rows: Vec<Vec<String>> = report
+        .states
+        .iter()
+        .map(|s| {
+            vec![
+                s.name.clone(),
+                s.unit.clone(),
+                format!("{:+.4e}", s.estimate),
+                format!("{:.3e}", s.sigma),
+                format!("{:.3e}", s.prior_sigma),
+                format!("{:.3e}", s.covariance_sigma),
+            ]
+        })
+        .collect();
+    let header: Vec<String> = ["state", "unit", "estimate", "1σ", "prior 1σ", "1σ cov-only"]
+        .map(String::from)
+        .to_vec();
+    print!(
+        "slewcal estimate — {} ({} samples, {}) and {} ({} fixes), calibration `{name}`, scenario: {origin}\n\
+         position residuals {:.3e} m RMS (second half), mean NIS {:.2} (3 expected)\n\n{}\n\
+         1σ cov-only: the covariance analysis of the same calibration (the filter's own 1σ should agree)\n\
+         wrote {}\n",
+        imu.display(),
+        data.imu.times_s.len(),
+        data.imu.format.as_str(),
+        fixes.display(),
+        est.n_fixes,
+        est.residual_rms_m,
+        est.nis_mean,
+        render(&header, &rows),
+        file.display()
+    );
+    Ok(())
+}

@@ -1,0 +1,138 @@
+//! `slewcal montecarlo`: simulate + estimate, many times, against the covariance analysis.
+
+use crate::commands::{create_dir, load_scenario, write, CliError};
+use crate::progress::Progress;
+use crate::tables::render;
+use slewcal::montecarlo::{run_montecarlo, MonteCarloConfig, MonteCarloReport};
+use std::path::Path;
+
+#[allow(clippy::too_many_arguments)]
+pub fn run(
+    path: Option<&Path>,
+    calibration: &str,
+    mission: Option<&str>,
+    runs: usize,
+    seed: u64,
+    out: &Path,
+    json: bool,
+    quiet: bool,
+) -> Result<(), CliError> {
+    let (scenario, origin) = load_scenario(path)?;
+    let config = MonteCarloConfig {
+        runs,
+        seed,
+        missions: !scenario.study.missions.is_empty(),
+        ..MonteCarloConfig::default()
+    };
+    let progress = Progress::new(runs as u64, "montecarlo", quiet);
+    let result = run_montecarlo(&scenario, calibration, mission, &config, &|| {
+        progress.tick()
+    });
+    progress.finish();
+    let report = result.map_err(CliError::MonteCarlo)?;
+    let text = serde_json::to_string_pretty(&report).expect("serializes");
+    create_dir(out)?;
+    let file = out.join(format!("montecarlo_{calibration}.json"));
+    write(&file, &text)?;
+    if json {
+        println!("{text}");
+    } else {
+        print!("{}", report_text(&report, &origin));
+        println!("\nwrote {}", file.display());
+    }
+    Ok(())
+}
+
+fn report_text(r: &MonteCarloReport, origin: &str) -> String {
+    let designed = r
+        .mission
+        .as_ref()
+        .map(|m| format!(", designed for mission `{m}`"))
+        .unwrap_or_default();
+    let mut out = format!(
+        "slewcal montecarlo — calibration `{}`{designed}, scenario: {origin}\n\
+         {} runs, seed {}; each: draw a truth from the prior, simulate {} s at {} Hz ({}), estimate\n\n",
+        r.calibration,
+        r.runs,
+        r.seed,
+        r.duration_s,
+        r.sensor_rate_hz,
+        r.sensor_format.as_str()
+    );
+    let [lo, hi] = r.nees.interval_99;
+    out.push_str(&format!(
+        "NEES of the {} instrument states: mean {:.3}, χ² 99% interval [{lo:.3}, {hi:.3}] — {}\n\
+         mean NIS of the fixes {:.3} (3 expected); filter 1σ / covariance-only 1σ ∈ [{:.4}, {:.4}]\n\n",
+        r.nees.dof,
+        r.nees.instrument_mean,
+        if r.nees.instrument_mean >= lo && r.nees.instrument_mean <= hi {
+            "consistent"
+        } else {
+            "OUTSIDE"
+        },
+        r.nis_mean,
+        r.filter_vs_covariance_sigma[0],
+        r.filter_vs_covariance_sigma[1],
+    ));
+    let header: Vec<String> = [
+        "state",
+        "unit",
+        "prior 1σ",
+        "predicted 1σ",
+        "sample RMS",
+        "RMS/1σ",
+        "cov-only 1σ",
+    ]
+    .map(String::from)
+    .to_vec();
+    let rows: Vec<Vec<String>> = r
+        .states
+        .iter()
+        .map(|s| {
+            vec![
+                s.name.clone(),
+                s.unit.clone(),
+                format!("{:.3e}", s.prior_sigma),
+                format!("{:.3e}", s.predicted_sigma),
+                format!("{:.3e}", s.sample_rms),
+                format!("{:.3}", s.ratio),
+                format!("{:.3e}", s.covariance_sigma),
+            ]
+        })
+        .collect();
+    out.push_str(&render(&header, &rows));
+    if !r.missions.is_empty() {
+        out.push_str(&format!(
+            "\nMission miss of the residual instrument errors, nonlinear flight over {} runs against the covariance prediction\n\n",
+            r.runs
+        ));
+        let header: Vec<String> = [
+            "mission",
+            "covector",
+            "σ DR m",
+            "RMS DR m",
+            "σ CR m",
+            "RMS CR m",
+            "max |nonlin − λᵀε| m",
+        ]
+        .map(String::from)
+        .to_vec();
+        let rows: Vec<Vec<String>> = r
+            .missions
+            .iter()
+            .map(|m| {
+                vec![
+                    m.mission.clone(),
+                    m.covector.as_str().to_string(),
+                    format!("{:.3}", m.predicted_sigma_downrange_m),
+                    format!("{:.3}", m.sample_rms_downrange_m),
+                    format!("{:.3}", m.predicted_sigma_crossrange_m),
+                    format!("{:.3}", m.sample_rms_crossrange_m),
+                    format!("{:.2e}", m.max_linear_difference_m),
+                ]
+            })
+            .collect();
+        out.push_str(&render(&header, &rows));
+    }
+    out
+}

@@ -1,0 +1,133 @@
+//! `slewcal simulate`: the truth simulator's recorded-data set of one calibration.
+
+use crate::commands::{create_dir, load_scenario, write, CliError};
+use serde::Serialize;
+use slewcal::montecarlo::prepare_calibration;
+use slewcal::recorded::{format_fixes_csv, format_imu_csv, ImuFormat};
+use slewcal::scenario::Scenario;
+use slewcal::sensor::{draw_truth, run_rng, simulate, SimOptions};
+use slewcal::study::run_missions;
+use std::path::Path;
+
+/// `truth.json`: what was injected.
+#[derive(Serialize)]
+struct Truth {
+    slewcal_version: String,
+    calibration: String,
+    mission: Option<String>,
+    seed: u64,
+    noise: bool,
+    sensor_rate_hz: f64,
+    sensor_format: ImuFormat,
+    /// The true instrument errors, per state.
+    instrument_errors: Vec<StateValue>,
+}
+
+#[derive(Serialize)]
+struct StateValue {
+    name: String,
+    unit: String,
+    value: f64,
+}
+
+#[allow(clippy::too_many_arguments)]
+pub fn run(
+    path: Option<&Path>,
+    calibration: &str,
+    mission: Option<&str>,
+    seed: u64,
+    out: &Path,
+    zero_errors: bool,
+    no_noise: bool,
+) -> Result<(), CliError> {
+    let (scenario, origin) = load_scenario(path)?;
+    let system = scenario.system();
+    let missions = if Scenario::is_designed(calibration) {
+        run_missions(&scenario, &system).map_err(CliError::Study)?.1
+    } else {
+        Vec::new()
+    };
+    let prepared = prepare_calibration(&scenario, &system, calibration, mission, &missions)
+        .map_err(CliError::Study)?;
+    let model = &system.model;
+    let layout = model.layout();
+    let mut rng = run_rng(seed, 0);
+    let mut theta = draw_truth(model, &mut rng);
+    // The record does not depend on the estimator's initial error: only the instrument part.
+    theta.rows_mut(0, slewcal::state::NAV_DIM).fill(0.0);
+    if zero_errors {
+        theta.fill(0.0);
+    }
+    let mut opts = SimOptions::of(&scenario);
+    opts.noise = !no_noise;
+    let data = simulate(
+        &system,
+        prepared.profile.as_ref(),
+        scenario.calibration.duration_s,
+        &theta,
+        &opts,
+        &mut rng,
+    );
+    create_dir(out)?;
+    write(&out.join("imu.csv"), &format_imu_csv(&data.imu))?;
+    write(&out.join("fixes.csv"), &format_fixes_csv(&data.fixes))?;
+    // The scenario estimate needs: this calibration only; a designed slew as its replay.
+    let mut s = scenario.clone();
+    match &prepared.slew {
+        Some(rates) => {
+            write(
+                &out.join("slew.csv"),
+                &slewcal::design::format_rate_csv(rates),
+            )?;
+            s.study.calibrations = vec!["replay".into()];
+            s.replay.file = "slew.csv".into();
+            s.replay.reorient = calibration == "improved_optimal_slew";
+        }
+        None => s.study.calibrations = vec![calibration.to_string()],
+    }
+    s.replay_rates = None;
+    write(
+        &out.join("scenario.toml"),
+        &format!(
+            "# written by `slewcal simulate --calibration {calibration} --seed {seed}` from {origin}\n{}",
+            s.to_toml_string()
+        ),
+    )?;
+    let truth = Truth {
+        slewcal_version: env!("CARGO_PKG_VERSION").to_string(),
+        calibration: calibration.to_string(),
+        mission: prepared.mission.clone(),
+        seed,
+        noise: opts.noise,
+        sensor_rate_hz: opts.rate_hz,
+        sensor_format: opts.format,
+        instrument_errors: layout
+            .instrument_range()
+            .map(|i| {
+                let (name, unit) = layout.state(i).expect("in layout");
+                StateValue {
+                    name,
+                    unit: unit.to_string(),
+                    value: theta[i],
+                }
+            })
+            .collect(),
+    };
+    write(
+        &out.join("truth.json"),
+        &serde_json::to_string_pretty(&truth).expect("serializes"),
+    )?;
+    println!(
+        "slewcal simulate — calibration `{calibration}`, scenario: {origin}\n{} IMU samples ({}, {} Hz), {} fixes, seed {seed}{}\nwrote {}, {}, {}, {}",
+        data.imu.times_s.len(),
+        opts.format.as_str(),
+        opts.rate_hz,
+        data.fixes.len(),
+        if opts.noise { "" } else { ", no noise" },
+        out.join("imu.csv").display(),
+        out.join("fixes.csv").display(),
+        out.join("truth.json").display(),
+        out.join("scenario.toml").display(),
+    );
+    Ok(())
+}
