@@ -1,0 +1,277 @@
+//! `slewcal simulate`, `estimate` and `montecarlo` on recorded-data files: a simulated record
+//! is estimated back within 3σ, in both IMU forms; every kind of bad data exits 2 with a
+//! message naming the file, the line and the column, and nothing panics.
+
+use assert_cmd::Command;
+use serde_json::Value;
+use std::fs;
+use std::path::{Path, PathBuf};
+
+fn slewcal() -> Command {
+    Command::cargo_bin("slewcal").unwrap()
+}
+
+/// Simulate `calibration` into `dir` (with an optional scenario text) and return the dir.
+fn simulate(dir: &Path, calibration: &str, scenario: Option<&str>, seed: u64) -> PathBuf {
+    let mut cmd = slewcal();
+    cmd.arg("simulate");
+    if let Some(text) = scenario {
+        let p = dir.join("input.toml");
+        fs::write(&p, text).unwrap();
+        cmd.arg(p);
+    }
+    let out = dir.join("sim");
+    cmd.args([
+        "--calibration",
+        calibration,
+        "--seed",
+        &seed.to_string(),
+        "--out",
+    ])
+    .arg(&out)
+    .assert()
+    .success();
+    for f in ["imu.csv", "fixes.csv", "truth.json", "scenario.toml"] {
+        assert!(out.join(f).exists(), "{f}");
+    }
+    out
+}
+
+fn estimate(sim: &Path, imu: &Path, fixes: &Path) -> assert_cmd::assert::Assert {
+    slewcal()
+        .arg("estimate")
+        .arg(sim.join("scenario.toml"))
+        .arg("--imu")
+        .arg(imu)
+        .arg("--fixes")
+        .arg(fixes)
+        .arg("--out")
+        .arg(sim.join("est"))
+        .assert()
+}
+
+fn check_recovery(sim: &Path) {
+    let truth: Value =
+        serde_json::from_str(&fs::read_to_string(sim.join("truth.json")).unwrap()).unwrap();
+    let est: Value =
+        serde_json::from_str(&fs::read_to_string(sim.join("est/estimate.json")).unwrap()).unwrap();
+    let t = truth["instrument_errors"].as_array().unwrap();
+    let e = est["states"].as_array().unwrap();
+    assert_eq!(t.len(), 24);
+    assert_eq!(e.len(), 24);
+    assert_eq!(est["compensation"].as_object().unwrap().len(), 8);
+    for (t, e) in t.iter().zip(e) {
+        assert_eq!(t["name"], e["name"]);
+        let z = (t["value"].as_f64().unwrap() - e["estimate"].as_f64().unwrap())
+            / e["sigma"].as_f64().unwrap();
+        assert!(z.abs() <= 3.0, "{}: {z:.2}σ", t["name"]);
+        let ratio = e["sigma"].as_f64().unwrap() / e["covariance_sigma"].as_f64().unwrap();
+        assert!((ratio - 1.0).abs() < 0.02, "{}: {ratio}", t["name"]);
+    }
+}
+
+#[test]
+fn estimate_recovers_a_simulated_record_rates_and_increments() {
+    let dir = tempfile::tempdir().unwrap();
+    let sim = simulate(dir.path(), "baseball_stitch", None, 11);
+    let out = estimate(&sim, &sim.join("imu.csv"), &sim.join("fixes.csv")).success();
+    let text = String::from_utf8(out.get_output().stdout.clone()).unwrap();
+    assert!(
+        text.contains("gyro_scale_factor_x") && text.contains("prior 1σ"),
+        "{text}"
+    );
+    check_recovery(&sim);
+
+    let dir2 = tempfile::tempdir().unwrap();
+    let sim2 = simulate(
+        dir2.path(),
+        "six_position",
+        Some("[sensor]\nformat = \"increments\"\nrate_hz = 200.0\n"),
+        12,
+    );
+    let head = fs::read_to_string(sim2.join("imu.csv")).unwrap();
+    assert!(head.starts_with("time_s,dtheta_x_rad,"), "{}", &head[..80]);
+    estimate(&sim2, &sim2.join("imu.csv"), &sim2.join("fixes.csv")).success();
+    check_recovery(&sim2);
+}
+
+/// Each kind of bad data: exit 2, the file, line and column named, no panic.
+#[test]
+fn bad_data_exits_2_naming_file_line_and_column() {
+    let dir = tempfile::tempdir().unwrap();
+    let sim = simulate(dir.path(), "baseball_stitch", None, 5);
+    let imu = fs::read_to_string(sim.join("imu.csv")).unwrap();
+    let fixes = fs::read_to_string(sim.join("fixes.csv")).unwrap();
+    let lines = |t: &str| t.lines().map(str::to_string).collect::<Vec<_>>();
+    let join = |l: &[String]| l.join("\n") + "\n";
+    let set_field = |text: &str, line: usize, col: usize, value: &str| {
+        let mut l = lines(text);
+        let mut f: Vec<String> = l[line - 1].split(',').map(str::to_string).collect();
+        f[col - 1] = value.to_string();
+        l[line - 1] = f.join(",");
+        join(&l)
+    };
+    let imu_lines = lines(&imu);
+    // (what, imu text, fixes text, bad file is the IMU's, expected fragments)
+    let mut cases: Vec<(&str, String, String, bool, Vec<&str>)> = Vec::new();
+    {
+        // Missing column: the accelerometer's z dropped from header and rows.
+        let l: Vec<String> = imu_lines
+            .iter()
+            .map(|r| r.rsplit_once(',').unwrap().0.to_string())
+            .collect();
+        cases.push((
+            "missing column",
+            join(&l),
+            fixes.clone(),
+            true,
+            vec!["line 1", "column 7", "missing column `accel_z_m_s2`"],
+        ));
+    }
+    {
+        // A row with a value missing.
+        let mut l = imu_lines.clone();
+        l[8] = l[8].rsplit_once(',').unwrap().0.to_string();
+        cases.push((
+            "missing value",
+            join(&l),
+            fixes.clone(),
+            true,
+            vec!["line 9", "column 7", "missing value"],
+        ));
+    }
+    cases.push((
+        "non-numeric",
+        set_field(&imu, 5, 3, "abc"),
+        fixes.clone(),
+        true,
+        vec![
+            "line 5",
+            "column 3",
+            "gyro_y_rad_s",
+            "`abc` is not a number",
+        ],
+    ));
+    cases.push((
+        "NaN",
+        set_field(&imu, 7, 6, "NaN"),
+        fixes.clone(),
+        true,
+        vec!["line 7", "column 6", "accel_y_m_s2", "not a finite number"],
+    ));
+    cases.push((
+        "time going backwards",
+        set_field(&imu, 10, 1, "0.05"),
+        fixes.clone(),
+        true,
+        vec!["line 10", "column 1", "does not increase"],
+    ));
+    {
+        // A gap: ten samples lost after line 100.
+        let mut l = imu_lines.clone();
+        l.drain(100..110);
+        cases.push((
+            "gap",
+            join(&l),
+            fixes.clone(),
+            true,
+            vec!["line 101", "column 1", "gap of"],
+        ));
+    }
+    {
+        // A fix after the end of the IMU record (the last line).
+        let mut l = lines(&fixes);
+        let n = l.len();
+        l.push("31.5,1529724.9,-4465390.7,4275239.8".into());
+        cases.push((
+            "fix outside the IMU span",
+            imu.clone(),
+            join(&l),
+            false,
+            vec![
+                Box::leak(format!("line {}", n + 1).into_boxed_str()),
+                "column 1",
+                "outside the IMU's time span",
+            ],
+        ));
+    }
+    cases.push((
+        "non-numeric fix",
+        imu.clone(),
+        set_field(&fixes, 3, 4, "4275239.8m"),
+        false,
+        vec!["line 3", "column 4", "z_m", "not a number"],
+    ));
+    cases.push((
+        "NaN fix",
+        imu.clone(),
+        set_field(&fixes, 2, 2, "nan"),
+        false,
+        vec!["line 2", "column 2", "not a finite number"],
+    ));
+    for (what, imu_text, fixes_text, imu_is_bad, expected) in cases {
+        let case = dir.path().join(what.replace(' ', "_"));
+        fs::create_dir_all(&case).unwrap();
+        let (imu_p, fixes_p) = (case.join("imu.csv"), case.join("fixes.csv"));
+        fs::write(&imu_p, imu_text).unwrap();
+        fs::write(&fixes_p, fixes_text).unwrap();
+        let out = estimate(&sim, &imu_p, &fixes_p).code(2);
+        let err = String::from_utf8(out.get_output().stderr.clone()).unwrap();
+        let bad = if imu_is_bad { &imu_p } else { &fixes_p };
+        assert!(
+            err.contains(&bad.display().to_string()),
+            "{what}: the file is not named: {err}"
+        );
+        for e in expected {
+            assert!(err.contains(e), "{what}: `{e}` missing from: {err}");
+        }
+        assert!(!err.contains("panicked"), "{what}: {err}");
+    }
+    // A file that does not exist.
+    let out = estimate(&sim, &dir.path().join("nope.csv"), &sim.join("fixes.csv")).code(2);
+    let err = String::from_utf8(out.get_output().stderr.clone()).unwrap();
+    assert!(err.contains("nope.csv"), "{err}");
+}
+
+/// `montecarlo` writes its JSON with the documented keys.
+#[test]
+fn montecarlo_writes_its_json() {
+    let dir = tempfile::tempdir().unwrap();
+    slewcal()
+        .args([
+            "montecarlo",
+            "--calibration",
+            "baseball_stitch",
+            "--runs",
+            "3",
+            "--seed",
+            "7",
+            "--out",
+        ])
+        .arg(dir.path())
+        .assert()
+        .success();
+    let v: Value = serde_json::from_str(
+        &fs::read_to_string(dir.path().join("montecarlo_baseball_stitch.json")).unwrap(),
+    )
+    .unwrap();
+    assert_eq!(v["runs"], 3);
+    assert_eq!(v["seed"], 7);
+    assert!(v["nees"]["instrument_mean"].as_f64().unwrap() > 0.0);
+    assert_eq!(v["nees"]["interval_99"].as_array().unwrap().len(), 2);
+    let s = &v["states"][0];
+    assert!(s["predicted_sigma"].as_f64().unwrap() > 0.0 && s["sample_rms"].as_f64().is_some());
+    assert_eq!(v["missions"].as_array().unwrap().len(), 4);
+    slewcal()
+        .args([
+            "montecarlo",
+            "--calibration",
+            "spin",
+            "--runs",
+            "2",
+            "--out",
+        ])
+        .arg(dir.path())
+        .assert()
+        .code(2);
+}
