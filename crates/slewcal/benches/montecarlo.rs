@@ -1,1 +1,165 @@
-fn main() {}
+//! Cost of one Monte Carlo run (`cargo bench -p slewcal --bench montecarlo`): simulate the
+//! recorded data of a 30 s baseball stitch at 100 Hz and estimate it with the closed-loop
+//! filter, against one covariance-only 30 s calibration (issue target: one run ≤ 10×), and
+//! the scaling of N runs across threads (target: they scale across both cores).
+//!
+//! Criterion measures the pieces; afterwards a ratio report, timed in the same run with
+//! interleaved rounds (median of batches), prints run/calibration and the 1- vs 2-thread
+//! speed-up of a Monte Carlo of 8 runs (without the mission flights, which are reported
+//! apart). Under `-- --test` the report is a quick smoke run whose numbers mean nothing.
+
+use criterion::{black_box, criterion_group, Criterion};
+use slewcal::attitude::AttitudeProfile;
+use slewcal::dynamics::System;
+use slewcal::estimate::estimate;
+use slewcal::filter::{prior_covariance, run_calibration, NoObserver};
+use slewcal::montecarlo::{run_montecarlo, MonteCarloConfig};
+use slewcal::scenario::Scenario;
+use slewcal::sensor::{draw_truth, run_rng, simulate, SimOptions};
+use std::time::{Duration, Instant};
+
+fn calibration(scenario: &Scenario, system: &System) {
+    let mut profile = scenario.profile("baseball_stitch", system).unwrap();
+    let rec = run_calibration(
+        system,
+        profile.as_mut(),
+        &scenario.filter_config(),
+        prior_covariance(system),
+        &mut NoObserver,
+    )
+    .unwrap();
+    black_box(rec);
+}
+
+/// One Monte Carlo run: draw, simulate, estimate.
+fn one_run(scenario: &Scenario, system: &System, profile: &dyn AttitudeProfile, k: u64) {
+    let mut rng = run_rng(1, k);
+    let truth = draw_truth(&system.model, &mut rng);
+    let data = simulate(
+        system,
+        profile,
+        scenario.calibration.duration_s,
+        &truth,
+        &SimOptions::of(scenario),
+        &mut rng,
+    );
+    black_box(estimate(system, profile, &data, Some(&truth.as_slice()[..9])).unwrap());
+}
+
+fn simulate_only(scenario: &Scenario, system: &System, profile: &dyn AttitudeProfile) {
+    let mut rng = run_rng(1, 0);
+    let truth = draw_truth(&system.model, &mut rng);
+    black_box(simulate(
+        system,
+        profile,
+        scenario.calibration.duration_s,
+        &truth,
+        &SimOptions::of(scenario),
+        &mut rng,
+    ));
+}
+
+fn montecarlo(scenario: &Scenario, threads: usize, runs: usize, missions: bool) {
+    let config = MonteCarloConfig {
+        runs,
+        seed: 3,
+        missions,
+        ..MonteCarloConfig::default()
+    };
+    rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()
+        .unwrap()
+        .install(|| {
+            black_box(run_montecarlo(scenario, "baseball_stitch", None, &config, &|| {}).unwrap())
+        });
+}
+
+fn benches(c: &mut Criterion) {
+    let scenario = Scenario::default();
+    let system = scenario.system();
+    let profile = scenario.profile("baseball_stitch", &system).unwrap();
+    let mut g = c.benchmark_group("montecarlo");
+    g.measurement_time(Duration::from_secs(3)).sample_size(20);
+    g.bench_function("calibration_30s", |b| {
+        b.iter(|| calibration(&scenario, &system))
+    });
+    g.bench_function("simulate_30s_100hz", |b| {
+        b.iter(|| simulate_only(&scenario, &system, profile.as_ref()))
+    });
+    g.bench_function("run_simulate_estimate", |b| {
+        b.iter(|| one_run(&scenario, &system, profile.as_ref(), 0))
+    });
+    g.finish();
+}
+
+fn median_us(mut f: impl FnMut(), reps: usize) -> f64 {
+    let mut t: Vec<f64> = (0..5)
+        .map(|_| {
+            let s = Instant::now();
+            for _ in 0..reps {
+                f();
+            }
+            s.elapsed().as_secs_f64() * 1e6 / reps as f64
+        })
+        .collect();
+    t.sort_by(f64::total_cmp);
+    t[2]
+}
+
+fn report(quick: bool) {
+    let scenario = Scenario::default();
+    let system = scenario.system();
+    let profile = scenario.profile("baseball_stitch", &system).unwrap();
+    let (rounds, reps, runs) = if quick { (1, 1, 2) } else { (5, 5, 8) };
+    let mut ratios = Vec::new();
+    let mut scaling = Vec::new();
+    let mut last = [0.0; 6];
+    for _ in 0..rounds {
+        let cal = median_us(|| calibration(&scenario, &system), reps);
+        let sim = median_us(|| simulate_only(&scenario, &system, profile.as_ref()), reps);
+        let run = median_us(|| one_run(&scenario, &system, profile.as_ref(), 0), reps);
+        let one = median_us(|| montecarlo(&scenario, 1, runs, false), 1);
+        let two = median_us(|| montecarlo(&scenario, 2, runs, false), 1);
+        let miss = median_us(|| montecarlo(&scenario, 1, runs, true), 1) - one;
+        ratios.push(run / cal);
+        scaling.push(one / two);
+        last = [cal, sim, run, one, two, miss];
+    }
+    ratios.sort_by(f64::total_cmp);
+    scaling.sort_by(f64::total_cmp);
+    let r = ratios[ratios.len() / 2];
+    let s = scaling[scaling.len() / 2];
+    let [cal, sim, run, one, two, miss] = last;
+    println!("\nmontecarlo cost report (median of {rounds} interleaved rounds)");
+    println!("  one 30 s covariance calibration          {cal:>10.1} µs  (baseball_stitch)");
+    println!("  simulate 30 s at 100 Hz                  {sim:>10.1} µs");
+    println!("  one run: simulate + estimate             {run:>10.1} µs");
+    println!(
+        "  run / calibration = {r:.2}  (target ≤ 10: {})",
+        if r <= 10.0 { "OK" } else { "MISSED" }
+    );
+    println!(
+        "  {runs} runs (with its covariance run): 1 thread {:.1} ms, 2 threads {:.1} ms, speed-up {s:.2} on {} cores",
+        one / 1e3,
+        two / 1e3,
+        std::thread::available_parallelism().map_or(1, |n| n.get())
+    );
+    println!(
+        "  mission flights (2 missions, nonlinear, 0.05 s) add {:.1} ms per run on 1 thread",
+        miss / 1e3 / runs as f64
+    );
+}
+
+criterion_group!(group, benches);
+
+fn main() {
+    let quick = std::env::args().any(|a| a == "--test");
+    if quick {
+        report(true);
+        return;
+    }
+    group();
+    Criterion::default().configure_from_args().final_summary();
+    report(false);
+}

@@ -22,7 +22,8 @@
 //!
 //! **Filter.** Error state `[δx, δv, φ, ε]` with `δx = x̂ − x`, `Ĉ = (I − [φ×]) C` and
 //! `ε = θ − θ̂` the instrument errors left after compensation; readings are compensated by
-//! inverting `ũ = u + δ(u, θ̂)` (fixed point, three iterations). Φ and Q of every step come from
+//! inverting `ũ = u + δ(u, θ̂)` (exactly, `u = (I + E)⁻¹(ũ − b)`, for the thesis's terms, which
+//! are affine in the input; by fixed-point iteration for any other). Φ and Q of every step come from
 //! [`System::step_transition`] at the estimated midpoint kinematics, composed over a fix
 //! interval and applied to P with the structured product; at a fix, `z = x̂ − x_fix`,
 //! `K = P⁻Hᵀ(HP⁻Hᵀ + R)⁻¹`, Joseph update, then the closed-loop reset: `x̂ ← x̂ − δx̂`,
@@ -124,19 +125,26 @@ impl<'a> Readings<'a> {
             self.imu.times_s[j],
             self.imu.times_s[j + 1] - self.imu.times_s[j],
         );
-        let x: Vec<f64> = times.iter().map(|ti| (ti - t0) / h).collect();
+        let mut xs = [0.0; STENCIL];
+        for (x, ti) in xs.iter_mut().zip(times) {
+            *x = (ti - t0) / h;
+        }
+        let x = &xs[..k];
         let s = (t - t0) / h;
         let mut g = Vector3::zeros();
         let mut a = Vector3::zeros();
+        let mut w = [0.0; STENCIL];
         match &self.sums {
             None => {
-                for (m, w) in lagrange(&x, s).into_iter().enumerate() {
-                    g += self.imu.gyro[start + m] * w;
-                    a += self.imu.accel[start + m] * w;
+                lagrange(x, s, &mut w);
+                for (m, w) in w[..k].iter().enumerate() {
+                    g += self.imu.gyro[start + m] * *w;
+                    a += self.imu.accel[start + m] * *w;
                 }
             }
             Some((sg, sa)) => {
-                for (m, w) in lagrange_derivative(&x, s).into_iter().enumerate() {
+                lagrange_derivative(x, s, &mut w);
+                for (m, w) in w[..k].iter().enumerate() {
                     g += sg[start + m] * (w / h);
                     a += sa[start + m] * (w / h);
                 }
@@ -149,38 +157,37 @@ impl<'a> Readings<'a> {
     }
 }
 
-/// Lagrange weights of the nodes `x` at `s`.
-fn lagrange(x: &[f64], s: f64) -> Vec<f64> {
-    (0..x.len())
-        .map(|k| {
-            x.iter()
-                .enumerate()
-                .filter(|(m, _)| *m != k)
-                .map(|(_, xm)| (s - xm) / (x[k] - xm))
-                .product()
-        })
-        .collect()
+/// Lagrange weights of the nodes `x` at `s`, into `w`.
+fn lagrange(x: &[f64], s: f64, w: &mut [f64]) {
+    for (k, wk) in w.iter_mut().enumerate().take(x.len()) {
+        *wk = x
+            .iter()
+            .enumerate()
+            .filter(|(m, _)| *m != k)
+            .map(|(_, xm)| (s - xm) / (x[k] - xm))
+            .product();
+    }
 }
 
-/// Weights of the derivative of the Lagrange interpolant at `s`.
-fn lagrange_derivative(x: &[f64], s: f64) -> Vec<f64> {
-    (0..x.len())
-        .map(|k| {
-            (0..x.len())
-                .filter(|l| *l != k)
-                .map(|l| {
-                    let rest: f64 = (0..x.len())
-                        .filter(|m| *m != k && *m != l)
-                        .map(|m| (s - x[m]) / (x[k] - x[m]))
-                        .product();
-                    rest / (x[k] - x[l])
-                })
-                .sum()
-        })
-        .collect()
+/// Weights of the derivative of the Lagrange interpolant at `s`, into `w`.
+fn lagrange_derivative(x: &[f64], s: f64, w: &mut [f64]) {
+    let n = x.len();
+    for (k, wk) in w.iter_mut().enumerate().take(n) {
+        *wk = (0..n)
+            .filter(|l| *l != k)
+            .map(|l| {
+                let rest: f64 = (0..n)
+                    .filter(|m| *m != k && *m != l)
+                    .map(|m| (s - x[m]) / (x[k] - x[m]))
+                    .product();
+                rest / (x[k] - x[l])
+            })
+            .sum();
+    }
 }
 
-/// Compensate raw readings for instrument errors `theta`: the `u` with `u + δ(u, θ) = ũ`.
+/// Compensate raw readings for instrument errors `theta`: the `u` with `u + δ(u, θ) = ũ`
+/// (fixed point, three iterations: the error after them is of order |E|³ ≈ 1e-10).
 pub fn compensate(model: &ErrorModel, raw: &SensorInput, theta: &DVector<f64>) -> SensorInput {
     let mut u = *raw;
     for _ in 0..3 {
@@ -190,6 +197,57 @@ pub fn compensate(model: &ErrorModel, raw: &SensorInput, theta: &DVector<f64>) -
         };
     }
     u
+}
+
+/// The compensation for one θ̂, prepared once per fix interval: where every term of a triad is
+/// affine in that triad's input, `ũ = (I + A) u + c`, so `u = (I + A)⁻¹ (ũ − c)` exactly;
+/// otherwise [`compensate`].
+pub struct Compensation<'a> {
+    model: &'a ErrorModel,
+    theta: DVector<f64>,
+    /// `((I + A)⁻¹, c)` of the gyro and the accelerometer triad, where affine.
+    affine: [Option<(Matrix3<f64>, Vector3<f64>)>; 2],
+}
+
+impl<'a> Compensation<'a> {
+    pub fn new(model: &'a ErrorModel, theta: &DVector<f64>) -> Self {
+        let affine = [Triad::Gyro, Triad::Accel].map(|triad| {
+            let terms = model.terms().iter().filter(|t| t.term.triad() == triad);
+            if !terms.clone().all(|t| t.term.affine_in_own_input()) {
+                return None;
+            }
+            let at = |u: Vector3<f64>| {
+                let input = SensorInput {
+                    omega_ip_p: u,
+                    f_p: u,
+                };
+                model.reading_error(triad, &input, theta)
+            };
+            let c = at(Vector3::zeros());
+            let mut m = Matrix3::identity();
+            for i in 0..3 {
+                let mut e = Vector3::zeros();
+                e[i] = 1.0;
+                m.set_column(i, &(e + at(e) - c));
+            }
+            m.try_inverse().map(|inv| (inv, c))
+        });
+        Self {
+            model,
+            theta: theta.clone(),
+            affine,
+        }
+    }
+
+    pub fn apply(&self, raw: &SensorInput) -> SensorInput {
+        match &self.affine {
+            [Some((mg, cg)), Some((ma, ca))] => SensorInput {
+                omega_ip_p: mg * (raw.omega_ip_p - cg),
+                f_p: ma * (raw.f_p - ca),
+            },
+            _ => compensate(self.model, raw, &self.theta),
+        }
+    }
 }
 
 /// 2-point Gauss–Legendre nodes on [−1, 1] (weights 1).
@@ -204,15 +262,14 @@ pub struct StepMid {
 pub fn strapdown_step(
     system: &System,
     readings: &Readings<'_>,
-    theta: &DVector<f64>,
+    comp: &Compensation<'_>,
     s: &NavState,
     a: f64,
     b: f64,
     j: usize,
 ) -> (NavState, StepMid) {
     let earth = &system.earth;
-    let model = &system.model;
-    let reading = |t: f64| compensate(model, &readings.raw(t, j), theta);
+    let reading = |t: f64| comp.apply(&readings.raw(t, j));
     let h = b - a;
     let m = 0.5 * (a + b);
     // Rotation vector of each quarter, by 2-point Gauss–Legendre.
@@ -369,9 +426,10 @@ pub fn navigate_recorded(
     let mut s = start;
     let mut out = vec![(imu.times_s[0], s)];
     let g = grid(&readings, profile, &[]);
+    let comp = Compensation::new(&system.model, theta);
     let mut next = 0;
     for (k, &(a, b, j)) in g.steps.iter().enumerate() {
-        s = strapdown_step(system, &readings, theta, &s, a, b, j).0;
+        s = strapdown_step(system, &readings, &comp, &s, a, b, j).0;
         for (_, mark) in marks_of(&g.marks, &mut next, k) {
             if let Mark::Jump(d) = mark {
                 s.q_p_to_e *= jump_quaternion(d);
@@ -451,8 +509,9 @@ pub fn estimate(
     let mut residuals2 = Vec::with_capacity(data.fixes.len());
     let g = grid(&readings, profile, &data.fixes);
     let mut next_mark = 0;
+    let mut comp = Compensation::new(model, &theta);
     for (step_index, &(a, b, j)) in g.steps.iter().enumerate() {
-        let (next, mid) = strapdown_step(system, &readings, &theta, &s, a, b, j);
+        let (next, mid) = strapdown_step(system, &readings, &comp, &s, a, b, j);
         s = next;
         system.step_transition(&mid.kinematics, b - a, &mut step_ws, &mut step);
         interval.compose_after(&step);
@@ -488,6 +547,7 @@ pub fn estimate(
                     for i in NAV_DIM..n {
                         theta[i] += delta[i];
                     }
+                    comp = Compensation::new(model, &theta);
                     sigma_at_fixes.push(p.diagonal().map(f64::sqrt));
                 }
             }
@@ -511,4 +571,28 @@ pub fn estimate(
         },
         nis_mean: per_fix(nis),
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::instrument::ThesisPriors;
+
+    /// The exact affine inverse equals the fixed-point inverse, and both undo the error.
+    #[test]
+    fn affine_compensation_inverts_the_reading_error() {
+        let model = ErrorModel::thesis(&ThesisPriors::default());
+        let n = model.layout().dim();
+        let theta = DVector::from_fn(n, |i, _| 1e-3 * ((i as f64 * 0.7).sin()));
+        let u = SensorInput {
+            omega_ip_p: Vector3::new(1.6, -0.3, 0.8),
+            f_p: Vector3::new(-67.0, 1.5, -9.8),
+        };
+        let raw = crate::sensor::erroneous(&model, &u, &theta);
+        let exact = Compensation::new(&model, &theta).apply(&raw);
+        let iterated = compensate(&model, &raw, &theta);
+        assert!((exact.omega_ip_p - u.omega_ip_p).norm() < 1e-14);
+        assert!((exact.f_p - u.f_p).norm() < 1e-12);
+        assert!((iterated.f_p - u.f_p).norm() < 1e-7);
+    }
 }

@@ -60,6 +60,12 @@ pub trait ErrorTerm: Debug + Send + Sync {
     fn unit(&self) -> &'static str;
     /// `∂δ/∂θ`: how the triad's reading error changes with this term's three states.
     fn sensitivity(&self, input: &SensorInput) -> Matrix3<f64>;
+    /// Whether `∂δ/∂θ · θ` is affine in the term's own triad's input alone (`A u + c`), so that
+    /// compensating a reading is one linear solve; terms that are not (a K2 nonlinearity, a
+    /// gyro g-sensitivity reading f^P) keep the default `false`.
+    fn affine_in_own_input(&self) -> bool {
+        false
+    }
     /// The block name, `<triad>_<kind>`.
     fn block_name(&self) -> String {
         format!("{}_{}", self.triad().prefix(), self.kind())
@@ -109,6 +115,9 @@ impl ErrorTerm for Bias {
     fn triad(&self) -> Triad {
         self.0
     }
+    fn affine_in_own_input(&self) -> bool {
+        true
+    }
     fn kind(&self) -> &'static str {
         "bias"
     }
@@ -137,6 +146,9 @@ impl ErrorTerm for Bias {
 impl ErrorTerm for ScaleFactor {
     fn triad(&self) -> Triad {
         self.0
+    }
+    fn affine_in_own_input(&self) -> bool {
+        true
     }
     fn kind(&self) -> &'static str {
         "scale_factor"
@@ -168,6 +180,9 @@ impl ErrorTerm for ScaleFactor {
 impl ErrorTerm for Misalignment {
     fn triad(&self) -> Triad {
         self.0
+    }
+    fn affine_in_own_input(&self) -> bool {
+        true
     }
     fn kind(&self) -> &'static str {
         "misalignment"
@@ -203,6 +218,9 @@ impl ErrorTerm for Misalignment {
 impl ErrorTerm for NonOrthogonality {
     fn triad(&self) -> Triad {
         self.0
+    }
+    fn affine_in_own_input(&self) -> bool {
+        true
     }
     fn kind(&self) -> &'static str {
         "nonorthogonality"
