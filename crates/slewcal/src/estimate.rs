@@ -52,11 +52,14 @@ pub enum EstimateError {
     Data(String),
 }
 
+/// Running sums of the gyro and accelerometer increments at the sample times.
+type RunningSums = (Vec<Vector3<f64>>, Vec<Vector3<f64>>);
+
 /// The readings of a recording as functions of time.
 pub struct Readings<'a> {
     imu: &'a ImuRecord,
     /// For increments, the running sums at the sample times (gyro, accel).
-    sums: Option<(Vec<Vector3<f64>>, Vec<Vector3<f64>>)>,
+    sums: Option<RunningSums>,
     /// Node ranges `[lo, hi]` a stencil may use, for each sample interval.
     usable: Vec<(usize, usize)>,
 }

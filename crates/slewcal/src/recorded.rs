@@ -108,8 +108,11 @@ fn data_err(line: usize, column: usize, name: Option<&str>, message: String) -> 
     }
 }
 
+/// A row: its line number and values.
+type Row = (usize, Vec<f64>);
+
 /// Rows of a CSV with a fixed header: `(line number, values)`. Blank lines are skipped.
-fn parse_table(text: &str, headers: &[&str]) -> Result<(usize, Vec<(usize, Vec<f64>)>), DataError> {
+fn parse_table(text: &str, headers: &[&str]) -> Result<(usize, Vec<Row>), DataError> {
     let mut lines = text
         .lines()
         .enumerate()
