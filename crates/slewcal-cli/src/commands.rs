@@ -227,6 +227,24 @@ pub fn create_dir(dir: &Path) -> Result<(), CliError> {
     })
 }
 
+/// Write `value` as pretty JSON to `dir/name` (creating `dir`), and print it too with `json`.
+/// Returns the file's path.
+pub fn write_json_report(
+    dir: &Path,
+    name: &str,
+    value: &impl serde::Serialize,
+    json: bool,
+) -> Result<PathBuf, CliError> {
+    let text = serde_json::to_string_pretty(value).expect("reports serialize");
+    create_dir(dir)?;
+    let file = dir.join(name);
+    write(&file, &text)?;
+    if json {
+        println!("{text}");
+    }
+    Ok(file)
+}
+
 pub fn write(path: &Path, contents: &str) -> Result<(), CliError> {
     fs::write(path, contents).map_err(|source| CliError::Write {
         path: path.to_path_buf(),

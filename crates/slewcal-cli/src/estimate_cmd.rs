@@ -1,6 +1,6 @@
 //! `slewcal estimate`: instrument errors from recorded data.
 
-use crate::commands::{create_dir, load_scenario, write, CliError};
+use crate::commands::{load_scenario, write_json_report, CliError};
 use crate::tables::render;
 use serde::Serialize;
 use slewcal::estimate::estimate;
@@ -137,12 +137,8 @@ pub fn run(
         states,
         compensation,
     };
-    let text = serde_json::to_string_pretty(&report).expect("serializes");
-    create_dir(out)?;
-    let file = out.join("estimate.json");
-    write(&file, &text)?;
+    let file = write_json_report(out, "estimate.json", &report, json)?;
     if json {
-        println!("{text}");
         return Ok(());
     }
     let rows: Vec<Vec<String>> = report

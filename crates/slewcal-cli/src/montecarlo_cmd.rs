@@ -1,6 +1,6 @@
 //! `slewcal montecarlo`: simulate + estimate, many times, against the covariance analysis.
 
-use crate::commands::{create_dir, load_scenario, write, CliError};
+use crate::commands::{load_scenario, write_json_report, CliError};
 use crate::progress::Progress;
 use crate::tables::render;
 use slewcal::montecarlo::{run_montecarlo, MonteCarloConfig, MonteCarloReport};
@@ -30,13 +30,13 @@ pub fn run(
     });
     progress.finish();
     let report = result.map_err(CliError::MonteCarlo)?;
-    let text = serde_json::to_string_pretty(&report).expect("serializes");
-    create_dir(out)?;
-    let file = out.join(format!("montecarlo_{calibration}.json"));
-    write(&file, &text)?;
-    if json {
-        println!("{text}");
-    } else {
+    let file = write_json_report(
+        out,
+        &format!("montecarlo_{calibration}.json"),
+        &report,
+        json,
+    )?;
+    if !json {
         print!("{}", report_text(&report, &origin));
         println!("\nwrote {}", file.display());
     }

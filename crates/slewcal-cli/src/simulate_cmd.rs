@@ -1,6 +1,6 @@
 //! `slewcal simulate`: the truth simulator's recorded-data set of one calibration.
 
-use crate::commands::{create_dir, load_scenario, write, CliError};
+use crate::commands::{create_dir, load_scenario, write, write_json_report, CliError};
 use serde::Serialize;
 use slewcal::montecarlo::prepare_calibration;
 use slewcal::recorded::{format_fixes_csv, format_imu_csv, ImuFormat};
@@ -113,10 +113,7 @@ pub fn run(
             })
             .collect(),
     };
-    write(
-        &out.join("truth.json"),
-        &serde_json::to_string_pretty(&truth).expect("serializes"),
-    )?;
+    write_json_report(out, "truth.json", &truth, false)?;
     println!(
         "slewcal simulate — calibration `{calibration}`, scenario: {origin}\n{} IMU samples ({}, {} Hz), {} fixes, seed {seed}{}\nwrote {}, {}, {}, {}",
         data.imu.times_s.len(),

@@ -9,7 +9,10 @@ use criterion::{black_box, criterion_group, Criterion};
 use slewcal::filter::{prior_covariance, run_calibration, NoObserver};
 use slewcal::mission::{fly, miss_covectors, solve_for_range, CovectorForm};
 use slewcal::scenario::Scenario;
-use std::time::{Duration, Instant};
+use std::time::Duration;
+
+mod common;
+use common::median_us;
 
 const FORMS: [CovectorForm; 2] = [CovectorForm::FixedTime, CovectorForm::GroundImpact];
 
@@ -57,20 +60,6 @@ fn benches(c: &mut Criterion) {
     }
     g.bench_function("calibration_30s", |b| b.iter(|| calibration(&scenario)));
     g.finish();
-}
-
-fn median_us(mut f: impl FnMut(), reps: usize) -> f64 {
-    let mut t: Vec<f64> = (0..5)
-        .map(|_| {
-            let s = Instant::now();
-            for _ in 0..reps {
-                f();
-            }
-            s.elapsed().as_secs_f64() * 1e6 / reps as f64
-        })
-        .collect();
-    t.sort_by(f64::total_cmp);
-    t[2]
 }
 
 fn report() {

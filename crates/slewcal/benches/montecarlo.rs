@@ -16,7 +16,10 @@ use slewcal::filter::{prior_covariance, run_calibration, NoObserver};
 use slewcal::montecarlo::{run_montecarlo, MonteCarloConfig};
 use slewcal::scenario::Scenario;
 use slewcal::sensor::{draw_truth, run_rng, simulate, SimOptions};
-use std::time::{Duration, Instant};
+use std::time::Duration;
+
+mod common;
+use common::median_us;
 
 fn calibration(scenario: &Scenario, system: &System) {
     let mut profile = scenario.profile("baseball_stitch", system).unwrap();
@@ -31,8 +34,13 @@ fn calibration(scenario: &Scenario, system: &System) {
     black_box(rec);
 }
 
-/// One Monte Carlo run: draw, simulate, estimate.
-fn one_run(scenario: &Scenario, system: &System, profile: &dyn AttitudeProfile, k: u64) {
+/// Draw a truth from stream `k` and simulate its record.
+fn simulate_run(
+    scenario: &Scenario,
+    system: &System,
+    profile: &dyn AttitudeProfile,
+    k: u64,
+) -> (nalgebra::DVector<f64>, slewcal::recorded::RecordedData) {
     let mut rng = run_rng(1, k);
     let truth = draw_truth(&system.model, &mut rng);
     let data = simulate(
@@ -43,20 +51,17 @@ fn one_run(scenario: &Scenario, system: &System, profile: &dyn AttitudeProfile, 
         &SimOptions::of(scenario),
         &mut rng,
     );
+    (truth, data)
+}
+
+/// One Monte Carlo run: draw, simulate, estimate.
+fn one_run(scenario: &Scenario, system: &System, profile: &dyn AttitudeProfile, k: u64) {
+    let (truth, data) = simulate_run(scenario, system, profile, k);
     black_box(estimate(system, profile, &data, Some(&truth.as_slice()[..9])).unwrap());
 }
 
 fn simulate_only(scenario: &Scenario, system: &System, profile: &dyn AttitudeProfile) {
-    let mut rng = run_rng(1, 0);
-    let truth = draw_truth(&system.model, &mut rng);
-    black_box(simulate(
-        system,
-        profile,
-        scenario.calibration.duration_s,
-        &truth,
-        &SimOptions::of(scenario),
-        &mut rng,
-    ));
+    black_box(simulate_run(scenario, system, profile, 0));
 }
 
 fn montecarlo(scenario: &Scenario, threads: usize, runs: usize, missions: bool) {
@@ -91,20 +96,6 @@ fn benches(c: &mut Criterion) {
         b.iter(|| one_run(&scenario, &system, profile.as_ref(), 0))
     });
     g.finish();
-}
-
-fn median_us(mut f: impl FnMut(), reps: usize) -> f64 {
-    let mut t: Vec<f64> = (0..5)
-        .map(|_| {
-            let s = Instant::now();
-            for _ in 0..reps {
-                f();
-            }
-            s.elapsed().as_secs_f64() * 1e6 / reps as f64
-        })
-        .collect();
-    t.sort_by(f64::total_cmp);
-    t[2]
 }
 
 fn report(quick: bool) {
