@@ -50,6 +50,12 @@ pub trait AttitudeProfile: Send + Sync {
     fn sample(&self, t_s: f64) -> AttitudeSample;
     /// Events in `(0, duration_s)`: times where the attitude jumps or the rate is not smooth.
     fn events(&self, duration_s: f64) -> Vec<f64>;
+    /// Every time in `(0, duration_s)` where the attitude or the rate is not smooth: the
+    /// events, and for profiles decided as the filter runs the decision points (where a
+    /// ramped rate has a kink). An interpolation of sampled readings must not cross them.
+    fn rate_breaks(&self, duration_s: f64) -> Vec<f64> {
+        self.events(duration_s)
+    }
     /// Called at t = 0 and after every fix; profiles fixed in advance ignore it.
     fn decide(&mut self, _ctx: &DecisionContext<'_>) {}
 }

@@ -554,6 +554,19 @@ impl AttitudeProfile for DesignedSlew {
         }
     }
 
+    fn rate_breaks(&self, duration_s: f64) -> Vec<f64> {
+        let mut b = self.events(duration_s);
+        b.extend(
+            self.history
+                .iter()
+                .map(|h| h.0)
+                .filter(|t| *t > 0.0 && *t < duration_s),
+        );
+        b.sort_by(f64::total_cmp);
+        b.dedup_by(|x, y| (*x - *y).abs() < 1e-9);
+        b
+    }
+
     fn decide(&mut self, ctx: &DecisionContext<'_>) {
         let Some(t1) = ctx.next_t_s else {
             // After the last fix the rate is held: one constant-rate knot (exact for any span).

@@ -6,10 +6,10 @@
 //! **Readings between samples.** Each channel is reconstructed by local Lagrange interpolation
 //! over [`STENCIL`] neighbouring samples: rates directly, increments through their running sum
 //! (the interpolated integral passes through every recorded sum, so each increment is kept
-//! exactly and the rate is its derivative). Stencils never cross an attitude event of the
-//! scenario's profile that falls on a sample time: at an instantaneous (`ideal`) switch a rate
-//! row holds the value after the jump, so the interval before it is extrapolated from its own
-//! side.
+//! exactly and the rate is its derivative). Stencils never cross a break of the scenario's
+//! profile (an event, or a designed slew's decision point, where its ramped rate has a kink):
+//! each side is interpolated, or extrapolated up to the break, from its own samples; at an
+//! instantaneous (`ideal`) switch a rate row holds the value after the jump.
 //!
 //! **Strapdown.** The grid is the sample intervals, cut at fix times and attitude events. On
 //! each step `[a, b]` the compensated rate is integrated over its four quarters by 2-point
@@ -60,13 +60,22 @@ pub struct Readings<'a> {
     imu: &'a ImuRecord,
     /// For increments, the running sums at the sample times (gyro, accel).
     sums: Option<RunningSums>,
-    /// Node ranges `[lo, hi]` a stencil may use, for each sample interval.
-    usable: Vec<(usize, usize)>,
+    /// Times where the readings are not smooth, increasing: segment boundaries.
+    cuts: Vec<f64>,
+    /// The node range `[lo, hi]` a stencil of each segment may use.
+    segments: Vec<(usize, usize)>,
+    /// For increments, per sample interval with one break inside: the constant (gyro, accel)
+    /// rate added on it so that the interval's integral is the recorded increment
+    /// (`(S_R(c) − S_L(c))/h`, the two sides' extrapolations to the break disagreeing).
+    straddle: Vec<Option<(Vector3<f64>, Vector3<f64>)>>,
 }
 
 impl<'a> Readings<'a> {
-    /// `event_times`: attitude events of the profile; those on a sample time cut the stencils.
-    pub fn new(imu: &'a ImuRecord, event_times: &[f64]) -> Self {
+    /// `breaks`: the times where the readings are not smooth, each with whether the value
+    /// itself jumps there (an ideal switch) or only its smoothness ends (a kink, a turn's
+    /// start). A stencil uses the samples of its own segment only; a sample exactly at a break
+    /// serves both sides, except a rate sample at a jump, which holds the value after it.
+    pub fn new(imu: &'a ImuRecord, breaks: &[(f64, bool)]) -> Self {
         let t = &imu.times_s;
         let n = t.len();
         let sums = (imu.format == ImuFormat::Increments).then(|| {
@@ -78,60 +87,114 @@ impl<'a> Readings<'a> {
             }
             (g, a)
         });
-        // Segment boundaries: sample nodes within 1e-6 of an interval of an event.
-        let mut cuts: Vec<usize> = event_times
+        let tol = 1e-6 * (t[n - 1] - t[0]) / (n - 1) as f64;
+        let mut br: Vec<(f64, bool)> = breaks
             .iter()
-            .filter_map(|e| {
-                let i = t.partition_point(|x| *x < *e);
-                [i.saturating_sub(1), i]
-                    .into_iter()
-                    .filter(|&k| k < n)
-                    .find(|&k| {
-                        let h = t[k.max(1)] - t[k.max(1) - 1];
-                        (t[k] - e).abs() <= 1e-6 * h
-                    })
-            })
-            .filter(|&k| k > 0 && k + 1 < n)
+            .copied()
+            .filter(|(c, _)| *c > t[0] + tol && *c < t[n - 1] - tol)
             .collect();
-        cuts.sort_unstable();
-        cuts.dedup();
-        let mut usable = Vec::with_capacity(n.saturating_sub(1));
-        let mut lo = 0;
-        for &c in cuts.iter().chain(std::iter::once(&(n - 1))) {
-            // Intervals lo..c; a rate row at an event holds the value after it.
-            let hi = if c < n - 1 && sums.is_none() {
-                c - 1
-            } else {
-                c
-            };
-            for _ in lo..c {
-                usable.push((lo, hi.max(lo)));
+        br.sort_by(|a, b| a.0.total_cmp(&b.0));
+        br.dedup_by(|x, y| {
+            let same = (x.0 - y.0).abs() <= tol;
+            if same {
+                y.1 |= x.1;
             }
-            lo = c;
+            same
+        });
+        let mut segments = Vec::with_capacity(br.len() + 1);
+        for s in 0..=br.len() {
+            let lo = if s == 0 {
+                0
+            } else {
+                t.partition_point(|x| *x < br[s - 1].0 - tol)
+            };
+            let hi = if s == br.len() {
+                n - 1
+            } else {
+                let (c, jump) = br[s];
+                let excl = jump && sums.is_none();
+                let end = if excl { c - tol } else { c + tol };
+                t.partition_point(|x| *x <= end).saturating_sub(1)
+            };
+            // A segment shorter than two samples borrows its neighbours'.
+            let (lo, hi) = if hi > lo {
+                (lo, hi)
+            } else {
+                (lo.min(n - 2), (lo.min(n - 2) + 1).max(hi))
+            };
+            segments.push((lo, hi));
         }
-        Self { imu, sums, usable }
+        let mut r = Self {
+            imu,
+            sums,
+            cuts: br.into_iter().map(|b| b.0).collect(),
+            segments,
+            straddle: Vec::new(),
+        };
+        if r.sums.is_some() {
+            let mut straddle = vec![None; n - 1];
+            for (k, &c) in r.cuts.iter().enumerate() {
+                let j = t.partition_point(|x| *x <= c).saturating_sub(1);
+                let inside = |x: f64| x > t[j] + tol && x < t[j + 1] - tol;
+                let alone = r.cuts.iter().filter(|x| inside(**x)).count() == 1;
+                if j + 1 < n && inside(c) && alone {
+                    let (gl, al) = r.sum_at(c, (k, j));
+                    let (gr, ar) = r.sum_at(c, (k + 1, j));
+                    let h = t[j + 1] - t[j];
+                    straddle[j] = Some(((gr - gl) / h, (ar - al) / h));
+                }
+            }
+            r.straddle = straddle;
+        }
+        r
     }
 
-    /// The sample interval containing `t` (clamped to the record).
-    pub fn interval_of(&self, t: f64) -> usize {
-        let i = self.imu.times_s.partition_point(|x| *x <= t);
-        i.saturating_sub(1).min(self.usable.len() - 1)
-    }
-
-    /// Raw (uncompensated) readings at `t`, interpolated within sample interval `j`.
-    pub fn raw(&self, t: f64, j: usize) -> SensorInput {
-        let (lo, hi) = self.usable[j];
+    /// The nodes and normalized abscissae of the stencil at `at`, and `(t0, h)`.
+    fn stencil(&self, at: (usize, usize)) -> (usize, usize, [f64; STENCIL], f64, f64) {
+        let times = &self.imu.times_s;
+        let (seg, j) = at;
+        let (lo, hi) = self.segments[seg];
         let k = STENCIL.min(hi - lo + 1);
         let start = (j + 1).saturating_sub(k / 2).clamp(lo, hi + 1 - k);
-        let times = &self.imu.times_s[start..start + k];
-        let (t0, h) = (
-            self.imu.times_s[j],
-            self.imu.times_s[j + 1] - self.imu.times_s[j],
-        );
+        let t0 = times[start];
+        let h = times[start + 1] - t0;
         let mut xs = [0.0; STENCIL];
-        for (x, ti) in xs.iter_mut().zip(times) {
+        for (x, ti) in xs.iter_mut().zip(&times[start..start + k]) {
             *x = (ti - t0) / h;
         }
+        (start, k, xs, t0, h)
+    }
+
+    /// The interpolated running sums at `t` with the stencil at `at` (increments only).
+    fn sum_at(&self, t: f64, at: (usize, usize)) -> (Vector3<f64>, Vector3<f64>) {
+        let (sg, sa) = self.sums.as_ref().expect("increments");
+        let (start, k, xs, t0, h) = self.stencil(at);
+        let mut w = [0.0; STENCIL];
+        lagrange(&xs[..k], (t - t0) / h, &mut w);
+        let mut g = Vector3::zeros();
+        let mut a = Vector3::zeros();
+        for (m, w) in w[..k].iter().enumerate() {
+            g += sg[start + m] * *w;
+            a += sa[start + m] * *w;
+        }
+        (g, a)
+    }
+
+    /// Where a step is: its segment and sample interval, from a time inside it (not on a
+    /// break or a sample time), so that every reading of the step uses one stencil.
+    pub fn locate(&self, t: f64) -> (usize, usize) {
+        let j = self
+            .imu
+            .times_s
+            .partition_point(|x| *x <= t)
+            .saturating_sub(1);
+        (self.cuts.partition_point(|c| *c <= t), j)
+    }
+
+    /// Raw (uncompensated) readings at `t`, interpolated with the stencil of a step at `at`
+    /// ([`Readings::locate`]).
+    pub fn raw(&self, t: f64, at: (usize, usize)) -> SensorInput {
+        let (start, k, xs, t0, h) = self.stencil(at);
         let x = &xs[..k];
         let s = (t - t0) / h;
         let mut g = Vector3::zeros();
@@ -150,6 +213,10 @@ impl<'a> Readings<'a> {
                 for (m, w) in w[..k].iter().enumerate() {
                     g += sg[start + m] * (w / h);
                     a += sa[start + m] * (w / h);
+                }
+                if let Some(Some((kg, ka))) = self.straddle.get(at.1) {
+                    g += kg;
+                    a += ka;
                 }
             }
         }
@@ -261,7 +328,8 @@ pub struct StepMid {
     pub kinematics: Kinematics,
 }
 
-/// One strapdown step from `a` to `b` within sample interval `j`, compensating with `theta`.
+/// One strapdown step from `a` to `b` (within one sample interval and one segment of the
+/// readings, located by `at`), compensating with `comp`.
 pub fn strapdown_step(
     system: &System,
     readings: &Readings<'_>,
@@ -269,10 +337,10 @@ pub fn strapdown_step(
     s: &NavState,
     a: f64,
     b: f64,
-    j: usize,
+    at: (usize, usize),
 ) -> (NavState, StepMid) {
     let earth = &system.earth;
-    let reading = |t: f64| comp.apply(&readings.raw(t, j));
+    let reading = |t: f64| comp.apply(&readings.raw(t, at));
     let h = b - a;
     let m = 0.5 * (a + b);
     // Rotation vector of each quarter, by 2-point Gauss–Legendre.
@@ -361,32 +429,52 @@ enum Mark {
     Jump(Matrix3<f64>),
 }
 
-/// The steps `(a, b, sample interval)` over the whole record, and the marks, each with the
-/// index of the step at whose end it happens.
+/// The steps `(a, b, segment of the readings, whether b is a sample time)` over the whole
+/// record, and the marks, each with the index of the step at whose end it happens.
 struct Grid {
-    steps: Vec<(f64, f64, usize)>,
+    steps: Vec<(f64, f64, (usize, usize), bool)>,
     marks: Vec<(usize, Mark)>,
 }
 
-fn grid(readings: &Readings<'_>, profile: &dyn AttitudeProfile, fixes: &[Fix]) -> Grid {
+/// The profile's breaks in `(t0, t1]`, each with its attitude jump where it has one.
+fn profile_breaks(
+    profile: &dyn AttitudeProfile,
+    t0: f64,
+    t1: f64,
+) -> Vec<(f64, Option<Matrix3<f64>>)> {
+    profile
+        .rate_breaks(t1)
+        .into_iter()
+        .filter(|e| *e > t0)
+        .map(|e| {
+            let jump = profile.sample(e - 1e-9).c_p_to_i.transpose() * profile.sample(e).c_p_to_i;
+            (
+                e,
+                ((jump - Matrix3::identity()).norm() > 1e-7).then_some(jump),
+            )
+        })
+        .collect()
+}
+
+/// The readings of `imu` with the profile's breaks.
+fn readings_of<'a>(imu: &'a ImuRecord, breaks: &[(f64, Option<Matrix3<f64>>)]) -> Readings<'a> {
+    let b: Vec<(f64, bool)> = breaks.iter().map(|(t, j)| (*t, j.is_some())).collect();
+    Readings::new(imu, &b)
+}
+
+fn grid(readings: &Readings<'_>, breaks: &[(f64, Option<Matrix3<f64>>)], fixes: &[Fix]) -> Grid {
     let t = &readings.imu.times_s;
     let (t0, t1) = (t[0], t[t.len() - 1]);
-    let mut points: Vec<(f64, Mark)> = fixes
+    // (time, mark, is a sample time)
+    let mut points: Vec<(f64, Mark, bool)> = fixes
         .iter()
         .enumerate()
-        .map(|(k, f)| (f.t_s, Mark::Fix(k)))
+        .map(|(k, f)| (f.t_s, Mark::Fix(k), false))
         .collect();
-    for e in profile.events(t1) {
-        let before = profile.sample(e - 1e-9).c_p_to_i;
-        let after = profile.sample(e).c_p_to_i;
-        let jump = before.transpose() * after;
-        if (jump - Matrix3::identity()).norm() > 1e-7 {
-            points.push((e, Mark::Jump(jump)));
-        } else {
-            points.push((e, Mark::None));
-        }
+    for (e, jump) in breaks {
+        points.push((*e, jump.map_or(Mark::None, Mark::Jump), false));
     }
-    points.extend(t[1..].iter().map(|&ti| (ti, Mark::None)));
+    points.extend(t[1..].iter().map(|&ti| (ti, Mark::None, true)));
     points.retain(|p| p.0 > t0 && p.0 <= t1 + 1e-9);
     points.sort_by(|a, b| a.0.total_cmp(&b.0));
     let mut g = Grid {
@@ -394,10 +482,14 @@ fn grid(readings: &Readings<'_>, profile: &dyn AttitudeProfile, fixes: &[Fix]) -
         marks: Vec::new(),
     };
     let mut a = t0;
-    for (p, mark) in points {
+    for (p, mark, sample) in points {
         if p > a + 1e-9 {
-            g.steps.push((a, p, readings.interval_of(0.5 * (a + p))));
+            g.steps.push((a, p, readings.locate(0.5 * (a + p)), sample));
             a = p;
+        } else if sample {
+            if let Some(last) = g.steps.last_mut() {
+                last.3 = true;
+            }
         }
         if mark != Mark::None {
             g.marks.push((g.steps.len() - 1, mark));
@@ -424,21 +516,22 @@ pub fn navigate_recorded(
     theta: &DVector<f64>,
     start: NavState,
 ) -> Vec<(f64, NavState)> {
-    let events = profile.events(imu.span_s().1);
-    let readings = Readings::new(imu, &events);
+    let (t0, t1) = imu.span_s();
+    let breaks = profile_breaks(profile, t0, t1);
+    let readings = readings_of(imu, &breaks);
     let mut s = start;
     let mut out = vec![(imu.times_s[0], s)];
-    let g = grid(&readings, profile, &[]);
+    let g = grid(&readings, &breaks, &[]);
     let comp = Compensation::new(&system.model, theta);
     let mut next = 0;
-    for (k, &(a, b, j)) in g.steps.iter().enumerate() {
-        s = strapdown_step(system, &readings, &comp, &s, a, b, j).0;
+    for (k, &(a, b, seg, at_sample)) in g.steps.iter().enumerate() {
+        s = strapdown_step(system, &readings, &comp, &s, a, b, seg).0;
         for (_, mark) in marks_of(&g.marks, &mut next, k) {
             if let Mark::Jump(d) = mark {
                 s.q_p_to_e *= jump_quaternion(d);
             }
         }
-        if (readings.imu.times_s[j + 1] - b).abs() < 1e-12 {
+        if at_sample {
             out.push((b, s));
         }
     }
@@ -491,8 +584,8 @@ pub fn estimate(
     let model = &system.model;
     let n = model.layout().dim();
     let ni = n - NAV_DIM;
-    let events = profile.events(t1);
-    let readings = Readings::new(imu, &events);
+    let breaks = profile_breaks(profile, t0, t1);
+    let readings = readings_of(imu, &breaks);
     let nominal = nominal_state(system, profile, t0);
     let mut s = match initial_error {
         Some(e) => displaced(&nominal, e),
@@ -510,11 +603,11 @@ pub fn estimate(
     let mut sigma_at_fixes = Vec::with_capacity(data.fixes.len());
     let (mut n_steps, mut nis) = (0, 0.0);
     let mut residuals2 = Vec::with_capacity(data.fixes.len());
-    let g = grid(&readings, profile, &data.fixes);
+    let g = grid(&readings, &breaks, &data.fixes);
     let mut next_mark = 0;
     let mut comp = Compensation::new(model, &theta);
-    for (step_index, &(a, b, j)) in g.steps.iter().enumerate() {
-        let (next, mid) = strapdown_step(system, &readings, &comp, &s, a, b, j);
+    for (step_index, &(a, b, seg, _)) in g.steps.iter().enumerate() {
+        let (next, mid) = strapdown_step(system, &readings, &comp, &s, a, b, seg);
         s = next;
         system.step_transition(&mid.kinematics, b - a, &mut step_ws, &mut step);
         interval.compose_after(&step);

@@ -13,7 +13,7 @@
 //! * **Samples** at `sensor.rate_hz`, independent of the filter step: rates are the reading at
 //!   the sample time (after an attitude jump at that time); increments are the integral of the
 //!   reading over the sample interval, by 4-point Gauss–Legendre quadrature on each piece
-//!   between profile events (exact to far below any noise for the smooth pieces).
+//!   between profile breaks (events, kinks of a designed slew), exact to far below any noise.
 //! * **Fixes** at the fixture's schedule, the true position plus N(0, σ_p²) per axis.
 //!
 //! Random numbers come from a ChaCha stream chosen by (seed, run index), [`run_rng`], so a run
@@ -112,7 +112,7 @@ pub fn simulate(
     } else {
         (0.0, 0.0)
     };
-    let events = profile.events(n as f64 * h);
+    let events = profile.rate_breaks(n as f64 * h);
     let mut times_s = Vec::with_capacity(n + 1);
     let mut gyro = Vec::with_capacity(n + 1);
     let mut accel = Vec::with_capacity(n + 1);

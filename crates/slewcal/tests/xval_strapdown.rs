@@ -13,7 +13,15 @@ use slewcal::sensor::{run_rng, simulate, SimOptions};
 fn worst_position_error(calibration: &str, format: ImuFormat) -> f64 {
     let scenario = Scenario::default();
     let system = scenario.system();
-    let profile = scenario.profile(calibration, &system).unwrap();
+    let missions = if Scenario::is_designed(calibration) {
+        slewcal::study::run_missions(&scenario, &system).unwrap().1
+    } else {
+        Vec::new()
+    };
+    let profile =
+        slewcal::montecarlo::prepare_calibration(&scenario, &system, calibration, None, &missions)
+            .unwrap()
+            .profile;
     let n = system.model.layout().dim();
     let zero = DVector::zeros(n);
     let opts = SimOptions {
@@ -55,6 +63,17 @@ fn xval_strapdown_follows_the_centrifuge_six_position_ideal_jumps() {
     for format in [ImuFormat::Rates, ImuFormat::Increments] {
         let e = worst_position_error("six_position", format);
         eprintln!("six_position {format:?}: worst position error {e:.3e} m over 30 s");
+        assert!(e < TOLERANCE_M, "{format:?}: {e:e} m");
+    }
+}
+
+/// A designed slew, replayed: its rate ramps between decision points (kinks off the sample
+/// grid) and it turns 90° ideally at 15 s.
+#[test]
+fn xval_strapdown_follows_the_centrifuge_improved_optimal_slew() {
+    for format in [ImuFormat::Rates, ImuFormat::Increments] {
+        let e = worst_position_error("improved_optimal_slew", format);
+        eprintln!("improved_optimal_slew {format:?}: worst position error {e:.3e} m over 30 s");
         assert!(e < TOLERANCE_M, "{format:?}: {e:e} m");
     }
 }
