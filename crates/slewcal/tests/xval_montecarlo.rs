@@ -103,3 +103,26 @@ fn regress_montecarlo_is_the_same_on_one_and_two_threads() {
     assert_eq!(one, two);
     assert_eq!(one.runs, 4);
 }
+
+/// A designed slew (the improved optimal slew for the slewing mission, replayed from its rate
+/// history: ramped rates with kinks at every fix off the sample grid, an ideal 90° turn at
+/// 15 s), recorded as increments: its NEES is in the χ² 99.9% interval too.
+#[test]
+fn xval_montecarlo_improved_optimal_slew_increments_is_consistent() {
+    let mut scenario = Scenario::default();
+    scenario.sensor.format = slewcal::recorded::ImuFormat::Increments;
+    let config = MonteCarloConfig {
+        runs: 30,
+        seed: 6,
+        missions: false,
+        flight_step_s: 0.05,
+    };
+    let r = run_montecarlo(&scenario, "improved_optimal_slew", None, &config, &|| {}).unwrap();
+    let [lo, hi] = r.nees.interval_999;
+    eprintln!(
+        "improved_optimal_slew (increments): NEES mean {:.3}, 99.9% [{lo:.3}, {hi:.3}]",
+        r.nees.instrument_mean
+    );
+    assert_eq!(r.mission.as_deref(), Some("slewing"));
+    assert!(r.nees.instrument_mean > lo && r.nees.instrument_mean < hi);
+}
