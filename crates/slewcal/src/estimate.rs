@@ -508,7 +508,8 @@ fn marks_of<'g>(marks: &'g [(usize, Mark)], next: &mut usize, k: usize) -> &'g [
 }
 
 /// Strapdown navigation alone (no filter), compensating with `theta`, from `start` at the
-/// first sample time; returns the state at every sample time.
+/// first sample time; returns the state at every sample time. The record must have at least
+/// two samples (as every parsed record has).
 pub fn navigate_recorded(
     system: &System,
     profile: &dyn AttitudeProfile,
@@ -574,6 +575,17 @@ pub fn estimate(
     initial_error: Option<&[f64]>,
 ) -> Result<Estimate, EstimateError> {
     let imu = &data.imu;
+    if imu.times_s.len() < 4
+        || imu.gyro.len() != imu.times_s.len()
+        || imu.accel.len() != imu.times_s.len()
+    {
+        return Err(EstimateError::Data(format!(
+            "{} IMU samples ({} gyro, {} accel rows); at least 4 complete ones are needed",
+            imu.times_s.len(),
+            imu.gyro.len(),
+            imu.accel.len()
+        )));
+    }
     let (t0, t1) = imu.span_s();
     if let Some(f) = data.fixes.iter().find(|f| f.t_s <= t0 || f.t_s > t1 + 1e-9) {
         return Err(EstimateError::Data(format!(
