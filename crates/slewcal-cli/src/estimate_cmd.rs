@@ -1,7 +1,7 @@
 //! `slewcal estimate`: instrument errors from recorded data.
 
 use crate::commands::{load_scenario, write_json_report, CliError};
-use crate::tables::render;
+use crate::tables::state_table;
 use serde::Serialize;
 use slewcal::estimate::estimate;
 use slewcal::montecarlo::prepare_calibration;
@@ -141,23 +141,21 @@ pub fn run(
     if json {
         return Ok(());
     }
-    let rows: Vec<Vec<String>> = report
-        .states
-        .iter()
-        .map(|s| {
-            vec![
-                s.name.clone(),
-                s.unit.clone(),
-                format!("{:+.4e}", s.estimate),
-                format!("{:.3e}", s.sigma),
-                format!("{:.3e}", s.prior_sigma),
-                format!("{:.3e}", s.covariance_sigma),
-            ]
-        })
-        .collect();
-    let header: Vec<String> = ["state", "unit", "estimate", "1σ", "prior 1σ", "1σ cov-only"]
-        .map(String::from)
-        .to_vec();
+    let table = state_table(
+        &["estimate", "1σ", "prior 1σ", "1σ cov-only"],
+        report.states.iter().map(|s| {
+            (
+                s.name.as_str(),
+                s.unit.as_str(),
+                vec![
+                    format!("{:+.4e}", s.estimate),
+                    format!("{:.3e}", s.sigma),
+                    format!("{:.3e}", s.prior_sigma),
+                    format!("{:.3e}", s.covariance_sigma),
+                ],
+            )
+        }),
+    );
     print!(
         "slewcal estimate — {} ({} samples, {}) and {} ({} fixes), calibration `{name}`, scenario: {origin}\n\
          position residuals {:.3e} m RMS (second half), mean NIS {:.2} (3 expected)\n\n{}\n\
@@ -170,7 +168,7 @@ pub fn run(
         est.n_fixes,
         est.residual_rms_m,
         est.nis_mean,
-        render(&header, &rows),
+        table,
         file.display()
     );
     Ok(())

@@ -2,7 +2,7 @@
 
 use crate::commands::{load_scenario, write_json_report, CliError};
 use crate::progress::Progress;
-use crate::tables::render;
+use crate::tables::{render, state_table};
 use slewcal::montecarlo::{run_montecarlo, MonteCarloConfig, MonteCarloReport};
 use std::path::Path;
 
@@ -84,33 +84,28 @@ fn report_text(r: &MonteCarloReport, origin: &str) -> String {
         r.filter_vs_covariance_sigma[0],
         r.filter_vs_covariance_sigma[1],
     ));
-    let header: Vec<String> = [
-        "state",
-        "unit",
-        "prior 1σ",
-        "predicted 1σ",
-        "sample RMS",
-        "RMS/1σ",
-        "cov-only 1σ",
-    ]
-    .map(String::from)
-    .to_vec();
-    let rows: Vec<Vec<String>> = r
-        .states
-        .iter()
-        .map(|s| {
-            vec![
-                s.name.clone(),
-                s.unit.clone(),
-                format!("{:.3e}", s.prior_sigma),
-                format!("{:.3e}", s.predicted_sigma),
-                format!("{:.3e}", s.sample_rms),
-                format!("{:.3}", s.ratio),
-                format!("{:.3e}", s.covariance_sigma),
-            ]
-        })
-        .collect();
-    out.push_str(&render(&header, &rows));
+    out.push_str(&state_table(
+        &[
+            "prior 1σ",
+            "predicted 1σ",
+            "sample RMS",
+            "RMS/1σ",
+            "cov-only 1σ",
+        ],
+        r.states.iter().map(|s| {
+            (
+                s.name.as_str(),
+                s.unit.as_str(),
+                vec![
+                    format!("{:.3e}", s.prior_sigma),
+                    format!("{:.3e}", s.predicted_sigma),
+                    format!("{:.3e}", s.sample_rms),
+                    format!("{:.3}", s.ratio),
+                    format!("{:.3e}", s.covariance_sigma),
+                ],
+            )
+        }),
+    ));
     if !r.missions.is_empty() {
         out.push_str(&format!(
             "\nMission miss of the residual instrument errors, nonlinear flight over {} runs against the covariance prediction\n\n",

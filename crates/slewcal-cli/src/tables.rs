@@ -36,6 +36,28 @@ pub fn render(header: &[String], rows: &[Vec<String>]) -> String {
     out
 }
 
+/// A table of states: `state`, `unit`, then the given columns, one row per
+/// `(name, unit, cells)`.
+pub fn state_table<'a>(
+    columns: &[&str],
+    rows: impl Iterator<Item = (&'a str, &'a str, Vec<String>)>,
+) -> String {
+    let header: Vec<String> = ["state", "unit"]
+        .iter()
+        .chain(columns)
+        .map(|c| c.to_string())
+        .collect();
+    let rows: Vec<Vec<String>> = rows
+        .map(|(name, unit, cells)| {
+            [name.to_string(), unit.to_string()]
+                .into_iter()
+                .chain(cells)
+                .collect()
+        })
+        .collect();
+    render(&header, &rows)
+}
+
 /// A calibration's column label: its name, and `/mission` for a designed slew.
 fn label(c: &slewcal::study::CalibrationSummary) -> String {
     match &c.mission {

@@ -49,31 +49,28 @@ fn worst_position_error(calibration: &str, format: ImuFormat) -> f64 {
 /// The fix noise is 1 mm; the navigation error must stay below 1e-2 of it for 30 s with no fix.
 const TOLERANCE_M: f64 = 1e-5;
 
-#[test]
-fn xval_strapdown_follows_the_centrifuge_baseball_stitch() {
+/// Both recorded forms of `calibration` stay within the tolerance.
+fn check(calibration: &str) {
     for format in [ImuFormat::Rates, ImuFormat::Increments] {
-        let e = worst_position_error("baseball_stitch", format);
-        eprintln!("baseball_stitch {format:?}: worst position error {e:.3e} m over 30 s");
-        assert!(e < TOLERANCE_M, "{format:?}: {e:e} m");
+        let e = worst_position_error(calibration, format);
+        eprintln!("{calibration} {format:?}: worst position error {e:.3e} m over 30 s");
+        assert!(e < TOLERANCE_M, "{calibration} {format:?}: {e:e} m");
     }
 }
 
 #[test]
+fn xval_strapdown_follows_the_centrifuge_baseball_stitch() {
+    check("baseball_stitch");
+}
+
+#[test]
 fn xval_strapdown_follows_the_centrifuge_six_position_ideal_jumps() {
-    for format in [ImuFormat::Rates, ImuFormat::Increments] {
-        let e = worst_position_error("six_position", format);
-        eprintln!("six_position {format:?}: worst position error {e:.3e} m over 30 s");
-        assert!(e < TOLERANCE_M, "{format:?}: {e:e} m");
-    }
+    check("six_position");
 }
 
 /// A designed slew, replayed: its rate ramps between decision points (kinks off the sample
 /// grid) and it turns 90° ideally at 15 s.
 #[test]
 fn xval_strapdown_follows_the_centrifuge_improved_optimal_slew() {
-    for format in [ImuFormat::Rates, ImuFormat::Increments] {
-        let e = worst_position_error("improved_optimal_slew", format);
-        eprintln!("improved_optimal_slew {format:?}: worst position error {e:.3e} m over 30 s");
-        assert!(e < TOLERANCE_M, "{format:?}: {e:e} m");
-    }
+    check("improved_optimal_slew");
 }
