@@ -38,6 +38,22 @@ pub enum CliError {
     Study(StudyError),
     #[error("cannot read study directory file {path}: {message}")]
     StudyDir { path: PathBuf, message: String },
+    #[error("cannot read data file {path}")]
+    ReadData {
+        path: PathBuf,
+        #[source]
+        source: std::io::Error,
+    },
+    #[error("cannot use data file {path}")]
+    DataFile {
+        path: PathBuf,
+        #[source]
+        source: slewcal::recorded::DataError,
+    },
+    #[error("cannot estimate from the recorded data")]
+    Estimate(#[source] slewcal::estimate::EstimateError),
+    #[error(transparent)]
+    MonteCarlo(slewcal::montecarlo::MonteCarloError),
     #[error("cannot write {path}")]
     Write {
         path: PathBuf,
@@ -52,8 +68,14 @@ impl CliError {
             CliError::ReadScenario { .. }
             | CliError::Scenario { .. }
             | CliError::RateFile { .. }
-            | CliError::StudyDir { .. } => 2,
+            | CliError::StudyDir { .. }
+            | CliError::ReadData { .. }
+            | CliError::DataFile { .. } => 2,
+            CliError::Estimate(slewcal::estimate::EstimateError::Data(_)) => 2,
             CliError::Study(StudyError::Scenario(_) | StudyError::Mission(_)) => 2,
+            CliError::MonteCarlo(slewcal::montecarlo::MonteCarloError::Study(
+                StudyError::Scenario(_) | StudyError::Mission(_),
+            )) => 2,
             _ => 1,
         }
     }
@@ -92,6 +114,58 @@ pub fn run(cli: Cli) -> Result<(), CliError> {
             scenario.as_deref(),
             mission.as_deref(),
             &covector,
+            json,
+            quiet,
+        ),
+        Command::Simulate {
+            scenario,
+            calibration,
+            mission,
+            seed,
+            out,
+            zero_errors,
+            no_noise,
+        } => crate::simulate_cmd::run(
+            scenario.as_deref(),
+            &calibration,
+            mission.as_deref(),
+            seed,
+            &out,
+            zero_errors,
+            no_noise,
+        ),
+        Command::Estimate {
+            scenario,
+            imu,
+            fixes,
+            calibration,
+            mission,
+            out,
+            json,
+        } => crate::estimate_cmd::run(
+            scenario.as_deref(),
+            &imu,
+            &fixes,
+            calibration.as_deref(),
+            mission.as_deref(),
+            &out,
+            json,
+        ),
+        Command::Montecarlo {
+            scenario,
+            calibration,
+            mission,
+            runs,
+            seed,
+            out,
+            json,
+        } => crate::montecarlo_cmd::run(
+            scenario.as_deref(),
+            &calibration,
+            mission.as_deref(),
+            runs,
+            seed,
+            &out,
             json,
             quiet,
         ),
@@ -160,6 +234,32 @@ pub fn load_scenario(path: Option<&Path>) -> Result<(Scenario, String), CliError
     }
 }
 
+/// Create an output directory (and its parents).
+pub fn create_dir(dir: &Path) -> Result<(), CliError> {
+    fs::create_dir_all(dir).map_err(|source| CliError::Write {
+        path: dir.to_path_buf(),
+        source,
+    })
+}
+
+/// Write `value` as pretty JSON to `dir/name` (creating `dir`), and print it too with `json`.
+/// Returns the file's path.
+pub fn write_json_report(
+    dir: &Path,
+    name: &str,
+    value: &impl serde::Serialize,
+    json: bool,
+) -> Result<PathBuf, CliError> {
+    let text = serde_json::to_string_pretty(value).expect("reports serialize");
+    create_dir(dir)?;
+    let file = dir.join(name);
+    write(&file, &text)?;
+    if json {
+        println!("{text}");
+    }
+    Ok(file)
+}
+
 pub fn write(path: &Path, contents: &str) -> Result<(), CliError> {
     fs::write(path, contents).map_err(|source| CliError::Write {
         path: path.to_path_buf(),
@@ -178,10 +278,7 @@ fn study(path: Option<&Path>, out: &Path, json: bool, quiet: bool) -> Result<(),
     progress.finish();
     let study = study.map_err(CliError::Study)?;
     let summary = study.summary();
-    fs::create_dir_all(out).map_err(|source| CliError::Write {
-        path: out.to_path_buf(),
-        source,
-    })?;
+    create_dir(out)?;
     let summary_json = serde_json::to_string_pretty(&summary).expect("summary serializes");
     write(&out.join("summary.json"), &summary_json)?;
     for c in &study.calibrations {

@@ -4,12 +4,15 @@
 
 mod args;
 mod commands;
+mod estimate_cmd;
 mod figures;
+mod montecarlo_cmd;
 mod observe_cmd;
 mod orient_cmd;
 mod progress;
 mod report;
 mod report_cmd;
+mod simulate_cmd;
 mod study_files;
 mod tables;
 

@@ -81,10 +81,12 @@ pub trait ErrorTerm: Debug + Send + Sync {
             self.add_left_product(gj, uj, acc);
         }
     }
-    /// Whether `∂δ/∂θ` is affine in the triad's input, `S(u) = S₀ + Σ_b u_b S_b` (true of the
-    /// thesis's four kinds; a term quadratic in u, e.g. a g²-sensitive accelerometer error,
-    /// must keep the default `false`). Lets a design loop sum input moments over many steps
-    /// instead of forming `g · S(u)` per step.
+    /// Whether `∂δ/∂θ` is affine in the term's own triad's input alone,
+    /// `S(u) = S₀ + Σ_b u_b S_b` with u what [`ErrorTerm::triad`] reads (true of the thesis's
+    /// four kinds). A term that is not (a K2 nonlinearity, a gyro g-sensitivity reading f^P)
+    /// must keep the default `false`. It lets a design loop sum input moments over many steps
+    /// instead of forming `g · S(u)` per step, and the estimator compensate a reading by one
+    /// linear solve.
     fn is_affine_in_input(&self) -> bool {
         false
     }

@@ -1,0 +1,706 @@
+//! Calibration from recorded data: strapdown navigation in ECEF from the recorded readings and
+//! a closed-loop error-state Kalman filter on the position residuals, with the linearized
+//! model of the covariance analysis (MODEL.md "Linearized error dynamics", thesis eq. 2.1–2.15,
+//! 2.6–2.10; the same F, Φ, Q and Joseph update as [`crate::filter`]).
+//!
+//! **Readings between samples.** Each channel is reconstructed by local Lagrange interpolation
+//! over [`STENCIL`] neighbouring samples: rates directly, increments through their running sum
+//! (the interpolated integral passes through every recorded sum, so each increment is kept
+//! exactly and the rate is its derivative). Stencils never cross a break of the scenario's
+//! profile (an event, or a designed slew's decision point, where its ramped rate has a kink):
+//! each side is interpolated, or extrapolated up to the break, from its own samples; at an
+//! instantaneous (`ideal`) switch a rate row holds the value after the jump.
+//!
+//! **Strapdown.** The grid is the sample intervals, cut at fix times and attitude events. On
+//! each step `[a, b]` the compensated rate is integrated over its four quarters by 2-point
+//! Gauss–Legendre; each half step turns the attitude by the two-sample coning rotation vector
+//! `θ = α₁ + α₂ + ⅔ α₁×α₂` and the Earth rate, `q ← exp(−Ω_E h/2) ⊗ q ⊗ exp(θ)` — exact for a
+//! constant rate. Position and velocity take one classical RK4 step of
+//! `ẋ = v, v̇ = C f + g(x) − 2Ω_E×v − Ω_E×(Ω_E×x)` with C and f at a, the midpoint and b.
+//! At an `ideal` switch the navigation applies the known jump `Ĉ ← Ĉ C_P^I(t⁻)ᵀ C_P^I(t⁺)`
+//! (φ, in E, is unchanged), as the covariance analysis assumes.
+//!
+//! **Filter.** Error state `[δx, δv, φ, ε]` with `δx = x̂ − x`, `Ĉ = (I − [φ×]) C` and
+//! `ε = θ − θ̂` the instrument errors left after compensation; readings are compensated by
+//! inverting `ũ = u + δ(u, θ̂)` (exactly, `u = (I + E)⁻¹(ũ − b)`, for the thesis's terms, which
+//! are affine in the input; by fixed-point iteration for any other). Φ and Q of every step come from
+//! [`System::step_transition`] at the estimated midpoint kinematics, composed over a fix
+//! interval and applied to P with the structured product; at a fix, `z = x̂ − x_fix`,
+//! `K = P⁻Hᵀ(HP⁻Hᵀ + R)⁻¹`, Joseph update, then the closed-loop reset: `x̂ ← x̂ − δx̂`,
+//! `v̂ ← v̂ − δv̂`, `Ĉ ← exp([φ̂×]) Ĉ`, `θ̂ ← θ̂ + ε̂`. The predicted 1σ is the filter's own P.
+
+use crate::attitude::AttitudeProfile;
+use crate::dynamics::{Kinematics, NavTransition, StepWorkspace, System};
+use crate::filter::{propagate_structured, update_position_fix, FilterError, PropagateWorkspace};
+use crate::filter::{symmetrize, UpdateWorkspace};
+use crate::instrument::{ErrorModel, SensorInput, Triad};
+use crate::recorded::{Fix, ImuFormat, ImuRecord, RecordedData};
+use crate::state::{nav, NAV_DIM};
+use crate::truth::NavState;
+use nalgebra::{DMatrix, DVector, Matrix3, Rotation3, UnitQuaternion, Vector3};
+
+/// Samples per interpolation stencil (degree 5 for rates; for increments the running sum is
+/// degree 5, so the rate is degree 4).
+pub const STENCIL: usize = 6;
+
+/// Why an estimate failed.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum EstimateError {
+    #[error(transparent)]
+    Filter(#[from] FilterError),
+    #[error("{0}")]
+    Data(String),
+}
+
+/// Running sums of the gyro and accelerometer increments at the sample times.
+type RunningSums = (Vec<Vector3<f64>>, Vec<Vector3<f64>>);
+
+/// The readings of a recording as functions of time.
+pub struct Readings<'a> {
+    imu: &'a ImuRecord,
+    /// For increments, the running sums at the sample times (gyro, accel).
+    sums: Option<RunningSums>,
+    /// Times where the readings are not smooth, increasing: segment boundaries.
+    cuts: Vec<f64>,
+    /// The node range `[lo, hi]` a stencil of each segment may use.
+    segments: Vec<(usize, usize)>,
+    /// For increments, per sample interval with one break inside: the constant (gyro, accel)
+    /// rate added on it so that the interval's integral is the recorded increment
+    /// (`(S_R(c) − S_L(c))/h`, the two sides' extrapolations to the break disagreeing).
+    straddle: Vec<Option<(Vector3<f64>, Vector3<f64>)>>,
+}
+
+impl<'a> Readings<'a> {
+    /// `breaks`: the times where the readings are not smooth, each with whether the value
+    /// itself jumps there (an ideal switch) or only its smoothness ends (a kink, a turn's
+    /// start). A stencil uses the samples of its own segment only; a sample exactly at a break
+    /// serves both sides, except a rate sample at a jump, which holds the value after it.
+    pub fn new(imu: &'a ImuRecord, breaks: &[(f64, bool)]) -> Self {
+        let t = &imu.times_s;
+        let n = t.len();
+        let sums = (imu.format == ImuFormat::Increments).then(|| {
+            let mut g = vec![Vector3::zeros(); n];
+            let mut a = vec![Vector3::zeros(); n];
+            for i in 1..n {
+                g[i] = g[i - 1] + imu.gyro[i];
+                a[i] = a[i - 1] + imu.accel[i];
+            }
+            (g, a)
+        });
+        let tol = 1e-6 * (t[n - 1] - t[0]) / (n - 1) as f64;
+        let mut br: Vec<(f64, bool)> = breaks
+            .iter()
+            .copied()
+            .filter(|(c, _)| *c > t[0] + tol && *c < t[n - 1] - tol)
+            .collect();
+        br.sort_by(|a, b| a.0.total_cmp(&b.0));
+        br.dedup_by(|x, y| {
+            let same = (x.0 - y.0).abs() <= tol;
+            if same {
+                y.1 |= x.1;
+            }
+            same
+        });
+        let mut segments = Vec::with_capacity(br.len() + 1);
+        for s in 0..=br.len() {
+            let lo = if s == 0 {
+                0
+            } else {
+                t.partition_point(|x| *x < br[s - 1].0 - tol)
+            };
+            let hi = if s == br.len() {
+                n - 1
+            } else {
+                let (c, jump) = br[s];
+                let excl = jump && sums.is_none();
+                let end = if excl { c - tol } else { c + tol };
+                t.partition_point(|x| *x <= end).saturating_sub(1)
+            };
+            // A segment shorter than two samples borrows its neighbours'.
+            let (lo, hi) = if hi > lo {
+                (lo, hi)
+            } else {
+                (lo.min(n - 2), (lo.min(n - 2) + 1).max(hi))
+            };
+            segments.push((lo, hi));
+        }
+        let mut r = Self {
+            imu,
+            sums,
+            cuts: br.into_iter().map(|b| b.0).collect(),
+            segments,
+            straddle: Vec::new(),
+        };
+        if r.sums.is_some() {
+            let mut straddle = vec![None; n - 1];
+            for (k, &c) in r.cuts.iter().enumerate() {
+                let j = t.partition_point(|x| *x <= c).saturating_sub(1);
+                let inside = |x: f64| x > t[j] + tol && x < t[j + 1] - tol;
+                let alone = r.cuts.iter().filter(|x| inside(**x)).count() == 1;
+                if j + 1 < n && inside(c) && alone {
+                    let (gl, al) = r.sum_at(c, (k, j));
+                    let (gr, ar) = r.sum_at(c, (k + 1, j));
+                    let h = t[j + 1] - t[j];
+                    straddle[j] = Some(((gr - gl) / h, (ar - al) / h));
+                }
+            }
+            r.straddle = straddle;
+        }
+        r
+    }
+
+    /// The nodes and normalized abscissae of the stencil at `at`, and `(t0, h)`.
+    fn stencil(&self, at: (usize, usize)) -> (usize, usize, [f64; STENCIL], f64, f64) {
+        let times = &self.imu.times_s;
+        let (seg, j) = at;
+        let (lo, hi) = self.segments[seg];
+        let k = STENCIL.min(hi - lo + 1);
+        let start = (j + 1).saturating_sub(k / 2).clamp(lo, hi + 1 - k);
+        let t0 = times[start];
+        let h = times[start + 1] - t0;
+        let mut xs = [0.0; STENCIL];
+        for (x, ti) in xs.iter_mut().zip(&times[start..start + k]) {
+            *x = (ti - t0) / h;
+        }
+        (start, k, xs, t0, h)
+    }
+
+    /// The interpolated running sums at `t` with the stencil at `at` (increments only).
+    fn sum_at(&self, t: f64, at: (usize, usize)) -> (Vector3<f64>, Vector3<f64>) {
+        let (sg, sa) = self.sums.as_ref().expect("increments");
+        let (start, k, xs, t0, h) = self.stencil(at);
+        let mut w = [0.0; STENCIL];
+        lagrange(&xs[..k], (t - t0) / h, &mut w);
+        let mut g = Vector3::zeros();
+        let mut a = Vector3::zeros();
+        for (m, w) in w[..k].iter().enumerate() {
+            g += sg[start + m] * *w;
+            a += sa[start + m] * *w;
+        }
+        (g, a)
+    }
+
+    /// Where a step is: its segment and sample interval, from a time inside it (not on a
+    /// break or a sample time), so that every reading of the step uses one stencil.
+    pub fn locate(&self, t: f64) -> (usize, usize) {
+        let j = self
+            .imu
+            .times_s
+            .partition_point(|x| *x <= t)
+            .saturating_sub(1);
+        (self.cuts.partition_point(|c| *c <= t), j)
+    }
+
+    /// Raw (uncompensated) readings at `t`, interpolated with the stencil of a step at `at`
+    /// ([`Readings::locate`]).
+    pub fn raw(&self, t: f64, at: (usize, usize)) -> SensorInput {
+        let (start, k, xs, t0, h) = self.stencil(at);
+        let x = &xs[..k];
+        let s = (t - t0) / h;
+        let mut g = Vector3::zeros();
+        let mut a = Vector3::zeros();
+        let mut w = [0.0; STENCIL];
+        match &self.sums {
+            None => {
+                lagrange(x, s, &mut w);
+                for (m, w) in w[..k].iter().enumerate() {
+                    g += self.imu.gyro[start + m] * *w;
+                    a += self.imu.accel[start + m] * *w;
+                }
+            }
+            Some((sg, sa)) => {
+                lagrange_derivative(x, s, &mut w);
+                for (m, w) in w[..k].iter().enumerate() {
+                    g += sg[start + m] * (w / h);
+                    a += sa[start + m] * (w / h);
+                }
+                if let Some(Some((kg, ka))) = self.straddle.get(at.1) {
+                    g += kg;
+                    a += ka;
+                }
+            }
+        }
+        SensorInput {
+            omega_ip_p: g,
+            f_p: a,
+        }
+    }
+}
+
+/// Lagrange weights of the nodes `x` at `s`, into `w`.
+fn lagrange(x: &[f64], s: f64, w: &mut [f64]) {
+    for (k, wk) in w.iter_mut().enumerate().take(x.len()) {
+        *wk = x
+            .iter()
+            .enumerate()
+            .filter(|(m, _)| *m != k)
+            .map(|(_, xm)| (s - xm) / (x[k] - xm))
+            .product();
+    }
+}
+
+/// Weights of the derivative of the Lagrange interpolant at `s`, into `w`.
+fn lagrange_derivative(x: &[f64], s: f64, w: &mut [f64]) {
+    let n = x.len();
+    for (k, wk) in w.iter_mut().enumerate().take(n) {
+        *wk = (0..n)
+            .filter(|l| *l != k)
+            .map(|l| {
+                let rest: f64 = (0..n)
+                    .filter(|m| *m != k && *m != l)
+                    .map(|m| (s - x[m]) / (x[k] - x[m]))
+                    .product();
+                rest / (x[k] - x[l])
+            })
+            .sum();
+    }
+}
+
+/// Compensate raw readings for instrument errors `theta`: the `u` with `u + δ(u, θ) = ũ`
+/// (fixed point, three iterations: the error after them is of order |E|³ ≈ 1e-10).
+pub fn compensate(model: &ErrorModel, raw: &SensorInput, theta: &DVector<f64>) -> SensorInput {
+    let mut u = *raw;
+    for _ in 0..3 {
+        u = SensorInput {
+            omega_ip_p: raw.omega_ip_p - model.reading_error(Triad::Gyro, &u, theta),
+            f_p: raw.f_p - model.reading_error(Triad::Accel, &u, theta),
+        };
+    }
+    u
+}
+
+/// The compensation for one θ̂, prepared once per fix interval: where every term of a triad is
+/// affine in that triad's input, `ũ = (I + A) u + c`, so `u = (I + A)⁻¹ (ũ − c)` exactly;
+/// otherwise [`compensate`].
+pub struct Compensation<'a> {
+    model: &'a ErrorModel,
+    theta: DVector<f64>,
+    /// `((I + A)⁻¹, c)` of the gyro and the accelerometer triad, where affine.
+    affine: [Option<(Matrix3<f64>, Vector3<f64>)>; 2],
+}
+
+impl<'a> Compensation<'a> {
+    pub fn new(model: &'a ErrorModel, theta: &DVector<f64>) -> Self {
+        let affine = [Triad::Gyro, Triad::Accel].map(|triad| {
+            let terms = model.terms().iter().filter(|t| t.term.triad() == triad);
+            if !terms.clone().all(|t| t.term.is_affine_in_input()) {
+                return None;
+            }
+            let at = |u: Vector3<f64>| {
+                let input = SensorInput {
+                    omega_ip_p: u,
+                    f_p: u,
+                };
+                model.reading_error(triad, &input, theta)
+            };
+            let c = at(Vector3::zeros());
+            let mut m = Matrix3::identity();
+            for i in 0..3 {
+                let mut e = Vector3::zeros();
+                e[i] = 1.0;
+                m.set_column(i, &(e + at(e) - c));
+            }
+            m.try_inverse().map(|inv| (inv, c))
+        });
+        Self {
+            model,
+            theta: theta.clone(),
+            affine,
+        }
+    }
+
+    pub fn apply(&self, raw: &SensorInput) -> SensorInput {
+        match &self.affine {
+            [Some((mg, cg)), Some((ma, ca))] => SensorInput {
+                omega_ip_p: mg * (raw.omega_ip_p - cg),
+                f_p: ma * (raw.f_p - ca),
+            },
+            _ => compensate(self.model, raw, &self.theta),
+        }
+    }
+}
+
+/// 2-point Gauss–Legendre nodes on [−1, 1] (weights 1).
+const GL2: [f64; 2] = [-0.577_350_269_189_625_8, 0.577_350_269_189_625_8];
+
+/// The midpoint of a strapdown step: what the linear model's F needs.
+pub struct StepMid {
+    pub kinematics: Kinematics,
+}
+
+/// One strapdown step from `a` to `b` (within one sample interval and one segment of the
+/// readings, located by `at`), compensating with `comp`.
+pub fn strapdown_step(
+    system: &System,
+    readings: &Readings<'_>,
+    comp: &Compensation<'_>,
+    s: &NavState,
+    a: f64,
+    b: f64,
+    at: (usize, usize),
+) -> (NavState, StepMid) {
+    let earth = &system.earth;
+    let reading = |t: f64| comp.apply(&readings.raw(t, at));
+    let h = b - a;
+    let m = 0.5 * (a + b);
+    // Rotation vector of each quarter, by 2-point Gauss–Legendre.
+    let quarter = |k: usize| -> Vector3<f64> {
+        let (c, r) = (a + (k as f64 + 0.5) * 0.25 * h, 0.125 * h);
+        GL2.iter().map(|x| reading(c + r * x).omega_ip_p * r).sum()
+    };
+    let q: [Vector3<f64>; 4] = std::array::from_fn(quarter);
+    let half = |p: &Vector3<f64>, r: &Vector3<f64>| p + r + p.cross(r) * (2.0 / 3.0);
+    let earth_half = UnitQuaternion::from_scaled_axis(-earth.omega_ie_e() * (0.5 * h));
+    let q_a = s.q_p_to_e;
+    let q_m = earth_half * q_a * UnitQuaternion::from_scaled_axis(half(&q[0], &q[1]));
+    let q_b = earth_half * q_m * UnitQuaternion::from_scaled_axis(half(&q[2], &q[3]));
+    let (r_a, r_m, r_b) = (reading(a), reading(m), reading(b));
+    let w = earth.omega_ie_e();
+    let d = |x: &Vector3<f64>, v: &Vector3<f64>, c: &UnitQuaternion<f64>, f: &Vector3<f64>| {
+        (
+            *v,
+            c * f + earth.gravity_e(x) - 2.0 * w.cross(v) - w.cross(&w.cross(x)),
+        )
+    };
+    let (x0, v0) = (s.x_e, s.v_e);
+    let (k1x, k1v) = d(&x0, &v0, &q_a, &r_a.f_p);
+    let (k2x, k2v) = d(
+        &(x0 + k1x * (0.5 * h)),
+        &(v0 + k1v * (0.5 * h)),
+        &q_m,
+        &r_m.f_p,
+    );
+    let (k3x, k3v) = d(
+        &(x0 + k2x * (0.5 * h)),
+        &(v0 + k2v * (0.5 * h)),
+        &q_m,
+        &r_m.f_p,
+    );
+    let (k4x, k4v) = d(&(x0 + k3x * h), &(v0 + k3v * h), &q_b, &r_b.f_p);
+    let next = NavState {
+        x_e: x0 + (k1x + 2.0 * k2x + 2.0 * k3x + k4x) * (h / 6.0),
+        v_e: v0 + (k1v + 2.0 * k2v + 2.0 * k3v + k4v) * (h / 6.0),
+        q_p_to_e: q_b,
+    };
+    let c_m = q_m.to_rotation_matrix().into_inner();
+    let mid = StepMid {
+        kinematics: Kinematics {
+            t_s: m,
+            x_e: x0 + k2x * (0.5 * h),
+            v_e: v0 + k2v * (0.5 * h),
+            f_e: c_m * r_m.f_p,
+            c_p_to_e: c_m,
+            input: r_m,
+        },
+    };
+    (next, mid)
+}
+
+/// The nominal state at `t_s`: the fixture's position and velocity, the profile's attitude.
+pub fn nominal_state(system: &System, profile: &dyn AttitudeProfile, t_s: f64) -> NavState {
+    let k = system.kinematics(profile, t_s);
+    NavState {
+        x_e: k.x_e,
+        v_e: k.v_e,
+        q_p_to_e: UnitQuaternion::from_rotation_matrix(&Rotation3::from_matrix_unchecked(
+            k.c_p_to_e,
+        )),
+    }
+}
+
+/// `state` displaced by the navigation error `e = (δx, δv, φ)`: `x + δx`, `v + δv`,
+/// `Ĉ = exp(−[φ×]) C`.
+pub fn displaced(state: &NavState, e: &[f64]) -> NavState {
+    let v3 = |i: usize| Vector3::new(e[i], e[i + 1], e[i + 2]);
+    NavState {
+        x_e: state.x_e + v3(nav::POSITION_ROW),
+        v_e: state.v_e + v3(nav::VELOCITY_ROW),
+        q_p_to_e: UnitQuaternion::from_scaled_axis(-v3(nav::ATTITUDE_ROW)) * state.q_p_to_e,
+    }
+}
+
+/// A point of the grid: a step end, and what happens there.
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum Mark {
+    None,
+    /// The index of a fix.
+    Fix(usize),
+    /// An attitude jump of the profile: `ΔC = C_P^I(t⁻)ᵀ C_P^I(t⁺)` in P.
+    Jump(Matrix3<f64>),
+}
+
+/// The steps `(a, b, segment of the readings, whether b is a sample time)` over the whole
+/// record, and the marks, each with the index of the step at whose end it happens.
+struct Grid {
+    steps: Vec<(f64, f64, (usize, usize), bool)>,
+    marks: Vec<(usize, Mark)>,
+}
+
+/// The profile's breaks in `(t0, t1]`, each with its attitude jump where it has one.
+fn profile_breaks(
+    profile: &dyn AttitudeProfile,
+    t0: f64,
+    t1: f64,
+) -> Vec<(f64, Option<Matrix3<f64>>)> {
+    profile
+        .rate_breaks(t1)
+        .into_iter()
+        .filter(|e| *e > t0)
+        .map(|e| {
+            let jump = profile.sample(e - 1e-9).c_p_to_i.transpose() * profile.sample(e).c_p_to_i;
+            (
+                e,
+                ((jump - Matrix3::identity()).norm() > 1e-7).then_some(jump),
+            )
+        })
+        .collect()
+}
+
+/// The readings of `imu` with the profile's breaks.
+fn readings_of<'a>(imu: &'a ImuRecord, breaks: &[(f64, Option<Matrix3<f64>>)]) -> Readings<'a> {
+    let b: Vec<(f64, bool)> = breaks.iter().map(|(t, j)| (*t, j.is_some())).collect();
+    Readings::new(imu, &b)
+}
+
+fn grid(readings: &Readings<'_>, breaks: &[(f64, Option<Matrix3<f64>>)], fixes: &[Fix]) -> Grid {
+    let t = &readings.imu.times_s;
+    let (t0, t1) = (t[0], t[t.len() - 1]);
+    // (time, mark, is a sample time)
+    let mut points: Vec<(f64, Mark, bool)> = fixes
+        .iter()
+        .enumerate()
+        .map(|(k, f)| (f.t_s, Mark::Fix(k), false))
+        .collect();
+    for (e, jump) in breaks {
+        points.push((*e, jump.map_or(Mark::None, Mark::Jump), false));
+    }
+    points.extend(t[1..].iter().map(|&ti| (ti, Mark::None, true)));
+    points.retain(|p| p.0 > t0 && p.0 <= t1 + 1e-9);
+    points.sort_by(|a, b| a.0.total_cmp(&b.0));
+    let mut g = Grid {
+        steps: Vec::with_capacity(points.len()),
+        marks: Vec::new(),
+    };
+    let mut a = t0;
+    for (p, mark, sample) in points {
+        if p > a + 1e-9 {
+            g.steps.push((a, p, readings.locate(0.5 * (a + p)), sample));
+            a = p;
+        } else if sample {
+            if let Some(last) = g.steps.last_mut() {
+                last.3 = true;
+            }
+        }
+        if mark != Mark::None {
+            g.marks.push((g.steps.len() - 1, mark));
+        }
+    }
+    g
+}
+
+/// Apply the marks of step `k` (from position `*next` of `marks` on).
+fn marks_of<'g>(marks: &'g [(usize, Mark)], next: &mut usize, k: usize) -> &'g [(usize, Mark)] {
+    let from = *next;
+    while *next < marks.len() && marks[*next].0 == k {
+        *next += 1;
+    }
+    &marks[from..*next]
+}
+
+/// Strapdown navigation alone (no filter), compensating with `theta`, from `start` at the
+/// first sample time; returns the state at every sample time. The record must have at least
+/// two samples (as every parsed record has).
+pub fn navigate_recorded(
+    system: &System,
+    profile: &dyn AttitudeProfile,
+    imu: &ImuRecord,
+    theta: &DVector<f64>,
+    start: NavState,
+) -> Vec<(f64, NavState)> {
+    let (t0, t1) = imu.span_s();
+    let breaks = profile_breaks(profile, t0, t1);
+    let readings = readings_of(imu, &breaks);
+    let mut s = start;
+    let mut out = vec![(imu.times_s[0], s)];
+    let g = grid(&readings, &breaks, &[]);
+    let comp = Compensation::new(&system.model, theta);
+    let mut next = 0;
+    for (k, &(a, b, seg, at_sample)) in g.steps.iter().enumerate() {
+        s = strapdown_step(system, &readings, &comp, &s, a, b, seg).0;
+        for (_, mark) in marks_of(&g.marks, &mut next, k) {
+            if let Mark::Jump(d) = mark {
+                s.q_p_to_e *= jump_quaternion(d);
+            }
+        }
+        if at_sample {
+            out.push((b, s));
+        }
+    }
+    out
+}
+
+fn jump_quaternion(d: &Matrix3<f64>) -> UnitQuaternion<f64> {
+    UnitQuaternion::from_rotation_matrix(&Rotation3::from_matrix_unchecked(*d))
+}
+
+/// What the estimator leaves.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Estimate {
+    /// Estimated instrument errors θ̂ (full layout; the navigation part is zero).
+    pub theta: DVector<f64>,
+    /// The filter's covariance at the end of the record.
+    pub p_final: DMatrix<f64>,
+    /// The covariance at every fix after the update (only its diagonal is kept): 1σ.
+    pub sigma_at_fixes: Vec<DVector<f64>>,
+    /// The navigation state at the end of the record.
+    pub nav_final: NavState,
+    pub t_end_s: f64,
+    pub n_steps: usize,
+    pub n_fixes: usize,
+    /// RMS of the position residuals `x̂ − x_fix` before each update, per axis, over the second
+    /// half of the fixes (once the initial navigation error is gone) (m).
+    pub residual_rms_m: f64,
+    /// Mean normalized innovation squared `zᵀ S⁻¹ z` (3 expected).
+    pub nis_mean: f64,
+}
+
+/// Estimate the instrument errors from recorded data. The navigation starts at the nominal
+/// state of the scenario (fixture and `profile`) at the first sample time, displaced by
+/// `initial_error` (δx, δv, φ; nine values) when given, with the prior covariance of the
+/// system's model.
+pub fn estimate(
+    system: &System,
+    profile: &dyn AttitudeProfile,
+    data: &RecordedData,
+    initial_error: Option<&[f64]>,
+) -> Result<Estimate, EstimateError> {
+    let imu = &data.imu;
+    if imu.times_s.len() < 4
+        || imu.gyro.len() != imu.times_s.len()
+        || imu.accel.len() != imu.times_s.len()
+    {
+        return Err(EstimateError::Data(format!(
+            "{} IMU samples ({} gyro, {} accel rows); at least 4 complete ones are needed",
+            imu.times_s.len(),
+            imu.gyro.len(),
+            imu.accel.len()
+        )));
+    }
+    let (t0, t1) = imu.span_s();
+    if let Some(f) = data.fixes.iter().find(|f| f.t_s <= t0 || f.t_s > t1 + 1e-9) {
+        return Err(EstimateError::Data(format!(
+            "fix at {} s is outside the IMU's time span ({t0} s, {t1} s]",
+            f.t_s
+        )));
+    }
+    let model = &system.model;
+    let n = model.layout().dim();
+    let ni = n - NAV_DIM;
+    let breaks = profile_breaks(profile, t0, t1);
+    let readings = readings_of(imu, &breaks);
+    let nominal = nominal_state(system, profile, t0);
+    let mut s = match initial_error {
+        Some(e) => displaced(&nominal, e),
+        None => nominal,
+    };
+    let mut theta = DVector::zeros(n);
+    let mut p = crate::filter::prior_covariance(system);
+    let mut step = NavTransition::identity(ni);
+    let mut interval = NavTransition::identity(ni);
+    let mut step_ws = StepWorkspace::new(ni);
+    let mut prop_ws = PropagateWorkspace::new(ni);
+    let mut upd_ws = UpdateWorkspace::new(n);
+    let sigma_p = system.fixture.fix_sigma_m();
+    let r = sigma_p * sigma_p;
+    let mut sigma_at_fixes = Vec::with_capacity(data.fixes.len());
+    let (mut n_steps, mut nis) = (0, 0.0);
+    let mut residuals2 = Vec::with_capacity(data.fixes.len());
+    let g = grid(&readings, &breaks, &data.fixes);
+    let mut next_mark = 0;
+    let mut comp = Compensation::new(model, &theta);
+    for (step_index, &(a, b, seg, _)) in g.steps.iter().enumerate() {
+        let (next, mid) = strapdown_step(system, &readings, &comp, &s, a, b, seg);
+        s = next;
+        system.step_transition(&mid.kinematics, b - a, &mut step_ws, &mut step);
+        interval.compose_after(&step);
+        n_steps += 1;
+        for (_, mark) in marks_of(&g.marks, &mut next_mark, step_index) {
+            match *mark {
+                Mark::None => {}
+                Mark::Jump(d) => s.q_p_to_e *= jump_quaternion(&d),
+                Mark::Fix(k) => {
+                    propagate_structured(&mut p, &interval, &mut prop_ws);
+                    interval.reset();
+                    let z = s.x_e - data.fixes[k].x_e;
+                    let sm = p.fixed_view::<3, 3>(0, 0) + Matrix3::identity() * r;
+                    let chol = sm
+                        .cholesky()
+                        .ok_or(FilterError::InnovationNotPositiveDefinite { t_s: b })?;
+                    let s_inv_z = chol.solve(&z);
+                    nis += z.dot(&s_inv_z);
+                    residuals2.push(z.norm_squared() / 3.0);
+                    // δ̂ = K z = P⁻ Hᵀ S⁻¹ z (with the prior P, before the Joseph update).
+                    let delta = p.columns(nav::POSITION_ROW, 3) * s_inv_z;
+                    if !update_position_fix(&mut p, sigma_p, &mut upd_ws) {
+                        return Err(FilterError::InnovationNotPositiveDefinite { t_s: b }.into());
+                    }
+                    if !p.iter().all(|v| v.is_finite()) {
+                        return Err(FilterError::NonFinite { t_s: b }.into());
+                    }
+                    let v3 = |i: usize| Vector3::new(delta[i], delta[i + 1], delta[i + 2]);
+                    s.x_e -= v3(nav::POSITION_ROW);
+                    s.v_e -= v3(nav::VELOCITY_ROW);
+                    s.q_p_to_e =
+                        UnitQuaternion::from_scaled_axis(v3(nav::ATTITUDE_ROW)) * s.q_p_to_e;
+                    for i in NAV_DIM..n {
+                        theta[i] += delta[i];
+                    }
+                    comp = Compensation::new(model, &theta);
+                    sigma_at_fixes.push(p.diagonal().map(f64::sqrt));
+                }
+            }
+        }
+    }
+    propagate_structured(&mut p, &interval, &mut prop_ws);
+    symmetrize(&mut p);
+    let n_fixes = data.fixes.len();
+    let per_fix = |x: f64| if n_fixes > 0 { x / n_fixes as f64 } else { 0.0 };
+    Ok(Estimate {
+        theta,
+        p_final: p,
+        sigma_at_fixes,
+        nav_final: s,
+        t_end_s: t1,
+        n_steps,
+        n_fixes,
+        residual_rms_m: {
+            let late = &residuals2[residuals2.len() / 2..];
+            (late.iter().sum::<f64>() / late.len().max(1) as f64).sqrt()
+        },
+        nis_mean: per_fix(nis),
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::instrument::ThesisPriors;
+
+    /// The exact affine inverse equals the fixed-point inverse, and both undo the error.
+    #[test]
+    fn affine_compensation_inverts_the_reading_error() {
+        let model = ErrorModel::thesis(&ThesisPriors::default());
+        let n = model.layout().dim();
+        let theta = DVector::from_fn(n, |i, _| 1e-3 * ((i as f64 * 0.7).sin()));
+        let u = SensorInput {
+            omega_ip_p: Vector3::new(1.6, -0.3, 0.8),
+            f_p: Vector3::new(-67.0, 1.5, -9.8),
+        };
+        let raw = crate::sensor::erroneous(&model, &u, &theta);
+        let exact = Compensation::new(&model, &theta).apply(&raw);
+        let iterated = compensate(&model, &raw, &theta);
+        assert!((exact.omega_ip_p - u.omega_ip_p).norm() < 1e-14);
+        assert!((exact.f_p - u.f_p).norm() < 1e-12);
+        assert!((iterated.f_p - u.f_p).norm() < 1e-7);
+    }
+}
