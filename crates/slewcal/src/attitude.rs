@@ -58,6 +58,12 @@ pub trait AttitudeProfile: Send + Sync {
     }
     /// Called at t = 0 and after every fix; profiles fixed in advance ignore it.
     fn decide(&mut self, _ctx: &DecisionContext<'_>) {}
+    /// Whether [`AttitudeProfile::decide`] does parallel (rayon) work. The filter then runs
+    /// the whole calibration on a pool thread, so that each decision's parallel loop starts
+    /// from a worker and the caller's thread is put to sleep once, not at every decision.
+    fn decides_in_parallel(&self) -> bool {
+        false
+    }
 }
 
 /// How a six-position dwell changes orientation.

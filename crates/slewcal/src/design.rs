@@ -680,16 +680,17 @@ unsafe fn rows_times_symmetric_avx2(rows: [&[f64]; 3], p: &[f64]) -> [Vec<f64>; 
 
 #[inline(always)]
 fn rows_times_symmetric_body(rows: [&[f64]; 3], p: &[f64]) -> [Vec<f64>; 3] {
+    // Plain loops (no closures), so that all of it is compiled with the caller's features.
     let n = rows[0].len();
-    rows.map(|r| {
-        let mut y = vec![0.0; n];
+    let mut y = [vec![0.0; n], vec![0.0; n], vec![0.0; n]];
+    for (yi, r) in y.iter_mut().zip(rows) {
         for (col, &x) in p.chunks_exact(n).zip(r) {
-            for (acc, pv) in y.iter_mut().zip(col) {
+            for (acc, pv) in yi.iter_mut().zip(col) {
                 *acc += x * pv;
             }
         }
-        y
-    })
+    }
+    y
 }
 
 impl DesignedSlew {
@@ -781,6 +782,10 @@ pub fn pick(scores: &[f64], candidates: &[Vector3<f64>], current: &Vector3<f64>)
 }
 
 impl AttitudeProfile for DesignedSlew {
+    fn decides_in_parallel(&self) -> bool {
+        matches!(self.decisions, Decisions::Greedy { .. })
+    }
+
     fn sample(&self, t_s: f64) -> AttitudeSample {
         if self.knots.is_empty() {
             return AttitudeSample {

@@ -46,8 +46,9 @@ pub enum FilterError {
     Config(String),
 }
 
-/// Hooks into a run, for analyses that need more than the recorded 1σ.
-pub trait FilterObserver {
+/// Hooks into a run, for analyses that need more than the recorded 1σ (`Send`, so that a run
+/// can move to a pool thread; see [`AttitudeProfile::decides_in_parallel`]).
+pub trait FilterObserver: Send {
     /// The transition of the interval that ends at the fix `t_end_s`, just before the
     /// covariance is propagated with it (for analyses that compose `Φ(tᵢ, t₀)`).
     fn on_interval(&mut self, _t_end_s: f64, _transition: &NavTransition) {}
@@ -319,6 +320,21 @@ pub fn prior_covariance(system: &System) -> DMatrix<f64> {
 
 /// Run the covariance filter of one calibration.
 pub fn run_calibration(
+    system: &System,
+    profile: &mut dyn AttitudeProfile,
+    config: &FilterConfig,
+    p0: DMatrix<f64>,
+    observer: &mut dyn FilterObserver,
+) -> Result<CalibrationRecord, FilterError> {
+    if profile.decides_in_parallel() {
+        // On a pool thread (in place if the caller already is one).
+        rayon::scope(|_| run_calibration_here(system, profile, config, p0, observer))
+    } else {
+        run_calibration_here(system, profile, config, p0, observer)
+    }
+}
+
+fn run_calibration_here(
     system: &System,
     profile: &mut dyn AttitudeProfile,
     config: &FilterConfig,
