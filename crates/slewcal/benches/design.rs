@@ -11,7 +11,10 @@ use slewcal::filter::{prior_covariance, run_calibration, NoObserver};
 use slewcal::mission::MissCovectors;
 use slewcal::scenario::Scenario;
 use slewcal::study::run_missions;
-use std::time::{Duration, Instant};
+use std::time::Duration;
+
+mod common;
+use common::median_us;
 
 fn plain(scenario: &Scenario) {
     let system = scenario.system();
@@ -68,18 +71,8 @@ fn benches(c: &mut Criterion) {
     g.finish();
 }
 
-fn median_ms(mut f: impl FnMut(), reps: usize) -> f64 {
-    let mut t: Vec<f64> = (0..5)
-        .map(|_| {
-            let s = Instant::now();
-            for _ in 0..reps {
-                f();
-            }
-            s.elapsed().as_secs_f64() * 1e3 / reps as f64
-        })
-        .collect();
-    t.sort_by(f64::total_cmp);
-    t[2]
+fn median_ms(f: impl FnMut(), reps: usize) -> f64 {
+    median_us(f, reps) / 1e3
 }
 
 fn report() {
