@@ -40,17 +40,22 @@ pub fn run(
     });
     progress.finish();
     let report = result.map_err(CliError::MonteCarlo)?;
-    let file = write_json_report(
-        out,
-        &format!("montecarlo_{calibration}.json"),
-        &report,
-        json,
-    )?;
+    let file = write_json_report(out, &file_name(&report), &report, json)?;
     if !json {
         print!("{}", report_text(&report, &origin));
         println!("\nwrote {}", file.display());
     }
     Ok(())
+}
+
+/// `montecarlo_<calibration>.json`; for a designed slew `montecarlo_<calibration>_<mission>.json`
+/// (as `sigma_<calibration>_<mission>.csv`), so that the slews of two missions do not overwrite
+/// each other.
+fn file_name(r: &MonteCarloReport) -> String {
+    match &r.mission {
+        Some(m) => format!("montecarlo_{}_{m}.json", r.calibration),
+        None => format!("montecarlo_{}.json", r.calibration),
+    }
 }
 
 fn report_text(r: &MonteCarloReport, origin: &str) -> String {

@@ -233,6 +233,44 @@ fn bad_data_exits_2_naming_file_line_and_column() {
     assert!(err.contains("nope.csv"), "{err}");
 }
 
+/// A designed slew's Monte Carlo is written per mission, like its sigma file.
+#[test]
+fn montecarlo_of_a_designed_slew_names_its_mission() {
+    let dir = tempfile::tempdir().unwrap();
+    for mission in ["slewing", "stabilized"] {
+        slewcal()
+            .args([
+                "--quiet",
+                "montecarlo",
+                "--calibration",
+                "optimal_slew",
+                "--mission",
+                mission,
+                "--runs",
+                "2",
+                "--seed",
+                "3",
+                "--out",
+            ])
+            .arg(dir.path())
+            .assert()
+            .success();
+    }
+    for mission in ["slewing", "stabilized"] {
+        let v: Value = serde_json::from_str(
+            &fs::read_to_string(
+                dir.path()
+                    .join(format!("montecarlo_optimal_slew_{mission}.json")),
+            )
+            .unwrap(),
+        )
+        .unwrap();
+        assert_eq!(v["mission"], mission);
+        assert_eq!(v["runs"], 2);
+    }
+    assert!(!dir.path().join("montecarlo_optimal_slew.json").exists());
+}
+
 /// `montecarlo` writes its JSON with the documented keys.
 #[test]
 fn montecarlo_writes_its_json() {
