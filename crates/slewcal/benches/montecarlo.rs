@@ -5,7 +5,7 @@
 //!
 //! Criterion measures the pieces; afterwards a ratio report, timed in the same run with
 //! interleaved rounds (median of batches), prints run/calibration and the 1- vs 2-thread
-//! speed-up of a Monte Carlo of 8 runs (without the mission flights, which are reported
+//! speed-up of a Monte Carlo of 32 runs (without the mission flights, which are reported
 //! apart). Under `-- --test` the report is a quick smoke run whose numbers mean nothing.
 
 use criterion::{black_box, criterion_group, Criterion};
@@ -64,20 +64,24 @@ fn simulate_only(scenario: &Scenario, system: &System, profile: &dyn AttitudePro
     black_box(simulate_run(scenario, system, profile, 0));
 }
 
-fn montecarlo(scenario: &Scenario, threads: usize, runs: usize, missions: bool) {
+fn montecarlo(scenario: &Scenario, pool: &rayon::ThreadPool, runs: usize, missions: bool) {
     let config = MonteCarloConfig {
         runs,
         seed: 3,
         missions,
         ..MonteCarloConfig::default()
     };
+    pool.install(|| {
+        black_box(run_montecarlo(scenario, "baseball_stitch", None, &config, &|| {}).unwrap())
+    });
+}
+
+/// A pool of `threads` threads, built once (outside the timings).
+fn pool(threads: usize) -> rayon::ThreadPool {
     rayon::ThreadPoolBuilder::new()
         .num_threads(threads)
         .build()
         .unwrap()
-        .install(|| {
-            black_box(run_montecarlo(scenario, "baseball_stitch", None, &config, &|| {}).unwrap())
-        });
 }
 
 fn benches(c: &mut Criterion) {
@@ -102,7 +106,8 @@ fn report(quick: bool) {
     let scenario = Scenario::default();
     let system = scenario.system();
     let profile = scenario.profile("baseball_stitch", &system).unwrap();
-    let (rounds, reps, runs) = if quick { (1, 1, 2) } else { (5, 5, 8) };
+    let (rounds, reps, runs) = if quick { (1, 1, 2) } else { (5, 5, 32) };
+    let (pool1, pool2) = (pool(1), pool(2));
     let mut ratios = Vec::new();
     let mut scaling = Vec::new();
     let mut last = [0.0; 6];
@@ -110,9 +115,9 @@ fn report(quick: bool) {
         let cal = median_us(|| calibration(&scenario, &system), reps);
         let sim = median_us(|| simulate_only(&scenario, &system, profile.as_ref()), reps);
         let run = median_us(|| one_run(&scenario, &system, profile.as_ref(), 0), reps);
-        let one = median_us(|| montecarlo(&scenario, 1, runs, false), 1);
-        let two = median_us(|| montecarlo(&scenario, 2, runs, false), 1);
-        let miss = median_us(|| montecarlo(&scenario, 1, runs, true), 1) - one;
+        let one = median_us(|| montecarlo(&scenario, &pool1, runs, false), 1);
+        let two = median_us(|| montecarlo(&scenario, &pool2, runs, false), 1);
+        let miss = median_us(|| montecarlo(&scenario, &pool1, runs, true), 1) - one;
         ratios.push(run / cal);
         scaling.push(one / two);
         last = [cal, sim, run, one, two, miss];
