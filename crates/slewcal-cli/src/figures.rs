@@ -536,9 +536,9 @@ fn sigma_figure(files: &StudyFiles, block: &str, states: &[String], runs: &[usiz
     for &k in runs {
         let c = &summary.calibrations[k];
         let table = &files.sigma[k];
-        let t = table.column("time_s").unwrap_or_default();
+        let t = table.column("time_s").expect("checked by StudyFiles::read");
         for s in states {
-            let sig = table.column(s).unwrap_or_default();
+            let sig = table.column(s).expect("checked by StudyFiles::read");
             let axis = s.rsplit('_').next().unwrap_or(s);
             series.push(Series::Line {
                 name: format!("{} {axis}", c.file_stem()),
@@ -647,13 +647,13 @@ fn index_figures(files: &StudyFiles) -> Vec<Plot> {
         .iter()
         .zip(&files.index)
         .map(|(m, table)| {
-            let t = table.column("time_s").unwrap_or_default();
+            let t = table.column("time_s").expect("checked by StudyFiles::read");
             let series: Vec<Series> = table
                 .header
                 .iter()
                 .skip(1)
                 .map(|name| {
-                    let v = table.column(name).unwrap_or_default();
+                    let v = table.column(name).expect("a header name");
                     Series::Line {
                         name: name.clone(),
                         segments: vec![t

@@ -170,13 +170,93 @@ impl StudyFiles {
                 })
                 .collect();
         }
-        Ok(StudyFiles {
+        let files = StudyFiles {
             summary,
             sigma,
             slews,
             index,
             flight,
-        })
+        };
+        files.check(dir)?;
+        Ok(files)
+    }
+
+    /// What the figures and the report rely on, checked once, so that a hand-edited or
+    /// foreign directory is an error naming the file rather than a panic or an empty figure.
+    fn check(&self, dir: &Path) -> Result<(), CliError> {
+        let summary_path = dir.join("summary.json");
+        let summary = &self.summary;
+        let bad_summary = |m: String| bad(&summary_path, m);
+        summary
+            .scenario
+            .validate()
+            .map_err(|e| bad_summary(format!("its scenario is invalid: {e}")))?;
+        if summary.calibrations.is_empty() {
+            return Err(bad_summary("no calibrations".into()));
+        }
+        let states: std::collections::BTreeSet<&String> = summary.states.iter().collect();
+        let instrument: Vec<&String> = summary.calibrations[0].log10_improvement.keys().collect();
+        for c in &summary.calibrations {
+            let stem = c.file_stem();
+            for (what, map) in [
+                ("initial_sigma", &c.initial_sigma),
+                ("final_sigma", &c.final_sigma),
+            ] {
+                if map.keys().collect::<std::collections::BTreeSet<_>>() != states {
+                    return Err(bad_summary(format!(
+                        "calibration `{stem}`: `{what}` must hold exactly the listed states"
+                    )));
+                }
+            }
+            if c.log10_improvement.keys().collect::<Vec<_>>() != instrument
+                || instrument.iter().any(|s| !states.contains(s))
+            {
+                return Err(bad_summary(format!(
+                    "calibration `{stem}`: `log10_improvement` must hold the same listed states \
+                     as the first calibration"
+                )));
+            }
+        }
+        for m in &summary.missions {
+            let blocks: Vec<&String> = m.uncalibrated.budget_m2.downrange.keys().collect();
+            for r in std::iter::once(&m.uncalibrated).chain(&m.results) {
+                if r.budget_m2.downrange.keys().collect::<Vec<_>>() != blocks
+                    || r.budget_m2.crossrange.keys().collect::<Vec<_>>() != blocks
+                {
+                    return Err(bad_summary(format!(
+                        "mission `{}` ({}), result `{}`: its budget must list the same blocks \
+                         as `uncalibrated`",
+                        m.name,
+                        m.covector.as_str(),
+                        r.calibration
+                    )));
+                }
+            }
+        }
+        for (c, t) in summary.calibrations.iter().zip(&self.sigma) {
+            let expected: Vec<&str> = std::iter::once("time_s")
+                .chain(summary.states.iter().map(String::as_str))
+                .collect();
+            if t.header
+                .iter()
+                .map(String::as_str)
+                .ne(expected.iter().copied())
+            {
+                return Err(bad(
+                    &dir.join(sigma_file_name(&c.file_stem())),
+                    "header must be `time_s` and the states of summary.json, in order",
+                ));
+            }
+        }
+        for (m, t) in summary.missions.iter().zip(&self.index) {
+            if t.header.first().map(String::as_str) != Some("time_s") {
+                return Err(bad(
+                    &dir.join(index_file(m)),
+                    "the first column must be `time_s`",
+                ));
+            }
+        }
+        Ok(())
     }
 }
 

@@ -601,9 +601,8 @@ fn report_explains_the_results() {
     )));
 }
 
-/// `slewcal report DIR` on a copy of the data files alone writes the same report and figures.
-#[test]
-fn report_command_reproduces_the_study_report() {
+/// A copy of the study's data files (summary.json and the CSVs), without report or figures.
+fn copy_of_data_files() -> tempfile::TempDir {
     let copy = tempfile::tempdir().unwrap();
     for e in fs::read_dir(&run().out).unwrap() {
         let p = e.unwrap().path();
@@ -611,6 +610,13 @@ fn report_command_reproduces_the_study_report() {
             fs::copy(&p, copy.path().join(p.file_name().unwrap())).unwrap();
         }
     }
+    copy
+}
+
+/// `slewcal report DIR` on a copy of the data files alone writes the same report and figures.
+#[test]
+fn report_command_reproduces_the_study_report() {
+    let copy = copy_of_data_files();
     Command::cargo_bin("slewcal")
         .unwrap()
         .arg("report")
@@ -638,6 +644,54 @@ fn report_command_reproduces_the_study_report() {
         .assert()
         .code(2)
         .stderr(predicates::str::contains("summary.json"));
+}
+
+/// Files that do not fit together are bad input naming the file and what is wrong, not a
+/// panic or an empty figure.
+#[test]
+fn report_command_rejects_inconsistent_files() {
+    let reject = |dir: &Path, needle: &str| {
+        Command::cargo_bin("slewcal")
+            .unwrap()
+            .arg("report")
+            .arg(dir)
+            .assert()
+            .code(2)
+            .stderr(predicates::str::contains(needle));
+    };
+    // A state missing from a calibration's final 1σ.
+    let copy = copy_of_data_files();
+    let mut v = summary();
+    let state = v["states"][12].as_str().unwrap().to_string();
+    v["calibrations"][1]["final_sigma"]
+        .as_object_mut()
+        .unwrap()
+        .remove(&state);
+    fs::write(copy.path().join("summary.json"), v.to_string()).unwrap();
+    reject(copy.path(), "final_sigma");
+    // A budget without one block.
+    let copy = copy_of_data_files();
+    let mut v = summary();
+    v["missions"][0]["results"][2]["budget_m2"]["crossrange"]
+        .as_object_mut()
+        .unwrap()
+        .remove("gyro_bias");
+    fs::write(copy.path().join("summary.json"), v.to_string()).unwrap();
+    reject(copy.path(), "budget");
+    // An invalid scenario inside summary.json.
+    let copy = copy_of_data_files();
+    let mut v = summary();
+    v["scenario"]["calibration"]["step_s"] = serde_json::json!(-1.0);
+    fs::write(copy.path().join("summary.json"), v.to_string()).unwrap();
+    reject(copy.path(), "scenario");
+    // A sigma file whose columns are not the states.
+    let copy = copy_of_data_files();
+    let p = copy.path().join("sigma_six_position.csv");
+    let text = fs::read_to_string(&p)
+        .unwrap()
+        .replacen("gyro_misalignment_x", "gyro_x", 1);
+    fs::write(&p, text).unwrap();
+    reject(copy.path(), "sigma_six_position.csv");
 }
 
 /// Not a terminal: no progress bar on stderr; with `--json` only the summary on stdout.
