@@ -5,7 +5,8 @@
 //! scores, and the exact criterion's predicted drop the drop the update then produces.
 
 use nalgebra::{DMatrix, DVector, Vector3};
-use slewcal::design::{Decisions, DesignedSlew, SlewCriterion};
+use slewcal::attitude::SwitchKind;
+use slewcal::design::{Decisions, DesignedSlew, Reorientation, SlewCriterion};
 use slewcal::filter::{prior_covariance, run_calibration, FilterConfig, FilterObserver};
 use slewcal::scenario::Scenario;
 use slewcal::study::run_missions;
@@ -17,7 +18,7 @@ impl FilterObserver for AtFix {
     }
 }
 
-fn check(criterion: SlewCriterion) {
+fn check(criterion: SlewCriterion, reorient: Option<Reorientation>) {
     let scenario = Scenario::default();
     let system = scenario.system();
     let (_, missions) = run_missions(&scenario, &system).unwrap();
@@ -45,7 +46,7 @@ fn check(criterion: SlewCriterion) {
             limit_rad_s: 0.8,
             levels,
         },
-        None,
+        reorient,
         step,
     );
     let cfg = FilterConfig {
@@ -69,7 +70,7 @@ fn check(criterion: SlewCriterion) {
         for c in &cands {
             let mut rates = history[..=k].to_vec();
             rates.push((t_next, *c));
-            let mut replay = DesignedSlew::new(c0, Decisions::Replay(rates), None, step);
+            let mut replay = DesignedSlew::new(c0, Decisions::Replay(rates), reorient, step);
             let mut obs = AtFix(Vec::new());
             let cfg = FilterConfig {
                 duration_s: t_next,
@@ -118,26 +119,49 @@ fn check(criterion: SlewCriterion) {
             .unwrap();
         assert!(
             (brute[i] - best).abs() <= 1e-9 * best.abs(),
-            "{criterion:?} decision {k}: greedy chose {chosen:?} scoring {:e}, brute-force best {best:e}",
+            "{criterion:?} {reorient:?} decision {k}: greedy chose {chosen:?} scoring {:e}, brute-force best {best:e}",
             brute[i]
         );
         // The greedy's own score of its choice is the brute-force score of it.
         let predicted = greedy.scores()[k];
         assert!(
             (predicted - brute[i]).abs() <= 1e-9 * brute[i].abs(),
-            "{criterion:?} decision {k}: predicted {predicted:e}, produced {:e}",
+            "{criterion:?} {reorient:?} decision {k}: predicted {predicted:e}, produced {:e}",
             brute[i]
         );
     }
-    let _ = Vector3::<f64>::zeros();
+}
+
+/// The improved slew's reorientations inside the short run: an ideal 90° x-jump inside the
+/// second fix interval, and a flown turn across the second and third.
+fn reorientations() -> [Option<Reorientation>; 3] {
+    [
+        None,
+        Some(Reorientation {
+            t_s: 0.6,
+            rotation_p: Vector3::new(std::f64::consts::FRAC_PI_2, 0.0, 0.0),
+            kind: SwitchKind::Ideal,
+            turn_s: 0.0,
+        }),
+        Some(Reorientation {
+            t_s: 0.5,
+            rotation_p: Vector3::new(std::f64::consts::FRAC_PI_2, 0.0, 0.0),
+            kind: SwitchKind::Flown,
+            turn_s: 0.5,
+        }),
+    ]
 }
 
 #[test]
 fn xval_greedy_thesis_criterion_equals_brute_force() {
-    check(SlewCriterion::Thesis);
+    for r in reorientations() {
+        check(SlewCriterion::Thesis, r);
+    }
 }
 
 #[test]
 fn xval_greedy_exact_criterion_equals_brute_force_and_its_drop() {
-    check(SlewCriterion::Exact);
+    for r in reorientations() {
+        check(SlewCriterion::Exact, r);
+    }
 }
