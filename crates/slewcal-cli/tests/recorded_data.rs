@@ -195,6 +195,18 @@ fn bad_data_exits_2_naming_file_line_and_column() {
             ],
         ));
     }
+    {
+        // A fix at the first IMU time (to within 1e-9 s): no interval of data precedes it.
+        let mut l = lines(&fixes);
+        l.insert(1, "1e-10,1529724.9,-4465390.7,4275239.8".into());
+        cases.push((
+            "fix at the IMU's start",
+            imu.clone(),
+            join(&l),
+            false,
+            vec!["line 2", "column 1", "outside the IMU's time span"],
+        ));
+    }
     cases.push((
         "non-numeric fix",
         imu.clone(),

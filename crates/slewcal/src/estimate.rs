@@ -492,7 +492,9 @@ fn grid(readings: &Readings<'_>, breaks: &[(f64, Option<Matrix3<f64>>)], fixes: 
             }
         }
         if mark != Mark::None {
-            g.marks.push((g.steps.len() - 1, mark));
+            // A mark at the very start (only an attitude event can be: fixes within 1e-9 s of
+            // the first sample are rejected) belongs to the first step.
+            g.marks.push((g.steps.len().saturating_sub(1), mark));
         }
     }
     g
@@ -587,7 +589,11 @@ pub fn estimate(
         )));
     }
     let (t0, t1) = imu.span_s();
-    if let Some(f) = data.fixes.iter().find(|f| f.t_s <= t0 || f.t_s > t1 + 1e-9) {
+    if let Some(f) = data
+        .fixes
+        .iter()
+        .find(|f| f.t_s <= t0 + 1e-9 || f.t_s > t1 + 1e-9)
+    {
         return Err(EstimateError::Data(format!(
             "fix at {} s is outside the IMU's time span ({t0} s, {t1} s]",
             f.t_s

@@ -258,7 +258,7 @@ pub fn parse_fixes_csv(text: &str, imu_span_s: Option<(f64, f64)>) -> Result<Vec
     }
     if let Some((t0, t1)) = imu_span_s {
         for (line, v) in &rows {
-            if v[0] <= t0 || v[0] > t1 + 1e-9 {
+            if v[0] <= t0 + 1e-9 || v[0] > t1 + 1e-9 {
                 return Err(data_err(
                     *line,
                     1,
