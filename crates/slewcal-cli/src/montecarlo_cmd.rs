@@ -18,16 +18,6 @@ pub fn run(
     quiet: bool,
 ) -> Result<(), CliError> {
     let (scenario, origin) = load_scenario(path)?;
-    if runs == 0 {
-        return Err(CliError::Scenario {
-            origin: "(command line)".into(),
-            source: slewcal::scenario::ScenarioError::Range {
-                key: "--runs".into(),
-                value: "0".into(),
-                allowed: "at least 1 run".into(),
-            },
-        });
-    }
     let config = MonteCarloConfig {
         runs,
         seed,

@@ -324,4 +324,18 @@ fn montecarlo_writes_its_json() {
         .arg(dir.path())
         .assert()
         .code(2);
+    // No runs: the library refuses (no NaN report), naming the flag.
+    slewcal()
+        .args([
+            "montecarlo",
+            "--calibration",
+            "baseball_stitch",
+            "--runs",
+            "0",
+            "--out",
+        ])
+        .arg(dir.path())
+        .assert()
+        .code(2)
+        .stderr(predicates::str::contains("--runs"));
 }

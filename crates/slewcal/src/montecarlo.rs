@@ -261,6 +261,14 @@ pub fn run_montecarlo(
     progress: &(dyn Fn() + Sync),
 ) -> Result<MonteCarloReport, MonteCarloError> {
     scenario.validate().map_err(StudyError::from)?;
+    if config.runs == 0 {
+        return Err(StudyError::Scenario(ScenarioError::Range {
+            key: "runs (--runs)".into(),
+            value: "0".into(),
+            allowed: "at least 1 run".into(),
+        })
+        .into());
+    }
     let system = scenario.system();
     let (flight, missions) = if config.missions || Scenario::is_designed(name) {
         run_missions(scenario, &system)?
