@@ -457,27 +457,30 @@ mod tests {
 
     #[test]
     fn structured_propagation_equals_dense() {
-        let n = 33;
-        let ni = n - NAV_DIM;
-        let p0 = random_spd(n, 7);
-        let big = random_spd(n, 11);
-        // A dense T, one whose attitude rows are zero outside columns 6..21 (as a real
-        // interval's), and one whose attitude rows are zero.
-        for att_cols in [0..n, 6..21, 0..0] {
-            let mut tr = NavTransition::identity(ni);
-            tr.phi_nav.copy_from(&big.rows(0, NAV_DIM));
-            for c in (0..n).filter(|c| !att_cols.contains(c)) {
-                tr.phi_nav.view_mut((6, c), (3, 1)).fill(0.0);
+        // 33 states (the thesis), 30 (platform frame = accelerometer triad) and two more
+        // sizes, so that every remainder of the kernel's row blocks is exercised.
+        for n in [30, 33, 34, 36, 37] {
+            let ni = n - NAV_DIM;
+            let p0 = random_spd(n, 7);
+            let big = random_spd(n, 11);
+            // A dense T, one whose attitude rows are zero outside columns 6..21 (as a real
+            // interval's), and one whose attitude rows are zero.
+            for att_cols in [0..n, 6..21, 0..0] {
+                let mut tr = NavTransition::identity(ni);
+                tr.phi_nav.copy_from(&big.rows(0, NAV_DIM));
+                for c in (0..n).filter(|c| !att_cols.contains(c)) {
+                    tr.phi_nav.view_mut((6, c), (3, 1)).fill(0.0);
+                }
+                tr.q_nn = random_spd(9, 3).fixed_view::<9, 9>(0, 0).into_owned();
+                let dense = propagate_dense(&p0, &tr.dense_phi(), &tr.q_nn);
+                let mut p = p0.clone();
+                propagate_structured(&mut p, &tr, &mut PropagateWorkspace::new(ni));
+                assert!(
+                    (&p - &dense).norm() < 1e-12 * dense.norm(),
+                    "n = {n}, attitude columns {att_cols:?}"
+                );
+                assert_eq!(p, p.transpose());
             }
-            tr.q_nn = random_spd(9, 3).fixed_view::<9, 9>(0, 0).into_owned();
-            let dense = propagate_dense(&p0, &tr.dense_phi(), &tr.q_nn);
-            let mut p = p0.clone();
-            propagate_structured(&mut p, &tr, &mut PropagateWorkspace::new(ni));
-            assert!(
-                (&p - &dense).norm() < 1e-12 * dense.norm(),
-                "attitude columns {att_cols:?}"
-            );
-            assert_eq!(p, p.transpose());
         }
     }
 
