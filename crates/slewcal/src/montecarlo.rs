@@ -308,7 +308,7 @@ pub fn run_montecarlo(
         let mut rng = run_rng(config.seed, k as u64);
         let truth = draw_truth(model, &mut rng);
         let data = simulate(&system, profile, duration, &truth, &opts, &mut rng);
-        let est = estimate(&system, profile, &data, Some(&truth.as_slice()[..9]))
+        let est = estimate(&system, profile, &data, Some(&truth.as_slice()[..crate::state::NAV_DIM]))
             .map_err(|source| MonteCarloError::Estimate { run: k, source })?;
         let mut error = DVector::zeros(n);
         for i in inst.clone() {
@@ -328,14 +328,10 @@ pub fn run_montecarlo(
                 );
                 let dx = x - x0;
                 for c in &m.covectors {
-                    let d = match c.form {
-                        CovectorForm::FixedTime => dx,
-                        CovectorForm::GroundImpact => {
-                            dx - ax.v_impact_e * (ax.u_up.dot(&dx) / ax.u_up.dot(&ax.v_impact_e))
-                        }
-                    };
+                    // The miss of an impact-point error dx in this covector form.
+                    let [dr, cr] = ax.position_covectors(c.form);
                     let lin = [c.downrange_t0.dot(&error), c.crossrange_t0.dot(&error)];
-                    misses.push(([ax.u_dr.dot(&d), ax.u_cr.dot(&d)], lin));
+                    misses.push(([dr.dot(&dx), cr.dot(&dx)], lin));
                 }
             }
         }
