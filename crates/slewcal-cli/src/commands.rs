@@ -28,6 +28,12 @@ pub enum CliError {
         #[source]
         source: ScenarioError,
     },
+    #[error("invalid argument {flag} = {value}; allowed: {allowed}")]
+    BadArgument {
+        flag: String,
+        value: String,
+        allowed: String,
+    },
     #[error("cannot use rate file {path}")]
     RateFile {
         path: PathBuf,
@@ -68,6 +74,7 @@ impl CliError {
             CliError::ReadScenario { .. }
             | CliError::Scenario { .. }
             | CliError::RateFile { .. }
+            | CliError::BadArgument { .. }
             | CliError::StudyDir { .. }
             | CliError::ReadData { .. }
             | CliError::DataFile { .. } => 2,
@@ -231,6 +238,15 @@ pub fn load_scenario(path: Option<&Path>) -> Result<(Scenario, String), CliError
             }
             Ok((s, p.display().to_string()))
         }
+    }
+}
+
+/// A command-line argument out of its allowed range (exit 2).
+pub fn bad_arg(flag: &str, value: &str, allowed: &str) -> CliError {
+    CliError::BadArgument {
+        flag: flag.to_string(),
+        value: value.to_string(),
+        allowed: allowed.to_string(),
     }
 }
 

@@ -1,11 +1,11 @@
 //! `slewcal observe`: the prior-free and information analysis of one calibration.
 
-use crate::commands::{load_scenario, CliError};
+use crate::commands::{bad_arg, load_scenario, CliError};
 use slewcal::analysis::{Observability, UNOBSERVABLE_INFORMATION};
-use slewcal::scenario::{Scenario, ScenarioError};
+use slewcal::scenario::Scenario;
 use slewcal::study::{
-    run_calibration_for_missions, run_designed_calibration, run_missions, CalibrationRun,
-    StudyError,
+    designed_mission, run_calibration_for_missions, run_designed_calibration, run_missions,
+    CalibrationRun,
 };
 use std::path::Path;
 
@@ -22,28 +22,15 @@ pub fn run(
         .map(|c| c.0)
         .collect();
     if !known.contains(&calibration) {
-        return Err(CliError::Scenario {
-            origin: "(command line)".into(),
-            source: ScenarioError::Range {
-                key: "--calibration".into(),
-                value: format!("\"{calibration}\""),
-                allowed: format!("one of {}", known.join(", ")),
-            },
-        });
+        return Err(bad_arg(
+            "--calibration",
+            &format!("\"{calibration}\""),
+            &format!("one of {}", known.join(", ")),
+        ));
     }
     let (_, missions) = run_missions(&scenario, &system).map_err(CliError::Study)?;
     let run: CalibrationRun = if Scenario::is_designed(calibration) {
-        let m = match mission {
-            Some(name) => missions.iter().find(|m| m.name == name),
-            None => missions.first(),
-        }
-        .ok_or_else(|| {
-            CliError::Study(StudyError::Scenario(ScenarioError::Range {
-                key: "--mission".into(),
-                value: format!("{mission:?}"),
-                allowed: "a mission listed in study.missions (a designed slew needs one)".into(),
-            }))
-        })?;
+        let m = designed_mission(&missions, mission).map_err(CliError::Study)?;
         run_designed_calibration(&scenario, &system, calibration, m, &missions)
     } else {
         run_calibration_for_missions(&scenario, &system, calibration, &missions)

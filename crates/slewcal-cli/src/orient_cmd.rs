@@ -2,14 +2,12 @@
 //! the orientation design of the baseball stitch (thesis §3.3, `slewcal::orient`), printed as
 //! tables or as JSON.
 
-use crate::commands::{load_scenario, CliError};
+use crate::commands::{bad_arg, load_scenario, CliError};
 use crate::tables::render;
 use slewcal::orient::{
     orientation_design_with_progress, start_rotations, OrientError, Orientation, OrientationDesign,
     Which,
 };
-use slewcal::scenario::ScenarioError;
-use slewcal::study::StudyError;
 use std::path::Path;
 
 pub fn run(
@@ -22,7 +20,7 @@ pub fn run(
     let (scenario, origin) = load_scenario(path)?;
     let which: Which = covector
         .parse()
-        .map_err(|allowed: String| bad_input("--covector", &format!("\"{covector}\""), &allowed))?;
+        .map_err(|allowed: String| bad_arg("--covector", &format!("\"{covector}\""), &allowed))?;
     let mission = mission
         .map(str::to_string)
         .or_else(|| scenario.study.missions.first().cloned())
@@ -33,10 +31,10 @@ pub fn run(
     let design = design.map_err(|e| match e {
         OrientError::Study(s) => CliError::Study(s),
         OrientError::UnknownMission(m) => {
-            bad_input("--mission", &format!("\"{m}\""), "slewing, stabilized")
+            bad_arg("--mission", &format!("\"{m}\""), "slewing, stabilized")
         }
-        OrientError::Degenerate(msg) => bad_input(
-            "mission",
+        OrientError::Degenerate(msg) => bad_arg(
+            "--mission",
             &format!("\"{mission}\""),
             &format!("a mission and calibration with a direction to design for ({msg})"),
         ),
@@ -50,15 +48,6 @@ pub fn run(
         print!("{}", report(&design, &origin));
     }
     Ok(())
-}
-
-/// Bad input (exit 2), in the CLI's scenario-error form.
-fn bad_input(key: &str, value: &str, allowed: &str) -> CliError {
-    CliError::Study(StudyError::Scenario(ScenarioError::Range {
-        key: key.to_string(),
-        value: value.to_string(),
-        allowed: allowed.to_string(),
-    }))
 }
 
 fn v3(v: &[f64; 3], digits: usize) -> String {

@@ -588,3 +588,30 @@ fn bad_rate_file_names_file_line_and_column() {
     assert_eq!(out.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&out.stderr).contains("replay.file"));
 }
+
+/// Bad arguments of `observe` exit 2 and name the flag and what is allowed.
+#[test]
+fn observe_rejects_an_unknown_calibration_or_mission() {
+    use predicates::prelude::PredicateBooleanExt;
+    slewcal()
+        .args(["observe", "--calibration", "spin"])
+        .assert()
+        .code(2)
+        .stderr(
+            predicates::str::contains("--calibration")
+                .and(predicates::str::contains("baseball_stitch")),
+        );
+    slewcal()
+        .args([
+            "observe",
+            "--calibration",
+            "optimal_slew",
+            "--mission",
+            "lunar",
+        ])
+        .assert()
+        .code(2)
+        .stderr(
+            predicates::str::contains("--mission").and(predicates::str::contains("study.missions")),
+        );
+}

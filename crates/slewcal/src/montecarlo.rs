@@ -26,7 +26,9 @@ use crate::mission::{navigated_impact, CovectorForm};
 use crate::recorded::ImuFormat;
 use crate::scenario::{Scenario, ScenarioError};
 use crate::sensor::{draw_truth, run_rng, simulate, SimOptions};
-use crate::study::{run_designed_calibration, run_missions, MissionRun, StudyError};
+use crate::study::{
+    designed_mission, run_designed_calibration, run_missions, MissionRun, StudyError,
+};
 use nalgebra::{DMatrix, DVector, Vector3};
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
@@ -73,17 +75,7 @@ pub fn prepare_calibration(
         })
     };
     let (mut profile, designed_for, slew) = if Scenario::is_designed(name) {
-        let m = match mission {
-            Some(mn) => missions.iter().find(|m| m.name == mn),
-            None => missions.first(),
-        }
-        .ok_or_else(|| {
-            unknown(
-                "--mission",
-                format!("{mission:?}"),
-                "a mission listed in study.missions (a designed slew needs one)",
-            )
-        })?;
+        let m = designed_mission(missions, mission)?;
         let run = run_designed_calibration(scenario, system, name, m, missions)?;
         let mut replay = scenario.clone();
         replay.replay_rates = run.slew;
@@ -308,8 +300,13 @@ pub fn run_montecarlo(
         let mut rng = run_rng(config.seed, k as u64);
         let truth = draw_truth(model, &mut rng);
         let data = simulate(&system, profile, duration, &truth, &opts, &mut rng);
-        let est = estimate(&system, profile, &data, Some(&truth.as_slice()[..crate::state::NAV_DIM]))
-            .map_err(|source| MonteCarloError::Estimate { run: k, source })?;
+        let est = estimate(
+            &system,
+            profile,
+            &data,
+            Some(&truth.as_slice()[..crate::state::NAV_DIM]),
+        )
+        .map_err(|source| MonteCarloError::Estimate { run: k, source })?;
         let mut error = DVector::zeros(n);
         for i in inst.clone() {
             error[i] = truth[i] - est.theta[i];

@@ -169,6 +169,24 @@ fn calibration_for_missions(
     Ok(run)
 }
 
+/// The mission a designed slew is designed for: `mission` by name, or the first listed.
+pub fn designed_mission<'a>(
+    missions: &'a [MissionRun],
+    mission: Option<&str>,
+) -> Result<&'a MissionRun, StudyError> {
+    match mission {
+        Some(name) => missions.iter().find(|m| m.name == name),
+        None => missions.first(),
+    }
+    .ok_or_else(|| {
+        StudyError::Scenario(ScenarioError::Range {
+            key: "--mission".into(),
+            value: format!("{mission:?}"),
+            allowed: "a mission listed in study.missions (a designed slew needs one)".into(),
+        })
+    })
+}
+
 /// Design a calibration (`optimal_slew`, `improved_optimal_slew`) for one mission with the
 /// covectors of the scenario's design form, and run it.
 pub fn run_designed_calibration(
