@@ -64,8 +64,9 @@ pub trait ErrorTerm: Debug + Send + Sync {
     fn block_name(&self) -> String {
         format!("{}_{}", self.triad().prefix(), self.kind())
     }
-    /// `acc += g · ∂δ/∂θ` (3×3): what a design loop needs per term; terms whose sensitivity
-    /// is sparse may do it with fewer operations.
+    /// `acc += g · ∂δ/∂θ` (3×3): what the design loop needs per step for a term that is not
+    /// affine in its input (affine terms go through input moments instead); such a term may
+    /// override it with fewer operations.
     fn add_left_product(&self, g: &Matrix3<f64>, input: &SensorInput, acc: &mut Matrix3<f64>) {
         *acc += g * self.sensitivity(input);
     }
@@ -154,9 +155,6 @@ impl ErrorTerm for Bias {
     fn sensitivity(&self, _input: &SensorInput) -> Matrix3<f64> {
         Matrix3::identity()
     }
-    fn add_left_product(&self, g: &Matrix3<f64>, _input: &SensorInput, acc: &mut Matrix3<f64>) {
-        *acc += g;
-    }
     fn add_transpose_product(
         &self,
         mu: &Vector3<f64>,
@@ -183,14 +181,6 @@ impl ErrorTerm for ScaleFactor {
     fn sensitivity(&self, input: &SensorInput) -> Matrix3<f64> {
         hat(input.of(self.0))
     }
-    fn add_left_product(&self, g: &Matrix3<f64>, input: &SensorInput, acc: &mut Matrix3<f64>) {
-        // g · diag(u): column j of g scaled by u_j.
-        let u = input.of(self.0);
-        for j in 0..3 {
-            let mut c = acc.column_mut(j);
-            c += g.column(j) * u[j];
-        }
-    }
     fn add_transpose_product(
         &self,
         mu: &Vector3<f64>,
@@ -216,17 +206,6 @@ impl ErrorTerm for Misalignment {
     }
     fn sensitivity(&self, input: &SensorInput) -> Matrix3<f64> {
         -skew(input.of(self.0))
-    }
-    fn add_left_product(&self, g: &Matrix3<f64>, input: &SensorInput, acc: &mut Matrix3<f64>) {
-        // Row r of g·(−[u×]) is (u × r)ᵀ.
-        let u = input.of(self.0);
-        for i in 0..3 {
-            let r = Vector3::new(g[(i, 0)], g[(i, 1)], g[(i, 2)]);
-            let c = u.cross(&r);
-            acc[(i, 0)] += c.x;
-            acc[(i, 1)] += c.y;
-            acc[(i, 2)] += c.z;
-        }
     }
     fn add_transpose_product(
         &self,
