@@ -47,27 +47,35 @@ fn magnus(a: &Vector3<f64>, b: &Vector3<f64>, s: f64) -> Vector3<f64> {
     a * s + b * (0.5 * s * s) + a.cross(b) * (s * s * s / 12.0)
 }
 
+/// Largest θ² for which [`rodrigues_series`] is used (θ < 0.1).
+const SERIES_TH2: f64 = 1e-2;
+
+/// The series branch of [`rodrigues_coefficients`]: Horner in x = θ² with the coefficients
+/// ±1/(2k+1)!, ±1/(2k+2)!, ±1/(2k+3)! (also the batched kernel's, lane by lane).
+#[inline(always)]
+fn rodrigues_series(x: f64) -> (f64, f64, f64) {
+    let s1 = 1.0
+        + x * (-1.0 / 6.0
+            + x * (1.0 / 120.0
+                + x * (-1.0 / 5040.0 + x * (1.0 / 362880.0 + x * (-1.0 / 39916800.0)))));
+    let c1 = 0.5
+        + x * (-1.0 / 24.0
+            + x * (1.0 / 720.0
+                + x * (-1.0 / 40320.0 + x * (1.0 / 3628800.0 + x * (-1.0 / 479001600.0)))));
+    let c2 = 1.0 / 6.0
+        + x * (-1.0 / 120.0
+            + x * (1.0 / 5040.0
+                + x * (-1.0 / 362880.0 + x * (1.0 / 39916800.0 + x * (-1.0 / 6227020800.0)))));
+    (s1, c1, c2)
+}
+
 /// `sin θ/θ`, `(1 − cos θ)/θ²` and `(θ − sin θ)/θ³` of `θ² = th2`. Below θ = 0.1 (every knot
 /// at the thesis's rates: |Ω| ≤ |ω| · KNOT_S) by their Taylor series to the θ¹⁰ term, whose
 /// remainder (< θ¹²/12! < 3e-21) is far below rounding; otherwise by `sin_cos`. This is the
 /// design loop's hot spot, and the series needs no `sqrt`, `sin_cos` or division.
 fn rodrigues_coefficients(th2: f64) -> (f64, f64, f64) {
-    if th2 < 1e-2 {
-        // Horner in x = θ² with the coefficients ±1/(2k+1)!, ±1/(2k+2)!, ±1/(2k+3)!.
-        let x = th2;
-        let s1 = 1.0
-            + x * (-1.0 / 6.0
-                + x * (1.0 / 120.0
-                    + x * (-1.0 / 5040.0 + x * (1.0 / 362880.0 + x * (-1.0 / 39916800.0)))));
-        let c1 = 0.5
-            + x * (-1.0 / 24.0
-                + x * (1.0 / 720.0
-                    + x * (-1.0 / 40320.0 + x * (1.0 / 3628800.0 + x * (-1.0 / 479001600.0)))));
-        let c2 = 1.0 / 6.0
-            + x * (-1.0 / 120.0
-                + x * (1.0 / 5040.0
-                    + x * (-1.0 / 362880.0 + x * (1.0 / 39916800.0 + x * (-1.0 / 6227020800.0)))));
-        (s1, c1, c2)
+    if th2 < SERIES_TH2 {
+        rodrigues_series(th2)
     } else {
         let th = th2.sqrt();
         let (sn, cs) = th.sin_cos();

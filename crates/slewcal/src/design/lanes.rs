@@ -104,28 +104,8 @@ fn mul_shared_right(c: &M, g: &Matrix3<f64>) -> M {
 /// The series branch of [`super::rodrigues_coefficients`] per lane.
 #[inline(always)]
 fn coefficients(x: &S) -> (S, S, S) {
-    let s1 = lanes(|l| {
-        let x = x[l];
-        1.0 + x
-            * (-1.0 / 6.0
-                + x * (1.0 / 120.0
-                    + x * (-1.0 / 5040.0 + x * (1.0 / 362880.0 + x * (-1.0 / 39916800.0)))))
-    });
-    let c1 = lanes(|l| {
-        let x = x[l];
-        0.5 + x
-            * (-1.0 / 24.0
-                + x * (1.0 / 720.0
-                    + x * (-1.0 / 40320.0 + x * (1.0 / 3628800.0 + x * (-1.0 / 479001600.0)))))
-    });
-    let c2 = lanes(|l| {
-        let x = x[l];
-        1.0 / 6.0
-            + x * (-1.0 / 120.0
-                + x * (1.0 / 5040.0
-                    + x * (-1.0 / 362880.0 + x * (1.0 / 39916800.0 + x * (-1.0 / 6227020800.0)))))
-    });
-    (s1, c1, c2)
+    let c = x.map(super::rodrigues_series);
+    (lanes(|l| c[l].0), lanes(|l| c[l].1), lanes(|l| c[l].2))
 }
 
 /// [`super::rodrigues`] per lane.
@@ -160,7 +140,7 @@ fn norm2(v: &V) -> S {
 
 #[inline(always)]
 fn series_ok(th2: &S) -> bool {
-    th2.iter().all(|&x| x < 1e-2)
+    th2.iter().all(|&x| x < super::SERIES_TH2)
 }
 
 #[inline(always)]
