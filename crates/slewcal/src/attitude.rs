@@ -219,9 +219,9 @@ pub struct BaseballStitch {
 }
 
 impl BaseballStitch {
-    /// Period `2π/ω` (s).
+    /// Period `2π/|ω|` (s), positive whatever the sense of the rotation.
     pub fn period_s(&self) -> f64 {
-        std::f64::consts::TAU / self.rate_rad_s
+        std::f64::consts::TAU / self.rate_rad_s.abs()
     }
 }
 

@@ -95,7 +95,7 @@ use crate::filter::{prior_covariance, run_calibration, CalibrationRecord, NoObse
 use crate::instrument::ErrorModel;
 use crate::mission::{gauss_legendre_unit, CovectorForm, MissCovectors};
 use crate::notation::{hat, skew, tilde};
-use crate::scenario::{rpy_deg_to_matrix, Scenario, ScenarioError};
+use crate::scenario::{Scenario, ScenarioError};
 use crate::study::{run_missions, StudyError};
 use nalgebra::{Matrix3, Rotation3, SMatrix, SVector, UnitQuaternion, Vector3};
 use serde::{Deserialize, Serialize};
@@ -242,16 +242,11 @@ pub fn vec9(a: &Matrix3<f64>) -> Vector9 {
     Vector9::from_column_slice(a.as_slice())
 }
 
-/// Period of the stitch, `2π/|ω|` (s).
-pub fn period_s(stitch: &BaseballStitch) -> f64 {
-    stitch.period_s().abs()
-}
-
 /// K of a slew: column j is `vec((1/T)∫₀ᵀ R̄ D_j R̄ᵀ dτ)`, by the trapezoidal rule on
 /// `n_points` equally spaced points of one period (exact for `n_points > 6`, see the module
 /// doc).
 pub fn k_matrix(stitch: &BaseballStitch, n_points: usize) -> KMatrix {
-    let t = period_s(stitch);
+    let t = stitch.period_s();
     let mut m = [Matrix3::zeros(); 12];
     for i in 0..n_points {
         let r = stitch.sample(t * i as f64 / n_points as f64).c_p_to_i;
@@ -683,15 +678,6 @@ fn misses(
         .collect()
 }
 
-/// The scenario's baseball stitch: `C₀ = C_L^I · rpy(baseball_stitch.initial_rpy_deg)`.
-pub fn scenario_stitch(scenario: &Scenario, system: &System) -> BaseballStitch {
-    BaseballStitch {
-        c0_p_to_i: system.fixture.c_ned_to_ecef()
-            * rpy_deg_to_matrix(&scenario.baseball_stitch.initial_rpy_deg),
-        rate_rad_s: scenario.baseball_stitch.rate_rad_s,
-    }
-}
-
 /// The §3.3 orientation design (module doc) of the scenario's baseball stitch for the
 /// downrange or crossrange covector of `mission` (`slewing` or `stabilized`; it need not be
 /// listed in `study.missions`), with the covariance runs of the original and the reoriented
@@ -744,7 +730,7 @@ pub fn orientation_design_with_progress(
     }
     let lambda = lam_v / lam_norm;
 
-    let stitch = scenario_stitch(&sc, &system);
+    let stitch = sc.baseball_stitch_profile(&system);
     let force = mean_specific_force(
         &system,
         &stitch,
@@ -767,7 +753,7 @@ pub fn orientation_design_with_progress(
     let bound = eig[0];
     let bound_trace = trace_bound(&w, c);
 
-    let t = period_s(&stitch);
+    let t = stitch.period_s();
     let c_l_to_i = system.fixture.c_ned_to_ecef();
     let describe = |r: &Matrix3<f64>| {
         let j = cost(&w, r, &u_f, &lambda);

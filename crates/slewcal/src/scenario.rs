@@ -1169,10 +1169,7 @@ impl Scenario {
                     sp.turn_s,
                 )))
             }
-            "baseball_stitch" => Some(Box::new(BaseballStitch {
-                c0_p_to_i: c_l_to_i * rpy_deg_to_matrix(&self.baseball_stitch.initial_rpy_deg),
-                rate_rad_s: self.baseball_stitch.rate_rad_s,
-            })),
+            "baseball_stitch" => Some(Box::new(self.baseball_stitch_profile(system))),
             "stabilized" => Some(Box::new(Stabilized {
                 c_p_to_i: c_l_to_i * rpy_deg_to_matrix(&self.stabilized.orientation_rpy_deg),
             })),
@@ -1203,6 +1200,15 @@ impl Scenario {
             rotation_p: nalgebra::Vector3::from(r.rotation_deg.map(f64::to_radians)),
             kind: r.switches,
             turn_s: r.turn_s,
+        }
+    }
+
+    /// The scenario's baseball stitch: `C₀ = C_L^I · rpy(baseball_stitch.initial_rpy_deg)`.
+    pub fn baseball_stitch_profile(&self, system: &System) -> BaseballStitch {
+        BaseballStitch {
+            c0_p_to_i: system.fixture.c_ned_to_ecef()
+                * rpy_deg_to_matrix(&self.baseball_stitch.initial_rpy_deg),
+            rate_rad_s: self.baseball_stitch.rate_rad_s,
         }
     }
 
