@@ -115,11 +115,31 @@ fn xval_zero_rate_null_space_is_the_nine_gyro_rate_errors() {
         let f = run.unobservable_fraction(&run.unit("gyro_bias_x"));
         assert!(f < 1e-3, "{cal}: gyro bias unobservable ({f})");
         // The null space has no other gyro directions: its projection onto the gyro block is
-        // exactly the span of the nine (the gyro biases are observed).
+        // exactly the span of the nine (the gyro biases are observed) ...
         for a in ["x", "y", "z"] {
             let f = run.unobservable_fraction(&run.unit(&format!("gyro_bias_{a}")));
             assert!(f < 1e-2, "{cal}: gyro_bias_{a} {f} unobservable");
         }
+        // ... that is, the null basis restricted to the twelve gyro states has nine singular
+        // values of 1 and the rest below 1e-2. (Not exactly zero: the stabilized platform's
+        // near-null accelerometer combinations, μ ~ 1e-7, below the 1e-6 threshold, carry a
+        // trace of gyro_bias_z, 1.7e-3 of a normalized unit.)
+        let q = run.null_basis();
+        let gyro: Vec<usize> = (0..run.names.len())
+            .filter(|&i| run.names[i].starts_with("gyro_"))
+            .collect();
+        assert_eq!(gyro.len(), 12);
+        let sv = q.select_rows(gyro.iter()).singular_values();
+        let full = sv.iter().filter(|&&s| s > 1.0 - 1e-9).count();
+        let rest = sv
+            .iter()
+            .filter(|&&s| s <= 1.0 - 1e-9)
+            .fold(0.0, |m: f64, &s| m.max(s));
+        assert_eq!(full, 9, "{cal}: gyro singular values {sv:?}");
+        assert!(
+            rest < 1e-2,
+            "{cal}: a tenth gyro direction {rest:e} in the null space"
+        );
     }
 }
 
