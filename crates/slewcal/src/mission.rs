@@ -867,13 +867,16 @@ pub fn navigated_impact(
     let t_f = flight.flight_time_s();
     let thrust = thrust_m_s2(&flight.spec);
     let c_p_to_e = |t: f64| earth.c_i_to_e(t) * profile.sample(t).c_p_to_i;
-    // The true readings plus their errors; `boost` says which side of burnout we are on.
+    // The true readings plus their errors; `boost` says which side of burnout we are on (so
+    // the specific force is not read off the interpolation's own burnout test). One attitude
+    // sample and no gravity per reading: this runs at every RK4 stage of every flight.
     let reading = |t: f64, boost: bool| {
-        let s = flight.sample(t);
-        let f_e = thrust_vector(if boost { thrust } else { 0.0 }, &s.v_e);
+        let (_, v_e, _) = flight.interpolate(t);
+        let att = profile.sample(t);
+        let f_e = thrust_vector(if boost { thrust } else { 0.0 }, &v_e);
         let input = crate::instrument::SensorInput {
-            omega_ip_p: profile.sample(t).omega_ip_p,
-            f_p: c_p_to_e(t).transpose() * f_e,
+            omega_ip_p: att.omega_ip_p,
+            f_p: (earth.c_i_to_e(t) * att.c_p_to_i).transpose() * f_e,
         };
         let r = crate::sensor::erroneous(model, &input, theta);
         ImuReading {
