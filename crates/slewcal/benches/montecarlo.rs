@@ -108,9 +108,10 @@ fn report(quick: bool) {
     let profile = scenario.profile("baseball_stitch", &system).unwrap();
     let (rounds, reps, runs) = if quick { (1, 1, 2) } else { (5, 5, 32) };
     let (pool1, pool2) = (pool(1), pool(2));
+    // Per round: calibration, simulate, run, 1 thread, 2 threads, flights; then ratios.
+    let mut rows: Vec<[f64; 6]> = Vec::new();
     let mut ratios = Vec::new();
     let mut scaling = Vec::new();
-    let mut last = [0.0; 6];
     for _ in 0..rounds {
         let cal = median_us(|| calibration(&scenario, &system), reps);
         let sim = median_us(|| simulate_only(&scenario, &system, profile.as_ref()), reps);
@@ -120,13 +121,16 @@ fn report(quick: bool) {
         let miss = median_us(|| montecarlo(&scenario, &pool1, runs, true), 1) - one;
         ratios.push(run / cal);
         scaling.push(one / two);
-        last = [cal, sim, run, one, two, miss];
+        rows.push([cal, sim, run, one, two, miss]);
     }
-    ratios.sort_by(f64::total_cmp);
-    scaling.sort_by(f64::total_cmp);
-    let r = ratios[ratios.len() / 2];
-    let s = scaling[scaling.len() / 2];
-    let [cal, sim, run, one, two, miss] = last;
+    let median = |mut v: Vec<f64>| {
+        v.sort_by(f64::total_cmp);
+        v[v.len() / 2]
+    };
+    let r = median(ratios);
+    let s = median(scaling);
+    let [cal, sim, run, one, two, miss]: [f64; 6] =
+        std::array::from_fn(|k| median(rows.iter().map(|row| row[k]).collect()));
     println!("\nmontecarlo cost report (median of {rounds} interleaved rounds)");
     println!("  one 30 s covariance calibration          {cal:>10.1} µs  (baseball_stitch)");
     println!("  simulate 30 s at 100 Hz                  {sim:>10.1} µs");
@@ -142,7 +146,7 @@ fn report(quick: bool) {
         std::thread::available_parallelism().map_or(1, |n| n.get())
     );
     println!(
-        "  mission flights (2 missions, nonlinear, 0.05 s) add {:.1} ms per run on 1 thread",
+        "  mission flights (2 missions, nonlinear, 0.05 s; with their once-per-Monte-Carlo setup) add {:.1} ms per run on 1 thread",
         miss / 1e3 / runs as f64
     );
 }
