@@ -879,14 +879,9 @@ impl AttitudeProfile for DesignedSlew {
     }
 }
 
-/// A rate file that could not be read.
-#[derive(Debug, Clone, PartialEq, thiserror::Error)]
-#[error("line {line}, column {column}: {message}")]
-pub struct RateCsvError {
-    pub line: usize,
-    pub column: usize,
-    pub message: String,
-}
+/// A rate file that could not be read: the recorded-data files' error (file line and column,
+/// 1-based, and the column's name).
+pub type RateCsvError = crate::recorded::DataError;
 
 /// The header of a rate file.
 pub const RATE_CSV_HEADER: &str = "time_s,omega_x_rad_s,omega_y_rad_s,omega_z_rad_s";
@@ -905,70 +900,28 @@ pub fn format_rate_csv(rates: &[(f64, Vector3<f64>)]) -> String {
 /// Parse a rate file written by [`format_rate_csv`] (or by hand, or by a test stand): a header
 /// naming the four columns, then rows with increasing finite times starting at 0.
 pub fn parse_rate_csv(text: &str) -> Result<Vec<(f64, Vector3<f64>)>, RateCsvError> {
-    let err = |line: usize, column: usize, message: String| RateCsvError {
+    // Header, finite numbers and increasing time are checked as for every data file.
+    let (_, rows) = crate::recorded::parse_table(text, &[RATE_CSV_HEADER])?;
+    let err = |line: usize, message: String| RateCsvError {
         line,
-        column,
+        column: 1,
+        column_name: Some("time_s".into()),
         message,
     };
-    let mut lines = text
-        .lines()
-        .enumerate()
-        .filter(|(_, l)| !l.trim().is_empty());
-    let (_, header) = lines.next().ok_or_else(|| err(1, 1, "empty file".into()))?;
-    let cols: Vec<&str> = header.split(',').map(str::trim).collect();
-    let want: Vec<&str> = RATE_CSV_HEADER.split(',').collect();
-    if cols != want {
-        return Err(err(
-            1,
-            1,
-            format!("header must be `{RATE_CSV_HEADER}`, found `{header}`"),
-        ));
-    }
-    let mut out: Vec<(f64, Vector3<f64>)> = Vec::new();
-    for (i, l) in lines {
-        let fields: Vec<&str> = l.split(',').map(str::trim).collect();
-        if fields.len() != 4 {
+    match rows.first() {
+        None => return Err(err(2, "no rows".into())),
+        Some((line, v)) if v[0] != 0.0 => {
             return Err(err(
-                i + 1,
-                fields.len().min(4) + 1,
-                format!("expected 4 columns, found {}", fields.len()),
-            ));
-        }
-        let mut v = [0.0; 4];
-        for (c, f) in fields.iter().enumerate() {
-            v[c] = f
-                .parse::<f64>()
-                .ok()
-                .filter(|x| x.is_finite())
-                .ok_or_else(|| {
-                    err(
-                        i + 1,
-                        c + 1,
-                        format!("`{f}` is not a finite number ({})", want[c]),
-                    )
-                })?;
-        }
-        if let Some(last) = out.last() {
-            if v[0] <= last.0 {
-                return Err(err(
-                    i + 1,
-                    1,
-                    format!("time {} does not increase (previous {})", v[0], last.0),
-                ));
-            }
-        } else if v[0] != 0.0 {
-            return Err(err(
-                i + 1,
-                1,
+                *line,
                 format!("the first row must be at time 0, found {}", v[0]),
-            ));
+            ))
         }
-        out.push((v[0], Vector3::new(v[1], v[2], v[3])));
+        _ => {}
     }
-    if out.is_empty() {
-        return Err(err(2, 1, "no rows".into()));
-    }
-    Ok(out)
+    Ok(rows
+        .into_iter()
+        .map(|(_, v)| (v[0], Vector3::new(v[1], v[2], v[3])))
+        .collect())
 }
 
 #[cfg(test)]

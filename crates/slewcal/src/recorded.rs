@@ -112,7 +112,7 @@ fn data_err(line: usize, column: usize, name: Option<&str>, message: String) -> 
 type Row = (usize, Vec<f64>);
 
 /// Rows of a CSV with a fixed header: `(line number, values)`. Blank lines are skipped.
-fn parse_table(text: &str, headers: &[&str]) -> Result<(usize, Vec<Row>), DataError> {
+pub(crate) fn parse_table(text: &str, headers: &[&str]) -> Result<(usize, Vec<Row>), DataError> {
     let mut lines = text
         .lines()
         .enumerate()
