@@ -4,10 +4,8 @@ use crate::commands::{load_scenario, write_json_report, CliError};
 use crate::tables::state_table;
 use serde::Serialize;
 use slewcal::estimate::estimate;
-use slewcal::montecarlo::prepare_calibration;
+use slewcal::montecarlo::prepare_calibration_alone;
 use slewcal::recorded::{parse_fixes_csv, parse_imu_csv, ImuFormat, RecordedData};
-use slewcal::scenario::Scenario;
-use slewcal::study::run_missions;
 use std::collections::BTreeMap;
 use std::fs;
 use std::path::Path;
@@ -87,13 +85,8 @@ pub fn run(
     let name = calibration
         .map(str::to_string)
         .unwrap_or_else(|| scenario.study.calibrations[0].clone());
-    let missions = if Scenario::is_designed(&name) {
-        run_missions(&scenario, &system).map_err(CliError::Study)?.1
-    } else {
-        Vec::new()
-    };
-    let prepared = prepare_calibration(&scenario, &system, &name, mission, &missions)
-        .map_err(CliError::Study)?;
+    let prepared =
+        prepare_calibration_alone(&scenario, &system, &name, mission).map_err(CliError::Study)?;
     let est =
         estimate(&system, prepared.profile.as_ref(), &data, None).map_err(CliError::Estimate)?;
     let layout = system.model.layout();

@@ -2,11 +2,9 @@
 
 use crate::commands::{create_dir, load_scenario, write, write_json_report, CliError};
 use serde::Serialize;
-use slewcal::montecarlo::prepare_calibration;
+use slewcal::montecarlo::prepare_calibration_alone;
 use slewcal::recorded::{format_fixes_csv, format_imu_csv, ImuFormat};
-use slewcal::scenario::Scenario;
 use slewcal::sensor::{draw_truth, run_rng, simulate, SimOptions};
-use slewcal::study::run_missions;
 use std::path::Path;
 
 /// `truth.json`: what was injected.
@@ -42,12 +40,7 @@ pub fn run(
 ) -> Result<(), CliError> {
     let (scenario, origin) = load_scenario(path)?;
     let system = scenario.system();
-    let missions = if Scenario::is_designed(calibration) {
-        run_missions(&scenario, &system).map_err(CliError::Study)?.1
-    } else {
-        Vec::new()
-    };
-    let prepared = prepare_calibration(&scenario, &system, calibration, mission, &missions)
+    let prepared = prepare_calibration_alone(&scenario, &system, calibration, mission)
         .map_err(CliError::Study)?;
     let model = &system.model;
     let layout = model.layout();

@@ -58,6 +58,22 @@ pub struct PreparedCalibration {
     pub slew: Option<Vec<(f64, Vector3<f64>)>>,
 }
 
+/// [`prepare_calibration`] for a caller without missions at hand: the scenario's missions are
+/// solved only when the calibration is a designed slew (which needs them).
+pub fn prepare_calibration_alone(
+    scenario: &Scenario,
+    system: &System,
+    name: &str,
+    mission: Option<&str>,
+) -> Result<PreparedCalibration, StudyError> {
+    let missions = if Scenario::is_designed(name) {
+        run_missions(scenario, system)?.1
+    } else {
+        Vec::new()
+    };
+    prepare_calibration(scenario, system, name, mission, &missions)
+}
+
 /// Prepare calibration `name` of `scenario` (designed slews for `mission`, default the first
 /// listed): fix its profile and run the covariance filter on it.
 pub fn prepare_calibration(
