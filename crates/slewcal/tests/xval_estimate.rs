@@ -39,6 +39,9 @@ fn check(calibration: &str, seed: u64) {
     let names = system.model.layout().state_names();
     let sigma = est.p_final.diagonal().map(f64::sqrt);
     let sigma_cov = cov.final_sigma();
+    // The bound is 3σ per state. For a consistent filter and 24 states a random seed
+    // breaks it about 6 % of the time (24 × 0.27 %); the seeds here are fixed, so the test is
+    // deterministic, and the joint check below is the one with a stated false-alarm rate.
     let (mut worst, mut lo, mut hi) = (0.0f64, f64::MAX, 0.0f64);
     for i in system.model.layout().instrument_range() {
         let z = (truth[i] - est.theta[i]) / sigma[i];
@@ -55,6 +58,21 @@ fn check(calibration: &str, seed: u64) {
             sigma[i]
         );
     }
+    // Jointly: the NEES εᵀ P_ii⁻¹ ε of the instrument states is below the χ²(24) 99.9 %
+    // quantile, 51.18 (0.1 % false alarms per seed).
+    let r = system.model.layout().instrument_range();
+    let eps =
+        nalgebra::DVector::from_fn(r.len(), |k, _| truth[r.start + k] - est.theta[r.start + k]);
+    let p_ii = est
+        .p_final
+        .view((r.start, r.start), (r.len(), r.len()))
+        .into_owned();
+    let nees = eps.dot(&(p_ii.cholesky().expect("P_ii positive definite").solve(&eps)));
+    assert_eq!(r.len(), 24);
+    assert!(
+        nees < 51.18,
+        "{calibration}: NEES {nees:.2} of 24 instrument states"
+    );
     // Same linear model, kinematics from the estimated instead of the true trajectory.
     assert!(lo > 0.98 && hi < 1.02, "σ_EKF/σ_covariance in [{lo}, {hi}]");
     // The residuals are consistent with their predicted covariance S: the mean of zᵀS⁻¹z over
