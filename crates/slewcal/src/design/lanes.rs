@@ -104,8 +104,11 @@ fn mul_shared_right(c: &M, g: &Matrix3<f64>) -> M {
 /// The series branch of [`super::rodrigues_coefficients`] per lane.
 #[inline(always)]
 fn coefficients(x: &S) -> (S, S, S) {
-    let c = x.map(super::rodrigues_series);
-    (lanes(|l| c[l].0), lanes(|l| c[l].1), lanes(|l| c[l].2))
+    let (mut s1, mut c1, mut c2) = ([0.0; L], [0.0; L], [0.0; L]);
+    for l in 0..L {
+        (s1[l], c1[l], c2[l]) = super::rodrigues_series(x[l]);
+    }
+    (s1, c1, c2)
 }
 
 /// [`super::rodrigues`] per lane.
