@@ -545,6 +545,18 @@ fn jump_quaternion(d: &Matrix3<f64>) -> UnitQuaternion<f64> {
     UnitQuaternion::from_rotation_matrix(&Rotation3::from_matrix_unchecked(*d))
 }
 
+/// One fix as the filter met it, before its update.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct FixInnovation {
+    pub t_s: f64,
+    /// The innovation `z = x̂ − x_fix` (m, ECEF).
+    pub z_m: Vector3<f64>,
+    /// Its covariance `S = H P⁻ Hᵀ + R` (m²).
+    pub s_m2: Matrix3<f64>,
+    /// `zᵀ S⁻¹ z`, χ²(3) if the filter is consistent.
+    pub nis: f64,
+}
+
 /// What the estimator leaves.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Estimate {
@@ -564,6 +576,8 @@ pub struct Estimate {
     pub residual_rms_m: f64,
     /// Mean normalized innovation squared `zᵀ S⁻¹ z` (3 expected).
     pub nis_mean: f64,
+    /// Every fix's innovation, in order.
+    pub innovations: Vec<FixInnovation>,
 }
 
 /// Estimate the instrument errors from recorded data. The navigation starts at the nominal
@@ -619,8 +633,8 @@ pub fn estimate(
     let sigma_p = system.fixture.fix_sigma_m();
     let r = sigma_p * sigma_p;
     let mut sigma_at_fixes = Vec::with_capacity(data.fixes.len());
-    let (mut n_steps, mut nis) = (0, 0.0);
-    let mut residuals2 = Vec::with_capacity(data.fixes.len());
+    let mut n_steps = 0;
+    let mut innovations = Vec::with_capacity(data.fixes.len());
     let g = grid(&readings, &breaks, &data.fixes);
     let mut next_mark = 0;
     let mut comp = Compensation::new(model, &theta);
@@ -643,8 +657,12 @@ pub fn estimate(
                         .cholesky()
                         .ok_or(FilterError::InnovationNotPositiveDefinite { t_s: b })?;
                     let s_inv_z = chol.solve(&z);
-                    nis += z.dot(&s_inv_z);
-                    residuals2.push(z.norm_squared() / 3.0);
+                    innovations.push(FixInnovation {
+                        t_s: b,
+                        z_m: z,
+                        s_m2: sm,
+                        nis: z.dot(&s_inv_z),
+                    });
                     // δ̂ = K z = P⁻ Hᵀ S⁻¹ z (with the prior P, before the Joseph update).
                     let delta = p.columns(nav::POSITION_ROW, 3) * s_inv_z;
                     if !update_position_fix(&mut p, sigma_p, &mut upd_ws) {
@@ -670,7 +688,7 @@ pub fn estimate(
     propagate_structured(&mut p, &interval, &mut prop_ws);
     symmetrize(&mut p);
     let n_fixes = data.fixes.len();
-    let per_fix = |x: f64| if n_fixes > 0 { x / n_fixes as f64 } else { 0.0 };
+    let late = late_fixes(&innovations);
     Ok(Estimate {
         theta,
         p_final: p,
@@ -679,12 +697,17 @@ pub fn estimate(
         t_end_s: t1,
         n_steps,
         n_fixes,
-        residual_rms_m: {
-            let late = &residuals2[residuals2.len() / 2..];
-            (late.iter().sum::<f64>() / late.len().max(1) as f64).sqrt()
-        },
-        nis_mean: per_fix(nis),
+        residual_rms_m: (late.iter().map(|f| f.z_m.norm_squared() / 3.0).sum::<f64>()
+            / late.len().max(1) as f64)
+            .sqrt(),
+        nis_mean: innovations.iter().map(|f| f.nis).sum::<f64>() / n_fixes.max(1) as f64,
+        innovations,
     })
+}
+
+/// The second half of the fixes: once the initial navigation error is gone.
+fn late_fixes(innovations: &[FixInnovation]) -> &[FixInnovation] {
+    &innovations[innovations.len() / 2..]
 }
 
 #[cfg(test)]
