@@ -7,9 +7,11 @@
 //! over [`STENCIL`] neighbouring samples: rates directly, increments through their running sum
 //! (the interpolated integral passes through every recorded sum, so each increment is kept
 //! exactly and the rate is its derivative). Stencils never cross a break of the scenario's
-//! profile (an event, or a designed slew's decision point, where its ramped rate has a kink):
-//! each side is interpolated, or extrapolated up to the break, from its own samples; at an
-//! instantaneous (`ideal`) switch a rate row holds the value after the jump.
+//! profile (an ideal switch, where the attitude and so f^P jump; the start and end of a flown
+//! turn, where the body rate steps; a ramp's end, where the rate has a kink): each side is
+//! interpolated, or extrapolated up to the break, from its own samples. Where a reading jumps
+//! (a switch, a rate step) a rate row at the break holds the value after it and serves only
+//! the side after it; at a kink it serves both sides.
 //!
 //! **Strapdown.** The grid is the sample intervals, cut at fix times and attitude events. On
 //! each step `[a, b]` the compensated rate is integrated over its four quarters by 2-point
@@ -71,10 +73,11 @@ pub struct Readings<'a> {
 }
 
 impl<'a> Readings<'a> {
-    /// `breaks`: the times where the readings are not smooth, each with whether the value
-    /// itself jumps there (an ideal switch) or only its smoothness ends (a kink, a turn's
-    /// start). A stencil uses the samples of its own segment only; a sample exactly at a break
-    /// serves both sides, except a rate sample at a jump, which holds the value after it.
+    /// `breaks`: the times where the readings are not smooth, each with whether a reading
+    /// itself jumps there (an ideal switch: f^P; a flown turn's start or end: ω) or only its
+    /// smoothness ends (a ramp's kink). A stencil uses the samples of its own segment only; a
+    /// sample exactly at a break serves both sides, except a rate sample at a jump, which
+    /// holds the value after it.
     pub fn new(imu: &'a ImuRecord, breaks: &[(f64, bool)]) -> Self {
         let t = &imu.times_s;
         let n = t.len();
@@ -436,33 +439,54 @@ struct Grid {
     marks: Vec<(usize, Mark)>,
 }
 
-/// The profile's breaks in `(t0, t1]`, each with its attitude jump where it has one.
-fn profile_breaks(
-    profile: &dyn AttitudeProfile,
-    t0: f64,
-    t1: f64,
-) -> Vec<(f64, Option<Matrix3<f64>>)> {
+/// A break of the profile: where the readings are not smooth.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Break {
+    t_s: f64,
+    /// The attitude jump `ΔC = C_P^I(t⁻)ᵀ C_P^I(t⁺)` of an ideal switch (f^P jumps with it).
+    jump: Option<Matrix3<f64>>,
+    /// Whether the body rate steps here (the start or end of a flown turn), so that the gyro
+    /// reading itself is discontinuous, not only its derivative.
+    rate_step: bool,
+}
+
+impl Break {
+    /// Whether a reading (ω or f) takes another value after the break than before it.
+    fn reading_jumps(&self) -> bool {
+        self.jump.is_some() || self.rate_step
+    }
+}
+
+/// The profile's breaks in `(t0, t1]`, each classified by comparing the profile just before
+/// it with the profile at it (which is the value after it): an attitude jump, a rate step, or
+/// only a kink (a ramp's end).
+fn profile_breaks(profile: &dyn AttitudeProfile, t0: f64, t1: f64) -> Vec<Break> {
     profile
         .rate_breaks(t1)
         .into_iter()
         .filter(|e| *e > t0)
         .map(|e| {
-            let jump = profile.sample(e - 1e-9).c_p_to_i.transpose() * profile.sample(e).c_p_to_i;
-            (
-                e,
-                ((jump - Matrix3::identity()).norm() > 1e-7).then_some(jump),
-            )
+            let (before, after) = (profile.sample(e - 1e-9), profile.sample(e));
+            let jump = before.c_p_to_i.transpose() * after.c_p_to_i;
+            // Over 1e-9 s a ramp changes the rate by ~1e-9 of its angular acceleration; a
+            // turn's step is its full rate.
+            let step = (after.omega_ip_p - before.omega_ip_p).norm();
+            Break {
+                t_s: e,
+                jump: ((jump - Matrix3::identity()).norm() > 1e-7).then_some(jump),
+                rate_step: step > 1e-6 * (1.0 + after.omega_ip_p.norm()),
+            }
         })
         .collect()
 }
 
 /// The readings of `imu` with the profile's breaks.
-fn readings_of<'a>(imu: &'a ImuRecord, breaks: &[(f64, Option<Matrix3<f64>>)]) -> Readings<'a> {
-    let b: Vec<(f64, bool)> = breaks.iter().map(|(t, j)| (*t, j.is_some())).collect();
+fn readings_of<'a>(imu: &'a ImuRecord, breaks: &[Break]) -> Readings<'a> {
+    let b: Vec<(f64, bool)> = breaks.iter().map(|b| (b.t_s, b.reading_jumps())).collect();
     Readings::new(imu, &b)
 }
 
-fn grid(readings: &Readings<'_>, breaks: &[(f64, Option<Matrix3<f64>>)], fixes: &[Fix]) -> Grid {
+fn grid(readings: &Readings<'_>, breaks: &[Break], fixes: &[Fix]) -> Grid {
     let t = &readings.imu.times_s;
     let (t0, t1) = (t[0], t[t.len() - 1]);
     // (time, mark, is a sample time)
@@ -471,8 +495,8 @@ fn grid(readings: &Readings<'_>, breaks: &[(f64, Option<Matrix3<f64>>)], fixes: 
         .enumerate()
         .map(|(k, f)| (f.t_s, Mark::Fix(k), false))
         .collect();
-    for (e, jump) in breaks {
-        points.push((*e, jump.map_or(Mark::None, Mark::Jump), false));
+    for b in breaks {
+        points.push((b.t_s, b.jump.map_or(Mark::None, Mark::Jump), false));
     }
     points.extend(t[1..].iter().map(|&ti| (ti, Mark::None, true)));
     points.retain(|p| p.0 > t0 && p.0 <= t1 + 1e-9);
