@@ -51,8 +51,9 @@ pub trait AttitudeProfile: Send + Sync {
     /// Events in `(0, duration_s)`: times where the attitude jumps or the rate is not smooth.
     fn events(&self, duration_s: f64) -> Vec<f64>;
     /// Every time in `(0, duration_s)` where the attitude or the rate is not smooth: the
-    /// events, and for profiles decided as the filter runs the decision points (where a
-    /// ramped rate has a kink). An interpolation of sampled readings must not cross them.
+    /// events, and for a rate history its rows (where a ramped rate has a kink; for a slew
+    /// decided as the filter runs, the decision points so far). The filter's grid has a
+    /// breakpoint at each, and an interpolation of sampled readings must not cross them.
     fn rate_breaks(&self, duration_s: f64) -> Vec<f64> {
         self.events(duration_s)
     }

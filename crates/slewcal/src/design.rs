@@ -1,12 +1,14 @@
-//! Designed slews: the greedy optimal slew of thesis §5.1 and §6.2, its improved variant, and
-//! the replay of a designed rate history (MODEL.md "Optimal slew", "Improved optimal slew").
+//! Designed slews: the greedy optimal slew of thesis §5.1 and §6.2 and its improved variant
+//! (MODEL.md "Optimal slew", "Improved optimal slew"), and the motion they and a replayed rate
+//! file share, [`RateHistory`].
 //!
-//! **Motion.** Between two decision points (t = 0 and every fix) the body rate ramps linearly
-//! from the current rate to the chosen one, `ω(s) = a + b s`. The attitude follows
-//! `Ċ = C[ω×]` exactly enough for a truth simulation: the interval is cut into knots no more
-//! than [`KNOT_S`] apart, and from a knot the rotation is the fourth-order Magnus expansion of
-//! a linear rate, `C(s) = C_knot exp([(a s + b s²/2 + (s³/12) a×b)×])` (the third term's
-//! error is O(s⁵|a|²|b|), below 1e-8 rad per interval at the thesis's rates).
+//! **Motion** ([`RateHistory`], in `history`). Between two decision points (t = 0 and every
+//! fix) the body rate ramps linearly from the current rate to the chosen one,
+//! `ω(s) = a + b s`. The attitude follows `Ċ = C[ω×]` exactly enough for a truth simulation:
+//! the interval is cut into knots no more than [`KNOT_S`] apart, and from a knot the rotation
+//! is the fourth-order Magnus expansion of a linear rate,
+//! `C(s) = C_knot exp([(a s + b s²/2 + (s³/12) a×b)×])` (the third term's error is
+//! O(s⁵|a|²|b|), below 1e-8 rad per interval at the thesis's rates).
 //!
 //! **Decision.** At each decision point every candidate rate of a grid (levels per axis
 //! within ±limit) is scored by the next fix it would produce, and the best is kept (ties:
@@ -32,11 +34,15 @@ use crate::dynamics::{f_nn, kinematics_of, Kinematics, Mat9, System};
 use crate::filter::{breakpoints, steps_in_span};
 use crate::instrument::Triad;
 use crate::state::{nav, NAV_DIM};
-use nalgebra::{DMatrix, DVector, Matrix3, OMatrix, Rotation3, Vector3, U3};
+use nalgebra::{DMatrix, DVector, Matrix3, OMatrix, Vector3, U3};
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
+mod history;
 mod lanes;
+
+pub use history::RateHistory;
+use history::{build_knots, knot_slots, Knot, KnotSlot};
 
 /// Largest spacing of the attitude knots of a ramp (s).
 pub const KNOT_S: f64 = 0.025;
@@ -145,179 +151,53 @@ pub struct Reorientation {
     pub turn_s: f64,
 }
 
-/// One linear-rate piece of the motion: from `t0` the rate is `w0 + b (t − t0)`, the attitude
-/// `c0 · ramp_rotation(w0, b, t − t0)`, plus the constant `extra` body rate of a flown turn.
-#[derive(Debug, Clone, Copy, PartialEq)]
-struct Knot {
-    t0: f64,
-    c0: Matrix3<f64>,
-    w0: Vector3<f64>,
-    b: Vector3<f64>,
-}
-
-impl Knot {
-    fn sample(&self, t: f64) -> AttitudeSample {
-        let (r, w) = ramp_sample(&self.w0, &self.b, t - self.t0);
-        AttitudeSample {
-            c_p_to_i: self.c0 * r,
-            omega_ip_p: w,
-        }
-    }
-}
-
-/// One knot of an interval's motion, as far as it is the same for every candidate: its start
-/// and length, the constant extra body rate of a flown turn, and an ideal reorientation
-/// applied just before it.
+/// How the greedy slew decides: the candidate grid and what it scores.
 #[derive(Debug, Clone, PartialEq)]
-struct KnotSlot {
-    t0: f64,
-    h: f64,
-    extra: Vector3<f64>,
-    jump: Option<Matrix3<f64>>,
+pub struct Greedy {
+    pub criterion: SlewCriterion,
+    /// The mission's covectors (full state vectors; only their instrument parts are used).
+    pub covectors: Vec<DVector<f64>>,
+    /// Rate bound per axis (rad/s) and levels per axis of the candidate grid.
+    pub limit_rad_s: f64,
+    pub levels: usize,
 }
 
-/// The knots of `[t0, t1]`: at most [`KNOT_S`] apart, cut at the reorientations inside.
-fn knot_slots(t0: f64, t1: f64, reorient: Option<&Reorientation>) -> Vec<KnotSlot> {
-    // Cut points: the ends, the ideal jump or the flown turn's start and end.
-    let mut cuts = vec![t0, t1];
-    if let Some(r) = reorient {
-        for t in [
-            r.t_s,
-            r.t_s
-                + if r.kind == SwitchKind::Flown {
-                    r.turn_s
-                } else {
-                    0.0
-                },
-        ] {
-            if t > t0 && t < t1 {
-                cuts.push(t);
-            }
-        }
-    }
-    cuts.sort_by(f64::total_cmp);
-    cuts.dedup();
-    let mut slots = Vec::new();
-    for w in cuts.windows(2) {
-        let (a, bnd) = (w[0], w[1]);
-        let mut jump = match reorient {
-            Some(r) if r.kind == SwitchKind::Ideal && (a - r.t_s).abs() < 1e-12 => {
-                Some(Rotation3::new(r.rotation_p).into_inner())
-            }
-            _ => None,
-        };
-        let extra = match reorient {
-            Some(r)
-                if r.kind == SwitchKind::Flown
-                    && a >= r.t_s - 1e-12
-                    && bnd <= r.t_s + r.turn_s + 1e-12 =>
-            {
-                r.rotation_p / r.turn_s
-            }
-            _ => Vector3::zeros(),
-        };
-        let n = steps_in_span(bnd - a, KNOT_S);
-        let h = (bnd - a) / n as f64;
-        for i in 0..n {
-            slots.push(KnotSlot {
-                t0: a + i as f64 * h,
-                h,
-                extra,
-                jump: jump.take(),
-            });
-        }
-    }
-    // (A jump exactly at t1 belongs to the next interval, which starts there.)
-    slots
-}
-
-/// Knots of the motion from `(t0, c0)` with the rate ramping from `w_start` at `t0` to
-/// `w_end` at `t1`, on the given slots; returns the attitude at `t1`.
-fn build_knots(
-    slots: &[KnotSlot],
-    t0: f64,
-    t1: f64,
-    c0: &Matrix3<f64>,
-    w_start: &Vector3<f64>,
-    w_end: &Vector3<f64>,
-    out: &mut Vec<Knot>,
-) -> Matrix3<f64> {
-    let ramp_b = (w_end - w_start) / (t1 - t0);
-    let mut c = *c0;
-    for slot in slots {
-        if let Some(jump) = &slot.jump {
-            c *= jump;
-        }
-        let k = Knot {
-            t0: slot.t0,
-            c0: c,
-            w0: w_start + ramp_b * (slot.t0 - t0) + slot.extra,
-            b: ramp_b,
-        };
-        c = k.c0 * ramp_rotation(&k.w0, &k.b, slot.h);
-        out.push(k);
-    }
-    c
-}
-
-/// Where the decisions of a designed slew come from.
-#[derive(Debug, Clone, PartialEq)]
-pub enum Decisions {
-    /// Greedy: score the candidate grid against these covectors (full state vectors; only
-    /// their instrument parts are used).
-    Greedy {
-        criterion: SlewCriterion,
-        covectors: Vec<DVector<f64>>,
-        /// Rate bound per axis (rad/s) and levels per axis of the candidate grid.
-        limit_rad_s: f64,
-        levels: usize,
-    },
-    /// Replay: the rate reached at each decision time, `(t, ω)`, as a designed slew wrote it.
-    Replay(Vec<(f64, Vector3<f64>)>),
-}
-
-/// A slew decided at t = 0 and after every fix.
+/// The greedy slew: a [`RateHistory`] whose next row is decided at t = 0 and after every fix.
 #[derive(Debug, Clone)]
 pub struct DesignedSlew {
-    decisions: Decisions,
-    reorient: Option<Reorientation>,
+    greedy: Greedy,
     /// Largest integration step of the filter (s), to score candidates on its grid.
     step_s: f64,
-    knots: Vec<Knot>,
-    /// Attitude and rate at the end of the decided motion.
-    c_end: Matrix3<f64>,
-    w_end: Vector3<f64>,
-    t_end: f64,
-    /// `(t, ω)` at every decision point: the rate history.
-    history: Vec<(f64, Vector3<f64>)>,
+    /// The motion decided so far: rows at t = 0 and at every decision point.
+    motion: RateHistory,
     /// The score of the chosen candidate at each greedy decision.
     scores: Vec<f64>,
 }
 
 impl DesignedSlew {
-    /// A slew starting at rest in `c0_p_to_i`.
+    /// A slew starting at rest in `c0_p_to_i` at t = 0.
     pub fn new(
         c0_p_to_i: Matrix3<f64>,
-        decisions: Decisions,
+        greedy: Greedy,
         reorient: Option<Reorientation>,
         step_s: f64,
     ) -> Self {
         Self {
-            decisions,
-            reorient,
+            greedy,
             step_s,
-            knots: Vec::new(),
-            c_end: c0_p_to_i,
-            w_end: Vector3::zeros(),
-            t_end: 0.0,
-            history: vec![(0.0, Vector3::zeros())],
+            motion: RateHistory::new(0.0, c0_p_to_i, Vector3::zeros(), reorient),
             scores: Vec::new(),
         }
     }
 
     /// The rate history `(t, ω_x, ω_y, ω_z)`: the rate at t = 0 and at every decision point.
     pub fn rate_history(&self) -> &[(f64, Vector3<f64>)] {
-        &self.history
+        self.motion.rows()
+    }
+
+    /// The motion decided so far.
+    pub fn motion(&self) -> &RateHistory {
+        &self.motion
     }
 
     /// The chosen candidate's score at each greedy decision.
@@ -343,25 +223,6 @@ impl DesignedSlew {
             }
         }
         out
-    }
-
-    fn extend(&mut self, t1: f64, w1: Vector3<f64>) {
-        let mut knots = Vec::new();
-        let slots = knot_slots(self.t_end, t1, self.reorient.as_ref());
-        let c = build_knots(
-            &slots,
-            self.t_end,
-            t1,
-            &self.c_end,
-            &self.w_end,
-            &w1,
-            &mut knots,
-        );
-        self.knots.extend(knots);
-        self.c_end = c;
-        self.w_end = w1;
-        self.t_end = t1;
-        self.history.push((t1, w1));
     }
 }
 
@@ -712,8 +573,8 @@ impl DesignedSlew {
         criterion: SlewCriterion,
         covectors: &[DVector<f64>],
     ) -> Vec<f64> {
-        let t0 = self.t_end;
-        let events = self.events(t1 + 1.0);
+        let (t0, c_start, w_start) = self.motion.end();
+        let events = self.motion.events(t1 + 1.0);
         let basis = interval_basis(system, t0, t1, &events, self.step_s);
         let r = system.model.layout().instrument_range();
         let lam_i: Vec<DVector<f64>> = covectors
@@ -728,10 +589,10 @@ impl DesignedSlew {
             system.fixture.fix_sigma_m(),
         );
         let plans = term_plans(system);
-        let slots = knot_slots(t0, t1, self.reorient.as_ref());
+        let slots = knot_slots(t0, t1, self.motion.reorientation());
         let scalar = |w: &Vector3<f64>| {
             let mut knots = Vec::with_capacity(slots.len());
-            build_knots(&slots, t0, t1, &self.c_end, &self.w_end, w, &mut knots);
+            build_knots(&slots, t0, t1, c_start, w_start, w, &mut knots);
             sb.score(criterion, &phi_ni_pos(system, &basis, &plans, &knots))
         };
         if plans.iter().any(|p| matches!(p, TermPlan::General)) {
@@ -744,8 +605,8 @@ impl DesignedSlew {
             slots: &slots,
             t0,
             t1,
-            c_start: &self.c_end,
-            w_start: &self.w_end,
+            c_start,
+            w_start,
         };
         candidates
             .par_chunks(lanes::L)
@@ -791,91 +652,34 @@ pub fn pick(scores: &[f64], candidates: &[Vector3<f64>], current: &Vector3<f64>)
 
 impl AttitudeProfile for DesignedSlew {
     fn decides_in_parallel(&self) -> bool {
-        matches!(self.decisions, Decisions::Greedy { .. })
+        true
     }
 
     fn sample(&self, t_s: f64) -> AttitudeSample {
-        if self.knots.is_empty() {
-            return AttitudeSample {
-                c_p_to_i: self.c_end,
-                omega_ip_p: self.w_end,
-            };
-        }
-        let i = self.knots.partition_point(|k| k.t0 <= t_s).max(1) - 1;
-        self.knots[i].sample(t_s)
+        self.motion.sample(t_s)
     }
 
     fn events(&self, duration_s: f64) -> Vec<f64> {
-        match self.reorient {
-            Some(r) => {
-                let mut e = vec![r.t_s];
-                if r.kind == SwitchKind::Flown {
-                    e.push(r.t_s + r.turn_s);
-                }
-                e.retain(|t| *t > 0.0 && *t < duration_s);
-                e
-            }
-            None => Vec::new(),
-        }
+        self.motion.events(duration_s)
     }
 
     fn rate_breaks(&self, duration_s: f64) -> Vec<f64> {
-        let mut b = self.events(duration_s);
-        b.extend(
-            self.history
-                .iter()
-                .map(|h| h.0)
-                .filter(|t| *t > 0.0 && *t < duration_s),
-        );
-        b.sort_by(f64::total_cmp);
-        b.dedup_by(|x, y| (*x - *y).abs() < 1e-9);
-        b
+        self.motion.rate_breaks(duration_s)
     }
 
     fn decide(&mut self, ctx: &DecisionContext<'_>) {
         let Some(t1) = ctx.next_t_s else {
-            // After the last fix the rate is held: one constant-rate knot (exact for any span).
-            self.knots.push(Knot {
-                t0: self.t_end,
-                c0: self.c_end,
-                w0: self.w_end,
-                b: Vector3::zeros(),
-            });
+            // After the last fix the rate is held.
+            self.motion.hold();
             return;
         };
-        let w1 = match &self.decisions {
-            Decisions::Replay(rates) => {
-                // The rate the file gives at t1 (linear between its rows, clamped at its ends).
-                let i = rates.partition_point(|r| r.0 <= t1 + 1e-9);
-                if i == 0 {
-                    rates.first().map(|r| r.1).unwrap_or_default()
-                } else if i >= rates.len() {
-                    rates.last().map(|r| r.1).unwrap_or_default()
-                } else {
-                    let (ta, wa) = rates[i - 1];
-                    let (tb, wb) = rates[i];
-                    if (t1 - ta).abs() < 1e-9 {
-                        wa
-                    } else {
-                        wa + (wb - wa) * ((t1 - ta) / (tb - ta))
-                    }
-                }
-            }
-            Decisions::Greedy {
-                criterion,
-                covectors,
-                limit_rad_s,
-                levels,
-            } => {
-                let cands = Self::candidate_grid(*limit_rad_s, *levels);
-                let scores =
-                    self.score_candidates(ctx.system, ctx.p, t1, &cands, *criterion, covectors);
-                let i = pick(&scores, &cands, &self.w_end);
-                self.scores.push(scores[i]);
-                cands[i]
-            }
-        };
-        self.extend(t1, w1);
+        let g = &self.greedy;
+        let cands = Self::candidate_grid(g.limit_rad_s, g.levels);
+        let scores =
+            self.score_candidates(ctx.system, ctx.p, t1, &cands, g.criterion, &g.covectors);
+        let i = pick(&scores, &cands, self.motion.end().2);
+        self.scores.push(scores[i]);
+        self.motion.ramp_to(t1, cands[i]);
     }
 }
 
@@ -927,6 +731,7 @@ pub fn parse_rate_csv(text: &str) -> Result<Vec<(f64, Vector3<f64>)>, RateCsvErr
 #[cfg(test)]
 mod tests {
     use super::*;
+    use nalgebra::Rotation3;
 
     /// The batched kernel against the scalar path (per-candidate knots, nalgebra products) on
     /// intervals with no reorientation, an ideal jump and a flown turn inside; and its AVX2
@@ -1055,7 +860,17 @@ mod tests {
         let lam = vec![DVector::from_fn(n, |i, _| {
             ((i * 7 % 11) as f64 - 5.0) * 1e3
         })];
-        let slew = DesignedSlew::new(Matrix3::identity(), Decisions::Replay(vec![]), None, 0.01);
+        let slew = DesignedSlew::new(
+            Matrix3::identity(),
+            Greedy {
+                criterion: SlewCriterion::Thesis,
+                covectors: Vec::new(),
+                limit_rad_s: 0.8,
+                levels: 3,
+            },
+            None,
+            0.01,
+        );
         let cands = DesignedSlew::candidate_grid(0.8, 3);
         for criterion in [SlewCriterion::Thesis, SlewCriterion::Exact] {
             let a = slew.score_candidates(&affine, &p0, 0.405, &cands, criterion, &lam);

@@ -1,8 +1,9 @@
 //! The covariance filter of a calibration (MODEL.md "Centrifuge fixture" and "Linearized
 //! error dynamics", thesis eq. 2.6–2.13).
 //!
-//! * **Grid.** Fix times and attitude events are breakpoints; each span between breakpoints
-//!   is cut into equal steps no longer than the configured step, so no step straddles an event.
+//! * **Grid.** Fix times and the profile's breaks ([`AttitudeProfile::rate_breaks`]: attitude
+//!   events, and the rows of a rate history) are breakpoints; each span between breakpoints is
+//!   cut into equal steps no longer than the configured step, so no step straddles a break.
 //! * **Propagation.** Between two fixes the per-step transitions are composed on the
 //!   navigation rows `T = [Φ_nn Φ_ni]` only — `T ← A T + [0 | B]`, `Q ← A Q Aᵀ + Q_k` — which
 //!   is exact and costs a fraction of a covariance step; the covariance is then propagated
@@ -363,7 +364,7 @@ fn run_calibration_here(
         upd: UpdateWorkspace::new(n),
     };
     let fix_times = system.fixture.fix_times(config.duration_s);
-    let events = profile.events(config.duration_s);
+    let events = profile.rate_breaks(config.duration_s);
     let grid = breakpoints(&fix_times, &events, config.duration_s);
     let sigma_m = system.fixture.fix_sigma_m();
 

@@ -8,7 +8,7 @@
 //! default scenario with a comment on every key (`slewcal scenario`).
 
 use crate::attitude::{AttitudeProfile, BaseballStitch, SixPosition, Stabilized, SwitchKind};
-use crate::design::{Decisions, DesignedSlew, Reorientation, SlewCriterion};
+use crate::design::{DesignedSlew, Greedy, RateHistory, Reorientation, SlewCriterion};
 use crate::dynamics::{ProcessNoise, System};
 use crate::earth::{Earth, Geodetic, MU_M3_S2, OMEGA_E_RAD_S};
 use crate::filter::FilterConfig;
@@ -1174,14 +1174,9 @@ impl Scenario {
                 c_p_to_i: c_l_to_i * rpy_deg_to_matrix(&self.stabilized.orientation_rpy_deg),
             })),
             "replay" => {
-                let rates = self.replay_rates.clone()?;
+                let rates = self.replay_rates.as_ref()?;
                 let reorient = self.replay.reorient.then(|| self.reorientation());
-                Some(Box::new(DesignedSlew::new(
-                    c_l_to_i,
-                    Decisions::Replay(rates),
-                    reorient,
-                    self.calibration.step_s,
-                )))
+                Some(Box::new(RateHistory::from_rows(c_l_to_i, rates, reorient)?))
             }
             _ => None,
         }
@@ -1228,7 +1223,7 @@ impl Scenario {
         };
         Some(DesignedSlew::new(
             system.fixture.c_ned_to_ecef(),
-            Decisions::Greedy {
+            Greedy {
                 criterion: o.criterion,
                 covectors,
                 limit_rad_s: o.rate_limit_rad_s,

@@ -657,30 +657,13 @@ pub fn replayed_slew_attitude(
     rates: &[(f64, nalgebra::Vector3<f64>)],
     times_s: &[f64],
 ) -> Vec<nalgebra::Matrix3<f64>> {
-    use crate::attitude::{AttitudeProfile, DecisionContext};
-    use crate::design::{Decisions, DesignedSlew};
+    use crate::attitude::AttitudeProfile;
     let system = scenario.system();
     let reorient = (name == "improved_optimal_slew").then(|| scenario.reorientation());
-    let mut slew = DesignedSlew::new(
-        system.fixture.c_ned_to_ecef(),
-        Decisions::Replay(rates.to_vec()),
-        reorient,
-        scenario.calibration.step_s,
-    );
-    let fixes = system.fixture.fix_times(scenario.calibration.duration_s);
-    // A replay ignores the covariance; the filter's decision points are t = 0 and every fix.
-    let n = system.model.layout().dim();
-    let p = DMatrix::zeros(n, n);
-    let decision_times = std::iter::once(0.0).chain(fixes.iter().copied());
-    for (k, t) in decision_times.enumerate() {
-        slew.decide(&DecisionContext {
-            t_s: t,
-            next_t_s: fixes.get(k).copied(),
-            p: &p,
-            system: &system,
-        });
+    match crate::design::RateHistory::from_rows(system.fixture.c_ned_to_ecef(), rates, reorient) {
+        Some(h) => times_s.iter().map(|&t| h.sample(t).c_p_to_i).collect(),
+        None => Vec::new(),
     }
-    times_s.iter().map(|&t| slew.sample(t).c_p_to_i).collect()
 }
 
 /// Whether a covector form is the one written to `index_<mission>.csv` (fixed time) or to

@@ -6,7 +6,7 @@
 
 use nalgebra::{DMatrix, DVector, Vector3};
 use slewcal::attitude::SwitchKind;
-use slewcal::design::{Decisions, DesignedSlew, Reorientation, SlewCriterion};
+use slewcal::design::{DesignedSlew, Greedy, RateHistory, Reorientation, SlewCriterion};
 use slewcal::filter::{prior_covariance, run_calibration, FilterConfig, FilterObserver};
 use slewcal::scenario::Scenario;
 use slewcal::study::run_missions;
@@ -40,7 +40,7 @@ fn check(criterion: SlewCriterion, reorient: Option<Reorientation>) {
     // The greedy design over the short calibration.
     let mut greedy = DesignedSlew::new(
         c0,
-        Decisions::Greedy {
+        Greedy {
             criterion,
             covectors: lams.clone(),
             limit_rad_s: 0.8,
@@ -70,7 +70,7 @@ fn check(criterion: SlewCriterion, reorient: Option<Reorientation>) {
         for c in &cands {
             let mut rates = history[..=k].to_vec();
             rates.push((t_next, *c));
-            let mut replay = DesignedSlew::new(c0, Decisions::Replay(rates), reorient, step);
+            let mut replay = RateHistory::from_rows(c0, &rates, reorient).unwrap();
             let mut obs = AtFix(Vec::new());
             let cfg = FilterConfig {
                 duration_s: t_next,
