@@ -107,7 +107,8 @@ pub enum Command {
         no_noise: bool,
     },
     /// Estimate every instrument error, with its 1σ, from recorded data: strapdown navigation
-    /// and a closed-loop error-state Kalman filter on the position fixes. Writes estimate.json.
+    /// and a closed-loop error-state Kalman filter on the position fixes. Writes estimate.json;
+    /// exits 3 (results written, flagged) if the estimate fails its consistency tests.
     Estimate {
         /// Scenario file (TOML) describing the fixture and the nominal platform attitude; the
         /// embedded thesis default when omitted.
@@ -125,6 +126,10 @@ pub enum Command {
         /// For a designed slew: the mission it is designed for (default: the first listed).
         #[arg(long)]
         mission: Option<String>,
+        /// The recording's time stamp (s) of the profile's t = 0: subtracted from every IMU
+        /// and fix time, so that data stamped by another clock line up with the profile.
+        #[arg(long, default_value_t = 0.0, allow_hyphen_values = true)]
+        time_offset_s: f64,
         /// Output directory for estimate.json.
         #[arg(long, default_value = "slewcal-out")]
         out: PathBuf,
@@ -134,7 +139,8 @@ pub enum Command {
     },
     /// Monte Carlo of one calibration on the nonlinear system: each run draws a truth,
     /// simulates, estimates; compares the sample errors and mission misses with the covariance
-    /// analysis. Writes montecarlo_<calibration>.json.
+    /// analysis. Writes montecarlo_<calibration>.json; exits 3 if the mean NEES is outside its
+    /// χ² 99 % interval.
     Montecarlo {
         /// Scenario file (TOML); the embedded thesis default when omitted.
         scenario: Option<PathBuf>,

@@ -66,6 +66,9 @@ pub enum CliError {
         #[source]
         source: std::io::Error,
     },
+    /// A result that fails its own consistency check: written and flagged, exit 3.
+    #[error("{0}")]
+    Inconsistent(String),
 }
 
 impl CliError {
@@ -83,6 +86,7 @@ impl CliError {
             CliError::MonteCarlo(slewcal::montecarlo::MonteCarloError::Study(
                 StudyError::Scenario(_) | StudyError::Mission(_),
             )) => 2,
+            CliError::Inconsistent(_) => 3,
             _ => 1,
         }
     }
@@ -147,12 +151,16 @@ pub fn run(cli: Cli) -> Result<(), CliError> {
             fixes,
             calibration,
             mission,
+            time_offset_s,
             out,
             json,
         } => crate::estimate_cmd::run(
             scenario.as_deref(),
-            &imu,
-            &fixes,
+            &crate::estimate_cmd::Inputs {
+                imu: &imu,
+                fixes: &fixes,
+                time_offset_s,
+            },
             calibration.as_deref(),
             mission.as_deref(),
             &out,

@@ -3,6 +3,7 @@
 use crate::commands::{load_scenario, write_json_report, CliError};
 use crate::tables::state_table;
 use serde::Serialize;
+use slewcal::consistency::{estimate_consistency, Consistency};
 use slewcal::estimate::estimate;
 use slewcal::montecarlo::prepare_calibration_alone;
 use slewcal::recorded::{parse_fixes_csv, parse_imu_csv, ImuFormat, RecordedData};
@@ -24,6 +25,12 @@ struct EstimateJson {
     residual_rms_m: f64,
     /// Mean normalized innovation squared (3 expected).
     nis_mean: f64,
+    /// The time stamp subtracted from every recorded time (`--time-offset-s`, s).
+    time_offset_s: f64,
+    /// Whether every consistency test passes; when not, the command exits 3.
+    consistent: bool,
+    /// The filter's consistency tests on these data (NIS, residual, prior).
+    consistency: Consistency,
     /// How to compensate: the IMU reads `ũ = u + b + (diag(s) + [m×] + ñ) u` for true input
     /// `u` (gyro: ω_IP^P in rad/s; accel: f^P in m/s²), ñ = [[0,n3,n2],[n3,0,n1],[n2,n1,0]];
     /// solve for u.
@@ -70,17 +77,33 @@ pub fn load_recorded(imu: &Path, fixes: &Path) -> Result<RecordedData, CliError>
     })
 }
 
+/// The recorded data `estimate` reads.
+pub struct Inputs<'a> {
+    pub imu: &'a Path,
+    pub fixes: &'a Path,
+    /// Subtracted from every recorded time (s).
+    pub time_offset_s: f64,
+}
+
 pub fn run(
     path: Option<&Path>,
-    imu: &Path,
-    fixes: &Path,
+    inputs: &Inputs<'_>,
     calibration: Option<&str>,
     mission: Option<&str>,
     out: &Path,
     json: bool,
 ) -> Result<(), CliError> {
+    let (imu, fixes) = (inputs.imu, inputs.fixes);
+    if !inputs.time_offset_s.is_finite() {
+        return Err(CliError::BadArgument {
+            flag: "--time-offset-s".into(),
+            value: inputs.time_offset_s.to_string(),
+            allowed: "a finite time (s)".into(),
+        });
+    }
     let (scenario, origin) = load_scenario(path)?;
-    let data = load_recorded(imu, fixes)?;
+    let mut data = load_recorded(imu, fixes)?;
+    data.shift_time_s(inputs.time_offset_s);
     let system = scenario.system();
     let name = calibration
         .map(str::to_string)
@@ -116,6 +139,7 @@ pub fn run(
             )
         })
         .collect();
+    let consistency = estimate_consistency(&est, &system.model);
     let report = EstimateJson {
         slewcal_version: env!("CARGO_PKG_VERSION").to_string(),
         imu_file: imu.display().to_string(),
@@ -126,13 +150,17 @@ pub fn run(
         steps: est.n_steps,
         residual_rms_m: est.residual_rms_m,
         nis_mean: est.nis_mean,
+        time_offset_s: inputs.time_offset_s,
+        consistent: consistency.consistent(),
+        consistency,
         error_model: "reading = u + b + (diag(s) + [m×] + ñ) u, ñ = [[0,n3,n2],[n3,0,n1],[n2,n1,0]]; compensate by solving for u".into(),
         states,
         compensation,
     };
     let file = write_json_report(out, "estimate.json", &report, json)?;
+    let verdict = inconsistency(&report, data.imu.span_s().0, &file);
     if json {
-        return Ok(());
+        return verdict;
     }
     let table = state_table(
         &["estimate", "1σ", "prior 1σ", "1σ cov-only"],
@@ -149,9 +177,11 @@ pub fn run(
             )
         }),
     );
+    let c = &report.consistency;
     print!(
         "slewcal estimate — {} ({} samples, {}) and {} ({} fixes), calibration `{name}`, scenario: {origin}\n\
-         position residuals {:.3e} m RMS (second half), mean NIS {:.2} (3 expected)\n\n{}\n\
+         position residuals {:.3e} m RMS (second half; {:.3e} m expected), mean NIS {:.2} (3 expected, 99% interval [{:.2}, {:.2}]){}\n\
+         consistency: {}\n\n{}\n\
          1σ cov-only: the covariance analysis of the same calibration (the filter's own 1σ should agree)\n\
          wrote {}\n",
         imu.display(),
@@ -160,9 +190,54 @@ pub fn run(
         fixes.display(),
         est.n_fixes,
         est.residual_rms_m,
+        c.residual.expected_rms_m,
         est.nis_mean,
+        c.nis.interval_99[0],
+        c.nis.interval_99[1],
+        if c.nis.below {
+            " — below: the data are quieter than the scenario's noise"
+        } else {
+            ""
+        },
+        if report.consistent {
+            "the data fit the model (NIS, residual and prior tests pass)"
+        } else {
+            "FAILED (see the warning on stderr)"
+        },
         table,
         file.display()
     );
-    Ok(())
+    verdict
+}
+
+/// `Err(Inconsistent)` naming the failed tests and the likely causes when the estimate fails
+/// its consistency tests; `t0` is the first IMU time after the offset.
+fn inconsistency(report: &EstimateJson, t0: f64, file: &Path) -> Result<(), CliError> {
+    if report.consistent {
+        return Ok(());
+    }
+    let mut msg = format!(
+        "the estimate does not fit the model; results written to {} with \"consistent\": false",
+        file.display()
+    );
+    for f in report.consistency.failures() {
+        msg.push_str(&format!("\n  failed: {f}"));
+    }
+    msg.push_str("\n  likely causes:");
+    if t0.abs() > 1.0 {
+        msg.push_str(&format!(
+            "\n  - a time offset: the IMU record starts at t = {t0} s, but recorded times must count from the profile's t = 0 (pass --time-offset-s {t0} if the recording's clock starts elsewhere)"
+        ));
+    }
+    msg.push_str(&format!(
+        "\n  - the wrong scenario: the fixture (site, arm length and rate, fix schedule and σ), the prior or the noise differ from the run that recorded the data\n  \
+         - the wrong calibration: the platform flew another motion than `{}` (--calibration, --mission)",
+        report.calibration
+    ));
+    if t0.abs() <= 1.0 {
+        msg.push_str(
+            "\n  - a time offset between the recording and the profile's t = 0 (--time-offset-s)",
+        );
+    }
+    Err(CliError::Inconsistent(msg))
 }

@@ -1,6 +1,7 @@
 //! `slewcal`: design and judge IMU calibration maneuvers. A thin binary over the `slewcal`
 //! library: it parses arguments, reads and writes files, and prints tables. Exit codes: 0 on
-//! success, 2 for bad input (arguments, scenario), 1 for any other failure.
+//! success, 2 for bad input (arguments, scenario, data files), 3 for a result that fails its
+//! own consistency check (written and flagged), 1 for any other failure.
 
 mod args;
 mod commands;
@@ -24,7 +25,11 @@ fn main() -> ExitCode {
     match commands::run(cli) {
         Ok(()) => ExitCode::SUCCESS,
         Err(err) => {
-            eprintln!("error: {err}");
+            let kind = match err.exit_code() {
+                3 => "warning",
+                _ => "error",
+            };
+            eprintln!("{kind}: {err}");
             let mut source = std::error::Error::source(&err);
             while let Some(s) = source {
                 eprintln!("  caused by: {s}");

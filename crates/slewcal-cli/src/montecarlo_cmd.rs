@@ -35,7 +35,19 @@ pub fn run(
         print!("{}", report_text(&report, &origin));
         println!("\nwrote {}", file.display());
     }
-    Ok(())
+    if report.nees.consistent {
+        return Ok(());
+    }
+    let [lo, hi] = report.nees.interval_99;
+    Err(CliError::Inconsistent(format!(
+        "the Monte Carlo disagrees with the filter's covariance; results written to {} with \"consistent\": false\n  \
+         failed: NEES: mean {:.3} of the {} instrument states is outside its χ² 99% interval [{lo:.3}, {hi:.3}]\n  \
+         likely causes: an estimator that does not fit its model (e.g. readings interpolated across a break of the profile), \
+         errors too large for the linearized model (priors too large for one pass), or, once in a hundred seeds, chance (the interval's 1 % false-alarm rate)",
+        file.display(),
+        report.nees.instrument_mean,
+        report.nees.dof,
+    )))
 }
 
 /// `montecarlo_<calibration>.json`; for a designed slew `montecarlo_<calibration>_<mission>.json`
@@ -70,7 +82,7 @@ fn report_text(r: &MonteCarloReport, origin: &str) -> String {
          mean NIS of the fixes {:.3} (3 expected); filter 1σ / covariance-only 1σ ∈ [{:.4}, {:.4}]\n\n",
         r.nees.dof,
         r.nees.instrument_mean,
-        if r.nees.instrument_mean >= lo && r.nees.instrument_mean <= hi {
+        if r.nees.consistent {
             "consistent"
         } else {
             "OUTSIDE"

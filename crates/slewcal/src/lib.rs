@@ -23,6 +23,7 @@
 //! | [`recorded`] | recorded data: the IMU CSV (rates or increments) and the fixes CSV, with errors naming line and column |
 //! | [`sensor`] | the truth simulator: true motion, injected instrument errors, white noise (VRW/ARW), noisy fixes |
 //! | [`estimate`] | strapdown navigation from recorded readings and the closed-loop error-state Kalman filter |
+//! | [`consistency`] | whether a result fits its model: NIS, residual and prior tests of an estimate; χ² quantiles |
 //! | [`montecarlo`] | Monte Carlo of simulate + estimate against the covariance analysis: NEES, RMS, mission miss |
 //! | [`scenario`] | the scenario file: every value, defaults, validation |
 //! | [`study`] | running a scenario's calibrations and summarizing them |
@@ -41,6 +42,7 @@
 
 pub mod analysis;
 pub mod attitude;
+pub mod consistency;
 pub mod design;
 pub mod dynamics;
 pub mod earth;

@@ -19,6 +19,7 @@
 //! is the same for a seed whatever the number of threads.
 
 use crate::attitude::AttitudeProfile;
+use crate::consistency::{chi2_mean_interval, Z_995, Z_9995};
 use crate::dynamics::System;
 use crate::estimate::estimate;
 use crate::filter::{prior_covariance, run_calibration, CalibrationRecord, NoObserver};
@@ -163,6 +164,9 @@ pub struct Nees {
     pub interval_99: [f64; 2],
     /// The same at 99.9%.
     pub interval_999: [f64; 2],
+    /// Whether the mean lies inside `interval_99`: the Monte Carlo agrees with the filter's
+    /// covariance (false alarm 1 % for a consistent filter).
+    pub consistent: bool,
     /// Every run's NEES, in run order.
     pub per_run: Vec<f64>,
 }
@@ -247,17 +251,6 @@ pub fn instrument_nees(
         None => f64::INFINITY,
     }
 }
-
-/// The `p` quantile of χ²(k) by the Wilson–Hilferty approximation, for the two-sided
-/// intervals used here (`z` the standard normal quantile); relative error < 1e-3 for k ≥ 20.
-pub fn chi2_quantile_wh(k: f64, z: f64) -> f64 {
-    let a = 2.0 / (9.0 * k);
-    k * (1.0 - a + z * a.sqrt()).powi(3)
-}
-
-/// Standard normal quantiles of 0.995 and 0.9995.
-const Z_995: f64 = 2.575_829_303_548_901;
-const Z_9995: f64 = 3.290_526_731_491_926;
 
 /// Run a Monte Carlo of calibration `name`. `progress` is called once per finished run (from
 /// worker threads).
@@ -402,13 +395,7 @@ fn summarize(
     }
     let dof = inst.len();
     let per_run: Vec<f64> = results.iter().map(|r| r.nees).collect();
-    let k = runs * dof as f64;
-    let interval = |z: f64| {
-        [
-            chi2_quantile_wh(k, -z) / runs,
-            chi2_quantile_wh(k, z) / runs,
-        ]
-    };
+    let interval = |z: f64| chi2_mean_interval(results.len(), dof, z);
     let mut missions = Vec::new();
     let mut col = 0;
     for (m, _) in flights {
@@ -446,12 +433,17 @@ fn summarize(
         sensor_rate_hz: scenario.sensor.rate_hz,
         sensor_format: scenario.sensor.format,
         duration_s: scenario.calibration.duration_s,
-        nees: Nees {
-            instrument_mean: per_run.iter().sum::<f64>() / runs,
-            dof,
-            interval_99: interval(Z_995),
-            interval_999: interval(Z_9995),
-            per_run,
+        nees: {
+            let instrument_mean = per_run.iter().sum::<f64>() / runs;
+            let interval_99 = interval(Z_995);
+            Nees {
+                instrument_mean,
+                dof,
+                interval_99,
+                interval_999: interval(Z_9995),
+                consistent: instrument_mean >= interval_99[0] && instrument_mean <= interval_99[1],
+                per_run,
+            }
         },
         states,
         filter_vs_covariance_sigma: [lo, hi],

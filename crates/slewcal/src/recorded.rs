@@ -89,6 +89,19 @@ pub struct RecordedData {
     pub fixes: Vec<Fix>,
 }
 
+impl RecordedData {
+    /// Subtract `offset_s` from every IMU and fix time: data stamped by a clock whose
+    /// `offset_s` is the profile's t = 0 then count from it.
+    pub fn shift_time_s(&mut self, offset_s: f64) {
+        for t in &mut self.imu.times_s {
+            *t -= offset_s;
+        }
+        for f in &mut self.fixes {
+            f.t_s -= offset_s;
+        }
+    }
+}
+
 /// A data file that could not be used; line and column are 1-based.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 #[error("line {line}, column {column}{}: {message}", column_name.as_ref().map(|n| format!(" (`{n}`)")).unwrap_or_default())]
