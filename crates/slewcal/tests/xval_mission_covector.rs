@@ -117,7 +117,7 @@ fn xval_covector_matches_nonlinear_navigation_slewing() {
 /// a ten times finer sweep changes no miss sensitivity by more than 1e-4 of the mission's
 /// largest term (per prior 1σ).
 #[test]
-fn regress_covector_sweep_is_converged() {
+fn prop_covector_sweep_is_converged() {
     let earth = Earth::default();
     let model = ErrorModel::thesis(&ThesisPriors::default());
     let flight = fly(&earth, &default_spec(), 75.0).unwrap();

@@ -76,7 +76,7 @@ fn xval_default_mission_matches_model_md() {
 }
 
 #[test]
-fn regress_solve_for_range_hits_the_requested_range() {
+fn prop_solve_for_range_hits_the_requested_range() {
     let earth = Earth::default();
     for range in [200_000.0, 650_000.0, 1_000_000.0] {
         let f = solve_for_range(&earth, &spec(), range, 0.1).unwrap();
@@ -89,7 +89,7 @@ fn regress_solve_for_range_hits_the_requested_range() {
 }
 
 #[test]
-fn regress_unreachable_range_is_a_clear_error() {
+fn prop_unreachable_range_is_a_clear_error() {
     let earth = Earth::default();
     // Below the range of a (nearly) vertical launch, and beyond what the boost can give.
     // (no geodesic is longer than half a meridian, ≈ 20 004 km).
@@ -113,7 +113,7 @@ fn regress_unreachable_range_is_a_clear_error() {
 /// The ground range is converged to 1 m: a ten times smaller largest step changes it by
 /// less than that.
 #[test]
-fn regress_ground_range_is_converged_to_one_metre() {
+fn prop_ground_range_is_converged_to_one_metre() {
     let earth = Earth::default();
     let coarse = fly(&earth, &spec(), 75.0).unwrap();
     let fine = fly(

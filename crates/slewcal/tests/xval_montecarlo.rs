@@ -81,7 +81,7 @@ fn xval_montecarlo_baseball_stitch_is_consistent() {
 
 /// The same seed gives the same output with one and with two threads.
 #[test]
-fn regress_montecarlo_is_the_same_on_one_and_two_threads() {
+fn prop_montecarlo_is_the_same_on_one_and_two_threads() {
     let scenario = Scenario::default();
     let config = MonteCarloConfig {
         runs: 4,

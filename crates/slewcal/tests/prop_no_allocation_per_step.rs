@@ -41,7 +41,7 @@ fn allocations(name: &str, duration_s: f64) -> (usize, usize, usize) {
 }
 
 #[test]
-fn regress_allocations_scale_with_fixes_not_steps() {
+fn prop_allocations_scale_with_fixes_not_steps() {
     for name in ["baseball_stitch", "six_position"] {
         let (a1, s1, f1) = allocations(name, 10.0);
         let (a2, s2, f2) = allocations(name, 20.0);

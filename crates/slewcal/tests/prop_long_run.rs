@@ -36,7 +36,7 @@ impl FilterObserver for Checker {
 }
 
 #[test]
-fn regress_one_hour_calibration_keeps_p_symmetric_positive_definite() {
+fn prop_one_hour_calibration_keeps_p_symmetric_positive_definite() {
     let mut scenario = Scenario::default();
     scenario.calibration.duration_s = 3600.0;
     let system = scenario.system();
