@@ -2,21 +2,42 @@
 //! 50 runs of the baseball stitch with a fixed seed, each drawing a truth from the prior,
 //! simulating the recorded data and estimating with the closed-loop filter.
 
-use slewcal::montecarlo::{run_montecarlo, MonteCarloConfig};
+use slewcal::montecarlo::{run_montecarlo, MonteCarloConfig, MonteCarloReport};
 use slewcal::scenario::Scenario;
+use std::sync::OnceLock;
+
+/// The README's Monte Carlo: 50 runs of the baseball stitch, seed 2005, with the missions
+/// (the CLI's `slewcal montecarlo --calibration baseball_stitch --runs 50 --seed 2005`), run
+/// once for the consistency check and the pinned figures below.
+fn baseball_stitch_seed_2005() -> &'static MonteCarloReport {
+    static R: OnceLock<MonteCarloReport> = OnceLock::new();
+    R.get_or_init(|| {
+        let config = MonteCarloConfig {
+            runs: 50,
+            seed: 2005,
+            missions: true,
+            flight_step_s: 0.05,
+        };
+        assert_eq!(
+            config.flight_step_s,
+            MonteCarloConfig::default().flight_step_s
+        );
+        run_montecarlo(
+            &Scenario::default(),
+            "baseball_stitch",
+            None,
+            &config,
+            &|| {},
+        )
+        .unwrap()
+    })
+}
 
 /// NEES of the instrument states inside the χ² 99.9% interval; per-state RMS error within the
 /// sampling tolerance of its predicted 1σ; the missions' sample miss against the prediction.
 #[test]
 fn xval_montecarlo_baseball_stitch_is_consistent() {
-    let scenario = Scenario::default();
-    let config = MonteCarloConfig {
-        runs: 50,
-        seed: 2005,
-        missions: true,
-        flight_step_s: 0.05,
-    };
-    let r = run_montecarlo(&scenario, "baseball_stitch", None, &config, &|| {}).unwrap();
+    let r = baseball_stitch_seed_2005();
     let [lo, hi] = r.nees.interval_999;
     eprintln!(
         "NEES mean {:.3} (dof {}), 99% [{:.3}, {:.3}], 99.9% [{lo:.3}, {hi:.3}]; NIS mean {:.3}; σ_filter/σ_cov ∈ {:?}",
@@ -77,6 +98,110 @@ fn xval_montecarlo_baseball_stitch_is_consistent() {
             "{m:?}"
         );
     }
+}
+
+/// The figures the README quotes for this Monte Carlo (section "Recorded data, estimation and
+/// Monte Carlo": mean NEES, the RMS/σ range, mean NIS, the missions' σ and sample miss), to
+/// 1e-6 relative, with every state's sample RMS and predicted 1σ.
+///
+/// Recorded from slewcal 33ae57813e0d75e68084a24c1b373edfd60c4585 (`slewcal montecarlo
+/// --calibration baseball_stitch --runs 50 --seed 2005`, release build), in
+/// `tests/fixtures/montecarlo_baseball_stitch_seed_2005.json`. They are the program's own
+/// output; what checks them independently is the consistency test above (NEES in its χ²
+/// interval, every RMS/σ within its sampling band). The predicted mission σ are also the
+/// study's for the baseball stitch (pinned in `regress_default_study`); the README rounds all
+/// of them.
+#[test]
+fn regress_montecarlo_baseball_stitch_seed_2005() {
+    let pinned: serde_json::Value = serde_json::from_str(include_str!(
+        "fixtures/montecarlo_baseball_stitch_seed_2005.json"
+    ))
+    .unwrap();
+    let r = baseball_stitch_seed_2005();
+    assert_eq!(pinned["runs"], r.runs);
+    assert_eq!(pinned["seed"], r.seed);
+    assert_eq!(pinned["calibration"], r.calibration.as_str());
+    let mut failures = Vec::new();
+    let mut checked = 0;
+    let mut pin = |what: String, got: f64, want: &serde_json::Value| {
+        let want = want.as_f64().unwrap();
+        checked += 1;
+        if (got - want).abs() > 1e-6 * want.abs() {
+            failures.push(format!("{what}: {got:.12e}, pinned {want:.12e}"));
+        }
+    };
+    pin(
+        "mean NEES".into(),
+        r.nees.instrument_mean,
+        &pinned["nees_instrument_mean"],
+    );
+    pin("mean NIS".into(), r.nis_mean, &pinned["nis_mean"]);
+    let states = pinned["states"].as_array().unwrap();
+    assert_eq!(states.len(), r.states.len());
+    for (p, s) in states.iter().zip(&r.states) {
+        assert_eq!(p["name"], s.name.as_str());
+        for (k, v) in [
+            ("predicted_sigma", s.predicted_sigma),
+            ("sample_rms", s.sample_rms),
+            ("ratio", s.ratio),
+        ] {
+            pin(format!("{} {k}", s.name), v, &p[k]);
+        }
+    }
+    let missions = pinned["missions"].as_array().unwrap();
+    assert_eq!(missions.len(), r.missions.len());
+    for (p, m) in missions.iter().zip(&r.missions) {
+        assert_eq!(p["mission"], m.mission.as_str());
+        assert_eq!(p["covector"], m.covector.as_str());
+        for (k, v) in [
+            ("predicted_sigma_downrange_m", m.predicted_sigma_downrange_m),
+            ("sample_rms_downrange_m", m.sample_rms_downrange_m),
+            (
+                "predicted_sigma_crossrange_m",
+                m.predicted_sigma_crossrange_m,
+            ),
+            ("sample_rms_crossrange_m", m.sample_rms_crossrange_m),
+        ] {
+            pin(
+                format!("{} {}: {k}", m.mission, m.covector.as_str()),
+                v,
+                &p[k],
+            );
+        }
+    }
+    assert!(failures.is_empty(), "{}", failures.join("\n"));
+    assert_eq!(checked, 2 + 24 * 3 + 4 * 4);
+    // The README quotes these figures rounded: its sentence, whitespace aside, is this one.
+    let (lo, hi) = r.states.iter().fold((f64::MAX, 0.0f64), |(a, b), s| {
+        (a.min(s.ratio), b.max(s.ratio))
+    });
+    let slewing = &r.missions[0];
+    assert_eq!(
+        (slewing.mission.as_str(), slewing.covector.as_str()),
+        ("slewing", "fixed_time")
+    );
+    let sentence = format!(
+        "For 50 runs of the baseball stitch (seed 2005, the test `xval_montecarlo`): mean NEES \
+         {:.1} for {} states (99.9% interval [{:.1}, {:.1}]), RMS/σ between {lo:.2} and {hi:.2} \
+         over the instrument states, mean NIS {:.3}; slewing mission σ DR {:.1} m / sample \
+         {:.1} m, σ CR {:.1} m / sample {:.1} m.",
+        r.nees.instrument_mean,
+        r.nees.dof,
+        r.nees.interval_999[0],
+        r.nees.interval_999[1],
+        r.nis_mean,
+        slewing.predicted_sigma_downrange_m,
+        slewing.sample_rms_downrange_m,
+        slewing.predicted_sigma_crossrange_m,
+        slewing.sample_rms_crossrange_m,
+    );
+    let readme =
+        std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/../../README.md")).unwrap();
+    let words = |t: &str| t.split_whitespace().collect::<Vec<_>>().join(" ");
+    assert!(
+        words(&readme).contains(&words(&sentence)),
+        "README's Monte Carlo figures differ from the program's; they should read:\n{sentence}"
+    );
 }
 
 /// The same seed gives the same output with one and with two threads.
