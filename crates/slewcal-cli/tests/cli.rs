@@ -178,13 +178,8 @@ fn printed_default_scenario_gives_identical_results() {
         }
     }
     let path = scenario_file(dir.path(), &text);
-    let a = dir.path().join("a");
+    let a = &default_study().dir;
     let b = dir.path().join("b");
-    slewcal()
-        .args(["study", "--out"])
-        .arg(&a)
-        .assert()
-        .success();
     slewcal()
         .args(["study", path.to_str().unwrap(), "--out"])
         .arg(&b)
@@ -202,28 +197,46 @@ fn printed_default_scenario_gives_identical_results() {
     }
 }
 
-/// `slewcal study --out OUT` on the embedded default: its stdout and `summary.json`.
-fn default_study(out: &Path) -> (String, serde_json::Value) {
-    let run = slewcal()
-        .args(["study", "--out"])
-        .arg(out)
-        .output()
-        .unwrap();
-    assert!(
-        run.status.success(),
-        "{}",
-        String::from_utf8_lossy(&run.stderr)
-    );
-    let j = serde_json::from_str(&fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
-    (String::from_utf8(run.stdout).unwrap(), j)
+/// `slewcal study --out DIR` on the embedded default, run once for this test binary.
+struct DefaultStudy {
+    dir: std::path::PathBuf,
+    stdout: String,
+    summary: serde_json::Value,
+}
+
+fn default_study() -> &'static DefaultStudy {
+    static STUDY: std::sync::OnceLock<DefaultStudy> = std::sync::OnceLock::new();
+    STUDY.get_or_init(|| {
+        let dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join("cli-default-study");
+        let _ = fs::remove_dir_all(&dir);
+        let run = slewcal()
+            .args(["study", "--out"])
+            .arg(&dir)
+            .output()
+            .unwrap();
+        assert!(
+            run.status.success(),
+            "{}",
+            String::from_utf8_lossy(&run.stderr)
+        );
+        let summary =
+            serde_json::from_str(&fs::read_to_string(dir.join("summary.json")).unwrap()).unwrap();
+        DefaultStudy {
+            dir,
+            stdout: String::from_utf8(run.stdout).unwrap(),
+            summary,
+        }
+    })
 }
 
 /// The files `study` writes hold what the interface promises.
 #[test]
 fn study_writes_summary_and_sigma_csv() {
-    let dir = tempfile::tempdir().unwrap();
-    let out = dir.path().join("out");
-    let (stdout, j) = default_study(&out);
+    let DefaultStudy {
+        dir: out,
+        stdout,
+        summary: j,
+    } = default_study();
     assert!(stdout.contains("gyro_scale_factor_x"));
     assert!(stdout.contains("switches: ideal"));
 
@@ -326,9 +339,11 @@ fn readme_documents_every_scenario_key() {
 /// interface promises, and the index CSVs exist with one column per calibration.
 #[test]
 fn study_writes_missions_and_index_csv() {
-    let dir = tempfile::tempdir().unwrap();
-    let out = dir.path().join("out");
-    let (stdout, j) = default_study(&out);
+    let DefaultStudy {
+        dir: out,
+        stdout,
+        summary: j,
+    } = default_study();
     assert!(stdout.contains("launch elevation (solved)"));
     assert!(stdout.contains("Error budget, mission `stabilized`, fixed_time covector"));
 
@@ -614,4 +629,61 @@ fn observe_rejects_an_unknown_calibration_or_mission() {
         .stderr(
             predicates::str::contains("--mission").and(predicates::str::contains("study.missions")),
         );
+}
+
+/// The README's excerpt of `slewcal study` (section "What the output says": the head, the Δ
+/// table's first rows, the Flight block and the two fixed-time "Miss after calibration"
+/// tables) is what the program prints, character for character: each blank-line-separated
+/// chunk of the README's blocks, up to a `...` line, is a run of consecutive lines of the
+/// output, in the README's order.
+#[test]
+fn readme_study_excerpt_is_the_program_output() {
+    let readme =
+        fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/../../README.md")).unwrap();
+    let start = readme.find("## What the output says").unwrap();
+    let end = start + readme[start..].find("\n## Figures and report").unwrap();
+    let section = &readme[start..end];
+    let blocks: Vec<&str> = section.split("```").skip(1).step_by(2).collect();
+    assert_eq!(blocks.len(), 2, "the two excerpt blocks");
+    let out: Vec<&str> = default_study().stdout.lines().collect();
+    let mut at = 0;
+    let mut shown = 0;
+    for block in &blocks {
+        for chunk in block.trim_matches('\n').split("\n\n") {
+            let lines: Vec<&str> = chunk.lines().take_while(|l| *l != "...").collect();
+            assert!(!lines.is_empty());
+            let found = (at..out.len().saturating_sub(lines.len() - 1))
+                .find(|&i| out[i..i + lines.len()] == lines[..]);
+            let Some(i) = found else {
+                // Show the program's lines that start like the README's first one.
+                let key: String = lines[0].chars().take(24).collect();
+                let near: Vec<&str> = out[at..]
+                    .iter()
+                    .enumerate()
+                    .filter(|(_, l)| l.starts_with(&key))
+                    .flat_map(|(k, _)| out[at + k..(at + k + lines.len()).min(out.len())].iter())
+                    .copied()
+                    .collect();
+                panic!(
+                    "README's study excerpt is stale; it shows\n{}\nthe program prints\n{}",
+                    lines.join("\n"),
+                    near.join("\n")
+                );
+            };
+            at = i + lines.len();
+            shown += lines.len();
+        }
+    }
+    for needle in [
+        "Δ = log10(σ₀/σ)",
+        "Flight: azimuth 90°",
+        "Miss after calibration, mission `slewing`, fixed_time covector",
+        "Miss after calibration, mission `stabilized`, fixed_time covector",
+    ] {
+        assert!(
+            blocks.iter().any(|b| b.contains(needle)),
+            "excerpt lacks {needle}"
+        );
+    }
+    assert!(shown >= 40, "{shown} lines compared");
 }
