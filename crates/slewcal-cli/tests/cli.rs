@@ -404,28 +404,8 @@ fn study_writes_missions_and_index_csv() {
             ] {
                 assert!(r[k].as_f64().unwrap() > 0.0, "{k}");
             }
-            // The budget's blocks and correlation add up to σ².
-            for (axis, sigma) in [
-                ("downrange", "sigma_downrange_m"),
-                ("crossrange", "sigma_crossrange_m"),
-            ] {
-                let b = r["budget_m2"][axis].as_object().unwrap();
-                assert!(b.contains_key("gyro_bias") && b.contains_key("correlation"));
-                let total: f64 = b.values().map(|v| v.as_f64().unwrap()).sum();
-                let s = r[sigma].as_f64().unwrap();
-                assert!(
-                    (total - s * s).abs() <= 1e-9 * s * s,
-                    "{axis}: {total} vs {}",
-                    s * s
-                );
-            }
-            let index = r["index_m2"].as_f64().unwrap();
-            let (d, c) = (
-                r["sigma_downrange_m"].as_f64().unwrap(),
-                r["sigma_crossrange_m"].as_f64().unwrap(),
-            );
-            assert!((index - d * d - c * c).abs() <= 1e-9 * index);
         }
+        check_budget_against_the_files(m, j);
         assert!(
             m["uncalibrated"]["index_m2"].as_f64().unwrap()
                 >= results[0]["index_m2"].as_f64().unwrap()
@@ -468,6 +448,109 @@ fn study_writes_missions_and_index_csv() {
         .collect();
     let fin = idx(2, 0);
     assert!((last[1] - fin).abs() <= 1e-8 * fin);
+}
+
+/// The miss statistics of one mission entry of `summary.json`, from what the files give on
+/// their own: the sensitivities λ and, per calibration, the 1σ of every state.
+///
+/// The prior covariance is diagonal, so for `uncalibrated` each block's variance is
+/// `Σ_j (λ_j σ₀_j)²` over its states, the correlation entry is zero, and σ² is the sum over
+/// all 24 states: computed here from `sensitivity` and `initial_sigma`. After a calibration
+/// the files hold only the 1σ, and `|P_jk| ≤ σ_j σ_k` bounds each block's variance by
+/// `(Σ_j |λ_j| σ_j)²` over its states and σ by `Σ_j |λ_j| σ_j` over all. (The exact dense
+/// λᵀPλ of the full covariance is the library test `xval_miss_statistics`.)
+fn check_budget_against_the_files(m: &serde_json::Value, j: &serde_json::Value) {
+    let states: Vec<&str> = j["states"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|s| s.as_str().unwrap())
+        .collect();
+    let blocks = [
+        "gyro_misalignment",
+        "gyro_scale_factor",
+        "gyro_bias",
+        "gyro_nonorthogonality",
+        "accel_misalignment",
+        "accel_scale_factor",
+        "accel_bias",
+        "accel_nonorthogonality",
+    ];
+    let calibration_sigma = |name: &str| -> &serde_json::Value {
+        j["calibrations"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .find(|c| c["name"] == name && c["mission"].as_str().is_none_or(|mi| mi == m["name"]))
+            .map(|c| &c["final_sigma"])
+            .unwrap_or_else(|| panic!("no calibration {name}"))
+    };
+    let prior = &j["calibrations"][0]["initial_sigma"];
+    let entries = std::iter::once((&m["uncalibrated"], prior, true)).chain(
+        m["results"].as_array().unwrap().iter().map(|r| {
+            (
+                r,
+                calibration_sigma(r["calibration"].as_str().unwrap()),
+                false,
+            )
+        }),
+    );
+    for (r, sigma, diagonal) in entries {
+        let what = format!("{} {} {}", m["name"], m["covector"], r["calibration"]);
+        for (axis, sigma_key) in [
+            ("downrange", "sigma_downrange_m"),
+            ("crossrange", "sigma_crossrange_m"),
+        ] {
+            let lam = &m["sensitivity"][axis];
+            let budget = r["budget_m2"][axis].as_object().unwrap();
+            assert_eq!(budget.len(), blocks.len() + 1, "{what}");
+            let mut total_abs = 0.0;
+            let mut total_var = 0.0;
+            for b in blocks {
+                let terms: Vec<f64> = ["x", "y", "z"]
+                    .iter()
+                    .map(|a| {
+                        let s = format!("{b}_{a}");
+                        assert!(states.contains(&s.as_str()));
+                        lam[&s].as_f64().unwrap().abs() * sigma[&s].as_f64().unwrap()
+                    })
+                    .collect();
+                let var: f64 = terms.iter().map(|t| t * t).sum();
+                let abs: f64 = terms.iter().sum();
+                total_abs += abs;
+                total_var += var;
+                let got = budget[b].as_f64().unwrap();
+                if diagonal {
+                    assert!(
+                        (got - var).abs() <= 1e-12 * var,
+                        "{what} {axis} {b}: {got} vs Σ(λσ)² = {var}"
+                    );
+                } else {
+                    assert!(
+                        got >= 0.0 && got <= abs * abs * (1.0 + 1e-12),
+                        "{what} {axis} {b}: {got} outside [0, {}]",
+                        abs * abs
+                    );
+                }
+            }
+            let s = r[sigma_key].as_f64().unwrap();
+            if diagonal {
+                assert!(
+                    (s * s - total_var).abs() <= 1e-12 * total_var,
+                    "{what} {axis}: σ² {} vs {total_var}",
+                    s * s
+                );
+                assert!(budget["correlation"].as_f64().unwrap().abs() <= 1e-12 * total_var);
+            } else {
+                assert!(
+                    s <= total_abs * (1.0 + 1e-12),
+                    "{what} {axis}: σ {s} > {total_abs}"
+                );
+            }
+        }
+        let rho = r["correlation"].as_f64().unwrap();
+        assert!(rho.abs() <= 1.0, "{what}: correlation {rho}");
+    }
 }
 
 #[test]
