@@ -263,12 +263,6 @@ fn xval_default_design_respects_the_bounds_and_beats_identity_and_random_search(
     );
     assert!(d.bound_trace > 0.0);
     assert_eq!(d.w_rank, 4);
-    assert!(
-        o.cost <= d.identity.cost,
-        "{} > {}",
-        o.cost,
-        d.identity.cost
-    );
 
     // The reported cost is J of the reported matrix, recomputed from the reported W, λ, u_F.
     let w = nalgebra::SMatrix::<f64, 9, 9>::from_fn(|i, j| d.w[i][j]);
@@ -279,7 +273,8 @@ fn xval_default_design_respects_the_bounds_and_beats_identity_and_random_search(
     assert!((cost(&w, &Matrix3::identity(), &u_f, &lam) - d.identity.cost).abs() < 1e-24);
     assert!((d.lambda_dot_u_f - lam.dot(&u_f)).abs() < 1e-15);
 
-    // No random rotation does better than the optimum.
+    // A brute-force search finds the same minimum, and no random rotation does better.
+    brute_force_agrees(&w, &u_f, &lam, o.cost);
     let mut rng = Rng(7);
     for _ in 0..5000 {
         let j = cost(&w, &rng.rotation(), &u_f, &lam);
@@ -318,14 +313,111 @@ fn xval_default_design_respects_the_bounds_and_beats_identity_and_random_search(
 }
 
 #[test]
-fn xval_crossrange_stabilized_design_respects_the_bounds() {
+fn xval_crossrange_stabilized_design_respects_the_bounds_and_is_the_brute_force_minimum() {
     let d = orientation_design(&Scenario::default(), "stabilized", Which::Crossrange).unwrap();
     assert_eq!(d.mission, "stabilized");
     assert!(d.optimum.cost >= d.bound_trace * (1.0 - 1e-9));
     assert!(d.optimum.cost >= d.bound - 1e-12 * d.w_eigenvalues[8]);
-    assert!(d.optimum.cost <= d.identity.cost);
     assert!(d.specific_force.constancy_ratio > 0.0 && d.specific_force.constancy_ratio < 1.0);
-    assert!(d.starts_at_best >= 1 && d.starts_at_best <= d.starts);
+    let w = nalgebra::SMatrix::<f64, 9, 9>::from_fn(|i, j| d.w[i][j]);
+    let lam = Vector3::from(d.lambda_i);
+    let u_f = Vector3::from(d.specific_force.direction_i);
+    let r = Matrix3::from_fn(|i, j| d.optimum.matrix_i[i][j]);
+    assert!((cost(&w, &r, &u_f, &lam) - d.optimum.cost).abs() <= 1e-12 * d.optimum.cost);
+    brute_force_agrees(&w, &u_f, &lam, d.optimum.cost);
+}
+
+/// A rotation from a rotation vector (Rodrigues), written out.
+fn rodrigues(r: &Vector3<f64>) -> Matrix3<f64> {
+    let a = r.norm();
+    if a == 0.0 {
+        return Matrix3::identity();
+    }
+    let k = skew(&(r / a));
+    Matrix3::identity() + k * a.sin() + k * k * (1.0 - a.cos())
+}
+
+/// Brute force, independent of `orient`'s multi-start Nelder–Mead: J on a 10° grid of
+/// roll, pitch, yaw over all of SO(3) (36 × 19 × 36 rotations), then a compass search
+/// (±step on each axis of a left rotation vector, the step halved down to 1e-9 rad when no
+/// move improves) from the 30 best grid points. Its minimum must equal `optimum` to 1e-6,
+/// and no rotation it visits may be below it.
+fn brute_force_agrees(
+    w: &nalgebra::SMatrix<f64, 9, 9>,
+    u_f: &Vector3<f64>,
+    lam: &Vector3<f64>,
+    optimum: f64,
+) {
+    let j = |r: &Matrix3<f64>| cost(w, r, u_f, lam);
+    let mut grid = Vec::new();
+    for a in 0..36 {
+        for b in 0..19 {
+            for c in 0..36 {
+                let rpy = [
+                    -180.0 + 10.0 * a as f64,
+                    -90.0 + 10.0 * b as f64,
+                    -180.0 + 10.0 * c as f64,
+                ];
+                let r = rpy_deg_to_matrix(&rpy);
+                grid.push((j(&r), r));
+            }
+        }
+    }
+    grid.sort_by(|x, y| x.0.total_cmp(&y.0));
+    assert!(
+        grid[0].0 >= optimum * (1.0 - 1e-9),
+        "grid {:e} below the optimum {optimum:e}",
+        grid[0].0
+    );
+    let mut best = f64::INFINITY;
+    for &(mut value, mut r) in grid.iter().take(30) {
+        let mut step = 0.05;
+        while step > 1e-9 {
+            let mut moved = false;
+            for axis in 0..3 {
+                for sign in [-1.0, 1.0] {
+                    let mut v = Vector3::zeros();
+                    v[axis] = sign * step;
+                    let candidate = rodrigues(&v) * r;
+                    let jc = j(&candidate);
+                    if jc < value {
+                        (value, r, moved) = (jc, candidate, true);
+                    }
+                }
+            }
+            if !moved {
+                step *= 0.5;
+            }
+        }
+        assert!(
+            value >= optimum * (1.0 - 1e-9),
+            "brute force {value:e} below the optimum {optimum:e}"
+        );
+        best = best.min(value);
+    }
+    assert!(
+        (best - optimum).abs() <= 1e-6 * optimum,
+        "brute force {best:e}, optimum {optimum:e}"
+    );
+}
+
+/// An analytic case of the multi-start search: `‖R − R_t‖²_F = 6 − 2 tr(R_tᵀR)` has its only
+/// minimum, 0, at R_t (its other critical points are the maximum set at 180° from R_t), so
+/// the search must reach R_t from every one of its starts.
+#[test]
+fn xval_rotation_search_reaches_the_analytic_minimum_from_every_start() {
+    let mut rng = Rng(9);
+    for _ in 0..3 {
+        let target = rng.rotation();
+        let f = |r: &Matrix3<f64>| (r - target).norm_squared();
+        let starts = start_rotations();
+        let minima = minimize_over_rotations(&f, &starts);
+        assert_eq!(minima.len(), starts.len());
+        for m in &minima {
+            let d = (m.rotation - target).norm();
+            assert!(d < 1e-6, "from {}: ended {d:e} from the minimum", m.start);
+        }
+    }
 }
 
 #[test]
