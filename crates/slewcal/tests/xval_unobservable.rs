@@ -165,9 +165,34 @@ fn xval_common_misalignment_needs_an_ideal_jump() {
                     "{cal}: common misalignment {mu:?} only {f} unobservable"
                 );
             } else {
+                // The ideal jumps observe the accelerometer misalignment and attitude parts;
+                // the gyro misalignment part stays unobservable at ω = 0 (it is in the null
+                // space's nine gyro rate errors). So the unobservable fraction is exactly that
+                // part's share of the prior-normalized direction (1/σ_gm over
+                // √(1/σ²_gm + 1/σ²_am + 1/σ²_φ), 0.0994 with the thesis's priors).
+                let v = run.common_misalignment(scenario, mu);
+                let z = v.component_div(&run.scale);
+                let gyro: f64 = (0..z.len())
+                    .filter(|&i| run.names[i].starts_with("gyro_misalignment"))
+                    .map(|i| z[i] * z[i])
+                    .sum();
+                let share = gyro.sqrt() / z.norm();
                 assert!(
-                    f < 0.1,
-                    "{cal} (ideal): common misalignment {mu:?} {f} unobservable"
+                    (f - share).abs() <= 1e-6 * share,
+                    "{cal} (ideal): common misalignment {mu:?} {f} unobservable, its gyro \
+                     misalignment part {share}"
+                );
+                // Without its gyro part the common misalignment is observed.
+                let mut rest = v.clone();
+                for i in 0..rest.len() {
+                    if run.names[i].starts_with("gyro_misalignment") {
+                        rest[i] = 0.0;
+                    }
+                }
+                let f_rest = run.unobservable_fraction(&rest);
+                assert!(
+                    f_rest < 1e-6,
+                    "{cal} (ideal): {f_rest} of accel/attitude part unobservable"
                 );
             }
         }
