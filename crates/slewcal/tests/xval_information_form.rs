@@ -5,7 +5,8 @@
 //!
 //! The reference is built independently of the filter's structured propagation, interval
 //! composition and Joseph update: dense 33×33 products of the per-step Φ on the same grid, and
-//! one Cholesky inverse of the (prior-normalized) information matrix.
+//! one Cholesky inverse of the (prior-normalized) information matrix. The same dense
+//! information gives the information index `tr(P₀⁻¹ + J)` (eq. 4.21) the analysis reports.
 
 use nalgebra::{DMatrix, DVector};
 use slewcal::analysis::InformationObserver;
@@ -77,6 +78,19 @@ fn check(name: &str, switches: slewcal::attitude::SwitchKind, duration_s: f64) {
     assert!(
         rel < 1e-10,
         "{name}: information observer differs by {rel:e}"
+    );
+    // The information index tr(P₀⁻¹ + J) (eq. 4.21) from the dense information, in physical
+    // units: D⁻¹ (I + DJD) D⁻¹ on the diagonal.
+    let dense_index: f64 = (0..n)
+        .map(|i| info_normalized[(i, i)] / (d0[(i, i)] * d0[(i, i)]))
+        .sum();
+    let reported = info
+        .accumulator()
+        .analyse(system.model.layout(), &[], &p_filter)
+        .information_index;
+    assert!(
+        (reported - dense_index).abs() <= 1e-9 * dense_index,
+        "{name}: information index {reported:e}, dense tr(P₀⁻¹ + J) {dense_index:e}"
     );
     let p_t0 = &d0
         * info_normalized
