@@ -9,7 +9,7 @@
 //! the true flight's readings plus the error,
 //! differenced at `±δ` so that second-order effects and common integration errors cancel.
 
-use nalgebra::DVector;
+use nalgebra::{DVector, Vector3};
 use slewcal::earth::Earth;
 use slewcal::instrument::{ErrorModel, ThesisPriors};
 use slewcal::mission::{
@@ -150,6 +150,151 @@ fn prop_covector_sweep_is_converged() {
                         d <= 1e-4 * scale,
                         "{platform:?} {:?} state {j}: {d:e} of {scale:e}",
                         c.form
+                    );
+                }
+            }
+        }
+    }
+}
+
+/// The local north, east and up unit vectors in E at a geodetic latitude and longitude,
+/// written out here (not through `slewcal::earth`).
+fn local_axes(latitude_rad: f64, longitude_rad: f64) -> [Vector3<f64>; 3] {
+    let (sl, cl) = latitude_rad.sin_cos();
+    let (so, co) = longitude_rad.sin_cos();
+    [
+        Vector3::new(-sl * co, -sl * so, cl),
+        Vector3::new(-so, co, 0.0),
+        Vector3::new(cl * co, cl * so, sl),
+    ]
+}
+
+/// The impact frame: up is the geodetic normal at the impact (from its latitude and
+/// longitude), downrange the unit horizontal part of the impact velocity, crossrange
+/// up × downrange; the three are orthonormal and right-handed, downrange and crossrange
+/// horizontal, and downrange points along the flight.
+#[test]
+fn xval_miss_axes_are_orthonormal_and_horizontal() {
+    let earth = Earth::default();
+    let flight = fly(&earth, &default_spec(), 75.0).unwrap();
+    let axes = flight.miss_axes();
+    let g = slewcal::earth::ecef_to_geodetic(&flight.impact().x_e);
+    let [north, east, up] = local_axes(g.latitude_rad, g.longitude_rad);
+    let v = flight.impact().v_e;
+    assert!((axes.u_up - up).norm() < 1e-12, "up {:?}", axes.u_up);
+    for (name, u) in [("up", axes.u_up), ("dr", axes.u_dr), ("cr", axes.u_cr)] {
+        assert!((u.norm() - 1.0).abs() < 1e-12, "|u_{name}| = {}", u.norm());
+    }
+    assert!(axes.u_dr.dot(&up).abs() < 1e-12, "downrange not horizontal");
+    assert!(
+        axes.u_cr.dot(&up).abs() < 1e-12,
+        "crossrange not horizontal"
+    );
+    assert!(axes.u_dr.dot(&axes.u_cr).abs() < 1e-12);
+    assert!(
+        (axes.u_dr.cross(&axes.u_cr) - up).norm() < 1e-12,
+        "not right-handed"
+    );
+    // Downrange is the azimuth of the velocity, crossrange 90° to its left.
+    let azimuth = v.dot(&east).atan2(v.dot(&north));
+    let (s, c) = azimuth.sin_cos();
+    assert!((axes.u_dr - (north * c + east * s)).norm() < 1e-12);
+    assert!((axes.u_cr - (north * s - east * c)).norm() < 1e-12);
+    assert!(axes.u_dr.dot(&v) > 0.0);
+    // The impact is steep (a lofted flight): the full velocity is far from horizontal, so a
+    // downrange axis along it would differ from this one by a large angle.
+    assert!(v.normalize().dot(&axes.u_dr) < 0.9);
+}
+
+/// Downrange and crossrange miss measured on the ellipsoid, independently of the code's miss
+/// axes: fly the mission navigating with an IMU that has a small combination of every
+/// instrument error, take the geodesic from the nominal impact point to the navigated one
+/// (WGS-84, Karney's inverse in geographiclib), and split its length along the flight's
+/// azimuth at impact (that of the velocity's horizontal part) and across it (to the left).
+/// The navigated point is, for the fixed-time miss, the footprint of the navigated position
+/// at the nominal impact time; for the ground-impact miss, where that position carried along
+/// the impact velocity meets the ellipsoid. The misses of ±θ are differenced, so that
+/// second-order effects and common integration errors cancel, and compared with λ(t₀)ᵀθ.
+#[test]
+fn xval_miss_along_and_across_the_geodesic_matches_the_covectors() {
+    use geographiclib_rs::{Geodesic, InverseGeodesic};
+    let earth = Earth::default();
+    let model = ErrorModel::thesis(&ThesisPriors::default());
+    let flight = fly(&earth, &default_spec(), 75.0).unwrap();
+    let sigma0 = model.prior_sigma();
+    let n = model.layout().dim();
+    let v = flight.impact().v_e;
+    let g0 = slewcal::earth::ecef_to_geodetic(&flight.impact().x_e);
+    let [north, east, up] = local_axes(g0.latitude_rad, g0.longitude_rad);
+    let flight_azimuth_deg = v.dot(&east).atan2(v.dot(&north)).to_degrees();
+    let geodesic = Geodesic::wgs84();
+    // (downrange, crossrange) of a point near the impact: along and across the geodesic.
+    let miss = |x: &Vector3<f64>| {
+        let g = slewcal::earth::ecef_to_geodetic(x);
+        let (s12, azi1, _, _): (f64, f64, f64, f64) = geodesic.inverse(
+            g0.latitude_rad.to_degrees(),
+            g0.longitude_rad.to_degrees(),
+            g.latitude_rad.to_degrees(),
+            g.longitude_rad.to_degrees(),
+        );
+        let a = (azi1 - flight_azimuth_deg).to_radians();
+        (s12 * a.cos(), -s12 * a.sin())
+    };
+    // Carry a point along the impact velocity to the ellipsoid (geodetic height 0).
+    let to_ground = |x: &Vector3<f64>| {
+        let mut tau = 0.0;
+        for _ in 0..20 {
+            let h = slewcal::earth::ecef_to_geodetic(&(x + v * tau)).height_m;
+            tau -= h / v.dot(&up);
+        }
+        let p = x + v * tau;
+        assert!(slewcal::earth::ecef_to_geodetic(&p).height_m.abs() < 1e-6);
+        p
+    };
+    let mut seed = 0x5eed_u64;
+    let mut uniform = move || {
+        seed = seed
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        2.0 * ((seed >> 11) as f64 / (1u64 << 53) as f64) - 1.0
+    };
+    let forms = [CovectorForm::FixedTime, CovectorForm::GroundImpact];
+    for platform in [
+        MissionPlatform::Stabilized,
+        MissionPlatform::Slewing { rate_rad_s: 0.8 },
+    ] {
+        let cov = miss_covectors(
+            &model,
+            &flight,
+            &platform,
+            &forms,
+            &CovectorConfig::default(),
+        );
+        for _ in 0..3 {
+            // Every instrument error at up to 1e-2 of its prior 1σ: a miss of metres.
+            let mut theta = DVector::zeros(n);
+            for j in model.layout().instrument_range() {
+                theta[j] = 1e-2 * sigma0[j] * uniform();
+            }
+            let plus = navigated_impact(&earth, &model, &flight, &platform, &theta, 0.02);
+            let minus = navigated_impact(&earth, &model, &flight, &platform, &(-&theta), 0.02);
+            for (c, form) in cov.iter().zip(forms) {
+                let (p, m) = match form {
+                    CovectorForm::FixedTime => (miss(&plus), miss(&minus)),
+                    CovectorForm::GroundImpact => {
+                        (miss(&to_ground(&plus)), miss(&to_ground(&minus)))
+                    }
+                };
+                let measured = [0.5 * (p.0 - m.0), 0.5 * (p.1 - m.1)];
+                let predicted = [c.downrange_t0.dot(&theta), c.crossrange_t0.dot(&theta)];
+                let scale = predicted[0].abs().max(predicted[1].abs());
+                for k in 0..2 {
+                    assert!(
+                        (measured[k] - predicted[k]).abs() <= 1e-3 * scale,
+                        "{platform:?} {form:?} {}: geodesic {:.6} m, λᵀθ {:.6} m",
+                        ["downrange", "crossrange"][k],
+                        measured[k],
+                        predicted[k]
                     );
                 }
             }
