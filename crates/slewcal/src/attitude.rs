@@ -104,19 +104,15 @@ impl AttitudeProfile for Stabilized {
 }
 
 /// The thesis's six platform orientations, as `C_P^L` (platform axes in the site's NED at
-/// t = 0): z down, z up, x down, x up, y down, y up (MODEL.md, §6.1).
+/// t = 0): z down, z up, x down, x up, y down, y up (MODEL.md, §6.1). They are the default of
+/// `six_position.orientations_rpy_deg` ([`crate::scenario::SixPositionSection`]), the one
+/// source of both.
 pub fn six_position_default_orientations() -> Vec<Matrix3<f64>> {
-    use std::f64::consts::{FRAC_PI_2, PI};
-    let rx = |a: f64| Rotation3::from_axis_angle(&Vector3::x_axis(), a).into_inner();
-    let ry = |a: f64| Rotation3::from_axis_angle(&Vector3::y_axis(), a).into_inner();
-    vec![
-        Matrix3::identity(),
-        rx(PI),
-        ry(-FRAC_PI_2),
-        ry(FRAC_PI_2),
-        rx(FRAC_PI_2),
-        rx(-FRAC_PI_2),
-    ]
+    crate::scenario::SixPositionSection::default()
+        .orientations_rpy_deg
+        .iter()
+        .map(crate::scenario::rpy_deg_to_matrix)
+        .collect()
 }
 
 /// Six-position dwell: each orientation held fixed in inertial space for `dwell_s`.
@@ -302,15 +298,30 @@ mod tests {
         assert!(q.norm() / 1000.0 > 0.1);
     }
 
+    /// The six-position dwell the study runs (the scenario's default profile, sampled in each
+    /// slot) points each platform axis down once and up once, in MODEL.md's order, and holds
+    /// orthogonal orientations.
     #[test]
     fn six_position_points_each_axis_down_and_up_once() {
+        let scenario = crate::scenario::Scenario::default();
+        let system = scenario.system();
+        let profile = scenario.profile("six_position", &system).unwrap();
+        let c_l_to_i = system.fixture.c_ned_to_ecef();
+        let dwell = scenario.six_position.dwell_s;
+        let o: Vec<Matrix3<f64>> = (0..6)
+            .map(|k| c_l_to_i.transpose() * profile.sample((k as f64 + 0.5) * dwell).c_p_to_i)
+            .collect();
+        // The helper the other tests use is the same list.
+        for (a, b) in o.iter().zip(six_position_default_orientations()) {
+            assert!((a - b).norm() < 1e-12);
+        }
         // Platform axis i expressed in NED is column i of C_P^L; its down component is row 2.
-        let o = six_position_default_orientations();
         let downs: Vec<(usize, f64)> = o
             .iter()
             .map(|c| {
                 let row = c.row(2);
                 let i = (0..3).find(|&i| row[i].abs() > 0.5).unwrap();
+                assert!((row[i].abs() - 1.0).abs() < 1e-12, "axis {i} not vertical");
                 (i, row[i].round())
             })
             .collect();
