@@ -8,8 +8,9 @@
 //!
 //! The Joseph form holds it to ~1e-14 σ². The short form `P − K H P` forms the first
 //! update's position variance, 1e-14 m², as the difference of two numbers of 100 m² and keeps
-//! their roundoff, about 2 σ² (2e4 σ² with fixes of 1e-9 m); with the default 1 mm fixes the
-//! two forms agree to 1e-8 and no other test tells them apart.
+//! their roundoff, about 2 σ² (3e4 σ² with fixes of 1e-9 m). With the default 1 mm fixes the
+//! two forms agree within the regress pins' 1e-6: every other test of the crate passes with
+//! the short form.
 
 use nalgebra::{DMatrix, Matrix3};
 use slewcal::filter::{prior_covariance, run_calibration, FilterObserver};
