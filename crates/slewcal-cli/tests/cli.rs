@@ -178,13 +178,8 @@ fn printed_default_scenario_gives_identical_results() {
         }
     }
     let path = scenario_file(dir.path(), &text);
-    let a = dir.path().join("a");
+    let a = &default_study().dir;
     let b = dir.path().join("b");
-    slewcal()
-        .args(["study", "--out"])
-        .arg(&a)
-        .assert()
-        .success();
     slewcal()
         .args(["study", path.to_str().unwrap(), "--out"])
         .arg(&b)
@@ -202,28 +197,46 @@ fn printed_default_scenario_gives_identical_results() {
     }
 }
 
-/// `slewcal study --out OUT` on the embedded default: its stdout and `summary.json`.
-fn default_study(out: &Path) -> (String, serde_json::Value) {
-    let run = slewcal()
-        .args(["study", "--out"])
-        .arg(out)
-        .output()
-        .unwrap();
-    assert!(
-        run.status.success(),
-        "{}",
-        String::from_utf8_lossy(&run.stderr)
-    );
-    let j = serde_json::from_str(&fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
-    (String::from_utf8(run.stdout).unwrap(), j)
+/// `slewcal study --out DIR` on the embedded default, run once for this test binary.
+struct DefaultStudy {
+    dir: std::path::PathBuf,
+    stdout: String,
+    summary: serde_json::Value,
+}
+
+fn default_study() -> &'static DefaultStudy {
+    static STUDY: std::sync::OnceLock<DefaultStudy> = std::sync::OnceLock::new();
+    STUDY.get_or_init(|| {
+        let dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join("cli-default-study");
+        let _ = fs::remove_dir_all(&dir);
+        let run = slewcal()
+            .args(["study", "--out"])
+            .arg(&dir)
+            .output()
+            .unwrap();
+        assert!(
+            run.status.success(),
+            "{}",
+            String::from_utf8_lossy(&run.stderr)
+        );
+        let summary =
+            serde_json::from_str(&fs::read_to_string(dir.join("summary.json")).unwrap()).unwrap();
+        DefaultStudy {
+            dir,
+            stdout: String::from_utf8(run.stdout).unwrap(),
+            summary,
+        }
+    })
 }
 
 /// The files `study` writes hold what the interface promises.
 #[test]
 fn study_writes_summary_and_sigma_csv() {
-    let dir = tempfile::tempdir().unwrap();
-    let out = dir.path().join("out");
-    let (stdout, j) = default_study(&out);
+    let DefaultStudy {
+        dir: out,
+        stdout,
+        summary: j,
+    } = default_study();
     assert!(stdout.contains("gyro_scale_factor_x"));
     assert!(stdout.contains("switches: ideal"));
 
@@ -326,9 +339,11 @@ fn readme_documents_every_scenario_key() {
 /// interface promises, and the index CSVs exist with one column per calibration.
 #[test]
 fn study_writes_missions_and_index_csv() {
-    let dir = tempfile::tempdir().unwrap();
-    let out = dir.path().join("out");
-    let (stdout, j) = default_study(&out);
+    let DefaultStudy {
+        dir: out,
+        stdout,
+        summary: j,
+    } = default_study();
     assert!(stdout.contains("launch elevation (solved)"));
     assert!(stdout.contains("Error budget, mission `stabilized`, fixed_time covector"));
 
@@ -389,28 +404,8 @@ fn study_writes_missions_and_index_csv() {
             ] {
                 assert!(r[k].as_f64().unwrap() > 0.0, "{k}");
             }
-            // The budget's blocks and correlation add up to σ².
-            for (axis, sigma) in [
-                ("downrange", "sigma_downrange_m"),
-                ("crossrange", "sigma_crossrange_m"),
-            ] {
-                let b = r["budget_m2"][axis].as_object().unwrap();
-                assert!(b.contains_key("gyro_bias") && b.contains_key("correlation"));
-                let total: f64 = b.values().map(|v| v.as_f64().unwrap()).sum();
-                let s = r[sigma].as_f64().unwrap();
-                assert!(
-                    (total - s * s).abs() <= 1e-9 * s * s,
-                    "{axis}: {total} vs {}",
-                    s * s
-                );
-            }
-            let index = r["index_m2"].as_f64().unwrap();
-            let (d, c) = (
-                r["sigma_downrange_m"].as_f64().unwrap(),
-                r["sigma_crossrange_m"].as_f64().unwrap(),
-            );
-            assert!((index - d * d - c * c).abs() <= 1e-9 * index);
         }
+        check_budget_against_the_files(m, j);
         assert!(
             m["uncalibrated"]["index_m2"].as_f64().unwrap()
                 >= results[0]["index_m2"].as_f64().unwrap()
@@ -453,6 +448,109 @@ fn study_writes_missions_and_index_csv() {
         .collect();
     let fin = idx(2, 0);
     assert!((last[1] - fin).abs() <= 1e-8 * fin);
+}
+
+/// The miss statistics of one mission entry of `summary.json`, from what the files give on
+/// their own: the sensitivities λ and, per calibration, the 1σ of every state.
+///
+/// The prior covariance is diagonal, so for `uncalibrated` each block's variance is
+/// `Σ_j (λ_j σ₀_j)²` over its states, the correlation entry is zero, and σ² is the sum over
+/// all 24 states: computed here from `sensitivity` and `initial_sigma`. After a calibration
+/// the files hold only the 1σ, and `|P_jk| ≤ σ_j σ_k` bounds each block's variance by
+/// `(Σ_j |λ_j| σ_j)²` over its states and σ by `Σ_j |λ_j| σ_j` over all. (The exact dense
+/// λᵀPλ of the full covariance is the library test `xval_miss_statistics`.)
+fn check_budget_against_the_files(m: &serde_json::Value, j: &serde_json::Value) {
+    let states: Vec<&str> = j["states"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|s| s.as_str().unwrap())
+        .collect();
+    let blocks = [
+        "gyro_misalignment",
+        "gyro_scale_factor",
+        "gyro_bias",
+        "gyro_nonorthogonality",
+        "accel_misalignment",
+        "accel_scale_factor",
+        "accel_bias",
+        "accel_nonorthogonality",
+    ];
+    let calibration_sigma = |name: &str| -> &serde_json::Value {
+        j["calibrations"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .find(|c| c["name"] == name && c["mission"].as_str().is_none_or(|mi| mi == m["name"]))
+            .map(|c| &c["final_sigma"])
+            .unwrap_or_else(|| panic!("no calibration {name}"))
+    };
+    let prior = &j["calibrations"][0]["initial_sigma"];
+    let entries = std::iter::once((&m["uncalibrated"], prior, true)).chain(
+        m["results"].as_array().unwrap().iter().map(|r| {
+            (
+                r,
+                calibration_sigma(r["calibration"].as_str().unwrap()),
+                false,
+            )
+        }),
+    );
+    for (r, sigma, diagonal) in entries {
+        let what = format!("{} {} {}", m["name"], m["covector"], r["calibration"]);
+        for (axis, sigma_key) in [
+            ("downrange", "sigma_downrange_m"),
+            ("crossrange", "sigma_crossrange_m"),
+        ] {
+            let lam = &m["sensitivity"][axis];
+            let budget = r["budget_m2"][axis].as_object().unwrap();
+            assert_eq!(budget.len(), blocks.len() + 1, "{what}");
+            let mut total_abs = 0.0;
+            let mut total_var = 0.0;
+            for b in blocks {
+                let terms: Vec<f64> = ["x", "y", "z"]
+                    .iter()
+                    .map(|a| {
+                        let s = format!("{b}_{a}");
+                        assert!(states.contains(&s.as_str()));
+                        lam[&s].as_f64().unwrap().abs() * sigma[&s].as_f64().unwrap()
+                    })
+                    .collect();
+                let var: f64 = terms.iter().map(|t| t * t).sum();
+                let abs: f64 = terms.iter().sum();
+                total_abs += abs;
+                total_var += var;
+                let got = budget[b].as_f64().unwrap();
+                if diagonal {
+                    assert!(
+                        (got - var).abs() <= 1e-12 * var,
+                        "{what} {axis} {b}: {got} vs Σ(λσ)² = {var}"
+                    );
+                } else {
+                    assert!(
+                        got >= 0.0 && got <= abs * abs * (1.0 + 1e-12),
+                        "{what} {axis} {b}: {got} outside [0, {}]",
+                        abs * abs
+                    );
+                }
+            }
+            let s = r[sigma_key].as_f64().unwrap();
+            if diagonal {
+                assert!(
+                    (s * s - total_var).abs() <= 1e-12 * total_var,
+                    "{what} {axis}: σ² {} vs {total_var}",
+                    s * s
+                );
+                assert!(budget["correlation"].as_f64().unwrap().abs() <= 1e-12 * total_var);
+            } else {
+                assert!(
+                    s <= total_abs * (1.0 + 1e-12),
+                    "{what} {axis}: σ {s} > {total_abs}"
+                );
+            }
+        }
+        let rho = r["correlation"].as_f64().unwrap();
+        assert!(rho.abs() <= 1.0, "{what}: correlation {rho}");
+    }
 }
 
 #[test]
@@ -614,4 +712,61 @@ fn observe_rejects_an_unknown_calibration_or_mission() {
         .stderr(
             predicates::str::contains("--mission").and(predicates::str::contains("study.missions")),
         );
+}
+
+/// The README's excerpt of `slewcal study` (section "What the output says": the head, the Δ
+/// table's first rows, the Flight block and the two fixed-time "Miss after calibration"
+/// tables) is what the program prints, character for character: each blank-line-separated
+/// chunk of the README's blocks, up to a `...` line, is a run of consecutive lines of the
+/// output, in the README's order.
+#[test]
+fn readme_study_excerpt_is_the_program_output() {
+    let readme =
+        fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/../../README.md")).unwrap();
+    let start = readme.find("## What the output says").unwrap();
+    let end = start + readme[start..].find("\n## Figures and report").unwrap();
+    let section = &readme[start..end];
+    let blocks: Vec<&str> = section.split("```").skip(1).step_by(2).collect();
+    assert_eq!(blocks.len(), 2, "the two excerpt blocks");
+    let out: Vec<&str> = default_study().stdout.lines().collect();
+    let mut at = 0;
+    let mut shown = 0;
+    for block in &blocks {
+        for chunk in block.trim_matches('\n').split("\n\n") {
+            let lines: Vec<&str> = chunk.lines().take_while(|l| *l != "...").collect();
+            assert!(!lines.is_empty());
+            let found = (at..out.len().saturating_sub(lines.len() - 1))
+                .find(|&i| out[i..i + lines.len()] == lines[..]);
+            let Some(i) = found else {
+                // Show the program's lines that start like the README's first one.
+                let key: String = lines[0].chars().take(24).collect();
+                let near: Vec<&str> = out[at..]
+                    .iter()
+                    .enumerate()
+                    .filter(|(_, l)| l.starts_with(&key))
+                    .flat_map(|(k, _)| out[at + k..(at + k + lines.len()).min(out.len())].iter())
+                    .copied()
+                    .collect();
+                panic!(
+                    "README's study excerpt is stale; it shows\n{}\nthe program prints\n{}",
+                    lines.join("\n"),
+                    near.join("\n")
+                );
+            };
+            at = i + lines.len();
+            shown += lines.len();
+        }
+    }
+    for needle in [
+        "Δ = log10(σ₀/σ)",
+        "Flight: azimuth 90°",
+        "Miss after calibration, mission `slewing`, fixed_time covector",
+        "Miss after calibration, mission `stabilized`, fixed_time covector",
+    ] {
+        assert!(
+            blocks.iter().any(|b| b.contains(needle)),
+            "excerpt lacks {needle}"
+        );
+    }
+    assert!(shown >= 40, "{shown} lines compared");
 }
