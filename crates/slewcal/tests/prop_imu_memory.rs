@@ -1,0 +1,98 @@
+//! Reading a recorded IMU file streams it: the heap's peak while `read_imu_csv` reads N rows
+//! (generated as they are read; no file) stays within 150 bytes per sample, the budget that
+//! lets a one-hour 1 kHz recording (3.6e6 rows) fit in 540 MB. A counting global allocator
+//! measures it; a copying `realloc` is counted as holding both blocks. `cargo bench -p slewcal
+//! --bench imu_memory` reports the figure for 3.6e6 rows.
+
+use slewcal::recorded::{read_imu_csv, ImuReadOptions};
+use std::alloc::{GlobalAlloc, Layout, System};
+use std::io::{BufReader, Read};
+use std::sync::atomic::{AtomicUsize, Ordering};
+
+struct Counting;
+static CURRENT: AtomicUsize = AtomicUsize::new(0);
+static PEAK: AtomicUsize = AtomicUsize::new(0);
+
+fn grew(n: usize) {
+    let now = CURRENT.fetch_add(n, Ordering::Relaxed) + n;
+    PEAK.fetch_max(now, Ordering::Relaxed);
+}
+
+unsafe impl GlobalAlloc for Counting {
+    unsafe fn alloc(&self, l: Layout) -> *mut u8 {
+        grew(l.size());
+        System.alloc(l)
+    }
+    unsafe fn dealloc(&self, p: *mut u8, l: Layout) {
+        CURRENT.fetch_sub(l.size(), Ordering::Relaxed);
+        System.dealloc(p, l)
+    }
+    unsafe fn realloc(&self, p: *mut u8, l: Layout, n: usize) -> *mut u8 {
+        grew(n);
+        let q = System.realloc(p, l, n);
+        CURRENT.fetch_sub(l.size(), Ordering::Relaxed);
+        q
+    }
+}
+
+#[global_allocator]
+static GLOBAL: Counting = Counting;
+
+/// An IMU increments file of `n` rows at 1 kHz, produced as it is read.
+struct Rows {
+    n: usize,
+    k: usize,
+    line: Vec<u8>,
+    pos: usize,
+}
+
+impl Read for Rows {
+    fn read(&mut self, out: &mut [u8]) -> std::io::Result<usize> {
+        if self.pos == self.line.len() {
+            self.line.clear();
+            self.pos = 0;
+            if self.k == 0 {
+                self.line
+                    .extend_from_slice(slewcal::recorded::IMU_INCREMENTS_HEADER.as_bytes());
+                self.line.push(b'\n');
+            } else if self.k <= self.n {
+                let t = (self.k - 1) as f64 * 1e-3;
+                let line = format!(
+                    "{t:?},{:?},-0.0016,1.2e-7,-0.0676,{:?},-0.0098\n",
+                    8e-4 * t.sin(),
+                    1e-4 * t.cos()
+                );
+                self.line.extend_from_slice(line.as_bytes());
+            } else {
+                return Ok(0);
+            }
+            self.k += 1;
+        }
+        let m = out.len().min(self.line.len() - self.pos);
+        out[..m].copy_from_slice(&self.line[self.pos..self.pos + m]);
+        self.pos += m;
+        Ok(m)
+    }
+}
+
+/// The one test of this binary (the allocator is global, so nothing runs beside it).
+#[test]
+fn prop_imu_reading_holds_at_most_150_bytes_per_sample() {
+    // Just past a power of two, where growing vectors hold the most slack.
+    let n = (1 << 17) + 1;
+    let reader = BufReader::new(Rows {
+        n,
+        k: 0,
+        line: Vec::new(),
+        pos: 0,
+    });
+    let base = CURRENT.load(Ordering::Relaxed);
+    PEAK.store(base, Ordering::Relaxed);
+    let (rec, _) = read_imu_csv(reader, &ImuReadOptions::default()).unwrap();
+    let peak = (PEAK.load(Ordering::Relaxed) - base) as f64 / n as f64;
+    let kept = (CURRENT.load(Ordering::Relaxed) - base) as f64 / n as f64;
+    assert_eq!(rec.times_s.len(), n);
+    assert!(peak <= 150.0, "peak {peak:.1} bytes per sample");
+    // The record itself: a time and six readings, 56 bytes.
+    assert!(kept <= 57.0, "kept {kept:.1} bytes per sample");
+}
