@@ -38,9 +38,9 @@ pub struct FilterConfig {
 /// Why a covariance run failed.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum FilterError {
-    #[error("innovation covariance is not positive definite at t = {t_s} s")]
+    #[error("innovation covariance is not positive definite at t = {t_s:.6} s")]
     InnovationNotPositiveDefinite { t_s: f64 },
-    #[error("covariance became non-finite at t = {t_s} s")]
+    #[error("covariance became non-finite at t = {t_s:.6} s")]
     NonFinite { t_s: f64 },
     #[error("invalid filter configuration: {0}")]
     Config(String),

@@ -31,6 +31,9 @@ pub enum ScenarioError {
         value: String,
         allowed: String,
     },
+    /// Values that are each in range but do not fit together.
+    #[error("scenario keys {}: {message}", keys.iter().map(|k| format!("`{k}`")).collect::<Vec<_>>().join(", "))]
+    Keys { keys: Vec<String>, message: String },
 }
 
 /// The Earth's constants (MODEL.md).
@@ -288,7 +291,8 @@ pub struct OptimalSlewSection {
     /// `thesis` (eq. 5.9) or `exact` (one-step drop of the mission variance).
     pub criterion: SlewCriterion,
     pub rate_limit_rad_s: f64,
-    /// Candidate rate levels per axis (odd, so that 0 is one).
+    /// Candidate rate levels per axis, evenly spread over ±`rate_limit_rad_s` (an odd count
+    /// includes 0).
     pub levels: u32,
     /// Which covector form of the mission designs the slew.
     pub design_covector: CovectorForm,
@@ -404,145 +408,147 @@ pub const CALIBRATIONS: &[(&str, &str)] = &[
     ),
 ];
 
-/// The comment of every key, `section.key` → text (units included).
+/// The comment of every key, `section.key` → text (units included). A numeric key's text
+/// holds its range as [`Bound::text`] words it (a test checks), and any range that depends on
+/// other keys after it.
 pub const KEY_DOCS: &[(&str, &str)] = &[
     (
         "study.calibrations",
-        "calibrations to run, in order: six_position, baseball_stitch, stabilized",
+        "calibrations to run, in order, each at most once: six_position, baseball_stitch, optimal_slew, improved_optimal_slew, replay, stabilized",
     ),
+    ("study.missions", "missions to judge them by, each at most once: slewing, stabilized"),
+    ("study.covectors", "miss covector forms: fixed_time (miss at the nominal impact time), ground_impact (carried to the ground); at least one when missions are listed"),
     (
         "calibration.duration_s",
-        "length of each calibration (s), > 0",
+        "length of each calibration (s), 0 < duration_s ≤ 1e6, with at least one and at most 1e6 position fixes (duration_s ≥ the fix interval 2π/(centrifuge.fixes_per_revolution · centrifuge.arm_rate_rad_s))",
     ),
     (
         "calibration.step_s",
-        "largest integration step (s), > 0 and ≤ the fix interval",
+        "largest integration step (s), 1e-5 ≤ step_s ≤ 10, and ≤ the fix interval",
     ),
     (
         "site.latitude_deg",
-        "geodetic latitude of the centrifuge (deg), −90…90",
+        "geodetic latitude of the centrifuge (deg), −90 ≤ latitude_deg ≤ 90",
     ),
-    ("site.longitude_deg", "longitude (deg), −180…180"),
+    ("site.longitude_deg", "longitude (deg), −180 ≤ longitude_deg ≤ 180"),
     (
         "site.height_m",
-        "height above the WGS-84 ellipsoid (m), −11000…100000",
+        "height above the WGS-84 ellipsoid (m), −11000 ≤ height_m ≤ 1e5",
     ),
-    ("centrifuge.arm_length_m", "arm radius r_a (m), > 0"),
-    ("centrifuge.arm_rate_rad_s", "arm rate ω_c (rad/s), > 0"),
+    ("centrifuge.arm_length_m", "arm radius r_a (m), 0.01 ≤ arm_length_m ≤ 100"),
+    ("centrifuge.arm_rate_rad_s", "arm rate ω_c (rad/s), 0 < arm_rate_rad_s ≤ 10"),
     (
         "centrifuge.fixes_per_revolution",
-        "position fixes per arm revolution, 1…1000",
+        "position fixes per arm revolution, an integer 1 ≤ fixes_per_revolution ≤ 1000",
     ),
     (
         "centrifuge.fix_sigma_m",
-        "1σ of each axis of a position fix (m), > 0",
+        "1σ of each axis of a position fix (m), 1e-6 ≤ fix_sigma_m ≤ 100",
     ),
     (
         "noise.vrw_m_s_sqrt_s",
-        "velocity random walk q_v (m/s/√s), ≥ 0",
+        "velocity random walk q_v (m/s/√s), 0 ≤ vrw_m_s_sqrt_s ≤ 1",
     ),
     (
         "noise.arw_rad_sqrt_s",
-        "angle random walk q_a (rad/√s), ≥ 0",
+        "angle random walk q_a (rad/√s), 0 ≤ arw_rad_sqrt_s ≤ 0.1",
     ),
-    ("prior.position_m", "initial 1σ of position (m), > 0"),
-    ("prior.velocity_m_s", "initial 1σ of velocity (m/s), > 0"),
-    ("prior.attitude_rad", "initial 1σ of attitude (rad), > 0"),
+    ("prior.position_m", "initial 1σ of position (m), 1e-6 ≤ position_m ≤ 1000"),
+    ("prior.velocity_m_s", "initial 1σ of velocity (m/s), 1e-6 ≤ velocity_m_s ≤ 100"),
+    ("prior.attitude_rad", "initial 1σ of attitude (rad), 1e-9 ≤ attitude_rad ≤ 1"),
     (
         "prior.gyro_misalignment_rad",
-        "initial 1σ of gyro misalignment (rad), > 0",
+        "initial 1σ of gyro misalignment (rad), 1e-9 ≤ gyro_misalignment_rad ≤ 0.1",
     ),
     (
         "prior.gyro_scale_factor",
-        "initial 1σ of gyro scale factor (dimensionless), > 0",
+        "initial 1σ of gyro scale factor (dimensionless), 1e-9 ≤ gyro_scale_factor ≤ 0.1",
     ),
     (
         "prior.gyro_bias_rad_s",
-        "initial 1σ of gyro bias (rad/s), > 0",
+        "initial 1σ of gyro bias (rad/s), 1e-12 ≤ gyro_bias_rad_s ≤ 0.1",
     ),
     (
         "prior.gyro_nonorthogonality_rad",
-        "initial 1σ of gyro non-orthogonality (rad), > 0",
+        "initial 1σ of gyro non-orthogonality (rad), 1e-9 ≤ gyro_nonorthogonality_rad ≤ 0.1",
     ),
     (
         "prior.accel_misalignment_rad",
-        "initial 1σ of accelerometer misalignment (rad), > 0",
+        "initial 1σ of accelerometer misalignment (rad), 1e-9 ≤ accel_misalignment_rad ≤ 0.1",
     ),
     (
         "prior.accel_scale_factor",
-        "initial 1σ of accelerometer scale factor (dimensionless), > 0",
+        "initial 1σ of accelerometer scale factor (dimensionless), 1e-9 ≤ accel_scale_factor ≤ 0.1",
     ),
     (
         "prior.accel_bias_m_s2",
-        "initial 1σ of accelerometer bias (m/s²), > 0",
+        "initial 1σ of accelerometer bias (m/s²), 1e-9 ≤ accel_bias_m_s2 ≤ 10",
     ),
     (
         "prior.accel_nonorthogonality_rad",
-        "initial 1σ of accelerometer non-orthogonality (rad), > 0",
+        "initial 1σ of accelerometer non-orthogonality (rad), 1e-9 ≤ accel_nonorthogonality_rad ≤ 0.1",
     ),
     (
         "earth.mu_m3_s2",
-        "gravitational parameter μ of the point-mass Earth (m³/s²), > 0",
+        "gravitational parameter μ of the point-mass Earth (m³/s²), 1e12 ≤ mu_m3_s2 ≤ 1e16",
     ),
-    ("earth.rate_rad_s", "Earth rate Ω_E (rad/s), 0…1e-3"),
+    ("earth.rate_rad_s", "Earth rate Ω_E (rad/s), 0 ≤ rate_rad_s ≤ 0.001"),
     (
         "six_position.switches",
         "\"ideal\" (known instantaneous jump, the thesis) or \"flown\" (gyro-sensed turn)",
     ),
-    ("six_position.dwell_s", "time in each orientation (s), > 0"),
+    ("six_position.dwell_s", "time in each orientation (s), 0.01 ≤ dwell_s ≤ 1e6"),
     (
         "six_position.turn_s",
-        "length of a flown turn at the start of a slot (s), 0 < turn_s < dwell_s",
+        "length of a flown turn at the start of a slot (s), 0.01 ≤ turn_s ≤ 1e6, and turn_s < dwell_s",
     ),
     (
         "six_position.orientations_rpy_deg",
-        "each slot's C_P^L as [roll, pitch, yaw] (deg), C = Rz(yaw) Ry(pitch) Rx(roll)",
+        "each slot's C_P^L as [roll, pitch, yaw] (deg), C = Rz(yaw) Ry(pitch) Rx(roll); 1…1000 slots, −360 ≤ each value ≤ 360",
     ),
     (
         "baseball_stitch.rate_rad_s",
-        "stitch rate ω (rad/s): C = C0 Rz(ωt) Rx(2ωt), 0 < |ω| ≤ 20",
+        "stitch rate ω (rad/s): C = C0 Rz(ωt) Rx(2ωt), 0 < |rate_rad_s| ≤ 20",
     ),
     (
         "baseball_stitch.initial_rpy_deg",
-        "C0 relative to the site's NED at t = 0, [roll, pitch, yaw] (deg)",
+        "C0 relative to the site's NED at t = 0, [roll, pitch, yaw] (deg), −360 ≤ each value ≤ 360",
     ),
     (
         "stabilized.orientation_rpy_deg",
-        "fixed C_P^L of the stabilized dwell, [roll, pitch, yaw] (deg)",
+        "fixed C_P^L of the stabilized dwell, [roll, pitch, yaw] (deg), −360 ≤ each value ≤ 360",
     ),
-    ("study.missions", "missions to judge them by: slewing, stabilized"),
-    ("study.covectors", "miss covector forms: fixed_time (miss at the nominal impact time), ground_impact (carried to the ground)"),
     ("mission.launch_at_site", "launch from the calibration site [site]; false: from the launch_* keys"),
-    ("mission.launch_latitude_deg", "geodetic latitude of the launch (deg), −90…90, if launch_at_site = false"),
-    ("mission.launch_longitude_deg", "longitude of the launch (deg), −180…180, if launch_at_site = false"),
-    ("mission.launch_height_m", "launch height above the ellipsoid (m), −11000…100000, if launch_at_site = false"),
-    ("mission.azimuth_deg", "launch azimuth from geodetic north (deg), −360…360"),
-    ("mission.initial_speed_m_s", "speed at launch (m/s), > 0"),
-    ("mission.thrust_g", "specific force of the boost along the ECEF velocity (g = 9.80665 m/s²), > 1"),
-    ("mission.burnout_altitude_m", "geodetic altitude where the thrust stops (m), > the launch height"),
-    ("mission.impact_altitude_m", "geodetic altitude of impact (m), −11000 … the launch height"),
-    ("mission.range_m", "requested WGS-84 geodesic ground range (m), > 0; the launch elevation is solved for it"),
-    ("mission.range_tolerance_m", "accuracy of the range solve (m), > 0 and ≤ 1"),
-    ("mission.max_step_s", "largest step of the adaptive RK4 flight integration (s), 0 < … ≤ 10"),
-    ("mission.max_flight_time_s", "give up on a flight after this time (s), > 0"),
-    ("mission.slew_rate_rad_s", "baseball-stitch rate of the slewing mission (rad/s), 0 < |ω| ≤ 20"),
-    ("mission.covector_step_s", "step of the backward covector sweep (s), 0 < … ≤ 1"),
-    ("mission.covector_gauss_points", "Gauss–Legendre points per covector step, 2…16"),
+    ("mission.launch_latitude_deg", "geodetic latitude of the launch (deg), −90 ≤ launch_latitude_deg ≤ 90, used if launch_at_site = false"),
+    ("mission.launch_longitude_deg", "longitude of the launch (deg), −180 ≤ launch_longitude_deg ≤ 180, used if launch_at_site = false"),
+    ("mission.launch_height_m", "launch height above the ellipsoid (m), −11000 ≤ launch_height_m ≤ 1e5, used if launch_at_site = false"),
+    ("mission.azimuth_deg", "launch azimuth from geodetic north (deg), −360 ≤ azimuth_deg ≤ 360"),
+    ("mission.initial_speed_m_s", "speed at launch (m/s), 0 < initial_speed_m_s ≤ 10000"),
+    ("mission.thrust_g", "specific force of the boost along the ECEF velocity (g = 9.80665 m/s²), 1 < thrust_g ≤ 100"),
+    ("mission.burnout_altitude_m", "geodetic altitude where the thrust stops (m), −11000 ≤ burnout_altitude_m ≤ 1e6, and above the launch height"),
+    ("mission.impact_altitude_m", "geodetic altitude of impact (m), −11000 ≤ impact_altitude_m ≤ 1e5, and at most the launch height"),
+    ("mission.range_m", "requested WGS-84 geodesic ground range (m), 0 < range_m ≤ 2e7; the launch elevation is solved for it"),
+    ("mission.range_tolerance_m", "accuracy of the range solve (m), 0 < range_tolerance_m ≤ 1"),
+    ("mission.max_step_s", "largest step of the adaptive RK4 flight integration (s), 0.001 ≤ max_step_s ≤ 10"),
+    ("mission.max_flight_time_s", "give up on a flight after this time (s), 0 < max_flight_time_s ≤ 1e6"),
+    ("mission.slew_rate_rad_s", "baseball-stitch rate of the slewing mission (rad/s), 0 < |slew_rate_rad_s| ≤ 20"),
+    ("mission.covector_step_s", "step of the backward covector sweep (s), 0.001 ≤ covector_step_s ≤ 1"),
+    ("mission.covector_gauss_points", "Gauss–Legendre points per covector step, an integer 2 ≤ covector_gauss_points ≤ 16"),
     (
         "model.platform_frame",
         "\"platform\" (both triads misaligned from P: 33 states, the thesis) or \"accelerometer\" (P is the accelerometer triad: no accel misalignment, 30 states)",
     ),
     ("optimal_slew.criterion", "\"thesis\" (eq. 5.9, Σ_k |H P⁻ λ_k|²) or \"exact\" (the one-step drop of Σ_k λ_kᵀ P λ_k)"),
-    ("optimal_slew.rate_limit_rad_s", "bound of each body-rate axis (rad/s), > 0 and ≤ 20"),
-    ("optimal_slew.levels", "candidate rate levels per axis, evenly spread over ±rate_limit_rad_s, 1…15"),
-    ("optimal_slew.design_covector", "covector form the slew is designed with: fixed_time or ground_impact"),
-    ("improved_optimal_slew.reorient_at_s", "time of the reorientation (s), within the calibration"),
-    ("improved_optimal_slew.rotation_deg", "rotation vector of the reorientation in platform axes (deg), [90, 0, 0] = Rx(+90°)"),
+    ("optimal_slew.rate_limit_rad_s", "bound of each body-rate axis (rad/s), 0 < rate_limit_rad_s ≤ 20"),
+    ("optimal_slew.levels", "candidate rate levels per axis, evenly spread over ±rate_limit_rad_s (an odd count includes 0; 1 is 0 alone), an integer 1 ≤ levels ≤ 15"),
+    ("optimal_slew.design_covector", "covector form the slew is designed with: fixed_time or ground_impact, one listed in study.covectors"),
+    ("improved_optimal_slew.reorient_at_s", "time of the reorientation (s), 0 < reorient_at_s ≤ 1e6, and reorient_at_s < calibration.duration_s"),
+    ("improved_optimal_slew.rotation_deg", "rotation vector of the reorientation in platform axes (deg), [90, 0, 0] = Rx(+90°), −360 ≤ each value ≤ 360"),
     ("improved_optimal_slew.switches", "\"ideal\" (known jump) or \"flown\" (gyro-sensed turn over turn_s)"),
-    ("improved_optimal_slew.turn_s", "length of a flown reorientation (s), > 0"),
+    ("improved_optimal_slew.turn_s", "length of a flown reorientation (s), 0.01 ≤ turn_s ≤ 1000"),
     ("replay.file", "rate file (time_s, omega_x_rad_s, omega_y_rad_s, omega_z_rad_s) for calibration replay, relative to the scenario"),
     ("replay.reorient", "apply [improved_optimal_slew]'s reorientation in the replay (true for an improved slew's file)"),
-    ("sensor.rate_hz", "IMU sample rate of the truth simulator (Hz), settable apart from calibration.step_s; 1…100000, the sample interval ≤ the fix interval"),
+    ("sensor.rate_hz", "IMU sample rate of the truth simulator (Hz), settable apart from calibration.step_s; 1 ≤ rate_hz ≤ 1e5, and the sample interval ≤ the fix interval"),
     ("sensor.format", "what `simulate` writes: \"rates\" (gyro rad/s, accel m/s²) or \"increments\" (Δθ rad, Δv m/s per sample); `estimate` reads either"),
 ];
 
@@ -554,6 +560,187 @@ pub fn rpy_deg_to_matrix(rpy: &[f64; 3]) -> Matrix3<f64> {
         rpy[2].to_radians(),
     )
     .into_inner()
+}
+
+/// The static allowed range of a numeric scenario key: what [`Scenario::validate`] checks
+/// and what the key's doc in [`KEY_DOCS`] says ([`Bound::text`], word for word). The bounds
+/// are physically generous and keep the arithmetic finite (no square of a prior, noise or σ
+/// overflows or underflows); ranges that depend on other keys are checked besides (and said
+/// in the docs too).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Bound {
+    /// `section.key`.
+    pub key: &'static str,
+    pub min: f64,
+    pub max: f64,
+    /// `min < v` rather than `min ≤ v`.
+    pub min_open: bool,
+    /// The range applies to `|v|`.
+    pub abs: bool,
+    /// The key is a list (of lists) of numbers, and the range applies to each of them.
+    pub each: bool,
+}
+
+const fn closed(key: &'static str, min: f64, max: f64) -> Bound {
+    Bound {
+        key,
+        min,
+        max,
+        min_open: false,
+        abs: false,
+        each: false,
+    }
+}
+
+const fn above(key: &'static str, min: f64, max: f64) -> Bound {
+    Bound {
+        min_open: true,
+        ..closed(key, min, max)
+    }
+}
+
+const fn abs_above(key: &'static str, min: f64, max: f64) -> Bound {
+    Bound {
+        abs: true,
+        ..above(key, min, max)
+    }
+}
+
+const fn each(key: &'static str, min: f64, max: f64) -> Bound {
+    Bound {
+        each: true,
+        ..closed(key, min, max)
+    }
+}
+
+/// Every numeric key's static range (a test checks that no numeric key is missing).
+pub const BOUNDS: &[Bound] = &[
+    above("calibration.duration_s", 0.0, 1e6),
+    closed("calibration.step_s", 1e-5, 10.0),
+    closed("site.latitude_deg", -90.0, 90.0),
+    closed("site.longitude_deg", -180.0, 180.0),
+    closed("site.height_m", -11_000.0, 1e5),
+    closed("centrifuge.arm_length_m", 0.01, 100.0),
+    above("centrifuge.arm_rate_rad_s", 0.0, 10.0),
+    closed("centrifuge.fixes_per_revolution", 1.0, 1000.0),
+    closed("centrifuge.fix_sigma_m", 1e-6, 100.0),
+    closed("noise.vrw_m_s_sqrt_s", 0.0, 1.0),
+    closed("noise.arw_rad_sqrt_s", 0.0, 0.1),
+    closed("prior.position_m", 1e-6, 1000.0),
+    closed("prior.velocity_m_s", 1e-6, 100.0),
+    closed("prior.attitude_rad", 1e-9, 1.0),
+    closed("prior.gyro_misalignment_rad", 1e-9, 0.1),
+    closed("prior.gyro_scale_factor", 1e-9, 0.1),
+    closed("prior.gyro_bias_rad_s", 1e-12, 0.1),
+    closed("prior.gyro_nonorthogonality_rad", 1e-9, 0.1),
+    closed("prior.accel_misalignment_rad", 1e-9, 0.1),
+    closed("prior.accel_scale_factor", 1e-9, 0.1),
+    closed("prior.accel_bias_m_s2", 1e-9, 10.0),
+    closed("prior.accel_nonorthogonality_rad", 1e-9, 0.1),
+    closed("earth.mu_m3_s2", 1e12, 1e16),
+    closed("earth.rate_rad_s", 0.0, 1e-3),
+    closed("six_position.dwell_s", 0.01, 1e6),
+    closed("six_position.turn_s", 0.01, 1e6),
+    each("six_position.orientations_rpy_deg", -360.0, 360.0),
+    abs_above("baseball_stitch.rate_rad_s", 0.0, 20.0),
+    each("baseball_stitch.initial_rpy_deg", -360.0, 360.0),
+    each("stabilized.orientation_rpy_deg", -360.0, 360.0),
+    closed("mission.launch_latitude_deg", -90.0, 90.0),
+    closed("mission.launch_longitude_deg", -180.0, 180.0),
+    closed("mission.launch_height_m", -11_000.0, 1e5),
+    closed("mission.azimuth_deg", -360.0, 360.0),
+    above("mission.initial_speed_m_s", 0.0, 1e4),
+    above("mission.thrust_g", 1.0, 100.0),
+    closed("mission.burnout_altitude_m", -11_000.0, 1e6),
+    closed("mission.impact_altitude_m", -11_000.0, 1e5),
+    above("mission.range_m", 0.0, 2e7),
+    above("mission.range_tolerance_m", 0.0, 1.0),
+    closed("mission.max_step_s", 1e-3, 10.0),
+    above("mission.max_flight_time_s", 0.0, 1e6),
+    abs_above("mission.slew_rate_rad_s", 0.0, 20.0),
+    closed("mission.covector_step_s", 1e-3, 1.0),
+    closed("mission.covector_gauss_points", 2.0, 16.0),
+    above("optimal_slew.rate_limit_rad_s", 0.0, 20.0),
+    closed("optimal_slew.levels", 1.0, 15.0),
+    above("improved_optimal_slew.reorient_at_s", 0.0, 1e6),
+    each("improved_optimal_slew.rotation_deg", -360.0, 360.0),
+    closed("improved_optimal_slew.turn_s", 0.01, 1000.0),
+    closed("sensor.rate_hz", 1.0, 1e5),
+];
+
+/// At most this many position fixes per calibration (the covariance history keeps every one).
+pub const MAX_FIXES: f64 = 1e6;
+
+/// A number as the bounds are written: plain from 0.001 to 99999, otherwise `1e-6`, `1e6`; a
+/// negative sign as `−`.
+fn bound_number(x: f64) -> String {
+    let a = x.abs();
+    let s = if a != 0.0 && !(1e-3..1e5).contains(&a) {
+        format!("{a:e}")
+    } else {
+        format!("{a}")
+    };
+    if x < 0.0 {
+        format!("−{s}")
+    } else {
+        s
+    }
+}
+
+impl Bound {
+    /// The range as the error and the key's doc say it, e.g. `1e-6 ≤ position_m ≤ 1000`,
+    /// `0 < |rate_rad_s| ≤ 20`, `−360 ≤ each value ≤ 360`.
+    pub fn text(&self) -> String {
+        let name = if self.each {
+            "each value"
+        } else {
+            self.key.rsplit('.').next().unwrap_or(self.key)
+        };
+        let name = if self.abs {
+            format!("|{name}|")
+        } else {
+            name.to_string()
+        };
+        format!(
+            "{} {} {name} ≤ {}",
+            bound_number(self.min),
+            if self.min_open { "<" } else { "≤" },
+            bound_number(self.max)
+        )
+    }
+
+    /// Whether `v` is in range (NaN and infinities never are).
+    pub fn contains(&self, v: f64) -> bool {
+        let x = if self.abs { v.abs() } else { v };
+        v.is_finite()
+            && (if self.min_open {
+                x > self.min
+            } else {
+                x >= self.min
+            })
+            && x <= self.max
+    }
+}
+
+/// Every number of a TOML value with its key: the value itself, or each element of a (nested)
+/// list as `key[i]`.
+fn numbers_of(v: &toml::Value, key: String, out: &mut Vec<(String, f64)>) {
+    match v {
+        toml::Value::Float(x) => out.push((key, *x)),
+        toml::Value::Integer(i) => out.push((key, *i as f64)),
+        toml::Value::Array(a) => {
+            for (i, e) in a.iter().enumerate() {
+                numbers_of(e, format!("{key}[{i}]"), out);
+            }
+        }
+        _ => {}
+    }
+}
+
+/// A value for a message: at most 10 significant digits, exponent form when very large or
+/// small (see [`crate::recorded::short_number`]).
+fn show(x: f64) -> String {
+    crate::recorded::short_number(x)
 }
 
 struct Check<'a> {
@@ -568,42 +755,6 @@ impl Check<'_> {
             allowed: allowed.to_string(),
         }
     }
-    /// `lo < v ≤ hi` (open below) or `lo ≤ v ≤ hi`.
-    fn range(
-        &self,
-        v: f64,
-        lo: f64,
-        hi: f64,
-        open_low: bool,
-        allowed: &str,
-    ) -> Result<(), ScenarioError> {
-        let ok = v.is_finite() && (if open_low { v > lo } else { v >= lo }) && v <= hi;
-        if ok {
-            Ok(())
-        } else {
-            Err(self.err(v, allowed))
-        }
-    }
-}
-
-fn positive(key: &str, v: f64) -> Result<(), ScenarioError> {
-    Check { key }.range(v, 0.0, f64::MAX, true, "a finite number > 0")
-}
-
-fn non_negative(key: &str, v: f64) -> Result<(), ScenarioError> {
-    Check { key }.range(v, 0.0, f64::MAX, false, "a finite number ≥ 0")
-}
-
-fn finite_triple(key: &str, v: &[f64; 3]) -> Result<(), ScenarioError> {
-    for (i, x) in v.iter().enumerate() {
-        if !x.is_finite() {
-            return Err(Check {
-                key: &format!("{key}[{i}]"),
-            }
-            .err(x, "a finite angle in degrees"));
-        }
-    }
-    Ok(())
 }
 
 /// ` (line L, column C)` of a TOML error, where it has a position.
@@ -646,164 +797,24 @@ impl Scenario {
         toml::to_string(self).expect("a scenario always serializes")
     }
 
-    /// Check every value against its allowed range.
+    /// Check every value against its allowed range: the static ranges of [`BOUNDS`], then the
+    /// ranges that depend on other keys.
     pub fn validate(&self) -> Result<(), ScenarioError> {
-        let c = &self.calibration;
-        positive("calibration.duration_s", c.duration_s)?;
-        Check {
-            key: "calibration.duration_s",
-        }
-        .range(c.duration_s, 0.0, 1e6, true, "0 < duration_s ≤ 1e6 s")?;
-        positive("calibration.step_s", c.step_s)?;
-
-        let s = &self.site;
-        Check {
-            key: "site.latitude_deg",
-        }
-        .range(
-            s.latitude_deg,
-            -90.0,
-            90.0,
-            false,
-            "−90 ≤ latitude_deg ≤ 90",
-        )?;
-        Check {
-            key: "site.longitude_deg",
-        }
-        .range(
-            s.longitude_deg,
-            -180.0,
-            180.0,
-            false,
-            "−180 ≤ longitude_deg ≤ 180",
-        )?;
-        Check {
-            key: "site.height_m",
-        }
-        .range(
-            s.height_m,
-            -11_000.0,
-            100_000.0,
-            false,
-            "−11000 ≤ height_m ≤ 100000",
-        )?;
-
-        let f = &self.centrifuge;
-        Check {
-            key: "centrifuge.arm_length_m",
-        }
-        .range(f.arm_length_m, 0.0, 1e4, true, "0 < arm_length_m ≤ 1e4 m")?;
-        Check {
-            key: "centrifuge.arm_rate_rad_s",
-        }
-        .range(
-            f.arm_rate_rad_s,
-            0.0,
-            1e3,
-            true,
-            "0 < arm_rate_rad_s ≤ 1000 rad/s",
-        )?;
-        if !(1..=1000).contains(&f.fixes_per_revolution) {
-            return Err(Check {
-                key: "centrifuge.fixes_per_revolution",
+        let value = toml::Value::try_from(self).expect("a scenario always serializes");
+        for b in BOUNDS {
+            let (section, key) = b.key.split_once('.').expect("section.key");
+            let Some(v) = value.get(section).and_then(|s| s.get(key)) else {
+                continue;
+            };
+            let mut nums = Vec::new();
+            numbers_of(v, b.key.to_string(), &mut nums);
+            for (k, x) in nums {
+                if !b.contains(x) {
+                    return Err(Check { key: &k }.err(show(x), &b.text()));
+                }
             }
-            .err(f.fixes_per_revolution, "an integer 1…1000"));
         }
-        positive("centrifuge.fix_sigma_m", f.fix_sigma_m)?;
-        let fix_interval_s =
-            std::f64::consts::TAU / (f.fixes_per_revolution as f64 * f.arm_rate_rad_s);
-        if c.step_s > fix_interval_s {
-            return Err(Check { key: "calibration.step_s" }.err(
-                c.step_s,
-                &format!("0 < step_s ≤ the fix interval 2π/(fixes_per_revolution·arm_rate_rad_s) = {fix_interval_s:.6} s"),
-            ));
-        }
-
-        non_negative("noise.vrw_m_s_sqrt_s", self.noise.vrw_m_s_sqrt_s)?;
-        non_negative("noise.arw_rad_sqrt_s", self.noise.arw_rad_sqrt_s)?;
-
-        let p = &self.prior;
-        for (k, v) in [
-            ("prior.position_m", p.position_m),
-            ("prior.velocity_m_s", p.velocity_m_s),
-            ("prior.attitude_rad", p.attitude_rad),
-            ("prior.gyro_misalignment_rad", p.gyro_misalignment_rad),
-            ("prior.gyro_scale_factor", p.gyro_scale_factor),
-            ("prior.gyro_bias_rad_s", p.gyro_bias_rad_s),
-            (
-                "prior.gyro_nonorthogonality_rad",
-                p.gyro_nonorthogonality_rad,
-            ),
-            ("prior.accel_misalignment_rad", p.accel_misalignment_rad),
-            ("prior.accel_scale_factor", p.accel_scale_factor),
-            ("prior.accel_bias_m_s2", p.accel_bias_m_s2),
-            (
-                "prior.accel_nonorthogonality_rad",
-                p.accel_nonorthogonality_rad,
-            ),
-        ] {
-            // A zero prior would make P₀ singular.
-            positive(k, v)?;
-        }
-
-        positive("earth.mu_m3_s2", self.earth.mu_m3_s2)?;
-        Check {
-            key: "earth.rate_rad_s",
-        }
-        .range(
-            self.earth.rate_rad_s,
-            0.0,
-            1e-3,
-            false,
-            "0 ≤ rate_rad_s ≤ 1e-3 rad/s",
-        )?;
-
-        let sp = &self.six_position;
-        positive("six_position.dwell_s", sp.dwell_s)?;
-        Check {
-            key: "six_position.turn_s",
-        }
-        .range(sp.turn_s, 0.0, sp.dwell_s, true, "0 < turn_s ≤ dwell_s")?;
-        if sp.orientations_rpy_deg.is_empty() || sp.orientations_rpy_deg.len() > 1000 {
-            return Err(Check {
-                key: "six_position.orientations_rpy_deg",
-            }
-            .err(
-                format!("a list of {}", sp.orientations_rpy_deg.len()),
-                "1…1000 [roll, pitch, yaw] triples",
-            ));
-        }
-        for (i, o) in sp.orientations_rpy_deg.iter().enumerate() {
-            finite_triple(&format!("six_position.orientations_rpy_deg[{i}]"), o)?;
-        }
-
-        let b = &self.baseball_stitch;
-        if !(b.rate_rad_s.is_finite() && b.rate_rad_s != 0.0 && b.rate_rad_s.abs() <= 20.0) {
-            return Err(Check {
-                key: "baseball_stitch.rate_rad_s",
-            }
-            .err(b.rate_rad_s, "0 < |rate_rad_s| ≤ 20 rad/s"));
-        }
-        finite_triple("baseball_stitch.initial_rpy_deg", &b.initial_rpy_deg)?;
-        finite_triple(
-            "stabilized.orientation_rpy_deg",
-            &self.stabilized.orientation_rpy_deg,
-        )?;
-
-        Check {
-            key: "sensor.rate_hz",
-        }
-        .range(self.sensor.rate_hz, 1.0, 1e5, false, "1 ≤ rate_hz ≤ 100000")?;
-        if 1.0 / self.sensor.rate_hz > fix_interval_s {
-            return Err(Check {
-                key: "sensor.rate_hz",
-            }
-            .err(
-                self.sensor.rate_hz,
-                &format!("a sample interval ≤ the fix interval {fix_interval_s:.6} s"),
-            ));
-        }
-
+        self.validate_dependent()?;
         self.validate_mission()?;
         self.validate_slews()?;
         let names: Vec<&str> = CALIBRATIONS.iter().map(|c| c.0).collect();
@@ -830,106 +841,107 @@ impl Scenario {
         Ok(())
     }
 
+    /// The calibration's ranges that depend on other keys: the step, the fixes, the sensor
+    /// interval, the six-position turns and slots.
+    fn validate_dependent(&self) -> Result<(), ScenarioError> {
+        let c = &self.calibration;
+        let f = &self.centrifuge;
+        let fix_interval_s =
+            std::f64::consts::TAU / (f.fixes_per_revolution as f64 * f.arm_rate_rad_s);
+        let interval_text = format!(
+            "the fix interval 2π/(centrifuge.fixes_per_revolution · centrifuge.arm_rate_rad_s) \
+             = 2π/({} · {} rad/s) = {} s",
+            f.fixes_per_revolution,
+            show(f.arm_rate_rad_s),
+            show(fix_interval_s)
+        );
+        // The fixture's fixes are at k·interval, k ≥ 1, up to duration_s + 1e-9.
+        if fix_interval_s > c.duration_s + 1e-9 {
+            return Err(ScenarioError::Keys {
+                keys: vec![
+                    "calibration.duration_s".into(),
+                    "centrifuge.arm_rate_rad_s".into(),
+                    "centrifuge.fixes_per_revolution".into(),
+                ],
+                message: format!(
+                    "no position fix within the calibration: {interval_text} is longer than \
+                     calibration.duration_s = {} s; allowed: a fix interval ≤ duration_s \
+                     (at least one fix)",
+                    show(c.duration_s)
+                ),
+            });
+        }
+        let fixes = (c.duration_s / fix_interval_s).floor();
+        if fixes > MAX_FIXES {
+            return Err(ScenarioError::Keys {
+                keys: vec![
+                    "calibration.duration_s".into(),
+                    "centrifuge.arm_rate_rad_s".into(),
+                    "centrifuge.fixes_per_revolution".into(),
+                ],
+                message: format!(
+                    "{} position fixes (calibration.duration_s = {} s over {interval_text}); \
+                     allowed: at most {MAX_FIXES:e}",
+                    show(fixes),
+                    show(c.duration_s)
+                ),
+            });
+        }
+        if c.step_s > fix_interval_s {
+            return Err(Check {
+                key: "calibration.step_s",
+            }
+            .err(show(c.step_s), &format!("step_s ≤ {interval_text}")));
+        }
+        if 1.0 / self.sensor.rate_hz > fix_interval_s {
+            return Err(Check {
+                key: "sensor.rate_hz",
+            }
+            .err(
+                show(self.sensor.rate_hz),
+                &format!("a sample interval 1/rate_hz ≤ {interval_text}"),
+            ));
+        }
+        let sp = &self.six_position;
+        if sp.turn_s >= sp.dwell_s {
+            return Err(Check {
+                key: "six_position.turn_s",
+            }
+            .err(
+                show(sp.turn_s),
+                &format!("turn_s < dwell_s = {} s", show(sp.dwell_s)),
+            ));
+        }
+        if sp.orientations_rpy_deg.is_empty() || sp.orientations_rpy_deg.len() > 1000 {
+            return Err(Check {
+                key: "six_position.orientations_rpy_deg",
+            }
+            .err(
+                format!("a list of {}", sp.orientations_rpy_deg.len()),
+                "1…1000 [roll, pitch, yaw] triples",
+            ));
+        }
+        Ok(())
+    }
+
     fn validate_mission(&self) -> Result<(), ScenarioError> {
         let m = &self.mission;
         let ck = |key: &'static str| Check { key };
-        ck("mission.launch_latitude_deg").range(
-            m.launch_latitude_deg,
-            -90.0,
-            90.0,
-            false,
-            "−90 ≤ launch_latitude_deg ≤ 90",
-        )?;
-        ck("mission.launch_longitude_deg").range(
-            m.launch_longitude_deg,
-            -180.0,
-            180.0,
-            false,
-            "−180 ≤ launch_longitude_deg ≤ 180",
-        )?;
-        ck("mission.launch_height_m").range(
-            m.launch_height_m,
-            -11_000.0,
-            100_000.0,
-            false,
-            "−11000 ≤ launch_height_m ≤ 100000",
-        )?;
-        ck("mission.azimuth_deg").range(
-            m.azimuth_deg,
-            -360.0,
-            360.0,
-            false,
-            "−360 ≤ azimuth_deg ≤ 360",
-        )?;
-        ck("mission.initial_speed_m_s").range(
-            m.initial_speed_m_s,
-            0.0,
-            1e4,
-            true,
-            "0 < initial_speed_m_s ≤ 10000",
-        )?;
-        ck("mission.thrust_g").range(
-            m.thrust_g,
-            1.0,
-            100.0,
-            true,
-            "1 < thrust_g ≤ 100 (it must lift off)",
-        )?;
         let launch_h = self.launch_site().height_m;
-        ck("mission.impact_altitude_m").range(
-            m.impact_altitude_m,
-            -11_000.0,
-            launch_h,
-            false,
-            &format!("−11000 ≤ impact_altitude_m ≤ the launch height {launch_h} m"),
-        )?;
-        ck("mission.burnout_altitude_m").range(
-            m.burnout_altitude_m,
-            launch_h,
-            1e6,
-            true,
-            &format!("the launch height {launch_h} m < burnout_altitude_m ≤ 1e6"),
-        )?;
-        ck("mission.range_m").range(
-            m.range_m,
-            0.0,
-            2e7,
-            true,
-            "0 < range_m ≤ 2e7 (half the Earth's circumference)",
-        )?;
-        ck("mission.range_tolerance_m").range(
-            m.range_tolerance_m,
-            0.0,
-            1.0,
-            true,
-            "0 < range_tolerance_m ≤ 1",
-        )?;
-        ck("mission.max_step_s").range(m.max_step_s, 0.0, 10.0, true, "0 < max_step_s ≤ 10")?;
-        ck("mission.max_flight_time_s").range(
-            m.max_flight_time_s,
-            0.0,
-            1e6,
-            true,
-            "0 < max_flight_time_s ≤ 1e6",
-        )?;
-        if !(m.slew_rate_rad_s.is_finite()
-            && m.slew_rate_rad_s != 0.0
-            && m.slew_rate_rad_s.abs() <= 20.0)
-        {
-            return Err(ck("mission.slew_rate_rad_s")
-                .err(m.slew_rate_rad_s, "0 < |slew_rate_rad_s| ≤ 20 rad/s"));
+        if m.impact_altitude_m > launch_h {
+            return Err(ck("mission.impact_altitude_m").err(
+                show(m.impact_altitude_m),
+                &format!("impact_altitude_m ≤ the launch height {} m", show(launch_h)),
+            ));
         }
-        ck("mission.covector_step_s").range(
-            m.covector_step_s,
-            0.0,
-            1.0,
-            true,
-            "0 < covector_step_s ≤ 1",
-        )?;
-        if !(2..=16).contains(&m.covector_gauss_points) {
-            return Err(
-                ck("mission.covector_gauss_points").err(m.covector_gauss_points, "an integer 2…16")
-            );
+        if m.burnout_altitude_m <= launch_h {
+            return Err(ck("mission.burnout_altitude_m").err(
+                show(m.burnout_altitude_m),
+                &format!(
+                    "burnout_altitude_m > the launch height {} m",
+                    show(launch_h)
+                ),
+            ));
         }
         let names: Vec<&str> = MISSIONS.iter().map(|c| c.0).collect();
         for (i, name) in self.study.missions.iter().enumerate() {
@@ -965,38 +977,19 @@ impl Scenario {
 
     fn validate_slews(&self) -> Result<(), ScenarioError> {
         let o = &self.optimal_slew;
-        Check {
-            key: "optimal_slew.rate_limit_rad_s",
-        }
-        .range(
-            o.rate_limit_rad_s,
-            0.0,
-            20.0,
-            true,
-            "0 < rate_limit_rad_s ≤ 20",
-        )?;
-        if !(1..=15).contains(&o.levels) {
-            return Err(Check {
-                key: "optimal_slew.levels",
-            }
-            .err(o.levels, "an integer 1…15"));
-        }
         let r = &self.improved_optimal_slew;
-        Check {
-            key: "improved_optimal_slew.reorient_at_s",
+        if r.reorient_at_s >= self.calibration.duration_s {
+            return Err(Check {
+                key: "improved_optimal_slew.reorient_at_s",
+            }
+            .err(
+                show(r.reorient_at_s),
+                &format!(
+                    "reorient_at_s < calibration.duration_s = {} s",
+                    show(self.calibration.duration_s)
+                ),
+            ));
         }
-        .range(
-            r.reorient_at_s,
-            0.0,
-            self.calibration.duration_s,
-            true,
-            "0 < reorient_at_s < calibration.duration_s",
-        )?;
-        Check {
-            key: "improved_optimal_slew.turn_s",
-        }
-        .range(r.turn_s, 0.0, 1e3, true, "0 < turn_s ≤ 1000")?;
-        finite_triple("improved_optimal_slew.rotation_deg", &r.rotation_deg)?;
         for (i, cal) in self.study.calibrations.iter().enumerate() {
             let key = format!("study.calibrations[{i}]");
             if Self::is_designed(cal) && self.study.missions.is_empty() {
@@ -1280,6 +1273,206 @@ mod tests {
 
     fn err(text: &str) -> ScenarioError {
         Scenario::from_toml_str(text).unwrap_err()
+    }
+
+    /// Every key whose value holds numbers, with whether they are integers.
+    fn numeric_keys() -> Vec<(String, bool)> {
+        let value = toml::Value::try_from(Scenario::default()).unwrap();
+        let mut keys = Vec::new();
+        for (s, body) in value.as_table().unwrap() {
+            for (k, v) in body.as_table().unwrap() {
+                let mut nums = Vec::new();
+                numbers_of(v, String::new(), &mut nums);
+                if !nums.is_empty() {
+                    let int = matches!(v, toml::Value::Integer(_));
+                    keys.push((format!("{s}.{k}"), int));
+                }
+            }
+        }
+        keys
+    }
+
+    #[test]
+    fn every_numeric_key_has_one_bound_and_its_doc_states_it() {
+        let keys = numeric_keys();
+        for (k, _) in &keys {
+            let bounds: Vec<&Bound> = BOUNDS.iter().filter(|b| b.key == k).collect();
+            assert_eq!(bounds.len(), 1, "{k}: {} bounds", bounds.len());
+            let doc = KEY_DOCS.iter().find(|d| d.0 == k).unwrap().1;
+            let text = bounds[0].text();
+            assert!(
+                doc.contains(&text),
+                "{k}: the doc `{doc}` does not say `{text}`"
+            );
+        }
+        for b in BOUNDS {
+            assert!(
+                keys.iter().any(|(k, _)| k == b.key),
+                "{} is not a numeric key",
+                b.key
+            );
+            assert!(
+                b.min < b.max && b.min.is_finite() && b.max.is_finite(),
+                "{}",
+                b.key
+            );
+        }
+        assert_eq!(
+            Bound::text(&BOUNDS[0]),
+            "0 < duration_s ≤ 1e6",
+            "the form the docs use"
+        );
+    }
+
+    #[test]
+    fn list_docs_name_every_allowed_name() {
+        let doc = |k: &str| KEY_DOCS.iter().find(|d| d.0 == k).unwrap().1;
+        for (name, _) in CALIBRATIONS {
+            assert!(doc("study.calibrations").contains(name), "{name}");
+        }
+        for (name, _) in MISSIONS {
+            assert!(doc("study.missions").contains(name), "{name}");
+        }
+    }
+
+    /// The default with one number replaced (the first of a list), validated.
+    fn with_value(key: &str, int: bool, x: f64) -> Result<(), ScenarioError> {
+        let mut value = toml::Value::try_from(Scenario::default()).unwrap();
+        let (s, k) = key.split_once('.').unwrap();
+        let mut slot = value.get_mut(s).unwrap().get_mut(k).unwrap();
+        while let toml::Value::Array(a) = slot {
+            slot = &mut a[0];
+        }
+        *slot = if int {
+            toml::Value::Integer(x as i64)
+        } else {
+            toml::Value::Float(x)
+        };
+        let scenario: Scenario = value.try_into().unwrap();
+        scenario.validate()
+    }
+
+    /// Just outside either end of every bound (and NaN, ±∞, ±1e300) is an error naming the
+    /// key and the range; at both ends the bound itself holds (another, dependent check may
+    /// still refuse the value, with a different range).
+    #[test]
+    fn every_bound_refuses_outside_and_holds_at_its_ends() {
+        for (key, int) in numeric_keys() {
+            let b = BOUNDS.iter().find(|b| b.key == key).unwrap();
+            let step = |x: f64| {
+                if int {
+                    1.0
+                } else {
+                    (x.abs() * 1e-6).max(1e-300)
+                }
+            };
+            let mut outside = vec![b.max + step(b.max), 1e300, -1e300];
+            if !int {
+                outside.extend([f64::NAN, f64::INFINITY, f64::NEG_INFINITY]);
+            }
+            outside.push(if b.min_open {
+                b.min
+            } else {
+                b.min - step(b.min)
+            });
+            if b.abs {
+                outside.push(-b.max - step(b.max));
+            }
+            let mut inside = vec![b.max];
+            inside.push(if b.min_open {
+                b.min + step(b.min)
+            } else {
+                b.min
+            });
+            if b.abs {
+                inside.push(-b.max);
+            }
+            let text = b.text();
+            for x in outside {
+                if int && (x < 0.0 || x > u32::MAX as f64) {
+                    continue; // not a u32: a parse error, tested apart
+                }
+                match with_value(&key, int, x) {
+                    Err(ScenarioError::Range {
+                        key: k, allowed, ..
+                    }) => {
+                        assert!(k.starts_with(&key), "{key} = {x}: named `{k}`");
+                        assert_eq!(allowed, text, "{key} = {x}");
+                    }
+                    other => panic!("{key} = {x}: {other:?}"),
+                }
+            }
+            for x in inside {
+                if let Err(ScenarioError::Range {
+                    key: k, allowed, ..
+                }) = with_value(&key, int, x)
+                {
+                    assert!(
+                        !(k.starts_with(&key) && allowed == text),
+                        "{key} = {x} is inside its bound `{text}`"
+                    );
+                }
+            }
+        }
+    }
+
+    /// The issue's cases: huge priors, noise and σ name the key and the range.
+    #[test]
+    fn huge_priors_noise_and_sigma_name_the_key_and_range() {
+        for key in [
+            "prior.position_m",
+            "prior.accel_bias_m_s2",
+            "prior.gyro_bias_rad_s",
+            "noise.vrw_m_s_sqrt_s",
+            "noise.arw_rad_sqrt_s",
+            "centrifuge.fix_sigma_m",
+        ] {
+            let (s, k) = key.split_once('.').unwrap();
+            let e = err(&format!("[{s}]\n{k} = 1e300\n"));
+            let text = e.to_string();
+            assert!(
+                text.contains(&format!("`{key}` = 1e300 is out of range; allowed: "))
+                    && text.contains(" ≤ "),
+                "{text}"
+            );
+        }
+    }
+
+    #[test]
+    fn a_scenario_without_fixes_names_the_keys_that_empty_it() {
+        let e = err("[centrifuge]\narm_rate_rad_s = 0.01\n");
+        let text = e.to_string();
+        for k in [
+            "calibration.duration_s",
+            "centrifuge.arm_rate_rad_s",
+            "centrifuge.fixes_per_revolution",
+        ] {
+            assert!(text.contains(k), "{text}");
+        }
+        assert!(text.contains("no position fix"), "{text}");
+        // One fix exactly at the end is a fix.
+        let interval = std::f64::consts::TAU / (6.0 * 2.6);
+        Scenario::from_toml_str(&format!(
+            "[calibration]\nduration_s = {interval}\nstep_s = 0.01\n[improved_optimal_slew]\nreorient_at_s = 0.2\n"
+        ))
+        .unwrap();
+    }
+
+    #[test]
+    fn dependent_ranges_are_strict_where_the_docs_say_so() {
+        // turn_s < dwell_s, not ≤.
+        let e = err("[six_position]\nturn_s = 5.0\n");
+        assert!(e.to_string().contains("turn_s < dwell_s"), "{e}");
+        Scenario::from_toml_str("[six_position]\nturn_s = 4.99\n").unwrap();
+        // reorient_at_s < duration_s.
+        let e = err("[improved_optimal_slew]\nreorient_at_s = 30.0\n");
+        assert!(
+            e.to_string()
+                .contains("improved_optimal_slew.reorient_at_s"),
+            "{e}"
+        );
+        // Even levels are accepted, as the doc says.
+        Scenario::from_toml_str("[optimal_slew]\nlevels = 4\n").unwrap();
     }
 
     #[test]
