@@ -496,9 +496,13 @@ impl MissAxes {
 
 /// Solve the launch elevation for a ground range, on the lofted branch.
 ///
-/// A coarse scan (ten times the flight step) downwards from `max_elevation_deg` brackets the
-/// range; the bracket is then refined on the full-step flight by Brent-style bisection/secant
-/// until the range is within `tol_m`.
+/// A scan in 1.5° steps downwards from 89.5° follows the lofted branch, where the range grows
+/// as the elevation falls, until it passes the range (a bracket) or the branch ends (the range
+/// stops growing, or the flight fails: the boundary is then bisected). Without a bracket the
+/// branch's maximum is searched between the scan's points ([`lofted_branch_maximum`]): a
+/// range up to it lies between the maximum's elevation and the scan point above, and only a
+/// range beyond it is [`MissionError::Unreachable`], with the interval the branch reaches.
+/// The bracket is refined by the Illinois method until the range is within `tol_m`.
 pub fn solve_for_range(
     earth: &Earth,
     spec: &FlightSpec,
@@ -543,18 +547,28 @@ pub fn solve_for_range(
             }
         }
     }
+    if bracket.is_none() && range_m >= r_top {
+        // The scan stepped over the branch's maximum (it lies within 1.5° of the last point
+        // that grew): search it, and bracket between it and a point above it, where the
+        // range is still short of the request (the last point that grew, or 89.5°).
+        let (el_max, r_max) = lofted_branch_maximum(earth, spec, max_el, r_top);
+        if r_max >= range_m {
+            let hi = if prev.0 > el_max { prev.0 } else { max_el };
+            bracket = Some((el_max, hi));
+        }
+    }
     let Some((lo, hi)) = bracket else {
         let (max_range_elevation_deg, max_m) = lofted_branch_maximum(earth, spec, max_el, r_top);
         return Err(MissionError::Unreachable {
             requested_m: range_m,
             min_m: r_top,
-            max_m,
+            max_m: max_m.max(prev.1),
             max_range_elevation_deg,
             max_elevation_deg: max_el,
         });
     };
-    // On the lofted branch the range falls as the elevation rises: f(lo) ≥ 0 ≥ f(hi) on
-    // the coarse flight; check on the full-step flight and widen once if needed.
+    // On the lofted branch the range falls as the elevation rises: f(lo) ≥ 0 ≥ f(hi); widen
+    // once if a boundary point missed.
     let f = |el: f64| fly(earth, spec, el).map(|fl| fl.ground_range_m() - range_m);
     let mut a = (lo, f(lo)?);
     let b = (hi, f(hi)?);
@@ -1030,6 +1044,30 @@ pub fn budget_m2(
 mod tests {
     use super::*;
     use crate::dynamics::f_nn;
+
+    /// A range within the lofted branch's reach but beyond every 1.5° scan point (the issue's
+    /// 1.9e7 m, where the maximum is about 1.9935e7 m) is solved; one beyond the maximum is
+    /// unreachable with an interval that excludes it.
+    #[test]
+    fn ranges_near_the_branch_maximum_are_solved_or_refused_consistently() {
+        let scenario = crate::scenario::Scenario::default();
+        let (earth, spec) = (Earth::default(), scenario.flight_spec());
+        let f = solve_for_range(&earth, &spec, 1.9e7, 0.1).unwrap();
+        assert!(
+            (f.ground_range_m() - 1.9e7).abs() <= 0.1,
+            "{}",
+            f.ground_range_m()
+        );
+        match solve_for_range(&earth, &spec, 1.999e7, 0.1) {
+            Err(MissionError::Unreachable {
+                requested_m,
+                min_m,
+                max_m,
+                ..
+            }) => assert!(min_m <= max_m && !(min_m..=max_m).contains(&requested_m)),
+            other => panic!("{other:?}"),
+        }
+    }
 
     #[test]
     fn xval_cep_circular_and_degenerate_cases() {
