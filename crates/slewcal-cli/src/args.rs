@@ -125,6 +125,11 @@ pub enum Command {
         /// For a designed slew: the mission it is designed for (default: the first listed).
         #[arg(long)]
         mission: Option<String>,
+        /// Accept gaps in the IMU samples (intervals longer than 1.5 median intervals, e.g.
+        /// dropped samples) up to this length in seconds, and integrate across them; the
+        /// number bridged is printed and written to estimate.json. 0: every gap is an error.
+        #[arg(long, default_value_t = 0.0, value_name = "SECONDS")]
+        max_gap_s: f64,
         /// Output directory for estimate.json.
         #[arg(long, default_value = "slewcal-out")]
         out: PathBuf,
@@ -144,9 +149,9 @@ pub enum Command {
         /// For a designed slew: the mission it is designed for (default: the first listed).
         #[arg(long)]
         mission: Option<String>,
-        /// Number of runs.
-        #[arg(long, default_value_t = 50)]
-        runs: usize,
+        /// Number of runs, at least 1.
+        #[arg(long, default_value_t = 50, value_parser = clap::value_parser!(u64).range(1..=1_000_000))]
+        runs: u64,
         /// Seed; run k draws from the stream (seed, k), whatever the number of threads.
         #[arg(long, default_value_t = 1)]
         seed: u64,

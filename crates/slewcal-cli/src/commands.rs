@@ -1,6 +1,7 @@
 //! The commands: load input, call the library, write files, print tables.
 
 use crate::args::{Cli, Command};
+use crate::output::{prepare_dir, print, println, remove_file, write_file};
 use crate::progress::Progress;
 use crate::study_files::{sigma_file_name, slew_file_name};
 use crate::tables;
@@ -34,14 +35,31 @@ pub enum CliError {
         value: String,
         allowed: String,
     },
-    #[error("cannot use rate file {path}")]
+    #[error("scenario key `replay.file` = \"{value}\": cannot read {}", path.display())]
+    ReadReplayFile {
+        value: String,
+        path: PathBuf,
+        #[source]
+        source: std::io::Error,
+    },
+    #[error("scenario key `replay.file`: cannot use rate file {path}")]
     RateFile {
         path: PathBuf,
         #[source]
         source: RateCsvError,
     },
+    /// A library error; one about an argument of the call is turned into
+    /// [`CliError::BadArgument`] by [`CliError::study`] instead.
     #[error(transparent)]
     Study(StudyError),
+    /// The covariance analysis of a valid scenario failed numerically.
+    #[error(
+        "{0}\n  the covariance lost positive definiteness in double precision: the scenario's \
+         numbers are each in range but too far apart together (fixes far more precise than the \
+         priors, little process noise, strong motion); a larger centrifuge.fix_sigma_m, some \
+         noise.vrw_m_s_sqrt_s or smaller prior.* values avoid it"
+    )]
+    Covariance(StudyError),
     #[error("cannot read study directory file {path}: {message}")]
     StudyDir { path: PathBuf, message: String },
     #[error("cannot read data file {path}")]
@@ -56,6 +74,13 @@ pub enum CliError {
         #[source]
         source: slewcal::recorded::DataError,
     },
+    #[error("cannot use data file {path}; {hint}")]
+    DataFileHint {
+        path: PathBuf,
+        #[source]
+        source: slewcal::recorded::DataError,
+        hint: String,
+    },
     #[error("cannot estimate from the recorded data")]
     Estimate(#[source] slewcal::estimate::EstimateError),
     #[error(transparent)]
@@ -66,6 +91,18 @@ pub enum CliError {
         #[source]
         source: std::io::Error,
     },
+    #[error("invalid argument {flag} = {}: not a directory slewcal can write to", path.display())]
+    OutDir {
+        flag: String,
+        path: PathBuf,
+        #[source]
+        source: std::io::Error,
+    },
+    #[error("cannot write to standard output")]
+    Stdout(#[source] std::io::Error),
+    /// The reader of standard output has gone (a closed pipe): `main` ends quietly.
+    #[error("standard output was closed")]
+    StdoutClosed,
 }
 
 impl CliError {
@@ -73,17 +110,48 @@ impl CliError {
         match self {
             CliError::ReadScenario { .. }
             | CliError::Scenario { .. }
+            | CliError::ReadReplayFile { .. }
             | CliError::RateFile { .. }
+            | CliError::OutDir { .. }
             | CliError::BadArgument { .. }
             | CliError::StudyDir { .. }
             | CliError::ReadData { .. }
-            | CliError::DataFile { .. } => 2,
+            | CliError::DataFile { .. }
+            | CliError::DataFileHint { .. } => 2,
             CliError::Estimate(slewcal::estimate::EstimateError::Data(_)) => 2,
             CliError::Study(StudyError::Scenario(_) | StudyError::Mission(_)) => 2,
             CliError::MonteCarlo(slewcal::montecarlo::MonteCarloError::Study(
                 StudyError::Scenario(_) | StudyError::Mission(_),
             )) => 2,
+            CliError::StdoutClosed => 0,
             _ => 1,
+        }
+    }
+
+    /// A library error, with an argument the library names by its parameter (`mission`,
+    /// `calibration`, `runs`) turned into the flag that gave it (`--mission`, …).
+    pub fn study(e: StudyError) -> CliError {
+        match e {
+            StudyError::Argument {
+                name,
+                value,
+                allowed,
+            } => bad_arg(&format!("--{name}"), &value, &allowed),
+            e @ StudyError::Filter {
+                source:
+                    slewcal::filter::FilterError::InnovationNotPositiveDefinite { .. }
+                    | slewcal::filter::FilterError::NonFinite { .. },
+                ..
+            } => CliError::Covariance(e),
+            e => CliError::Study(e),
+        }
+    }
+
+    /// [`CliError::study`] for a Monte Carlo error.
+    pub fn montecarlo(e: slewcal::montecarlo::MonteCarloError) -> CliError {
+        match e {
+            slewcal::montecarlo::MonteCarloError::Study(e) => CliError::study(e),
+            e => CliError::MonteCarlo(e),
         }
     }
 }
@@ -91,14 +159,11 @@ impl CliError {
 pub fn run(cli: Cli) -> Result<(), CliError> {
     let quiet = cli.quiet;
     match cli.command {
-        Command::Scenario { markdown } => {
-            if markdown {
-                print!("{}", Scenario::reference_markdown());
-            } else {
-                print!("{}", Scenario::commented_default());
-            }
-            Ok(())
-        }
+        Command::Scenario { markdown } => print(&if markdown {
+            Scenario::reference_markdown()
+        } else {
+            Scenario::commented_default()
+        }),
         Command::Study {
             scenario,
             out,
@@ -147,6 +212,7 @@ pub fn run(cli: Cli) -> Result<(), CliError> {
             fixes,
             calibration,
             mission,
+            max_gap_s,
             out,
             json,
         } => crate::estimate_cmd::run(
@@ -155,6 +221,7 @@ pub fn run(cli: Cli) -> Result<(), CliError> {
             &fixes,
             calibration.as_deref(),
             mission.as_deref(),
+            max_gap_s,
             &out,
             json,
         ),
@@ -170,7 +237,8 @@ pub fn run(cli: Cli) -> Result<(), CliError> {
             scenario.as_deref(),
             &calibration,
             mission.as_deref(),
-            runs,
+            // At most 1e6 (the flag's range), so the conversion is exact.
+            runs as usize,
             seed,
             &out,
             json,
@@ -187,7 +255,7 @@ fn mission(path: Option<&Path>, json: bool) -> Result<(), CliError> {
     // Only the missions: no calibration is run.
     scenario.study.calibrations.clear();
     let system = scenario.system();
-    let (flight, missions) = run_missions(&scenario, &system).map_err(CliError::Study)?;
+    let (flight, missions) = run_missions(&scenario, &system).map_err(CliError::study)?;
     let flight = flight.expect("missions listed");
     let study = Study {
         scenario,
@@ -198,14 +266,10 @@ fn mission(path: Option<&Path>, json: bool) -> Result<(), CliError> {
     };
     let summary = study.summary();
     if json {
-        println!(
-            "{}",
-            serde_json::to_string_pretty(&summary.missions).expect("serializes")
-        );
+        println(&serde_json::to_string_pretty(&summary.missions).expect("serializes"))
     } else {
-        print!("{}", tables::mission_report(&study, &summary, &origin));
+        print(&tables::mission_report(&study, &summary, &origin))
     }
-    Ok(())
 }
 
 /// The scenario from a file, or the embedded default; with a label saying which.
@@ -224,7 +288,8 @@ pub fn load_scenario(path: Option<&Path>) -> Result<(Scenario, String), CliError
             if !s.replay.file.is_empty() {
                 let file = p.parent().unwrap_or(Path::new(".")).join(&s.replay.file);
                 let rates = fs::read_to_string(&file)
-                    .map_err(|source| CliError::ReadScenario {
+                    .map_err(|source| CliError::ReadReplayFile {
+                        value: s.replay.file.clone(),
                         path: file.clone(),
                         source,
                     })
@@ -250,16 +315,8 @@ pub fn bad_arg(flag: &str, value: &str, allowed: &str) -> CliError {
     }
 }
 
-/// Create an output directory (and its parents).
-pub fn create_dir(dir: &Path) -> Result<(), CliError> {
-    fs::create_dir_all(dir).map_err(|source| CliError::Write {
-        path: dir.to_path_buf(),
-        source,
-    })
-}
-
-/// Write `value` as pretty JSON to `dir/name` (creating `dir`), and print it too with `json`.
-/// Returns the file's path.
+/// Write `value` as pretty JSON to `dir/name` (atomically; `dir` was prepared by
+/// [`prepare_dir`]), and print it too with `json`. Returns the file's path.
 pub fn write_json_report(
     dir: &Path,
     name: &str,
@@ -267,20 +324,12 @@ pub fn write_json_report(
     json: bool,
 ) -> Result<PathBuf, CliError> {
     let text = serde_json::to_string_pretty(value).expect("reports serialize");
-    create_dir(dir)?;
     let file = dir.join(name);
-    write(&file, &text)?;
+    write_file(&file, &text)?;
     if json {
-        println!("{text}");
+        println(&text)?;
     }
     Ok(file)
-}
-
-pub fn write(path: &Path, contents: &str) -> Result<(), CliError> {
-    fs::write(path, contents).map_err(|source| CliError::Write {
-        path: path.to_path_buf(),
-        source,
-    })
 }
 
 fn study(path: Option<&Path>, out: &Path, json: bool, quiet: bool) -> Result<(), CliError> {
@@ -289,51 +338,55 @@ fn study(path: Option<&Path>, out: &Path, json: bool, quiet: bool) -> Result<(),
     scenario
         .validate()
         .map_err(|e| CliError::Study(StudyError::Scenario(e)))?;
+    prepare_dir("--out", out)?;
     let progress = Progress::new(study_units(&scenario), "study", quiet);
     let study = run_study_with_progress(&scenario, &|| progress.tick());
     progress.finish();
-    let study = study.map_err(CliError::Study)?;
+    let study = study.map_err(CliError::study)?;
     let summary = study.summary();
-    create_dir(out)?;
     let summary_json = serde_json::to_string_pretty(&summary).expect("summary serializes");
-    write(&out.join("summary.json"), &summary_json)?;
+    // summary.json marks a complete study: an old one goes before the first new file is
+    // written, and the new one is written last.
+    let summary_path = out.join("summary.json");
+    remove_file(&summary_path)?;
     for c in &study.calibrations {
-        write(
+        write_file(
             &out.join(sigma_file_name(&run_file_stem(c))),
-            &sigma_csv(&study, c),
+            sigma_csv(&study, c),
         )?;
         if let (Some(rates), Some(_)) = (&c.slew, &c.mission) {
-            write(
+            write_file(
                 &out.join(slew_file_name(&run_file_stem(c))),
-                &format_rate_csv(rates),
+                format_rate_csv(rates),
             )?;
         }
     }
     for (k, (m, cov)) in study.mission_covectors().into_iter().enumerate() {
-        write(
+        write_file(
             &out.join(index_file_name(&m.name, cov.form)),
-            &index_csv(&study, &m.name, k),
+            index_csv(&study, &m.name, k),
         )?;
     }
-    write(
+    write_file(
         &out.join("flight.csv"),
-        &crate::study_files::flight_csv(&study.flight_profile()),
+        crate::study_files::flight_csv(&study.flight_profile()),
     )?;
-    // Figures and report from the files just written: the code path of `slewcal report`.
-    crate::report_cmd::write_report(out)?;
+    // Figures and report from the files just written and the summary's text: the code path
+    // of `slewcal report`, which reads the same text from summary.json.
+    crate::report_cmd::write_report_with_summary(out, &summary_json)?;
+    write_file(&summary_path, &summary_json)?;
     if json {
-        println!("{summary_json}");
+        println(&summary_json)
     } else {
-        print!("{}", tables::study_report(&study, &summary, &origin));
-        print!("{}", tables::missions_report(&summary));
-        print!("{}", tables::index_history_report(&study));
-        println!(
-            "\nwrote {} and {}",
-            out.join("summary.json").display(),
+        print(&format!(
+            "{}{}{}\nwrote {} and {}\n",
+            tables::study_report(&study, &summary, &origin),
+            tables::missions_report(&summary),
+            tables::index_history_report(&study),
+            summary_path.display(),
             out.join("report.html").display()
-        );
+        ))
     }
-    Ok(())
 }
 
 /// `time_s` and the 1σ of every state at t = 0 and after every fix.

@@ -1,13 +1,17 @@
 //! `slewcal estimate`: instrument errors from recorded data.
 
-use crate::commands::{load_scenario, write_json_report, CliError};
+use crate::commands::{bad_arg, load_scenario, write_json_report, CliError};
+use crate::output::{prepare_dir, print};
 use crate::tables::state_table;
 use serde::Serialize;
 use slewcal::estimate::estimate;
 use slewcal::montecarlo::prepare_calibration_alone;
-use slewcal::recorded::{parse_fixes_csv, parse_imu_csv, ImuFormat, RecordedData};
+use slewcal::recorded::{
+    read_fixes_csv, read_imu_csv, ImuFormat, ImuReadOptions, ImuReadReport, RecordedData,
+};
 use std::collections::BTreeMap;
-use std::fs;
+use std::fs::File;
+use std::io::BufReader;
 use std::path::Path;
 
 /// `estimate.json`.
@@ -20,6 +24,10 @@ struct EstimateJson {
     calibration: String,
     fixes: usize,
     steps: usize,
+    /// The largest gap in the IMU samples that was accepted (s; 0: none).
+    max_gap_s: f64,
+    /// Gaps (intervals longer than 1.5 median intervals) integrated across.
+    gaps_bridged: usize,
     /// RMS of the position residuals over the second half of the fixes (m).
     residual_rms_m: f64,
     /// Mean normalized innovation squared (3 expected).
@@ -44,49 +52,80 @@ struct StateEstimate {
     covariance_sigma: f64,
 }
 
-/// Read and parse a data file.
-fn read(path: &Path) -> Result<String, CliError> {
-    fs::read_to_string(path).map_err(|source| CliError::ReadData {
-        path: path.to_path_buf(),
-        source,
-    })
+/// Open a data file for reading, line by line.
+fn open(path: &Path) -> Result<BufReader<File>, CliError> {
+    File::open(path)
+        .map(BufReader::new)
+        .map_err(|source| CliError::ReadData {
+            path: path.to_path_buf(),
+            source,
+        })
 }
 
-/// The recorded-data set of an IMU file and a fixes file.
-pub fn load_recorded(imu: &Path, fixes: &Path) -> Result<RecordedData, CliError> {
-    let imu_rec = parse_imu_csv(&read(imu)?).map_err(|source| CliError::DataFile {
-        path: imu.to_path_buf(),
-        source,
+/// The recorded-data set of an IMU file and a fixes file, and what reading the IMU file found.
+pub fn load_recorded(
+    imu: &Path,
+    fixes: &Path,
+    options: &ImuReadOptions,
+) -> Result<(RecordedData, ImuReadReport), CliError> {
+    let (imu_rec, report) = read_imu_csv(open(imu)?, options).map_err(|source| {
+        if source.is_gap() && options.max_gap_s == 0.0 {
+            CliError::DataFileHint {
+                path: imu.to_path_buf(),
+                source,
+                hint: "--max-gap-s SECONDS accepts gaps up to SECONDS and integrates across them"
+                    .into(),
+            }
+        } else {
+            CliError::DataFile {
+                path: imu.to_path_buf(),
+                source,
+            }
+        }
     })?;
-    let fixes_rec = parse_fixes_csv(&read(fixes)?, Some(imu_rec.span_s())).map_err(|source| {
+    let fixes_rec = read_fixes_csv(open(fixes)?, Some(imu_rec.span_s())).map_err(|source| {
         CliError::DataFile {
             path: fixes.to_path_buf(),
             source,
         }
     })?;
-    Ok(RecordedData {
-        imu: imu_rec,
-        fixes: fixes_rec,
-    })
+    Ok((
+        RecordedData {
+            imu: imu_rec,
+            fixes: fixes_rec,
+        },
+        report,
+    ))
 }
 
+#[allow(clippy::too_many_arguments)]
 pub fn run(
     path: Option<&Path>,
     imu: &Path,
     fixes: &Path,
     calibration: Option<&str>,
     mission: Option<&str>,
+    max_gap_s: f64,
     out: &Path,
     json: bool,
 ) -> Result<(), CliError> {
+    if !(max_gap_s.is_finite() && (0.0..=1e3).contains(&max_gap_s)) {
+        return Err(bad_arg(
+            "--max-gap-s",
+            &max_gap_s.to_string(),
+            "0 ≤ seconds ≤ 1000 (0: no gap is bridged)",
+        ));
+    }
     let (scenario, origin) = load_scenario(path)?;
-    let data = load_recorded(imu, fixes)?;
+    prepare_dir("--out", out)?;
+    let options = ImuReadOptions { max_gap_s };
+    let (data, read_report) = load_recorded(imu, fixes, &options)?;
     let system = scenario.system();
     let name = calibration
         .map(str::to_string)
         .unwrap_or_else(|| scenario.study.calibrations[0].clone());
     let prepared =
-        prepare_calibration_alone(&scenario, &system, &name, mission).map_err(CliError::Study)?;
+        prepare_calibration_alone(&scenario, &system, &name, mission).map_err(CliError::study)?;
     let est =
         estimate(&system, prepared.profile.as_ref(), &data, None).map_err(CliError::Estimate)?;
     let layout = system.model.layout();
@@ -124,6 +163,8 @@ pub fn run(
         calibration: name.clone(),
         fixes: est.n_fixes,
         steps: est.n_steps,
+        max_gap_s,
+        gaps_bridged: read_report.gaps_bridged,
         residual_rms_m: est.residual_rms_m,
         nis_mean: est.nis_mean,
         error_model: "reading = u + b + (diag(s) + [m×] + ñ) u, ñ = [[0,n3,n2],[n3,0,n1],[n2,n1,0]]; compensate by solving for u".into(),
@@ -149,8 +190,17 @@ pub fn run(
             )
         }),
     );
-    print!(
-        "slewcal estimate — {} ({} samples, {}) and {} ({} fixes), calibration `{name}`, scenario: {origin}\n\
+    let gaps = match read_report.gaps_bridged {
+        0 => String::new(),
+        n => format!(
+            "; {n} gap{} bridged (the longest {:.6} s; sample interval {:.6} s)",
+            if n == 1 { "" } else { "s" },
+            read_report.longest_gap_s,
+            read_report.median_interval_s
+        ),
+    };
+    print(&format!(
+        "slewcal estimate — {} ({} samples, {}{gaps}) and {} ({} fixes), calibration `{name}`, scenario: {origin}\n\
          position residuals {:.3e} m RMS (second half), mean NIS {:.2} (3 expected)\n\n{}\n\
          1σ cov-only: the covariance analysis of the same calibration (the filter's own 1σ should agree)\n\
          wrote {}\n",
@@ -163,6 +213,5 @@ pub fn run(
         est.nis_mean,
         table,
         file.display()
-    );
-    Ok(())
+    ))
 }

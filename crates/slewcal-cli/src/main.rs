@@ -1,6 +1,11 @@
 //! `slewcal`: design and judge IMU calibration maneuvers. A thin binary over the `slewcal`
 //! library: it parses arguments, reads and writes files, and prints tables. Exit codes: 0 on
-//! success, 2 for bad input (arguments, scenario), 1 for any other failure.
+//! success (also when the reader of standard output goes away early, as `| head` does), 2 for
+//! bad input (arguments, scenario, data files), 1 for any other failure.
+//!
+//! Every write to standard output and to files goes through [`output`]; `print!`/`println!`
+//! and `eprint!`/`eprintln!` (which panic on a closed stream) are denied.
+#![deny(clippy::print_stdout, clippy::print_stderr)]
 
 mod args;
 mod commands;
@@ -9,6 +14,7 @@ mod figures;
 mod montecarlo_cmd;
 mod observe_cmd;
 mod orient_cmd;
+mod output;
 mod progress;
 mod report;
 mod report_cmd;
@@ -17,19 +23,23 @@ mod study_files;
 mod tables;
 
 use clap::Parser;
+use std::io::Write;
 use std::process::ExitCode;
 
 fn main() -> ExitCode {
     let cli = args::Cli::parse();
     match commands::run(cli) {
         Ok(()) => ExitCode::SUCCESS,
+        Err(commands::CliError::StdoutClosed) => ExitCode::SUCCESS,
         Err(err) => {
-            eprintln!("error: {err}");
+            let mut text = format!("error: {err}\n");
             let mut source = std::error::Error::source(&err);
             while let Some(s) = source {
-                eprintln!("  caused by: {s}");
+                text.push_str(&format!("  caused by: {s}\n"));
                 source = s.source();
             }
+            // Nothing more can be done if stderr is closed too.
+            let _ = std::io::stderr().write_all(text.as_bytes());
             ExitCode::from(err.exit_code())
         }
     }

@@ -1,6 +1,7 @@
 //! `slewcal montecarlo`: simulate + estimate, many times, against the covariance analysis.
 
 use crate::commands::{load_scenario, write_json_report, CliError};
+use crate::output::{prepare_dir, print};
 use crate::progress::Progress;
 use crate::tables::{render, state_table};
 use slewcal::montecarlo::{run_montecarlo, MonteCarloConfig, MonteCarloReport};
@@ -18,6 +19,7 @@ pub fn run(
     quiet: bool,
 ) -> Result<(), CliError> {
     let (scenario, origin) = load_scenario(path)?;
+    prepare_dir("--out", out)?;
     let config = MonteCarloConfig {
         runs,
         seed,
@@ -29,11 +31,14 @@ pub fn run(
         progress.tick()
     });
     progress.finish();
-    let report = result.map_err(CliError::MonteCarlo)?;
+    let report = result.map_err(CliError::montecarlo)?;
     let file = write_json_report(out, &file_name(&report), &report, json)?;
     if !json {
-        print!("{}", report_text(&report, &origin));
-        println!("\nwrote {}", file.display());
+        print(&format!(
+            "{}\nwrote {}\n",
+            report_text(&report, &origin),
+            file.display()
+        ))?;
     }
     Ok(())
 }

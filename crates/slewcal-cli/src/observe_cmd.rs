@@ -1,6 +1,7 @@
 //! `slewcal observe`: the prior-free and information analysis of one calibration.
 
 use crate::commands::{bad_arg, load_scenario, CliError};
+use crate::output::{print, println};
 use slewcal::analysis::{Observability, UNOBSERVABLE_INFORMATION};
 use slewcal::scenario::Scenario;
 use slewcal::study::{
@@ -28,31 +29,26 @@ pub fn run(
             &format!("one of {}", known.join(", ")),
         ));
     }
-    let (_, missions) = run_missions(&scenario, &system).map_err(CliError::Study)?;
+    let (_, missions) = run_missions(&scenario, &system).map_err(CliError::study)?;
     let run: CalibrationRun = if Scenario::is_designed(calibration) {
-        let m = designed_mission(&missions, mission).map_err(CliError::Study)?;
+        let m = designed_mission(&missions, mission).map_err(CliError::study)?;
         run_designed_calibration(&scenario, &system, calibration, m, &missions)
     } else {
         run_calibration_for_missions(&scenario, &system, calibration, &missions)
     }
-    .map_err(CliError::Study)?;
+    .map_err(CliError::study)?;
     if json {
-        println!(
-            "{}",
-            serde_json::to_string_pretty(&run.observability).expect("serializes")
-        );
-        return Ok(());
+        return println(&serde_json::to_string_pretty(&run.observability).expect("serializes"));
     }
     let designed = run
         .mission
         .as_ref()
         .map(|m| format!(", designed for mission `{m}`"))
         .unwrap_or_default();
-    print!(
+    print(&format!(
         "slewcal observe — calibration `{calibration}`{designed}, scenario: {origin}\n\n{}",
         report(&run.observability, system.model.layout().dim())
-    );
-    Ok(())
+    ))
 }
 
 fn report(o: &Observability, n: usize) -> String {

@@ -3,6 +3,7 @@
 //! tables or as JSON.
 
 use crate::commands::{bad_arg, load_scenario, CliError};
+use crate::output::{print, println};
 use crate::tables::render;
 use slewcal::orient::{
     orientation_design_with_progress, start_rotations, OrientError, Orientation, OrientationDesign,
@@ -29,7 +30,7 @@ pub fn run(
     let design = orientation_design_with_progress(&scenario, &mission, which, &|| progress.tick());
     progress.finish();
     let design = design.map_err(|e| match e {
-        OrientError::Study(s) => CliError::Study(s),
+        OrientError::Study(s) => CliError::study(s),
         OrientError::UnknownMission(m) => {
             bad_arg("--mission", &format!("\"{m}\""), "slewing, stabilized")
         }
@@ -40,14 +41,10 @@ pub fn run(
         ),
     })?;
     if json {
-        println!(
-            "{}",
-            serde_json::to_string_pretty(&design).expect("the design serializes")
-        );
+        println(&serde_json::to_string_pretty(&design).expect("the design serializes"))
     } else {
-        print!("{}", report(&design, &origin));
+        print(&report(&design, &origin))
     }
-    Ok(())
 }
 
 fn v3(v: &[f64; 3], digits: usize) -> String {

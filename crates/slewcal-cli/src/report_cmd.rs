@@ -1,34 +1,40 @@
 //! `slewcal report DIR`: rebuild `DIR/figures/` and `DIR/report.html` from the files a study
-//! wrote. `slewcal study` ends with the same [`write_report`] on what it just wrote, so the two
-//! reports are the same bytes.
+//! wrote. `slewcal study` ends with the same drawing on what it just wrote (and the text of
+//! the summary.json it writes after them), so the two reports are the same bytes.
 
-use crate::commands::{write, CliError};
+use crate::commands::CliError;
+use crate::output::{prepare_dir, println, write_file};
 use crate::study_files::StudyFiles;
-use std::fs;
 use std::path::Path;
 
-/// Read `dir` back, draw every figure into `dir/figures/` and write `dir/report.html`.
-pub fn write_report(dir: &Path) -> Result<(), CliError> {
-    let files = StudyFiles::read(dir)?;
-    let figures = crate::figures::all_figures(&files);
+/// Draw every figure of `files` into `dir/figures/` and write `dir/report.html`.
+fn write_report_of(dir: &Path, files: &StudyFiles) -> Result<(), CliError> {
     let fig_dir = dir.join("figures");
-    fs::create_dir_all(&fig_dir).map_err(|source| CliError::Write {
+    std::fs::create_dir_all(&fig_dir).map_err(|source| CliError::Write {
         path: fig_dir.clone(),
         source,
     })?;
+    let figures = crate::figures::all_figures(files);
     for f in &figures {
-        write(&fig_dir.join(&f.file), &f.svg)?;
-        let png = fig_dir.join(f.file.replace(".svg", ".png"));
-        fs::write(&png, &f.png).map_err(|source| CliError::Write { path: png, source })?;
+        write_file(&fig_dir.join(&f.file), &f.svg)?;
+        write_file(&fig_dir.join(f.file.replace(".svg", ".png")), &f.png)?;
     }
-    write(
+    write_file(
         &dir.join("report.html"),
-        &crate::report::report_html(&files, &figures),
+        crate::report::report_html(files, &figures),
     )
 }
 
+/// Read `dir` back, with `summary_json` as the text of its summary.json (which `study` writes
+/// last), and draw the figures and the report.
+pub fn write_report_with_summary(dir: &Path, summary_json: &str) -> Result<(), CliError> {
+    write_report_of(dir, &StudyFiles::read_with_summary(dir, summary_json)?)
+}
+
 pub fn run(dir: &Path) -> Result<(), CliError> {
-    write_report(dir)?;
-    println!("wrote {}", dir.join("report.html").display());
-    Ok(())
+    let files = StudyFiles::read(dir)?;
+    // Whether the figures can be written, before drawing them.
+    prepare_dir("DIR", &dir.join("figures"))?;
+    write_report_of(dir, &files)?;
+    println(&format!("wrote {}", dir.join("report.html").display()))
 }

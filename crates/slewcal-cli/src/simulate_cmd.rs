@@ -1,6 +1,7 @@
 //! `slewcal simulate`: the truth simulator's recorded-data set of one calibration.
 
-use crate::commands::{create_dir, load_scenario, write, write_json_report, CliError};
+use crate::commands::{load_scenario, write_json_report, CliError};
+use crate::output::{prepare_dir, println, write_file};
 use serde::Serialize;
 use slewcal::montecarlo::prepare_calibration_alone;
 use slewcal::recorded::{format_fixes_csv, format_imu_csv, ImuFormat};
@@ -39,9 +40,10 @@ pub fn run(
     no_noise: bool,
 ) -> Result<(), CliError> {
     let (scenario, origin) = load_scenario(path)?;
+    prepare_dir("--out", out)?;
     let system = scenario.system();
     let prepared = prepare_calibration_alone(&scenario, &system, calibration, mission)
-        .map_err(CliError::Study)?;
+        .map_err(CliError::study)?;
     let model = &system.model;
     let layout = model.layout();
     let mut rng = run_rng(seed, 0);
@@ -61,16 +63,15 @@ pub fn run(
         &opts,
         &mut rng,
     );
-    create_dir(out)?;
-    write(&out.join("imu.csv"), &format_imu_csv(&data.imu))?;
-    write(&out.join("fixes.csv"), &format_fixes_csv(&data.fixes))?;
+    write_file(&out.join("imu.csv"), format_imu_csv(&data.imu))?;
+    write_file(&out.join("fixes.csv"), format_fixes_csv(&data.fixes))?;
     // The scenario estimate needs: this calibration only; a designed slew as its replay.
     let mut s = scenario.clone();
     match &prepared.slew {
         Some(rates) => {
-            write(
+            write_file(
                 &out.join("slew.csv"),
-                &slewcal::design::format_rate_csv(rates),
+                slewcal::design::format_rate_csv(rates),
             )?;
             s.study.calibrations = vec!["replay".into()];
             s.replay.file = "slew.csv".into();
@@ -79,9 +80,9 @@ pub fn run(
         None => s.study.calibrations = vec![calibration.to_string()],
     }
     s.replay_rates = None;
-    write(
+    write_file(
         &out.join("scenario.toml"),
-        &format!(
+        format!(
             "# written by `slewcal simulate --calibration {calibration} --seed {seed}` from {origin}\n{}",
             s.to_toml_string()
         ),
@@ -106,8 +107,9 @@ pub fn run(
             })
             .collect(),
     };
+    // truth.json last: the record it describes is complete.
     write_json_report(out, "truth.json", &truth, false)?;
-    println!(
+    println(&format!(
         "slewcal simulate — calibration `{calibration}`, scenario: {origin}\n{} IMU samples ({}, {} Hz), {} fixes, seed {seed}{}\nwrote {}, {}, {}, {}",
         data.imu.times_s.len(),
         opts.format.as_str(),
@@ -118,6 +120,5 @@ pub fn run(
         out.join("fixes.csv").display(),
         out.join("truth.json").display(),
         out.join("scenario.toml").display(),
-    );
-    Ok(())
+    ))
 }

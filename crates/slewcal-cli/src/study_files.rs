@@ -18,31 +18,46 @@ pub struct CsvTable {
 
 impl CsvTable {
     pub fn parse(text: &str) -> Result<CsvTable, String> {
-        let mut lines = text.lines().filter(|l| !l.trim().is_empty());
+        // (1-based line number, line), blank lines skipped.
+        let mut lines = text
+            .lines()
+            .enumerate()
+            .map(|(i, l)| (i + 1, l))
+            .filter(|(_, l)| !l.trim().is_empty());
         let header: Vec<String> = lines
             .next()
             .ok_or("empty file")?
+            .1
             .split(',')
             .map(|s| s.trim().to_string())
             .collect();
         let mut rows = Vec::new();
-        for (i, l) in lines.enumerate() {
+        for (line, l) in lines {
             let row: Vec<f64> = l
                 .split(',')
-                .map(|f| {
+                .enumerate()
+                .map(|(j, f)| {
                     let f = f.trim();
                     if f.is_empty() {
                         Ok(f64::NAN)
                     } else {
-                        f.parse::<f64>()
-                            .map_err(|_| format!("line {}: `{f}` is not a number", i + 2))
+                        f.parse::<f64>().map_err(|_| {
+                            format!(
+                                "line {line}, column {}{}: `{f}` is not a number",
+                                j + 1,
+                                header
+                                    .get(j)
+                                    .map(|h| format!(" (`{h}`)"))
+                                    .unwrap_or_default()
+                            )
+                        })
                     }
                 })
                 .collect::<Result<_, _>>()?;
             if row.len() != header.len() {
                 return Err(format!(
-                    "line {}: {} fields, the header has {}",
-                    i + 2,
+                    "line {line}, column {}: {} fields, the header has {}",
+                    row.len().min(header.len()) + 1,
                     row.len(),
                     header.len()
                 ));
@@ -130,9 +145,15 @@ fn table(path: PathBuf) -> Result<CsvTable, CliError> {
 impl StudyFiles {
     /// Read a directory written by `slewcal study`.
     pub fn read(dir: &Path) -> Result<StudyFiles, CliError> {
+        Self::read_with_summary(dir, &read(&dir.join("summary.json"))?)
+    }
+
+    /// Read a study directory, with `summary_json` as the text of its `summary.json` (for
+    /// `slewcal study`, which writes that file last, after the report).
+    pub fn read_with_summary(dir: &Path, summary_json: &str) -> Result<StudyFiles, CliError> {
         let path = dir.join("summary.json");
         let summary: Summary =
-            serde_json::from_str(&read(&path)?).map_err(|e| bad(&path, e.to_string()))?;
+            serde_json::from_str(summary_json).map_err(|e| bad(&path, e.to_string()))?;
         let mut sigma = Vec::new();
         let mut slews = Vec::new();
         for (k, c) in summary.calibrations.iter().enumerate() {
@@ -271,7 +292,9 @@ mod tests {
         assert_eq!(t.column("a").unwrap(), [1e3, -2.0]);
         assert!(t.column("b").unwrap()[0].is_nan());
         assert!(t.column("c").is_none());
-        assert!(CsvTable::parse("a,b\n1\n").is_err());
-        assert!(CsvTable::parse("a\nx\n").is_err());
+        let e = CsvTable::parse("a,b\n1\n").unwrap_err();
+        assert!(e.contains("line 2, column 2"), "{e}");
+        let e = CsvTable::parse("a,b\n1,2\n\n3,x\n").unwrap_err();
+        assert!(e.contains("line 4, column 2 (`b`)"), "{e}");
     }
 }

@@ -24,7 +24,7 @@ use crate::estimate::estimate;
 use crate::filter::{prior_covariance, run_calibration, CalibrationRecord, NoObserver};
 use crate::mission::{navigated_impact, CovectorForm};
 use crate::recorded::ImuFormat;
-use crate::scenario::{Scenario, ScenarioError};
+use crate::scenario::Scenario;
 use crate::sensor::{draw_truth, run_rng, simulate, SimOptions};
 use crate::study::{
     designed_mission, run_designed_calibration, run_missions, MissionRun, StudyError,
@@ -83,12 +83,10 @@ pub fn prepare_calibration(
     mission: Option<&str>,
     missions: &[MissionRun],
 ) -> Result<PreparedCalibration, StudyError> {
-    let unknown = |key: &str, value: String, allowed: &str| {
-        StudyError::Scenario(ScenarioError::Range {
-            key: key.into(),
-            value,
-            allowed: allowed.into(),
-        })
+    let unknown = |name: &str, value: String, allowed: &str| StudyError::Argument {
+        name: name.into(),
+        value,
+        allowed: allowed.into(),
     };
     let (mut profile, designed_for, slew) = if Scenario::is_designed(name) {
         let m = designed_mission(missions, mission)?;
@@ -102,7 +100,7 @@ pub fn prepare_calibration(
         let known: Vec<&str> = crate::scenario::CALIBRATIONS.iter().map(|c| c.0).collect();
         let p = scenario.profile(name, system).ok_or_else(|| {
             unknown(
-                "--calibration",
+                "calibration",
                 format!("\"{name}\""),
                 &format!("one of {} (replay needs replay.file)", known.join(", ")),
             )
@@ -270,11 +268,11 @@ pub fn run_montecarlo(
 ) -> Result<MonteCarloReport, MonteCarloError> {
     scenario.validate().map_err(StudyError::from)?;
     if config.runs == 0 {
-        return Err(StudyError::Scenario(ScenarioError::Range {
-            key: "runs (--runs)".into(),
+        return Err(StudyError::Argument {
+            name: "runs".into(),
             value: "0".into(),
             allowed: "at least 1 run".into(),
-        })
+        }
         .into());
     }
     let system = scenario.system();

@@ -30,6 +30,15 @@ pub enum StudyError {
     Scenario(#[from] ScenarioError),
     #[error(transparent)]
     Mission(#[from] MissionError),
+    /// An argument of the call (not a scenario key) that the scenario cannot serve, e.g. a
+    /// mission it does not list; `name` is the parameter's name (`mission`, `calibration`,
+    /// `runs`), for the caller to translate into its own terms (a command-line flag).
+    #[error("{name} {value} is not allowed; allowed: {allowed}")]
+    Argument {
+        name: String,
+        value: String,
+        allowed: String,
+    },
     #[error("calibration `{name}`: {source}")]
     Filter {
         name: String,
@@ -179,11 +188,17 @@ pub fn designed_mission<'a>(
         None => missions.first(),
     }
     .ok_or_else(|| {
-        StudyError::Scenario(ScenarioError::Range {
-            key: "--mission".into(),
-            value: format!("{mission:?}"),
-            allowed: "a mission listed in study.missions (a designed slew needs one)".into(),
-        })
+        let listed: Vec<&str> = missions.iter().map(|m| m.name.as_str()).collect();
+        StudyError::Argument {
+            name: "mission".into(),
+            value: mission.map_or_else(|| "(none)".into(), |m| format!("\"{m}\"")),
+            allowed: if listed.is_empty() {
+                "a mission listed in study.missions, which lists none (a designed slew needs one)"
+                    .into()
+            } else {
+                format!("a mission listed in study.missions: {}", listed.join(", "))
+            },
+        }
     })
 }
 

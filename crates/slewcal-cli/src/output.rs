@@ -1,0 +1,128 @@
+//! Everything the binary writes goes through this module.
+//!
+//! * **Standard output**: [`print`]. When the reader has gone (`slewcal study | head -1`), the
+//!   write fails with `BrokenPipe` and [`print`] returns [`CliError::StdoutClosed`], which
+//!   `main` ends quietly with exit 0: every file has been written by then, and nobody reads
+//!   the rest. (Rust ignores `SIGPIPE`, so the write reports the error instead of killing the
+//!   process.) The crate denies `print!`/`println!` (clippy `print_stdout`), so no other path
+//!   to stdout remains.
+//! * **Files**: [`write_file`] writes to a temporary name in the target's directory
+//!   (`.<name>.<random>.tmp`) and renames it over the target, so a killed run leaves either the
+//!   old file, the complete new one, or a dot-named temporary, never a truncated file under the
+//!   real name.
+//! * **Output directories**: [`prepare_dir`] creates the directory and proves it writable
+//!   before a command starts its work, so a bad `--out` fails at once (exit 2).
+
+use crate::commands::CliError;
+use std::io::Write;
+use std::path::Path;
+
+/// Write `text` to standard output (and flush it).
+pub fn print(text: &str) -> Result<(), CliError> {
+    let mut out = std::io::stdout().lock();
+    out.write_all(text.as_bytes())
+        .and_then(|()| out.flush())
+        .map_err(|e| {
+            if e.kind() == std::io::ErrorKind::BrokenPipe {
+                CliError::StdoutClosed
+            } else {
+                CliError::Stdout(e)
+            }
+        })
+}
+
+/// Write `text` and a newline to standard output.
+pub fn println(text: &str) -> Result<(), CliError> {
+    print(&format!("{text}\n"))
+}
+
+/// Create `dir` (and its parents) and check that a file can be created in it. `flag` names the
+/// argument that gave the directory, for the error (exit 2).
+pub fn prepare_dir(flag: &str, dir: &Path) -> Result<(), CliError> {
+    let bad = |source: std::io::Error| CliError::OutDir {
+        flag: flag.to_string(),
+        path: dir.to_path_buf(),
+        source,
+    };
+    std::fs::create_dir_all(dir).map_err(bad)?;
+    tempfile::Builder::new()
+        .prefix(".slewcal-probe.")
+        .tempfile_in(dir)
+        .map_err(bad)?;
+    Ok(())
+}
+
+/// Write `contents` to `path` atomically: into a temporary file in the same directory, then
+/// renamed over `path`. On an error the temporary file is removed.
+pub fn write_file(path: &Path, contents: impl AsRef<[u8]>) -> Result<(), CliError> {
+    let err = |source: std::io::Error| CliError::Write {
+        path: path.to_path_buf(),
+        source,
+    };
+    let dir = match path.parent() {
+        Some(p) if !p.as_os_str().is_empty() => p,
+        _ => Path::new("."),
+    };
+    let name = path
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    let mut tmp = tempfile::Builder::new()
+        .prefix(&format!(".{name}."))
+        .suffix(".tmp")
+        .tempfile_in(dir)
+        .map_err(err)?;
+    tmp.write_all(contents.as_ref()).map_err(err)?;
+    tmp.persist(path).map_err(|e| err(e.error))?;
+    Ok(())
+}
+
+/// Remove `path` if it exists (a missing file is not an error).
+pub fn remove_file(path: &Path) -> Result<(), CliError> {
+    match std::fs::remove_file(path) {
+        Err(e) if e.kind() != std::io::ErrorKind::NotFound => Err(CliError::Write {
+            path: path.to_path_buf(),
+            source: e,
+        }),
+        _ => Ok(()),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn write_file_replaces_the_target_and_leaves_no_temporary() {
+        let dir = tempfile::tempdir().unwrap();
+        let p = dir.path().join("a.json");
+        write_file(&p, "first").unwrap();
+        write_file(&p, "second").unwrap();
+        assert_eq!(std::fs::read_to_string(&p).unwrap(), "second");
+        let names: Vec<_> = std::fs::read_dir(dir.path())
+            .unwrap()
+            .map(|e| e.unwrap().file_name())
+            .collect();
+        assert_eq!(names, ["a.json"]);
+        // A target whose directory is missing: an error naming it, nothing left behind.
+        let e = write_file(&dir.path().join("no/b.json"), "x").unwrap_err();
+        assert!(e.to_string().contains("b.json"), "{e}");
+    }
+
+    #[test]
+    fn prepare_dir_refuses_a_path_under_a_file() {
+        let dir = tempfile::tempdir().unwrap();
+        std::fs::write(dir.path().join("afile"), "").unwrap();
+        let e = prepare_dir("--out", &dir.path().join("afile/x")).unwrap_err();
+        assert!(e.to_string().contains("--out"), "{e}");
+        assert_eq!(e.exit_code(), 2);
+        prepare_dir("--out", &dir.path().join("new/deep")).unwrap();
+        // The probe file is gone.
+        assert_eq!(
+            std::fs::read_dir(dir.path().join("new/deep"))
+                .unwrap()
+                .count(),
+            0
+        );
+    }
+}
