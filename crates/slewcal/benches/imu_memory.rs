@@ -99,7 +99,7 @@ fn main() {
     println!(
         "read_imu_csv, {n} rate rows at 1 kHz ({:.0} s, median interval {} s):",
         n as f64 * 1e-3,
-        report.median_interval_s
+        slewcal::recorded::short_number(report.median_interval_s)
     );
     println!(
         "  peak heap while reading {:.1} MB = {:.1} bytes per sample (target ≤ 150)",
