@@ -1,22 +1,23 @@
-//! The position-fix update under ill-conditioning: fixes of 1e-7 m against a 10 m position
-//! prior (the first update shrinks the position variance by 16 decades), ten per arm
-//! revolution over 30 s, the covariance's smallest eigenvalue (in correlation form) tracked.
+//! The position-fix update under ill-conditioning: fixes of 1e-6 m (the smallest
+//! `centrifuge.fix_sigma_m` a scenario accepts) against a 10 m position prior (the first update
+//! shrinks the position variance by 14 decades), ten per arm revolution over 30 s, the
+//! covariance's smallest eigenvalue (in correlation form) tracked.
 //!
 //! Independent truth: for a fix `z = δx + ν` with `R = σ² I`, the updated position block is
 //! `(P⁻_xx⁻¹ + R⁻¹)⁻¹ = R (P⁻_xx + R)⁻¹ P⁻_xx` (the information form of one update), computed
 //! here from the 3 × 3 prior block alone, without cancellation.
 //!
 //! The Joseph form holds it to ~1e-14 σ². The short form `P − K H P` forms the first
-//! update's position variance, 1e-14 m², as the difference of two numbers of 100 m² and keeps
-//! their roundoff, about 2 σ² (3e4 σ² with fixes of 1e-9 m). With the default 1 mm fixes the
-//! two forms agree within the regress pins' 1e-6: every other test of the crate passes with
-//! the short form.
+//! update's position variance, 1e-12 m², as the difference of two numbers of 100 m² and keeps
+//! their roundoff, 2.3e-2 σ² here (about 2 σ² with fixes of 1e-7 m). With the default 1 mm
+//! fixes the two forms agree within the regress pins' 1e-6: every other test of the crate
+//! passes with the short form.
 
 use nalgebra::{DMatrix, Matrix3};
 use slewcal::filter::{prior_covariance, run_calibration, FilterObserver};
 use slewcal::scenario::Scenario;
 
-const SIGMA_M: f64 = 1e-7;
+const SIGMA_M: f64 = 1e-6;
 const POS: usize = slewcal::state::nav::POSITION_ROW;
 
 struct Check {
