@@ -53,7 +53,9 @@ pub fn prepare_dir(flag: &str, dir: &Path) -> Result<(), CliError> {
 }
 
 /// Write `contents` to `path` atomically: into a temporary file in the same directory, then
-/// renamed over `path`. On an error the temporary file is removed.
+/// renamed over `path`. On an error the temporary file is removed. The file gets the
+/// permissions a plain create gives (0666 less the umask on Unix), not the temporary file's
+/// private 0600.
 pub fn write_file(path: &Path, contents: impl AsRef<[u8]>) -> Result<(), CliError> {
     let err = |source: std::io::Error| CliError::Write {
         path: path.to_path_buf(),
@@ -67,11 +69,15 @@ pub fn write_file(path: &Path, contents: impl AsRef<[u8]>) -> Result<(), CliErro
         .file_name()
         .map(|n| n.to_string_lossy().into_owned())
         .unwrap_or_default();
-    let mut tmp = tempfile::Builder::new()
-        .prefix(&format!(".{name}."))
-        .suffix(".tmp")
-        .tempfile_in(dir)
-        .map_err(err)?;
+    let prefix = format!(".{name}.");
+    let mut builder = tempfile::Builder::new();
+    builder.prefix(&prefix).suffix(".tmp");
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::PermissionsExt;
+        builder.permissions(std::fs::Permissions::from_mode(0o666));
+    }
+    let mut tmp = builder.tempfile_in(dir).map_err(err)?;
     tmp.write_all(contents.as_ref()).map_err(err)?;
     tmp.persist(path).map_err(|e| err(e.error))?;
     Ok(())
@@ -104,6 +110,16 @@ mod tests {
             .map(|e| e.unwrap().file_name())
             .collect();
         assert_eq!(names, ["a.json"]);
+        // The permissions of a plain create, not the temporary file's 0600.
+        #[cfg(unix)]
+        {
+            use std::os::unix::fs::PermissionsExt;
+            let plain = dir.path().join("plain");
+            std::fs::write(&plain, "x").unwrap();
+            let mode = |p: &Path| std::fs::metadata(p).unwrap().permissions().mode() & 0o777;
+            assert_eq!(mode(&p), mode(&plain));
+            std::fs::remove_file(&plain).unwrap();
+        }
         // A target whose directory is missing: an error naming it, nothing left behind.
         let e = write_file(&dir.path().join("no/b.json"), "x").unwrap_err();
         assert!(e.to_string().contains("b.json"), "{e}");

@@ -1,7 +1,12 @@
-//! Memory of reading a recorded IMU file: the peak of the heap (a counting global allocator)
-//! while `read_imu_csv` streams a generated file of N rate rows at 1 kHz, per sample, and
-//! what the record keeps. Run: `cargo bench -p slewcal --bench imu_memory [-- N]` (default
-//! N = 3 600 000, one hour at 1 kHz). The rows are generated on the fly, so no file is written.
+//! Memory of a recorded IMU file of N samples at 1 kHz, per sample, by a counting global
+//! allocator:
+//! * reading it: the peak of the heap while `read_imu_csv` streams a generated file of rate
+//!   rows (generated on the fly, so no file is written), and what the record keeps;
+//! * estimating from it: the peak of the heap while `estimate` runs on a simulated record of
+//!   the baseball stitch (rates and increments), the record itself included.
+//!
+//! Run: `cargo bench -p slewcal --bench imu_memory [-- N]` (default N = 3 600 000, one hour at
+//! 1 kHz; the target is ≤ 150 bytes per sample).
 
 use slewcal::recorded::{read_imu_csv, ImuReadOptions};
 use std::alloc::{GlobalAlloc, Layout, System};
@@ -112,4 +117,49 @@ fn main() {
         kept as f64 / n as f64
     );
     drop(rec);
+    estimate_memory(n);
+}
+
+/// The heap's peak while `estimate` runs on a simulated record of `n` samples at 1 kHz, per
+/// sample, with the record.
+fn estimate_memory(n: usize) {
+    use slewcal::recorded::ImuFormat;
+    use slewcal::scenario::Scenario;
+    let mut scenario = Scenario::default();
+    scenario.calibration.duration_s = (n - 1) as f64 * 1e-3;
+    scenario.sensor.rate_hz = 1000.0;
+    let system = scenario.system();
+    let profile = scenario.profile("baseball_stitch", &system).unwrap();
+    let zero = nalgebra::DVector::zeros(system.model.layout().dim());
+    for format in [ImuFormat::Rates, ImuFormat::Increments] {
+        let base = CURRENT.load(Ordering::Relaxed);
+        PEAK.store(base, Ordering::Relaxed);
+        let opts = slewcal::sensor::SimOptions {
+            rate_hz: 1000.0,
+            format,
+            noise: false,
+        };
+        let data = slewcal::sensor::simulate(
+            &system,
+            profile.as_ref(),
+            scenario.calibration.duration_s,
+            &zero,
+            &opts,
+            &mut slewcal::sensor::run_rng(1, 0),
+        );
+        let record = CURRENT.load(Ordering::Relaxed) - base;
+        PEAK.store(CURRENT.load(Ordering::Relaxed), Ordering::Relaxed);
+        let est = slewcal::estimate::estimate(&system, profile.as_ref(), &data, None).unwrap();
+        let peak = PEAK.load(Ordering::Relaxed) - base;
+        let samples = data.imu.times_s.len();
+        println!(
+            "estimate, {samples} {} samples, {} fixes ({} steps): peak heap {:.1} MB = {:.1} bytes per sample with the record ({:.1} of them the record; target ≤ 150)",
+            format.as_str(),
+            data.fixes.len(),
+            est.n_steps,
+            peak as f64 / 1e6,
+            peak as f64 / samples as f64,
+            record as f64 / samples as f64
+        );
+    }
 }

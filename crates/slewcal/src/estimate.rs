@@ -13,7 +13,8 @@
 //! (a switch, a rate step) a rate row at the break holds the value after it and serves only
 //! the side after it; at a kink it serves both sides.
 //!
-//! **Strapdown.** The grid is the sample intervals, cut at fix times and attitude events. On
+//! **Strapdown.** The grid is the sample intervals, cut at fix times and the profile's breaks,
+//! walked step by step and never stored (memory stays that of the record). On
 //! each step `[a, b]` the compensated rate is integrated over its four quarters by 2-point
 //! Gauss–Legendre; each half step turns the attitude by the two-sample coning rotation vector
 //! `θ = α₁ + α₂ + ⅔ α₁×α₂` and the Earth rate, `q ← exp(−Ω_E h/2) ⊗ q ⊗ exp(θ)` — exact for a
@@ -54,6 +55,9 @@ pub enum EstimateError {
     Data(String),
 }
 
+/// A (gyro, accelerometer) pair of vectors.
+type GyroAccel = (Vector3<f64>, Vector3<f64>);
+
 /// Running sums of the gyro and accelerometer increments at the sample times.
 type RunningSums = (Vec<Vector3<f64>>, Vec<Vector3<f64>>);
 
@@ -69,7 +73,8 @@ pub struct Readings<'a> {
     /// For increments, per sample interval with one break inside: the constant (gyro, accel)
     /// rate added on it so that the interval's integral is the recorded increment
     /// (`(S_R(c) − S_L(c))/h`, the two sides' extrapolations to the break disagreeing).
-    straddle: Vec<Option<(Vector3<f64>, Vector3<f64>)>>,
+    /// Sparse: `(sample interval, rates)`, increasing, for the intervals with a break.
+    straddle: Vec<(usize, GyroAccel)>,
 }
 
 impl<'a> Readings<'a> {
@@ -135,7 +140,7 @@ impl<'a> Readings<'a> {
             straddle: Vec::new(),
         };
         if r.sums.is_some() {
-            let mut straddle = vec![None; n - 1];
+            let mut straddle = Vec::new();
             for (k, &c) in r.cuts.iter().enumerate() {
                 let j = t.partition_point(|x| *x <= c).saturating_sub(1);
                 let inside = |x: f64| x > t[j] + tol && x < t[j + 1] - tol;
@@ -144,7 +149,7 @@ impl<'a> Readings<'a> {
                     let (gl, al) = r.sum_at(c, (k, j));
                     let (gr, ar) = r.sum_at(c, (k + 1, j));
                     let h = t[j + 1] - t[j];
-                    straddle[j] = Some(((gr - gl) / h, (ar - al) / h));
+                    straddle.push((j, ((gr - gl) / h, (ar - al) / h)));
                 }
             }
             r.straddle = straddle;
@@ -217,7 +222,8 @@ impl<'a> Readings<'a> {
                     g += sg[start + m] * (w / h);
                     a += sa[start + m] * (w / h);
                 }
-                if let Some(Some((kg, ka))) = self.straddle.get(at.1) {
+                let k = self.straddle.partition_point(|x| x.0 < at.1);
+                if let Some((_, (kg, ka))) = self.straddle.get(k).filter(|x| x.0 == at.1) {
                     g += kg;
                     a += ka;
                 }
@@ -422,21 +428,23 @@ pub fn displaced(state: &NavState, e: &[f64]) -> NavState {
     }
 }
 
-/// A point of the grid: a step end, and what happens there.
+/// What happens at the end of a step of the grid.
 #[derive(Debug, Clone, Copy, PartialEq)]
-enum Mark {
-    None,
+enum Mark<'b> {
     /// The index of a fix.
     Fix(usize),
     /// An attitude jump of the profile: `ΔC = C_P^I(t⁻)ᵀ C_P^I(t⁺)` in P.
-    Jump(Matrix3<f64>),
+    Jump(&'b Matrix3<f64>),
 }
 
-/// The steps `(a, b, segment of the readings, whether b is a sample time)` over the whole
-/// record, and the marks, each with the index of the step at whose end it happens.
-struct Grid {
-    steps: Vec<(f64, f64, (usize, usize), bool)>,
-    marks: Vec<(usize, Mark)>,
+/// A step of the grid: `[a, b]`, the segment and sample interval of the readings it uses, and
+/// whether `b` is a sample time.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct GridStep {
+    a: f64,
+    b: f64,
+    at: (usize, usize),
+    at_sample: bool,
 }
 
 /// A break of the profile: where the readings are not smooth.
@@ -486,51 +494,122 @@ fn readings_of<'a>(imu: &'a ImuRecord, breaks: &[Break]) -> Readings<'a> {
     Readings::new(imu, &b)
 }
 
-fn grid(readings: &Readings<'_>, breaks: &[Break], fixes: &[Fix]) -> Grid {
-    let t = &readings.imu.times_s;
-    let (t0, t1) = (t[0], t[t.len() - 1]);
-    // (time, mark, is a sample time)
-    let mut points: Vec<(f64, Mark, bool)> = fixes
-        .iter()
-        .enumerate()
-        .map(|(k, f)| (f.t_s, Mark::Fix(k), false))
-        .collect();
-    for b in breaks {
-        points.push((b.t_s, b.jump.map_or(Mark::None, Mark::Jump), false));
-    }
-    points.extend(t[1..].iter().map(|&ti| (ti, Mark::None, true)));
-    points.retain(|p| p.0 > t0 && p.0 <= t1 + 1e-9);
-    points.sort_by(|a, b| a.0.total_cmp(&b.0));
-    let mut g = Grid {
-        steps: Vec::with_capacity(points.len()),
-        marks: Vec::new(),
-    };
-    let mut a = t0;
-    for (p, mark, sample) in points {
-        if p > a + 1e-9 {
-            g.steps.push((a, p, readings.locate(0.5 * (a + p)), sample));
-            a = p;
-        } else if sample {
-            if let Some(last) = g.steps.last_mut() {
-                last.3 = true;
-            }
-        }
-        if mark != Mark::None {
-            // A mark at the very start (only an attitude event can be: fixes within 1e-9 s of
-            // the first sample are rejected) belongs to the first step.
-            g.marks.push((g.steps.len().saturating_sub(1), mark));
-        }
-    }
-    g
+/// The integration grid over the whole record, walked step by step without being stored (a
+/// recording of an hour at 1 kHz has 3.6e6 steps): the sample intervals, cut at the fixes and
+/// the profile's breaks. Points within 1e-9 s of a step's end belong to that step (their
+/// marks happen at its end, in time order: at equal times a fix before a jump); a mark at
+/// the very start (only an attitude event can be: fixes within 1e-9 s of the first sample are
+/// rejected) belongs to the first step.
+struct GridWalk<'r, 'b> {
+    readings: &'r Readings<'r>,
+    times: &'r [f64],
+    fixes: &'r [Fix],
+    breaks: &'b [Break],
+    /// The next sample (from 1), fix and break to merge.
+    next: (usize, usize, usize),
+    /// The end of the last step emitted (or the first sample time).
+    a: f64,
+    t1: f64,
+    /// The step being gathered, and its marks.
+    current: Option<GridStep>,
+    marks: Vec<Mark<'b>>,
 }
 
-/// Apply the marks of step `k` (from position `*next` of `marks` on).
-fn marks_of<'g>(marks: &'g [(usize, Mark)], next: &mut usize, k: usize) -> &'g [(usize, Mark)] {
-    let from = *next;
-    while *next < marks.len() && marks[*next].0 == k {
-        *next += 1;
+/// Where a point of the grid comes from.
+#[derive(Clone, Copy)]
+enum Point {
+    Fix(usize),
+    Break(usize),
+    Sample,
+}
+
+impl<'r, 'b> GridWalk<'r, 'b> {
+    fn new(readings: &'r Readings<'r>, breaks: &'b [Break], fixes: &'r [Fix]) -> Self {
+        let times = &readings.imu.times_s[..];
+        let (t0, t1) = (times[0], times[times.len() - 1]);
+        Self {
+            readings,
+            times,
+            fixes,
+            breaks,
+            next: (
+                1,
+                fixes.partition_point(|f| f.t_s <= t0),
+                breaks.partition_point(|b| b.t_s <= t0),
+            ),
+            a: t0,
+            t1,
+            current: None,
+            marks: Vec::new(),
+        }
     }
-    &marks[from..*next]
+
+    /// The next point in time order (at equal times: a fix, a break, a sample), within
+    /// `(t0, t1 + 1e-9]`.
+    fn point(&mut self) -> Option<(f64, Point)> {
+        let (s, f, b) = self.next;
+        let candidates = [
+            self.fixes.get(f).map(|x| (x.t_s, Point::Fix(f))),
+            self.breaks.get(b).map(|x| (x.t_s, Point::Break(b))),
+            self.times.get(s).map(|&t| (t, Point::Sample)),
+        ];
+        let (t, p) = candidates
+            .into_iter()
+            .flatten()
+            .reduce(|x, y| if y.0 < x.0 { y } else { x })?;
+        if t > self.t1 + 1e-9 {
+            return None;
+        }
+        match p {
+            Point::Fix(_) => self.next.1 += 1,
+            Point::Break(_) => self.next.2 += 1,
+            Point::Sample => self.next.0 += 1,
+        }
+        Some((t, p))
+    }
+
+    /// The next step and its marks, or `None` at the end of the record.
+    fn step(&mut self, marks: &mut Vec<Mark<'b>>) -> Option<GridStep> {
+        marks.clear();
+        loop {
+            let Some((t, p)) = self.point() else {
+                marks.append(&mut self.marks);
+                return self.current.take();
+            };
+            let mark = match p {
+                Point::Fix(k) => Some(Mark::Fix(k)),
+                Point::Break(j) => self.breaks[j].jump.as_ref().map(Mark::Jump),
+                Point::Sample => None,
+            };
+            let sample = matches!(p, Point::Sample);
+            if t > self.a + 1e-9 {
+                // A new step [a, t]; the one gathered so far is complete.
+                let step = GridStep {
+                    a: self.a,
+                    b: t,
+                    at: self.readings.locate(0.5 * (self.a + t)),
+                    at_sample: sample,
+                };
+                self.a = t;
+                let done = self.current.replace(step);
+                let carried = std::mem::take(&mut self.marks);
+                self.marks.extend(mark);
+                if let Some(done) = done {
+                    *marks = carried;
+                    return Some(done);
+                }
+                // Marks before the first step belong to it.
+                self.marks.splice(0..0, carried);
+            } else {
+                if sample {
+                    if let Some(c) = self.current.as_mut() {
+                        c.at_sample = true;
+                    }
+                }
+                self.marks.extend(mark);
+            }
+        }
+    }
 }
 
 /// Strapdown navigation alone (no filter), compensating with `theta`, from `start` at the
@@ -548,18 +627,18 @@ pub fn navigate_recorded(
     let readings = readings_of(imu, &breaks);
     let mut s = start;
     let mut out = vec![(imu.times_s[0], s)];
-    let g = grid(&readings, &breaks, &[]);
+    let mut walk = GridWalk::new(&readings, &breaks, &[]);
     let comp = Compensation::new(&system.model, theta);
-    let mut next = 0;
-    for (k, &(a, b, seg, at_sample)) in g.steps.iter().enumerate() {
-        s = strapdown_step(system, &readings, &comp, &s, a, b, seg).0;
-        for (_, mark) in marks_of(&g.marks, &mut next, k) {
+    let mut marks = Vec::new();
+    while let Some(step) = walk.step(&mut marks) {
+        s = strapdown_step(system, &readings, &comp, &s, step.a, step.b, step.at).0;
+        for mark in &marks {
             if let Mark::Jump(d) = mark {
                 s.q_p_to_e *= jump_quaternion(d);
             }
         }
-        if at_sample {
-            out.push((b, s));
+        if step.at_sample {
+            out.push((step.b, s));
         }
     }
     out
@@ -659,19 +738,18 @@ pub fn estimate(
     let mut sigma_at_fixes = Vec::with_capacity(data.fixes.len());
     let mut n_steps = 0;
     let mut innovations = Vec::with_capacity(data.fixes.len());
-    let g = grid(&readings, &breaks, &data.fixes);
-    let mut next_mark = 0;
+    let mut walk = GridWalk::new(&readings, &breaks, &data.fixes);
+    let mut marks = Vec::new();
     let mut comp = Compensation::new(model, &theta);
-    for (step_index, &(a, b, seg, _)) in g.steps.iter().enumerate() {
-        let (next, mid) = strapdown_step(system, &readings, &comp, &s, a, b, seg);
+    while let Some(GridStep { a, b, at, .. }) = walk.step(&mut marks) {
+        let (next, mid) = strapdown_step(system, &readings, &comp, &s, a, b, at);
         s = next;
         system.step_transition(&mid.kinematics, b - a, &mut step_ws, &mut step);
         interval.compose_after(&step);
         n_steps += 1;
-        for (_, mark) in marks_of(&g.marks, &mut next_mark, step_index) {
+        for mark in &marks {
             match *mark {
-                Mark::None => {}
-                Mark::Jump(d) => s.q_p_to_e *= jump_quaternion(&d),
+                Mark::Jump(d) => s.q_p_to_e *= jump_quaternion(d),
                 Mark::Fix(k) => {
                     propagate_structured(&mut p, &interval, &mut prop_ws);
                     interval.reset();
