@@ -104,15 +104,35 @@ impl AttitudeProfile for Stabilized {
     }
 }
 
-/// The thesis's six platform orientations, as `C_P^L` (platform axes in the site's NED at
-/// t = 0): z down, z up, x down, x up, y down, y up (MODEL.md, §6.1). They are the default of
-/// `six_position.orientations_rpy_deg` ([`crate::scenario::SixPositionSection`]), the one
-/// source of both.
+/// `C = R_z(yaw) R_y(pitch) R_x(roll)` from `[roll, pitch, yaw]` in degrees: how a scenario
+/// gives an orientation.
+pub fn rpy_deg_to_matrix(rpy: &[f64; 3]) -> Matrix3<f64> {
+    Rotation3::from_euler_angles(
+        rpy[0].to_radians(),
+        rpy[1].to_radians(),
+        rpy[2].to_radians(),
+    )
+    .into_inner()
+}
+
+/// The thesis's six platform orientations as `[roll, pitch, yaw]` (deg) of `C_P^L` (platform
+/// axes in the site's NED at t = 0): z down, z up, x down, x up, y down, y up (MODEL.md, §6.1;
+/// I, R_x(180°), R_y(−90°), R_y(+90°), R_x(+90°), R_x(−90°)). The default of
+/// `six_position.orientations_rpy_deg` and of [`six_position_default_orientations`]: one list.
+pub const SIX_POSITION_DEFAULT_RPY_DEG: [[f64; 3]; 6] = [
+    [0.0, 0.0, 0.0],
+    [180.0, 0.0, 0.0],
+    [0.0, -90.0, 0.0],
+    [0.0, 90.0, 0.0],
+    [90.0, 0.0, 0.0],
+    [-90.0, 0.0, 0.0],
+];
+
+/// [`SIX_POSITION_DEFAULT_RPY_DEG`] as matrices `C_P^L`.
 pub fn six_position_default_orientations() -> Vec<Matrix3<f64>> {
-    crate::scenario::SixPositionSection::default()
-        .orientations_rpy_deg
+    SIX_POSITION_DEFAULT_RPY_DEG
         .iter()
-        .map(crate::scenario::rpy_deg_to_matrix)
+        .map(rpy_deg_to_matrix)
         .collect()
 }
 

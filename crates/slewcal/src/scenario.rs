@@ -15,7 +15,7 @@ use crate::filter::FilterConfig;
 use crate::fixture::Centrifuge;
 use crate::instrument::{ErrorModel, PlatformFrame, ThesisPriors};
 use crate::mission::{CovectorConfig, CovectorForm, FlightSpec, MissionPlatform};
-use nalgebra::{Matrix3, Rotation3};
+use nalgebra::Matrix3;
 use serde::{Deserialize, Serialize};
 
 /// A scenario could not be used.
@@ -220,14 +220,7 @@ impl Default for SixPositionSection {
             switches: SwitchKind::Ideal,
             dwell_s: 5.0,
             turn_s: 1.0,
-            orientations_rpy_deg: vec![
-                [0.0, 0.0, 0.0],
-                [180.0, 0.0, 0.0],
-                [0.0, -90.0, 0.0],
-                [0.0, 90.0, 0.0],
-                [90.0, 0.0, 0.0],
-                [-90.0, 0.0, 0.0],
-            ],
+            orientations_rpy_deg: crate::attitude::SIX_POSITION_DEFAULT_RPY_DEG.to_vec(),
         }
     }
 }
@@ -552,15 +545,7 @@ pub const KEY_DOCS: &[(&str, &str)] = &[
     ("sensor.format", "what `simulate` writes: \"rates\" (gyro rad/s, accel m/s²) or \"increments\" (Δθ rad, Δv m/s per sample); `estimate` reads either"),
 ];
 
-/// `C = R_z(yaw) R_y(pitch) R_x(roll)` from degrees.
-pub fn rpy_deg_to_matrix(rpy: &[f64; 3]) -> Matrix3<f64> {
-    Rotation3::from_euler_angles(
-        rpy[0].to_radians(),
-        rpy[1].to_radians(),
-        rpy[2].to_radians(),
-    )
-    .into_inner()
-}
+pub use crate::attitude::rpy_deg_to_matrix;
 
 /// The static allowed range of a numeric scenario key: what [`Scenario::validate`] checks
 /// and what the key's doc in [`KEY_DOCS`] says ([`Bound::text`], word for word). The bounds
