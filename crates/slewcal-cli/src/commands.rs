@@ -3,10 +3,10 @@
 use crate::args::{Cli, Command};
 use crate::output::{prepare_dir, print, println, remove_file, write_file};
 use crate::progress::Progress;
-use crate::study_files::{sigma_file_name, slew_file_name};
+use crate::study_files::{sigma_file_name, slew_file_name, FLIGHT_CSV, REPORT_HTML, SUMMARY_JSON};
 use crate::tables;
-use slewcal::design::{format_rate_csv, parse_rate_csv, RateCsvError};
 use slewcal::scenario::{Scenario, ScenarioError};
+use slewcal::sim::recorded::{format_rate_csv, parse_rate_csv, RateCsvError};
 use slewcal::study::{
     index_file_name, run_file_stem, run_missions, run_study_with_progress, study_units, Study,
     StudyError,
@@ -72,19 +72,17 @@ pub enum CliError {
     DataFile {
         path: PathBuf,
         #[source]
-        source: slewcal::recorded::DataError,
+        source: slewcal::sim::recorded::DataError,
     },
     #[error("cannot use data file {path}; {hint}")]
     DataFileHint {
         path: PathBuf,
         #[source]
-        source: slewcal::recorded::DataError,
+        source: slewcal::sim::recorded::DataError,
         hint: String,
     },
     #[error("cannot estimate from the recorded data")]
-    Estimate(#[source] slewcal::estimate::EstimateError),
-    #[error(transparent)]
-    MonteCarlo(slewcal::montecarlo::MonteCarloError),
+    Estimate(#[source] slewcal::sim::estimate::EstimateError),
     #[error("cannot write {path}")]
     Write {
         path: PathBuf,
@@ -121,15 +119,17 @@ impl CliError {
             | CliError::ReadData { .. }
             | CliError::DataFile { .. }
             | CliError::DataFileHint { .. } => 2,
-            CliError::Estimate(slewcal::estimate::EstimateError::Data(_)) => 2,
+            CliError::Estimate(slewcal::sim::estimate::EstimateError::Data(_)) => 2,
             CliError::Study(StudyError::Scenario(_) | StudyError::Mission(_)) => 2,
-            CliError::MonteCarlo(slewcal::montecarlo::MonteCarloError::Study(
-                StudyError::Scenario(_) | StudyError::Mission(_),
-            )) => 2,
             CliError::Inconsistent(_) => 3,
             CliError::StdoutClosed => 0,
             _ => 1,
         }
+    }
+
+    /// A scenario the library refused.
+    pub fn scenario(e: ScenarioError) -> CliError {
+        CliError::study(StudyError::Scenario(e))
     }
 
     /// A library error, with an argument the library names by its parameter (`mission`,
@@ -148,14 +148,6 @@ impl CliError {
                 ..
             } => CliError::Covariance(e),
             e => CliError::Study(e),
-        }
-    }
-
-    /// [`CliError::study`] for a Monte Carlo error.
-    pub fn montecarlo(e: slewcal::montecarlo::MonteCarloError) -> CliError {
-        match e {
-            slewcal::montecarlo::MonteCarloError::Study(e) => CliError::study(e),
-            e => CliError::MonteCarlo(e),
         }
     }
 }
@@ -262,12 +254,13 @@ fn mission(path: Option<&Path>, json: bool) -> Result<(), CliError> {
     }
     // Only the missions: no calibration is run.
     scenario.study.calibrations.clear();
-    let system = scenario.system();
+    let system = scenario.system().map_err(CliError::scenario)?;
     let (flight, missions) = run_missions(&scenario, &system).map_err(CliError::study)?;
     let flight = flight.expect("missions listed");
     let study = Study {
         scenario,
         layout: system.model.layout().clone(),
+        model: std::sync::Arc::new(system.model),
         flight: Some(flight),
         missions,
         calibrations: Vec::new(),
@@ -355,7 +348,7 @@ fn study(path: Option<&Path>, out: &Path, json: bool, quiet: bool) -> Result<(),
     let summary_json = serde_json::to_string_pretty(&summary).expect("summary serializes");
     // summary.json marks a complete study: an old one goes before the first new file is
     // written, and the new one is written last.
-    let summary_path = out.join("summary.json");
+    let summary_path = out.join(SUMMARY_JSON);
     remove_file(&summary_path)?;
     for c in &study.calibrations {
         write_file(
@@ -376,7 +369,7 @@ fn study(path: Option<&Path>, out: &Path, json: bool, quiet: bool) -> Result<(),
         )?;
     }
     write_file(
-        &out.join("flight.csv"),
+        &out.join(FLIGHT_CSV),
         crate::study_files::flight_csv(&study.flight_profile()),
     )?;
     // Figures and report from the files just written and the summary's text: the code path
@@ -392,7 +385,7 @@ fn study(path: Option<&Path>, out: &Path, json: bool, quiet: bool) -> Result<(),
             tables::missions_report(&summary),
             tables::index_history_report(&study),
             summary_path.display(),
-            out.join("report.html").display()
+            out.join(REPORT_HTML).display()
         ))
     }
 }

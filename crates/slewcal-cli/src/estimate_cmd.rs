@@ -4,12 +4,12 @@ use crate::commands::{bad_arg, load_scenario, write_json_report, CliError};
 use crate::output::{prepare_dir, print};
 use crate::tables::state_table;
 use serde::Serialize;
-use slewcal::consistency::{estimate_consistency, Consistency};
-use slewcal::estimate::estimate;
-use slewcal::montecarlo::prepare_calibration_alone;
-use slewcal::recorded::{
+use slewcal::sim::consistency::{estimate_consistency, Consistency};
+use slewcal::sim::estimate::estimate;
+use slewcal::sim::recorded::{
     read_fixes_csv, read_imu_csv, ImuFormat, ImuReadOptions, ImuReadReport, RecordedData,
 };
+use slewcal::study::prepare::prepare_calibration_alone;
 use std::collections::BTreeMap;
 use std::fs::File;
 use std::io::BufReader;
@@ -143,7 +143,7 @@ pub fn run(
     let options = ImuReadOptions { max_gap_s };
     let (mut data, read_report) = load_recorded(imu, fixes, &options)?;
     data.shift_time_s(inputs.time_offset_s);
-    let system = scenario.system();
+    let system = scenario.system().map_err(CliError::scenario)?;
     let name = calibration
         .map(str::to_string)
         .unwrap_or_else(|| scenario.study.calibrations[0].clone());

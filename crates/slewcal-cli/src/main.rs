@@ -9,6 +9,7 @@
 #![deny(clippy::print_stdout, clippy::print_stderr)]
 
 mod args;
+mod chart;
 mod commands;
 mod estimate_cmd;
 mod figures;

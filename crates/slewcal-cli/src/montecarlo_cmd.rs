@@ -4,7 +4,8 @@ use crate::commands::{load_scenario, write_json_report, CliError};
 use crate::output::{prepare_dir, print};
 use crate::progress::Progress;
 use crate::tables::{render, state_table};
-use slewcal::montecarlo::{run_montecarlo, MonteCarloConfig, MonteCarloReport};
+use slewcal::sim::montecarlo::{MonteCarloConfig, MonteCarloReport};
+use slewcal::study::montecarlo::run_montecarlo;
 use std::path::Path;
 
 #[allow(clippy::too_many_arguments)]
@@ -31,7 +32,7 @@ pub fn run(
         progress.tick()
     });
     progress.finish();
-    let report = result.map_err(CliError::montecarlo)?;
+    let report = result.map_err(CliError::study)?;
     let file = write_json_report(out, &file_name(&report), &report, json)?;
     let printed = if json {
         Ok(())

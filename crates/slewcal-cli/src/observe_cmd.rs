@@ -17,11 +17,8 @@ pub fn run(
     json: bool,
 ) -> Result<(), CliError> {
     let (scenario, origin) = load_scenario(path)?;
-    let system = scenario.system();
-    let known: Vec<&str> = slewcal::scenario::CALIBRATIONS
-        .iter()
-        .map(|c| c.0)
-        .collect();
+    let system = scenario.system().map_err(CliError::scenario)?;
+    let known = slewcal::scenario::calibration_names();
     if !known.contains(&calibration) {
         return Err(bad_arg(
             "--calibration",

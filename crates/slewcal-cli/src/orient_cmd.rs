@@ -1,13 +1,13 @@
 //! `slewcal orient [SCENARIO] [--mission NAME] [--covector downrange|crossrange] [--json]`:
-//! the orientation design of the baseball stitch (thesis §3.3, `slewcal::orient`), printed as
+//! the orientation design of the baseball stitch (thesis §3.3, `slewcal::design::orient`), printed as
 //! tables or as JSON.
 
 use crate::commands::{bad_arg, load_scenario, CliError};
 use crate::output::{print, println};
 use crate::tables::render;
-use slewcal::orient::{
-    orientation_design_with_progress, start_rotations, OrientError, Orientation, OrientationDesign,
-    Which,
+use slewcal::design::orient::{start_rotations, Which};
+use slewcal::study::orient::{
+    orientation_design_with_progress, OrientError, Orientation, OrientationDesign,
 };
 use std::path::Path;
 
@@ -180,7 +180,7 @@ pub fn report(d: &OrientationDesign, origin: &str) -> String {
         .iter()
         .map(|s| s.to_string())
         .collect();
-        let row = |name: &str, steps: String, m: &slewcal::orient::FormMiss| {
+        let row = |name: &str, steps: String, m: &slewcal::study::orient::FormMiss| {
             vec![
                 name.to_string(),
                 steps,

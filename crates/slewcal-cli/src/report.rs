@@ -3,10 +3,11 @@
 //! each result in the thesis's terms, all computed from a study directory read back
 //! ([`StudyFiles`]).
 
-use crate::figures::{
-    block_variance, budget_blocks, calibration_label, instrument_blocks, scenario_line, Figure,
+use crate::figures::{Figure, Section};
+use crate::study_files::{
+    block_variance, budget_blocks, calibration_label, index_file, instrument_blocks, scenario_line,
+    CsvTable, StudyFiles, FIGURES_DIR,
 };
-use crate::study_files::{index_file, StudyFiles};
 use crate::tables::miss_cells;
 use slewcal::study::{MissionResult, MissionSummary, Summary};
 
@@ -57,7 +58,7 @@ impl Html {
 
     fn figure(&mut self, f: &Figure) {
         self.out.push_str(&format!(
-            "<figure data-figure=\"{}\">\n{}<figcaption><b>{}</b>. {} <code>figures/{}</code></figcaption>\n</figure>\n",
+            "<figure data-figure=\"{}\">\n{}<figcaption><b>{}</b>. {} <code>{FIGURES_DIR}/{}</code></figcaption>\n</figure>\n",
             esc(&f.file),
             f.svg,
             esc(&f.title),
@@ -227,7 +228,7 @@ fn winner_text(summary: &Summary, m: &MissionSummary) -> String {
 }
 
 /// Rows of the index history at t = 0 and the row nearest every 5 s.
-fn index_rows(table: &crate::study_files::CsvTable) -> Vec<Vec<String>> {
+fn index_rows(table: &CsvTable) -> Vec<Vec<String>> {
     let t = table.column("time_s").unwrap_or_default();
     let Some(&t_end) = t.last() else {
         return Vec::new();
@@ -264,11 +265,8 @@ figure{margin:1em 0}figure svg{max-width:100%;height:auto}figcaption{font-size:0
 /// The whole report.
 pub fn report_html(files: &StudyFiles, figures: &[Figure]) -> String {
     let summary = &files.summary;
-    let fig = |prefix: &str| -> Vec<&Figure> {
-        figures
-            .iter()
-            .filter(|f| f.file.starts_with(prefix))
-            .collect()
+    let fig = |section: Section| -> Vec<&Figure> {
+        figures.iter().filter(|f| f.section == section).collect()
     };
     let mut h = Html {
         out: String::new(),
@@ -430,7 +428,7 @@ pub fn report_html(files: &StudyFiles, figures: &[Figure]) -> String {
         &rows,
     );
     h.out.push_str("</div>\n");
-    for f in fig("sigma_") {
+    for f in fig(Section::InstrumentErrors) {
         h.figure(f);
     }
 
@@ -507,7 +505,7 @@ pub fn report_html(files: &StudyFiles, figures: &[Figure]) -> String {
             &rows,
         );
     }
-    for f in fig("observability") {
+    for f in fig(Section::Observability) {
         h.figure(f);
     }
 
@@ -546,11 +544,11 @@ pub fn report_html(files: &StudyFiles, figures: &[Figure]) -> String {
                 vec!["ground range (m)".into(), format!("{:.1}", m.range_m)],
             ],
         );
-        for f in fig("flight") {
+        for f in fig(Section::Flight) {
             h.figure(f);
         }
     }
-    for (m, table) in summary.missions.iter().zip(&files.index) {
+    for (k, (m, table)) in summary.missions.iter().zip(&files.index).enumerate() {
         let id = index_file(m).replace(".csv", "");
         h.h(
             3,
@@ -616,12 +614,7 @@ pub fn report_html(files: &StudyFiles, figures: &[Figure]) -> String {
             &header,
             &index_rows(table),
         );
-        let svg = index_file(m).replace(".csv", ".svg");
-        let stem = svg.trim_start_matches("index_").to_string();
-        for f in figures
-            .iter()
-            .filter(|f| f.file == svg || f.file == format!("budget_{stem}"))
-        {
+        for f in fig(Section::Mission(k)) {
             h.figure(f);
         }
     }
@@ -643,30 +636,18 @@ pub fn report_html(files: &StudyFiles, figures: &[Figure]) -> String {
                 .unwrap_or_default()
         ));
     }
-    for f in fig("slew_") {
+    for f in fig(Section::Slews) {
         h.figure(f);
     }
 
     // Files.
     h.h(2, "files", "Files");
-    let mut files_list = vec!["summary.json".to_string(), "flight.csv".into()];
+    let mut files_list = files.data_file_names();
     files_list.extend(
-        summary
-            .calibrations
+        figures
             .iter()
-            .map(|c| crate::study_files::sigma_file_name(&c.file_stem())),
+            .map(|f| format!("{FIGURES_DIR}/{} (and {})", f.file, f.png_file())),
     );
-    files_list.extend(files.slews.iter().map(|s| {
-        crate::study_files::slew_file_name(&summary.calibrations[s.calibration].file_stem())
-    }));
-    files_list.extend(summary.missions.iter().map(index_file));
-    files_list.extend(figures.iter().map(|f| {
-        format!(
-            "figures/{} (and {})",
-            f.file,
-            f.file.replace(".svg", ".png")
-        )
-    }));
     h.p(&format!(
         "This report holds {} tables and {} figures; the directory holds:",
         h.tables,

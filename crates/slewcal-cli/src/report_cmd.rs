@@ -4,12 +4,12 @@
 
 use crate::commands::CliError;
 use crate::output::{prepare_dir, println, write_file};
-use crate::study_files::StudyFiles;
+use crate::study_files::{StudyFiles, FIGURES_DIR, REPORT_HTML};
 use std::path::Path;
 
 /// Draw every figure of `files` into `dir/figures/` and write `dir/report.html`.
 fn write_report_of(dir: &Path, files: &StudyFiles) -> Result<(), CliError> {
-    let fig_dir = dir.join("figures");
+    let fig_dir = dir.join(FIGURES_DIR);
     std::fs::create_dir_all(&fig_dir).map_err(|source| CliError::Write {
         path: fig_dir.clone(),
         source,
@@ -17,10 +17,10 @@ fn write_report_of(dir: &Path, files: &StudyFiles) -> Result<(), CliError> {
     let figures = crate::figures::all_figures(files);
     for f in &figures {
         write_file(&fig_dir.join(&f.file), &f.svg)?;
-        write_file(&fig_dir.join(f.file.replace(".svg", ".png")), &f.png)?;
+        write_file(&fig_dir.join(f.png_file()), &f.png)?;
     }
     write_file(
-        &dir.join("report.html"),
+        &dir.join(REPORT_HTML),
         crate::report::report_html(files, &figures),
     )
 }
@@ -34,7 +34,7 @@ pub fn write_report_with_summary(dir: &Path, summary_json: &str) -> Result<(), C
 pub fn run(dir: &Path) -> Result<(), CliError> {
     let files = StudyFiles::read(dir)?;
     // Whether the figures can be written, before drawing them.
-    prepare_dir("DIR", &dir.join("figures"))?;
+    prepare_dir("DIR", &dir.join(FIGURES_DIR))?;
     write_report_of(dir, &files)?;
-    println(&format!("wrote {}", dir.join("report.html").display()))
+    println(&format!("wrote {}", dir.join(REPORT_HTML).display()))
 }

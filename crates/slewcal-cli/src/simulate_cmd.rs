@@ -3,9 +3,9 @@
 use crate::commands::{load_scenario, write_json_report, CliError};
 use crate::output::{prepare_dir, println, write_file};
 use serde::Serialize;
-use slewcal::montecarlo::prepare_calibration_alone;
-use slewcal::recorded::{format_fixes_csv, format_imu_csv, ImuFormat};
-use slewcal::sensor::{draw_truth, run_rng, simulate, SimOptions};
+use slewcal::sim::recorded::{format_fixes_csv, format_imu_csv, ImuFormat};
+use slewcal::sim::sensor::{draw_truth, run_rng, simulate};
+use slewcal::study::prepare::prepare_calibration_alone;
 use std::path::Path;
 
 /// `truth.json`: what was injected.
@@ -41,7 +41,7 @@ pub fn run(
 ) -> Result<(), CliError> {
     let (scenario, origin) = load_scenario(path)?;
     prepare_dir("--out", out)?;
-    let system = scenario.system();
+    let system = scenario.system().map_err(CliError::scenario)?;
     let prepared = prepare_calibration_alone(&scenario, &system, calibration, mission)
         .map_err(CliError::study)?;
     let model = &system.model;
@@ -49,11 +49,11 @@ pub fn run(
     let mut rng = run_rng(seed, 0);
     let mut theta = draw_truth(model, &mut rng);
     // The record does not depend on the estimator's initial error: only the instrument part.
-    theta.rows_mut(0, slewcal::state::NAV_DIM).fill(0.0);
+    theta.rows_mut(0, slewcal::model::state::NAV_DIM).fill(0.0);
     if zero_errors {
         theta.fill(0.0);
     }
-    let mut opts = SimOptions::of(&scenario);
+    let mut opts = scenario.sim_options();
     opts.noise = !no_noise;
     let data = simulate(
         &system,
@@ -71,7 +71,7 @@ pub fn run(
         Some(rates) => {
             write_file(
                 &out.join("slew.csv"),
-                slewcal::design::format_rate_csv(rates),
+                slewcal::sim::recorded::format_rate_csv(rates),
             )?;
             s.study.calibrations = vec!["replay".into()];
             s.replay.file = "slew.csv".into();

@@ -2,10 +2,16 @@
 //! `index_` CSVs and `flight.csv`. `slewcal study` builds its figures and report from what
 //! this reads after writing the files, and `slewcal report DIR` from the same files alone, so
 //! the two reports are the same bytes.
+//!
+//! It owns the names of the study directory's data files and the views of the summary that
+//! both the figure catalogue ([`crate::figures`]) and the report ([`crate::report`]) read:
+//! the calibration label, the scenario line, the instrument blocks and the budget blocks.
 
 use crate::commands::CliError;
-use slewcal::design::parse_rate_csv;
-use slewcal::study::{index_file_name, FlightPoint, MissionSummary, Summary};
+use slewcal::sim::recorded::parse_rate_csv;
+use slewcal::study::{
+    index_file_name, CalibrationSummary, FlightPoint, MissionResult, MissionSummary, Summary,
+};
 use std::fs;
 use std::path::{Path, PathBuf};
 
@@ -112,6 +118,15 @@ pub fn flight_csv(points: &[FlightPoint]) -> String {
     s
 }
 
+/// The study's summary, written last: its presence marks a complete study.
+pub const SUMMARY_JSON: &str = "summary.json";
+/// Every node of the solved flight ([`flight_csv`]).
+pub const FLIGHT_CSV: &str = "flight.csv";
+/// The report ([`crate::report`]).
+pub const REPORT_HTML: &str = "report.html";
+/// The folder of the figures, an SVG and a PNG each ([`crate::figures`]).
+pub const FIGURES_DIR: &str = "figures";
+
 /// The name of a calibration's sigma file.
 pub fn sigma_file_name(stem: &str) -> String {
     format!("sigma_{stem}.csv")
@@ -125,6 +140,68 @@ pub fn slew_file_name(stem: &str) -> String {
 /// The index file of a mission summary entry.
 pub fn index_file(m: &MissionSummary) -> String {
     index_file_name(&m.name, m.covector)
+}
+
+/// `name` (`/mission` for a designed slew) and its switch kind.
+pub fn calibration_label(c: &CalibrationSummary) -> String {
+    let mut s = match &c.mission {
+        Some(m) => format!("{}/{m}", c.name),
+        None => c.name.clone(),
+    };
+    if let Some(sw) = c.switches {
+        s.push_str(&format!(" ({} switches)", sw.as_str()));
+    }
+    s
+}
+
+/// The scenario in one line, for every figure's subtitle.
+pub fn scenario_line(summary: &Summary) -> String {
+    let sc = &summary.scenario;
+    format!(
+        "scenario: {} s calibrations, fixes σ {} m, site {:.3}°, {:.3}°, platform frame `{}`",
+        sc.calibration.duration_s,
+        sc.centrifuge.fix_sigma_m,
+        sc.site.latitude_deg,
+        sc.site.longitude_deg,
+        sc.model.platform_frame.as_str()
+    )
+}
+
+/// The instrument-error blocks of a summary, in layout order: (block, its three states).
+pub fn instrument_blocks(summary: &Summary) -> Vec<(String, Vec<String>)> {
+    let Some(c) = summary.calibrations.first() else {
+        return Vec::new();
+    };
+    let mut out: Vec<(String, Vec<String>)> = Vec::new();
+    for name in c.log10_improvement.keys() {
+        let block = name
+            .rsplit_once('_')
+            .map(|(b, _)| b)
+            .unwrap_or(name)
+            .to_string();
+        match out.last_mut() {
+            Some((b, states)) if *b == block => states.push(name.clone()),
+            _ => out.push((block, vec![name.clone()])),
+        }
+    }
+    out
+}
+
+/// The variance one block adds to the index: downrange plus crossrange (m²).
+pub fn block_variance(r: &MissionResult, block: &str) -> f64 {
+    r.budget_m2.downrange.get(block).copied().unwrap_or(0.0)
+        + r.budget_m2.crossrange.get(block).copied().unwrap_or(0.0)
+}
+
+/// The instrument blocks of a mission's budget (without the `correlation` rest).
+pub fn budget_blocks(m: &MissionSummary) -> Vec<String> {
+    m.uncalibrated
+        .budget_m2
+        .downrange
+        .keys()
+        .filter(|b| *b != "correlation")
+        .cloned()
+        .collect()
 }
 
 fn bad(path: &Path, message: impl Into<String>) -> CliError {
@@ -145,13 +222,13 @@ fn table(path: PathBuf) -> Result<CsvTable, CliError> {
 impl StudyFiles {
     /// Read a directory written by `slewcal study`.
     pub fn read(dir: &Path) -> Result<StudyFiles, CliError> {
-        Self::read_with_summary(dir, &read(&dir.join("summary.json"))?)
+        Self::read_with_summary(dir, &read(&dir.join(SUMMARY_JSON))?)
     }
 
     /// Read a study directory, with `summary_json` as the text of its `summary.json` (for
     /// `slewcal study`, which writes that file last, after the report).
     pub fn read_with_summary(dir: &Path, summary_json: &str) -> Result<StudyFiles, CliError> {
-        let path = dir.join("summary.json");
+        let path = dir.join(SUMMARY_JSON);
         let summary: Summary =
             serde_json::from_str(summary_json).map_err(|e| bad(&path, e.to_string()))?;
         let mut sigma = Vec::new();
@@ -175,7 +252,7 @@ impl StudyFiles {
             .collect::<Result<_, _>>()?;
         let mut flight = Vec::new();
         if !summary.missions.is_empty() {
-            let path = dir.join("flight.csv");
+            let path = dir.join(FLIGHT_CSV);
             let t = table(path.clone())?;
             if t.header.join(",") != FLIGHT_CSV_HEADER {
                 return Err(bad(&path, format!("header must be `{FLIGHT_CSV_HEADER}`")));
@@ -202,10 +279,25 @@ impl StudyFiles {
         Ok(files)
     }
 
+    /// The data files of the directory, in the report's order: the summary, the flight, the
+    /// sigma files, the slew files and the index files.
+    pub fn data_file_names(&self) -> Vec<String> {
+        let calibrations = &self.summary.calibrations;
+        let mut out = vec![SUMMARY_JSON.to_string(), FLIGHT_CSV.into()];
+        out.extend(calibrations.iter().map(|c| sigma_file_name(&c.file_stem())));
+        out.extend(
+            self.slews
+                .iter()
+                .map(|s| slew_file_name(&calibrations[s.calibration].file_stem())),
+        );
+        out.extend(self.summary.missions.iter().map(index_file));
+        out
+    }
+
     /// What the figures and the report rely on, checked once, so that a hand-edited or
     /// foreign directory is an error naming the file rather than a panic or an empty figure.
     fn check(&self, dir: &Path) -> Result<(), CliError> {
-        let summary_path = dir.join("summary.json");
+        let summary_path = dir.join(SUMMARY_JSON);
         let summary = &self.summary;
         let bad_summary = |m: String| bad(&summary_path, m);
         summary

@@ -1,6 +1,6 @@
 //! Plain-text tables for the terminal.
 
-use slewcal::state::BlockKind;
+use slewcal::model::state::BlockKind;
 use slewcal::study::{MissionResult, MissionSummary, Study, Summary};
 
 /// A left-aligned first column and right-aligned others.
@@ -81,8 +81,8 @@ pub fn study_report(study: &Study, summary: &Summary, origin: &str) -> String {
         study.layout.dim(),
         sc.model.platform_frame.as_str(),
         match sc.model.platform_frame {
-            slewcal::instrument::PlatformFrame::Platform => "both triads misaligned from P",
-            slewcal::instrument::PlatformFrame::Accelerometer =>
+            slewcal::scenario::PlatformFrame::Platform => "both triads misaligned from P",
+            slewcal::scenario::PlatformFrame::Accelerometer =>
                 "P is the accelerometer triad: no accelerometer misalignment",
         }
     ));
@@ -203,7 +203,7 @@ fn mission_title(m: &MissionSummary) -> String {
 pub fn mission_report(study: &Study, summary: &Summary, origin: &str) -> String {
     let mut out = format!("slewcal mission — scenario: {origin}\n\n");
     out.push_str(&flight_report(summary));
-    let sigma0 = study.scenario.system().model.prior_sigma();
+    let sigma0 = study.model.prior_sigma();
     for m in &summary.missions {
         out.push_str(&format!(
             "\nMiss sensitivity, {}: m per unit of each error, and m per prior 1σ\n\n",

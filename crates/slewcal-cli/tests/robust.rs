@@ -370,16 +370,16 @@ fn every_numeric_key_has_an_upper_bound() {
         "mission.covector_gauss_points",
         "optimal_slew.levels",
     ];
-    for b in slewcal::scenario::BOUNDS {
-        let (section, key) = b.key.split_once('.').unwrap();
-        let value = if integer.contains(&b.key) {
+    for (full, b) in slewcal::scenario::Scenario::default().numeric_ranges() {
+        let (section, key) = full.split_once('.').unwrap();
+        let value = if integer.contains(&full.as_str()) {
             "1000000000".to_string()
         } else if b.each {
             "[[1e300, 0.0, 0.0]]".to_string()
         } else {
             "1e300".to_string()
         };
-        let value = if b.each && !b.key.ends_with("orientations_rpy_deg") {
+        let value = if b.each && !full.ends_with("orientations_rpy_deg") {
             "[1e300, 0.0, 0.0]".to_string()
         } else {
             value
@@ -397,11 +397,10 @@ fn every_numeric_key_has_an_upper_bound() {
             .output()
             .unwrap();
         let stderr = String::from_utf8_lossy(&out.stderr);
-        assert_eq!(out.status.code(), Some(2), "{}: {stderr}", b.key);
+        assert_eq!(out.status.code(), Some(2), "{full}: {stderr}");
         assert!(
-            stderr.contains(&format!("`{}", b.key)) && stderr.contains(&b.text()),
-            "{}: {stderr}",
-            b.key
+            stderr.contains(&format!("`{full}")) && stderr.contains(&b.text(key)),
+            "{full}: {stderr}"
         );
         assert_no_float_noise(&stderr);
     }
@@ -473,11 +472,11 @@ fn messages_name_flags_keys_lines_and_columns() {
         "{stderr}"
     );
     // The library names the argument, not the flag, and does not call it a scenario key.
-    let config = slewcal::montecarlo::MonteCarloConfig {
+    let config = slewcal::sim::montecarlo::MonteCarloConfig {
         runs: 0,
         ..Default::default()
     };
-    let e = slewcal::montecarlo::run_montecarlo(
+    let e = slewcal::study::montecarlo::run_montecarlo(
         &slewcal::scenario::Scenario::default(),
         "baseball_stitch",
         None,

@@ -17,7 +17,7 @@
 //! | `step/transition` | one `kinematics` + `step_transition` (baseball stitch) |
 //! | `step/transition_six_position` | the same on the six-position profile |
 //! | `step/compose` | one `NavTransition::compose_after` |
-//! | `fix/update` | one `update_position_fix` (Joseph form) |
+//! | `fix/update` | one position-fix `filter::update::update` (Joseph form) |
 //! | `fix/propagate_interval` | one `propagate_structured` with a composed fix interval |
 //! | `calibration_30s/baseball_stitch`, `calibration_30s/six_position` | a whole `run_calibration` |
 //!
@@ -49,13 +49,16 @@ use criterion::{BenchmarkId, Criterion};
 use faer::linalg::matmul::matmul;
 use faer::{Accum, MatMut, MatRef, Par};
 use nalgebra::DMatrix;
-use slewcal::attitude::AttitudeProfile;
-use slewcal::dynamics::{Mat9, NavTransition, StepWorkspace, System};
+use slewcal::filter::grid::breakpoints;
+use slewcal::filter::propagate::{propagate_dense, propagate_structured, PropagateWorkspace};
+use slewcal::filter::update::{update, UpdateWorkspace};
+use slewcal::filter::System;
 use slewcal::filter::{
-    breakpoints, prior_covariance, propagate_dense, propagate_structured, run_calibration,
-    steps_in_span, update_position_fix, FilterConfig, FilterObserver, NoObserver,
-    PropagateWorkspace, UpdateWorkspace,
+    prior_covariance, run_calibration, FilterConfig, FilterObserver, NoObserver,
 };
+use slewcal::maneuver::AttitudeProfile;
+use slewcal::model::dynamics::{Mat9, NavTransition, StepWorkspace};
+use slewcal::numerics::steps_in_span;
 use slewcal::scenario::Scenario;
 use std::hint::black_box;
 use std::time::{Duration, Instant};
@@ -70,7 +73,13 @@ struct Capture {
 }
 
 impl FilterObserver for Capture {
-    fn on_fix(&mut self, t_s: f64, p_prior: &DMatrix<f64>, p_post: &DMatrix<f64>) {
+    fn on_update(
+        &mut self,
+        t_s: f64,
+        _meas: &dyn slewcal::model::measurement::Measurement,
+        p_prior: &DMatrix<f64>,
+        p_post: &DMatrix<f64>,
+    ) {
         self.fixes.push((t_s, p_prior.clone(), p_post.clone()));
     }
 }
@@ -119,7 +128,7 @@ fn profile(scenario: &Scenario, system: &System, name: &str) -> Box<dyn Attitude
 
 impl Setup {
     fn new(scenario: &Scenario) -> Self {
-        let system = scenario.system();
+        let system = scenario.system().unwrap();
         let cfg = scenario.filter_config();
         let mut prof = profile(scenario, &system, "baseball_stitch");
         let mut cap = Capture::default();
@@ -133,7 +142,7 @@ impl Setup {
         .expect("the default calibration runs");
         let n = system.model.layout().dim();
         let ni = n - NAV;
-        let sigma_m = system.fixture.fix_sigma_m();
+        let sigma_m = system.fixture.measurements()[0].sigma();
 
         // The fix nearest a quarter of the calibration, and the interval after it, rebuilt
         // exactly as `run_calibration` builds it.
@@ -151,20 +160,21 @@ impl Setup {
         let (t_k, _, p_post) = cap.fixes[k].clone();
         let p_prior_next = cap.fixes[k + 1].1.clone();
         let grid = breakpoints(
-            &system.fixture.fix_times(cfg.duration_s),
+            &system.fixture.schedule(cfg.duration_s),
             &prof.events(cfg.duration_s),
             cfg.duration_s,
         );
         let gi = grid
             .iter()
-            .position(|g| g.0 == t_k && g.1)
+            .position(|g| g.t_s == t_k && !g.measurements.is_empty())
             .expect("the fix is a grid point");
         let mut sws = StepWorkspace::new(ni);
         let mut step = NavTransition::identity(ni);
         let mut interval = NavTransition::identity(ni);
         let mut first: Option<(NavTransition, f64)> = None;
         let mut t = t_k;
-        for &(t_end, is_fix) in &grid[gi + 1..] {
+        for bp in &grid[gi + 1..] {
+            let (t_end, is_fix) = (bp.t_s, !bp.measurements.is_empty());
             let steps = steps_in_span(t_end - t, cfg.step_s);
             let h = (t_end - t) / steps as f64;
             for i in 0..steps {
@@ -427,11 +437,10 @@ impl<'a> Ops<'a> {
     }
 
     fn update(&mut self) {
-        let ok = update_position_fix(
-            black_box(&mut self.p_upd),
-            black_box(self.s.sigma_m),
-            &mut self.uws,
-        );
+        let fix = slewcal::model::measurement::PositionFix {
+            sigma_m: black_box(self.s.sigma_m),
+        };
+        let ok = update(black_box(&mut self.p_upd), &fix, 0.0, &mut self.uws).is_ok();
         assert!(black_box(ok));
     }
 }

@@ -7,7 +7,7 @@
 
 use criterion::{black_box, criterion_group, Criterion};
 use slewcal::design::{DesignedSlew, SlewCriterion};
-use slewcal::filter::{prior_covariance, run_calibration, NoObserver};
+use slewcal::filter::{prior_covariance, run_calibration, run_decided_calibration, NoObserver};
 use slewcal::mission::MissCovectors;
 use slewcal::scenario::Scenario;
 use slewcal::study::run_missions;
@@ -17,7 +17,7 @@ mod common;
 use common::median_us;
 
 fn plain(scenario: &Scenario) {
-    let system = scenario.system();
+    let system = scenario.system().unwrap();
     let mut profile = scenario.profile("baseball_stitch", &system).unwrap();
     black_box(
         run_calibration(
@@ -32,7 +32,7 @@ fn plain(scenario: &Scenario) {
 }
 
 fn design(scenario: &Scenario, cov: &MissCovectors) -> DesignedSlew {
-    let system = scenario.system();
+    let system = scenario.system().unwrap();
     let mut slew = scenario
         .designed_profile(
             "optimal_slew",
@@ -40,7 +40,7 @@ fn design(scenario: &Scenario, cov: &MissCovectors) -> DesignedSlew {
             vec![cov.downrange_t0.clone(), cov.crossrange_t0.clone()],
         )
         .unwrap();
-    run_calibration(
+    run_decided_calibration(
         &system,
         &mut slew,
         &scenario.filter_config(),
@@ -54,7 +54,7 @@ fn design(scenario: &Scenario, cov: &MissCovectors) -> DesignedSlew {
 fn setup(criterion: SlewCriterion) -> (Scenario, MissCovectors) {
     let mut scenario = Scenario::default();
     scenario.optimal_slew.criterion = criterion;
-    let (_, missions) = run_missions(&scenario, &scenario.system()).unwrap();
+    let (_, missions) = run_missions(&scenario, &scenario.system().unwrap()).unwrap();
     (scenario, missions[0].covectors[0].clone())
 }
 

@@ -8,7 +8,7 @@
 //! Run: `cargo bench -p slewcal --bench imu_memory [-- N]` (default N = 3 600 000, one hour at
 //! 1 kHz; the target is ≤ 150 bytes per sample).
 
-use slewcal::recorded::{read_imu_csv, ImuReadOptions};
+use slewcal::sim::recorded::{read_imu_csv, ImuReadOptions};
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::io::{BufReader, Read};
 use std::sync::atomic::{AtomicUsize, Ordering};
@@ -58,7 +58,7 @@ impl Read for Rows {
             self.pos = 0;
             if self.k == 0 {
                 self.line
-                    .extend_from_slice(slewcal::recorded::IMU_RATES_HEADER.as_bytes());
+                    .extend_from_slice(slewcal::sim::recorded::IMU_RATES_HEADER.as_bytes());
                 self.line.push(b'\n');
             } else if self.k <= self.n {
                 let t = (self.k - 1) as f64 * 1e-3;
@@ -104,7 +104,7 @@ fn main() {
     println!(
         "read_imu_csv, {n} rate rows at 1 kHz ({:.0} s, median interval {} s):",
         n as f64 * 1e-3,
-        slewcal::recorded::short_number(report.median_interval_s)
+        slewcal::sim::recorded::short_number(report.median_interval_s)
     );
     println!(
         "  peak heap while reading {:.1} MB = {:.1} bytes per sample (target ≤ 150)",
@@ -123,33 +123,33 @@ fn main() {
 /// The heap's peak while `estimate` runs on a simulated record of `n` samples at 1 kHz, per
 /// sample, with the record.
 fn estimate_memory(n: usize) {
-    use slewcal::recorded::ImuFormat;
     use slewcal::scenario::Scenario;
+    use slewcal::sim::recorded::ImuFormat;
     let mut scenario = Scenario::default();
     scenario.calibration.duration_s = (n - 1) as f64 * 1e-3;
     scenario.sensor.rate_hz = 1000.0;
-    let system = scenario.system();
+    let system = scenario.system().unwrap();
     let profile = scenario.profile("baseball_stitch", &system).unwrap();
     let zero = nalgebra::DVector::zeros(system.model.layout().dim());
     for format in [ImuFormat::Rates, ImuFormat::Increments] {
         let base = CURRENT.load(Ordering::Relaxed);
         PEAK.store(base, Ordering::Relaxed);
-        let opts = slewcal::sensor::SimOptions {
+        let opts = slewcal::sim::sensor::SimOptions {
             rate_hz: 1000.0,
             format,
             noise: false,
         };
-        let data = slewcal::sensor::simulate(
+        let data = slewcal::sim::sensor::simulate(
             &system,
             profile.as_ref(),
             scenario.calibration.duration_s,
             &zero,
             &opts,
-            &mut slewcal::sensor::run_rng(1, 0),
+            &mut slewcal::sim::sensor::run_rng(1, 0),
         );
         let record = CURRENT.load(Ordering::Relaxed) - base;
         PEAK.store(CURRENT.load(Ordering::Relaxed), Ordering::Relaxed);
-        let est = slewcal::estimate::estimate(&system, profile.as_ref(), &data, None).unwrap();
+        let est = slewcal::sim::estimate::estimate(&system, profile.as_ref(), &data, None).unwrap();
         let peak = PEAK.load(Ordering::Relaxed) - base;
         let samples = data.imu.times_s.len();
         println!(

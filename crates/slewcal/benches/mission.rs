@@ -17,7 +17,7 @@ use common::median_us;
 const FORMS: [CovectorForm; 2] = [CovectorForm::FixedTime, CovectorForm::GroundImpact];
 
 fn calibration(scenario: &Scenario) {
-    let system = scenario.system();
+    let system = scenario.system().unwrap();
     let mut profile = scenario.profile("baseball_stitch", &system).unwrap();
     let rec = run_calibration(
         &system,
@@ -32,7 +32,7 @@ fn calibration(scenario: &Scenario) {
 
 fn benches(c: &mut Criterion) {
     let scenario = Scenario::default();
-    let system = scenario.system();
+    let system = scenario.system().unwrap();
     let spec = scenario.flight_spec();
     let flight = solve_for_range(&system.earth, &spec, 650_000.0, 0.1).unwrap();
     let el = flight.elevation_deg;
@@ -64,7 +64,7 @@ fn benches(c: &mut Criterion) {
 
 fn report() {
     let scenario = Scenario::default();
-    let system = scenario.system();
+    let system = scenario.system().unwrap();
     let spec = scenario.flight_spec();
     let flight = solve_for_range(&system.earth, &spec, 650_000.0, 0.1).unwrap();
     let el = flight.elevation_deg;

@@ -9,13 +9,14 @@
 //! apart). Under `-- --test` the report is a quick smoke run whose numbers mean nothing.
 
 use criterion::{black_box, criterion_group, Criterion};
-use slewcal::attitude::AttitudeProfile;
-use slewcal::dynamics::System;
-use slewcal::estimate::estimate;
+use slewcal::filter::System;
 use slewcal::filter::{prior_covariance, run_calibration, NoObserver};
-use slewcal::montecarlo::{run_montecarlo, MonteCarloConfig};
+use slewcal::maneuver::AttitudeProfile;
 use slewcal::scenario::Scenario;
-use slewcal::sensor::{draw_truth, run_rng, simulate, SimOptions};
+use slewcal::sim::estimate::estimate;
+use slewcal::sim::montecarlo::MonteCarloConfig;
+use slewcal::sim::sensor::{draw_truth, run_rng, simulate};
+use slewcal::study::montecarlo::run_montecarlo;
 use std::time::Duration;
 
 mod common;
@@ -40,7 +41,7 @@ fn simulate_run(
     system: &System,
     profile: &dyn AttitudeProfile,
     k: u64,
-) -> (nalgebra::DVector<f64>, slewcal::recorded::RecordedData) {
+) -> (nalgebra::DVector<f64>, slewcal::sim::recorded::RecordedData) {
     let mut rng = run_rng(1, k);
     let truth = draw_truth(&system.model, &mut rng);
     let data = simulate(
@@ -48,7 +49,7 @@ fn simulate_run(
         profile,
         scenario.calibration.duration_s,
         &truth,
-        &SimOptions::of(scenario),
+        &scenario.sim_options(),
         &mut rng,
     );
     (truth, data)
@@ -86,7 +87,7 @@ fn pool(threads: usize) -> rayon::ThreadPool {
 
 fn benches(c: &mut Criterion) {
     let scenario = Scenario::default();
-    let system = scenario.system();
+    let system = scenario.system().unwrap();
     let profile = scenario.profile("baseball_stitch", &system).unwrap();
     let mut g = c.benchmark_group("montecarlo");
     g.measurement_time(Duration::from_secs(3)).sample_size(20);
@@ -104,7 +105,7 @@ fn benches(c: &mut Criterion) {
 
 fn report(quick: bool) {
     let scenario = Scenario::default();
-    let system = scenario.system();
+    let system = scenario.system().unwrap();
     let profile = scenario.profile("baseball_stitch", &system).unwrap();
     let (rounds, reps, runs) = if quick { (1, 1, 2) } else { (5, 5, 32) };
     let (pool1, pool2) = (pool(1), pool(2));

@@ -14,9 +14,10 @@
 //! eigenvalue μ of J' says how many times more the fixes tell about that direction than the
 //! prior did: μ ≪ 1 is a weakly observed direction, μ = 0 an unobservable one.
 
-use crate::dynamics::NavTransition;
 use crate::filter::FilterObserver;
-use crate::state::{nav, StateLayout, NAV_DIM};
+use crate::model::dynamics::NavTransition;
+use crate::model::measurement::{Measurement, Observation};
+use crate::model::state::{StateLayout, NAV_DIM};
 use nalgebra::{DMatrix, DVector};
 use serde::{Deserialize, Serialize};
 
@@ -88,23 +89,22 @@ impl InformationAccumulator {
     }
 }
 
-/// A filter observer that folds every fix into an [`InformationAccumulator`]: it composes
-/// the interval transitions into `Φ(tᵢ, t₀)` and adds the rows `H Φ(tᵢ, t₀)` at each fix.
+/// A filter observer that folds every measurement into an [`InformationAccumulator`]: it
+/// composes the interval transitions into `Φ(tᵢ, t₀)` and adds the rows `H Φ(tᵢ, t₀)` of each
+/// measurement, with its noise σ.
 pub struct InformationObserver {
     acc: InformationAccumulator,
     cumulative: NavTransition,
-    sigma_m: f64,
     rows: DMatrix<f64>,
 }
 
 impl InformationObserver {
-    /// For the prior 1σ `prior_sigma` (normalization) and position fixes of 1σ `fix_sigma_m`.
-    pub fn new(prior_sigma: DVector<f64>, fix_sigma_m: f64) -> Self {
+    /// For the prior 1σ `prior_sigma` (the normalization D).
+    pub fn new(prior_sigma: DVector<f64>) -> Self {
         let n = prior_sigma.len();
         Self {
             acc: InformationAccumulator::new(prior_sigma),
             cumulative: NavTransition::identity(n - NAV_DIM),
-            sigma_m: fix_sigma_m,
             rows: DMatrix::zeros(3, n),
         }
     }
@@ -119,11 +119,29 @@ impl FilterObserver for InformationObserver {
         self.cumulative.compose_after(transition);
     }
 
-    fn on_fix(&mut self, _t_s: f64, _prior: &DMatrix<f64>, _post: &DMatrix<f64>) {
-        // H Φ(tᵢ, t₀): the position rows of [Φ_nn Φ_ni], without forming the full Φ.
-        self.rows
-            .copy_from(&self.cumulative.phi_nav.fixed_rows::<3>(nav::POSITION_ROW));
-        self.acc.add_fix(&self.rows, self.sigma_m);
+    fn on_update(
+        &mut self,
+        _t_s: f64,
+        meas: &dyn Measurement,
+        _prior: &DMatrix<f64>,
+        _post: &DMatrix<f64>,
+    ) {
+        // H Φ(tᵢ, t₀) without forming the full Φ = [[T], [0, I]]: for a navigation block its
+        // rows of T = [Φ_nn Φ_ni]; for a general H, H_n T + [0 H_i].
+        match meas.observation() {
+            Observation::NavBlock { row } => {
+                self.rows
+                    .copy_from(&self.cumulative.phi_nav.fixed_rows::<3>(row));
+                self.acc.add_fix(&self.rows, meas.sigma());
+            }
+            Observation::Dense(h) => {
+                let mut rows = h.columns(0, NAV_DIM) * &self.cumulative.phi_nav;
+                let ni = h.ncols() - NAV_DIM;
+                let mut inst = rows.columns_mut(NAV_DIM, ni);
+                inst += h.columns(NAV_DIM, ni);
+                self.acc.add_fix(&rows, meas.sigma());
+            }
+        }
     }
 }
 

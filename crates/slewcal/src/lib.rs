@@ -41,22 +41,13 @@
 //! ```
 
 pub mod analysis;
-pub mod attitude;
-pub mod consistency;
 pub mod design;
-pub mod dynamics;
-pub mod earth;
-pub mod estimate;
 pub mod filter;
 pub mod fixture;
-pub mod instrument;
+pub mod maneuver;
 pub mod mission;
-pub mod montecarlo;
-pub mod notation;
-pub mod orient;
-pub mod recorded;
+pub mod model;
+pub mod numerics;
 pub mod scenario;
-pub mod sensor;
-pub mod state;
+pub mod sim;
 pub mod study;
-pub mod truth;

@@ -4,7 +4,7 @@
 //! measures it; a copying `realloc` is counted as holding both blocks. `cargo bench -p slewcal
 //! --bench imu_memory` reports the figure for 3.6e6 rows.
 
-use slewcal::recorded::{read_imu_csv, ImuReadOptions};
+use slewcal::sim::recorded::{read_imu_csv, ImuReadOptions};
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::io::{BufReader, Read};
 use std::sync::atomic::{AtomicUsize, Ordering};
@@ -53,7 +53,7 @@ impl Read for Rows {
             self.pos = 0;
             if self.k == 0 {
                 self.line
-                    .extend_from_slice(slewcal::recorded::IMU_INCREMENTS_HEADER.as_bytes());
+                    .extend_from_slice(slewcal::sim::recorded::IMU_INCREMENTS_HEADER.as_bytes());
                 self.line.push(b'\n');
             } else if self.k <= self.n {
                 let t = (self.k - 1) as f64 * 1e-3;

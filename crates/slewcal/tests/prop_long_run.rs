@@ -13,7 +13,13 @@ struct Checker {
 }
 
 impl FilterObserver for Checker {
-    fn on_fix(&mut self, _t_s: f64, prior: &DMatrix<f64>, post: &DMatrix<f64>) {
+    fn on_update(
+        &mut self,
+        _t_s: f64,
+        _meas: &dyn slewcal::model::measurement::Measurement,
+        prior: &DMatrix<f64>,
+        post: &DMatrix<f64>,
+    ) {
         self.fixes += 1;
         for p in [prior, post] {
             let asym = (p - p.transpose()).amax();
@@ -39,7 +45,7 @@ impl FilterObserver for Checker {
 fn prop_one_hour_calibration_keeps_p_symmetric_positive_definite() {
     let mut scenario = Scenario::default();
     scenario.calibration.duration_s = 3600.0;
-    let system = scenario.system();
+    let system = scenario.system().unwrap();
     let mut profile = scenario.profile("baseball_stitch", &system).unwrap();
     let mut checker = Checker {
         fixes: 0,

@@ -30,7 +30,7 @@ static GLOBAL: Counting = Counting;
 fn allocations(name: &str, duration_s: f64) -> (usize, usize, usize) {
     let mut scenario = Scenario::default();
     scenario.calibration.duration_s = duration_s;
-    let system = scenario.system();
+    let system = scenario.system().unwrap();
     let mut profile = scenario.profile(name, &system).unwrap();
     let p0 = prior_covariance(&system);
     let cfg = scenario.filter_config();

@@ -7,12 +7,12 @@
 //! least one fix, and a prior covariance and fix variance that are finite and positive).
 
 use proptest::prelude::*;
-use slewcal::design::{format_rate_csv, parse_rate_csv};
-use slewcal::recorded::{
+use slewcal::scenario::{Scenario, ScenarioError};
+use slewcal::sim::recorded::{
     format_fixes_csv, format_imu_csv, read_imu_csv, DataError, Fix, ImuFormat, ImuReadOptions,
     ImuRecord,
 };
-use slewcal::scenario::{Scenario, ScenarioError};
+use slewcal::sim::recorded::{format_rate_csv, parse_rate_csv};
 
 /// Replacement fields: extreme, special and malformed numbers, and a few plausible ones.
 const FIELDS: &[&str] = &[
@@ -192,8 +192,8 @@ fn imu_record(format: ImuFormat) -> ImuRecord {
 }
 
 const IMU_HEADERS: &[&str] = &[
-    slewcal::recorded::IMU_RATES_HEADER,
-    slewcal::recorded::IMU_INCREMENTS_HEADER,
+    slewcal::sim::recorded::IMU_RATES_HEADER,
+    slewcal::sim::recorded::IMU_INCREMENTS_HEADER,
 ];
 
 proptest! {
@@ -239,8 +239,8 @@ proptest! {
         let base = format_fixes_csv(&fixes);
         let bytes = mutated(&base, &edits, ',');
         let span = span.then_some((0.0, 3.0));
-        match slewcal::recorded::read_fixes_csv(&bytes[..], span) {
-            Err(e) => check_error(&e, &bytes, &[slewcal::recorded::FIXES_HEADER])?,
+        match slewcal::sim::recorded::read_fixes_csv(&bytes[..], span) {
+            Err(e) => check_error(&e, &bytes, &[slewcal::sim::recorded::FIXES_HEADER])?,
             Ok(f) => {
                 prop_assert!(!f.is_empty());
                 prop_assert!(f.windows(2).all(|w| w[1].t_s > w[0].t_s));
@@ -264,7 +264,7 @@ proptest! {
         let bytes = mutated(&base, &edits, ',');
         let text = String::from_utf8_lossy(&bytes);
         match parse_rate_csv(&text) {
-            Err(e) => check_error(&e, text.as_bytes(), &[slewcal::design::RATE_CSV_HEADER])?,
+            Err(e) => check_error(&e, text.as_bytes(), &[slewcal::sim::recorded::RATE_CSV_HEADER])?,
             Ok(r) => {
                 prop_assert!(!r.is_empty() && r[0].0 == 0.0);
                 prop_assert!(r.windows(2).all(|w| w[1].0 > w[0].0));
@@ -336,14 +336,14 @@ proptest! {
             }
             Ok(s) => {
                 prop_assert!(all_finite(&toml::Value::try_from(&s).unwrap()));
-                let system = s.system();
-                let fixes = system.fixture.fix_times(s.calibration.duration_s);
+                let system = s.system().unwrap();
+                let fixes = system.fixture.measurement_times(s.calibration.duration_s);
                 prop_assert!(!fixes.is_empty());
                 // The squares of the priors and of the fix σ stay finite and positive.
                 let p0 = slewcal::filter::prior_covariance(&system);
                 prop_assert!(p0.iter().all(|x| x.is_finite()));
                 prop_assert!(p0.diagonal().iter().all(|x| *x > 0.0));
-                let r = system.fixture.fix_sigma_m().powi(2);
+                let r = system.fixture.measurements()[0].sigma().powi(2);
                 prop_assert!(r.is_finite() && r > 0.0);
                 prop_assert!(s.validate().is_ok());
             }

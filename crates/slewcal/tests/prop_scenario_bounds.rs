@@ -4,7 +4,7 @@
 //! tests of `scenario` (just outside a bound is an error naming the key and the range), this
 //! says a scenario is either refused with exit 2 or computed.
 
-use slewcal::scenario::{Scenario, BOUNDS};
+use slewcal::scenario::Scenario;
 use slewcal::study::run_study;
 
 /// A scenario with the given `section.key = value` (TOML values) over a short study: the
@@ -66,10 +66,11 @@ fn at_bounds(section: &str, max: bool) -> Vec<(&'static str, String)> {
         "mission.covector_gauss_points",
         "optimal_slew.levels",
     ];
-    BOUNDS
-        .iter()
-        .filter(|b| b.key.starts_with(&format!("{section}.")))
-        .map(|b| {
+    Scenario::default()
+        .numeric_ranges()
+        .into_iter()
+        .filter(|(key, _)| key.starts_with(&format!("{section}.")))
+        .map(|(key, b)| {
             let x = if max {
                 b.max
             } else if b.min_open {
@@ -77,14 +78,15 @@ fn at_bounds(section: &str, max: bool) -> Vec<(&'static str, String)> {
             } else {
                 b.min
             };
-            let v = if integers.contains(&b.key) {
+            let v = if integers.contains(&key.as_str()) {
                 format!("{}", x as u32)
             } else if b.each {
                 format!("[{x:e}, {x:e}, {x:e}]")
             } else {
                 format!("{x:e}")
             };
-            (b.key, v)
+            // (A test's key names live as long as the test.)
+            (&*Box::leak(key.into_boxed_str()), v)
         })
         .collect()
 }
@@ -209,7 +211,7 @@ fn prop_mission_keys_at_their_bounds_fly_or_say_why() {
                 continue; // below the launch height: likewise
             }
             let s = scenario(&keys);
-            let system = s.system();
+            let system = s.system().unwrap();
             match run_missions(&s, &system) {
                 Ok((flight, missions)) => {
                     let f = flight.unwrap();

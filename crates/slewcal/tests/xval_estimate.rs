@@ -1,15 +1,15 @@
-//! The estimator on a simulated record (`slewcal::sensor` → `slewcal::estimate`): it recovers
+//! The estimator on a simulated record (`slewcal::sim::sensor` → `slewcal::sim::estimate`): it recovers
 //! injected instrument errors within 3σ of its own covariance, and that covariance agrees with
 //! the covariance-only calibration (`filter::run_calibration`) on the same linear model.
 
-use slewcal::estimate::estimate;
 use slewcal::filter::{prior_covariance, run_calibration, NoObserver};
 use slewcal::scenario::Scenario;
-use slewcal::sensor::{draw_truth, run_rng, simulate, SimOptions};
+use slewcal::sim::estimate::estimate;
+use slewcal::sim::sensor::{draw_truth, run_rng, simulate};
 
 fn check(calibration: &str, seed: u64) {
     let scenario = Scenario::default();
-    let system = scenario.system();
+    let system = scenario.system().unwrap();
     let profile = scenario.profile(calibration, &system).unwrap();
     let mut rng = run_rng(seed, 0);
     let truth = draw_truth(&system.model, &mut rng);
@@ -18,7 +18,7 @@ fn check(calibration: &str, seed: u64) {
         profile.as_ref(),
         30.0,
         &truth,
-        &SimOptions::of(&scenario),
+        &scenario.sim_options(),
         &mut rng,
     );
     let est = estimate(

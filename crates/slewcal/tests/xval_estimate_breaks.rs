@@ -11,16 +11,16 @@
 //! * rows between fixes and a start off rest: a replayed rate file.
 
 use nalgebra::{DVector, Vector3};
-use slewcal::attitude::SwitchKind;
-use slewcal::estimate::estimate;
-use slewcal::montecarlo::prepare_calibration_alone;
-use slewcal::recorded::ImuFormat;
+use slewcal::maneuver::SwitchKind;
 use slewcal::scenario::Scenario;
-use slewcal::sensor::{run_rng, simulate, SimOptions};
+use slewcal::sim::estimate::estimate;
+use slewcal::sim::recorded::ImuFormat;
+use slewcal::sim::sensor::{run_rng, simulate, SimOptions};
+use slewcal::study::prepare::prepare_calibration_alone;
 
 /// The largest fix residual (m) and the largest |estimate| / 1σ over the instrument states.
 fn zero_error_run(scenario: &Scenario, calibration: &str, format: ImuFormat) -> (f64, f64) {
-    let system = scenario.system();
+    let system = scenario.system().unwrap();
     let prepared = prepare_calibration_alone(scenario, &system, calibration, None).unwrap();
     let zero = DVector::zeros(system.model.layout().dim());
     let opts = SimOptions {
@@ -41,7 +41,7 @@ fn zero_error_run(scenario: &Scenario, calibration: &str, format: ImuFormat) -> 
     let worst_residual = est
         .innovations
         .iter()
-        .map(|f| f.z_m.amax())
+        .map(|f| f.z.amax())
         .fold(0.0, f64::max);
     let worst_estimate = system
         .model

@@ -5,30 +5,39 @@
 //! scores, and the exact criterion's predicted drop the drop the update then produces.
 
 use nalgebra::{DMatrix, DVector, Vector3};
-use slewcal::attitude::SwitchKind;
-use slewcal::design::{DesignedSlew, Greedy, RateHistory, Reorientation, SlewCriterion};
-use slewcal::filter::{prior_covariance, run_calibration, FilterConfig, FilterObserver};
+use slewcal::design::{DesignedSlew, Greedy, SlewCriterion};
+use slewcal::filter::{
+    prior_covariance, run_calibration, run_decided_calibration, FilterConfig, FilterObserver,
+};
+use slewcal::maneuver::SwitchKind;
+use slewcal::maneuver::{RateHistory, Reorientation};
 use slewcal::scenario::Scenario;
 use slewcal::study::run_missions;
 
 struct AtFix(Vec<(f64, DMatrix<f64>, DMatrix<f64>)>);
 impl FilterObserver for AtFix {
-    fn on_fix(&mut self, t: f64, prior: &DMatrix<f64>, post: &DMatrix<f64>) {
+    fn on_update(
+        &mut self,
+        t: f64,
+        _meas: &dyn slewcal::model::measurement::Measurement,
+        prior: &DMatrix<f64>,
+        post: &DMatrix<f64>,
+    ) {
         self.0.push((t, prior.clone(), post.clone()));
     }
 }
 
 fn check(criterion: SlewCriterion, reorient: Option<Reorientation>) {
     let scenario = Scenario::default();
-    let system = scenario.system();
+    let system = scenario.system().unwrap();
     let (_, missions) = run_missions(&scenario, &system).unwrap();
     let cov = &missions[0].covectors[0];
     let lams = vec![cov.downrange_t0.clone(), cov.crossrange_t0.clone()];
-    let c0 = system.fixture.c_ned_to_ecef();
+    let c0 = system.fixture.c_site_to_i();
     let step = scenario.calibration.step_s;
     let levels = 3;
     let cands = DesignedSlew::candidate_grid(0.8, levels);
-    let fixes = system.fixture.fix_times(1.7);
+    let fixes = system.fixture.measurement_times(1.7);
     let p0 = prior_covariance(&system);
     let instrument = |l: &DVector<f64>| {
         let mut v = l.clone();
@@ -53,7 +62,7 @@ fn check(criterion: SlewCriterion, reorient: Option<Reorientation>) {
         duration_s: *fixes.last().unwrap(),
         step_s: step,
     };
-    run_calibration(
+    run_decided_calibration(
         &system,
         &mut greedy,
         &cfg,
@@ -70,13 +79,13 @@ fn check(criterion: SlewCriterion, reorient: Option<Reorientation>) {
         for c in &cands {
             let mut rates = history[..=k].to_vec();
             rates.push((t_next, *c));
-            let mut replay = RateHistory::from_rows(c0, &rates, reorient).unwrap();
+            let replay = RateHistory::from_rows(c0, &rates, reorient).unwrap();
             let mut obs = AtFix(Vec::new());
             let cfg = FilterConfig {
                 duration_s: t_next,
                 step_s: step,
             };
-            run_calibration(&system, &mut replay, &cfg, p0.clone(), &mut obs).unwrap();
+            run_calibration(&system, &replay, &cfg, p0.clone(), &mut obs).unwrap();
             let (_, prior, post) = obs.0.last().unwrap();
             let score = match criterion {
                 SlewCriterion::Thesis => lams_i
@@ -86,7 +95,8 @@ fn check(criterion: SlewCriterion, reorient: Option<Reorientation>) {
                 SlewCriterion::Exact => {
                     // The formula on the full P⁻ …
                     let s = prior.view((0, 0), (3, 3)).into_owned()
-                        + DMatrix::identity(3, 3) * system.fixture.fix_sigma_m().powi(2);
+                        + DMatrix::identity(3, 3)
+                            * system.fixture.measurements()[0].sigma().powi(2);
                     let s_inv = s.try_inverse().unwrap();
                     let formula: f64 = lams_i
                         .iter()

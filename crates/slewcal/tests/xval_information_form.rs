@@ -10,24 +10,30 @@
 
 use nalgebra::{DMatrix, DVector};
 use slewcal::analysis::InformationObserver;
-use slewcal::dynamics::{NavTransition, ProcessNoise, StepWorkspace};
-use slewcal::filter::{
-    breakpoints, prior_covariance, run_calibration, steps_in_span, FilterObserver,
-};
+use slewcal::filter::grid::breakpoints;
+use slewcal::filter::{prior_covariance, run_calibration, FilterObserver};
+use slewcal::model::dynamics::{NavTransition, ProcessNoise, StepWorkspace};
+use slewcal::numerics::steps_in_span;
 use slewcal::scenario::Scenario;
 
 struct LastFix(Option<(f64, DMatrix<f64>)>);
 impl FilterObserver for LastFix {
-    fn on_fix(&mut self, t_s: f64, _prior: &DMatrix<f64>, post: &DMatrix<f64>) {
+    fn on_update(
+        &mut self,
+        t_s: f64,
+        _meas: &dyn slewcal::model::measurement::Measurement,
+        _prior: &DMatrix<f64>,
+        post: &DMatrix<f64>,
+    ) {
         self.0 = Some((t_s, post.clone()));
     }
 }
 
-fn check(name: &str, switches: slewcal::attitude::SwitchKind, duration_s: f64) {
+fn check(name: &str, switches: slewcal::maneuver::SwitchKind, duration_s: f64) {
     let mut scenario = Scenario::default();
     scenario.calibration.duration_s = duration_s;
     scenario.six_position.switches = switches;
-    let mut system = scenario.system();
+    let mut system = scenario.system().unwrap();
     system.noise = ProcessNoise::NONE;
     let n = system.model.layout().dim();
     let ni = system.model.layout().instrument_dim();
@@ -40,15 +46,14 @@ fn check(name: &str, switches: slewcal::attitude::SwitchKind, duration_s: f64) {
     let (t_last, p_filter) = last.0.unwrap();
     // The analysis' information, accumulated from the filter's own interval transitions.
     let mut profile = scenario.profile(name, &system).unwrap();
-    let mut info =
-        InformationObserver::new(system.model.prior_sigma(), system.fixture.fix_sigma_m());
+    let mut info = InformationObserver::new(system.model.prior_sigma());
     run_calibration(&system, profile.as_mut(), &cfg, p0.clone(), &mut info).unwrap();
 
     // Reference: Φ(t_i, t_0) by dense products on the same grid.
     let profile = scenario.profile(name, &system).unwrap();
-    let fixes = system.fixture.fix_times(cfg.duration_s);
+    let fixes = system.fixture.schedule(cfg.duration_s);
     let grid = breakpoints(&fixes, &profile.events(cfg.duration_s), cfg.duration_s);
-    let sigma_p = system.fixture.fix_sigma_m();
+    let sigma_p = system.fixture.measurements()[0].sigma();
     let d0 = DMatrix::from_diagonal(&p0.diagonal().map(f64::sqrt));
     let mut phi = DMatrix::<f64>::identity(n, n);
     let mut info_normalized = DMatrix::<f64>::identity(n, n); // D P₀⁻¹ D = I
@@ -56,7 +61,8 @@ fn check(name: &str, switches: slewcal::attitude::SwitchKind, duration_s: f64) {
     let mut ws = StepWorkspace::new(ni);
     let mut t = 0.0;
     let mut phi_last = phi.clone();
-    for &(t_end, is_fix) in &grid {
+    for bp in &grid {
+        let (t_end, is_fix) = (bp.t_s, !bp.measurements.is_empty());
         let k = steps_in_span(t_end - t, cfg.step_s);
         let h = (t_end - t) / k as f64;
         for i in 0..k {
@@ -129,19 +135,19 @@ fn check(name: &str, switches: slewcal::attitude::SwitchKind, duration_s: f64) {
 
 #[test]
 fn xval_information_form_six_position_ideal() {
-    check("six_position", slewcal::attitude::SwitchKind::Ideal, 30.0);
+    check("six_position", slewcal::maneuver::SwitchKind::Ideal, 30.0);
 }
 
 #[test]
 fn xval_information_form_six_position_flown() {
-    check("six_position", slewcal::attitude::SwitchKind::Flown, 12.0);
+    check("six_position", slewcal::maneuver::SwitchKind::Flown, 12.0);
 }
 
 #[test]
 fn xval_information_form_baseball_stitch() {
     check(
         "baseball_stitch",
-        slewcal::attitude::SwitchKind::Ideal,
+        slewcal::maneuver::SwitchKind::Ideal,
         30.0,
     );
 }

@@ -27,9 +27,11 @@
 //! Run with `-- --nocapture` to see the per-block error table.
 
 use nalgebra::{DMatrix, DVector, Matrix3, Rotation3, UnitQuaternion, Vector3};
-use slewcal::attitude::{AttitudeProfile, SwitchKind};
-use slewcal::dynamics::{Kinematics, Mat9xN, System};
-use slewcal::instrument::{SensorInput, Triad};
+use slewcal::filter::System;
+use slewcal::maneuver::{AttitudeProfile, SwitchKind};
+use slewcal::model::dynamics::Mat9xN;
+use slewcal::model::instrument::{SensorInput, Triad};
+use slewcal::model::kinematics::Kinematics;
 use slewcal::scenario::Scenario;
 
 /// Navigation states (position, velocity, attitude); the rows that are compared.
@@ -78,7 +80,7 @@ const ATOL: f64 = 1e-6;
 const ROUNDOFF: f64 = 64.0;
 
 // ---------------------------------------------------------------------------------------
-// Small helpers, written here rather than taken from slewcal::notation.
+// Small helpers, written here rather than taken from slewcal::model::notation.
 // ---------------------------------------------------------------------------------------
 
 /// `[a×]`.
@@ -522,7 +524,7 @@ fn assert_kinematics_match(k: &Kinematics, tr: &Truth, label: &str) {
 
 /// Check F against the numerical Jacobian of one profile at the given times.
 fn check_profile(label: &str, scenario: &Scenario, name: &str, times: &[f64]) {
-    let sys = scenario.system();
+    let sys = scenario.system().unwrap();
     let profile = scenario.profile(name, &sys).expect("known profile");
     let duration = scenario.calibration.duration_s;
     let eps = steps(&sys);
@@ -623,7 +625,7 @@ fn xval_f_matches_numerical_jacobian_six_position_flown() {
     scenario.six_position.switches = SwitchKind::Flown;
     // 5.5, 10.3, 15.7, 20.2 and 25.9 s lie inside the five turns (the first 1 s of slots 1–5).
     let times = [0.13, 2.71, 5.5, 7.9, 10.3, 15.7, 16.4, 20.2, 25.9, 28.3];
-    let sys = scenario.system();
+    let sys = scenario.system().unwrap();
     let profile = scenario.profile("six_position", &sys).unwrap();
     for t in [5.5, 10.3, 15.7, 20.2, 25.9] {
         assert!(
@@ -658,7 +660,7 @@ fn xval_specific_force_consistency() {
         (Scenario::default(), "baseball_stitch"),
     ];
     for (scenario, name) in &cases {
-        let sys = scenario.system();
+        let sys = scenario.system().unwrap();
         let profile = scenario.profile(name, &sys).unwrap();
         let w = sys.earth.omega_ie_e();
         for &t in &[0.13, 2.71, 5.5, 7.9, 10.3, 15.7, 16.4, 28.3] {
@@ -686,7 +688,7 @@ fn xval_specific_force_consistency() {
             let f = k.f_e.norm();
             assert!((68.0..68.6).contains(&f), "{name} t={t}: |f^E| = {f}");
             // f^E points up-ish: its component along the local down axis is ≈ −9.8 m/s².
-            let down = sys.fixture.c_ned_to_ecef().column(2).into_owned();
+            let down = sys.fixture.c_site_to_i().column(2).into_owned();
             let f_down = k.f_e.dot(&down);
             assert!(
                 (-10.0..-9.6).contains(&f_down),

@@ -5,21 +5,21 @@
 //! `λ(t₀)ᵀ δ`.
 //!
 //! The reference is `mission::navigated_impact`, the nonlinear strapdown navigator of
-//! `slewcal::truth` (RK4 on position, velocity and the attitude quaternion, 0.02 s) fed with
+//! `slewcal::sim::truth` (RK4 on position, velocity and the attitude quaternion, 0.02 s) fed with
 //! the true flight's readings plus the error,
 //! differenced at `±δ` so that second-order effects and common integration errors cancel.
 
 use nalgebra::{DVector, Vector3};
-use slewcal::earth::Earth;
-use slewcal::instrument::{ErrorModel, ThesisPriors};
 use slewcal::mission::{
-    fly, miss_covectors, navigated_impact, CovectorConfig, CovectorForm, FlightSpec,
-    MissionPlatform,
+    fly, miss_covectors, CovectorConfig, CovectorForm, FlightSpec, MissionPlatform,
 };
+use slewcal::model::earth::Earth;
+use slewcal::model::instrument::ErrorModel;
+use slewcal::sim::impact::navigated_impact;
 
 fn default_spec() -> FlightSpec {
     FlightSpec {
-        launch: slewcal::earth::Geodetic::from_degrees(42.36, -71.09, 0.0),
+        launch: slewcal::model::earth::Geodetic::from_degrees(42.36, -71.09, 0.0),
         azimuth_deg: 90.0,
         initial_speed_m_s: 1.0,
         thrust_g: 8.0,
@@ -32,8 +32,7 @@ fn default_spec() -> FlightSpec {
 
 fn check_platform(platform: MissionPlatform) {
     let earth = Earth::default();
-    let priors = ThesisPriors::default();
-    let model = ErrorModel::thesis(&priors);
+    let model = ErrorModel::thesis();
     let flight = fly(&earth, &default_spec(), 75.0).unwrap();
     let forms = [CovectorForm::FixedTime, CovectorForm::GroundImpact];
     let cov = miss_covectors(
@@ -119,7 +118,7 @@ fn xval_covector_matches_nonlinear_navigation_slewing() {
 #[test]
 fn prop_covector_sweep_is_converged() {
     let earth = Earth::default();
-    let model = ErrorModel::thesis(&ThesisPriors::default());
+    let model = ErrorModel::thesis();
     let flight = fly(&earth, &default_spec(), 75.0).unwrap();
     let sigma0 = model.prior_sigma();
     let coarse_cfg = CovectorConfig::default();
@@ -158,7 +157,7 @@ fn prop_covector_sweep_is_converged() {
 }
 
 /// The local north, east and up unit vectors in E at a geodetic latitude and longitude,
-/// written out here (not through `slewcal::earth`).
+/// written out here (not through `slewcal::model::earth`).
 fn local_axes(latitude_rad: f64, longitude_rad: f64) -> [Vector3<f64>; 3] {
     let (sl, cl) = latitude_rad.sin_cos();
     let (so, co) = longitude_rad.sin_cos();
@@ -178,7 +177,7 @@ fn xval_miss_axes_are_orthonormal_and_horizontal() {
     let earth = Earth::default();
     let flight = fly(&earth, &default_spec(), 75.0).unwrap();
     let axes = flight.miss_axes();
-    let g = slewcal::earth::ecef_to_geodetic(&flight.impact().x_e);
+    let g = slewcal::model::earth::ecef_to_geodetic(&flight.impact().x_e);
     let [north, east, up] = local_axes(g.latitude_rad, g.longitude_rad);
     let v = flight.impact().v_e;
     assert!((axes.u_up - up).norm() < 1e-12, "up {:?}", axes.u_up);
@@ -219,18 +218,18 @@ fn xval_miss_axes_are_orthonormal_and_horizontal() {
 fn xval_miss_along_and_across_the_geodesic_matches_the_covectors() {
     use geographiclib_rs::{Geodesic, InverseGeodesic};
     let earth = Earth::default();
-    let model = ErrorModel::thesis(&ThesisPriors::default());
+    let model = ErrorModel::thesis();
     let flight = fly(&earth, &default_spec(), 75.0).unwrap();
     let sigma0 = model.prior_sigma();
     let n = model.layout().dim();
     let v = flight.impact().v_e;
-    let g0 = slewcal::earth::ecef_to_geodetic(&flight.impact().x_e);
+    let g0 = slewcal::model::earth::ecef_to_geodetic(&flight.impact().x_e);
     let [north, east, up] = local_axes(g0.latitude_rad, g0.longitude_rad);
     let flight_azimuth_deg = v.dot(&east).atan2(v.dot(&north)).to_degrees();
     let geodesic = Geodesic::wgs84();
     // (downrange, crossrange) of a point near the impact: along and across the geodesic.
     let miss = |x: &Vector3<f64>| {
-        let g = slewcal::earth::ecef_to_geodetic(x);
+        let g = slewcal::model::earth::ecef_to_geodetic(x);
         let (s12, azi1, _, _): (f64, f64, f64, f64) = geodesic.inverse(
             g0.latitude_rad.to_degrees(),
             g0.longitude_rad.to_degrees(),
@@ -244,11 +243,11 @@ fn xval_miss_along_and_across_the_geodesic_matches_the_covectors() {
     let to_ground = |x: &Vector3<f64>| {
         let mut tau = 0.0;
         for _ in 0..20 {
-            let h = slewcal::earth::ecef_to_geodetic(&(x + v * tau)).height_m;
+            let h = slewcal::model::earth::ecef_to_geodetic(&(x + v * tau)).height_m;
             tau -= h / v.dot(&up);
         }
         let p = x + v * tau;
-        assert!(slewcal::earth::ecef_to_geodetic(&p).height_m.abs() < 1e-6);
+        assert!(slewcal::model::earth::ecef_to_geodetic(&p).height_m.abs() < 1e-6);
         p
     };
     let mut seed = 0x5eed_u64;

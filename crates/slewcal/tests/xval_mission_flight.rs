@@ -2,8 +2,8 @@
 //! against physics and MODEL.md's figures.
 
 use nalgebra::Vector3;
-use slewcal::earth::{Earth, Geodetic};
 use slewcal::mission::{fly, solve_for_range, FlightSpec, MissionError};
+use slewcal::model::earth::{Earth, Geodetic};
 use slewcal::scenario::Scenario;
 
 fn spec() -> FlightSpec {
@@ -69,8 +69,8 @@ fn xval_default_mission_matches_model_md() {
     );
     assert!((f.burnout().v_e.norm() - 2360.0).abs() < 20.0);
     // Burnout and impact are events, located on the altitude, not the nearest step.
-    let bo = slewcal::earth::ecef_to_geodetic(&f.burnout().x_e).height_m;
-    let imp = slewcal::earth::ecef_to_geodetic(&f.impact().x_e).height_m;
+    let bo = slewcal::model::earth::ecef_to_geodetic(&f.burnout().x_e).height_m;
+    let imp = slewcal::model::earth::ecef_to_geodetic(&f.impact().x_e).height_m;
     assert!((bo - 30_000.0).abs() < 1e-3, "burnout altitude {bo}");
     assert!(imp.abs() < 1e-3, "impact altitude {imp}");
 }
@@ -131,7 +131,7 @@ fn prop_ground_range_is_converged_to_one_metre() {
 }
 
 /// The geodesic range is Karney's: spot-check against a known value of that algorithm
-/// (GeographicLib's documentation example, JFK–Tallinn-like pair from geographiclib-rs).
+/// (geographiclib-rs's documentation example, Los Angeles–Tallinn).
 #[test]
 fn xval_geodesic_range_known_value() {
     let a = Geodetic::from_degrees(34.095925, -118.2884237, 0.0);

@@ -1,9 +1,10 @@
-//! Monte Carlo on the nonlinear system against the covariance analysis (`slewcal::montecarlo`):
+//! Monte Carlo on the nonlinear system against the covariance analysis (`slewcal::sim::montecarlo`):
 //! 50 runs of the baseball stitch with a fixed seed, each drawing a truth from the prior,
 //! simulating the recorded data and estimating with the closed-loop filter.
 
-use slewcal::montecarlo::{run_montecarlo, MonteCarloConfig, MonteCarloReport};
 use slewcal::scenario::Scenario;
+use slewcal::sim::montecarlo::{MonteCarloConfig, MonteCarloReport};
+use slewcal::study::montecarlo::run_montecarlo;
 use std::sync::OnceLock;
 
 /// The README's Monte Carlo: 50 runs of the baseball stitch, seed 2005, with the missions
@@ -235,7 +236,7 @@ fn prop_montecarlo_is_the_same_on_one_and_two_threads() {
 #[test]
 fn xval_montecarlo_improved_optimal_slew_increments_is_consistent() {
     let mut scenario = Scenario::default();
-    scenario.sensor.format = slewcal::recorded::ImuFormat::Increments;
+    scenario.sensor.format = slewcal::sim::recorded::ImuFormat::Increments;
     let config = MonteCarloConfig {
         runs: 30,
         seed: 6,

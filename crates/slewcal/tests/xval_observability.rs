@@ -10,7 +10,7 @@ const RATE_DEPENDENT_GYRO: [&str; 3] = [
 ];
 
 fn rate_dependent_gyro_states(scenario: &Scenario) -> Vec<(String, usize)> {
-    let system = scenario.system();
+    let system = scenario.system().unwrap();
     let layout = system.model.layout();
     RATE_DEPENDENT_GYRO
         .iter()
@@ -27,7 +27,7 @@ fn rate_dependent_gyro_states(scenario: &Scenario) -> Vec<(String, usize)> {
 #[test]
 fn xval_zero_rate_leaves_rate_dependent_gyro_errors_at_prior() {
     let scenario = Scenario::default();
-    let system = scenario.system();
+    let system = scenario.system().unwrap();
     for name in ["stabilized", "six_position"] {
         let run = run_named_calibration(&scenario, &system, name).unwrap();
         let s0 = &run.record.sigma[0];
@@ -62,9 +62,11 @@ const LEAK: f64 = 1e-5;
 /// "Nothing" is to within the leak of the discretized model and of the Earth's rotation during
 /// the calibration, a little information along z, for which the tests allow [`LEAK`].
 fn common_misalignment_limit(scenario: &Scenario) -> f64 {
-    let p = &scenario.prior;
-    (p.gyro_misalignment_rad.powi(-2) + p.accel_misalignment_rad.powi(-2) + p.attitude_rad.powi(-2))
-        .powf(-0.5)
+    let p = |key: &str| scenario.prior.0[key].axes()[0];
+    (p("gyro_misalignment_rad").powi(-2)
+        + p("accel_misalignment_rad").powi(-2)
+        + p("attitude_rad").powi(-2))
+    .powf(-0.5)
 }
 
 /// The baseball stitch excites all three body rates, so it observes every one of the nine
@@ -78,7 +80,7 @@ fn common_misalignment_limit(scenario: &Scenario) -> f64 {
 #[test]
 fn xval_baseball_stitch_observes_every_rate_dependent_gyro_error() {
     let scenario = Scenario::default();
-    let system = scenario.system();
+    let system = scenario.system().unwrap();
     let run = run_named_calibration(&scenario, &system, "baseball_stitch").unwrap();
     let s0 = &run.record.sigma[0];
     let sf = run.record.final_sigma();
@@ -107,12 +109,12 @@ fn xval_baseball_stitch_observes_every_rate_dependent_gyro_error() {
 #[test]
 fn xval_baseball_stitch_cannot_observe_gyro_bias_x() {
     let scenario = Scenario::default();
-    let system = scenario.system();
+    let system = scenario.system().unwrap();
     let run = run_named_calibration(&scenario, &system, "baseball_stitch").unwrap();
     let i = system.model.layout().index_of("gyro_bias_x").unwrap();
     let (sb, ss) = (
-        scenario.prior.gyro_bias_rad_s,
-        scenario.prior.gyro_scale_factor,
+        scenario.prior.0["gyro_bias_rad_s"].axes()[0],
+        scenario.prior.0["gyro_scale_factor"].axes()[0],
     );
     let c = 1.0 / (2.0 * scenario.baseball_stitch.rate_rad_s);
     let limit = (sb.powi(-2) + (c / ss).powi(2)).powf(-0.5);
@@ -132,7 +134,7 @@ fn xval_baseball_stitch_cannot_observe_gyro_bias_x() {
 #[test]
 fn xval_accel_misalignment_needs_the_ideal_dwell() {
     let scenario = Scenario::default();
-    let system = scenario.system();
+    let system = scenario.system().unwrap();
     let bb = run_named_calibration(&scenario, &system, "baseball_stitch").unwrap();
     let dwell = run_named_calibration(&scenario, &system, "six_position").unwrap();
     let limit = common_misalignment_limit(&scenario);

@@ -1,16 +1,17 @@
-//! The orientation design of thesis §3.3 (`slewcal::orient`) against independent references:
+//! The orientation design of thesis §3.3 (`slewcal::design::orient`) against independent references:
 //! the direct matrix algebra of `λᵀ R̆ M R̆ᵀ u_F` without Kronecker products, a Monte Carlo
 //! expectation over sampled error states, analytic facts of zero-mean slews, and a random
 //! search over rotations.
 
 use nalgebra::{Matrix3, Rotation3, UnitQuaternion, Vector3};
-use slewcal::attitude::BaseballStitch;
-use slewcal::notation::{hat, skew, tilde};
-use slewcal::orient::{
-    cost, eigenvalues_ascending, k_matrix, kronecker_x, minimize_over_rotations,
-    orientation_design, start_rotations, trace_bound, vec9, w_matrix, Which, PERIOD_POINTS,
+use slewcal::design::orient::{
+    cost, eigenvalues_ascending, k_matrix, kronecker_x, minimize_over_rotations, start_rotations,
+    trace_bound, vec9, w_matrix, Which, PERIOD_POINTS,
 };
+use slewcal::maneuver::BaseballStitch;
+use slewcal::model::notation::{hat, skew, tilde};
 use slewcal::scenario::{rpy_deg_to_matrix, Scenario};
+use slewcal::study::orient::orientation_design;
 use slewcal::study::run_named_calibration;
 
 /// SplitMix64: a small deterministic generator, so that the tests need no crate.
@@ -290,8 +291,8 @@ fn xval_default_design_respects_the_bounds_and_beats_identity_and_random_search(
     assert!((Rotation3::new(rv).into_inner() - r).norm() < 1e-12);
     assert!((rpy_deg_to_matrix(&o.rpy_i_deg) - r).norm() < 1e-12);
     // The scenario key reproduces the reoriented stitch's C₀ = R̆ C₀.
-    let system = scenario.system();
-    let c_l_to_i = system.fixture.c_ned_to_ecef();
+    let system = scenario.system().unwrap();
+    let c_l_to_i = system.fixture.c_site_to_i();
     let c0_new = Matrix3::from_fn(|i, j| d.runs[1].c0_p_to_i[i][j]);
     assert!((c_l_to_i * rpy_deg_to_matrix(&o.initial_rpy_deg) - c0_new).norm() < 1e-12);
     assert!((r * Matrix3::from_fn(|i, j| d.runs[0].c0_p_to_i[i][j]) - c0_new).norm() < 1e-12);

@@ -13,8 +13,8 @@
 //!   between fixes misses it by a per cent).
 
 use nalgebra::{Matrix3, Rotation3, Unit, Vector3};
-use slewcal::attitude::AttitudeProfile;
-use slewcal::design::RateHistory;
+use slewcal::maneuver::AttitudeProfile;
+use slewcal::maneuver::RateHistory;
 use slewcal::scenario::Scenario;
 
 /// One leg of the closed-form history: its axis, and `(t, s)` at each row, the signed rate
@@ -82,8 +82,8 @@ fn closed_form(c0: &Matrix3<f64>, t: f64) -> (Matrix3<f64>, Vector3<f64>) {
 #[test]
 fn xval_replay_follows_every_row_in_closed_form() {
     let scenario = Scenario::default();
-    let system = scenario.system();
-    let c0 = system.fixture.c_ned_to_ecef();
+    let system = scenario.system().unwrap();
+    let c0 = system.fixture.c_site_to_i();
     let replay = RateHistory::from_rows(c0, &rows(), None).unwrap();
     for i in 0..=300 {
         let t = i as f64 * 0.01;
@@ -116,7 +116,7 @@ fn xval_replay_starts_at_the_first_rows_rate() {
 
 /// The stitch's rate sampled every `h` seconds over the calibration, as rate-file rows.
 fn sampled_stitch(scenario: &Scenario, h: f64) -> Vec<(f64, Vector3<f64>)> {
-    let system = scenario.system();
+    let system = scenario.system().unwrap();
     let stitch = scenario.baseball_stitch_profile(&system);
     let n = (scenario.calibration.duration_s / h).round() as usize;
     (0..=n)

@@ -54,9 +54,12 @@
 //! Run with `-- --nocapture` for the observed error against the bound.
 
 use nalgebra::DMatrix;
-use slewcal::attitude::{AttitudeProfile, SwitchKind};
-use slewcal::dynamics::{Kinematics, Mat9xN, NavTransition, StepWorkspace, System};
-use slewcal::filter::{breakpoints, steps_in_span};
+use slewcal::filter::grid::breakpoints;
+use slewcal::filter::System;
+use slewcal::maneuver::{AttitudeProfile, SwitchKind};
+use slewcal::model::dynamics::{Mat9xN, NavTransition, StepWorkspace};
+use slewcal::model::kinematics::Kinematics;
+use slewcal::numerics::steps_in_span;
 use slewcal::scenario::Scenario;
 
 const NAV: usize = 9;
@@ -98,7 +101,7 @@ const CASES: [Case; 4] = [
 fn setup(case: &Case) -> (Scenario, System, Box<dyn AttitudeProfile>) {
     let mut scenario = Scenario::default();
     scenario.six_position.switches = case.switches;
-    let system = scenario.system();
+    let system = scenario.system().unwrap();
     let profile = scenario
         .profile(case.profile, &system)
         .expect("a default-scenario profile");
@@ -280,13 +283,14 @@ fn interval_steps(
 ) -> Vec<(f64, f64)> {
     let cfg = scenario.filter_config();
     let grid = breakpoints(
-        &system.fixture.fix_times(cfg.duration_s),
+        &system.fixture.schedule(cfg.duration_s),
         &profile.events(cfg.duration_s),
         cfg.duration_s,
     );
     let mut t = 0.0;
     let mut steps = Vec::new();
-    for &(t_end, is_fix) in &grid {
+    for bp in &grid {
+        let (t_end, is_fix) = (bp.t_s, !bp.measurements.is_empty());
         let k = steps_in_span(t_end - t, cfg.step_s);
         let h = (t_end - t) / k as f64;
         for i in 0..k {

@@ -1,27 +1,32 @@
 //! Strapdown navigation from recorded readings against the true centrifuge motion (MODEL.md
-//! "Centrifuge fixture"; `slewcal::estimate`): with zero instrument errors and zero noise, the
+//! "Centrifuge fixture"; `slewcal::sim::estimate`): with zero instrument errors and zero noise, the
 //! navigation of a simulated 30 s, 100 Hz record follows the true position to far below the
 //! 1 mm fix noise over the whole run, without any fix — in both recorded forms (rates and
 //! increments), for a smooth slew and for the dwell's ideal (known) jumps.
 
 use nalgebra::DVector;
-use slewcal::estimate::{navigate_recorded, nominal_state};
-use slewcal::recorded::ImuFormat;
 use slewcal::scenario::Scenario;
-use slewcal::sensor::{run_rng, simulate, SimOptions};
+use slewcal::sim::estimate::navigate_recorded;
+use slewcal::sim::recorded::ImuFormat;
+use slewcal::sim::sensor::{run_rng, simulate, SimOptions};
 
 fn worst_position_error(calibration: &str, format: ImuFormat) -> f64 {
     let scenario = Scenario::default();
-    let system = scenario.system();
+    let system = scenario.system().unwrap();
     let missions = if Scenario::is_designed(calibration) {
         slewcal::study::run_missions(&scenario, &system).unwrap().1
     } else {
         Vec::new()
     };
-    let profile =
-        slewcal::montecarlo::prepare_calibration(&scenario, &system, calibration, None, &missions)
-            .unwrap()
-            .profile;
+    let profile = slewcal::study::prepare::prepare_calibration(
+        &scenario,
+        &system,
+        calibration,
+        None,
+        &missions,
+    )
+    .unwrap()
+    .profile;
     let n = system.model.layout().dim();
     let zero = DVector::zeros(n);
     let opts = SimOptions {
@@ -37,7 +42,7 @@ fn worst_position_error(calibration: &str, format: ImuFormat) -> f64 {
         &opts,
         &mut run_rng(1, 0),
     );
-    let start = nominal_state(&system, profile.as_ref(), 0.0);
+    let start = system.reference_state(profile.as_ref(), 0.0);
     let states = navigate_recorded(&system, profile.as_ref(), &data.imu, &zero, start);
     assert_eq!(states.len(), data.imu.times_s.len());
     states

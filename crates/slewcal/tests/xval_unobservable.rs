@@ -3,9 +3,9 @@
 
 use nalgebra::{DMatrix, DVector, Vector3};
 use slewcal::analysis::{InformationObserver, Observability};
-use slewcal::attitude::SwitchKind;
 use slewcal::filter::{prior_covariance, run_calibration};
-use slewcal::instrument::PlatformFrame;
+use slewcal::maneuver::SwitchKind;
+use slewcal::scenario::PlatformFrame;
 use slewcal::scenario::Scenario;
 
 struct Run {
@@ -16,10 +16,10 @@ struct Run {
 }
 
 fn analyse(scenario: &Scenario, calibration: &str) -> Run {
-    let system = scenario.system();
+    let system = scenario.system().unwrap();
     let mut profile = scenario.profile(calibration, &system).unwrap();
     let scale = system.model.prior_sigma();
-    let mut info = InformationObserver::new(scale.clone(), system.fixture.fix_sigma_m());
+    let mut info = InformationObserver::new(scale.clone());
     let rec = run_calibration(
         &system,
         profile.as_mut(),
@@ -76,7 +76,7 @@ impl Run {
     /// Common misalignment about platform axis μ: gyro and accelerometer misalignment μ and the
     /// attitude error φ = C_P^E(0) μ (MODEL.md: it only redefines the platform frame).
     fn common_misalignment(&self, scenario: &Scenario, mu: Vector3<f64>) -> DVector<f64> {
-        let c0 = scenario.system().fixture.c_ned_to_ecef();
+        let c0 = scenario.system().unwrap().fixture.c_site_to_i();
         let phi = c0 * mu;
         let mut v = DVector::zeros(self.names.len());
         for (k, axis) in ["x", "y", "z"].iter().enumerate() {

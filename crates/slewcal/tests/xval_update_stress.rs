@@ -18,7 +18,7 @@ use slewcal::filter::{prior_covariance, run_calibration, FilterObserver};
 use slewcal::scenario::Scenario;
 
 const SIGMA_M: f64 = 1e-6;
-const POS: usize = slewcal::state::nav::POSITION_ROW;
+const POS: usize = slewcal::model::state::nav::POSITION_ROW;
 
 struct Check {
     fixes: usize,
@@ -31,7 +31,13 @@ struct Check {
 }
 
 impl FilterObserver for Check {
-    fn on_fix(&mut self, _t_s: f64, prior: &DMatrix<f64>, post: &DMatrix<f64>) {
+    fn on_update(
+        &mut self,
+        _t_s: f64,
+        _meas: &dyn slewcal::model::measurement::Measurement,
+        prior: &DMatrix<f64>,
+        post: &DMatrix<f64>,
+    ) {
         self.fixes += 1;
         let r = SIGMA_M * SIGMA_M;
         let p_xx: Matrix3<f64> = prior.fixed_view::<3, 3>(POS, POS).into_owned();
@@ -58,7 +64,7 @@ fn xval_position_update_is_exact_and_positive_definite_under_ill_conditioning() 
     scenario.centrifuge.fix_sigma_m = SIGMA_M;
     scenario.centrifuge.fixes_per_revolution = 10;
     scenario.validate().unwrap();
-    let system = scenario.system();
+    let system = scenario.system().unwrap();
     let mut check = Check {
         fixes: 0,
         worst_position: 0.0,

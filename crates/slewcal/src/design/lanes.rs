@@ -3,13 +3,15 @@
 //! Every candidate of one decision shares the interval's steps, its knot times and the
 //! weights `G_j`; only the rate ramp differs. So the candidates are laid out as structure of
 //! arrays (one lane per candidate) and each step's attitude (the Magnus/Rodrigues sample of
-//! [`super::ramp_sample`]), the products `G_v,j C`, `G_a,j C` and the input moments
-//! `M₀ = Σ_j G_j`, `M_b = Σ_j u_j,b G_j` of [`super::phi_ni_pos`] are computed lane-wise, which
+//! [`crate::maneuver::ramp::ramp_sample`]), the products `G_v,j C`, `G_a,j C` and the input moments
+//! `M₀ = Σ_j G_j`, `M_b = Σ_j u_j,b G_j` of [`super::phi_ni_obs`] are computed lane-wise, which
 //! the compiler vectorizes. The arithmetic per lane is that of the scalar path written in the
 //! same order, with no FMA, so the AVX2 build gives bitwise the portable build's result, and
 //! both agree with the scalar path to rounding (tests).
 
-use super::{IntervalBasis, KnotSlot, Moments};
+use super::{IntervalBasis, Moments};
+use crate::maneuver::ramp::{rodrigues_series, SERIES_TH2};
+use crate::maneuver::rate_history::KnotSlot;
 use nalgebra::{Matrix3, Vector3};
 
 /// Candidates per kernel call.
@@ -101,17 +103,17 @@ fn mul_shared_right(c: &M, g: &Matrix3<f64>) -> M {
     })
 }
 
-/// The series branch of [`super::rodrigues_coefficients`] per lane.
+/// The series branch of [`crate::maneuver::ramp::rodrigues_coefficients`] per lane.
 #[inline(always)]
 fn coefficients(x: &S) -> (S, S, S) {
     let (mut s1, mut c1, mut c2) = ([0.0; L], [0.0; L], [0.0; L]);
     for l in 0..L {
-        (s1[l], c1[l], c2[l]) = super::rodrigues_series(x[l]);
+        (s1[l], c1[l], c2[l]) = rodrigues_series(x[l]);
     }
     (s1, c1, c2)
 }
 
-/// [`super::rodrigues`] per lane.
+/// [`crate::maneuver::ramp::rodrigues`] per lane.
 #[inline(always)]
 fn rodrigues(om: &V, th2: &S, s1: &S, c1: &S) -> M {
     let d = lanes(|l| 1.0 - c1[l] * th2[l]);
@@ -143,7 +145,7 @@ fn norm2(v: &V) -> S {
 
 #[inline(always)]
 fn series_ok(th2: &S) -> bool {
-    th2.iter().all(|&x| x < super::SERIES_TH2)
+    th2.iter().all(|&x| x < SERIES_TH2)
 }
 
 #[inline(always)]

@@ -1,0 +1,197 @@
+//! A [`Chart`] drawn with plotters on any backend: the page size, the palette, the embedded
+//! font, the title, the mesh with its tick labels, the series and the legend. For the SVG the
+//! series are bracketed by marker texts that [`super::svg`] turns into attributes.
+
+use super::{tick_label, Chart, Legend, Scale, Series};
+use plotters::coord::ranged1d::{AsRangedCoord, Ranged, ValueFormatter};
+use plotters::coord::Shift;
+use plotters::prelude::*;
+
+pub(super) const WIDTH: u32 = 860;
+pub(super) const HEIGHT: u32 = 540;
+
+/// The text that opens a series (followed by its name and `@@`) and the one that closes it.
+pub(super) const BEGIN: &str = "@@series-begin ";
+pub(super) const END: &str = "@@series-end@@";
+
+/// Distinguishable line colours (the "tab10" palette).
+const PALETTE: [RGBColor; 10] = [
+    RGBColor(31, 119, 180),
+    RGBColor(255, 127, 14),
+    RGBColor(44, 160, 44),
+    RGBColor(214, 39, 40),
+    RGBColor(148, 103, 189),
+    RGBColor(140, 86, 75),
+    RGBColor(227, 119, 194),
+    RGBColor(127, 127, 127),
+    RGBColor(188, 189, 34),
+    RGBColor(23, 190, 207),
+];
+
+/// The embedded font (DejaVu Sans, subset; `assets/LICENSE-DejaVu.txt`): plotters lays out all
+/// text with it, and the PNGs draw it. SVG text names only the generic `sans-serif` family.
+static FONT: &[u8] = include_bytes!("../../assets/DejaVuSans-subset.ttf");
+
+fn register_font() {
+    static ONCE: std::sync::Once = std::sync::Once::new();
+    ONCE.call_once(|| {
+        plotters::style::register_font("sans-serif", FontStyle::Normal, FONT)
+            .unwrap_or_else(|_| panic!("the embedded font parses"));
+    });
+}
+
+/// The backend pixels of the (x, y) range's lower and upper corners.
+pub(super) type Corners = ((i32, i32), (i32, i32));
+
+impl Legend {
+    fn position(self) -> SeriesLabelPosition {
+        match self {
+            Legend::UpperRight => SeriesLabelPosition::UpperRight,
+            Legend::LowerLeft => SeriesLabelPosition::LowerLeft,
+            Legend::LowerMiddle => SeriesLabelPosition::LowerMiddle,
+        }
+    }
+}
+
+/// Draw a chart on any backend; with `markers`, series are bracketed by marker texts (SVG).
+pub(super) fn draw_any<DB: DrawingBackend>(
+    root: DrawingArea<DB, Shift>,
+    chart: &Chart,
+    markers: bool,
+) -> Corners {
+    register_font();
+    let (x, y) = (chart.x.range, chart.y.range);
+    match (chart.x.scale, chart.y.scale) {
+        (Scale::Linear, Scale::Linear) => draw(root, chart, x.0..x.1, y.0..y.1, markers),
+        (Scale::Linear, Scale::Log) => draw(root, chart, x.0..x.1, (y.0..y.1).log_scale(), markers),
+        (Scale::Log, Scale::Linear) => draw(root, chart, (x.0..x.1).log_scale(), y.0..y.1, markers),
+        (Scale::Log, Scale::Log) => draw(
+            root,
+            chart,
+            (x.0..x.1).log_scale(),
+            (y.0..y.1).log_scale(),
+            markers,
+        ),
+    }
+}
+
+fn draw<DB, XS, YS, X, Y>(
+    root: DrawingArea<DB, Shift>,
+    chart: &Chart,
+    x: XS,
+    y: YS,
+    markers: bool,
+) -> Corners
+where
+    DB: DrawingBackend,
+    XS: AsRangedCoord<CoordDescType = X, Value = f64>,
+    YS: AsRangedCoord<CoordDescType = Y, Value = f64>,
+    X: Ranged<ValueType = f64> + ValueFormatter<f64>,
+    Y: Ranged<ValueType = f64> + ValueFormatter<f64>,
+{
+    let corners;
+    {
+        root.fill(&WHITE).expect("draws into memory");
+        let area = root
+            .titled(&chart.title, ("sans-serif", 19))
+            .expect("draws into memory");
+        let mut ctx = ChartBuilder::on(&area)
+            .caption(&chart.subtitle, ("sans-serif", 13))
+            .margin(12)
+            .x_label_area_size(48)
+            .y_label_area_size(78)
+            .build_cartesian_2d(x, y)
+            .expect("draws into memory");
+        let xs = chart.x.scale;
+        let ys = chart.y.scale;
+        let cats = chart.x_categories.clone();
+        let x_fmt = move |v: &f64| match &cats {
+            Some(c) => {
+                let k = v.round();
+                if (v - k).abs() < 1e-6 && k >= 0.0 && (k as usize) < c.len() {
+                    c[k as usize].clone()
+                } else {
+                    String::new()
+                }
+            }
+            None => tick_label(*v, xs),
+        };
+        let y_fmt = move |v: &f64| tick_label(*v, ys);
+        let mut mesh = ctx.configure_mesh();
+        mesh.x_desc(&chart.x.label)
+            .y_desc(&chart.y.label)
+            .x_label_formatter(&x_fmt)
+            .y_label_formatter(&y_fmt)
+            .axis_desc_style(("sans-serif", 15))
+            .label_style(("sans-serif", 12));
+        if let Some(c) = &chart.x_categories {
+            mesh.x_labels(c.len() + 1).disable_x_mesh();
+        }
+        mesh.draw().expect("draws into memory");
+        let (x0, x1) = chart.x.range;
+        let (y0, y1) = chart.y.range;
+        corners = (ctx.backend_coord(&(x0, y0)), ctx.backend_coord(&(x1, y1)));
+        let marker_at = (x0, y0);
+        for (k, s) in chart.series.iter().enumerate() {
+            let color = PALETTE[k % PALETTE.len()];
+            let marker = |text: String| {
+                Text::new(text, marker_at, ("sans-serif", 1).into_font().color(&BLACK))
+            };
+            if markers {
+                ctx.plotting_area()
+                    .draw(&marker(format!("{BEGIN}{}@@", s.name())))
+                    .expect("draws into memory");
+            }
+            match s {
+                Series::Line { name, segments } => {
+                    let mut first = true;
+                    for seg in segments {
+                        let drawn = ctx
+                            .draw_series(LineSeries::new(
+                                seg.iter().copied(),
+                                color.stroke_width(2),
+                            ))
+                            .expect("draws into memory");
+                        if first {
+                            drawn.label(name.as_str()).legend(move |(x, y)| {
+                                PathElement::new(vec![(x, y), (x + 22, y)], color.stroke_width(2))
+                            });
+                            first = false;
+                        }
+                    }
+                }
+                Series::Points { name, points } => {
+                    ctx.draw_series(points.iter().map(|&p| Circle::new(p, 6, color.filled())))
+                        .expect("draws into memory")
+                        .label(name.as_str())
+                        .legend(move |(x, y)| Circle::new((x + 11, y), 5, color.filled()));
+                }
+                Series::Bars { name, bars, width } => {
+                    let w = *width;
+                    ctx.draw_series(bars.iter().map(|&(bx, by)| {
+                        Rectangle::new([(bx - w / 2.0, y0), (bx + w / 2.0, by)], color.filled())
+                    }))
+                    .expect("draws into memory")
+                    .label(name.as_str())
+                    .legend(move |(x, y)| {
+                        Rectangle::new([(x, y - 5), (x + 18, y + 5)], color.filled())
+                    });
+                }
+            }
+            if markers {
+                ctx.plotting_area()
+                    .draw(&marker(END.to_string()))
+                    .expect("draws into memory");
+            }
+        }
+        ctx.configure_series_labels()
+            .background_style(WHITE.mix(0.85))
+            .border_style(BLACK)
+            .label_font(("sans-serif", 12))
+            .position(chart.legend.position())
+            .draw()
+            .expect("draws into memory");
+        root.present().expect("draws into memory");
+    }
+    corners
+}

@@ -1,0 +1,27 @@
+//! A [`Chart`] as PNG: drawn on plotters' bitmap backend (RGB, the SVG's layout, text in the
+//! embedded font) and encoded with the `png` crate.
+
+use super::draw::{draw_any, HEIGHT, WIDTH};
+use super::Chart;
+use plotters::prelude::{BitMapBackend, IntoDrawingArea};
+
+/// Draw a chart as PNG bytes.
+pub(super) fn render(chart: &Chart) -> Vec<u8> {
+    let mut rgb = vec![0u8; (WIDTH * HEIGHT * 3) as usize];
+    draw_any(
+        BitMapBackend::with_buffer(&mut rgb, (WIDTH, HEIGHT)).into_drawing_area(),
+        chart,
+        false,
+    );
+    let mut out = Vec::new();
+    {
+        let mut enc = png::Encoder::new(&mut out, WIDTH, HEIGHT);
+        enc.set_color(png::ColorType::Rgb);
+        enc.set_depth(png::BitDepth::Eight);
+        enc.set_compression(png::Compression::Default);
+        enc.set_adaptive_filter(png::AdaptiveFilterType::Adaptive);
+        let mut w = enc.write_header().expect("writes into memory");
+        w.write_image_data(&rgb).expect("writes into memory");
+    }
+    out
+}

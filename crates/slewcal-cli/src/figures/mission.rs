@@ -1,0 +1,215 @@
+//! The mission figures: Figures 6-9 and 6-10 of the thesis (the mission index of every
+//! calibration against time, per mission and covector form, from the `index_` CSVs), the
+//! flight (from `flight.csv`) and each mission's error budget by block (from summary.json).
+
+use super::{chart, time_axis, Plot, Section};
+use crate::chart::{data_ranges, nice_range, y_values, Axis, Chart, Legend, Scale, Series};
+use crate::study_files::{block_variance, budget_blocks, index_file, StudyFiles};
+use slewcal::study::{FlightPoint, Summary};
+
+/// Figures 6-9 and 6-10: the mission index of every calibration against time, per mission and
+/// covector form.
+pub(super) fn index_figures(files: &StudyFiles) -> Vec<Plot> {
+    let summary = &files.summary;
+    summary
+        .missions
+        .iter()
+        .zip(&files.index)
+        .enumerate()
+        .map(|(i, (m, table))| {
+            let t = table.column("time_s").expect("checked by StudyFiles::read");
+            let series: Vec<Series> = table
+                .header
+                .iter()
+                .skip(1)
+                .map(|name| {
+                    let v = table.column(name).expect("a header name");
+                    Series::line(
+                        name.clone(),
+                        t.iter()
+                            .zip(&v)
+                            .filter(|(_, v)| v.is_finite() && **v > 0.0)
+                            .map(|(t, v)| (*t, *v)),
+                    )
+                })
+                .collect();
+            let figure = match m.name.as_str() {
+                "slewing" => "Figure 6-9: ",
+                "stabilized" => "Figure 6-10: ",
+                _ => "",
+            };
+            let title = format!(
+                "{figure}mission index against time, {} mission, {} covector",
+                m.name,
+                m.covector.as_str()
+            );
+            let (x, y) = data_ranges(&series, Scale::Log);
+            Plot {
+                file: index_file(m).replace(".csv", ".svg"),
+                caption: format!(
+                    "Index λ_DRᵀP_iiλ_DR + λ_CRᵀP_iiλ_CR (m², log scale) of every calibration \
+                     after every fix, from {}; designed slews are the ones designed for this \
+                     mission ({} switches where a calibration switches).",
+                    index_file(m),
+                    switch_kinds(summary)
+                ),
+                section: Section::Mission(i),
+                chart: chart(
+                    summary,
+                    title,
+                    time_axis(x),
+                    Axis::log("mission index (m²)", y),
+                    series,
+                    Legend::LowerLeft,
+                ),
+            }
+        })
+        .collect()
+}
+
+/// The switch kinds the study's calibrations use, e.g. `ideal`.
+fn switch_kinds(summary: &Summary) -> String {
+    let mut kinds: Vec<&str> = summary
+        .calibrations
+        .iter()
+        .filter_map(|c| c.switches.map(|s| s.as_str()))
+        .collect();
+    kinds.dedup();
+    if kinds.is_empty() {
+        "no".into()
+    } else {
+        kinds.join("/")
+    }
+}
+
+/// The flight: altitude against ground range, burnout and apogee marked (none without
+/// missions).
+pub(super) fn flight_figure(files: &StudyFiles) -> Vec<Plot> {
+    let Some(m) = files.summary.missions.first() else {
+        return Vec::new();
+    };
+    let f = &files.flight;
+    let km = |p: &FlightPoint| (p.ground_range_m / 1e3, p.altitude_m / 1e3);
+    let burnout = f.iter().min_by(|a, b| {
+        (a.time_s - m.burnout_time_s)
+            .abs()
+            .total_cmp(&(b.time_s - m.burnout_time_s).abs())
+    });
+    let apogee = f
+        .iter()
+        .max_by(|a, b| a.altitude_m.total_cmp(&b.altitude_m));
+    let (Some(burnout), Some(apogee)) = (burnout.map(km), apogee.map(km)) else {
+        return Vec::new();
+    };
+    let series = vec![
+        Series::line("trajectory", f.iter().map(km)),
+        Series::Points {
+            name: "burnout".into(),
+            points: vec![burnout],
+        },
+        Series::Points {
+            name: "apogee".into(),
+            points: vec![apogee],
+        },
+    ];
+    let (x, y) = data_ranges(&series, Scale::Linear);
+    let title = format!(
+        "Flight: altitude against ground range, elevation {:.3}°, range {:.1} km",
+        m.launch_elevation_deg,
+        m.range_m / 1e3
+    );
+    vec![Plot {
+        file: "flight.svg".into(),
+        caption: format!(
+            "Every node of the solved flight (flight.csv): burnout at t = {:.2} s, {:.1} m/s; \
+             apogee {:.1} km; impact after {:.1} s.",
+            m.burnout_time_s,
+            m.burnout_speed_m_s,
+            m.apogee_m / 1e3,
+            m.flight_time_s
+        ),
+        section: Section::Flight,
+        chart: chart(
+            &files.summary,
+            title,
+            Axis::linear("ground range (km)", x),
+            Axis::linear("altitude (km)", (0.0, y.1)),
+            series,
+            Legend::LowerMiddle,
+        ),
+    }]
+}
+
+/// A short name of an instrument block for a bar chart's axis.
+fn short_block(block: &str) -> String {
+    block
+        .replace("gyro_", "g ")
+        .replace("accel_", "a ")
+        .replace("misalignment", "misal.")
+        .replace("scale_factor", "scale f.")
+        .replace("nonorthogonality", "nonorth.")
+}
+
+/// The error budget per block, before and after each calibration.
+pub(super) fn budget_figures(files: &StudyFiles) -> Vec<Plot> {
+    let summary = &files.summary;
+    summary
+        .missions
+        .iter()
+        .enumerate()
+        .map(|(i, m)| {
+            let blocks = budget_blocks(m);
+            let results: Vec<_> = std::iter::once(&m.uncalibrated).chain(&m.results).collect();
+            let n = results.len() as f64;
+            let width = 0.8 / n;
+            let series: Vec<Series> = results
+                .iter()
+                .enumerate()
+                .map(|(j, r)| Series::Bars {
+                    name: r.calibration.clone(),
+                    bars: blocks
+                        .iter()
+                        .enumerate()
+                        .map(|(k, b)| {
+                            (
+                                k as f64 - 0.4 + width * (j as f64 + 0.5),
+                                block_variance(r, b),
+                            )
+                        })
+                        .filter(|(_, v)| *v > 0.0)
+                        .collect(),
+                    width,
+                })
+                .collect();
+            let y = nice_range(y_values(&series), Scale::Log);
+            let title = format!(
+                "Error budget, {} mission, {} covector: miss variance by block",
+                m.name,
+                m.covector.as_str()
+            );
+            let stem = index_file(m)
+                .trim_start_matches("index_")
+                .replace(".csv", "");
+            Plot {
+                file: format!("budget_{stem}.svg"),
+                caption: "σ²_DR + σ²_CR (m², log scale) each instrument-error block contributes, \
+                          uncalibrated and after each calibration (summary.json, \
+                          missions[].budget_m2); the cross-block correlation rest is not drawn; \
+                          blocks contributing 0 have no bar."
+                    .to_string(),
+                section: Section::Mission(i),
+                chart: Chart {
+                    x_categories: Some(blocks.iter().map(|b| short_block(b)).collect()),
+                    ..chart(
+                        summary,
+                        title,
+                        Axis::linear("instrument-error block", (-0.5, blocks.len() as f64 - 0.5)),
+                        Axis::log("miss variance σ²_DR + σ²_CR (m²)", y),
+                        series,
+                        Legend::UpperRight,
+                    )
+                },
+            }
+        })
+        .collect()
+}

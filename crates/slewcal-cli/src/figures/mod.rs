@@ -1,0 +1,118 @@
+//! The study's figure catalogue: which figures a study directory ([`StudyFiles`]) has, what
+//! each one plots, its file name under `figures/`, title, caption and place in the report.
+//! Drawing is the chart layer's ([`crate::chart`]); this only selects data and describes
+//! charts.
+//!
+//! One kind of figure is one function `fn(&StudyFiles) -> Vec<Plot>` in the module of its
+//! subject, registered by one line in [`KINDS`]:
+//! - [`sigma`]: the thesis's Figures 6-1 to 6-8 (log10 1σ of each instrument-error block
+//!   against time, six-position against baseball stitch) and the same for every other run;
+//! - [`mission`]: Figures 6-9, 6-10 (mission index against time, per mission and covector
+//!   form), the flight, and the error budget per mission;
+//! - [`slew`]: each greedy slew's rates and the path of its platform axes;
+//! - [`spectrum`]: the observability spectra.
+//!
+//! To add a figure: write `fn my_figure(files: &StudyFiles) -> Vec<Plot>` (return no plot when
+//! the study lacks its data), building its [`Chart`] with [`chart`] and naming its report
+//! [`Section`], and add it to [`KINDS`] where it goes in the report's order.
+
+mod mission;
+mod sigma;
+mod slew;
+mod spectrum;
+
+use crate::chart::{Axis, Chart, Legend, Series};
+use crate::study_files::{scenario_line, StudyFiles};
+use slewcal::study::Summary;
+
+/// Where a figure stands in the report.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Section {
+    InstrumentErrors,
+    Observability,
+    Flight,
+    /// With the mission of this index in `summary.missions`.
+    Mission(usize),
+    Slews,
+}
+
+/// A figure described, before drawing: its SVG file name under `figures/`, what it shows (for
+/// the report), where the report shows it, and the chart (whose title is the figure's).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Plot {
+    pub file: String,
+    pub caption: String,
+    pub section: Section,
+    pub chart: Chart,
+}
+
+/// One figure drawn: its SVG file name under `figures/` (the PNG beside it has the same stem,
+/// [`Figure::png_file`]), a title, the SVG text and the PNG bytes.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Figure {
+    pub file: String,
+    pub title: String,
+    /// What the figure shows, for the report.
+    pub caption: String,
+    pub section: Section,
+    pub svg: String,
+    pub png: Vec<u8>,
+}
+
+impl Figure {
+    /// The PNG's file name under `figures/`.
+    pub fn png_file(&self) -> String {
+        self.file.replace(".svg", ".png")
+    }
+}
+
+/// Every kind of figure, in report order.
+const KINDS: &[fn(&StudyFiles) -> Vec<Plot>] = &[
+    sigma::figures,
+    mission::index_figures,
+    mission::flight_figure,
+    slew::figures,
+    mission::budget_figures,
+    spectrum::figure,
+];
+
+/// Every figure of a study, in report order, drawn as SVG and PNG.
+pub fn all_figures(files: &StudyFiles) -> Vec<Figure> {
+    KINDS
+        .iter()
+        .flat_map(|kind| kind(files))
+        .map(|p| Figure {
+            svg: p.chart.svg(),
+            png: p.chart.png(),
+            title: p.chart.title,
+            file: p.file,
+            caption: p.caption,
+            section: p.section,
+        })
+        .collect()
+}
+
+/// A chart of `series` with the scenario as subtitle and numeric axes.
+fn chart(
+    summary: &Summary,
+    title: String,
+    x: Axis,
+    y: Axis,
+    series: Vec<Series>,
+    legend: Legend,
+) -> Chart {
+    Chart {
+        title,
+        subtitle: scenario_line(summary),
+        x,
+        y,
+        series,
+        x_categories: None,
+        legend,
+    }
+}
+
+/// The x axis of a quantity against calibration time.
+fn time_axis(range: (f64, f64)) -> Axis {
+    Axis::linear("calibration time (s)", range)
+}

@@ -1,0 +1,73 @@
+//! The covariance filter of a calibration (MODEL.md "Centrifuge fixture" and "Linearized
+//! error dynamics", thesis eq. 2.6–2.13), in parts:
+//!
+//! * [`system`](System): what a run runs on (Earth, fixture, error model, noise);
+//! * [`grid`]: the breakpoints (scheduled measurements, the profile's breaks) and steps;
+//! * [`propagate`]: `P ← Φ P Φᵀ + Q` for `Φ = [[Φ_nn, Φ_ni], [0, I]]` in one structured pass;
+//! * [`update`]: the Joseph-form update for any [`crate::model::measurement::Measurement`];
+//! * [`run`]: the covariance run, its observers, profiles decided as it runs, and the
+//!   [`CovarianceLoop`] the estimator shares.
+//!
+//! Nothing allocates per step; per measurement only the recorded 1σ vector and the packing
+//! buffers of the update's nalgebra `gemm` are allocated.
+
+pub mod grid;
+pub mod propagate;
+pub mod run;
+mod system;
+pub mod update;
+
+pub use run::{
+    run_calibration, run_decided_calibration, CovarianceLoop, DecidedProfile, DecisionContext,
+    FilterObserver, Fixed, NoObserver,
+};
+pub use system::System;
+
+use nalgebra::{DMatrix, DVector};
+
+/// Filter settings.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct FilterConfig {
+    /// Calibration length (s).
+    pub duration_s: f64,
+    /// Largest integration step (s).
+    pub step_s: f64,
+}
+
+/// Why a covariance run failed.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum FilterError {
+    #[error("innovation covariance is not positive definite at t = {t_s:.6} s")]
+    InnovationNotPositiveDefinite { t_s: f64 },
+    #[error("covariance became non-finite at t = {t_s:.6} s")]
+    NonFinite { t_s: f64 },
+    #[error("invalid filter configuration: {0}")]
+    Config(String),
+}
+
+/// What a calibration run leaves.
+#[derive(Debug, Clone, PartialEq)]
+pub struct CalibrationRecord {
+    /// t = 0 and the time of every fix.
+    pub times_s: Vec<f64>,
+    /// 1σ of every state at those times (after the update).
+    pub sigma: Vec<DVector<f64>>,
+    /// Covariance at t = 0.
+    pub p_initial: DMatrix<f64>,
+    /// Covariance at the end of the calibration (`duration_s`).
+    pub p_final: DMatrix<f64>,
+    pub duration_s: f64,
+    pub n_steps: usize,
+    pub n_fixes: usize,
+}
+
+impl CalibrationRecord {
+    pub fn final_sigma(&self) -> DVector<f64> {
+        self.p_final.diagonal().map(f64::sqrt)
+    }
+}
+
+/// Prior covariance `diag(σ₀²)` of the system's error model.
+pub fn prior_covariance(system: &System) -> DMatrix<f64> {
+    DMatrix::from_diagonal(&system.model.prior_sigma().map(|s| s * s))
+}

@@ -1,0 +1,460 @@
+//! Instrument error terms and the error model they compose (MODEL.md "Error state", thesis
+//! §2.3 and eq. 2.15–2.17).
+//!
+//! A triad reading input `u` (ω_IP^P for gyros, f^P for accelerometers) is in error by
+//! `δ = Σ_j S_j(u) θ_j`, a sum over the model's terms, each three random-constant states θ_j
+//! with sensitivity `S_j = ∂δ/∂θ_j`. The thesis's terms (`terms.rs`) give
+//! `δ = b + E(s, m, n) u`, `E = diag(s) + [m×] + ñ`: `∂δ/∂s = û`, `∂δ/∂m = −[u×]`,
+//! `∂δ/∂b = I`, `∂δ/∂n = ũ`.
+//!
+//! A model ([`ErrorModel`]) is an ordered list of terms with their prior 1σ (per axis), after
+//! the navigation blocks; the state layout, F, Φ, the filter, the designer and the estimator
+//! follow from it. Each term declares its block name, unit and prior ([`PriorDecl`]: the
+//! scenario key `[prior]` takes, its default and range); two terms with the same block are an
+//! error ([`ModelError`]).
+//!
+//! # Adding an error term
+//!
+//! A new term is one type implementing [`ErrorTerm`] and one line in [`catalogue`]; then a
+//! scenario can list it in `model.terms` and set its prior. For example an accelerometer K2
+//! nonlinearity, `δf = diag(f²) k₂` (not affine in its input, so the designer sums it per
+//! step):
+//!
+//! ```
+//! use nalgebra::Matrix3;
+//! use slewcal::model::instrument::{ErrorModel, ErrorTerm, NavPrior, PriorDecl, SensorInput, Triad};
+//!
+//! #[derive(Debug)]
+//! struct AccelQuadratic;
+//!
+//! impl ErrorTerm for AccelQuadratic {
+//!     fn triad(&self) -> Triad {
+//!         Triad::Accel
+//!     }
+//!     fn kind(&self) -> &'static str {
+//!         "quadratic"
+//!     }
+//!     fn unit(&self) -> &'static str {
+//!         "s^2/m"
+//!     }
+//!     fn sensitivity(&self, input: &SensorInput) -> Matrix3<f64> {
+//!         Matrix3::from_diagonal(&input.f_p.component_mul(&input.f_p))
+//!     }
+//!     fn prior(&self) -> PriorDecl {
+//!         PriorDecl {
+//!             key: "accel_quadratic_s2_m",
+//!             doc: "initial 1σ of the accelerometer K2 (s²/m)",
+//!             default: 1e-6,
+//!             min: 1e-12,
+//!             max: 1e-2,
+//!         }
+//!     }
+//! }
+//!
+//! let model = ErrorModel::new(
+//!     NavPrior::THESIS,
+//!     vec![(Box::new(AccelQuadratic) as Box<dyn ErrorTerm>, [1e-6; 3])],
+//! )
+//! .unwrap();
+//! assert_eq!(model.layout().state_names()[9], "accel_quadratic_x");
+//! ```
+
+mod terms;
+
+pub use terms::{catalogue, term, Bias, Misalignment, NonOrthogonality, ScaleFactor, THESIS_TERMS};
+
+use crate::model::state::StateLayout;
+use nalgebra::{DVector, Matrix3, Vector3};
+use std::fmt::Debug;
+use std::ops::Range;
+
+/// Which instrument triad a term corrupts.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Triad {
+    /// Gyros, reading ω_IP^P (rad/s).
+    Gyro,
+    /// Accelerometers, reading the specific force f^P (m/s²).
+    Accel,
+}
+
+impl Triad {
+    pub fn prefix(self) -> &'static str {
+        match self {
+            Triad::Gyro => "gyro",
+            Triad::Accel => "accel",
+        }
+    }
+}
+
+/// The true inputs of both triads at one instant, in P.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SensorInput {
+    pub omega_ip_p: Vector3<f64>,
+    pub f_p: Vector3<f64>,
+}
+
+impl SensorInput {
+    /// The input the given triad reads.
+    pub fn of(&self, triad: Triad) -> &Vector3<f64> {
+        match triad {
+            Triad::Gyro => &self.omega_ip_p,
+            Triad::Accel => &self.f_p,
+        }
+    }
+}
+
+/// One three-state instrument error term, a random constant.
+pub trait ErrorTerm: Debug + Send + Sync {
+    /// The triad whose reading this term corrupts.
+    fn triad(&self) -> Triad;
+    /// The kind of error, e.g. `bias`; the block is named `<triad>_<kind>`.
+    fn kind(&self) -> &'static str;
+    /// Unit of the three states.
+    fn unit(&self) -> &'static str;
+    /// `∂δ/∂θ`: how the triad's reading error changes with this term's three states.
+    fn sensitivity(&self, input: &SensorInput) -> Matrix3<f64>;
+    /// The prior of the three states: the `[prior]` key, its doc, default 1σ and range.
+    fn prior(&self) -> PriorDecl;
+    /// The block name, `<triad>_<kind>`.
+    fn block_name(&self) -> String {
+        format!("{}_{}", self.triad().prefix(), self.kind())
+    }
+    /// `acc += g · ∂δ/∂θ` (3×3): what the design loop needs per step for a term that is not
+    /// affine in its input (affine terms go through input moments instead); such a term may
+    /// override it with fewer operations.
+    fn add_left_product(&self, g: &Matrix3<f64>, input: &SensorInput, acc: &mut Matrix3<f64>) {
+        *acc += g * self.sensitivity(input);
+    }
+    /// `acc += Σ_j g_j · ∂δ/∂θ(input_j)`; each implementation gets its own copy of this loop,
+    /// so its `add_left_product` is inlined.
+    fn add_left_products(
+        &self,
+        g: &[Matrix3<f64>],
+        inputs: &[SensorInput],
+        acc: &mut Matrix3<f64>,
+    ) {
+        for (gj, uj) in g.iter().zip(inputs) {
+            self.add_left_product(gj, uj, acc);
+        }
+    }
+    /// Whether `∂δ/∂θ` is affine in the term's own triad's input alone,
+    /// `S(u) = S₀ + Σ_b u_b S_b` with u what [`ErrorTerm::triad`] reads (true of the thesis's
+    /// four kinds). A term that is not (a K2 nonlinearity, a gyro g-sensitivity reading f^P)
+    /// must keep the default `false`. It lets a design loop sum input moments over many steps
+    /// instead of forming `g · S(u)` per step, and the estimator compensate a reading by one
+    /// linear solve.
+    fn is_affine_in_input(&self) -> bool {
+        false
+    }
+    /// `[S₀, S_x, S_y, S_z]` of an affine term (see [`ErrorTerm::is_affine_in_input`]), read
+    /// off `sensitivity` at u = 0 and at the unit vectors; `None` if the term is not affine.
+    fn affine_sensitivity(&self) -> Option<[Matrix3<f64>; 4]> {
+        if !self.is_affine_in_input() {
+            return None;
+        }
+        let at = |u: Vector3<f64>| {
+            let input = SensorInput {
+                omega_ip_p: u,
+                f_p: u,
+            };
+            self.sensitivity(&input)
+        };
+        let s0 = at(Vector3::zeros());
+        Some([
+            s0,
+            at(Vector3::x()) - s0,
+            at(Vector3::y()) - s0,
+            at(Vector3::z()) - s0,
+        ])
+    }
+    /// `acc += (∂δ/∂θ)ᵀ μ`: what a covector sweep needs per term.
+    fn add_transpose_product(
+        &self,
+        mu: &Vector3<f64>,
+        input: &SensorInput,
+        acc: &mut Vector3<f64>,
+    ) {
+        *acc += self.sensitivity(input).tr_mul(mu);
+    }
+}
+
+/// The prior of a block's three states as a scenario declares it: the key of `[prior]`, its
+/// doc (with the unit), the default 1σ and the allowed range of each axis's 1σ.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PriorDecl {
+    pub key: &'static str,
+    pub doc: &'static str,
+    pub default: f64,
+    pub min: f64,
+    pub max: f64,
+}
+
+/// An instrument term placed in the state vector with its prior 1σ.
+#[derive(Debug)]
+pub struct InstrumentBlock {
+    pub term: Box<dyn ErrorTerm>,
+    /// Indices of its three states in the full vector.
+    pub range: Range<usize>,
+    /// Prior 1σ of each of its three states.
+    pub prior_sigma: [f64; 3],
+}
+
+/// The prior 1σ of the navigation blocks, per axis (in E).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct NavPrior {
+    pub position_m: [f64; 3],
+    pub velocity_m_s: [f64; 3],
+    pub attitude_rad: [f64; 3],
+}
+
+impl NavPrior {
+    /// Thesis appendix B: 10 m, 0.1 m/s, 1 mrad.
+    pub const THESIS: NavPrior = NavPrior {
+        position_m: [10.0; 3],
+        velocity_m_s: [0.1; 3],
+        attitude_rad: [1e-3; 3],
+    };
+
+    /// The declarations of the three navigation blocks' priors, in layout order.
+    pub const DECLS: [PriorDecl; 3] = [
+        PriorDecl {
+            key: "position_m",
+            doc: "initial 1σ of position (m)",
+            default: 10.0,
+            min: 1e-6,
+            max: 1000.0,
+        },
+        PriorDecl {
+            key: "velocity_m_s",
+            doc: "initial 1σ of velocity (m/s)",
+            default: 0.1,
+            min: 1e-6,
+            max: 100.0,
+        },
+        PriorDecl {
+            key: "attitude_rad",
+            doc: "initial 1σ of attitude (rad)",
+            default: 1e-3,
+            min: 1e-9,
+            max: 1.0,
+        },
+    ];
+}
+
+/// A model that cannot be composed.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum ModelError {
+    /// Two terms with the same block name (they would share its states).
+    #[error("the error model lists the block `{0}` twice")]
+    DuplicateBlock(String),
+}
+
+/// The error model: the state layout, the instrument terms and every block's prior 1σ.
+#[derive(Debug)]
+pub struct ErrorModel {
+    layout: StateLayout,
+    terms: Vec<InstrumentBlock>,
+    nav_prior: NavPrior,
+}
+
+impl ErrorModel {
+    /// A model of the given terms (in order), each with the prior 1σ of its three states.
+    pub fn new(
+        nav_prior: NavPrior,
+        terms: Vec<(Box<dyn ErrorTerm>, [f64; 3])>,
+    ) -> Result<Self, ModelError> {
+        let names: Vec<(String, &'static str)> = terms
+            .iter()
+            .map(|(t, _)| (t.block_name(), t.unit()))
+            .collect();
+        for (i, (name, _)) in names.iter().enumerate() {
+            if names[..i].iter().any(|(n, _)| n == name) {
+                return Err(ModelError::DuplicateBlock(name.clone()));
+            }
+        }
+        let layout = StateLayout::new(names.iter().map(|(n, u)| (n.as_str(), *u)));
+        let terms = terms
+            .into_iter()
+            .zip(
+                layout
+                    .instrument_blocks()
+                    .map(|b| b.range.clone())
+                    .collect::<Vec<_>>(),
+            )
+            .map(|((term, prior_sigma), range)| InstrumentBlock {
+                term,
+                range,
+                prior_sigma,
+            })
+            .collect();
+        Ok(Self {
+            layout,
+            terms,
+            nav_prior,
+        })
+    }
+
+    /// The thesis's 33-state model with the thesis's priors ([`THESIS_TERMS`], appendix B).
+    pub fn thesis() -> Self {
+        let terms = THESIS_TERMS
+            .iter()
+            .map(|name| {
+                let t = term(name).expect("a catalogued term");
+                let d = t.prior().default;
+                (t, [d; 3])
+            })
+            .collect();
+        Self::new(NavPrior::THESIS, terms).expect("distinct blocks")
+    }
+
+    pub fn layout(&self) -> &StateLayout {
+        &self.layout
+    }
+
+    pub fn terms(&self) -> &[InstrumentBlock] {
+        &self.terms
+    }
+
+    pub fn nav_prior(&self) -> NavPrior {
+        self.nav_prior
+    }
+
+    /// Prior 1σ of every state, in layout order.
+    pub fn prior_sigma(&self) -> DVector<f64> {
+        let mut s = DVector::zeros(self.layout.dim());
+        let np = self.nav_prior;
+        for (r, v) in [
+            (crate::model::state::nav::POSITION, np.position_m),
+            (crate::model::state::nav::VELOCITY, np.velocity_m_s),
+            (crate::model::state::nav::ATTITUDE, np.attitude_rad),
+        ] {
+            s.rows_mut(r.start, r.len()).copy_from_slice(&v);
+        }
+        for t in &self.terms {
+            s.rows_mut(t.range.start, 3).copy_from_slice(&t.prior_sigma);
+        }
+        s
+    }
+
+    /// The error of a triad's reading for true inputs `input` and instrument-error values
+    /// `theta` (full state vector; only the instrument part is read): `δ = Σ S_j(u) θ_j`.
+    pub fn reading_error(
+        &self,
+        triad: Triad,
+        input: &SensorInput,
+        theta: &DVector<f64>,
+    ) -> Vector3<f64> {
+        let mut d = Vector3::zeros();
+        for t in self.terms.iter().filter(|t| t.term.triad() == triad) {
+            let th = theta.fixed_rows::<3>(t.range.start);
+            d += t.term.sensitivity(input) * th;
+        }
+        d
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn affine_decomposition_reproduces_every_sensitivity() {
+        // A term declared affine must satisfy S(u) = S₀ + Σ u_b S_b at any input.
+        let terms: Vec<Box<dyn ErrorTerm>> = vec![
+            Box::new(Bias(Triad::Gyro)),
+            Box::new(ScaleFactor(Triad::Accel)),
+            Box::new(Misalignment(Triad::Gyro)),
+            Box::new(NonOrthogonality(Triad::Accel)),
+        ];
+        let u = Vector3::new(0.7, -2.3, 9.1);
+        let input = SensorInput {
+            omega_ip_p: u,
+            f_p: u,
+        };
+        for t in &terms {
+            let [s0, sx, sy, sz] = t.affine_sensitivity().expect("declared affine");
+            let rebuilt = s0 + sx * u.x + sy * u.y + sz * u.z;
+            assert!(
+                (rebuilt - t.sensitivity(&input)).norm() < 1e-14,
+                "{}",
+                t.kind()
+            );
+        }
+    }
+
+    #[test]
+    fn xval_reading_error_is_b_plus_e_u() {
+        // δ = b + (diag(s) + [m×] + ñ) u, written out by hand for one reading.
+        let model = ErrorModel::new(
+            NavPrior {
+                position_m: [1.0; 3],
+                velocity_m_s: [1.0; 3],
+                attitude_rad: [1.0; 3],
+            },
+            vec![
+                (Box::new(Misalignment(Triad::Accel)), [1.0; 3]),
+                (Box::new(ScaleFactor(Triad::Accel)), [1.0; 3]),
+                (Box::new(Bias(Triad::Accel)), [1.0; 3]),
+                (Box::new(NonOrthogonality(Triad::Accel)), [1.0; 3]),
+            ],
+        )
+        .unwrap();
+        let u = Vector3::new(1.0, -2.0, 9.0);
+        let (m, s, b, n) = (
+            Vector3::new(1e-3, 2e-3, -3e-3),
+            Vector3::new(4e-3, 5e-3, 6e-3),
+            Vector3::new(0.1, 0.2, 0.3),
+            Vector3::new(-7e-3, 8e-3, 9e-3),
+        );
+        let mut theta = DVector::zeros(model.layout().dim());
+        theta.fixed_rows_mut::<3>(9).copy_from(&m);
+        theta.fixed_rows_mut::<3>(12).copy_from(&s);
+        theta.fixed_rows_mut::<3>(15).copy_from(&b);
+        theta.fixed_rows_mut::<3>(18).copy_from(&n);
+        let e = Matrix3::new(
+            s.x,
+            -m.z + n.z,
+            m.y + n.y, //
+            m.z + n.z,
+            s.y,
+            -m.x + n.x, //
+            -m.y + n.y,
+            m.x + n.x,
+            s.z,
+        );
+        // Misalignment enters as −[u×] m = m × u = [m×] u.
+        let expected = b + e * u;
+        let input = SensorInput {
+            omega_ip_p: Vector3::zeros(),
+            f_p: u,
+        };
+        let got = model.reading_error(Triad::Accel, &input, &theta);
+        assert!((got - expected).norm() < 1e-15, "{got} vs {expected}");
+        assert_eq!(
+            model.reading_error(Triad::Gyro, &input, &theta),
+            Vector3::zeros()
+        );
+    }
+}
+
+/// Which axes define the platform frame P.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum PlatformFrame {
+    /// An abstract platform frame; both triads are misaligned from it (the thesis, 33 states).
+    #[default]
+    Platform,
+    /// P is the accelerometer triad's frame: no accelerometer misalignment states (30), so a
+    /// common rotation of both triads is part of the attitude error, as in calibration tools
+    /// that define the body frame by the accelerometers.
+    Accelerometer,
+}
+
+impl PlatformFrame {
+    pub fn as_str(self) -> &'static str {
+        match self {
+            PlatformFrame::Platform => "platform",
+            PlatformFrame::Accelerometer => "accelerometer",
+        }
+    }
+}

@@ -1,0 +1,70 @@
+//! The reference motion the error dynamics are linearized about: the IMU's position,
+//! velocity and acceleration in E ([`MotionSample`], from a fixture or a flight), the
+//! platform's attitude and body rate ([`AttitudeSample`], from a maneuver), and what F
+//! depends on, [`Kinematics`] (MODEL.md "Frames and conventions": `C_P^E = C_I^E(t) C_P^I(t)`,
+//! `f^E = a + 2Ω_E×v + Ω_E×(Ω_E×x) − g(x)`, `f^P = Cᵀ f^E`).
+
+use crate::model::earth::Earth;
+use crate::model::instrument::SensorInput;
+use nalgebra::{Matrix3, UnitQuaternion, Vector3};
+
+/// Reference motion of the IMU at one instant, in E.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct MotionSample {
+    pub x_e: Vector3<f64>,
+    pub v_e: Vector3<f64>,
+    pub a_e: Vector3<f64>,
+}
+
+/// Platform attitude and rate at one instant.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct AttitudeSample {
+    /// `C_P^I`: platform → inertial.
+    pub c_p_to_i: Matrix3<f64>,
+    /// `ω_IP^P` (rad/s).
+    pub omega_ip_p: Vector3<f64>,
+}
+
+/// Navigation state: ECEF position and velocity, and the attitude `C_P^E`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct NavState {
+    pub x_e: Vector3<f64>,
+    pub v_e: Vector3<f64>,
+    pub q_p_to_e: UnitQuaternion<f64>,
+}
+
+/// The reference (true) motion at one instant, everything F depends on.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Kinematics {
+    pub t_s: f64,
+    pub x_e: Vector3<f64>,
+    pub v_e: Vector3<f64>,
+    /// True specific force in E.
+    pub f_e: Vector3<f64>,
+    /// `C_P^E`.
+    pub c_p_to_e: Matrix3<f64>,
+    /// Inputs of the two triads in P (`ω_IP^P`, `f^P = Cᵀ f^E`).
+    pub input: SensorInput,
+}
+
+/// The reference motion at `t_s` from a fixture (or flight) sample and an attitude sample.
+pub fn kinematics_of(
+    earth: &Earth,
+    t_s: f64,
+    motion: &MotionSample,
+    att: &AttitudeSample,
+) -> Kinematics {
+    let c_p_to_e = earth.c_i_to_e(t_s) * att.c_p_to_i;
+    let f_e = earth.specific_force_e(&motion.x_e, &motion.v_e, &motion.a_e);
+    Kinematics {
+        t_s,
+        x_e: motion.x_e,
+        v_e: motion.v_e,
+        f_e,
+        c_p_to_e,
+        input: SensorInput {
+            omega_ip_p: att.omega_ip_p,
+            f_p: c_p_to_e.transpose() * f_e,
+        },
+    }
+}

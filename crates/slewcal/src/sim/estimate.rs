@@ -1,0 +1,813 @@
+//! Calibration from recorded data: strapdown navigation in ECEF from the recorded readings and
+//! a closed-loop error-state Kalman filter on the position residuals, with the linearized
+//! model of the covariance analysis (MODEL.md "Linearized error dynamics", thesis eq. 2.1–2.15,
+//! 2.6–2.10; the same F, Φ, Q and Joseph update as [`crate::filter`]).
+//!
+//! **Readings between samples.** Each channel is reconstructed by local Lagrange interpolation
+//! over [`STENCIL`] neighbouring samples: rates directly, increments through their running sum
+//! (the interpolated integral passes through every recorded sum, so each increment is kept
+//! exactly and the rate is its derivative). Stencils never cross a break of the scenario's
+//! profile (an ideal switch, where the attitude and so f^P jump; the start and end of a flown
+//! turn, where the body rate steps; a ramp's end, where the rate has a kink): each side is
+//! interpolated, or extrapolated up to the break, from its own samples. Where a reading jumps
+//! (a switch, a rate step) a rate row at the break holds the value after it and serves only
+//! the side after it; at a kink it serves both sides.
+//!
+//! **Strapdown.** The grid is the sample intervals, cut at fix times and the profile's breaks,
+//! walked step by step and never stored (memory stays that of the record). On
+//! each step `[a, b]` the compensated rate is integrated over its four quarters by 2-point
+//! Gauss–Legendre; each half step turns the attitude by the two-sample coning rotation vector
+//! `θ = α₁ + α₂ + ⅔ α₁×α₂` and the Earth rate, `q ← exp(−Ω_E h/2) ⊗ q ⊗ exp(θ)` — exact for a
+//! constant rate. Position and velocity take one classical RK4 step of
+//! `ẋ = v, v̇ = C f + g(x) − 2Ω_E×v − Ω_E×(Ω_E×x)` with C and f at a, the midpoint and b.
+//! At an `ideal` switch the navigation applies the known jump `Ĉ ← Ĉ C_P^I(t⁻)ᵀ C_P^I(t⁺)`
+//! (φ, in E, is unchanged), as the covariance analysis assumes.
+//!
+//! **Filter.** Error state `[δx, δv, φ, ε]` with `δx = x̂ − x`, `Ĉ = (I − [φ×]) C` and
+//! `ε = θ − θ̂` the instrument errors left after compensation; readings are compensated by
+//! inverting `ũ = u + δ(u, θ̂)` (exactly, `u = (I + E)⁻¹(ũ − b)`, for the thesis's terms, which
+//! are affine in the input; by fixed-point iteration for any other). Φ and Q of every step come from
+//! [`System::step_transition`] at the estimated midpoint kinematics, composed over a fix
+//! interval and applied to P with the structured product; at a fix, `z = x̂ − x_fix`,
+//! `K = P⁻Hᵀ(HP⁻Hᵀ + R)⁻¹`, Joseph update, then the closed-loop reset: `x̂ ← x̂ − δx̂`,
+//! `v̂ ← v̂ − δv̂`, `Ĉ ← exp([φ̂×]) Ĉ`, `θ̂ ← θ̂ + ε̂`. The predicted 1σ is the filter's own P.
+
+use crate::filter::update::symmetrize;
+use crate::filter::{CovarianceLoop, FilterError, NoObserver, System};
+use crate::maneuver::AttitudeProfile;
+use crate::model::instrument::{ErrorModel, SensorInput, Triad};
+use crate::model::kinematics::{Kinematics, NavState};
+use crate::model::measurement::PositionFix;
+use crate::model::state::{nav, NAV_DIM};
+use crate::sim::recorded::{Fix, ImuFormat, ImuRecord, RecordedData};
+use nalgebra::{DMatrix, DVector, Matrix3, Rotation3, UnitQuaternion, Vector3};
+
+/// Samples per interpolation stencil (degree 5 for rates; for increments the running sum is
+/// degree 5, so the rate is degree 4).
+pub const STENCIL: usize = 6;
+
+/// Why an estimate failed.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum EstimateError {
+    #[error(transparent)]
+    Filter(#[from] FilterError),
+    #[error("{0}")]
+    Data(String),
+}
+
+/// A (gyro, accelerometer) pair of vectors.
+type GyroAccel = (Vector3<f64>, Vector3<f64>);
+
+/// Running sums of the gyro and accelerometer increments at the sample times.
+type RunningSums = (Vec<Vector3<f64>>, Vec<Vector3<f64>>);
+
+/// The readings of a recording as functions of time.
+pub struct Readings<'a> {
+    imu: &'a ImuRecord,
+    /// For increments, the running sums at the sample times (gyro, accel).
+    sums: Option<RunningSums>,
+    /// Times where the readings are not smooth, increasing: segment boundaries.
+    cuts: Vec<f64>,
+    /// The node range `[lo, hi]` a stencil of each segment may use.
+    segments: Vec<(usize, usize)>,
+    /// For increments, per sample interval with one break inside: the constant (gyro, accel)
+    /// rate added on it so that the interval's integral is the recorded increment
+    /// (`(S_R(c) − S_L(c))/h`, the two sides' extrapolations to the break disagreeing).
+    /// Sparse: `(sample interval, rates)`, increasing, for the intervals with a break.
+    straddle: Vec<(usize, GyroAccel)>,
+}
+
+impl<'a> Readings<'a> {
+    /// `breaks`: the times where the readings are not smooth, each with whether a reading
+    /// itself jumps there (an ideal switch: f^P; a flown turn's start or end: ω) or only its
+    /// smoothness ends (a ramp's kink). A stencil uses the samples of its own segment only; a
+    /// sample exactly at a break serves both sides, except a rate sample at a jump, which
+    /// holds the value after it.
+    pub fn new(imu: &'a ImuRecord, breaks: &[(f64, bool)]) -> Self {
+        let t = &imu.times_s;
+        let n = t.len();
+        let sums = (imu.format == ImuFormat::Increments).then(|| {
+            let mut g = vec![Vector3::zeros(); n];
+            let mut a = vec![Vector3::zeros(); n];
+            for i in 1..n {
+                g[i] = g[i - 1] + imu.gyro[i];
+                a[i] = a[i - 1] + imu.accel[i];
+            }
+            (g, a)
+        });
+        let tol = 1e-6 * (t[n - 1] - t[0]) / (n - 1) as f64;
+        let mut br: Vec<(f64, bool)> = breaks
+            .iter()
+            .copied()
+            .filter(|(c, _)| *c > t[0] + tol && *c < t[n - 1] - tol)
+            .collect();
+        br.sort_by(|a, b| a.0.total_cmp(&b.0));
+        br.dedup_by(|x, y| {
+            let same = (x.0 - y.0).abs() <= tol;
+            if same {
+                y.1 |= x.1;
+            }
+            same
+        });
+        let mut segments = Vec::with_capacity(br.len() + 1);
+        for s in 0..=br.len() {
+            let lo = if s == 0 {
+                0
+            } else {
+                t.partition_point(|x| *x < br[s - 1].0 - tol)
+            };
+            let hi = if s == br.len() {
+                n - 1
+            } else {
+                let (c, jump) = br[s];
+                let excl = jump && sums.is_none();
+                let end = if excl { c - tol } else { c + tol };
+                t.partition_point(|x| *x <= end).saturating_sub(1)
+            };
+            // A segment shorter than two samples borrows its neighbours'.
+            let (lo, hi) = if hi > lo {
+                (lo, hi)
+            } else {
+                (lo.min(n - 2), (lo.min(n - 2) + 1).max(hi))
+            };
+            segments.push((lo, hi));
+        }
+        let mut r = Self {
+            imu,
+            sums,
+            cuts: br.into_iter().map(|b| b.0).collect(),
+            segments,
+            straddle: Vec::new(),
+        };
+        if r.sums.is_some() {
+            let mut straddle = Vec::new();
+            for (k, &c) in r.cuts.iter().enumerate() {
+                let j = t.partition_point(|x| *x <= c).saturating_sub(1);
+                let inside = |x: f64| x > t[j] + tol && x < t[j + 1] - tol;
+                let alone = r.cuts.iter().filter(|x| inside(**x)).count() == 1;
+                if j + 1 < n && inside(c) && alone {
+                    let (gl, al) = r.sum_at(c, (k, j));
+                    let (gr, ar) = r.sum_at(c, (k + 1, j));
+                    let h = t[j + 1] - t[j];
+                    straddle.push((j, ((gr - gl) / h, (ar - al) / h)));
+                }
+            }
+            r.straddle = straddle;
+        }
+        r
+    }
+
+    /// The nodes and normalized abscissae of the stencil at `at`, and `(t0, h)`.
+    fn stencil(&self, at: (usize, usize)) -> (usize, usize, [f64; STENCIL], f64, f64) {
+        let times = &self.imu.times_s;
+        let (seg, j) = at;
+        let (lo, hi) = self.segments[seg];
+        let k = STENCIL.min(hi - lo + 1);
+        let start = (j + 1).saturating_sub(k / 2).clamp(lo, hi + 1 - k);
+        let t0 = times[start];
+        let h = times[start + 1] - t0;
+        let mut xs = [0.0; STENCIL];
+        for (x, ti) in xs.iter_mut().zip(&times[start..start + k]) {
+            *x = (ti - t0) / h;
+        }
+        (start, k, xs, t0, h)
+    }
+
+    /// The interpolated running sums at `t` with the stencil at `at` (increments only).
+    fn sum_at(&self, t: f64, at: (usize, usize)) -> (Vector3<f64>, Vector3<f64>) {
+        let (sg, sa) = self.sums.as_ref().expect("increments");
+        let (start, k, xs, t0, h) = self.stencil(at);
+        let mut w = [0.0; STENCIL];
+        lagrange(&xs[..k], (t - t0) / h, &mut w);
+        let mut g = Vector3::zeros();
+        let mut a = Vector3::zeros();
+        for (m, w) in w[..k].iter().enumerate() {
+            g += sg[start + m] * *w;
+            a += sa[start + m] * *w;
+        }
+        (g, a)
+    }
+
+    /// Where a step is: its segment and sample interval, from a time inside it (not on a
+    /// break or a sample time), so that every reading of the step uses one stencil.
+    pub fn locate(&self, t: f64) -> (usize, usize) {
+        let j = self
+            .imu
+            .times_s
+            .partition_point(|x| *x <= t)
+            .saturating_sub(1);
+        (self.cuts.partition_point(|c| *c <= t), j)
+    }
+
+    /// Raw (uncompensated) readings at `t`, interpolated with the stencil of a step at `at`
+    /// ([`Readings::locate`]).
+    pub fn raw(&self, t: f64, at: (usize, usize)) -> SensorInput {
+        let (start, k, xs, t0, h) = self.stencil(at);
+        let x = &xs[..k];
+        let s = (t - t0) / h;
+        let mut g = Vector3::zeros();
+        let mut a = Vector3::zeros();
+        let mut w = [0.0; STENCIL];
+        match &self.sums {
+            None => {
+                lagrange(x, s, &mut w);
+                for (m, w) in w[..k].iter().enumerate() {
+                    g += self.imu.gyro[start + m] * *w;
+                    a += self.imu.accel[start + m] * *w;
+                }
+            }
+            Some((sg, sa)) => {
+                lagrange_derivative(x, s, &mut w);
+                for (m, w) in w[..k].iter().enumerate() {
+                    g += sg[start + m] * (w / h);
+                    a += sa[start + m] * (w / h);
+                }
+                let k = self.straddle.partition_point(|x| x.0 < at.1);
+                if let Some((_, (kg, ka))) = self.straddle.get(k).filter(|x| x.0 == at.1) {
+                    g += kg;
+                    a += ka;
+                }
+            }
+        }
+        SensorInput {
+            omega_ip_p: g,
+            f_p: a,
+        }
+    }
+}
+
+/// Lagrange weights of the nodes `x` at `s`, into `w`.
+fn lagrange(x: &[f64], s: f64, w: &mut [f64]) {
+    for (k, wk) in w.iter_mut().enumerate().take(x.len()) {
+        *wk = x
+            .iter()
+            .enumerate()
+            .filter(|(m, _)| *m != k)
+            .map(|(_, xm)| (s - xm) / (x[k] - xm))
+            .product();
+    }
+}
+
+/// Weights of the derivative of the Lagrange interpolant at `s`, into `w`.
+fn lagrange_derivative(x: &[f64], s: f64, w: &mut [f64]) {
+    let n = x.len();
+    for (k, wk) in w.iter_mut().enumerate().take(n) {
+        *wk = (0..n)
+            .filter(|l| *l != k)
+            .map(|l| {
+                let rest: f64 = (0..n)
+                    .filter(|m| *m != k && *m != l)
+                    .map(|m| (s - x[m]) / (x[k] - x[m]))
+                    .product();
+                rest / (x[k] - x[l])
+            })
+            .sum();
+    }
+}
+
+/// Compensate raw readings for instrument errors `theta`: the `u` with `u + δ(u, θ) = ũ`
+/// (fixed point, three iterations: the error after them is of order |E|³ ≈ 1e-10).
+pub fn compensate(model: &ErrorModel, raw: &SensorInput, theta: &DVector<f64>) -> SensorInput {
+    let mut u = *raw;
+    for _ in 0..3 {
+        u = SensorInput {
+            omega_ip_p: raw.omega_ip_p - model.reading_error(Triad::Gyro, &u, theta),
+            f_p: raw.f_p - model.reading_error(Triad::Accel, &u, theta),
+        };
+    }
+    u
+}
+
+/// The compensation for one θ̂, prepared once per fix interval: where every term of a triad is
+/// affine in that triad's input, `ũ = (I + A) u + c`, so `u = (I + A)⁻¹ (ũ − c)` exactly;
+/// otherwise [`compensate`].
+pub struct Compensation<'a> {
+    model: &'a ErrorModel,
+    theta: DVector<f64>,
+    /// `((I + A)⁻¹, c)` of the gyro and the accelerometer triad, where affine.
+    affine: [Option<(Matrix3<f64>, Vector3<f64>)>; 2],
+}
+
+impl<'a> Compensation<'a> {
+    pub fn new(model: &'a ErrorModel, theta: &DVector<f64>) -> Self {
+        let affine = [Triad::Gyro, Triad::Accel].map(|triad| {
+            let terms = model.terms().iter().filter(|t| t.term.triad() == triad);
+            if !terms.clone().all(|t| t.term.is_affine_in_input()) {
+                return None;
+            }
+            let at = |u: Vector3<f64>| {
+                let input = SensorInput {
+                    omega_ip_p: u,
+                    f_p: u,
+                };
+                model.reading_error(triad, &input, theta)
+            };
+            let c = at(Vector3::zeros());
+            let mut m = Matrix3::identity();
+            for i in 0..3 {
+                let mut e = Vector3::zeros();
+                e[i] = 1.0;
+                m.set_column(i, &(e + at(e) - c));
+            }
+            m.try_inverse().map(|inv| (inv, c))
+        });
+        Self {
+            model,
+            theta: theta.clone(),
+            affine,
+        }
+    }
+
+    pub fn apply(&self, raw: &SensorInput) -> SensorInput {
+        match &self.affine {
+            [Some((mg, cg)), Some((ma, ca))] => SensorInput {
+                omega_ip_p: mg * (raw.omega_ip_p - cg),
+                f_p: ma * (raw.f_p - ca),
+            },
+            _ => compensate(self.model, raw, &self.theta),
+        }
+    }
+}
+
+/// 2-point Gauss–Legendre nodes on [−1, 1] (weights 1).
+const GL2: [f64; 2] = crate::numerics::gauss_legendre_nodes::<2>();
+
+/// The midpoint of a strapdown step: what the linear model's F needs.
+pub struct StepMid {
+    pub kinematics: Kinematics,
+}
+
+/// One strapdown step from `a` to `b` (within one sample interval and one segment of the
+/// readings, located by `at`), compensating with `comp`.
+pub fn strapdown_step(
+    system: &System,
+    readings: &Readings<'_>,
+    comp: &Compensation<'_>,
+    s: &NavState,
+    a: f64,
+    b: f64,
+    at: (usize, usize),
+) -> (NavState, StepMid) {
+    let earth = &system.earth;
+    let reading = |t: f64| comp.apply(&readings.raw(t, at));
+    let h = b - a;
+    let m = 0.5 * (a + b);
+    // Rotation vector of each quarter, by 2-point Gauss–Legendre.
+    let quarter = |k: usize| -> Vector3<f64> {
+        let (c, r) = (a + (k as f64 + 0.5) * 0.25 * h, 0.125 * h);
+        GL2.iter().map(|x| reading(c + r * x).omega_ip_p * r).sum()
+    };
+    let q: [Vector3<f64>; 4] = std::array::from_fn(quarter);
+    let half = |p: &Vector3<f64>, r: &Vector3<f64>| p + r + p.cross(r) * (2.0 / 3.0);
+    let earth_half = UnitQuaternion::from_scaled_axis(-earth.omega_ie_e() * (0.5 * h));
+    let q_a = s.q_p_to_e;
+    let q_m = earth_half * q_a * UnitQuaternion::from_scaled_axis(half(&q[0], &q[1]));
+    let q_b = earth_half * q_m * UnitQuaternion::from_scaled_axis(half(&q[2], &q[3]));
+    let (r_a, r_m, r_b) = (reading(a), reading(m), reading(b));
+    let w = earth.omega_ie_e();
+    let d = |x: &Vector3<f64>, v: &Vector3<f64>, c: &UnitQuaternion<f64>, f: &Vector3<f64>| {
+        (
+            *v,
+            c * f + earth.gravity_e(x) - 2.0 * w.cross(v) - w.cross(&w.cross(x)),
+        )
+    };
+    let (x0, v0) = (s.x_e, s.v_e);
+    let (k1x, k1v) = d(&x0, &v0, &q_a, &r_a.f_p);
+    let (k2x, k2v) = d(
+        &(x0 + k1x * (0.5 * h)),
+        &(v0 + k1v * (0.5 * h)),
+        &q_m,
+        &r_m.f_p,
+    );
+    let (k3x, k3v) = d(
+        &(x0 + k2x * (0.5 * h)),
+        &(v0 + k2v * (0.5 * h)),
+        &q_m,
+        &r_m.f_p,
+    );
+    let (k4x, k4v) = d(&(x0 + k3x * h), &(v0 + k3v * h), &q_b, &r_b.f_p);
+    let next = NavState {
+        x_e: x0 + (k1x + 2.0 * k2x + 2.0 * k3x + k4x) * (h / 6.0),
+        v_e: v0 + (k1v + 2.0 * k2v + 2.0 * k3v + k4v) * (h / 6.0),
+        q_p_to_e: q_b,
+    };
+    let c_m = q_m.to_rotation_matrix().into_inner();
+    let mid = StepMid {
+        kinematics: Kinematics {
+            t_s: m,
+            x_e: x0 + k2x * (0.5 * h),
+            v_e: v0 + k2v * (0.5 * h),
+            f_e: c_m * r_m.f_p,
+            c_p_to_e: c_m,
+            input: r_m,
+        },
+    };
+    (next, mid)
+}
+
+/// `state` displaced by the navigation error `e = (δx, δv, φ)`: `x + δx`, `v + δv`,
+/// `Ĉ = exp(−[φ×]) C`.
+pub fn displaced(state: &NavState, e: &[f64]) -> NavState {
+    let v3 = |i: usize| Vector3::new(e[i], e[i + 1], e[i + 2]);
+    NavState {
+        x_e: state.x_e + v3(nav::POSITION_ROW),
+        v_e: state.v_e + v3(nav::VELOCITY_ROW),
+        q_p_to_e: UnitQuaternion::from_scaled_axis(-v3(nav::ATTITUDE_ROW)) * state.q_p_to_e,
+    }
+}
+
+/// What happens at the end of a step of the grid.
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum Mark<'b> {
+    /// The index of a fix.
+    Fix(usize),
+    /// An attitude jump of the profile: `ΔC = C_P^I(t⁻)ᵀ C_P^I(t⁺)` in P.
+    Jump(&'b Matrix3<f64>),
+}
+
+/// A step of the grid: `[a, b]`, the segment and sample interval of the readings it uses, and
+/// whether `b` is a sample time.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct GridStep {
+    a: f64,
+    b: f64,
+    at: (usize, usize),
+    at_sample: bool,
+}
+
+/// A break of the profile: where the readings are not smooth.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Break {
+    t_s: f64,
+    /// The attitude jump `ΔC = C_P^I(t⁻)ᵀ C_P^I(t⁺)` of an ideal switch (f^P jumps with it).
+    jump: Option<Matrix3<f64>>,
+    /// Whether the body rate steps here (the start or end of a flown turn), so that the gyro
+    /// reading itself is discontinuous, not only its derivative.
+    rate_step: bool,
+}
+
+impl Break {
+    /// Whether a reading (ω or f) takes another value after the break than before it.
+    fn reading_jumps(&self) -> bool {
+        self.jump.is_some() || self.rate_step
+    }
+}
+
+/// The profile's breaks in `(t0, t1]`, each classified by comparing the profile just before
+/// it with the profile at it (which is the value after it): an attitude jump, a rate step, or
+/// only a kink (a ramp's end).
+fn profile_breaks(profile: &dyn AttitudeProfile, t0: f64, t1: f64) -> Vec<Break> {
+    profile
+        .rate_breaks(t1)
+        .into_iter()
+        .filter(|e| *e > t0)
+        .map(|e| {
+            let (before, after) = (profile.sample(e - 1e-9), profile.sample(e));
+            let jump = before.c_p_to_i.transpose() * after.c_p_to_i;
+            // Over 1e-9 s a ramp changes the rate by ~1e-9 of its angular acceleration; a
+            // turn's step is its full rate.
+            let step = (after.omega_ip_p - before.omega_ip_p).norm();
+            Break {
+                t_s: e,
+                jump: ((jump - Matrix3::identity()).norm() > 1e-7).then_some(jump),
+                rate_step: step > 1e-6 * (1.0 + after.omega_ip_p.norm()),
+            }
+        })
+        .collect()
+}
+
+/// The readings of `imu` with the profile's breaks.
+fn readings_of<'a>(imu: &'a ImuRecord, breaks: &[Break]) -> Readings<'a> {
+    let b: Vec<(f64, bool)> = breaks.iter().map(|b| (b.t_s, b.reading_jumps())).collect();
+    Readings::new(imu, &b)
+}
+
+/// The integration grid over the whole record, walked step by step without being stored (a
+/// recording of an hour at 1 kHz has 3.6e6 steps): the sample intervals, cut at the fixes and
+/// the profile's breaks. Points within 1e-9 s of a step's end belong to that step (their
+/// marks happen at its end, in time order: at equal times a fix before a jump); a mark at
+/// the very start (only an attitude event can be: fixes within 1e-9 s of the first sample are
+/// rejected) belongs to the first step.
+struct GridWalk<'r, 'b> {
+    readings: &'r Readings<'r>,
+    times: &'r [f64],
+    fixes: &'r [Fix],
+    breaks: &'b [Break],
+    /// The next sample (from 1), fix and break to merge.
+    next: (usize, usize, usize),
+    /// The end of the last step emitted (or the first sample time).
+    a: f64,
+    t1: f64,
+    /// The step being gathered, and its marks.
+    current: Option<GridStep>,
+    marks: Vec<Mark<'b>>,
+}
+
+/// Where a point of the grid comes from.
+#[derive(Clone, Copy)]
+enum Point {
+    Fix(usize),
+    Break(usize),
+    Sample,
+}
+
+impl<'r, 'b> GridWalk<'r, 'b> {
+    fn new(readings: &'r Readings<'r>, breaks: &'b [Break], fixes: &'r [Fix]) -> Self {
+        let times = &readings.imu.times_s[..];
+        let (t0, t1) = (times[0], times[times.len() - 1]);
+        Self {
+            readings,
+            times,
+            fixes,
+            breaks,
+            next: (
+                1,
+                fixes.partition_point(|f| f.t_s <= t0),
+                breaks.partition_point(|b| b.t_s <= t0),
+            ),
+            a: t0,
+            t1,
+            current: None,
+            marks: Vec::new(),
+        }
+    }
+
+    /// The next point in time order (at equal times: a fix, a break, a sample), within
+    /// `(t0, t1 + 1e-9]`.
+    fn point(&mut self) -> Option<(f64, Point)> {
+        let (s, f, b) = self.next;
+        let candidates = [
+            self.fixes.get(f).map(|x| (x.t_s, Point::Fix(f))),
+            self.breaks.get(b).map(|x| (x.t_s, Point::Break(b))),
+            self.times.get(s).map(|&t| (t, Point::Sample)),
+        ];
+        let (t, p) = candidates
+            .into_iter()
+            .flatten()
+            .reduce(|x, y| if y.0 < x.0 { y } else { x })?;
+        if t > self.t1 + 1e-9 {
+            return None;
+        }
+        match p {
+            Point::Fix(_) => self.next.1 += 1,
+            Point::Break(_) => self.next.2 += 1,
+            Point::Sample => self.next.0 += 1,
+        }
+        Some((t, p))
+    }
+
+    /// The next step and its marks, or `None` at the end of the record.
+    fn step(&mut self, marks: &mut Vec<Mark<'b>>) -> Option<GridStep> {
+        marks.clear();
+        loop {
+            let Some((t, p)) = self.point() else {
+                marks.append(&mut self.marks);
+                return self.current.take();
+            };
+            let mark = match p {
+                Point::Fix(k) => Some(Mark::Fix(k)),
+                Point::Break(j) => self.breaks[j].jump.as_ref().map(Mark::Jump),
+                Point::Sample => None,
+            };
+            let sample = matches!(p, Point::Sample);
+            if t > self.a + 1e-9 {
+                // A new step [a, t]; the one gathered so far is complete.
+                let step = GridStep {
+                    a: self.a,
+                    b: t,
+                    at: self.readings.locate(0.5 * (self.a + t)),
+                    at_sample: sample,
+                };
+                self.a = t;
+                let done = self.current.replace(step);
+                let carried = std::mem::take(&mut self.marks);
+                self.marks.extend(mark);
+                if let Some(done) = done {
+                    *marks = carried;
+                    return Some(done);
+                }
+                // Marks before the first step belong to it.
+                self.marks.splice(0..0, carried);
+            } else {
+                if sample {
+                    if let Some(c) = self.current.as_mut() {
+                        c.at_sample = true;
+                    }
+                }
+                self.marks.extend(mark);
+            }
+        }
+    }
+}
+
+/// Strapdown navigation alone (no filter), compensating with `theta`, from `start` at the
+/// first sample time; returns the state at every sample time. The record must have at least
+/// two samples (as every parsed record has).
+pub fn navigate_recorded(
+    system: &System,
+    profile: &dyn AttitudeProfile,
+    imu: &ImuRecord,
+    theta: &DVector<f64>,
+    start: NavState,
+) -> Vec<(f64, NavState)> {
+    let (t0, t1) = imu.span_s();
+    let breaks = profile_breaks(profile, t0, t1);
+    let readings = readings_of(imu, &breaks);
+    let mut s = start;
+    let mut out = vec![(imu.times_s[0], s)];
+    let mut walk = GridWalk::new(&readings, &breaks, &[]);
+    let comp = Compensation::new(&system.model, theta);
+    let mut marks = Vec::new();
+    while let Some(step) = walk.step(&mut marks) {
+        s = strapdown_step(system, &readings, &comp, &s, step.a, step.b, step.at).0;
+        for mark in &marks {
+            if let Mark::Jump(d) = mark {
+                s.q_p_to_e *= jump_quaternion(d);
+            }
+        }
+        if step.at_sample {
+            out.push((step.b, s));
+        }
+    }
+    out
+}
+
+fn jump_quaternion(d: &Matrix3<f64>) -> UnitQuaternion<f64> {
+    UnitQuaternion::from_rotation_matrix(&Rotation3::from_matrix_unchecked(*d))
+}
+
+/// One fix as the filter met it, before its update.
+#[derive(Debug, Clone, PartialEq)]
+pub struct FixInnovation {
+    pub t_s: f64,
+    /// The innovation `z = x̂ − x_fix` (m, ECEF).
+    pub z: DVector<f64>,
+    /// Its covariance `S = H P⁻ Hᵀ + R` (m²).
+    pub innovation_cov: DMatrix<f64>,
+    /// `zᵀ S⁻¹ z`, χ²(3) if the filter is consistent.
+    pub nis: f64,
+}
+
+/// What the estimator leaves.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Estimate {
+    /// Estimated instrument errors θ̂ (full layout; the navigation part is zero).
+    pub theta: DVector<f64>,
+    /// The filter's covariance at the end of the record.
+    pub p_final: DMatrix<f64>,
+    /// The covariance at every fix after the update (only its diagonal is kept): 1σ.
+    pub sigma_at_fixes: Vec<DVector<f64>>,
+    /// The navigation state at the end of the record.
+    pub nav_final: NavState,
+    pub t_end_s: f64,
+    pub n_steps: usize,
+    pub n_fixes: usize,
+    /// RMS of the position residuals `x̂ − x_fix` before each update, per axis, over the second
+    /// half of the fixes (once the initial navigation error is gone) (m).
+    pub residual_rms_m: f64,
+    /// Mean normalized innovation squared `zᵀ S⁻¹ z` (3 expected).
+    pub nis_mean: f64,
+    /// Every fix's innovation, in order.
+    pub innovations: Vec<FixInnovation>,
+}
+
+/// Estimate the instrument errors from recorded data. The navigation starts at the nominal
+/// state of the scenario (fixture and `profile`) at the first sample time, displaced by
+/// `initial_error` (δx, δv, φ; nine values) when given, with the prior covariance of the
+/// system's model.
+pub fn estimate(
+    system: &System,
+    profile: &dyn AttitudeProfile,
+    data: &RecordedData,
+    initial_error: Option<&[f64]>,
+) -> Result<Estimate, EstimateError> {
+    let imu = &data.imu;
+    if imu.times_s.len() < 4
+        || imu.gyro.len() != imu.times_s.len()
+        || imu.accel.len() != imu.times_s.len()
+    {
+        return Err(EstimateError::Data(format!(
+            "{} IMU samples ({} gyro, {} accel rows); at least 4 complete ones are needed",
+            imu.times_s.len(),
+            imu.gyro.len(),
+            imu.accel.len()
+        )));
+    }
+    let (t0, t1) = imu.span_s();
+    if let Some(f) = data
+        .fixes
+        .iter()
+        .find(|f| f.t_s <= t0 + 1e-9 || f.t_s > t1 + 1e-9)
+    {
+        return Err(EstimateError::Data(format!(
+            "fix at {} s is outside the IMU's time span ({t0} s, {t1} s]",
+            f.t_s
+        )));
+    }
+    let model = &system.model;
+    let n = model.layout().dim();
+    let breaks = profile_breaks(profile, t0, t1);
+    let readings = readings_of(imu, &breaks);
+    let nominal = system.reference_state(profile, t0);
+    let mut s = match initial_error {
+        Some(e) => displaced(&nominal, e),
+        None => nominal,
+    };
+    let fix_meas = system
+        .fixture
+        .measurements()
+        .iter()
+        .find(|m| m.kind() == PositionFix::KIND)
+        .map(|m| m.as_ref())
+        .ok_or_else(|| {
+            EstimateError::Data("the fixture offers no position fix to use the fixes".into())
+        })?;
+    let mut theta = DVector::zeros(n);
+    let mut run = CovarianceLoop::new(crate::filter::prior_covariance(system));
+    let mut sigma_at_fixes = Vec::with_capacity(data.fixes.len());
+    let mut n_steps = 0;
+    let mut innovations = Vec::with_capacity(data.fixes.len());
+    let mut walk = GridWalk::new(&readings, &breaks, &data.fixes);
+    let mut marks = Vec::new();
+    let mut comp = Compensation::new(model, &theta);
+    while let Some(GridStep { a, b, at, .. }) = walk.step(&mut marks) {
+        let (next, mid) = strapdown_step(system, &readings, &comp, &s, a, b, at);
+        s = next;
+        run.step(system, &mid.kinematics, b - a);
+        n_steps += 1;
+        for mark in &marks {
+            match *mark {
+                Mark::Jump(d) => s.q_p_to_e *= jump_quaternion(d),
+                Mark::Fix(k) => {
+                    let y = DVector::from_column_slice(data.fixes[k].x_e.as_slice());
+                    let z = fix_meas.residual(&s, &y);
+                    let u = run.measure(fix_meas, b, &mut NoObserver)?;
+                    innovations.push(FixInnovation {
+                        t_s: b,
+                        nis: u.nis(&z),
+                        innovation_cov: u.innovation_cov(),
+                        z: z.clone(),
+                    });
+                    // δ̂ = K z = P⁻ Hᵀ S⁻¹ z.
+                    let delta = u.correction(&z);
+                    let v3 = |i: usize| Vector3::new(delta[i], delta[i + 1], delta[i + 2]);
+                    s.x_e -= v3(nav::POSITION_ROW);
+                    s.v_e -= v3(nav::VELOCITY_ROW);
+                    s.q_p_to_e =
+                        UnitQuaternion::from_scaled_axis(v3(nav::ATTITUDE_ROW)) * s.q_p_to_e;
+                    for i in NAV_DIM..n {
+                        theta[i] += delta[i];
+                    }
+                    comp = Compensation::new(model, &theta);
+                    sigma_at_fixes.push(run.p.diagonal().map(f64::sqrt));
+                }
+            }
+        }
+    }
+    let mut p = run.finish();
+    symmetrize(&mut p);
+    let n_fixes = data.fixes.len();
+    let late = late_fixes(&innovations);
+    Ok(Estimate {
+        theta,
+        p_final: p,
+        sigma_at_fixes,
+        nav_final: s,
+        t_end_s: t1,
+        n_steps,
+        n_fixes,
+        residual_rms_m: (late.iter().map(|f| f.z.norm_squared() / 3.0).sum::<f64>()
+            / late.len().max(1) as f64)
+            .sqrt(),
+        nis_mean: innovations.iter().map(|f| f.nis).sum::<f64>() / n_fixes.max(1) as f64,
+        innovations,
+    })
+}
+
+/// The second half of the fixes: once the initial navigation error is gone.
+fn late_fixes(innovations: &[FixInnovation]) -> &[FixInnovation] {
+    &innovations[innovations.len() / 2..]
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The exact affine inverse equals the fixed-point inverse, and both undo the error.
+    #[test]
+    fn affine_compensation_inverts_the_reading_error() {
+        let model = ErrorModel::thesis();
+        let n = model.layout().dim();
+        let theta = DVector::from_fn(n, |i, _| 1e-3 * ((i as f64 * 0.7).sin()));
+        let u = SensorInput {
+            omega_ip_p: Vector3::new(1.6, -0.3, 0.8),
+            f_p: Vector3::new(-67.0, 1.5, -9.8),
+        };
+        let raw = crate::sim::sensor::erroneous(&model, &u, &theta);
+        let exact = Compensation::new(&model, &theta).apply(&raw);
+        let iterated = compensate(&model, &raw, &theta);
+        assert!((exact.omega_ip_p - u.omega_ip_p).norm() < 1e-14);
+        assert!((exact.f_p - u.f_p).norm() < 1e-12);
+        assert!((iterated.f_p - u.f_p).norm() < 1e-7);
+    }
+}

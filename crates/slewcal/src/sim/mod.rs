@@ -1,0 +1,11 @@
+//! Simulation and recorded data: nonlinear strapdown navigation (the truth of the linear
+//! model), the truth simulator, the recorded-data files, the estimator, its consistency tests
+//! and the Monte Carlo.
+
+pub mod consistency;
+pub mod estimate;
+pub mod impact;
+pub mod montecarlo;
+pub mod recorded;
+pub mod sensor;
+pub mod truth;

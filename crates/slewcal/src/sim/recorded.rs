@@ -1,0 +1,794 @@
+//! Recorded data: what a lab with a real centrifuge records, and what the truth simulator
+//! ([`crate::sim::sensor`]) writes — the input of the estimator ([`crate::sim::estimate`]).
+//!
+//! * **IMU CSV**, one row per sample, time in seconds, readings in the platform frame P
+//!   (MODEL.md "Frames and conventions"), in one of two forms chosen by the header:
+//!   * rates, [`IMU_RATES_HEADER`]: `time_s, gyro_x_rad_s, …, accel_z_m_s2` — ω̃_IP^P (rad/s)
+//!     and f̃^P (m/s²) sampled at `time_s`;
+//!   * increments, [`IMU_INCREMENTS_HEADER`]: `time_s, dtheta_x_rad, …, dv_z_m_s` — Δθ (rad)
+//!     and Δv (m/s), the integrals of ω̃ and f̃ over the interval from the previous row's time
+//!     to this row's (the first row gives the start time; its increments are not used).
+//! * **Fixes CSV**, [`FIXES_HEADER`]: `time_s, x_m, y_m, z_m`, the ECEF reference position of
+//!   the IMU (m), within the IMU's time span.
+//!
+//! Parsing is strict and never panics: a missing or unknown column, a value that is not a
+//! finite number or lies outside its plausible range ([`MAX_ABS_TIME_S`], [`MAX_ABS_RATE_RAD_S`],
+//! [`MAX_ABS_SPECIFIC_FORCE_M_S2`], [`MAX_ABS_POSITION_M`]), a time that does not increase
+//! (equal times included), a gap in the samples (an interval longer than 1.5 times the median
+//! interval) longer than [`ImuReadOptions::max_gap_s`], too few rows, or a fix outside the
+//! IMU's time span is a [`DataError`] naming the line and column (1-based, as an editor shows
+//! them).
+//!
+//! The readers stream: [`read_imu_csv`] and [`read_fixes_csv`] take any [`BufRead`] and hold
+//! one line at a time, and the samples are stored as plain `f64` (56 bytes per IMU sample).
+
+use nalgebra::Vector3;
+use serde::{Deserialize, Serialize};
+use std::io::BufRead;
+
+/// Header of an IMU file of rates.
+pub const IMU_RATES_HEADER: &str =
+    "time_s,gyro_x_rad_s,gyro_y_rad_s,gyro_z_rad_s,accel_x_m_s2,accel_y_m_s2,accel_z_m_s2";
+/// Header of an IMU file of increments.
+pub const IMU_INCREMENTS_HEADER: &str =
+    "time_s,dtheta_x_rad,dtheta_y_rad,dtheta_z_rad,dv_x_m_s,dv_y_m_s,dv_z_m_s";
+/// Header of a fixes file.
+pub const FIXES_HEADER: &str = "time_s,x_m,y_m,z_m";
+
+/// Largest |time| of a row (s): about 300 years, room for Unix time stamps.
+pub const MAX_ABS_TIME_S: f64 = 1e10;
+/// Largest |gyro rate| per axis (rad/s); an increment may turn at most this rate times its
+/// interval.
+pub const MAX_ABS_RATE_RAD_S: f64 = 1e4;
+/// Largest |specific force| per axis (m/s², about 100 000 g); an increment may hold at most
+/// this times its interval.
+pub const MAX_ABS_SPECIFIC_FORCE_M_S2: f64 = 1e6;
+/// Largest |ECEF coordinate| of a fix (m), well beyond geostationary orbit.
+pub const MAX_ABS_POSITION_M: f64 = 1e9;
+
+/// The message of a gap error starts with this.
+const GAP_MESSAGE: &str = "gap of ";
+
+/// What the IMU rows hold.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ImuFormat {
+    /// Rates sampled at the row's time: ω (rad/s), f (m/s²).
+    Rates,
+    /// Integrals over the interval ending at the row's time: Δθ (rad), Δv (m/s).
+    Increments,
+}
+
+impl ImuFormat {
+    pub fn header(self) -> &'static str {
+        match self {
+            ImuFormat::Rates => IMU_RATES_HEADER,
+            ImuFormat::Increments => IMU_INCREMENTS_HEADER,
+        }
+    }
+    pub fn as_str(self) -> &'static str {
+        match self {
+            ImuFormat::Rates => "rates",
+            ImuFormat::Increments => "increments",
+        }
+    }
+}
+
+/// The IMU samples of a recording.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ImuRecord {
+    pub format: ImuFormat,
+    /// Sample times (s), increasing.
+    pub times_s: Vec<f64>,
+    /// Gyro: ω (rad/s) or Δθ (rad), per row.
+    pub gyro: Vec<Vector3<f64>>,
+    /// Accelerometer: f (m/s²) or Δv (m/s), per row.
+    pub accel: Vec<Vector3<f64>>,
+}
+
+impl ImuRecord {
+    /// Start and end time of the samples.
+    pub fn span_s(&self) -> (f64, f64) {
+        (
+            self.times_s.first().copied().unwrap_or(0.0),
+            self.times_s.last().copied().unwrap_or(0.0),
+        )
+    }
+}
+
+/// How an IMU file is read.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct ImuReadOptions {
+    /// The longest gap (an interval longer than 1.5 median intervals) that is accepted (s);
+    /// the estimator integrates across it as across any interval (the readings are
+    /// interpolated over the neighbouring samples). 0, the default: every gap is an error.
+    pub max_gap_s: f64,
+}
+
+/// What reading an IMU file found, besides the samples.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct ImuReadReport {
+    /// The median sample interval (s).
+    pub median_interval_s: f64,
+    /// Gaps accepted under [`ImuReadOptions::max_gap_s`].
+    pub gaps_bridged: usize,
+    /// The longest of them (s), 0 without gaps.
+    pub longest_gap_s: f64,
+}
+
+/// One position fix: the ECEF reference position of the IMU at a time.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Fix {
+    pub t_s: f64,
+    pub x_e: Vector3<f64>,
+}
+
+/// A recorded-data set: IMU samples and position fixes.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RecordedData {
+    pub imu: ImuRecord,
+    pub fixes: Vec<Fix>,
+}
+
+impl RecordedData {
+    /// Subtract `offset_s` from every IMU and fix time: data stamped by a clock whose
+    /// `offset_s` is the profile's t = 0 then count from it.
+    pub fn shift_time_s(&mut self, offset_s: f64) {
+        for t in &mut self.imu.times_s {
+            *t -= offset_s;
+        }
+        for f in &mut self.fixes {
+            f.t_s -= offset_s;
+        }
+    }
+}
+
+/// A data file that could not be used; line and column are 1-based.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("line {line}, column {column}{}: {message}", column_name.as_ref().map(|n| format!(" (`{n}`)")).unwrap_or_default())]
+pub struct DataError {
+    pub line: usize,
+    pub column: usize,
+    pub column_name: Option<String>,
+    pub message: String,
+}
+
+impl DataError {
+    /// Whether this is a gap in the IMU samples longer than [`ImuReadOptions::max_gap_s`]
+    /// (a caller may say how to bridge it).
+    pub fn is_gap(&self) -> bool {
+        self.message.starts_with(GAP_MESSAGE)
+    }
+}
+
+fn data_err(line: usize, column: usize, name: Option<&str>, message: String) -> DataError {
+    DataError {
+        line,
+        column,
+        column_name: name.map(str::to_string),
+        message,
+    }
+}
+
+/// A number for a message: at most 10 significant digits (no binary noise such as
+/// `1.0199999999999996`), in exponent form when very large or small.
+pub fn short_number(x: f64) -> String {
+    if !x.is_finite() || x == 0.0 {
+        return format!("{x}");
+    }
+    let rounded: f64 = format!("{x:.9e}").parse().unwrap_or(x);
+    let a = rounded.abs();
+    if !(1e-4..1e9).contains(&a) {
+        format!("{rounded:e}")
+    } else {
+        format!("{rounded}")
+    }
+}
+
+/// A row: its line number and values.
+type Row = (usize, Vec<f64>);
+
+/// The rows of a CSV with a fixed header, read one line at a time: the header is chosen among
+/// `headers` (the closest one names the error), every field must be a finite number, and the
+/// first column (time) must increase strictly. Blank lines are skipped.
+pub(crate) struct TableReader<'h, R> {
+    reader: R,
+    /// The 1-based number of the last line read.
+    line: usize,
+    buf: String,
+    /// Which of the headers the file has, and its column names.
+    pub choice: usize,
+    pub columns: Vec<&'h str>,
+    /// Line and time of the previous row.
+    prev: Option<(usize, f64)>,
+}
+
+impl<'h, R: BufRead> TableReader<'h, R> {
+    /// Read the header.
+    pub fn new(reader: R, headers: &[&'h str]) -> Result<Self, DataError> {
+        let mut r = TableReader {
+            reader,
+            line: 0,
+            buf: String::new(),
+            choice: 0,
+            columns: Vec::new(),
+            prev: None,
+        };
+        if !r.next_line()? {
+            return Err(data_err(
+                1,
+                1,
+                None,
+                "empty file (expected a header)".into(),
+            ));
+        }
+        let hline = r.line;
+        let cols: Vec<&str> = r.buf.split(',').map(str::trim).collect();
+        let (k, want) = headers
+            .iter()
+            .enumerate()
+            .map(|(k, h)| (k, h.split(',').collect::<Vec<_>>()))
+            .max_by_key(|(_, want)| cols.iter().zip(want).filter(|(a, b)| a == b).count())
+            .expect("at least one header");
+        if cols != want {
+            let alternatives = headers
+                .iter()
+                .map(|h| format!("`{h}`"))
+                .collect::<Vec<_>>()
+                .join(" or ");
+            // The first column that differs from the closest header.
+            let c = (0..want.len().max(cols.len()))
+                .find(|&c| cols.get(c) != want.get(c))
+                .unwrap_or(0);
+            let message = match (cols.get(c), want.get(c)) {
+                (_, Some(w)) if !cols.contains(w) => format!("missing column `{w}`"),
+                (Some(found), Some(w)) => format!("column `{found}` where `{w}` is expected"),
+                (Some(found), None) => format!("unexpected column `{found}`"),
+                (None, _) => "missing columns".into(),
+            };
+            return Err(data_err(
+                hline,
+                c + 1,
+                None,
+                format!("{message}; the header must be {alternatives}"),
+            ));
+        }
+        r.choice = k;
+        r.columns = want;
+        Ok(r)
+    }
+
+    /// The next non-blank line into `buf`, without its line end; false at the end.
+    fn next_line(&mut self) -> Result<bool, DataError> {
+        loop {
+            self.buf.clear();
+            self.line += 1;
+            let n = self.reader.read_line(&mut self.buf).map_err(|e| {
+                data_err(
+                    self.line,
+                    1,
+                    None,
+                    if e.kind() == std::io::ErrorKind::InvalidData {
+                        "not UTF-8 text".into()
+                    } else {
+                        format!("cannot read: {e}")
+                    },
+                )
+            })?;
+            if n == 0 {
+                return Ok(false);
+            }
+            if !self.buf.trim().is_empty() {
+                let end = self.buf.trim_end_matches(['\n', '\r']).len();
+                self.buf.truncate(end);
+                return Ok(true);
+            }
+        }
+    }
+
+    /// The next row's values into `values` (one per column); its line number, or `None` at
+    /// the end of the file.
+    pub fn next_row(&mut self, values: &mut [f64]) -> Result<Option<usize>, DataError> {
+        if !self.next_line()? {
+            return Ok(None);
+        }
+        let (line, want) = (self.line, &self.columns);
+        let mut n = 0;
+        for (c, f) in self.buf.split(',').map(str::trim).enumerate() {
+            if c >= want.len() {
+                let count = self.buf.split(',').count();
+                return Err(data_err(
+                    line,
+                    want.len() + 1,
+                    None,
+                    format!("{count} values where the header has {}", want.len()),
+                ));
+            }
+            let x: f64 = f.parse().map_err(|_| {
+                data_err(line, c + 1, Some(want[c]), format!("`{f}` is not a number"))
+            })?;
+            if !x.is_finite() {
+                return Err(data_err(
+                    line,
+                    c + 1,
+                    Some(want[c]),
+                    format!("`{f}` is not a finite number"),
+                ));
+            }
+            values[c] = x;
+            n += 1;
+        }
+        if n < want.len() {
+            return Err(data_err(
+                line,
+                n + 1,
+                Some(want[n]),
+                format!("missing value: {n} of {} columns", want.len()),
+            ));
+        }
+        let t = values[0];
+        if t.abs() > MAX_ABS_TIME_S {
+            return Err(data_err(
+                line,
+                1,
+                Some(want[0]),
+                format!(
+                    "time {} s is out of range; allowed: |time| ≤ {MAX_ABS_TIME_S:e} s",
+                    short_number(t)
+                ),
+            ));
+        }
+        if let Some((pl, prev)) = self.prev {
+            if t == prev {
+                return Err(data_err(
+                    line,
+                    1,
+                    Some(want[0]),
+                    format!(
+                        "time {} s repeats the time of line {pl}; each row needs a later time than the one before",
+                        short_number(t)
+                    ),
+                ));
+            }
+            if t < prev {
+                return Err(data_err(
+                    line,
+                    1,
+                    Some(want[0]),
+                    format!(
+                        "time {} s does not increase (line {pl}: {} s)",
+                        short_number(t),
+                        short_number(prev)
+                    ),
+                ));
+            }
+        }
+        self.prev = Some((line, t));
+        Ok(Some(line))
+    }
+}
+
+/// Rows of a CSV with a fixed header: which header, and `(line number, values)` per row (see
+/// [`TableReader`]).
+pub(crate) fn parse_table(text: &str, headers: &[&str]) -> Result<(usize, Vec<Row>), DataError> {
+    let mut r = TableReader::new(text.as_bytes(), headers)?;
+    let mut v = vec![0.0; r.columns.len()];
+    let mut rows = Vec::new();
+    while let Some(line) = r.next_row(&mut v)? {
+        rows.push((line, v.clone()));
+    }
+    Ok((r.choice, rows))
+}
+
+/// Check `|v[c]| ≤ bound` for the columns `cols`, naming the first that is not.
+fn check_bound(
+    line: usize,
+    names: &[&str],
+    v: &[f64],
+    cols: std::ops::Range<usize>,
+    bound: f64,
+    what: &str,
+) -> Result<(), DataError> {
+    for c in cols {
+        if v[c].abs() > bound {
+            return Err(data_err(
+                line,
+                c + 1,
+                Some(names[c]),
+                format!(
+                    "{} is out of range; allowed: |value| ≤ {} ({what})",
+                    short_number(v[c]),
+                    short_number(bound)
+                ),
+            ));
+        }
+    }
+    Ok(())
+}
+
+/// Read an IMU file (rates or increments, by the header) from `reader`, one line at a time.
+pub fn read_imu_csv(
+    reader: impl BufRead,
+    options: &ImuReadOptions,
+) -> Result<(ImuRecord, ImuReadReport), DataError> {
+    let mut r = TableReader::new(reader, &[IMU_RATES_HEADER, IMU_INCREMENTS_HEADER])?;
+    let format = [ImuFormat::Rates, ImuFormat::Increments][r.choice];
+    let names = r.columns.clone();
+    let mut rec = ImuRecord {
+        format,
+        times_s: Vec::new(),
+        gyro: Vec::new(),
+        accel: Vec::new(),
+    };
+    let mut v = [0.0; 7];
+    // Where the line numbers of the samples jump (blank lines): (sample index, its line), so
+    // that an error found after the reading can still name a line.
+    let mut line_jumps: Vec<(usize, usize)> = Vec::new();
+    let mut last_line = 1;
+    while let Some(line) = r.next_row(&mut v)? {
+        // An increment covers the interval since the previous row; the first row's is unused.
+        let scale = match (format, rec.times_s.last()) {
+            (ImuFormat::Rates, _) => Some((1.0, "per sample")),
+            (ImuFormat::Increments, Some(prev)) => Some((v[0] - prev, "times the interval")),
+            (ImuFormat::Increments, None) => None,
+        };
+        if let Some((h, how)) = scale {
+            check_bound(
+                line,
+                &names,
+                &v,
+                1..4,
+                MAX_ABS_RATE_RAD_S * h,
+                &format!("{MAX_ABS_RATE_RAD_S:e} rad/s {how}"),
+            )?;
+            check_bound(
+                line,
+                &names,
+                &v,
+                4..7,
+                MAX_ABS_SPECIFIC_FORCE_M_S2 * h,
+                &format!("{MAX_ABS_SPECIFIC_FORCE_M_S2:e} m/s² {how}"),
+            )?;
+        }
+        if rec.times_s.is_empty() || line != last_line + 1 {
+            line_jumps.push((rec.times_s.len(), line));
+        }
+        rec.times_s.push(v[0]);
+        rec.gyro.push(Vector3::new(v[1], v[2], v[3]));
+        rec.accel.push(Vector3::new(v[4], v[5], v[6]));
+        last_line = line;
+    }
+    let n = rec.times_s.len();
+    if n < 4 {
+        return Err(data_err(
+            last_line + 1,
+            1,
+            None,
+            format!("{n} samples; at least 4 are needed"),
+        ));
+    }
+    rec.times_s.shrink_to_fit();
+    rec.gyro.shrink_to_fit();
+    rec.accel.shrink_to_fit();
+    let line_of = |k: usize| {
+        let j = line_jumps.partition_point(|(i, _)| *i <= k) - 1;
+        line_jumps[j].1 + (k - line_jumps[j].0)
+    };
+    let report = check_gaps(&rec.times_s, options, line_of)?;
+    Ok((rec, report))
+}
+
+/// The median interval of increasing `times` and its gaps: every interval longer than 1.5
+/// median intervals; one longer than `options.max_gap_s` is an error at `line_of(k)`, the
+/// line of the sample after it.
+fn check_gaps(
+    times: &[f64],
+    options: &ImuReadOptions,
+    line_of: impl Fn(usize) -> usize,
+) -> Result<ImuReadReport, DataError> {
+    let mut dt: Vec<f64> = times.windows(2).map(|w| w[1] - w[0]).collect();
+    let mid = dt.len() / 2;
+    let median = *dt.select_nth_unstable_by(mid, f64::total_cmp).1;
+    drop(dt);
+    let mut report = ImuReadReport {
+        median_interval_s: median,
+        gaps_bridged: 0,
+        longest_gap_s: 0.0,
+    };
+    for (k, w) in times.windows(2).enumerate() {
+        let h = w[1] - w[0];
+        if h <= 1.5 * median {
+            continue;
+        }
+        if h > options.max_gap_s {
+            let bridged = if options.max_gap_s > 0.0 {
+                format!(
+                    "gaps are bridged up to {} s",
+                    short_number(options.max_gap_s)
+                )
+            } else {
+                "gaps are not bridged".into()
+            };
+            return Err(data_err(
+                line_of(k + 1),
+                1,
+                Some("time_s"),
+                format!(
+                    "{GAP_MESSAGE}{} s after t = {} s (line {}); the sample interval is {} s \
+                     (a gap is an interval longer than 1.5 of them), and {bridged}",
+                    short_number(h),
+                    short_number(w[0]),
+                    line_of(k),
+                    short_number(median)
+                ),
+            ));
+        }
+        report.gaps_bridged += 1;
+        report.longest_gap_s = report.longest_gap_s.max(h);
+    }
+    Ok(report)
+}
+
+/// Parse an IMU file's text with the strict default options (every gap is an error).
+pub fn parse_imu_csv(text: &str) -> Result<ImuRecord, DataError> {
+    read_imu_csv(text.as_bytes(), &ImuReadOptions::default()).map(|(rec, _)| rec)
+}
+
+/// Read a fixes file from `reader`, one line at a time; every fix must lie within
+/// `imu_span_s` (start, end] when given.
+pub fn read_fixes_csv(
+    reader: impl BufRead,
+    imu_span_s: Option<(f64, f64)>,
+) -> Result<Vec<Fix>, DataError> {
+    let mut r = TableReader::new(reader, &[FIXES_HEADER])?;
+    let names = r.columns.clone();
+    let mut v = [0.0; 4];
+    let mut fixes = Vec::new();
+    while let Some(line) = r.next_row(&mut v)? {
+        check_bound(
+            line,
+            &names,
+            &v,
+            1..4,
+            MAX_ABS_POSITION_M,
+            "an ECEF coordinate in m",
+        )?;
+        if let Some((t0, t1)) = imu_span_s {
+            if v[0] <= t0 + 1e-9 || v[0] > t1 + 1e-9 {
+                return Err(data_err(
+                    line,
+                    1,
+                    Some("time_s"),
+                    format!(
+                        "fix at {} s is outside the IMU's time span ({} s, {} s]",
+                        short_number(v[0]),
+                        short_number(t0),
+                        short_number(t1)
+                    ),
+                ));
+            }
+        }
+        fixes.push(Fix {
+            t_s: v[0],
+            x_e: Vector3::new(v[1], v[2], v[3]),
+        });
+    }
+    if fixes.is_empty() {
+        return Err(data_err(r.line, 1, None, "no fixes".into()));
+    }
+    Ok(fixes)
+}
+
+/// Parse a fixes file's text (see [`read_fixes_csv`]).
+pub fn parse_fixes_csv(text: &str, imu_span_s: Option<(f64, f64)>) -> Result<Vec<Fix>, DataError> {
+    read_fixes_csv(text.as_bytes(), imu_span_s)
+}
+
+/// The IMU samples as CSV, with round-trip precision.
+pub fn format_imu_csv(imu: &ImuRecord) -> String {
+    let mut out = String::with_capacity(imu.times_s.len() * 140);
+    out.push_str(imu.format.header());
+    out.push('\n');
+    for ((t, g), a) in imu.times_s.iter().zip(&imu.gyro).zip(&imu.accel) {
+        out.push_str(&format!(
+            "{t:?},{:?},{:?},{:?},{:?},{:?},{:?}\n",
+            g.x, g.y, g.z, a.x, a.y, a.z
+        ));
+    }
+    out
+}
+
+/// The fixes as CSV, with round-trip precision.
+pub fn format_fixes_csv(fixes: &[Fix]) -> String {
+    let mut out = String::from(FIXES_HEADER);
+    out.push('\n');
+    for f in fixes {
+        out.push_str(&format!(
+            "{:?},{:?},{:?},{:?}\n",
+            f.t_s, f.x_e.x, f.x_e.y, f.x_e.z
+        ));
+    }
+    out
+}
+
+/// A rate file that could not be read: the recorded-data files' error (file line and column,
+/// 1-based, and the column's name).
+pub type RateCsvError = DataError;
+
+/// The header of a rate file.
+pub const RATE_CSV_HEADER: &str = "time_s,omega_x_rad_s,omega_y_rad_s,omega_z_rad_s";
+
+/// A rate history as CSV: the header, then `(t, ω_x, ω_y, ω_z)` at t = 0 and at every decision
+/// point, with round-trip precision (the rate ramps linearly between rows).
+pub fn format_rate_csv(rates: &[(f64, Vector3<f64>)]) -> String {
+    let mut out = String::from(RATE_CSV_HEADER);
+    out.push('\n');
+    for (t, w) in rates {
+        out.push_str(&format!("{t:?},{:?},{:?},{:?}\n", w.x, w.y, w.z));
+    }
+    out
+}
+
+/// Parse a rate file written by [`format_rate_csv`] (or by hand, or by a test stand): a header
+/// naming the four columns, then rows with increasing finite times starting at 0.
+pub fn parse_rate_csv(text: &str) -> Result<Vec<(f64, Vector3<f64>)>, RateCsvError> {
+    // Header, finite numbers and increasing time are checked as for every data file.
+    let (_, rows) = parse_table(text, &[RATE_CSV_HEADER])?;
+    let err = |line: usize, message: String| RateCsvError {
+        line,
+        column: 1,
+        column_name: Some("time_s".into()),
+        message,
+    };
+    match rows.first() {
+        None => return Err(err(2, "no rows".into())),
+        Some((line, v)) if v[0] != 0.0 => {
+            return Err(err(
+                *line,
+                format!("the first row must be at time 0, found {}", v[0]),
+            ))
+        }
+        _ => {}
+    }
+    Ok(rows
+        .into_iter()
+        .map(|(_, v)| (v[0], Vector3::new(v[1], v[2], v[3])))
+        .collect())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn round_trip_and_errors_name_line_and_column() {
+        let imu = ImuRecord {
+            format: ImuFormat::Increments,
+            times_s: vec![0.0, 0.01, 0.02, 0.03],
+            gyro: vec![Vector3::new(1e-3, -2.0, 0.1); 4],
+            accel: vec![Vector3::new(0.5, 9.8, -1.0 / 3.0); 4],
+        };
+        let text = format_imu_csv(&imu);
+        assert_eq!(parse_imu_csv(&text).unwrap(), imu);
+        let bad = text.replace("0.02,", "0.02,abc,");
+        let bad = bad.replacen("abc,0.001,", "abc,", 1);
+        let e = parse_imu_csv(&bad).unwrap_err();
+        assert_eq!((e.line, e.column), (4, 2), "{e}");
+        let e = parse_imu_csv("time_s,gyro_x_rad_s\n").unwrap_err();
+        assert!(
+            e.to_string().contains("missing column `gyro_y_rad_s`"),
+            "{e}"
+        );
+        let fixes = vec![Fix {
+            t_s: 0.5,
+            x_e: Vector3::new(1.0, 2.0, 3.0),
+        }];
+        let e = parse_fixes_csv(&format_fixes_csv(&fixes), Some((0.0, 0.03))).unwrap_err();
+        assert_eq!((e.line, e.column), (2, 1), "{e}");
+    }
+
+    fn imu_text(times: &[f64]) -> String {
+        let mut s = String::from(IMU_RATES_HEADER);
+        s.push('\n');
+        for t in times {
+            s.push_str(&format!("{t},0.1,0,0,0,0,-9.8\n"));
+        }
+        s
+    }
+
+    /// A repeated time is refused, naming its line and column, like a decreasing one.
+    #[test]
+    fn equal_and_decreasing_times_name_line_and_column() {
+        let e = parse_imu_csv(&imu_text(&[0.0, 0.01, 0.02, 0.02, 0.03])).unwrap_err();
+        assert_eq!((e.line, e.column), (5, 1), "{e}");
+        assert!(e.to_string().contains("repeats the time of line 4"), "{e}");
+        let e = parse_imu_csv(&imu_text(&[0.0, 0.01, 0.02, 0.015, 0.03])).unwrap_err();
+        assert_eq!((e.line, e.column), (5, 1), "{e}");
+        assert!(e.to_string().contains("does not increase"), "{e}");
+        let fixes = format!("{FIXES_HEADER}\n0.1,1,2,3\n0.1,1,2,3\n");
+        let e = parse_fixes_csv(&fixes, None).unwrap_err();
+        assert_eq!((e.line, e.column), (3, 1), "{e}");
+    }
+
+    /// Gaps: refused by default, bridged and counted up to `max_gap_s`; the error names the
+    /// line of the sample after the gap, also after blank lines.
+    #[test]
+    fn gaps_are_refused_or_bridged_and_counted() {
+        let mut t: Vec<f64> = (0..20).map(|k| k as f64 * 0.01).collect();
+        t.retain(|x| !(0.045..0.075).contains(x)); // 0.05, 0.06, 0.07 dropped
+        t.retain(|x| (x - 0.15).abs() > 1e-9); // 0.15 dropped
+        let mut text = imu_text(&t);
+        text.insert_str(text.find('\n').unwrap() + 1, "\n\n"); // two blank lines
+        let e = parse_imu_csv(&text).unwrap_err();
+        assert!(e.is_gap(), "{e}");
+        // Header, two blank lines, samples 0.00..0.04 on lines 4..8, 0.08 on line 9.
+        assert_eq!((e.line, e.column), (9, 1), "{e}");
+        assert!(
+            e.to_string()
+                .contains("gap of 0.04 s after t = 0.04 s (line 8)"),
+            "{e}"
+        );
+        let opts = ImuReadOptions { max_gap_s: 0.05 };
+        let (rec, report) = read_imu_csv(text.as_bytes(), &opts).unwrap();
+        assert_eq!(rec.times_s, t);
+        assert_eq!(report.gaps_bridged, 2);
+        assert!((report.longest_gap_s - 0.04).abs() < 1e-12);
+        assert!((report.median_interval_s - 0.01).abs() < 1e-12);
+        let opts = ImuReadOptions { max_gap_s: 0.03 };
+        let e = read_imu_csv(text.as_bytes(), &opts).unwrap_err();
+        assert!(e.to_string().contains("bridged up to 0.03 s"), "{e}");
+    }
+
+    /// Values beyond the plausible ranges name line, column and the bound.
+    #[test]
+    fn implausible_values_name_the_bound() {
+        let text = imu_text(&[0.0, 0.01, 0.02, 0.03]).replacen("0.01,0.1,", "0.01,1e300,", 1);
+        let e = parse_imu_csv(&text).unwrap_err();
+        assert_eq!((e.line, e.column), (3, 2), "{e}");
+        assert!(e.to_string().contains("allowed: |value| ≤ 10000"), "{e}");
+        let e = parse_fixes_csv(&format!("{FIXES_HEADER}\n0.1,1,2e12,3\n"), None).unwrap_err();
+        assert_eq!((e.line, e.column), (2, 3), "{e}");
+        let e = parse_imu_csv(&imu_text(&[0.0, 1e11, 2e11, 3e11])).unwrap_err();
+        assert_eq!((e.line, e.column), (3, 1), "{e}");
+        // Not UTF-8: an error, not a panic.
+        let e = read_imu_csv(&b"time_s\xff\n"[..], &ImuReadOptions::default()).unwrap_err();
+        assert_eq!(e.line, 1, "{e}");
+    }
+
+    #[test]
+    fn short_numbers_have_no_binary_noise() {
+        assert_eq!(short_number(1.0199999999999996), "1.02");
+        assert_eq!(short_number(0.020000000000000018), "0.02");
+        assert_eq!(short_number(1e300), "1e300");
+        assert_eq!(short_number(-2.5e-7), "-2.5e-7");
+        assert_eq!(short_number(30.0), "30");
+        assert_eq!(short_number(0.0), "0");
+    }
+
+    #[test]
+    fn rate_csv_round_trips_and_rejects_bad_rows() {
+        let rates = vec![
+            (0.0, Vector3::zeros()),
+            (0.4027682889217683, Vector3::new(0.8, -0.4, 0.0)),
+            (0.8055365778435366, Vector3::new(-0.8, 0.4, 0.4)),
+        ];
+        assert_eq!(parse_rate_csv(&format_rate_csv(&rates)).unwrap(), rates);
+        let bad = |t: &str| parse_rate_csv(t).unwrap_err();
+        assert_eq!(
+            bad("time_s,omega_x_rad_s,omega_y_rad_s,omega_z_rad_s\n0,0,0,0\n0.4,x,0,0\n").line,
+            3
+        );
+        assert_eq!(
+            bad(
+                "time_s,omega_x_rad_s,omega_y_rad_s,omega_z_rad_s\n0,0,0,0\n0.4,1,0,0\n0.2,0,0,0\n"
+            )
+            .line,
+            4
+        );
+        assert_eq!(bad("t,w\n").line, 1);
+        assert_eq!(
+            bad("time_s,omega_x_rad_s,omega_y_rad_s,omega_z_rad_s\n0,nan,0,0\n").column,
+            2
+        );
+    }
+}

@@ -1,0 +1,175 @@
+//! The truth simulator: what a real centrifuge run would record (thesis §2.2; MODEL.md
+//! "Centrifuge fixture", "Error state", "Linearized error dynamics" for the noise).
+//!
+//! * **Motion.** The IMU follows the fixture's true position (eq. 2.4–2.5) and the calibration
+//!   profile's platform attitude `C = C_I^E(t) C_P^I(t)`, any profile of [`crate::maneuver`]
+//!   or a replayed slew file; the true inputs are `ω_IP^P` and `f^P = Cᵀ f^E`,
+//!   `f^E = a + 2Ω_E×v + Ω_E×(Ω_E×x) − g(x)`.
+//! * **Instrument errors.** Random constants `θ`, drawn from the prior ([`draw_truth`]) or
+//!   given; each triad reads `ũ = u + δ(u, θ)`, `δ = b + E(s, m, n) u` ([`ErrorModel`]).
+//! * **White noise** of the scenario's velocity and angle random walks q_v (m/s/√s) and q_a
+//!   (rad/√s): per sample of interval h, N(0, q²h) on an increment, N(0, q²/h) on a rate
+//!   sample, so both integrate to the random walk of the covariance model's Q = q² h.
+//! * **Samples** at `sensor.rate_hz`, independent of the filter step: rates are the reading at
+//!   the sample time (after an attitude jump at that time); increments are the integral of the
+//!   reading over the sample interval, by 4-point Gauss–Legendre quadrature on each piece
+//!   between profile breaks (events, kinks of a designed slew), exact to far below any noise.
+//! * **Fixes** at the fixture's schedule, the true position plus N(0, σ_p²) per axis.
+//!
+//! Random numbers come from a ChaCha stream chosen by (seed, run index), [`run_rng`], so a run
+//! is reproducible on its own, whatever thread computes it.
+
+use crate::filter::System;
+use crate::maneuver::AttitudeProfile;
+use crate::model::instrument::{ErrorModel, SensorInput, Triad};
+use crate::model::measurement::PositionFix;
+use crate::sim::recorded::{Fix, ImuFormat, ImuRecord, RecordedData};
+use nalgebra::{DVector, Vector3};
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha12Rng;
+use rand_distr::StandardNormal;
+
+/// How the simulator samples and whether it adds noise.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SimOptions {
+    pub rate_hz: f64,
+    pub format: ImuFormat,
+    /// White noise on the readings (q_v, q_a of the system) and on the fixes (σ_p).
+    pub noise: bool,
+}
+
+/// The random stream of run `run` of seed `seed`: ChaCha12 seeded from `seed`, stream `run`.
+pub fn run_rng(seed: u64, run: u64) -> ChaCha12Rng {
+    let mut rng = ChaCha12Rng::seed_from_u64(seed);
+    rng.set_stream(run);
+    rng
+}
+
+/// One standard normal vector of three.
+pub fn normal3(rng: &mut impl Rng) -> Vector3<f64> {
+    Vector3::new(
+        rng.sample(StandardNormal),
+        rng.sample(StandardNormal),
+        rng.sample(StandardNormal),
+    )
+}
+
+/// A truth drawn from the prior: every state `N(0, σ₀²)`. The instrument part is the IMU's
+/// true errors; the navigation part is the error of the estimator's initial state.
+pub fn draw_truth(model: &ErrorModel, rng: &mut impl Rng) -> DVector<f64> {
+    model
+        .prior_sigma()
+        .map(|s| s * rng.sample::<f64, _>(StandardNormal))
+}
+
+/// The true inputs of both triads at `t_s`.
+pub fn true_input(system: &System, profile: &dyn AttitudeProfile, t_s: f64) -> SensorInput {
+    system.kinematics(profile, t_s).input
+}
+
+/// What the triads read for true input `u` and instrument errors `theta`.
+pub fn erroneous(model: &ErrorModel, u: &SensorInput, theta: &DVector<f64>) -> SensorInput {
+    SensorInput {
+        omega_ip_p: u.omega_ip_p + model.reading_error(Triad::Gyro, u, theta),
+        f_p: u.f_p + model.reading_error(Triad::Accel, u, theta),
+    }
+}
+
+/// 4-point Gauss–Legendre nodes and weights on [−1, 1].
+const GL4: [(f64, f64); 4] = crate::numerics::gauss_legendre_rule::<4>();
+
+/// Simulate a calibration of `duration_s`: IMU samples from t = 0 to the first sample time at
+/// or after `duration_s`, and the fixture's fixes up to `duration_s`.
+pub fn simulate(
+    system: &System,
+    profile: &dyn AttitudeProfile,
+    duration_s: f64,
+    theta: &DVector<f64>,
+    opts: &SimOptions,
+    rng: &mut impl Rng,
+) -> RecordedData {
+    let h = 1.0 / opts.rate_hz;
+    let n = ((duration_s / h) - 1e-9).ceil().max(3.0) as usize;
+    let model = &system.model;
+    let reading = |t: f64| erroneous(model, &true_input(system, profile, t), theta);
+    let noise = if opts.noise {
+        (system.noise.arw_rad_sqrt_s, system.noise.vrw_m_s_sqrt_s)
+    } else {
+        (0.0, 0.0)
+    };
+    let events = profile.rate_breaks(n as f64 * h);
+    let mut times_s = Vec::with_capacity(n + 1);
+    let mut gyro = Vec::with_capacity(n + 1);
+    let mut accel = Vec::with_capacity(n + 1);
+    for i in 0..=n {
+        let t = i as f64 * h;
+        times_s.push(t);
+        let (g, a, scale) = match opts.format {
+            ImuFormat::Rates => {
+                let r = reading(t);
+                (r.omega_ip_p, r.f_p, 1.0 / h.sqrt())
+            }
+            ImuFormat::Increments if i == 0 => (Vector3::zeros(), Vector3::zeros(), 0.0),
+            ImuFormat::Increments => {
+                let t0 = t - h;
+                // Pieces between the events inside (t0, t).
+                let mut cuts = vec![t0];
+                cuts.extend(
+                    events
+                        .iter()
+                        .copied()
+                        .filter(|e| *e > t0 + 1e-12 && *e < t - 1e-12),
+                );
+                cuts.push(t);
+                let (mut dth, mut dv) = (Vector3::zeros(), Vector3::zeros());
+                for w in cuts.windows(2) {
+                    let (c, r) = (0.5 * (w[0] + w[1]), 0.5 * (w[1] - w[0]));
+                    for (x, wt) in GL4 {
+                        let s = reading(c + r * x);
+                        dth += s.omega_ip_p * (wt * r);
+                        dv += s.f_p * (wt * r);
+                    }
+                }
+                (dth, dv, h.sqrt())
+            }
+        };
+        let (g, a) = if opts.noise && scale > 0.0 {
+            (
+                g + normal3(rng) * (noise.0 * scale),
+                a + normal3(rng) * (noise.1 * scale),
+            )
+        } else {
+            (g, a)
+        };
+        gyro.push(g);
+        accel.push(a);
+    }
+    // The fixture's position fixes within the record: the ideal value plus N(0, σ²) per axis.
+    // (The recorded data carry position fixes; other measurement kinds are not recorded.)
+    let measurements = system.fixture.measurements();
+    let fixes = system
+        .fixture
+        .schedule(duration_s)
+        .into_iter()
+        .filter(|s| s.t_s <= n as f64 * h + 1e-9)
+        .filter(|s| measurements[s.measurement].kind() == PositionFix::KIND)
+        .map(|s| {
+            let meas = measurements[s.measurement].as_ref();
+            let sigma = if opts.noise { meas.sigma() } else { 0.0 };
+            let ideal = meas.ideal_value(&system.reference_state(profile, s.t_s));
+            Fix {
+                t_s: s.t_s,
+                x_e: Vector3::new(ideal[0], ideal[1], ideal[2]) + normal3(rng) * sigma,
+            }
+        })
+        .collect();
+    RecordedData {
+        imu: ImuRecord {
+            format: opts.format,
+            times_s,
+            gyro,
+            accel,
+        },
+        fixes,
+    }
+}

@@ -1,0 +1,102 @@
+//! A calibration of a scenario made ready to fly again: its profile with every decision made (a
+//! designed slew is designed, then replayed from its rate history) and its covariance-only
+//! run — what `simulate`, `estimate` and the Monte Carlo start from.
+
+use crate::filter::{prior_covariance, run_calibration, CalibrationRecord, NoObserver, System};
+use crate::maneuver::{AttitudeProfile, RateHistory};
+use crate::mission::MissionRun;
+use crate::scenario::Scenario;
+use crate::study::{designed_mission, run_designed_calibration, run_missions, StudyError};
+use nalgebra::Vector3;
+
+/// A calibration ready to simulate and estimate: its profile with every decision made (a
+/// designed slew is replayed from its rate history), and its covariance-only run.
+pub struct PreparedCalibration {
+    pub name: String,
+    /// The mission a designed slew was designed for.
+    pub mission: Option<String>,
+    pub profile: Box<dyn AttitudeProfile>,
+    pub record: CalibrationRecord,
+    /// The rate history of a designed slew (what `replay.file` takes).
+    pub slew: Option<Vec<(f64, Vector3<f64>)>>,
+}
+
+/// [`prepare_calibration`] for a caller without missions at hand: the scenario's missions are
+/// solved only when the calibration is a designed slew (which needs them).
+pub fn prepare_calibration_alone(
+    scenario: &Scenario,
+    system: &System,
+    name: &str,
+    mission: Option<&str>,
+) -> Result<PreparedCalibration, StudyError> {
+    let missions = if Scenario::is_designed(name) {
+        run_missions(scenario, system)?.1
+    } else {
+        Vec::new()
+    };
+    prepare_calibration(scenario, system, name, mission, &missions)
+}
+
+/// Prepare calibration `name` of `scenario` (designed slews for `mission`, default the first
+/// listed): fix its profile and run the covariance filter on it.
+pub fn prepare_calibration(
+    scenario: &Scenario,
+    system: &System,
+    name: &str,
+    mission: Option<&str>,
+    missions: &[MissionRun],
+) -> Result<PreparedCalibration, StudyError> {
+    let unknown = |name: &str, value: String, allowed: &str| StudyError::Argument {
+        name: name.into(),
+        value,
+        allowed: allowed.into(),
+    };
+    let known = crate::scenario::calibration_names();
+    let kind = crate::scenario::calibration(name).ok_or_else(|| {
+        unknown(
+            "calibration",
+            format!("\"{name}\""),
+            &format!("one of {}", known.join(", ")),
+        )
+    })?;
+    let (profile, designed_for, slew): (Box<dyn AttitudeProfile>, _, _) = if kind.designed() {
+        let m = designed_mission(missions, mission)?;
+        let run = run_designed_calibration(scenario, system, name, m, missions)?;
+        let rates = run.slew.unwrap_or_default();
+        // The designed motion replayed from its rate history, as `simulate` writes it.
+        let replay = RateHistory::from_rows(
+            system.fixture.c_site_to_i(),
+            &rates,
+            kind.reorientation(scenario),
+        )
+        .expect("a designed slew has its rate at t = 0");
+        (Box::new(replay), Some(m.name.clone()), Some(rates))
+    } else {
+        let p = kind.profile(scenario, system).ok_or_else(|| {
+            unknown(
+                "calibration",
+                format!("\"{name}\""),
+                "a calibration with its motion given (replay needs replay.file)",
+            )
+        })?;
+        (p, None, None)
+    };
+    let record = run_calibration(
+        system,
+        profile.as_ref(),
+        &scenario.filter_config(),
+        prior_covariance(system),
+        &mut NoObserver,
+    )
+    .map_err(|source| StudyError::Filter {
+        name: name.to_string(),
+        source,
+    })?;
+    Ok(PreparedCalibration {
+        name: name.to_string(),
+        mission: designed_for,
+        profile,
+        record,
+        slew,
+    })
+}
