@@ -55,6 +55,7 @@ fn benches(c: &mut Criterion) {
                     &FORMS,
                     &scenario.covector_config(),
                 )
+                .unwrap()
             })
         });
     }
@@ -78,13 +79,16 @@ fn report() {
         );
         let cov_us = median_us(
             || {
-                black_box(miss_covectors(
-                    &system.model,
-                    &flight,
-                    &slewing,
-                    &FORMS,
-                    &scenario.covector_config(),
-                ));
+                black_box(
+                    miss_covectors(
+                        &system.model,
+                        &flight,
+                        &slewing,
+                        &FORMS,
+                        &scenario.covector_config(),
+                    )
+                    .unwrap(),
+                );
             },
             5,
         );

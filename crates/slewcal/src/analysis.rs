@@ -471,13 +471,9 @@ mod tests {
         let scale = DVector::from_fn(n, |i, _| 1.0 + i as f64);
         let mut acc = InformationAccumulator::new(scale.clone());
         let mut j = DMatrix::zeros(n, n);
-        let mut seed = 12345u64;
-        let mut next = move || {
-            seed = seed
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
-            ((seed >> 11) as f64 / (1u64 << 53) as f64) - 0.5
-        };
+        use rand::{Rng, SeedableRng};
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(12345);
+        let mut next = move || rng.gen::<f64>() - 0.5;
         for _ in 0..20 {
             let h = DMatrix::from_fn(3, n, |_, _| next());
             acc.add_fix(&h, 0.5);

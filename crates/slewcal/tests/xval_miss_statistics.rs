@@ -34,21 +34,19 @@ fn quadratic(a: &DVector<f64>, p: &DMatrix<f64>, b: &DVector<f64>, states: &[usi
     sum
 }
 
-/// SplitMix64 → standard normal pairs (Box–Muller), so that the test needs no crate.
-struct Normal(u64);
+/// Pairs of independent standard normals from a seeded ChaCha8 stream.
+struct Normal(rand_chacha::ChaCha8Rng);
 
 impl Normal {
-    fn uniform(&mut self) -> f64 {
-        self.0 = self.0.wrapping_add(0x9e37_79b9_7f4a_7c15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
-        ((z ^ (z >> 31)) >> 11) as f64 / (1u64 << 53) as f64
+    fn new(seed: u64) -> Normal {
+        Normal(rand::SeedableRng::seed_from_u64(seed))
     }
     fn pair(&mut self) -> (f64, f64) {
-        let r = (-2.0 * (1.0 - self.uniform()).ln()).sqrt();
-        let a = std::f64::consts::TAU * self.uniform();
-        (r * a.cos(), r * a.sin())
+        use rand_distr::{Distribution, StandardNormal};
+        (
+            StandardNormal.sample(&mut self.0),
+            StandardNormal.sample(&mut self.0),
+        )
     }
 }
 
@@ -89,7 +87,7 @@ fn xval_miss_statistics_equal_the_dense_miss_covariance() {
             .collect()
     };
     let p0 = &study.calibrations[0].record.p_initial;
-    let mut rng = Normal(2005);
+    let mut rng = Normal::new(2005);
     let mut compared = 0;
     let mut largest_correlation = 0.0f64;
     for (entry, (mission, covectors)) in summary.missions.iter().zip(study.mission_covectors()) {

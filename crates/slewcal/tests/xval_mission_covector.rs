@@ -41,7 +41,8 @@ fn check_platform(platform: MissionPlatform) {
         &platform,
         &forms,
         &CovectorConfig::default(),
-    );
+    )
+    .unwrap();
     let axes = flight.miss_axes();
     let sigma0 = model.prior_sigma();
     let n = model.layout().dim();
@@ -131,8 +132,8 @@ fn prop_covector_sweep_is_converged() {
         MissionPlatform::Slewing { rate_rad_s: 0.8 },
     ] {
         let forms = [CovectorForm::FixedTime, CovectorForm::GroundImpact];
-        let coarse = miss_covectors(&model, &flight, &platform, &forms, &coarse_cfg);
-        let fine = miss_covectors(&model, &flight, &platform, &forms, &fine_cfg);
+        let coarse = miss_covectors(&model, &flight, &platform, &forms, &coarse_cfg).unwrap();
+        let fine = miss_covectors(&model, &flight, &platform, &forms, &fine_cfg).unwrap();
         for (c, f) in coarse.iter().zip(&fine) {
             for (lc, lf) in [
                 (&c.downrange_t0, &f.downrange_t0),
@@ -250,13 +251,8 @@ fn xval_miss_along_and_across_the_geodesic_matches_the_covectors() {
         assert!(slewcal::model::earth::ecef_to_geodetic(&p).height_m.abs() < 1e-6);
         p
     };
-    let mut seed = 0x5eed_u64;
-    let mut uniform = move || {
-        seed = seed
-            .wrapping_mul(6364136223846793005)
-            .wrapping_add(1442695040888963407);
-        2.0 * ((seed >> 11) as f64 / (1u64 << 53) as f64) - 1.0
-    };
+    let mut rng = <rand_chacha::ChaCha8Rng as rand::SeedableRng>::seed_from_u64(0x5eed);
+    let mut uniform = move || rand::Rng::gen_range(&mut rng, -1.0..1.0);
     let forms = [CovectorForm::FixedTime, CovectorForm::GroundImpact];
     for platform in [
         MissionPlatform::Stabilized,
@@ -268,7 +264,8 @@ fn xval_miss_along_and_across_the_geodesic_matches_the_covectors() {
             &platform,
             &forms,
             &CovectorConfig::default(),
-        );
+        )
+        .unwrap();
         for _ in 0..3 {
             // Every instrument error at up to 1e-2 of its prior 1σ: a miss of metres.
             let mut theta = DVector::zeros(n);
@@ -299,4 +296,41 @@ fn xval_miss_along_and_across_the_geodesic_matches_the_covectors() {
             }
         }
     }
+}
+
+/// More covectors than one sweep carries (8) are swept in batches, each column exactly as if
+/// alone; a quadrature rule outside 1 … MAX_GAUSS_POINTS is an error, not a panic.
+#[test]
+fn prop_covector_batches_and_bad_rule() {
+    use nalgebra::DMatrix;
+    use slewcal::mission::{propagate_covectors, MissionError};
+    let earth = Earth::default();
+    let model = ErrorModel::thesis();
+    let flight = fly(&earth, &default_spec(), 75.0).unwrap();
+    let platform = MissionPlatform::Slewing { rate_rad_s: 0.8 };
+    let profile = platform.profile(&flight.spec.launch);
+    let n = model.layout().dim();
+    // 11 columns: unit covectors on the first 9 navigation rows, and two mixed ones.
+    let lam_tf = DMatrix::from_fn(n, 11, |r, c| match c {
+        0..=8 => f64::from(u8::from(r == c)),
+        _ => (r as f64 * 0.37 + c as f64).sin() * f64::from(u8::from(r < 9)),
+    });
+    let config = CovectorConfig {
+        step_s: 5.0,
+        ..CovectorConfig::default()
+    };
+    let all = propagate_covectors(&model, &flight, profile.as_ref(), &lam_tf, &config).unwrap();
+    for c in 0..11 {
+        let one = lam_tf.columns(c, 1).into_owned();
+        let alone = propagate_covectors(&model, &flight, profile.as_ref(), &one, &config).unwrap();
+        assert_eq!(all.column(c), alone.column(0), "column {c}");
+    }
+    let bad = CovectorConfig {
+        gauss_points: slewcal::numerics::MAX_GAUSS_POINTS + 1,
+        ..config
+    };
+    assert!(matches!(
+        propagate_covectors(&model, &flight, profile.as_ref(), &lam_tf, &bad),
+        Err(MissionError::CovectorGaussPoints { .. })
+    ));
 }

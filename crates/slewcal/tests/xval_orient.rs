@@ -14,26 +14,20 @@ use slewcal::scenario::{rpy_deg_to_matrix, Scenario};
 use slewcal::study::orient::orientation_design;
 use slewcal::study::run_named_calibration;
 
-/// SplitMix64: a small deterministic generator, so that the tests need no crate.
-struct Rng(u64);
+/// Seeded random draws (ChaCha8) of the shapes the tests need.
+struct Rng(rand_chacha::ChaCha8Rng);
 
 impl Rng {
-    fn next_u64(&mut self) -> u64 {
-        self.0 = self.0.wrapping_add(0x9e37_79b9_7f4a_7c15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
-        z ^ (z >> 31)
+    fn new(seed: u64) -> Rng {
+        Rng(rand::SeedableRng::seed_from_u64(seed))
     }
     /// Uniform in [0, 1).
     fn uniform(&mut self) -> f64 {
-        (self.next_u64() >> 11) as f64 / (1u64 << 53) as f64
+        rand::Rng::gen(&mut self.0)
     }
-    /// Standard normal (Box–Muller).
+    /// Standard normal.
     fn normal(&mut self) -> f64 {
-        let u1 = 1.0 - self.uniform();
-        let u2 = self.uniform();
-        (-2.0 * u1.ln()).sqrt() * (std::f64::consts::TAU * u2).cos()
+        rand_distr::Distribution::sample(&rand_distr::StandardNormal, &mut self.0)
     }
     fn unit_vector(&mut self) -> Vector3<f64> {
         let v = Vector3::new(self.normal(), self.normal(), self.normal());
@@ -96,7 +90,7 @@ fn stitch(rng: &mut Rng) -> BaseballStitch {
 
 #[test]
 fn xval_x_is_a_unit_vector_and_vec_of_b_a_transpose() {
-    let mut rng = Rng(1);
+    let mut rng = Rng::new(1);
     for _ in 0..200 {
         let (r, u_f, lam) = (rng.rotation(), rng.unit_vector(), rng.unit_vector());
         let x = kronecker_x(&r, &u_f, &lam);
@@ -110,7 +104,7 @@ fn xval_x_is_a_unit_vector_and_vec_of_b_a_transpose() {
 #[test]
 fn xval_kronecker_cost_equals_direct_matrix_algebra() {
     // J = Σ_j σ_j² (λᵀ R̆ M_j R̆ᵀ u_F)², M_j by an independent quadrature of eq. 3.9.
-    let mut rng = Rng(2);
+    let mut rng = Rng::new(2);
     for _ in 0..5 {
         let s = stitch(&mut rng);
         let w = w_matrix(&k_matrix(&s, PERIOD_POINTS), &SIGMAS);
@@ -137,7 +131,7 @@ fn xval_kronecker_cost_equals_direct_matrix_algebra() {
 #[test]
 fn xval_cost_matches_monte_carlo_expectation() {
     // J = E[(λᵀ R̆ M R̆ᵀ u_F)²] over θ ~ N(0, P_θ), each sample's M by its own quadrature.
-    let mut rng = Rng(3);
+    let mut rng = Rng::new(3);
     let s = stitch(&mut rng);
     let w = w_matrix(&k_matrix(&s, PERIOD_POINTS), &SIGMAS);
     let (r, u_f, lam) = (rng.rotation(), rng.unit_vector(), rng.unit_vector());
@@ -159,7 +153,7 @@ fn xval_cost_matches_monte_carlo_expectation() {
 
 #[test]
 fn w_is_symmetric_positive_semidefinite() {
-    let mut rng = Rng(4);
+    let mut rng = Rng::new(4);
     for _ in 0..10 {
         let w = w_matrix(&k_matrix(&stitch(&mut rng), PERIOD_POINTS), &SIGMAS);
         assert!((w - w.transpose()).norm() <= 1e-15 * w.norm());
@@ -179,7 +173,7 @@ fn xval_zero_mean_slew_averages_skew_terms_away() {
     // trace of M is Σ s_a, so vec(I)/√3 is an eigenvector of W with eigenvalue σ_s², and
     // the stitch's l = 2 average has rank 3 (m + 2k = 0 for (m, k) = (0, 0), (±2, ∓1)), so W
     // has rank 4.
-    let mut rng = Rng(5);
+    let mut rng = Rng::new(5);
     for _ in 0..10 {
         let s = stitch(&mut rng);
         let k = k_matrix(&s, PERIOD_POINTS);
@@ -212,7 +206,7 @@ fn xval_zero_mean_slew_averages_skew_terms_away() {
 #[test]
 fn xval_k_is_exact_for_a_few_points() {
     // The integrand has degree 6 in ωτ: 7 trapezoid points are already exact.
-    let mut rng = Rng(6);
+    let mut rng = Rng::new(6);
     let s = stitch(&mut rng);
     assert!((k_matrix(&s, 7) - k_matrix(&s, 64)).norm() < 1e-14);
     let m_fine = m_of(&s.c0_p_to_i, s.rate_rad_s, &unit_theta(11), 997);
@@ -223,7 +217,7 @@ fn xval_k_is_exact_for_a_few_points() {
 fn minimum_does_not_depend_on_c0_or_rate() {
     // W(C₀) = (C ⊗ C) W(I) (C ⊗ C)ᵀ and W does not depend on ω, so min over R̆ of J is the
     // same for every stitch; the search must find the same value from its fixed starts.
-    let mut rng = Rng(8);
+    let mut rng = Rng::new(8);
     let (u_f, lam) = (rng.unit_vector(), rng.unit_vector());
     let best = |s: &BaseballStitch| {
         let w = w_matrix(&k_matrix(s, PERIOD_POINTS), &SIGMAS);
@@ -276,7 +270,7 @@ fn xval_default_design_respects_the_bounds_and_beats_identity_and_random_search(
 
     // A brute-force search finds the same minimum, and no random rotation does better.
     brute_force_agrees(&w, &u_f, &lam, o.cost);
-    let mut rng = Rng(7);
+    let mut rng = Rng::new(7);
     for _ in 0..5000 {
         let j = cost(&w, &rng.rotation(), &u_f, &lam);
         assert!(
@@ -407,7 +401,7 @@ fn brute_force_agrees(
 /// the search must reach R_t from every one of its starts.
 #[test]
 fn xval_rotation_search_reaches_the_analytic_minimum_from_every_start() {
-    let mut rng = Rng(9);
+    let mut rng = Rng::new(9);
     for _ in 0..3 {
         let target = rng.rotation();
         let f = |r: &Matrix3<f64>| (r - target).norm_squared();

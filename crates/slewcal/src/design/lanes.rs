@@ -9,7 +9,7 @@
 //! same order, with no FMA, so the AVX2 build gives bitwise the portable build's result, and
 //! both agree with the scalar path to rounding (tests).
 
-use super::{IntervalBasis, Moments};
+use super::basis::{IntervalBasis, Moments};
 use crate::maneuver::ramp::{rodrigues_series, SERIES_TH2};
 use crate::maneuver::rate_history::KnotSlot;
 use nalgebra::{Matrix3, Vector3};
@@ -33,24 +33,17 @@ pub(super) struct Interval<'a> {
     pub w_start: &'a Vector3<f64>,
 }
 
-/// The moments of `L` candidates, or `None` if some knot rotates by 0.1 rad or more (then the
-/// caller takes the scalar path, whose Rodrigues coefficients switch to `sin_cos`).
-pub(super) fn moments(iv: &Interval<'_>, w_end: &[Vector3<f64>; L]) -> Option<[Moments; L]> {
-    #[cfg(target_arch = "x86_64")]
-    if std::arch::is_x86_feature_detected!("avx2") {
-        // SAFETY: the CPU supports AVX2, the only feature `moments_avx2` is compiled for.
-        return unsafe { moments_avx2(iv, w_end) };
-    }
-    moments_portable(iv, w_end)
+crate::numerics::simd::avx2_dispatch! {
+    /// The moments of `L` candidates, or `None` if some knot rotates by 0.1 rad or more (then
+    /// the caller takes the scalar path, whose Rodrigues coefficients switch to `sin_cos`).
+    pub(super) fn moments(
+        iv: &Interval<'_>,
+        w_end: &[Vector3<f64>; L],
+    ) -> Option<[Moments; L]> => kernel
 }
 
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
-unsafe fn moments_avx2(iv: &Interval<'_>, w_end: &[Vector3<f64>; L]) -> Option<[Moments; L]> {
-    kernel(iv, w_end)
-}
-
-/// The kernel without target features (also what the AVX2 build is checked against).
+/// The kernel without target features, what the AVX2 build is checked against.
+#[cfg(test)]
 pub(super) fn moments_portable(
     iv: &Interval<'_>,
     w_end: &[Vector3<f64>; L],

@@ -23,11 +23,13 @@
 //! [`MissionPlatform`]: stabilized, or the baseball stitch from the launch site's NED.
 
 use super::flight::{hermite_basis, thrust_vector, Flight};
+use super::MissionError;
 use crate::maneuver::{AttitudeProfile, BaseballStitch, Stabilized};
 use crate::model::earth::{ecef_to_geodetic, Earth, Geodetic};
 use crate::model::instrument::{ErrorModel, Triad};
 use crate::model::kinematics::Kinematics;
 use crate::model::state::{nav, NAV_DIM};
+use crate::numerics::{rk4_step, Rk4Stage};
 use nalgebra::{DMatrix, DVector, Vector3};
 use serde::{Deserialize, Serialize};
 
@@ -120,7 +122,7 @@ pub struct CovectorConfig {
     /// equal steps), and the quadrature interval (s).
     pub step_s: f64,
     /// Gauss–Legendre points per step for `∫ F_niᵀ λ_n dt`, 1 …
-    /// [`crate::numerics::MAX_GAUSS_POINTS`] ([`propagate_covectors`] panics otherwise).
+    /// [`crate::numerics::MAX_GAUSS_POINTS`] ([`propagate_covectors`] refuses others).
     pub gauss_points: usize,
 }
 
@@ -179,8 +181,8 @@ fn add_instrument_rate(
     out: &mut DMatrix<f64>,
 ) {
     let ct = k.c_p_to_e.transpose();
-    let mut mu_v = [Vector3::zeros(); 8];
-    let mut mu_phi = [Vector3::zeros(); 8];
+    let mut mu_v = [Vector3::zeros(); SWEEP_COLUMNS];
+    let mut mu_phi = [Vector3::zeros(); SWEEP_COLUMNS];
     for (c, l) in lam.iter().enumerate() {
         mu_v[c] = ct * l.fixed_rows::<3>(nav::VELOCITY_ROW) * w;
         mu_phi[c] = -(ct * l.fixed_rows::<3>(nav::ATTITUDE_ROW)) * w;
@@ -199,13 +201,42 @@ fn add_instrument_rate(
     }
 }
 
-/// Propagate covectors given at t_f (full state vectors, one per column, at most 8) back to
-/// launch: returns `λ(t_0) = Φᵀ(t_f, t_0) λ(t_f)` column by column.
-///
-/// # Panics
-/// With more than 8 columns, or `config.gauss_points` outside 1 …
-/// [`crate::numerics::MAX_GAUSS_POINTS`].
+/// Covectors swept together (the width of [`add_instrument_rate`]'s stack buffers); more are
+/// swept in batches of this many.
+const SWEEP_COLUMNS: usize = 8;
+
+/// Propagate covectors given at t_f (full state vectors, one per column) back to launch:
+/// returns `λ(t_0) = Φᵀ(t_f, t_0) λ(t_f)` column by column. An error when
+/// `config.gauss_points` is outside 1 … [`crate::numerics::MAX_GAUSS_POINTS`].
 pub fn propagate_covectors(
+    model: &ErrorModel,
+    flight: &Flight,
+    profile: &dyn AttitudeProfile,
+    lambda_tf: &DMatrix<f64>,
+    config: &CovectorConfig,
+) -> Result<DMatrix<f64>, MissionError> {
+    let max = crate::numerics::MAX_GAUSS_POINTS;
+    if !(1..=max).contains(&config.gauss_points) {
+        return Err(MissionError::CovectorGaussPoints {
+            points: config.gauss_points,
+            max,
+        });
+    }
+    if lambda_tf.ncols() <= SWEEP_COLUMNS {
+        return Ok(sweep(model, flight, profile, lambda_tf, config));
+    }
+    let mut out = lambda_tf.clone();
+    for start in (0..lambda_tf.ncols()).step_by(SWEEP_COLUMNS) {
+        let n = SWEEP_COLUMNS.min(lambda_tf.ncols() - start);
+        let batch = lambda_tf.columns(start, n).into_owned();
+        out.columns_mut(start, n)
+            .copy_from(&sweep(model, flight, profile, &batch, config));
+    }
+    Ok(out)
+}
+
+/// [`propagate_covectors`] for at most [`SWEEP_COLUMNS`] columns and a valid rule.
+fn sweep(
     model: &ErrorModel,
     flight: &Flight,
     profile: &dyn AttitudeProfile,
@@ -213,7 +244,6 @@ pub fn propagate_covectors(
     config: &CovectorConfig,
 ) -> DMatrix<f64> {
     let earth = &flight.earth;
-    assert!(lambda_tf.ncols() <= 8, "at most 8 covectors at once");
     let t_f = flight.flight_time_s();
     let mut ends: Vec<f64> = vec![0.0, flight.burnout().t_s, t_f];
     ends.extend(profile.events(t_f));
@@ -248,11 +278,18 @@ pub fn propagate_covectors(
             let f_a = f_at(ta + eps);
             for c in 0..lam.len() {
                 let lb = lam[c];
-                let k1 = rate(&f_b, &lb);
-                let k2 = rate(&f_m, &(lb + k1 * (h / 2.0)));
-                let k3 = rate(&f_m, &(lb + k2 * (h / 2.0)));
-                let k4 = rate(&f_a, &(lb + k3 * h));
-                la[c] = lb + (k1 + k2 * 2.0 + k3 * 2.0 + k4) * (h / 6.0);
+                let mut k1 = lb;
+                la[c] = rk4_step(&lb, h, |stage, l| {
+                    let k = match stage {
+                        Rk4Stage::Start => rate(&f_b, l),
+                        Rk4Stage::FirstMid | Rk4Stage::SecondMid => rate(&f_m, l),
+                        Rk4Stage::End => rate(&f_a, l),
+                    };
+                    if stage == Rk4Stage::Start {
+                        k1 = k;
+                    }
+                    k
+                });
                 // Time derivatives λ̇ = −dλ/ds at both ends, for the Hermite interpolant.
                 db[c] = -k1;
                 da[c] = -rate(&f_a, &la[c]);
@@ -294,7 +331,7 @@ pub fn miss_covectors(
     platform: &MissionPlatform,
     forms: &[CovectorForm],
     config: &CovectorConfig,
-) -> Vec<MissCovectors> {
+) -> Result<Vec<MissCovectors>, MissionError> {
     let n = model.layout().dim();
     let axes = flight.miss_axes();
     let mut lam_tf = DMatrix::zeros(n, 2 * forms.len());
@@ -304,8 +341,8 @@ pub fn miss_covectors(
         lam_tf.fixed_view_mut::<3, 1>(0, 2 * j + 1).copy_from(&cr);
     }
     let profile = platform.profile(&flight.spec.launch);
-    let lam_t0 = propagate_covectors(model, flight, profile.as_ref(), &lam_tf, config);
-    forms
+    let lam_t0 = propagate_covectors(model, flight, profile.as_ref(), &lam_tf, config)?;
+    Ok(forms
         .iter()
         .enumerate()
         .map(|(j, form)| MissCovectors {
@@ -315,7 +352,7 @@ pub fn miss_covectors(
             downrange_tf: lam_tf.column(2 * j).into_owned(),
             crossrange_tf: lam_tf.column(2 * j + 1).into_owned(),
         })
-        .collect()
+        .collect())
 }
 
 /// A mission's flight and covectors.

@@ -18,8 +18,8 @@
 use super::MissionError;
 use crate::maneuver::AttitudeProfile;
 use crate::model::earth::{ecef_to_geodetic, Earth, Geodetic, G0_M_S2};
-use crate::model::kinematics::{Kinematics, MotionSample};
-use crate::numerics::{find_root, RootError, RootTolerance};
+use crate::model::kinematics::{Kinematics, MotionSample, Translation};
+use crate::numerics::{find_root, rk4_step, RootError, RootTolerance};
 use nalgebra::Vector3;
 use std::convert::Infallible;
 
@@ -72,10 +72,9 @@ pub fn thrust_m_s2(spec: &FlightSpec) -> f64 {
     spec.thrust_g * G0_M_S2
 }
 
-/// `v̇` of eq. 2.20, with the thrust on or off.
+/// `v̇` of eq. 2.20 ([`Earth::nav_acceleration_e`]), with the thrust on or off.
 fn accel(earth: &Earth, thrust: f64, x: &Vector3<f64>, v: &Vector3<f64>) -> Vector3<f64> {
-    let w = earth.omega_ie_e();
-    earth.gravity_e(x) - 2.0 * w.cross(v) - w.cross(&w.cross(x)) + thrust_vector(thrust, v)
+    earth.nav_acceleration_e(x, v, &thrust_vector(thrust, v))
 }
 
 /// The specific force of the boost, `T v/|v|`, or zero when the thrust is off.
@@ -87,16 +86,20 @@ pub fn thrust_vector(thrust: f64, v: &Vector3<f64>) -> Vector3<f64> {
     }
 }
 
+/// One RK4 step ([`rk4_step`]) of the point-mass flight of eq. 2.20.
 fn rk4(earth: &Earth, thrust: f64, n: &FlightNode, h: f64) -> FlightNode {
-    let f = |x: &Vector3<f64>, v: &Vector3<f64>| (*v, accel(earth, thrust, x, v));
-    let (k1x, k1v) = f(&n.x_e, &n.v_e);
-    let (k2x, k2v) = f(&(n.x_e + k1x * (h / 2.0)), &(n.v_e + k1v * (h / 2.0)));
-    let (k3x, k3v) = f(&(n.x_e + k2x * (h / 2.0)), &(n.v_e + k2v * (h / 2.0)));
-    let (k4x, k4v) = f(&(n.x_e + k3x * h), &(n.v_e + k3v * h));
+    let y0 = Translation {
+        x_e: n.x_e,
+        v_e: n.v_e,
+    };
+    let y = rk4_step(&y0, h, |_, y| Translation {
+        x_e: y.v_e,
+        v_e: accel(earth, thrust, &y.x_e, &y.v_e),
+    });
     FlightNode {
         t_s: n.t_s + h,
-        x_e: n.x_e + (k1x + 2.0 * k2x + 2.0 * k3x + k4x) * (h / 6.0),
-        v_e: n.v_e + (k1v + 2.0 * k2v + 2.0 * k3v + k4v) * (h / 6.0),
+        x_e: y.x_e,
+        v_e: y.v_e,
     }
 }
 

@@ -61,4 +61,6 @@ pub enum MissionError {
         max_range_elevation_deg: f64,
         max_elevation_deg: f64,
     },
+    #[error("covector quadrature: {points} Gauss–Legendre points per step, allowed 1 … {max}")]
+    CovectorGaussPoints { points: usize, max: usize },
 }

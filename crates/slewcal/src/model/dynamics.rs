@@ -147,21 +147,9 @@ impl NavTransition {
     }
 }
 
-/// [`phi`], compiled for AVX2 where the CPU has it (bitwise the same result: no FMA).
-fn phi_best(f: &[f64; 81], f_ni: &[f64], dt: f64, t: &mut [f64]) {
-    #[cfg(target_arch = "x86_64")]
-    if std::arch::is_x86_feature_detected!("avx2") {
-        // SAFETY: the CPU supports AVX2, the only feature `phi_avx2` is compiled for.
-        return unsafe { phi_avx2(f, f_ni, dt, t) };
-    }
-    phi(f, f_ni, dt, t)
-}
-
-/// [`phi`] compiled for AVX2.
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
-unsafe fn phi_avx2(f: &[f64; 81], f_ni: &[f64], dt: f64, t: &mut [f64]) {
-    phi(f, f_ni, dt, t)
+crate::numerics::simd::avx2_dispatch! {
+    /// [`phi`], compiled for AVX2 where the CPU has it (bitwise the same result: no FMA).
+    fn phi_best(f: &[f64; 81], f_ni: &[f64], dt: f64, t: &mut [f64]) => phi
 }
 
 /// The body of [`step_transition`] on column-major storage: from `f` = F_nn (9 × 9)
@@ -204,21 +192,9 @@ fn phi(f: &[f64; 81], f_ni: &[f64], dt: f64, t: &mut [f64]) {
     }
 }
 
-/// [`compose`], compiled for AVX2 where the CPU has it (bitwise the same result: no FMA).
-fn compose_best(t: &mut [f64], q: &mut [f64], st: &[f64], sq: &[f64]) {
-    #[cfg(target_arch = "x86_64")]
-    if std::arch::is_x86_feature_detected!("avx2") {
-        // SAFETY: the CPU supports AVX2, the only feature `compose_avx2` is compiled for.
-        return unsafe { compose_avx2(t, q, st, sq) };
-    }
-    compose(t, q, st, sq)
-}
-
-/// [`compose`] compiled for AVX2.
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
-unsafe fn compose_avx2(t: &mut [f64], q: &mut [f64], st: &[f64], sq: &[f64]) {
-    compose(t, q, st, sq)
+crate::numerics::simd::avx2_dispatch! {
+    /// [`compose`], compiled for AVX2 where the CPU has it (bitwise the same result: no FMA).
+    fn compose_best(t: &mut [f64], q: &mut [f64], st: &[f64], sq: &[f64]) => compose
 }
 
 /// The body of [`NavTransition::compose_after`] on the column-major storage: `t`, `q` the
@@ -395,15 +371,11 @@ mod tests {
     use crate::scenario::Scenario;
     use nalgebra::DMatrix;
 
-    /// Deterministic pseudo-random numbers in [−0.5, 0.5) (LCG).
-    fn lcg(seed: u64) -> impl FnMut() -> f64 {
-        let mut s = seed;
-        move || {
-            s = s
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
-            ((s >> 11) as f64 / (1u64 << 53) as f64) - 0.5
-        }
+    /// Deterministic pseudo-random numbers in [−0.5, 0.5) (ChaCha8, seeded).
+    fn uniform_centered(seed: u64) -> impl FnMut() -> f64 {
+        use rand::{Rng, SeedableRng};
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+        move || rng.gen::<f64>() - 0.5
     }
 
     /// The steps of 0.41 s of the baseball stitch at 0.01 s, for the given noise.
@@ -484,7 +456,7 @@ mod tests {
             check_composition(&steps, what);
         }
         // Dense transitions without any zero structure: the general path.
-        let mut next = lcg(3);
+        let mut next = uniform_centered(3);
         let steps: Vec<NavTransition> = (0..5)
             .map(|_| {
                 let mut s = NavTransition::identity(24);

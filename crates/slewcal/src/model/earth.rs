@@ -163,6 +163,20 @@ impl Earth {
         let w = self.omega_ie_e();
         a_e + 2.0 * w.cross(v_e) + w.cross(&w.cross(x_e)) - self.gravity_e(x_e)
     }
+
+    /// The navigation equation's acceleration in E of a point with ECEF position, velocity
+    /// and specific force `x, v, f` (thesis eq. 2.1–2.3; MODEL.md "Frames and conventions"):
+    /// `v̇ = f + g(x) − 2Ω×v − Ω×(Ω×x)`, the inverse of [`Earth::specific_force_e`]. The one
+    /// copy used by the truth navigator, the estimator's strapdown and the mission's flight.
+    pub fn nav_acceleration_e(
+        &self,
+        x_e: &Vector3<f64>,
+        v_e: &Vector3<f64>,
+        f_e: &Vector3<f64>,
+    ) -> Vector3<f64> {
+        let w = self.omega_ie_e();
+        self.gravity_e(x_e) - 2.0 * w.cross(v_e) - w.cross(&w.cross(x_e)) + f_e
+    }
 }
 
 #[cfg(test)]

@@ -33,6 +33,35 @@ pub struct NavState {
     pub q_p_to_e: UnitQuaternion<f64>,
 }
 
+/// ECEF position and velocity, the state of the translational navigation equation; also its
+/// time derivative `(ẋ, v̇)` in the same two fields, so that it can be stepped by
+/// [`crate::numerics::rk4_step`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Translation {
+    pub x_e: Vector3<f64>,
+    pub v_e: Vector3<f64>,
+}
+
+impl std::ops::Add for Translation {
+    type Output = Translation;
+    fn add(self, o: Translation) -> Translation {
+        Translation {
+            x_e: self.x_e + o.x_e,
+            v_e: self.v_e + o.v_e,
+        }
+    }
+}
+
+impl std::ops::Mul<f64> for Translation {
+    type Output = Translation;
+    fn mul(self, h: f64) -> Translation {
+        Translation {
+            x_e: self.x_e * h,
+            v_e: self.v_e * h,
+        }
+    }
+}
+
 /// The reference (true) motion at one instant, everything F depends on.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Kinematics {

@@ -3,13 +3,18 @@
 //! * [`steps_in_span`]: how a span is cut into equal steps;
 //! * [`quadrature`]: the Gauss–Legendre rules;
 //! * [`roots`]: roots of a scalar function in a bracket (Brent's method, argmin's);
-//! * [`minimize`]: golden-section search on an interval (argmin's) and Nelder–Mead on ℝᴺ.
+//! * [`minimize`]: golden-section search on an interval (argmin's) and Nelder–Mead on ℝᴺ;
+//! * [`ode`]: the classical fourth-order Runge–Kutta step;
+//! * [`simd`]: the one AVX2 dispatch of the hand-vectorized kernels.
 
 pub mod minimize;
+pub mod ode;
 pub mod quadrature;
 pub mod roots;
+pub mod simd;
 
 pub use minimize::{golden_section_min, nelder_mead, NelderMeadOptions};
+pub use ode::{rk4_step, Rk4Stage};
 pub use roots::{find_root, Root, RootError, RootTolerance};
 
 pub use quadrature::{

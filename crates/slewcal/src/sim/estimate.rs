@@ -36,9 +36,10 @@ use crate::filter::update::symmetrize;
 use crate::filter::{CovarianceLoop, FilterError, NoObserver, System};
 use crate::maneuver::AttitudeProfile;
 use crate::model::instrument::{ErrorModel, SensorInput, Triad};
-use crate::model::kinematics::{Kinematics, NavState};
+use crate::model::kinematics::{Kinematics, NavState, Translation};
 use crate::model::measurement::PositionFix;
 use crate::model::state::{nav, NAV_DIM};
+use crate::numerics::{rk4_step, Rk4Stage};
 use crate::sim::recorded::{Fix, ImuFormat, ImuRecord, RecordedData};
 use nalgebra::{DMatrix, DVector, Matrix3, Rotation3, UnitQuaternion, Vector3};
 
@@ -364,39 +365,39 @@ pub fn strapdown_step(
     let q_m = earth_half * q_a * UnitQuaternion::from_scaled_axis(half(&q[0], &q[1]));
     let q_b = earth_half * q_m * UnitQuaternion::from_scaled_axis(half(&q[2], &q[3]));
     let (r_a, r_m, r_b) = (reading(a), reading(m), reading(b));
-    let w = earth.omega_ie_e();
-    let d = |x: &Vector3<f64>, v: &Vector3<f64>, c: &UnitQuaternion<f64>, f: &Vector3<f64>| {
-        (
-            *v,
-            c * f + earth.gravity_e(x) - 2.0 * w.cross(v) - w.cross(&w.cross(x)),
-        )
+    let y0 = Translation {
+        x_e: s.x_e,
+        v_e: s.v_e,
     };
-    let (x0, v0) = (s.x_e, s.v_e);
-    let (k1x, k1v) = d(&x0, &v0, &q_a, &r_a.f_p);
-    let (k2x, k2v) = d(
-        &(x0 + k1x * (0.5 * h)),
-        &(v0 + k1v * (0.5 * h)),
-        &q_m,
-        &r_m.f_p,
-    );
-    let (k3x, k3v) = d(
-        &(x0 + k2x * (0.5 * h)),
-        &(v0 + k2v * (0.5 * h)),
-        &q_m,
-        &r_m.f_p,
-    );
-    let (k4x, k4v) = d(&(x0 + k3x * h), &(v0 + k3v * h), &q_b, &r_b.f_p);
+    // The attitude and the reading of each stage; the second midpoint's input state is the
+    // step's midpoint the linear model is evaluated at.
+    let mut mid_state = y0;
+    let y = rk4_step(&y0, h, |stage, y| {
+        let (c, r) = match stage {
+            Rk4Stage::Start => (&q_a, &r_a),
+            Rk4Stage::FirstMid => (&q_m, &r_m),
+            Rk4Stage::SecondMid => {
+                mid_state = *y;
+                (&q_m, &r_m)
+            }
+            Rk4Stage::End => (&q_b, &r_b),
+        };
+        Translation {
+            x_e: y.v_e,
+            v_e: earth.nav_acceleration_e(&y.x_e, &y.v_e, &(c * r.f_p)),
+        }
+    });
     let next = NavState {
-        x_e: x0 + (k1x + 2.0 * k2x + 2.0 * k3x + k4x) * (h / 6.0),
-        v_e: v0 + (k1v + 2.0 * k2v + 2.0 * k3v + k4v) * (h / 6.0),
+        x_e: y.x_e,
+        v_e: y.v_e,
         q_p_to_e: q_b,
     };
     let c_m = q_m.to_rotation_matrix().into_inner();
     let mid = StepMid {
         kinematics: Kinematics {
             t_s: m,
-            x_e: x0 + k2x * (0.5 * h),
-            v_e: v0 + k2v * (0.5 * h),
+            x_e: mid_state.x_e,
+            v_e: mid_state.v_e,
             f_e: c_m * r_m.f_p,
             c_p_to_e: c_m,
             input: r_m,

@@ -6,8 +6,8 @@
 use crate::mission::{thrust_m_s2, thrust_vector, Flight, MissionPlatform};
 use crate::model::earth::Earth;
 use crate::model::instrument::ErrorModel;
+use crate::model::instrument::SensorInput;
 use crate::model::kinematics::NavState;
-use crate::sim::truth::ImuReading;
 use nalgebra::{DVector, Rotation3, UnitQuaternion, Vector3};
 
 /// The navigated position at the nominal impact time when the IMU has instrument errors
@@ -34,15 +34,11 @@ pub fn navigated_impact(
         let (_, v_e, _) = flight.interpolate(t);
         let att = profile.sample(t);
         let f_e = thrust_vector(if boost { thrust } else { 0.0 }, &v_e);
-        let input = crate::model::instrument::SensorInput {
+        let input = SensorInput {
             omega_ip_p: att.omega_ip_p,
             f_p: (earth.c_i_to_e(t) * att.c_p_to_i).transpose() * f_e,
         };
-        let r = crate::sim::sensor::erroneous(model, &input, theta);
-        ImuReading {
-            omega_ip_p: r.omega_ip_p,
-            f_p: r.f_p,
-        }
+        crate::sim::sensor::erroneous(model, &input, theta)
     };
     let n0 = &flight.nodes[0];
     let start = NavState {

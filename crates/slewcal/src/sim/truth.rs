@@ -9,87 +9,90 @@
 //! * `Ċ = C[ω̃×] − [Ω_E×]C`, as the unit quaternion of `C = C_P^E`:
 //!   `q̇ = ½ (q ⊗ (0, ω̃) − (0, Ω_E) ⊗ q)` (appendix A, scalar first),
 //!
-//! with the classical fourth-order Runge–Kutta method, the readings being given as functions of
-//! time (so each stage reads the instruments at its own time).
+//! with the classical fourth-order Runge–Kutta step ([`crate::numerics::rk4_step`]), the
+//! readings being given as functions of time (so each stage reads the instruments at its own
+//! time) and the acceleration being [`Earth::nav_acceleration_e`].
 
 use crate::model::earth::Earth;
+use crate::model::instrument::SensorInput;
 use crate::model::kinematics::NavState;
+use crate::numerics::{rk4_step, Rk4Stage};
 use nalgebra::{Quaternion, UnitQuaternion, Vector3};
+use std::ops::{Add, Mul};
 
-/// One reading of both triads, in P.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct ImuReading {
-    pub omega_ip_p: Vector3<f64>,
-    pub f_p: Vector3<f64>,
-}
-
-struct Derivative {
+/// The navigator's state with its attitude as a plain (unnormalized) quaternion, and its
+/// time derivative in the same fields, as RK4 steps it.
+#[derive(Clone)]
+struct Integrand {
     x: Vector3<f64>,
     v: Vector3<f64>,
     q: Quaternion<f64>,
 }
 
-fn derivative(
-    earth: &Earth,
-    x: &Vector3<f64>,
-    v: &Vector3<f64>,
-    q: &Quaternion<f64>,
-    r: &ImuReading,
-) -> Derivative {
+impl Add for Integrand {
+    type Output = Integrand;
+    fn add(self, o: Integrand) -> Integrand {
+        Integrand {
+            x: self.x + o.x,
+            v: self.v + o.v,
+            q: self.q + o.q,
+        }
+    }
+}
+
+impl Mul<f64> for Integrand {
+    type Output = Integrand;
+    fn mul(self, h: f64) -> Integrand {
+        Integrand {
+            x: self.x * h,
+            v: self.v * h,
+            q: self.q * h,
+        }
+    }
+}
+
+fn derivative(earth: &Earth, y: &Integrand, r: &SensorInput) -> Integrand {
     let w = earth.omega_ie_e();
-    let c = UnitQuaternion::new_normalize(*q);
-    let a = c * r.f_p + earth.gravity_e(x) - 2.0 * w.cross(v) - w.cross(&w.cross(x));
+    let c = UnitQuaternion::new_normalize(y.q);
     let body = Quaternion::from_parts(0.0, r.omega_ip_p);
     let earth_rate = Quaternion::from_parts(0.0, w);
-    Derivative {
-        x: *v,
-        v: a,
-        q: (q * body - earth_rate * q) * 0.5,
+    Integrand {
+        x: y.v,
+        v: earth.nav_acceleration_e(&y.x, &y.v, &(c * r.f_p)),
+        q: (y.q * body - earth_rate * y.q) * 0.5,
     }
 }
 
 impl NavState {
-    /// One RK4 step of length `h_s` from `t_s`, reading the instruments through `imu(t)`.
+    /// One RK4 step of length `h_s` from `t_s`, reading the instruments (their readings
+    /// `ω̃, f̃` in P) through `imu(t)`.
     pub fn rk4_step(
         &self,
         earth: &Earth,
         t_s: f64,
         h_s: f64,
-        imu: &impl Fn(f64) -> ImuReading,
+        imu: &impl Fn(f64) -> SensorInput,
     ) -> NavState {
-        let (x0, v0, q0) = (self.x_e, self.v_e, *self.q_p_to_e.quaternion());
+        let y0 = Integrand {
+            x: self.x_e,
+            v: self.v_e,
+            q: *self.q_p_to_e.quaternion(),
+        };
         let r0 = imu(t_s);
         let rm = imu(t_s + 0.5 * h_s);
         let r1 = imu(t_s + h_s);
-        let k1 = derivative(earth, &x0, &v0, &q0, &r0);
-        let k2 = derivative(
-            earth,
-            &(x0 + k1.x * (0.5 * h_s)),
-            &(v0 + k1.v * (0.5 * h_s)),
-            &(q0 + k1.q * (0.5 * h_s)),
-            &rm,
-        );
-        let k3 = derivative(
-            earth,
-            &(x0 + k2.x * (0.5 * h_s)),
-            &(v0 + k2.v * (0.5 * h_s)),
-            &(q0 + k2.q * (0.5 * h_s)),
-            &rm,
-        );
-        let k4 = derivative(
-            earth,
-            &(x0 + k3.x * h_s),
-            &(v0 + k3.v * h_s),
-            &(q0 + k3.q * h_s),
-            &r1,
-        );
-        let s = h_s / 6.0;
+        let y = rk4_step(&y0, h_s, |stage, y| {
+            let r = match stage {
+                Rk4Stage::Start => &r0,
+                Rk4Stage::FirstMid | Rk4Stage::SecondMid => &rm,
+                Rk4Stage::End => &r1,
+            };
+            derivative(earth, y, r)
+        });
         NavState {
-            x_e: x0 + (k1.x + 2.0 * k2.x + 2.0 * k3.x + k4.x) * s,
-            v_e: v0 + (k1.v + 2.0 * k2.v + 2.0 * k3.v + k4.v) * s,
-            q_p_to_e: UnitQuaternion::new_normalize(
-                q0 + (k1.q + k2.q * 2.0 + k3.q * 2.0 + k4.q) * s,
-            ),
+            x_e: y.x,
+            v_e: y.v,
+            q_p_to_e: UnitQuaternion::new_normalize(y.q),
         }
     }
 
@@ -100,7 +103,7 @@ impl NavState {
         t0_s: f64,
         t1_s: f64,
         step_s: f64,
-        imu: &impl Fn(f64) -> ImuReading,
+        imu: &impl Fn(f64) -> SensorInput,
     ) -> NavState {
         let n = crate::numerics::steps_in_span(t1_s - t0_s, step_s);
         let h = (t1_s - t0_s) / n as f64;
@@ -133,7 +136,7 @@ mod tests {
         let imu = |t: f64| {
             let s = cf.sample(t);
             let f_e = earth.specific_force_e(&s.x_e, &s.v_e, &s.a_e);
-            ImuReading {
+            SensorInput {
                 omega_ip_p: prof.sample(t).omega_ip_p,
                 f_p: c_at(t).transpose() * f_e,
             }

@@ -135,7 +135,7 @@ pub fn run_missions(
                 &platform,
                 &scenario.study.covectors,
                 &scenario.covector_config(),
-            ),
+            )?,
         });
     }
     Ok((Some(flight), missions))

@@ -86,7 +86,8 @@ impl Triad {
     }
 }
 
-/// The true inputs of both triads at one instant, in P.
+/// The inputs of both triads at one instant, in P: the true `ω_IP^P`, `f^P` the error
+/// model reads, or the readings `ω̃`, `f̃` a navigator integrates.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SensorInput {
     pub omega_ip_p: Vector3<f64>,
