@@ -18,8 +18,9 @@
 //! each step `[a, b]` the compensated rate is integrated over its four quarters by 2-point
 //! Gauss–Legendre; each half step turns the attitude by the two-sample coning rotation vector
 //! `θ = α₁ + α₂ + ⅔ α₁×α₂` and the Earth rate, `q ← exp(−Ω_E h/2) ⊗ q ⊗ exp(θ)` — exact for a
-//! constant rate. Position and velocity take one classical RK4 step of
-//! `ẋ = v, v̇ = C f + g(x) − 2Ω_E×v − Ω_E×(Ω_E×x)` with C and f at a, the midpoint and b.
+//! constant rate. Position and velocity take one classical RK4 step
+//! ([`crate::numerics::rk4_step`]) of `ẋ = v, v̇ = C f + g(x) − 2Ω_E×v − Ω_E×(Ω_E×x)`
+//! ([`crate::model::earth::Earth::nav_acceleration_e`]) with C and f at a, the midpoint and b.
 //! At an `ideal` switch the navigation applies the known jump `Ĉ ← Ĉ C_P^I(t⁻)ᵀ C_P^I(t⁺)`
 //! (φ, in E, is unchanged), as the covariance analysis assumes.
 //!
@@ -31,21 +32,24 @@
 //! interval and applied to P with the structured product; at a fix, `z = x̂ − x_fix`,
 //! `K = P⁻Hᵀ(HP⁻Hᵀ + R)⁻¹`, Joseph update, then the closed-loop reset: `x̂ ← x̂ − δx̂`,
 //! `v̂ ← v̂ − δv̂`, `Ĉ ← exp([φ̂×]) Ĉ`, `θ̂ ← θ̂ + ε̂`. The predicted 1σ is the filter's own P.
+//!
+//! Files: `readings` the interpolated readings, `strapdown` compensation and one strapdown
+//! step, this one the grid walk and the filter ([`estimate`], [`navigate_recorded`]).
 
 use crate::filter::update::symmetrize;
 use crate::filter::{CovarianceLoop, FilterError, NoObserver, System};
 use crate::maneuver::AttitudeProfile;
-use crate::model::instrument::{ErrorModel, SensorInput, Triad};
-use crate::model::kinematics::{Kinematics, NavState, Translation};
+use crate::model::kinematics::NavState;
 use crate::model::measurement::PositionFix;
 use crate::model::state::{nav, NAV_DIM};
-use crate::numerics::{rk4_step, Rk4Stage};
-use crate::sim::recorded::{Fix, ImuFormat, ImuRecord, RecordedData};
+use crate::sim::recorded::{Fix, ImuRecord, RecordedData};
 use nalgebra::{DMatrix, DVector, Matrix3, Rotation3, UnitQuaternion, Vector3};
 
-/// Samples per interpolation stencil (degree 5 for rates; for increments the running sum is
-/// degree 5, so the rate is degree 4).
-pub const STENCIL: usize = 6;
+mod readings;
+mod strapdown;
+
+pub use readings::{Readings, STENCIL};
+pub use strapdown::{compensate, displaced, strapdown_step, Compensation, StepMid};
 
 /// Why an estimate failed.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -54,367 +58,6 @@ pub enum EstimateError {
     Filter(#[from] FilterError),
     #[error("{0}")]
     Data(String),
-}
-
-/// A (gyro, accelerometer) pair of vectors.
-type GyroAccel = (Vector3<f64>, Vector3<f64>);
-
-/// Running sums of the gyro and accelerometer increments at the sample times.
-type RunningSums = (Vec<Vector3<f64>>, Vec<Vector3<f64>>);
-
-/// The readings of a recording as functions of time.
-pub struct Readings<'a> {
-    imu: &'a ImuRecord,
-    /// For increments, the running sums at the sample times (gyro, accel).
-    sums: Option<RunningSums>,
-    /// Times where the readings are not smooth, increasing: segment boundaries.
-    cuts: Vec<f64>,
-    /// The node range `[lo, hi]` a stencil of each segment may use.
-    segments: Vec<(usize, usize)>,
-    /// For increments, per sample interval with one break inside: the constant (gyro, accel)
-    /// rate added on it so that the interval's integral is the recorded increment
-    /// (`(S_R(c) − S_L(c))/h`, the two sides' extrapolations to the break disagreeing).
-    /// Sparse: `(sample interval, rates)`, increasing, for the intervals with a break.
-    straddle: Vec<(usize, GyroAccel)>,
-}
-
-impl<'a> Readings<'a> {
-    /// `breaks`: the times where the readings are not smooth, each with whether a reading
-    /// itself jumps there (an ideal switch: f^P; a flown turn's start or end: ω) or only its
-    /// smoothness ends (a ramp's kink). A stencil uses the samples of its own segment only; a
-    /// sample exactly at a break serves both sides, except a rate sample at a jump, which
-    /// holds the value after it.
-    pub fn new(imu: &'a ImuRecord, breaks: &[(f64, bool)]) -> Self {
-        let t = &imu.times_s;
-        let n = t.len();
-        let sums = (imu.format == ImuFormat::Increments).then(|| {
-            let mut g = vec![Vector3::zeros(); n];
-            let mut a = vec![Vector3::zeros(); n];
-            for i in 1..n {
-                g[i] = g[i - 1] + imu.gyro[i];
-                a[i] = a[i - 1] + imu.accel[i];
-            }
-            (g, a)
-        });
-        let tol = 1e-6 * (t[n - 1] - t[0]) / (n - 1) as f64;
-        let mut br: Vec<(f64, bool)> = breaks
-            .iter()
-            .copied()
-            .filter(|(c, _)| *c > t[0] + tol && *c < t[n - 1] - tol)
-            .collect();
-        br.sort_by(|a, b| a.0.total_cmp(&b.0));
-        br.dedup_by(|x, y| {
-            let same = (x.0 - y.0).abs() <= tol;
-            if same {
-                y.1 |= x.1;
-            }
-            same
-        });
-        let mut segments = Vec::with_capacity(br.len() + 1);
-        for s in 0..=br.len() {
-            let lo = if s == 0 {
-                0
-            } else {
-                t.partition_point(|x| *x < br[s - 1].0 - tol)
-            };
-            let hi = if s == br.len() {
-                n - 1
-            } else {
-                let (c, jump) = br[s];
-                let excl = jump && sums.is_none();
-                let end = if excl { c - tol } else { c + tol };
-                t.partition_point(|x| *x <= end).saturating_sub(1)
-            };
-            // A segment shorter than two samples borrows its neighbours'.
-            let (lo, hi) = if hi > lo {
-                (lo, hi)
-            } else {
-                (lo.min(n - 2), (lo.min(n - 2) + 1).max(hi))
-            };
-            segments.push((lo, hi));
-        }
-        let mut r = Self {
-            imu,
-            sums,
-            cuts: br.into_iter().map(|b| b.0).collect(),
-            segments,
-            straddle: Vec::new(),
-        };
-        if r.sums.is_some() {
-            let mut straddle = Vec::new();
-            for (k, &c) in r.cuts.iter().enumerate() {
-                let j = t.partition_point(|x| *x <= c).saturating_sub(1);
-                let inside = |x: f64| x > t[j] + tol && x < t[j + 1] - tol;
-                let alone = r.cuts.iter().filter(|x| inside(**x)).count() == 1;
-                if j + 1 < n && inside(c) && alone {
-                    let (gl, al) = r.sum_at(c, (k, j));
-                    let (gr, ar) = r.sum_at(c, (k + 1, j));
-                    let h = t[j + 1] - t[j];
-                    straddle.push((j, ((gr - gl) / h, (ar - al) / h)));
-                }
-            }
-            r.straddle = straddle;
-        }
-        r
-    }
-
-    /// The nodes and normalized abscissae of the stencil at `at`, and `(t0, h)`.
-    fn stencil(&self, at: (usize, usize)) -> (usize, usize, [f64; STENCIL], f64, f64) {
-        let times = &self.imu.times_s;
-        let (seg, j) = at;
-        let (lo, hi) = self.segments[seg];
-        let k = STENCIL.min(hi - lo + 1);
-        let start = (j + 1).saturating_sub(k / 2).clamp(lo, hi + 1 - k);
-        let t0 = times[start];
-        let h = times[start + 1] - t0;
-        let mut xs = [0.0; STENCIL];
-        for (x, ti) in xs.iter_mut().zip(&times[start..start + k]) {
-            *x = (ti - t0) / h;
-        }
-        (start, k, xs, t0, h)
-    }
-
-    /// The interpolated running sums at `t` with the stencil at `at` (increments only).
-    fn sum_at(&self, t: f64, at: (usize, usize)) -> (Vector3<f64>, Vector3<f64>) {
-        let (sg, sa) = self.sums.as_ref().expect("increments");
-        let (start, k, xs, t0, h) = self.stencil(at);
-        let mut w = [0.0; STENCIL];
-        lagrange(&xs[..k], (t - t0) / h, &mut w);
-        let mut g = Vector3::zeros();
-        let mut a = Vector3::zeros();
-        for (m, w) in w[..k].iter().enumerate() {
-            g += sg[start + m] * *w;
-            a += sa[start + m] * *w;
-        }
-        (g, a)
-    }
-
-    /// Where a step is: its segment and sample interval, from a time inside it (not on a
-    /// break or a sample time), so that every reading of the step uses one stencil.
-    pub fn locate(&self, t: f64) -> (usize, usize) {
-        let j = self
-            .imu
-            .times_s
-            .partition_point(|x| *x <= t)
-            .saturating_sub(1);
-        (self.cuts.partition_point(|c| *c <= t), j)
-    }
-
-    /// Raw (uncompensated) readings at `t`, interpolated with the stencil of a step at `at`
-    /// ([`Readings::locate`]).
-    pub fn raw(&self, t: f64, at: (usize, usize)) -> SensorInput {
-        let (start, k, xs, t0, h) = self.stencil(at);
-        let x = &xs[..k];
-        let s = (t - t0) / h;
-        let mut g = Vector3::zeros();
-        let mut a = Vector3::zeros();
-        let mut w = [0.0; STENCIL];
-        match &self.sums {
-            None => {
-                lagrange(x, s, &mut w);
-                for (m, w) in w[..k].iter().enumerate() {
-                    g += self.imu.gyro[start + m] * *w;
-                    a += self.imu.accel[start + m] * *w;
-                }
-            }
-            Some((sg, sa)) => {
-                lagrange_derivative(x, s, &mut w);
-                for (m, w) in w[..k].iter().enumerate() {
-                    g += sg[start + m] * (w / h);
-                    a += sa[start + m] * (w / h);
-                }
-                let k = self.straddle.partition_point(|x| x.0 < at.1);
-                if let Some((_, (kg, ka))) = self.straddle.get(k).filter(|x| x.0 == at.1) {
-                    g += kg;
-                    a += ka;
-                }
-            }
-        }
-        SensorInput {
-            omega_ip_p: g,
-            f_p: a,
-        }
-    }
-}
-
-/// Lagrange weights of the nodes `x` at `s`, into `w`.
-fn lagrange(x: &[f64], s: f64, w: &mut [f64]) {
-    for (k, wk) in w.iter_mut().enumerate().take(x.len()) {
-        *wk = x
-            .iter()
-            .enumerate()
-            .filter(|(m, _)| *m != k)
-            .map(|(_, xm)| (s - xm) / (x[k] - xm))
-            .product();
-    }
-}
-
-/// Weights of the derivative of the Lagrange interpolant at `s`, into `w`.
-fn lagrange_derivative(x: &[f64], s: f64, w: &mut [f64]) {
-    let n = x.len();
-    for (k, wk) in w.iter_mut().enumerate().take(n) {
-        *wk = (0..n)
-            .filter(|l| *l != k)
-            .map(|l| {
-                let rest: f64 = (0..n)
-                    .filter(|m| *m != k && *m != l)
-                    .map(|m| (s - x[m]) / (x[k] - x[m]))
-                    .product();
-                rest / (x[k] - x[l])
-            })
-            .sum();
-    }
-}
-
-/// Compensate raw readings for instrument errors `theta`: the `u` with `u + δ(u, θ) = ũ`
-/// (fixed point, three iterations: the error after them is of order |E|³ ≈ 1e-10).
-pub fn compensate(model: &ErrorModel, raw: &SensorInput, theta: &DVector<f64>) -> SensorInput {
-    let mut u = *raw;
-    for _ in 0..3 {
-        u = SensorInput {
-            omega_ip_p: raw.omega_ip_p - model.reading_error(Triad::Gyro, &u, theta),
-            f_p: raw.f_p - model.reading_error(Triad::Accel, &u, theta),
-        };
-    }
-    u
-}
-
-/// The compensation for one θ̂, prepared once per fix interval: where every term of a triad is
-/// affine in that triad's input, `ũ = (I + A) u + c`, so `u = (I + A)⁻¹ (ũ − c)` exactly;
-/// otherwise [`compensate`].
-pub struct Compensation<'a> {
-    model: &'a ErrorModel,
-    theta: DVector<f64>,
-    /// `((I + A)⁻¹, c)` of the gyro and the accelerometer triad, where affine.
-    affine: [Option<(Matrix3<f64>, Vector3<f64>)>; 2],
-}
-
-impl<'a> Compensation<'a> {
-    pub fn new(model: &'a ErrorModel, theta: &DVector<f64>) -> Self {
-        let affine = [Triad::Gyro, Triad::Accel].map(|triad| {
-            let terms = model.terms().iter().filter(|t| t.term.triad() == triad);
-            if !terms.clone().all(|t| t.term.is_affine_in_input()) {
-                return None;
-            }
-            let at = |u: Vector3<f64>| {
-                let input = SensorInput {
-                    omega_ip_p: u,
-                    f_p: u,
-                };
-                model.reading_error(triad, &input, theta)
-            };
-            let c = at(Vector3::zeros());
-            let mut m = Matrix3::identity();
-            for i in 0..3 {
-                let mut e = Vector3::zeros();
-                e[i] = 1.0;
-                m.set_column(i, &(e + at(e) - c));
-            }
-            m.try_inverse().map(|inv| (inv, c))
-        });
-        Self {
-            model,
-            theta: theta.clone(),
-            affine,
-        }
-    }
-
-    pub fn apply(&self, raw: &SensorInput) -> SensorInput {
-        match &self.affine {
-            [Some((mg, cg)), Some((ma, ca))] => SensorInput {
-                omega_ip_p: mg * (raw.omega_ip_p - cg),
-                f_p: ma * (raw.f_p - ca),
-            },
-            _ => compensate(self.model, raw, &self.theta),
-        }
-    }
-}
-
-/// 2-point Gauss–Legendre nodes on [−1, 1] (weights 1).
-const GL2: [f64; 2] = crate::numerics::gauss_legendre_nodes::<2>();
-
-/// The midpoint of a strapdown step: what the linear model's F needs.
-pub struct StepMid {
-    pub kinematics: Kinematics,
-}
-
-/// One strapdown step from `a` to `b` (within one sample interval and one segment of the
-/// readings, located by `at`), compensating with `comp`.
-pub fn strapdown_step(
-    system: &System,
-    readings: &Readings<'_>,
-    comp: &Compensation<'_>,
-    s: &NavState,
-    a: f64,
-    b: f64,
-    at: (usize, usize),
-) -> (NavState, StepMid) {
-    let earth = &system.earth;
-    let reading = |t: f64| comp.apply(&readings.raw(t, at));
-    let h = b - a;
-    let m = 0.5 * (a + b);
-    // Rotation vector of each quarter, by 2-point Gauss–Legendre.
-    let quarter = |k: usize| -> Vector3<f64> {
-        let (c, r) = (a + (k as f64 + 0.5) * 0.25 * h, 0.125 * h);
-        GL2.iter().map(|x| reading(c + r * x).omega_ip_p * r).sum()
-    };
-    let q: [Vector3<f64>; 4] = std::array::from_fn(quarter);
-    let half = |p: &Vector3<f64>, r: &Vector3<f64>| p + r + p.cross(r) * (2.0 / 3.0);
-    let earth_half = UnitQuaternion::from_scaled_axis(-earth.omega_ie_e() * (0.5 * h));
-    let q_a = s.q_p_to_e;
-    let q_m = earth_half * q_a * UnitQuaternion::from_scaled_axis(half(&q[0], &q[1]));
-    let q_b = earth_half * q_m * UnitQuaternion::from_scaled_axis(half(&q[2], &q[3]));
-    let (r_a, r_m, r_b) = (reading(a), reading(m), reading(b));
-    let y0 = Translation {
-        x_e: s.x_e,
-        v_e: s.v_e,
-    };
-    // The attitude and the reading of each stage; the second midpoint's input state is the
-    // step's midpoint the linear model is evaluated at.
-    let mut mid_state = y0;
-    let y = rk4_step(&y0, h, |stage, y| {
-        let (c, r) = match stage {
-            Rk4Stage::Start => (&q_a, &r_a),
-            Rk4Stage::FirstMid => (&q_m, &r_m),
-            Rk4Stage::SecondMid => {
-                mid_state = *y;
-                (&q_m, &r_m)
-            }
-            Rk4Stage::End => (&q_b, &r_b),
-        };
-        Translation {
-            x_e: y.v_e,
-            v_e: earth.nav_acceleration_e(&y.x_e, &y.v_e, &(c * r.f_p)),
-        }
-    });
-    let next = NavState {
-        x_e: y.x_e,
-        v_e: y.v_e,
-        q_p_to_e: q_b,
-    };
-    let c_m = q_m.to_rotation_matrix().into_inner();
-    let mid = StepMid {
-        kinematics: Kinematics {
-            t_s: m,
-            x_e: mid_state.x_e,
-            v_e: mid_state.v_e,
-            f_e: c_m * r_m.f_p,
-            c_p_to_e: c_m,
-            input: r_m,
-        },
-    };
-    (next, mid)
-}
-
-/// `state` displaced by the navigation error `e = (δx, δv, φ)`: `x + δx`, `v + δv`,
-/// `Ĉ = exp(−[φ×]) C`.
-pub fn displaced(state: &NavState, e: &[f64]) -> NavState {
-    let v3 = |i: usize| Vector3::new(e[i], e[i + 1], e[i + 2]);
-    NavState {
-        x_e: state.x_e + v3(nav::POSITION_ROW),
-        v_e: state.v_e + v3(nav::VELOCITY_ROW),
-        q_p_to_e: UnitQuaternion::from_scaled_axis(-v3(nav::ATTITUDE_ROW)) * state.q_p_to_e,
-    }
 }
 
 /// What happens at the end of a step of the grid.
@@ -793,6 +436,7 @@ fn late_fixes(innovations: &[FixInnovation]) -> &[FixInnovation] {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::model::instrument::{ErrorModel, SensorInput};
 
     /// The exact affine inverse equals the fixed-point inverse, and both undo the error.
     #[test]
