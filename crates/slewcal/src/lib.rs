@@ -4,29 +4,24 @@
 //! the 33-state inertial error model of Becker (2005), *Approaches to Optimal Inertial
 //! Instrument Calibration using Slewing* (MIT), as pinned down by the project's `MODEL.md`.
 //!
-//! The library computes; it never prints and never writes files. Modules, one per concept:
+//! The library computes; it never prints, never writes files and never names a CLI flag.
+//! Its modules stand on floors: each imports only from the floors below it (no import
+//! circles), and each module's doc says what it owns, which equations it implements and which
+//! trait a new kind implements.
 //!
-//! | module | owns |
-//! |---|---|
-//! | [`notation`] | the thesis's `[a×]`, `û`, `ũ` (eq. 2.16–2.18) |
-//! | [`earth`] | WGS-84, NED basis, Earth rate, point-mass gravity and gradient |
-//! | [`state`] | the error-state layout: named blocks with index ranges |
-//! | [`instrument`] | instrument error terms `δ = b + E(s,m,n) u` behind a trait |
-//! | [`fixture`] | the centrifuge and its position fixes (eq. 2.4–2.5) |
-//! | [`attitude`] | platform attitude profiles: stabilized, six-position, baseball stitch |
-//! | [`dynamics`] | F (eq. 2.15 / MODEL.md), Φ per step (eq. 2.13), Q |
-//! | [`filter`] | the covariance filter: grid, structured propagation, Joseph update |
-//! | [`mission`] | the ballistic flight, miss covectors (eq. 2.19–2.31), index, CEP, budget |
-//! | [`analysis`] | prior-free information, unobservable combinations (eq. 4.8–4.21) |
-//! | [`orient`] | the constant orientation of a zero-mean slew, W and its bound (eq. 3.12–3.16) |
-//! | [`truth`] | nonlinear strapdown navigation, the reference of the linear model |
-//! | [`recorded`] | recorded data: the IMU CSV (rates or increments) and the fixes CSV, with errors naming line and column |
-//! | [`sensor`] | the truth simulator: true motion, injected instrument errors, white noise (VRW/ARW), noisy fixes |
-//! | [`estimate`] | strapdown navigation from recorded readings and the closed-loop error-state Kalman filter |
-//! | [`consistency`] | whether a result fits its model: NIS, residual and prior tests of an estimate; χ² quantiles |
-//! | [`montecarlo`] | Monte Carlo of simulate + estimate against the covariance analysis: NEES, RMS, mission miss |
-//! | [`scenario`] | the scenario file: every value, defaults, validation |
-//! | [`study`] | running a scenario's calibrations and summarizing them |
+//! | floor | module | owns |
+//! |---|---|---|
+//! | 1 | [`numerics`] | one of each numerical tool: Gauss–Legendre rules, RK4 step, Brent roots, golden-section and Nelder–Mead minimization, the AVX2 dispatch |
+//! | 2 | [`model`] | the Earth ([`model::earth`]), the thesis notation (eq. 2.16–2.18), the error-state layout of named blocks ([`model::state`]), the instrument error terms behind [`model::instrument::ErrorTerm`], the linearized error dynamics F, Φ, Q (eq. 2.6–2.15; [`model::dynamics`]), the reference kinematics, and the measurement models behind [`model::measurement::Measurement`] |
+//! | 3 | [`fixture`] | where the IMU is and which measurements its reference offers when, behind [`fixture::Fixture`] (the centrifuge, eq. 2.4–2.5) |
+//! | 3 | [`maneuver`] | platform attitude profiles behind [`maneuver::AttitudeProfile`]: stabilized, six-position, baseball stitch, ramped rate histories with reorientations |
+//! | 4 | [`filter`] | the covariance filter of a calibration: grid, structured propagation, the one Joseph update, the run loop shared with the estimator |
+//! | 4 | [`mission`] | the ballistic flight, its range solution, the miss covectors (eq. 2.19–2.31), index, CEP and budget |
+//! | 5 | [`analysis`] | prior-free information and unobservable combinations (eq. 4.8, 4.11, 4.15, 4.17–4.21) |
+//! | 5 | [`design`] | maneuver designers behind [`design::Designer`] (the greedy optimal slew, §5.1), the public mission-index objective, the §3.3 orientation design |
+//! | 5 | [`sim`] | the nonlinear truth: strapdown navigation, the simulator, recorded-data files, the estimator on recorded data, consistency tests, Monte Carlo |
+//! | 6 | [`scenario`] | the scenario file: every key declared once with its doc, default and range; the typed catalogues of fixtures, calibrations and missions (of error terms: `model::instrument::terms`); the factory of the system |
+//! | 7 | [`study`] | running a scenario's calibrations and missions and summarizing them |
 //!
 //! ```
 //! use slewcal::scenario::Scenario;

@@ -1,11 +1,14 @@
 //! Designed slews: the greedy optimal slew of thesis §5.1 and §6.2 and its improved variant
-//! (MODEL.md "Optimal slew", "Improved optimal slew"), and the motion they and a replayed rate
-//! file share, [`RateHistory`].
+//! (MODEL.md "Optimal slew", "Improved optimal slew"), behind the [`Designer`] trait, flown as
+//! a [`RateHistory`] (the motion a replayed rate file also flies). A new designer is one type
+//! implementing [`Designer`] (and [`DecidedProfile`] if it decides at the fixes while the
+//! filter runs), registered by the calibration kind that uses it
+//! (`scenario::calibrations`).
 //!
-//! **Motion** ([`RateHistory`], in `history`). Between two decision points (t = 0 and every
+//! **Motion** ([`RateHistory`], in [`crate::maneuver::rate_history`]). Between two decision points (t = 0 and every
 //! fix) the body rate ramps linearly from the current rate to the chosen one,
 //! `ω(s) = a + b s`. The attitude follows `Ċ = C[ω×]` exactly enough for a truth simulation:
-//! the interval is cut into knots no more than [`KNOT_S`] apart, and from a knot the rotation
+//! the interval is cut into knots no more than [`KNOT_S`](crate::maneuver::ramp::KNOT_S) apart, and from a knot the rotation
 //! is the fourth-order Magnus expansion of a linear rate,
 //! `C(s) = C_knot exp([(a s + b s²/2 + (s³/12) a×b)×])` (the third term's error is
 //! O(s⁵|a|²|b|), below 1e-8 rad per interval at the thesis's rates).

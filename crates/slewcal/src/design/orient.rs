@@ -400,7 +400,7 @@ pub fn minimize_over_rotations_with_progress(
 }
 
 /// `(roll, pitch, yaw)` in degrees of `C = R_z(yaw) R_y(pitch) R_x(roll)`, the scenario's
-/// convention ([`rpy_deg_to_matrix`]).
+/// convention ([`crate::maneuver::rpy_deg_to_matrix`]).
 pub fn matrix_to_rpy_deg(c: &Matrix3<f64>) -> [f64; 3] {
     let (r, p, y) = Rotation3::from_matrix_unchecked(*c).euler_angles();
     [r.to_degrees(), p.to_degrees(), y.to_degrees()]

@@ -15,7 +15,7 @@ use crate::numerics::{find_root, golden_section_min, RootError, RootTolerance};
 /// A scan in 1.5° steps downwards from 89.5° follows the lofted branch, where the range grows
 /// as the elevation falls, until it passes the range (a bracket) or the branch ends (the range
 /// stops growing, or the flight fails: the boundary is then bisected). Without a bracket the
-/// branch's maximum is searched between the scan's points ([`lofted_branch_maximum`]): a
+/// branch's maximum is searched between the scan's points (`lofted_branch_maximum`, golden-section search): a
 /// range up to it lies between the maximum's elevation and the scan point above, and only a
 /// range beyond it is [`MissionError::Unreachable`], with the interval the branch reaches.
 /// The bracket is refined by Brent's method ([`find_root`]) until the range is within `tol_m`

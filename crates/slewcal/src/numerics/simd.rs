@@ -1,4 +1,4 @@
-//! The one AVX2 dispatch: [`avx2_dispatch!`] defines a function that runs its body compiled
+//! The one AVX2 dispatch: `avx2_dispatch!` defines a function that runs its body compiled
 //! for AVX2 where the CPU has it and as plain code otherwise. Only AVX2 is enabled, not FMA,
 //! so both builds round alike and give bitwise the same result; the body is written as plain
 //! loops marked `#[inline(always)]` so that all of it is compiled with the caller's features.
