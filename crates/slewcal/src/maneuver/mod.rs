@@ -127,15 +127,16 @@ pub struct SixPosition {
 }
 
 impl SixPosition {
-    /// `c_l_to_i`: the site's NED frame in I at t = 0; `orientations`: `C_P^L` of each slot.
+    /// `c_site_to_i`: the fixture site's NED frame in I at t = 0; `orientations`: `C_P^L`
+    /// (platform to site NED) of each slot.
     pub fn new(
-        c_l_to_i: &Matrix3<f64>,
+        c_site_to_i: &Matrix3<f64>,
         orientations: &[Matrix3<f64>],
         dwell_s: f64,
         switches: SwitchKind,
         turn_s: f64,
     ) -> Self {
-        let c_p_to_i: Vec<Matrix3<f64>> = orientations.iter().map(|c| c_l_to_i * c).collect();
+        let c_p_to_i: Vec<Matrix3<f64>> = orientations.iter().map(|c| c_site_to_i * c).collect();
         let turn_rotvec_p = c_p_to_i
             .windows(2)
             .map(|w| shortest_rotation_vector(&(w[0].transpose() * w[1])))

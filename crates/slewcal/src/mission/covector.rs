@@ -102,13 +102,16 @@ pub enum MissionPlatform {
 }
 
 impl MissionPlatform {
-    /// The flight's attitude profile; its I frame is E at launch.
+    /// The flight's attitude profile, in the mission's launch-inertial frame I (E at launch,
+    /// not the calibration fixture's I): the platform starts aligned with the launch site's NED.
     pub fn profile(&self, launch: &Geodetic) -> Box<dyn AttitudeProfile> {
-        let c_l_to_i = launch.c_ned_to_ecef();
+        let c_launch_ned_to_i = launch.c_ned_to_ecef();
         match *self {
-            MissionPlatform::Stabilized => Box::new(Stabilized { c_p_to_i: c_l_to_i }),
+            MissionPlatform::Stabilized => Box::new(Stabilized {
+                c_p_to_i: c_launch_ned_to_i,
+            }),
             MissionPlatform::Slewing { rate_rad_s } => Box::new(BaseballStitch {
-                c0_p_to_i: c_l_to_i,
+                c0_p_to_i: c_launch_ned_to_i,
                 rate_rad_s,
             }),
         }
