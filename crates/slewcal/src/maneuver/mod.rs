@@ -14,8 +14,7 @@
 //!   along the shortest rotation, sensed by the gyros);
 //! * [`BaseballStitch`]: `C_P^I(t) = C_0 R_z(ωt) R_x(2ωt)`,
 //!   `ω_IP^P = (2ω, ω sin 2ωt, ω cos 2ωt)` (eq. 3.9–3.10), whose mean over a period is zero
-//!   (eq. 3.11).
-//!
+//!   (eq. 3.11);
 //! * [`RateHistory`]: a body rate ramped linearly between rows, from a rate file or decided by
 //!   a designer ([`crate::design`]), with an optional [`Reorientation`].
 //!

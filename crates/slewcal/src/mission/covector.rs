@@ -11,7 +11,8 @@
 //! `Φ = [[Φ_nn, Φ_ni], [0, I]]` ([`propagate_covectors`]):
 //!
 //! * `λ_n(t) = Φ_nnᵀ(t_f, t) λ_n(t_f)`, i.e. `λ̇_n = −F_nnᵀ λ_n` integrated backwards by
-//!   classical RK4 at a fixed step of at most [`CovectorConfig::step_s`] on each span between
+//!   classical RK4 ([`crate::numerics::rk4_step`]) at a fixed step of at most
+//!   [`CovectorConfig::step_s`] on each span between
 //!   launch, burnout, impact and the platform profile's events (F_nn depends on the trajectory
 //!   only, not on the attitude);
 //! * `λ_i(t_0) = λ_i(t_f) + ∫ F_niᵀ(t) λ_n(t) dt`, by Gauss–Legendre quadrature

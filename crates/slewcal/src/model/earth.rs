@@ -1,8 +1,10 @@
 //! Earth model and frames: WGS-84 geodetic ↔ ECEF, the local north-east-down (L) basis,
-//! Earth rate, point-mass gravity and its gradient (MODEL.md "Frames and conventions",
-//! thesis eq. 2.2).
+//! Earth rate, point-mass gravity and its gradient, the specific force of a reference motion
+//! and its inverse, the navigation equation's acceleration (MODEL.md "Frames and
+//! conventions", thesis eq. 2.1–2.3).
 //!
-//! Frames: I is inertial and equals E (ECEF) at t = 0; E rotates at Ω_E about its z-axis, so
+//! Frames: I is inertial and equals E (ECEF) at t = 0 (of the calibration, or of the
+//! mission's launch: [`crate::mission`]); E rotates at Ω_E about its z-axis, so
 //! `C_E^I(t) = R_z(Ω_E t)`. Gravity is the point mass `g(x) = −μ x/|x|³` of MODEL.md, whose
 //! gradient is `G = ∂g/∂x = −(μ/|x|³)(I − 3 u uᵀ)`, `u = x/|x|`.
 
