@@ -184,11 +184,11 @@ pub fn report(d: &OrientationDesign, origin: &str) -> String {
             vec![
                 name.to_string(),
                 steps,
-                format!("{:.4e}", m.index_m2),
-                format!("{:.3}", m.sigma_downrange_m),
-                format!("{:.3}", m.sigma_crossrange_m),
-                format!("{:+.3}", m.correlation),
-                format!("{:.3}", m.cep_m),
+                format!("{:.4e}", m.miss.index_m2),
+                format!("{:.3}", m.miss.sigma_downrange_m),
+                format!("{:.3}", m.miss.sigma_crossrange_m),
+                format!("{:+.3}", m.miss.correlation),
+                format!("{:.3}", m.miss.cep_m),
             ]
         };
         let mut rows = vec![row("uncalibrated", String::new(), u)];

@@ -160,7 +160,7 @@ fn observes_text(summary: &Summary, k: usize) -> String {
 /// prior, and the block that dominates what it leaves.
 fn winner_text(summary: &Summary, m: &MissionSummary) -> String {
     let mut sorted: Vec<&MissionResult> = m.results.iter().collect();
-    sorted.sort_by(|a, b| a.index_m2.total_cmp(&b.index_m2));
+    sorted.sort_by(|a, b| a.miss.index_m2.total_cmp(&b.miss.index_m2));
     let Some(best) = sorted.first() else {
         return format!("Mission {}: no calibration was run.", m.name);
     };
@@ -186,7 +186,7 @@ fn winner_text(summary: &Summary, m: &MissionSummary) -> String {
         s.push_str(&format!(
             "Uncalibrated, {b} dominates the miss ({} of {} m²); {}. ",
             g(v),
-            g(m.uncalibrated.index_m2),
+            g(m.uncalibrated.miss.index_m2),
             if blind.is_empty() {
                 "every calibration observes it".to_string()
             } else {
@@ -200,17 +200,17 @@ fn winner_text(summary: &Summary, m: &MissionSummary) -> String {
         best.calibration,
         m.name,
         m.covector.as_str(),
-        g(best.index_m2),
-        best.cep_m,
-        m.uncalibrated.index_m2 / best.index_m2,
-        g(m.uncalibrated.index_m2)
+        g(best.miss.index_m2),
+        best.miss.cep_m,
+        m.uncalibrated.miss.index_m2 / best.miss.index_m2,
+        g(m.uncalibrated.miss.index_m2)
     ));
     if let Some(second) = sorted.get(1) {
         s.push_str(&format!(
             ", {:.2}× below the runner-up {} ({} m²)",
-            second.index_m2 / best.index_m2,
+            second.miss.index_m2 / best.miss.index_m2,
             second.calibration,
-            g(second.index_m2)
+            g(second.miss.index_m2)
         ));
     }
     if let Some((b, v)) = blocks
@@ -293,14 +293,14 @@ pub fn report_html(files: &StudyFiles, figures: &[Figure]) -> String {
                 let best = m
                     .results
                     .iter()
-                    .min_by(|a, b| a.index_m2.total_cmp(&b.index_m2))?;
+                    .min_by(|a, b| a.miss.index_m2.total_cmp(&b.miss.index_m2))?;
                 Some(format!(
                     "{} mission, {} covector: {} wins (index {} m², CEP {:.2} m)",
                     m.name,
                     m.covector.as_str(),
                     best.calibration,
-                    g(best.index_m2),
-                    best.cep_m
+                    g(best.miss.index_m2),
+                    best.miss.cep_m
                 ))
             })
             .collect();

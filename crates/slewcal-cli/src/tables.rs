@@ -237,9 +237,9 @@ pub fn mission_report(study: &Study, summary: &Summary, origin: &str) -> String 
         out.push_str(&render(&header, &rows));
         out.push_str(&format!(
             "uncalibrated: σ DR {:.2} m, σ CR {:.2} m, CEP {:.2} m\n",
-            m.uncalibrated.sigma_downrange_m,
-            m.uncalibrated.sigma_crossrange_m,
-            m.uncalibrated.cep_m
+            m.uncalibrated.miss.sigma_downrange_m,
+            m.uncalibrated.miss.sigma_crossrange_m,
+            m.uncalibrated.miss.cep_m
         ));
     }
     out
@@ -249,20 +249,20 @@ pub fn mission_report(study: &Study, summary: &Summary, origin: &str) -> String 
 pub fn miss_cells(r: &MissionResult) -> Vec<String> {
     vec![
         r.calibration.clone(),
-        g(r.index_m2),
-        format!("{:.3}", r.sigma_downrange_m),
-        format!("{:.3}", r.sigma_crossrange_m),
-        format!("{:+.3}", r.correlation),
-        format!("{:.3}", r.cep_m),
+        g(r.miss.index_m2),
+        format!("{:.3}", r.miss.sigma_downrange_m),
+        format!("{:.3}", r.miss.sigma_crossrange_m),
+        format!("{:+.3}", r.miss.correlation),
+        format!("{:.3}", r.miss.cep_m),
     ]
 }
 
 fn result_row(r: &MissionResult, best: f64) -> Vec<String> {
     let mut row = miss_cells(r);
-    row.push(if r.index_m2 == best {
+    row.push(if r.miss.index_m2 == best {
         "best".into()
     } else {
-        format!("× {:.3}", r.index_m2 / best)
+        format!("× {:.3}", r.miss.index_m2 / best)
     });
     row
 }
@@ -293,7 +293,7 @@ pub fn missions_report(summary: &Summary) -> String {
         let best = m
             .results
             .iter()
-            .map(|r| r.index_m2)
+            .map(|r| r.miss.index_m2)
             .fold(f64::INFINITY, f64::min);
         let mut rows = vec![result_row(&m.uncalibrated, best)];
         rows.extend(m.results.iter().map(|r| result_row(r, best)));

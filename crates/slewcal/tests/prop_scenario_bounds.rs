@@ -47,10 +47,10 @@ fn finite_study(what: &str, s: &Scenario) {
     for m in &summary.missions {
         for r in std::iter::once(&m.uncalibrated).chain(&m.results) {
             for v in [
-                r.index_m2,
-                r.sigma_downrange_m,
-                r.sigma_crossrange_m,
-                r.cep_m,
+                r.miss.index_m2,
+                r.miss.sigma_downrange_m,
+                r.miss.sigma_crossrange_m,
+                r.miss.cep_m,
             ] {
                 assert!(v.is_finite() && v > 0.0, "{what}: {} {v}", r.calibration);
             }

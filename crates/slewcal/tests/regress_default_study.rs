@@ -133,19 +133,19 @@ fn regress_default_study_mission_miss() {
                     r.calibration
                 )
             };
-            pins.relative(&at("index_m2"), r.index_m2, &p["index_m2"]);
+            pins.relative(&at("index_m2"), r.miss.index_m2, &p["index_m2"]);
             pins.relative(
                 &at("sigma_downrange_m"),
-                r.sigma_downrange_m,
+                r.miss.sigma_downrange_m,
                 &p["sigma_downrange_m"],
             );
             pins.relative(
                 &at("sigma_crossrange_m"),
-                r.sigma_crossrange_m,
+                r.miss.sigma_crossrange_m,
                 &p["sigma_crossrange_m"],
             );
-            pins.absolute(&at("correlation"), r.correlation, &p["correlation"]);
-            pins.relative(&at("cep_m"), r.cep_m, &p["cep_m"]);
+            pins.absolute(&at("correlation"), r.miss.correlation, &p["correlation"]);
+            pins.relative(&at("cep_m"), r.miss.cep_m, &p["cep_m"]);
         }
     }
     // 4 mission × covector entries, 5 rows (prior and 4 calibrations), 5 figures.

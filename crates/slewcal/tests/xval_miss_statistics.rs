@@ -116,13 +116,13 @@ fn xval_miss_statistics_equal_the_dense_miss_covariance() {
             let m = [0, 1].map(|k| [0, 1].map(|l| quadratic(lam[k], p, lam[l], &instrument)));
             let index = m[0][0] + m[1][1];
             assert!(
-                (r.index_m2 - index).abs() <= 1e-12 * index,
+                (r.miss.index_m2 - index).abs() <= 1e-12 * index,
                 "{what}: index {} vs dense {index}",
-                r.index_m2
+                r.miss.index_m2
             );
             for (got, var, axis) in [
-                (r.sigma_downrange_m, m[0][0], "downrange"),
-                (r.sigma_crossrange_m, m[1][1], "crossrange"),
+                (r.miss.sigma_downrange_m, m[0][0], "downrange"),
+                (r.miss.sigma_crossrange_m, m[1][1], "crossrange"),
             ] {
                 assert!(
                     (got - var.sqrt()).abs() <= 1e-12 * var.sqrt(),
@@ -133,9 +133,9 @@ fn xval_miss_statistics_equal_the_dense_miss_covariance() {
             let rho = m[0][1] / (m[0][0] * m[1][1]).sqrt();
             assert!(rho.abs() <= 1.0);
             assert!(
-                r.correlation.abs() <= 1.0 && (r.correlation - rho).abs() <= 1e-12,
+                r.miss.correlation.abs() <= 1.0 && (r.miss.correlation - rho).abs() <= 1e-12,
                 "{what}: correlation {} vs dense m₀₁/√(m₀₀ m₁₁) = {rho}",
-                r.correlation
+                r.miss.correlation
             );
             largest_correlation = largest_correlation.max(rho.abs());
             // Budget: each block alone, and what the correlations between blocks add.
@@ -166,7 +166,7 @@ fn xval_miss_statistics_equal_the_dense_miss_covariance() {
             }
             // CEP: half of the 2-D miss distribution falls within it. 400 000 samples give the
             // fraction to 1σ = 0.0008; 0.004 is 5σ (about 0.6 % of the CEP).
-            let f = fraction_within(m, r.cep_m, 400_000, &mut rng);
+            let f = fraction_within(m, r.miss.cep_m, 400_000, &mut rng);
             assert!(
                 (f - 0.5).abs() < 0.004,
                 "{what}: {f} of the misses within the CEP"

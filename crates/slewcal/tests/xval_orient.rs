@@ -305,7 +305,7 @@ fn xval_default_design_respects_the_bounds_and_beats_identity_and_random_search(
         let s = c.statistics(&system.model, &study_run.record.p_final);
         let got = &d.runs[0].miss[k];
         assert_eq!(got.covector, c.form);
-        assert!((got.index_m2 - s.index_m2).abs() <= 1e-12 * s.index_m2);
+        assert!((got.miss.index_m2 - s.index_m2).abs() <= 1e-12 * s.index_m2);
     }
     // λ is the normalized velocity part of the downrange covector at launch.
     let fixed = &slewing.covectors[0];

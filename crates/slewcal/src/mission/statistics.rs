@@ -14,8 +14,9 @@ use crate::numerics::{find_root, RootError, RootTolerance};
 use nalgebra::{DMatrix, DVector, Matrix2};
 use std::convert::Infallible;
 
-/// The miss that an instrument covariance leaves.
-#[derive(Debug, Clone, Copy, PartialEq)]
+/// The miss that an instrument covariance leaves (serialized flat into `summary.json`'s and
+/// `orient --json`'s miss entries, in this field order).
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct MissStatistics {
     /// `λ_DRᵀ P_ii λ_DR + λ_CRᵀ P_ii λ_CR` (m²), the index of Figures 6-9 and 6-10.
     pub index_m2: f64,

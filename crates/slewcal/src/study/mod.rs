@@ -441,14 +441,10 @@ pub struct MissPair<T> {
 pub struct MissionResult {
     /// The calibration, or `uncalibrated` for the prior.
     pub calibration: String,
-    /// `λ_DRᵀ P_ii λ_DR + λ_CRᵀ P_ii λ_CR` (m²), Figures 6-9 and 6-10.
-    pub index_m2: f64,
-    pub sigma_downrange_m: f64,
-    pub sigma_crossrange_m: f64,
-    /// Correlation coefficient of the downrange and crossrange misses.
-    pub correlation: f64,
-    /// Exact circular error probable (m).
-    pub cep_m: f64,
+    /// The index `λ_DRᵀ P_ii λ_DR + λ_CRᵀ P_ii λ_CR` (m², Figures 6-9 and 6-10), the 1σ
+    /// misses, their correlation and the exact CEP; flat in the JSON.
+    #[serde(flatten)]
+    pub miss: MissStatistics,
     /// Variance of each miss by instrument-error block (m²), with `correlation` the rest.
     pub budget_m2: MissPair<IndexMap<String, f64>>,
 }
@@ -587,20 +583,13 @@ impl Study {
             .unwrap_or_else(|| {
                 nalgebra::DMatrix::from_diagonal(&self.model.prior_sigma().map(|s| s * s))
             });
-        let result = |calibration: &str, c: &MissCovectors, p: &DMatrix<f64>| {
-            let st: MissStatistics = c.statistics(model, p);
-            MissionResult {
-                calibration: calibration.to_string(),
-                index_m2: st.index_m2,
-                sigma_downrange_m: st.sigma_downrange_m,
-                sigma_crossrange_m: st.sigma_crossrange_m,
-                correlation: st.correlation,
-                cep_m: st.cep_m,
-                budget_m2: MissPair {
-                    downrange: budget_m2(model, &c.downrange_t0, p),
-                    crossrange: budget_m2(model, &c.crossrange_t0, p),
-                },
-            }
+        let result = |calibration: &str, c: &MissCovectors, p: &DMatrix<f64>| MissionResult {
+            calibration: calibration.to_string(),
+            miss: c.statistics(model, p),
+            budget_m2: MissPair {
+                downrange: budget_m2(model, &c.downrange_t0, p),
+                crossrange: budget_m2(model, &c.crossrange_t0, p),
+            },
         };
         let impact = flight.impact_geodetic();
         self.mission_covectors()

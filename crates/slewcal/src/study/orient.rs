@@ -24,7 +24,7 @@ use crate::design::orient::{
 };
 use crate::filter::{prior_covariance, run_calibration, CalibrationRecord, NoObserver, System};
 use crate::maneuver::{shortest_rotation_vector, BaseballStitch};
-use crate::mission::{CovectorForm, MissCovectors};
+use crate::mission::{CovectorForm, MissCovectors, MissStatistics};
 use crate::scenario::{Scenario, ScenarioError};
 use crate::study::{run_missions, StudyError};
 use nalgebra::{Matrix3, Vector3};
@@ -85,11 +85,9 @@ pub struct Orientation {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct FormMiss {
     pub covector: CovectorForm,
-    pub index_m2: f64,
-    pub sigma_downrange_m: f64,
-    pub sigma_crossrange_m: f64,
-    pub correlation: f64,
-    pub cep_m: f64,
+    /// Index, 1σ misses, correlation and CEP; flat in the JSON.
+    #[serde(flatten)]
+    pub miss: MissStatistics,
 }
 
 /// One covariance run of a stitch.
@@ -161,16 +159,9 @@ fn misses(
 ) -> Vec<FormMiss> {
     covectors
         .iter()
-        .map(|c| {
-            let s = c.statistics(&system.model, p);
-            FormMiss {
-                covector: c.form,
-                index_m2: s.index_m2,
-                sigma_downrange_m: s.sigma_downrange_m,
-                sigma_crossrange_m: s.sigma_crossrange_m,
-                correlation: s.correlation,
-                cep_m: s.cep_m,
-            }
+        .map(|c| FormMiss {
+            covector: c.form,
+            miss: c.statistics(&system.model, p),
         })
         .collect()
 }
