@@ -6,47 +6,25 @@ use crate::progress::Progress;
 use crate::study_files::{sigma_file_name, slew_file_name, FLIGHT_CSV, REPORT_HTML, SUMMARY_JSON};
 use crate::tables;
 use slewcal::scenario::{Scenario, ScenarioError};
-use slewcal::sim::recorded::{format_rate_csv, parse_rate_csv, RateCsvError};
+use slewcal::sim::recorded::format_rate_csv;
 use slewcal::study::{
     index_file_name, run_file_stem, run_missions, run_study_with_progress, study_units, Study,
     StudyError,
 };
-use std::fs;
 use std::path::{Path, PathBuf};
 
 /// A failure of a command, with its exit code.
 #[derive(Debug, thiserror::Error)]
 pub enum CliError {
-    #[error("cannot read scenario file {path}")]
-    ReadScenario {
-        path: PathBuf,
-        #[source]
-        source: std::io::Error,
-    },
-    #[error("invalid scenario {origin}")]
-    Scenario {
-        origin: String,
-        #[source]
-        source: ScenarioError,
-    },
+    /// The scenario file could not be read, parsed or validated, or a file a key names
+    /// (`replay.file`) could not be used: the library's error names the file and the key.
+    #[error(transparent)]
+    ScenarioFile(ScenarioError),
     #[error("invalid argument {flag} = {value}; allowed: {allowed}")]
     BadArgument {
         flag: String,
         value: String,
         allowed: String,
-    },
-    #[error("scenario key `replay.file` = \"{value}\": cannot read {}", path.display())]
-    ReadReplayFile {
-        value: String,
-        path: PathBuf,
-        #[source]
-        source: std::io::Error,
-    },
-    #[error("scenario key `replay.file`: cannot use rate file {path}")]
-    RateFile {
-        path: PathBuf,
-        #[source]
-        source: RateCsvError,
     },
     /// A library error; one about an argument of the call is turned into
     /// [`CliError::BadArgument`] by [`CliError::study`] instead.
@@ -109,10 +87,7 @@ pub enum CliError {
 impl CliError {
     pub fn exit_code(&self) -> u8 {
         match self {
-            CliError::ReadScenario { .. }
-            | CliError::Scenario { .. }
-            | CliError::ReadReplayFile { .. }
-            | CliError::RateFile { .. }
+            CliError::ScenarioFile(_)
             | CliError::OutDir { .. }
             | CliError::BadArgument { .. }
             | CliError::StudyDir { .. }
@@ -277,33 +252,10 @@ fn mission(path: Option<&Path>, json: bool) -> Result<(), CliError> {
 pub fn load_scenario(path: Option<&Path>) -> Result<(Scenario, String), CliError> {
     match path {
         None => Ok((Scenario::default(), "embedded default".to_string())),
-        Some(p) => {
-            let text = fs::read_to_string(p).map_err(|source| CliError::ReadScenario {
-                path: p.to_path_buf(),
-                source,
-            })?;
-            let mut s = Scenario::from_toml_str(&text).map_err(|source| CliError::Scenario {
-                origin: p.display().to_string(),
-                source,
-            })?;
-            if !s.replay.file.is_empty() {
-                let file = p.parent().unwrap_or(Path::new(".")).join(&s.replay.file);
-                let rates = fs::read_to_string(&file)
-                    .map_err(|source| CliError::ReadReplayFile {
-                        value: s.replay.file.clone(),
-                        path: file.clone(),
-                        source,
-                    })
-                    .and_then(|t| {
-                        parse_rate_csv(&t).map_err(|source| CliError::RateFile {
-                            path: file.clone(),
-                            source,
-                        })
-                    })?;
-                s.replay_rates = Some(rates);
-            }
-            Ok((s, p.display().to_string()))
-        }
+        Some(p) => Ok((
+            Scenario::from_file(p).map_err(CliError::ScenarioFile)?,
+            p.display().to_string(),
+        )),
     }
 }
 

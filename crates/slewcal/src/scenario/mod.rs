@@ -18,6 +18,7 @@
 //!   model, noise), the calibrations' profiles and designed slews, the mission's flight.
 
 pub mod calibrations;
+pub mod file;
 pub mod fixture;
 pub mod key;
 pub mod missions;
@@ -29,6 +30,7 @@ pub use calibrations::{
     ImprovedOptimalSlewSection, OptimalSlewSection, ReplaySection, SixPositionSection,
     StabilizedSection, CALIBRATIONS,
 };
+pub use file::IoCause;
 pub use fixture::{fixture_kind, CentrifugeSection, FixtureKind, FixtureSection, FIXTURES};
 pub use missions::{mission_kind, mission_names, MissionKind, MISSIONS};
 pub use prior::{PriorSection, PriorValue};
@@ -48,6 +50,7 @@ use crate::model::earth::{Earth, Geodetic};
 use crate::model::instrument::{catalogue, term, ErrorModel, NavPrior};
 use key::{KeyDecl, Section};
 use serde::{Deserialize, Serialize};
+use std::path::PathBuf;
 
 /// A scenario could not be used.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -65,6 +68,38 @@ pub enum ScenarioError {
     /// Values that are each in range but do not fit together.
     #[error("scenario keys {}: {message}", keys.iter().map(|k| format!("`{k}`")).collect::<Vec<_>>().join(", "))]
     Keys { keys: Vec<String>, message: String },
+    /// The scenario file could not be read ([`Scenario::from_file`]).
+    #[error("cannot read scenario file {}", path.display())]
+    ReadFile {
+        path: PathBuf,
+        #[source]
+        source: IoCause,
+    },
+    /// The scenario file did not parse or validate; `source` names the key.
+    #[error("invalid scenario {}", path.display())]
+    InFile {
+        path: PathBuf,
+        #[source]
+        source: Box<ScenarioError>,
+    },
+    /// The file a key names (`replay.file`) could not be read from `path`.
+    #[error("scenario key `{key}` = \"{value}\": cannot read {}", path.display())]
+    ReadKeyFile {
+        key: String,
+        value: String,
+        path: PathBuf,
+        #[source]
+        source: IoCause,
+    },
+    /// The rate file a key names (`replay.file`) was read from `path` but is not a rate file.
+    #[error("scenario key `{key}` = \"{value}\": cannot use rate file {}", path.display())]
+    RateFile {
+        key: String,
+        value: String,
+        path: PathBuf,
+        #[source]
+        source: crate::sim::recorded::DataError,
+    },
 }
 
 impl ScenarioError {
@@ -109,8 +144,8 @@ pub struct Scenario {
     pub improved_optimal_slew: ImprovedOptimalSlewSection,
     pub replay: ReplaySection,
     pub sensor: SensorSection,
-    /// The rate history of the `replay` calibration, loaded by the caller from
-    /// `replay.file` (see [`crate::sim::recorded::parse_rate_csv`]); not part of the file.
+    /// The rate history of the `replay` calibration, read from `replay.file` by
+    /// [`Scenario::from_file`] (or [`Scenario::resolve_files`]); not part of the file.
     #[serde(skip)]
     pub replay_rates: Option<Vec<(f64, nalgebra::Vector3<f64>)>>,
 }
