@@ -3,14 +3,11 @@
 use crate::args::{Cli, Command};
 use crate::output::{prepare_dir, print, println, remove_file, write_file};
 use crate::progress::Progress;
-use crate::study_files::{sigma_file_name, slew_file_name, FLIGHT_CSV, REPORT_HTML, SUMMARY_JSON};
+use crate::study_files::REPORT_HTML;
 use crate::tables;
 use slewcal::scenario::{Scenario, ScenarioError};
-use slewcal::sim::recorded::format_rate_csv;
-use slewcal::study::{
-    index_file_name, run_file_stem, run_missions, run_study_with_progress, study_units, Study,
-    StudyError,
-};
+use slewcal::study::files::{data_files, SUMMARY_JSON};
+use slewcal::study::{run_missions, run_study_with_progress, study_units, Study, StudyError};
 use std::path::{Path, PathBuf};
 
 /// A failure of a command, with its exit code.
@@ -302,28 +299,9 @@ fn study(path: Option<&Path>, out: &Path, json: bool, quiet: bool) -> Result<(),
     // written, and the new one is written last.
     let summary_path = out.join(SUMMARY_JSON);
     remove_file(&summary_path)?;
-    for c in &study.calibrations {
-        write_file(
-            &out.join(sigma_file_name(&run_file_stem(c))),
-            sigma_csv(&study, c),
-        )?;
-        if let (Some(rates), Some(_)) = (&c.slew, &c.mission) {
-            write_file(
-                &out.join(slew_file_name(&run_file_stem(c))),
-                format_rate_csv(rates),
-            )?;
-        }
+    for (name, text) in data_files(&study) {
+        write_file(&out.join(name), text)?;
     }
-    for (k, (m, cov)) in study.mission_covectors().into_iter().enumerate() {
-        write_file(
-            &out.join(index_file_name(&m.name, cov.form)),
-            index_csv(&study, &m.name, k),
-        )?;
-    }
-    write_file(
-        &out.join(FLIGHT_CSV),
-        crate::study_files::flight_csv(&study.flight_profile()),
-    )?;
     // Figures and report from the files just written and the summary's text: the code path
     // of `slewcal report`, which reads the same text from summary.json.
     crate::report_cmd::write_report_with_summary(out, &summary_json)?;
@@ -340,48 +318,4 @@ fn study(path: Option<&Path>, out: &Path, json: bool, quiet: bool) -> Result<(),
             out.join(REPORT_HTML).display()
         ))
     }
-}
-
-/// `time_s` and the 1σ of every state at t = 0 and after every fix.
-fn sigma_csv(study: &Study, c: &slewcal::study::CalibrationRun) -> String {
-    let mut s = String::from("time_s");
-    for n in study.layout.state_names() {
-        s.push(',');
-        s.push_str(&n);
-    }
-    s.push('\n');
-    for (t, sig) in c.record.times_s.iter().zip(&c.record.sigma) {
-        s.push_str(&format!("{t:.6}"));
-        for v in sig.iter() {
-            s.push_str(&format!(",{v:.9e}"));
-        }
-        s.push('\n');
-    }
-    s
-}
-
-/// `time_s` and the mission index (m²) of every calibration at t = 0 and after every fix, for
-/// entry `k` of [`Study::mission_covectors`].
-fn index_csv(study: &Study, mission: &str, k: usize) -> String {
-    let runs: Vec<_> = study.runs_for_mission(mission).collect();
-    let mut s = String::from("time_s");
-    for c in &runs {
-        s.push(',');
-        s.push_str(&c.name);
-    }
-    s.push('\n');
-    let Some(first) = runs.first() else {
-        return s;
-    };
-    for (row, t) in first.record.times_s.iter().enumerate() {
-        s.push_str(&format!("{t:.6}"));
-        for c in &runs {
-            match c.index_history[k].get(row) {
-                Some(v) => s.push_str(&format!(",{v:.9e}")),
-                None => s.push(','),
-            }
-        }
-        s.push('\n');
-    }
-    s
 }

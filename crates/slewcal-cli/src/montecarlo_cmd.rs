@@ -5,6 +5,7 @@ use crate::output::{prepare_dir, print};
 use crate::progress::Progress;
 use crate::tables::{render, state_table};
 use slewcal::sim::montecarlo::{MonteCarloConfig, MonteCarloReport};
+use slewcal::study::files::montecarlo_file_name;
 use slewcal::study::montecarlo::run_montecarlo;
 use std::path::Path;
 
@@ -33,7 +34,7 @@ pub fn run(
     });
     progress.finish();
     let report = result.map_err(CliError::study)?;
-    let file = write_json_report(out, &file_name(&report), &report, json)?;
+    let file = write_json_report(out, &montecarlo_file_name(&report), &report, json)?;
     let printed = if json {
         Ok(())
     } else {
@@ -57,16 +58,6 @@ pub fn run(
         report.nees.instrument_mean,
         report.nees.dof,
     )))
-}
-
-/// `montecarlo_<calibration>.json`; for a designed slew `montecarlo_<calibration>_<mission>.json`
-/// (as `sigma_<calibration>_<mission>.csv`), so that the slews of two missions do not overwrite
-/// each other.
-fn file_name(r: &MonteCarloReport) -> String {
-    match &r.mission {
-        Some(m) => format!("montecarlo_{}_{m}.json", r.calibration),
-        None => format!("montecarlo_{}.json", r.calibration),
-    }
 }
 
 fn report_text(r: &MonteCarloReport, origin: &str) -> String {

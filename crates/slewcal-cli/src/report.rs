@@ -5,8 +5,8 @@
 
 use crate::figures::{Figure, Section};
 use crate::study_files::{
-    block_variance, budget_blocks, calibration_label, index_file, instrument_blocks, scenario_line,
-    CsvTable, StudyFiles, FIGURES_DIR,
+    block_variance, budget_blocks, calibration_label, instrument_blocks, scenario_line, CsvTable,
+    StudyFiles, FIGURES_DIR,
 };
 use crate::tables::miss_cells;
 use slewcal::study::{MissionResult, MissionSummary, Summary};
@@ -549,7 +549,7 @@ pub fn report_html(files: &StudyFiles, figures: &[Figure]) -> String {
         }
     }
     for (k, (m, table)) in summary.missions.iter().zip(&files.index).enumerate() {
-        let id = index_file(m).replace(".csv", "");
+        let id = m.index_file_name().replace(".csv", "");
         h.h(
             3,
             &id,
@@ -609,7 +609,7 @@ pub fn report_html(files: &StudyFiles, figures: &[Figure]) -> String {
                 "Mission index (m²) against calibration time, {} mission, {} covector ({}, every 5 s)",
                 m.name,
                 m.covector.as_str(),
-                index_file(m)
+                m.index_file_name()
             ),
             &header,
             &index_rows(table),

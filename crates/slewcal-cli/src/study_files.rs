@@ -3,15 +3,18 @@
 //! this reads after writing the files, and `slewcal report DIR` from the same files alone, so
 //! the two reports are the same bytes.
 //!
-//! It owns the names of the study directory's data files and the views of the summary that
-//! both the figure catalogue ([`crate::figures`]) and the report ([`crate::report`]) read:
-//! the calibration label, the scenario line, the instrument blocks and the budget blocks.
+//! The data files' names and texts are the library's ([`slewcal::study::files`]); this module
+//! owns the report's own names ([`REPORT_HTML`], [`FIGURES_DIR`]), the checks the figures rely
+//! on, and the views of the summary that both the figure catalogue ([`crate::figures`]) and the
+//! report ([`crate::report`]) read: the calibration label, the scenario line, the instrument
+//! blocks and the budget blocks.
 
 use crate::commands::CliError;
 use slewcal::sim::recorded::parse_rate_csv;
-use slewcal::study::{
-    index_file_name, CalibrationSummary, FlightPoint, MissionResult, MissionSummary, Summary,
+use slewcal::study::files::{
+    sigma_file_name, slew_file_name, FLIGHT_CSV, FLIGHT_CSV_HEADER, SUMMARY_JSON,
 };
+use slewcal::study::{CalibrationSummary, FlightPoint, MissionResult, MissionSummary, Summary};
 use std::fs;
 use std::path::{Path, PathBuf};
 
@@ -102,45 +105,10 @@ pub struct StudyFiles {
     pub flight: Vec<FlightPoint>,
 }
 
-/// The header of `flight.csv`.
-pub const FLIGHT_CSV_HEADER: &str = "time_s,ground_range_m,altitude_m,speed_m_s";
-
-/// `flight.csv`: every node of the solved flight.
-pub fn flight_csv(points: &[FlightPoint]) -> String {
-    let mut s = String::from(FLIGHT_CSV_HEADER);
-    s.push('\n');
-    for p in points {
-        s.push_str(&format!(
-            "{:.6},{:.6},{:.6},{:.6}\n",
-            p.time_s, p.ground_range_m, p.altitude_m, p.speed_m_s
-        ));
-    }
-    s
-}
-
-/// The study's summary, written last: its presence marks a complete study.
-pub const SUMMARY_JSON: &str = "summary.json";
-/// Every node of the solved flight ([`flight_csv`]).
-pub const FLIGHT_CSV: &str = "flight.csv";
 /// The report ([`crate::report`]).
 pub const REPORT_HTML: &str = "report.html";
 /// The folder of the figures, an SVG and a PNG each ([`crate::figures`]).
 pub const FIGURES_DIR: &str = "figures";
-
-/// The name of a calibration's sigma file.
-pub fn sigma_file_name(stem: &str) -> String {
-    format!("sigma_{stem}.csv")
-}
-
-/// The name of a designed slew's rate file.
-pub fn slew_file_name(stem: &str) -> String {
-    format!("slew_{stem}.csv")
-}
-
-/// The index file of a mission summary entry.
-pub fn index_file(m: &MissionSummary) -> String {
-    index_file_name(&m.name, m.covector)
-}
 
 /// `name` (`/mission` for a designed slew) and its switch kind.
 pub fn calibration_label(c: &CalibrationSummary) -> String {
@@ -248,7 +216,7 @@ impl StudyFiles {
         let index = summary
             .missions
             .iter()
-            .map(|m| table(dir.join(index_file(m))))
+            .map(|m| table(dir.join(m.index_file_name())))
             .collect::<Result<_, _>>()?;
         let mut flight = Vec::new();
         if !summary.missions.is_empty() {
@@ -290,7 +258,12 @@ impl StudyFiles {
                 .iter()
                 .map(|s| slew_file_name(&calibrations[s.calibration].file_stem())),
         );
-        out.extend(self.summary.missions.iter().map(index_file));
+        out.extend(
+            self.summary
+                .missions
+                .iter()
+                .map(MissionSummary::index_file_name),
+        );
         out
     }
 
@@ -364,7 +337,7 @@ impl StudyFiles {
         for (m, t) in summary.missions.iter().zip(&self.index) {
             if t.header.first().map(String::as_str) != Some("time_s") {
                 return Err(bad(
-                    &dir.join(index_file(m)),
+                    &dir.join(m.index_file_name()),
                     "the first column must be `time_s`",
                 ));
             }

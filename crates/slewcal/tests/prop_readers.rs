@@ -334,6 +334,13 @@ proptest! {
                 prop_assert!(!named.is_empty() && named.iter().all(|k| known(k)), "{:?}", named);
                 prop_assert!(!message.is_empty());
             }
+            // The file errors of `Scenario::from_file`: text reads no file.
+            Err(e @ (ScenarioError::ReadFile { .. }
+            | ScenarioError::InFile { .. }
+            | ScenarioError::ReadKeyFile { .. }
+            | ScenarioError::RateFile { .. })) => {
+                prop_assert!(false, "from_toml_str read a file: {}", e);
+            }
             Ok(s) => {
                 prop_assert!(all_finite(&toml::Value::try_from(&s).unwrap()));
                 let system = s.system().unwrap();

@@ -4,7 +4,7 @@
 
 use super::{chart, time_axis, Plot, Section};
 use crate::chart::{data_ranges, nice_range, y_values, Axis, Chart, Legend, Scale, Series};
-use crate::study_files::{block_variance, budget_blocks, index_file, StudyFiles};
+use crate::study_files::{block_variance, budget_blocks, StudyFiles};
 use slewcal::study::{FlightPoint, Summary};
 
 /// Figures 6-9 and 6-10: the mission index of every calibration against time, per mission and
@@ -45,12 +45,12 @@ pub(super) fn index_figures(files: &StudyFiles) -> Vec<Plot> {
             );
             let (x, y) = data_ranges(&series, Scale::Log);
             Plot {
-                file: index_file(m).replace(".csv", ".svg"),
+                file: m.index_file_name().replace(".csv", ".svg"),
                 caption: format!(
                     "Index λ_DRᵀP_iiλ_DR + λ_CRᵀP_iiλ_CR (m², log scale) of every calibration \
                      after every fix, from {}; designed slews are the ones designed for this \
                      mission ({} switches where a calibration switches).",
-                    index_file(m),
+                    m.index_file_name(),
                     switch_kinds(summary)
                 ),
                 section: Section::Mission(i),
@@ -187,7 +187,8 @@ pub(super) fn budget_figures(files: &StudyFiles) -> Vec<Plot> {
                 m.name,
                 m.covector.as_str()
             );
-            let stem = index_file(m)
+            let stem = m
+                .index_file_name()
                 .trim_start_matches("index_")
                 .replace(".csv", "");
             Plot {

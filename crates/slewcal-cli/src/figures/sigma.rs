@@ -4,7 +4,8 @@
 
 use super::{chart, time_axis, Plot, Section};
 use crate::chart::{data_ranges, Axis, Legend, Scale, Series};
-use crate::study_files::{calibration_label, instrument_blocks, sigma_file_name, StudyFiles};
+use crate::study_files::{calibration_label, instrument_blocks, StudyFiles};
+use slewcal::study::files::sigma_file_name;
 
 /// The thesis figure (6-1 … 6-8) of an instrument block, by its position.
 fn thesis_block_figure(block: &str) -> Option<usize> {

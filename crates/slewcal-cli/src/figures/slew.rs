@@ -4,8 +4,9 @@
 
 use super::{chart, time_axis, Plot, Section};
 use crate::chart::{data_ranges, Axis, Legend, Scale, Series};
-use crate::study_files::{calibration_label, slew_file_name, StudyFiles};
+use crate::study_files::{calibration_label, StudyFiles};
 use nalgebra::Vector3;
+use slewcal::study::files::slew_file_name;
 use slewcal::study::{CalibrationSummary, Summary};
 
 /// Each greedy slew's rate history and the path of its platform axes.

@@ -21,6 +21,7 @@ use indexmap::IndexMap;
 use nalgebra::DMatrix;
 use serde::{Deserialize, Serialize};
 
+pub mod files;
 pub mod montecarlo;
 pub mod orient;
 pub mod prepare;
@@ -629,26 +630,6 @@ impl Study {
     }
 }
 
-/// `<calibration>` or, for a slew designed for a mission, `<calibration>_<mission>`: the
-/// stem of the run's `sigma_` and `slew_` files.
-pub fn run_file_stem(run: &CalibrationRun) -> String {
-    file_stem(&run.name, run.mission.as_deref())
-}
-
-fn file_stem(name: &str, mission: Option<&str>) -> String {
-    match mission {
-        Some(m) => format!("{name}_{m}"),
-        None => name.to_string(),
-    }
-}
-
-impl CalibrationSummary {
-    /// The stem of the run's `sigma_` and `slew_` files, as [`run_file_stem`] names them.
-    pub fn file_stem(&self) -> String {
-        file_stem(&self.name, self.mission.as_deref())
-    }
-}
-
 /// One node of the flight, for the trajectory figure.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct FlightPoint {
@@ -703,15 +684,6 @@ pub fn replayed_slew_attitude(
             None => Vec::new(),
         },
     )
-}
-
-/// Whether a covector form is the one written to `index_<mission>.csv` (fixed time) or to
-/// `index_<mission>_<form>.csv`.
-pub fn index_file_name(mission: &str, form: CovectorForm) -> String {
-    match form {
-        CovectorForm::FixedTime => format!("index_{mission}.csv"),
-        other => format!("index_{mission}_{}.csv", other.as_str()),
-    }
 }
 
 #[cfg(test)]
