@@ -3,106 +3,35 @@
 use crate::commands::{bad_arg, load_scenario, write_json_report, CliError};
 use crate::output::{prepare_dir, print};
 use crate::tables::state_table;
-use serde::Serialize;
-use slewcal::sim::consistency::{estimate_consistency, Consistency};
 use slewcal::sim::estimate::estimate;
-use slewcal::sim::recorded::{
-    read_fixes_csv, read_imu_csv, ImuFormat, ImuReadOptions, ImuReadReport, RecordedData,
+use slewcal::sim::files::{
+    load_recorded, EstimateReport, EstimateSource, RecordedFile, RecordedFileError, ESTIMATE_JSON,
 };
+use slewcal::sim::recorded::{ImuReadOptions, ImuReadReport, RecordedData};
 use slewcal::study::prepare::prepare_calibration_alone;
-use std::collections::BTreeMap;
-use std::fs::File;
-use std::io::BufReader;
 use std::path::Path;
 
-/// `estimate.json`.
-#[derive(Serialize)]
-struct EstimateJson {
-    slewcal_version: String,
-    imu_file: String,
-    fixes_file: String,
-    imu_format: ImuFormat,
-    calibration: String,
-    fixes: usize,
-    steps: usize,
-    /// The largest gap in the IMU samples that was accepted (s; 0: none).
-    max_gap_s: f64,
-    /// Gaps (intervals longer than 1.5 median intervals) integrated across.
-    gaps_bridged: usize,
-    /// RMS of the position residuals over the second half of the fixes (m).
-    residual_rms_m: f64,
-    /// Mean normalized innovation squared (3 expected).
-    nis_mean: f64,
-    /// The time stamp subtracted from every recorded time (`--time-offset-s`, s).
-    time_offset_s: f64,
-    /// Whether every consistency test passes; when not, the command exits 3.
-    consistent: bool,
-    /// The filter's consistency tests on these data (NIS, residual, prior).
-    consistency: Consistency,
-    /// How to compensate: the IMU reads `ũ = u + b + (diag(s) + [m×] + ñ) u` for true input
-    /// `u` (gyro: ω_IP^P in rad/s; accel: f^P in m/s²), ñ = [[0,n3,n2],[n3,0,n1],[n2,n1,0]];
-    /// solve for u.
-    error_model: String,
-    /// Per instrument state: estimate, its 1σ, the prior 1σ, and the covariance analysis's 1σ.
-    states: Vec<StateEstimate>,
-    /// Block name (`gyro_bias`, …) → the estimated [x, y, z].
-    compensation: BTreeMap<String, [f64; 3]>,
-}
-
-#[derive(Serialize)]
-struct StateEstimate {
-    name: String,
-    unit: String,
-    estimate: f64,
-    sigma: f64,
-    prior_sigma: f64,
-    covariance_sigma: f64,
-}
-
-/// Open a data file for reading, line by line.
-fn open(path: &Path) -> Result<BufReader<File>, CliError> {
-    File::open(path)
-        .map(BufReader::new)
-        .map_err(|source| CliError::ReadData {
-            path: path.to_path_buf(),
-            source,
-        })
-}
-
-/// The recorded-data set of an IMU file and a fixes file, and what reading the IMU file found.
-pub fn load_recorded(
+/// The recorded-data set of an IMU file and a fixes file ([`load_recorded`]), with the
+/// library's errors in the terms of the command line (a gap says how to bridge it).
+fn load(
     imu: &Path,
     fixes: &Path,
     options: &ImuReadOptions,
 ) -> Result<(RecordedData, ImuReadReport), CliError> {
-    let (imu_rec, report) = read_imu_csv(open(imu)?, options).map_err(|source| {
-        if source.is_gap() && options.max_gap_s == 0.0 {
-            CliError::DataFileHint {
-                path: imu.to_path_buf(),
-                source,
-                hint: "--max-gap-s SECONDS accepts gaps up to SECONDS and integrates across them"
-                    .into(),
-            }
-        } else {
-            CliError::DataFile {
-                path: imu.to_path_buf(),
-                source,
-            }
-        }
-    })?;
-    let fixes_rec = read_fixes_csv(open(fixes)?, Some(imu_rec.span_s())).map_err(|source| {
-        CliError::DataFile {
-            path: fixes.to_path_buf(),
+    load_recorded(imu, fixes, options).map_err(|e| match e {
+        RecordedFileError::Read { path, source, .. } => CliError::ReadData { path, source },
+        RecordedFileError::Data {
+            path,
+            file: RecordedFile::Imu,
             source,
-        }
-    })?;
-    Ok((
-        RecordedData {
-            imu: imu_rec,
-            fixes: fixes_rec,
+        } if source.is_gap() && options.max_gap_s == 0.0 => CliError::DataFileHint {
+            path,
+            source,
+            hint: "--max-gap-s SECONDS accepts gaps up to SECONDS and integrates across them"
+                .into(),
         },
-        report,
-    ))
+        RecordedFileError::Data { path, source, .. } => CliError::DataFile { path, source },
+    })
 }
 
 /// The recorded data `estimate` reads, and how.
@@ -141,7 +70,7 @@ pub fn run(
     let (scenario, origin) = load_scenario(path)?;
     prepare_dir("--out", out)?;
     let options = ImuReadOptions { max_gap_s };
-    let (mut data, read_report) = load_recorded(imu, fixes, &options)?;
+    let (mut data, read_report) = load(imu, fixes, &options)?;
     data.shift_time_s(inputs.time_offset_s);
     let system = scenario.system().map_err(CliError::scenario)?;
     let name = calibration
@@ -151,54 +80,22 @@ pub fn run(
         prepare_calibration_alone(&scenario, &system, &name, mission).map_err(CliError::study)?;
     let est =
         estimate(&system, prepared.profile.as_ref(), &data, None).map_err(CliError::Estimate)?;
-    let layout = system.model.layout();
-    let prior = system.model.prior_sigma();
-    let cov_sigma = prepared.record.final_sigma();
-    let states: Vec<StateEstimate> = layout
-        .instrument_range()
-        .map(|i| {
-            let (n, u) = layout.state(i).expect("in layout");
-            StateEstimate {
-                name: n,
-                unit: u.to_string(),
-                estimate: est.theta[i],
-                sigma: est.p_final[(i, i)].sqrt(),
-                prior_sigma: prior[i],
-                covariance_sigma: cov_sigma[i],
-            }
-        })
-        .collect();
-    let compensation = layout
-        .instrument_blocks()
-        .map(|b| {
-            let r = b.range.start;
-            (
-                b.name.clone(),
-                [est.theta[r], est.theta[r + 1], est.theta[r + 2]],
-            )
-        })
-        .collect();
-    let consistency = estimate_consistency(&est, &system.model);
-    let report = EstimateJson {
-        slewcal_version: env!("CARGO_PKG_VERSION").to_string(),
+    let source = EstimateSource {
         imu_file: imu.display().to_string(),
         fixes_file: fixes.display().to_string(),
-        imu_format: data.imu.format,
-        calibration: name.clone(),
-        fixes: est.n_fixes,
-        steps: est.n_steps,
         max_gap_s,
-        gaps_bridged: read_report.gaps_bridged,
-        residual_rms_m: est.residual_rms_m,
-        nis_mean: est.nis_mean,
+        read: read_report,
         time_offset_s: inputs.time_offset_s,
-        consistent: consistency.consistent(),
-        consistency,
-        error_model: "reading = u + b + (diag(s) + [m×] + ñ) u, ñ = [[0,n3,n2],[n3,0,n1],[n2,n1,0]]; compensate by solving for u".into(),
-        states,
-        compensation,
     };
-    let file = write_json_report(out, "estimate.json", &report, json)?;
+    let report = EstimateReport::new(
+        &system,
+        &name,
+        &est,
+        &prepared.record.final_sigma(),
+        &data,
+        &source,
+    );
+    let file = write_json_report(out, ESTIMATE_JSON, &report, json)?;
     let verdict = inconsistency(&report, data.imu.span_s().0, &file);
     if json {
         return verdict;
@@ -263,7 +160,7 @@ pub fn run(
 
 /// `Err(Inconsistent)` naming the failed tests and the likely causes when the estimate fails
 /// its consistency tests; `t0` is the first IMU time after the offset.
-fn inconsistency(report: &EstimateJson, t0: f64, file: &Path) -> Result<(), CliError> {
+fn inconsistency(report: &EstimateReport, t0: f64, file: &Path) -> Result<(), CliError> {
     if report.consistent {
         return Ok(());
     }

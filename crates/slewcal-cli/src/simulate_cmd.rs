@@ -2,32 +2,13 @@
 
 use crate::commands::{load_scenario, write_json_report, CliError};
 use crate::output::{prepare_dir, println, write_file};
-use serde::Serialize;
-use slewcal::sim::recorded::{format_fixes_csv, format_imu_csv, ImuFormat};
-use slewcal::sim::sensor::{draw_truth, run_rng, simulate};
+use slewcal::sim::files::{
+    draw_injected_errors, Truth, FIXES_CSV, IMU_CSV, SCENARIO_TOML, SLEW_CSV, TRUTH_JSON,
+};
+use slewcal::sim::recorded::{format_fixes_csv, format_imu_csv, format_rate_csv};
+use slewcal::sim::sensor::{run_rng, simulate};
 use slewcal::study::prepare::prepare_calibration_alone;
 use std::path::Path;
-
-/// `truth.json`: what was injected.
-#[derive(Serialize)]
-struct Truth {
-    slewcal_version: String,
-    calibration: String,
-    mission: Option<String>,
-    seed: u64,
-    noise: bool,
-    sensor_rate_hz: f64,
-    sensor_format: ImuFormat,
-    /// The true instrument errors, per state.
-    instrument_errors: Vec<StateValue>,
-}
-
-#[derive(Serialize)]
-struct StateValue {
-    name: String,
-    unit: String,
-    value: f64,
-}
 
 #[allow(clippy::too_many_arguments)]
 pub fn run(
@@ -44,15 +25,8 @@ pub fn run(
     let system = scenario.system().map_err(CliError::scenario)?;
     let prepared = prepare_calibration_alone(&scenario, &system, calibration, mission)
         .map_err(CliError::study)?;
-    let model = &system.model;
-    let layout = model.layout();
     let mut rng = run_rng(seed, 0);
-    let mut theta = draw_truth(model, &mut rng);
-    // The record does not depend on the estimator's initial error: only the instrument part.
-    theta.rows_mut(0, slewcal::model::state::NAV_DIM).fill(0.0);
-    if zero_errors {
-        theta.fill(0.0);
-    }
+    let theta = draw_injected_errors(&system.model, &mut rng, zero_errors);
     let mut opts = scenario.sim_options();
     opts.noise = !no_noise;
     let data = simulate(
@@ -63,52 +37,29 @@ pub fn run(
         &opts,
         &mut rng,
     );
-    write_file(&out.join("imu.csv"), format_imu_csv(&data.imu))?;
-    write_file(&out.join("fixes.csv"), format_fixes_csv(&data.fixes))?;
-    // The scenario estimate needs: this calibration only; a designed slew as its replay.
-    let mut s = scenario.clone();
-    match &prepared.slew {
-        Some(rates) => {
-            write_file(
-                &out.join("slew.csv"),
-                slewcal::sim::recorded::format_rate_csv(rates),
-            )?;
-            s.study.calibrations = vec!["replay".into()];
-            s.replay.file = "slew.csv".into();
-            s.replay.reorient = calibration == "improved_optimal_slew";
-        }
-        None => s.study.calibrations = vec![calibration.to_string()],
+    write_file(&out.join(IMU_CSV), format_imu_csv(&data.imu))?;
+    write_file(&out.join(FIXES_CSV), format_fixes_csv(&data.fixes))?;
+    if let Some(rates) = &prepared.slew {
+        write_file(&out.join(SLEW_CSV), format_rate_csv(rates))?;
     }
-    s.replay_rates = None;
+    let s = prepared.estimate_scenario(&scenario, SLEW_CSV);
     write_file(
-        &out.join("scenario.toml"),
+        &out.join(SCENARIO_TOML),
         format!(
             "# written by `slewcal simulate --calibration {calibration} --seed {seed}` from {origin}\n{}",
             s.to_toml_string()
         ),
     )?;
-    let truth = Truth {
-        slewcal_version: env!("CARGO_PKG_VERSION").to_string(),
-        calibration: calibration.to_string(),
-        mission: prepared.mission.clone(),
+    let truth = Truth::new(
+        system.model.layout(),
+        calibration,
+        prepared.mission.clone(),
         seed,
-        noise: opts.noise,
-        sensor_rate_hz: opts.rate_hz,
-        sensor_format: opts.format,
-        instrument_errors: layout
-            .instrument_range()
-            .map(|i| {
-                let (name, unit) = layout.state(i).expect("in layout");
-                StateValue {
-                    name,
-                    unit: unit.to_string(),
-                    value: theta[i],
-                }
-            })
-            .collect(),
-    };
+        &opts,
+        &theta,
+    );
     // truth.json last: the record it describes is complete.
-    write_json_report(out, "truth.json", &truth, false)?;
+    write_json_report(out, TRUTH_JSON, &truth, false)?;
     println(&format!(
         "slewcal simulate — calibration `{calibration}`, scenario: {origin}\n{} IMU samples ({}, {} Hz), {} fixes, seed {seed}{}\nwrote {}, {}, {}, {}",
         data.imu.times_s.len(),
@@ -116,9 +67,9 @@ pub fn run(
         opts.rate_hz,
         data.fixes.len(),
         if opts.noise { "" } else { ", no noise" },
-        out.join("imu.csv").display(),
-        out.join("fixes.csv").display(),
-        out.join("truth.json").display(),
-        out.join("scenario.toml").display(),
+        out.join(IMU_CSV).display(),
+        out.join(FIXES_CSV).display(),
+        out.join(TRUTH_JSON).display(),
+        out.join(SCENARIO_TOML).display(),
     ))
 }

@@ -1,9 +1,10 @@
 //! Simulation and recorded data: nonlinear strapdown navigation (the truth of the linear
-//! model), the truth simulator, the recorded-data files, the estimator, its consistency tests
-//! and the Monte Carlo.
+//! model), the truth simulator, the recorded-data files and the files of a data set
+//! (`truth.json`, `estimate.json`), the estimator, its consistency tests and the Monte Carlo.
 
 pub mod consistency;
 pub mod estimate;
+pub mod files;
 pub mod impact;
 pub mod montecarlo;
 pub mod recorded;

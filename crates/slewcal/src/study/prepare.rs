@@ -100,3 +100,26 @@ pub fn prepare_calibration(
         slew,
     })
 }
+
+impl PreparedCalibration {
+    /// The scenario that estimates from data recorded on this calibration: `scenario` with this
+    /// calibration only; a designed slew as the `replay` of its rate history, the file
+    /// `slew_file` (relative to the scenario's file), with the improved slew's reorientation
+    /// where the calibration has it. Not resolved: [`Scenario::replay_rates`] is empty until
+    /// the written scenario is read back ([`Scenario::from_file`]).
+    pub fn estimate_scenario(&self, scenario: &Scenario, slew_file: &str) -> Scenario {
+        let mut s = scenario.clone();
+        match &self.slew {
+            Some(_) => {
+                s.study.calibrations = vec!["replay".into()];
+                s.replay.file = slew_file.into();
+                s.replay.reorient = crate::scenario::calibration(&self.name)
+                    .and_then(|k| k.reorientation(scenario))
+                    .is_some();
+            }
+            None => s.study.calibrations = vec![self.name.clone()],
+        }
+        s.replay_rates = None;
+        s
+    }
+}

@@ -1,0 +1,295 @@
+//! The files of a recorded-data set, as the truth simulator's caller writes them and the
+//! estimator's caller reads them: their names ([`IMU_CSV`], [`FIXES_CSV`], [`SLEW_CSV`],
+//! [`SCENARIO_TOML`], [`TRUTH_JSON`], [`ESTIMATE_JSON`]), `truth.json` ([`Truth`]: the
+//! instrument errors injected, [`draw_injected_errors`]), `estimate.json` ([`EstimateReport`]:
+//! the estimate, its 1σ and consistency, and the compensation of the error model
+//! `ũ = u + b + (diag(s) + [m×] + ñ) u`, MODEL.md "Instrument errors"), and reading the IMU
+//! and fixes CSVs of a set from their paths ([`load_recorded`], the readers of
+//! [`crate::sim::recorded`]). The library renders nothing to a terminal and writes nothing:
+//! the caller serializes these and writes them.
+
+use crate::filter::System;
+use crate::model::instrument::ErrorModel;
+use crate::model::state::{StateLayout, NAV_DIM};
+use crate::sim::consistency::{estimate_consistency, Consistency};
+use crate::sim::estimate::Estimate;
+use crate::sim::recorded::{
+    read_fixes_csv, read_imu_csv, DataError, ImuFormat, ImuReadOptions, ImuReadReport, RecordedData,
+};
+use crate::sim::sensor::{draw_truth, SimOptions};
+use nalgebra::DVector;
+use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+/// The IMU samples ([`crate::sim::recorded::format_imu_csv`]).
+pub const IMU_CSV: &str = "imu.csv";
+/// The position fixes ([`crate::sim::recorded::format_fixes_csv`]).
+pub const FIXES_CSV: &str = "fixes.csv";
+/// A designed slew's rate history, the `replay.file` of [`SCENARIO_TOML`].
+pub const SLEW_CSV: &str = "slew.csv";
+/// The scenario that estimates from the set.
+pub const SCENARIO_TOML: &str = "scenario.toml";
+/// What was injected ([`Truth`]); written last, it marks a complete set.
+pub const TRUTH_JSON: &str = "truth.json";
+/// The estimate from a set ([`EstimateReport`]).
+pub const ESTIMATE_JSON: &str = "estimate.json";
+
+/// The true state a record injects: instrument errors drawn from the prior of `model`
+/// ([`draw_truth`], which draws every state, so the random stream is that of a full draw),
+/// a zero navigation part (the record does not depend on the estimator's initial error), and
+/// everything zero with `zero_errors`.
+pub fn draw_injected_errors(
+    model: &ErrorModel,
+    rng: &mut impl rand::Rng,
+    zero_errors: bool,
+) -> DVector<f64> {
+    let mut theta = draw_truth(model, rng);
+    theta.rows_mut(0, NAV_DIM).fill(0.0);
+    if zero_errors {
+        theta.fill(0.0);
+    }
+    theta
+}
+
+/// `truth.json`: what was injected.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Truth {
+    pub slewcal_version: String,
+    pub calibration: String,
+    pub mission: Option<String>,
+    pub seed: u64,
+    pub noise: bool,
+    pub sensor_rate_hz: f64,
+    pub sensor_format: ImuFormat,
+    /// The true instrument errors, per state.
+    pub instrument_errors: Vec<StateValue>,
+}
+
+/// One state's value, with its name and unit.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct StateValue {
+    pub name: String,
+    pub unit: String,
+    pub value: f64,
+}
+
+impl Truth {
+    /// The truth of a record of calibration `calibration` (designed for `mission`), simulated
+    /// with `options` from `seed`, with injected state `theta` (full layout; its instrument
+    /// part is written).
+    pub fn new(
+        layout: &StateLayout,
+        calibration: &str,
+        mission: Option<String>,
+        seed: u64,
+        options: &SimOptions,
+        theta: &DVector<f64>,
+    ) -> Truth {
+        Truth {
+            slewcal_version: env!("CARGO_PKG_VERSION").to_string(),
+            calibration: calibration.to_string(),
+            mission,
+            seed,
+            noise: options.noise,
+            sensor_rate_hz: options.rate_hz,
+            sensor_format: options.format,
+            instrument_errors: layout
+                .instrument_range()
+                .map(|i| {
+                    let (name, unit) = layout.state(i).expect("in layout");
+                    StateValue {
+                        name,
+                        unit: unit.to_string(),
+                        value: theta[i],
+                    }
+                })
+                .collect(),
+        }
+    }
+}
+
+/// How the compensation reads (the `error_model` of `estimate.json`).
+pub const ERROR_MODEL_TEXT: &str = "reading = u + b + (diag(s) + [m×] + ñ) u, ñ = [[0,n3,n2],[n3,0,n1],[n2,n1,0]]; compensate by solving for u";
+
+/// `estimate.json`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct EstimateReport {
+    pub slewcal_version: String,
+    pub imu_file: String,
+    pub fixes_file: String,
+    pub imu_format: ImuFormat,
+    pub calibration: String,
+    pub fixes: usize,
+    pub steps: usize,
+    /// The largest gap in the IMU samples that was accepted (s; 0: none).
+    pub max_gap_s: f64,
+    /// Gaps (intervals longer than 1.5 median intervals) integrated across.
+    pub gaps_bridged: usize,
+    /// RMS of the position residuals over the second half of the fixes (m).
+    pub residual_rms_m: f64,
+    /// Mean normalized innovation squared (3 expected).
+    pub nis_mean: f64,
+    /// The time stamp subtracted from every recorded time (s).
+    pub time_offset_s: f64,
+    /// Whether every consistency test passes.
+    pub consistent: bool,
+    /// The filter's consistency tests on these data (NIS, residual, prior).
+    pub consistency: Consistency,
+    /// How to compensate: the IMU reads `ũ = u + b + (diag(s) + [m×] + ñ) u` for true input
+    /// `u` (gyro: ω_IP^P in rad/s; accel: f^P in m/s²), ñ = [[0,n3,n2],[n3,0,n1],[n2,n1,0]];
+    /// solve for u ([`ERROR_MODEL_TEXT`]).
+    pub error_model: String,
+    /// Per instrument state: estimate, its 1σ, the prior 1σ, and the covariance analysis's 1σ.
+    pub states: Vec<StateEstimate>,
+    /// Block name (`gyro_bias`, …) → the estimated [x, y, z].
+    pub compensation: BTreeMap<String, [f64; 3]>,
+}
+
+/// One instrument state of an estimate.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct StateEstimate {
+    pub name: String,
+    pub unit: String,
+    pub estimate: f64,
+    pub sigma: f64,
+    pub prior_sigma: f64,
+    pub covariance_sigma: f64,
+}
+
+/// Where the data of an estimate came from, and how they were read.
+#[derive(Debug, Clone, PartialEq)]
+pub struct EstimateSource {
+    /// The IMU and fixes files as the caller names them.
+    pub imu_file: String,
+    pub fixes_file: String,
+    /// The longest gap accepted ([`ImuReadOptions::max_gap_s`], s).
+    pub max_gap_s: f64,
+    /// What reading the IMU file found.
+    pub read: ImuReadReport,
+    /// Subtracted from every recorded time ([`RecordedData::shift_time_s`], s).
+    pub time_offset_s: f64,
+}
+
+impl EstimateReport {
+    /// The report of estimate `est` of calibration `calibration` on `system` from `data`
+    /// (read as `source` says), beside `covariance_sigma`, the final 1σ of the covariance
+    /// analysis of the same calibration (full layout).
+    pub fn new(
+        system: &System,
+        calibration: &str,
+        est: &Estimate,
+        covariance_sigma: &DVector<f64>,
+        data: &RecordedData,
+        source: &EstimateSource,
+    ) -> EstimateReport {
+        let layout = system.model.layout();
+        let prior = system.model.prior_sigma();
+        let states = layout
+            .instrument_range()
+            .map(|i| {
+                let (n, u) = layout.state(i).expect("in layout");
+                StateEstimate {
+                    name: n,
+                    unit: u.to_string(),
+                    estimate: est.theta[i],
+                    sigma: est.p_final[(i, i)].sqrt(),
+                    prior_sigma: prior[i],
+                    covariance_sigma: covariance_sigma[i],
+                }
+            })
+            .collect();
+        let compensation = layout
+            .instrument_blocks()
+            .map(|b| {
+                let r = b.range.start;
+                (
+                    b.name.clone(),
+                    [est.theta[r], est.theta[r + 1], est.theta[r + 2]],
+                )
+            })
+            .collect();
+        let consistency = estimate_consistency(est, &system.model);
+        EstimateReport {
+            slewcal_version: env!("CARGO_PKG_VERSION").to_string(),
+            imu_file: source.imu_file.clone(),
+            fixes_file: source.fixes_file.clone(),
+            imu_format: data.imu.format,
+            calibration: calibration.to_string(),
+            fixes: est.n_fixes,
+            steps: est.n_steps,
+            max_gap_s: source.max_gap_s,
+            gaps_bridged: source.read.gaps_bridged,
+            residual_rms_m: est.residual_rms_m,
+            nis_mean: est.nis_mean,
+            time_offset_s: source.time_offset_s,
+            consistent: consistency.consistent(),
+            consistency,
+            error_model: ERROR_MODEL_TEXT.into(),
+            states,
+            compensation,
+        }
+    }
+}
+
+/// Which file of a recorded-data set.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum RecordedFile {
+    Imu,
+    Fixes,
+}
+
+/// A file of a recorded-data set that could not be read or used.
+#[derive(Debug, thiserror::Error)]
+pub enum RecordedFileError {
+    #[error("cannot read data file {}", path.display())]
+    Read {
+        path: PathBuf,
+        file: RecordedFile,
+        #[source]
+        source: std::io::Error,
+    },
+    /// The file's text is not a valid data file: `source` names the line and column.
+    #[error("cannot use data file {}", path.display())]
+    Data {
+        path: PathBuf,
+        file: RecordedFile,
+        #[source]
+        source: DataError,
+    },
+}
+
+/// Read the recorded-data set of IMU file `imu` and fixes file `fixes` (each streamed, see
+/// [`read_imu_csv`] and [`read_fixes_csv`]; every fix within the IMU's time span), and what
+/// reading the IMU file found.
+pub fn load_recorded(
+    imu: &Path,
+    fixes: &Path,
+    options: &ImuReadOptions,
+) -> Result<(RecordedData, ImuReadReport), RecordedFileError> {
+    let open = |path: &Path, file: RecordedFile| {
+        std::fs::File::open(path)
+            .map(std::io::BufReader::new)
+            .map_err(|source| RecordedFileError::Read {
+                path: path.to_path_buf(),
+                file,
+                source,
+            })
+    };
+    let data_err = |path: &Path, file: RecordedFile, source: DataError| RecordedFileError::Data {
+        path: path.to_path_buf(),
+        file,
+        source,
+    };
+    let (imu_rec, report) = read_imu_csv(open(imu, RecordedFile::Imu)?, options)
+        .map_err(|e| data_err(imu, RecordedFile::Imu, e))?;
+    let fixes_rec = read_fixes_csv(open(fixes, RecordedFile::Fixes)?, Some(imu_rec.span_s()))
+        .map_err(|e| data_err(fixes, RecordedFile::Fixes, e))?;
+    Ok((
+        RecordedData {
+            imu: imu_rec,
+            fixes: fixes_rec,
+        },
+        report,
+    ))
+}
