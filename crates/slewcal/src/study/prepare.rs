@@ -38,7 +38,7 @@ pub fn prepare_calibration_alone(
 }
 
 /// Prepare calibration `name` of `scenario` (designed slews for `mission`, default the first
-/// listed): fix its profile and run the covariance filter on it.
+/// listed): validate the scenario, fix its profile and run the covariance filter on it.
 pub fn prepare_calibration(
     scenario: &Scenario,
     system: &System,
@@ -46,6 +46,7 @@ pub fn prepare_calibration(
     mission: Option<&str>,
     missions: &[MissionRun],
 ) -> Result<PreparedCalibration, StudyError> {
+    scenario.validate()?;
     let unknown = |name: &str, value: String, allowed: &str| StudyError::Argument {
         name: name.into(),
         value,
