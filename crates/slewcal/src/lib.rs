@@ -21,12 +21,15 @@
 //! | [`orient`] | the constant orientation of a zero-mean slew, W and its bound (eq. 3.12–3.16) |
 //! | [`truth`] | nonlinear strapdown navigation, the reference of the linear model |
 //! | [`recorded`] | recorded data: the IMU CSV (rates or increments) and the fixes CSV, with errors naming line and column |
+//! | [`sim::files`] | a recorded-data set's files: names, `truth.json`, `estimate.json`, reading the IMU and fixes files by path |
 //! | [`sensor`] | the truth simulator: true motion, injected instrument errors, white noise (VRW/ARW), noisy fixes |
 //! | [`estimate`] | strapdown navigation from recorded readings and the closed-loop error-state Kalman filter |
 //! | [`consistency`] | whether a result fits its model: NIS, residual and prior tests of an estimate; χ² quantiles |
 //! | [`montecarlo`] | Monte Carlo of simulate + estimate against the covariance analysis: NEES, RMS, mission miss |
 //! | [`scenario`] | the scenario file: every value, defaults, validation |
+//! | [`scenario::file`] | a scenario read from its file, with `replay.file` resolved beside it |
 //! | [`study`] | running a scenario's calibrations and summarizing them |
+//! | [`study::files`] | the study directory's and the Monte Carlo's file names and CSV texts |
 //!
 //! ```
 //! use slewcal::scenario::Scenario;

@@ -14,8 +14,8 @@ use crate::numerics::{find_root, RootError, RootTolerance};
 use nalgebra::{DMatrix, DVector, Matrix2};
 use std::convert::Infallible;
 
-/// The miss that an instrument covariance leaves (serialized flat into `summary.json`'s and
-/// `orient --json`'s miss entries, in this field order).
+/// The miss that an instrument covariance leaves (serialized flat into the miss entries of
+/// `summary.json` and of the orientation design, in this field order).
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct MissStatistics {
     /// `λ_DRᵀ P_ii λ_DR + λ_CRᵀ P_ii λ_CR` (m²), the index of Figures 6-9 and 6-10.

@@ -3,6 +3,7 @@
 //! (`truth.json`, `estimate.json`), the estimator, its consistency tests and the Monte Carlo.
 
 pub mod consistency;
+mod csv;
 pub mod estimate;
 pub mod files;
 pub mod impact;
