@@ -60,7 +60,7 @@ impl Scenario {
                 key: "replay.file".into(),
                 value,
                 path: file,
-                source,
+                source: Box::new(source),
             }
         })?;
         self.replay_rates = Some(rates);

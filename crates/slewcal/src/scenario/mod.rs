@@ -99,7 +99,7 @@ pub enum ScenarioError {
         value: String,
         path: PathBuf,
         #[source]
-        source: crate::sim::recorded::DataError,
+        source: Box<crate::sim::recorded::DataError>,
     },
 }
 

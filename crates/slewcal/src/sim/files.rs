@@ -293,3 +293,54 @@ pub fn load_recorded(
         report,
     ))
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::sim::recorded::{FIXES_HEADER, IMU_RATES_HEADER};
+
+    #[test]
+    fn load_recorded_reads_both_files_and_names_the_one_that_fails() {
+        let dir = std::env::temp_dir().join(format!("slewcal-sim-files-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let imu = dir.join(IMU_CSV);
+        let fixes = dir.join(FIXES_CSV);
+        let mut text = format!("{IMU_RATES_HEADER}\n");
+        for k in 0..5 {
+            text.push_str(&format!("{},0.1,0,0,0,0,-9.8\n", k as f64 * 0.01));
+        }
+        std::fs::write(&imu, &text).unwrap();
+        std::fs::write(&fixes, format!("{FIXES_HEADER}\n0.02,1,2,3\n")).unwrap();
+        let options = ImuReadOptions::default();
+        let (data, report) = load_recorded(&imu, &fixes, &options).unwrap();
+        assert_eq!(data.imu.times_s.len(), 5);
+        assert_eq!(data.fixes.len(), 1);
+        assert_eq!(report.gaps_bridged, 0);
+        // A fix outside the IMU's span: the fixes file's error, naming its line.
+        std::fs::write(&fixes, format!("{FIXES_HEADER}\n0.5,1,2,3\n")).unwrap();
+        match load_recorded(&imu, &fixes, &options).unwrap_err() {
+            RecordedFileError::Data { path, file, source } => {
+                assert_eq!(
+                    (path, file, source.line),
+                    (fixes.clone(), RecordedFile::Fixes, 2)
+                );
+            }
+            e => panic!("{e}"),
+        }
+        // A missing IMU file.
+        let none = dir.join("none.csv");
+        let e = load_recorded(&none, &fixes, &options).unwrap_err();
+        assert!(
+            matches!(
+                &e,
+                RecordedFileError::Read {
+                    file: RecordedFile::Imu,
+                    ..
+                }
+            ),
+            "{e}"
+        );
+        assert!(e.to_string().contains("none.csv"), "{e}");
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+}
