@@ -7,7 +7,7 @@ use crate::study_files::REPORT_HTML;
 use crate::tables;
 use slewcal::scenario::{Scenario, ScenarioError};
 use slewcal::study::files::{data_files, SUMMARY_JSON};
-use slewcal::study::{run_missions, run_study_with_progress, study_units, Study, StudyError};
+use slewcal::study::{run_missions_study, run_study_with_progress, study_units, StudyError};
 use std::path::{Path, PathBuf};
 
 /// A failure of a command, with its exit code.
@@ -226,17 +226,7 @@ fn mission(path: Option<&Path>, json: bool) -> Result<(), CliError> {
     }
     // Only the missions: no calibration is run.
     scenario.study.calibrations.clear();
-    let system = scenario.system().map_err(CliError::scenario)?;
-    let (flight, missions) = run_missions(&scenario, &system).map_err(CliError::study)?;
-    let flight = flight.expect("missions listed");
-    let study = Study {
-        scenario,
-        layout: system.model.layout().clone(),
-        model: std::sync::Arc::new(system.model),
-        flight: Some(flight),
-        missions,
-        calibrations: Vec::new(),
-    };
+    let study = run_missions_study(&scenario).map_err(CliError::study)?;
     let summary = study.summary();
     if json {
         println(&serde_json::to_string_pretty(&summary.missions).expect("serializes"))

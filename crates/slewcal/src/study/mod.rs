@@ -34,7 +34,7 @@ pub mod run;
 
 pub use run::{
     designed_mission, replayed_slew_attitude, run_calibration_for_missions,
-    run_designed_calibration, run_missions, run_named_calibration, run_study,
+    run_designed_calibration, run_missions, run_missions_study, run_named_calibration, run_study,
     run_study_with_progress, study_units,
 };
 

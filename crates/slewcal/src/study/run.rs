@@ -76,6 +76,21 @@ pub fn run_missions(
     Ok((Some(flight), missions))
 }
 
+/// A study of the scenario's missions alone: the flight and the covectors of every mission it
+/// lists ([`run_missions`]), no calibration run (the calibrations need not be listed).
+pub fn run_missions_study(scenario: &Scenario) -> Result<Study, StudyError> {
+    let system = scenario.system()?;
+    let (flight, missions) = run_missions(scenario, &system)?;
+    Ok(Study {
+        scenario: scenario.clone(),
+        layout: system.model.layout().clone(),
+        model: std::sync::Arc::new(system.model),
+        flight,
+        missions,
+        calibrations: Vec::new(),
+    })
+}
+
 /// Run one named calibration of a scenario on its system (no mission index). The scenario is
 /// validated first, as by every `run_` function here.
 pub fn run_named_calibration(
