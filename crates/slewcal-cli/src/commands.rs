@@ -3,50 +3,25 @@
 use crate::args::{Cli, Command};
 use crate::output::{prepare_dir, print, println, remove_file, write_file};
 use crate::progress::Progress;
-use crate::study_files::{sigma_file_name, slew_file_name, FLIGHT_CSV, REPORT_HTML, SUMMARY_JSON};
+use crate::study_files::REPORT_HTML;
 use crate::tables;
 use slewcal::scenario::{Scenario, ScenarioError};
-use slewcal::sim::recorded::{format_rate_csv, parse_rate_csv, RateCsvError};
-use slewcal::study::{
-    index_file_name, run_file_stem, run_missions, run_study_with_progress, study_units, Study,
-    StudyError,
-};
-use std::fs;
+use slewcal::study::files::{data_files, SUMMARY_JSON};
+use slewcal::study::{run_missions_study, run_study_with_progress, study_units, StudyError};
 use std::path::{Path, PathBuf};
 
 /// A failure of a command, with its exit code.
 #[derive(Debug, thiserror::Error)]
 pub enum CliError {
-    #[error("cannot read scenario file {path}")]
-    ReadScenario {
-        path: PathBuf,
-        #[source]
-        source: std::io::Error,
-    },
-    #[error("invalid scenario {origin}")]
-    Scenario {
-        origin: String,
-        #[source]
-        source: ScenarioError,
-    },
+    /// The scenario file could not be read, parsed or validated, or a file a key names
+    /// (`replay.file`) could not be used: the library's error names the file and the key.
+    #[error(transparent)]
+    ScenarioFile(ScenarioError),
     #[error("invalid argument {flag} = {value}; allowed: {allowed}")]
     BadArgument {
         flag: String,
         value: String,
         allowed: String,
-    },
-    #[error("scenario key `replay.file` = \"{value}\": cannot read {}", path.display())]
-    ReadReplayFile {
-        value: String,
-        path: PathBuf,
-        #[source]
-        source: std::io::Error,
-    },
-    #[error("scenario key `replay.file`: cannot use rate file {path}")]
-    RateFile {
-        path: PathBuf,
-        #[source]
-        source: RateCsvError,
     },
     /// A library error; one about an argument of the call is turned into
     /// [`CliError::BadArgument`] by [`CliError::study`] instead.
@@ -109,10 +84,7 @@ pub enum CliError {
 impl CliError {
     pub fn exit_code(&self) -> u8 {
         match self {
-            CliError::ReadScenario { .. }
-            | CliError::Scenario { .. }
-            | CliError::ReadReplayFile { .. }
-            | CliError::RateFile { .. }
+            CliError::ScenarioFile(_)
             | CliError::OutDir { .. }
             | CliError::BadArgument { .. }
             | CliError::StudyDir { .. }
@@ -254,17 +226,7 @@ fn mission(path: Option<&Path>, json: bool) -> Result<(), CliError> {
     }
     // Only the missions: no calibration is run.
     scenario.study.calibrations.clear();
-    let system = scenario.system().map_err(CliError::scenario)?;
-    let (flight, missions) = run_missions(&scenario, &system).map_err(CliError::study)?;
-    let flight = flight.expect("missions listed");
-    let study = Study {
-        scenario,
-        layout: system.model.layout().clone(),
-        model: std::sync::Arc::new(system.model),
-        flight: Some(flight),
-        missions,
-        calibrations: Vec::new(),
-    };
+    let study = run_missions_study(&scenario).map_err(CliError::study)?;
     let summary = study.summary();
     if json {
         println(&serde_json::to_string_pretty(&summary.missions).expect("serializes"))
@@ -277,33 +239,10 @@ fn mission(path: Option<&Path>, json: bool) -> Result<(), CliError> {
 pub fn load_scenario(path: Option<&Path>) -> Result<(Scenario, String), CliError> {
     match path {
         None => Ok((Scenario::default(), "embedded default".to_string())),
-        Some(p) => {
-            let text = fs::read_to_string(p).map_err(|source| CliError::ReadScenario {
-                path: p.to_path_buf(),
-                source,
-            })?;
-            let mut s = Scenario::from_toml_str(&text).map_err(|source| CliError::Scenario {
-                origin: p.display().to_string(),
-                source,
-            })?;
-            if !s.replay.file.is_empty() {
-                let file = p.parent().unwrap_or(Path::new(".")).join(&s.replay.file);
-                let rates = fs::read_to_string(&file)
-                    .map_err(|source| CliError::ReadReplayFile {
-                        value: s.replay.file.clone(),
-                        path: file.clone(),
-                        source,
-                    })
-                    .and_then(|t| {
-                        parse_rate_csv(&t).map_err(|source| CliError::RateFile {
-                            path: file.clone(),
-                            source,
-                        })
-                    })?;
-                s.replay_rates = Some(rates);
-            }
-            Ok((s, p.display().to_string()))
-        }
+        Some(p) => Ok((
+            Scenario::from_file(p).map_err(CliError::ScenarioFile)?,
+            p.display().to_string(),
+        )),
     }
 }
 
@@ -350,28 +289,9 @@ fn study(path: Option<&Path>, out: &Path, json: bool, quiet: bool) -> Result<(),
     // written, and the new one is written last.
     let summary_path = out.join(SUMMARY_JSON);
     remove_file(&summary_path)?;
-    for c in &study.calibrations {
-        write_file(
-            &out.join(sigma_file_name(&run_file_stem(c))),
-            sigma_csv(&study, c),
-        )?;
-        if let (Some(rates), Some(_)) = (&c.slew, &c.mission) {
-            write_file(
-                &out.join(slew_file_name(&run_file_stem(c))),
-                format_rate_csv(rates),
-            )?;
-        }
+    for (name, text) in data_files(&study) {
+        write_file(&out.join(name), text)?;
     }
-    for (k, (m, cov)) in study.mission_covectors().into_iter().enumerate() {
-        write_file(
-            &out.join(index_file_name(&m.name, cov.form)),
-            index_csv(&study, &m.name, k),
-        )?;
-    }
-    write_file(
-        &out.join(FLIGHT_CSV),
-        crate::study_files::flight_csv(&study.flight_profile()),
-    )?;
     // Figures and report from the files just written and the summary's text: the code path
     // of `slewcal report`, which reads the same text from summary.json.
     crate::report_cmd::write_report_with_summary(out, &summary_json)?;
@@ -388,48 +308,4 @@ fn study(path: Option<&Path>, out: &Path, json: bool, quiet: bool) -> Result<(),
             out.join(REPORT_HTML).display()
         ))
     }
-}
-
-/// `time_s` and the 1σ of every state at t = 0 and after every fix.
-fn sigma_csv(study: &Study, c: &slewcal::study::CalibrationRun) -> String {
-    let mut s = String::from("time_s");
-    for n in study.layout.state_names() {
-        s.push(',');
-        s.push_str(&n);
-    }
-    s.push('\n');
-    for (t, sig) in c.record.times_s.iter().zip(&c.record.sigma) {
-        s.push_str(&format!("{t:.6}"));
-        for v in sig.iter() {
-            s.push_str(&format!(",{v:.9e}"));
-        }
-        s.push('\n');
-    }
-    s
-}
-
-/// `time_s` and the mission index (m²) of every calibration at t = 0 and after every fix, for
-/// entry `k` of [`Study::mission_covectors`].
-fn index_csv(study: &Study, mission: &str, k: usize) -> String {
-    let runs: Vec<_> = study.runs_for_mission(mission).collect();
-    let mut s = String::from("time_s");
-    for c in &runs {
-        s.push(',');
-        s.push_str(&c.name);
-    }
-    s.push('\n');
-    let Some(first) = runs.first() else {
-        return s;
-    };
-    for (row, t) in first.record.times_s.iter().enumerate() {
-        s.push_str(&format!("{t:.6}"));
-        for c in &runs {
-            match c.index_history[k].get(row) {
-                Some(v) => s.push_str(&format!(",{v:.9e}")),
-                None => s.push(','),
-            }
-        }
-        s.push('\n');
-    }
-    s
 }

@@ -19,9 +19,9 @@
 //! | 4 | [`mission`] | the ballistic flight, its range solution, the miss covectors (eq. 2.19–2.31), index, CEP and budget |
 //! | 5 | [`analysis`] | prior-free information and unobservable combinations (eq. 4.8, 4.11, 4.15, 4.17–4.21) |
 //! | 5 | [`design`] | maneuver designers behind [`design::Designer`] (the greedy optimal slew, §5.1), the public mission-index objective, the §3.3 orientation design |
-//! | 5 | [`sim`] | the nonlinear truth: strapdown navigation, the simulator, recorded-data files, the estimator on recorded data, consistency tests, Monte Carlo |
-//! | 6 | [`scenario`] | the scenario file: every key declared once with its doc, default and range; the typed catalogues of fixtures, calibrations and missions (of error terms: `model::instrument::terms`); the factory of the system |
-//! | 7 | [`study`] | running a scenario's calibrations and missions and summarizing them |
+//! | 5 | [`sim`] | the nonlinear truth: strapdown navigation, the simulator, recorded-data files and data sets ([`sim::files`]: names, `truth.json`, `estimate.json`), the estimator on recorded data, consistency tests, Monte Carlo |
+//! | 6 | [`scenario`] | the scenario file: every key declared once with its doc, default and range; the typed catalogues of fixtures, calibrations and missions (of error terms: `model::instrument::terms`); the factory of the system; a scenario read from its file ([`scenario::file`]) |
+//! | 7 | [`study`] | running a scenario's calibrations and missions and summarizing them; the study directory's file names and CSV texts ([`study::files`]) |
 //!
 //! ```
 //! use slewcal::scenario::Scenario;

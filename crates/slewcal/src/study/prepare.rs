@@ -38,7 +38,7 @@ pub fn prepare_calibration_alone(
 }
 
 /// Prepare calibration `name` of `scenario` (designed slews for `mission`, default the first
-/// listed): fix its profile and run the covariance filter on it.
+/// listed): validate the scenario, fix its profile and run the covariance filter on it.
 pub fn prepare_calibration(
     scenario: &Scenario,
     system: &System,
@@ -46,6 +46,7 @@ pub fn prepare_calibration(
     mission: Option<&str>,
     missions: &[MissionRun],
 ) -> Result<PreparedCalibration, StudyError> {
+    scenario.validate()?;
     let unknown = |name: &str, value: String, allowed: &str| StudyError::Argument {
         name: name.into(),
         value,
@@ -99,4 +100,27 @@ pub fn prepare_calibration(
         record,
         slew,
     })
+}
+
+impl PreparedCalibration {
+    /// The scenario that estimates from data recorded on this calibration: `scenario` with this
+    /// calibration only; a designed slew as the `replay` of its rate history, the file
+    /// `slew_file` (relative to the scenario's file), with the improved slew's reorientation
+    /// where the calibration has it. Not resolved: [`Scenario::replay_rates`] is empty until
+    /// the written scenario is read back ([`Scenario::from_file`]).
+    pub fn estimate_scenario(&self, scenario: &Scenario, slew_file: &str) -> Scenario {
+        let mut s = scenario.clone();
+        match &self.slew {
+            Some(_) => {
+                s.study.calibrations = vec!["replay".into()];
+                s.replay.file = slew_file.into();
+                s.replay.reorient = crate::scenario::calibration(&self.name)
+                    .and_then(|k| k.reorientation(scenario))
+                    .is_some();
+            }
+            None => s.study.calibrations = vec![self.name.clone()],
+        }
+        s.replay_rates = None;
+        s
+    }
 }
