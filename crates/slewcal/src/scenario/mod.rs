@@ -14,7 +14,7 @@
 //!   ([`ScenarioError`]), never a silent default. A partial file is completed from the
 //!   defaults, so a scenario need only hold what it changes. Validation (`validate`):
 //!   [`Scenario::validate`], and [`Scenario::validate_missions`] for the missions alone.
-//! * [`file`]: [`Scenario::from_file`] reads a scenario file and the files its keys name
+//! * [`file`](mod@file): [`Scenario::from_file`] reads a scenario file and the files its keys name
 //!   (`replay.file`, relative to the scenario's directory).
 //! * The reference (`reference`): [`Scenario::commented_default`] renders the default
 //!   scenario with a comment on every key (`slewcal scenario`), [`Scenario::reference_markdown`]

@@ -7,7 +7,6 @@
 use crate::mission::CovectorForm;
 use crate::model::earth::{MU_M3_S2, OMEGA_E_RAD_S};
 use crate::section;
-use serde::{Deserialize, Serialize};
 
 section! {
     /// What `slewcal study` runs.
@@ -142,24 +141,5 @@ section! {
     }
 }
 
-/// Which axes define the platform frame P (`model.platform_frame`).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum PlatformFrame {
-    /// An abstract platform frame; both triads are misaligned from it (the thesis, 33 states).
-    #[default]
-    Platform,
-    /// P is the accelerometer triad's frame: no accelerometer misalignment states (30), so a
-    /// common rotation of both triads is part of the attitude error, as in calibration tools
-    /// that define the body frame by the accelerometers.
-    Accelerometer,
-}
-
-impl PlatformFrame {
-    pub fn as_str(self) -> &'static str {
-        match self {
-            PlatformFrame::Platform => "platform",
-            PlatformFrame::Accelerometer => "accelerometer",
-        }
-    }
-}
+/// Which axes define the platform frame P (`model.platform_frame`): the model's.
+pub use crate::model::instrument::PlatformFrame;

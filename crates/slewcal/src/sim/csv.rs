@@ -22,7 +22,7 @@ pub struct DataError {
 }
 
 impl DataError {
-    /// Whether this is a gap in the IMU samples longer than [`ImuReadOptions::max_gap_s`]
+    /// Whether this is a gap in the IMU samples longer than [`ImuReadOptions::max_gap_s`](crate::sim::recorded::ImuReadOptions::max_gap_s)
     /// (a caller may say how to bridge it).
     pub fn is_gap(&self) -> bool {
         self.message.starts_with(GAP_MESSAGE)

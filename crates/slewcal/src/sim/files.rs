@@ -137,7 +137,7 @@ pub struct EstimateReport {
     /// The filter's consistency tests on these data (NIS, residual, prior).
     pub consistency: Consistency,
     /// How to compensate: the IMU reads `ũ = u + b + (diag(s) + [m×] + ñ) u` for true input
-    /// `u` (gyro: ω_IP^P in rad/s; accel: f^P in m/s²), ñ = [[0,n3,n2],[n3,0,n1],[n2,n1,0]];
+    /// `u` (gyro: ω_IP^P in rad/s; accel: f^P in m/s²), `ñ = [[0,n3,n2],[n3,0,n1],[n2,n1,0]]`;
     /// solve for u ([`ERROR_MODEL_TEXT`]).
     pub error_model: String,
     /// Per instrument state: estimate, its 1σ, the prior 1σ, and the covariance analysis's 1σ.

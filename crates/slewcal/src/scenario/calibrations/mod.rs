@@ -49,7 +49,7 @@ pub trait CalibrationKind: Sync {
         None
     }
     /// Its motion, fixed in advance, on `system`'s fixture; `None` for a designed kind (see
-    /// [`CalibrationKind::designed_profile`]) or a replay without its rates.
+    /// [`CalibrationKind::designer`]) or a replay without its rates.
     fn profile(&self, scenario: &Scenario, system: &System) -> Option<Box<dyn AttitudeProfile>>;
     /// A designed kind's designer, for the mission whose downrange and crossrange covectors
     /// (full state vectors) are `covectors`.
