@@ -1,6 +1,8 @@
 //! `slewcal estimate`: instrument errors from recorded data.
 
-use crate::commands::{bad_arg, load_scenario, write_json_report, CliError};
+use crate::error::{bad_arg, CliError};
+use crate::input::load_scenario;
+use crate::output::write_json_report;
 use crate::output::{prepare_dir, print};
 use crate::tables::state_table;
 use slewcal::sim::estimate::estimate;

@@ -11,8 +11,10 @@
 mod args;
 mod chart;
 mod commands;
+mod error;
 mod estimate_cmd;
 mod figures;
+mod input;
 mod montecarlo_cmd;
 mod observe_cmd;
 mod orient_cmd;
@@ -32,7 +34,7 @@ fn main() -> ExitCode {
     let cli = args::Cli::parse();
     match commands::run(cli) {
         Ok(()) => ExitCode::SUCCESS,
-        Err(commands::CliError::StdoutClosed) => ExitCode::SUCCESS,
+        Err(error::CliError::StdoutClosed) => ExitCode::SUCCESS,
         Err(err) => {
             // A result that fails its consistency check was written: a warning, not an error.
             let kind = match err.exit_code() {

@@ -1,6 +1,8 @@
 //! `slewcal montecarlo`: simulate + estimate, many times, against the covariance analysis.
 
-use crate::commands::{load_scenario, write_json_report, CliError};
+use crate::error::CliError;
+use crate::input::load_scenario;
+use crate::output::write_json_report;
 use crate::output::{prepare_dir, print};
 use crate::progress::Progress;
 use crate::tables::{render, state_table};

@@ -1,6 +1,7 @@
 //! `slewcal observe`: the prior-free and information analysis of one calibration.
 
-use crate::commands::{bad_arg, load_scenario, CliError};
+use crate::error::{bad_arg, CliError};
+use crate::input::load_scenario;
 use crate::output::{print, println};
 use slewcal::analysis::{Observability, UNOBSERVABLE_INFORMATION};
 use slewcal::scenario::Scenario;

@@ -2,7 +2,8 @@
 //! the orientation design of the baseball stitch (thesis §3.3, `slewcal::design::orient`), printed as
 //! tables or as JSON.
 
-use crate::commands::{bad_arg, load_scenario, CliError};
+use crate::error::{bad_arg, CliError};
+use crate::input::load_scenario;
 use crate::output::{print, println};
 use crate::tables::render;
 use slewcal::design::orient::{start_rotations, Which};

@@ -12,10 +12,11 @@
 //!   real name.
 //! * **Output directories**: [`prepare_dir`] creates the directory and proves it writable
 //!   before a command starts its work, so a bad `--out` fails at once (exit 2).
+//! * **JSON reports**: [`write_json_report`] writes one atomically and prints it too on `--json`.
 
-use crate::commands::CliError;
+use crate::error::CliError;
 use std::io::Write;
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 /// Write `text` to standard output (and flush it).
 pub fn print(text: &str) -> Result<(), CliError> {
@@ -92,6 +93,23 @@ pub fn remove_file(path: &Path) -> Result<(), CliError> {
         }),
         _ => Ok(()),
     }
+}
+
+/// Write `value` as pretty JSON to `dir/name` (atomically; `dir` was prepared by
+/// [`prepare_dir`]), and print it too with `json`. Returns the file's path.
+pub fn write_json_report(
+    dir: &Path,
+    name: &str,
+    value: &impl serde::Serialize,
+    json: bool,
+) -> Result<PathBuf, CliError> {
+    let text = serde_json::to_string_pretty(value).expect("reports serialize");
+    let file = dir.join(name);
+    write_file(&file, &text)?;
+    if json {
+        println(&text)?;
+    }
+    Ok(file)
 }
 
 #[cfg(test)]

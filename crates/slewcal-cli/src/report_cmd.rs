@@ -2,7 +2,7 @@
 //! wrote. `slewcal study` ends with the same drawing on what it just wrote (and the text of
 //! the summary.json it writes after them), so the two reports are the same bytes.
 
-use crate::commands::CliError;
+use crate::error::CliError;
 use crate::output::{prepare_dir, println, write_file};
 use crate::study_files::{StudyFiles, FIGURES_DIR, REPORT_HTML};
 use std::path::Path;

@@ -1,6 +1,8 @@
 //! `slewcal simulate`: the truth simulator's recorded-data set of one calibration.
 
-use crate::commands::{load_scenario, write_json_report, CliError};
+use crate::error::CliError;
+use crate::input::load_scenario;
+use crate::output::write_json_report;
 use crate::output::{prepare_dir, println, write_file};
 use slewcal::sim::files::{
     draw_injected_errors, Truth, FIXES_CSV, IMU_CSV, SCENARIO_TOML, SLEW_CSV, TRUTH_JSON,

@@ -9,7 +9,7 @@
 //! report ([`crate::report`]) read: the calibration label, the scenario line, the instrument
 //! blocks and the budget blocks.
 
-use crate::commands::CliError;
+use crate::error::CliError;
 use slewcal::sim::recorded::parse_rate_csv;
 use slewcal::study::files::{
     sigma_file_name, slew_file_name, FLIGHT_CSV, FLIGHT_CSV_HEADER, SUMMARY_JSON,

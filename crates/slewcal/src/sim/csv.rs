@@ -6,7 +6,8 @@
 
 use std::io::BufRead;
 
-use super::recorded::MAX_ABS_TIME_S;
+/// Largest |time| of a row (s): about 300 years, room for Unix time stamps.
+pub const MAX_ABS_TIME_S: f64 = 1e10;
 
 /// The message of a gap error starts with this.
 pub(crate) const GAP_MESSAGE: &str = "gap of ";

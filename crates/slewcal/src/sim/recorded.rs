@@ -24,7 +24,7 @@
 //! stored as plain `f64` (56 bytes per IMU sample). Rate files (`replay.file`, a designed
 //! slew's `slew_` file) are [`parse_rate_csv`] and [`format_rate_csv`]. No equations.
 
-pub use super::csv::{short_number, DataError};
+pub use super::csv::{short_number, DataError, MAX_ABS_TIME_S};
 
 use super::csv::{check_bound, data_err, parse_table, TableReader, GAP_MESSAGE};
 use nalgebra::Vector3;
@@ -40,8 +40,6 @@ pub const IMU_INCREMENTS_HEADER: &str =
 /// Header of a fixes file.
 pub const FIXES_HEADER: &str = "time_s,x_m,y_m,z_m";
 
-/// Largest |time| of a row (s): about 300 years, room for Unix time stamps.
-pub const MAX_ABS_TIME_S: f64 = 1e10;
 /// Largest |gyro rate| per axis (rad/s); an increment may turn at most this rate times its
 /// interval.
 pub const MAX_ABS_RATE_RAD_S: f64 = 1e4;
