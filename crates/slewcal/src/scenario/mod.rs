@@ -7,6 +7,8 @@
 //!   ([`key`], the [`crate::section!`] macro): the general sections in [`sections`], the
 //!   fixture's in [`fixture`], each calibration's with its kind in [`calibrations`]; the
 //!   `[prior]` keys are declared by the model's blocks ([`prior`]).
+//! * The sections stand in one list, `scenario_sections!`, which declares [`Scenario`] and
+//!   the walk over its sections the reference and the validation use ([`ScenarioSection`]).
 //! * The catalogues map a name to its kind: [`calibrations::CALIBRATIONS`],
 //!   [`missions::MISSIONS`], [`fixture::FIXTURES`], and the error terms'
 //!   [`crate::model::instrument::catalogue`]; the rest of the code asks them.
@@ -124,31 +126,91 @@ pub(crate) fn show(x: f64) -> String {
     crate::sim::recorded::short_number(x)
 }
 
-/// A whole scenario.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
-#[serde(deny_unknown_fields, default)]
-pub struct Scenario {
-    pub study: StudySection,
-    pub calibration: CalibrationSection,
-    pub fixture: FixtureSection,
-    pub site: SiteSection,
-    pub centrifuge: CentrifugeSection,
-    pub noise: NoiseSection,
-    pub prior: PriorSection,
-    pub earth: EarthSection,
-    pub six_position: SixPositionSection,
-    pub baseball_stitch: BaseballStitchSection,
-    pub stabilized: StabilizedSection,
-    pub mission: MissionSection,
-    pub model: ModelSection,
-    pub optimal_slew: OptimalSlewSection,
-    pub improved_optimal_slew: ImprovedOptimalSlewSection,
-    pub replay: ReplaySection,
-    pub sensor: SensorSection,
-    /// The rate history of the `replay` calibration, read from `replay.file` by
-    /// [`Scenario::from_file`] (or [`Scenario::resolve_files`]); not part of the file.
-    #[serde(skip)]
-    pub replay_rates: Option<Vec<(f64, nalgebra::Vector3<f64>)>>,
+/// What the scenario asks of each of its sections: its declared keys, for the reference
+/// (`slewcal scenario`, the README table, the range list), and its check. A section declared
+/// with [`crate::section!`] answers from its declaration; the prior, whose keys are the model's
+/// blocks, lists none here (the reference lists them after `noise`) and checks its
+/// declarations itself.
+pub trait ScenarioSection {
+    /// The section's name and keys as declared, if it declares them.
+    fn declared() -> Option<(&'static str, &'static [key::KeyDecl])>;
+    /// The first value out of its declared range, as an error.
+    fn check(&self) -> Result<(), ScenarioError>;
+}
+
+impl<S: key::Section> ScenarioSection for S {
+    fn declared() -> Option<(&'static str, &'static [key::KeyDecl])> {
+        Some((S::NAME, S::keys()))
+    }
+    fn check(&self) -> Result<(), ScenarioError> {
+        match self.out_of_range() {
+            Some((key, value, allowed)) => Err(ScenarioError::range(key, show(value), allowed)),
+            None => Ok(()),
+        }
+    }
+}
+
+impl ScenarioSection for PriorSection {
+    fn declared() -> Option<(&'static str, &'static [key::KeyDecl])> {
+        None
+    }
+    fn check(&self) -> Result<(), ScenarioError> {
+        self.validate()
+    }
+}
+
+/// Declares [`Scenario`] from its sections in the file's order, one line each, and from the
+/// same list the walk over them that the reference ([`Scenario::declared_sections`]) and the
+/// validation ([`Scenario::check_sections`]) use. A new section is one line here.
+macro_rules! scenario_sections {
+    ($($(#[$doc:meta])* $field:ident: $section:ty,)*) => {
+        /// A whole scenario.
+        #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
+        #[serde(deny_unknown_fields, default)]
+        pub struct Scenario {
+            $($(#[$doc])* pub $field: $section,)*
+            /// The rate history of the `replay` calibration, read from `replay.file` by
+            /// [`Scenario::from_file`] (or [`Scenario::resolve_files`]); not part of the file.
+            #[serde(skip)]
+            pub replay_rates: Option<Vec<(f64, nalgebra::Vector3<f64>)>>,
+        }
+
+        impl Scenario {
+            /// Every section that declares its keys: name and keys, in the file's order.
+            pub fn declared_sections() -> Vec<(&'static str, &'static [key::KeyDecl])> {
+                [$(<$section as ScenarioSection>::declared(),)*]
+                    .into_iter()
+                    .flatten()
+                    .collect()
+            }
+
+            /// Every section's check, in the file's order: the first error.
+            fn check_sections(&self) -> Result<(), ScenarioError> {
+                $(self.$field.check()?;)*
+                Ok(())
+            }
+        }
+    };
+}
+
+scenario_sections! {
+    study: StudySection,
+    calibration: CalibrationSection,
+    fixture: FixtureSection,
+    site: SiteSection,
+    centrifuge: CentrifugeSection,
+    noise: NoiseSection,
+    prior: PriorSection,
+    earth: EarthSection,
+    six_position: SixPositionSection,
+    baseball_stitch: BaseballStitchSection,
+    stabilized: StabilizedSection,
+    mission: MissionSection,
+    model: ModelSection,
+    optimal_slew: OptimalSlewSection,
+    improved_optimal_slew: ImprovedOptimalSlewSection,
+    replay: ReplaySection,
+    sensor: SensorSection,
 }
 
 /// ` (line L, column C)` of a TOML error, where it has a position.

@@ -3,40 +3,11 @@
 //! commented TOML ([`Scenario::commented_default`], `slewcal scenario`) and the README's
 //! Markdown table ([`Scenario::reference_markdown`]). No equations.
 
-use super::key::{self, KeyDecl, Section};
+use super::key::{self, Section};
 use super::{
-    calibration_names, mission_names, prior, BaseballStitchSection, CalibrationSection,
-    CentrifugeSection, EarthSection, FixtureSection, ImprovedOptimalSlewSection, MissionSection,
-    ModelSection, NoiseSection, OptimalSlewSection, PriorSection, ReplaySection, Scenario,
-    SensorSection, SiteSection, SixPositionSection, StabilizedSection, StudySection, FIXTURES,
+    calibration_names, mission_names, prior, NoiseSection, PriorSection, Scenario, FIXTURES,
 };
 use crate::model::instrument::catalogue;
-
-/// Every declared section's name and keys, in the file's order (the prior's keys are the
-/// model's; see [`prior`]).
-pub(super) fn declared_sections() -> Vec<(&'static str, &'static [KeyDecl])> {
-    vec![
-        (StudySection::NAME, StudySection::keys()),
-        (CalibrationSection::NAME, CalibrationSection::keys()),
-        (FixtureSection::NAME, FixtureSection::keys()),
-        (SiteSection::NAME, SiteSection::keys()),
-        (CentrifugeSection::NAME, CentrifugeSection::keys()),
-        (NoiseSection::NAME, NoiseSection::keys()),
-        (EarthSection::NAME, EarthSection::keys()),
-        (SixPositionSection::NAME, SixPositionSection::keys()),
-        (BaseballStitchSection::NAME, BaseballStitchSection::keys()),
-        (StabilizedSection::NAME, StabilizedSection::keys()),
-        (MissionSection::NAME, MissionSection::keys()),
-        (ModelSection::NAME, ModelSection::keys()),
-        (OptimalSlewSection::NAME, OptimalSlewSection::keys()),
-        (
-            ImprovedOptimalSlewSection::NAME,
-            ImprovedOptimalSlewSection::keys(),
-        ),
-        (ReplaySection::NAME, ReplaySection::keys()),
-        (SensorSection::NAME, SensorSection::keys()),
-    ]
-}
 
 /// A doc with the catalogues' names put in for `{calibrations}`, `{missions}`, `{terms}`,
 /// `{fixtures}`.
@@ -53,7 +24,7 @@ impl Scenario {
     /// Every key of the scenario with its doc (`section.key`, text), in the file's order.
     pub fn key_docs(&self) -> Vec<(String, String)> {
         let mut out = Vec::new();
-        for (section, keys) in declared_sections() {
+        for (section, keys) in Scenario::declared_sections() {
             for k in keys {
                 out.push((format!("{section}.{}", k.name), with_names(&k.text())));
             }
@@ -72,7 +43,7 @@ impl Scenario {
     /// file's order (the prior's as the model lists them).
     pub fn numeric_ranges(&self) -> Vec<(String, key::Range)> {
         let mut out = Vec::new();
-        for (section, keys) in declared_sections() {
+        for (section, keys) in Scenario::declared_sections() {
             for k in keys {
                 if let Some(r) = k.range {
                     out.push((format!("{section}.{}", k.name), r));

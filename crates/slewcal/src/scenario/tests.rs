@@ -1,7 +1,6 @@
 //! The scenario's parsing, validation and reference, tested together.
 
 use super::key::{self, numbers_of, Range};
-use super::reference::declared_sections;
 use super::*;
 use crate::model::instrument::catalogue;
 
@@ -55,7 +54,7 @@ fn numeric_keys() -> Vec<(String, bool, Range)> {
                     .unwrap();
                 Some(key::closed(d.min, d.max))
             } else {
-                declared_sections()
+                Scenario::declared_sections()
                     .into_iter()
                     .find(|(n, _)| n == s)
                     .and_then(|(_, keys)| keys.iter().find(|d| d.name == k))

@@ -1,24 +1,15 @@
 //! Validation of a scenario: every value against its declared range (each section's
-//! [`Section::out_of_range`], the prior's declarations), the catalogues' names in the list keys
+//! [`super::key::Section::out_of_range`], the prior's declarations), the catalogues' names in the list keys
 //! (`study.calibrations`, `study.missions`, `model.terms`, `fixture.kind`), and the checks that
 //! depend on other keys (the fixture's and each calibration kind's own, the mission's launch
 //! and impact heights, the covector forms). [`Scenario::validate_missions`] is the part the
 //! missions need. No equations.
 
-use super::key::Section;
 use super::{
     calibration, calibration_names, fixture_kind, mission_names, show, Scenario, ScenarioError,
     CALIBRATIONS, FIXTURES,
 };
 use crate::model::instrument::catalogue;
-
-/// The first number of a declared section out of its range, as an error.
-fn check_section<S: Section>(section: &S) -> Result<(), ScenarioError> {
-    match section.out_of_range() {
-        Some((key, value, allowed)) => Err(ScenarioError::range(key, show(value), allowed)),
-        None => Ok(()),
-    }
-}
 
 /// Names in a list key that are unknown or repeated, as an error naming the entry.
 fn check_names(
@@ -87,25 +78,10 @@ impl Scenario {
         Ok(())
     }
 
-    /// Every section's declared ranges, the prior's, and the model's term names.
+    /// Every section's declared ranges (the prior's declarations included), and the model's
+    /// term names.
     fn validate_sections(&self) -> Result<(), ScenarioError> {
-        check_section(&self.study)?;
-        check_section(&self.calibration)?;
-        check_section(&self.fixture)?;
-        check_section(&self.site)?;
-        check_section(&self.centrifuge)?;
-        check_section(&self.noise)?;
-        check_section(&self.earth)?;
-        check_section(&self.six_position)?;
-        check_section(&self.baseball_stitch)?;
-        check_section(&self.stabilized)?;
-        check_section(&self.mission)?;
-        check_section(&self.model)?;
-        check_section(&self.optimal_slew)?;
-        check_section(&self.improved_optimal_slew)?;
-        check_section(&self.replay)?;
-        check_section(&self.sensor)?;
-        self.prior.validate()?;
+        self.check_sections()?;
         self.validate_model()?;
         Ok(())
     }

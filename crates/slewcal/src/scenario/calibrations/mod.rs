@@ -5,7 +5,7 @@
 //!
 //! A new maneuver is one type implementing [`CalibrationKind`] in its own file (with its
 //! section, declared with [`crate::section!`]) and one line in [`CALIBRATIONS`] (plus its
-//! section's field in [`super::Scenario`]).
+//! `mod` line here and its section's line in `scenario_sections!`, [`super::Scenario`]).
 
 mod baseball_stitch;
 mod improved_optimal_slew;
