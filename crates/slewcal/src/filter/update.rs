@@ -151,7 +151,8 @@ pub fn update<'w>(
             Update::Dense { s, chol, p_ht, k }
         }
     };
-    if !p.iter().all(|v| v.is_finite()) {
+    // A fold without early exit, so that the check vectorizes.
+    if p.iter().fold(false, |bad, v| bad | !v.is_finite()) {
         return Err(FilterError::NonFinite { t_s });
     }
     Ok(out)

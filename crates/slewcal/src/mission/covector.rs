@@ -160,6 +160,7 @@ impl AdjointBlocks {
 
     /// `F_nnᵀ λ` from the blocks of [`f_nn`]: with `W = [Ω×]` (Wᵀ = −W, [f×]ᵀ = −[f×]),
     /// `(Fᵀλ)_x = (G − W²) λ_v`, `(Fᵀλ)_v = λ_x + 2 Ω×λ_v`, `(Fᵀλ)_φ = −f×λ_v + Ω×λ_φ`.
+    #[inline]
     fn f_nn_transpose_times(&self, l: &Vector9) -> Vector9 {
         let lx = l.fixed_rows::<3>(nav::POSITION_ROW);
         let lv: Vector3<f64> = l.fixed_rows::<3>(nav::VELOCITY_ROW).into_owned();

@@ -35,6 +35,9 @@ impl Rk4Stage {
 }
 
 /// One classical RK4 step of length `h` from `y0`, with the derivative `f(stage, y)`.
+/// Always inlined, so that the derivative is compiled into the caller's loop as when each
+/// engine wrote the step out itself.
+#[inline(always)]
 pub fn rk4_step<Y>(y0: &Y, h: f64, mut f: impl FnMut(Rk4Stage, &Y) -> Y) -> Y
 where
     Y: Clone + Add<Output = Y> + Mul<f64, Output = Y>,
