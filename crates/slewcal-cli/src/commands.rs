@@ -108,12 +108,7 @@ pub fn run(cli: Cli) -> Result<(), CliError> {
 }
 
 fn mission(path: Option<&Path>, json: bool) -> Result<(), CliError> {
-    let (mut scenario, origin) = load_scenario(path)?;
-    if scenario.study.missions.is_empty() {
-        scenario.study.missions = vec!["slewing".into(), "stabilized".into()];
-    }
-    // Only the missions: no calibration is run.
-    scenario.study.calibrations.clear();
+    let (scenario, origin) = load_scenario(path)?;
     let study = run_missions_study(&scenario).map_err(CliError::study)?;
     let summary = study.summary();
     if json {

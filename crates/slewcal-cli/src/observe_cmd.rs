@@ -1,14 +1,10 @@
 //! `slewcal observe`: the prior-free and information analysis of one calibration.
 
-use crate::error::{bad_arg, CliError};
+use crate::error::CliError;
 use crate::input::load_scenario;
 use crate::output::{print, println};
 use slewcal::analysis::{Observability, UNOBSERVABLE_INFORMATION};
-use slewcal::scenario::Scenario;
-use slewcal::study::{
-    designed_mission, run_calibration_for_missions, run_designed_calibration, run_missions,
-    CalibrationRun,
-};
+use slewcal::study::run_calibration_judged;
 use std::path::Path;
 
 pub fn run(
@@ -19,22 +15,8 @@ pub fn run(
 ) -> Result<(), CliError> {
     let (scenario, origin) = load_scenario(path)?;
     let system = scenario.system().map_err(CliError::scenario)?;
-    let known = slewcal::scenario::calibration_names();
-    if !known.contains(&calibration) {
-        return Err(bad_arg(
-            "--calibration",
-            &format!("\"{calibration}\""),
-            &format!("one of {}", known.join(", ")),
-        ));
-    }
-    let (_, missions) = run_missions(&scenario, &system).map_err(CliError::study)?;
-    let run: CalibrationRun = if Scenario::is_designed(calibration) {
-        let m = designed_mission(&missions, mission).map_err(CliError::study)?;
-        run_designed_calibration(&scenario, &system, calibration, m, &missions)
-    } else {
-        run_calibration_for_missions(&scenario, &system, calibration, &missions)
-    }
-    .map_err(CliError::study)?;
+    let run = run_calibration_judged(&scenario, &system, calibration, mission)
+        .map_err(CliError::study)?;
     if json {
         return println(&serde_json::to_string_pretty(&run.observability).expect("serializes"));
     }

@@ -152,7 +152,10 @@ pub fn update<'w>(
         }
     };
     // A fold without early exit, so that the check vectorizes.
-    if p.as_slice().iter().fold(false, |bad, v| bad | !v.is_finite()) {
+    if p.as_slice()
+        .iter()
+        .fold(false, |bad, v| bad | !v.is_finite())
+    {
         return Err(FilterError::NonFinite { t_s });
     }
     Ok(out)

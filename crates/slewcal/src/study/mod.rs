@@ -33,7 +33,7 @@ pub mod prepare;
 pub mod run;
 
 pub use run::{
-    designed_mission, replayed_slew_attitude, run_calibration_for_missions,
+    designed_mission, replayed_slew_attitude, run_calibration_for_missions, run_calibration_judged,
     run_designed_calibration, run_missions, run_missions_study, run_named_calibration, run_study,
     run_study_with_progress, study_units,
 };
@@ -62,6 +62,9 @@ pub enum StudyError {
         #[source]
         source: FilterError,
     },
+    /// A designed calibration's run kept no rate history (a designer that decided nothing).
+    #[error("calibration `{name}`: the designer returned no rate history")]
+    NoDesignedSlew { name: String },
 }
 
 /// One calibration's run.

@@ -70,7 +70,7 @@ pub fn prepare_calibration(
             &rates,
             kind.reorientation(scenario),
         )
-        .expect("a designed slew has its rate at t = 0");
+        .ok_or_else(|| StudyError::NoDesignedSlew { name: name.into() })?;
         (Box::new(replay), Some(m.name.clone()), Some(rates))
     } else {
         let p = kind.profile(scenario, system).ok_or_else(|| {

@@ -77,12 +77,21 @@ pub fn run_missions(
 }
 
 /// A study of the scenario's missions alone: the flight and the covectors of every mission it
-/// lists ([`run_missions`]), no calibration run (the calibrations need not be listed).
+/// lists ([`run_missions`]), or of every mission the catalogue knows when it lists none; no
+/// calibration is run (the calibrations need not be listed, and are not kept).
 pub fn run_missions_study(scenario: &Scenario) -> Result<Study, StudyError> {
+    let mut scenario = scenario.clone();
+    if scenario.study.missions.is_empty() {
+        scenario.study.missions = crate::scenario::mission_names()
+            .iter()
+            .map(|m| m.to_string())
+            .collect();
+    }
+    scenario.study.calibrations.clear();
     let system = scenario.system()?;
-    let (flight, missions) = run_missions(scenario, &system)?;
+    let (flight, missions) = run_missions(&scenario, &system)?;
     Ok(Study {
-        scenario: scenario.clone(),
+        scenario,
         layout: system.model.layout().clone(),
         model: std::sync::Arc::new(system.model),
         flight,
@@ -134,6 +143,29 @@ fn calibration_for_missions(
         run.slew = scenario.replay_rates.clone();
     }
     Ok(run)
+}
+
+/// Calibration `name` of `scenario`, judged by every mission it lists: a designed kind is
+/// designed for `mission` (default the first listed), any other flies its profile. An unknown
+/// name is [`StudyError::Argument`] naming `calibration`, before any mission is solved.
+pub fn run_calibration_judged(
+    scenario: &Scenario,
+    system: &System,
+    name: &str,
+    mission: Option<&str>,
+) -> Result<CalibrationRun, StudyError> {
+    let kind = crate::scenario::calibration(name).ok_or_else(|| StudyError::Argument {
+        name: "calibration".into(),
+        value: format!("\"{name}\""),
+        allowed: format!("one of {}", crate::scenario::calibration_names().join(", ")),
+    })?;
+    let (_, missions) = run_missions(scenario, system)?;
+    if kind.designed() {
+        let m = designed_mission(&missions, mission)?;
+        run_designed_calibration(scenario, system, name, m, &missions)
+    } else {
+        run_calibration_for_missions(scenario, system, name, &missions)
+    }
 }
 
 /// The mission a designed slew is designed for: `mission` by name, or the first listed.
