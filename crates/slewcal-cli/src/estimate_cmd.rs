@@ -26,7 +26,7 @@ fn load(
             path,
             file: RecordedFile::Imu,
             source,
-        } if source.is_gap() && options.max_gap_s == 0.0 => CliError::DataFileHint {
+        } if source.is_gap() && options.max_gap_s() == 0.0 => CliError::DataFileHint {
             path,
             source,
             hint: "--max-gap-s SECONDS accepts gaps up to SECONDS and integrates across them"
@@ -62,16 +62,15 @@ pub fn run(
             "a finite time (s)",
         ));
     }
-    if !(max_gap_s.is_finite() && (0.0..=1e3).contains(&max_gap_s)) {
-        return Err(bad_arg(
+    let options = ImuReadOptions::bridging(max_gap_s).map_err(|e| {
+        bad_arg(
             "--max-gap-s",
-            &max_gap_s.to_string(),
+            &e.value,
             "0 ≤ seconds ≤ 1000 (0: no gap is bridged)",
-        ));
-    }
+        )
+    })?;
     let (scenario, origin) = load_scenario(path)?;
     prepare_dir("--out", out)?;
-    let options = ImuReadOptions { max_gap_s };
     let (mut data, read_report) = load(imu, fixes, &options)?;
     data.shift_time_s(inputs.time_offset_s);
     let system = scenario.system().map_err(CliError::scenario)?;

@@ -209,7 +209,7 @@ proptest! {
         let format = if increments { ImuFormat::Increments } else { ImuFormat::Rates };
         let base = format_imu_csv(&imu_record(format));
         let bytes = mutated(&base, &edits, ',');
-        match read_imu_csv(&bytes[..], &ImuReadOptions { max_gap_s }) {
+        match read_imu_csv(&bytes[..], &ImuReadOptions::bridging(max_gap_s).unwrap()) {
             Err(e) => check_error(&e, &bytes, IMU_HEADERS)?,
             Ok((rec, report)) => {
                 prop_assert!(rec.times_s.len() >= 4);

@@ -102,7 +102,43 @@ pub struct ImuReadOptions {
     /// The longest gap (an interval longer than 1.5 median intervals) that is accepted (s);
     /// the estimator integrates across it as across any interval (the readings are
     /// interpolated over the neighbouring samples). 0, the default: every gap is an error.
-    pub max_gap_s: f64,
+    max_gap_s: f64,
+}
+
+/// An option of a reader outside its allowed range.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("{name} = {value} is out of range; allowed: {allowed}")]
+pub struct OptionError {
+    pub name: &'static str,
+    pub value: String,
+    pub allowed: String,
+}
+
+impl ImuReadOptions {
+    /// The longest gap a reader may be told to bridge (s).
+    pub const MAX_GAP_LIMIT_S: f64 = 1e3;
+
+    /// Read bridging gaps up to `max_gap_s` (0 … [`Self::MAX_GAP_LIMIT_S`] s; 0: none). A
+    /// value outside, or not a number, is an [`OptionError`] naming `max_gap_s`.
+    pub fn bridging(max_gap_s: f64) -> Result<Self, OptionError> {
+        if (0.0..=Self::MAX_GAP_LIMIT_S).contains(&max_gap_s) {
+            Ok(ImuReadOptions { max_gap_s })
+        } else {
+            Err(OptionError {
+                name: "max_gap_s",
+                value: max_gap_s.to_string(),
+                allowed: format!(
+                    "0 ≤ max_gap_s ≤ {} s (0: no gap is bridged)",
+                    Self::MAX_GAP_LIMIT_S
+                ),
+            })
+        }
+    }
+
+    /// The longest gap accepted (s).
+    pub fn max_gap_s(&self) -> f64 {
+        self.max_gap_s
+    }
 }
 
 /// What reading an IMU file found, besides the samples.
@@ -447,6 +483,23 @@ mod tests {
         assert_eq!((e.line, e.column), (3, 1), "{e}");
     }
 
+    /// The gap limit is checked where the options are made: NaN, negative or beyond the limit
+    /// is an error naming `max_gap_s`, never a reader that silently bridges every gap.
+    #[test]
+    fn bridging_refuses_what_is_out_of_range() {
+        for bad in [f64::NAN, -1e-3, 1000.5, f64::INFINITY] {
+            let e = ImuReadOptions::bridging(bad).unwrap_err();
+            assert_eq!(e.name, "max_gap_s", "{bad}");
+            assert!(
+                e.to_string().contains("allowed: 0 ≤ max_gap_s ≤ 1000 s"),
+                "{e}"
+            );
+        }
+        for good in [0.0, 0.05, ImuReadOptions::MAX_GAP_LIMIT_S] {
+            assert_eq!(ImuReadOptions::bridging(good).unwrap().max_gap_s(), good);
+        }
+    }
+
     /// Gaps: refused by default, bridged and counted up to `max_gap_s`; the error names the
     /// line of the sample after the gap, also after blank lines.
     #[test]
@@ -465,13 +518,13 @@ mod tests {
                 .contains("gap of 0.04 s after t = 0.04 s (line 8)"),
             "{e}"
         );
-        let opts = ImuReadOptions { max_gap_s: 0.05 };
+        let opts = ImuReadOptions::bridging(0.05).unwrap();
         let (rec, report) = read_imu_csv(text.as_bytes(), &opts).unwrap();
         assert_eq!(rec.times_s, t);
         assert_eq!(report.gaps_bridged, 2);
         assert!((report.longest_gap_s - 0.04).abs() < 1e-12);
         assert!((report.median_interval_s - 0.01).abs() < 1e-12);
-        let opts = ImuReadOptions { max_gap_s: 0.03 };
+        let opts = ImuReadOptions::bridging(0.03).unwrap();
         let e = read_imu_csv(text.as_bytes(), &opts).unwrap_err();
         assert!(e.to_string().contains("bridged up to 0.03 s"), "{e}");
     }
