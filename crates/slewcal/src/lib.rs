@@ -14,7 +14,7 @@
 //! | 1 | [`numerics`] | one of each numerical tool: Gauss–Legendre rules, RK4 step, Brent roots, golden-section and Nelder–Mead minimization, the AVX2 dispatch |
 //! | 2 | [`model`] | the Earth ([`model::earth`]), the thesis notation (eq. 2.16–2.18), the error-state layout of named blocks ([`model::state`]), the instrument error terms behind [`model::instrument::ErrorTerm`], the linearized error dynamics F, Φ, Q (eq. 2.6–2.15; [`model::dynamics`]), the reference kinematics, and the measurement models behind [`model::measurement::Measurement`] |
 //! | 3 | [`fixture`] | where the IMU is and which measurements its reference offers when, behind [`fixture::Fixture`] (the centrifuge, eq. 2.4–2.5) |
-//! | 3 | [`maneuver`] | platform attitude profiles behind [`maneuver::AttitudeProfile`]: stabilized, six-position, baseball stitch, ramped rate histories with reorientations |
+//! | 3 | [`maneuver`] | platform attitude profiles behind [`maneuver::AttitudeProfile`]: stabilized, six-position, baseball stitch, ramped rate histories with reorientations, a rate table's rotations about body axes |
 //! | 4 | [`filter`] | the covariance filter of a calibration: grid, structured propagation, the one Joseph update, the run loop shared with the estimator |
 //! | 4 | [`mission`] | the ballistic flight, its range solution, the miss covectors (eq. 2.19–2.31), index, CEP and budget |
 //! | 5 | [`analysis`] | prior-free information and unobservable combinations (eq. 4.8, 4.11, 4.15, 4.17–4.21) |

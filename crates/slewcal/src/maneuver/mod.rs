@@ -16,16 +16,21 @@
 //!   `ω_IP^P = (2ω, ω sin 2ωt, ω cos 2ωt)` (eq. 3.9–3.10), whose mean over a period is zero
 //!   (eq. 3.11);
 //! * [`RateHistory`]: a body rate ramped linearly between rows, from a rate file or decided by
-//!   a designer ([`crate::design`]), with an optional [`Reorientation`].
+//!   a designer ([`crate::design`]), with an optional [`Reorientation`];
+//! * [`BodySequence`]: a rate table's rotations about body axes relative to a site fixed in E,
+//!   optionally smoothed (zero phase), e.g. PSINS's 19-position sequence
+//!   ([`body_sequence::psins_19_position`]).
 //!
 //! A profile decided as the filter runs (the greedy optimal slew) is not a profile of its own:
 //! it is a designer that extends a [`RateHistory`] at every fix
 //! ([`crate::filter::DecidedProfile`]).
 
+pub mod body_sequence;
 pub mod ramp;
 pub mod rate_history;
 
 use crate::model::kinematics::AttitudeSample;
+pub use body_sequence::{BodyRotation, BodySequence};
 use nalgebra::{Matrix3, Rotation3, UnitQuaternion, Vector3};
 pub use rate_history::{RateHistory, Reorientation};
 
