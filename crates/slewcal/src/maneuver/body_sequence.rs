@@ -16,6 +16,9 @@
 //! `r_τ(s) = s + (τ/2) e^{−s/τ}` for s ≥ 0 and `(τ/2) e^{s/τ}` for s < 0, so
 //! `θ_j = (Θ_j/T_j) (r_τ(t − t_j) − r_τ(t − t_j − T_j))`: twice continuously differentiable,
 //! the same total angle, centred on the same instant, and no rate breaks.
+//!
+//! PSINS gives attitudes as `(pitch, roll, yaw)` in east-north-up ([`psins_attitude_to_ned`]
+//! turns one into `C₀` for a NED site).
 
 use super::AttitudeProfile;
 use crate::model::earth::Earth;
@@ -180,6 +183,19 @@ pub fn psins_19_position() -> (Vec<BodyRotation>, f64) {
     (rotations, total_s)
 }
 
+/// PSINS's attitude `(pitch, roll, yaw)` (rad) as `C_P^S` for a site frame S = NED: PSINS's
+/// `a2mat` gives `C_b^n = R_z(yaw) R_x(pitch) R_y(roll)` with n = east-north-up, so
+/// `C_P^S = C_ENU^NED C_b^n` (the platform frame P is PSINS's body frame).
+pub fn psins_attitude_to_ned(pitch_rad: f64, roll_rad: f64, yaw_rad: f64) -> Matrix3<f64> {
+    let rz = Rotation3::from_axis_angle(&Vector3::z_axis(), yaw_rad);
+    let rx = Rotation3::from_axis_angle(&Vector3::x_axis(), pitch_rad);
+    let ry = Rotation3::from_axis_angle(&Vector3::y_axis(), roll_rad);
+    let c_b_to_enu = (rz * rx * ry).into_inner();
+    // ENU → NED: north = y_ENU, east = x_ENU, down = −z_ENU.
+    let c_enu_to_ned = Matrix3::new(0.0, 1.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, -1.0);
+    c_enu_to_ned * c_b_to_enu
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -198,6 +214,37 @@ mod tests {
             },
             total_s,
         )
+    }
+
+    /// PSINS's `a2mat` written out (i = pitch, j = roll, k = yaw), against the composition; and
+    /// the demo's initial attitude (pitch 1°, roll −91°, yaw −91°) has body +x up.
+    #[test]
+    fn xval_psins_attitude_matches_a2mat() {
+        let (i, j, k) = (0.3_f64, -0.7_f64, 1.9_f64);
+        let (si, sj, sk, ci, cj, ck) = (i.sin(), j.sin(), k.sin(), i.cos(), j.cos(), k.cos());
+        let a2mat = Matrix3::new(
+            cj * ck - si * sj * sk,
+            -ci * sk,
+            sj * ck + si * cj * sk,
+            cj * sk + si * sj * ck,
+            ci * ck,
+            sj * sk - si * cj * ck,
+            -ci * sj,
+            si,
+            ci * cj,
+        );
+        let ned = psins_attitude_to_ned(i, j, k);
+        // Back to ENU: rows (east, north, up) = (NED row 1, NED row 0, −NED row 2).
+        let enu = Matrix3::from_rows(&[
+            ned.row(1).into_owned(),
+            ned.row(0).into_owned(),
+            -ned.row(2),
+        ]);
+        assert!((enu - a2mat).norm() < 1e-15);
+        let demo =
+            psins_attitude_to_ned(1f64.to_radians(), -91f64.to_radians(), -91f64.to_radians());
+        let x_body_down = (demo * Vector3::x()).z;
+        assert!(x_body_down < -0.999, "{x_body_down}");
     }
 
     /// The demo's timing: 18 rotations, 19 positions, 982 s.
