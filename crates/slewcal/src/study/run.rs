@@ -139,9 +139,7 @@ fn calibration_for_missions(
     let mut run = run_observed(scenario, system, name, missions, on_fix, &mut |p0, obs| {
         crate::filter::run_calibration(system, profile.as_ref(), &config, p0, obs)
     })?;
-    if name == "replay" {
-        run.slew = scenario.replay_rates.clone();
-    }
+    run.slew = crate::scenario::calibration(name).and_then(|k| k.rate_rows(scenario));
     Ok(run)
 }
 
