@@ -46,6 +46,17 @@ pub fn run_missions(
         return Ok((None, Vec::new()));
     }
     scenario.validate_missions()?;
+    solve_missions(scenario, system)
+}
+
+/// [`run_missions`] on a scenario already validated.
+fn solve_missions(
+    scenario: &Scenario,
+    system: &System,
+) -> Result<(Option<Flight>, Vec<MissionRun>), StudyError> {
+    if scenario.study.missions.is_empty() {
+        return Ok((None, Vec::new()));
+    }
     let flight = solve_for_range(
         &system.earth,
         &scenario.flight_spec(),
@@ -117,6 +128,7 @@ pub fn run_calibration_for_missions(
     name: &str,
     missions: &[MissionRun],
 ) -> Result<CalibrationRun, StudyError> {
+    scenario.validate()?;
     calibration_for_missions(scenario, system, name, missions, &|| {})
 }
 
@@ -127,7 +139,6 @@ fn calibration_for_missions(
     missions: &[MissionRun],
     on_fix: &(dyn Fn() + Sync),
 ) -> Result<CalibrationRun, StudyError> {
-    scenario.validate()?;
     let profile = scenario
         .profile(name, system)
         .ok_or_else(|| ScenarioError::Range {
@@ -199,6 +210,7 @@ pub fn run_designed_calibration(
     mission: &MissionRun,
     missions: &[MissionRun],
 ) -> Result<CalibrationRun, StudyError> {
+    scenario.validate()?;
     designed_calibration(scenario, system, name, mission, missions, &|| {})
 }
 
@@ -210,7 +222,6 @@ fn designed_calibration(
     missions: &[MissionRun],
     on_fix: &(dyn Fn() + Sync),
 ) -> Result<CalibrationRun, StudyError> {
-    scenario.validate()?;
     let form = scenario.optimal_slew.design_covector;
     let cov = mission
         .covectors
@@ -369,7 +380,7 @@ pub fn run_study_with_progress(
 ) -> Result<Study, StudyError> {
     scenario.validate()?;
     let system = scenario.system()?;
-    let (flight, missions) = run_missions(scenario, &system)?;
+    let (flight, missions) = solve_missions(scenario, &system)?;
     let mut calibrations = Vec::new();
     for name in &scenario.study.calibrations {
         if Scenario::is_designed(name) {
