@@ -72,7 +72,7 @@ pub enum Command {
         /// Scenario file (TOML); the embedded thesis default when omitted.
         scenario: Option<PathBuf>,
         /// Mission whose covector gives λ; default the first of the scenario's study.missions.
-        #[arg(long, value_parser = ["slewing", "stabilized"])]
+        #[arg(long, value_parser = clap::builder::PossibleValuesParser::new(slewcal::scenario::mission_names()))]
         mission: Option<String>,
         /// Which covector of the mission gives λ (its velocity part at launch).
         #[arg(long, default_value = "downrange", value_parser = ["downrange", "crossrange"])]

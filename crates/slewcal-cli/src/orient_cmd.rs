@@ -26,7 +26,7 @@ pub fn run(
     let mission = mission
         .map(str::to_string)
         .or_else(|| scenario.study.missions.first().cloned())
-        .unwrap_or_else(|| "slewing".to_string());
+        .unwrap_or_else(|| slewcal::scenario::mission_names()[0].to_string());
     let progress = crate::progress::Progress::new(start_rotations().len() as u64, "orient", quiet);
     let design = orientation_design_with_progress(&scenario, &mission, which, &|| progress.tick());
     progress.finish();

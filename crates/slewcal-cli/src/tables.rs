@@ -341,10 +341,13 @@ pub fn index_history_report(study: &Study) -> String {
             continue;
         };
         out.push_str(&format!(
-            "\nMission index (m²) against calibration time, mission `{}`, {} covector (Figure {})\n\n",
+            "\nMission index (m²) against calibration time, mission `{}`, {} covector{}\n\n",
             m.name,
             cov.form.as_str(),
-            if m.name == "slewing" { "6-9" } else { "6-10" }
+            slewcal::scenario::mission_kind(&m.name)
+                .and_then(|k| k.thesis_index_figure())
+                .map(|f| format!(" (Figure {f})"))
+                .unwrap_or_default()
         ));
         let mut header = vec!["t s".to_string()];
         header.extend(runs.iter().map(|r| r.name.clone()));

@@ -33,11 +33,10 @@ pub(super) fn index_figures(files: &StudyFiles) -> Vec<Plot> {
                     )
                 })
                 .collect();
-            let figure = match m.name.as_str() {
-                "slewing" => "Figure 6-9: ",
-                "stabilized" => "Figure 6-10: ",
-                _ => "",
-            };
+            let figure = slewcal::scenario::mission_kind(&m.name)
+                .and_then(|k| k.thesis_index_figure())
+                .map(|f| format!("Figure {f}: "))
+                .unwrap_or_default();
             let title = format!(
                 "{figure}mission index against time, {} mission, {} covector",
                 m.name,

@@ -9,19 +9,10 @@ use slewcal::study::files::sigma_file_name;
 
 /// The thesis figure (6-1 … 6-8) of an instrument block, by its position.
 fn thesis_block_figure(block: &str) -> Option<usize> {
-    [
-        "gyro_misalignment",
-        "gyro_scale_factor",
-        "gyro_bias",
-        "gyro_nonorthogonality",
-        "accel_misalignment",
-        "accel_scale_factor",
-        "accel_bias",
-        "accel_nonorthogonality",
-    ]
-    .iter()
-    .position(|b| *b == block)
-    .map(|k| k + 1)
+    slewcal::model::instrument::THESIS_TERMS
+        .iter()
+        .position(|b| *b == block)
+        .map(|k| k + 1)
 }
 
 /// Log10 1σ of a block's three states against time for the given calibrations.
@@ -48,9 +39,10 @@ fn sigma_figure(files: &StudyFiles, block: &str, states: &[String], runs: &[usiz
         .collect();
     let figure = thesis_block_figure(block)
         .filter(|_| {
+            let (dwell, stitch) = slewcal::scenario::calibrations::THESIS_FIGURE_PAIR;
             runs.len() == 2
-                && summary.calibrations[runs[0]].name == "six_position"
-                && summary.calibrations[runs[1]].name == "baseball_stitch"
+                && summary.calibrations[runs[0]].name == dwell
+                && summary.calibrations[runs[1]].name == stitch
         })
         .map(|n| format!("Figure 6-{n}: "))
         .unwrap_or_default();

@@ -63,7 +63,10 @@ pub(super) fn figures(files: &StudyFiles) -> Vec<Plot> {
                  t = 0 (inertially fixed), every 0.05 s, recomputed by replaying {} through the \
                  library's designed-slew profile{}.",
                 slew_file_name(&stem),
-                if c.name == "improved_optimal_slew" {
+                if slewcal::scenario::calibration(&c.name)
+                    .and_then(|k| k.reorientation(&summary.scenario))
+                    .is_some()
+                {
                     " with the scenario's reorientation"
                 } else {
                     ""

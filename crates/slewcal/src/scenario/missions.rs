@@ -13,6 +13,10 @@ pub trait MissionKind: Sync {
     fn doc(&self) -> &'static str;
     /// Its platform.
     fn platform(&self, scenario: &Scenario) -> MissionPlatform;
+    /// The thesis figure of its mission index against calibration time (6-9, 6-10), if any.
+    fn thesis_index_figure(&self) -> Option<&'static str> {
+        None
+    }
 }
 
 /// The baseball stitch during the flight.
@@ -30,6 +34,9 @@ impl MissionKind for Slewing {
             rate_rad_s: s.mission.slew_rate_rad_s,
         }
     }
+    fn thesis_index_figure(&self) -> Option<&'static str> {
+        Some("6-9")
+    }
 }
 
 /// An inertially stabilized platform during the flight.
@@ -44,6 +51,9 @@ impl MissionKind for StabilizedMission {
     }
     fn platform(&self, _s: &Scenario) -> MissionPlatform {
         MissionPlatform::Stabilized
+    }
+    fn thesis_index_figure(&self) -> Option<&'static str> {
+        Some("6-10")
     }
 }
 
