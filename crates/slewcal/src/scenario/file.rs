@@ -72,32 +72,12 @@ impl Scenario {
 mod tests {
     use super::*;
 
-    /// A fresh directory under the system's temporary one, removed at the end.
-    struct TempDir(PathBuf);
-
-    impl TempDir {
-        fn new(tag: &str) -> TempDir {
-            let d = std::env::temp_dir().join(format!(
-                "slewcal-scenario-file-{tag}-{}",
-                std::process::id()
-            ));
-            std::fs::create_dir_all(&d).unwrap();
-            TempDir(d)
-        }
-    }
-
-    impl Drop for TempDir {
-        fn drop(&mut self) {
-            let _ = std::fs::remove_dir_all(&self.0);
-        }
-    }
-
     const REPLAY: &str = "[study]\ncalibrations = [\"replay\"]\n[replay]\nfile = \"rates.csv\"\n";
 
     #[test]
     fn replay_file_is_read_relative_to_the_scenario() {
-        let dir = TempDir::new("ok");
-        let sub = dir.0.join("sub");
+        let dir = tempfile::tempdir().unwrap();
+        let sub = dir.path().join("sub");
         std::fs::create_dir_all(&sub).unwrap();
         std::fs::write(sub.join("s.toml"), REPLAY).unwrap();
         std::fs::write(
@@ -110,44 +90,44 @@ mod tests {
         assert_eq!(rates.len(), 2);
         assert_eq!(rates[1].0, 0.5);
         // Without a file key nothing is read.
-        std::fs::write(dir.0.join("d.toml"), "").unwrap();
-        let d = Scenario::from_file(&dir.0.join("d.toml")).unwrap();
+        std::fs::write(dir.path().join("d.toml"), "").unwrap();
+        let d = Scenario::from_file(&dir.path().join("d.toml")).unwrap();
         assert_eq!(d, Scenario::default());
     }
 
     #[test]
     fn file_errors_name_the_file_the_key_and_the_value() {
-        let dir = TempDir::new("bad");
-        let e = Scenario::from_file(&dir.0.join("none.toml")).unwrap_err();
+        let dir = tempfile::tempdir().unwrap();
+        let e = Scenario::from_file(&dir.path().join("none.toml")).unwrap_err();
         assert!(matches!(&e, ScenarioError::ReadFile { .. }), "{e}");
         assert!(e.to_string().contains("none.toml"), "{e}");
 
         std::fs::write(
-            dir.0.join("bad.toml"),
+            dir.path().join("bad.toml"),
             "[centrifuge]\narm_rate_rad_s = 0.0\n",
         )
         .unwrap();
-        let e = Scenario::from_file(&dir.0.join("bad.toml")).unwrap_err();
+        let e = Scenario::from_file(&dir.path().join("bad.toml")).unwrap_err();
         assert!(e.to_string().contains("bad.toml"), "{e}");
         let inner = std::error::Error::source(&e).unwrap().to_string();
         assert!(inner.contains("centrifuge.arm_rate_rad_s"), "{inner}");
 
-        std::fs::write(dir.0.join("s.toml"), REPLAY).unwrap();
-        let e = Scenario::from_file(&dir.0.join("s.toml")).unwrap_err();
+        std::fs::write(dir.path().join("s.toml"), REPLAY).unwrap();
+        let e = Scenario::from_file(&dir.path().join("s.toml")).unwrap_err();
         let text = e.to_string();
         assert!(matches!(&e, ScenarioError::ReadKeyFile { key, .. } if key == "replay.file"));
         assert!(
             text.contains("`replay.file` = \"rates.csv\"")
-                && text.contains(&dir.0.join("rates.csv").display().to_string()),
+                && text.contains(&dir.path().join("rates.csv").display().to_string()),
             "{text}"
         );
 
         std::fs::write(
-            dir.0.join("rates.csv"),
+            dir.path().join("rates.csv"),
             "time_s,omega_x_rad_s,omega_y_rad_s,omega_z_rad_s\n0,0,0,0\n0.4,0.1,abc,0\n",
         )
         .unwrap();
-        let e = Scenario::from_file(&dir.0.join("s.toml")).unwrap_err();
+        let e = Scenario::from_file(&dir.path().join("s.toml")).unwrap_err();
         let text = e.to_string();
         assert!(
             text.contains("`replay.file` = \"rates.csv\"") && text.contains("rates.csv"),

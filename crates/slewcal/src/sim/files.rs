@@ -301,8 +301,8 @@ mod tests {
 
     #[test]
     fn load_recorded_reads_both_files_and_names_the_one_that_fails() {
-        let dir = std::env::temp_dir().join(format!("slewcal-sim-files-{}", std::process::id()));
-        std::fs::create_dir_all(&dir).unwrap();
+        let tmp = tempfile::tempdir().unwrap();
+        let dir = tmp.path();
         let imu = dir.join(IMU_CSV);
         let fixes = dir.join(FIXES_CSV);
         let mut text = format!("{IMU_RATES_HEADER}\n");
@@ -341,6 +341,5 @@ mod tests {
             "{e}"
         );
         assert!(e.to_string().contains("none.csv"), "{e}");
-        std::fs::remove_dir_all(&dir).unwrap();
     }
 }
