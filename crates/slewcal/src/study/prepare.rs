@@ -6,6 +6,7 @@ use crate::filter::{prior_covariance, run_calibration, CalibrationRecord, NoObse
 use crate::maneuver::{AttitudeProfile, RateHistory};
 use crate::mission::MissionRun;
 use crate::scenario::Scenario;
+use crate::study::run::calibration_kind;
 use crate::study::{designed_mission, run_designed_calibration, run_missions, StudyError};
 use nalgebra::Vector3;
 
@@ -47,19 +48,7 @@ pub fn prepare_calibration(
     missions: &[MissionRun],
 ) -> Result<PreparedCalibration, StudyError> {
     scenario.validate()?;
-    let unknown = |name: &str, value: String, allowed: &str| StudyError::Argument {
-        name: name.into(),
-        value,
-        allowed: allowed.into(),
-    };
-    let known = crate::scenario::calibration_names();
-    let kind = crate::scenario::calibration(name).ok_or_else(|| {
-        unknown(
-            "calibration",
-            format!("\"{name}\""),
-            &format!("one of {}", known.join(", ")),
-        )
-    })?;
+    let kind = calibration_kind(name)?;
     let (profile, designed_for, slew): (Box<dyn AttitudeProfile>, _, _) = if kind.designed() {
         let m = designed_mission(missions, mission)?;
         let run = run_designed_calibration(scenario, system, name, m, missions)?;
@@ -73,13 +62,13 @@ pub fn prepare_calibration(
         .ok_or_else(|| StudyError::NoDesignedSlew { name: name.into() })?;
         (Box::new(replay), Some(m.name.clone()), Some(rates))
     } else {
-        let p = kind.profile(scenario, system).ok_or_else(|| {
-            unknown(
-                "calibration",
-                format!("\"{name}\""),
-                "a calibration with its motion given (replay needs replay.file)",
-            )
-        })?;
+        let p = kind
+            .profile(scenario, system)
+            .ok_or_else(|| StudyError::Argument {
+                name: "calibration".into(),
+                value: format!("\"{name}\""),
+                allowed: "a calibration with its motion given (replay needs replay.file)".into(),
+            })?;
         (p, None, None)
     };
     let record = run_calibration(

@@ -154,6 +154,18 @@ fn calibration_for_missions(
     Ok(run)
 }
 
+/// The calibration kind called `name`, or [`StudyError::Argument`] naming `calibration` and
+/// the known names.
+pub(crate) fn calibration_kind(
+    name: &str,
+) -> Result<&'static dyn crate::scenario::CalibrationKind, StudyError> {
+    crate::scenario::calibration(name).ok_or_else(|| StudyError::Argument {
+        name: "calibration".into(),
+        value: format!("\"{name}\""),
+        allowed: format!("one of {}", crate::scenario::calibration_names().join(", ")),
+    })
+}
+
 /// Calibration `name` of `scenario`, judged by every mission it lists: a designed kind is
 /// designed for `mission` (default the first listed), any other flies its profile. An unknown
 /// name is [`StudyError::Argument`] naming `calibration`, before any mission is solved.
@@ -163,11 +175,7 @@ pub fn run_calibration_judged(
     name: &str,
     mission: Option<&str>,
 ) -> Result<CalibrationRun, StudyError> {
-    let kind = crate::scenario::calibration(name).ok_or_else(|| StudyError::Argument {
-        name: "calibration".into(),
-        value: format!("\"{name}\""),
-        allowed: format!("one of {}", crate::scenario::calibration_names().join(", ")),
-    })?;
+    let kind = calibration_kind(name)?;
     let (_, missions) = run_missions(scenario, system)?;
     if kind.designed() {
         let m = designed_mission(&missions, mission)?;
