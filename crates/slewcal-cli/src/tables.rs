@@ -69,12 +69,17 @@ fn label(c: &slewcal::study::CalibrationSummary) -> String {
 /// The per-instrument-state comparison of a study (the measure of thesis Figures 6-1 to 6-8).
 pub fn study_report(study: &Study, summary: &Summary, origin: &str) -> String {
     let sc = &study.scenario;
+    let measured: Vec<String> = summary
+        .measurements
+        .iter()
+        .map(|m| format!("{} σ = {} {}", m.kind, m.sigma, m.unit))
+        .collect();
     let mut out = format!(
-        "slewcal study — scenario: {origin}\n{} s per calibration, step ≤ {} s, {} fixes of σ = {} m\n",
+        "slewcal study — scenario: {origin}\n{} s per calibration, step ≤ {} s, {} measurements ({})\n",
         sc.calibration.duration_s,
         sc.calibration.step_s,
         summary.calibrations.first().map(|c| c.fixes).unwrap_or(0),
-        sc.centrifuge.fix_sigma_m,
+        measured.join(", "),
     );
     out.push_str(&format!(
         "error model: {} states, platform frame `{}` ({})\n",
@@ -131,6 +136,9 @@ pub fn study_report(study: &Study, summary: &Summary, origin: &str) -> String {
             true,
         ),
     ] {
+        if log {
+            out.push_str(&display_table(summary, &instrument));
+        }
         out.push_str(&format!("\n{title}\n\n"));
         let mut header = vec!["state".to_string(), "unit".into()];
         if !log {
@@ -163,6 +171,48 @@ pub fn study_report(study: &Study, summary: &Summary, origin: &str) -> String {
 
 fn g(v: f64) -> String {
     format!("{v:.4e}")
+}
+
+/// A value in a display unit: four significant figures, plain where that reads well.
+pub fn shown(v: f64) -> String {
+    let a = v.abs();
+    if a != 0.0 && !(1e-3..1e5).contains(&a) {
+        format!("{v:.3e}")
+    } else {
+        let digits = if a == 0.0 {
+            0
+        } else {
+            (3 - a.log10().floor() as i32).max(0)
+        };
+        format!("{v:.*}", digits as usize)
+    }
+}
+
+/// The 1σ table again, in the field's units (°/h, µg, ppm, arcsec, µg/g², cm, ms).
+fn display_table(summary: &Summary, instrument: &[(String, String)]) -> String {
+    let mut out =
+        String::from("\n1σ of each instrument error after calibration, in the field's units\n\n");
+    let mut header = vec!["state".to_string(), "unit".into(), "initial 1σ".into()];
+    for k in 0..summary.calibrations.len() {
+        header.push(format!("{}", k + 1));
+    }
+    let rows: Vec<Vec<String>> = instrument
+        .iter()
+        .map(|(name, unit)| {
+            let (du, per_si) = summary
+                .display_unit
+                .get(name)
+                .map_or((unit.clone(), 1.0), |d| (d.name.clone(), d.per_si));
+            let mut r = vec![name.clone(), du];
+            r.push(shown(summary.calibrations[0].initial_sigma[name] * per_si));
+            for c in &summary.calibrations {
+                r.push(shown(c.final_sigma[name] * per_si));
+            }
+            r
+        })
+        .collect();
+    out.push_str(&render(&header, &rows));
+    out
 }
 
 /// The flight of a study (trajectory figures).

@@ -170,10 +170,11 @@ fn printed_default_scenario_gives_identical_results() {
     let printed = slewcal().arg("scenario").output().unwrap();
     assert!(printed.status.success());
     let text = String::from_utf8(printed.stdout).unwrap();
-    // Every key carries a comment line above it.
+    // Every key carries a comment line above it (the rows of a list of tables, indented
+    // inline tables, belong to the key above them).
     let lines: Vec<&str> = text.lines().collect();
     for (i, l) in lines.iter().enumerate() {
-        if l.contains(" = ") && !l.starts_with('#') {
+        if l.contains(" = ") && !l.starts_with('#') && !l.trim_start().starts_with('{') {
             assert!(lines[i - 1].starts_with("# "), "key without comment: {l}");
         }
     }

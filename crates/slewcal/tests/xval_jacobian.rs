@@ -15,7 +15,9 @@
 //!   `R = Ĉ Cᵀ = exp(−[φ×])`, `Ṙ = Ĉ' Cᵀ + Ĉ Ċᵀ`, `φ(s) = −log(exp(s ṘRᵀ) R)`,
 //!   `φ̇ = (φ(s) − φ(−s)) / 2s`; `θ̇ = 0`;
 //! * the instrument error `δ = b + (diag(s) + [m×] + ñ) u` written out by hand (the primary
-//!   check), and — as a second run — the library's `ErrorModel::reading_error`.
+//!   check), with the rate-table terms (`δω += δK_g ω + G f`, `δf += δK_a f + K2 f² +
+//!   row_a([ω̇×] + [ω×]²) r_a + τ ω × f`, ω̇ by a central difference of the profile's ω), and —
+//!   as a second run — the library's `ErrorModel::reading_error`.
 //!
 //! Column j of the numerical Jacobian is `(ė(+ε_j e_j) − ė(−ε_j e_j)) / 2ε_j`, compared
 //! entrywise with the 9 navigation rows of the analytic `F = [[F_nn, F_ni], [0, 0]]` (the
@@ -127,6 +129,8 @@ struct Truth {
     /// `Ċ = C[ω×] − [Ω×]C`.
     c_dot: Matrix3<f64>,
     omega_p: Vector3<f64>,
+    /// `ω̇_IP^P`, by a central difference of the profile's ω.
+    omega_dot_p: Vector3<f64>,
     f_e: Vector3<f64>,
     f_p: Vector3<f64>,
     /// Ω_IE^E.
@@ -138,6 +142,12 @@ impl Truth {
     fn new(sys: &System, profile: &dyn AttitudeProfile, t: f64) -> Self {
         let fx = sys.fixture.sample(t);
         let att = profile.sample(t);
+        // Fourth-order central difference, h = 1e-3 s: truncation h⁴ |ω⁽⁵⁾| / 30 ≈ 1e-12
+        // rad/s² for the stitch, rounding ε |ω| / h ≈ 1e-13.
+        let h = 1e-3;
+        let w_at = |dt: f64| profile.sample(t + dt).omega_ip_p;
+        let omega_dot_p =
+            (w_at(-2.0 * h) - 8.0 * w_at(-h) + 8.0 * w_at(h) - w_at(2.0 * h)) / (12.0 * h);
         let w_e = sys.earth.omega_e_rad_s;
         let mu = sys.earth.mu_m3_s2;
         let big_omega = Vector3::new(0.0, 0.0, w_e);
@@ -155,6 +165,7 @@ impl Truth {
             c,
             c_dot,
             omega_p: att.omega_ip_p,
+            omega_dot_p,
             f_e,
             f_p: c.transpose() * f_e,
             big_omega,
@@ -166,6 +177,7 @@ impl Truth {
         SensorInput {
             omega_ip_p: self.omega_p,
             f_p: self.f_p,
+            omega_dot_ip_p: self.omega_dot_p,
         }
     }
 
@@ -202,9 +214,25 @@ enum Reading {
     Library,
 }
 
-const KNOWN_KINDS: [&str; 4] = ["misalignment", "scale_factor", "bias", "nonorthogonality"];
+const KNOWN_BLOCKS: [&str; 14] = [
+    "gyro_misalignment",
+    "gyro_scale_factor",
+    "gyro_bias",
+    "gyro_nonorthogonality",
+    "accel_misalignment",
+    "accel_scale_factor",
+    "accel_bias",
+    "accel_nonorthogonality",
+    "gyro_scale_matrix",
+    "gyro_g_sensitivity",
+    "accel_scale_matrix",
+    "accel_quadratic",
+    "accel_lever_arm",
+    "gyro_accel_time_offset",
+];
 
-/// `δ = b + (diag(s) + [m×] + ñ) u` for the triad's blocks of `theta` (absent blocks are 0).
+/// `δ = b + (diag(s) + [m×] + ñ) u` for the triad's blocks of `theta`, plus the rate-table
+/// terms (absent blocks are 0).
 fn hand_reading_error(
     sys: &System,
     triad: Triad,
@@ -213,9 +241,7 @@ fn hand_reading_error(
 ) -> Vector3<f64> {
     let layout = sys.model.layout();
     for b in layout.instrument_blocks() {
-        let known = ["gyro", "accel"]
-            .iter()
-            .any(|p| KNOWN_KINDS.iter().any(|k| b.name == format!("{p}_{k}")));
+        let known = KNOWN_BLOCKS.contains(&b.name.as_str());
         assert!(
             known,
             "block {} is not in the hand-written model; extend hand_reading_error",
@@ -239,7 +265,34 @@ fn hand_reading_error(
         Triad::Accel => input.f_p,
     };
     let e = Matrix3::from_diagonal(&s) + cross_matrix(&m) + tilde(&n);
-    b + e * u
+    // A state by its name (the names are the interface), 0 where the model lacks it.
+    let state = |name: String| layout.index_of(&name).map_or(0.0, |i| theta[i]);
+    let xyz = ["x", "y", "z"];
+    let matrix =
+        |block: &str| Matrix3::from_fn(|i, j| state(format!("{block}_{}{}", xyz[i], xyz[j])));
+    let (w, f, wd) = (input.omega_ip_p, input.f_p, input.omega_dot_ip_p);
+    let extra = match triad {
+        Triad::Gyro => matrix("gyro_scale_matrix") * w + matrix("gyro_g_sensitivity") * f,
+        Triad::Accel => {
+            // The lower triangle only: the upper entries have no states (state() gives 0).
+            let k_a = matrix("accel_scale_matrix");
+            let k2 = Vector3::from_fn(|i, _| state(format!("accel_quadratic_{}", xyz[i])));
+            let a = cross_matrix(&wd) + cross_matrix(&w) * cross_matrix(&w);
+            let r = |acc: &str| {
+                Vector3::from_fn(|c, _| state(format!("accel_lever_arm_{acc}_{}", xyz[c])))
+            };
+            let size = Vector3::new(
+                a.row(0).dot(&r("x").transpose()),
+                a.row(1).dot(&r("y").transpose()),
+                0.0,
+            );
+            k_a * f
+                + k2.component_mul(&f.component_mul(&f))
+                + size
+                + state("gyro_accel_time_offset".into()) * w.cross(&f)
+        }
+    };
+    b + e * u + extra
 }
 
 fn reading_error(
@@ -528,7 +581,7 @@ fn check_profile(label: &str, scenario: &Scenario, name: &str, times: &[f64]) {
     let profile = scenario.profile(name, &sys).expect("known profile");
     let duration = scenario.calibration.duration_s;
     let eps = steps(&sys);
-    assert_eq!(eps.len(), 33, "the default model has 33 states");
+    assert_eq!(eps.len(), sys.model.layout().dim());
     let mut stats = BlockStats::default();
     for &t in times {
         assert_not_at_event(&*profile, t, duration);
@@ -606,6 +659,30 @@ fn check_profile(label: &str, scenario: &Scenario, name: &str, times: &[f64]) {
 }
 
 const TIMES: [f64; 7] = [0.13, 2.71, 5.5, 7.9, 10.3, 16.4, 28.3];
+
+/// The rate-table terms (PSINS's systematic calibration and the gyro g-sensitivity) on the
+/// baseball stitch, whose rate turns (ω̇ ≠ 0) under a large specific force.
+#[test]
+fn xval_f_matches_numerical_jacobian_extended_model() {
+    let mut scenario = Scenario::default();
+    scenario.model.terms = slewcal::model::instrument::PSINS_TERMS
+        .iter()
+        .chain(&["gyro_g_sensitivity", "gyro_misalignment"])
+        .map(|s| s.to_string())
+        .collect();
+    let sys = scenario.system().unwrap();
+    assert_eq!(sys.model.layout().dim(), 9 + 31 + 9 + 3);
+    let profile = scenario.profile("baseball_stitch", &sys).unwrap();
+    for t in TIMES {
+        assert!(profile.sample(t).omega_dot_ip_p.norm() > 1e-3, "t {t}");
+    }
+    check_profile(
+        "extended model, stitch",
+        &scenario,
+        "baseball_stitch",
+        &TIMES,
+    );
+}
 
 #[test]
 fn xval_f_matches_numerical_jacobian_stabilized() {

@@ -62,7 +62,7 @@ const LEAK: f64 = 1e-5;
 /// "Nothing" is to within the leak of the discretized model and of the Earth's rotation during
 /// the calibration, a little information along z, for which the tests allow [`LEAK`].
 fn common_misalignment_limit(scenario: &Scenario) -> f64 {
-    let p = |key: &str| scenario.prior.0[key].axes()[0];
+    let p = |key: &str| scenario.prior.0[key].states(3)[0];
     (p("gyro_misalignment_rad").powi(-2)
         + p("accel_misalignment_rad").powi(-2)
         + p("attitude_rad").powi(-2))
@@ -113,8 +113,8 @@ fn xval_baseball_stitch_cannot_observe_gyro_bias_x() {
     let run = run_named_calibration(&scenario, &system, "baseball_stitch").unwrap();
     let i = system.model.layout().index_of("gyro_bias_x").unwrap();
     let (sb, ss) = (
-        scenario.prior.0["gyro_bias_rad_s"].axes()[0],
-        scenario.prior.0["gyro_scale_factor"].axes()[0],
+        scenario.prior.0["gyro_bias_rad_s"].states(3)[0],
+        scenario.prior.0["gyro_scale_factor"].states(3)[0],
     );
     let c = 1.0 / (2.0 * scenario.baseball_stitch.rate_rad_s);
     let limit = (sb.powi(-2) + (c / ss).powi(2)).powf(-0.5);

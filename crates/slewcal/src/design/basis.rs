@@ -53,10 +53,7 @@ pub(super) fn interval_basis(
         }
         t = bp;
     }
-    let level = AttitudeSample {
-        c_p_to_i: Matrix3::identity(),
-        omega_ip_p: Vector3::zeros(),
-    };
+    let level = AttitudeSample::steady(Matrix3::identity(), Vector3::zeros());
     let kin: Vec<Kinematics> = steps
         .iter()
         .map(|&(tm, _)| kinematics_of(&system.earth, tm, &system.fixture.sample(tm), &level))
@@ -226,6 +223,7 @@ pub(super) fn walk_steps(
             steps.inputs.push(crate::model::instrument::SensorInput {
                 omega_ip_p: att.omega_ip_p,
                 f_p,
+                omega_dot_ip_p: att.omega_dot_ip_p,
             });
             steps.g_v.push(gv);
             steps.g_a.push(ga);

@@ -272,6 +272,13 @@ impl Designer for DesignedSlew {
         p0: DMatrix<f64>,
         observer: &mut dyn FilterObserver,
     ) -> Result<CalibrationRecord, FilterError> {
+        if let Some(t) = system.model.terms().iter().find(|t| t.term.dim() != 3) {
+            return Err(FilterError::Config(format!(
+                "the greedy slew scores three-state error terms; `{}` has {}",
+                t.term.block_name(),
+                t.term.dim()
+            )));
+        }
         run_decided_calibration(system, self, config, p0, observer)
     }
 
@@ -424,6 +431,9 @@ mod tests {
             fn unit(&self) -> &'static str {
                 self.0.unit()
             }
+            fn jacobian_into(&self, input: &SensorInput, out: &mut [Vector3<f64>]) {
+                self.0.jacobian_into(input, out)
+            }
             fn sensitivity(&self, input: &SensorInput) -> Matrix3<f64> {
                 self.0.sensitivity(input)
             }
@@ -439,7 +449,7 @@ mod tests {
             .iter()
             .map(|name| {
                 let t = term(name).unwrap();
-                let sigma = [t.prior().default; 3];
+                let sigma = vec![t.prior().default; 3];
                 let t: Box<dyn ErrorTerm> = if t.kind() == "scale_factor" {
                     Box::new(Opaque(t))
                 } else {

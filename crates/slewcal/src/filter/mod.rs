@@ -6,13 +6,16 @@
 //! * [`propagate`]: `P ← Φ P Φᵀ + Q` for `Φ = [[Φ_nn, Φ_ni], [0, I]]` in one structured pass;
 //! * [`update`]: the Joseph-form update for any [`crate::model::measurement::Measurement`];
 //! * [`run`]: the covariance run, its observers, profiles decided as it runs, and the
-//!   [`CovarianceLoop`] the estimator shares.
+//!   [`CovarianceLoop`] the estimator shares;
+//! * [`reference`]: the same filter written densely, the textbook reference the structured run
+//!   is checked and benchmarked against.
 //!
 //! Nothing allocates per step; per measurement only the recorded 1σ vector and the packing
 //! buffers of the update's nalgebra `gemm` are allocated.
 
 pub mod grid;
 pub mod propagate;
+pub mod reference;
 pub mod run;
 mod system;
 pub mod update;
@@ -67,7 +70,10 @@ impl CalibrationRecord {
     }
 }
 
-/// Prior covariance `diag(σ₀²)` of the system's error model.
+/// Prior covariance P₀ of the system's error model ([`ErrorModel::prior_covariance`]:
+/// `diag(σ₀²)` unless the attitude prior is given in other axes).
+///
+/// [`ErrorModel::prior_covariance`]: crate::model::instrument::ErrorModel::prior_covariance
 pub fn prior_covariance(system: &System) -> DMatrix<f64> {
-    DMatrix::from_diagonal(&system.model.prior_sigma().map(|s| s * s))
+    system.model.prior_covariance()
 }

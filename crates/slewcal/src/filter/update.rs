@@ -208,6 +208,9 @@ mod tests {
             fn kind(&self) -> &'static str {
                 "general"
             }
+            fn unit(&self) -> &'static str {
+                "m"
+            }
             fn observation(&self) -> Observation {
                 Observation::Dense(self.0.clone())
             }

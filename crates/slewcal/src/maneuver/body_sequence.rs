@@ -88,18 +88,24 @@ impl BodyRotation {
 }
 
 impl BodySequence {
-    /// `C_P^S(t)` and `ω_SP^P(t)`.
-    pub fn relative_to_site(&self, t_s: f64) -> (Matrix3<f64>, Vector3<f64>) {
+    /// `C_P^S(t)`, `ω_SP^P(t)` and `ω̇_SP^P(t)`.
+    pub fn relative_to_site(&self, t_s: f64) -> (Matrix3<f64>, Vector3<f64>, Vector3<f64>) {
         let mut c = self.c0_p_to_site;
         let mut w = Vector3::zeros();
+        let mut w_dot = Vector3::zeros();
         for r in &self.rotations {
-            let (theta, rate, _) = r.angle(t_s, self.smoothing_s);
+            let (theta, rate, accel) = r.angle(t_s, self.smoothing_s);
+            let a = r.axis_p.into_inner();
             let step = Rotation3::from_axis_angle(&r.axis_p, theta).into_inner();
-            // ω after this rotation: the earlier rates seen in the turned axes, plus this one.
-            w = step.transpose() * w + r.axis_p.into_inner() * rate;
+            // ω after this rotation: the earlier rates seen in the turned axes, plus this one,
+            // w' = Rᵀ w + a θ̇; with d(Rᵀ)/dt = −θ̇ [a×] Rᵀ,
+            // ẇ' = Rᵀ ẇ − θ̇ a × (Rᵀ w) + a θ̈.
+            let w_turned = step.transpose() * w;
+            w_dot = step.transpose() * w_dot - a.cross(&w_turned) * rate + a * accel;
+            w = w_turned + a * rate;
             c *= step;
         }
-        (c, w)
+        (c, w, w_dot)
     }
 
     /// How long the sequence lasts: the end of its last rotation (s).
@@ -113,11 +119,14 @@ impl BodySequence {
 
 impl AttitudeProfile for BodySequence {
     fn sample(&self, t_s: f64) -> AttitudeSample {
-        let (c_p_to_s, w_sp_p) = self.relative_to_site(t_s);
+        let (c_p_to_s, w_sp_p, w_dot_sp_p) = self.relative_to_site(t_s);
         let c_p_to_e = self.c_site_to_e * c_p_to_s;
+        let w_ie_p = c_p_to_e.transpose() * self.earth.omega_ie_e();
+        // d(C_P^Eᵀ)/dt = −[ω_SP^P ×] C_P^Eᵀ (the site is fixed in E).
         AttitudeSample {
             c_p_to_i: self.earth.c_e_to_i(t_s) * c_p_to_e,
-            omega_ip_p: w_sp_p + c_p_to_e.transpose() * self.earth.omega_ie_e(),
+            omega_ip_p: w_sp_p + w_ie_p,
+            omega_dot_ip_p: w_dot_sp_p - w_sp_p.cross(&w_ie_p),
         }
     }
 
@@ -269,7 +278,7 @@ mod tests {
                 for r in &s.rotations[..=k] {
                     want *= Rotation3::from_axis_angle(&r.axis_p, r.angle_rad).into_inner();
                 }
-                let (c, w) = s.relative_to_site(t);
+                let (c, w, _) = s.relative_to_site(t);
                 assert!((c - want).norm() < 1e-12, "tau {tau}, after turn {k}");
                 assert!(w.norm() < 1e-12, "tau {tau}, after turn {k}: {w}");
             }
@@ -334,6 +343,18 @@ mod tests {
             let c = s.sample(t);
             let w_num = c.c_p_to_i.transpose() * (b - a) / (2.0 * h);
             assert!((w_num - skew(&c.omega_ip_p)).norm() < 1e-8, "t {t}");
+            // ω̇_IP^P by a fourth-order central difference of ω_IP^P (Earth rate included;
+            // h = 5e-4 s: at these smoothed edges (τ = 0.05 s) h = 1e-3 s left 1.2e-9 of
+            // truncation; it goes as h⁴, so 5e-4 leaves ~1e-10, and rounding ε|ω|/h ~ 1e-12).
+            let h = 5e-4;
+            let w_at = |dt: f64| s.sample(t + dt).omega_ip_p;
+            let wd_num =
+                (w_at(-2.0 * h) - 8.0 * w_at(-h) + 8.0 * w_at(h) - w_at(2.0 * h)) / (12.0 * h);
+            assert!(
+                (wd_num - c.omega_dot_ip_p).norm() < 1e-9,
+                "t {t}: {wd_num} vs {}",
+                c.omega_dot_ip_p
+            );
         }
     }
 

@@ -76,10 +76,7 @@ pub struct Stabilized {
 
 impl AttitudeProfile for Stabilized {
     fn sample(&self, _t_s: f64) -> AttitudeSample {
-        AttitudeSample {
-            c_p_to_i: self.c_p_to_i,
-            omega_ip_p: Vector3::zeros(),
-        }
+        AttitudeSample::steady(self.c_p_to_i, Vector3::zeros())
     }
     fn events(&self, _duration_s: f64) -> Vec<f64> {
         Vec::new()
@@ -183,15 +180,9 @@ impl AttitudeProfile for SixPosition {
         if self.switches == SwitchKind::Flown && k > 0 && tau < self.turn_s {
             let omega = self.turn_rotvec_p[k - 1] / self.turn_s;
             let turned = Rotation3::new(omega * tau).into_inner();
-            AttitudeSample {
-                c_p_to_i: self.c_p_to_i[k - 1] * turned,
-                omega_ip_p: omega,
-            }
+            AttitudeSample::steady(self.c_p_to_i[k - 1] * turned, omega)
         } else {
-            AttitudeSample {
-                c_p_to_i: self.c_p_to_i[k],
-                omega_ip_p: Vector3::zeros(),
-            }
+            AttitudeSample::steady(self.c_p_to_i[k], Vector3::zeros())
         }
     }
 
@@ -234,6 +225,7 @@ impl AttitudeProfile for BaseballStitch {
         AttitudeSample {
             c_p_to_i: self.c0_p_to_i * rz * rx,
             omega_ip_p: Vector3::new(2.0 * w, w * s2, w * c2),
+            omega_dot_ip_p: Vector3::new(0.0, 2.0 * w * w * c2, -2.0 * w * w * s2),
         }
     }
 

@@ -45,9 +45,11 @@ pub(crate) struct Knot {
 impl Knot {
     pub(crate) fn sample(&self, t: f64) -> AttitudeSample {
         let (r, w) = ramp_sample(&self.w0, &self.b, t - self.t0);
+        // The rate is ramped linearly, ω = w₀ + b s, so ω̇ = b.
         AttitudeSample {
             c_p_to_i: self.c0 * r,
             omega_ip_p: w,
+            omega_dot_ip_p: self.b,
         }
     }
 }
@@ -285,10 +287,7 @@ impl RateHistory {
 impl AttitudeProfile for RateHistory {
     fn sample(&self, t_s: f64) -> AttitudeSample {
         if self.knots.is_empty() {
-            return AttitudeSample {
-                c_p_to_i: self.c_end,
-                omega_ip_p: self.w_end,
-            };
+            return AttitudeSample::steady(self.c_end, self.w_end);
         }
         let i = self.knots.partition_point(|k| k.t0 <= t_s).max(1) - 1;
         self.knots[i].sample(t_s)

@@ -27,7 +27,7 @@ use super::flight::{hermite_basis, thrust_vector, Flight};
 use super::MissionError;
 use crate::maneuver::{AttitudeProfile, BaseballStitch, Stabilized};
 use crate::model::earth::{ecef_to_geodetic, Earth, Geodetic};
-use crate::model::instrument::{ErrorModel, Triad};
+use crate::model::instrument::{ErrorModel, Triad, MAX_TERM_DIM};
 use crate::model::kinematics::Kinematics;
 use crate::model::state::{nav, NAV_DIM};
 use crate::numerics::{rk4_step, Rk4Stage};
@@ -198,10 +198,19 @@ fn add_instrument_rate(
             Triad::Gyro => &mu_phi,
         };
         for (c, m) in mu.iter().enumerate().take(lam.len()) {
-            let mut acc = Vector3::zeros();
-            t.term.add_transpose_product(m, &k.input, &mut acc);
-            let mut dst = out.fixed_view_mut::<3, 1>(t.range.start, c);
-            dst += acc;
+            if t.term.dim() == 3 {
+                let mut acc = Vector3::zeros();
+                t.term.add_transpose_product(m, &k.input, &mut acc);
+                let mut dst = out.fixed_view_mut::<3, 1>(t.range.start, c);
+                dst += acc;
+            } else {
+                let mut acc = [0.0; MAX_TERM_DIM];
+                let acc = &mut acc[..t.term.dim()];
+                t.term.add_transpose_product_into(m, &k.input, acc);
+                for (j, a) in acc.iter().enumerate() {
+                    out[(t.range.start + j, c)] += a;
+                }
+            }
         }
     }
 }

@@ -356,6 +356,7 @@ impl Flight {
             input: crate::model::instrument::SensorInput {
                 omega_ip_p: att.omega_ip_p,
                 f_p: c_p_to_e.transpose() * f_e,
+                omega_dot_ip_p: att.omega_dot_ip_p,
             },
         }
     }

@@ -127,8 +127,9 @@ pub fn budget_m2(
     let mut out = indexmap::IndexMap::new();
     let mut sum = 0.0;
     for b in model.layout().instrument_blocks() {
-        let lb = lam.rows(b.range.start, 3);
-        let pb = p.view((b.range.start, b.range.start), (3, 3));
+        let n = b.range.len();
+        let lb = lam.rows(b.range.start, n);
+        let pb = p.view((b.range.start, b.range.start), (n, n));
         let v = lb.dot(&(pb * lb));
         sum += v;
         out.insert(b.name.clone(), v);

@@ -16,7 +16,7 @@
 //! Process noise (MODEL.md): `Q = diag(0, q_v² I, q_a² I, 0) Δt`.
 
 use crate::model::earth::Earth;
-use crate::model::instrument::{ErrorModel, Triad};
+use crate::model::instrument::{ErrorModel, Triad, MAX_TERM_DIM};
 use crate::model::kinematics::Kinematics;
 use crate::model::notation::skew;
 use crate::model::state::{nav, NAV_DIM};
@@ -320,13 +320,23 @@ pub fn f_nn(earth: &Earth, x_e: &Vector3<f64>, f_e: &Vector3<f64>) -> Mat9 {
 pub fn f_ni_into(model: &ErrorModel, k: &Kinematics, out: &mut Mat9xN) {
     out.as_mut_slice().fill(0.0);
     for t in model.terms() {
-        let s = k.c_p_to_e * t.term.sensitivity(&k.input);
         let (row, sign) = match t.term.triad() {
             Triad::Accel => (nav::VELOCITY_ROW, 1.0),
             Triad::Gyro => (nav::ATTITUDE_ROW, -1.0),
         };
-        out.fixed_view_mut::<3, 3>(row, t.range.start - NAV_DIM)
-            .copy_from(&(sign * s));
+        if t.term.dim() == 3 {
+            let s = k.c_p_to_e * t.term.sensitivity(&k.input);
+            out.fixed_view_mut::<3, 3>(row, t.range.start - NAV_DIM)
+                .copy_from(&(sign * s));
+        } else {
+            let mut cols = [Vector3::zeros(); MAX_TERM_DIM];
+            let cols = &mut cols[..t.term.dim()];
+            t.term.jacobian_into(&k.input, cols);
+            for (j, c) in cols.iter().enumerate() {
+                out.fixed_view_mut::<3, 1>(row, t.range.start - NAV_DIM + j)
+                    .copy_from(&(k.c_p_to_e * c * sign));
+            }
+        }
     }
 }
 

@@ -23,6 +23,20 @@ pub struct AttitudeSample {
     pub c_p_to_i: Matrix3<f64>,
     /// `ω_IP^P` (rad/s).
     pub omega_ip_p: Vector3<f64>,
+    /// `ω̇_IP^P` (rad/s²): the derivative of `ω_IP^P` (in P, the same as that of ω_IP in I
+    /// seen in P).
+    pub omega_dot_ip_p: Vector3<f64>,
+}
+
+impl AttitudeSample {
+    /// An attitude turning at a rate that does not change.
+    pub fn steady(c_p_to_i: Matrix3<f64>, omega_ip_p: Vector3<f64>) -> Self {
+        Self {
+            c_p_to_i,
+            omega_ip_p,
+            omega_dot_ip_p: Vector3::zeros(),
+        }
+    }
 }
 
 /// Navigation state: ECEF position and velocity, and the attitude `C_P^E`.
@@ -94,6 +108,7 @@ pub fn kinematics_of(
         input: SensorInput {
             omega_ip_p: att.omega_ip_p,
             f_p: c_p_to_e.transpose() * f_e,
+            omega_dot_ip_p: att.omega_dot_ip_p,
         },
     }
 }

@@ -44,6 +44,9 @@
 //!     fn sigma(&self) -> f64 {
 //!         self.sigma_m_s
 //!     }
+//!     fn unit(&self) -> &'static str {
+//!         "m/s"
+//!     }
 //!     fn residual(&self, nav: &NavState, recorded: &DVector<f64>) -> DVector<f64> {
 //!         DVector::from_column_slice((nav.v_e - recorded.fixed_rows::<3>(0)).as_slice())
 //!     }
@@ -105,6 +108,8 @@ pub trait Measurement: Debug + Send + Sync {
     fn observation(&self) -> Observation;
     /// 1σ of the noise of each of its m components: `R = σ² I_m`.
     fn sigma(&self) -> f64;
+    /// The unit of its components and of [`Measurement::sigma`] (`m`, `m/s`, `rad`).
+    fn unit(&self) -> &'static str;
     /// The innovation `z = h(x̂) − y` for the navigation state `nav` and a recorded value `y`
     /// (m components), in the sign of the error state (`δ = estimate − truth`).
     fn residual(&self, nav: &NavState, recorded: &DVector<f64>) -> DVector<f64>;
@@ -139,6 +144,9 @@ impl Measurement for PositionFix {
     fn kind(&self) -> &'static str {
         Self::KIND
     }
+    fn unit(&self) -> &'static str {
+        "m"
+    }
     fn observation(&self) -> Observation {
         Observation::NavBlock {
             row: nav::POSITION_ROW,
@@ -166,6 +174,9 @@ impl Measurement for ZeroVelocity {
     fn kind(&self) -> &'static str {
         "zero_velocity"
     }
+    fn unit(&self) -> &'static str {
+        "m/s"
+    }
     fn observation(&self) -> Observation {
         Observation::NavBlock {
             row: nav::VELOCITY_ROW,
@@ -192,6 +203,9 @@ pub struct AttitudeFix {
 impl Measurement for AttitudeFix {
     fn kind(&self) -> &'static str {
         "attitude_fix"
+    }
+    fn unit(&self) -> &'static str {
+        "rad"
     }
     fn observation(&self) -> Observation {
         Observation::NavBlock {

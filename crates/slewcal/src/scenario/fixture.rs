@@ -43,7 +43,7 @@ pub trait FixtureKind: Sync {
 }
 
 /// Every fixture kind, one line each.
-pub static FIXTURES: &[&dyn FixtureKind] = &[&CentrifugeKind];
+pub static FIXTURES: &[&dyn FixtureKind] = &[&CentrifugeKind, &super::rate_table::RateTableKind];
 
 /// The fixture kind of that name.
 pub fn fixture_kind(name: &str) -> Option<&'static dyn FixtureKind> {

@@ -31,6 +31,7 @@ pub mod fixture;
 pub mod key;
 pub mod missions;
 pub mod prior;
+pub mod rate_table;
 mod reference;
 pub mod sections;
 mod system;
@@ -199,6 +200,7 @@ scenario_sections! {
     fixture: FixtureSection,
     site: SiteSection,
     centrifuge: CentrifugeSection,
+    rate_table: rate_table::RateTableSection,
     noise: NoiseSection,
     prior: PriorSection,
     earth: EarthSection,
@@ -258,7 +260,7 @@ impl Scenario {
         for d in prior::declarations_of(&self.model_terms()) {
             let v = given
                 .get(d.key)
-                .copied()
+                .cloned()
                 .unwrap_or(PriorValue::All(d.default));
             map.insert(d.key.to_string(), v);
         }

@@ -52,7 +52,7 @@ impl Scenario {
         }
         let decls = prior::all_declarations();
         for name in self.prior.0.keys() {
-            if let Some(d) = decls.iter().find(|d| d.key == name) {
+            if let Some((d, _)) = decls.iter().find(|(d, _)| d.key == name) {
                 out.push((format!("prior.{name}"), key::closed(d.min, d.max)));
             }
         }
@@ -78,7 +78,11 @@ impl Scenario {
                     .find(|(k, _)| *k == full)
                     .map(|(_, d)| d.replace('|', "\\|"))
                     .unwrap_or_else(|| "(undocumented)".into());
-                out.push_str(&format!("| `{full}` | `{v}` | {doc} |\n"));
+                let shown = match rows_of(v) {
+                    Some(rows) => format!("{} rows", rows.len()),
+                    None => format!("`{v}`"),
+                };
+                out.push_str(&format!("| `{full}` | {shown} | {doc} |\n"));
             }
         }
         out
@@ -102,9 +106,25 @@ impl Scenario {
                     .find(|(k, _)| *k == full)
                     .map(|(_, d)| d.as_str())
                     .unwrap_or("(undocumented)");
-                out.push_str(&format!("# {doc}\n{key} = {v}\n"));
+                match rows_of(v) {
+                    // A list of tables: one inline table per line.
+                    Some(rows) => {
+                        out.push_str(&format!("# {doc}\n{key} = [\n"));
+                        for r in rows {
+                            out.push_str(&format!("    {r},\n"));
+                        }
+                        out.push_str("]\n");
+                    }
+                    None => out.push_str(&format!("# {doc}\n{key} = {v}\n")),
+                }
             }
         }
         out
     }
+}
+
+/// The rows of a value that is a non-empty list of tables (`rate_table.rotations`).
+fn rows_of(v: &toml::Value) -> Option<&Vec<toml::Value>> {
+    v.as_array()
+        .filter(|a| !a.is_empty() && a.iter().all(toml::Value::is_table))
 }

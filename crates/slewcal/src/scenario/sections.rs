@@ -125,7 +125,21 @@ section! {
         /// "platform" (both triads misaligned from P: 33 states, the thesis) or
         /// "accelerometer" (P is the accelerometer triad: no accel misalignment, 30 states)
         pub platform_frame: PlatformFrame = PlatformFrame::Platform;
+        /// the axes of prior.attitude_rad: "earth" (ECEF x, y, z, the thesis) or "site" (the
+        /// site's north, east, down: level, level, heading)
+        pub attitude_prior_frame: AttitudePriorFrame = AttitudePriorFrame::Earth;
     }
+}
+
+/// The axes in which `prior.attitude_rad` gives its three 1σ.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum AttitudePriorFrame {
+    /// ECEF x, y, z.
+    #[default]
+    Earth,
+    /// The site's north, east, down.
+    Site,
 }
 
 section! {

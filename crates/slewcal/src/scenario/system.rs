@@ -13,6 +13,7 @@ use crate::mission::{CovectorConfig, FlightSpec, MissionPlatform};
 use crate::model::dynamics::ProcessNoise;
 use crate::model::earth::{Earth, Geodetic};
 use crate::model::instrument::{term, ErrorModel, NavPrior};
+use crate::scenario::sections::AttitudePriorFrame;
 
 impl Scenario {
     /// The terms of the model, in order: `model.terms`, less `accel_misalignment` when the
@@ -34,12 +35,26 @@ impl Scenario {
     pub fn error_model(&self) -> Result<ErrorModel, ScenarioError> {
         let nav: Vec<[f64; 3]> = NavPrior::DECLS
             .iter()
-            .map(|d| self.prior.sigma(d))
+            .map(|d| {
+                let v = self.prior.sigma(d, 3);
+                [v[0], v[1], v[2]]
+            })
             .collect();
         let nav_prior = NavPrior {
             position_m: nav[0],
             velocity_m_s: nav[1],
             attitude_rad: nav[2],
+            attitude_axes_e: match self.model.attitude_prior_frame {
+                AttitudePriorFrame::Earth => None,
+                AttitudePriorFrame::Site => Some(
+                    Geodetic::from_degrees(
+                        self.site.latitude_deg,
+                        self.site.longitude_deg,
+                        self.site.height_m,
+                    )
+                    .c_ned_to_ecef(),
+                ),
+            },
         };
         let mut terms = Vec::new();
         for (i, name) in self.model_terms().iter().enumerate() {
@@ -50,7 +65,7 @@ impl Scenario {
                     "a catalogued term",
                 )
             })?;
-            let sigma = self.prior.sigma(&t.prior());
+            let sigma = self.prior.sigma(&t.prior(), t.dim());
             terms.push((t, sigma));
         }
         ErrorModel::new(nav_prior, terms).map_err(|e| ScenarioError::Parse {

@@ -8,7 +8,16 @@ use crate::model::instrument::catalogue;
 fn default_round_trips_through_commented_toml() {
     let text = Scenario::commented_default();
     assert!(!text.contains("(undocumented)"), "{text}");
-    assert!(!text.contains('{'), "a name placeholder left: {text}");
+    // A placeholder is `{word}`; the rate table's rows are inline tables `{ axis = … }`.
+    let placeholder = text.split('{').skip(1).find(|rest| {
+        rest.split('}')
+            .next()
+            .is_some_and(|w| !w.is_empty() && w.chars().all(|c| c.is_ascii_lowercase() || c == '_'))
+    });
+    assert!(
+        placeholder.is_none(),
+        "a name placeholder left: {placeholder:?}"
+    );
     assert_eq!(Scenario::from_toml_str(&text).unwrap(), Scenario::default());
     assert_eq!(Scenario::from_toml_str("").unwrap(), Scenario::default());
 }
@@ -50,8 +59,9 @@ fn numeric_keys() -> Vec<(String, bool, Range)> {
             let range = if s == "prior" {
                 let d = prior::all_declarations()
                     .into_iter()
-                    .find(|d| d.key == k)
-                    .unwrap();
+                    .find(|(d, _)| d.key == k)
+                    .unwrap()
+                    .0;
                 Some(key::closed(d.min, d.max))
             } else {
                 Scenario::declared_sections()

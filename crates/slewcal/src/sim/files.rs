@@ -142,8 +142,9 @@ pub struct EstimateReport {
     pub error_model: String,
     /// Per instrument state: estimate, its 1σ, the prior 1σ, and the covariance analysis's 1σ.
     pub states: Vec<StateEstimate>,
-    /// Block name (`gyro_bias`, …) → the estimated [x, y, z].
-    pub compensation: BTreeMap<String, [f64; 3]>,
+    /// Block name (`gyro_bias`, …) → the estimates of its states, in its order (`[x, y, z]`
+    /// for a vector block).
+    pub compensation: BTreeMap<String, Vec<f64>>,
 }
 
 /// One instrument state of an estimate.
@@ -202,10 +203,9 @@ impl EstimateReport {
         let compensation = layout
             .instrument_blocks()
             .map(|b| {
-                let r = b.range.start;
                 (
                     b.name.clone(),
-                    [est.theta[r], est.theta[r + 1], est.theta[r + 2]],
+                    est.theta.as_slice()[b.range.clone()].to_vec(),
                 )
             })
             .collect();

@@ -37,6 +37,7 @@ pub fn navigated_impact(
         let input = SensorInput {
             omega_ip_p: att.omega_ip_p,
             f_p: (earth.c_i_to_e(t) * att.c_p_to_i).transpose() * f_e,
+            omega_dot_ip_p: att.omega_dot_ip_p,
         };
         crate::sim::sensor::erroneous(model, &input, theta)
     };

@@ -23,6 +23,7 @@ use crate::filter::System;
 use crate::maneuver::AttitudeProfile;
 use crate::model::instrument::{ErrorModel, SensorInput, Triad};
 use crate::model::measurement::PositionFix;
+use crate::model::state::nav;
 use crate::sim::recorded::{Fix, ImuFormat, ImuRecord, RecordedData};
 use nalgebra::{DVector, Vector3};
 use rand::{Rng, SeedableRng};
@@ -54,12 +55,19 @@ pub fn normal3(rng: &mut impl Rng) -> Vector3<f64> {
     )
 }
 
-/// A truth drawn from the prior: every state `N(0, σ₀²)`. The instrument part is the IMU's
-/// true errors; the navigation part is the error of the estimator's initial state.
+/// A truth drawn from the prior: every state `N(0, P₀)` (one standard normal per state, in
+/// layout order; the attitude's turned by [`ErrorModel::attitude_prior_factor`] where its
+/// prior is not diagonal). The instrument part is the IMU's true errors; the navigation part is
+/// the error of the estimator's initial state.
 pub fn draw_truth(model: &ErrorModel, rng: &mut impl Rng) -> DVector<f64> {
-    model
-        .prior_sigma()
-        .map(|s| s * rng.sample::<f64, _>(StandardNormal))
+    let sigma = model.prior_sigma();
+    let normals = DVector::from_fn(sigma.len(), |_, _| rng.sample::<f64, _>(StandardNormal));
+    let mut theta = sigma.component_mul(&normals);
+    if model.nav_prior().attitude_axes_e.is_some() {
+        let att = model.attitude_prior_factor() * normals.fixed_rows::<3>(nav::ATTITUDE_ROW);
+        theta.fixed_rows_mut::<3>(nav::ATTITUDE_ROW).copy_from(&att);
+    }
+    theta
 }
 
 /// The true inputs of both triads at `t_s`.
@@ -72,6 +80,7 @@ pub fn erroneous(model: &ErrorModel, u: &SensorInput, theta: &DVector<f64>) -> S
     SensorInput {
         omega_ip_p: u.omega_ip_p + model.reading_error(Triad::Gyro, u, theta),
         f_p: u.f_p + model.reading_error(Triad::Accel, u, theta),
+        omega_dot_ip_p: u.omega_dot_ip_p,
     }
 }
 

@@ -136,10 +136,7 @@ mod tests {
         let imu = |t: f64| {
             let s = cf.sample(t);
             let f_e = earth.specific_force_e(&s.x_e, &s.v_e, &s.a_e);
-            SensorInput {
-                omega_ip_p: prof.sample(t).omega_ip_p,
-                f_p: c_at(t).transpose() * f_e,
-            }
+            SensorInput::new(prof.sample(t).omega_ip_p, c_at(t).transpose() * f_e)
         };
         let s0 = cf.sample(0.0);
         let start = NavState {

@@ -96,6 +96,8 @@ pub struct Study {
     pub flight: Option<Flight>,
     pub missions: Vec<MissionRun>,
     pub calibrations: Vec<CalibrationRun>,
+    /// The fixture's measurements.
+    pub measurements: Vec<MeasurementSummary>,
 }
 
 /// State name → value, in layout order.
@@ -111,9 +113,31 @@ pub struct Summary {
     pub states: Vec<String>,
     /// Unit of each state (`1` = dimensionless).
     pub units: StateMapStr,
+    /// The unit each state is shown in (°/h, µg, ppm, arcsec, µg/g², cm, ms, …) and the
+    /// factor from its SI unit: `shown = si · per_si`.
+    #[serde(default)]
+    pub display_unit: IndexMap<String, ShownUnit>,
+    /// The fixture's measurements: kind, 1σ and unit of each.
+    #[serde(default)]
+    pub measurements: Vec<MeasurementSummary>,
     pub calibrations: Vec<CalibrationSummary>,
     /// One entry per mission and covector form.
     pub missions: Vec<MissionSummary>,
+}
+
+/// A display unit in `summary.json` ([`crate::model::instrument::DisplayUnit`]).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ShownUnit {
+    pub name: String,
+    pub per_si: f64,
+}
+
+/// One measurement the fixture offers.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct MeasurementSummary {
+    pub kind: String,
+    pub sigma: f64,
+    pub unit: String,
 }
 
 /// A downrange/crossrange pair.
@@ -232,6 +256,19 @@ impl Study {
             scenario: self.scenario.clone(),
             states: names,
             units,
+            display_unit: (0..self.layout.dim())
+                .map(|i| {
+                    let d = self.model.display_unit(i);
+                    (
+                        self.layout.state(i).expect("index in layout").0,
+                        ShownUnit {
+                            name: d.name.to_string(),
+                            per_si: d.per_si,
+                        },
+                    )
+                })
+                .collect(),
+            measurements: self.measurements.clone(),
             calibrations,
             missions: self.mission_summaries(),
         }
@@ -267,9 +304,7 @@ impl Study {
             .calibrations
             .first()
             .map(|c| c.record.p_initial.clone())
-            .unwrap_or_else(|| {
-                nalgebra::DMatrix::from_diagonal(&self.model.prior_sigma().map(|s| s * s))
-            });
+            .unwrap_or_else(|| self.model.prior_covariance());
         let result = |calibration: &str, c: &MissCovectors, p: &DMatrix<f64>| MissionResult {
             calibration: calibration.to_string(),
             miss: c.statistics(model, p),

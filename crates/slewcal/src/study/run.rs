@@ -104,6 +104,7 @@ pub fn run_missions_study(scenario: &Scenario) -> Result<Study, StudyError> {
     Ok(Study {
         scenario,
         layout: system.model.layout().clone(),
+        measurements: measurement_summaries(&system),
         model: std::sync::Arc::new(system.model),
         flight,
         missions,
@@ -406,11 +407,26 @@ pub fn run_study_with_progress(
     Ok(Study {
         scenario: scenario.clone(),
         layout: system.model.layout().clone(),
+        measurements: measurement_summaries(&system),
         model: std::sync::Arc::new(system.model),
         flight,
         missions,
         calibrations,
     })
+}
+
+/// The fixture's measurements as `summary.json` lists them.
+fn measurement_summaries(system: &System) -> Vec<super::MeasurementSummary> {
+    system
+        .fixture
+        .measurements()
+        .iter()
+        .map(|m| super::MeasurementSummary {
+            kind: m.kind().to_string(),
+            sigma: m.sigma(),
+            unit: m.unit().to_string(),
+        })
+        .collect()
 }
 
 /// The platform attitude `C_P^I` of designed calibration `name` (`optimal_slew` or

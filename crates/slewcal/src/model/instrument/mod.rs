@@ -2,50 +2,56 @@
 //! §2.3 and eq. 2.15–2.17).
 //!
 //! A triad reading input `u` (ω_IP^P for gyros, f^P for accelerometers) is in error by
-//! `δ = Σ_j S_j(u) θ_j`, a sum over the model's terms, each three random-constant states θ_j
-//! with sensitivity `S_j = ∂δ/∂θ_j`. The thesis's terms (`terms.rs`) give
-//! `δ = b + E(s, m, n) u`, `E = diag(s) + [m×] + ñ`: `∂δ/∂s = û`, `∂δ/∂m = −[u×]`,
-//! `∂δ/∂b = I`, `∂δ/∂n = ũ`.
+//! `δ = Σ_j S_j(u) θ_j`, a sum over the model's terms, each a block of random-constant states
+//! θ_j with sensitivity `S_j = ∂δ/∂θ_j` (3 × its number of states). The thesis's terms
+//! (`terms.rs`) give `δ = b + E(s, m, n) u`, `E = diag(s) + [m×] + ñ`: `∂δ/∂s = û`,
+//! `∂δ/∂m = −[u×]`, `∂δ/∂b = I`, `∂δ/∂n = ũ`. The rate-table terms (`table_terms.rs`, PSINS's
+//! systematic calibration) give a full gyro scale matrix δK_g (9 states), the accelerometers'
+//! lower-triangular δK_a (6), K2, the size effect of the x and y accelerometers (6), the
+//! gyro–accelerometer time offset (1) and a gyro g-sensitivity (9).
 //!
-//! A model ([`ErrorModel`]) is an ordered list of terms with their prior 1σ (per axis), after
+//! A model ([`ErrorModel`]) is an ordered list of terms with their prior 1σ (per state), after
 //! the navigation blocks; the state layout, F, Φ, the filter, the designer and the estimator
-//! follow from it. Each term declares its block name, unit and prior ([`PriorDecl`]: the
-//! scenario key `[prior]` takes, its default and range); two terms with the same block are an
-//! error ([`ModelError`]).
+//! follow from it. Each term declares its block name, unit, state suffixes, display unit and
+//! prior ([`PriorDecl`]: the scenario key `[prior]` takes, its default and range); two terms
+//! with the same block are an error ([`ModelError`]).
 //!
 //! # Adding an error term
 //!
 //! A new term is one type implementing [`ErrorTerm`] and one line in [`catalogue`]; then a
-//! scenario can list it in `model.terms` and set its prior. For example an accelerometer K2
-//! nonlinearity, `δf = diag(f²) k₂` (not affine in its input, so the designer sums it per
+//! scenario can list it in `model.terms` and set its prior. For example an accelerometer K3
+//! nonlinearity, `δf = diag(f³) k₃` (not affine in its input, so the designer sums it per
 //! step):
 //!
 //! ```
-//! use nalgebra::Matrix3;
+//! use nalgebra::Vector3;
 //! use slewcal::model::instrument::{ErrorModel, ErrorTerm, NavPrior, PriorDecl, SensorInput, Triad};
 //!
 //! #[derive(Debug)]
-//! struct AccelQuadratic;
+//! struct AccelCubic;
 //!
-//! impl ErrorTerm for AccelQuadratic {
+//! impl ErrorTerm for AccelCubic {
 //!     fn triad(&self) -> Triad {
 //!         Triad::Accel
 //!     }
 //!     fn kind(&self) -> &'static str {
-//!         "quadratic"
+//!         "cubic"
 //!     }
 //!     fn unit(&self) -> &'static str {
-//!         "s^2/m"
+//!         "s^4/m^2"
 //!     }
-//!     fn sensitivity(&self, input: &SensorInput) -> Matrix3<f64> {
-//!         Matrix3::from_diagonal(&input.f_p.component_mul(&input.f_p))
+//!     fn jacobian_into(&self, input: &SensorInput, out: &mut [Vector3<f64>]) {
+//!         for (k, col) in out.iter_mut().enumerate() {
+//!             *col = Vector3::zeros();
+//!             col[k] = input.f_p[k].powi(3);
+//!         }
 //!     }
 //!     fn prior(&self) -> PriorDecl {
 //!         PriorDecl {
-//!             key: "accel_quadratic_s2_m",
-//!             doc: "initial 1σ of the accelerometer K2 (s²/m)",
-//!             default: 1e-6,
-//!             min: 1e-12,
+//!             key: "accel_cubic_s4_m2",
+//!             doc: "initial 1σ of the accelerometer K3 (s⁴/m²)",
+//!             default: 1e-8,
+//!             min: 1e-14,
 //!             max: 1e-2,
 //!         }
 //!     }
@@ -53,18 +59,25 @@
 //!
 //! let model = ErrorModel::new(
 //!     NavPrior::THESIS,
-//!     vec![(Box::new(AccelQuadratic) as Box<dyn ErrorTerm>, [1e-6; 3])],
+//!     vec![(Box::new(AccelCubic) as Box<dyn ErrorTerm>, vec![1e-8; 3])],
 //! )
 //! .unwrap();
-//! assert_eq!(model.layout().state_names()[9], "accel_quadratic_x");
+//! assert_eq!(model.layout().state_names()[9], "accel_cubic_x");
 //! ```
 
+mod display;
+mod table_terms;
 mod terms;
 
+pub use display::{display_unit_of, DisplayUnit, STANDARD_GRAVITY_M_S2};
+pub use table_terms::{
+    AccelLeverArm, AccelQuadratic, AccelScaleMatrix, GyroAccelTimeOffset, GyroGSensitivity,
+    GyroScaleMatrix, PSINS_TERMS,
+};
 pub use terms::{catalogue, term, Bias, Misalignment, NonOrthogonality, ScaleFactor, THESIS_TERMS};
 
-use crate::model::state::StateLayout;
-use nalgebra::{DVector, Matrix3, Vector3};
+use crate::model::state::{nav, BlockDecl, StateLayout, AXES};
+use nalgebra::{DMatrix, DVector, Matrix3, Vector3};
 use std::fmt::Debug;
 use std::ops::Range;
 
@@ -87,14 +100,27 @@ impl Triad {
 }
 
 /// The inputs of both triads at one instant, in P: the true `ω_IP^P`, `f^P` the error
-/// model reads, or the readings `ω̃`, `f̃` a navigator integrates.
+/// model reads, or the readings `ω̃`, `f̃` a navigator integrates; and the angular
+/// acceleration `ω̇_IP^P`, which a lever arm's tangential acceleration reads (zero where
+/// the motion has none, or where a reading does not carry it).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SensorInput {
     pub omega_ip_p: Vector3<f64>,
     pub f_p: Vector3<f64>,
+    /// `ω̇_IP^P` (rad/s²).
+    pub omega_dot_ip_p: Vector3<f64>,
 }
 
 impl SensorInput {
+    /// Rates and specific force with no angular acceleration.
+    pub fn new(omega_ip_p: Vector3<f64>, f_p: Vector3<f64>) -> Self {
+        Self {
+            omega_ip_p,
+            f_p,
+            omega_dot_ip_p: Vector3::zeros(),
+        }
+    }
+
     /// The input the given triad reads.
     pub fn of(&self, triad: Triad) -> &Vector3<f64> {
         match triad {
@@ -104,25 +130,51 @@ impl SensorInput {
     }
 }
 
-/// One three-state instrument error term, a random constant.
+/// The most states one term may have (a 3 × 3 matrix's nine).
+pub const MAX_TERM_DIM: usize = 9;
+
+/// One instrument error term: a block of random-constant states (three unless
+/// [`ErrorTerm::suffixes`] says otherwise, at most [`MAX_TERM_DIM`]).
 pub trait ErrorTerm: Debug + Send + Sync {
     /// The triad whose reading this term corrupts.
     fn triad(&self) -> Triad;
     /// The kind of error, e.g. `bias`; the block is named `<triad>_<kind>`.
     fn kind(&self) -> &'static str;
-    /// Unit of the three states.
+    /// Unit of its states (SI).
     fn unit(&self) -> &'static str;
-    /// `∂δ/∂θ`: how the triad's reading error changes with this term's three states.
-    fn sensitivity(&self, input: &SensorInput) -> Matrix3<f64>;
-    /// The prior of the three states: the `[prior]` key, its doc, default 1σ and range.
+    /// The suffix of each state's name, one per state: `x, y, z` unless said (a matrix
+    /// term's `xx, yx, ...`; `""` names a one-state term by its block alone).
+    fn suffixes(&self) -> &'static [&'static str] {
+        &AXES
+    }
+    /// Number of states.
+    fn dim(&self) -> usize {
+        self.suffixes().len()
+    }
+    /// `∂δ/∂θ` column by column: `out[k] = ∂δ/∂θ_k`, `out.len() == dim()`.
+    fn jacobian_into(&self, input: &SensorInput, out: &mut [Vector3<f64>]);
+    /// `∂δ/∂θ` of a three-state term as one matrix (a term may override it with fewer
+    /// operations). Panics for a term of another size: callers branch on [`ErrorTerm::dim`].
+    fn sensitivity(&self, input: &SensorInput) -> Matrix3<f64> {
+        assert_eq!(self.dim(), 3, "sensitivity of a {}-state term", self.dim());
+        let mut c = [Vector3::zeros(); 3];
+        self.jacobian_into(input, &mut c);
+        Matrix3::from_columns(&c)
+    }
+    /// The unit its `k`-th state is shown in (tables, report, summary.json); the SI unit's
+    /// field unit by default ([`display_unit_of`]).
+    fn display_unit(&self, _k: usize) -> DisplayUnit {
+        display_unit_of(self.unit())
+    }
+    /// The prior of its states: the `[prior]` key, its doc, default 1σ and range.
     fn prior(&self) -> PriorDecl;
     /// The block name, `<triad>_<kind>`.
     fn block_name(&self) -> String {
         format!("{}_{}", self.triad().prefix(), self.kind())
     }
-    /// `acc += g · ∂δ/∂θ` (3×3): what the design loop needs per step for a term that is not
-    /// affine in its input (affine terms go through input moments instead); such a term may
-    /// override it with fewer operations.
+    /// `acc += g · ∂δ/∂θ` (3×3, three-state terms): what the design loop needs per step for
+    /// a term that is not affine in its input (affine terms go through input moments
+    /// instead); such a term may override it with fewer operations.
     fn add_left_product(&self, g: &Matrix3<f64>, input: &SensorInput, acc: &mut Matrix3<f64>) {
         *acc += g * self.sensitivity(input);
     }
@@ -150,16 +202,10 @@ pub trait ErrorTerm: Debug + Send + Sync {
     /// `[S₀, S_x, S_y, S_z]` of an affine term (see [`ErrorTerm::is_affine_in_input`]), read
     /// off `sensitivity` at u = 0 and at the unit vectors; `None` if the term is not affine.
     fn affine_sensitivity(&self) -> Option<[Matrix3<f64>; 4]> {
-        if !self.is_affine_in_input() {
+        if !self.is_affine_in_input() || self.dim() != 3 {
             return None;
         }
-        let at = |u: Vector3<f64>| {
-            let input = SensorInput {
-                omega_ip_p: u,
-                f_p: u,
-            };
-            self.sensitivity(&input)
-        };
+        let at = |u: Vector3<f64>| self.sensitivity(&SensorInput::new(u, u));
         let s0 = at(Vector3::zeros());
         Some([
             s0,
@@ -168,7 +214,7 @@ pub trait ErrorTerm: Debug + Send + Sync {
             at(Vector3::z()) - s0,
         ])
     }
-    /// `acc += (∂δ/∂θ)ᵀ μ`: what a covector sweep needs per term.
+    /// `acc += (∂δ/∂θ)ᵀ μ` (three-state terms): what a covector sweep needs per term.
     fn add_transpose_product(
         &self,
         mu: &Vector3<f64>,
@@ -177,10 +223,27 @@ pub trait ErrorTerm: Debug + Send + Sync {
     ) {
         *acc += self.sensitivity(input).tr_mul(mu);
     }
+    /// `out[k] += (∂δ/∂θ_k) · μ` for a term of any size (`out.len() == dim()`).
+    fn add_transpose_product_into(&self, mu: &Vector3<f64>, input: &SensorInput, out: &mut [f64]) {
+        let mut cols = [Vector3::zeros(); MAX_TERM_DIM];
+        let cols = &mut cols[..self.dim()];
+        self.jacobian_into(input, cols);
+        for (o, c) in out.iter_mut().zip(cols.iter()) {
+            *o += c.dot(mu);
+        }
+    }
 }
 
-/// The prior of a block's three states as a scenario declares it: the key of `[prior]`, its
-/// doc (with the unit), the default 1σ and the allowed range of each axis's 1σ.
+/// `out[k] = column k of m`: a three-state term's [`ErrorTerm::jacobian_into`] from its
+/// [`ErrorTerm::sensitivity`].
+pub fn columns_into(m: &Matrix3<f64>, out: &mut [Vector3<f64>]) {
+    for (k, o) in out.iter_mut().enumerate() {
+        *o = m.column(k).into_owned();
+    }
+}
+
+/// The prior of a block's states as a scenario declares it: the key of `[prior]`, its doc
+/// (with the unit), the default 1σ and the allowed range of each state's 1σ.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct PriorDecl {
     pub key: &'static str,
@@ -194,18 +257,23 @@ pub struct PriorDecl {
 #[derive(Debug)]
 pub struct InstrumentBlock {
     pub term: Box<dyn ErrorTerm>,
-    /// Indices of its three states in the full vector.
+    /// Indices of its states in the full vector.
     pub range: Range<usize>,
-    /// Prior 1σ of each of its three states.
-    pub prior_sigma: [f64; 3],
+    /// Prior 1σ of each of its states.
+    pub prior_sigma: Vec<f64>,
 }
 
-/// The prior 1σ of the navigation blocks, per axis (in E).
+/// The prior 1σ of the navigation blocks, per axis: position and velocity in E, attitude in
+/// E or in the axes `attitude_axes_e` (e.g. the site's NED, as a rate-table tool gives
+/// 0.1°, 0.1°, 1° for level and heading).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct NavPrior {
     pub position_m: [f64; 3],
     pub velocity_m_s: [f64; 3],
     pub attitude_rad: [f64; 3],
+    /// The axes (columns, in E) along which `attitude_rad` are independent; `None`: E's own,
+    /// so the prior is diagonal.
+    pub attitude_axes_e: Option<Matrix3<f64>>,
 }
 
 impl NavPrior {
@@ -214,6 +282,7 @@ impl NavPrior {
         position_m: [10.0; 3],
         velocity_m_s: [0.1; 3],
         attitude_rad: [1e-3; 3],
+        attitude_axes_e: None,
     };
 
     /// The declarations of the three navigation blocks' priors, in layout order.
@@ -248,6 +317,16 @@ pub enum ModelError {
     /// Two terms with the same block name (they would share its states).
     #[error("the error model lists the block `{0}` twice")]
     DuplicateBlock(String),
+    /// A prior with another number of 1σ than the term has states.
+    #[error("the block `{block}` has {dim} states but its prior gives {given} 1σ")]
+    PriorLength {
+        block: String,
+        dim: usize,
+        given: usize,
+    },
+    /// A term with no states or more than [`MAX_TERM_DIM`].
+    #[error("the block `{block}` has {dim} states; allowed: 1 to {MAX_TERM_DIM}")]
+    TermSize { block: String, dim: usize },
 }
 
 /// The error model: the state layout, the instrument terms and every block's prior 1σ.
@@ -259,21 +338,35 @@ pub struct ErrorModel {
 }
 
 impl ErrorModel {
-    /// A model of the given terms (in order), each with the prior 1σ of its three states.
+    /// A model of the given terms (in order), each with the prior 1σ of its states.
     pub fn new(
         nav_prior: NavPrior,
-        terms: Vec<(Box<dyn ErrorTerm>, [f64; 3])>,
+        terms: Vec<(Box<dyn ErrorTerm>, Vec<f64>)>,
     ) -> Result<Self, ModelError> {
-        let names: Vec<(String, &'static str)> = terms
-            .iter()
-            .map(|(t, _)| (t.block_name(), t.unit()))
-            .collect();
-        for (i, (name, _)) in names.iter().enumerate() {
-            if names[..i].iter().any(|(n, _)| n == name) {
+        let names: Vec<String> = terms.iter().map(|(t, _)| t.block_name()).collect();
+        for (i, ((t, prior), name)) in terms.iter().zip(&names).enumerate() {
+            if names[..i].contains(name) {
                 return Err(ModelError::DuplicateBlock(name.clone()));
             }
+            if t.dim() == 0 || t.dim() > MAX_TERM_DIM {
+                return Err(ModelError::TermSize {
+                    block: name.clone(),
+                    dim: t.dim(),
+                });
+            }
+            if prior.len() != t.dim() {
+                return Err(ModelError::PriorLength {
+                    block: name.clone(),
+                    dim: t.dim(),
+                    given: prior.len(),
+                });
+            }
         }
-        let layout = StateLayout::new(names.iter().map(|(n, u)| (n.as_str(), *u)));
+        let layout = StateLayout::new(terms.iter().zip(&names).map(|((t, _), n)| BlockDecl {
+            name: n.as_str(),
+            unit: t.unit(),
+            suffixes: t.suffixes(),
+        }));
         let terms = terms
             .into_iter()
             .zip(
@@ -302,7 +395,7 @@ impl ErrorModel {
             .map(|name| {
                 let t = term(name).expect("a catalogued term");
                 let d = t.prior().default;
-                (t, [d; 3])
+                (t, vec![d; 3])
             })
             .collect();
         Self::new(NavPrior::THESIS, terms).expect("distinct blocks")
@@ -320,21 +413,69 @@ impl ErrorModel {
         self.nav_prior
     }
 
-    /// Prior 1σ of every state, in layout order.
+    /// Prior 1σ of every state, in layout order (the square roots of the diagonal of
+    /// [`ErrorModel::prior_covariance`]).
     pub fn prior_sigma(&self) -> DVector<f64> {
+        let mut s = self.declared_sigma();
+        if let Some(att) = self.attitude_prior() {
+            for k in 0..3 {
+                s[nav::ATTITUDE_ROW + k] = att[(k, k)].sqrt();
+            }
+        }
+        s
+    }
+
+    /// The prior covariance P₀: diagonal, except the attitude block where the attitude prior
+    /// is given in other axes than E (`C diag(σ²) Cᵀ`).
+    pub fn prior_covariance(&self) -> DMatrix<f64> {
+        let mut p = DMatrix::from_diagonal(&self.declared_sigma().map(|s| s * s));
+        if let Some(att) = self.attitude_prior() {
+            p.fixed_view_mut::<3, 3>(nav::ATTITUDE_ROW, nav::ATTITUDE_ROW)
+                .copy_from(&att);
+        }
+        p
+    }
+
+    /// `L` with `L Lᵀ` the attitude block of P₀ (`C diag(σ)`, or `diag(σ)`): how a draw from
+    /// the prior turns three standard normals into an attitude error.
+    pub fn attitude_prior_factor(&self) -> Matrix3<f64> {
+        let d = Matrix3::from_diagonal(&Vector3::from(self.nav_prior.attitude_rad));
+        self.nav_prior.attitude_axes_e.map_or(d, |c| c * d)
+    }
+
+    /// The attitude block of P₀ where it is not diagonal.
+    fn attitude_prior(&self) -> Option<Matrix3<f64>> {
+        let l = self.attitude_prior_factor();
+        self.nav_prior.attitude_axes_e.map(|_| l * l.transpose())
+    }
+
+    /// The 1σ as declared (the attitude's along its own axes).
+    fn declared_sigma(&self) -> DVector<f64> {
         let mut s = DVector::zeros(self.layout.dim());
         let np = self.nav_prior;
         for (r, v) in [
-            (crate::model::state::nav::POSITION, np.position_m),
-            (crate::model::state::nav::VELOCITY, np.velocity_m_s),
-            (crate::model::state::nav::ATTITUDE, np.attitude_rad),
+            (nav::POSITION, np.position_m),
+            (nav::VELOCITY, np.velocity_m_s),
+            (nav::ATTITUDE, np.attitude_rad),
         ] {
             s.rows_mut(r.start, r.len()).copy_from_slice(&v);
         }
         for t in &self.terms {
-            s.rows_mut(t.range.start, 3).copy_from_slice(&t.prior_sigma);
+            s.rows_mut(t.range.start, t.range.len())
+                .copy_from_slice(&t.prior_sigma);
         }
         s
+    }
+
+    /// The display unit of state `i` (navigation blocks: m, m/s, arcsec).
+    pub fn display_unit(&self, i: usize) -> DisplayUnit {
+        match self.terms.iter().find(|t| t.range.contains(&i)) {
+            Some(t) => t.term.display_unit(i - t.range.start),
+            None => {
+                let (_, unit) = self.layout.state(i).expect("index in layout");
+                display_unit_of(unit)
+            }
+        }
     }
 
     /// The error of a triad's reading for true inputs `input` and instrument-error values
@@ -347,8 +488,20 @@ impl ErrorModel {
     ) -> Vector3<f64> {
         let mut d = Vector3::zeros();
         for t in self.terms.iter().filter(|t| t.term.triad() == triad) {
-            let th = theta.fixed_rows::<3>(t.range.start);
-            d += t.term.sensitivity(input) * th;
+            if t.term.dim() == 3 {
+                let th = theta.fixed_rows::<3>(t.range.start);
+                d += t.term.sensitivity(input) * th;
+            } else {
+                let mut cols = [Vector3::zeros(); MAX_TERM_DIM];
+                let cols = &mut cols[..t.term.dim()];
+                t.term.jacobian_into(input, cols);
+                for (c, th) in cols
+                    .iter()
+                    .zip(theta.rows(t.range.start, t.range.len()).iter())
+                {
+                    d += c * *th;
+                }
+            }
         }
         d
     }
@@ -368,10 +521,7 @@ mod tests {
             Box::new(NonOrthogonality(Triad::Accel)),
         ];
         let u = Vector3::new(0.7, -2.3, 9.1);
-        let input = SensorInput {
-            omega_ip_p: u,
-            f_p: u,
-        };
+        let input = SensorInput::new(u, u);
         for t in &terms {
             let [s0, sx, sy, sz] = t.affine_sensitivity().expect("declared affine");
             let rebuilt = s0 + sx * u.x + sy * u.y + sz * u.z;
@@ -391,12 +541,13 @@ mod tests {
                 position_m: [1.0; 3],
                 velocity_m_s: [1.0; 3],
                 attitude_rad: [1.0; 3],
+                attitude_axes_e: None,
             },
             vec![
-                (Box::new(Misalignment(Triad::Accel)), [1.0; 3]),
-                (Box::new(ScaleFactor(Triad::Accel)), [1.0; 3]),
-                (Box::new(Bias(Triad::Accel)), [1.0; 3]),
-                (Box::new(NonOrthogonality(Triad::Accel)), [1.0; 3]),
+                (Box::new(Misalignment(Triad::Accel)), vec![1.0; 3]),
+                (Box::new(ScaleFactor(Triad::Accel)), vec![1.0; 3]),
+                (Box::new(Bias(Triad::Accel)), vec![1.0; 3]),
+                (Box::new(NonOrthogonality(Triad::Accel)), vec![1.0; 3]),
             ],
         )
         .unwrap();
@@ -425,10 +576,7 @@ mod tests {
         );
         // Misalignment enters as −[u×] m = m × u = [m×] u.
         let expected = b + e * u;
-        let input = SensorInput {
-            omega_ip_p: Vector3::zeros(),
-            f_p: u,
-        };
+        let input = SensorInput::new(Vector3::zeros(), u);
         let got = model.reading_error(Triad::Accel, &input, &theta);
         assert!((got - expected).norm() < 1e-15, "{got} vs {expected}");
         assert_eq!(

@@ -3,13 +3,14 @@
 //! non-orthogonality `∂δ/∂n = ũ` — all affine in the triad's input — with their priors
 //! (thesis appendix B), and the [`catalogue`] of every term a scenario can list.
 
-use super::{ErrorTerm, PriorDecl, SensorInput, Triad};
+use super::{columns_into, ErrorTerm, PriorDecl, SensorInput, Triad};
 use crate::model::notation::{hat, skew, tilde};
 use nalgebra::{Matrix3, Vector3};
 
-/// Every term kind a scenario's `model.terms` can list, in the thesis's order (§2.3): one line
-/// per kind.
+/// Every term kind a scenario's `model.terms` can list: the thesis's (§2.3, in its order),
+/// then the rate table's (`table_terms.rs`); one line per kind.
 pub fn catalogue() -> Vec<Box<dyn ErrorTerm>> {
+    use super::table_terms::*;
     use Triad::{Accel, Gyro};
     vec![
         Box::new(Misalignment(Gyro)),
@@ -20,6 +21,12 @@ pub fn catalogue() -> Vec<Box<dyn ErrorTerm>> {
         Box::new(ScaleFactor(Accel)),
         Box::new(Bias(Accel)),
         Box::new(NonOrthogonality(Accel)),
+        Box::new(GyroScaleMatrix),
+        Box::new(AccelScaleMatrix),
+        Box::new(AccelQuadratic),
+        Box::new(AccelLeverArm),
+        Box::new(GyroAccelTimeOffset),
+        Box::new(GyroGSensitivity),
     ]
 }
 
@@ -87,6 +94,9 @@ impl ErrorTerm for Bias {
             Triad::Accel => "m/s^2",
         }
     }
+    fn jacobian_into(&self, _input: &SensorInput, out: &mut [Vector3<f64>]) {
+        columns_into(&Matrix3::identity(), out);
+    }
     fn sensitivity(&self, _input: &SensorInput) -> Matrix3<f64> {
         Matrix3::identity()
     }
@@ -131,6 +141,9 @@ impl ErrorTerm for ScaleFactor {
     fn unit(&self) -> &'static str {
         "1"
     }
+    fn jacobian_into(&self, input: &SensorInput, out: &mut [Vector3<f64>]) {
+        columns_into(&self.sensitivity(input), out);
+    }
     fn sensitivity(&self, input: &SensorInput) -> Matrix3<f64> {
         hat(input.of(self.0))
     }
@@ -174,6 +187,9 @@ impl ErrorTerm for Misalignment {
     }
     fn unit(&self) -> &'static str {
         "rad"
+    }
+    fn jacobian_into(&self, input: &SensorInput, out: &mut [Vector3<f64>]) {
+        columns_into(&self.sensitivity(input), out);
     }
     fn sensitivity(&self, input: &SensorInput) -> Matrix3<f64> {
         -skew(input.of(self.0))
@@ -220,6 +236,9 @@ impl ErrorTerm for NonOrthogonality {
     fn unit(&self) -> &'static str {
         "rad"
     }
+    fn jacobian_into(&self, input: &SensorInput, out: &mut [Vector3<f64>]) {
+        columns_into(&self.sensitivity(input), out);
+    }
     fn sensitivity(&self, input: &SensorInput) -> Matrix3<f64> {
         tilde(input.of(self.0))
     }
@@ -234,10 +253,7 @@ mod tests {
     #[test]
     fn specialized_products_equal_the_generic_ones() {
         let m = ErrorModel::thesis();
-        let input = SensorInput {
-            omega_ip_p: Vector3::new(0.3, -1.1, 0.7),
-            f_p: Vector3::new(-2.0, 9.0, 60.0),
-        };
+        let input = SensorInput::new(Vector3::new(0.3, -1.1, 0.7), Vector3::new(-2.0, 9.0, 60.0));
         let g = Matrix3::new(1.0, -2.0, 0.5, 0.3, 4.0, -1.5, 2.2, 0.1, -0.7);
         let mu = Vector3::new(0.4, -0.9, 1.3);
         for t in m.terms() {
@@ -252,6 +268,9 @@ mod tests {
             let mut v = Vector3::new(1.0, 1.0, 1.0);
             t.term.add_transpose_product(&mu, &input, &mut v);
             assert!((v - Vector3::new(1.0, 1.0, 1.0) - s.transpose() * mu).norm() < 1e-12);
+            let mut cols = [Vector3::zeros(); 3];
+            t.term.jacobian_into(&input, &mut cols);
+            assert_eq!(Matrix3::from_columns(&cols), s, "{}", t.term.block_name());
         }
     }
 
@@ -294,8 +313,8 @@ mod tests {
             assert_eq!(term(&t.block_name()).unwrap().block_name(), t.block_name());
         }
         let twice = vec![
-            (term("gyro_bias").unwrap(), [1e-7; 3]),
-            (term("gyro_bias").unwrap(), [2e-7; 3]),
+            (term("gyro_bias").unwrap(), vec![1e-7; 3]),
+            (term("gyro_bias").unwrap(), vec![2e-7; 3]),
         ];
         assert_eq!(
             ErrorModel::new(super::super::NavPrior::THESIS, twice).unwrap_err(),

@@ -13,6 +13,7 @@ mod optimal_slew;
 mod replay;
 mod six_position;
 mod stabilized;
+mod table_sequence;
 
 pub use baseball_stitch::{BaseballStitch as BaseballStitchKind, BaseballStitchSection};
 pub use improved_optimal_slew::{
@@ -23,6 +24,7 @@ pub use optimal_slew::{greedy_slew, OptimalSlew, OptimalSlewSection};
 pub use replay::{Replay, ReplaySection};
 pub use six_position::{SixPosition as SixPositionKind, SixPositionSection};
 pub use stabilized::{Stabilized as StabilizedKind, StabilizedSection};
+pub use table_sequence::TableSequence;
 
 use super::{Scenario, ScenarioError};
 use crate::design::Designer;
@@ -81,6 +83,21 @@ pub trait CalibrationKind: Sync {
                     "a designed slew needs at least one mission in study.missions",
                 ));
             }
+            // The greedy designer's score sums 3 × 3 sensitivities (design::basis).
+            for (j, name) in scenario.model_terms().iter().enumerate() {
+                let dim = crate::model::instrument::term(name).map_or(3, |t| t.dim());
+                if dim != 3 {
+                    return Err(ScenarioError::range(
+                        format!("model.terms[{j}]"),
+                        format!("\"{name}\" ({dim} states)"),
+                        format!(
+                            "three-state terms only while study.calibrations lists the designed \
+                             slew \"{}\"",
+                            self.name()
+                        ),
+                    ));
+                }
+            }
             let form = scenario.optimal_slew.design_covector;
             if !scenario.study.covectors.contains(&form) {
                 return Err(ScenarioError::range(
@@ -102,6 +119,7 @@ pub static CALIBRATIONS: &[&dyn CalibrationKind] = &[
     &ImprovedOptimalSlew,
     &Replay,
     &StabilizedKind,
+    &TableSequence,
 ];
 
 /// The calibration kind of that name.

@@ -444,10 +444,7 @@ mod tests {
         let model = ErrorModel::thesis();
         let n = model.layout().dim();
         let theta = DVector::from_fn(n, |i, _| 1e-3 * ((i as f64 * 0.7).sin()));
-        let u = SensorInput {
-            omega_ip_p: Vector3::new(1.6, -0.3, 0.8),
-            f_p: Vector3::new(-67.0, 1.5, -9.8),
-        };
+        let u = SensorInput::new(Vector3::new(1.6, -0.3, 0.8), Vector3::new(-67.0, 1.5, -9.8));
         let raw = crate::sim::sensor::erroneous(&model, &u, &theta);
         let exact = Compensation::new(&model, &theta).apply(&raw);
         let iterated = compensate(&model, &raw, &theta);

@@ -187,10 +187,8 @@ impl<'a> Readings<'a> {
                 }
             }
         }
-        SensorInput {
-            omega_ip_p: g,
-            f_p: a,
-        }
+        // Recorded readings carry no angular acceleration.
+        SensorInput::new(g, a)
     }
 }
 

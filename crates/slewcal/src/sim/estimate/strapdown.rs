@@ -21,6 +21,7 @@ pub fn compensate(model: &ErrorModel, raw: &SensorInput, theta: &DVector<f64>) -
         u = SensorInput {
             omega_ip_p: raw.omega_ip_p - model.reading_error(Triad::Gyro, &u, theta),
             f_p: raw.f_p - model.reading_error(Triad::Accel, &u, theta),
+            omega_dot_ip_p: raw.omega_dot_ip_p,
         };
     }
     u
@@ -43,13 +44,7 @@ impl<'a> Compensation<'a> {
             if !terms.clone().all(|t| t.term.is_affine_in_input()) {
                 return None;
             }
-            let at = |u: Vector3<f64>| {
-                let input = SensorInput {
-                    omega_ip_p: u,
-                    f_p: u,
-                };
-                model.reading_error(triad, &input, theta)
-            };
+            let at = |u: Vector3<f64>| model.reading_error(triad, &SensorInput::new(u, u), theta);
             let c = at(Vector3::zeros());
             let mut m = Matrix3::identity();
             for i in 0..3 {
@@ -71,6 +66,7 @@ impl<'a> Compensation<'a> {
             [Some((mg, cg)), Some((ma, ca))] => SensorInput {
                 omega_ip_p: mg * (raw.omega_ip_p - cg),
                 f_p: ma * (raw.f_p - ca),
+                omega_dot_ip_p: raw.omega_dot_ip_p,
             },
             _ => compensate(self.model, raw, &self.theta),
         }

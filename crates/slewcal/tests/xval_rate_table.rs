@@ -1,0 +1,117 @@
+//! The rate table's covariance run (issue 12: PSINS's 19-position systematic calibration,
+//! `examples/rate_table_19_position.toml`) against independent references:
+//!
+//! * the dense textbook filter ([`slewcal::filter::reference`]): its own grid, full n × n Φ
+//!   by a third-order series, `Φ P Φᵀ + Q`, the Joseph update; it shares only F (checked by
+//!   `xval_jacobian`), the kinematics and the fixture's schedule;
+//! * without process noise, the information form `P_N = Φ (P₀⁻¹ + Σ Φₖᵀ Hᵀ R⁻¹ H Φₖ)⁻¹ Φᵀ`,
+//!   summed by the reference run (no Riccati recursion at all);
+//! * the issue's sanity figures for PSINS's case: gyro bias 1σ near 0.03 °/h, accelerometer
+//!   bias near 12 µg, gyro scale factor near 9 ppm, lever arms below 1 cm.
+
+use nalgebra::DMatrix;
+use slewcal::filter::reference::dense_reference_run;
+use slewcal::filter::{prior_covariance, run_calibration, NoObserver};
+use slewcal::scenario::Scenario;
+use std::path::Path;
+
+fn example() -> Scenario {
+    let path =
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("../../examples/rate_table_19_position.toml");
+    Scenario::from_file(&path).expect("the example reads")
+}
+
+/// Largest `|σ_a/σ_b − 1|` over every state, and its index.
+fn worst_ratio(a: &DMatrix<f64>, b: &DMatrix<f64>) -> (f64, usize) {
+    (0..a.nrows())
+        .map(|i| (((a[(i, i)] / b[(i, i)]).sqrt() - 1.0).abs(), i))
+        .fold((0.0, 0), |m, x| if x.0 > m.0 { x } else { m })
+}
+
+#[test]
+fn xval_rate_table_structured_run_matches_dense_reference() {
+    let scenario = example();
+    scenario.validate().unwrap();
+    let system = scenario.system().unwrap();
+    assert_eq!(system.model.layout().dim(), 40);
+    let profile = scenario.profile("table_sequence", &system).unwrap();
+    let config = scenario.filter_config();
+    let p0 = prior_covariance(&system);
+    let run = run_calibration(&system, &*profile, &config, p0.clone(), &mut NoObserver).unwrap();
+    let reference = dense_reference_run(&system, &*profile, &config, p0, false).unwrap();
+    assert_eq!(run.n_fixes, reference.updates);
+    let (worst, i) = worst_ratio(&run.p_final, &reference.p_final);
+    let names = system.model.layout().state_names();
+    println!(
+        "structured vs dense reference: worst |σ/σ_ref − 1| = {worst:.2e} ({}), {} updates, {} steps",
+        names[i], reference.updates, reference.steps
+    );
+    // The two differ only by the series of Φ (second order in the structured step, third in
+    // the reference) and rounding: (FΔ)³/6 at Δ = 0.02 s is below 1e-8 of the largest terms.
+    assert!(worst < 1e-6, "{} differs by {worst:e}", names[i]);
+
+    // The issue's sanity figures for PSINS's case.
+    let sigma = |name: &str| run.final_sigma()[system.model.layout().index_of(name).unwrap()];
+    let shown = |name: &str| {
+        let i = system.model.layout().index_of(name).unwrap();
+        system.model.display_unit(i).show(run.final_sigma()[i])
+    };
+    for axis in ["x", "y", "z"] {
+        let g = shown(&format!("gyro_bias_{axis}"));
+        assert!((0.025..0.035).contains(&g), "gyro bias {axis}: {g} °/h");
+        let a = shown(&format!("accel_bias_{axis}"));
+        assert!((10.0..14.0).contains(&a), "accel bias {axis}: {a} µg");
+        let k = shown(&format!("gyro_scale_matrix_{axis}{axis}"));
+        assert!((8.0..10.0).contains(&k), "gyro scale {axis}: {k} ppm");
+    }
+    for s in ["x_x", "x_y", "x_z", "y_x", "y_y", "y_z"] {
+        let r = sigma(&format!("accel_lever_arm_{s}"));
+        assert!(r < 0.01, "lever arm {s}: {r} m");
+    }
+}
+
+#[test]
+fn xval_rate_table_without_noise_is_the_information_form() {
+    let mut scenario = example();
+    scenario.noise.vrw_m_s_sqrt_s = 0.0;
+    scenario.noise.arw_rad_sqrt_s = 0.0;
+    let system = scenario.system().unwrap();
+    let profile = scenario.profile("table_sequence", &system).unwrap();
+    let config = scenario.filter_config();
+    let p0 = prior_covariance(&system);
+    let run = run_calibration(&system, &*profile, &config, p0.clone(), &mut NoObserver).unwrap();
+    let reference = dense_reference_run(&system, &*profile, &config, p0.clone(), true).unwrap();
+    let (phi, info) = reference.information.clone().unwrap();
+    let p0_inv = p0.clone().cholesky().unwrap().inverse();
+    let p_info = &phi * (p0_inv + &info).cholesky().unwrap().inverse() * phi.transpose();
+    let (worst, i) = worst_ratio(&run.p_final, &p_info);
+    let names = system.model.layout().state_names();
+    // The information form inverts M = P₀⁻¹ + J; in the prior's units (D = diag σ₀) its
+    // condition number κ(D M D) is ≈ 1e13 here (σ₀ from 1 mm to 1 m/s against ~4000 ZUPTs of
+    // 1 mm/s), and without process noise the Riccati recursions carry rounding of the same
+    // origin. The three runs agree to ~1e-5 in the worst state (measured: structured vs
+    // information 1.2e-6, structured vs dense Riccati 1.6e-5); 1e-4 is 200 times below the
+    // issue's 2 % and still catches any modelling difference (a dropped update moves the
+    // figures by ≫ 1e-3).
+    let d = DMatrix::from_diagonal(&p0.diagonal().map(f64::sqrt));
+    let m = &d * (p0.clone().cholesky().unwrap().inverse() + &info) * &d;
+    let eig = m.symmetric_eigenvalues();
+    let kappa = eig.max() / eig.min();
+    let (dense_worst, j) = worst_ratio(&run.p_final, &reference.p_final);
+    let (info_dense, _) = worst_ratio(&reference.p_final, &p_info);
+    println!(
+        "without noise, worst |σ/σ' − 1|: structured vs information form {worst:.2e} ({}), \
+         structured vs dense Riccati {dense_worst:.2e} ({}), dense vs information {info_dense:.2e}; κ = {kappa:.2e}",
+        names[i], names[j]
+    );
+    let bound = 1e-4;
+    assert!(
+        dense_worst < bound,
+        "dense reference differs by {dense_worst:e}"
+    );
+    assert!(
+        info_dense < bound,
+        "dense reference and information form differ by {info_dense:e}"
+    );
+    assert!(worst < bound, "{} differs by {worst:e}", names[i]);
+}
