@@ -82,8 +82,10 @@ pub enum Command {
         json: bool,
     },
     /// Simulate a calibration on the nonlinear system and write its recorded data: imu.csv,
-    /// fixes.csv, truth.json (the injected instrument errors) and scenario.toml (the scenario
-    /// `estimate` needs; a designed slew is written as a replay of slew.csv).
+    /// fixes.csv (where the fixture has position fixes), static.csv (where it has zero-velocity
+    /// updates: the static intervals), truth.json (the injected instrument errors) and
+    /// scenario.toml (the scenario `estimate` needs; a designed slew is written as a replay of
+    /// slew.csv).
     Simulate {
         /// Scenario file (TOML); the embedded thesis default when omitted.
         scenario: Option<PathBuf>,
@@ -100,15 +102,21 @@ pub enum Command {
         #[arg(long, default_value = "slewcal-out")]
         out: PathBuf,
         /// No instrument errors (all zero) instead of a draw from the prior.
-        #[arg(long)]
+        #[arg(long, conflicts_with = "errors")]
         zero_errors: bool,
+        /// Inject these instrument errors instead of a draw from the prior: a TOML file of
+        /// `state = value` in SI units (states it leaves out are zero), e.g.
+        /// examples/psins_19_position_errors.toml.
+        #[arg(long, value_name = "FILE")]
+        errors: Option<PathBuf>,
         /// No white noise on the readings and the fixes.
         #[arg(long)]
         no_noise: bool,
     },
     /// Estimate every instrument error, with its 1σ, from recorded data: strapdown navigation
-    /// and a closed-loop error-state Kalman filter on the position fixes. Writes estimate.json;
-    /// exits 3 (results written, flagged) if the estimate fails its consistency tests.
+    /// and a closed-loop error-state Kalman filter on the position fixes and, on a rate table,
+    /// zero-velocity updates in the static intervals. Writes estimate.json; exits 3 (results
+    /// written, flagged) if the estimate fails its consistency tests.
     Estimate {
         /// Scenario file (TOML) describing the fixture and the nominal platform attitude; the
         /// embedded thesis default when omitted.
@@ -117,9 +125,19 @@ pub enum Command {
         /// dtheta_*_rad, dv_*_m_s).
         #[arg(long)]
         imu: PathBuf,
-        /// Fixes CSV: time_s, x_m, y_m, z_m (ECEF reference position of the IMU).
+        /// Fixes CSV: time_s, x_m, y_m, z_m (ECEF reference position of the IMU); optional on
+        /// a fixture with zero-velocity updates.
         #[arg(long)]
-        fixes: PathBuf,
+        fixes: Option<PathBuf>,
+        /// Static intervals CSV (start_s, end_s) for the zero-velocity updates, at the
+        /// scenario's rate_table.zupt_rate_hz; without it, on a rate table, the static detector
+        /// finds them (rate_table.detector_window_s, rate_table.detector_rate_limit_rad_s).
+        #[arg(long = "static", value_name = "FILE")]
+        static_intervals: Option<PathBuf>,
+        /// Passes over the record: each compensates with the previous pass's estimate and
+        /// estimates what is left (for errors too large for one linearization).
+        #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u64).range(1..=100))]
+        passes: u64,
         /// The calibration profile the platform flew (default: the scenario's first).
         #[arg(long)]
         calibration: Option<String>,
@@ -161,6 +179,9 @@ pub enum Command {
         /// Seed; run k draws from the stream (seed, k), whatever the number of threads.
         #[arg(long, default_value_t = 1)]
         seed: u64,
+        /// Passes of each run's estimate (as `estimate --passes`).
+        #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u64).range(1..=100))]
+        passes: u64,
         /// Output directory for montecarlo_<calibration>.json.
         #[arg(long, default_value = "slewcal-out")]
         out: PathBuf,

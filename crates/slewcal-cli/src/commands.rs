@@ -52,6 +52,7 @@ pub fn run(cli: Cli) -> Result<(), CliError> {
             seed,
             out,
             zero_errors,
+            errors,
             no_noise,
         } => crate::simulate_cmd::run(
             scenario.as_deref(),
@@ -60,12 +61,15 @@ pub fn run(cli: Cli) -> Result<(), CliError> {
             seed,
             &out,
             zero_errors,
+            errors.as_deref(),
             no_noise,
         ),
         Command::Estimate {
             scenario,
             imu,
             fixes,
+            static_intervals,
+            passes,
             calibration,
             mission,
             time_offset_s,
@@ -76,7 +80,9 @@ pub fn run(cli: Cli) -> Result<(), CliError> {
             scenario.as_deref(),
             &crate::estimate_cmd::Inputs {
                 imu: &imu,
-                fixes: &fixes,
+                fixes: fixes.as_deref(),
+                static_intervals: static_intervals.as_deref(),
+                passes: passes as usize,
                 time_offset_s,
                 max_gap_s,
             },
@@ -91,6 +97,7 @@ pub fn run(cli: Cli) -> Result<(), CliError> {
             mission,
             runs,
             seed,
+            passes,
             out,
             json,
         } => crate::montecarlo_cmd::run(
@@ -100,6 +107,7 @@ pub fn run(cli: Cli) -> Result<(), CliError> {
             // At most 1e6 (the flag's range), so the conversion is exact.
             runs as usize,
             seed,
+            passes as usize,
             &out,
             json,
             quiet,

@@ -52,6 +52,12 @@ pub enum CliError {
         source: slewcal::sim::recorded::DataError,
         hint: String,
     },
+    #[error("cannot use injected-errors file {path}")]
+    ErrorsFile {
+        path: PathBuf,
+        #[source]
+        source: slewcal::sim::files::InjectedErrorsError,
+    },
     #[error("cannot estimate from the recorded data")]
     Estimate(#[source] slewcal::sim::estimate::EstimateError),
     #[error("cannot write {path}")]
@@ -86,7 +92,8 @@ impl CliError {
             | CliError::StudyDir { .. }
             | CliError::ReadData { .. }
             | CliError::DataFile { .. }
-            | CliError::DataFileHint { .. } => 2,
+            | CliError::DataFileHint { .. }
+            | CliError::ErrorsFile { .. } => 2,
             CliError::Estimate(slewcal::sim::estimate::EstimateError::Data(_)) => 2,
             CliError::Study(StudyError::Scenario(_) | StudyError::Mission(_)) => 2,
             CliError::Inconsistent(_) => 3,

@@ -5,11 +5,13 @@ use crate::input::load_scenario;
 use crate::output::write_json_report;
 use crate::output::{prepare_dir, print};
 use crate::tables::state_table;
-use slewcal::sim::estimate::estimate;
+use slewcal::sim::estimate::estimate_passes;
 use slewcal::sim::files::{
-    load_recorded, EstimateReport, EstimateSource, RecordedFile, RecordedFileError, ESTIMATE_JSON,
+    load_recorded, load_static_intervals, EstimateReport, EstimateSource, RecordedFile,
+    RecordedFileError, ESTIMATE_JSON,
 };
 use slewcal::sim::recorded::{ImuReadOptions, ImuReadReport, RecordedData};
+use slewcal::sim::static_intervals::{detect_static, zupts_in};
 use slewcal::study::prepare::prepare_calibration_alone;
 use std::path::Path;
 
@@ -17,10 +19,15 @@ use std::path::Path;
 /// library's errors in the terms of the command line (a gap says how to bridge it).
 fn load(
     imu: &Path,
-    fixes: &Path,
+    fixes: Option<&Path>,
     options: &ImuReadOptions,
 ) -> Result<(RecordedData, ImuReadReport), CliError> {
-    load_recorded(imu, fixes, options).map_err(|e| match e {
+    load_recorded(imu, fixes, options).map_err(|e| file_error(e, options))
+}
+
+/// A data file's error in the terms of the command line.
+fn file_error(e: RecordedFileError, options: &ImuReadOptions) -> CliError {
+    match e {
         RecordedFileError::Read { path, source, .. } => CliError::ReadData { path, source },
         RecordedFileError::Data {
             path,
@@ -33,13 +40,18 @@ fn load(
                 .into(),
         },
         RecordedFileError::Data { path, source, .. } => CliError::DataFile { path, source },
-    })
+    }
 }
 
 /// The recorded data `estimate` reads, and how.
 pub struct Inputs<'a> {
     pub imu: &'a Path,
-    pub fixes: &'a Path,
+    pub fixes: Option<&'a Path>,
+    /// The static intervals' file; `None`: the detector, on a fixture with zero-velocity
+    /// updates.
+    pub static_intervals: Option<&'a Path>,
+    /// Passes over the record (≥ 1).
+    pub passes: usize,
     /// Subtracted from every recorded time (s).
     pub time_offset_s: f64,
     /// Gaps in the IMU samples up to this length (s) are bridged; 0: none.
@@ -73,17 +85,64 @@ pub fn run(
     prepare_dir("--out", out)?;
     let (mut data, read_report) = load(imu, fixes, &options)?;
     data.shift_time_s(inputs.time_offset_s);
+    // Zero-velocity updates, on a fixture that has them: in the given static intervals, or in
+    // those the detector finds.
+    let static_source = match (scenario.zupt_spec(), inputs.static_intervals) {
+        (None, Some(_)) => {
+            return Err(bad_arg(
+                "--static",
+                &inputs.static_intervals.unwrap().display().to_string(),
+                "a fixture with zero-velocity updates (fixture.kind = \"rate_table\")",
+            ))
+        }
+        (None, None) => String::new(),
+        (Some(spec), given) => {
+            let (intervals, source) = match given {
+                Some(path) => (
+                    load_static_intervals(path).map_err(|e| file_error(e, &options))?,
+                    path.display().to_string(),
+                ),
+                None => (
+                    detect_static(
+                        &data.imu,
+                        spec.detector_window_s,
+                        spec.detector_rate_limit_rad_s,
+                    ),
+                    "detector".to_string(),
+                ),
+            };
+            data.zupts = zupts_in(&intervals, spec.rate_hz, data.imu.span_s());
+            source
+        }
+    };
+    if data.fixes.is_empty() && data.zupts.is_empty() {
+        return Err(bad_arg(
+            "--fixes",
+            "(none)",
+            "a fixes file, or on a rate table static intervals (--static) or a record in which \
+             the detector finds some",
+        ));
+    }
     let system = scenario.system().map_err(CliError::scenario)?;
     let name = calibration
         .map(str::to_string)
         .unwrap_or_else(|| scenario.study.calibrations[0].clone());
     let prepared =
         prepare_calibration_alone(&scenario, &system, &name, mission).map_err(CliError::study)?;
-    let est =
-        estimate(&system, prepared.profile.as_ref(), &data, None).map_err(CliError::Estimate)?;
+    let est = estimate_passes(
+        &system,
+        prepared.profile.as_ref(),
+        &data,
+        None,
+        inputs.passes,
+    )
+    .map_err(CliError::Estimate)?;
+    let fixes_file = fixes.map(|f| f.display().to_string()).unwrap_or_default();
     let source = EstimateSource {
         imu_file: imu.display().to_string(),
-        fixes_file: fixes.display().to_string(),
+        fixes_file: fixes_file.clone(),
+        static_source: static_source.clone(),
+        passes: inputs.passes,
         max_gap_s,
         read: read_report,
         time_offset_s: inputs.time_offset_s,
@@ -126,17 +185,32 @@ pub fn run(
         ),
     };
     let c = &report.consistency;
+    let references = match (fixes, data.zupts.len()) {
+        (Some(f), 0) => format!("{} ({} fixes)", f.display(), data.fixes.len()),
+        (None, z) => format!("{z} zero-velocity updates ({static_source})"),
+        (Some(f), z) => format!(
+            "{} ({} fixes) and {z} zero-velocity updates ({static_source})",
+            f.display(),
+            data.fixes.len()
+        ),
+    };
+    let passes = match inputs.passes {
+        1 => String::new(),
+        n => format!(", {n} passes"),
+    };
+    let residual = match est.residual_kind {
+        "zero_velocity" => "velocity residuals at the ZUPTs",
+        _ => "position residuals",
+    };
     let printed = print(&format!(
-        "slewcal estimate — {} ({} samples, {}{gaps}) and {} ({} fixes), calibration `{name}`, scenario: {origin}\n\
-         position residuals {:.3e} m RMS (second half; {:.3e} m expected), mean NIS {:.2} (3 expected, 99% interval [{:.2}, {:.2}]){}\n\
+        "slewcal estimate — {} ({} samples, {}{gaps}) and {references}, calibration `{name}`{passes}, scenario: {origin}\n\
+         {residual} {:.3e} {unit} RMS (second half; {:.3e} {unit} expected), mean NIS {:.2} (3 expected, 99% interval [{:.2}, {:.2}]){}\n\
          consistency: {}\n\n{}\n\
          1σ cov-only: the covariance analysis of the same calibration (the filter's own 1σ should agree)\n\
          wrote {}\n",
         imu.display(),
         data.imu.times_s.len(),
         data.imu.format.as_str(),
-        fixes.display(),
-        est.n_fixes,
         est.residual_rms_m,
         c.residual.expected_rms_m,
         est.nis_mean,
@@ -153,7 +227,8 @@ pub fn run(
             "FAILED (see the warning on stderr)"
         },
         table,
-        file.display()
+        file.display(),
+        unit = est.residual_unit,
     ));
     // An inconsistent result says so (exit 3) even when stdout has gone.
     verdict.and(printed)

@@ -18,6 +18,7 @@ pub fn run(
     mission: Option<&str>,
     runs: usize,
     seed: u64,
+    passes: usize,
     out: &Path,
     json: bool,
     quiet: bool,
@@ -28,6 +29,7 @@ pub fn run(
         runs,
         seed,
         missions: !scenario.study.missions.is_empty(),
+        passes,
         ..MonteCarloConfig::default()
     };
     let progress = Progress::new(runs as u64, "montecarlo", quiet);

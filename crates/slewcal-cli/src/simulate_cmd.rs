@@ -5,10 +5,12 @@ use crate::input::load_scenario;
 use crate::output::write_json_report;
 use crate::output::{prepare_dir, println, write_file};
 use slewcal::sim::files::{
-    draw_injected_errors, Truth, FIXES_CSV, IMU_CSV, SCENARIO_TOML, SLEW_CSV, TRUTH_JSON,
+    draw_injected_errors, injected_errors_from_toml, Truth, FIXES_CSV, IMU_CSV, SCENARIO_TOML,
+    SLEW_CSV, STATIC_CSV, TRUTH_JSON,
 };
 use slewcal::sim::recorded::{format_fixes_csv, format_imu_csv, format_rate_csv};
 use slewcal::sim::sensor::{run_rng, simulate};
+use slewcal::sim::static_intervals::{format_static_csv, intervals_of};
 use slewcal::study::prepare::prepare_calibration_alone;
 use std::path::Path;
 
@@ -20,6 +22,7 @@ pub fn run(
     seed: u64,
     out: &Path,
     zero_errors: bool,
+    errors: Option<&Path>,
     no_noise: bool,
 ) -> Result<(), CliError> {
     let (scenario, origin) = load_scenario(path)?;
@@ -28,7 +31,20 @@ pub fn run(
     let prepared = prepare_calibration_alone(&scenario, &system, calibration, mission)
         .map_err(CliError::study)?;
     let mut rng = run_rng(seed, 0);
-    let theta = draw_injected_errors(&system.model, &mut rng, zero_errors);
+    // The draw is made even when a file gives the errors, so the noise stream is the same.
+    let mut theta = draw_injected_errors(&system.model, &mut rng, zero_errors);
+    if let Some(path) = errors {
+        let text = std::fs::read_to_string(path).map_err(|source| CliError::ReadData {
+            path: path.to_path_buf(),
+            source,
+        })?;
+        theta = injected_errors_from_toml(&system.model, &text).map_err(|source| {
+            CliError::ErrorsFile {
+                path: path.to_path_buf(),
+                source,
+            }
+        })?;
+    }
     let mut opts = scenario.sim_options();
     opts.noise = !no_noise;
     let data = simulate(
@@ -40,7 +56,19 @@ pub fn run(
         &mut rng,
     );
     write_file(&out.join(IMU_CSV), format_imu_csv(&data.imu))?;
-    write_file(&out.join(FIXES_CSV), format_fixes_csv(&data.fixes))?;
+    let mut written = vec![out.join(IMU_CSV)];
+    if !data.fixes.is_empty() {
+        write_file(&out.join(FIXES_CSV), format_fixes_csv(&data.fixes))?;
+        written.push(out.join(FIXES_CSV));
+    }
+    if let (false, Some(spec)) = (data.zupts.is_empty(), scenario.zupt_spec()) {
+        let times: Vec<f64> = data.zupts.iter().map(|z| z.t_s).collect();
+        write_file(
+            &out.join(STATIC_CSV),
+            format_static_csv(&intervals_of(&times, spec.rate_hz)),
+        )?;
+        written.push(out.join(STATIC_CSV));
+    }
     if let Some(rates) = &prepared.slew {
         write_file(&out.join(SLEW_CSV), format_rate_csv(rates))?;
     }
@@ -62,16 +90,23 @@ pub fn run(
     );
     // truth.json last: the record it describes is complete.
     write_json_report(out, TRUTH_JSON, &truth, false)?;
+    written.push(out.join(TRUTH_JSON));
+    written.push(out.join(SCENARIO_TOML));
+    let zupts = match data.zupts.len() {
+        0 => String::new(),
+        n => format!(", {n} zero-velocity updates"),
+    };
     println(&format!(
-        "slewcal simulate — calibration `{calibration}`, scenario: {origin}\n{} IMU samples ({}, {} Hz), {} fixes, seed {seed}{}\nwrote {}, {}, {}, {}",
+        "slewcal simulate — calibration `{calibration}`, scenario: {origin}\n{} IMU samples ({}, {} Hz), {} fixes{zupts}, seed {seed}{}\nwrote {}",
         data.imu.times_s.len(),
         opts.format.as_str(),
         opts.rate_hz,
         data.fixes.len(),
         if opts.noise { "" } else { ", no noise" },
-        out.join(IMU_CSV).display(),
-        out.join(FIXES_CSV).display(),
-        out.join(TRUTH_JSON).display(),
-        out.join(SCENARIO_TOML).display(),
+        written
+            .iter()
+            .map(|p| p.display().to_string())
+            .collect::<Vec<_>>()
+            .join(", "),
     ))
 }

@@ -339,3 +339,96 @@ fn montecarlo_writes_its_json() {
         .code(2)
         .stderr(predicates::str::contains("--runs"));
 }
+
+/// The rate table from the command line (issue 12): `simulate --errors` with PSINS's injected
+/// errors writes imu.csv and static.csv (no fixes.csv); `estimate` reads the increments with
+/// the static intervals, or finds them with its detector, and recovers every injected value
+/// within 3σ; `--static` on a centrifuge is refused (exit 2).
+#[test]
+fn rate_table_simulate_and_estimate_from_the_command_line() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../..");
+    let dir = tempfile::tempdir().unwrap();
+    let sim = dir.path().join("sim");
+    let text = fs::read_to_string(root.join("examples/rate_table_19_position.toml"))
+        .unwrap()
+        .replace(
+            "rate_hz = 100.0",
+            "rate_hz = 100.0\nformat = \"increments\"",
+        );
+    let scenario = dir.path().join("rt.toml");
+    fs::write(&scenario, text).unwrap();
+    let run = slewcal()
+        .args(["--quiet", "simulate"])
+        .arg(&scenario)
+        .args(["--calibration", "table_sequence", "--seed", "4", "--errors"])
+        .arg(root.join("examples/psins_19_position_errors.toml"))
+        .arg("--out")
+        .arg(&sim)
+        .output()
+        .unwrap();
+    assert!(
+        run.status.success(),
+        "{}",
+        String::from_utf8_lossy(&run.stderr)
+    );
+    assert!(sim.join("static.csv").exists() && !sim.join("fixes.csv").exists());
+    let truth: Value =
+        serde_json::from_str(&fs::read_to_string(sim.join("truth.json")).unwrap()).unwrap();
+    let injected: Vec<f64> = truth["instrument_errors"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|s| s["value"].as_f64().unwrap())
+        .collect();
+    assert!(
+        (injected[0] - 0.1f64.to_radians() / 3600.0).abs() < 1e-15,
+        "gyro_bias_x"
+    );
+    for (label, extra) in [("static", true), ("detector", false)] {
+        let out = dir.path().join(label);
+        let mut cmd = slewcal();
+        cmd.args(["--quiet", "estimate"])
+            .arg(sim.join("scenario.toml"))
+            .arg("--imu")
+            .arg(sim.join("imu.csv"))
+            .arg("--out")
+            .arg(&out);
+        if extra {
+            cmd.arg("--static").arg(sim.join("static.csv"));
+        }
+        let run = cmd.output().unwrap();
+        assert!(
+            run.status.success(),
+            "{label}: {}",
+            String::from_utf8_lossy(&run.stderr)
+        );
+        let est: Value =
+            serde_json::from_str(&fs::read_to_string(out.join("estimate.json")).unwrap()).unwrap();
+        assert_eq!(est["static_source"].as_str().unwrap() == "detector", !extra);
+        assert!(
+            est["zupts"].as_u64().unwrap() > 3800,
+            "{label}: {}",
+            est["zupts"]
+        );
+        for (s, t) in est["states"].as_array().unwrap().iter().zip(&injected) {
+            let r = (s["estimate"].as_f64().unwrap() - t) / s["sigma"].as_f64().unwrap();
+            assert!(r.abs() < 3.0, "{label}: {} off by {r:.2}σ", s["name"]);
+        }
+    }
+    // A centrifuge has no zero-velocity updates.
+    let cdir = tempfile::tempdir().unwrap();
+    let centrifuge = simulate(cdir.path(), "six_position", None, 1);
+    let run = slewcal()
+        .args(["--quiet", "estimate", "--imu"])
+        .arg(centrifuge.join("imu.csv"))
+        .arg("--fixes")
+        .arg(centrifuge.join("fixes.csv"))
+        .arg("--static")
+        .arg(sim.join("static.csv"))
+        .arg("--out")
+        .arg(dir.path().join("bad"))
+        .output()
+        .unwrap();
+    assert_eq!(run.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&run.stderr).contains("--static"));
+}

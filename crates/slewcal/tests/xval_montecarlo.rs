@@ -18,6 +18,7 @@ fn baseball_stitch_seed_2005() -> &'static MonteCarloReport {
             seed: 2005,
             missions: true,
             flight_step_s: 0.05,
+            passes: 1,
         };
         assert_eq!(
             config.flight_step_s,
@@ -214,6 +215,7 @@ fn prop_montecarlo_is_the_same_on_one_and_two_threads() {
         seed: 99,
         missions: true,
         flight_step_s: 0.05,
+        passes: 1,
     };
     let run = |threads: usize| {
         rayon::ThreadPoolBuilder::new()
@@ -242,6 +244,7 @@ fn xval_montecarlo_improved_optimal_slew_increments_is_consistent() {
         seed: 6,
         missions: false,
         flight_step_s: 0.05,
+        passes: 1,
     };
     let r = run_montecarlo(&scenario, "improved_optimal_slew", None, &config, &|| {}).unwrap();
     let [lo, hi] = r.nees.interval_999;

@@ -115,3 +115,91 @@ fn xval_rate_table_without_noise_is_the_information_form() {
     );
     assert!(worst < bound, "{} differs by {worst:e}", names[i]);
 }
+
+/// PSINS's injected errors (`examples/psins_19_position_errors.toml`), simulated on the
+/// nonlinear system with noise (increments, as PSINS records them), estimated from the record
+/// and its static intervals: every injected value within 3σ, in one pass and in two.
+#[test]
+fn xval_rate_table_recovers_psins_injected_errors() {
+    use slewcal::sim::estimate::estimate_passes;
+    use slewcal::sim::files::injected_errors_from_toml;
+    use slewcal::sim::recorded::ImuFormat;
+    use slewcal::sim::sensor::{run_rng, simulate};
+    use slewcal::sim::static_intervals::{intervals_of, zupts_in};
+
+    let mut scenario = example();
+    scenario.sensor.format = ImuFormat::Increments;
+    let system = scenario.system().unwrap();
+    let profile = scenario.profile("table_sequence", &system).unwrap();
+    let text = std::fs::read_to_string(
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("../../examples/psins_19_position_errors.toml"),
+    )
+    .unwrap();
+    let theta = injected_errors_from_toml(&system.model, &text).unwrap();
+    let mut rng = run_rng(19, 0);
+    let mut data = simulate(
+        &system,
+        &*profile,
+        scenario.calibration.duration_s,
+        &theta,
+        &scenario.sim_options(),
+        &mut rng,
+    );
+    assert_eq!(data.zupts.len(), 3974);
+    // As `estimate --static` reads them: the static intervals of the record, zero reference
+    // velocity.
+    let spec = scenario.zupt_spec().unwrap();
+    let times: Vec<f64> = data.zupts.iter().map(|z| z.t_s).collect();
+    data.zupts = zupts_in(
+        &intervals_of(&times, spec.rate_hz),
+        spec.rate_hz,
+        data.imu.span_s(),
+    );
+    assert_eq!(data.zupts.len(), 3974);
+    let names = system.model.layout().state_names();
+    for passes in [1, 2] {
+        let est = estimate_passes(&system, &*profile, &data, None, passes).unwrap();
+        let mut worst = (0.0, 0);
+        for i in system.model.layout().instrument_range() {
+            let r = ((est.theta[i] - theta[i]) / est.p_final[(i, i)].sqrt()).abs();
+            if r > worst.0 {
+                worst = (r, i);
+            }
+        }
+        println!(
+            "{passes} pass(es): worst |θ̂ − θ|/σ = {:.2} ({})",
+            worst.0, names[worst.1]
+        );
+        assert!(
+            worst.0 < 3.0,
+            "{passes} passes: {} off by {:.2}σ",
+            names[worst.1],
+            worst.0
+        );
+    }
+}
+
+/// The Monte Carlo on the rate table: each run draws a truth from the prior, simulates the
+/// 982 s record (noisy ZUPTs, so that the filter's R is the truth's) and estimates; the mean
+/// NEES of the 31 instrument states must lie in its χ² 99.9 % interval.
+#[test]
+fn xval_rate_table_montecarlo_is_consistent() {
+    use slewcal::sim::montecarlo::MonteCarloConfig;
+    use slewcal::study::montecarlo::run_montecarlo;
+    let config = MonteCarloConfig {
+        runs: 12,
+        seed: 12,
+        missions: false,
+        passes: 1,
+        ..MonteCarloConfig::default()
+    };
+    let r = run_montecarlo(&example(), "table_sequence", None, &config, &|| {}).unwrap();
+    let [lo, hi] = r.nees.interval_999;
+    println!(
+        "rate table Monte Carlo: NEES mean {:.2} (dof {}), 99.9% [{lo:.2}, {hi:.2}], NIS {:.3}",
+        r.nees.instrument_mean, r.nees.dof, r.nis_mean
+    );
+    assert_eq!(r.nees.dof, 31);
+    assert!(r.nees.instrument_mean > lo && r.nees.instrument_mean < hi);
+    assert!((r.nis_mean - 3.0).abs() < 0.2, "NIS {}", r.nis_mean);
+}

@@ -170,9 +170,13 @@ pub struct ZeroVelocity {
     pub sigma_m_s: f64,
 }
 
+impl ZeroVelocity {
+    pub const KIND: &'static str = "zero_velocity";
+}
+
 impl Measurement for ZeroVelocity {
     fn kind(&self) -> &'static str {
-        "zero_velocity"
+        Self::KIND
     }
     fn unit(&self) -> &'static str {
         "m/s"

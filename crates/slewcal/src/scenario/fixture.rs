@@ -40,6 +40,11 @@ pub trait FixtureKind: Sync {
     fn validate(&self, scenario: &Scenario) -> Result<(), ScenarioError>;
     /// The fixture of the scenario.
     fn build(&self, scenario: &Scenario) -> Box<dyn Fixture>;
+    /// How an estimate from recorded data on this fixture makes zero-velocity updates; `None`
+    /// for a fixture that offers none.
+    fn zupt_spec(&self, _scenario: &Scenario) -> Option<crate::sim::static_intervals::ZuptSpec> {
+        None
+    }
 }
 
 /// Every fixture kind, one line each.

@@ -15,6 +15,7 @@ use crate::maneuver::body_sequence::{psins_19_position, psins_attitude_to_ned};
 use crate::maneuver::{rpy_deg_to_matrix, BodyRotation, BodySequence};
 use crate::model::earth::{Earth, Geodetic};
 use crate::section;
+use crate::sim::static_intervals::ZuptSpec;
 use nalgebra::{Unit, Vector3};
 use serde::{Deserialize, Serialize};
 
@@ -106,6 +107,13 @@ section! {
         pub zupt_when: ZuptWhen = ZuptWhen::Static;
         /// the table counts as static while |ω_SP| is at most this (rad/s; 20 °/h as PSINS)
         pub static_rate_limit_rad_s: f64 = 20.0 / 3600.0 * std::f64::consts::PI / 180.0,
+            range closed(0.0, 1.0);
+        /// length of a window of the static detector, which finds the static intervals of
+        /// recorded data that come without them (s)
+        pub detector_window_s: f64 = 1.0, range closed(0.01, 3600.0);
+        /// a detector window is static when the norm of its mean gyro rate is at most this
+        /// (rad/s; at rest the gyros read Earth rate, 7.3e-5 rad/s; default 20 °/h)
+        pub detector_rate_limit_rad_s: f64 = 20.0 / 3600.0 * std::f64::consts::PI / 180.0,
             range closed(0.0, 1.0);
         /// attitude fixes from the table's encoders per second; 0: none
         pub attitude_fix_rate_hz: f64 = 0.0, range closed(0.0, 1000.0);
@@ -351,6 +359,15 @@ impl FixtureKind for RateTableKind {
 
     fn build(&self, s: &Scenario) -> Box<dyn Fixture> {
         Box::new(Self::table(s))
+    }
+
+    fn zupt_spec(&self, s: &Scenario) -> Option<ZuptSpec> {
+        let t = &s.rate_table;
+        Some(ZuptSpec {
+            rate_hz: t.zupt_rate_hz,
+            detector_window_s: t.detector_window_s,
+            detector_rate_limit_rad_s: t.detector_rate_limit_rad_s,
+        })
     }
 }
 

@@ -98,6 +98,12 @@ impl Scenario {
         })
     }
 
+    /// How an estimate from recorded data on the scenario's fixture makes zero-velocity
+    /// updates ([`super::fixture::FixtureKind::zupt_spec`]).
+    pub fn zupt_spec(&self) -> Option<crate::sim::static_intervals::ZuptSpec> {
+        fixture_kind(&self.fixture.kind)?.zupt_spec(self)
+    }
+
     pub fn filter_config(&self) -> FilterConfig {
         FilterConfig {
             duration_s: self.calibration.duration_s,

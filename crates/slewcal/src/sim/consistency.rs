@@ -171,7 +171,13 @@ pub fn estimate_consistency(est: &Estimate, model: &ErrorModel) -> Consistency {
         below: est.nis_mean < interval_99[0],
         pass: n == 0 || est.nis_mean <= interval_99[1],
     };
-    let late = &est.innovations[n / 2..];
+    // The residual test is over the kind of est.residual_rms_m, the most numerous reference.
+    let of_kind: Vec<_> = est
+        .innovations
+        .iter()
+        .filter(|f| f.kind == est.residual_kind)
+        .collect();
+    let late = &of_kind[of_kind.len() / 2..];
     let expected_rms_m = (late
         .iter()
         .map(|f| f.innovation_cov.trace() / 3.0)

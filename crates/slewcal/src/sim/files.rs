@@ -17,6 +17,7 @@ use crate::sim::recorded::{
     read_fixes_csv, read_imu_csv, DataError, ImuFormat, ImuReadOptions, ImuReadReport, RecordedData,
 };
 use crate::sim::sensor::{draw_truth, SimOptions};
+use crate::sim::static_intervals::{read_static_csv, StaticInterval};
 use nalgebra::DVector;
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
@@ -26,6 +27,9 @@ use std::path::{Path, PathBuf};
 pub const IMU_CSV: &str = "imu.csv";
 /// The position fixes ([`crate::sim::recorded::format_fixes_csv`]).
 pub const FIXES_CSV: &str = "fixes.csv";
+/// The static intervals of a rate table's record
+/// ([`crate::sim::static_intervals::format_static_csv`]).
+pub const STATIC_CSV: &str = "static.csv";
 /// A designed slew's rate history, the `replay.file` of [`SCENARIO_TOML`].
 pub const SLEW_CSV: &str = "slew.csv";
 /// The scenario that estimates from the set.
@@ -50,6 +54,56 @@ pub fn draw_injected_errors(
         theta.fill(0.0);
     }
     theta
+}
+
+/// An injected-errors file that cannot be used.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum InjectedErrorsError {
+    #[error("not a TOML table of state = value: {0}")]
+    Parse(String),
+    #[error("`{key}` is not an instrument state of the model; allowed: {allowed}")]
+    UnknownState { key: String, allowed: String },
+    #[error("`{key}` = {value}: allowed: a finite number (the state's SI unit)")]
+    NotFinite { key: String, value: String },
+}
+
+/// Instrument errors given by name: a TOML table `state = value` (SI units, e.g.
+/// `gyro_bias_x = 4.8e-7`); the states it does not name are zero.
+pub fn injected_errors_from_toml(
+    model: &ErrorModel,
+    text: &str,
+) -> Result<DVector<f64>, InjectedErrorsError> {
+    let table: toml::Table =
+        toml::from_str(text).map_err(|e| InjectedErrorsError::Parse(e.message().to_string()))?;
+    let layout = model.layout();
+    let mut theta = DVector::zeros(layout.dim());
+    for (key, value) in &table {
+        let i = layout
+            .index_of(key)
+            .filter(|i| *i >= NAV_DIM)
+            .ok_or_else(|| InjectedErrorsError::UnknownState {
+                key: key.clone(),
+                allowed: layout.state_names()[NAV_DIM..].join(", "),
+            })?;
+        let v = match value {
+            toml::Value::Float(x) => *x,
+            toml::Value::Integer(n) => *n as f64,
+            other => {
+                return Err(InjectedErrorsError::NotFinite {
+                    key: key.clone(),
+                    value: other.to_string(),
+                })
+            }
+        };
+        if !v.is_finite() {
+            return Err(InjectedErrorsError::NotFinite {
+                key: key.clone(),
+                value: v.to_string(),
+            });
+        }
+        theta[i] = v;
+    }
+    Ok(theta)
 }
 
 /// `truth.json`: what was injected.
@@ -110,24 +164,41 @@ impl Truth {
 }
 
 /// How the compensation reads (the `error_model` of `estimate.json`).
-pub const ERROR_MODEL_TEXT: &str = "reading = u + b + (diag(s) + [m×] + ñ) u, ñ = [[0,n3,n2],[n3,0,n1],[n2,n1,0]]; compensate by solving for u";
+pub const ERROR_MODEL_TEXT: &str = "reading = u + b + (diag(s) + [m×] + ñ) u, ñ = [[0,n3,n2],[n3,0,n1],[n2,n1,0]]; with the rate-table terms also + δK_g ω + G f (gyro), + δK_a f + K2 f² + row_a([ω̇×] + [ω×]²) r_a + τ ω × f (accelerometer); compensate by solving for u";
 
 /// `estimate.json`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct EstimateReport {
     pub slewcal_version: String,
     pub imu_file: String,
+    /// The fixes file, or "" when there is none.
     pub fixes_file: String,
+    /// Where the zero-velocity updates came from: the static-intervals file, `detector`, or
+    /// "" when there are none.
+    #[serde(default)]
+    pub static_source: String,
     pub imu_format: ImuFormat,
     pub calibration: String,
+    /// Every reference used: position fixes and zero-velocity updates.
     pub fixes: usize,
+    /// Of them, zero-velocity updates.
+    #[serde(default)]
+    pub zupts: usize,
+    /// Passes over the record ([`crate::sim::estimate::estimate_passes`]).
+    #[serde(default = "one")]
+    pub passes: usize,
     pub steps: usize,
     /// The largest gap in the IMU samples that was accepted (s; 0: none).
     pub max_gap_s: f64,
     /// Gaps (intervals longer than 1.5 median intervals) integrated across.
     pub gaps_bridged: usize,
-    /// RMS of the position residuals over the second half of the fixes (m).
+    /// RMS of the residuals of the most numerous reference over the second half of them
+    /// (`residual_kind`; m for position fixes, m/s for zero-velocity updates).
     pub residual_rms_m: f64,
+    #[serde(default)]
+    pub residual_kind: String,
+    #[serde(default)]
+    pub residual_unit: String,
     /// Mean normalized innovation squared (3 expected).
     pub nis_mean: f64,
     /// The time stamp subtracted from every recorded time (s).
@@ -158,12 +229,20 @@ pub struct StateEstimate {
     pub covariance_sigma: f64,
 }
 
+fn one() -> usize {
+    1
+}
+
 /// Where the data of an estimate came from, and how they were read.
 #[derive(Debug, Clone, PartialEq)]
 pub struct EstimateSource {
-    /// The IMU and fixes files as the caller names them.
+    /// The IMU and fixes files as the caller names them ("" for no fixes file).
     pub imu_file: String,
     pub fixes_file: String,
+    /// The static-intervals file, `detector`, or "".
+    pub static_source: String,
+    /// Passes over the record.
+    pub passes: usize,
     /// The longest gap accepted ([`ImuReadOptions::max_gap_s`], s).
     pub max_gap_s: f64,
     /// What reading the IMU file found.
@@ -214,13 +293,18 @@ impl EstimateReport {
             slewcal_version: env!("CARGO_PKG_VERSION").to_string(),
             imu_file: source.imu_file.clone(),
             fixes_file: source.fixes_file.clone(),
+            static_source: source.static_source.clone(),
             imu_format: data.imu.format,
             calibration: calibration.to_string(),
             fixes: est.n_fixes,
+            zupts: data.zupts.len(),
+            passes: source.passes,
             steps: est.n_steps,
             max_gap_s: source.max_gap_s,
             gaps_bridged: source.read.gaps_bridged,
             residual_rms_m: est.residual_rms_m,
+            residual_kind: est.residual_kind.to_string(),
+            residual_unit: est.residual_unit.to_string(),
             nis_mean: est.nis_mean,
             time_offset_s: source.time_offset_s,
             consistent: consistency.consistent(),
@@ -237,6 +321,8 @@ impl EstimateReport {
 pub enum RecordedFile {
     Imu,
     Fixes,
+    /// A static-intervals file ([`crate::sim::static_intervals`]).
+    Static,
 }
 
 /// A file of a recorded-data set that could not be read or used.
@@ -259,12 +345,13 @@ pub enum RecordedFileError {
     },
 }
 
-/// Read the recorded-data set of IMU file `imu` and fixes file `fixes` (each streamed, see
-/// [`read_imu_csv`] and [`read_fixes_csv`]; every fix within the IMU's time span), and what
-/// reading the IMU file found.
+/// Read the recorded-data set of IMU file `imu` and fixes file `fixes`, if any (each streamed,
+/// see [`read_imu_csv`] and [`read_fixes_csv`]; every fix within the IMU's time span), and
+/// what reading the IMU file found. The set holds no zero-velocity updates yet (see
+/// [`load_static_intervals`] and [`crate::sim::static_intervals::zupts_in`]).
 pub fn load_recorded(
     imu: &Path,
-    fixes: &Path,
+    fixes: Option<&Path>,
     options: &ImuReadOptions,
 ) -> Result<(RecordedData, ImuReadReport), RecordedFileError> {
     let open = |path: &Path, file: RecordedFile| {
@@ -283,15 +370,33 @@ pub fn load_recorded(
     };
     let (imu_rec, report) = read_imu_csv(open(imu, RecordedFile::Imu)?, options)
         .map_err(|e| data_err(imu, RecordedFile::Imu, e))?;
-    let fixes_rec = read_fixes_csv(open(fixes, RecordedFile::Fixes)?, Some(imu_rec.span_s()))
-        .map_err(|e| data_err(fixes, RecordedFile::Fixes, e))?;
+    let fixes_rec = match fixes {
+        Some(fixes) => read_fixes_csv(open(fixes, RecordedFile::Fixes)?, Some(imu_rec.span_s()))
+            .map_err(|e| data_err(fixes, RecordedFile::Fixes, e))?,
+        None => Vec::new(),
+    };
     Ok((
         RecordedData {
             imu: imu_rec,
             fixes: fixes_rec,
+            zupts: Vec::new(),
         },
         report,
     ))
+}
+
+/// Read a static-intervals file ([`read_static_csv`]).
+pub fn load_static_intervals(path: &Path) -> Result<Vec<StaticInterval>, RecordedFileError> {
+    let file = std::fs::File::open(path).map_err(|source| RecordedFileError::Read {
+        path: path.to_path_buf(),
+        file: RecordedFile::Static,
+        source,
+    })?;
+    read_static_csv(std::io::BufReader::new(file)).map_err(|source| RecordedFileError::Data {
+        path: path.to_path_buf(),
+        file: RecordedFile::Static,
+        source,
+    })
 }
 
 #[cfg(test)]
@@ -312,13 +417,13 @@ mod tests {
         std::fs::write(&imu, &text).unwrap();
         std::fs::write(&fixes, format!("{FIXES_HEADER}\n0.02,1,2,3\n")).unwrap();
         let options = ImuReadOptions::default();
-        let (data, report) = load_recorded(&imu, &fixes, &options).unwrap();
+        let (data, report) = load_recorded(&imu, Some(&fixes), &options).unwrap();
         assert_eq!(data.imu.times_s.len(), 5);
         assert_eq!(data.fixes.len(), 1);
         assert_eq!(report.gaps_bridged, 0);
         // A fix outside the IMU's span: the fixes file's error, naming its line.
         std::fs::write(&fixes, format!("{FIXES_HEADER}\n0.5,1,2,3\n")).unwrap();
-        match load_recorded(&imu, &fixes, &options).unwrap_err() {
+        match load_recorded(&imu, Some(&fixes), &options).unwrap_err() {
             RecordedFileError::Data { path, file, source } => {
                 assert_eq!(
                     (path, file, source.line),
@@ -329,7 +434,7 @@ mod tests {
         }
         // A missing IMU file.
         let none = dir.join("none.csv");
-        let e = load_recorded(&none, &fixes, &options).unwrap_err();
+        let e = load_recorded(&none, Some(&fixes), &options).unwrap_err();
         assert!(
             matches!(
                 &e,

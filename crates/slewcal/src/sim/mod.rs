@@ -1,6 +1,7 @@
 //! Simulation and recorded data: nonlinear strapdown navigation (the truth of the linear
 //! model), the truth simulator, the recorded-data files and the files of a data set
-//! (`truth.json`, `estimate.json`), the estimator, its consistency tests and the Monte Carlo.
+//! (`truth.json`, `estimate.json`), static intervals and zero-velocity updates, the estimator,
+//! its consistency tests and the Monte Carlo.
 
 pub mod consistency;
 mod csv;
@@ -10,4 +11,5 @@ pub mod impact;
 pub mod montecarlo;
 pub mod recorded;
 pub mod sensor;
+pub mod static_intervals;
 pub mod truth;

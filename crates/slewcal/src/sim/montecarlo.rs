@@ -22,7 +22,7 @@ use crate::filter::{CalibrationRecord, System};
 use crate::maneuver::AttitudeProfile;
 use crate::mission::{CovectorForm, Flight, MissionRun};
 use crate::sim::consistency::{chi2_mean_interval, Z_995, Z_9995};
-use crate::sim::estimate::estimate;
+use crate::sim::estimate::estimate_passes;
 use crate::sim::impact::navigated_impact;
 use crate::sim::recorded::ImuFormat;
 use crate::sim::sensor::{draw_truth, run_rng, simulate, SimOptions};
@@ -71,6 +71,8 @@ pub struct MonteCarloConfig {
     pub missions: bool,
     /// Largest RK4 step of the nonlinear mission flight (s).
     pub flight_step_s: f64,
+    /// Passes of each run's estimate ([`crate::sim::estimate::estimate_passes`]).
+    pub passes: usize,
 }
 
 impl Default for MonteCarloConfig {
@@ -80,6 +82,7 @@ impl Default for MonteCarloConfig {
             seed: 1,
             missions: true,
             flight_step_s: 0.05,
+            passes: 1,
         }
     }
 }
@@ -228,11 +231,12 @@ pub fn run_montecarlo(
         let mut rng = run_rng(config.seed, k as u64);
         let truth = draw_truth(model, &mut rng);
         let data = simulate(system, profile, duration, &truth, &opts, &mut rng);
-        let est = estimate(
+        let est = estimate_passes(
             system,
             profile,
             &data,
             Some(&truth.as_slice()[..crate::model::state::NAV_DIM]),
+            config.passes,
         )
         .map_err(|source| MonteCarloError::Estimate { run: k, source })?;
         let mut error = DVector::zeros(n);

@@ -164,6 +164,18 @@ pub struct Fix {
 pub struct RecordedData {
     pub imu: ImuRecord,
     pub fixes: Vec<Fix>,
+    /// Zero-velocity updates, in time order (from static intervals,
+    /// [`crate::sim::static_intervals`]).
+    pub zupts: Vec<Zupt>,
+}
+
+/// A zero-velocity update: the reference velocity of the IMU at `t_s` (m/s, E): zero on a
+/// static table; the truth simulator adds the reference's noise so that the filter's R is the
+/// truth's.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Zupt {
+    pub t_s: f64,
+    pub v_e: Vector3<f64>,
 }
 
 impl RecordedData {
@@ -175,6 +187,9 @@ impl RecordedData {
         }
         for f in &mut self.fixes {
             f.t_s -= offset_s;
+        }
+        for z in &mut self.zupts {
+            z.t_s -= offset_s;
         }
     }
 }

@@ -22,9 +22,9 @@
 use crate::filter::System;
 use crate::maneuver::AttitudeProfile;
 use crate::model::instrument::{ErrorModel, SensorInput, Triad};
-use crate::model::measurement::PositionFix;
+use crate::model::measurement::{PositionFix, ZeroVelocity};
 use crate::model::state::nav;
-use crate::sim::recorded::{Fix, ImuFormat, ImuRecord, RecordedData};
+use crate::sim::recorded::{Fix, ImuFormat, ImuRecord, RecordedData, Zupt};
 use nalgebra::{DVector, Vector3};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha12Rng;
@@ -154,7 +154,8 @@ pub fn simulate(
         accel.push(a);
     }
     // The fixture's position fixes within the record: the ideal value plus N(0, σ²) per axis.
-    // (The recorded data carry position fixes; other measurement kinds are not recorded.)
+    // (The recorded data carry position fixes and zero-velocity updates; attitude fixes are not
+    // recorded.)
     let measurements = system.fixture.measurements();
     let fixes = system
         .fixture
@@ -172,6 +173,24 @@ pub fn simulate(
             }
         })
         .collect();
+    // The fixture's zero-velocity updates: the reference velocity (zero in E) plus N(0, σ²)
+    // per axis, so that the filter's R is the truth's.
+    let zupts = system
+        .fixture
+        .schedule(duration_s)
+        .into_iter()
+        .filter(|s| s.t_s <= n as f64 * h + 1e-9)
+        .filter(|s| measurements[s.measurement].kind() == ZeroVelocity::KIND)
+        .map(|s| {
+            let meas = measurements[s.measurement].as_ref();
+            let sigma = if opts.noise { meas.sigma() } else { 0.0 };
+            let ideal = meas.ideal_value(&system.reference_state(profile, s.t_s));
+            Zupt {
+                t_s: s.t_s,
+                v_e: Vector3::new(ideal[0], ideal[1], ideal[2]) + normal3(rng) * sigma,
+            }
+        })
+        .collect();
     RecordedData {
         imu: ImuRecord {
             format: opts.format,
@@ -180,5 +199,6 @@ pub fn simulate(
             accel,
         },
         fixes,
+        zupts,
     }
 }

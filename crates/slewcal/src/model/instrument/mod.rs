@@ -161,6 +161,11 @@ pub trait ErrorTerm: Debug + Send + Sync {
         self.jacobian_into(input, &mut c);
         Matrix3::from_columns(&c)
     }
+    /// Whether its sensitivity reads the angular acceleration `ω̇` (an estimator from recorded
+    /// readings then differentiates the gyro rate).
+    fn reads_angular_acceleration(&self) -> bool {
+        false
+    }
     /// The unit its `k`-th state is shown in (tables, report, summary.json); the SI unit's
     /// field unit by default ([`display_unit_of`]).
     fn display_unit(&self, _k: usize) -> DisplayUnit {
@@ -465,6 +470,13 @@ impl ErrorModel {
                 .copy_from_slice(&t.prior_sigma);
         }
         s
+    }
+
+    /// Whether a term reads the angular acceleration ([`ErrorTerm::reads_angular_acceleration`]).
+    pub fn reads_angular_acceleration(&self) -> bool {
+        self.terms
+            .iter()
+            .any(|t| t.term.reads_angular_acceleration())
     }
 
     /// The display unit of state `i` (navigation blocks: m, m/s, arcsec).

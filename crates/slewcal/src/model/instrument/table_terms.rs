@@ -209,6 +209,9 @@ impl ErrorTerm for AccelLeverArm {
     fn display_unit(&self, _k: usize) -> DisplayUnit {
         DisplayUnit::CM
     }
+    fn reads_angular_acceleration(&self) -> bool {
+        true
+    }
     fn prior(&self) -> PriorDecl {
         PriorDecl {
             key: "accel_lever_arm_m",

@@ -1,5 +1,6 @@
 //! Calibration from recorded data: strapdown navigation in ECEF from the recorded readings and
-//! a closed-loop error-state Kalman filter on the position residuals, with the linearized
+//! a closed-loop error-state Kalman filter on the residuals of the recorded references —
+//! position fixes and zero-velocity updates (issue 12, the rate table) — with the linearized
 //! model of the covariance analysis (MODEL.md "Linearized error dynamics", thesis eq. 2.1–2.15,
 //! 2.6–2.10; the same F, Φ, Q and Joseph update as [`crate::filter`]).
 //!
@@ -29,9 +30,24 @@
 //! inverting `ũ = u + δ(u, θ̂)` (exactly, `u = (I + E)⁻¹(ũ − b)`, for the thesis's terms, which
 //! are affine in the input; by fixed-point iteration for any other). Φ and Q of every step come from
 //! [`System::step_transition`] at the estimated midpoint kinematics, composed over a fix
-//! interval and applied to P with the structured product; at a fix, `z = x̂ − x_fix`,
-//! `K = P⁻Hᵀ(HP⁻Hᵀ + R)⁻¹`, Joseph update, then the closed-loop reset: `x̂ ← x̂ − δx̂`,
-//! `v̂ ← v̂ − δv̂`, `Ĉ ← exp([φ̂×]) Ĉ`, `θ̂ ← θ̂ + ε̂`. The predicted 1σ is the filter's own P.
+//! interval and applied to P with the structured product; at a fix, `z = x̂ − x_fix` (at a
+//! zero-velocity update `z = v̂ − v_ref`), `K = P⁻Hᵀ(HP⁻Hᵀ + R)⁻¹`, Joseph update, then the
+//! closed-loop reset: `x̂ ← x̂ − δx̂`, `v̂ ← v̂ − δv̂`, `Ĉ ← exp([φ̂×]) Ĉ`, `θ̂ ← θ̂ + ε̂`. The
+//! predicted 1σ is the filter's own P.
+//!
+//! **Passes.** With `passes = N > 1` ([`estimate_passes`]) the record is run N times, so that
+//! errors too large for one linearization converge (as PSINS iterates its systematic
+//! calibration). The first pass is the closed-loop filter above. Every later pass is an
+//! iterated filter about the previous pass's θ̂ₖ₋₁: the readings are compensated with θ̂ₖ₋₁
+//! throughout (the linearization point stays), the filter carries the instrument estimate
+//! `ε̂ = θ̂ − θ̂ₖ₋₁` as a mean that starts at the prior's centre, `ε̂₀ = −θ̂ₖ₋₁` (the prior is
+//! N(0, P₀) in θ, not re-centred on the last estimate, which would count it twice), and
+//! predicts the navigation error it causes over each interval, `δx̂⁻ = Φ_ni ε̂` (the navigation
+//! is reset at every update, so nothing else carries over); at an update the innovation is
+//! `z − H δx̂⁻`. The pass ends at `θ̂ₖ = θ̂ₖ₋₁ + ε̂`, and the last pass's P is the estimate's.
+//!
+//! **Angular acceleration.** Where the model has a term that reads ω̇ (the accelerometers' size
+//! effect), the readings' ω̇ is the derivative of the interpolated gyro rate.
 //!
 //! Files: `readings` the interpolated readings, `strapdown` compensation and one strapdown
 //! step, this one the grid walk and the filter ([`estimate`], [`navigate_recorded`]).
@@ -40,9 +56,9 @@ use crate::filter::update::symmetrize;
 use crate::filter::{CovarianceLoop, FilterError, NoObserver, System};
 use crate::maneuver::AttitudeProfile;
 use crate::model::kinematics::NavState;
-use crate::model::measurement::PositionFix;
+use crate::model::measurement::{Measurement, PositionFix, ZeroVelocity};
 use crate::model::state::{nav, NAV_DIM};
-use crate::sim::recorded::{Fix, ImuRecord, RecordedData};
+use crate::sim::recorded::{ImuRecord, RecordedData};
 use nalgebra::{DMatrix, DVector, Matrix3, Rotation3, UnitQuaternion, Vector3};
 
 mod readings;
@@ -135,7 +151,8 @@ fn readings_of<'a>(imu: &'a ImuRecord, breaks: &[Break]) -> Readings<'a> {
 struct GridWalk<'r, 'b> {
     readings: &'r Readings<'r>,
     times: &'r [f64],
-    fixes: &'r [Fix],
+    /// The times of the recorded references (fixes and zero-velocity updates), in order.
+    fixes: &'r [f64],
     breaks: &'b [Break],
     /// The next sample (from 1), fix and break to merge.
     next: (usize, usize, usize),
@@ -156,7 +173,7 @@ enum Point {
 }
 
 impl<'r, 'b> GridWalk<'r, 'b> {
-    fn new(readings: &'r Readings<'r>, breaks: &'b [Break], fixes: &'r [Fix]) -> Self {
+    fn new(readings: &'r Readings<'r>, breaks: &'b [Break], fixes: &'r [f64]) -> Self {
         let times = &readings.imu.times_s[..];
         let (t0, t1) = (times[0], times[times.len() - 1]);
         Self {
@@ -166,7 +183,7 @@ impl<'r, 'b> GridWalk<'r, 'b> {
             breaks,
             next: (
                 1,
-                fixes.partition_point(|f| f.t_s <= t0),
+                fixes.partition_point(|f| *f <= t0),
                 breaks.partition_point(|b| b.t_s <= t0),
             ),
             a: t0,
@@ -181,7 +198,7 @@ impl<'r, 'b> GridWalk<'r, 'b> {
     fn point(&mut self) -> Option<(f64, Point)> {
         let (s, f, b) = self.next;
         let candidates = [
-            self.fixes.get(f).map(|x| (x.t_s, Point::Fix(f))),
+            self.fixes.get(f).map(|x| (*x, Point::Fix(f))),
             self.breaks.get(b).map(|x| (x.t_s, Point::Break(b))),
             self.times.get(s).map(|&t| (t, Point::Sample)),
         ];
@@ -280,13 +297,15 @@ fn jump_quaternion(d: &Matrix3<f64>) -> UnitQuaternion<f64> {
     UnitQuaternion::from_rotation_matrix(&Rotation3::from_matrix_unchecked(*d))
 }
 
-/// One fix as the filter met it, before its update.
+/// One recorded reference as the filter met it, before its update.
 #[derive(Debug, Clone, PartialEq)]
 pub struct FixInnovation {
     pub t_s: f64,
-    /// The innovation `z = x̂ − x_fix` (m, ECEF).
+    /// The measurement's kind (`position_fix`, `zero_velocity`).
+    pub kind: &'static str,
+    /// The innovation `z = x̂ − x_fix` (m, ECEF), or `v̂ − v_ref` (m/s) for a ZUPT.
     pub z: DVector<f64>,
-    /// Its covariance `S = H P⁻ Hᵀ + R` (m²).
+    /// Its covariance `S = H P⁻ Hᵀ + R` (m², or (m/s)²).
     pub innovation_cov: DMatrix<f64>,
     /// `zᵀ S⁻¹ z`, χ²(3) if the filter is consistent.
     pub nis: f64,
@@ -306,24 +325,94 @@ pub struct Estimate {
     pub t_end_s: f64,
     pub n_steps: usize,
     pub n_fixes: usize,
-    /// RMS of the position residuals `x̂ − x_fix` before each update, per axis, over the second
-    /// half of the fixes (once the initial navigation error is gone) (m).
+    /// RMS of the residuals of the most numerous reference (`residual_kind`: the position
+    /// fixes on a centrifuge, `x̂ − x_fix`, m; the ZUPTs on a rate table, `v̂`, m/s) before each
+    /// update, per axis, over the second half of them (once the initial navigation error is
+    /// gone).
     pub residual_rms_m: f64,
+    /// The measurement kind of `residual_rms_m`, and its unit.
+    pub residual_kind: &'static str,
+    pub residual_unit: &'static str,
     /// Mean normalized innovation squared `zᵀ S⁻¹ z` (3 expected).
     pub nis_mean: f64,
     /// Every fix's innovation, in order.
     pub innovations: Vec<FixInnovation>,
 }
 
-/// Estimate the instrument errors from recorded data. The navigation starts at the nominal
-/// state of the scenario (fixture and `profile`) at the first sample time, displaced by
-/// `initial_error` (δx, δv, φ; nine values) when given, with the prior covariance of the
-/// system's model.
+/// Estimate the instrument errors from recorded data in one pass (see [`estimate_passes`]).
 pub fn estimate(
     system: &System,
     profile: &dyn AttitudeProfile,
     data: &RecordedData,
     initial_error: Option<&[f64]>,
+) -> Result<Estimate, EstimateError> {
+    estimate_passes(system, profile, data, initial_error, 1)
+}
+
+/// Estimate the instrument errors from recorded data, in `passes` passes (at least one; see
+/// the module doc). The navigation of every pass starts at the nominal state of the scenario
+/// (fixture and `profile`) at the first sample time, displaced by `initial_error` (δx, δv, φ;
+/// nine values) when given, with the prior covariance of the system's model.
+pub fn estimate_passes(
+    system: &System,
+    profile: &dyn AttitudeProfile,
+    data: &RecordedData,
+    initial_error: Option<&[f64]>,
+    passes: usize,
+) -> Result<Estimate, EstimateError> {
+    let mut e = one_pass(system, profile, data, initial_error, None)?;
+    for _ in 1..passes.max(1) {
+        e = one_pass(system, profile, data, initial_error, Some(&e.theta))?;
+    }
+    Ok(e)
+}
+
+/// A recorded reference: when, which measurement, what it recorded.
+struct Observed<'m> {
+    t_s: f64,
+    meas: &'m dyn Measurement,
+    y: DVector<f64>,
+}
+
+/// The fixture's measurement of a kind, for the references of that kind the data hold.
+fn fixture_measurement<'s>(
+    system: &'s System,
+    kind: &str,
+    what: &str,
+) -> Result<&'s dyn Measurement, EstimateError> {
+    system
+        .fixture
+        .measurements()
+        .iter()
+        .find(|m| m.kind() == kind)
+        .map(|m| m.as_ref())
+        .ok_or_else(|| {
+            EstimateError::Data(format!(
+                "the data hold {what}, but the fixture offers no {kind} measurement to use them"
+            ))
+        })
+}
+
+/// Keeps the composed transition of the interval that ends at a measurement.
+struct LastInterval(Option<crate::model::dynamics::NavTransition>);
+
+impl crate::filter::FilterObserver for LastInterval {
+    fn on_interval(&mut self, _t_end_s: f64, t: &crate::model::dynamics::NavTransition) {
+        match &mut self.0 {
+            Some(kept) => kept.phi_nav.copy_from(&t.phi_nav),
+            None => self.0 = Some(t.clone()),
+        }
+    }
+}
+
+/// One pass of the filter over the record: closed loop (`about = None`), or iterated about the
+/// linearization point `about` (see the module doc).
+fn one_pass(
+    system: &System,
+    profile: &dyn AttitudeProfile,
+    data: &RecordedData,
+    initial_error: Option<&[f64]>,
+    about: Option<&DVector<f64>>,
 ) -> Result<Estimate, EstimateError> {
     let imu = &data.imu;
     if imu.times_s.len() < 4
@@ -338,40 +427,70 @@ pub fn estimate(
         )));
     }
     let (t0, t1) = imu.span_s();
-    if let Some(f) = data
-        .fixes
-        .iter()
-        .find(|f| f.t_s <= t0 + 1e-9 || f.t_s > t1 + 1e-9)
-    {
+    let outside = |t: f64| t <= t0 + 1e-9 || t > t1 + 1e-9;
+    if let Some(f) = data.fixes.iter().find(|f| outside(f.t_s)) {
         return Err(EstimateError::Data(format!(
             "fix at {} s is outside the IMU's time span ({t0} s, {t1} s]",
             f.t_s
         )));
     }
+    if let Some(z) = data.zupts.iter().find(|z| outside(z.t_s)) {
+        return Err(EstimateError::Data(format!(
+            "zero-velocity update at {} s is outside the IMU's time span ({t0} s, {t1} s]",
+            z.t_s
+        )));
+    }
+    let mut observed: Vec<Observed<'_>> = Vec::with_capacity(data.fixes.len() + data.zupts.len());
+    if !data.fixes.is_empty() {
+        let m = fixture_measurement(system, PositionFix::KIND, "position fixes")?;
+        observed.extend(data.fixes.iter().map(|f| Observed {
+            t_s: f.t_s,
+            meas: m,
+            y: DVector::from_column_slice(f.x_e.as_slice()),
+        }));
+    }
+    if !data.zupts.is_empty() {
+        let m = fixture_measurement(system, ZeroVelocity::KIND, "zero-velocity updates")?;
+        observed.extend(data.zupts.iter().map(|z| Observed {
+            t_s: z.t_s,
+            meas: m,
+            y: DVector::from_column_slice(z.v_e.as_slice()),
+        }));
+    }
+    if observed.is_empty() {
+        return Err(EstimateError::Data(
+            "no reference to estimate from: the data hold no position fix and no \
+             zero-velocity update"
+                .into(),
+        ));
+    }
+    // In time order; at equal times a fix before a ZUPT (the order they were added in).
+    observed.sort_by(|a, b| a.t_s.total_cmp(&b.t_s));
+    let times: Vec<f64> = observed.iter().map(|o| o.t_s).collect();
     let model = &system.model;
     let n = model.layout().dim();
     let breaks = profile_breaks(profile, t0, t1);
-    let readings = readings_of(imu, &breaks);
+    let readings =
+        readings_of(imu, &breaks).with_angular_acceleration(model.reads_angular_acceleration());
     let nominal = system.reference_state(profile, t0);
     let mut s = match initial_error {
         Some(e) => displaced(&nominal, e),
         None => nominal,
     };
-    let fix_meas = system
-        .fixture
-        .measurements()
-        .iter()
-        .find(|m| m.kind() == PositionFix::KIND)
-        .map(|m| m.as_ref())
-        .ok_or_else(|| {
-            EstimateError::Data("the fixture offers no position fix to use the fixes".into())
-        })?;
-    let mut theta = DVector::zeros(n);
+    // The compensation θ̂, and in an iterated pass the mean ε̂ = θ̂_true-estimate − θ̂ (full
+    // layout; its navigation part stays zero).
+    let mut theta = about.cloned().unwrap_or_else(|| DVector::zeros(n));
+    let mut eps = about.map(|a| {
+        let mut e = -a.clone();
+        e.rows_mut(0, NAV_DIM).fill(0.0);
+        e
+    });
+    let mut last_interval = LastInterval(None);
     let mut run = CovarianceLoop::new(crate::filter::prior_covariance(system));
-    let mut sigma_at_fixes = Vec::with_capacity(data.fixes.len());
+    let mut sigma_at_fixes = Vec::with_capacity(observed.len());
     let mut n_steps = 0;
-    let mut innovations = Vec::with_capacity(data.fixes.len());
-    let mut walk = GridWalk::new(&readings, &breaks, &data.fixes);
+    let mut innovations = Vec::with_capacity(observed.len());
+    let mut walk = GridWalk::new(&readings, &breaks, &times);
     let mut marks = Vec::new();
     let mut comp = Compensation::new(model, &theta);
     while let Some(GridStep { a, b, at, .. }) = walk.step(&mut marks) {
@@ -383,26 +502,57 @@ pub fn estimate(
             match *mark {
                 Mark::Jump(d) => s.q_p_to_e *= jump_quaternion(d),
                 Mark::Fix(k) => {
-                    let y = DVector::from_column_slice(data.fixes[k].x_e.as_slice());
-                    let z = fix_meas.residual(&s, &y);
-                    let u = run.measure(fix_meas, b, &mut NoObserver)?;
+                    let o = &observed[k];
+                    let mut z = o.meas.residual(&s, &o.y);
+                    let u = match eps.as_ref() {
+                        None => run.measure(o.meas, b, &mut NoObserver)?,
+                        Some(_) => run.measure(o.meas, b, &mut last_interval)?,
+                    };
+                    // An iterated pass predicts the navigation error of its mean ε̂ over the
+                    // interval, δx̂⁻ = Φ_ni ε̂, and updates with z − H δx̂⁻.
+                    let predicted = match (eps.as_ref(), last_interval.0.as_ref()) {
+                        (Some(e), Some(t)) => {
+                            let nav_pred = t.phi_ni() * e.rows(NAV_DIM, n - NAV_DIM);
+                            let h = o.meas.observation().matrix(n);
+                            let mut full = DVector::zeros(n);
+                            full.rows_mut(0, NAV_DIM).copy_from(&nav_pred);
+                            z -= &h * &full;
+                            Some(full)
+                        }
+                        _ => None,
+                    };
                     innovations.push(FixInnovation {
                         t_s: b,
+                        kind: o.meas.kind(),
                         nis: u.nis(&z),
                         innovation_cov: u.innovation_cov(),
                         z: z.clone(),
                     });
-                    // δ̂ = K z = P⁻ Hᵀ S⁻¹ z.
-                    let delta = u.correction(&z);
+                    // δ̂ = K z = P⁻ Hᵀ S⁻¹ z (plus, iterated, the predicted δx̂⁻).
+                    let mut delta = u.correction(&z);
+                    if let Some(p) = &predicted {
+                        delta += p;
+                    }
                     let v3 = |i: usize| Vector3::new(delta[i], delta[i + 1], delta[i + 2]);
                     s.x_e -= v3(nav::POSITION_ROW);
                     s.v_e -= v3(nav::VELOCITY_ROW);
                     s.q_p_to_e =
                         UnitQuaternion::from_scaled_axis(v3(nav::ATTITUDE_ROW)) * s.q_p_to_e;
-                    for i in NAV_DIM..n {
-                        theta[i] += delta[i];
+                    match eps.as_mut() {
+                        // Closed loop: the instrument estimate feeds the compensation.
+                        None => {
+                            for i in NAV_DIM..n {
+                                theta[i] += delta[i];
+                            }
+                            comp = Compensation::new(model, &theta);
+                        }
+                        // Iterated: the mean moves, the compensation stays.
+                        Some(e) => {
+                            for i in NAV_DIM..n {
+                                e[i] += delta[i];
+                            }
+                        }
                     }
-                    comp = Compensation::new(model, &theta);
                     sigma_at_fixes.push(run.p.diagonal().map(f64::sqrt));
                 }
             }
@@ -410,8 +560,25 @@ pub fn estimate(
     }
     let mut p = run.finish();
     symmetrize(&mut p);
-    let n_fixes = data.fixes.len();
-    let late = late_fixes(&innovations);
+    if let Some(e) = &eps {
+        theta += e;
+    }
+    let n_fixes = observed.len();
+    // The residual statistic of the most numerous reference.
+    let primary = if data.zupts.len() > data.fixes.len() {
+        &observed[observed
+            .iter()
+            .position(|o| o.meas.kind() == ZeroVelocity::KIND)
+            .unwrap_or(0)]
+    } else {
+        &observed[0]
+    };
+    let (residual_kind, residual_unit) = (primary.meas.kind(), primary.meas.unit());
+    let of_kind: Vec<&FixInnovation> = innovations
+        .iter()
+        .filter(|f| f.kind == residual_kind)
+        .collect();
+    let late = &of_kind[of_kind.len() / 2..];
     Ok(Estimate {
         theta,
         p_final: p,
@@ -423,14 +590,11 @@ pub fn estimate(
         residual_rms_m: (late.iter().map(|f| f.z.norm_squared() / 3.0).sum::<f64>()
             / late.len().max(1) as f64)
             .sqrt(),
+        residual_kind,
+        residual_unit,
         nis_mean: innovations.iter().map(|f| f.nis).sum::<f64>() / n_fixes.max(1) as f64,
         innovations,
     })
-}
-
-/// The second half of the fixes: once the initial navigation error is gone.
-fn late_fixes(innovations: &[FixInnovation]) -> &[FixInnovation] {
-    &innovations[innovations.len() / 2..]
 }
 
 #[cfg(test)]

@@ -33,6 +33,8 @@ pub struct Readings<'a> {
     /// (`(S_R(c) − S_L(c))/h`, the two sides' extrapolations to the break disagreeing).
     /// Sparse: `(sample interval, rates)`, increasing, for the intervals with a break.
     pub(super) straddle: Vec<(usize, GyroAccel)>,
+    /// Whether [`Readings::raw`] also gives ω̇ (the derivative of the interpolated rate).
+    pub(super) omega_dot: bool,
 }
 
 impl<'a> Readings<'a> {
@@ -96,6 +98,7 @@ impl<'a> Readings<'a> {
             cuts: br.into_iter().map(|b| b.0).collect(),
             segments,
             straddle: Vec::new(),
+            omega_dot: false,
         };
         if r.sums.is_some() {
             let mut straddle = Vec::new();
@@ -157,9 +160,31 @@ impl<'a> Readings<'a> {
         (self.cuts.partition_point(|c| *c <= t), j)
     }
 
+    /// Whether [`Readings::raw`] also gives the angular acceleration ω̇ (what a model with a
+    /// term that reads it needs; otherwise ω̇ = 0).
+    pub fn with_angular_acceleration(mut self, on: bool) -> Self {
+        self.omega_dot = on;
+        self
+    }
+
     /// Raw (uncompensated) readings at `t`, interpolated with the stencil of a step at `at`
-    /// ([`Readings::locate`]).
+    /// ([`Readings::locate`]), with ω̇ where asked for: the central difference of the
+    /// interpolating polynomial over ±1e-3 of a sample interval (exact to O(δ²) for the
+    /// polynomial; its rounding, ε|ω|/δ, is ~1e-11 of the rate at 100 Hz).
     pub fn raw(&self, t: f64, at: (usize, usize)) -> SensorInput {
+        let (g, a) = self.interpolate(t, at);
+        let mut out = SensorInput::new(g, a);
+        if self.omega_dot {
+            let d = 1e-3 * self.stencil(at).4;
+            let (gp, _) = self.interpolate(t + d, at);
+            let (gm, _) = self.interpolate(t - d, at);
+            out.omega_dot_ip_p = (gp - gm) / (2.0 * d);
+        }
+        out
+    }
+
+    /// The interpolated gyro and accelerometer readings at `t` with the stencil at `at`.
+    fn interpolate(&self, t: f64, at: (usize, usize)) -> GyroAccel {
         let (start, k, xs, t0, h) = self.stencil(at);
         let x = &xs[..k];
         let s = (t - t0) / h;
@@ -187,8 +212,7 @@ impl<'a> Readings<'a> {
                 }
             }
         }
-        // Recorded readings carry no angular acceleration.
-        SensorInput::new(g, a)
+        (g, a)
     }
 }
 
