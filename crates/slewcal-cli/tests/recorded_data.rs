@@ -432,3 +432,80 @@ fn rate_table_simulate_and_estimate_from_the_command_line() {
     assert_eq!(run.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&run.stderr).contains("--static"));
 }
+
+/// A file slewcal did not write: 100 Hz increments in the documented header, the time at the
+/// end of each increment interval and the first row at the end of the first interval (no
+/// t = 0 row), numbers in another notation; `estimate` with the static intervals recovers
+/// PSINS's injected errors within 3σ as from slewcal's own file.
+#[test]
+fn estimate_reads_a_foreign_increments_file() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../..");
+    let dir = tempfile::tempdir().unwrap();
+    let sim = dir.path().join("sim");
+    let text = fs::read_to_string(root.join("examples/rate_table_19_position.toml"))
+        .unwrap()
+        .replace(
+            "rate_hz = 100.0",
+            "rate_hz = 100.0\nformat = \"increments\"",
+        );
+    let scenario = dir.path().join("rt.toml");
+    fs::write(&scenario, text).unwrap();
+    slewcal()
+        .args(["--quiet", "simulate"])
+        .arg(&scenario)
+        .args(["--calibration", "table_sequence", "--seed", "8", "--errors"])
+        .arg(root.join("examples/psins_19_position_errors.toml"))
+        .arg("--out")
+        .arg(&sim)
+        .assert()
+        .success();
+    // Rewrite the record as another tool would: no t = 0 row, 13 significant digits.
+    let ours = fs::read_to_string(sim.join("imu.csv")).unwrap();
+    let mut lines = ours.lines();
+    let header = lines.next().unwrap();
+    assert_eq!(
+        header,
+        "time_s,dtheta_x_rad,dtheta_y_rad,dtheta_z_rad,dv_x_m_s,dv_y_m_s,dv_z_m_s"
+    );
+    let mut foreign = String::from(header);
+    foreign.push('\n');
+    for line in lines.skip(1) {
+        let v: Vec<f64> = line.split(',').map(|x| x.parse().unwrap()).collect();
+        let row: Vec<String> = v.iter().map(|x| format!("{x:.12e}")).collect();
+        foreign.push_str(&row.join(","));
+        foreign.push('\n');
+    }
+    let imu = dir.path().join("foreign.csv");
+    fs::write(&imu, foreign).unwrap();
+    let out = dir.path().join("est");
+    let run = slewcal()
+        .args(["--quiet", "estimate"])
+        .arg(sim.join("scenario.toml"))
+        .arg("--imu")
+        .arg(&imu)
+        .arg("--static")
+        .arg(sim.join("static.csv"))
+        .arg("--out")
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert!(
+        run.status.success(),
+        "{}",
+        String::from_utf8_lossy(&run.stderr)
+    );
+    let est: Value =
+        serde_json::from_str(&fs::read_to_string(out.join("estimate.json")).unwrap()).unwrap();
+    let truth: Value =
+        serde_json::from_str(&fs::read_to_string(sim.join("truth.json")).unwrap()).unwrap();
+    for (s, t) in est["states"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .zip(truth["instrument_errors"].as_array().unwrap())
+    {
+        let r = (s["estimate"].as_f64().unwrap() - t["value"].as_f64().unwrap())
+            / s["sigma"].as_f64().unwrap();
+        assert!(r.abs() < 3.0, "{} off by {r:.2}σ", s["name"]);
+    }
+}

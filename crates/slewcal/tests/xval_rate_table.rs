@@ -203,3 +203,118 @@ fn xval_rate_table_montecarlo_is_consistent() {
     assert!(r.nees.instrument_mean > lo && r.nees.instrument_mean < hi);
     assert!((r.nis_mean - 3.0).abs() < 0.2, "NIS {}", r.nis_mean);
 }
+
+/// What a six-position sequence on the table leaves unobservable that PSINS's 19 positions
+/// observe (`examples/rate_table_6_position.toml`, the same model and priors): the weakest
+/// observed direction of the information (normalized by the prior, μ = how many times the
+/// prior's information the ZUPTs add) is a lever-arm combination in both; in 19 positions it
+/// still gets μ ≈ 3.5e4, in six ≈ 1e-3, i.e. it stays at its prior. Only the three position
+/// states (a ZUPT sees velocity alone) are unobservable in both.
+#[test]
+fn prop_six_positions_leave_the_lever_arms_at_their_prior() {
+    use slewcal::study::run_calibration_judged;
+    let weakest = |file: &str| {
+        let path = Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("../../examples")
+            .join(file);
+        let scenario = Scenario::from_file(&path).unwrap();
+        let system = scenario.system().unwrap();
+        let run = run_calibration_judged(&scenario, &system, "table_sequence", None).unwrap();
+        let o = run.observability;
+        assert_eq!(o.rank, 37, "{file}: only position unobservable");
+        let mu = o.normalized_spectrum[o.rank - 1];
+        let lead = o.weakest[0].terms[0].0.clone();
+        (mu, lead)
+    };
+    let (mu19, lead19) = weakest("rate_table_19_position.toml");
+    let (mu6, lead6) = weakest("rate_table_6_position.toml");
+    println!(
+        "weakest observed μ: 19 positions {mu19:.3e} ({lead19}), 6 positions {mu6:.3e} ({lead6})"
+    );
+    assert!(mu19 > 1e4, "{mu19}");
+    assert!(mu6 < 1e-2, "{mu6}");
+    assert!(lead6.starts_with("accel_lever_arm"), "{lead6}");
+}
+
+/// The size effect needs both of its parts: with the tangential term `[ω̇×] r` dropped (a
+/// lever-arm term that reads only the centripetal `[ω×]² r`), the lever arms' 1σ of PSINS's
+/// case are wrong by up to 16× (the figure for PSINS; measured here 16.7×).
+#[test]
+fn prop_lever_arms_need_the_angular_acceleration() {
+    use nalgebra::Vector3;
+    use slewcal::model::instrument::{term, ErrorModel, ErrorTerm, PriorDecl, SensorInput, Triad};
+    #[derive(Debug)]
+    struct CentripetalOnly(Box<dyn ErrorTerm>);
+    impl ErrorTerm for CentripetalOnly {
+        fn triad(&self) -> Triad {
+            self.0.triad()
+        }
+        fn kind(&self) -> &'static str {
+            self.0.kind()
+        }
+        fn unit(&self) -> &'static str {
+            self.0.unit()
+        }
+        fn suffixes(&self) -> &'static [&'static str] {
+            self.0.suffixes()
+        }
+        fn jacobian_into(&self, input: &SensorInput, out: &mut [Vector3<f64>]) {
+            let mut u = *input;
+            u.omega_dot_ip_p = Vector3::zeros();
+            self.0.jacobian_into(&u, out)
+        }
+        fn prior(&self) -> PriorDecl {
+            self.0.prior()
+        }
+    }
+    let scenario = example();
+    let system = scenario.system().unwrap();
+    let profile = scenario.profile("table_sequence", &system).unwrap();
+    let config = scenario.filter_config();
+    let full = run_calibration(
+        &system,
+        &*profile,
+        &config,
+        prior_covariance(&system),
+        &mut NoObserver,
+    )
+    .unwrap()
+    .final_sigma();
+    let mut dropped = scenario.system().unwrap();
+    let terms = system
+        .model
+        .terms()
+        .iter()
+        .map(|b| {
+            let t = term(&b.term.block_name()).unwrap();
+            let t: Box<dyn ErrorTerm> = if b.term.reads_angular_acceleration() {
+                Box::new(CentripetalOnly(t))
+            } else {
+                t
+            };
+            (t, b.prior_sigma.clone())
+        })
+        .collect();
+    dropped.model = ErrorModel::new(system.model.nav_prior(), terms).unwrap();
+    let without = run_calibration(
+        &dropped,
+        &*profile,
+        &config,
+        prior_covariance(&dropped),
+        &mut NoObserver,
+    )
+    .unwrap()
+    .final_sigma();
+    let lever = system
+        .model
+        .layout()
+        .block("accel_lever_arm")
+        .unwrap()
+        .range
+        .clone();
+    let worst = lever
+        .map(|i| (without[i] / full[i]).max(full[i] / without[i]))
+        .fold(1.0, f64::max);
+    println!("lever-arm 1σ without ω̇ differ by up to {worst:.1}×");
+    assert!(worst > 10.0, "{worst}");
+}

@@ -7,7 +7,7 @@
 //! * [`update`]: the Joseph-form update for any [`crate::model::measurement::Measurement`];
 //! * [`run`]: the covariance run, its observers, profiles decided as it runs, and the
 //!   [`CovarianceLoop`] the estimator shares;
-//! * [`reference`]: the same filter written densely, the textbook reference the structured run
+//! * [`reference`](mod@reference): the same filter written densely, the textbook reference the structured run
 //!   is checked and benchmarked against.
 //!
 //! Nothing allocates per step; per measurement only the recorded 1σ vector and the packing
