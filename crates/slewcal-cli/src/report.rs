@@ -8,7 +8,7 @@ use crate::study_files::{
     block_variance, budget_blocks, calibration_label, instrument_blocks, scenario_line, CsvTable,
     StudyFiles, FIGURES_DIR,
 };
-use crate::tables::miss_cells;
+use crate::tables::{miss_cells, shown};
 use slewcal::study::{MissionResult, MissionSummary, Summary};
 
 /// Mean log10 improvement of a block at or above which the report calls it observed.
@@ -403,6 +403,34 @@ pub fn report_html(files: &StudyFiles, figures: &[Figure]) -> String {
     h.table(
         "final-sigma",
         "1σ of each instrument error after calibration",
+        &header,
+        &rows,
+    );
+    // The same in the field's units (°/h, µg, ppm, arcsec, µg/g², cm, ms).
+    let rows: Vec<Vec<String>> = states
+        .iter()
+        .map(|s| {
+            let (unit, per_si) = summary.display_unit.get(s).map_or_else(
+                || (summary.units.get(s).cloned().unwrap_or_default(), 1.0),
+                |d| (d.name.clone(), d.per_si),
+            );
+            let mut r = vec![
+                s.clone(),
+                unit,
+                shown(summary.calibrations[0].initial_sigma[s] * per_si),
+            ];
+            r.extend(
+                summary
+                    .calibrations
+                    .iter()
+                    .map(|c| shown(c.final_sigma[s] * per_si)),
+            );
+            r
+        })
+        .collect();
+    h.table(
+        "final-sigma-display",
+        "1σ of each instrument error after calibration, in the field's units",
         &header,
         &rows,
     );

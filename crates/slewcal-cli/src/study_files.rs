@@ -125,10 +125,21 @@ pub fn calibration_label(c: &CalibrationSummary) -> String {
 /// The scenario in one line, for every figure's subtitle.
 pub fn scenario_line(summary: &Summary) -> String {
     let sc = &summary.scenario;
+    // The fixture's measurements (a summary from before they were listed: the centrifuge's
+    // fixes).
+    let measured = if summary.measurements.is_empty() {
+        format!("fixes σ {} m", sc.centrifuge.fix_sigma_m)
+    } else {
+        summary
+            .measurements
+            .iter()
+            .map(|m| format!("{} σ {} {}", m.kind.replace('_', " "), m.sigma, m.unit))
+            .collect::<Vec<_>>()
+            .join(", ")
+    };
     format!(
-        "scenario: {} s calibrations, fixes σ {} m, site {:.3}°, {:.3}°, platform frame `{}`",
+        "scenario: {} s calibrations, {measured}, site {:.3}°, {:.3}°, platform frame `{}`",
         sc.calibration.duration_s,
-        sc.centrifuge.fix_sigma_m,
         sc.site.latitude_deg,
         sc.site.longitude_deg,
         sc.model.platform_frame.as_str()
@@ -140,6 +151,14 @@ pub fn instrument_blocks(summary: &Summary) -> Vec<(String, Vec<String>)> {
     let Some(c) = summary.calibrations.first() else {
         return Vec::new();
     };
+    if !summary.blocks.is_empty() {
+        return summary
+            .blocks
+            .iter()
+            .map(|(b, s)| (b.clone(), s.clone()))
+            .collect();
+    }
+    // A summary written before the blocks were listed: `<block>_<axis>`.
     let mut out: Vec<(String, Vec<String>)> = Vec::new();
     for name in c.log10_improvement.keys() {
         let block = name

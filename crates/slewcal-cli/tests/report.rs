@@ -512,6 +512,7 @@ fn report_holds_every_figure_and_table() {
         "scenario".to_string(),
         "calibrations".into(),
         "final-sigma".into(),
+        "final-sigma-display".into(),
         "log10-improvement".into(),
         "flight".into(),
     ];

@@ -25,7 +25,11 @@ fn sigma_figure(files: &StudyFiles, block: &str, states: &[String], runs: &[usiz
         let t = table.column("time_s").expect("checked by StudyFiles::read");
         for s in states {
             let sig = table.column(s).expect("checked by StudyFiles::read");
-            let axis = s.rsplit('_').next().unwrap_or(s);
+            let axis = s
+                .strip_prefix(block)
+                .map(|r| r.trim_start_matches('_'))
+                .filter(|r| !r.is_empty())
+                .unwrap_or(s);
             series.push(Series::line(
                 format!("{} {axis}", c.file_stem()),
                 t.iter().zip(&sig).map(|(t, v)| (*t, v.log10())),

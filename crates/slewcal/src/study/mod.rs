@@ -120,6 +120,9 @@ pub struct Summary {
     /// The fixture's measurements: kind, 1σ and unit of each.
     #[serde(default)]
     pub measurements: Vec<MeasurementSummary>,
+    /// Every instrument block and its states, in layout order.
+    #[serde(default)]
+    pub blocks: IndexMap<String, Vec<String>>,
     pub calibrations: Vec<CalibrationSummary>,
     /// One entry per mission and covector form.
     pub missions: Vec<MissionSummary>,
@@ -269,6 +272,14 @@ impl Study {
                 })
                 .collect(),
             measurements: self.measurements.clone(),
+            blocks: self
+                .layout
+                .instrument_blocks()
+                .map(|b| {
+                    let states = (0..b.range.len()).map(|k| b.state_name(k)).collect();
+                    (b.name.clone(), states)
+                })
+                .collect(),
             calibrations,
             missions: self.mission_summaries(),
         }
