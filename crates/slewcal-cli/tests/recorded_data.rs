@@ -340,27 +340,29 @@ fn montecarlo_writes_its_json() {
         .stderr(predicates::str::contains("--runs"));
 }
 
-/// The rate table from the command line (issue 12): `simulate --errors` with PSINS's injected
-/// errors writes imu.csv and static.csv (no fixes.csv); `estimate` reads the increments with
-/// the static intervals, or finds them with its detector, and recovers every injected value
-/// within 3σ; `--static` on a centrifuge is refused (exit 2).
-#[test]
-fn rate_table_simulate_and_estimate_from_the_command_line() {
+/// The rate-table example as increments, simulated with PSINS's injected errors into
+/// `dir/sim` with `seed`; returns that directory.
+fn simulate_rate_table(dir: &Path, seed: u64) -> PathBuf {
     let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../..");
-    let dir = tempfile::tempdir().unwrap();
-    let sim = dir.path().join("sim");
+    let sim = dir.join("sim");
     let text = fs::read_to_string(root.join("examples/rate_table_19_position.toml"))
         .unwrap()
         .replace(
             "rate_hz = 100.0",
             "rate_hz = 100.0\nformat = \"increments\"",
         );
-    let scenario = dir.path().join("rt.toml");
+    let scenario = dir.join("rt.toml");
     fs::write(&scenario, text).unwrap();
     let run = slewcal()
         .args(["--quiet", "simulate"])
         .arg(&scenario)
-        .args(["--calibration", "table_sequence", "--seed", "4", "--errors"])
+        .args([
+            "--calibration",
+            "table_sequence",
+            "--seed",
+            &seed.to_string(),
+        ])
+        .arg("--errors")
         .arg(root.join("examples/psins_19_position_errors.toml"))
         .arg("--out")
         .arg(&sim)
@@ -371,49 +373,76 @@ fn rate_table_simulate_and_estimate_from_the_command_line() {
         "{}",
         String::from_utf8_lossy(&run.stderr)
     );
-    assert!(sim.join("static.csv").exists() && !sim.join("fixes.csv").exists());
-    let truth: Value =
-        serde_json::from_str(&fs::read_to_string(sim.join("truth.json")).unwrap()).unwrap();
-    let injected: Vec<f64> = truth["instrument_errors"]
+    sim
+}
+
+/// `slewcal estimate` of a simulated rate-table record `sim` with the IMU file `imu` into
+/// `out`, with the static intervals or the detector; checks that every estimated state lies
+/// within 3σ of `truth.json` and returns `estimate.json`.
+fn estimate_recovers(sim: &Path, imu: &Path, out: &Path, with_static: bool) -> Value {
+    let mut cmd = slewcal();
+    cmd.args(["--quiet", "estimate"])
+        .arg(sim.join("scenario.toml"))
+        .arg("--imu")
+        .arg(imu)
+        .arg("--out")
+        .arg(out);
+    if with_static {
+        cmd.arg("--static").arg(sim.join("static.csv"));
+    }
+    let run = cmd.output().unwrap();
+    assert!(
+        run.status.success(),
+        "{}",
+        String::from_utf8_lossy(&run.stderr)
+    );
+    let read =
+        |p: PathBuf| -> Value { serde_json::from_str(&fs::read_to_string(p).unwrap()).unwrap() };
+    let est = read(out.join("estimate.json"));
+    let truth = read(sim.join("truth.json"));
+    for (s, t) in est["states"]
         .as_array()
         .unwrap()
         .iter()
-        .map(|s| s["value"].as_f64().unwrap())
-        .collect();
-    assert!(
-        (injected[0] - 0.1f64.to_radians() / 3600.0).abs() < 1e-15,
-        "gyro_bias_x"
-    );
-    for (label, extra) in [("static", true), ("detector", false)] {
-        let out = dir.path().join(label);
-        let mut cmd = slewcal();
-        cmd.args(["--quiet", "estimate"])
-            .arg(sim.join("scenario.toml"))
-            .arg("--imu")
-            .arg(sim.join("imu.csv"))
-            .arg("--out")
-            .arg(&out);
-        if extra {
-            cmd.arg("--static").arg(sim.join("static.csv"));
-        }
-        let run = cmd.output().unwrap();
-        assert!(
-            run.status.success(),
-            "{label}: {}",
-            String::from_utf8_lossy(&run.stderr)
+        .zip(truth["instrument_errors"].as_array().unwrap())
+    {
+        assert_eq!(s["name"], t["name"]);
+        let r = (s["estimate"].as_f64().unwrap() - t["value"].as_f64().unwrap())
+            / s["sigma"].as_f64().unwrap();
+        assert!(r.abs() < 3.0, "{} off by {r:.2}σ", s["name"]);
+    }
+    est
+}
+
+/// The rate table from the command line (issue 12): `simulate --errors` with PSINS's injected
+/// errors writes imu.csv and static.csv (no fixes.csv); `estimate` reads the increments with
+/// the static intervals, or finds them with its detector, and recovers every injected value
+/// within 3σ; `--static` on a centrifuge is refused (exit 2).
+#[test]
+fn rate_table_simulate_and_estimate_from_the_command_line() {
+    let dir = tempfile::tempdir().unwrap();
+    let sim = simulate_rate_table(dir.path(), 4);
+    assert!(sim.join("static.csv").exists() && !sim.join("fixes.csv").exists());
+    let truth: Value =
+        serde_json::from_str(&fs::read_to_string(sim.join("truth.json")).unwrap()).unwrap();
+    let gyro_bias_x = truth["instrument_errors"][0]["value"].as_f64().unwrap();
+    assert!((gyro_bias_x - 0.1f64.to_radians() / 3600.0).abs() < 1e-15);
+    for (label, with_static) in [("static", true), ("detector", false)] {
+        let est = estimate_recovers(
+            &sim,
+            &sim.join("imu.csv"),
+            &dir.path().join(label),
+            with_static,
         );
-        let est: Value =
-            serde_json::from_str(&fs::read_to_string(out.join("estimate.json")).unwrap()).unwrap();
-        assert_eq!(est["static_source"].as_str().unwrap() == "detector", !extra);
+        assert_eq!(
+            est["static_source"].as_str().unwrap() == "detector",
+            !with_static
+        );
         assert!(
             est["zupts"].as_u64().unwrap() > 3800,
             "{label}: {}",
             est["zupts"]
         );
-        for (s, t) in est["states"].as_array().unwrap().iter().zip(&injected) {
-            let r = (s["estimate"].as_f64().unwrap() - t) / s["sigma"].as_f64().unwrap();
-            assert!(r.abs() < 3.0, "{label}: {} off by {r:.2}σ", s["name"]);
-        }
     }
     // A centrifuge has no zero-velocity updates.
     let cdir = tempfile::tempdir().unwrap();
@@ -439,26 +468,8 @@ fn rate_table_simulate_and_estimate_from_the_command_line() {
 /// PSINS's injected errors within 3σ as from slewcal's own file.
 #[test]
 fn estimate_reads_a_foreign_increments_file() {
-    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../..");
     let dir = tempfile::tempdir().unwrap();
-    let sim = dir.path().join("sim");
-    let text = fs::read_to_string(root.join("examples/rate_table_19_position.toml"))
-        .unwrap()
-        .replace(
-            "rate_hz = 100.0",
-            "rate_hz = 100.0\nformat = \"increments\"",
-        );
-    let scenario = dir.path().join("rt.toml");
-    fs::write(&scenario, text).unwrap();
-    slewcal()
-        .args(["--quiet", "simulate"])
-        .arg(&scenario)
-        .args(["--calibration", "table_sequence", "--seed", "8", "--errors"])
-        .arg(root.join("examples/psins_19_position_errors.toml"))
-        .arg("--out")
-        .arg(&sim)
-        .assert()
-        .success();
+    let sim = simulate_rate_table(dir.path(), 8);
     // Rewrite the record as another tool would: no t = 0 row, 13 significant digits.
     let ours = fs::read_to_string(sim.join("imu.csv")).unwrap();
     let mut lines = ours.lines();
@@ -477,35 +488,5 @@ fn estimate_reads_a_foreign_increments_file() {
     }
     let imu = dir.path().join("foreign.csv");
     fs::write(&imu, foreign).unwrap();
-    let out = dir.path().join("est");
-    let run = slewcal()
-        .args(["--quiet", "estimate"])
-        .arg(sim.join("scenario.toml"))
-        .arg("--imu")
-        .arg(&imu)
-        .arg("--static")
-        .arg(sim.join("static.csv"))
-        .arg("--out")
-        .arg(&out)
-        .output()
-        .unwrap();
-    assert!(
-        run.status.success(),
-        "{}",
-        String::from_utf8_lossy(&run.stderr)
-    );
-    let est: Value =
-        serde_json::from_str(&fs::read_to_string(out.join("estimate.json")).unwrap()).unwrap();
-    let truth: Value =
-        serde_json::from_str(&fs::read_to_string(sim.join("truth.json")).unwrap()).unwrap();
-    for (s, t) in est["states"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .zip(truth["instrument_errors"].as_array().unwrap())
-    {
-        let r = (s["estimate"].as_f64().unwrap() - t["value"].as_f64().unwrap())
-            / s["sigma"].as_f64().unwrap();
-        assert!(r.abs() < 3.0, "{} off by {r:.2}σ", s["name"]);
-    }
+    estimate_recovers(&sim, &imu, &dir.path().join("est"), true);
 }

@@ -153,43 +153,33 @@ pub fn simulate(
         gyro.push(g);
         accel.push(a);
     }
-    // The fixture's position fixes within the record: the ideal value plus N(0, σ²) per axis.
-    // (The recorded data carry position fixes and zero-velocity updates; attitude fixes are not
-    // recorded.)
-    let measurements = system.fixture.measurements();
-    let fixes = system
-        .fixture
-        .schedule(duration_s)
+    // The fixture's references within the record, each its ideal value plus N(0, σ²) per
+    // axis (so that the filter's R is the truth's): the position fixes, then the zero-velocity
+    // updates (reference velocity zero in E). Attitude fixes are not recorded.
+    let end_s = n as f64 * h + 1e-9;
+    let mut recorded = |kind: &str| -> Vec<(f64, Vector3<f64>)> {
+        let measurements = system.fixture.measurements();
+        system
+            .fixture
+            .schedule(duration_s)
+            .into_iter()
+            .filter(|s| s.t_s <= end_s && measurements[s.measurement].kind() == kind)
+            .map(|s| {
+                let meas = measurements[s.measurement].as_ref();
+                let sigma = if opts.noise { meas.sigma() } else { 0.0 };
+                let ideal = meas.ideal_value(&system.reference_state(profile, s.t_s));
+                let value = Vector3::new(ideal[0], ideal[1], ideal[2]) + normal3(rng) * sigma;
+                (s.t_s, value)
+            })
+            .collect()
+    };
+    let fixes = recorded(PositionFix::KIND)
         .into_iter()
-        .filter(|s| s.t_s <= n as f64 * h + 1e-9)
-        .filter(|s| measurements[s.measurement].kind() == PositionFix::KIND)
-        .map(|s| {
-            let meas = measurements[s.measurement].as_ref();
-            let sigma = if opts.noise { meas.sigma() } else { 0.0 };
-            let ideal = meas.ideal_value(&system.reference_state(profile, s.t_s));
-            Fix {
-                t_s: s.t_s,
-                x_e: Vector3::new(ideal[0], ideal[1], ideal[2]) + normal3(rng) * sigma,
-            }
-        })
+        .map(|(t_s, x_e)| Fix { t_s, x_e })
         .collect();
-    // The fixture's zero-velocity updates: the reference velocity (zero in E) plus N(0, σ²)
-    // per axis, so that the filter's R is the truth's.
-    let zupts = system
-        .fixture
-        .schedule(duration_s)
+    let zupts = recorded(ZeroVelocity::KIND)
         .into_iter()
-        .filter(|s| s.t_s <= n as f64 * h + 1e-9)
-        .filter(|s| measurements[s.measurement].kind() == ZeroVelocity::KIND)
-        .map(|s| {
-            let meas = measurements[s.measurement].as_ref();
-            let sigma = if opts.noise { meas.sigma() } else { 0.0 };
-            let ideal = meas.ideal_value(&system.reference_state(profile, s.t_s));
-            Zupt {
-                t_s: s.t_s,
-                v_e: Vector3::new(ideal[0], ideal[1], ideal[2]) + normal3(rng) * sigma,
-            }
-        })
+        .map(|(t_s, v_e)| Zupt { t_s, v_e })
         .collect();
     RecordedData {
         imu: ImuRecord {
