@@ -17,7 +17,41 @@ fn scenario_file(dir: &Path, text: &str) -> std::path::PathBuf {
 /// Every kind of bad scenario exits 2, names the key, and never panics.
 #[test]
 fn bad_scenarios_exit_2_naming_the_key() {
+    const TABLE: &str = "[fixture]\nkind = \"rate_table\"\n[study]\ncalibrations = [\"table_sequence\"]\nmissions = []\n";
+    let bad_axis = format!(
+        "{TABLE}[rate_table]\nrotations = [{{ axis = \"+w\", angle_deg = 90.0, duration_s = 9.0 }}]\n"
+    );
+    let bad_duration = format!(
+        "{TABLE}[rate_table]\nrotations = [{{ axis = \"+x\", angle_deg = 90.0, duration_s = 0.0 }}]\n"
+    );
+    let short_prior =
+        format!("{TABLE}[model]\nterms = [\"gyro_scale_matrix\"]\n[prior]\ngyro_scale_matrix = [1e-4, 1e-4]\n");
     let cases: &[(&str, &str, &str)] = &[
+        (
+            "rate table: unknown axis",
+            &bad_axis,
+            "rate_table.rotations[0].axis",
+        ),
+        (
+            "rate table: zero turn time",
+            &bad_duration,
+            "rate_table.rotations[0].duration_s",
+        ),
+        (
+            "prior list of the wrong length",
+            &short_prior,
+            "prior.gyro_scale_matrix",
+        ),
+        (
+            "static ZUPTs with another calibration",
+            "[fixture]\nkind = \"rate_table\"\n",
+            "study.calibrations[0]",
+        ),
+        (
+            "nine-state term with the greedy slew",
+            "[model]\nterms = [\"gyro_scale_matrix\", \"gyro_bias\"]\n",
+            "model.terms[0]",
+        ),
         (
             "unknown key",
             "[centrifuge]\narm_lenght_m = 3.0\n",

@@ -490,3 +490,36 @@ fn estimate_reads_a_foreign_increments_file() {
     fs::write(&imu, foreign).unwrap();
     estimate_recovers(&sim, &imu, &dir.path().join("est"), true);
 }
+
+/// An injected-errors file that names no state of the model, or gives a non-number, exits 2
+/// naming the key.
+#[test]
+fn bad_injected_errors_exit_2_naming_the_key() {
+    let dir = tempfile::tempdir().unwrap();
+    for (text, key) in [
+        ("gyro_bias_q = 1.0\n", "gyro_bias_q"),
+        ("position_x = 1.0\n", "position_x"),
+        ("gyro_bias_x = \"big\"\n", "gyro_bias_x"),
+        ("gyro_bias_x = \n", "TOML"),
+    ] {
+        let errors = dir.path().join("errors.toml");
+        fs::write(&errors, text).unwrap();
+        let run = slewcal()
+            .args([
+                "--quiet",
+                "simulate",
+                "--calibration",
+                "six_position",
+                "--errors",
+            ])
+            .arg(&errors)
+            .arg("--out")
+            .arg(dir.path().join("sim"))
+            .output()
+            .unwrap();
+        let stderr = String::from_utf8_lossy(&run.stderr);
+        assert_eq!(run.status.code(), Some(2), "{text}: {stderr}");
+        assert!(stderr.contains(key), "{text}: {stderr}");
+        assert!(!stderr.contains("panicked"), "{stderr}");
+    }
+}
