@@ -1,12 +1,13 @@
-//! The truth simulator: what a real centrifuge run would record (thesis §2.2; MODEL.md
-//! "Centrifuge fixture", "Error state", "Linearized error dynamics" for the noise).
+//! The truth simulator: what a real centrifuge or rate-table run would record (thesis §2.2;
+//! MODEL.md "Centrifuge fixture", "Error state", "Linearized error dynamics" for the noise).
 //!
 //! * **Motion.** The IMU follows the fixture's true position (eq. 2.4–2.5) and the calibration
 //!   profile's platform attitude `C = C_I^E(t) C_P^I(t)`, any profile of [`crate::maneuver`]
 //!   or a replayed slew file; the true inputs are `ω_IP^P` and `f^P = Cᵀ f^E`,
 //!   `f^E = a + 2Ω_E×v + Ω_E×(Ω_E×x) − g(x)`.
 //! * **Instrument errors.** Random constants `θ`, drawn from the prior ([`draw_truth`]) or
-//!   given; each triad reads `ũ = u + δ(u, θ)`, `δ = b + E(s, m, n) u` ([`ErrorModel`]).
+//!   given; each triad reads `ũ = u + δ(u, θ)`, `δ = Σ S_j(u) θ_j` over the model's terms
+//!   ([`ErrorModel`]; `δ = b + E(s, m, n) u` for the thesis's).
 //! * **White noise** of the scenario's velocity and angle random walks q_v (m/s/√s) and q_a
 //!   (rad/√s): per sample of interval h, N(0, q²h) on an increment, N(0, q²/h) on a rate
 //!   sample, so both integrate to the random walk of the covariance model's Q = q² h.
@@ -14,7 +15,9 @@
 //!   the sample time (after an attitude jump at that time); increments are the integral of the
 //!   reading over the sample interval, by 4-point Gauss–Legendre quadrature on each piece
 //!   between profile breaks (events, kinks of a designed slew), exact to far below any noise.
-//! * **Fixes** at the fixture's schedule, the true position plus N(0, σ_p²) per axis.
+//! * **References** at the fixture's schedule: position fixes, the true position plus N(0, σ_p²)
+//!   per axis, and zero-velocity updates, the true velocity (zero) plus N(0, σ_v²) per axis, so
+//!   that the filter's R is the truth's. Attitude fixes are not recorded.
 //!
 //! Random numbers come from a ChaCha stream chosen by (seed, run index), [`run_rng`], so a run
 //! is reproducible on its own, whatever thread computes it.
