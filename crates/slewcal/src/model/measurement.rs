@@ -60,7 +60,7 @@
 //! ```
 
 use crate::model::kinematics::NavState;
-use crate::model::state::nav;
+use crate::model::state::{nav, NAV_DIM};
 use nalgebra::{DMatrix, DVector, UnitQuaternion};
 use std::fmt::Debug;
 
@@ -82,6 +82,17 @@ impl Observation {
         match self {
             Observation::NavBlock { .. } => 3,
             Observation::Dense(h) => h.nrows(),
+        }
+    }
+
+    /// `H x` for a vector `x_nav` of the nine navigation states alone (the instrument part
+    /// zero), without forming H.
+    pub fn of_navigation(&self, x_nav: &nalgebra::SVector<f64, NAV_DIM>) -> DVector<f64> {
+        match self {
+            Observation::NavBlock { row } => {
+                DVector::from_column_slice(x_nav.fixed_rows::<3>(*row).as_slice())
+            }
+            Observation::Dense(h) => h.columns(0, NAV_DIM) * x_nav,
         }
     }
 
@@ -231,7 +242,6 @@ impl Measurement for AttitudeFix {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::model::state::NAV_DIM;
     use nalgebra::Vector3;
 
     fn state() -> NavState {
@@ -239,6 +249,23 @@ mod tests {
             x_e: Vector3::new(1.5e6, -4.4e6, 4.3e6),
             v_e: Vector3::new(3.0, -2.0, 0.5),
             q_p_to_e: UnitQuaternion::from_scaled_axis(Vector3::new(0.3, -1.2, 2.0)),
+        }
+    }
+
+    /// `of_navigation` is `H [x; 0]` with H written out densely.
+    #[test]
+    fn of_navigation_is_h_times_the_navigation_part() {
+        let x = nalgebra::SVector::<f64, NAV_DIM>::from_fn(|i, _| (i as f64 + 1.0).sin());
+        let n = NAV_DIM + 4;
+        let mut full = DVector::zeros(n);
+        full.rows_mut(0, NAV_DIM).copy_from(&x);
+        let dense = DMatrix::from_fn(2, n, |i, j| (i * n + j) as f64 * 0.1 - 0.7);
+        for o in [
+            Observation::NavBlock { row: 3 },
+            Observation::NavBlock { row: 6 },
+            Observation::Dense(dense),
+        ] {
+            assert_eq!(o.of_navigation(&x), o.matrix(n) * &full);
         }
     }
 

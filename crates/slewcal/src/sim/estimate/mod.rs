@@ -360,9 +360,10 @@ pub fn estimate_passes(
     initial_error: Option<&[f64]>,
     passes: usize,
 ) -> Result<Estimate, EstimateError> {
-    let mut e = one_pass(system, profile, data, initial_error, None)?;
+    let record = prepare(system, profile, data, initial_error)?;
+    let mut e = one_pass(system, &record, None)?;
     for _ in 1..passes.max(1) {
-        e = one_pass(system, profile, data, initial_error, Some(&e.theta))?;
+        e = one_pass(system, &record, Some(&e.theta))?;
     }
     Ok(e)
 }
@@ -405,15 +406,26 @@ impl crate::filter::FilterObserver for LastInterval {
     }
 }
 
-/// One pass of the filter over the record: closed loop (`about = None`), or iterated about the
-/// linearization point `about` (see the module doc).
-fn one_pass(
-    system: &System,
+/// What every pass over one record shares: the references in time order, the profile's breaks,
+/// the readings, the start of the navigation and the reference the residual statistic is of.
+struct Record<'a> {
+    observed: Vec<Observed<'a>>,
+    times: Vec<f64>,
+    breaks: Vec<Break>,
+    readings: Readings<'a>,
+    start: NavState,
+    t_end_s: f64,
+    /// The most numerous reference (the residual statistic's).
+    primary: &'a dyn Measurement,
+}
+
+/// Check a record against the fixture and lay it out for the passes.
+fn prepare<'a>(
+    system: &'a System,
     profile: &dyn AttitudeProfile,
-    data: &RecordedData,
+    data: &'a RecordedData,
     initial_error: Option<&[f64]>,
-    about: Option<&DVector<f64>>,
-) -> Result<Estimate, EstimateError> {
+) -> Result<Record<'a>, EstimateError> {
     let imu = &data.imu;
     if imu.times_s.len() < 4
         || imu.gyro.len() != imu.times_s.len()
@@ -441,42 +453,71 @@ fn one_pass(
         )));
     }
     let mut observed: Vec<Observed<'_>> = Vec::with_capacity(data.fixes.len() + data.zupts.len());
+    let mut fix_meas = None;
     if !data.fixes.is_empty() {
         let m = fixture_measurement(system, PositionFix::KIND, "position fixes")?;
+        fix_meas = Some(m);
         observed.extend(data.fixes.iter().map(|f| Observed {
             t_s: f.t_s,
             meas: m,
             y: DVector::from_column_slice(f.x_e.as_slice()),
         }));
     }
+    let mut zupt_meas = None;
     if !data.zupts.is_empty() {
         let m = fixture_measurement(system, ZeroVelocity::KIND, "zero-velocity updates")?;
+        zupt_meas = Some(m);
         observed.extend(data.zupts.iter().map(|z| Observed {
             t_s: z.t_s,
             meas: m,
             y: DVector::from_column_slice(z.v_e.as_slice()),
         }));
     }
-    if observed.is_empty() {
-        return Err(EstimateError::Data(
-            "no reference to estimate from: the data hold no position fix and no \
-             zero-velocity update"
-                .into(),
-        ));
-    }
+    let primary = match (fix_meas, zupt_meas) {
+        (Some(_), Some(z)) if data.zupts.len() > data.fixes.len() => z,
+        (Some(f), _) => f,
+        (None, Some(z)) => z,
+        (None, None) => {
+            return Err(EstimateError::Data(
+                "no reference to estimate from: the data hold no position fix and no \
+                 zero-velocity update"
+                    .into(),
+            ))
+        }
+    };
     // In time order; at equal times a fix before a ZUPT (the order they were added in).
     observed.sort_by(|a, b| a.t_s.total_cmp(&b.t_s));
     let times: Vec<f64> = observed.iter().map(|o| o.t_s).collect();
-    let model = &system.model;
-    let n = model.layout().dim();
     let breaks = profile_breaks(profile, t0, t1);
-    let readings =
-        readings_of(imu, &breaks).with_angular_acceleration(model.reads_angular_acceleration());
+    let readings = readings_of(imu, &breaks)
+        .with_angular_acceleration(system.model.reads_angular_acceleration());
     let nominal = system.reference_state(profile, t0);
-    let mut s = match initial_error {
+    let start = match initial_error {
         Some(e) => displaced(&nominal, e),
         None => nominal,
     };
+    Ok(Record {
+        observed,
+        times,
+        breaks,
+        readings,
+        start,
+        t_end_s: t1,
+        primary,
+    })
+}
+
+/// One pass of the filter over the record: closed loop (`about = None`), or iterated about the
+/// linearization point `about` (see the module doc).
+fn one_pass(
+    system: &System,
+    record: &Record<'_>,
+    about: Option<&DVector<f64>>,
+) -> Result<Estimate, EstimateError> {
+    let model = &system.model;
+    let n = model.layout().dim();
+    let (observed, readings) = (&record.observed, &record.readings);
+    let mut s = record.start;
     // The compensation θ̂, and in an iterated pass the mean ε̂ = θ̂_true-estimate − θ̂ (full
     // layout; its navigation part stays zero).
     let mut theta = about.cloned().unwrap_or_else(|| DVector::zeros(n));
@@ -490,11 +531,11 @@ fn one_pass(
     let mut sigma_at_fixes = Vec::with_capacity(observed.len());
     let mut n_steps = 0;
     let mut innovations = Vec::with_capacity(observed.len());
-    let mut walk = GridWalk::new(&readings, &breaks, &times);
+    let mut walk = GridWalk::new(readings, &record.breaks, &record.times);
     let mut marks = Vec::new();
     let mut comp = Compensation::new(model, &theta);
     while let Some(GridStep { a, b, at, .. }) = walk.step(&mut marks) {
-        let (next, mid) = strapdown_step(system, &readings, &comp, &s, a, b, at);
+        let (next, mid) = strapdown_step(system, readings, &comp, &s, a, b, at);
         s = next;
         run.step(system, &mid.kinematics, b - a);
         n_steps += 1;
@@ -513,11 +554,8 @@ fn one_pass(
                     let predicted = match (eps.as_ref(), last_interval.0.as_ref()) {
                         (Some(e), Some(t)) => {
                             let nav_pred = t.phi_ni() * e.rows(NAV_DIM, n - NAV_DIM);
-                            let h = o.meas.observation().matrix(n);
-                            let mut full = DVector::zeros(n);
-                            full.rows_mut(0, NAV_DIM).copy_from(&nav_pred);
-                            z -= &h * &full;
-                            Some(full)
+                            z -= o.meas.observation().of_navigation(&nav_pred);
+                            Some(nav_pred)
                         }
                         _ => None,
                     };
@@ -531,7 +569,8 @@ fn one_pass(
                     // δ̂ = K z = P⁻ Hᵀ S⁻¹ z (plus, iterated, the predicted δx̂⁻).
                     let mut delta = u.correction(&z);
                     if let Some(p) = &predicted {
-                        delta += p;
+                        let mut nav_part = delta.rows_mut(0, NAV_DIM);
+                        nav_part += p;
                     }
                     let v3 = |i: usize| Vector3::new(delta[i], delta[i + 1], delta[i + 2]);
                     s.x_e -= v3(nav::POSITION_ROW);
@@ -565,15 +604,7 @@ fn one_pass(
     }
     let n_fixes = observed.len();
     // The residual statistic of the most numerous reference.
-    let primary = if data.zupts.len() > data.fixes.len() {
-        &observed[observed
-            .iter()
-            .position(|o| o.meas.kind() == ZeroVelocity::KIND)
-            .unwrap_or(0)]
-    } else {
-        &observed[0]
-    };
-    let (residual_kind, residual_unit) = (primary.meas.kind(), primary.meas.unit());
+    let (residual_kind, residual_unit) = (record.primary.kind(), record.primary.unit());
     let of_kind: Vec<&FixInnovation> = innovations
         .iter()
         .filter(|f| f.kind == residual_kind)
@@ -584,7 +615,7 @@ fn one_pass(
         p_final: p,
         sigma_at_fixes,
         nav_final: s,
-        t_end_s: t1,
+        t_end_s: record.t_end_s,
         n_steps,
         n_fixes,
         residual_rms_m: (late.iter().map(|f| f.z.norm_squared() / 3.0).sum::<f64>()
