@@ -9,7 +9,7 @@ use crate::study_files::REPORT_HTML;
 use crate::tables;
 use slewcal::scenario::Scenario;
 use slewcal::study::files::{data_files, SUMMARY_JSON};
-use slewcal::study::{run_missions_study, run_study_with_progress, study_units, StudyError};
+use slewcal::study::{run_missions_study, run_study_with_progress, study_units};
 use std::path::Path;
 
 pub fn run(cli: Cli) -> Result<(), CliError> {
@@ -129,9 +129,7 @@ fn mission(path: Option<&Path>, json: bool) -> Result<(), CliError> {
 fn study(path: Option<&Path>, out: &Path, json: bool, quiet: bool) -> Result<(), CliError> {
     let (scenario, origin) = load_scenario(path)?;
     // Validate first: the unit count needs a valid scenario.
-    scenario
-        .validate()
-        .map_err(|e| CliError::Study(StudyError::Scenario(e)))?;
+    scenario.validate().map_err(CliError::scenario)?;
     prepare_dir("--out", out)?;
     let progress = Progress::new(study_units(&scenario), "study", quiet);
     let study = run_study_with_progress(&scenario, &|| progress.tick());

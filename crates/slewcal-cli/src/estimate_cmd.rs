@@ -78,7 +78,10 @@ pub fn run(
         bad_arg(
             "--max-gap-s",
             &e.value,
-            "0 ≤ seconds ≤ 1000 (0: no gap is bridged)",
+            &format!(
+                "0 ≤ seconds ≤ {} (0: no gap is bridged)",
+                ImuReadOptions::MAX_GAP_LIMIT_S
+            ),
         )
     })?;
     let (scenario, origin) = load_scenario(path)?;

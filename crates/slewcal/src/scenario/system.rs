@@ -8,7 +8,7 @@ use super::{
 };
 use crate::design::{DesignedSlew, Designer};
 use crate::filter::{FilterConfig, System};
-use crate::maneuver::{AttitudeProfile, BaseballStitch, Reorientation, SwitchKind};
+use crate::maneuver::{AttitudeProfile, BaseballStitch, SwitchKind};
 use crate::mission::{CovectorConfig, FlightSpec, MissionPlatform};
 use crate::model::dynamics::ProcessNoise;
 use crate::model::earth::{Earth, Geodetic};
@@ -171,11 +171,6 @@ impl Scenario {
     /// Whether a calibration is designed for a mission (one run per mission).
     pub fn is_designed(name: &str) -> bool {
         calibration(name).is_some_and(|c| c.designed())
-    }
-
-    /// The improved slew's reorientation.
-    pub fn reorientation(&self) -> Reorientation {
-        calibrations::improved_optimal_slew_reorientation(self)
     }
 
     /// The scenario's baseball stitch: `C₀ = C_S^I · rpy(baseball_stitch.initial_rpy_deg)`.

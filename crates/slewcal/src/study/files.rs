@@ -145,7 +145,7 @@ pub fn data_files(study: &Study) -> Vec<(String, String)> {
     for c in &study.calibrations {
         let stem = run_file_stem(c);
         out.push((sigma_file_name(&stem), sigma_csv(study, c)));
-        if let (Some(rates), Some(_)) = (&c.slew, &c.mission) {
+        if let Some(rates) = &c.slew {
             out.push((
                 slew_file_name(&stem),
                 crate::sim::recorded::format_rate_csv(rates),

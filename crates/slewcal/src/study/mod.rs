@@ -75,7 +75,7 @@ pub struct CalibrationRun {
     pub switches: Option<SwitchKind>,
     /// The mission a designed slew was designed for.
     pub mission: Option<String>,
-    /// The rate history `(t, ω)` of a designed or replayed slew.
+    /// The rate history `(t, ω)` of a designed slew.
     pub slew: Option<Vec<(f64, nalgebra::Vector3<f64>)>>,
     pub record: CalibrationRecord,
     /// Prior-free and information analysis of the run (thesis §4.1–4.2).

@@ -148,11 +148,9 @@ fn calibration_for_missions(
             allowed: "a known calibration name (designed slews need a mission)".into(),
         })?;
     let config = scenario.filter_config();
-    let mut run = run_observed(scenario, system, name, missions, on_fix, &mut |p0, obs| {
+    run_observed(scenario, system, name, missions, on_fix, &mut |p0, obs| {
         crate::filter::run_calibration(system, profile.as_ref(), &config, p0, obs)
-    })?;
-    run.slew = crate::scenario::calibration(name).and_then(|k| k.rate_rows(scenario));
-    Ok(run)
+    })
 }
 
 /// The calibration kind called `name`, or [`StudyError::Argument`] naming `calibration` and

@@ -63,11 +63,6 @@ pub trait CalibrationKind: Sync {
     ) -> Option<Box<dyn Designer>> {
         None
     }
-    /// The rate history a fixed profile flies, to keep with its run (a replay's rows); a
-    /// designed kind's comes from its designer.
-    fn rate_rows(&self, _scenario: &Scenario) -> Option<Vec<(f64, nalgebra::Vector3<f64>)>> {
-        None
-    }
     /// Its keys' checks that depend on other keys (whether it is listed or not).
     fn validate(&self, _scenario: &Scenario) -> Result<(), ScenarioError> {
         Ok(())

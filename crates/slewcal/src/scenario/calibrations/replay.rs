@@ -51,10 +51,6 @@ impl CalibrationKind for Replay {
         )?))
     }
 
-    fn rate_rows(&self, s: &Scenario) -> Option<Vec<(f64, nalgebra::Vector3<f64>)>> {
-        s.replay_rates.clone()
-    }
-
     fn validate_listed(&self, s: &Scenario, _i: usize) -> Result<(), ScenarioError> {
         if s.replay.file.is_empty() && s.replay_rates.is_none() {
             return Err(ScenarioError::range(
