@@ -3,8 +3,9 @@
 
 use crate::scenario::Scenario;
 use crate::sim::montecarlo::{MonteCarloConfig, MonteCarloReport, MonteCarloSetup};
-use crate::study::prepare::prepare_calibration;
-use crate::study::{run_missions, StudyError};
+use crate::study::prepare::prepare_validated;
+use crate::study::run::solve_missions;
+use crate::study::StudyError;
 
 /// Run a Monte Carlo of calibration `name` of `scenario` (a designed slew for `mission`,
 /// default the first listed). `progress` is called once per finished run (from worker
@@ -26,11 +27,11 @@ pub fn run_montecarlo(
     }
     let system = scenario.system()?;
     let (flight, missions) = if config.missions || Scenario::is_designed(name) {
-        run_missions(scenario, &system)?
+        solve_missions(scenario, &system)?
     } else {
         (None, Vec::new())
     };
-    let prepared = prepare_calibration(scenario, &system, name, mission, &missions)?;
+    let prepared = prepare_validated(scenario, &system, name, mission, &missions)?;
     let setup = MonteCarloSetup {
         system: &system,
         calibration: &prepared.name,

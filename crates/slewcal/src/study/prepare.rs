@@ -6,8 +6,8 @@ use crate::filter::{prior_covariance, run_calibration, CalibrationRecord, NoObse
 use crate::maneuver::{AttitudeProfile, RateHistory};
 use crate::mission::MissionRun;
 use crate::scenario::Scenario;
-use crate::study::run::calibration_kind;
-use crate::study::{designed_mission, run_designed_calibration, run_missions, StudyError};
+use crate::study::run::{calibration_kind, designer_for, solve_missions};
+use crate::study::{designed_mission, StudyError};
 use nalgebra::Vector3;
 
 /// A calibration ready to simulate and estimate: its profile with every decision made (a
@@ -30,12 +30,13 @@ pub fn prepare_calibration_alone(
     name: &str,
     mission: Option<&str>,
 ) -> Result<PreparedCalibration, StudyError> {
+    scenario.validate()?;
     let missions = if Scenario::is_designed(name) {
-        run_missions(scenario, system)?.1
+        solve_missions(scenario, system)?.1
     } else {
         Vec::new()
     };
-    prepare_calibration(scenario, system, name, mission, &missions)
+    prepare_validated(scenario, system, name, mission, &missions)
 }
 
 /// Prepare calibration `name` of `scenario` (designed slews for `mission`, default the first
@@ -48,11 +49,34 @@ pub fn prepare_calibration(
     missions: &[MissionRun],
 ) -> Result<PreparedCalibration, StudyError> {
     scenario.validate()?;
+    prepare_validated(scenario, system, name, mission, missions)
+}
+
+/// [`prepare_calibration`] on a scenario already validated.
+pub(super) fn prepare_validated(
+    scenario: &Scenario,
+    system: &System,
+    name: &str,
+    mission: Option<&str>,
+    missions: &[MissionRun],
+) -> Result<PreparedCalibration, StudyError> {
     let kind = calibration_kind(name)?;
     let (profile, designed_for, slew): (Box<dyn AttitudeProfile>, _, _) = if kind.designed() {
         let m = designed_mission(missions, mission)?;
-        let run = run_designed_calibration(scenario, system, name, m, missions)?;
-        let rates = run.slew.unwrap_or_default();
+        // Designed without observers (nothing of the design run is kept but its rates).
+        let mut designer = designer_for(scenario, system, name, m)?;
+        designer
+            .design(
+                system,
+                &scenario.filter_config(),
+                prior_covariance(system),
+                &mut NoObserver,
+            )
+            .map_err(|source| StudyError::Filter {
+                name: name.to_string(),
+                source,
+            })?;
+        let rates = designer.motion().rows().to_vec();
         // The designed motion replayed from its rate history, as `simulate` writes it.
         let replay = RateHistory::from_rows(
             system.fixture.c_site_to_i(),

@@ -50,7 +50,7 @@ pub fn run_missions(
 }
 
 /// [`run_missions`] on a scenario already validated.
-fn solve_missions(
+pub(super) fn solve_missions(
     scenario: &Scenario,
     system: &System,
 ) -> Result<(Option<Flight>, Vec<MissionRun>), StudyError> {
@@ -133,7 +133,7 @@ pub fn run_calibration_for_missions(
     calibration_for_missions(scenario, system, name, missions, &|| {})
 }
 
-fn calibration_for_missions(
+pub(super) fn calibration_for_missions(
     scenario: &Scenario,
     system: &System,
     name: &str,
@@ -175,12 +175,13 @@ pub fn run_calibration_judged(
     mission: Option<&str>,
 ) -> Result<CalibrationRun, StudyError> {
     let kind = calibration_kind(name)?;
-    let (_, missions) = run_missions(scenario, system)?;
+    scenario.validate()?;
+    let (_, missions) = solve_missions(scenario, system)?;
     if kind.designed() {
         let m = designed_mission(&missions, mission)?;
-        run_designed_calibration(scenario, system, name, m, &missions)
+        designed_calibration(scenario, system, name, m, &missions, &|| {})
     } else {
-        run_calibration_for_missions(scenario, system, name, &missions)
+        calibration_for_missions(scenario, system, name, &missions, &|| {})
     }
 }
 
@@ -229,6 +230,24 @@ fn designed_calibration(
     missions: &[MissionRun],
     on_fix: &(dyn Fn() + Sync),
 ) -> Result<CalibrationRun, StudyError> {
+    let mut designer = designer_for(scenario, system, name, mission)?;
+    let config = scenario.filter_config();
+    let mut run = run_observed(scenario, system, name, missions, on_fix, &mut |p0, obs| {
+        designer.design(system, &config, p0, obs)
+    })?;
+    run.mission = Some(mission.name.clone());
+    run.slew = Some(designer.motion().rows().to_vec());
+    Ok(run)
+}
+
+/// The designer of calibration `name` for `mission`, with that mission's covectors of the
+/// scenario's design form.
+pub(super) fn designer_for(
+    scenario: &Scenario,
+    system: &System,
+    name: &str,
+    mission: &MissionRun,
+) -> Result<Box<dyn crate::design::Designer>, StudyError> {
     let form = scenario.optimal_slew.design_covector;
     let cov = mission
         .covectors
@@ -242,21 +261,13 @@ fn designed_calibration(
             )
         })?;
     let covectors = vec![cov.downrange_t0.clone(), cov.crossrange_t0.clone()];
-    let mut designer =
-        scenario
-            .designer(name, system, covectors)
-            .ok_or_else(|| StudyError::Argument {
-                name: "calibration".into(),
-                value: format!("\"{name}\""),
-                allowed: "a designed calibration (optimal_slew, improved_optimal_slew)".into(),
-            })?;
-    let config = scenario.filter_config();
-    let mut run = run_observed(scenario, system, name, missions, on_fix, &mut |p0, obs| {
-        designer.design(system, &config, p0, obs)
-    })?;
-    run.mission = Some(mission.name.clone());
-    run.slew = Some(designer.motion().rows().to_vec());
-    Ok(run)
+    scenario
+        .designer(name, system, covectors)
+        .ok_or_else(|| StudyError::Argument {
+            name: "calibration".into(),
+            value: format!("\"{name}\""),
+            allowed: "a designed calibration (optimal_slew, improved_optimal_slew)".into(),
+        })
 }
 
 /// How [`run_observed`] runs a calibration: from the prior, told to the observer.
