@@ -499,6 +499,63 @@ mod tests {
                 let d = (c - slew.motion().sample(*t).c_p_to_i).abs().max();
                 assert!(d < 1e-9, "{name} at t = {t}: |ΔC| = {d:e}");
             }
+            // Independently: the rates through the slew file's text, and `Ċ = C [ω×]`
+            // integrated here by RK4 (steps of 1 ms ending at the rows) with the rate ramped
+            // linearly between rows, up to the improved slew's reorientation (whose jump the
+            // file does not hold). Measured: 1.2e-7 (optimal) and 7.5e-8 (improved) over the
+            // run, the same with 0.25 ms steps — so it is the motion model's own error, the
+            // fourth-order Magnus rotation over 25 ms knots (maneuver::ramp), 0.025″, shared by
+            // the covariance run and the truth; the bound is 4× it.
+            let rows = crate::sim::recorded::parse_rate_csv(
+                &crate::sim::recorded::format_rate_csv(slew.rate_history()),
+            )
+            .unwrap();
+            let reorient_t = crate::scenario::calibration(name)
+                .and_then(|k| k.reorientation(&scenario))
+                .map_or(f64::INFINITY, |r| r.t_s);
+            let t_last = rows.last().unwrap().0.min(reorient_t);
+            let rate = |t: f64| {
+                let i = rows.partition_point(|r| r.0 <= t).clamp(1, rows.len() - 1);
+                let ((t0, w0), (t1, w1)) = (rows[i - 1], rows[i]);
+                w0 + (w1 - w0) * ((t - t0) / (t1 - t0))
+            };
+            let skew = |w: nalgebra::Vector3<f64>| w.cross_matrix();
+            let f = |t: f64, c: &nalgebra::Matrix3<f64>| c * skew(rate(t));
+            let h: f64 = 1e-3;
+            let mut c = system.fixture.c_site_to_i();
+            let mut t = 0.0;
+            let mut worst: f64 = 0.0;
+            let checks: Vec<f64> = times.iter().copied().filter(|x| *x < t_last).collect();
+            let replayed = replayed_slew_attitude(&scenario, name, &rows, &checks).unwrap();
+            for (tc, c_rep) in checks.iter().zip(&replayed) {
+                while t < *tc - 1e-12 {
+                    // Steps end at the rows, where the ramped rate has its kinks.
+                    let next_row = rows[rows
+                        .partition_point(|r| r.0 <= t + 1e-12)
+                        .min(rows.len() - 1)]
+                    .0;
+                    let end = if next_row > t + 1e-12 {
+                        tc.min(next_row)
+                    } else {
+                        *tc
+                    };
+                    let step = h.min(end - t);
+                    let k1 = f(t, &c);
+                    let k2 = f(t + step / 2.0, &(c + k1 * (step / 2.0)));
+                    let k3 = f(t + step / 2.0, &(c + k2 * (step / 2.0)));
+                    let k4 = f(t + step, &(c + k3 * step));
+                    c += (k1 + 2.0 * k2 + 2.0 * k3 + k4) * (step / 6.0);
+                    t += step;
+                }
+                let d = (c_rep - c).abs().max();
+                worst = worst.max(d);
+            }
+            println!(
+                "{name}: worst |C_replay − C_rk4| = {worst:e} over {} times",
+                checks.len()
+            );
+            assert!(worst < 5e-7, "{name}: |C_replay − C_rk4| = {worst:e}");
+            assert!(checks.len() > 100, "{name}: {} checked times", checks.len());
         }
     }
 
