@@ -389,5 +389,22 @@ mod tests {
             assert!((a.angle_rad - b.angle_rad).abs() < 1e-15);
         }
         assert_eq!(section.rotations[3].axis, "-y");
+        // Against the text, not the maneuver's construction: +y +y +y, −y −y −y, +z,
+        // +x +x +x, −x −x −x, +z +z, −z −z −z, each 90° in 9 s; 70 s before the first, 90 s
+        // after it, 40 s between the others, 20 s at the end.
+        let axes = "+y +y +y -y -y -y +z +x +x +x -x -x -x +z +z -z -z -z";
+        let rows: Vec<&str> = section.rotations.iter().map(|r| r.axis.as_str()).collect();
+        assert_eq!(rows.join(" "), axes);
+        let mut start = 70.0;
+        for (k, (row, rot)) in section.rotations.iter().zip(&seq.rotations).enumerate() {
+            assert_eq!((row.angle_deg, row.duration_s), (90.0, 9.0), "row {k}");
+            assert!(
+                (rot.start_s - start).abs() < 1e-9,
+                "row {k} starts at {}",
+                rot.start_s
+            );
+            start += 9.0 + if k == 0 { 90.0 } else { 40.0 };
+        }
+        assert_eq!(section.rotations[17].dwell_after_s, 20.0);
     }
 }
