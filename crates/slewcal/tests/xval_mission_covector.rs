@@ -334,3 +334,62 @@ fn prop_covector_batches_and_bad_rule() {
         Err(MissionError::CovectorGaussPoints { .. })
     ));
 }
+
+/// The covector sweep of terms of other sizes against the thesis's three-state terms, which
+/// describe some of the same errors through other code (specialized transpose products): the
+/// diagonal of a scale matrix is the scale factor, `δK_ii = s_i`, and a misalignment is its
+/// antisymmetric part, `[m×] = δK`, so `λ(m_z) = λ(K_yx) − λ(K_xy)` (and cyclically).
+#[test]
+fn xval_matrix_terms_sweep_as_the_thesis_terms_they_contain() {
+    let mut scenario = slewcal::scenario::Scenario::default();
+    scenario.model.terms = [
+        "gyro_scale_factor",
+        "gyro_misalignment",
+        "gyro_scale_matrix",
+        "accel_scale_factor",
+        "accel_scale_matrix",
+        "gyro_bias",
+        "accel_bias",
+    ]
+    .iter()
+    .map(|s| s.to_string())
+    .collect();
+    let summary = slewcal::study::run_missions_study(&scenario)
+        .unwrap()
+        .summary();
+    assert!(!summary.missions.is_empty());
+    // Not vacuous: the compared sensitivities are far from zero.
+    let m0 = &summary.missions[0].sensitivity.downrange;
+    assert!(m0["gyro_scale_factor_x"].abs() > 1.0 && m0["gyro_misalignment_y"].abs() > 1.0);
+    for m in &summary.missions {
+        for lam in [&m.sensitivity.downrange, &m.sensitivity.crossrange] {
+            let close = |a: f64, b: f64, what: &str| {
+                let scale = a.abs().max(b.abs()).max(1e-30);
+                assert!(
+                    (a - b).abs() <= 1e-9 * scale,
+                    "{} {what}: {a} vs {b}",
+                    m.name
+                );
+            };
+            for (i, x) in ["x", "y", "z"].iter().enumerate() {
+                close(
+                    lam[&format!("gyro_scale_matrix_{x}{x}")],
+                    lam[&format!("gyro_scale_factor_{x}")],
+                    "gyro diagonal",
+                );
+                close(
+                    lam[&format!("accel_scale_matrix_{x}{x}")],
+                    lam[&format!("accel_scale_factor_{x}")],
+                    "accel diagonal",
+                );
+                let (j, k) = (["y", "z", "x"][i], ["z", "x", "y"][i]);
+                close(
+                    lam[&format!("gyro_scale_matrix_{k}{j}")]
+                        - lam[&format!("gyro_scale_matrix_{j}{k}")],
+                    lam[&format!("gyro_misalignment_{x}")],
+                    "misalignment",
+                );
+            }
+        }
+    }
+}

@@ -27,7 +27,7 @@ use super::flight::{hermite_basis, thrust_vector, Flight};
 use super::MissionError;
 use crate::maneuver::{AttitudeProfile, BaseballStitch, Stabilized};
 use crate::model::earth::{ecef_to_geodetic, Earth, Geodetic};
-use crate::model::instrument::{ErrorModel, Triad, MAX_TERM_DIM};
+use crate::model::instrument::{ErrorModel, Triad};
 use crate::model::kinematics::Kinematics;
 use crate::model::state::{nav, NAV_DIM};
 use crate::numerics::{rk4_step, Rk4Stage};
@@ -204,12 +204,9 @@ fn add_instrument_rate(
                 let mut dst = out.fixed_view_mut::<3, 1>(t.range.start, c);
                 dst += acc;
             } else {
-                let mut acc = [0.0; MAX_TERM_DIM];
-                let acc = &mut acc[..t.term.dim()];
-                t.term.add_transpose_product_into(m, &k.input, acc);
-                for (j, a) in acc.iter().enumerate() {
-                    out[(t.range.start + j, c)] += a;
-                }
+                let mut column = out.column_mut(c);
+                let dst = &mut column.as_mut_slice()[t.range.clone()];
+                t.term.add_transpose_product_into(m, &k.input, dst);
             }
         }
     }

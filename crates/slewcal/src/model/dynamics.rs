@@ -329,10 +329,8 @@ pub fn f_ni_into(model: &ErrorModel, k: &Kinematics, out: &mut Mat9xN) {
             out.fixed_view_mut::<3, 3>(row, t.range.start - NAV_DIM)
                 .copy_from(&(sign * s));
         } else {
-            let mut cols = [Vector3::zeros(); MAX_TERM_DIM];
-            let cols = &mut cols[..t.term.dim()];
-            t.term.jacobian_into(&k.input, cols);
-            for (j, c) in cols.iter().enumerate() {
+            let mut buf = [Vector3::zeros(); MAX_TERM_DIM];
+            for (j, c) in t.term.columns(&k.input, &mut buf).iter().enumerate() {
                 out.fixed_view_mut::<3, 1>(row, t.range.start - NAV_DIM + j)
                     .copy_from(&(k.c_p_to_e * c * sign));
             }

@@ -153,6 +153,17 @@ pub trait ErrorTerm: Debug + Send + Sync {
     }
     /// `∂δ/∂θ` column by column: `out[k] = ∂δ/∂θ_k`, `out.len() == dim()`.
     fn jacobian_into(&self, input: &SensorInput, out: &mut [Vector3<f64>]);
+    /// [`ErrorTerm::jacobian_into`] into the first `dim()` entries of a stack buffer, which it
+    /// returns.
+    fn columns<'b>(
+        &self,
+        input: &SensorInput,
+        buf: &'b mut [Vector3<f64>; MAX_TERM_DIM],
+    ) -> &'b [Vector3<f64>] {
+        let cols = &mut buf[..self.dim()];
+        self.jacobian_into(input, cols);
+        cols
+    }
     /// `∂δ/∂θ` of a three-state term as one matrix (a term may override it with fewer
     /// operations). Panics for a term of another size: callers branch on [`ErrorTerm::dim`].
     fn sensitivity(&self, input: &SensorInput) -> Matrix3<f64> {
@@ -230,10 +241,8 @@ pub trait ErrorTerm: Debug + Send + Sync {
     }
     /// `out[k] += (∂δ/∂θ_k) · μ` for a term of any size (`out.len() == dim()`).
     fn add_transpose_product_into(&self, mu: &Vector3<f64>, input: &SensorInput, out: &mut [f64]) {
-        let mut cols = [Vector3::zeros(); MAX_TERM_DIM];
-        let cols = &mut cols[..self.dim()];
-        self.jacobian_into(input, cols);
-        for (o, c) in out.iter_mut().zip(cols.iter()) {
+        let mut buf = [Vector3::zeros(); MAX_TERM_DIM];
+        for (o, c) in out.iter_mut().zip(self.columns(input, &mut buf)) {
             *o += c.dot(mu);
         }
     }
@@ -504,10 +513,10 @@ impl ErrorModel {
                 let th = theta.fixed_rows::<3>(t.range.start);
                 d += t.term.sensitivity(input) * th;
             } else {
-                let mut cols = [Vector3::zeros(); MAX_TERM_DIM];
-                let cols = &mut cols[..t.term.dim()];
-                t.term.jacobian_into(input, cols);
-                for (c, th) in cols
+                let mut buf = [Vector3::zeros(); MAX_TERM_DIM];
+                for (c, th) in t
+                    .term
+                    .columns(input, &mut buf)
                     .iter()
                     .zip(theta.rows(t.range.start, t.range.len()).iter())
                 {
