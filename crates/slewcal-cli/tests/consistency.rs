@@ -184,6 +184,17 @@ fn estimate_of_noise_free_data_passes_with_the_nis_below() {
 /// `montecarlo` of `calibration` (50 runs, seed 1, no missions) of a scenario `text`: the exit
 /// code, the report it wrote and stderr.
 fn montecarlo(dir: &Path, name: &str, text: &str, calibration: &str) -> (i32, Value, String) {
+    montecarlo_passes(dir, name, text, calibration, 1)
+}
+
+/// [`montecarlo`] with `passes` passes of each run's estimate.
+fn montecarlo_passes(
+    dir: &Path,
+    name: &str,
+    text: &str,
+    calibration: &str,
+    passes: usize,
+) -> (i32, Value, String) {
     let sc = write(
         dir,
         name,
@@ -194,6 +205,7 @@ fn montecarlo(dir: &Path, name: &str, text: &str, calibration: &str) -> (i32, Va
         .arg("montecarlo")
         .arg(&sc)
         .args(["--calibration", calibration, "--runs", "50", "--seed", "1"])
+        .args(["--passes", &passes.to_string()])
         .args(["--quiet", "--out"])
         .arg(&out)
         .output()
@@ -209,6 +221,34 @@ fn montecarlo(dir: &Path, name: &str, text: &str, calibration: &str) -> (i32, Va
     )
 }
 
+/// Gyro priors ten times the thesis's (MODEL.md "Priors").
+const GYRO_PRIORS_10X: &str = "[prior]\ngyro_misalignment_rad = 0.005\ngyro_scale_factor = 0.002\n\
+     gyro_bias_rad_s = 0.0000048\ngyro_nonorthogonality_rad = 0.005\n";
+
+/// The case above with passes (issue 12: each pass's estimate fed back into the compensation,
+/// the linearization about it): its NEES comes inside the interval, and 1σ and sample RMS agree
+/// state by state. Measured: mean NEES 29.7 after one pass (outside [21.6, 26.6]), 24.8 after
+/// two and after three; 400 runs of seed 3, three passes: 23.98 in [23.12, 24.90].
+#[test]
+fn montecarlo_of_large_gyro_errors_is_consistent_with_passes() {
+    let dir = tempfile::tempdir().unwrap();
+    let (code, report, err) = montecarlo_passes(
+        dir.path(),
+        "g10.toml",
+        GYRO_PRIORS_10X,
+        "baseball_stitch",
+        3,
+    );
+    assert_eq!(code, 0, "{err}");
+    assert_eq!(report["nees"]["consistent"], true);
+    for s in report["states"].as_array().unwrap() {
+        // 50 runs: the RMS of a consistent state is within ±30 % of its 1σ (about 3 of its
+        // standard errors, 1/√100).
+        let ratio = s["ratio"].as_f64().unwrap();
+        assert!((0.7..1.3).contains(&ratio), "{}: RMS/1σ {ratio}", s["name"]);
+    }
+}
+
 /// The Monte Carlo of a case whose NEES is outside its interval (gyro priors ten times the
 /// thesis's: one pass of the linearized filter is not enough) exits 3 and flags its report;
 /// the thesis's priors exit 0, and so does the flown dwell, whose mean NEES was 16 233 040
@@ -216,13 +256,8 @@ fn montecarlo(dir: &Path, name: &str, text: &str, calibration: &str) -> (i32, Va
 #[test]
 fn montecarlo_outside_its_nees_interval_exits_3() {
     let dir = tempfile::tempdir().unwrap();
-    let (code, report, err) = montecarlo(
-        dir.path(),
-        "g10.toml",
-        "[prior]\ngyro_misalignment_rad = 0.005\ngyro_scale_factor = 0.002\n\
-         gyro_bias_rad_s = 0.0000048\ngyro_nonorthogonality_rad = 0.005\n",
-        "baseball_stitch",
-    );
+    let (code, report, err) =
+        montecarlo(dir.path(), "g10.toml", GYRO_PRIORS_10X, "baseball_stitch");
     assert_eq!(code, 3, "{err}");
     assert_eq!(report["nees"]["consistent"], false);
     assert!(err.contains("failed: NEES"), "{err}");

@@ -106,7 +106,8 @@ fn xval_montecarlo_baseball_stitch_is_consistent() {
 /// Monte Carlo": mean NEES, the RMS/σ range, mean NIS, the missions' σ and sample miss), to
 /// 1e-6 relative, with every state's sample RMS and predicted 1σ.
 ///
-/// Recorded from slewcal 33ae57813e0d75e68084a24c1b373edfd60c4585 (`slewcal montecarlo
+/// Recorded from slewcal 2d31a70 plus the estimator's compensated-input map (the commit that adds
+/// it; first recorded at 33ae578, mean NEES 25.2808, before the map) (`slewcal montecarlo
 /// --calibration baseball_stitch --runs 50 --seed 2005`, release build), in
 /// `tests/fixtures/montecarlo_baseball_stitch_seed_2005.json`. They are the program's own
 /// output; what checks them independently is the consistency test above (NEES in its χ²

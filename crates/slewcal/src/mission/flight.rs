@@ -358,6 +358,7 @@ impl Flight {
                 f_p: c_p_to_e.transpose() * f_e,
                 omega_dot_ip_p: att.omega_dot_ip_p,
             },
+            input_error_map: None,
         }
     }
 }

@@ -316,7 +316,10 @@ pub fn f_nn(earth: &Earth, x_e: &Vector3<f64>, f_e: &Vector3<f64>) -> Mat9 {
 }
 
 /// `F_ni` into `out` (9 × n_i): `C S_j(f^P)` on the velocity rows of accelerometer
-/// terms, `−C S_j(ω)` on the attitude rows of gyro terms.
+/// terms, `−C S_j(ω)` on the attitude rows of gyro terms. Where the readings were compensated
+/// by an estimate ([`Kinematics::input_error_map`] `M`), the column `S_j` of either triad is
+/// first mapped to the error of the compensated inputs, `[δω; δf] = M [S_j; 0]` (or `[0; S_j]`),
+/// and then enters both rows: `−C δω` on the attitude, `C δf` on the velocity.
 pub fn f_ni_into(model: &ErrorModel, k: &Kinematics, out: &mut Mat9xN) {
     out.as_mut_slice().fill(0.0);
     for t in model.terms() {
@@ -324,7 +327,22 @@ pub fn f_ni_into(model: &ErrorModel, k: &Kinematics, out: &mut Mat9xN) {
             Triad::Accel => (nav::VELOCITY_ROW, 1.0),
             Triad::Gyro => (nav::ATTITUDE_ROW, -1.0),
         };
-        if t.term.dim() == 3 {
+        if let Some(map) = &k.input_error_map {
+            // The map's columns of this triad's reading error.
+            let from = match t.term.triad() {
+                Triad::Gyro => map.fixed_columns::<3>(0),
+                Triad::Accel => map.fixed_columns::<3>(3),
+            };
+            let mut buf = [Vector3::zeros(); MAX_TERM_DIM];
+            for (j, c) in t.term.columns(&k.input, &mut buf).iter().enumerate() {
+                let e = from * c;
+                let col = t.range.start - NAV_DIM + j;
+                out.fixed_view_mut::<3, 1>(nav::ATTITUDE_ROW, col)
+                    .copy_from(&(-(k.c_p_to_e * e.fixed_rows::<3>(0))));
+                out.fixed_view_mut::<3, 1>(nav::VELOCITY_ROW, col)
+                    .copy_from(&(k.c_p_to_e * e.fixed_rows::<3>(3)));
+            }
+        } else if t.term.dim() == 3 {
             let s = k.c_p_to_e * t.term.sensitivity(&k.input);
             out.fixed_view_mut::<3, 3>(row, t.range.start - NAV_DIM)
                 .copy_from(&(sign * s));

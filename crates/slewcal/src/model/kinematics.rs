@@ -6,7 +6,7 @@
 
 use crate::model::earth::Earth;
 use crate::model::instrument::SensorInput;
-use nalgebra::{Matrix3, UnitQuaternion, Vector3};
+use nalgebra::{Matrix3, Matrix6, UnitQuaternion, Vector3};
 
 /// Reference motion of the IMU at one instant, in E.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -88,6 +88,12 @@ pub struct Kinematics {
     pub c_p_to_e: Matrix3<f64>,
     /// Inputs of the two triads in P (`ω_IP^P`, `f^P = Cᵀ f^E`).
     pub input: SensorInput,
+    /// Where the readings were compensated by an estimate θ̂ (the estimator's strapdown): the
+    /// map `(I + ∂δ/∂u)⁻¹` at θ̂ from the reading error `S(u) ε` of the instrument errors left,
+    /// `ε = θ − θ̂`, to the error of the compensated input `[δω; δf]` (6 × 6 over the gyro and
+    /// accelerometer inputs; see [`crate::sim::estimate`]). `None` is the identity: the
+    /// first-order model about θ̂ = 0 of the covariance analysis.
+    pub input_error_map: Option<Matrix6<f64>>,
 }
 
 /// The reference motion at `t_s` from a fixture (or flight) sample and an attitude sample.
@@ -110,5 +116,6 @@ pub fn kinematics_of(
             f_p: c_p_to_e.transpose() * f_e,
             omega_dot_ip_p: att.omega_dot_ip_p,
         },
+        input_error_map: None,
     }
 }

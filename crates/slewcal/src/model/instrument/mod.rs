@@ -507,24 +507,32 @@ impl ErrorModel {
         input: &SensorInput,
         theta: &DVector<f64>,
     ) -> Vector3<f64> {
-        let mut d = Vector3::zeros();
-        for t in self.terms.iter().filter(|t| t.term.triad() == triad) {
-            if t.term.dim() == 3 {
-                let th = theta.fixed_rows::<3>(t.range.start);
-                d += t.term.sensitivity(input) * th;
-            } else {
-                let mut buf = [Vector3::zeros(); MAX_TERM_DIM];
-                for (c, th) in t
-                    .term
-                    .columns(input, &mut buf)
-                    .iter()
-                    .zip(theta.rows(t.range.start, t.range.len()).iter())
-                {
-                    d += c * *th;
-                }
-            }
+        (0..self.terms.len())
+            .filter(|k| self.terms[*k].term.triad() == triad)
+            .map(|k| self.term_reading_error(k, input, theta))
+            .sum()
+    }
+
+    /// The part of its triad's reading error that term `k` (of [`ErrorModel::terms`]) makes:
+    /// `S_k(u) θ_k`.
+    pub fn term_reading_error(
+        &self,
+        k: usize,
+        input: &SensorInput,
+        theta: &DVector<f64>,
+    ) -> Vector3<f64> {
+        let t = &self.terms[k];
+        if t.term.dim() == 3 {
+            t.term.sensitivity(input) * theta.fixed_rows::<3>(t.range.start)
+        } else {
+            let mut buf = [Vector3::zeros(); MAX_TERM_DIM];
+            t.term
+                .columns(input, &mut buf)
+                .iter()
+                .zip(theta.rows(t.range.start, t.range.len()).iter())
+                .map(|(c, th)| c * *th)
+                .sum()
         }
-        d
     }
 }
 

@@ -30,21 +30,33 @@
 //! inverting `ũ = u + δ(u, θ̂)` (exactly, `u = (I + E)⁻¹(ũ − b)`, for the thesis's terms, which
 //! are affine in the input; by fixed-point iteration for any other). Φ and Q of every step come from
 //! [`System::step_transition`] at the estimated midpoint kinematics, composed over a fix
-//! interval and applied to P with the structured product; at a fix, `z = x̂ − x_fix` (at a
-//! zero-velocity update `z = v̂ − v_ref`), `K = P⁻Hᵀ(HP⁻Hᵀ + R)⁻¹`, Joseph update, then the
-//! closed-loop reset: `x̂ ← x̂ − δx̂`, `v̂ ← v̂ − δv̂`, `Ĉ ← exp([φ̂×]) Ĉ`, `θ̂ ← θ̂ + ε̂`. The
-//! predicted 1σ is the filter's own P.
+//! interval and applied to P with the structured product. The instrument columns of F are
+//! those of the compensated input: `û − u = (I + J)⁻¹ S(u) ε` with `J = ∂δ/∂u` at θ̂
+//! ([`Compensation::input_error_map`], carried in [`crate::model::kinematics::Kinematics`]);
+//! the covariance analysis's `S(u) ε` is its value at θ̂ = 0. The factor matters where θ̂ is
+//! large: without it a common rotation of both triads, which the data never see, leaks by
+//! `J μ` into the best-observed directions (gyro priors ten times the thesis's, 50 runs of
+//! seed 1: mean NEES 48.2 without the factor after one pass, 29.7 with it). At a fix,
+//! `z = x̂ − x_fix` (at a zero-velocity update `z = v̂ − v_ref`), `K = P⁻Hᵀ(HP⁻Hᵀ + R)⁻¹`,
+//! Joseph update, then the closed-loop reset: `x̂ ← x̂ − δx̂`, `v̂ ← v̂ − δv̂`,
+//! `Ĉ ← exp([φ̂×]) Ĉ`, `θ̂ ← θ̂ + ε̂`. The predicted 1σ is the filter's own P.
 //!
 //! **Passes.** With `passes = N > 1` ([`estimate_passes`]) the record is run N times, so that
 //! errors too large for one linearization converge (as PSINS iterates its systematic
 //! calibration). The first pass is the closed-loop filter above. Every later pass is an
 //! iterated filter about the previous pass's θ̂ₖ₋₁: the readings are compensated with θ̂ₖ₋₁
-//! throughout (the linearization point stays), the filter carries the instrument estimate
-//! `ε̂ = θ̂ − θ̂ₖ₋₁` as a mean that starts at the prior's centre, `ε̂₀ = −θ̂ₖ₋₁` (the prior is
-//! N(0, P₀) in θ, not re-centred on the last estimate, which would count it twice), and
-//! predicts the navigation error it causes over each interval, `δx̂⁻ = Φ_ni ε̂` (the navigation
-//! is reset at every update, so nothing else carries over); at an update the innovation is
-//! `z − H δx̂⁻`. The pass ends at `θ̂ₖ = θ̂ₖ₋₁ + ε̂`, and the last pass's P is the estimate's.
+//! throughout (the linearization point stays), and the filter carries the instrument estimate
+//! `ε̂ = θ − θ̂ₖ₋₁` as a mean, predicting the navigation error it causes over each interval,
+//! `δx̂⁻ = Φ_ni ε̂` (the navigation is reset at every update, so nothing else carries over);
+//! at an update the innovation is `z − H δx̂⁻`. The pass runs with its prior re-centred on
+//! θ̂ₖ₋₁ (`ε̂₀ = 0`), so that the navigation is never moved by the prior's mean alone, and the
+//! prior's pull is shifted back at the end: in the linear model every state's estimate moves
+//! with the prior mean by `Cov(x, θ | data) P₀,θθ⁻¹`, so `θ̂ₖ = θ̂ₖ₋₁ + ε̂ − P_θθ P₀,θθ⁻¹ θ̂ₖ₋₁`
+//! (and the navigation likewise), the estimate of the prior N(0, P₀) counted once. (Keeping
+//! the prior at its own centre instead, `ε̂₀ = −θ̂ₖ₋₁`, moves the navigation by `Φ_ni ε̂₀` at
+//! the first updates, as far as one pass did, and leaves the same nonlinearity: NEES 26.3
+//! instead of 24.8 in the case above after three passes.) The last pass's P is the
+//! estimate's.
 //!
 //! **Angular acceleration.** Where the model has a term that reads ω̇ (the accelerometers' size
 //! effect), the readings' ω̇ is the derivative of the interpolated gyro rate.
@@ -368,6 +380,28 @@ pub fn estimate_passes(
     Ok(e)
 }
 
+/// `P[·, θ] P₀,θθ⁻¹ m_θ`: how far the estimate of every state moved because the prior's
+/// mean of the instrument errors was `m` rather than 0 (the linear model's exact dependence).
+fn prior_shift(
+    system: &System,
+    p: &DMatrix<f64>,
+    m: &DVector<f64>,
+) -> Result<DVector<f64>, EstimateError> {
+    let n = p.nrows();
+    let ni = n - NAV_DIM;
+    let p0 = crate::filter::prior_covariance(system);
+    let p0_ii = p0.view((NAV_DIM, NAV_DIM), (ni, ni)).into_owned();
+    let m_i = m.rows(NAV_DIM, ni).into_owned();
+    // Scaled by its diagonal for conditioning (validated priors are positive).
+    let d = DVector::from_fn(ni, |i, _| p0_ii[(i, i)].sqrt());
+    let scaled = DMatrix::from_fn(ni, ni, |i, j| p0_ii[(i, j)] / (d[i] * d[j]));
+    let c = scaled.cholesky().ok_or_else(|| {
+        EstimateError::Data("the instrument prior P₀ is not positive definite".into())
+    })?;
+    let y = c.solve(&m_i.component_div(&d)).component_div(&d);
+    Ok(p.columns(NAV_DIM, ni) * y)
+}
+
 /// A recorded reference: when, which measurement, what it recorded.
 struct Observed<'m> {
     t_s: f64,
@@ -518,14 +552,11 @@ fn one_pass(
     let n = model.layout().dim();
     let (observed, readings) = (&record.observed, &record.readings);
     let mut s = record.start;
-    // The compensation θ̂, and in an iterated pass the mean ε̂ = θ̂_true-estimate − θ̂ (full
-    // layout; its navigation part stays zero).
+    // The compensation θ̂, and in an iterated pass the mean ε̂ = θ − θ̂ₖ₋₁ (full layout; its
+    // navigation part stays zero), starting at zero: the prior is re-centred on θ̂ₖ₋₁ and its
+    // pull is shifted back at the end.
     let mut theta = about.cloned().unwrap_or_else(|| DVector::zeros(n));
-    let mut eps = about.map(|a| {
-        let mut e = -a.clone();
-        e.rows_mut(0, NAV_DIM).fill(0.0);
-        e
-    });
+    let mut eps = about.map(|_| DVector::zeros(n));
     let mut last_interval = LastInterval(None);
     let mut run = CovarianceLoop::new(crate::filter::prior_covariance(system));
     let mut sigma_at_fixes = Vec::with_capacity(observed.len());
@@ -599,8 +630,18 @@ fn one_pass(
     }
     let mut p = run.finish();
     symmetrize(&mut p);
-    if let Some(e) = &eps {
+    if let (Some(e), Some(m)) = (&eps, about) {
+        // The pass ran with the prior N(θ̂ₖ₋₁, P₀) in θ; the prior is N(0, P₀). In the linear
+        // model the estimate of every state moves with the prior's mean by
+        // `Cov(x, θ | data) P₀,θθ⁻¹`, exactly (θ is constant and the prior has no
+        // navigation–instrument correlation), so shift by `−P[·, θ] P₀,θθ⁻¹ θ̂ₖ₋₁`.
+        let shift = prior_shift(system, &p, m)?;
         theta += e;
+        for i in NAV_DIM..n {
+            theta[i] -= shift[i];
+        }
+        // The navigation's error estimate moves by the same −shift; reset, x̂ ← x̂ − δx̂.
+        s = displaced(&s, &shift.as_slice()[..NAV_DIM]);
     }
     let n_fixes = observed.len();
     // The residual statistic of the most numerous reference.

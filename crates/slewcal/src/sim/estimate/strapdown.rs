@@ -11,7 +11,7 @@ use crate::model::instrument::{ErrorModel, SensorInput, Triad};
 use crate::model::kinematics::{Kinematics, NavState, Translation};
 use crate::model::state::nav;
 use crate::numerics::{rk4_step, Rk4Stage};
-use nalgebra::{DVector, Matrix3, UnitQuaternion, Vector3};
+use nalgebra::{DVector, Matrix3, Matrix6, UnitQuaternion, Vector3, Vector6};
 
 /// Compensate raw readings for instrument errors `theta`: the `u` with `u + δ(u, θ) = ũ`
 /// (fixed point, three iterations: the error after them is of order |E|³ ≈ 1e-10).
@@ -30,11 +30,27 @@ pub fn compensate(model: &ErrorModel, raw: &SensorInput, theta: &DVector<f64>) -
 /// The compensation for one θ̂, prepared once per fix interval: where every term of a triad is
 /// affine in that triad's input, `ũ = (I + A) u + c`, so `u = (I + A)⁻¹ (ũ − c)` exactly;
 /// otherwise [`compensate`].
+///
+/// It also gives the map from the reading error of the errors left, `S(u) ε` with
+/// `ε = θ − θ̂`, to the error of the compensated input ([`Compensation::input_error_map`]):
+/// from `û + δ(û, θ̂) = ũ = u + δ(u, θ)`, `(I + J)(û − u) = S(u) ε` to first order in
+/// `û − u`, with `J = ∂δ/∂u` at θ̂ over both triads' inputs. Where θ̂ is large the factor
+/// `(I + J)⁻¹` matters: a common rotation μ of both triads is unobservable through it, so
+/// the model's null space is tilted by `J μ` (gyro errors of 5e-3 and μ ~ 5e-5 make a
+/// direction of 2.5e-7, the size of what a stitch observes best).
 pub struct Compensation<'a> {
     model: &'a ErrorModel,
     theta: DVector<f64>,
     /// `((I + A)⁻¹, c)` of the gyro and the accelerometer triad, where affine.
     affine: [Option<(Matrix3<f64>, Vector3<f64>)>; 2],
+    /// `I + J` of the terms affine in their triad's input (constant; block diagonal).
+    i_plus_j_affine: Matrix6<f64>,
+    /// The other terms (indices into [`ErrorModel::terms`]), whose J depends on the input.
+    varying: Vec<usize>,
+    /// `(I + J)⁻¹` where J is constant (no varying term); `None` where θ̂ = 0 (identity).
+    constant_map: Option<Matrix6<f64>>,
+    /// θ̂ has no instrument error at all (the map is the identity).
+    zero: bool,
 }
 
 impl<'a> Compensation<'a> {
@@ -54,11 +70,87 @@ impl<'a> Compensation<'a> {
             }
             m.try_inverse().map(|inv| (inv, c))
         });
+        // J of the affine terms: the change of each one's error with a unit of its own input.
+        let mut i_plus_j_affine = Matrix6::identity();
+        let mut varying = Vec::new();
+        for (k, t) in model.terms().iter().enumerate() {
+            if !t.term.is_affine_in_input() {
+                varying.push(k);
+                continue;
+            }
+            let at = |u: Vector3<f64>| model.term_reading_error(k, &SensorInput::new(u, u), theta);
+            let c = at(Vector3::zeros());
+            let block = match t.term.triad() {
+                Triad::Gyro => 0,
+                Triad::Accel => 3,
+            };
+            for i in 0..3 {
+                let mut e = Vector3::zeros();
+                e[i] = 1.0;
+                let mut col = i_plus_j_affine.fixed_view_mut::<3, 1>(block, block + i);
+                col += at(e) - c;
+            }
+        }
+        let zero = theta.iter().all(|x| *x == 0.0);
+        let constant_map = if zero || !varying.is_empty() {
+            None
+        } else {
+            i_plus_j_affine.try_inverse()
+        };
         Self {
             model,
             theta: theta.clone(),
             affine,
+            i_plus_j_affine,
+            varying,
+            constant_map,
+            zero,
         }
+    }
+
+    /// `(I + J)⁻¹` at the compensated input `u` (see the type's doc), `None` where θ̂ = 0
+    /// (the identity). J of the terms affine in their triad's input is constant; the other
+    /// terms' J is their central difference at `u` over ω and f, exact for any term of at
+    /// most second degree in the inputs (all of this crate's; ω̇ is held fixed).
+    pub fn input_error_map(&self, u: &SensorInput) -> Option<Matrix6<f64>> {
+        if self.zero {
+            return None;
+        }
+        if self.constant_map.is_some() {
+            return self.constant_map;
+        }
+        let error = |v: &SensorInput| -> Vector6<f64> {
+            let mut d = Vector6::zeros();
+            for &k in &self.varying {
+                let e = self.model.term_reading_error(k, v, &self.theta);
+                let row = match self.model.terms()[k].term.triad() {
+                    Triad::Gyro => 0,
+                    Triad::Accel => 3,
+                };
+                let mut part = d.fixed_rows_mut::<3>(row);
+                part += e;
+            }
+            d
+        };
+        let mut i_plus_j = self.i_plus_j_affine;
+        for k in 0..6 {
+            let x = if k < 3 { u.omega_ip_p[k] } else { u.f_p[k - 3] };
+            let h = 1e-3 * (1.0 + x.abs());
+            let shifted = |d: f64| {
+                let mut v = *u;
+                if k < 3 {
+                    v.omega_ip_p[k] += d;
+                } else {
+                    v.f_p[k - 3] += d;
+                }
+                v
+            };
+            let col = (error(&shifted(h)) - error(&shifted(-h))) / (2.0 * h);
+            let mut c = i_plus_j.column_mut(k);
+            c += col;
+        }
+        // I + J is within |J| ≪ 1 of the identity for any error the priors allow.
+        i_plus_j.try_inverse()
     }
 
     pub fn apply(&self, raw: &SensorInput) -> SensorInput {
@@ -144,6 +236,7 @@ pub fn strapdown_step(
             f_e: c_m * r_m.f_p,
             c_p_to_e: c_m,
             input: r_m,
+            input_error_map: comp.input_error_map(&r_m),
         },
     };
     (next, mid)
