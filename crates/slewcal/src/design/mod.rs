@@ -51,6 +51,7 @@ use nalgebra::{DMatrix, DVector, Matrix3, Vector3};
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
+pub mod adjoint;
 pub mod objective;
 pub mod orient;
 

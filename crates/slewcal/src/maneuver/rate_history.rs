@@ -278,6 +278,11 @@ impl RateHistory {
         self.reorient.as_ref()
     }
 
+    /// The knots of the motion, in time order (for the design gradient).
+    pub(crate) fn knots(&self) -> &[Knot] {
+        &self.knots
+    }
+
     /// Time, attitude and rate at the last row: where the next ramp starts.
     pub(crate) fn end(&self) -> (f64, &Matrix3<f64>, &Vector3<f64>) {
         (self.t_end, &self.c_end, &self.w_end)
