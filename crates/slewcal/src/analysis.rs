@@ -66,6 +66,18 @@ impl InformationAccumulator {
         self.fixes
     }
 
+    /// `D`, the prior 1σ the information is normalized by.
+    pub fn prior_sigma(&self) -> &DVector<f64> {
+        &self.scale
+    }
+
+    /// The upper-triangular factor `Rᶠ` of the normalized information, `J' = RᶠᵀRᶠ`: its
+    /// singular values squared are the spectrum, to ~1e-16 of the largest (J' itself, formed,
+    /// keeps it only to ~1e-16 of the largest eigenvalue).
+    pub fn normalized_factor(&self) -> &DMatrix<f64> {
+        &self.r
+    }
+
     /// `J' = D J D = RᶠᵀRᶠ` (for inspection and tests).
     pub fn normalized_information(&self) -> DMatrix<f64> {
         self.r.transpose() * &self.r
@@ -101,9 +113,16 @@ pub struct InformationObserver {
 impl InformationObserver {
     /// For the prior 1σ `prior_sigma` (the normalization D).
     pub fn new(prior_sigma: DVector<f64>) -> Self {
-        let n = prior_sigma.len();
+        Self::continuing(InformationAccumulator::new(prior_sigma))
+    }
+
+    /// An observer that goes on folding into `acc` (its normalization D): the information of
+    /// several runs flown from the same prior, each composing its own `Φ(tᵢ, t₀)` from its t₀,
+    /// summed in one factor.
+    pub fn continuing(acc: InformationAccumulator) -> Self {
+        let n = acc.scale.len();
         Self {
-            acc: InformationAccumulator::new(prior_sigma),
+            acc,
             cumulative: NavTransition::identity(n - NAV_DIM),
             rows: DMatrix::zeros(3, n),
         }
@@ -111,6 +130,11 @@ impl InformationObserver {
 
     pub fn accumulator(&self) -> &InformationAccumulator {
         &self.acc
+    }
+
+    /// The accumulator, to continue with another run ([`InformationObserver::continuing`]).
+    pub fn into_accumulator(self) -> InformationAccumulator {
+        self.acc
     }
 }
 

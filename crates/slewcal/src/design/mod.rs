@@ -52,6 +52,7 @@ use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
 pub mod adjoint;
+pub mod floor;
 pub mod objective;
 pub mod orient;
 
