@@ -179,13 +179,16 @@ fn knot_sample(a: &Vector3<f64>, b: &Vector3<f64>, s: f64) -> KnotSample {
     }
 }
 
-/// A term's columns `v_j(u)` at `input` (3-vectors, in P).
+/// A term's columns `v_j(u)` at `input` (3-vectors, in P), into `buf`; their count.
 fn term_columns(
     term: &dyn crate::model::instrument::ErrorTerm,
     input: &SensorInput,
-) -> Vec<Vector3<f64>> {
-    let mut buf = [Vector3::zeros(); MAX_TERM_DIM];
-    term.columns(input, &mut buf).to_vec()
+    buf: &mut [Vector3<f64>; MAX_TERM_DIM],
+) -> usize {
+    let mut scratch = [Vector3::zeros(); MAX_TERM_DIM];
+    let cols = term.columns(input, &mut scratch);
+    buf[..cols.len()].copy_from_slice(cols);
+    cols.len()
 }
 
 /// The input moved by `d` along coordinate `k` of (ω, f, ω̇).
@@ -199,11 +202,71 @@ fn shifted(u: &SensorInput, k: usize, d: f64) -> SensorInput {
     v
 }
 
+/// How each term's columns move with the nine input coordinates (ω, f, ω̇):
+/// `∂v_j/∂u_q`, constant for a term affine in its triad's input (read once), otherwise by a
+/// central difference at each step (exact: every term's columns are at most quadratic in
+/// the inputs).
+struct ColumnDerivatives {
+    /// Per term: `Some(d[q][j])` where constant.
+    constant: Vec<Option<[[Vector3<f64>; MAX_TERM_DIM]; 9]>>,
+    /// The input coordinates any term reads (ω̇ only if a term does).
+    coordinates: usize,
+}
+
+impl ColumnDerivatives {
+    fn new(system: &System) -> Self {
+        let model = &system.model;
+        let coordinates = if model.reads_angular_acceleration() {
+            9
+        } else {
+            6
+        };
+        let constant = model
+            .terms()
+            .iter()
+            .map(|t| {
+                if !t.term.is_affine_in_input() {
+                    return None;
+                }
+                let zero = SensorInput::new(Vector3::zeros(), Vector3::zeros());
+                Some(Self::at(t.term.as_ref(), &zero, coordinates))
+            })
+            .collect();
+        Self {
+            constant,
+            coordinates,
+        }
+    }
+
+    /// `∂v_j/∂u_q` of `term` at `u` by central differences (step 1: exact for columns at most
+    /// quadratic in u, and far above rounding).
+    fn at(
+        term: &dyn crate::model::instrument::ErrorTerm,
+        u: &SensorInput,
+        coordinates: usize,
+    ) -> [[Vector3<f64>; MAX_TERM_DIM]; 9] {
+        let mut d = [[Vector3::zeros(); MAX_TERM_DIM]; 9];
+        let (mut p, mut m) = (
+            [Vector3::zeros(); MAX_TERM_DIM],
+            [Vector3::zeros(); MAX_TERM_DIM],
+        );
+        for (q, dq) in d.iter_mut().enumerate().take(coordinates) {
+            let n = term_columns(term, &shifted(u, q, 1.0), &mut p);
+            term_columns(term, &shifted(u, q, -1.0), &mut m);
+            for j in 0..n {
+                dq[j] = (p[j] - m[j]) * 0.5;
+            }
+        }
+        d
+    }
+}
+
 /// The adjoint of one step's `F_ni` (9 × n_i, `f_bar`) as the adjoints of the body-frame
 /// attitude perturbation and the inputs `(ω, ω̇)` at its midpoint (the `f^P` part folded
 /// into the attitude through `f^P = Cᵀ f^E`).
 fn step_motion_adjoint(
     system: &System,
+    derivatives: &ColumnDerivatives,
     k: &Kinematics,
     f_bar: &DMatrix<f64>,
 ) -> (Vector3<f64>, Vector3<f64>, Vector3<f64>) {
@@ -211,22 +274,18 @@ fn step_motion_adjoint(
     let mut alpha_bar = Vector3::zeros();
     // Adjoint of the nine input coordinates (ω, f, ω̇).
     let mut u_bar = [0.0; 9];
-    for t in system.model.terms() {
+    let mut cols = [Vector3::zeros(); MAX_TERM_DIM];
+    for (t, constant) in system.model.terms().iter().zip(&derivatives.constant) {
         let (row, sign) = match t.term.triad() {
             Triad::Accel => (nav::VELOCITY_ROW, 1.0),
             Triad::Gyro => (nav::ATTITUDE_ROW, -1.0),
         };
-        let cols = term_columns(t.term.as_ref(), &k.input);
-        // ∂v_j/∂u_q by central differences (exact: columns at most quadratic in u).
-        let h = 1.0;
-        let d_cols: Vec<Vec<Vector3<f64>>> = (0..9)
-            .map(|q| {
-                let p = term_columns(t.term.as_ref(), &shifted(&k.input, q, h));
-                let m = term_columns(t.term.as_ref(), &shifted(&k.input, q, -h));
-                p.iter().zip(&m).map(|(a, b)| (a - b) / (2.0 * h)).collect()
-            })
-            .collect();
-        for (j, v) in cols.iter().enumerate() {
+        let n = term_columns(t.term.as_ref(), &k.input, &mut cols);
+        let d = match constant {
+            Some(d) => *d,
+            None => ColumnDerivatives::at(t.term.as_ref(), &k.input, derivatives.coordinates),
+        };
+        for (j, v) in cols.iter().enumerate().take(n) {
             let col = t.range.start - NAV_DIM + j;
             let g = Vector3::new(
                 f_bar[(row, col)],
@@ -235,7 +294,7 @@ fn step_motion_adjoint(
             );
             let v_bar = c.transpose() * g * sign;
             alpha_bar += v.cross(&v_bar);
-            for (q, dq) in d_cols.iter().enumerate() {
+            for (q, dq) in d.iter().enumerate().take(derivatives.coordinates) {
                 u_bar[q] += dq[j].dot(&v_bar);
             }
         }
@@ -250,7 +309,8 @@ fn step_motion_adjoint(
 }
 
 /// The index of `history` flown for `config` from `p0`, with `Λ` of [`index_weight`], and its
-/// exact gradient with respect to every row's rate.
+/// exact gradient with respect to every row's rate ([`Tape::record`], then
+/// [`Tape::gradient`]).
 pub fn index_gradient(
     system: &System,
     history: &RateHistory,
@@ -258,113 +318,155 @@ pub fn index_gradient(
     lambda: &DMatrix<f64>,
     p0: DMatrix<f64>,
 ) -> Result<IndexGradient, FilterError> {
-    let n = system.model.layout().dim();
-    let ni = n - NAV_DIM;
-    if p0.nrows() != n || lambda.nrows() != n {
-        return Err(FilterError::Config(format!(
-            "prior or weight is not {n}×{n}, the layout's"
-        )));
-    }
-    // Forward: the covariance run of `run_calibration`, keeping each interval.
-    let schedule = system.fixture.schedule(config.duration_s);
-    let measurements = system.fixture.measurements();
-    let events = history.rate_breaks(config.duration_s);
-    let grid = breakpoints(&schedule, &events, config.duration_s);
-    let mut p = p0;
-    let mut step = NavTransition::identity(ni);
-    let mut interval = NavTransition::identity(ni);
-    let mut step_ws = StepWorkspace::new(ni);
-    let mut prop = PropagateWorkspace::new(ni);
-    let mut upd = UpdateWorkspace::new(n);
-    let mut records: Vec<IntervalRecord> = Vec::new();
-    let mut steps = Vec::new();
-    let mut t = 0.0;
-    for bp in &grid {
-        let t_end = bp.t_s;
-        let m = steps_in_span(t_end - t, config.step_s);
-        let h = (t_end - t) / m as f64;
-        for i in 0..m {
-            let tm = t + (i as f64 + 0.5) * h;
-            let k = system.kinematics(history, tm);
-            system.step_transition(&k, h, &mut step_ws, &mut step);
-            interval.compose_after(&step);
-            steps.push((tm, h));
-        }
-        t = t_end;
-        if bp.measurements.is_empty() {
-            continue;
-        }
-        let p_before = p.clone();
-        propagate_structured(&mut p, &interval, &mut prop);
-        let mut updates = Vec::new();
-        for &mi in &bp.measurements {
-            let meas = measurements[mi].as_ref();
-            let hm = meas.observation().matrix(n);
-            let u = update(&mut p, meas, t, &mut upd)?;
-            let a = DMatrix::identity(n, n) - u.gain() * hm;
-            updates.push(UpdateRecord { a });
-        }
-        records.push(IntervalRecord {
-            steps: std::mem::take(&mut steps),
-            p_before,
-            transition: interval.clone(),
-            updates,
-        });
-        interval.reset();
-    }
-    if !steps.is_empty() {
-        let p_before = p.clone();
-        propagate_structured(&mut p, &interval, &mut prop);
-        records.push(IntervalRecord {
-            steps: std::mem::take(&mut steps),
-            p_before,
-            transition: interval.clone(),
-            updates: Vec::new(),
-        });
-    }
-    let index_m2 = (lambda.component_mul(&p)).sum();
-
-    // Backward: W from Λ, and each step's attitude and input adjoints.
-    let mut w = lambda.clone();
-    let mut motion_bar: Vec<StepAdjoint> = Vec::new();
-    for rec in records.iter().rev() {
-        for u in rec.updates.iter().rev() {
-            w = u.a.transpose() * &w * &u.a;
-        }
-        let phi = rec.transition.dense_phi();
-        let phi_bar = (&w * &phi * &rec.p_before) * 2.0;
-        // Φ̄_ni of the interval, then back over its steps.
-        let mut x = phi_bar.view((0, NAV_DIM), (NAV_DIM, ni)).into_owned();
-        for &(tm, h) in rec.steps.iter().rev() {
-            let k = system.kinematics(history, tm);
-            let fnn = f_nn(&system.earth, &k.x_e, &k.f_e);
-            let g: Mat9 = (Mat9::identity() + fnn * (0.5 * h)) * h;
-            let f_bar = DMatrix::from_fn(NAV_DIM, ni, |r, c| {
-                (0..NAV_DIM).map(|q| g[(q, r)] * x[(q, c)]).sum::<f64>()
-            });
-            let (a_bar, w_bar, wd_bar) = step_motion_adjoint(system, &k, &f_bar);
-            motion_bar.push(StepAdjoint {
-                t_s: tm,
-                alpha_bar: a_bar,
-                omega_bar: w_bar,
-                omega_dot_bar: wd_bar,
-            });
-            let phi_nn = Mat9::identity() + g * fnn;
-            x = DMatrix::from_fn(NAV_DIM, ni, |r, c| {
-                (0..NAV_DIM)
-                    .map(|q| phi_nn[(q, r)] * x[(q, c)])
-                    .sum::<f64>()
-            });
-        }
-        w = phi.transpose() * &w * &phi;
-    }
-    motion_bar.reverse();
-    let d_index_d_rows = rows_adjoint(history, &motion_bar);
+    let tape = Tape::record(system, history, config, p0)?;
     Ok(IndexGradient {
-        index_m2,
-        d_index_d_rows,
-        p_final: p,
+        index_m2: tape.index(lambda),
+        d_index_d_rows: tape.gradient(system, history, lambda),
+        p_final: tape.p_final,
     })
+}
+
+/// The forward pass of a covariance run, kept for its adjoint: every interval's steps, the
+/// covariance before it, its transition and its updates.
+pub struct Tape {
+    records: Vec<IntervalRecord>,
+    /// The final covariance.
+    pub p_final: DMatrix<f64>,
+}
+
+impl Tape {
+    /// The covariance run of `history` for `config` from `p0` ([`crate::filter::run_calibration`]'s
+    /// grid, steps and updates).
+    pub fn record(
+        system: &System,
+        history: &RateHistory,
+        config: &FilterConfig,
+        p0: DMatrix<f64>,
+    ) -> Result<Self, FilterError> {
+        let n = system.model.layout().dim();
+        let ni = n - NAV_DIM;
+        if p0.nrows() != n || p0.ncols() != n {
+            return Err(FilterError::Config(format!(
+                "prior covariance is {}×{}, the layout has {n} states",
+                p0.nrows(),
+                p0.ncols()
+            )));
+        }
+        // Forward: the covariance run of `run_calibration`, keeping each interval.
+        let schedule = system.fixture.schedule(config.duration_s);
+        let measurements = system.fixture.measurements();
+        let events = history.rate_breaks(config.duration_s);
+        let grid = breakpoints(&schedule, &events, config.duration_s);
+        let mut p = p0;
+        let mut step = NavTransition::identity(ni);
+        let mut interval = NavTransition::identity(ni);
+        let mut step_ws = StepWorkspace::new(ni);
+        let mut prop = PropagateWorkspace::new(ni);
+        let mut upd = UpdateWorkspace::new(n);
+        let mut records: Vec<IntervalRecord> = Vec::new();
+        let mut steps = Vec::new();
+        let mut t = 0.0;
+        for bp in &grid {
+            let t_end = bp.t_s;
+            let m = steps_in_span(t_end - t, config.step_s);
+            let h = (t_end - t) / m as f64;
+            for i in 0..m {
+                let tm = t + (i as f64 + 0.5) * h;
+                let k = system.kinematics(history, tm);
+                system.step_transition(&k, h, &mut step_ws, &mut step);
+                interval.compose_after(&step);
+                steps.push((tm, h));
+            }
+            t = t_end;
+            if bp.measurements.is_empty() {
+                continue;
+            }
+            let p_before = p.clone();
+            propagate_structured(&mut p, &interval, &mut prop);
+            let mut updates = Vec::new();
+            for &mi in &bp.measurements {
+                let meas = measurements[mi].as_ref();
+                let hm = meas.observation().matrix(n);
+                let u = update(&mut p, meas, t, &mut upd)?;
+                let a = DMatrix::identity(n, n) - u.gain() * hm;
+                updates.push(UpdateRecord { a });
+            }
+            records.push(IntervalRecord {
+                steps: std::mem::take(&mut steps),
+                p_before,
+                transition: interval.clone(),
+                updates,
+            });
+            interval.reset();
+        }
+        if !steps.is_empty() {
+            let p_before = p.clone();
+            propagate_structured(&mut p, &interval, &mut prop);
+            records.push(IntervalRecord {
+                steps: std::mem::take(&mut steps),
+                p_before,
+                transition: interval.clone(),
+                updates: Vec::new(),
+            });
+        }
+        Ok(Self {
+            records,
+            p_final: p,
+        })
+    }
+
+    /// `tr(Λ P_N)`.
+    pub fn index(&self, lambda: &DMatrix<f64>) -> f64 {
+        lambda.component_mul(&self.p_final).sum()
+    }
+
+    /// `∂ tr(Λ P_N) / ∂ω_r` for every row r of `history` (the one recorded).
+    pub fn gradient(
+        &self,
+        system: &System,
+        history: &RateHistory,
+        lambda: &DMatrix<f64>,
+    ) -> Vec<Vector3<f64>> {
+        let ni = system.model.layout().dim() - NAV_DIM;
+        let records = &self.records;
+        // Backward: W from Λ, and each step's attitude and input adjoints.
+        let mut w = lambda.clone();
+        let derivatives = ColumnDerivatives::new(system);
+        let mut motion_bar: Vec<StepAdjoint> = Vec::new();
+        for rec in records.iter().rev() {
+            for u in rec.updates.iter().rev() {
+                w = u.a.transpose() * &w * &u.a;
+            }
+            let phi = rec.transition.dense_phi();
+            let phi_bar = (&w * &phi * &rec.p_before) * 2.0;
+            // Φ̄_ni of the interval, then back over its steps.
+            let mut x = phi_bar.view((0, NAV_DIM), (NAV_DIM, ni)).into_owned();
+            for &(tm, h) in rec.steps.iter().rev() {
+                let k = system.kinematics(history, tm);
+                let fnn = f_nn(&system.earth, &k.x_e, &k.f_e);
+                let g: Mat9 = (Mat9::identity() + fnn * (0.5 * h)) * h;
+                let f_bar = DMatrix::from_fn(NAV_DIM, ni, |r, c| {
+                    (0..NAV_DIM).map(|q| g[(q, r)] * x[(q, c)]).sum::<f64>()
+                });
+                let (a_bar, w_bar, wd_bar) = step_motion_adjoint(system, &derivatives, &k, &f_bar);
+                motion_bar.push(StepAdjoint {
+                    t_s: tm,
+                    alpha_bar: a_bar,
+                    omega_bar: w_bar,
+                    omega_dot_bar: wd_bar,
+                });
+                let phi_nn = Mat9::identity() + g * fnn;
+                x = DMatrix::from_fn(NAV_DIM, ni, |r, c| {
+                    (0..NAV_DIM)
+                        .map(|q| phi_nn[(q, r)] * x[(q, c)])
+                        .sum::<f64>()
+                });
+            }
+            w = phi.transpose() * &w * &phi;
+        }
+        motion_bar.reverse();
+        rows_adjoint(history, &motion_bar)
+    }
 }
 
 /// From the steps' attitude and input adjoints to the rows' rates, back through the knots.

@@ -54,6 +54,7 @@ use serde::{Deserialize, Serialize};
 pub mod adjoint;
 pub mod floor;
 pub mod objective;
+pub mod optimized;
 pub mod orient;
 
 mod basis;

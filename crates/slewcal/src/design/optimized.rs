@@ -1,0 +1,406 @@
+//! The globally optimized slew (issue 13): the body rate at knots (linear ramps between them,
+//! a [`RateHistory`]) chosen to minimize the mission index at the end of the calibration, by
+//! bounded quasi-Newton descent from several starts, with the exact gradient of
+//! [`super::adjoint`].
+//!
+//! **Problem.** Knot rates `ω_k` at the knot times (default: t = 0 and every fix), each axis
+//! within `±rate_limit_rad_s`, consecutive knots at most `accel_limit_rad_s2 · Δt` apart per
+//! axis. The objective is `Σ_m w_m ln J_m` over the missions designed for (one, or all of them
+//! for a joint design), `J_m = Σ_k λ_kᵀ P_N,ii λ_k` of mission m's covectors.
+//!
+//! **Method.** The rate bound by the transform `ω = L tanh(y)` (y free); the acceleration limit
+//! by the penalty `μ Σ max(0, |Δω| − A Δt)²` (μ = [`ACCEL_PENALTY`] per (rad/s)², against an
+//! objective of order 1 per e-fold of the index), and a final repair that moves each knot
+//! into the band its predecessor allows (then the index is evaluated again, so what is
+//! reported is what the motion gives). argmin's L-BFGS (More–Thuente line search) descends
+//! from each start: the caller's (the greedy slew, the baseball stitch, …) and seeded random
+//! ones; the starts run in parallel (rayon), each deterministic, and the best is kept (ties:
+//! the first start), so the result depends on the seed only, not on the threads.
+
+use super::adjoint::{index_weight, Tape};
+use crate::filter::{FilterConfig, FilterError, System};
+use crate::maneuver::RateHistory;
+use crate::mission::MissCovectors;
+use argmin::core::{CostFunction, Executor, Gradient, State};
+use argmin::solver::linesearch::MoreThuenteLineSearch;
+use argmin::solver::quasinewton::LBFGS;
+use nalgebra::{DMatrix, Matrix3, Vector3};
+use rand::{Rng, SeedableRng};
+use rayon::prelude::*;
+use std::sync::Mutex;
+
+/// The acceleration-limit penalty weight (per (rad/s)² of excess).
+pub const ACCEL_PENALTY: f64 = 1e3;
+
+/// Largest |tanh y| a start is mapped to (a start on the bound would have no gradient).
+const START_LIMIT: f64 = 0.98;
+
+/// The design's settings.
+#[derive(Debug, Clone, PartialEq)]
+pub struct OptimizeSettings {
+    /// Bound of each body-rate axis (rad/s).
+    pub rate_limit_rad_s: f64,
+    /// Bound of each axis's angular acceleration between knots (rad/s²).
+    pub accel_limit_rad_s2: f64,
+    /// The knot times (s), increasing, the first 0.
+    pub knot_times_s: Vec<f64>,
+    /// Seeded random starts besides the caller's.
+    pub random_starts: usize,
+    pub seed: u64,
+    /// L-BFGS iterations per start.
+    pub max_iters: u64,
+}
+
+/// One mission designed for: its covectors and weight.
+pub struct DesignMission<'a> {
+    pub name: String,
+    pub covectors: Vec<&'a MissCovectors>,
+    pub weight: f64,
+}
+
+/// How one start went.
+#[derive(Debug, Clone, PartialEq)]
+pub struct StartOutcome {
+    pub label: String,
+    /// The objective `Σ w ln J` at the start and at the end.
+    pub initial_objective: f64,
+    pub final_objective: f64,
+    pub iterations: u64,
+    /// Objective and gradient evaluations (each one forward and one adjoint pass).
+    pub evaluations: usize,
+}
+
+/// The design found.
+#[derive(Debug, Clone)]
+pub struct OptimizedDesign {
+    pub motion: RateHistory,
+    /// The knot rates (rad/s), at the settings' knot times.
+    pub knot_rates: Vec<Vector3<f64>>,
+    /// Each mission's index (m²) of the repaired motion, in the missions' order.
+    pub index_m2: Vec<f64>,
+    /// Every start, in order; `best` indexes it.
+    pub starts: Vec<StartOutcome>,
+    pub best: usize,
+}
+
+impl OptimizedDesign {
+    /// Evaluations over all starts.
+    pub fn evaluations(&self) -> usize {
+        self.starts.iter().map(|s| s.evaluations).sum()
+    }
+}
+
+/// One evaluation kept: the free parameters, the cost and its gradient.
+struct Evaluation {
+    y: Vec<f64>,
+    cost: f64,
+    gradient: Vec<f64>,
+}
+
+/// The objective at some knot rates: `Σ w ln J`, each mission's J, and (if asked) the
+/// gradient with respect to the rates.
+struct ObjectiveValue {
+    cost: f64,
+    index_m2: Vec<f64>,
+    gradient: Vec<Vector3<f64>>,
+}
+
+/// What one start leaves: how it went, its repaired knot rates and their indices.
+struct StartResult {
+    outcome: StartOutcome,
+    rates: Vec<Vector3<f64>>,
+    index_m2: Vec<f64>,
+}
+
+/// The optimization problem: knot rates from free parameters, objective and gradient.
+struct Problem<'a> {
+    system: &'a System,
+    config: &'a FilterConfig,
+    p0: &'a DMatrix<f64>,
+    c0_p_to_i: Matrix3<f64>,
+    settings: &'a OptimizeSettings,
+    lambdas: Vec<(DMatrix<f64>, f64)>,
+    /// The last evaluation: parameters, cost, gradient (argmin asks for both separately).
+    cache: Mutex<Option<Evaluation>>,
+    evaluations: Mutex<usize>,
+}
+
+impl Problem<'_> {
+    fn rates(&self, y: &[f64]) -> Vec<Vector3<f64>> {
+        let l = self.settings.rate_limit_rad_s;
+        y.chunks_exact(3)
+            .map(|c| Vector3::new(c[0].tanh(), c[1].tanh(), c[2].tanh()) * l)
+            .collect()
+    }
+
+    fn history(&self, rates: &[Vector3<f64>]) -> RateHistory {
+        let rows: Vec<(f64, Vector3<f64>)> = self
+            .settings
+            .knot_times_s
+            .iter()
+            .copied()
+            .zip(rates.iter().copied())
+            .collect();
+        RateHistory::from_rows(self.c0_p_to_i, &rows, None).expect("at least one knot")
+    }
+
+    /// `(Σ w ln J, J per mission)` of `rates` and, if asked, the gradient with respect to
+    /// the rates.
+    fn objective(
+        &self,
+        rates: &[Vector3<f64>],
+        with_gradient: bool,
+    ) -> Result<ObjectiveValue, FilterError> {
+        let history = self.history(rates);
+        let tape = Tape::record(self.system, &history, self.config, self.p0.clone())?;
+        let j: Vec<f64> = self.lambdas.iter().map(|(l, _)| tape.index(l)).collect();
+        let cost: f64 = j
+            .iter()
+            .zip(&self.lambdas)
+            .map(|(j, (_, w))| w * j.ln())
+            .sum();
+        let mut grad = vec![Vector3::zeros(); rates.len()];
+        if with_gradient {
+            // ∇ Σ w ln J = ∇ tr((Σ (w/J) Λ) P).
+            let mut lambda = DMatrix::zeros(self.p0.nrows(), self.p0.ncols());
+            for ((l, w), jm) in self.lambdas.iter().zip(&j) {
+                lambda += l * (w / jm);
+            }
+            grad = tape.gradient(self.system, &history, &lambda);
+        }
+        Ok(ObjectiveValue {
+            cost,
+            index_m2: j,
+            gradient: grad,
+        })
+    }
+
+    fn evaluate(&self, y: &[f64]) -> Result<(f64, Vec<f64>), argmin::core::Error> {
+        if let Some(e) = self.cache.lock().expect("not poisoned").as_ref() {
+            if e.y.as_slice() == y {
+                return Ok((e.cost, e.gradient.clone()));
+            }
+        }
+        *self.evaluations.lock().expect("not poisoned") += 1;
+        let l = self.settings.rate_limit_rad_s;
+        let rates = self.rates(y);
+        let value = self
+            .objective(&rates, true)
+            .map_err(|e| argmin::core::Error::msg(e.to_string()))?;
+        let mut cost = value.cost;
+        let mut grad_rates = value.gradient;
+        // The acceleration penalty on consecutive knots.
+        let times = &self.settings.knot_times_s;
+        for k in 1..rates.len() {
+            let band = self.settings.accel_limit_rad_s2 * (times[k] - times[k - 1]);
+            for a in 0..3 {
+                let d = rates[k][a] - rates[k - 1][a];
+                let excess = d.abs() - band;
+                if excess > 0.0 {
+                    cost += ACCEL_PENALTY * excess * excess;
+                    let g = 2.0 * ACCEL_PENALTY * excess * d.signum();
+                    grad_rates[k][a] += g;
+                    grad_rates[k - 1][a] -= g;
+                }
+            }
+        }
+        // Through ω = L tanh(y).
+        let grad: Vec<f64> = y
+            .iter()
+            .enumerate()
+            .map(|(i, yi)| {
+                let t = yi.tanh();
+                grad_rates[i / 3][i % 3] * l * (1.0 - t * t)
+            })
+            .collect();
+        *self.cache.lock().expect("not poisoned") = Some(Evaluation {
+            y: y.to_vec(),
+            cost,
+            gradient: grad.clone(),
+        });
+        Ok((cost, grad))
+    }
+}
+
+impl CostFunction for &Problem<'_> {
+    type Param = Vec<f64>;
+    type Output = f64;
+    fn cost(&self, y: &Self::Param) -> Result<f64, argmin::core::Error> {
+        Ok(self.evaluate(y)?.0)
+    }
+}
+
+impl Gradient for &Problem<'_> {
+    type Param = Vec<f64>;
+    type Gradient = Vec<f64>;
+    fn gradient(&self, y: &Self::Param) -> Result<Vec<f64>, argmin::core::Error> {
+        Ok(self.evaluate(y)?.1)
+    }
+}
+
+/// Move every knot into the band its predecessor allows (and the rate bound): a feasible
+/// motion nearest, knot by knot, to the one given.
+pub fn repair(rates: &mut [Vector3<f64>], settings: &OptimizeSettings) {
+    let l = settings.rate_limit_rad_s;
+    let times = &settings.knot_times_s;
+    for k in 0..rates.len() {
+        let prev = (k > 0).then(|| {
+            let band = settings.accel_limit_rad_s2 * (times[k] - times[k - 1]);
+            (rates[k - 1], band)
+        });
+        for (a, v) in rates[k].iter_mut().enumerate() {
+            *v = v.clamp(-l, l);
+            if let Some((p, band)) = prev {
+                *v = v.clamp(p[a] - band, p[a] + band);
+            }
+        }
+    }
+}
+
+/// Why a design failed.
+#[derive(Debug, thiserror::Error)]
+pub enum OptimizeError {
+    #[error(transparent)]
+    Filter(#[from] FilterError),
+    #[error("{0}")]
+    Settings(String),
+}
+
+/// Design the slew: minimize `Σ_m w_m ln J_m` over the knot rates from each of `starts`
+/// (label, knot rates at the settings' knot times) and the settings' random starts.
+pub fn optimize_slew(
+    system: &System,
+    config: &FilterConfig,
+    c0_p_to_i: Matrix3<f64>,
+    missions: &[DesignMission<'_>],
+    starts: &[(String, Vec<Vector3<f64>>)],
+    settings: &OptimizeSettings,
+) -> Result<OptimizedDesign, OptimizeError> {
+    let k = settings.knot_times_s.len();
+    if k < 2 || settings.knot_times_s[0] != 0.0 {
+        return Err(OptimizeError::Settings(
+            "at least two knot times, the first 0".into(),
+        ));
+    }
+    if missions.is_empty() {
+        return Err(OptimizeError::Settings("no mission to design for".into()));
+    }
+    let p0 = crate::filter::prior_covariance(system);
+    let lambdas = missions
+        .iter()
+        .map(|m| (index_weight(system, &m.covectors, None), m.weight))
+        .collect();
+    let problem = Problem {
+        system,
+        config,
+        p0: &p0,
+        c0_p_to_i,
+        settings,
+        lambdas,
+        cache: Mutex::new(None),
+        evaluations: Mutex::new(0),
+    };
+    let l = settings.rate_limit_rad_s;
+    let mut all: Vec<(String, Vec<Vector3<f64>>)> = starts.to_vec();
+    for s in 0..settings.random_starts {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(settings.seed);
+        rng.set_stream(s as u64);
+        let rates = (0..k)
+            .map(|_| {
+                Vector3::new(
+                    rng.gen_range(-1.0..1.0),
+                    rng.gen_range(-1.0..1.0),
+                    rng.gen_range(-1.0..1.0),
+                ) * (0.7 * l)
+            })
+            .collect();
+        all.push((format!("random {}", s + 1), rates));
+    }
+    let outcomes: Vec<Result<StartResult, OptimizeError>> = all
+        .par_iter()
+        .map(|(label, start)| {
+            let mut start = start.clone();
+            start.resize(k, *start.last().unwrap_or(&Vector3::zeros()));
+            repair(&mut start, settings);
+            let y0: Vec<f64> = start
+                .iter()
+                .flat_map(|w| {
+                    (0..3).map(move |a| (w[a] / l).clamp(-START_LIMIT, START_LIMIT).atanh())
+                })
+                .collect();
+            // Each start its own problem (cache, counts), sharing the system.
+            let own = Problem {
+                cache: Mutex::new(None),
+                evaluations: Mutex::new(0),
+                lambdas: problem.lambdas.clone(),
+                ..problem.shallow()
+            };
+            let initial = own.objective(&own.rates(&y0), false)?.cost;
+            let solver = LBFGS::new(MoreThuenteLineSearch::new(), 10)
+                .with_tolerance_cost(1e-10)
+                .map_err(|e| OptimizeError::Settings(e.to_string()))?;
+            let res = Executor::new(&own, solver)
+                .configure(|s| s.param(y0.clone()).max_iters(settings.max_iters))
+                .run()
+                .map_err(|e| OptimizeError::Settings(e.to_string()))?;
+            let state = res.state();
+            let best_y = state.get_best_param().cloned().unwrap_or(y0);
+            let mut rates = own.rates(&best_y);
+            repair(&mut rates, settings);
+            let last = own.objective(&rates, false)?;
+            let evaluations = *own.evaluations.lock().expect("not poisoned");
+            Ok(StartResult {
+                outcome: StartOutcome {
+                    label: label.clone(),
+                    initial_objective: initial,
+                    final_objective: last.cost,
+                    iterations: state.get_iter(),
+                    evaluations,
+                },
+                rates,
+                index_m2: last.index_m2,
+            })
+        })
+        .collect();
+    let mut starts_out = Vec::new();
+    let mut best: Option<(usize, Vec<Vector3<f64>>, Vec<f64>)> = None;
+    for (i, o) in outcomes.into_iter().enumerate() {
+        let r = o?;
+        let better = best.as_ref().is_none_or(|(b, ..)| {
+            r.outcome.final_objective < starts_out_objective(&starts_out, *b)
+        });
+        starts_out.push(r.outcome);
+        if better {
+            best = Some((i, r.rates, r.index_m2));
+        }
+    }
+    let (best, knot_rates, index_m2) = best.expect("at least one start");
+    let motion = problem.history(&knot_rates);
+    Ok(OptimizedDesign {
+        motion,
+        knot_rates,
+        index_m2,
+        starts: starts_out,
+        best,
+    })
+}
+
+fn starts_out_objective(starts: &[StartOutcome], i: usize) -> f64 {
+    starts[i].final_objective
+}
+
+impl<'a> Problem<'a> {
+    /// The same problem with a fresh cache and count (the lambdas are cloned by the caller).
+    fn shallow(&self) -> Problem<'a> {
+        Problem {
+            system: self.system,
+            config: self.config,
+            p0: self.p0,
+            c0_p_to_i: self.c0_p_to_i,
+            settings: self.settings,
+            lambdas: Vec::new(),
+            cache: Mutex::new(None),
+            evaluations: Mutex::new(0),
+        }
+    }
+}

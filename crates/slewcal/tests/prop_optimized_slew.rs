@@ -1,0 +1,130 @@
+//! The optimized slew (`design::optimized`, issue 13): properties any correct design has.
+//!
+//! * it never ends worse than where it started, from any start;
+//! * its knots keep the rate bound and the acceleration limit (after the repair);
+//! * it is the same for a seed on one and on two threads;
+//! * no flown slew beats the flown class's floor (`design::floor`), and the optimized one,
+//!   designed on the default centrifuge for 30 s, comes within 1 % of it: the flown-only
+//!   targets of the issue (half the baseball stitch's index) are below the floor.
+
+use nalgebra::Vector3;
+use slewcal::design::floor::{floor_index_m2, ManeuverClass};
+use slewcal::design::optimized::{optimize_slew, DesignMission, OptimizeSettings, OptimizedDesign};
+use slewcal::filter::FilterConfig;
+use slewcal::mission::{CovectorForm, MissCovectors};
+use slewcal::scenario::Scenario;
+use slewcal::study::run::run_missions;
+
+/// Knots at t = 0 and every fix of the default centrifuge (2π/(6 · 2.6) s apart) to `t_end`.
+fn knots(t_end: f64) -> Vec<f64> {
+    let dt = 2.0 * std::f64::consts::PI / (6.0 * 2.6);
+    (0..)
+        .map(|k| k as f64 * dt)
+        .take_while(|t| *t < t_end + dt)
+        .collect()
+}
+
+fn design(
+    duration_s: f64,
+    starts: &[(String, Vec<Vector3<f64>>)],
+    random_starts: usize,
+    max_iters: u64,
+) -> (OptimizedDesign, OptimizeSettings, f64) {
+    let scenario = Scenario::default();
+    let system = scenario.system().unwrap();
+    let config = FilterConfig {
+        duration_s,
+        ..scenario.filter_config()
+    };
+    let (_, missions) = run_missions(&scenario, &system).unwrap();
+    let slewing: Vec<&MissCovectors> = missions[0]
+        .covectors
+        .iter()
+        .filter(|c| c.form == CovectorForm::FixedTime)
+        .collect();
+    let settings = OptimizeSettings {
+        rate_limit_rad_s: 1.6,
+        accel_limit_rad_s2: 10.0,
+        knot_times_s: knots(duration_s),
+        random_starts,
+        seed: 5,
+        max_iters,
+    };
+    let mission = DesignMission {
+        name: "slewing".into(),
+        covectors: slewing.clone(),
+        weight: 1.0,
+    };
+    let d = optimize_slew(
+        &system,
+        &config,
+        system.fixture.c_site_to_i(),
+        &[mission],
+        starts,
+        &settings,
+    )
+    .unwrap();
+    let floor = floor_index_m2(&system, &config, &slewing, &ManeuverClass::flown())
+        .unwrap()
+        .index_m2[0];
+    (d, settings, floor)
+}
+
+#[test]
+fn prop_optimized_slew_improves_keeps_its_bounds_and_is_thread_independent() {
+    let constant = vec![Vector3::new(0.5, -0.3, 0.2); knots(8.0).len()];
+    let run = |threads: usize| {
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap()
+            .install(|| design(8.0, &[("constant".into(), constant.clone())], 2, 25))
+    };
+    let (one, settings, floor) = run(1);
+    let (two, ..) = run(2);
+    assert_eq!(one.knot_rates, two.knot_rates);
+    assert_eq!(one.index_m2, two.index_m2);
+    for s in &one.starts {
+        assert!(
+            s.final_objective <= s.initial_objective,
+            "{}: {} → {}",
+            s.label,
+            s.initial_objective,
+            s.final_objective
+        );
+    }
+    let best = &one.starts[one.best];
+    assert!((best.final_objective - one.index_m2[0].ln()).abs() < 1e-12);
+    for (k, w) in one.knot_rates.iter().enumerate() {
+        assert!(w.amax() <= settings.rate_limit_rad_s);
+        if k > 0 {
+            let dt = settings.knot_times_s[k] - settings.knot_times_s[k - 1];
+            let dw = (w - one.knot_rates[k - 1]).amax();
+            assert!(
+                dw <= settings.accel_limit_rad_s2 * dt * (1.0 + 1e-12),
+                "knot {k}: {dw}"
+            );
+        }
+    }
+    assert!(
+        one.index_m2[0] >= floor,
+        "{} below the floor {floor}",
+        one.index_m2[0]
+    );
+}
+
+#[test]
+fn prop_optimized_flown_slew_reaches_the_floor_from_above() {
+    let (d, _, floor) = design(30.0, &[], 1, 150);
+    let index = d.index_m2[0];
+    println!(
+        "optimized flown slew, slewing mission, 30 s: {index:.1} m², floor {floor:.1} m² \
+         ({} evaluations)",
+        d.evaluations()
+    );
+    assert!(index >= floor, "{index} below the floor {floor}");
+    assert!(
+        index <= 1.01 * floor,
+        "{index} more than 1 % above the floor {floor}"
+    );
+}
