@@ -369,6 +369,9 @@ fn every_numeric_key_has_an_upper_bound() {
         "centrifuge.fixes_per_revolution",
         "mission.covector_gauss_points",
         "optimal_slew.levels",
+        "optimized_slew.random_starts",
+        "optimized_slew.seed",
+        "optimized_slew.max_iters",
     ];
     for (full, b) in slewcal::scenario::Scenario::default().numeric_ranges() {
         let (section, key) = full.split_once('.').unwrap();

@@ -50,14 +50,11 @@ fn design(
         seed: 5,
         max_iters,
     };
-    let mission = DesignMission {
-        name: "slewing".into(),
-        covectors: slewing.clone(),
-        weight: 1.0,
-    };
+    let mission = DesignMission::of("slewing", slewing[0], 1.0);
     let d = optimize_slew(
         &system,
         &config,
+        slewcal::filter::prior_covariance(&system),
         system.fixture.c_site_to_i(),
         &[mission],
         starts,

@@ -106,6 +106,10 @@ pub trait Designer: Send {
     ) -> Result<CalibrationRecord, FilterError>;
     /// The motion designed (after [`Designer::design`]).
     fn motion(&self) -> &RateHistory;
+    /// What a designer reports besides its motion (an optimizer's starts and evaluations).
+    fn design_summary(&self) -> Option<optimized::DesignSummary> {
+        None
+    }
 }
 
 /// The greedy slew: a [`RateHistory`] whose next row is decided at t = 0 and after every fix.

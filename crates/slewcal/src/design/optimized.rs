@@ -17,14 +17,14 @@
 //! ones; the starts run in parallel (rayon), each deterministic, and the best is kept (ties:
 //! the first start), so the result depends on the seed only, not on the threads.
 
-use super::adjoint::{index_weight, Tape};
+use super::adjoint::Tape;
 use crate::filter::{FilterConfig, FilterError, System};
 use crate::maneuver::RateHistory;
 use crate::mission::MissCovectors;
 use argmin::core::{CostFunction, Executor, Gradient, State};
 use argmin::solver::linesearch::MoreThuenteLineSearch;
 use argmin::solver::quasinewton::LBFGS;
-use nalgebra::{DMatrix, Matrix3, Vector3};
+use nalgebra::{DMatrix, DVector, Matrix3, Vector3};
 use rand::{Rng, SeedableRng};
 use rayon::prelude::*;
 use std::sync::Mutex;
@@ -51,11 +51,40 @@ pub struct OptimizeSettings {
     pub max_iters: u64,
 }
 
-/// One mission designed for: its covectors and weight.
-pub struct DesignMission<'a> {
+/// One mission designed for: its covectors (full state vectors, the downrange and crossrange
+/// of its design form; only their instrument parts count) and its weight.
+#[derive(Debug, Clone, PartialEq)]
+pub struct DesignMission {
     pub name: String,
-    pub covectors: Vec<&'a MissCovectors>,
+    pub covectors: Vec<DVector<f64>>,
     pub weight: f64,
+}
+
+impl DesignMission {
+    /// Mission `name` with the downrange and crossrange covectors of `c`.
+    pub fn of(name: &str, c: &MissCovectors, weight: f64) -> Self {
+        Self {
+            name: name.to_string(),
+            covectors: vec![c.downrange_t0.clone(), c.crossrange_t0.clone()],
+            weight,
+        }
+    }
+
+    /// `Λ = Σ_k λ_k λ_kᵀ` on the instrument block (n × n).
+    fn weight_matrix(&self, system: &System) -> DMatrix<f64> {
+        let layout = system.model.layout();
+        let n = layout.dim();
+        let r = layout.instrument_range();
+        let mut lambda = DMatrix::zeros(n, n);
+        for v in &self.covectors {
+            for i in r.clone() {
+                for j in r.clone() {
+                    lambda[(i, j)] += v[i] * v[j];
+                }
+            }
+        }
+        lambda
+    }
 }
 
 /// How one start went.
@@ -271,8 +300,9 @@ pub enum OptimizeError {
 pub fn optimize_slew(
     system: &System,
     config: &FilterConfig,
+    p0: DMatrix<f64>,
     c0_p_to_i: Matrix3<f64>,
-    missions: &[DesignMission<'_>],
+    missions: &[DesignMission],
     starts: &[(String, Vec<Vector3<f64>>)],
     settings: &OptimizeSettings,
 ) -> Result<OptimizedDesign, OptimizeError> {
@@ -285,10 +315,9 @@ pub fn optimize_slew(
     if missions.is_empty() {
         return Err(OptimizeError::Settings("no mission to design for".into()));
     }
-    let p0 = crate::filter::prior_covariance(system);
     let lambdas = missions
         .iter()
-        .map(|m| (index_weight(system, &m.covectors, None), m.weight))
+        .map(|m| (m.weight_matrix(system), m.weight))
         .collect();
     let problem = Problem {
         system,
@@ -402,5 +431,156 @@ impl<'a> Problem<'a> {
             cache: Mutex::new(None),
             evaluations: Mutex::new(0),
         }
+    }
+}
+
+/// The settings of [`OptimizedSlew`] that do not depend on the run (the knots are laid at
+/// design time, on the run's fixture and length).
+#[derive(Debug, Clone, PartialEq)]
+pub struct SlewSettings {
+    pub rate_limit_rad_s: f64,
+    pub accel_limit_rad_s2: f64,
+    /// Knot spacing (s); 0: a knot at t = 0 and at every measurement.
+    pub knot_interval_s: f64,
+    pub random_starts: usize,
+    pub seed: u64,
+    pub max_iters: u64,
+}
+
+/// What a design reports besides its motion (summary.json, the `design` command).
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct DesignSummary {
+    /// Ideal reorientations the motion applies.
+    pub reorientations: usize,
+    /// The index of each mission designed for (m²), in order, and their names.
+    pub missions: Vec<String>,
+    pub index_m2: Vec<f64>,
+    /// Starts, and objective-and-gradient evaluations over all of them.
+    pub starts: usize,
+    pub evaluations: usize,
+    /// The start the design came from.
+    pub best_start: String,
+}
+
+/// The optimized slew as a [`super::Designer`] (the calibration `optimized_slew`): the knot
+/// rates of [`optimize_slew`] from the starts' motions sampled at the knots (the greedy
+/// slew, designed first, and fixed profiles such as the baseball stitch), then one covariance
+/// run of the motion found, which the observer sees.
+pub struct OptimizedSlew {
+    pub c0_p_to_i: Matrix3<f64>,
+    pub missions: Vec<DesignMission>,
+    pub settings: SlewSettings,
+    /// A designer whose motion is a start (designed first, from the same prior).
+    pub start_designer: Option<(String, Box<dyn super::Designer>)>,
+    /// Fixed motions that are starts.
+    pub start_profiles: Vec<(String, Box<dyn crate::maneuver::AttitudeProfile>)>,
+    motion: RateHistory,
+    summary: Option<DesignSummary>,
+}
+
+impl OptimizedSlew {
+    pub fn new(
+        c0_p_to_i: Matrix3<f64>,
+        missions: Vec<DesignMission>,
+        settings: SlewSettings,
+        start_designer: Option<(String, Box<dyn super::Designer>)>,
+        start_profiles: Vec<(String, Box<dyn crate::maneuver::AttitudeProfile>)>,
+    ) -> Self {
+        Self {
+            c0_p_to_i,
+            missions,
+            settings,
+            start_designer,
+            start_profiles,
+            motion: RateHistory::new(0.0, c0_p_to_i, Vector3::zeros(), None),
+            summary: None,
+        }
+    }
+
+    /// The knot times of a run: every `knot_interval_s` from 0 past the end, or t = 0 and every
+    /// measurement of the fixture's schedule.
+    pub fn knot_times(&self, system: &System, config: &FilterConfig) -> Vec<f64> {
+        let d = config.duration_s;
+        let dt = self.settings.knot_interval_s;
+        if dt > 0.0 {
+            let n = (d / dt - 1e-9).ceil() as usize;
+            (0..=n).map(|k| k as f64 * dt).collect()
+        } else {
+            let mut t = vec![0.0];
+            for m in system.fixture.measurement_times(d) {
+                if m > t.last().copied().unwrap_or(0.0) + 1e-9 {
+                    t.push(m);
+                }
+            }
+            t
+        }
+    }
+
+    /// What the design reported (after [`super::Designer::design`]).
+    pub fn summary(&self) -> Option<&DesignSummary> {
+        self.summary.as_ref()
+    }
+}
+
+impl super::Designer for OptimizedSlew {
+    fn design(
+        &mut self,
+        system: &System,
+        config: &FilterConfig,
+        p0: DMatrix<f64>,
+        observer: &mut dyn crate::filter::FilterObserver,
+    ) -> Result<crate::filter::CalibrationRecord, FilterError> {
+        let knots = self.knot_times(system, config);
+        let sample = |p: &dyn crate::maneuver::AttitudeProfile| -> Vec<Vector3<f64>> {
+            knots.iter().map(|t| p.sample(*t).omega_ip_p).collect()
+        };
+        let mut starts = Vec::new();
+        if let Some((label, d)) = self.start_designer.as_mut() {
+            d.design(system, config, p0.clone(), &mut crate::filter::NoObserver)?;
+            starts.push((label.clone(), sample(d.motion())));
+        }
+        for (label, p) in &self.start_profiles {
+            starts.push((label.clone(), sample(p.as_ref())));
+        }
+        let settings = OptimizeSettings {
+            rate_limit_rad_s: self.settings.rate_limit_rad_s,
+            accel_limit_rad_s2: self.settings.accel_limit_rad_s2,
+            knot_times_s: knots,
+            random_starts: self.settings.random_starts,
+            seed: self.settings.seed,
+            max_iters: self.settings.max_iters,
+        };
+        let design = optimize_slew(
+            system,
+            config,
+            p0.clone(),
+            self.c0_p_to_i,
+            &self.missions,
+            &starts,
+            &settings,
+        )
+        .map_err(|e| match e {
+            OptimizeError::Filter(f) => f,
+            OptimizeError::Settings(s) => FilterError::Config(s),
+        })?;
+        self.motion = design.motion.clone();
+        let record = crate::filter::run_calibration(system, &self.motion, config, p0, observer)?;
+        self.summary = Some(DesignSummary {
+            reorientations: 0,
+            missions: self.missions.iter().map(|m| m.name.clone()).collect(),
+            index_m2: design.index_m2.clone(),
+            starts: design.starts.len(),
+            evaluations: design.evaluations(),
+            best_start: design.starts[design.best].label.clone(),
+        });
+        Ok(record)
+    }
+
+    fn motion(&self) -> &RateHistory {
+        &self.motion
+    }
+
+    fn design_summary(&self) -> Option<DesignSummary> {
+        self.summary.clone()
     }
 }

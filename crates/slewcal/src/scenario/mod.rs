@@ -39,8 +39,8 @@ mod validate;
 
 pub use calibrations::{
     calibration, calibration_names, BaseballStitchSection, CalibrationKind,
-    ImprovedOptimalSlewSection, OptimalSlewSection, ReplaySection, SixPositionSection,
-    StabilizedSection, CALIBRATIONS,
+    ImprovedOptimalSlewSection, OptimalSlewSection, OptimizedSlewSection, ReplaySection,
+    SixPositionSection, StabilizedSection, CALIBRATIONS,
 };
 pub use file::IoCause;
 pub use fixture::{fixture_kind, CentrifugeSection, FixtureKind, FixtureSection, FIXTURES};
@@ -211,6 +211,7 @@ scenario_sections! {
     model: ModelSection,
     optimal_slew: OptimalSlewSection,
     improved_optimal_slew: ImprovedOptimalSlewSection,
+    optimized_slew: OptimizedSlewSection,
     replay: ReplaySection,
     sensor: SensorSection,
 }

@@ -62,6 +62,13 @@ pub enum StudyError {
         #[source]
         source: FilterError,
     },
+    /// The floor of a designed calibration's maneuver class could not be computed.
+    #[error("calibration `{name}`: its floor: {source}")]
+    Floor {
+        name: String,
+        #[source]
+        source: crate::design::floor::FloorError,
+    },
     /// A designed calibration's run kept no rate history (a designer that decided nothing).
     #[error("calibration `{name}`: the designer returned no rate history")]
     NoDesignedSlew { name: String },
@@ -83,6 +90,18 @@ pub struct CalibrationRun {
     /// Mission index (m²) at t = 0 and after every fix, per entry of
     /// [`Study::mission_covectors`] (mission × covector form).
     pub index_history: Vec<Vec<f64>>,
+    /// What an optimizing designer reported, with its class's floor.
+    pub design: Option<DesignReport>,
+}
+
+/// An optimized design's report (summary.json `design`): the designer's summary and the floor
+/// of its maneuver class for the mission designed for ([`crate::design::floor`]).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct DesignReport {
+    #[serde(flatten)]
+    pub summary: crate::design::optimized::DesignSummary,
+    /// The class's floor (m²) for the design covector form of the mission designed for.
+    pub floor_index_m2: f64,
 }
 
 /// All calibrations of a scenario, and the missions that judge them.
@@ -210,6 +229,9 @@ pub struct CalibrationSummary {
     /// Prior-free and information figures: spectrum, unobservable combinations, weakest
     /// directions, eq. 4.11/4.15/4.21, log det, strongly correlated pairs.
     pub observability: Observability,
+    /// An optimized design's report (absent for the other calibrations).
+    #[serde(skip_serializing_if = "Option::is_none", default)]
+    pub design: Option<DesignReport>,
 }
 
 impl Study {
@@ -251,6 +273,7 @@ impl Study {
                         .map(|&i| (names[i].clone(), (s0[i] / sf[i]).log10()))
                         .collect(),
                     observability: c.observability.clone(),
+                    design: c.design.clone(),
                 }
             })
             .collect();

@@ -237,6 +237,30 @@ fn designed_calibration(
     })?;
     run.mission = Some(mission.name.clone());
     run.slew = Some(designer.motion().rows().to_vec());
+    if let Some(mut summary) = designer.design_summary() {
+        summary.missions = vec![mission.name.clone()];
+        // The floor of the flown class (the only class designed so far) for the design form.
+        let form = scenario.optimal_slew.design_covector;
+        let cov: Vec<&MissCovectors> = mission
+            .covectors
+            .iter()
+            .filter(|c| c.form == form)
+            .collect();
+        let floor = crate::design::floor::floor_index_m2(
+            system,
+            &config,
+            &cov,
+            &crate::design::floor::ManeuverClass::flown(),
+        )
+        .map_err(|source| StudyError::Floor {
+            name: name.to_string(),
+            source,
+        })?;
+        run.design = Some(super::DesignReport {
+            summary,
+            floor_index_m2: floor.index_m2[0],
+        });
+    }
     Ok(run)
 }
 
@@ -356,6 +380,7 @@ fn run_observed(
         record,
         index_history: observer.index.history,
         observability,
+        design: None,
     })
 }
 

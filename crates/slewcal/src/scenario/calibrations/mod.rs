@@ -10,6 +10,7 @@
 mod baseball_stitch;
 mod improved_optimal_slew;
 mod optimal_slew;
+mod optimized_slew;
 mod replay;
 mod six_position;
 mod stabilized;
@@ -21,6 +22,7 @@ pub use improved_optimal_slew::{
     ImprovedOptimalSlewSection,
 };
 pub use optimal_slew::{greedy_slew, OptimalSlew, OptimalSlewSection};
+pub use optimized_slew::{optimized_slew, OptimizedSlew, OptimizedSlewSection};
 pub use replay::{Replay, ReplaySection};
 pub use six_position::{SixPosition as SixPositionKind, SixPositionSection};
 pub use stabilized::{Stabilized as StabilizedKind, StabilizedSection};
@@ -112,6 +114,7 @@ pub static CALIBRATIONS: &[&dyn CalibrationKind] = &[
     &BaseballStitchKind,
     &OptimalSlew,
     &ImprovedOptimalSlew,
+    &OptimizedSlew,
     &Replay,
     &StabilizedKind,
     &TableSequence,

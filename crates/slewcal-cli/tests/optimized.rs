@@ -1,0 +1,130 @@
+//! The calibration `optimized_slew` from the command line (issue 13): the study designs it
+//! for each mission, writes `slew_optimized_slew_<mission>.csv`, reports the design and the
+//! floor in summary.json; `replay` of that file reproduces its covariance; and the Monte Carlo
+//! of the designed slew (nonlinear truth, the estimator) agrees with its covariance.
+
+use assert_cmd::Command;
+use serde_json::Value;
+use std::fs;
+use std::path::{Path, PathBuf};
+
+fn slewcal() -> Command {
+    Command::cargo_bin("slewcal").unwrap()
+}
+
+fn write(dir: &Path, name: &str, text: &str) -> PathBuf {
+    let p = dir.join(name);
+    fs::write(&p, text).unwrap();
+    p
+}
+
+/// A small design (one random start, 40 iterations) so that the test stays quick.
+const SMALL: &str = "[optimized_slew]\nrandom_starts = 1\nmax_iters = 40\n";
+
+fn index_of(summary: &Value, mission: &str, calibration: &str) -> f64 {
+    summary["missions"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|m| m["name"] == mission && m["covector"] == "fixed_time")
+        .unwrap()["results"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|r| r["calibration"] == calibration)
+        .unwrap()["index_m2"]
+        .as_f64()
+        .unwrap()
+}
+
+#[test]
+fn optimized_slew_study_replay_and_montecarlo() {
+    let dir = tempfile::tempdir().unwrap();
+    let sc = write(
+        dir.path(),
+        "os.toml",
+        &format!(
+            "[study]\ncalibrations = [\"baseball_stitch\", \"optimized_slew\"]\nmissions = \
+             [\"slewing\"]\ncovectors = [\"fixed_time\"]\n{SMALL}"
+        ),
+    );
+    let out = dir.path().join("out");
+    slewcal()
+        .arg("study")
+        .arg(&sc)
+        .args(["--quiet", "--out"])
+        .arg(&out)
+        .assert()
+        .success();
+    let summary: Value =
+        serde_json::from_str(&fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    let design = summary["calibrations"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|c| c["name"] == "optimized_slew")
+        .unwrap();
+    assert_eq!(design["mission"], "slewing");
+    let report = &design["design"];
+    assert_eq!(report["reorientations"], 0);
+    assert_eq!(report["starts"], 3);
+    assert!(report["evaluations"].as_u64().unwrap() > 3);
+    let floor = report["floor_index_m2"].as_f64().unwrap();
+    let optimized = index_of(&summary, "slewing", "optimized_slew");
+    let stitch = index_of(&summary, "slewing", "baseball_stitch");
+    assert!((report["index_m2"][0].as_f64().unwrap() - optimized).abs() < 1e-9 * optimized);
+    // Better than the stitch it may start from, and above the floor of its class.
+    assert!(optimized < stitch, "{optimized} vs the stitch's {stitch}");
+    assert!(optimized >= floor, "{optimized} below the floor {floor}");
+
+    // The slew file replayed: the same index.
+    let slew = out.join("slew_optimized_slew_slewing.csv");
+    assert!(slew.exists());
+    let replay = write(
+        dir.path(),
+        "replay.toml",
+        &format!(
+            "[study]\ncalibrations = [\"replay\"]\nmissions = [\"slewing\"]\ncovectors = \
+             [\"fixed_time\"]\n[replay]\nfile = {:?}\n",
+            slew.to_str().unwrap()
+        ),
+    );
+    let rout = dir.path().join("replay");
+    slewcal()
+        .arg("study")
+        .arg(&replay)
+        .args(["--quiet", "--out"])
+        .arg(&rout)
+        .assert()
+        .success();
+    let rsum: Value =
+        serde_json::from_str(&fs::read_to_string(rout.join("summary.json")).unwrap()).unwrap();
+    let replayed = index_of(&rsum, "slewing", "replay");
+    assert!(
+        (replayed - optimized).abs() < 1e-6 * optimized,
+        "replayed {replayed} vs designed {optimized}"
+    );
+
+    // The Monte Carlo of the designed slew: NEES inside its interval (exit 0).
+    let mc = dir.path().join("mc");
+    let o = slewcal()
+        .arg("montecarlo")
+        .arg(&sc)
+        .args(["--calibration", "optimized_slew", "--mission", "slewing"])
+        .args(["--runs", "30", "--seed", "3", "--quiet", "--out"])
+        .arg(&mc)
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(0), "{err}");
+    let report: Value = serde_json::from_str(
+        &fs::read_to_string(mc.join("montecarlo_optimized_slew_slewing.json")).unwrap(),
+    )
+    .unwrap();
+    assert_eq!(report["nees"]["consistent"], true);
+    println!(
+        "optimized slew: index {optimized:.1} m² (stitch {stitch:.1}, floor {floor:.1}), \
+         replayed {replayed:.1}, Monte Carlo mean NEES {:.2} in {:?}",
+        report["nees"]["instrument_mean"], report["nees"]["interval_99"]
+    );
+}
