@@ -81,6 +81,35 @@ pub enum Command {
         #[arg(long)]
         json: bool,
     },
+    /// Design one optimized slew (the calibration `optimized_slew`) and compare it with its
+    /// class's floor and every thesis maneuver for the same missions; writes
+    /// slew_optimized_slew_<mission>.csv (`joint` for a joint design).
+    Design {
+        /// Scenario file (TOML); the embedded thesis default when omitted.
+        scenario: Option<PathBuf>,
+        /// The mission to design for (default: the first of study.missions).
+        #[arg(long, conflicts_with = "joint")]
+        mission: Option<String>,
+        /// One slew for every mission in study.missions (Σ_m ln index_m).
+        #[arg(long)]
+        joint: bool,
+        /// Ideal reorientations allowed (only 0, flown motion, is designed so far).
+        #[arg(long, default_value_t = 0)]
+        reorientations: usize,
+        /// Seed of the random starts (default: optimized_slew.seed).
+        #[arg(long)]
+        seed: Option<u64>,
+        /// Random starts besides the greedy slew and the baseball stitch (default:
+        /// optimized_slew.random_starts).
+        #[arg(long)]
+        starts: Option<usize>,
+        /// Output directory for the slew file.
+        #[arg(long, default_value = "slewcal-out")]
+        out: PathBuf,
+        /// Print the comparison as JSON instead of the table.
+        #[arg(long)]
+        json: bool,
+    },
     /// Simulate a calibration on the nonlinear system and write its recorded data: imu.csv,
     /// fixes.csv (where the fixture has position fixes), static.csv (where it has zero-velocity
     /// updates: the static intervals), truth.json (the injected instrument errors) and

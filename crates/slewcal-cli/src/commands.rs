@@ -45,6 +45,27 @@ pub fn run(cli: Cli) -> Result<(), CliError> {
             json,
             quiet,
         ),
+        Command::Design {
+            scenario,
+            mission,
+            joint,
+            reorientations,
+            seed,
+            starts,
+            out,
+            json,
+        } => crate::design_cmd::run(
+            scenario.as_deref(),
+            &slewcal::study::design::DesignRequest {
+                mission,
+                joint,
+                reorientations,
+                seed,
+                random_starts: starts,
+            },
+            &out,
+            json,
+        ),
         Command::Simulate {
             scenario,
             calibration,

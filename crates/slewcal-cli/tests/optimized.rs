@@ -69,7 +69,7 @@ fn optimized_slew_study_replay_and_montecarlo() {
     assert_eq!(report["reorientations"], 0);
     assert_eq!(report["starts"], 3);
     assert!(report["evaluations"].as_u64().unwrap() > 3);
-    let floor = report["floor_index_m2"].as_f64().unwrap();
+    let floor = report["floor_index_m2"][0].as_f64().unwrap();
     let optimized = index_of(&summary, "slewing", "optimized_slew");
     let stitch = index_of(&summary, "slewing", "baseball_stitch");
     assert!((report["index_m2"][0].as_f64().unwrap() - optimized).abs() < 1e-9 * optimized);
@@ -127,4 +127,82 @@ fn optimized_slew_study_replay_and_montecarlo() {
          replayed {replayed:.1}, Monte Carlo mean NEES {:.2} in {:?}",
         report["nees"]["instrument_mean"], report["nees"]["interval_99"]
     );
+}
+
+/// `slewcal design`: the table (the design, its floor, the thesis maneuvers), the slew file,
+/// the JSON; a joint design lists both missions; bad flags exit 2 naming the flag.
+#[test]
+fn design_command() {
+    let dir = tempfile::tempdir().unwrap();
+    let sc = write(dir.path(), "small.toml", SMALL);
+    let out = dir.path().join("d");
+    let o = slewcal()
+        .arg("design")
+        .arg(&sc)
+        .args([
+            "--mission",
+            "stabilized",
+            "--starts",
+            "0",
+            "--json",
+            "--out",
+        ])
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let j: Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(j["mission"], "stabilized");
+    let index = j["index_m2"]["stabilized"].as_f64().unwrap();
+    let floor = j["design"]["floor_index_m2"][0].as_f64().unwrap();
+    assert!(index >= floor);
+    let compared: Vec<&str> = j["compared"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|c| c["calibration"].as_str().unwrap())
+        .collect();
+    assert_eq!(
+        compared,
+        [
+            "six_position",
+            "baseball_stitch",
+            "optimal_slew",
+            "improved_optimal_slew"
+        ]
+    );
+    // Better than the greedy slew it starts from.
+    let greedy = j["compared"][2]["index_m2"]["stabilized"].as_f64().unwrap();
+    assert!(index < greedy, "{index} vs the greedy's {greedy}");
+    assert!(out.join("slew_optimized_slew_stabilized.csv").exists());
+
+    let o = slewcal()
+        .arg("design")
+        .arg(&sc)
+        .args(["--joint", "--starts", "0", "--out"])
+        .arg(&out)
+        .output()
+        .unwrap();
+    let text = String::from_utf8_lossy(&o.stdout);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(text.contains("optimized_slew/joint") && text.contains("stabilized index m²"));
+    assert!(out.join("slew_optimized_slew_joint.csv").exists());
+
+    for (args, flag) in [
+        (vec!["--reorientations", "1"], "--reorientations"),
+        (vec!["--mission", "lunar"], "--mission"),
+        (vec!["--seed", "1000000000"], "--seed"),
+    ] {
+        let o = slewcal()
+            .arg("design")
+            .arg(&sc)
+            .args(&args)
+            .arg("--out")
+            .arg(&out)
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "{args:?}: {err}");
+        assert!(err.contains(flag), "{args:?}: {err}");
+    }
 }

@@ -26,6 +26,7 @@ use indexmap::IndexMap;
 use nalgebra::DMatrix;
 use serde::{Deserialize, Serialize};
 
+pub mod design;
 pub mod files;
 pub mod montecarlo;
 pub mod orient;
@@ -100,8 +101,9 @@ pub struct CalibrationRun {
 pub struct DesignReport {
     #[serde(flatten)]
     pub summary: crate::design::optimized::DesignSummary,
-    /// The class's floor (m²) for the design covector form of the mission designed for.
-    pub floor_index_m2: f64,
+    /// The class's floor (m²) for the design covector form of each mission designed for
+    /// (in the order of `missions`).
+    pub floor_index_m2: Vec<f64>,
 }
 
 /// All calibrations of a scenario, and the missions that judge them.

@@ -222,7 +222,7 @@ pub fn run_designed_calibration(
     designed_calibration(scenario, system, name, mission, missions, &|| {})
 }
 
-fn designed_calibration(
+pub(super) fn designed_calibration(
     scenario: &Scenario,
     system: &System,
     name: &str,
@@ -239,29 +239,39 @@ fn designed_calibration(
     run.slew = Some(designer.motion().rows().to_vec());
     if let Some(mut summary) = designer.design_summary() {
         summary.missions = vec![mission.name.clone()];
-        // The floor of the flown class (the only class designed so far) for the design form.
-        let form = scenario.optimal_slew.design_covector;
-        let cov: Vec<&MissCovectors> = mission
-            .covectors
-            .iter()
-            .filter(|c| c.form == form)
-            .collect();
-        let floor = crate::design::floor::floor_index_m2(
-            system,
-            &config,
-            &cov,
-            &crate::design::floor::ManeuverClass::flown(),
-        )
-        .map_err(|source| StudyError::Floor {
-            name: name.to_string(),
-            source,
-        })?;
-        run.design = Some(super::DesignReport {
-            summary,
-            floor_index_m2: floor.index_m2[0],
-        });
+        run.design = Some(design_report(scenario, system, name, summary, &[mission])?);
     }
     Ok(run)
+}
+
+/// An optimizing designer's report with the floor of its class (flown motion: the only class
+/// designed so far) for the design covector form of each of `missions`.
+pub(super) fn design_report(
+    scenario: &Scenario,
+    system: &System,
+    name: &str,
+    summary: crate::design::optimized::DesignSummary,
+    missions: &[&MissionRun],
+) -> Result<super::DesignReport, StudyError> {
+    let form = scenario.optimal_slew.design_covector;
+    let cov: Vec<&MissCovectors> = missions
+        .iter()
+        .flat_map(|m| m.covectors.iter().filter(|c| c.form == form))
+        .collect();
+    let floor = crate::design::floor::floor_index_m2(
+        system,
+        &scenario.filter_config(),
+        &cov,
+        &crate::design::floor::ManeuverClass::flown(),
+    )
+    .map_err(|source| StudyError::Floor {
+        name: name.to_string(),
+        source,
+    })?;
+    Ok(super::DesignReport {
+        summary,
+        floor_index_m2: floor.index_m2,
+    })
 }
 
 /// The designer of calibration `name` for `mission`, with that mission's covectors of the
@@ -327,7 +337,7 @@ impl FilterObserver for RunObserver<'_> {
 
 /// A calibration run by `run` (a covariance run of a fixed profile, or a designer's), observed
 /// for the mission index after every fix and the information analysis.
-fn run_observed(
+pub(super) fn run_observed(
     scenario: &Scenario,
     system: &System,
     name: &str,

@@ -22,7 +22,7 @@ pub use improved_optimal_slew::{
     ImprovedOptimalSlewSection,
 };
 pub use optimal_slew::{greedy_slew, OptimalSlew, OptimalSlewSection};
-pub use optimized_slew::{optimized_slew, OptimizedSlew, OptimizedSlewSection};
+pub use optimized_slew::{optimized_slew, optimized_slew_for, OptimizedSlew, OptimizedSlewSection};
 pub use replay::{Replay, ReplaySection};
 pub use six_position::{SixPosition as SixPositionKind, SixPositionSection};
 pub use stabilized::{Stabilized as StabilizedKind, StabilizedSection};

@@ -36,16 +36,30 @@ section! {
 /// The optimized slew of the scenario's `[optimized_slew]` for the mission whose downrange
 /// and crossrange covectors are `covectors`.
 pub fn optimized_slew(s: &Scenario, system: &System, covectors: Vec<DVector<f64>>) -> Designed {
-    let o = &s.optimized_slew;
-    let stitch: Box<dyn AttitudeProfile> = Box::new(BaseballStitchKind::stitch(s, system));
-    let greedy: Box<dyn Designer> = Box::new(greedy_slew(s, system, covectors.clone(), None));
-    Designed::new(
-        system.fixture.c_site_to_i(),
+    optimized_slew_for(
+        s,
+        system,
         vec![DesignMission {
             name: String::new(),
             covectors,
             weight: 1.0,
         }],
+    )
+}
+
+/// The optimized slew of the scenario's `[optimized_slew]` for `missions` jointly
+/// (`Σ_m w_m ln J_m`; the greedy start is the first mission's).
+pub fn optimized_slew_for(s: &Scenario, system: &System, missions: Vec<DesignMission>) -> Designed {
+    let o = &s.optimized_slew;
+    let stitch: Box<dyn AttitudeProfile> = Box::new(BaseballStitchKind::stitch(s, system));
+    let first = missions
+        .first()
+        .map(|m| m.covectors.clone())
+        .unwrap_or_default();
+    let greedy: Box<dyn Designer> = Box::new(greedy_slew(s, system, first, None));
+    Designed::new(
+        system.fixture.c_site_to_i(),
+        missions,
         SlewSettings {
             rate_limit_rad_s: o.rate_limit_rad_s,
             accel_limit_rad_s2: o.accel_limit_rad_s2,

@@ -1,0 +1,164 @@
+//! One optimized maneuver designed on request (`slewcal design`, issue 13), beside the thesis's
+//! maneuvers for the same missions: the six-position dwell and the baseball stitch, and the
+//! greedy optimal and improved slews designed for the mission (for a joint design, for each
+//! mission), with the floor of the design's class ([`crate::design::floor`]).
+
+use super::run::{
+    calibration_for_missions, design_report, designed_calibration, designed_mission, run_observed,
+    solve_missions,
+};
+use super::{CalibrationRun, StudyError};
+use crate::design::optimized::DesignMission;
+use crate::design::Designer;
+use crate::mission::MissionRun;
+use crate::scenario::Scenario;
+
+/// What to design.
+#[derive(Debug, Clone, PartialEq)]
+pub struct DesignRequest {
+    /// The mission to design for (default: the first listed); ignored for a joint design.
+    pub mission: Option<String>,
+    /// One slew for every mission in `study.missions` (`Σ_m ln J_m`).
+    pub joint: bool,
+    /// Ideal reorientations allowed (only 0 is designed so far).
+    pub reorientations: usize,
+    /// Override `optimized_slew.seed` and `optimized_slew.random_starts`.
+    pub seed: Option<u64>,
+    pub random_starts: Option<usize>,
+}
+
+/// The design and what it is compared with.
+#[derive(Debug, Clone)]
+pub struct DesignOutcome {
+    /// The missions of the study (each with its covectors).
+    pub missions: Vec<MissionRun>,
+    /// The optimized slew's run (`mission` its mission, or `joint`; `design` its report).
+    pub design: CalibrationRun,
+    /// The thesis's maneuvers, run for the same missions (designed ones for each mission
+    /// designed for).
+    pub others: Vec<CalibrationRun>,
+}
+
+/// The thesis's maneuvers the design is compared with.
+pub const COMPARED: [&str; 4] = [
+    "six_position",
+    "baseball_stitch",
+    "optimal_slew",
+    "improved_optimal_slew",
+];
+
+/// Design the optimized slew of `request` on `scenario`.
+pub fn design_slew(
+    scenario: &Scenario,
+    request: &DesignRequest,
+) -> Result<DesignOutcome, StudyError> {
+    if request.reorientations > 0 {
+        return Err(StudyError::Argument {
+            name: "reorientations".into(),
+            value: request.reorientations.to_string(),
+            allowed: "0 (ideal reorientations as design variables are not built yet)".into(),
+        });
+    }
+    let mut scenario = scenario.clone();
+    if let Some(seed) = request.seed {
+        scenario.optimized_slew.seed = u32::try_from(seed)
+            .ok()
+            .filter(|s| f64::from(*s) <= 1e8)
+            .ok_or_else(|| StudyError::Argument {
+                name: "seed".into(),
+                value: seed.to_string(),
+                allowed: "0 ≤ seed ≤ 1e8".into(),
+            })?;
+    }
+    if let Some(n) = request.random_starts {
+        scenario.optimized_slew.random_starts = u32::try_from(n)
+            .ok()
+            .filter(|n| *n <= 64)
+            .ok_or_else(|| StudyError::Argument {
+                name: "starts".into(),
+                value: n.to_string(),
+                allowed: "0 ≤ starts ≤ 64".into(),
+            })?;
+    }
+    scenario.study.calibrations = vec!["optimized_slew".into()];
+    scenario.validate()?;
+    let system = scenario.system()?;
+    let (_, missions) = solve_missions(&scenario, &system)?;
+    let designed_for: Vec<&MissionRun> = if request.joint {
+        missions.iter().collect()
+    } else {
+        vec![designed_mission(&missions, request.mission.as_deref())?]
+    };
+    let design = if request.joint {
+        joint_design(&scenario, &system, &missions)?
+    } else {
+        designed_calibration(
+            &scenario,
+            &system,
+            "optimized_slew",
+            designed_for[0],
+            &missions,
+            &|| {},
+        )?
+    };
+    let mut others = Vec::new();
+    for name in COMPARED {
+        if Scenario::is_designed(name) {
+            for m in &designed_for {
+                others.push(designed_calibration(
+                    &scenario,
+                    &system,
+                    name,
+                    m,
+                    &missions,
+                    &|| {},
+                )?);
+            }
+        } else {
+            others.push(calibration_for_missions(
+                &scenario,
+                &system,
+                name,
+                &missions,
+                &|| {},
+            )?);
+        }
+    }
+    Ok(DesignOutcome {
+        missions,
+        design,
+        others,
+    })
+}
+
+/// One optimized slew for every mission, `Σ_m ln J_m` (weights 1).
+fn joint_design(
+    scenario: &Scenario,
+    system: &crate::filter::System,
+    missions: &[MissionRun],
+) -> Result<CalibrationRun, StudyError> {
+    let form = scenario.optimal_slew.design_covector;
+    let design_missions: Vec<DesignMission> = missions
+        .iter()
+        .filter_map(|m| {
+            m.covectors
+                .iter()
+                .find(|c| c.form == form)
+                .map(|c| DesignMission::of(&m.name, c, 1.0))
+        })
+        .collect();
+    let mut designer =
+        crate::scenario::calibrations::optimized_slew_for(scenario, system, design_missions);
+    let config = scenario.filter_config();
+    let name = "optimized_slew";
+    let mut run = run_observed(scenario, system, name, missions, &|| {}, &mut |p0, obs| {
+        designer.design(system, &config, p0, obs)
+    })?;
+    run.mission = Some("joint".into());
+    run.slew = Some(designer.motion().rows().to_vec());
+    if let Some(summary) = designer.design_summary() {
+        let all: Vec<&MissionRun> = missions.iter().collect();
+        run.design = Some(design_report(scenario, system, name, summary, &all)?);
+    }
+    Ok(run)
+}
