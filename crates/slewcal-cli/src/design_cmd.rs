@@ -8,7 +8,7 @@ use crate::input::load_scenario;
 use crate::output::{prepare_dir, print, println, write_file};
 use crate::tables::render;
 use slewcal::study::design::{design_slew, DesignOutcome, DesignRequest};
-use slewcal::study::files::{file_stem, slew_file_name};
+use slewcal::study::files::{file_stem, reorient_file_name, slew_file_name};
 use slewcal::study::CalibrationRun;
 use std::path::Path;
 
@@ -26,6 +26,14 @@ pub fn run(
     let file = out.join(slew_file_name(&file_stem(&design.name, Some(&mission))));
     let rows = design.slew.as_deref().unwrap_or_default();
     write_file(&file, slewcal::sim::recorded::format_rate_csv(rows))?;
+    let stem = file_stem(&design.name, Some(&mission));
+    let reorient = out.join(reorient_file_name(&stem));
+    if !design.reorientations.is_empty() {
+        write_file(
+            &reorient,
+            slewcal::sim::recorded::format_reorient_csv(&design.reorientations),
+        )?;
+    }
     if json {
         return println(&serde_json::to_string_pretty(&json_of(&outcome)).expect("serializes"));
     }
@@ -96,7 +104,10 @@ fn report(outcome: &DesignOutcome, origin: &str, file: &str) -> String {
     };
     rows.push(index_row(label(d), d));
     if let Some(r) = &d.design {
-        let mut row = vec!["floor (flown class)".to_string()];
+        let mut row = vec![match r.summary.reorientations {
+            0 => "floor (flown motion only)".to_string(),
+            _ => "floor (ideal reorientations: x, y, z jumps together)".to_string(),
+        }];
         row.extend(r.floor_index_m2.iter().map(|f| format!("{f:.1}")));
         rows.push(row);
     }

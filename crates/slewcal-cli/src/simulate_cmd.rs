@@ -5,8 +5,8 @@ use crate::input::load_scenario;
 use crate::output::write_json_report;
 use crate::output::{prepare_dir, println, write_file};
 use slewcal::sim::files::{
-    draw_injected_errors, injected_errors_from_toml, Truth, FIXES_CSV, IMU_CSV, SCENARIO_TOML,
-    SLEW_CSV, STATIC_CSV, TRUTH_JSON,
+    draw_injected_errors, injected_errors_from_toml, Truth, FIXES_CSV, IMU_CSV, REORIENT_CSV,
+    SCENARIO_TOML, SLEW_CSV, STATIC_CSV, TRUTH_JSON,
 };
 use slewcal::sim::recorded::{format_fixes_csv, format_imu_csv, format_rate_csv};
 use slewcal::sim::sensor::{run_rng, simulate};
@@ -72,7 +72,13 @@ pub fn run(
     if let Some(rates) = &prepared.slew {
         write_file(&out.join(SLEW_CSV), format_rate_csv(rates))?;
     }
-    let s = prepared.estimate_scenario(&scenario, SLEW_CSV);
+    if !prepared.reorientations.is_empty() {
+        write_file(
+            &out.join(REORIENT_CSV),
+            slewcal::sim::recorded::format_reorient_csv(&prepared.reorientations),
+        )?;
+    }
+    let s = prepared.estimate_scenario_with(&scenario, SLEW_CSV, REORIENT_CSV);
     write_file(
         &out.join(SCENARIO_TOML),
         format!(

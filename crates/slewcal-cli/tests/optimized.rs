@@ -189,7 +189,7 @@ fn design_command() {
     assert!(out.join("slew_optimized_slew_joint.csv").exists());
 
     for (args, flag) in [
-        (vec!["--reorientations", "1"], "--reorientations"),
+        (vec!["--reorientations", "13"], "--reorientations"),
         (vec!["--mission", "lunar"], "--mission"),
         (vec!["--seed", "1000000000"], "--seed"),
     ] {
@@ -205,4 +205,107 @@ fn design_command() {
         assert_eq!(o.status.code(), Some(2), "{args:?}: {err}");
         assert!(err.contains(flag), "{args:?}: {err}");
     }
+}
+
+/// An optimized slew with one ideal reorientation: `design --reorientations 1` beats the
+/// improved slew (the thesis's one-reorientation maneuver), writes its reorient_ file, which
+/// `replay.reorient_file` replays (with the slew file) to the same index; the Monte Carlo of
+/// the reorienting design (the estimator applies the known jump) agrees with its covariance.
+#[test]
+fn optimized_slew_with_one_reorientation() {
+    let dir = tempfile::tempdir().unwrap();
+    let sc = write(
+        dir.path(),
+        "r1.toml",
+        &format!(
+            "[study]\ncalibrations = [\"optimized_slew\"]\nmissions = [\"slewing\"]\n\
+             covectors = [\"fixed_time\"]\n{SMALL}reorientations = 1\n"
+        ),
+    );
+    let out = dir.path().join("d");
+    let o = slewcal()
+        .arg("design")
+        .arg(&sc)
+        .args(["--reorientations", "1", "--starts", "0", "--json", "--out"])
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let j: Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(j["design"]["reorientations"], 1);
+    let index = j["index_m2"]["slewing"].as_f64().unwrap();
+    let improved = j["compared"][3]["index_m2"]["slewing"].as_f64().unwrap();
+    assert_eq!(j["compared"][3]["calibration"], "improved_optimal_slew");
+    assert!(
+        index < 0.5 * improved,
+        "{index} vs the improved slew's {improved}"
+    );
+    let reorient = out.join("reorient_optimized_slew_slewing.csv");
+    assert!(reorient.exists());
+
+    let replay = write(
+        dir.path(),
+        "replay.toml",
+        &format!(
+            "[study]\ncalibrations = [\"replay\"]\nmissions = [\"slewing\"]\ncovectors = \
+             [\"fixed_time\"]\n[replay]\nfile = {:?}\nreorient_file = {:?}\n",
+            out.join("slew_optimized_slew_slewing.csv")
+                .to_str()
+                .unwrap(),
+            reorient.to_str().unwrap()
+        ),
+    );
+    let rout = dir.path().join("replay");
+    slewcal()
+        .arg("study")
+        .arg(&replay)
+        .args(["--quiet", "--out"])
+        .arg(&rout)
+        .assert()
+        .success();
+    let rsum: Value =
+        serde_json::from_str(&fs::read_to_string(rout.join("summary.json")).unwrap()).unwrap();
+    let replayed = index_of(&rsum, "slewing", "replay");
+    assert!(
+        (replayed - index).abs() < 1e-6 * index,
+        "replayed {replayed} vs designed {index}"
+    );
+
+    let mc = dir.path().join("mc");
+    let o = slewcal()
+        .arg("montecarlo")
+        .arg(&sc)
+        .args([
+            "--calibration",
+            "optimized_slew",
+            "--runs",
+            "30",
+            "--seed",
+            "5",
+        ])
+        .args(["--quiet", "--out"])
+        .arg(&mc)
+        .output()
+        .unwrap();
+    assert_eq!(
+        o.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    let report: Value = serde_json::from_str(
+        &fs::read_to_string(mc.join("montecarlo_optimized_slew_slewing.json")).unwrap(),
+    )
+    .unwrap();
+    assert_eq!(report["nees"]["consistent"], true);
+    // The predicted miss is the design's, not that of its rates without the jump.
+    let m = &report["missions"][0];
+    let predicted = m["predicted_sigma_downrange_m"].as_f64().unwrap().powi(2)
+        + m["predicted_sigma_crossrange_m"].as_f64().unwrap().powi(2);
+    assert!(predicted < 0.5 * improved, "{predicted}");
+    println!(
+        "one reorientation: index {index:.2} m² (improved slew {improved:.1}), replayed \
+         {replayed:.2}, Monte Carlo NEES {:.2}",
+        report["nees"]["instrument_mean"].as_f64().unwrap()
+    );
 }

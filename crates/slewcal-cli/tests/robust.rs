@@ -372,6 +372,7 @@ fn every_numeric_key_has_an_upper_bound() {
         "optimized_slew.random_starts",
         "optimized_slew.seed",
         "optimized_slew.max_iters",
+        "optimized_slew.reorientations",
     ];
     for (full, b) in slewcal::scenario::Scenario::default().numeric_ranges() {
         let (section, key) = full.split_once('.').unwrap();

@@ -46,6 +46,7 @@ fn design(
         rate_limit_rad_s: 1.6,
         accel_limit_rad_s2: 10.0,
         knot_times_s: knots(duration_s),
+        reorient_times_s: Vec::new(),
         random_starts,
         seed: 5,
         max_iters,

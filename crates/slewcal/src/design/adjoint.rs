@@ -53,6 +53,8 @@ pub struct IndexGradient {
     pub index_m2: f64,
     /// `∂J/∂ω_r` for every row r of the history (m² per rad/s).
     pub d_index_d_rows: Vec<Vector3<f64>>,
+    /// `∂J/∂r_k` for the rotation vector of every ideal reorientation k (m² per rad).
+    pub d_index_d_reorientations: Vec<Vector3<f64>>,
     /// The final covariance.
     pub p_final: DMatrix<f64>,
 }
@@ -319,9 +321,11 @@ pub fn index_gradient(
     p0: DMatrix<f64>,
 ) -> Result<IndexGradient, FilterError> {
     let tape = Tape::record(system, history, config, p0)?;
+    let g = tape.motion_gradient(system, history, lambda);
     Ok(IndexGradient {
         index_m2: tape.index(lambda),
-        d_index_d_rows: tape.gradient(system, history, lambda),
+        d_index_d_rows: g.rows,
+        d_index_d_reorientations: g.reorientations,
         p_final: tape.p_final,
     })
 }
@@ -427,6 +431,17 @@ impl Tape {
         history: &RateHistory,
         lambda: &DMatrix<f64>,
     ) -> Vec<Vector3<f64>> {
+        self.motion_gradient(system, history, lambda).rows
+    }
+
+    /// The gradient with respect to the rows' rates and to the rotation vector of every ideal
+    /// reorientation of `history` (the one recorded).
+    pub fn motion_gradient(
+        &self,
+        system: &System,
+        history: &RateHistory,
+        lambda: &DMatrix<f64>,
+    ) -> MotionGradient {
         let ni = system.model.layout().dim() - NAV_DIM;
         let records = &self.records;
         // Backward: W from Λ, and each step's attitude and input adjoints.
@@ -469,13 +484,29 @@ impl Tape {
     }
 }
 
-/// From the steps' attitude and input adjoints to the rows' rates, back through the knots.
-fn rows_adjoint(history: &RateHistory, motion_bar: &[StepAdjoint]) -> Vec<Vector3<f64>> {
+/// The gradient of an index with respect to a history's motion.
+#[derive(Debug, Clone, PartialEq)]
+pub struct MotionGradient {
+    /// `∂J/∂ω_r` for every row r (m² per rad/s).
+    pub rows: Vec<Vector3<f64>>,
+    /// `∂J/∂r_k` for the rotation vector (rad, platform axes) of every reorientation k of the
+    /// history, in its order; zero for a flown turn (its rotation is not differentiated).
+    pub reorientations: Vec<Vector3<f64>>,
+}
+
+/// From the steps' attitude and input adjoints to the rows' rates and the reorientations'
+/// rotations, back through the knots. An ideal jump `C ← C exp([r×])` at the start of a knot
+/// gives `δα₀ = exp([r×])ᵀ δα_before + J_r(r) δr`, so `r̄ = J_r(r)ᵀ ᾱ₀`.
+fn rows_adjoint(history: &RateHistory, motion_bar: &[StepAdjoint]) -> MotionGradient {
     let knots: &[Knot] = history.knots();
     let rows = history.rows();
     let mut rows_bar = vec![Vector3::zeros(); rows.len()];
+    let mut reorient_bar = vec![Vector3::zeros(); history.reorientations().len()];
     if knots.is_empty() {
-        return rows_bar;
+        return MotionGradient {
+            rows: rows_bar,
+            reorientations: reorient_bar,
+        };
     }
     // The adjoints of each knot's (a, b) and of its start attitude δα₀.
     let nk = knots.len();
@@ -519,7 +550,21 @@ fn rows_adjoint(history: &RateHistory, motion_bar: &[StepAdjoint]) -> Vec<Vector
         rows_bar[r] += a_bar[i] * (1.0 - tau) - b_bar[i] * inv;
         rows_bar[r + 1] += a_bar[i] * tau + b_bar[i] * inv;
     }
-    rows_bar
+    for (k, r) in history.reorientations().iter().enumerate() {
+        if r.kind != crate::maneuver::SwitchKind::Ideal {
+            continue;
+        }
+        if let Some(i) = knots.iter().position(|kn| (kn.t0 - r.t_s).abs() < 1e-12) {
+            let (_, c1, c2) = rodrigues_coefficients(r.rotation_p.norm_squared());
+            let kx = skew(&r.rotation_p);
+            let jr = Matrix3::identity() - kx * c1 + kx * kx * c2;
+            reorient_bar[k] = jr.transpose() * c0_bar[i];
+        }
+    }
+    MotionGradient {
+        rows: rows_bar,
+        reorientations: reorient_bar,
+    }
 }
 
 #[cfg(test)]

@@ -201,7 +201,7 @@ impl DesignedSlew {
             .collect();
         let sb = ScoreBasis::new(p, &basis.phi_nn, &basis.q_nn, &lam_i, row, sigma);
         let plans = term_plans(system);
-        let slots = knot_slots(t0, t1, self.motion.reorientation());
+        let slots = knot_slots(t0, t1, self.motion.reorientations());
         let scalar = |w: &Vector3<f64>| {
             let mut knots = Vec::with_capacity(slots.len());
             build_knots(&slots, t0, t1, c_start, w_start, w, &mut knots);
@@ -386,7 +386,7 @@ mod tests {
                 scenario.calibration.step_s,
                 nav::POSITION_ROW,
             );
-            let slots = knot_slots(t0, t1, reorient.as_ref());
+            let slots = knot_slots(t0, t1, reorient.as_slice());
             let iv = lanes::Interval {
                 basis: &basis,
                 slots: &slots,

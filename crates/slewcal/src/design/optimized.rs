@@ -5,8 +5,12 @@
 //!
 //! **Problem.** Knot rates `ω_k` at the knot times (default: t = 0 and every fix), each axis
 //! within `±rate_limit_rad_s`, consecutive knots at most `accel_limit_rad_s2 · Δt` apart per
-//! axis. The objective is `Σ_m w_m ln J_m` over the missions designed for (one, or all of them
-//! for a joint design), `J_m = Σ_k λ_kᵀ P_N,ii λ_k` of mission m's covectors.
+//! axis, and the rotation vectors `r_j` (free) of ideal reorientations `C ← C exp([r_j×])` at
+//! given times (none for flown motion only). The objective is `Σ_m w_m ln J_m` over the
+//! missions designed for (one, or all of them for a joint design),
+//! `J_m = Σ_k λ_kᵀ P_N,ii λ_k` of mission m's covectors; its gradient with respect to both
+//! kinds of variable is [`Tape::motion_gradient`]. The caller's starts turn 90° about
+//! platform x, y, z, x, … at the reorientations; a random start turns at random.
 //!
 //! **Method.** The rate bound by the transform `ω = L tanh(y)` (y free); the acceleration limit
 //! by the penalty `μ Σ max(0, |Δω| − A Δt)²` (μ = [`ACCEL_PENALTY`] per (rad/s)², against an
@@ -44,6 +48,9 @@ pub struct OptimizeSettings {
     pub accel_limit_rad_s2: f64,
     /// The knot times (s), increasing, the first 0.
     pub knot_times_s: Vec<f64>,
+    /// The times (s) of the ideal reorientations, whose rotation vectors are design
+    /// variables too (empty: flown motion only).
+    pub reorient_times_s: Vec<f64>,
     /// Seeded random starts besides the caller's.
     pub random_starts: usize,
     pub seed: u64,
@@ -105,6 +112,8 @@ pub struct OptimizedDesign {
     pub motion: RateHistory,
     /// The knot rates (rad/s), at the settings' knot times.
     pub knot_rates: Vec<Vector3<f64>>,
+    /// The ideal reorientations (rotation vectors in platform axes), at the settings' times.
+    pub reorientations: Vec<crate::maneuver::Reorientation>,
     /// Each mission's index (m²) of the repaired motion, in the missions' order.
     pub index_m2: Vec<f64>,
     /// Every start, in order; `best` indexes it.
@@ -132,12 +141,30 @@ struct ObjectiveValue {
     cost: f64,
     index_m2: Vec<f64>,
     gradient: Vec<Vector3<f64>>,
+    /// With respect to the reorientations' rotation vectors.
+    gradient_rotations: Vec<Vector3<f64>>,
 }
 
-/// What one start leaves: how it went, its repaired knot rates and their indices.
+/// A start: its label, knot rates and reorientation rotations.
+struct Start {
+    label: String,
+    rates: Vec<Vector3<f64>>,
+    rotations: Vec<Vector3<f64>>,
+}
+
+/// The best start's motion and indices.
+struct Best {
+    rates: Vec<Vector3<f64>>,
+    rotations: Vec<Vector3<f64>>,
+    index_m2: Vec<f64>,
+}
+
+/// What one start leaves: how it went, its repaired knot rates, its rotations and their
+/// indices.
 struct StartResult {
     outcome: StartOutcome,
     rates: Vec<Vector3<f64>>,
+    rotations: Vec<Vector3<f64>>,
     index_m2: Vec<f64>,
 }
 
@@ -155,32 +182,65 @@ struct Problem<'a> {
 }
 
 impl Problem<'_> {
+    /// The free parameters of the rates: the first 3 × knots entries of y.
+    fn rate_params(&self) -> usize {
+        3 * self.settings.knot_times_s.len()
+    }
+
     fn rates(&self, y: &[f64]) -> Vec<Vector3<f64>> {
         let l = self.settings.rate_limit_rad_s;
-        y.chunks_exact(3)
+        y[..self.rate_params()]
+            .chunks_exact(3)
             .map(|c| Vector3::new(c[0].tanh(), c[1].tanh(), c[2].tanh()) * l)
             .collect()
     }
 
-    fn history(&self, rates: &[Vector3<f64>]) -> RateHistory {
-        let rows: Vec<(f64, Vector3<f64>)> = self
-            .settings
-            .knot_times_s
-            .iter()
-            .copied()
-            .zip(rates.iter().copied())
-            .collect();
-        RateHistory::from_rows(self.c0_p_to_i, &rows, None).expect("at least one knot")
+    /// The reorientations' rotation vectors: the rest of y (free).
+    fn rotations(&self, y: &[f64]) -> Vec<Vector3<f64>> {
+        y[self.rate_params()..]
+            .chunks_exact(3)
+            .map(|c| Vector3::new(c[0], c[1], c[2]))
+            .collect()
     }
 
-    /// `(Σ w ln J, J per mission)` of `rates` and, if asked, the gradient with respect to
-    /// the rates.
+    fn reorientations(&self, rotations: &[Vector3<f64>]) -> Vec<crate::maneuver::Reorientation> {
+        self.settings
+            .reorient_times_s
+            .iter()
+            .zip(rotations)
+            .map(|(t, r)| crate::maneuver::Reorientation {
+                t_s: *t,
+                rotation_p: *r,
+                kind: crate::maneuver::SwitchKind::Ideal,
+                turn_s: 1.0,
+            })
+            .collect()
+    }
+
+    fn history(&self, rates: &[Vector3<f64>], rotations: &[Vector3<f64>]) -> RateHistory {
+        let times = &self.settings.knot_times_s;
+        let mut h = RateHistory::with_reorientations(
+            0.0,
+            self.c0_p_to_i,
+            rates[0],
+            self.reorientations(rotations),
+        );
+        for (t, w) in times.iter().zip(rates).skip(1) {
+            h.ramp_to(*t, *w);
+        }
+        h.hold();
+        h
+    }
+
+    /// `(Σ w ln J, J per mission)` of the motion and, if asked, the gradient with respect to
+    /// the rates and the rotations.
     fn objective(
         &self,
         rates: &[Vector3<f64>],
+        rotations: &[Vector3<f64>],
         with_gradient: bool,
     ) -> Result<ObjectiveValue, FilterError> {
-        let history = self.history(rates);
+        let history = self.history(rates, rotations);
         let tape = Tape::record(self.system, &history, self.config, self.p0.clone())?;
         let j: Vec<f64> = self.lambdas.iter().map(|(l, _)| tape.index(l)).collect();
         let cost: f64 = j
@@ -189,18 +249,22 @@ impl Problem<'_> {
             .map(|(j, (_, w))| w * j.ln())
             .sum();
         let mut grad = vec![Vector3::zeros(); rates.len()];
+        let mut grad_rot = vec![Vector3::zeros(); rotations.len()];
         if with_gradient {
             // ∇ Σ w ln J = ∇ tr((Σ (w/J) Λ) P).
             let mut lambda = DMatrix::zeros(self.p0.nrows(), self.p0.ncols());
             for ((l, w), jm) in self.lambdas.iter().zip(&j) {
                 lambda += l * (w / jm);
             }
-            grad = tape.gradient(self.system, &history, &lambda);
+            let g = tape.motion_gradient(self.system, &history, &lambda);
+            grad = g.rows;
+            grad_rot = g.reorientations;
         }
         Ok(ObjectiveValue {
             cost,
             index_m2: j,
             gradient: grad,
+            gradient_rotations: grad_rot,
         })
     }
 
@@ -213,8 +277,9 @@ impl Problem<'_> {
         *self.evaluations.lock().expect("not poisoned") += 1;
         let l = self.settings.rate_limit_rad_s;
         let rates = self.rates(y);
+        let rotations = self.rotations(y);
         let value = self
-            .objective(&rates, true)
+            .objective(&rates, &rotations, true)
             .map_err(|e| argmin::core::Error::msg(e.to_string()))?;
         let mut cost = value.cost;
         let mut grad_rates = value.gradient;
@@ -233,13 +298,18 @@ impl Problem<'_> {
                 }
             }
         }
-        // Through ω = L tanh(y).
+        // Through ω = L tanh(y); the rotations are free.
+        let nr = self.rate_params();
         let grad: Vec<f64> = y
             .iter()
             .enumerate()
             .map(|(i, yi)| {
-                let t = yi.tanh();
-                grad_rates[i / 3][i % 3] * l * (1.0 - t * t)
+                if i < nr {
+                    let t = yi.tanh();
+                    grad_rates[i / 3][i % 3] * l * (1.0 - t * t)
+                } else {
+                    value.gradient_rotations[(i - nr) / 3][(i - nr) % 3]
+                }
             })
             .collect();
         *self.cache.lock().expect("not poisoned") = Some(Evaluation {
@@ -330,69 +400,100 @@ pub fn optimize_slew(
         evaluations: Mutex::new(0),
     };
     let l = settings.rate_limit_rad_s;
-    let mut all: Vec<(String, Vec<Vector3<f64>>)> = starts.to_vec();
+    let nj = settings.reorient_times_s.len();
+    // The caller's starts turn 90° about platform x, y, z, x, … at the reorientations.
+    let quarter_turns: Vec<Vector3<f64>> = (0..nj)
+        .map(|j| {
+            let mut r = Vector3::zeros();
+            r[j % 3] = std::f64::consts::FRAC_PI_2;
+            r
+        })
+        .collect();
+    let mut all: Vec<Start> = starts
+        .iter()
+        .map(|(label, rates)| Start {
+            label: label.clone(),
+            rates: rates.clone(),
+            rotations: quarter_turns.clone(),
+        })
+        .collect();
     for s in 0..settings.random_starts {
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(settings.seed);
         rng.set_stream(s as u64);
-        let rates = (0..k)
-            .map(|_| {
-                Vector3::new(
-                    rng.gen_range(-1.0..1.0),
-                    rng.gen_range(-1.0..1.0),
-                    rng.gen_range(-1.0..1.0),
-                ) * (0.7 * l)
-            })
-            .collect();
-        all.push((format!("random {}", s + 1), rates));
+        let mut unit = || {
+            Vector3::new(
+                rng.gen_range(-1.0..1.0),
+                rng.gen_range(-1.0..1.0),
+                rng.gen_range(-1.0..1.0),
+            )
+        };
+        let rates = (0..k).map(|_| unit() * (0.7 * l)).collect();
+        let rotations = (0..nj).map(|_| unit() * 2.0).collect();
+        all.push(Start {
+            label: format!("random {}", s + 1),
+            rates,
+            rotations,
+        });
     }
     let outcomes: Vec<Result<StartResult, OptimizeError>> = all
         .par_iter()
-        .map(|(label, start)| {
-            let mut start = start.clone();
-            start.resize(k, *start.last().unwrap_or(&Vector3::zeros()));
-            repair(&mut start, settings);
-            let y0: Vec<f64> = start
-                .iter()
-                .flat_map(|w| {
-                    (0..3).map(move |a| (w[a] / l).clamp(-START_LIMIT, START_LIMIT).atanh())
+        .map(
+            |Start {
+                 label,
+                 rates: start,
+                 rotations,
+             }| {
+                let mut start = start.clone();
+                start.resize(k, *start.last().unwrap_or(&Vector3::zeros()));
+                repair(&mut start, settings);
+                let y0: Vec<f64> = start
+                    .iter()
+                    .flat_map(|w| {
+                        (0..3).map(move |a| (w[a] / l).clamp(-START_LIMIT, START_LIMIT).atanh())
+                    })
+                    .chain(rotations.iter().flat_map(|r| r.iter().copied()))
+                    .collect();
+                // Each start its own problem (cache, counts), sharing the system.
+                let own = Problem {
+                    cache: Mutex::new(None),
+                    evaluations: Mutex::new(0),
+                    lambdas: problem.lambdas.clone(),
+                    ..problem.shallow()
+                };
+                let initial = own
+                    .objective(&own.rates(&y0), &own.rotations(&y0), false)?
+                    .cost;
+                let solver = LBFGS::new(MoreThuenteLineSearch::new(), 10)
+                    .with_tolerance_cost(1e-10)
+                    .map_err(|e| OptimizeError::Settings(e.to_string()))?;
+                let res = Executor::new(&own, solver)
+                    .configure(|s| s.param(y0.clone()).max_iters(settings.max_iters))
+                    .run()
+                    .map_err(|e| OptimizeError::Settings(e.to_string()))?;
+                let state = res.state();
+                let best_y = state.get_best_param().cloned().unwrap_or(y0);
+                let mut rates = own.rates(&best_y);
+                repair(&mut rates, settings);
+                let rotations = own.rotations(&best_y);
+                let last = own.objective(&rates, &rotations, false)?;
+                let evaluations = *own.evaluations.lock().expect("not poisoned");
+                Ok(StartResult {
+                    outcome: StartOutcome {
+                        label: label.clone(),
+                        initial_objective: initial,
+                        final_objective: last.cost,
+                        iterations: state.get_iter(),
+                        evaluations,
+                    },
+                    rates,
+                    rotations,
+                    index_m2: last.index_m2,
                 })
-                .collect();
-            // Each start its own problem (cache, counts), sharing the system.
-            let own = Problem {
-                cache: Mutex::new(None),
-                evaluations: Mutex::new(0),
-                lambdas: problem.lambdas.clone(),
-                ..problem.shallow()
-            };
-            let initial = own.objective(&own.rates(&y0), false)?.cost;
-            let solver = LBFGS::new(MoreThuenteLineSearch::new(), 10)
-                .with_tolerance_cost(1e-10)
-                .map_err(|e| OptimizeError::Settings(e.to_string()))?;
-            let res = Executor::new(&own, solver)
-                .configure(|s| s.param(y0.clone()).max_iters(settings.max_iters))
-                .run()
-                .map_err(|e| OptimizeError::Settings(e.to_string()))?;
-            let state = res.state();
-            let best_y = state.get_best_param().cloned().unwrap_or(y0);
-            let mut rates = own.rates(&best_y);
-            repair(&mut rates, settings);
-            let last = own.objective(&rates, false)?;
-            let evaluations = *own.evaluations.lock().expect("not poisoned");
-            Ok(StartResult {
-                outcome: StartOutcome {
-                    label: label.clone(),
-                    initial_objective: initial,
-                    final_objective: last.cost,
-                    iterations: state.get_iter(),
-                    evaluations,
-                },
-                rates,
-                index_m2: last.index_m2,
-            })
-        })
+            },
+        )
         .collect();
     let mut starts_out = Vec::new();
-    let mut best: Option<(usize, Vec<Vector3<f64>>, Vec<f64>)> = None;
+    let mut best: Option<(usize, Best)> = None;
     for (i, o) in outcomes.into_iter().enumerate() {
         let r = o?;
         let better = best.as_ref().is_none_or(|(b, ..)| {
@@ -400,18 +501,40 @@ pub fn optimize_slew(
         });
         starts_out.push(r.outcome);
         if better {
-            best = Some((i, r.rates, r.index_m2));
+            best = Some((
+                i,
+                Best {
+                    rates: r.rates,
+                    rotations: r.rotations,
+                    index_m2: r.index_m2,
+                },
+            ));
         }
     }
-    let (best, knot_rates, index_m2) = best.expect("at least one start");
-    let motion = problem.history(&knot_rates);
+    let (
+        best,
+        Best {
+            rates: knot_rates,
+            rotations,
+            index_m2,
+        },
+    ) = best.expect("at least one start");
+    // The same rotations with angles in [0, π] (the design variables are free).
+    let rotations: Vec<Vector3<f64>> = rotations.iter().map(principal_rotation).collect();
+    let motion = problem.history(&knot_rates, &rotations);
     Ok(OptimizedDesign {
         motion,
         knot_rates,
+        reorientations: problem.reorientations(&rotations),
         index_m2,
         starts: starts_out,
         best,
     })
+}
+
+/// The rotation vector of the same rotation with its angle in [0, π].
+pub fn principal_rotation(r: &Vector3<f64>) -> Vector3<f64> {
+    nalgebra::Rotation3::new(*r).scaled_axis()
 }
 
 fn starts_out_objective(starts: &[StartOutcome], i: usize) -> f64 {
@@ -445,6 +568,9 @@ pub struct SlewSettings {
     pub random_starts: usize,
     pub seed: u64,
     pub max_iters: u64,
+    /// Ideal reorientations (known jumps), at knots spread evenly over the run; their
+    /// rotations are designed.
+    pub reorientations: usize,
 }
 
 /// What a design reports besides its motion (summary.json, the `design` command).
@@ -542,9 +668,22 @@ impl super::Designer for OptimizedSlew {
         for (label, p) in &self.start_profiles {
             starts.push((label.clone(), sample(p.as_ref())));
         }
+        // The reorientations at the knots nearest (j + 1)/(N + 1) of the run.
+        let n = self.settings.reorientations;
+        let reorient_times_s: Vec<f64> = (0..n)
+            .map(|j| {
+                let target = config.duration_s * (j + 1) as f64 / (n + 1) as f64;
+                knots
+                    .iter()
+                    .copied()
+                    .min_by(|a, b| (a - target).abs().total_cmp(&(b - target).abs()))
+                    .unwrap_or(target)
+            })
+            .collect();
         let settings = OptimizeSettings {
             rate_limit_rad_s: self.settings.rate_limit_rad_s,
             accel_limit_rad_s2: self.settings.accel_limit_rad_s2,
+            reorient_times_s,
             knot_times_s: knots,
             random_starts: self.settings.random_starts,
             seed: self.settings.seed,
@@ -566,7 +705,7 @@ impl super::Designer for OptimizedSlew {
         self.motion = design.motion.clone();
         let record = crate::filter::run_calibration(system, &self.motion, config, p0, observer)?;
         self.summary = Some(DesignSummary {
-            reorientations: 0,
+            reorientations: design.reorientations.len(),
             missions: self.missions.iter().map(|m| m.name.clone()).collect(),
             index_m2: design.index_m2.clone(),
             starts: design.starts.len(),

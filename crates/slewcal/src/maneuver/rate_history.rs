@@ -66,10 +66,10 @@ pub(crate) struct KnotSlot {
 }
 
 /// The knots of `[t0, t1]`: at most [`KNOT_S`] apart, cut at the reorientations inside.
-pub(crate) fn knot_slots(t0: f64, t1: f64, reorient: Option<&Reorientation>) -> Vec<KnotSlot> {
-    // Cut points: the ends, the ideal jump or the flown turn's start and end.
+pub(crate) fn knot_slots(t0: f64, t1: f64, reorients: &[Reorientation]) -> Vec<KnotSlot> {
+    // Cut points: the ends, each ideal jump and each flown turn's start and end.
     let mut cuts = vec![t0, t1];
-    if let Some(r) = reorient {
+    for r in reorients {
         for t in [
             r.t_s,
             r.t_s
@@ -89,22 +89,19 @@ pub(crate) fn knot_slots(t0: f64, t1: f64, reorient: Option<&Reorientation>) -> 
     let mut slots = Vec::new();
     for w in cuts.windows(2) {
         let (a, bnd) = (w[0], w[1]);
-        let mut jump = match reorient {
-            Some(r) if r.kind == SwitchKind::Ideal && (a - r.t_s).abs() < 1e-12 => {
-                Some(Rotation3::new(r.rotation_p).into_inner())
-            }
-            _ => None,
-        };
-        let extra = match reorient {
-            Some(r)
-                if r.kind == SwitchKind::Flown
-                    && a >= r.t_s - 1e-12
-                    && bnd <= r.t_s + r.turn_s + 1e-12 =>
-            {
-                r.rotation_p / r.turn_s
-            }
-            _ => Vector3::zeros(),
-        };
+        // The ideal jumps at a, in the order given (C ← C R₁ R₂ …).
+        let mut jump = reorients
+            .iter()
+            .filter(|r| r.kind == SwitchKind::Ideal && (a - r.t_s).abs() < 1e-12)
+            .map(|r| Rotation3::new(r.rotation_p).into_inner())
+            .reduce(|x, y| x * y);
+        let extra = reorients
+            .iter()
+            .filter(|r| {
+                r.kind == SwitchKind::Flown && a >= r.t_s - 1e-12 && bnd <= r.t_s + r.turn_s + 1e-12
+            })
+            .map(|r| r.rotation_p / r.turn_s)
+            .sum();
         let n = steps_in_span(bnd - a, KNOT_S);
         let h = (bnd - a) / n as f64;
         for i in 0..n {
@@ -152,7 +149,8 @@ pub(crate) fn build_knots(
 /// A body rate ramping linearly between rows, and the attitude it turns (see the module doc).
 #[derive(Debug, Clone, PartialEq)]
 pub struct RateHistory {
-    reorient: Option<Reorientation>,
+    /// The reorientations, in time order.
+    reorients: Vec<Reorientation>,
     knots: Vec<Knot>,
     /// Attitude, rate and time at the last row.
     c_end: Matrix3<f64>,
@@ -173,8 +171,19 @@ impl RateHistory {
         w0: Vector3<f64>,
         reorient: Option<Reorientation>,
     ) -> Self {
+        Self::with_reorientations(t_s, c0_p_to_i, w0, reorient.into_iter().collect())
+    }
+
+    /// A history with any number of reorientations (sorted by time here).
+    pub fn with_reorientations(
+        t_s: f64,
+        c0_p_to_i: Matrix3<f64>,
+        w0: Vector3<f64>,
+        mut reorients: Vec<Reorientation>,
+    ) -> Self {
+        reorients.sort_by(|a, b| a.t_s.total_cmp(&b.t_s));
         Self {
-            reorient,
+            reorients,
             knots: Vec::new(),
             c_end: c0_p_to_i,
             w_end: w0,
@@ -207,7 +216,7 @@ impl RateHistory {
         if self.held || t1 <= self.t_end {
             return;
         }
-        let slots = knot_slots(self.t_end, t1, self.reorient.as_ref());
+        let slots = knot_slots(self.t_end, t1, &self.reorients);
         self.c_end = build_knots(
             &slots,
             self.t_end,
@@ -229,38 +238,48 @@ impl RateHistory {
             return;
         }
         let zero = Vector3::zeros();
-        // (start, extra body rate, jump at the start) of each constant-rate piece.
-        let mut pieces: Vec<(f64, Vector3<f64>, Option<Matrix3<f64>>)> =
-            vec![(self.t_end, zero, None)];
-        if let Some(r) = &self.reorient {
+        // The constant-rate pieces from the last row: cut at every jump and flown turn still
+        // ahead (a jump exactly at the last row belongs here: a ramp applies only the jumps
+        // at its start).
+        let mut cuts = vec![self.t_end];
+        for r in &self.reorients {
             match r.kind {
-                SwitchKind::Ideal if r.t_s > self.t_end => {
-                    pieces.push((r.t_s, zero, Some(Rotation3::new(r.rotation_p).into_inner())))
-                }
+                SwitchKind::Ideal if r.t_s > self.t_end - 1e-12 => cuts.push(r.t_s),
                 SwitchKind::Flown if r.t_s + r.turn_s > self.t_end => {
-                    let extra = r.rotation_p / r.turn_s;
-                    if r.t_s > self.t_end {
-                        pieces.push((r.t_s, extra, None));
-                    } else {
-                        pieces[0].1 = extra;
-                    }
-                    pieces.push((r.t_s + r.turn_s, zero, None));
+                    cuts.push(r.t_s);
+                    cuts.push(r.t_s + r.turn_s);
                 }
                 _ => {}
             }
         }
+        cuts.retain(|t| *t >= self.t_end - 1e-12);
+        cuts.sort_by(f64::total_cmp);
+        cuts.dedup_by(|x, y| (*x - *y).abs() < 1e-12);
         let mut c = self.c_end;
-        for (k, &(t0, extra, jump)) in pieces.iter().enumerate() {
-            if let Some(j) = jump {
-                c *= j;
+        for (k, &t0) in cuts.iter().enumerate() {
+            let t1 = cuts.get(k + 1).copied();
+            for r in &self.reorients {
+                if r.kind == SwitchKind::Ideal && (r.t_s - t0).abs() < 1e-12 {
+                    c *= Rotation3::new(r.rotation_p).into_inner();
+                }
             }
+            let extra: Vector3<f64> = self
+                .reorients
+                .iter()
+                .filter(|r| {
+                    r.kind == SwitchKind::Flown
+                        && t0 >= r.t_s - 1e-12
+                        && t1.map_or(f64::INFINITY, |t| t) <= r.t_s + r.turn_s + 1e-12
+                })
+                .map(|r| r.rotation_p / r.turn_s)
+                .sum();
             let knot = Knot {
                 t0,
                 c0: c,
                 w0: self.w_end + extra,
                 b: zero,
             };
-            if let Some(&(t1, ..)) = pieces.get(k + 1) {
+            if let Some(t1) = t1 {
                 c *= ramp_rotation(&knot.w0, &zero, t1 - t0);
             }
             self.knots.push(knot);
@@ -273,9 +292,14 @@ impl RateHistory {
         &self.rows
     }
 
-    /// The reorientation the motion applies, if any.
+    /// The (first) reorientation the motion applies, if any.
     pub fn reorientation(&self) -> Option<&Reorientation> {
-        self.reorient.as_ref()
+        self.reorients.first()
+    }
+
+    /// Every reorientation the motion applies, in time order.
+    pub fn reorientations(&self) -> &[Reorientation] {
+        &self.reorients
     }
 
     /// The knots of the motion, in time order (for the design gradient).
@@ -299,17 +323,17 @@ impl AttitudeProfile for RateHistory {
     }
 
     fn events(&self, duration_s: f64) -> Vec<f64> {
-        match self.reorient {
-            Some(r) => {
-                let mut e = vec![r.t_s];
-                if r.kind == SwitchKind::Flown {
-                    e.push(r.t_s + r.turn_s);
-                }
-                e.retain(|t| *t > 0.0 && *t < duration_s);
-                e
+        let mut e = Vec::new();
+        for r in &self.reorients {
+            e.push(r.t_s);
+            if r.kind == SwitchKind::Flown {
+                e.push(r.t_s + r.turn_s);
             }
-            None => Vec::new(),
         }
+        e.retain(|t| *t > 0.0 && *t < duration_s);
+        e.sort_by(f64::total_cmp);
+        e.dedup_by(|x, y| (*x - *y).abs() < 1e-12);
+        e
     }
 
     fn rate_breaks(&self, duration_s: f64) -> Vec<f64> {
@@ -349,7 +373,7 @@ mod tests {
         let t_total = 0.4;
         let mut knots = Vec::new();
         let c_end = build_knots(
-            &knot_slots(0.0, t_total, None),
+            &knot_slots(0.0, t_total, &[]),
             0.0,
             t_total,
             &Matrix3::identity(),

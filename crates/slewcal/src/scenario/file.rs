@@ -44,6 +44,25 @@ impl Scenario {
     /// Read the files the scenario's keys name, relative to `dir` (the scenario file's
     /// directory): a non-empty `replay.file` into [`Scenario::replay_rates`].
     pub fn resolve_files(&mut self, dir: &Path) -> Result<(), ScenarioError> {
+        if !self.replay.reorient_file.is_empty() {
+            let value = self.replay.reorient_file.clone();
+            let file: PathBuf = dir.join(&value);
+            let text = std::fs::read_to_string(&file).map_err(|e| ScenarioError::ReadKeyFile {
+                key: "replay.reorient_file".into(),
+                value: value.clone(),
+                path: file.clone(),
+                source: e.into(),
+            })?;
+            let rows = crate::sim::recorded::parse_reorient_csv(&text).map_err(|source| {
+                ScenarioError::RateFile {
+                    key: "replay.reorient_file".into(),
+                    value,
+                    path: file,
+                    source: Box::new(source),
+                }
+            })?;
+            self.replay_reorientations = Some(rows);
+        }
         if self.replay.file.is_empty() {
             return Ok(());
         }

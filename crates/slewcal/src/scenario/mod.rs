@@ -174,6 +174,10 @@ macro_rules! scenario_sections {
             /// [`Scenario::from_file`] (or [`Scenario::resolve_files`]); not part of the file.
             #[serde(skip)]
             pub replay_rates: Option<Vec<(f64, nalgebra::Vector3<f64>)>>,
+            /// The ideal reorientations `(t, rotation vector in rad)` of the `replay`
+            /// calibration, read from `replay.reorient_file`; not part of the file.
+            #[serde(skip)]
+            pub replay_reorientations: Option<Vec<(f64, nalgebra::Vector3<f64>)>>,
         }
 
         impl Scenario {

@@ -32,6 +32,8 @@ pub const FIXES_CSV: &str = "fixes.csv";
 pub const STATIC_CSV: &str = "static.csv";
 /// A designed slew's rate history, the `replay.file` of [`SCENARIO_TOML`].
 pub const SLEW_CSV: &str = "slew.csv";
+/// An optimized slew's ideal reorientations, the `replay.reorient_file` of [`SCENARIO_TOML`].
+pub const REORIENT_CSV: &str = "reorient.csv";
 /// The scenario that estimates from the set.
 pub const SCENARIO_TOML: &str = "scenario.toml";
 /// What was injected ([`Truth`]); written last, it marks a complete set.

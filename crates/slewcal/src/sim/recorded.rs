@@ -417,6 +417,36 @@ pub fn format_rate_csv(rates: &[(f64, Vector3<f64>)]) -> String {
     out
 }
 
+/// Header of a reorientation file: each row an ideal (known, instantaneous) reorientation at
+/// `time_s`, the rotation vector in platform axes (deg), applied as `C ← C R` at that instant.
+pub const REORIENT_CSV_HEADER: &str = "time_s,rx_deg,ry_deg,rz_deg";
+
+/// A reorientation file of `(t, rotation vector in rad)`, written in degrees.
+pub fn format_reorient_csv(rows: &[(f64, Vector3<f64>)]) -> String {
+    let mut out = String::from(REORIENT_CSV_HEADER);
+    out.push('\n');
+    for (t, r) in rows {
+        let d = r.map(f64::to_degrees);
+        out.push_str(&format!("{t:?},{:?},{:?},{:?}\n", d.x, d.y, d.z));
+    }
+    out
+}
+
+/// Parse a reorientation file ([`format_reorient_csv`]): increasing finite times, the
+/// rotation vectors in degrees, returned in radians.
+pub fn parse_reorient_csv(text: &str) -> Result<Vec<(f64, Vector3<f64>)>, RateCsvError> {
+    let (_, rows) = parse_table(text, &[REORIENT_CSV_HEADER])?;
+    Ok(rows
+        .into_iter()
+        .map(|(_, v)| {
+            (
+                v[0],
+                Vector3::new(v[1].to_radians(), v[2].to_radians(), v[3].to_radians()),
+            )
+        })
+        .collect())
+}
+
 /// Parse a rate file written by [`format_rate_csv`] (or by hand, or by a test stand): a header
 /// naming the four columns, then rows with increasing finite times starting at 0.
 pub fn parse_rate_csv(text: &str) -> Result<Vec<(f64, Vector3<f64>)>, RateCsvError> {

@@ -20,7 +20,7 @@ pub struct DesignRequest {
     pub mission: Option<String>,
     /// One slew for every mission in `study.missions` (`Σ_m ln J_m`).
     pub joint: bool,
-    /// Ideal reorientations allowed (only 0 is designed so far).
+    /// Ideal reorientations the slew makes (0: flown motion only).
     pub reorientations: usize,
     /// Override `optimized_slew.seed` and `optimized_slew.random_starts`.
     pub seed: Option<u64>,
@@ -52,14 +52,15 @@ pub fn design_slew(
     scenario: &Scenario,
     request: &DesignRequest,
 ) -> Result<DesignOutcome, StudyError> {
-    if request.reorientations > 0 {
-        return Err(StudyError::Argument {
+    let mut scenario = scenario.clone();
+    scenario.optimized_slew.reorientations = u32::try_from(request.reorientations)
+        .ok()
+        .filter(|n| *n <= 12)
+        .ok_or_else(|| StudyError::Argument {
             name: "reorientations".into(),
             value: request.reorientations.to_string(),
-            allowed: "0 (ideal reorientations as design variables are not built yet)".into(),
-        });
-    }
-    let mut scenario = scenario.clone();
+            allowed: "0 ≤ reorientations ≤ 12".into(),
+        })?;
     if let Some(seed) = request.seed {
         scenario.optimized_slew.seed = u32::try_from(seed)
             .ok()
@@ -156,6 +157,7 @@ fn joint_design(
     })?;
     run.mission = Some("joint".into());
     run.slew = Some(designer.motion().rows().to_vec());
+    run.reorientations = super::ideal_reorientations(designer.motion());
     if let Some(summary) = designer.design_summary() {
         let all: Vec<&MissionRun> = missions.iter().collect();
         run.design = Some(design_report(scenario, system, name, summary, &all)?);

@@ -47,6 +47,12 @@ pub fn sigma_file_name(stem: &str) -> String {
     format!("sigma_{stem}.csv")
 }
 
+/// `reorient_<stem>.csv`: a designed slew's ideal reorientations
+/// ([`crate::sim::recorded::format_reorient_csv`]).
+pub fn reorient_file_name(stem: &str) -> String {
+    format!("reorient_{stem}.csv")
+}
+
 /// `slew_<stem>.csv`: a designed slew's rate history.
 pub fn slew_file_name(stem: &str) -> String {
     format!("slew_{stem}.csv")
@@ -149,6 +155,12 @@ pub fn data_files(study: &Study) -> Vec<(String, String)> {
             out.push((
                 slew_file_name(&stem),
                 crate::sim::recorded::format_rate_csv(rates),
+            ));
+        }
+        if !c.reorientations.is_empty() {
+            out.push((
+                reorient_file_name(&stem),
+                crate::sim::recorded::format_reorient_csv(&c.reorientations),
             ));
         }
     }

@@ -93,6 +93,22 @@ pub struct CalibrationRun {
     pub index_history: Vec<Vec<f64>>,
     /// What an optimizing designer reported, with its class's floor.
     pub design: Option<DesignReport>,
+    /// The ideal reorientations of a designed slew, `(t, rotation vector in platform axes,
+    /// rad)` (the `reorient_` file; empty for flown motion).
+    pub reorientations: Vec<(f64, nalgebra::Vector3<f64>)>,
+}
+
+/// The ideal reorientations a designed motion applies, `(t, rotation vector)`, for its
+/// `reorient_` file.
+pub fn ideal_reorientations(
+    motion: &crate::maneuver::RateHistory,
+) -> Vec<(f64, nalgebra::Vector3<f64>)> {
+    motion
+        .reorientations()
+        .iter()
+        .filter(|r| r.kind == SwitchKind::Ideal)
+        .map(|r| (r.t_s, r.rotation_p))
+        .collect()
 }
 
 /// An optimized design's report (summary.json `design`): the designer's summary and the floor

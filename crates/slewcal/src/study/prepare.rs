@@ -20,6 +20,9 @@ pub struct PreparedCalibration {
     pub record: CalibrationRecord,
     /// The rate history of a designed slew (what `replay.file` takes).
     pub slew: Option<Vec<(f64, Vector3<f64>)>>,
+    /// The ideal reorientations a designed slew chose itself, `(t, rotation vector)` (what
+    /// `replay.reorient_file` takes; an improved slew's comes from its scenario instead).
+    pub reorientations: Vec<(f64, Vector3<f64>)>,
 }
 
 /// [`prepare_calibration`] for a caller without missions at hand: the scenario's missions are
@@ -61,6 +64,7 @@ pub(super) fn prepare_validated(
     missions: &[MissionRun],
 ) -> Result<PreparedCalibration, StudyError> {
     let kind = calibration_kind(name)?;
+    let mut own_reorientations = Vec::new();
     let (profile, designed_for, slew): (Box<dyn AttitudeProfile>, _, _) = if kind.designed() {
         let m = designed_mission(missions, mission)?;
         // Designed without observers (nothing of the design run is kept but its rates).
@@ -77,13 +81,24 @@ pub(super) fn prepare_validated(
                 source,
             })?;
         let rates = designer.motion().rows().to_vec();
-        // The designed motion replayed from its rate history, as `simulate` writes it.
-        let replay = RateHistory::from_rows(
-            system.fixture.c_site_to_i(),
-            &rates,
-            kind.reorientation(scenario),
-        )
-        .ok_or_else(|| StudyError::NoDesignedSlew { name: name.into() })?;
+        // The designed motion replayed from its rate history and its reorientations (the
+        // scenario's for an improved slew, the design's own for an optimized one), as
+        // `simulate` writes them.
+        let mut reorients: Vec<crate::maneuver::Reorientation> =
+            kind.reorientation(scenario).into_iter().collect();
+        if reorients.is_empty() {
+            own_reorientations = crate::study::ideal_reorientations(designer.motion());
+            reorients = designer.motion().reorientations().to_vec();
+        }
+        let (&(t0, w0), rest) = rates
+            .split_first()
+            .ok_or_else(|| StudyError::NoDesignedSlew { name: name.into() })?;
+        let mut replay =
+            RateHistory::with_reorientations(t0, system.fixture.c_site_to_i(), w0, reorients);
+        for &(t, w) in rest {
+            replay.ramp_to(t, w);
+        }
+        replay.hold();
         (Box::new(replay), Some(m.name.clone()), Some(rates))
     } else {
         let p = kind
@@ -112,6 +127,7 @@ pub(super) fn prepare_validated(
         profile,
         record,
         slew,
+        reorientations: own_reorientations,
     })
 }
 
@@ -122,6 +138,17 @@ impl PreparedCalibration {
     /// where the calibration has it. Not resolved: [`Scenario::replay_rates`] is empty until
     /// the written scenario is read back ([`Scenario::from_file`]).
     pub fn estimate_scenario(&self, scenario: &Scenario, slew_file: &str) -> Scenario {
+        self.estimate_scenario_with(scenario, slew_file, "")
+    }
+
+    /// [`PreparedCalibration::estimate_scenario`] with the design's own reorientations in
+    /// `reorient_file` (where it has any).
+    pub fn estimate_scenario_with(
+        &self,
+        scenario: &Scenario,
+        slew_file: &str,
+        reorient_file: &str,
+    ) -> Scenario {
         let mut s = scenario.clone();
         match &self.slew {
             Some(_) => {
@@ -130,10 +157,14 @@ impl PreparedCalibration {
                 s.replay.reorient = crate::scenario::calibration(&self.name)
                     .and_then(|k| k.reorientation(scenario))
                     .is_some();
+                if !self.reorientations.is_empty() {
+                    s.replay.reorient_file = reorient_file.into();
+                }
             }
             None => s.study.calibrations = vec![self.name.clone()],
         }
         s.replay_rates = None;
+        s.replay_reorientations = None;
         s
     }
 }

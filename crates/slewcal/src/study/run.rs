@@ -237,6 +237,7 @@ pub(super) fn designed_calibration(
     })?;
     run.mission = Some(mission.name.clone());
     run.slew = Some(designer.motion().rows().to_vec());
+    run.reorientations = super::ideal_reorientations(designer.motion());
     if let Some(mut summary) = designer.design_summary() {
         summary.missions = vec![mission.name.clone()];
         run.design = Some(design_report(scenario, system, name, summary, &[mission])?);
@@ -244,8 +245,8 @@ pub(super) fn designed_calibration(
     Ok(run)
 }
 
-/// An optimizing designer's report with the floor of its class (flown motion: the only class
-/// designed so far) for the design covector form of each of `missions`.
+/// An optimizing designer's report with the floor of its class (flown motion, or with its
+/// number of ideal reorientations) for the design covector form of each of `missions`.
 pub(super) fn design_report(
     scenario: &Scenario,
     system: &System,
@@ -258,16 +259,16 @@ pub(super) fn design_report(
         .iter()
         .flat_map(|m| m.covectors.iter().filter(|c| c.form == form))
         .collect();
-    let floor = crate::design::floor::floor_index_m2(
-        system,
-        &scenario.filter_config(),
-        &cov,
-        &crate::design::floor::ManeuverClass::flown(),
-    )
-    .map_err(|source| StudyError::Floor {
-        name: name.to_string(),
-        source,
-    })?;
+    let class = match summary.reorientations {
+        0 => crate::design::floor::ManeuverClass::flown(),
+        n => crate::design::floor::ManeuverClass::with_reorientations(n),
+    };
+    let floor =
+        crate::design::floor::floor_index_m2(system, &scenario.filter_config(), &cov, &class)
+            .map_err(|source| StudyError::Floor {
+                name: name.to_string(),
+                source,
+            })?;
     Ok(super::DesignReport {
         summary,
         floor_index_m2: floor.index_m2,
@@ -391,6 +392,7 @@ pub(super) fn run_observed(
         index_history: observer.index.history,
         observability,
         design: None,
+        reorientations: Vec::new(),
     })
 }
 

@@ -30,6 +30,10 @@ section! {
         pub seed: u32 = 1, range closed(0.0, 1e8);
         /// L-BFGS iterations per start, an integer
         pub max_iters: u32 = 150, range closed(1.0, 100000.0);
+        /// ideal (known, instantaneous) reorientations the slew makes, at the knots nearest
+        /// (j + 1)/(N + 1) of the calibration, their rotations designed (0: flown motion only,
+        /// no external attitude reference), an integer
+        pub reorientations: u32 = 0, range closed(0.0, 12.0);
     }
 }
 
@@ -67,6 +71,7 @@ pub fn optimized_slew_for(s: &Scenario, system: &System, missions: Vec<DesignMis
             random_starts: o.random_starts as usize,
             seed: u64::from(o.seed),
             max_iters: u64::from(o.max_iters),
+            reorientations: o.reorientations as usize,
         },
         Some(("optimal_slew".into(), greedy)),
         vec![("baseball_stitch".into(), stitch)],

@@ -17,6 +17,10 @@ section! {
         /// apply [improved_optimal_slew]'s reorientation in the replay (true for an improved
         /// slew's file)
         pub reorient: bool = false;
+        /// reorientation file (time_s, rx_deg, ry_deg, rz_deg: ideal reorientations, C ← C R
+        /// at each time, the rotation vector in platform axes) replayed with replay.file,
+        /// relative to the scenario: an optimized slew's reorient_ file
+        pub reorient_file: String = String::new();
     }
 }
 
@@ -44,11 +48,26 @@ impl CalibrationKind for Replay {
 
     fn profile(&self, s: &Scenario, system: &System) -> Option<Box<dyn AttitudeProfile>> {
         let rates = s.replay_rates.as_ref()?;
-        Some(Box::new(RateHistory::from_rows(
-            system.fixture.c_site_to_i(),
-            rates,
-            self.reorientation(s),
-        )?))
+        let mut reorients: Vec<Reorientation> = self.reorientation(s).into_iter().collect();
+        reorients.extend(
+            s.replay_reorientations
+                .iter()
+                .flatten()
+                .map(|(t, r)| Reorientation {
+                    t_s: *t,
+                    rotation_p: *r,
+                    kind: SwitchKind::Ideal,
+                    turn_s: 1.0,
+                }),
+        );
+        let (&(t0, w0), rest) = rates.split_first()?;
+        let mut h =
+            RateHistory::with_reorientations(t0, system.fixture.c_site_to_i(), w0, reorients);
+        for &(t, w) in rest {
+            h.ramp_to(t, w);
+        }
+        h.hold();
+        Some(Box::new(h))
     }
 
     fn validate_listed(&self, s: &Scenario, _i: usize) -> Result<(), ScenarioError> {
