@@ -53,33 +53,13 @@ pub fn design_slew(
     request: &DesignRequest,
 ) -> Result<DesignOutcome, StudyError> {
     let mut scenario = scenario.clone();
-    scenario.optimized_slew.reorientations = u32::try_from(request.reorientations)
-        .ok()
-        .filter(|n| *n <= 12)
-        .ok_or_else(|| StudyError::Argument {
-            name: "reorientations".into(),
-            value: request.reorientations.to_string(),
-            allowed: "0 ≤ reorientations ≤ 12".into(),
-        })?;
+    let o = &mut scenario.optimized_slew;
+    o.reorientations = override_key("reorientations", "reorientations", request.reorientations)?;
     if let Some(seed) = request.seed {
-        scenario.optimized_slew.seed = u32::try_from(seed)
-            .ok()
-            .filter(|s| f64::from(*s) <= 1e8)
-            .ok_or_else(|| StudyError::Argument {
-                name: "seed".into(),
-                value: seed.to_string(),
-                allowed: "0 ≤ seed ≤ 1e8".into(),
-            })?;
+        o.seed = override_key("seed", "seed", seed as usize)?;
     }
     if let Some(n) = request.random_starts {
-        scenario.optimized_slew.random_starts = u32::try_from(n)
-            .ok()
-            .filter(|n| *n <= 64)
-            .ok_or_else(|| StudyError::Argument {
-                name: "starts".into(),
-                value: n.to_string(),
-                allowed: "0 ≤ starts ≤ 64".into(),
-            })?;
+        o.random_starts = override_key("starts", "random_starts", n)?;
     }
     scenario.study.calibrations = vec!["optimized_slew".into()];
     scenario.validate()?;
@@ -130,6 +110,27 @@ pub fn design_slew(
         design,
         others,
     })
+}
+
+/// The value of argument `name` for key `optimized_slew.<key>`, within the key's declared
+/// range (the scenario's one declaration of it), or [`StudyError::Argument`] naming the
+/// argument and that range.
+fn override_key(name: &str, key: &str, value: usize) -> Result<u32, StudyError> {
+    let full = format!("optimized_slew.{key}");
+    let range = Scenario::default()
+        .numeric_ranges()
+        .into_iter()
+        .find(|(k, _)| *k == full)
+        .map(|(_, r)| r)
+        .expect("optimized_slew declares the key with a range");
+    u32::try_from(value)
+        .ok()
+        .filter(|v| range.contains(f64::from(*v)))
+        .ok_or_else(|| StudyError::Argument {
+            name: name.into(),
+            value: value.to_string(),
+            allowed: range.text(name),
+        })
 }
 
 /// One optimized slew for every mission, `Σ_m ln J_m` (weights 1).
