@@ -37,6 +37,34 @@ fn index_of(summary: &Value, mission: &str, calibration: &str) -> f64 {
         .unwrap()
 }
 
+/// The slewing mission's fixed-time index of `replay` of the slew file `slew` (and the
+/// reorientation file `reorient`), run by `study` in `dir`.
+fn replayed_index(dir: &Path, slew: &Path, reorient: Option<&Path>) -> f64 {
+    let reorient_key = reorient.map_or(String::new(), |r| {
+        format!("reorient_file = {:?}\n", r.to_str().unwrap())
+    });
+    let replay = write(
+        dir,
+        "replay.toml",
+        &format!(
+            "[study]\ncalibrations = [\"replay\"]\nmissions = [\"slewing\"]\ncovectors = \
+             [\"fixed_time\"]\n[replay]\nfile = {:?}\n{reorient_key}",
+            slew.to_str().unwrap()
+        ),
+    );
+    let rout = dir.join("replay");
+    slewcal()
+        .arg("study")
+        .arg(&replay)
+        .args(["--quiet", "--out"])
+        .arg(&rout)
+        .assert()
+        .success();
+    let rsum: Value =
+        serde_json::from_str(&fs::read_to_string(rout.join("summary.json")).unwrap()).unwrap();
+    index_of(&rsum, "slewing", "replay")
+}
+
 #[test]
 fn optimized_slew_study_replay_and_montecarlo() {
     let dir = tempfile::tempdir().unwrap();
@@ -80,26 +108,7 @@ fn optimized_slew_study_replay_and_montecarlo() {
     // The slew file replayed: the same index.
     let slew = out.join("slew_optimized_slew_slewing.csv");
     assert!(slew.exists());
-    let replay = write(
-        dir.path(),
-        "replay.toml",
-        &format!(
-            "[study]\ncalibrations = [\"replay\"]\nmissions = [\"slewing\"]\ncovectors = \
-             [\"fixed_time\"]\n[replay]\nfile = {:?}\n",
-            slew.to_str().unwrap()
-        ),
-    );
-    let rout = dir.path().join("replay");
-    slewcal()
-        .arg("study")
-        .arg(&replay)
-        .args(["--quiet", "--out"])
-        .arg(&rout)
-        .assert()
-        .success();
-    let rsum: Value =
-        serde_json::from_str(&fs::read_to_string(rout.join("summary.json")).unwrap()).unwrap();
-    let replayed = index_of(&rsum, "slewing", "replay");
+    let replayed = replayed_index(dir.path(), &slew, None);
     assert!(
         (replayed - optimized).abs() < 1e-6 * optimized,
         "replayed {replayed} vs designed {optimized}"
@@ -243,29 +252,8 @@ fn optimized_slew_with_one_reorientation() {
     let reorient = out.join("reorient_optimized_slew_slewing.csv");
     assert!(reorient.exists());
 
-    let replay = write(
-        dir.path(),
-        "replay.toml",
-        &format!(
-            "[study]\ncalibrations = [\"replay\"]\nmissions = [\"slewing\"]\ncovectors = \
-             [\"fixed_time\"]\n[replay]\nfile = {:?}\nreorient_file = {:?}\n",
-            out.join("slew_optimized_slew_slewing.csv")
-                .to_str()
-                .unwrap(),
-            reorient.to_str().unwrap()
-        ),
-    );
-    let rout = dir.path().join("replay");
-    slewcal()
-        .arg("study")
-        .arg(&replay)
-        .args(["--quiet", "--out"])
-        .arg(&rout)
-        .assert()
-        .success();
-    let rsum: Value =
-        serde_json::from_str(&fs::read_to_string(rout.join("summary.json")).unwrap()).unwrap();
-    let replayed = index_of(&rsum, "slewing", "replay");
+    let slew = out.join("slew_optimized_slew_slewing.csv");
+    let replayed = replayed_index(dir.path(), &slew, Some(&reorient));
     assert!(
         (replayed - index).abs() < 1e-6 * index,
         "replayed {replayed} vs designed {index}"
