@@ -121,6 +121,18 @@ impl SensorInput {
         }
     }
 
+    /// The input moved by `d` along coordinate `k` of `(ω, f, ω̇)` (0–8), for central
+    /// differences over the inputs.
+    pub fn moved(&self, k: usize, d: f64) -> Self {
+        let mut v = *self;
+        match k {
+            0..=2 => v.omega_ip_p[k] += d,
+            3..=5 => v.f_p[k - 3] += d,
+            _ => v.omega_dot_ip_p[k - 6] += d,
+        }
+        v
+    }
+
     /// The input the given triad reads.
     pub fn of(&self, triad: Triad) -> &Vector3<f64> {
         match triad {

@@ -55,21 +55,6 @@ pub struct Compensation<'a> {
 
 impl<'a> Compensation<'a> {
     pub fn new(model: &'a ErrorModel, theta: &DVector<f64>) -> Self {
-        let affine = [Triad::Gyro, Triad::Accel].map(|triad| {
-            let terms = model.terms().iter().filter(|t| t.term.triad() == triad);
-            if !terms.clone().all(|t| t.term.is_affine_in_input()) {
-                return None;
-            }
-            let at = |u: Vector3<f64>| model.reading_error(triad, &SensorInput::new(u, u), theta);
-            let c = at(Vector3::zeros());
-            let mut m = Matrix3::identity();
-            for i in 0..3 {
-                let mut e = Vector3::zeros();
-                e[i] = 1.0;
-                m.set_column(i, &(e + at(e) - c));
-            }
-            m.try_inverse().map(|inv| (inv, c))
-        });
         // J of the affine terms: the change of each one's error with a unit of its own input.
         let mut i_plus_j_affine = Matrix6::identity();
         let mut varying = Vec::new();
@@ -80,10 +65,7 @@ impl<'a> Compensation<'a> {
             }
             let at = |u: Vector3<f64>| model.term_reading_error(k, &SensorInput::new(u, u), theta);
             let c = at(Vector3::zeros());
-            let block = match t.term.triad() {
-                Triad::Gyro => 0,
-                Triad::Accel => 3,
-            };
+            let block = triad_row(t.term.triad());
             for i in 0..3 {
                 let mut e = Vector3::zeros();
                 e[i] = 1.0;
@@ -91,11 +73,31 @@ impl<'a> Compensation<'a> {
                 col += at(e) - c;
             }
         }
+        // A triad whose terms are all affine: `ũ = (I + A) u + c`, I + A its block of I + J.
+        let affine = [Triad::Gyro, Triad::Accel].map(|triad| {
+            let mut terms = model.terms().iter().filter(|t| t.term.triad() == triad);
+            if !terms.all(|t| t.term.is_affine_in_input()) {
+                return None;
+            }
+            let b = triad_row(triad);
+            let c = model.reading_error(
+                triad,
+                &SensorInput::new(Vector3::zeros(), Vector3::zeros()),
+                theta,
+            );
+            let m: Matrix3<f64> = i_plus_j_affine.fixed_view::<3, 3>(b, b).into_owned();
+            m.try_inverse().map(|inv| (inv, c))
+        });
         let zero = theta.iter().all(|x| *x == 0.0);
-        let constant_map = if zero || !varying.is_empty() {
-            None
-        } else {
-            i_plus_j_affine.try_inverse()
+        // With every term affine the map is constant: the two triads' inverses.
+        let constant_map = match (&affine, zero || !varying.is_empty()) {
+            ([Some((mg, _)), Some((ma, _))], false) => {
+                let mut m = Matrix6::zeros();
+                m.fixed_view_mut::<3, 3>(0, 0).copy_from(mg);
+                m.fixed_view_mut::<3, 3>(3, 3).copy_from(ma);
+                Some(m)
+            }
+            _ => None,
         };
         Self {
             model,
@@ -123,10 +125,7 @@ impl<'a> Compensation<'a> {
             let mut d = Vector6::zeros();
             for &k in &self.varying {
                 let e = self.model.term_reading_error(k, v, &self.theta);
-                let row = match self.model.terms()[k].term.triad() {
-                    Triad::Gyro => 0,
-                    Triad::Accel => 3,
-                };
+                let row = triad_row(self.model.terms()[k].term.triad());
                 let mut part = d.fixed_rows_mut::<3>(row);
                 part += e;
             }
@@ -136,16 +135,7 @@ impl<'a> Compensation<'a> {
         for k in 0..6 {
             let x = if k < 3 { u.omega_ip_p[k] } else { u.f_p[k - 3] };
             let h = 1e-3 * (1.0 + x.abs());
-            let shifted = |d: f64| {
-                let mut v = *u;
-                if k < 3 {
-                    v.omega_ip_p[k] += d;
-                } else {
-                    v.f_p[k - 3] += d;
-                }
-                v
-            };
-            let col = (error(&shifted(h)) - error(&shifted(-h))) / (2.0 * h);
+            let col = (error(&u.moved(k, h)) - error(&u.moved(k, -h))) / (2.0 * h);
             let mut c = i_plus_j.column_mut(k);
             c += col;
         }
@@ -162,6 +152,14 @@ impl<'a> Compensation<'a> {
             },
             _ => compensate(self.model, raw, &self.theta),
         }
+    }
+}
+
+/// The first row of a triad's input in `(ω, f)`.
+fn triad_row(triad: Triad) -> usize {
+    match triad {
+        Triad::Gyro => 0,
+        Triad::Accel => 3,
     }
 }
 
