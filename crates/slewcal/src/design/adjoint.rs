@@ -44,7 +44,7 @@ use crate::model::kinematics::Kinematics;
 use crate::model::notation::skew;
 use crate::model::state::{nav, NAV_DIM};
 use crate::numerics::steps_in_span;
-use nalgebra::{DMatrix, Matrix3, Vector3};
+use nalgebra::{DMatrix, DVector, Matrix3, Vector3};
 
 /// The index and its gradient.
 #[derive(Debug, Clone)]
@@ -66,21 +66,35 @@ pub fn index_weight(
     covectors: &[&MissCovectors],
     weights: Option<&[f64]>,
 ) -> DMatrix<f64> {
-    let layout = system.model.layout();
-    let n = layout.dim();
-    let r = layout.instrument_range();
+    let n = system.model.layout().dim();
     let mut lambda = DMatrix::zeros(n, n);
     for (k, c) in covectors.iter().enumerate() {
         let w = weights.map_or(1.0, |w| w[k]);
-        for v in [&c.downrange_t0, &c.crossrange_t0] {
-            for i in r.clone() {
-                for j in r.clone() {
-                    lambda[(i, j)] += w * v[i] * v[j];
-                }
-            }
-        }
+        lambda += covector_weight(system, &[&c.downrange_t0, &c.crossrange_t0]) * w;
     }
     lambda
+}
+
+/// `Σ_k λ_k λ_kᵀ` of full-state covectors, on the instrument block of the full state (n × n)
+/// ([`crate::mission::statistics::instrument_part`] of each).
+pub fn covector_weight(system: &System, covectors: &[&DVector<f64>]) -> DMatrix<f64> {
+    let layout = system.model.layout();
+    let (n, r) = (layout.dim(), layout.instrument_range());
+    let mut lambda = DMatrix::zeros(n, n);
+    for v in covectors {
+        let a = crate::mission::statistics::instrument_part(&system.model, v);
+        let mut block = lambda.view_mut((r.start, r.start), (r.len(), r.len()));
+        block += &a * a.transpose();
+    }
+    lambda
+}
+
+/// The right Jacobian of SO(3), `J_r(Ω) = I − c1 [Ω×] + c2 [Ω×]²`
+/// ([`rodrigues_coefficients`]' c1, c2).
+fn right_jacobian(om: &Vector3<f64>) -> Matrix3<f64> {
+    let (_, c1, c2) = rodrigues_coefficients(om.norm_squared());
+    let k = skew(om);
+    Matrix3::identity() - k * c1 + k * k * c2
 }
 
 /// The adjoints at one step's midpoint `t_s`: of the body-frame attitude perturbation δα, of
@@ -99,8 +113,8 @@ struct UpdateRecord {
 
 /// One propagation interval of the forward pass.
 struct IntervalRecord {
-    /// The steps: midpoint time and length.
-    steps: Vec<(f64, f64)>,
+    /// The steps: the kinematics at the midpoint (what F was formed from) and the length.
+    steps: Vec<(Kinematics, f64)>,
     /// The covariance before the propagation.
     p_before: DMatrix<f64>,
     /// The interval's composed transition.
@@ -193,17 +207,6 @@ fn term_columns(
     cols.len()
 }
 
-/// The input moved by `d` along coordinate `k` of (ω, f, ω̇).
-fn shifted(u: &SensorInput, k: usize, d: f64) -> SensorInput {
-    let mut v = *u;
-    match k {
-        0..=2 => v.omega_ip_p[k] += d,
-        3..=5 => v.f_p[k - 3] += d,
-        _ => v.omega_dot_ip_p[k - 6] += d,
-    }
-    v
-}
-
 /// How each term's columns move with the nine input coordinates (ω, f, ω̇):
 /// `∂v_j/∂u_q`, constant for a term affine in its triad's input (read once), otherwise by a
 /// central difference at each step (exact: every term's columns are at most quadratic in
@@ -253,8 +256,8 @@ impl ColumnDerivatives {
             [Vector3::zeros(); MAX_TERM_DIM],
         );
         for (q, dq) in d.iter_mut().enumerate().take(coordinates) {
-            let n = term_columns(term, &shifted(u, q, 1.0), &mut p);
-            term_columns(term, &shifted(u, q, -1.0), &mut m);
+            let n = term_columns(term, &u.moved(q, 1.0), &mut p);
+            term_columns(term, &u.moved(q, -1.0), &mut m);
             for j in 0..n {
                 dq[j] = (p[j] - m[j]) * 0.5;
             }
@@ -379,7 +382,7 @@ impl Tape {
                 let k = system.kinematics(history, tm);
                 system.step_transition(&k, h, &mut step_ws, &mut step);
                 interval.compose_after(&step);
-                steps.push((tm, h));
+                steps.push((k, h));
             }
             t = t_end;
             if bp.measurements.is_empty() {
@@ -456,16 +459,15 @@ impl Tape {
             let phi_bar = (&w * &phi * &rec.p_before) * 2.0;
             // Φ̄_ni of the interval, then back over its steps.
             let mut x = phi_bar.view((0, NAV_DIM), (NAV_DIM, ni)).into_owned();
-            for &(tm, h) in rec.steps.iter().rev() {
-                let k = system.kinematics(history, tm);
+            for &(ref k, h) in rec.steps.iter().rev() {
                 let fnn = f_nn(&system.earth, &k.x_e, &k.f_e);
                 let g: Mat9 = (Mat9::identity() + fnn * (0.5 * h)) * h;
                 let f_bar = DMatrix::from_fn(NAV_DIM, ni, |r, c| {
                     (0..NAV_DIM).map(|q| g[(q, r)] * x[(q, c)]).sum::<f64>()
                 });
-                let (a_bar, w_bar, wd_bar) = step_motion_adjoint(system, &derivatives, &k, &f_bar);
+                let (a_bar, w_bar, wd_bar) = step_motion_adjoint(system, &derivatives, k, &f_bar);
                 motion_bar.push(StepAdjoint {
-                    t_s: tm,
+                    t_s: k.t_s,
                     alpha_bar: a_bar,
                     omega_bar: w_bar,
                     omega_dot_bar: wd_bar,
@@ -555,10 +557,7 @@ fn rows_adjoint(history: &RateHistory, motion_bar: &[StepAdjoint]) -> MotionGrad
             continue;
         }
         if let Some(i) = knots.iter().position(|kn| (kn.t0 - r.t_s).abs() < 1e-12) {
-            let (_, c1, c2) = rodrigues_coefficients(r.rotation_p.norm_squared());
-            let kx = skew(&r.rotation_p);
-            let jr = Matrix3::identity() - kx * c1 + kx * kx * c2;
-            reorient_bar[k] = jr.transpose() * c0_bar[i];
+            reorient_bar[k] = right_jacobian(&r.rotation_p).transpose() * c0_bar[i];
         }
     }
     MotionGradient {
@@ -570,13 +569,6 @@ fn rows_adjoint(history: &RateHistory, motion_bar: &[StepAdjoint]) -> MotionGrad
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    /// The right Jacobian `J_r(Ω) = I − c1 [Ω×] + c2 [Ω×]²`.
-    fn right_jacobian(om: &Vector3<f64>) -> Matrix3<f64> {
-        let (_, c1, c2) = rodrigues_coefficients(om.norm_squared());
-        let k = skew(om);
-        Matrix3::identity() - k * c1 + k * k * c2
-    }
 
     /// The derivatives of c1, c2: the series against central differences of the series
     /// coefficients below the switch, the closed forms against central differences of the

@@ -79,18 +79,8 @@ impl DesignMission {
 
     /// `Λ = Σ_k λ_k λ_kᵀ` on the instrument block (n × n).
     fn weight_matrix(&self, system: &System) -> DMatrix<f64> {
-        let layout = system.model.layout();
-        let n = layout.dim();
-        let r = layout.instrument_range();
-        let mut lambda = DMatrix::zeros(n, n);
-        for v in &self.covectors {
-            for i in r.clone() {
-                for j in r.clone() {
-                    lambda[(i, j)] += v[i] * v[j];
-                }
-            }
-        }
-        lambda
+        let v: Vec<&DVector<f64>> = self.covectors.iter().collect();
+        super::adjoint::covector_weight(system, &v)
     }
 }
 
@@ -385,17 +375,18 @@ pub fn optimize_slew(
     if missions.is_empty() {
         return Err(OptimizeError::Settings("no mission to design for".into()));
     }
-    let lambdas = missions
+    let lambdas: Vec<(DMatrix<f64>, f64)> = missions
         .iter()
         .map(|m| (m.weight_matrix(system), m.weight))
         .collect();
-    let problem = Problem {
+    // A problem with its own cache and count (one per start, sharing the system).
+    let problem = || Problem {
         system,
         config,
         p0: &p0,
         c0_p_to_i,
         settings,
-        lambdas,
+        lambdas: lambdas.clone(),
         cache: Mutex::new(None),
         evaluations: Mutex::new(0),
     };
@@ -453,13 +444,7 @@ pub fn optimize_slew(
                     })
                     .chain(rotations.iter().flat_map(|r| r.iter().copied()))
                     .collect();
-                // Each start its own problem (cache, counts), sharing the system.
-                let own = Problem {
-                    cache: Mutex::new(None),
-                    evaluations: Mutex::new(0),
-                    lambdas: problem.lambdas.clone(),
-                    ..problem.shallow()
-                };
+                let own = problem();
                 let initial = own
                     .objective(&own.rates(&y0), &own.rotations(&y0), false)?
                     .cost;
@@ -492,13 +477,13 @@ pub fn optimize_slew(
             },
         )
         .collect();
-    let mut starts_out = Vec::new();
+    let mut starts_out: Vec<StartOutcome> = Vec::new();
     let mut best: Option<(usize, Best)> = None;
     for (i, o) in outcomes.into_iter().enumerate() {
         let r = o?;
-        let better = best.as_ref().is_none_or(|(b, ..)| {
-            r.outcome.final_objective < starts_out_objective(&starts_out, *b)
-        });
+        let better = best
+            .as_ref()
+            .is_none_or(|(b, ..)| r.outcome.final_objective < starts_out[*b].final_objective);
         starts_out.push(r.outcome);
         if better {
             best = Some((
@@ -521,6 +506,7 @@ pub fn optimize_slew(
     ) = best.expect("at least one start");
     // The same rotations with angles in [0, π] (the design variables are free).
     let rotations: Vec<Vector3<f64>> = rotations.iter().map(principal_rotation).collect();
+    let problem = problem();
     let motion = problem.history(&knot_rates, &rotations);
     Ok(OptimizedDesign {
         motion,
@@ -535,26 +521,6 @@ pub fn optimize_slew(
 /// The rotation vector of the same rotation with its angle in [0, π].
 pub fn principal_rotation(r: &Vector3<f64>) -> Vector3<f64> {
     nalgebra::Rotation3::new(*r).scaled_axis()
-}
-
-fn starts_out_objective(starts: &[StartOutcome], i: usize) -> f64 {
-    starts[i].final_objective
-}
-
-impl<'a> Problem<'a> {
-    /// The same problem with a fresh cache and count (the lambdas are cloned by the caller).
-    fn shallow(&self) -> Problem<'a> {
-        Problem {
-            system: self.system,
-            config: self.config,
-            p0: self.p0,
-            c0_p_to_i: self.c0_p_to_i,
-            settings: self.settings,
-            lambdas: Vec::new(),
-            cache: Mutex::new(None),
-            evaluations: Mutex::new(0),
-        }
-    }
 }
 
 /// The settings of [`OptimizedSlew`] that do not depend on the run (the knots are laid at
