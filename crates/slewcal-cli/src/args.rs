@@ -83,7 +83,9 @@ pub enum Command {
     },
     /// Design one optimized slew (the calibration `optimized_slew`) and compare it with its
     /// class's floor and every thesis maneuver for the same missions; writes
-    /// slew_optimized_slew_<mission>.csv (`joint` for a joint design).
+    /// slew_optimized_slew_<mission>.csv (`joint` for a joint design). On a rate-table
+    /// scenario, design the table's sequence under [table_design] instead and write
+    /// table_design.toml.
     Design {
         /// Scenario file (TOML); the embedded thesis default when omitted.
         scenario: Option<PathBuf>,
@@ -93,17 +95,20 @@ pub enum Command {
         /// One slew for every mission in study.missions (Σ_m ln index_m).
         #[arg(long)]
         joint: bool,
-        /// Ideal reorientations allowed (only 0, flown motion, is designed so far).
+        /// Ideal (known, instantaneous) reorientations the slew makes, their rotations
+        /// designed (0: flown motion only). Not for a rate-table scenario.
         #[arg(long, default_value_t = 0)]
         reorientations: usize,
-        /// Seed of the random starts (default: optimized_slew.seed).
+        /// Seed of the random starts (default: optimized_slew.seed, or table_design.seed on a
+        /// rate table).
         #[arg(long)]
         seed: Option<u64>,
         /// Random starts besides the greedy slew and the baseball stitch (default:
-        /// optimized_slew.random_starts).
+        /// optimized_slew.random_starts), or besides rate_table.rotations on a rate table
+        /// (default: table_design.random_starts).
         #[arg(long)]
         starts: Option<usize>,
-        /// Output directory for the slew file.
+        /// Output directory for the slew file (or table_design.toml).
         #[arg(long, default_value = "slewcal-out")]
         out: PathBuf,
         /// Print the comparison as JSON instead of the table.

@@ -65,6 +65,7 @@ pub fn run(cli: Cli) -> Result<(), CliError> {
             },
             &out,
             json,
+            quiet,
         ),
         Command::Simulate {
             scenario,

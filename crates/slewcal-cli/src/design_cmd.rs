@@ -2,25 +2,41 @@
 //! [--starts N] [--out DIR] [--json]`: one optimized slew (`slewcal::study::design`), its
 //! index beside its class's floor and beside every thesis maneuver's for the same missions,
 //! and its rate file `slew_optimized_slew_<mission>.csv` (`joint` for a joint design).
+//!
+//! On a rate-table scenario (`fixture.kind = "rate_table"`) it designs the table's sequence
+//! instead (`slewcal::study::table_design`): every instrument state's 1σ beside the scenario's
+//! own rotations', their ratio and the worst, and the designed scenario `table_design.toml`.
 
 use crate::error::CliError;
 use crate::input::load_scenario;
 use crate::output::{prepare_dir, print, println, write_file};
+use crate::progress::Progress;
 use crate::tables::render;
 use slewcal::study::design::{design_slew, DesignOutcome, DesignRequest};
 use slewcal::study::files::{file_stem, reorient_file_name, slew_file_name};
+use slewcal::study::table_design::{design_table, TableDesignOutcome, TableDesignRequest};
 use slewcal::study::CalibrationRun;
 use std::path::Path;
+
+/// The designed scenario a rate-table design writes.
+pub const TABLE_DESIGN_TOML: &str = "table_design.toml";
 
 pub fn run(
     path: Option<&Path>,
     request: &DesignRequest,
     out: &Path,
     json: bool,
+    quiet: bool,
 ) -> Result<(), CliError> {
     let (scenario, origin) = load_scenario(path)?;
     prepare_dir("--out", out)?;
-    let outcome = design_slew(&scenario, request).map_err(CliError::study)?;
+    if scenario.fixture.kind == "rate_table" {
+        return table(&scenario, &origin, request, out, json, quiet);
+    }
+    let progress = Progress::counter("design", "evaluations", quiet);
+    let outcome =
+        design_slew(&scenario, request, Some(progress.ticker())).map_err(CliError::study)?;
+    progress.finish();
     let design = &outcome.design;
     let mission = design.mission.clone().unwrap_or_default();
     let file = out.join(slew_file_name(&file_stem(&design.name, Some(&mission))));
@@ -151,6 +167,190 @@ fn json_of(outcome: &DesignOutcome) -> serde_json::Value {
             "calibration": o.name,
             "mission": o.mission,
             "index_m2": indices(o),
+        })).collect::<Vec<_>>(),
+    })
+}
+
+/// The flags of a slew design that a table design has no use for.
+fn refuse_slew_flags(request: &DesignRequest) -> Result<(), CliError> {
+    let given = [
+        ("--mission", request.mission.clone()),
+        ("--joint", request.joint.then(|| "true".to_string())),
+        (
+            "--reorientations",
+            (request.reorientations != 0).then(|| request.reorientations.to_string()),
+        ),
+    ];
+    match given.into_iter().find_map(|(f, v)| v.map(|v| (f, v))) {
+        Some((flag, value)) => Err(CliError::BadArgument {
+            flag: flag.into(),
+            value,
+            allowed: "nothing on a rate-table scenario (fixture.kind = \"rate_table\" designs \
+                      the table's sequence: --seed and --starts only)"
+                .into(),
+        }),
+        None => Ok(()),
+    }
+}
+
+fn table(
+    scenario: &slewcal::scenario::Scenario,
+    origin: &str,
+    request: &DesignRequest,
+    out: &Path,
+    json: bool,
+    quiet: bool,
+) -> Result<(), CliError> {
+    refuse_slew_flags(request)?;
+    let to_u32 = |flag: &str, v: u64| {
+        u32::try_from(v).map_err(|_| CliError::BadArgument {
+            flag: flag.into(),
+            value: v.to_string(),
+            allowed: "0 … 4294967295".into(),
+        })
+    };
+    let table_request = TableDesignRequest {
+        seed: request.seed.map(|s| to_u32("--seed", s)).transpose()?,
+        random_starts: request
+            .random_starts
+            .map(|n| to_u32("--starts", n as u64))
+            .transpose()?,
+    };
+    let progress = Progress::counter("table design", "covariance runs", quiet);
+    let outcome =
+        design_table(scenario, &table_request, &|| progress.tick()).map_err(CliError::study)?;
+    progress.finish();
+    let file = out.join(TABLE_DESIGN_TOML);
+    write_file(&file, table_scenario_text(&outcome, origin))?;
+    if json {
+        return println(&serde_json::to_string_pretty(&table_json(&outcome)).expect("serializes"));
+    }
+    print(&table_report(&outcome, origin, &file.display().to_string()))
+}
+
+/// The designed scenario with a header that says where it came from and what it gives.
+fn table_scenario_text(o: &TableDesignOutcome, origin: &str) -> String {
+    let (worst_i, worst) = o.worst();
+    format!(
+        "# A rate-table sequence designed by `slewcal design` (slewcal {}) from {origin}:\n\
+         # {} turns in {:.1} s (the reference rotations: {:.1} s). Worst ratio of a state's final\n\
+         # 1σ to the reference's: {worst:.3} ({}).\n\n{}",
+        env!("CARGO_PKG_VERSION"),
+        o.design.laid.turns.len(),
+        o.design_total_s,
+        o.reference_total_s,
+        o.states[worst_i],
+        o.scenario.to_toml_string()
+    )
+}
+
+fn sequence_text(o: &TableDesignOutcome) -> String {
+    o.design
+        .laid
+        .turns
+        .iter()
+        .map(|t| {
+            format!(
+                "{:.1} s, {}{:+.0}°",
+                t.dwell_before_s,
+                t.turn.axis_name(),
+                t.turn.angle_deg()
+            )
+        })
+        .chain(std::iter::once(format!(
+            "{:.1} s",
+            o.design.laid.dwell_after_s
+        )))
+        .collect::<Vec<_>>()
+        .join(" · ")
+}
+
+fn table_report(o: &TableDesignOutcome, origin: &str, file: &str) -> String {
+    let d = &o.design;
+    let mut s = format!("slewcal design — rate table — scenario: {origin}\n");
+    s.push_str(&format!(
+        "{} starts, {} covariance runs, best from `{}`\n",
+        d.starts.len(),
+        d.evaluations(),
+        d.starts[d.best_start].label
+    ));
+    s.push_str(&format!(
+        "designed: {} turns in {:.1} s (reference: {} rotations in {:.1} s)\n  {}\n\n",
+        d.laid.turns.len(),
+        o.design_total_s,
+        o.reference_rotations,
+        o.reference_total_s,
+        sequence_text(o)
+    ));
+    let header: Vec<String> = ["state", "unit", "reference 1σ", "design 1σ", "ratio"]
+        .map(String::from)
+        .to_vec();
+    let ratios = o.ratios();
+    let rows: Vec<Vec<String>> = (0..o.states.len())
+        .map(|i| {
+            vec![
+                o.states[i].clone(),
+                o.units[i].clone(),
+                format!("{:.4e}", o.reference_sigma[i]),
+                format!("{:.4e}", o.design_sigma[i]),
+                format!("{:.3}", ratios[i]),
+            ]
+        })
+        .collect();
+    s.push_str(&render(&header, &rows));
+    let (wi, w) = o.worst();
+    s.push_str(&format!(
+        "\nworst ratio {w:.3} ({}); {} of {} states at or below 1\n",
+        o.states[wi],
+        ratios.iter().filter(|r| **r <= 1.0).count(),
+        ratios.len()
+    ));
+    if let Some((group, floor)) = o.floor() {
+        s.push_str(&format!(
+            "floor: no sequence of {:.1} s reaches a worst ratio below {floor:.3} ({group}: its \
+             information budget)\n",
+            o.design_total_s
+        ));
+    }
+    s.push_str(&format!("wrote {file}\n"));
+    s
+}
+
+fn table_json(o: &TableDesignOutcome) -> serde_json::Value {
+    let ratios = o.ratios();
+    let worst = o.worst().1;
+    serde_json::json!({
+        "fixture": "rate_table",
+        "reference_total_s": o.reference_total_s,
+        "design_total_s": o.design_total_s,
+        "worst_ratio": worst,
+        "sequence": o.design.laid.turns.iter().map(|t| serde_json::json!({
+            "axis": t.turn.axis_name(),
+            "angle_deg": t.turn.angle_deg(),
+            "dwell_before_s": t.dwell_before_s,
+            "duration_s": t.duration_s,
+        })).collect::<Vec<_>>(),
+        "dwell_after_s": o.design.laid.dwell_after_s,
+        "states": o.states,
+        "units": o.units,
+        "reference_sigma": o.reference_sigma,
+        "design_sigma": o.design_sigma,
+        "ratio": ratios,
+        "starts": o.design.starts.iter().map(|s| serde_json::json!({
+            "label": s.label,
+            "initial_worst_ratio": s.initial_worst,
+            "final_worst_ratio": s.final_worst,
+            "sweeps": s.sweeps,
+            "evaluations": s.evaluations,
+        })).collect::<Vec<_>>(),
+        "evaluations": o.design.evaluations(),
+        "floors": o.floors.iter().map(|(g, f)| serde_json::json!({
+            "group": g,
+            "worst_ratio_floor": f,
+        })).collect::<Vec<_>>(),
+        "reference_floors": o.reference_floors.iter().map(|(g, f)| serde_json::json!({
+            "group": g,
+            "worst_ratio_floor": f,
         })).collect::<Vec<_>>(),
     })
 }

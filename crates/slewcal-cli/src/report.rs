@@ -175,7 +175,11 @@ fn winner_text(summary: &Summary, m: &MissionSummary) -> String {
             .calibrations
             .iter()
             .enumerate()
-            .filter(|(_, c)| c.mission.as_deref().is_none_or(|x| x == m.name))
+            .filter(|(_, c)| {
+                c.mission
+                    .as_deref()
+                    .is_none_or(|x| x == m.name || x == slewcal::study::JOINT)
+            })
             .filter(|(k, _)| {
                 block_improvement(summary, *k)
                     .iter()

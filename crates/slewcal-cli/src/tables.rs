@@ -99,7 +99,10 @@ pub fn study_report(study: &Study, summary: &Summary, origin: &str) -> String {
         let designed = c
             .mission
             .as_ref()
-            .map(|m| format!(", designed for mission `{m}`"))
+            .map(|m| match m.as_str() {
+                slewcal::study::JOINT => ", designed for every mission jointly".to_string(),
+                m => format!(", designed for mission `{m}`"),
+            })
             .unwrap_or_default();
         out.push_str(&format!(
             "  {}{sw}{designed}: {} steps\n",

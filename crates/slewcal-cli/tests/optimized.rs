@@ -297,3 +297,69 @@ fn optimized_slew_with_one_reorientation() {
         report["nees"]["instrument_mean"].as_f64().unwrap()
     );
 }
+
+/// `optimized_slew.design_for = "joint"` in a study: one run for both missions, its mission
+/// `joint`, written as `slew_optimized_slew_joint.csv`, listed in every mission's results, and
+/// started also from each mission's own optimized slew; with weights 1 and 4 the stabilized
+/// mission's index is no worse than with weights 1 and 1.
+#[test]
+fn joint_design_in_a_study_is_one_run_for_every_mission() {
+    let dir = tempfile::tempdir().unwrap();
+    let run = |name: &str, extra: &str| -> Value {
+        let sc = write(
+            dir.path(),
+            &format!("{name}.toml"),
+            &format!(
+                "[study]\ncalibrations = [\"optimized_slew\"]\nmissions = [\"slewing\", \
+                 \"stabilized\"]\ncovectors = [\"fixed_time\"]\n[calibration]\nduration_s = \
+                 10.0\n[improved_optimal_slew]\nreorient_at_s = 5.0\n[optimized_slew]\n\
+                 random_starts = 0\nmax_iters = 25\n{extra}"
+            ),
+        );
+        let out = dir.path().join(name);
+        slewcal()
+            .arg("study")
+            .arg(&sc)
+            .args(["--quiet", "--out"])
+            .arg(&out)
+            .assert()
+            .success();
+        serde_json::from_str(&fs::read_to_string(out.join("summary.json")).unwrap()).unwrap()
+    };
+    let each = run("each", "");
+    assert_eq!(each["calibrations"].as_array().unwrap().len(), 2);
+    let joint = run("joint", "design_for = \"joint\"\n");
+    let weighted = run(
+        "weighted",
+        "design_for = \"joint\"\nmission_weights = [1.0, 4.0]\n",
+    );
+    let runs = joint["calibrations"].as_array().unwrap();
+    assert_eq!(runs.len(), 1);
+    assert_eq!(runs[0]["mission"], "joint");
+    let report = &runs[0]["design"];
+    assert_eq!(
+        report["missions"],
+        serde_json::json!(["slewing", "stabilized"])
+    );
+    // The greedy slew, the two single designs and the stitch.
+    assert_eq!(report["starts"], 4);
+    assert!(dir
+        .path()
+        .join("joint/slew_optimized_slew_joint.csv")
+        .exists());
+    let index = |s: &Value, m: &str| index_of(s, m, "optimized_slew");
+    for m in ["slewing", "stabilized"] {
+        assert!(index(&joint, m) > 0.0);
+    }
+    assert!(index(&weighted, "stabilized") <= index(&joint, "stabilized") * (1.0 + 1e-9));
+    println!(
+        "joint (10 s): slewing {:.1} / stabilized {:.1} m², weighted 1:4 {:.1} / {:.1}, own \
+         designs {:.1} / {:.1}",
+        index(&joint, "slewing"),
+        index(&joint, "stabilized"),
+        index(&weighted, "slewing"),
+        index(&weighted, "stabilized"),
+        index(&each, "slewing"),
+        index(&each, "stabilized")
+    );
+}

@@ -373,6 +373,11 @@ fn every_numeric_key_has_an_upper_bound() {
         "optimized_slew.seed",
         "optimized_slew.max_iters",
         "optimized_slew.reorientations",
+        "table_design.max_turns",
+        "table_design.max_sweeps",
+        "table_design.random_starts",
+        "table_design.seed",
+        "table_design.polish_sweeps",
     ];
     for (full, b) in slewcal::scenario::Scenario::default().numeric_ranges() {
         let (section, key) = full.split_once('.').unwrap();

@@ -114,6 +114,7 @@ fn report() {
                 seed: None,
                 random_starts: None,
             },
+            None,
         )
         .unwrap();
         let total = t.elapsed().as_secs_f64();

@@ -9,7 +9,9 @@
 
 use nalgebra::Vector3;
 use slewcal::design::floor::{floor_index_m2, ManeuverClass};
-use slewcal::design::optimized::{optimize_slew, DesignMission, OptimizeSettings, OptimizedDesign};
+use slewcal::design::optimized::{
+    optimize_slew, DesignMission, OptimizeSettings, OptimizedDesign, SlewStart,
+};
 use slewcal::filter::FilterConfig;
 use slewcal::mission::{CovectorForm, MissCovectors};
 use slewcal::scenario::Scenario;
@@ -26,7 +28,7 @@ fn knots(t_end: f64) -> Vec<f64> {
 
 fn design(
     duration_s: f64,
-    starts: &[(String, Vec<Vector3<f64>>)],
+    starts: &[SlewStart],
     random_starts: usize,
     max_iters: u64,
 ) -> (OptimizedDesign, OptimizeSettings, f64) {
@@ -76,7 +78,14 @@ fn prop_optimized_slew_improves_keeps_its_bounds_and_is_thread_independent() {
             .num_threads(threads)
             .build()
             .unwrap()
-            .install(|| design(8.0, &[("constant".into(), constant.clone())], 2, 25))
+            .install(|| {
+                design(
+                    8.0,
+                    &[SlewStart::rates("constant", constant.clone())],
+                    2,
+                    25,
+                )
+            })
     };
     let (one, settings, floor) = run(1);
     let (two, ..) = run(2);

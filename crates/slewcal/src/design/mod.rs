@@ -56,6 +56,7 @@ pub mod floor;
 pub mod objective;
 pub mod optimized;
 pub mod orient;
+pub mod table;
 
 mod basis;
 mod lanes;
@@ -90,6 +91,9 @@ pub struct Greedy {
     pub levels: usize,
 }
 
+/// What a designer calls after every objective evaluation (the caller's progress bar).
+pub type EvaluationProgress = std::sync::Arc<dyn Fn() + Send + Sync>;
+
 /// A maneuver designer: it designs a calibration's motion by running the covariance filter
 /// (once, as the greedy slew decides while it runs, or many times, as an optimizer would) and
 /// gives the run's record and the motion designed. `observer` sees the run whose record is
@@ -110,6 +114,9 @@ pub trait Designer: Send {
     fn design_summary(&self) -> Option<optimized::DesignSummary> {
         None
     }
+    /// Tell `on_evaluation` after every objective evaluation of the design (an optimizer's
+    /// progress; a designer that runs once ignores it).
+    fn set_progress(&mut self, _on_evaluation: EvaluationProgress) {}
 }
 
 /// The greedy slew: a [`RateHistory`] whose next row is decided at t = 0 and after every fix.

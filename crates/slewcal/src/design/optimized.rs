@@ -135,7 +135,28 @@ struct ObjectiveValue {
     gradient_rotations: Vec<Vector3<f64>>,
 }
 
-/// A start: its label, knot rates and reorientation rotations.
+/// A start: its label, knot rates at the settings' knot times and, if it has them, the
+/// rotation vectors of its reorientations at the settings' times (without them, a start turns
+/// 90° about platform x, y, z, x, … at the reorientations).
+#[derive(Debug, Clone, PartialEq)]
+pub struct SlewStart {
+    pub label: String,
+    pub rates: Vec<Vector3<f64>>,
+    pub rotations: Option<Vec<Vector3<f64>>>,
+}
+
+impl SlewStart {
+    /// A start of knot rates alone.
+    pub fn rates(label: &str, rates: Vec<Vector3<f64>>) -> Self {
+        Self {
+            label: label.to_string(),
+            rates,
+            rotations: None,
+        }
+    }
+}
+
+/// A start as the search runs it: its label, knot rates and reorientation rotations.
 struct Start {
     label: String,
     rates: Vec<Vector3<f64>>,
@@ -169,6 +190,8 @@ struct Problem<'a> {
     /// The last evaluation: parameters, cost, gradient (argmin asks for both separately).
     cache: Mutex<Option<Evaluation>>,
     evaluations: Mutex<usize>,
+    /// Told after every evaluation.
+    progress: &'a (dyn Fn() + Sync),
 }
 
 impl Problem<'_> {
@@ -265,6 +288,7 @@ impl Problem<'_> {
             }
         }
         *self.evaluations.lock().expect("not poisoned") += 1;
+        (self.progress)();
         let l = self.settings.rate_limit_rad_s;
         let rates = self.rates(y);
         let rotations = self.rotations(y);
@@ -355,16 +379,40 @@ pub enum OptimizeError {
     Settings(String),
 }
 
-/// Design the slew: minimize `Σ_m w_m ln J_m` over the knot rates from each of `starts`
-/// (label, knot rates at the settings' knot times) and the settings' random starts.
+/// Design the slew: minimize `Σ_m w_m ln J_m` over the knot rates (and the reorientations'
+/// rotations) from each of `starts` and the settings' random starts.
 pub fn optimize_slew(
     system: &System,
     config: &FilterConfig,
     p0: DMatrix<f64>,
     c0_p_to_i: Matrix3<f64>,
     missions: &[DesignMission],
-    starts: &[(String, Vec<Vector3<f64>>)],
+    starts: &[SlewStart],
     settings: &OptimizeSettings,
+) -> Result<OptimizedDesign, OptimizeError> {
+    optimize_slew_with_progress(
+        system,
+        config,
+        p0,
+        c0_p_to_i,
+        missions,
+        starts,
+        settings,
+        &|| {},
+    )
+}
+
+/// [`optimize_slew`], telling `progress` after every objective-and-gradient evaluation.
+#[allow(clippy::too_many_arguments)]
+pub fn optimize_slew_with_progress(
+    system: &System,
+    config: &FilterConfig,
+    p0: DMatrix<f64>,
+    c0_p_to_i: Matrix3<f64>,
+    missions: &[DesignMission],
+    starts: &[SlewStart],
+    settings: &OptimizeSettings,
+    progress: &(dyn Fn() + Sync),
 ) -> Result<OptimizedDesign, OptimizeError> {
     let k = settings.knot_times_s.len();
     if k < 2 || settings.knot_times_s[0] != 0.0 {
@@ -389,6 +437,7 @@ pub fn optimize_slew(
         lambdas: lambdas.clone(),
         cache: Mutex::new(None),
         evaluations: Mutex::new(0),
+        progress,
     };
     let l = settings.rate_limit_rad_s;
     let nj = settings.reorient_times_s.len();
@@ -402,10 +451,14 @@ pub fn optimize_slew(
         .collect();
     let mut all: Vec<Start> = starts
         .iter()
-        .map(|(label, rates)| Start {
-            label: label.clone(),
-            rates: rates.clone(),
-            rotations: quarter_turns.clone(),
+        .map(|s| Start {
+            label: s.label.clone(),
+            rates: s.rates.clone(),
+            rotations: s
+                .rotations
+                .clone()
+                .filter(|r| r.len() == nj)
+                .unwrap_or_else(|| quarter_turns.clone()),
         })
         .collect();
     for s in 0..settings.random_starts {
@@ -562,12 +615,14 @@ pub struct OptimizedSlew {
     pub c0_p_to_i: Matrix3<f64>,
     pub missions: Vec<DesignMission>,
     pub settings: SlewSettings,
-    /// A designer whose motion is a start (designed first, from the same prior).
-    pub start_designer: Option<(String, Box<dyn super::Designer>)>,
+    /// Designers whose motions are starts (each designed first, from the same prior; the
+    /// greedy slew, and for a joint design each mission's own optimized slew).
+    pub start_designers: Vec<(String, Box<dyn super::Designer>)>,
     /// Fixed motions that are starts.
     pub start_profiles: Vec<(String, Box<dyn crate::maneuver::AttitudeProfile>)>,
     motion: RateHistory,
     summary: Option<DesignSummary>,
+    progress: Option<super::EvaluationProgress>,
 }
 
 impl OptimizedSlew {
@@ -575,17 +630,18 @@ impl OptimizedSlew {
         c0_p_to_i: Matrix3<f64>,
         missions: Vec<DesignMission>,
         settings: SlewSettings,
-        start_designer: Option<(String, Box<dyn super::Designer>)>,
+        start_designers: Vec<(String, Box<dyn super::Designer>)>,
         start_profiles: Vec<(String, Box<dyn crate::maneuver::AttitudeProfile>)>,
     ) -> Self {
         Self {
             c0_p_to_i,
             missions,
             settings,
-            start_designer,
+            start_designers,
             start_profiles,
             motion: RateHistory::new(0.0, c0_p_to_i, Vector3::zeros(), None),
             summary: None,
+            progress: None,
         }
     }
 
@@ -626,14 +682,6 @@ impl super::Designer for OptimizedSlew {
         let sample = |p: &dyn crate::maneuver::AttitudeProfile| -> Vec<Vector3<f64>> {
             knots.iter().map(|t| p.sample(*t).omega_ip_p).collect()
         };
-        let mut starts = Vec::new();
-        if let Some((label, d)) = self.start_designer.as_mut() {
-            d.design(system, config, p0.clone(), &mut crate::filter::NoObserver)?;
-            starts.push((label.clone(), sample(d.motion())));
-        }
-        for (label, p) in &self.start_profiles {
-            starts.push((label.clone(), sample(p.as_ref())));
-        }
         // The reorientations at the knots nearest (j + 1)/(N + 1) of the run.
         let n = self.settings.reorientations;
         let reorient_times_s: Vec<f64> = (0..n)
@@ -646,6 +694,31 @@ impl super::Designer for OptimizedSlew {
                     .unwrap_or(target)
             })
             .collect();
+        let mut starts = Vec::new();
+        for (label, d) in &mut self.start_designers {
+            d.design(system, config, p0.clone(), &mut crate::filter::NoObserver)?;
+            // A designed start's own ideal jumps, where they fall at the same times.
+            let jumps: Vec<(f64, Vector3<f64>)> = d
+                .motion()
+                .reorientations()
+                .iter()
+                .filter(|r| r.kind == crate::maneuver::SwitchKind::Ideal)
+                .map(|r| (r.t_s, r.rotation_p))
+                .collect();
+            let same_times = jumps.len() == n
+                && jumps
+                    .iter()
+                    .zip(&reorient_times_s)
+                    .all(|((t, _), u)| (t - u).abs() < 1e-9);
+            starts.push(SlewStart {
+                label: label.clone(),
+                rates: sample(d.motion()),
+                rotations: same_times.then(|| jumps.iter().map(|(_, r)| *r).collect()),
+            });
+        }
+        for (label, p) in &self.start_profiles {
+            starts.push(SlewStart::rates(label, sample(p.as_ref())));
+        }
         let settings = OptimizeSettings {
             rate_limit_rad_s: self.settings.rate_limit_rad_s,
             accel_limit_rad_s2: self.settings.accel_limit_rad_s2,
@@ -655,7 +728,8 @@ impl super::Designer for OptimizedSlew {
             seed: self.settings.seed,
             max_iters: self.settings.max_iters,
         };
-        let design = optimize_slew(
+        let progress = self.progress.clone();
+        let design = optimize_slew_with_progress(
             system,
             config,
             p0.clone(),
@@ -663,6 +737,11 @@ impl super::Designer for OptimizedSlew {
             &self.missions,
             &starts,
             &settings,
+            &|| {
+                if let Some(p) = &progress {
+                    p();
+                }
+            },
         )
         .map_err(|e| match e {
             OptimizeError::Filter(f) => f,
@@ -687,5 +766,13 @@ impl super::Designer for OptimizedSlew {
 
     fn design_summary(&self) -> Option<DesignSummary> {
         self.summary.clone()
+    }
+
+    /// Every evaluation, of this design's starts and of the designs that are its starts.
+    fn set_progress(&mut self, on_evaluation: super::EvaluationProgress) {
+        for (_, d) in &mut self.start_designers {
+            d.set_progress(on_evaluation.clone());
+        }
+        self.progress = Some(on_evaluation);
     }
 }

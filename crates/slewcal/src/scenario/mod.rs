@@ -205,6 +205,7 @@ scenario_sections! {
     site: SiteSection,
     centrifuge: CentrifugeSection,
     rate_table: rate_table::RateTableSection,
+    table_design: rate_table::TableDesignSection,
     noise: NoiseSection,
     prior: PriorSection,
     earth: EarthSection,

@@ -126,6 +126,39 @@ section! {
     }
 }
 
+section! {
+    /// The rate table's designed sequence (issue 13, `slewcal design` on a rate table;
+    /// [`crate::design::table`]): at most max_turns turns of ±90° or 180° about body axes at
+    /// turn_rate_deg_s, dwells of at least min_dwell_s, laid over total_s, chosen so that every
+    /// instrument state's 1σ comes nearest to (or below) that of the rotations of
+    /// [rate_table].
+    pub struct TableDesignSection = "table_design" {
+        /// most turns the sequence makes, an integer
+        pub max_turns: u32 = 12, range closed(1.0, 64.0);
+        /// least dwell before, between and after the turns (s)
+        pub min_dwell_s: f64 = 10.0, range closed(0.0, 1e5);
+        /// the sequence's length (s); 0: half the length of rate_table.rotations
+        pub total_s: f64 = 0.0, range closed(0.0, 1e6);
+        /// the table's rate during a turn (deg/s; a quarter turn takes 90/rate s)
+        pub turn_rate_deg_s: f64 = 10.0, range above(0.0, 1000.0);
+        /// moves of the local search per start, at most (each the best of the first batch of
+        /// neighbours that improves), an integer
+        pub max_sweeps: u32 = 60, range closed(1.0, 10000.0);
+        /// seeded random starts besides rate_table.rotations (its first max_turns), an integer
+        pub random_starts: u32 = 1, range closed(0.0, 64.0);
+        /// seed of the random starts, an integer
+        pub seed: u32 = 1, range closed(0.0, 1e8);
+        /// integration step of the search's covariance runs (s; coarser than calibration.step_s
+        /// is faster and ranks sequences alike); the best is then polished, and every figure
+        /// reported, at calibration.step_s; 0: calibration.step_s throughout
+        pub search_step_s: f64 = 0.1, range closed(0.0, 10.0),
+            note "and ≤ the table's shortest measurement interval";
+        /// moves of the polish at calibration.step_s from the search's best, at most, an
+        /// integer
+        pub polish_sweeps: u32 = 20, range closed(0.0, 10000.0);
+    }
+}
+
 impl RateTableSection {
     /// The table's motion at `site`: its rows laid end to end from t = 0.
     pub fn sequence(&self, site: &Geodetic, earth: Earth) -> BodySequence {
@@ -179,7 +212,7 @@ fn axis_of(name: &str) -> Option<Unit<Vector3<f64>>> {
 }
 
 /// The site and Earth of a scenario.
-pub(super) fn site_and_earth(s: &Scenario) -> (Geodetic, Earth) {
+pub fn site_and_earth(s: &Scenario) -> (Geodetic, Earth) {
     (
         Geodetic::from_degrees(s.site.latitude_deg, s.site.longitude_deg, s.site.height_m),
         Earth {
@@ -330,6 +363,18 @@ impl FixtureKind for RateTableKind {
                 show(c.step_s),
                 format!(
                     "step_s ≤ the table's shortest measurement interval, 1/{} Hz = {} s",
+                    show(fastest),
+                    show(1.0 / fastest)
+                ),
+            ));
+        }
+        let search = s.table_design.search_step_s;
+        if search > 1.0 / fastest {
+            return Err(ScenarioError::range(
+                "table_design.search_step_s",
+                show(search),
+                format!(
+                    "search_step_s ≤ the table's shortest measurement interval, 1/{} Hz = {} s",
                     show(fastest),
                     show(1.0 / fastest)
                 ),

@@ -173,6 +173,12 @@ impl Scenario {
         calibration(name).is_some_and(|c| c.designed())
     }
 
+    /// Whether a designed calibration is designed once for every mission together (the
+    /// optimized slew with `design_for = "joint"`).
+    pub fn designs_jointly(&self, name: &str) -> bool {
+        calibration(name).is_some_and(|c| c.designed() && c.designs_jointly(self))
+    }
+
     /// The scenario's baseball stitch: `C₀ = C_S^I · rpy(baseball_stitch.initial_rpy_deg)`.
     pub fn baseball_stitch_profile(&self, system: &System) -> BaseballStitch {
         calibrations::BaseballStitchKind::stitch(self, system)

@@ -4,12 +4,11 @@
 //! mission), with the floor of the design's class ([`crate::design::floor`]).
 
 use super::run::{
-    calibration_for_missions, design_report, designed_calibration, designed_mission, run_observed,
+    calibration_for_missions, designed_calibration, designed_mission, joint_calibration,
     solve_missions,
 };
 use super::{CalibrationRun, StudyError};
-use crate::design::optimized::DesignMission;
-use crate::design::Designer;
+use crate::design::EvaluationProgress;
 use crate::mission::MissionRun;
 use crate::scenario::Scenario;
 
@@ -48,9 +47,12 @@ pub const COMPARED: [&str; 4] = [
 ];
 
 /// Design the optimized slew of `request` on `scenario`.
+/// `on_evaluation` is told after every objective evaluation of the design (of its own starts
+/// and, for a joint design, of each mission's design it starts from).
 pub fn design_slew(
     scenario: &Scenario,
     request: &DesignRequest,
+    on_evaluation: Option<EvaluationProgress>,
 ) -> Result<DesignOutcome, StudyError> {
     let mut scenario = scenario.clone();
     let o = &mut scenario.optimized_slew;
@@ -71,7 +73,7 @@ pub fn design_slew(
         vec![designed_mission(&missions, request.mission.as_deref())?]
     };
     let design = if request.joint {
-        joint_design(&scenario, &system, &missions)?
+        joint_calibration(&scenario, &system, &missions, &|| {}, on_evaluation)?
     } else {
         designed_calibration(
             &scenario,
@@ -80,6 +82,7 @@ pub fn design_slew(
             designed_for[0],
             &missions,
             &|| {},
+            on_evaluation,
         )?
     };
     let mut others = Vec::new();
@@ -93,6 +96,7 @@ pub fn design_slew(
                     m,
                     &missions,
                     &|| {},
+                    None,
                 )?);
             }
         } else {
@@ -131,37 +135,4 @@ fn override_key(name: &str, key: &str, value: usize) -> Result<u32, StudyError> 
             value: value.to_string(),
             allowed: range.text(name),
         })
-}
-
-/// One optimized slew for every mission, `Σ_m ln J_m` (weights 1).
-fn joint_design(
-    scenario: &Scenario,
-    system: &crate::filter::System,
-    missions: &[MissionRun],
-) -> Result<CalibrationRun, StudyError> {
-    let form = scenario.optimal_slew.design_covector;
-    let design_missions: Vec<DesignMission> = missions
-        .iter()
-        .filter_map(|m| {
-            m.covectors
-                .iter()
-                .find(|c| c.form == form)
-                .map(|c| DesignMission::of(&m.name, c, 1.0))
-        })
-        .collect();
-    let mut designer =
-        crate::scenario::calibrations::optimized_slew_for(scenario, system, design_missions);
-    let config = scenario.filter_config();
-    let name = "optimized_slew";
-    let mut run = run_observed(scenario, system, name, missions, &|| {}, &mut |p0, obs| {
-        designer.design(system, &config, p0, obs)
-    })?;
-    run.mission = Some("joint".into());
-    run.slew = Some(designer.motion().rows().to_vec());
-    run.reorientations = super::ideal_reorientations(designer.motion());
-    if let Some(summary) = designer.design_summary() {
-        let all: Vec<&MissionRun> = missions.iter().collect();
-        run.design = Some(design_report(scenario, system, name, summary, &all)?);
-    }
-    Ok(run)
 }

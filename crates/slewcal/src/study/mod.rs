@@ -32,6 +32,7 @@ pub mod montecarlo;
 pub mod orient;
 pub mod prepare;
 pub mod run;
+pub mod table_design;
 
 pub use run::{
     designed_mission, replayed_slew_attitude, run_calibration_for_missions, run_calibration_judged,
@@ -74,6 +75,9 @@ pub enum StudyError {
     #[error("calibration `{name}`: the designer returned no rate history")]
     NoDesignedSlew { name: String },
 }
+
+/// The mission of a run designed for every mission together (`design_for = "joint"`).
+pub const JOINT: &str = "joint";
 
 /// One calibration's run.
 #[derive(Debug, Clone)]
@@ -327,14 +331,17 @@ impl Study {
     }
 
     /// The runs that judge a mission, in the order of the scenario: every undesigned run, and
-    /// of each designed slew the one designed for that mission.
+    /// of each designed slew the one designed for that mission or the one designed for every
+    /// mission ([`JOINT`]).
     pub fn runs_for_mission<'a>(
         &'a self,
         mission: &'a str,
     ) -> impl Iterator<Item = &'a CalibrationRun> {
-        self.calibrations
-            .iter()
-            .filter(move |c| c.mission.as_deref().is_none_or(|m| m == mission))
+        self.calibrations.iter().filter(move |c| {
+            c.mission
+                .as_deref()
+                .is_none_or(|m| m == mission || m == JOINT)
+        })
     }
 
     /// (mission, covectors) in the order of [`CalibrationRun::index_history`].

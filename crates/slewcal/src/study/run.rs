@@ -7,6 +7,8 @@
 
 use super::{CalibrationRun, Study, StudyError};
 use crate::analysis::InformationObserver;
+use crate::design::optimized::DesignMission;
+use crate::design::{Designer, EvaluationProgress};
 use crate::filter::{prior_covariance, CalibrationRecord, FilterError, FilterObserver, System};
 use crate::mission::{miss_covectors, solve_for_range, Flight, MissCovectors, MissionRun};
 use crate::model::instrument::ErrorModel;
@@ -179,7 +181,7 @@ pub fn run_calibration_judged(
     let (_, missions) = solve_missions(scenario, system)?;
     if kind.designed() {
         let m = designed_mission(&missions, mission)?;
-        designed_calibration(scenario, system, name, m, &missions, &|| {})
+        designed_calibration(scenario, system, name, m, &missions, &|| {}, None)
     } else {
         calibration_for_missions(scenario, system, name, &missions, &|| {})
     }
@@ -219,7 +221,7 @@ pub fn run_designed_calibration(
     missions: &[MissionRun],
 ) -> Result<CalibrationRun, StudyError> {
     scenario.validate()?;
-    designed_calibration(scenario, system, name, mission, missions, &|| {})
+    designed_calibration(scenario, system, name, mission, missions, &|| {}, None)
 }
 
 pub(super) fn designed_calibration(
@@ -229,20 +231,108 @@ pub(super) fn designed_calibration(
     mission: &MissionRun,
     missions: &[MissionRun],
     on_fix: &(dyn Fn() + Sync),
+    on_evaluation: Option<EvaluationProgress>,
 ) -> Result<CalibrationRun, StudyError> {
-    let mut designer = designer_for(scenario, system, name, mission)?;
+    let designer = designer_for(scenario, system, name, mission)?;
+    let designed = Designed {
+        name,
+        mission: &mission.name,
+        judged: vec![mission],
+    };
+    run_designer(
+        scenario,
+        system,
+        designer,
+        designed,
+        missions,
+        on_fix,
+        on_evaluation,
+    )
+}
+
+/// What a designed run is: its calibration, the mission it is written under, and the
+/// missions its design report (and floor) is for.
+struct Designed<'a> {
+    name: &'a str,
+    mission: &'a str,
+    judged: Vec<&'a MissionRun>,
+}
+
+/// Run `designer` observed for every mission, and keep its motion, reorientations and report.
+fn run_designer(
+    scenario: &Scenario,
+    system: &System,
+    mut designer: Box<dyn Designer>,
+    designed: Designed<'_>,
+    missions: &[MissionRun],
+    on_fix: &(dyn Fn() + Sync),
+    on_evaluation: Option<EvaluationProgress>,
+) -> Result<CalibrationRun, StudyError> {
+    if let Some(p) = on_evaluation {
+        designer.set_progress(p);
+    }
     let config = scenario.filter_config();
+    let name = designed.name;
     let mut run = run_observed(scenario, system, name, missions, on_fix, &mut |p0, obs| {
         designer.design(system, &config, p0, obs)
     })?;
-    run.mission = Some(mission.name.clone());
+    run.mission = Some(designed.mission.to_string());
     run.slew = Some(designer.motion().rows().to_vec());
     run.reorientations = super::ideal_reorientations(designer.motion());
     if let Some(mut summary) = designer.design_summary() {
-        summary.missions = vec![mission.name.clone()];
-        run.design = Some(design_report(scenario, system, name, summary, &[mission])?);
+        summary.missions = designed.judged.iter().map(|m| m.name.clone()).collect();
+        run.design = Some(design_report(
+            scenario,
+            system,
+            name,
+            summary,
+            &designed.judged,
+        )?);
     }
     Ok(run)
+}
+
+/// Designed calibration `name` (the optimized slew) designed once for every mission, its
+/// objective `Σ_m w_m ln J_m` with the weights `optimized_slew.mission_weights`; its mission
+/// is `joint`.
+pub(super) fn joint_calibration(
+    scenario: &Scenario,
+    system: &System,
+    missions: &[MissionRun],
+    on_fix: &(dyn Fn() + Sync),
+    on_evaluation: Option<EvaluationProgress>,
+) -> Result<CalibrationRun, StudyError> {
+    let form = scenario.optimal_slew.design_covector;
+    let weights = crate::scenario::calibrations::joint_weights(scenario);
+    let design_missions: Vec<DesignMission> = missions
+        .iter()
+        .zip(weights)
+        .filter_map(|(m, w)| {
+            m.covectors
+                .iter()
+                .find(|c| c.form == form)
+                .map(|c| DesignMission::of(&m.name, c, w))
+        })
+        .collect();
+    let designer = Box::new(crate::scenario::calibrations::optimized_slew_for(
+        scenario,
+        system,
+        design_missions,
+    ));
+    let designed = Designed {
+        name: "optimized_slew",
+        mission: super::JOINT,
+        judged: missions.iter().collect(),
+    };
+    run_designer(
+        scenario,
+        system,
+        designer,
+        designed,
+        missions,
+        on_fix,
+        on_evaluation,
+    )
 }
 
 /// An optimizing designer's report with the floor of its class (flown motion, or with its
@@ -417,7 +507,9 @@ pub fn study_units(scenario: &Scenario) -> u64 {
         .calibrations
         .iter()
         .map(|name| {
-            if Scenario::is_designed(name) {
+            if scenario.designs_jointly(name) {
+                1
+            } else if Scenario::is_designed(name) {
                 scenario.study.missions.len() as u64
             } else {
                 1
@@ -438,10 +530,14 @@ pub fn run_study_with_progress(
     let (flight, missions) = solve_missions(scenario, &system)?;
     let mut calibrations = Vec::new();
     for name in &scenario.study.calibrations {
-        if Scenario::is_designed(name) {
+        if scenario.designs_jointly(name) {
+            calibrations.push(joint_calibration(
+                scenario, &system, &missions, on_unit, None,
+            )?);
+        } else if Scenario::is_designed(name) {
             for m in &missions {
                 calibrations.push(designed_calibration(
-                    scenario, &system, name, m, &missions, on_unit,
+                    scenario, &system, name, m, &missions, on_unit, None,
                 )?);
             }
         } else {

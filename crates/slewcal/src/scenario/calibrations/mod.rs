@@ -22,7 +22,10 @@ pub use improved_optimal_slew::{
     ImprovedOptimalSlewSection,
 };
 pub use optimal_slew::{greedy_slew, OptimalSlew, OptimalSlewSection};
-pub use optimized_slew::{optimized_slew, optimized_slew_for, OptimizedSlew, OptimizedSlewSection};
+pub use optimized_slew::{
+    joint_weights, optimized_slew, optimized_slew_for, DesignFor, OptimizedSlew,
+    OptimizedSlewSection,
+};
 pub use replay::{Replay, ReplaySection};
 pub use six_position::{SixPosition as SixPositionKind, SixPositionSection};
 pub use stabilized::{Stabilized as StabilizedKind, StabilizedSection};
@@ -64,6 +67,10 @@ pub trait CalibrationKind: Sync {
         _covectors: Vec<DVector<f64>>,
     ) -> Option<Box<dyn Designer>> {
         None
+    }
+    /// Whether one run is designed for every mission together (instead of one per mission).
+    fn designs_jointly(&self, _scenario: &Scenario) -> bool {
+        false
     }
     /// Its keys' checks that depend on other keys (whether it is listed or not).
     fn validate(&self, _scenario: &Scenario) -> Result<(), ScenarioError> {

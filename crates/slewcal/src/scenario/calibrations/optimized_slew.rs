@@ -1,8 +1,9 @@
-//! The optimized slew (issue 13; [`crate::design::optimized`]): knot rates that minimize the
-//! mission index, by L-BFGS with the exact adjoint gradient ([`crate::design::adjoint`]) from
-//! the greedy slew, the baseball stitch and seeded random starts. Flown motion only (no
-//! reorientation, so no external attitude reference); the flown class's floor
-//! ([`crate::design::floor`]) bounds it from below.
+//! The optimized slew (issue 13; [`crate::design::optimized`]): knot rates (and the rotations
+//! of `reorientations` ideal reorientations) that minimize the mission index, by L-BFGS with
+//! the exact adjoint gradient ([`crate::design::adjoint`]) from the greedy slew, the baseball
+//! stitch and seeded random starts; designed for each mission, or for all of them jointly
+//! (`design_for = "joint"`, `Σ_m w_m ln J_m`, starting also from each mission's own design).
+//! Its class's floor ([`crate::design::floor`]) bounds it from below.
 
 use super::optimal_slew::greedy_slew;
 use super::{BaseballStitchKind, CalibrationKind};
@@ -10,7 +11,7 @@ use crate::design::optimized::{DesignMission, OptimizedSlew as Designed, SlewSet
 use crate::design::Designer;
 use crate::filter::System;
 use crate::maneuver::AttitudeProfile;
-use crate::scenario::Scenario;
+use crate::scenario::{Scenario, ScenarioError};
 use crate::section;
 use nalgebra::DVector;
 
@@ -34,6 +35,32 @@ section! {
         /// (j + 1)/(N + 1) of the calibration, their rotations designed (0: flown motion only,
         /// no external attitude reference), an integer
         pub reorientations: u32 = 0, range closed(0.0, 12.0);
+        /// "each" (one slew designed for each mission of study.missions) or "joint" (one slew
+        /// for all of them, minimizing Σ_m w_m ln index_m; its mission is written `joint`)
+        pub design_for: DesignFor = DesignFor::Each;
+        /// weights w_m of a joint design, one per mission of study.missions in order, each
+        /// 0 < w ≤ 1e6; empty: 1 each
+        pub mission_weights: Vec<f64> = Vec::new();
+    }
+}
+
+/// Whom the optimized slew is designed for.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum DesignFor {
+    /// One slew per mission.
+    Each,
+    /// One slew for every mission (`Σ_m w_m ln J_m`).
+    Joint,
+}
+
+/// The weight of each mission of `study.missions` in a joint design.
+pub fn joint_weights(s: &Scenario) -> Vec<f64> {
+    let w = &s.optimized_slew.mission_weights;
+    if w.is_empty() {
+        vec![1.0; s.study.missions.len()]
+    } else {
+        w.clone()
     }
 }
 
@@ -52,7 +79,9 @@ pub fn optimized_slew(s: &Scenario, system: &System, covectors: Vec<DVector<f64>
 }
 
 /// The optimized slew of the scenario's `[optimized_slew]` for `missions` jointly
-/// (`Σ_m w_m ln J_m`; the greedy start is the first mission's).
+/// (`Σ_m w_m ln J_m`). Its starts: the greedy slew designed for the first mission, the
+/// baseball stitch, the random starts and, for more than one mission, each mission's own
+/// optimized slew (so a joint design starts where each single design ends).
 pub fn optimized_slew_for(s: &Scenario, system: &System, missions: Vec<DesignMission>) -> Designed {
     let o = &s.optimized_slew;
     let stitch: Box<dyn AttitudeProfile> = Box::new(BaseballStitchKind::stitch(s, system));
@@ -61,6 +90,17 @@ pub fn optimized_slew_for(s: &Scenario, system: &System, missions: Vec<DesignMis
         .map(|m| m.covectors.clone())
         .unwrap_or_default();
     let greedy: Box<dyn Designer> = Box::new(greedy_slew(s, system, first, None));
+    let mut start_designers = vec![("optimal_slew".to_string(), greedy)];
+    if missions.len() > 1 {
+        for m in &missions {
+            let single = DesignMission {
+                weight: 1.0,
+                ..m.clone()
+            };
+            let own: Box<dyn Designer> = Box::new(optimized_slew_for(s, system, vec![single]));
+            start_designers.push((format!("optimized_slew/{}", m.name), own));
+        }
+    }
     Designed::new(
         system.fixture.c_site_to_i(),
         missions,
@@ -73,7 +113,7 @@ pub fn optimized_slew_for(s: &Scenario, system: &System, missions: Vec<DesignMis
             max_iters: u64::from(o.max_iters),
             reorientations: o.reorientations as usize,
         },
-        Some(("optimal_slew".into(), greedy)),
+        start_designers,
         vec![("baseball_stitch".into(), stitch)],
     )
 }
@@ -92,6 +132,36 @@ impl CalibrationKind for OptimizedSlew {
 
     fn designed(&self) -> bool {
         true
+    }
+
+    fn designs_jointly(&self, s: &Scenario) -> bool {
+        s.optimized_slew.design_for == DesignFor::Joint
+    }
+
+    fn validate(&self, s: &Scenario) -> Result<(), ScenarioError> {
+        let w = &s.optimized_slew.mission_weights;
+        if !w.is_empty() && w.len() != s.study.missions.len() {
+            return Err(ScenarioError::range(
+                "optimized_slew.mission_weights",
+                format!("{} weights", w.len()),
+                format!(
+                    "none, or one per mission of study.missions ({})",
+                    s.study.missions.len()
+                ),
+            ));
+        }
+        if let Some((i, v)) = w
+            .iter()
+            .enumerate()
+            .find(|(_, v)| !(v.is_finite() && **v > 0.0 && **v <= 1e6))
+        {
+            return Err(ScenarioError::range(
+                format!("optimized_slew.mission_weights[{i}]"),
+                crate::scenario::show(*v),
+                "0 < w ≤ 1e6",
+            ));
+        }
+        Ok(())
     }
 
     fn profile(&self, _s: &Scenario, _system: &System) -> Option<Box<dyn AttitudeProfile>> {

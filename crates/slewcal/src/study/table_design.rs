@@ -1,0 +1,373 @@
+//! The rate table's designed sequence on request (`slewcal design` on a rate-table scenario,
+//! issue 13): the search of [`crate::design::table`] under the scenario's `[table_design]`,
+//! each candidate a covariance run of the calibration `table_sequence` with the candidate as
+//! `rate_table.rotations`, judged against the same run of the scenario's own rotations (the
+//! reference: PSINS's 19-position sequence by default).
+
+use super::StudyError;
+use crate::design::table::{
+    budget_floor, design_table_sequence, LaidSequence, TableCandidate, TableDesign,
+    TableDesignError, TableDesignSettings, TableTurn,
+};
+use crate::filter::{prior_covariance, run_calibration, NoObserver};
+use crate::scenario::rate_table::RotationRow;
+use crate::scenario::{Scenario, ScenarioError};
+use nalgebra::DVector;
+
+/// The design and what it is judged against.
+#[derive(Debug, Clone)]
+pub struct TableDesignOutcome {
+    /// The instrument states and their units, in the layout's order.
+    pub states: Vec<String>,
+    pub units: Vec<String>,
+    /// Final 1σ of each instrument state: the reference rotations' and the design's.
+    pub reference_sigma: Vec<f64>,
+    pub design_sigma: Vec<f64>,
+    /// How many rotations the reference makes, its length and the design's (s).
+    pub reference_rotations: usize,
+    pub reference_total_s: f64,
+    pub design_total_s: f64,
+    pub design: TableDesign,
+    /// The information-budget floors ([`crate::design::table::budget_floor`]) of the groups
+    /// of states the model has: `(group, least worst ratio any sequence of the design's class
+    /// and length can reach)`.
+    pub floors: Vec<(String, f64)>,
+    /// The same floors at the reference's own length: the reference rotations' worst ratio
+    /// (1) is at or above each (a check of the bound).
+    pub reference_floors: Vec<(String, f64)>,
+    /// The scenario with the designed sequence as `rate_table.rotations` (and its length as
+    /// `calibration.duration_s`): the file a user keeps.
+    pub scenario: Scenario,
+}
+
+impl TableDesignOutcome {
+    /// `σ_design / σ_reference` of each state.
+    pub fn ratios(&self) -> Vec<f64> {
+        self.design_sigma
+            .iter()
+            .zip(&self.reference_sigma)
+            .map(|(d, r)| d / r)
+            .collect()
+    }
+
+    /// The worst ratio's state index and value.
+    pub fn worst(&self) -> (usize, f64) {
+        crate::design::table::worst_of(&self.ratios())
+    }
+
+    /// The largest information-budget floor, `(group, floor)`.
+    pub fn floor(&self) -> Option<&(String, f64)> {
+        self.floors.iter().max_by(|a, b| a.1.total_cmp(&b.1))
+    }
+}
+
+/// Overrides of `[table_design]` (the `design` command's flags).
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct TableDesignRequest {
+    pub seed: Option<u32>,
+    pub random_starts: Option<u32>,
+}
+
+/// The rows of a laid sequence for `rate_table.rotations`.
+pub fn rows_of(laid: &LaidSequence) -> Vec<RotationRow> {
+    let n = laid.turns.len();
+    laid.turns
+        .iter()
+        .enumerate()
+        .map(|(k, t)| RotationRow {
+            axis: t.turn.axis_name().into(),
+            angle_deg: t.turn.angle_deg(),
+            duration_s: t.duration_s,
+            dwell_before_s: t.dwell_before_s,
+            dwell_after_s: if k + 1 == n { laid.dwell_after_s } else { 0.0 },
+        })
+        .collect()
+}
+
+/// The turn a row makes, if it is ±90° or 180° about a body axis.
+fn turn_of(row: &RotationRow) -> Option<TableTurn> {
+    let axis = match row.axis.trim_start_matches(['+', '-']) {
+        "x" => 0,
+        "y" => 1,
+        "z" => 2,
+        _ => return None,
+    };
+    let sign = if row.axis.starts_with('-') { -1.0 } else { 1.0 };
+    let quarters = match (sign * row.angle_deg).round() as i64 {
+        90 => 1,
+        -90 => -1,
+        180 | -180 => 2,
+        _ => return None,
+    };
+    Some(TableTurn { axis, quarters })
+}
+
+/// `scenario` flying `rows` for `total_s` (the calibration `table_sequence` only).
+fn with_rows(scenario: &Scenario, rows: Vec<RotationRow>, total_s: f64) -> Scenario {
+    let mut s = scenario.clone();
+    s.rate_table.rotations = rows;
+    s.calibration.duration_s = total_s;
+    s.study.calibrations = vec!["table_sequence".into()];
+    s.study.missions = Vec::new();
+    s
+}
+
+/// Final 1σ of every state of one covariance run of `table_sequence` on `scenario`.
+fn final_sigma(scenario: &Scenario) -> Result<DVector<f64>, StudyError> {
+    scenario.validate()?;
+    let system = scenario.system()?;
+    let profile = scenario
+        .profile("table_sequence", &system)
+        .expect("table_sequence always has a profile");
+    let record = run_calibration(
+        &system,
+        profile.as_ref(),
+        &scenario.filter_config(),
+        prior_covariance(&system),
+        &mut NoObserver,
+    )
+    .map_err(|source| StudyError::Filter {
+        name: "table_sequence".into(),
+        source,
+    })?;
+    Ok(record.final_sigma())
+}
+
+/// Design the sequence of `scenario` (a rate-table scenario) under its `[table_design]`;
+/// `progress` is told after every covariance run.
+pub fn design_table(
+    scenario: &Scenario,
+    request: &TableDesignRequest,
+    progress: &(dyn Fn() + Sync),
+) -> Result<TableDesignOutcome, StudyError> {
+    if scenario.fixture.kind != "rate_table" {
+        return Err(ScenarioError::range(
+            "fixture.kind",
+            format!("\"{}\"", scenario.fixture.kind),
+            "\"rate_table\" for a table sequence design",
+        )
+        .into());
+    }
+    let mut scenario = scenario.clone();
+    if let Some(seed) = request.seed {
+        scenario.table_design.seed = seed;
+    }
+    if let Some(n) = request.random_starts {
+        scenario.table_design.random_starts = n;
+    }
+    scenario.validate()?;
+    let reference_total_s = scenario.rate_table.total_s();
+    let reference = with_rows(
+        &scenario,
+        scenario.rate_table.rotations.clone(),
+        reference_total_s,
+    );
+    let system = reference.system()?;
+    let range = system.model.layout().instrument_range();
+    let reference_sigma: Vec<f64> = final_sigma(&reference)?.as_slice()[range.clone()].to_vec();
+    let d = &scenario.table_design;
+    let settings = TableDesignSettings {
+        max_turns: d.max_turns as usize,
+        min_dwell_s: d.min_dwell_s,
+        total_s: if d.total_s > 0.0 {
+            d.total_s
+        } else {
+            0.5 * reference_total_s
+        },
+        turn_rate_deg_s: d.turn_rate_deg_s,
+        max_sweeps: d.max_sweeps as usize,
+        random_starts: d.random_starts as usize,
+        seed: u64::from(d.seed),
+    };
+    // The ratios of a laid sequence, its runs at `step_s`, against the reference run at the
+    // same step (so that a coarse search compares like with like).
+    let fine_step_s = scenario.calibration.step_s;
+    let search_step_s = match scenario.table_design.search_step_s {
+        s if s > 0.0 => s,
+        _ => fine_step_s,
+    };
+    let coarse_reference: Vec<f64> = if search_step_s == fine_step_s {
+        reference_sigma.clone()
+    } else {
+        let mut r = reference.clone();
+        r.calibration.step_s = search_step_s;
+        final_sigma(&r)?.as_slice()[range.clone()].to_vec()
+    };
+    let score_at = |step_s: f64, against: &[f64], laid: &LaidSequence| {
+        let mut s = with_rows(&scenario, rows_of(laid), laid.total_s());
+        s.calibration.step_s = step_s;
+        let sigma = final_sigma(&s)?;
+        Ok::<Vec<f64>, StudyError>(
+            sigma.as_slice()[range.clone()]
+                .iter()
+                .zip(against)
+                .map(|(a, b)| a / b)
+                .collect(),
+        )
+    };
+    let coarse = |laid: &LaidSequence| score_at(search_step_s, &coarse_reference, laid);
+    let fine = |laid: &LaidSequence| score_at(fine_step_s, &reference_sigma, laid);
+    // The reference's own turns, as many as the design may make, are the first start.
+    let own: Vec<TableTurn> = scenario
+        .rate_table
+        .rotations
+        .iter()
+        .filter_map(turn_of)
+        .take(settings.max_turns)
+        .collect();
+    let mut starts = Vec::new();
+    if !own.is_empty() {
+        starts.push((
+            "rate_table.rotations".to_string(),
+            TableCandidate::even(own),
+        ));
+    }
+    let settings_error = |e: TableDesignError<StudyError>| match e {
+        TableDesignError::Score(e) => e,
+        TableDesignError::Settings(m) => StudyError::Argument {
+            name: "table_design".into(),
+            value: format!(
+                "max_turns = {}, min_dwell_s = {}, total_s = {}",
+                settings.max_turns, settings.min_dwell_s, settings.total_s
+            ),
+            allowed: m,
+        },
+    };
+    let mut design =
+        design_table_sequence(&coarse, &starts, &settings, progress).map_err(settings_error)?;
+    if search_step_s != fine_step_s {
+        // The polish at the calibration's step from the search's best (listed as one more
+        // start; the best start stays the search's).
+        let polish = TableDesignSettings {
+            max_sweeps: scenario.table_design.polish_sweeps as usize,
+            random_starts: 0,
+            ..settings.clone()
+        };
+        let from = vec![("search".to_string(), design.best.candidate.clone())];
+        let polished =
+            design_table_sequence(&fine, &from, &polish, progress).map_err(settings_error)?;
+        let p = &polished.starts[0];
+        design.starts.push(crate::design::table::TableStartOutcome {
+            label: format!(
+                "polish of `{}` at {} s",
+                design.starts[design.best_start].label, fine_step_s
+            ),
+            ..p.clone()
+        });
+        design.best = polished.best;
+        design.laid = polished.laid;
+    }
+    let design_total_s = design.laid.total_s();
+    let designed = with_rows(&scenario, rows_of(&design.laid), design_total_s);
+    let design_sigma = final_sigma(&designed)?.as_slice()[range.clone()].to_vec();
+    // The design's class turns at most max_turns half turns.
+    let floors = information_floors(
+        &scenario,
+        &system,
+        &reference_sigma,
+        design_total_s,
+        settings.turn_rate_deg_s,
+        settings.max_turns as f64 * 180.0,
+    );
+    let rows = &scenario.rate_table.rotations;
+    let reference_floors = information_floors(
+        &scenario,
+        &system,
+        &reference_sigma,
+        reference_total_s,
+        rows.iter()
+            .map(|r| r.angle_deg.abs() / r.duration_s)
+            .fold(0.0, f64::max),
+        rows.iter().map(|r| r.angle_deg.abs()).sum(),
+    );
+    let layout = system.model.layout();
+    let (states, units) = range
+        .clone()
+        .filter_map(|i| layout.state(i))
+        .map(|(n, u)| (n, u.to_string()))
+        .unzip();
+    Ok(TableDesignOutcome {
+        states,
+        units,
+        reference_sigma,
+        design_sigma,
+        reference_rotations: scenario.rate_table.rotations.len(),
+        reference_total_s,
+        design_total_s,
+        design,
+        floors,
+        reference_floors,
+        scenario: designed,
+    })
+}
+
+/// The information-budget floor of every group of states the model has (the module doc of
+/// [`crate::design::table`]) for sequences of length `total_s` turning at most
+/// `turn_rate_deg_s` through `turned_deg` in all: at rest on the table `|f| = g` at the site,
+/// and the turns bound the gyros' `∫|ω|² dt ≤ (ω_t + 2Ω) Θ + Ω² T` (Θ the angle turned).
+fn information_floors(
+    scenario: &Scenario,
+    system: &crate::filter::System,
+    reference_sigma: &[f64],
+    total_s: f64,
+    turn_rate_deg_s: f64,
+    turned_deg: f64,
+) -> Vec<(String, f64)> {
+    let (site, earth) = crate::scenario::rate_table::site_and_earth(scenario);
+    let zero = nalgebra::Vector3::zeros();
+    let g = earth.specific_force_e(&site.to_ecef(), &zero, &zero).norm();
+    let q_v = scenario.noise.vrw_m_s_sqrt_s;
+    let q_a = scenario.noise.arw_rad_sqrt_s;
+    let w_t = turn_rate_deg_s.to_radians();
+    let big_omega = scenario.earth.rate_rad_s;
+    let theta = turned_deg.to_radians();
+    let omega_sq = (w_t + 2.0 * big_omega) * theta + big_omega * big_omega * total_s;
+    let layout = system.model.layout();
+    let start = layout.instrument_range().start;
+    let prior = system.model.prior_sigma();
+    let mut floors = Vec::new();
+    // (group, its states, data information per q², the channel's q).
+    let mut groups: Vec<(String, Vec<String>, f64, f64)> = Vec::new();
+    for (triad, q, input_sq) in [("accel", q_v, g * g * total_s), ("gyro", q_a, omega_sq)] {
+        for a in ["x", "y", "z"] {
+            groups.push((
+                format!("{triad}_bias_{a}"),
+                vec![format!("{triad}_bias_{a}")],
+                total_s,
+                q,
+            ));
+        }
+        for (block, diag) in [
+            ("scale_matrix", ["xx", "yy", "zz"]),
+            ("scale_factor", ["x", "y", "z"]),
+        ] {
+            groups.push((
+                format!("{triad}_{block} diagonal"),
+                diag.iter()
+                    .map(|d| format!("{triad}_{block}_{d}"))
+                    .collect(),
+                input_sq,
+                q,
+            ));
+        }
+    }
+    groups.push((
+        "accel_quadratic".into(),
+        ["x", "y", "z"]
+            .map(|a| format!("accel_quadratic_{a}"))
+            .to_vec(),
+        g.powi(4) * total_s,
+        q_v,
+    ));
+    for (label, names, per_q2, q) in groups {
+        if q <= 0.0 {
+            continue;
+        }
+        let idx: Option<Vec<usize>> = names.iter().map(|n| layout.index_of(n)).collect();
+        let Some(idx) = idx else { continue };
+        let r: Vec<f64> = idx.iter().map(|i| reference_sigma[i - start]).collect();
+        let p: Vec<f64> = idx.iter().map(|i| prior[*i]).collect();
+        floors.push((label, budget_floor(&r, &p, per_q2 / (q * q))));
+    }
+    floors
+}
