@@ -373,6 +373,7 @@ fn every_numeric_key_has_an_upper_bound() {
         "optimized_slew.seed",
         "optimized_slew.max_iters",
         "optimized_slew.reorientations",
+        "optimized_slew.time_rounds",
         "table_design.max_turns",
         "table_design.max_sweeps",
         "table_design.random_starts",

@@ -5,7 +5,9 @@
 //! * it is the same for a seed on one and on two threads;
 //! * no flown slew beats the flown class's floor (`design::floor`), and the optimized one,
 //!   designed on the default centrifuge for 30 s, comes within 1 % of it: the flown-only
-//!   targets of the issue (half the baseball stitch's index) are below the floor.
+//!   targets of the issue (half the baseball stitch's index) are below the floor;
+//! * the jump-time search never ends worse than the jumps where they were laid, and leaves
+//!   every jump at a knot between its neighbours.
 
 use nalgebra::Vector3;
 use slewcal::design::floor::{floor_index_m2, ManeuverClass};
@@ -32,6 +34,17 @@ fn design(
     random_starts: usize,
     max_iters: u64,
 ) -> (OptimizedDesign, OptimizeSettings, f64) {
+    design_with(duration_s, starts, random_starts, max_iters, |_| {})
+}
+
+/// [`design`] with its settings changed by `change` first.
+fn design_with(
+    duration_s: f64,
+    starts: &[SlewStart],
+    random_starts: usize,
+    max_iters: u64,
+    change: impl Fn(&mut OptimizeSettings),
+) -> (OptimizedDesign, OptimizeSettings, f64) {
     let scenario = Scenario::default();
     let system = scenario.system().unwrap();
     let config = FilterConfig {
@@ -52,7 +65,10 @@ fn design(
         random_starts,
         seed: 5,
         max_iters,
+        time_rounds: 0,
     };
+    let mut settings = settings;
+    change(&mut settings);
     let mission = DesignMission::of("slewing", slewing[0], 1.0);
     let d = optimize_slew(
         &system,
@@ -133,5 +149,47 @@ fn prop_optimized_flown_slew_reaches_the_floor_from_above() {
     assert!(
         index <= 1.01 * floor,
         "{index} more than 1 % above the floor {floor}"
+    );
+}
+
+#[test]
+fn prop_jump_time_search_never_worsens_and_keeps_jumps_on_knots() {
+    let constant = vec![Vector3::new(0.5, -0.3, 0.2); knots(8.0).len()];
+    let starts = [SlewStart::rates("constant", constant)];
+    let laid = |rounds: usize| {
+        design_with(8.0, &starts, 0, 20, |s| {
+            s.reorient_times_s = vec![s.knot_times_s[10], s.knot_times_s[20]];
+            s.time_rounds = rounds;
+        })
+    };
+    let (fixed, ..) = laid(0);
+    let (searched, settings, _) = laid(2);
+    let objective = |d: &OptimizedDesign| d.index_m2[0].ln();
+    assert!(
+        objective(&searched) <= objective(&fixed) + 1e-12,
+        "{} after the search, {} with the jumps where laid",
+        searched.index_m2[0],
+        fixed.index_m2[0]
+    );
+    assert!(fixed.time_rounds.is_empty());
+    let knots = &settings.knot_times_s;
+    let slots: Vec<usize> = searched
+        .reorientations
+        .iter()
+        .map(|r| {
+            knots
+                .iter()
+                .position(|k| (k - r.t_s).abs() < 1e-9)
+                .expect("a jump at a knot")
+        })
+        .collect();
+    assert_eq!(slots.len(), 2);
+    assert!(0 < slots[0] && slots[0] < slots[1] && slots[1] < knots.len() - 1);
+    println!(
+        "jump-time search: {:.2} m² (jumps at knots {slots:?}, {} rounds) against {:.2} m² \
+         at knots [10, 20]",
+        searched.index_m2[0],
+        searched.time_rounds.len(),
+        fixed.index_m2[0]
     );
 }

@@ -20,6 +20,14 @@
 //! from each start: the caller's (the greedy slew, the baseball stitch, …) and seeded random
 //! ones; the starts run in parallel (rayon), each deterministic, and the best is kept (ties:
 //! the first start), so the result depends on the seed only, not on the threads.
+//!
+//! **Jump times.** The reorientations sit at knots (the objective is not differentiable in a
+//! jump's time across the knot grid), so their times are searched on it: after the starts,
+//! each jump of the best motion in turn moves to the knot 1, 2 or 4 knots away (between its
+//! neighbours) that lowers the objective most after a short descent ([`SHIFT_ITERS`]
+//! iterations) from the best motion, if any does; then the rates and rotations descend again
+//! from the best with the new times. A round that moves no jump, or whose
+//! descent does not improve, ends the search (at most `time_rounds` rounds).
 
 use super::adjoint::Tape;
 use crate::filter::{FilterConfig, FilterError, System};
@@ -31,6 +39,7 @@ use argmin::solver::quasinewton::LBFGS;
 use nalgebra::{DMatrix, DVector, Matrix3, Vector3};
 use rand::{Rng, SeedableRng};
 use rayon::prelude::*;
+use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::Mutex;
 
 /// The acceleration-limit penalty weight (per (rad/s)² of excess).
@@ -56,6 +65,8 @@ pub struct OptimizeSettings {
     pub seed: u64,
     /// L-BFGS iterations per start.
     pub max_iters: u64,
+    /// Rounds of the jump-time search after the starts (0: the jumps stay at their times).
+    pub time_rounds: usize,
 }
 
 /// One mission designed for: its covectors (full state vectors, the downrange and crossrange
@@ -109,12 +120,21 @@ pub struct OptimizedDesign {
     /// Every start, in order; `best` indexes it.
     pub starts: Vec<StartOutcome>,
     pub best: usize,
+    /// Each round of the jump-time search that moved a jump: its descent from the best.
+    pub time_rounds: Vec<StartOutcome>,
+    /// Evaluations of the short descents that scored the jump-time trials.
+    pub time_trial_evaluations: usize,
 }
 
 impl OptimizedDesign {
-    /// Evaluations over all starts.
+    /// Evaluations over all starts and jump-time rounds.
     pub fn evaluations(&self) -> usize {
-        self.starts.iter().map(|s| s.evaluations).sum()
+        self.starts
+            .iter()
+            .chain(&self.time_rounds)
+            .map(|s| s.evaluations)
+            .sum::<usize>()
+            + self.time_trial_evaluations
     }
 }
 
@@ -185,7 +205,7 @@ struct Problem<'a> {
     config: &'a FilterConfig,
     p0: &'a DMatrix<f64>,
     c0_p_to_i: Matrix3<f64>,
-    settings: &'a OptimizeSettings,
+    settings: OptimizeSettings,
     lambdas: Vec<(DMatrix<f64>, f64)>,
     /// The last evaluation: parameters, cost, gradient (argmin asks for both separately).
     cache: Mutex<Option<Evaluation>>,
@@ -427,13 +447,14 @@ pub fn optimize_slew_with_progress(
         .iter()
         .map(|m| (m.weight_matrix(system), m.weight))
         .collect();
-    // A problem with its own cache and count (one per start, sharing the system).
-    let problem = || Problem {
+    // A problem with its own cache and count (one per start and per set of jump times,
+    // sharing the system).
+    let problem = |settings: &OptimizeSettings| Problem {
         system,
         config,
         p0: &p0,
         c0_p_to_i,
-        settings,
+        settings: settings.clone(),
         lambdas: lambdas.clone(),
         cache: Mutex::new(None),
         evaluations: Mutex::new(0),
@@ -481,54 +502,7 @@ pub fn optimize_slew_with_progress(
     }
     let outcomes: Vec<Result<StartResult, OptimizeError>> = all
         .par_iter()
-        .map(
-            |Start {
-                 label,
-                 rates: start,
-                 rotations,
-             }| {
-                let mut start = start.clone();
-                start.resize(k, *start.last().unwrap_or(&Vector3::zeros()));
-                repair(&mut start, settings);
-                let y0: Vec<f64> = start
-                    .iter()
-                    .flat_map(|w| {
-                        (0..3).map(move |a| (w[a] / l).clamp(-START_LIMIT, START_LIMIT).atanh())
-                    })
-                    .chain(rotations.iter().flat_map(|r| r.iter().copied()))
-                    .collect();
-                let own = problem();
-                let initial = own
-                    .objective(&own.rates(&y0), &own.rotations(&y0), false)?
-                    .cost;
-                let solver = LBFGS::new(MoreThuenteLineSearch::new(), 10)
-                    .with_tolerance_cost(1e-10)
-                    .map_err(|e| OptimizeError::Settings(e.to_string()))?;
-                let res = Executor::new(&own, solver)
-                    .configure(|s| s.param(y0.clone()).max_iters(settings.max_iters))
-                    .run()
-                    .map_err(|e| OptimizeError::Settings(e.to_string()))?;
-                let state = res.state();
-                let best_y = state.get_best_param().cloned().unwrap_or(y0);
-                let mut rates = own.rates(&best_y);
-                repair(&mut rates, settings);
-                let rotations = own.rotations(&best_y);
-                let last = own.objective(&rates, &rotations, false)?;
-                let evaluations = *own.evaluations.lock().expect("not poisoned");
-                Ok(StartResult {
-                    outcome: StartOutcome {
-                        label: label.clone(),
-                        initial_objective: initial,
-                        final_objective: last.cost,
-                        iterations: state.get_iter(),
-                        evaluations,
-                    },
-                    rates,
-                    rotations,
-                    index_m2: last.index_m2,
-                })
-            },
-        )
+        .map(|start| descend(&problem(settings), start))
         .collect();
     let mut starts_out: Vec<StartOutcome> = Vec::new();
     let mut best: Option<(usize, Best)> = None;
@@ -549,17 +523,73 @@ pub fn optimize_slew_with_progress(
             ));
         }
     }
-    let (
-        best,
-        Best {
-            rates: knot_rates,
-            rotations,
-            index_m2,
-        },
-    ) = best.expect("at least one start");
+    let (best_index, mut best) = best.expect("at least one start");
+    let mut best_cost = starts_out[best_index].final_objective;
+    // The jump times (module doc): shift each jump to a nearby knot while that lowers the
+    // objective of the best motion, then descend again from it with the new times.
+    let mut times = settings.reorient_times_s.clone();
+    let mut rounds = Vec::new();
+    let trial_evaluations = AtomicUsize::new(0);
+    for round in 0..settings.time_rounds {
+        // A trial's cost: a short descent of the best motion with the jumps at the trial's
+        // times (an unchanged motion would be tuned to the old times).
+        let from = Start {
+            label: String::new(),
+            rates: best.rates.clone(),
+            rotations: best.rotations.clone(),
+        };
+        let trial_cost = |trial: &[f64]| -> Result<f64, OptimizeError> {
+            let s = OptimizeSettings {
+                reorient_times_s: trial.to_vec(),
+                max_iters: SHIFT_ITERS.min(settings.max_iters),
+                ..settings.clone()
+            };
+            let r = descend(&problem(&s), &from)?;
+            trial_evaluations.fetch_add(r.outcome.evaluations, Ordering::Relaxed);
+            Ok(r.outcome.final_objective)
+        };
+        let Some(moved) = shifted_times(&times, &settings.knot_times_s, trial_cost, best_cost)?
+        else {
+            break;
+        };
+        let s = OptimizeSettings {
+            reorient_times_s: moved.clone(),
+            ..settings.clone()
+        };
+        let r = descend(
+            &problem(&s),
+            &Start {
+                label: format!("jump times, round {}", round + 1),
+                rates: best.rates.clone(),
+                rotations: best.rotations.clone(),
+            },
+        )?;
+        let improved = r.outcome.final_objective < best_cost;
+        let cost = r.outcome.final_objective;
+        rounds.push(r.outcome);
+        if !improved {
+            break;
+        }
+        best_cost = cost;
+        times = moved;
+        best = Best {
+            rates: r.rates,
+            rotations: r.rotations,
+            index_m2: r.index_m2,
+        };
+    }
+    let Best {
+        rates: knot_rates,
+        rotations,
+        index_m2,
+    } = best;
     // The same rotations with angles in [0, π] (the design variables are free).
     let rotations: Vec<Vector3<f64>> = rotations.iter().map(principal_rotation).collect();
-    let problem = problem();
+    let final_settings = OptimizeSettings {
+        reorient_times_s: times,
+        ..settings.clone()
+    };
+    let problem = problem(&final_settings);
     let motion = problem.history(&knot_rates, &rotations);
     Ok(OptimizedDesign {
         motion,
@@ -567,7 +597,114 @@ pub fn optimize_slew_with_progress(
         reorientations: problem.reorientations(&rotations),
         index_m2,
         starts: starts_out,
-        best,
+        best: best_index,
+        time_rounds: rounds,
+        time_trial_evaluations: trial_evaluations.into_inner(),
+    })
+}
+
+/// The knot shifts a jump time is tried at, in knots.
+const TIME_SHIFTS: [isize; 4] = [-2, -1, 1, 2];
+
+/// L-BFGS iterations of the short descent that scores a trial of jump times.
+pub const SHIFT_ITERS: u64 = 60;
+
+/// Coordinate search over the jump times on the knot grid `knots`: each jump in turn moves to
+/// the knot, among those [`TIME_SHIFTS`] away (strictly between its neighbours, after t = 0
+/// and before the last knot), whose `cost` is lowest, if that is below the current one (the
+/// shifts of one jump are scored in parallel). Returns the new times, or `None` if no jump
+/// moved.
+fn shifted_times(
+    times: &[f64],
+    knots: &[f64],
+    cost: impl Fn(&[f64]) -> Result<f64, OptimizeError> + Sync,
+    mut current: f64,
+) -> Result<Option<Vec<f64>>, OptimizeError> {
+    let slot = |t: f64| {
+        knots
+            .iter()
+            .position(|k| (k - t).abs() < 1e-9)
+            .expect("jumps are at knots")
+    };
+    let mut slots: Vec<usize> = times.iter().map(|t| slot(*t)).collect();
+    let mut moved = false;
+    for j in 0..slots.len() {
+        let lo = if j == 0 { 0 } else { slots[j - 1] };
+        let hi = slots.get(j + 1).copied().unwrap_or(knots.len() - 1);
+        let trials: Vec<usize> = TIME_SHIFTS
+            .iter()
+            .filter_map(|d| slots[j].checked_add_signed(*d))
+            .filter(|k| *k > lo && *k < hi)
+            .collect();
+        let costs: Vec<f64> = trials
+            .par_iter()
+            .map(|k| {
+                let mut trial = slots.clone();
+                trial[j] = *k;
+                let t: Vec<f64> = trial.iter().map(|k| knots[*k]).collect();
+                cost(&t)
+            })
+            .collect::<Result<_, _>>()?;
+        // The lowest (the first of equals), if below the current cost.
+        let best = trials
+            .iter()
+            .zip(&costs)
+            .fold(None::<(usize, f64)>, |b, (k, c)| match b {
+                Some(b) if b.1 <= *c => Some(b),
+                _ => Some((*k, *c)),
+            })
+            .filter(|(_, c)| *c < current);
+        if let Some((k, c)) = best {
+            slots[j] = k;
+            current = c;
+            moved = true;
+        }
+    }
+    Ok(moved.then(|| slots.iter().map(|k| knots[*k]).collect()))
+}
+
+/// One start's descent: L-BFGS from its rates and rotations (repaired into the bounds first),
+/// then the repair of the result and its objective evaluated again.
+fn descend(own: &Problem<'_>, start: &Start) -> Result<StartResult, OptimizeError> {
+    let settings = &own.settings;
+    let k = settings.knot_times_s.len();
+    let l = settings.rate_limit_rad_s;
+    let mut rates0 = start.rates.clone();
+    rates0.resize(k, *rates0.last().unwrap_or(&Vector3::zeros()));
+    repair(&mut rates0, settings);
+    let y0: Vec<f64> = rates0
+        .iter()
+        .flat_map(|w| (0..3).map(move |a| (w[a] / l).clamp(-START_LIMIT, START_LIMIT).atanh()))
+        .chain(start.rotations.iter().flat_map(|r| r.iter().copied()))
+        .collect();
+    let initial = own
+        .objective(&own.rates(&y0), &own.rotations(&y0), false)?
+        .cost;
+    let solver = LBFGS::new(MoreThuenteLineSearch::new(), 10)
+        .with_tolerance_cost(1e-10)
+        .map_err(|e| OptimizeError::Settings(e.to_string()))?;
+    let res = Executor::new(own, solver)
+        .configure(|s| s.param(y0.clone()).max_iters(settings.max_iters))
+        .run()
+        .map_err(|e| OptimizeError::Settings(e.to_string()))?;
+    let state = res.state();
+    let best_y = state.get_best_param().cloned().unwrap_or(y0);
+    let mut rates = own.rates(&best_y);
+    repair(&mut rates, settings);
+    let rotations = own.rotations(&best_y);
+    let last = own.objective(&rates, &rotations, false)?;
+    let evaluations = *own.evaluations.lock().expect("not poisoned");
+    Ok(StartResult {
+        outcome: StartOutcome {
+            label: start.label.clone(),
+            initial_objective: initial,
+            final_objective: last.cost,
+            iterations: state.get_iter(),
+            evaluations,
+        },
+        rates,
+        rotations,
+        index_m2: last.index_m2,
     })
 }
 
@@ -587,9 +724,10 @@ pub struct SlewSettings {
     pub random_starts: usize,
     pub seed: u64,
     pub max_iters: u64,
-    /// Ideal reorientations (known jumps), at knots spread evenly over the run; their
-    /// rotations are designed.
+    /// Ideal reorientations (known jumps), first at knots spread evenly over the run; their
+    /// rotations are designed, and their times by `time_rounds` rounds of the jump-time search.
     pub reorientations: usize,
+    pub time_rounds: usize,
 }
 
 /// What a design reports besides its motion (summary.json, the `design` command).
@@ -600,8 +738,11 @@ pub struct DesignSummary {
     /// The index of each mission designed for (m²), in order, and their names.
     pub missions: Vec<String>,
     pub index_m2: Vec<f64>,
-    /// Starts, and objective-and-gradient evaluations over all of them.
+    /// Starts, rounds of the jump-time search that moved a jump, and objective-and-gradient
+    /// evaluations over all of them.
     pub starts: usize,
+    #[serde(default)]
+    pub time_rounds: usize,
     pub evaluations: usize,
     /// The start the design came from.
     pub best_start: String,
@@ -727,6 +868,7 @@ impl super::Designer for OptimizedSlew {
             random_starts: self.settings.random_starts,
             seed: self.settings.seed,
             max_iters: self.settings.max_iters,
+            time_rounds: self.settings.time_rounds,
         };
         let progress = self.progress.clone();
         let design = optimize_slew_with_progress(
@@ -754,6 +896,7 @@ impl super::Designer for OptimizedSlew {
             missions: self.missions.iter().map(|m| m.name.clone()).collect(),
             index_m2: design.index_m2.clone(),
             starts: design.starts.len(),
+            time_rounds: design.time_rounds.len(),
             evaluations: design.evaluations(),
             best_start: design.starts[design.best].label.clone(),
         });

@@ -35,6 +35,11 @@ section! {
         /// (j + 1)/(N + 1) of the calibration, their rotations designed (0: flown motion only,
         /// no external attitude reference), an integer
         pub reorientations: u32 = 0, range closed(0.0, 12.0);
+        /// rounds of the search over the reorientations' times after the starts: each jump in
+        /// turn moves to a knot 1, 2 or 4 knots away where that lowers the objective, then the
+        /// rates and rotations descend again (0: the jumps stay where they were laid), an
+        /// integer
+        pub time_rounds: u32 = 2, range closed(0.0, 20.0);
         /// "each" (one slew designed for each mission of study.missions) or "joint" (one slew
         /// for all of them, minimizing Σ_m w_m ln index_m; its mission is written `joint`)
         pub design_for: DesignFor = DesignFor::Each;
@@ -97,7 +102,11 @@ pub fn optimized_slew_for(s: &Scenario, system: &System, missions: Vec<DesignMis
                 weight: 1.0,
                 ..m.clone()
             };
-            let own: Box<dyn Designer> = Box::new(optimized_slew_for(s, system, vec![single]));
+            // Its jumps stay where they are laid (no jump-time rounds), where the joint
+            // design's start keeps them.
+            let mut own = optimized_slew_for(s, system, vec![single]);
+            own.settings.time_rounds = 0;
+            let own: Box<dyn Designer> = Box::new(own);
             start_designers.push((format!("optimized_slew/{}", m.name), own));
         }
     }
@@ -112,6 +121,7 @@ pub fn optimized_slew_for(s: &Scenario, system: &System, missions: Vec<DesignMis
             seed: u64::from(o.seed),
             max_iters: u64::from(o.max_iters),
             reorientations: o.reorientations as usize,
+            time_rounds: o.time_rounds as usize,
         },
         start_designers,
         vec![("baseball_stitch".into(), stitch)],
