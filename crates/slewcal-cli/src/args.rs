@@ -103,8 +103,8 @@ pub enum Command {
         /// rate table).
         #[arg(long)]
         seed: Option<u64>,
-        /// Random starts besides the greedy slew and the baseball stitch (default:
-        /// optimized_slew.random_starts), or besides rate_table.rotations on a rate table
+        /// Random starts besides the greedy slew, the baseball stitch and the six-position
+        /// dwell (default: optimized_slew.random_starts), or besides rate_table.rotations on a rate table
         /// (default: table_design.random_starts).
         #[arg(long)]
         starts: Option<usize>,

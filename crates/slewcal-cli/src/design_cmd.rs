@@ -106,6 +106,12 @@ fn report(outcome: &DesignOutcome, origin: &str, file: &str) -> String {
             r.summary.evaluations,
             r.summary.best_start
         ));
+        for why in &r.summary.stopped {
+            s.push_str(&format!("note: start {why}\n"));
+        }
+        if !r.summary.stopped.is_empty() {
+            s.push('\n');
+        }
     }
     let missions = designed_for(outcome);
     let mut header = vec!["maneuver".to_string()];

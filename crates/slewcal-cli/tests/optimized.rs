@@ -95,7 +95,7 @@ fn optimized_slew_study_replay_and_montecarlo() {
     assert_eq!(design["mission"], "slewing");
     let report = &design["design"];
     assert_eq!(report["reorientations"], 0);
-    assert_eq!(report["starts"], 3);
+    assert_eq!(report["starts"], 4);
     assert!(report["evaluations"].as_u64().unwrap() > 3);
     let floor = report["floor_index_m2"][0].as_f64().unwrap();
     let optimized = index_of(&summary, "slewing", "optimized_slew");
@@ -341,8 +341,8 @@ fn joint_design_in_a_study_is_one_run_for_every_mission() {
         report["missions"],
         serde_json::json!(["slewing", "stabilized"])
     );
-    // The greedy slew, the two single designs and the stitch.
-    assert_eq!(report["starts"], 4);
+    // The greedy slew, the two single designs, the stitch and the six-position dwell.
+    assert_eq!(report["starts"], 5);
     assert!(dir
         .path()
         .join("joint/slew_optimized_slew_joint.csv")

@@ -105,6 +105,11 @@ pub struct StartOutcome {
     pub iterations: u64,
     /// Objective and gradient evaluations (each one forward and one adjoint pass).
     pub evaluations: usize,
+    /// Why the descent stopped early, if an evaluation failed: the line search stepped to a
+    /// motion whose covariance lost positive definiteness in double precision, and the best
+    /// point evaluated before it is kept. A start whose own first evaluation fails is kept
+    /// with infinite objectives (it cannot win).
+    pub stopped: Option<String>,
 }
 
 /// The design found.
@@ -209,6 +214,8 @@ struct Problem<'a> {
     lambdas: Vec<(DMatrix<f64>, f64)>,
     /// The last evaluation: parameters, cost, gradient (argmin asks for both separately).
     cache: Mutex<Option<Evaluation>>,
+    /// The lowest cost evaluated so far and its parameters (kept if a later evaluation fails).
+    lowest: Mutex<Option<(f64, Vec<f64>)>>,
     evaluations: Mutex<usize>,
     /// Told after every evaluation.
     progress: &'a (dyn Fn() + Sync),
@@ -346,6 +353,12 @@ impl Problem<'_> {
                 }
             })
             .collect();
+        {
+            let mut lowest = self.lowest.lock().expect("not poisoned");
+            if lowest.as_ref().is_none_or(|(c, _)| cost < *c) {
+                *lowest = Some((cost, y.to_vec()));
+            }
+        }
         *self.cache.lock().expect("not poisoned") = Some(Evaluation {
             y: y.to_vec(),
             cost,
@@ -457,6 +470,7 @@ pub fn optimize_slew_with_progress(
         settings: settings.clone(),
         lambdas: lambdas.clone(),
         cache: Mutex::new(None),
+        lowest: Mutex::new(None),
         evaluations: Mutex::new(0),
         progress,
     };
@@ -506,8 +520,25 @@ pub fn optimize_slew_with_progress(
         .collect();
     let mut starts_out: Vec<StartOutcome> = Vec::new();
     let mut best: Option<(usize, Best)> = None;
-    for (i, o) in outcomes.into_iter().enumerate() {
-        let r = o?;
+    let mut first_error = None;
+    for (i, (o, start)) in outcomes.into_iter().zip(&all).enumerate() {
+        let r = match o {
+            Ok(r) => r,
+            // A start whose own first evaluation fails: kept in the list, never the best.
+            Err(OptimizeError::Filter(e)) if e.is_numerical() => {
+                starts_out.push(StartOutcome {
+                    label: start.label.clone(),
+                    initial_objective: f64::INFINITY,
+                    final_objective: f64::INFINITY,
+                    iterations: 0,
+                    evaluations: 1,
+                    stopped: Some(format!("its first evaluation failed ({e})")),
+                });
+                first_error.get_or_insert(e);
+                continue;
+            }
+            Err(e) => return Err(e),
+        };
         let better = best
             .as_ref()
             .is_none_or(|(b, ..)| r.outcome.final_objective < starts_out[*b].final_objective);
@@ -523,7 +554,12 @@ pub fn optimize_slew_with_progress(
             ));
         }
     }
-    let (best_index, mut best) = best.expect("at least one start");
+    let Some((best_index, mut best)) = best else {
+        return Err(match first_error {
+            Some(e) => OptimizeError::Filter(e),
+            None => OptimizeError::Settings("no start to descend from".into()),
+        });
+    };
     let mut best_cost = starts_out[best_index].final_objective;
     // The jump times (module doc): shift each jump to a nearby knot while that lowers the
     // objective of the best motion, then descend again from it with the new times.
@@ -544,9 +580,15 @@ pub fn optimize_slew_with_progress(
                 max_iters: SHIFT_ITERS.min(settings.max_iters),
                 ..settings.clone()
             };
-            let r = descend(&problem(&s), &from)?;
-            trial_evaluations.fetch_add(r.outcome.evaluations, Ordering::Relaxed);
-            Ok(r.outcome.final_objective)
+            // Times at which the best motion's covariance fails cannot win.
+            match descend(&problem(&s), &from) {
+                Ok(r) => {
+                    trial_evaluations.fetch_add(r.outcome.evaluations, Ordering::Relaxed);
+                    Ok(r.outcome.final_objective)
+                }
+                Err(OptimizeError::Filter(e)) if e.is_numerical() => Ok(f64::INFINITY),
+                Err(e) => Err(e),
+            }
         };
         let Some(moved) = shifted_times(&times, &settings.knot_times_s, trial_cost, best_cost)?
         else {
@@ -683,12 +725,26 @@ fn descend(own: &Problem<'_>, start: &Start) -> Result<StartResult, OptimizeErro
     let solver = LBFGS::new(MoreThuenteLineSearch::new(), 10)
         .with_tolerance_cost(1e-10)
         .map_err(|e| OptimizeError::Settings(e.to_string()))?;
-    let res = Executor::new(own, solver)
+    let run = Executor::new(own, solver)
         .configure(|s| s.param(y0.clone()).max_iters(settings.max_iters))
-        .run()
-        .map_err(|e| OptimizeError::Settings(e.to_string()))?;
-    let state = res.state();
-    let best_y = state.get_best_param().cloned().unwrap_or(y0);
+        .run();
+    let (best_y, iterations, stopped) = match run {
+        Ok(res) => {
+            let state = res.state();
+            let y = state.get_best_param().cloned().unwrap_or(y0);
+            (y, state.get_iter(), None)
+        }
+        // An evaluation failed mid-descent (see StartOutcome::stopped): the lowest point
+        // evaluated before it (the start itself was evaluated above).
+        Err(e) => {
+            let lowest = own.lowest.lock().expect("not poisoned").take();
+            let y = lowest.map_or(y0, |(_, y)| y);
+            let n = *own.evaluations.lock().expect("not poisoned");
+            let why =
+                format!("stopped after {n} evaluations ({e}); the best point before that is kept");
+            (y, 0, Some(why))
+        }
+    };
     let mut rates = own.rates(&best_y);
     repair(&mut rates, settings);
     let rotations = own.rotations(&best_y);
@@ -699,13 +755,53 @@ fn descend(own: &Problem<'_>, start: &Start) -> Result<StartResult, OptimizeErro
             label: start.label.clone(),
             initial_objective: initial,
             final_objective: last.cost,
-            iterations: state.get_iter(),
+            iterations,
             evaluations,
+            stopped,
         },
         rates,
         rotations,
         index_m2: last.index_m2,
     })
+}
+
+/// A dwell motion (such as the six-position dwell) as a start with jumps at `reorient_times_s`:
+/// its rates at the `knots`, and as jump j's rotation the attitude change `C(m_j)ᵀ C(m_{j+1})`
+/// between the midpoints m of the slots either side of it (the slots run from 0 through the
+/// jump times to `duration_s`). Where the dwell switches at exactly those times, the start is
+/// the dwell itself.
+pub fn dwell_start(
+    label: &str,
+    profile: &dyn crate::maneuver::AttitudeProfile,
+    knots: &[f64],
+    reorient_times_s: &[f64],
+    duration_s: f64,
+) -> SlewStart {
+    let mid = |j: usize| -> f64 {
+        let before = if j == 0 { 0.0 } else { reorient_times_s[j - 1] };
+        let after = reorient_times_s.get(j).copied().unwrap_or(duration_s);
+        0.5 * (before + after)
+    };
+    let c = |t: f64| profile.sample(t).c_p_to_i;
+    let rotations = (0..reorient_times_s.len())
+        .map(|j| {
+            // A product of rotation matrices: orthonormal already (`from_matrix`'s iteration
+            // from the identity does not converge for the dwell's 180° turns).
+            let r = c(mid(j)).transpose() * c(mid(j + 1));
+            nalgebra::UnitQuaternion::from_rotation_matrix(
+                &nalgebra::Rotation3::from_matrix_unchecked(r),
+            )
+            .scaled_axis()
+        })
+        .collect();
+    SlewStart {
+        label: label.to_string(),
+        rates: knots
+            .iter()
+            .map(|t| profile.sample(*t).omega_ip_p)
+            .collect(),
+        rotations: Some(rotations),
+    }
 }
 
 /// The rotation vector of the same rotation with its angle in [0, π].
@@ -746,6 +842,10 @@ pub struct DesignSummary {
     pub evaluations: usize,
     /// The start the design came from.
     pub best_start: String,
+    /// The starts whose descent stopped early because an evaluation failed
+    /// ([`StartOutcome::stopped`]), as `label: reason`.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub stopped: Vec<String>,
 }
 
 /// The optimized slew as a [`super::Designer`] (the calibration `optimized_slew`): the knot
@@ -761,6 +861,10 @@ pub struct OptimizedSlew {
     pub start_designers: Vec<(String, Box<dyn super::Designer>)>,
     /// Fixed motions that are starts.
     pub start_profiles: Vec<(String, Box<dyn crate::maneuver::AttitudeProfile>)>,
+    /// Dwell motions that are starts with their jumps (the six-position dwell): their rates at
+    /// the knots, and as each reorientation's rotation the attitude change `C(t⁻)ᵀ C(t⁺)`
+    /// between the midpoints of the slots either side of its time.
+    pub dwell_starts: Vec<(String, Box<dyn crate::maneuver::AttitudeProfile>)>,
     motion: RateHistory,
     summary: Option<DesignSummary>,
     progress: Option<super::EvaluationProgress>,
@@ -780,6 +884,7 @@ impl OptimizedSlew {
             settings,
             start_designers,
             start_profiles,
+            dwell_starts: Vec::new(),
             motion: RateHistory::new(0.0, c0_p_to_i, Vector3::zeros(), None),
             summary: None,
             progress: None,
@@ -860,6 +965,15 @@ impl super::Designer for OptimizedSlew {
         for (label, p) in &self.start_profiles {
             starts.push(SlewStart::rates(label, sample(p.as_ref())));
         }
+        for (label, p) in &self.dwell_starts {
+            starts.push(dwell_start(
+                label,
+                p.as_ref(),
+                &knots,
+                &reorient_times_s,
+                config.duration_s,
+            ));
+        }
         let settings = OptimizeSettings {
             rate_limit_rad_s: self.settings.rate_limit_rad_s,
             accel_limit_rad_s2: self.settings.accel_limit_rad_s2,
@@ -899,6 +1013,11 @@ impl super::Designer for OptimizedSlew {
             time_rounds: design.time_rounds.len(),
             evaluations: design.evaluations(),
             best_start: design.starts[design.best].label.clone(),
+            stopped: design
+                .starts
+                .iter()
+                .filter_map(|s| s.stopped.as_ref().map(|why| format!("{}: {why}", s.label)))
+                .collect(),
         });
         Ok(record)
     }

@@ -48,6 +48,17 @@ pub enum FilterError {
     Config(String),
 }
 
+impl FilterError {
+    /// A loss of precision (the covariance stopped being positive definite or finite), as
+    /// opposed to a configuration the filter refuses.
+    pub fn is_numerical(&self) -> bool {
+        matches!(
+            self,
+            Self::InnovationNotPositiveDefinite { .. } | Self::NonFinite { .. }
+        )
+    }
+}
+
 /// What a calibration run leaves.
 #[derive(Debug, Clone, PartialEq)]
 pub struct CalibrationRecord {

@@ -1,12 +1,12 @@
 //! The optimized slew (issue 13; [`crate::design::optimized`]): knot rates (and the rotations
 //! of `reorientations` ideal reorientations) that minimize the mission index, by L-BFGS with
 //! the exact adjoint gradient ([`crate::design::adjoint`]) from the greedy slew, the baseball
-//! stitch and seeded random starts; designed for each mission, or for all of them jointly
+//! stitch, the six-position dwell and seeded random starts; designed for each mission, or for all of them jointly
 //! (`design_for = "joint"`, `Σ_m w_m ln J_m`, starting also from each mission's own design).
 //! Its class's floor ([`crate::design::floor`]) bounds it from below.
 
 use super::optimal_slew::greedy_slew;
-use super::{BaseballStitchKind, CalibrationKind};
+use super::{BaseballStitchKind, CalibrationKind, SixPositionKind};
 use crate::design::optimized::{DesignMission, OptimizedSlew as Designed, SlewSettings};
 use crate::design::Designer;
 use crate::filter::System;
@@ -25,7 +25,8 @@ section! {
         /// spacing of the rate knots (s), linear ramps between them; 0: a knot at t = 0 and at
         /// every measurement
         pub knot_interval_s: f64 = 0.0, range closed(0.0, 60.0);
-        /// seeded random starts besides the greedy slew's and the baseball stitch's, an integer
+        /// seeded random starts besides the greedy slew's, the baseball stitch's and the
+        /// six-position dwell's, an integer
         pub random_starts: u32 = 2, range closed(0.0, 64.0);
         /// seed of the random starts, an integer
         pub seed: u32 = 1, range closed(0.0, 1e8);
@@ -85,7 +86,8 @@ pub fn optimized_slew(s: &Scenario, system: &System, covectors: Vec<DVector<f64>
 
 /// The optimized slew of the scenario's `[optimized_slew]` for `missions` jointly
 /// (`Σ_m w_m ln J_m`). Its starts: the greedy slew designed for the first mission, the
-/// baseball stitch, the random starts and, for more than one mission, each mission's own
+/// baseball stitch, the six-position dwell (its jumps as the reorientations' rotations), the
+/// random starts and, for more than one mission, each mission's own
 /// optimized slew (so a joint design starts where each single design ends).
 pub fn optimized_slew_for(s: &Scenario, system: &System, missions: Vec<DesignMission>) -> Designed {
     let o = &s.optimized_slew;
@@ -110,7 +112,7 @@ pub fn optimized_slew_for(s: &Scenario, system: &System, missions: Vec<DesignMis
             start_designers.push((format!("optimized_slew/{}", m.name), own));
         }
     }
-    Designed::new(
+    let mut designed = Designed::new(
         system.fixture.c_site_to_i(),
         missions,
         SlewSettings {
@@ -125,7 +127,11 @@ pub fn optimized_slew_for(s: &Scenario, system: &System, missions: Vec<DesignMis
         },
         start_designers,
         vec![("baseball_stitch".into(), stitch)],
-    )
+    );
+    if let Some(six) = SixPositionKind.profile(s, system) {
+        designed.dwell_starts.push(("six_position".into(), six));
+    }
+    designed
 }
 
 /// `optimized_slew`.
