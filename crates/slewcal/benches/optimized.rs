@@ -1,8 +1,10 @@
 //! Cost of the optimized slew (issue 13): one objective-and-gradient evaluation (a covariance
 //! run kept on tape and its adjoint, `design::adjoint`) against one plain 30 s covariance
-//! run, and one whole design on the default centrifuge (the calibration `optimized_slew`:
-//! the greedy start, the baseball stitch and two random starts, 150 L-BFGS iterations each;
-//! target ≤ 60 s on two cores), with its evaluation count and the time per evaluation.
+//! run, and whole designs on the default centrifuge (the calibration `optimized_slew`: the
+//! greedy start, the baseball stitch, the six-position dwell and two random starts, 150 L-BFGS
+//! iterations each, and the jump-time search where there are reorientations) for every class
+//! of the issue's table (target ≤ 60 s each on two cores), with their evaluation counts and
+//! the time per evaluation.
 //!
 //! Criterion measures the two single runs; the ratio report afterwards times them in
 //! interleaved rounds (median of batches) and the design once, in the same run.
@@ -103,14 +105,23 @@ fn report() {
         "  one evaluation (index and gradient) {:.1} ms, plain calibration {:.2} ms, ratio {:.2}",
         last.1, last.0, ratios[1]
     );
-    for mission in ["slewing", "stabilized"] {
+    // The issue's classes: (mission, joint, reorientations).
+    let classes = [
+        ("slewing", false, 0),
+        ("stabilized", false, 0),
+        ("slewing", false, 1),
+        ("stabilized", false, 5),
+        ("joint", true, 0),
+        ("joint", true, 5),
+    ];
+    for (mission, joint, reorientations) in classes {
         let t = Instant::now();
         let outcome = design_slew(
             &s.scenario,
             &DesignRequest {
-                mission: Some(mission.into()),
-                joint: false,
-                reorientations: 0,
+                mission: (!joint).then(|| mission.into()),
+                joint,
+                reorientations,
                 seed: None,
                 random_starts: None,
             },
@@ -119,12 +130,18 @@ fn report() {
         .unwrap();
         let total = t.elapsed().as_secs_f64();
         let d = outcome.design.design.as_ref().unwrap();
+        let show = |v: &[f64]| {
+            v.iter()
+                .map(|x| format!("{x:.2}"))
+                .collect::<Vec<_>>()
+                .join(" / ")
+        };
         println!(
-            "  design for {mission}: {:.1} m² (floor {:.1}), {} starts, {} evaluations; the \
-             design command with its comparisons {total:.1} s (target ≤ 60 s: {}); {:.1} ms \
-             per evaluation",
-            d.summary.index_m2[0],
-            d.floor_index_m2[0],
+            "  design for {mission}, {reorientations} reorientations: {} m² (floor {}), {} \
+             starts, {} evaluations; the design command with its comparisons {total:.1} s \
+             (target ≤ 60 s: {}); {:.1} ms per evaluation",
+            show(&d.summary.index_m2),
+            show(&d.floor_index_m2),
             d.summary.starts,
             d.summary.evaluations,
             if total <= 60.0 { "OK" } else { "MISSED" },

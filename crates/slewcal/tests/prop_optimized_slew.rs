@@ -185,6 +185,14 @@ fn prop_jump_time_search_never_worsens_and_keeps_jumps_on_knots() {
         .collect();
     assert_eq!(slots.len(), 2);
     assert!(0 < slots[0] && slots[0] < slots[1] && slots[1] < knots.len() - 1);
+    // A round moves a jump at most 2 knots.
+    let rounds = searched.time_rounds.len();
+    for (slot, laid) in slots.iter().zip([10usize, 20]) {
+        assert!(
+            slot.abs_diff(laid) <= 2 * rounds.max(1),
+            "{slot} from {laid}"
+        );
+    }
     println!(
         "jump-time search: {:.2} m² (jumps at knots {slots:?}, {} rounds) against {:.2} m² \
          at knots [10, 20]",

@@ -23,10 +23,11 @@
 //!
 //! **Jump times.** The reorientations sit at knots (the objective is not differentiable in a
 //! jump's time across the knot grid), so their times are searched on it: after the starts,
-//! each jump of the best motion in turn moves to the knot 1, 2 or 4 knots away (between its
-//! neighbours) that lowers the objective most after a short descent ([`SHIFT_ITERS`]
-//! iterations) from the best motion, if any does; then the rates and rotations descend again
-//! from the best with the new times. A round that moves no jump, or whose
+//! each jump of the best motion in turn is tried one knot earlier and one later, each trial
+//! scored by a short descent ([`SHIFT_ITERS`] iterations) from the best motion; it moves to
+//! the better if that lowers the objective, and is then tried one knot further the same way
+//! (a pattern search, `shifted_times`, between its neighbours); then the rates and rotations
+//! descend again from the best with the new times. A round that moves no jump, or whose
 //! descent does not improve, ends the search (at most `time_rounds` rounds).
 
 use super::adjoint::Tape;
@@ -645,17 +646,14 @@ pub fn optimize_slew_with_progress(
     })
 }
 
-/// The knot shifts a jump time is tried at, in knots.
-const TIME_SHIFTS: [isize; 4] = [-2, -1, 1, 2];
-
 /// L-BFGS iterations of the short descent that scores a trial of jump times.
 pub const SHIFT_ITERS: u64 = 60;
 
-/// Coordinate search over the jump times on the knot grid `knots`: each jump in turn moves to
-/// the knot, among those [`TIME_SHIFTS`] away (strictly between its neighbours, after t = 0
-/// and before the last knot), whose `cost` is lowest, if that is below the current one (the
-/// shifts of one jump are scored in parallel). Returns the new times, or `None` if no jump
-/// moved.
+/// Pattern search over the jump times on the knot grid `knots`: each jump in turn is tried one
+/// knot earlier and one later (the two scored in parallel); if the lower of them is below the
+/// current `cost`, the jump moves there and is tried once more one knot further the same way
+/// (so a jump moves at most 2 knots a round). A jump stays strictly between its neighbours,
+/// after t = 0 and before the last knot. Returns the new times, or `None` if no jump moved.
 fn shifted_times(
     times: &[f64],
     knots: &[f64],
@@ -673,21 +671,25 @@ fn shifted_times(
     for j in 0..slots.len() {
         let lo = if j == 0 { 0 } else { slots[j - 1] };
         let hi = slots.get(j + 1).copied().unwrap_or(knots.len() - 1);
-        let trials: Vec<usize> = TIME_SHIFTS
+        let inside = |k: &usize| *k > lo && *k < hi;
+        // The cost with jump j at knot k.
+        let at = |slots: &[usize], k: usize| -> Result<f64, OptimizeError> {
+            let mut trial = slots.to_vec();
+            trial[j] = k;
+            let t: Vec<f64> = trial.iter().map(|k| knots[*k]).collect();
+            cost(&t)
+        };
+        let mut direction = 0isize;
+        let trials: Vec<usize> = [-1isize, 1]
             .iter()
             .filter_map(|d| slots[j].checked_add_signed(*d))
-            .filter(|k| *k > lo && *k < hi)
+            .filter(inside)
             .collect();
         let costs: Vec<f64> = trials
             .par_iter()
-            .map(|k| {
-                let mut trial = slots.clone();
-                trial[j] = *k;
-                let t: Vec<f64> = trial.iter().map(|k| knots[*k]).collect();
-                cost(&t)
-            })
+            .map(|k| at(&slots, *k))
             .collect::<Result<_, _>>()?;
-        // The lowest (the first of equals), if below the current cost.
+        // The lower (the earlier of equals), if below the current cost.
         let best = trials
             .iter()
             .zip(&costs)
@@ -697,9 +699,22 @@ fn shifted_times(
             })
             .filter(|(_, c)| *c < current);
         if let Some((k, c)) = best {
+            direction = if k > slots[j] { 1 } else { -1 };
             slots[j] = k;
             current = c;
             moved = true;
+        }
+        // One knot further the same way.
+        if let Some(k) = (direction != 0)
+            .then(|| slots[j].checked_add_signed(direction))
+            .flatten()
+            .filter(inside)
+        {
+            let c = at(&slots, k)?;
+            if c < current {
+                slots[j] = k;
+                current = c;
+            }
         }
     }
     Ok(moved.then(|| slots.iter().map(|k| knots[*k]).collect()))
@@ -940,28 +955,34 @@ impl super::Designer for OptimizedSlew {
                     .unwrap_or(target)
             })
             .collect();
-        let mut starts = Vec::new();
-        for (label, d) in &mut self.start_designers {
-            d.design(system, config, p0.clone(), &mut crate::filter::NoObserver)?;
-            // A designed start's own ideal jumps, where they fall at the same times.
-            let jumps: Vec<(f64, Vector3<f64>)> = d
-                .motion()
-                .reorientations()
-                .iter()
-                .filter(|r| r.kind == crate::maneuver::SwitchKind::Ideal)
-                .map(|r| (r.t_s, r.rotation_p))
-                .collect();
-            let same_times = jumps.len() == n
-                && jumps
+        // The designed starts, designed side by side (for a joint design, each mission's own
+        // optimized slew: their starts share the cores).
+        let designed: Vec<SlewStart> = self
+            .start_designers
+            .par_iter_mut()
+            .map(|(label, d)| -> Result<SlewStart, FilterError> {
+                d.design(system, config, p0.clone(), &mut crate::filter::NoObserver)?;
+                // A designed start's own ideal jumps, where they fall at the same times.
+                let jumps: Vec<(f64, Vector3<f64>)> = d
+                    .motion()
+                    .reorientations()
                     .iter()
-                    .zip(&reorient_times_s)
-                    .all(|((t, _), u)| (t - u).abs() < 1e-9);
-            starts.push(SlewStart {
-                label: label.clone(),
-                rates: sample(d.motion()),
-                rotations: same_times.then(|| jumps.iter().map(|(_, r)| *r).collect()),
-            });
-        }
+                    .filter(|r| r.kind == crate::maneuver::SwitchKind::Ideal)
+                    .map(|r| (r.t_s, r.rotation_p))
+                    .collect();
+                let same_times = jumps.len() == n
+                    && jumps
+                        .iter()
+                        .zip(&reorient_times_s)
+                        .all(|((t, _), u)| (t - u).abs() < 1e-9);
+                Ok(SlewStart {
+                    label: label.clone(),
+                    rates: sample(d.motion()),
+                    rotations: same_times.then(|| jumps.iter().map(|(_, r)| *r).collect()),
+                })
+            })
+            .collect::<Result<_, _>>()?;
+        let mut starts = designed;
         for (label, p) in &self.start_profiles {
             starts.push(SlewStart::rates(label, sample(p.as_ref())));
         }

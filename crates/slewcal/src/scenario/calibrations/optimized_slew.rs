@@ -37,7 +37,8 @@ section! {
         /// no external attitude reference), an integer
         pub reorientations: u32 = 0, range closed(0.0, 12.0);
         /// rounds of the search over the reorientations' times after the starts: each jump in
-        /// turn moves to a knot 1, 2 or 4 knots away where that lowers the objective, then the
+        /// turn is tried one knot earlier and later and moves where that lowers the objective,
+        /// then once more one knot further the same way; then the
         /// rates and rotations descend again (0: the jumps stay where they were laid), an
         /// integer
         pub time_rounds: u32 = 2, range closed(0.0, 20.0);
