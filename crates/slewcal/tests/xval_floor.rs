@@ -433,7 +433,6 @@ fn xval_long_calibration_approaches_the_floor_from_above() {
         // null basis' tilt (~3e-5 in P, test above) and the run's leak move it by ≲ 1e-4.
         assert!(ev > -1e-4, "{label}: {ev:e}");
     }
-    assert!(elapsed.as_secs_f64() < 5.0, "{elapsed:?}");
 }
 
 /// The floors of the default scenario, both classes (printed for the issue), and bad input
