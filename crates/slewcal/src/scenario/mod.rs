@@ -280,6 +280,54 @@ impl Scenario {
     pub fn to_toml_string(&self) -> String {
         toml::to_string(self).expect("a scenario always serializes")
     }
+
+    /// The value of a key `section.key` (e.g. `centrifuge.arm_length_m`), as TOML.
+    pub fn get_key(&self, key: &str) -> Result<toml::Value, ScenarioError> {
+        let table = toml::Table::try_from(self).expect("a scenario always serializes");
+        let (section, name) = split_key(key)?;
+        table
+            .get(section)
+            .and_then(|s| s.get(name))
+            .cloned()
+            .ok_or_else(|| unknown_key(key))
+    }
+
+    /// The scenario with key `section.key` set to `value`, validated as a whole as a file would
+    /// be (an error names the key and its allowed range). Files a key names (`replay.file`)
+    /// are not read: [`Scenario::resolve_files`] does that.
+    pub fn with_key(&self, key: &str, value: toml::Value) -> Result<Scenario, ScenarioError> {
+        let mut table = toml::Table::try_from(self).expect("a scenario always serializes");
+        let (section, name) = split_key(key)?;
+        let known = Self::declared_sections()
+            .iter()
+            .any(|(s, keys)| *s == section && keys.iter().any(|k| k.name == name))
+            || section == "prior";
+        if !known {
+            return Err(unknown_key(key));
+        }
+        table
+            .entry(section.to_string())
+            .or_insert_with(|| toml::Value::Table(toml::Table::new()))
+            .as_table_mut()
+            .ok_or_else(|| unknown_key(key))?
+            .insert(name.to_string(), value);
+        Scenario::from_toml_str(&toml::to_string(&table).expect("a table serializes"))
+    }
+}
+
+/// `section.key` split at its dot.
+fn split_key(key: &str) -> Result<(&str, &str), ScenarioError> {
+    key.split_once('.')
+        .filter(|(s, k)| !s.is_empty() && !k.is_empty() && !k.contains('.'))
+        .ok_or_else(|| unknown_key(key))
+}
+
+fn unknown_key(key: &str) -> ScenarioError {
+    ScenarioError::Parse {
+        key: key.to_string(),
+        message: "no such scenario key (keys are `section.key`, as `slewcal scenario` lists them)"
+            .into(),
+    }
 }
 
 #[cfg(test)]

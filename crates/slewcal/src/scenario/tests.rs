@@ -334,3 +334,44 @@ fn model_terms_compose_the_error_model() {
         21
     );
 }
+
+#[test]
+fn a_key_is_read_and_set_by_name_and_validated() {
+    let s = Scenario::default();
+    assert_eq!(
+        s.get_key("centrifuge.arm_length_m").unwrap(),
+        toml::Value::Float(10.0)
+    );
+    let t = s
+        .with_key("centrifuge.arm_length_m", toml::Value::Float(5.0))
+        .unwrap();
+    assert_eq!(t.centrifuge.arm_length_m, 5.0);
+    assert_eq!(
+        t.with_key("prior.gyro_bias_rad_s", toml::Value::Float(1e-6))
+            .unwrap()
+            .get_key("prior.gyro_bias_rad_s")
+            .unwrap(),
+        toml::Value::Float(1e-6)
+    );
+    let e = s
+        .with_key("centrifuge.arm_length_m", toml::Value::Float(-1.0))
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("centrifuge.arm_length_m") && e.contains("0.01"),
+        "{e}"
+    );
+    for bad in [
+        "centrifuge.arm_length_mm",
+        "centrifuge",
+        "nope.key",
+        "a.b.c",
+    ] {
+        let e = s
+            .with_key(bad, toml::Value::Float(1.0))
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains(bad), "{e}");
+        assert!(s.get_key(bad).is_err());
+    }
+}
