@@ -23,6 +23,21 @@ fn esc(s: &str) -> String {
         .replace('"', "&quot;")
 }
 
+/// A header cell's text, escaped, with a line-break opportunity after every underscore (the
+/// calibration names are long `snake_case`).
+fn esc_header(s: &str) -> String {
+    esc(s).replace('_', "_<wbr>")
+}
+
+/// How a table is laid out.
+#[derive(Clone, Copy, PartialEq, Eq)]
+enum Layout {
+    /// Numbers in columns: right-aligned, compact.
+    Numbers,
+    /// Quantity and value: values left-aligned and wrapped.
+    KeyValue,
+}
+
 /// One HTML table with a name (`data-table`) the tests and readers can find.
 struct Html {
     out: String,
@@ -30,15 +45,36 @@ struct Html {
 }
 
 impl Html {
+    /// A table of numbers (in a box that scrolls sideways should it be wider than the page).
     fn table(&mut self, name: &str, caption: &str, header: &[String], rows: &[Vec<String>]) {
+        self.table_as(Layout::Numbers, name, caption, header, rows);
+    }
+
+    /// A table of quantities and their values.
+    fn kv_table(&mut self, name: &str, caption: &str, header: &[String], rows: &[Vec<String>]) {
+        self.table_as(Layout::KeyValue, name, caption, header, rows);
+    }
+
+    fn table_as(
+        &mut self,
+        layout: Layout,
+        name: &str,
+        caption: &str,
+        header: &[String],
+        rows: &[Vec<String>],
+    ) {
         self.tables += 1;
+        let class = match layout {
+            Layout::Numbers => "data",
+            Layout::KeyValue => "data kv",
+        };
         self.out.push_str(&format!(
-            "<table class=\"data\" data-table=\"{}\">\n<caption>{}</caption>\n<thead><tr>",
+            "<div class=\"scroll\">\n<table class=\"{class}\" data-table=\"{}\">\n<caption>{}</caption>\n<thead><tr>",
             esc(name),
             esc(caption)
         ));
         for h in header {
-            self.out.push_str(&format!("<th>{}</th>", esc(h)));
+            self.out.push_str(&format!("<th>{}</th>", esc_header(h)));
         }
         self.out.push_str("</tr></thead>\n<tbody>\n");
         for r in rows {
@@ -53,7 +89,7 @@ impl Html {
             }
             self.out.push_str("</tr>\n");
         }
-        self.out.push_str("</tbody>\n</table>\n");
+        self.out.push_str("</tbody>\n</table>\n</div>\n");
     }
 
     fn figure(&mut self, f: &Figure) {
@@ -194,7 +230,8 @@ fn winner_text(summary: &Summary, m: &MissionSummary) -> String {
             if blind.is_empty() {
                 "every calibration observes it".to_string()
             } else {
-                format!("{} do(es) not observe it", blind.join(", "))
+                let verb = if blind.len() == 1 { "does" } else { "do" };
+                format!("{} {verb} not observe it", blind.join(", "))
             }
         ));
     }
@@ -231,7 +268,7 @@ fn winner_text(summary: &Summary, m: &MissionSummary) -> String {
     s
 }
 
-/// Rows of the index history at t = 0 and the row nearest every 5 s.
+/// Rows of the index history at t = 0, the row nearest every 5 s, and the last row.
 fn index_rows(table: &CsvTable) -> Vec<Vec<String>> {
     let t = table.column("time_s").unwrap_or_default();
     let Some(&t_end) = t.last() else {
@@ -248,6 +285,9 @@ fn index_rows(table: &CsvTable) -> Vec<Vec<String>> {
         }
         target += 5.0;
     }
+    if picks.last() != Some(&(t.len() - 1)) {
+        picks.push(t.len() - 1);
+    }
     picks
         .iter()
         .map(|&i| {
@@ -259,28 +299,45 @@ fn index_rows(table: &CsvTable) -> Vec<Vec<String>> {
 }
 
 const STYLE: &str =
-    "body{font-family:sans-serif;max-width:1100px;margin:1em auto;padding:0 1em;color:#222}\
-table.data{border-collapse:collapse;margin:0.8em 0;font-size:0.85em}\
-table.data td,table.data th{border:1px solid #bbb;padding:2px 6px;text-align:right;white-space:nowrap}\
-table.data th[scope=row]{text-align:left}table.data thead th{text-align:center}caption{text-align:left;font-weight:bold;padding:4px 0}\
+    "body{font-family:sans-serif;max-width:1200px;margin:1em auto;padding:0 1em;color:#222}\
+table.data{border-collapse:collapse;margin:0.8em 0;font-size:0.8em}\
+table.data td,table.data th{border:1px solid #bbb;padding:2px 5px;text-align:right;white-space:nowrap}\
+table.data th[scope=row]{text-align:left}table.data thead th{text-align:center;white-space:normal;vertical-align:bottom}\
+table.kv td{text-align:left;white-space:normal;overflow-wrap:anywhere}table.kv th[scope=row]{white-space:normal}\
+caption{text-align:left;font-weight:bold;padding:4px 0;white-space:normal}\
 figure{margin:1em 0}figure svg{max-width:100%;height:auto}figcaption{font-size:0.85em}\
-.scroll{overflow-x:auto}";
+.scroll{overflow-x:auto;max-width:100%}\
+.pair{display:flex;flex-wrap:wrap;gap:1em}.pair figure{flex:1 1 480px;min-width:0;margin:0}\
+.summary{border-bottom:1px solid #bbb;padding-bottom:0.5em}";
 
-/// The whole report.
+/// The whole report: a one-screen summary (the winner of each mission, the headline figure and
+/// the first mission's index figure), then the missions, the instrument errors, the
+/// observability and the slews with their tables and figures, and last the reference tables
+/// (calibrations, scenario) and the list of files.
 pub fn report_html(files: &StudyFiles, figures: &[Figure]) -> String {
     let summary = &files.summary;
     let fig = |section: Section| -> Vec<&Figure> {
         figures.iter().filter(|f| f.section == section).collect()
     };
+    // The first mission's index figure (Figure 6-9 of the default study) opens the report.
+    let headline_index: Option<&Figure> = summary.missions.first().and_then(|m| {
+        let file = m.index_file_name().replace(".csv", ".svg");
+        figures
+            .iter()
+            .find(|f| f.section == Section::Mission(0) && f.file == file)
+    });
     let mut h = Html {
         out: String::new(),
         tables: 0,
     };
     h.out.push_str(&format!(
         "<!DOCTYPE html>\n<html lang=\"en\">\n<head>\n<meta charset=\"utf-8\">\n\
+         <meta name=\"viewport\" content=\"width=device-width, initial-scale=1\">\n\
          <title>slewcal study report</title>\n<style>{STYLE}</style>\n</head>\n<body>\n"
     ));
     h.h(1, "top", "slewcal study report");
+    h.out
+        .push_str("<section class=\"summary\" id=\"summary\">\n");
     h.p(&format!(
         "Covariance analysis of the {}-state IMU error model on a centrifuge (Becker 2005, \
          Chapter 6), written by slewcal {} from summary.json and the CSV files beside this \
@@ -299,81 +356,156 @@ pub fn report_html(files: &StudyFiles, figures: &[Figure]) -> String {
                     .iter()
                     .min_by(|a, b| a.miss.index_m2.total_cmp(&b.miss.index_m2))?;
                 Some(format!(
-                    "{} mission, {} covector: {} wins (index {} m², CEP {:.2} m)",
+                    "{} mission, {} covector: {} wins (index {} m², CEP {:.2} m, {:.1}× below \
+                     uncalibrated)",
                     m.name,
                     m.covector.as_str(),
                     best.calibration,
                     g(best.miss.index_m2),
-                    best.miss.cep_m
+                    best.miss.cep_m,
+                    m.uncalibrated.miss.index_m2 / best.miss.index_m2
                 ))
             })
             .collect();
         h.p("Which calibration wins which mission (smallest index λ_DRᵀP_iiλ_DR + λ_CRᵀP_iiλ_CR, §6.2):");
         h.list(&items);
     }
+    let opening: Vec<&Figure> = fig(Section::Summary)
+        .into_iter()
+        .chain(headline_index)
+        .collect();
+    if !opening.is_empty() {
+        h.out.push_str("<div class=\"pair\">\n");
+        for f in opening {
+            h.figure(f);
+        }
+        h.out.push_str("</div>\n");
+    }
     h.out.push_str(
-        "<nav><ul><li><a href=\"#scenario\">Scenario</a></li>\
-         <li><a href=\"#calibrations\">Calibrations</a></li>\
+        "<nav><ul><li><a href=\"#missions\">Missions (Figures 6-9, 6-10)</a></li>\
          <li><a href=\"#instrument-errors\">Instrument errors (Figures 6-1 to 6-8)</a></li>\
          <li><a href=\"#observability\">Observability</a></li>\
-         <li><a href=\"#missions\">Missions (Figures 6-9, 6-10)</a></li>\
          <li><a href=\"#slews\">Greedy slews</a></li>\
+         <li><a href=\"#calibrations\">Calibrations</a></li>\
+         <li><a href=\"#scenario\">Scenario</a></li>\
          <li><a href=\"#files\">Files</a></li></ul></nav>\n",
     );
+    h.out.push_str("</section>\n");
 
-    // Scenario.
-    h.h(2, "scenario", "Scenario");
-    let mut rows = Vec::new();
-    flatten(
-        "",
-        &serde_json::to_value(&summary.scenario).expect("the scenario serializes"),
-        &mut rows,
-    );
-    h.out.push_str("<div class=\"scroll\">\n");
-    h.table(
-        "scenario",
-        "Every resolved scenario value",
-        &["key".into(), "value".into()],
-        &rows,
-    );
-    h.out.push_str("</div>\n");
-
-    // Calibrations.
-    h.h(2, "calibrations", "Calibrations");
-    let rows: Vec<Vec<String>> = summary
-        .calibrations
-        .iter()
-        .map(|c| {
-            vec![
-                c.file_stem(),
-                c.switches
-                    .map(|s| s.as_str().to_string())
-                    .unwrap_or_default(),
-                c.mission.clone().unwrap_or_default(),
-                format!("{}", c.duration_s),
-                c.fixes.to_string(),
-                c.steps.to_string(),
-                c.observability.rank.to_string(),
-                format!("{:.2}", c.observability.log_det_information_gain),
-            ]
-        })
-        .collect();
-    h.table(
-        "calibrations",
-        "The calibration runs",
-        &[
-            "calibration",
-            "switches",
-            "designed for",
-            "duration s",
-            "fixes",
-            "steps",
-            "rank of J",
-            "log det gain (nats)",
-        ]
-        .map(String::from),
-        &rows,
-    );
+    // Missions.
+    h.h(2, "missions", "Missions (Figures 6-9 and 6-10)");
+    if let Some(m) = summary.missions.first() {
+        let sc = &summary.scenario.mission;
+        h.kv_table(
+            "flight",
+            "The solved flight",
+            &["quantity".into(), "value".into()],
+            &[
+                vec!["azimuth (deg)".into(), format!("{}", sc.azimuth_deg)],
+                vec!["thrust (g)".into(), format!("{}", sc.thrust_g)],
+                vec![
+                    "launch elevation (deg)".into(),
+                    format!("{:.4}", m.launch_elevation_deg),
+                ],
+                vec![
+                    "burnout time (s)".into(),
+                    format!("{:.3}", m.burnout_time_s),
+                ],
+                vec![
+                    "burnout speed (m/s)".into(),
+                    format!("{:.1}", m.burnout_speed_m_s),
+                ],
+                vec!["apogee (m)".into(), format!("{:.0}", m.apogee_m)],
+                vec!["flight time (s)".into(), format!("{:.3}", m.flight_time_s)],
+                vec![
+                    "impact (deg)".into(),
+                    format!(
+                        "{:.5}, {:.5}",
+                        m.impact_latitude_deg, m.impact_longitude_deg
+                    ),
+                ],
+                vec!["ground range (m)".into(), format!("{:.1}", m.range_m)],
+            ],
+        );
+        for f in fig(Section::Flight) {
+            h.figure(f);
+        }
+    }
+    for (k, (m, table)) in summary.missions.iter().zip(&files.index).enumerate() {
+        let id = m.index_file_name().replace(".csv", "");
+        h.h(
+            3,
+            &id,
+            &format!("Mission {}, {} covector", m.name, m.covector.as_str()),
+        );
+        h.p(&winner_text(summary, m));
+        let mut rows = vec![miss_cells(&m.uncalibrated)];
+        rows.extend(m.results.iter().map(miss_cells));
+        h.table(
+            &format!("miss-{id}"),
+            &format!(
+                "Miss after calibration, {} mission, {} covector (index = σ²_DR + σ²_CR of the instrument errors)",
+                m.name,
+                m.covector.as_str()
+            ),
+            &["calibration", "index m²", "σ DR m", "σ CR m", "corr", "CEP m"].map(String::from),
+            &rows,
+        );
+        for f in fig(Section::Mission(k)) {
+            if headline_index.is_some_and(|g| std::ptr::eq(g, f)) {
+                h.p(&format!(
+                    "The index figure of this mission ({FIGURES_DIR}/{}) opens the report.",
+                    f.file
+                ));
+            } else {
+                h.figure(f);
+            }
+            let results: Vec<&MissionResult> =
+                std::iter::once(&m.uncalibrated).chain(&m.results).collect();
+            let mut header = vec!["block".to_string()];
+            for r in &results {
+                header.push(format!("DR {}", r.calibration));
+                header.push(format!("CR {}", r.calibration));
+            }
+            let rows: Vec<Vec<String>> = m
+                .uncalibrated
+                .budget_m2
+                .downrange
+                .keys()
+                .map(|b| {
+                    let mut row = vec![b.clone()];
+                    for r in &results {
+                        row.push(format!("{:.3e}", r.budget_m2.downrange[b]));
+                        row.push(format!("{:.3e}", r.budget_m2.crossrange[b]));
+                    }
+                    row
+                })
+                .collect();
+            h.table(
+                &format!("budget-{id}"),
+                &format!(
+                    "Error budget, {} mission, {} covector: miss variance by block (m²)",
+                    m.name,
+                    m.covector.as_str()
+                ),
+                &header,
+                &rows,
+            );
+            let mut header = vec!["t s".to_string()];
+            header.extend(table.header.iter().skip(1).cloned());
+            h.table(
+            &format!("index-{id}"),
+            &format!(
+                "Mission index (m²) against calibration time, {} mission, {} covector ({}, every 5 s)",
+                m.name,
+                m.covector.as_str(),
+                m.index_file_name()
+            ),
+            &header,
+            &index_rows(table),
+        );
+        }
+    }
 
     // Instrument errors.
     h.h(
@@ -403,7 +535,6 @@ pub fn report_html(files: &StudyFiles, figures: &[Figure]) -> String {
             r
         })
         .collect();
-    h.out.push_str("<div class=\"scroll\">\n");
     h.table(
         "final-sigma",
         "1σ of each instrument error after calibration",
@@ -459,7 +590,6 @@ pub fn report_html(files: &StudyFiles, figures: &[Figure]) -> String {
         &header,
         &rows,
     );
-    h.out.push_str("</div>\n");
     for f in fig(Section::InstrumentErrors) {
         h.figure(f);
     }
@@ -527,7 +657,7 @@ pub fn report_html(files: &StudyFiles, figures: &[Figure]) -> String {
                 format!("{:+.3}", p.correlation),
             ]);
         }
-        h.table(
+        h.kv_table(
             &format!("observability-{}", c.file_stem()),
             &format!(
                 "Prior-free and information figures, {}",
@@ -539,116 +669,6 @@ pub fn report_html(files: &StudyFiles, figures: &[Figure]) -> String {
     }
     for f in fig(Section::Observability) {
         h.figure(f);
-    }
-
-    // Missions.
-    h.h(2, "missions", "Missions (Figures 6-9 and 6-10)");
-    if let Some(m) = summary.missions.first() {
-        let sc = &summary.scenario.mission;
-        h.table(
-            "flight",
-            "The solved flight",
-            &["quantity".into(), "value".into()],
-            &[
-                vec!["azimuth (deg)".into(), format!("{}", sc.azimuth_deg)],
-                vec!["thrust (g)".into(), format!("{}", sc.thrust_g)],
-                vec![
-                    "launch elevation (deg)".into(),
-                    format!("{:.4}", m.launch_elevation_deg),
-                ],
-                vec![
-                    "burnout time (s)".into(),
-                    format!("{:.3}", m.burnout_time_s),
-                ],
-                vec![
-                    "burnout speed (m/s)".into(),
-                    format!("{:.1}", m.burnout_speed_m_s),
-                ],
-                vec!["apogee (m)".into(), format!("{:.0}", m.apogee_m)],
-                vec!["flight time (s)".into(), format!("{:.3}", m.flight_time_s)],
-                vec![
-                    "impact (deg)".into(),
-                    format!(
-                        "{:.5}, {:.5}",
-                        m.impact_latitude_deg, m.impact_longitude_deg
-                    ),
-                ],
-                vec!["ground range (m)".into(), format!("{:.1}", m.range_m)],
-            ],
-        );
-        for f in fig(Section::Flight) {
-            h.figure(f);
-        }
-    }
-    for (k, (m, table)) in summary.missions.iter().zip(&files.index).enumerate() {
-        let id = m.index_file_name().replace(".csv", "");
-        h.h(
-            3,
-            &id,
-            &format!("Mission {}, {} covector", m.name, m.covector.as_str()),
-        );
-        h.p(&winner_text(summary, m));
-        let mut rows = vec![miss_cells(&m.uncalibrated)];
-        rows.extend(m.results.iter().map(miss_cells));
-        h.table(
-            &format!("miss-{id}"),
-            &format!(
-                "Miss after calibration, {} mission, {} covector (index = σ²_DR + σ²_CR of the instrument errors)",
-                m.name,
-                m.covector.as_str()
-            ),
-            &["calibration", "index m²", "σ DR m", "σ CR m", "corr", "CEP m"].map(String::from),
-            &rows,
-        );
-        let results: Vec<&MissionResult> =
-            std::iter::once(&m.uncalibrated).chain(&m.results).collect();
-        let mut header = vec!["block".to_string()];
-        for r in &results {
-            header.push(format!("DR {}", r.calibration));
-            header.push(format!("CR {}", r.calibration));
-        }
-        let rows: Vec<Vec<String>> = m
-            .uncalibrated
-            .budget_m2
-            .downrange
-            .keys()
-            .map(|b| {
-                let mut row = vec![b.clone()];
-                for r in &results {
-                    row.push(format!("{:.3e}", r.budget_m2.downrange[b]));
-                    row.push(format!("{:.3e}", r.budget_m2.crossrange[b]));
-                }
-                row
-            })
-            .collect();
-        h.out.push_str("<div class=\"scroll\">\n");
-        h.table(
-            &format!("budget-{id}"),
-            &format!(
-                "Error budget, {} mission, {} covector: miss variance by block (m²)",
-                m.name,
-                m.covector.as_str()
-            ),
-            &header,
-            &rows,
-        );
-        h.out.push_str("</div>\n");
-        let mut header = vec!["t s".to_string()];
-        header.extend(table.header.iter().skip(1).cloned());
-        h.table(
-            &format!("index-{id}"),
-            &format!(
-                "Mission index (m²) against calibration time, {} mission, {} covector ({}, every 5 s)",
-                m.name,
-                m.covector.as_str(),
-                m.index_file_name()
-            ),
-            &header,
-            &index_rows(table),
-        );
-        for f in fig(Section::Mission(k)) {
-            h.figure(f);
-        }
     }
 
     // Slews.
@@ -671,6 +691,58 @@ pub fn report_html(files: &StudyFiles, figures: &[Figure]) -> String {
     for f in fig(Section::Slews) {
         h.figure(f);
     }
+
+    // Calibrations.
+    h.h(2, "calibrations", "Calibrations");
+    let rows: Vec<Vec<String>> = summary
+        .calibrations
+        .iter()
+        .map(|c| {
+            vec![
+                c.file_stem(),
+                c.switches
+                    .map(|s| s.as_str().to_string())
+                    .unwrap_or_default(),
+                c.mission.clone().unwrap_or_default(),
+                format!("{}", c.duration_s),
+                c.fixes.to_string(),
+                c.steps.to_string(),
+                c.observability.rank.to_string(),
+                format!("{:.2}", c.observability.log_det_information_gain),
+            ]
+        })
+        .collect();
+    h.table(
+        "calibrations",
+        "The calibration runs",
+        &[
+            "calibration",
+            "switches",
+            "designed for",
+            "duration s",
+            "fixes",
+            "steps",
+            "rank of J",
+            "log det gain (nats)",
+        ]
+        .map(String::from),
+        &rows,
+    );
+
+    // Scenario.
+    h.h(2, "scenario", "Scenario: every resolved value");
+    let mut rows = Vec::new();
+    flatten(
+        "",
+        &serde_json::to_value(&summary.scenario).expect("the scenario serializes"),
+        &mut rows,
+    );
+    h.kv_table(
+        "scenario",
+        "Every resolved scenario value",
+        &["key".into(), "value".into()],
+        &rows,
+    );
 
     // Files.
     h.h(2, "files", "Files");

@@ -237,8 +237,9 @@ fn every_svg_is_well_formed_with_axes_and_series() {
         );
         n += 1;
     }
-    // 8 blocks × (pair + 4 other runs) + 4 index + flight + 4 × 2 slews + 4 budgets + spectrum.
-    assert_eq!(n, 40 + 4 + 1 + 8 + 4 + 1);
+    // The headline + 8 blocks × (pair + 4 other runs) + 4 index + flight + 4 × 2 slews
+    // + 4 budgets + spectrum.
+    assert_eq!(n, 1 + 40 + 4 + 1 + 8 + 4 + 1);
 }
 
 /// Figures 6-1 … 6-8 and the other runs' block figures plot log10 of the sigma CSVs.
@@ -411,6 +412,34 @@ fn budget_figures_are_bars_of_the_summary_budget() {
                     bar.1
                 );
             }
+        }
+    }
+}
+
+/// The headline figure: one bar per mission and calibration at the summary's index.
+#[test]
+fn headline_figure_is_bars_of_every_mission_index() {
+    let s = summary();
+    let svg = figure("summary_index.svg");
+    assert!(svg.y.log);
+    let mut want: BTreeMap<String, Vec<f64>> = BTreeMap::new();
+    for m in s["missions"].as_array().unwrap() {
+        for r in std::iter::once(&m["uncalibrated"]).chain(m["results"].as_array().unwrap()) {
+            want.entry(r["calibration"].as_str().unwrap().to_string())
+                .or_default()
+                .push(r["index_m2"].as_f64().unwrap());
+        }
+    }
+    assert_eq!(svg.rects.len(), want.len());
+    for (name, values) in &want {
+        let bars = &svg.rects[name];
+        assert_eq!(bars.len(), values.len(), "{name}");
+        for (bar, v) in bars.iter().zip(values) {
+            assert!(
+                (svg.y.pixel(*v) - bar.1).abs() <= 1.01,
+                "{name}: {} vs {v}",
+                bar.1
+            );
         }
     }
 }
@@ -710,4 +739,56 @@ fn progress_stays_off_stderr_when_not_a_terminal() {
     assert!(o.stderr.is_empty());
     let v: Value = serde_json::from_slice(&o.stdout).unwrap();
     assert_eq!(v, summary());
+}
+
+/// The index tables end with the CSV's last row; the scenario table left-aligns its values;
+/// every table sits in a box that scrolls sideways; the summary opens the report with the
+/// headline figure and the first mission's index figure.
+#[test]
+fn report_reads_top_down_and_tables_fit() {
+    let html = report();
+    let s = summary();
+    for m in s["missions"].as_array().unwrap() {
+        let st = index_stem(m);
+        let t_end = *csv(&run().out.join(format!("index_{st}.csv")))["time_s"]
+            .last()
+            .unwrap();
+        let table = html
+            .select(&sel(&format!("table[data-table=\"index-index_{st}\"]")))
+            .next()
+            .unwrap();
+        let last: String = table
+            .select(&sel("tbody tr:last-child th"))
+            .next()
+            .unwrap()
+            .text()
+            .collect();
+        assert_eq!(last, format!("{t_end:.2}"), "index_{st}: last row");
+    }
+    let text: String = html.root_element().text().collect();
+    assert!(!text.contains("(es)"), "a do(es) construction");
+    for t in html.select(&sel("table[data-table]")) {
+        let parent = scraper::ElementRef::wrap(t.parent().unwrap()).unwrap();
+        assert_eq!(parent.value().attr("class"), Some("scroll"));
+    }
+    let scenario = html
+        .select(&sel("table[data-table=\"scenario\"]"))
+        .next()
+        .unwrap();
+    assert!(scenario.value().attr("class").unwrap().contains("kv"));
+    // The summary comes first and holds the headline and index figures.
+    let first = html.select(&sel("body > section")).next().unwrap();
+    assert_eq!(first.value().attr("id"), Some("summary"));
+    let opening: Vec<&str> = first
+        .select(&sel("figure[data-figure]"))
+        .map(|f| f.value().attr("data-figure").unwrap())
+        .collect();
+    let m0 = &s["missions"][0];
+    assert_eq!(
+        opening,
+        [
+            "summary_index.svg".to_string(),
+            format!("index_{}.svg", index_stem(m0))
+        ]
+    );
 }

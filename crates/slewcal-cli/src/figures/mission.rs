@@ -139,6 +139,75 @@ pub(super) fn flight_figure(files: &StudyFiles) -> Vec<Plot> {
     }]
 }
 
+/// The headline figure: every mission's index after each calibration, uncalibrated first (the
+/// lowest bar of a group wins that mission), one group per mission and covector form.
+pub(super) fn headline_figure(files: &StudyFiles) -> Vec<Plot> {
+    let summary = &files.summary;
+    if summary.missions.is_empty() {
+        return Vec::new();
+    }
+    // The calibrations in the order they first appear, uncalibrated first.
+    let mut names: Vec<String> = Vec::new();
+    for m in &summary.missions {
+        for r in std::iter::once(&m.uncalibrated).chain(&m.results) {
+            if !names.contains(&r.calibration) {
+                names.push(r.calibration.clone());
+            }
+        }
+    }
+    let width = 0.8 / names.len() as f64;
+    let series: Vec<Series> = names
+        .iter()
+        .enumerate()
+        .map(|(j, name)| Series::Bars {
+            name: name.clone(),
+            bars: summary
+                .missions
+                .iter()
+                .enumerate()
+                .filter_map(|(k, m)| {
+                    std::iter::once(&m.uncalibrated)
+                        .chain(&m.results)
+                        .find(|r| &r.calibration == name)
+                        .map(|r| (k as f64 - 0.4 + width * (j as f64 + 0.5), r.miss.index_m2))
+                })
+                .filter(|(_, v)| *v > 0.0)
+                .collect(),
+            width,
+        })
+        .collect();
+    let (lo, hi) = nice_range(y_values(&series), Scale::Log);
+    // A decade of headroom above the bars for the legend.
+    let y = (lo, hi * 10.0);
+    let n = summary.missions.len();
+    vec![Plot {
+        file: "summary_index.svg".into(),
+        caption: "The mission index λ_DRᵀP_iiλ_DR + λ_CRᵀP_iiλ_CR (m², log scale) at the end of \
+                  each calibration, uncalibrated first, per mission and covector form \
+                  (summary.json, missions[].results[].index_m2): the lowest bar of a group \
+                  wins that mission."
+            .to_string(),
+        section: Section::Summary,
+        chart: Chart {
+            x_categories: Some(
+                summary
+                    .missions
+                    .iter()
+                    .map(|m| format!("{} ({})", m.name, m.covector.as_str()))
+                    .collect(),
+            ),
+            ..chart(
+                summary,
+                "Mission index after each calibration: the lowest bar wins".to_string(),
+                Axis::linear("mission (covector form)", (-0.5, n as f64 - 0.5)),
+                Axis::log("mission index (m²)", y),
+                series,
+                Legend::UpperRight,
+            )
+        },
+    }]
+}
+
 /// A short name of an instrument block for a bar chart's axis.
 fn short_block(block: &str) -> String {
     block

@@ -5,6 +5,8 @@
 //!
 //! One kind of figure is one function `fn(&StudyFiles) -> Vec<Plot>` in the module of its
 //! subject, registered by one line in [`KINDS`]:
+//! - [`mission::headline_figure`]: the report's headline, every mission's index after each
+//!   calibration;
 //! - [`sigma`]: the thesis's Figures 6-1 to 6-8 (log10 1σ of each instrument-error block
 //!   against time, six-position against baseball stitch) and the same for every other run;
 //! - [`mission`]: Figures 6-9, 6-10 (mission index against time, per mission and covector
@@ -28,6 +30,8 @@ use slewcal::study::Summary;
 /// Where a figure stands in the report.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Section {
+    /// The report's opening summary.
+    Summary,
     InstrumentErrors,
     Observability,
     Flight,
@@ -68,6 +72,7 @@ impl Figure {
 
 /// Every kind of figure, in report order.
 const KINDS: &[fn(&StudyFiles) -> Vec<Plot>] = &[
+    mission::headline_figure,
     sigma::figures,
     mission::index_figures,
     mission::flight_figure,
