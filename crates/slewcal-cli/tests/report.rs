@@ -157,10 +157,13 @@ fn assert_points(svg: &Svg, what: &str, pixels: &[(f64, f64)], values: &[(f64, f
     }
 }
 
+/// The one polyline of the series named `name` (or `name` followed by a note in parentheses).
 fn single_line<'a>(svg: &'a Svg, name: &str) -> &'a [(f64, f64)] {
     let l = svg
         .lines
-        .get(name)
+        .iter()
+        .find(|(n, _)| *n == name || n.starts_with(&format!("{name} (")))
+        .map(|(_, l)| l)
         .unwrap_or_else(|| panic!("no series {name}"));
     assert_eq!(l.len(), 1, "{name}: one polyline");
     &l[0]
@@ -264,6 +267,11 @@ fn sigma_figures_plot_the_sigma_csv() {
             let svg = figure(&file);
             assert_eq!(svg.lines.len(), 3 * runs.len(), "{file}: series");
             for r in &runs {
+                // Three equal histories: the legend says they coincide.
+                let col = |a: &str| &sigma[r][&format!("{block}_{a}")];
+                let same = col("x") == col("y") && col("x") == col("z");
+                let noted = svg.lines.contains_key(&format!("{r} x (x, y, z coincide)"));
+                assert_eq!(same, noted, "{file} {r}: coincide note");
                 let t = &sigma[r]["time_s"];
                 for axis in ["x", "y", "z"] {
                     let v = &sigma[r][&format!("{block}_{axis}")];
@@ -451,6 +459,19 @@ fn spectrum_figure_plots_the_normalized_spectrum() {
     let cals = s["calibrations"].as_array().unwrap();
     assert_eq!(svg.lines.len(), cals.len());
     for c in cals {
+        let spectrum = c["observability"]["normalized_spectrum"]
+            .as_array()
+            .unwrap();
+        let hidden = spectrum
+            .iter()
+            .filter(|v| v.as_f64().unwrap() < 1e-12)
+            .count();
+        let named = svg.lines.keys().find(|n| n.starts_with(&stem(c))).unwrap();
+        assert_eq!(
+            hidden > 0,
+            named.contains(&format!("({hidden} of {} μ", spectrum.len())),
+            "{named}"
+        );
         let values: Vec<(f64, f64)> = c["observability"]["normalized_spectrum"]
             .as_array()
             .unwrap()

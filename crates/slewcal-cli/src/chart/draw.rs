@@ -30,7 +30,7 @@ const PALETTE: [RGBColor; 10] = [
 
 /// The embedded font (DejaVu Sans, subset; `assets/LICENSE-DejaVu.txt`): plotters lays out all
 /// text with it, and the PNGs draw it. SVG text names only the generic `sans-serif` family.
-static FONT: &[u8] = include_bytes!("../../assets/DejaVuSans-subset.ttf");
+pub(super) static FONT: &[u8] = include_bytes!("../../assets/DejaVuSans-subset.ttf");
 
 fn register_font() {
     static ONCE: std::sync::Once = std::sync::Once::new();
@@ -51,6 +51,21 @@ impl Legend {
             Legend::LowerMiddle => SeriesLabelPosition::LowerMiddle,
         }
     }
+}
+
+/// The largest font size up to `size` (and not below 9) at which `text` fits the page's width
+/// with a margin on each side.
+fn fitted_size(text: &str, size: u32) -> u32 {
+    let room = WIDTH.saturating_sub(2 * 16);
+    (9..=size)
+        .rev()
+        .find(|&s| {
+            ("sans-serif", s)
+                .into_font()
+                .box_size(text)
+                .map_or(true, |(w, _)| w <= room)
+        })
+        .unwrap_or(9)
 }
 
 /// Draw a chart on any backend; with `markers`, series are bracketed by marker texts (SVG).
@@ -93,10 +108,13 @@ where
     {
         root.fill(&WHITE).expect("draws into memory");
         let area = root
-            .titled(&chart.title, ("sans-serif", 19))
+            .titled(&chart.title, ("sans-serif", fitted_size(&chart.title, 19)))
             .expect("draws into memory");
         let mut ctx = ChartBuilder::on(&area)
-            .caption(&chart.subtitle, ("sans-serif", 13))
+            .caption(
+                &chart.subtitle,
+                ("sans-serif", fitted_size(&chart.subtitle, 13)),
+            )
             .margin(12)
             .x_label_area_size(48)
             .y_label_area_size(78)

@@ -15,6 +15,7 @@
 //! the same charts on plotters' bitmap backend with the embedded DejaVu Sans subset.
 
 mod draw;
+mod glyphs;
 mod png;
 mod svg;
 

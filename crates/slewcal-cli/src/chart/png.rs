@@ -1,18 +1,20 @@
 //! A [`Chart`] as PNG: drawn on plotters' bitmap backend (RGB, the SVG's layout, text in the
-//! embedded font) and encoded with the `png` crate.
+//! embedded font, laid out on its baseline by [`super::glyphs`]) and encoded with the `png`
+//! crate.
 
-use super::draw::{draw_any, HEIGHT, WIDTH};
+use super::draw::{draw_any, FONT, HEIGHT, WIDTH};
+use super::glyphs::GlyphBackend;
 use super::Chart;
 use plotters::prelude::{BitMapBackend, IntoDrawingArea};
 
 /// Draw a chart as PNG bytes.
 pub(super) fn render(chart: &Chart) -> Vec<u8> {
     let mut rgb = vec![0u8; (WIDTH * HEIGHT * 3) as usize];
-    draw_any(
-        BitMapBackend::with_buffer(&mut rgb, (WIDTH, HEIGHT)).into_drawing_area(),
-        chart,
-        false,
-    );
+    let backend = GlyphBackend {
+        inner: BitMapBackend::with_buffer(&mut rgb, (WIDTH, HEIGHT)),
+        font: ab_glyph::FontRef::try_from_slice(FONT).expect("the embedded font parses"),
+    };
+    draw_any(backend.into_drawing_area(), chart, false);
     let mut out = Vec::new();
     {
         let mut enc = png::Encoder::new(&mut out, WIDTH, HEIGHT);

@@ -177,8 +177,8 @@ pub(super) fn headline_figure(files: &StudyFiles) -> Vec<Plot> {
         })
         .collect();
     let (lo, hi) = nice_range(y_values(&series), Scale::Log);
-    // A decade of headroom above the bars for the legend.
-    let y = (lo, hi * 10.0);
+    // Two decades of headroom above the bars for the legend.
+    let y = (lo, hi * 100.0);
     let n = summary.missions.len();
     vec![Plot {
         file: "summary_index.svg".into(),
@@ -249,7 +249,9 @@ pub(super) fn budget_figures(files: &StudyFiles) -> Vec<Plot> {
                     width,
                 })
                 .collect();
-            let y = nice_range(y_values(&series), Scale::Log);
+            let (lo, hi) = nice_range(y_values(&series), Scale::Log);
+            // Two decades of headroom above the bars for the legend.
+            let y = (lo, hi * 100.0);
             let title = format!(
                 "Error budget, {} mission, {} covector: miss variance by block",
                 m.name,

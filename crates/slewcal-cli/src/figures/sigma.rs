@@ -19,20 +19,35 @@ fn thesis_block_figure(block: &str) -> Option<usize> {
 fn sigma_figure(files: &StudyFiles, block: &str, states: &[String], runs: &[usize]) -> Plot {
     let summary = &files.summary;
     let mut series = Vec::new();
+    let mut coincide = Vec::new();
     for &k in runs {
         let c = &summary.calibrations[k];
         let table = &files.sigma[k];
         let t = table.column("time_s").expect("checked by StudyFiles::read");
-        for s in states {
-            let sig = table.column(s).expect("checked by StudyFiles::read");
+        let columns: Vec<Vec<f64>> = states
+            .iter()
+            .map(|s| table.column(s).expect("checked by StudyFiles::read"))
+            .collect();
+        // The axes of a run whose 1σ histories are the same numbers are drawn on top of each
+        // other, one visible line: the legend says so.
+        let same = columns.len() > 1 && columns.iter().all(|c| *c == columns[0]);
+        if same {
+            coincide.push(c.file_stem());
+        }
+        for (s, sig) in states.iter().zip(&columns) {
             let axis = s
                 .strip_prefix(block)
                 .map(|r| r.trim_start_matches('_'))
                 .filter(|r| !r.is_empty())
                 .unwrap_or(s);
+            let name = if same {
+                format!("{} {axis} (x, y, z coincide)", c.file_stem())
+            } else {
+                format!("{} {axis}", c.file_stem())
+            };
             series.push(Series::line(
-                format!("{} {axis}", c.file_stem()),
-                t.iter().zip(&sig).map(|(t, v)| (*t, v.log10())),
+                name,
+                t.iter().zip(sig.iter()).map(|(t, v)| (*t, v.log10())),
             ));
         }
     }
@@ -60,8 +75,17 @@ fn sigma_figure(files: &StudyFiles, block: &str, states: &[String], runs: &[usiz
     Plot {
         file: format!("sigma_{block}_{}.svg", stems.join("_vs_")),
         caption: format!(
-            "log10 of the 1σ of each axis of {block} ({unit}) after every fix, from {}.",
-            sources.join(" and ")
+            "log10 of the 1σ of each axis of {block} ({unit}) after every fix, from {}.{}",
+            sources.join(" and "),
+            if coincide.is_empty() {
+                String::new()
+            } else {
+                format!(
+                    " The x, y and z histories of {} are the same numbers, so their three \
+                     lines lie on top of each other and show as one.",
+                    coincide.join(" and ")
+                )
+            }
         ),
         section: Section::InstrumentErrors,
         chart: chart(

@@ -18,8 +18,20 @@ pub(super) fn figure(files: &StudyFiles) -> Vec<Plot> {
         .calibrations
         .iter()
         .map(|c| {
+            let spectrum = &c.observability.normalized_spectrum;
+            // Where the drawn line ends: the eigenvalues after it are 0 (or below the floor).
+            let hidden = spectrum.iter().filter(|v| **v < SPECTRUM_FLOOR).count();
+            let name = if hidden == 0 {
+                c.file_stem()
+            } else {
+                format!(
+                    "{} ({hidden} of {} μ < {SPECTRUM_FLOOR:e}: not drawn)",
+                    c.file_stem(),
+                    spectrum.len()
+                )
+            };
             Series::line(
-                c.file_stem(),
+                name,
                 c.observability
                     .normalized_spectrum
                     .iter()
@@ -41,7 +53,9 @@ pub(super) fn figure(files: &StudyFiles) -> Vec<Plot> {
         caption: format!(
             "Eigenvalues μ of D J D (J the information of the fixes, D the prior 1σ), largest \
              first, per calibration (summary.json, observability.normalized_spectrum); μ below \
-             {SPECTRUM_FLOOR:e} is not drawn, μ ≤ {:e} counts as unobservable.",
+             {SPECTRUM_FLOOR:e} (0 for an unobservable direction) cannot be drawn on the log \
+             scale, so a line ends at its last larger μ and its legend entry says how many are \
+             left out; μ ≤ {:e} counts as unobservable.",
             slewcal::analysis::UNOBSERVABLE_INFORMATION
         ),
         section: Section::Observability,
