@@ -163,13 +163,21 @@ fn study(path: Option<&Path>, out: &Path, json: bool, quiet: bool) -> Result<(),
     // written, and the new one is written last.
     let summary_path = out.join(SUMMARY_JSON);
     remove_file(&summary_path)?;
+    let mut written = Vec::new();
     for (name, text) in data_files(&study) {
-        write_file(&out.join(name), text)?;
+        write_file(&out.join(&name), text)?;
+        written.push(name);
     }
     // Figures and report from the files just written and the summary's text: the code path
     // of `slewcal report`, which reads the same text from summary.json.
-    crate::report_cmd::write_report_with_summary(out, &summary_json)?;
+    written.extend(crate::report_cmd::write_report_with_summary(
+        out,
+        &summary_json,
+    )?);
     write_file(&summary_path, &summary_json)?;
+    written.push(SUMMARY_JSON.to_string());
+    // Files an earlier study wrote into `out` and this one did not go; others stay.
+    crate::output::update_manifest(out, &written, |_| true)?;
     if json {
         println(&summary_json)
     } else {

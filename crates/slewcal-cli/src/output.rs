@@ -160,3 +160,124 @@ mod tests {
         );
     }
 }
+
+/// The manifest a study leaves in its output directory: the files (relative paths) that run
+/// wrote, so that the next run into the same directory can remove the ones it does not write
+/// again, and never a file slewcal did not write.
+pub const MANIFEST: &str = ".slewcal-manifest.json";
+
+#[derive(serde::Serialize, serde::Deserialize)]
+struct Manifest {
+    /// What wrote the directory: always `slewcal`.
+    written_by: String,
+    files: Vec<String>,
+}
+
+/// The files of `dir`'s manifest (none when there is none or it is not one of ours). Only
+/// plain relative paths are kept: nothing absolute, nothing with `..`.
+fn read_manifest(dir: &Path) -> Vec<String> {
+    let Ok(text) = std::fs::read_to_string(dir.join(MANIFEST)) else {
+        return Vec::new();
+    };
+    match serde_json::from_str::<Manifest>(&text) {
+        Ok(m) if m.written_by == "slewcal" => m
+            .files
+            .into_iter()
+            .filter(|f| {
+                let p = Path::new(f);
+                !f.is_empty()
+                    && p.components()
+                        .all(|c| matches!(c, std::path::Component::Normal(_)))
+            })
+            .collect(),
+        _ => Vec::new(),
+    }
+}
+
+/// After a run wrote `written` (paths relative to `dir`): remove the files an earlier run's
+/// manifest lists that this run did not write and that `owned` says this run is responsible
+/// for, keep the earlier entries it is not responsible for (when they still exist), and write
+/// the new manifest. Files no manifest lists are never touched. Returns the removed paths.
+pub fn update_manifest(
+    dir: &Path,
+    written: &[String],
+    owned: impl Fn(&str) -> bool,
+) -> Result<Vec<String>, CliError> {
+    let now: std::collections::BTreeSet<&str> = written.iter().map(String::as_str).collect();
+    let mut keep: Vec<String> = written.to_vec();
+    let mut removed = Vec::new();
+    for f in read_manifest(dir) {
+        if now.contains(f.as_str()) {
+            continue;
+        }
+        let path = dir.join(&f);
+        if owned(&f) {
+            if path.is_file() {
+                remove_file(&path)?;
+                removed.push(f);
+            }
+        } else if path.is_file() {
+            keep.push(f);
+        }
+    }
+    keep.sort();
+    keep.dedup();
+    let manifest = Manifest {
+        written_by: "slewcal".into(),
+        files: keep,
+    };
+    write_file(
+        &dir.join(MANIFEST),
+        serde_json::to_string_pretty(&manifest).expect("the manifest serializes"),
+    )?;
+    Ok(removed)
+}
+
+#[cfg(test)]
+mod manifest_tests {
+    use super::*;
+
+    #[test]
+    fn a_rerun_removes_only_what_an_earlier_run_wrote() {
+        let dir = tempfile::tempdir().unwrap();
+        let d = dir.path();
+        std::fs::create_dir(d.join("figures")).unwrap();
+        for f in ["a.csv", "b.csv", "figures/a.svg", "mine.txt"] {
+            std::fs::write(d.join(f), "x").unwrap();
+        }
+        update_manifest(
+            d,
+            &["a.csv".into(), "b.csv".into(), "figures/a.svg".into()],
+            |_| true,
+        )
+        .unwrap();
+        // The second run writes only a.csv: b.csv and figures/a.svg go, mine.txt stays.
+        let removed = update_manifest(d, &["a.csv".into()], |_| true).unwrap();
+        assert_eq!(removed, ["b.csv", "figures/a.svg"]);
+        assert!(d.join("a.csv").exists() && d.join("mine.txt").exists());
+        assert!(!d.join("b.csv").exists() && !d.join("figures/a.svg").exists());
+        // A run responsible only for figures keeps the others' entries.
+        std::fs::write(d.join("figures/b.svg"), "x").unwrap();
+        update_manifest(d, &["figures/b.svg".into()], |f| f.starts_with("figures/")).unwrap();
+        assert!(d.join("a.csv").exists());
+        let m = read_manifest(d);
+        assert_eq!(m, ["a.csv", "figures/b.svg"]);
+        // A manifest naming paths outside the directory, or not ours, removes nothing.
+        let outside = tempfile::tempdir().unwrap();
+        std::fs::write(outside.path().join("keep"), "x").unwrap();
+        let evil = format!(
+            "{{\"written_by\":\"slewcal\",\"files\":[\"../keep\",\"{}\"]}}",
+            outside.path().join("keep").display()
+        );
+        std::fs::write(d.join(MANIFEST), evil).unwrap();
+        update_manifest(d, &[], |_| true).unwrap();
+        assert!(outside.path().join("keep").exists());
+        std::fs::write(
+            d.join(MANIFEST),
+            "{\"written_by\":\"other\",\"files\":[\"mine.txt\"]}",
+        )
+        .unwrap();
+        update_manifest(d, &[], |_| true).unwrap();
+        assert!(d.join("mine.txt").exists());
+    }
+}
