@@ -17,10 +17,15 @@ fn write_report_of(dir: &Path, files: &StudyFiles) -> Result<Vec<String>, CliErr
         source,
     })?;
     let figures = crate::figures::all_figures(files);
+    {
+        use rayon::prelude::*;
+        figures.par_iter().try_for_each(|f| {
+            write_file(&fig_dir.join(&f.file), &f.svg)?;
+            write_file(&fig_dir.join(f.png_file()), &f.png)
+        })?;
+    }
     let mut written = Vec::with_capacity(2 * figures.len() + 1);
     for f in &figures {
-        write_file(&fig_dir.join(&f.file), &f.svg)?;
-        write_file(&fig_dir.join(f.png_file()), &f.png)?;
         written.push(format!("{FIGURES_DIR}/{}", f.file));
         written.push(format!("{FIGURES_DIR}/{}", f.png_file()));
     }

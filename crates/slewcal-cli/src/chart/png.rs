@@ -20,7 +20,9 @@ pub(super) fn render(chart: &Chart) -> Vec<u8> {
         let mut enc = png::Encoder::new(&mut out, WIDTH, HEIGHT);
         enc.set_color(png::ColorType::Rgb);
         enc.set_depth(png::BitDepth::Eight);
-        enc.set_compression(png::Compression::Default);
+        // The fast deflate (fdeflate) after the adaptive filter: most of the default
+        // compression's encoding time saved for a somewhat larger file.
+        enc.set_compression(png::Compression::Fast);
         enc.set_adaptive_filter(png::AdaptiveFilterType::Adaptive);
         let mut w = enc.write_header().expect("writes into memory");
         w.write_image_data(&rgb).expect("writes into memory");

@@ -81,18 +81,30 @@ const KINDS: &[fn(&StudyFiles) -> Vec<Plot>] = &[
     spectrum::figure,
 ];
 
-/// Every figure of a study, in report order, drawn as SVG and PNG.
+/// Every figure of a study, in report order, drawn as SVG and PNG: the kinds' plots are
+/// described in parallel, then every figure's SVG and PNG drawn in parallel (rayon; the order
+/// is kept).
 pub fn all_figures(files: &StudyFiles) -> Vec<Figure> {
-    KINDS
-        .iter()
-        .flat_map(|kind| kind(files))
-        .map(|p| Figure {
-            svg: p.chart.svg(),
-            png: p.chart.png(),
-            title: p.chart.title,
-            file: p.file,
-            caption: p.caption,
-            section: p.section,
+    use rayon::prelude::*;
+    let plots: Vec<Plot> = KINDS
+        .par_iter()
+        .map(|kind| kind(files))
+        .collect::<Vec<_>>()
+        .into_iter()
+        .flatten()
+        .collect();
+    plots
+        .into_par_iter()
+        .map(|p| {
+            let (svg, png) = rayon::join(|| p.chart.svg(), || p.chart.png());
+            Figure {
+                svg,
+                png,
+                title: p.chart.title,
+                file: p.file,
+                caption: p.caption,
+                section: p.section,
+            }
         })
         .collect()
 }
