@@ -25,7 +25,7 @@ pub fn run(cli: Cli) -> Result<(), CliError> {
             out,
             json,
         } => study(scenario.as_deref(), &out, json, quiet),
-        Command::Report { dir } => crate::report_cmd::run(&dir),
+        Command::Report { dir } => crate::report_cmd::run(&dir, quiet),
         Command::Mission { scenario, json } => mission(scenario.as_deref(), json),
         Command::Observe {
             scenario,
@@ -173,6 +173,7 @@ fn study(path: Option<&Path>, out: &Path, json: bool, quiet: bool) -> Result<(),
     written.extend(crate::report_cmd::write_report_with_summary(
         out,
         &summary_json,
+        quiet,
     )?);
     write_file(&summary_path, &summary_json)?;
     written.push(SUMMARY_JSON.to_string());

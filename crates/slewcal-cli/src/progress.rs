@@ -13,6 +13,19 @@ pub struct Progress {
     bar: ProgressBar,
 }
 
+/// The time left, estimated from the average pace so far (elapsed × units left / units
+/// done), as ` (about N s left)`; nothing until 5 % of the units and 1 s have passed, when too
+/// little is known. (indicatif's own `{eta}` follows the recent rate, which early on read
+/// "1 s" with 3 s of a 5 s run still to go.)
+pub fn remaining_text(pos: u64, len: u64, elapsed: std::time::Duration) -> String {
+    let secs = elapsed.as_secs_f64();
+    if len == 0 || pos >= len || pos * 20 < len || secs < 1.0 {
+        return String::new();
+    }
+    let left = secs * (len - pos) as f64 / pos as f64;
+    format!(" (about {:.0} s left)", left.max(1.0))
+}
+
 impl Progress {
     /// A bar of `len` units labelled `label`.
     pub fn new(len: u64, label: &str, quiet: bool) -> Progress {
@@ -22,10 +35,19 @@ impl Progress {
             let bar = ProgressBar::new(len);
             bar.set_style(
                 ProgressStyle::with_template(
-                    "{prefix:>12} [{elapsed_precise}] {wide_bar} {pos}/{len} (eta {eta})",
+                    "{prefix:>12} [{elapsed_precise}] {wide_bar} {pos}/{len}{remaining}",
                 )
-                .expect("valid template"),
+                .expect("valid template")
+                .with_key(
+                    "remaining",
+                    |s: &indicatif::ProgressState, w: &mut dyn std::fmt::Write| {
+                        let text = remaining_text(s.pos(), s.len().unwrap_or(0), s.elapsed());
+                        let _ = w.write_str(&text);
+                    },
+                ),
             );
+            // Redraw while a slow unit runs, so the elapsed time and the estimate move.
+            bar.enable_steady_tick(std::time::Duration::from_millis(250));
             bar
         };
         bar.set_prefix(label.to_string());
@@ -52,6 +74,11 @@ impl Progress {
         Progress { bar }
     }
 
+    /// A bar of `len` figures being drawn (`slewcal study` and `slewcal report`).
+    pub fn figures(len: usize, quiet: bool) -> Progress {
+        Progress::new(len as u64, "figures", quiet)
+    }
+
     /// One unit done (safe to call from rayon workers).
     pub fn tick(&self) {
         self.bar.inc(1);
@@ -67,5 +94,26 @@ impl Progress {
     /// Remove the bar from the terminal.
     pub fn finish(&self) {
         self.bar.finish_and_clear();
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::remaining_text;
+    use std::time::Duration;
+
+    #[test]
+    fn remaining_time_follows_the_average_pace_and_waits_for_data() {
+        let s = Duration::from_secs_f64;
+        // 3 s for 60 % of the units: 2 s left.
+        assert_eq!(remaining_text(60, 100, s(3.0)), " (about 2 s left)");
+        // 3 s for 3 of 5 equal units of a 5 s run.
+        assert_eq!(remaining_text(3, 5, s(3.0)), " (about 2 s left)");
+        // Too early: under 5 % done, or under a second.
+        assert_eq!(remaining_text(4, 100, s(3.0)), "");
+        assert_eq!(remaining_text(50, 100, s(0.5)), "");
+        // Done, or no length.
+        assert_eq!(remaining_text(100, 100, s(3.0)), "");
+        assert_eq!(remaining_text(0, 0, s(3.0)), "");
     }
 }

@@ -10,13 +10,13 @@ use std::path::Path;
 
 /// Draw every figure of `files` into `dir/figures/` and write `dir/report.html`. Returns the
 /// files written, relative to `dir` (for the directory's manifest).
-fn write_report_of(dir: &Path, files: &StudyFiles) -> Result<Vec<String>, CliError> {
+fn write_report_of(dir: &Path, files: &StudyFiles, quiet: bool) -> Result<Vec<String>, CliError> {
     let fig_dir = dir.join(FIGURES_DIR);
     std::fs::create_dir_all(&fig_dir).map_err(|source| CliError::Write {
         path: fig_dir.clone(),
         source,
     })?;
-    let figures = crate::figures::all_figures(files);
+    let figures = crate::figures::all_figures(files, quiet);
     {
         use rayon::prelude::*;
         figures.par_iter().try_for_each(|f| {
@@ -39,15 +39,23 @@ fn write_report_of(dir: &Path, files: &StudyFiles) -> Result<Vec<String>, CliErr
 
 /// Read `dir` back, with `summary_json` as the text of its summary.json (which `study` writes
 /// last), and draw the figures and the report. Returns the files written, relative to `dir`.
-pub fn write_report_with_summary(dir: &Path, summary_json: &str) -> Result<Vec<String>, CliError> {
-    write_report_of(dir, &StudyFiles::read_with_summary(dir, summary_json)?)
+pub fn write_report_with_summary(
+    dir: &Path,
+    summary_json: &str,
+    quiet: bool,
+) -> Result<Vec<String>, CliError> {
+    write_report_of(
+        dir,
+        &StudyFiles::read_with_summary(dir, summary_json)?,
+        quiet,
+    )
 }
 
-pub fn run(dir: &Path) -> Result<(), CliError> {
+pub fn run(dir: &Path, quiet: bool) -> Result<(), CliError> {
     let files = StudyFiles::read(dir)?;
     // Whether the figures can be written, before drawing them.
     prepare_dir("DIR", &dir.join(FIGURES_DIR))?;
-    let written = write_report_of(dir, &files)?;
+    let written = write_report_of(dir, &files, quiet)?;
     // This run is responsible for the figures and the report; a figure an earlier run drew
     // that this one did not is removed, the data files stay listed.
     update_manifest(dir, &written, |f| {

@@ -83,8 +83,8 @@ const KINDS: &[fn(&StudyFiles) -> Vec<Plot>] = &[
 
 /// Every figure of a study, in report order, drawn as SVG and PNG: the kinds' plots are
 /// described in parallel, then every figure's SVG and PNG drawn in parallel (rayon; the order
-/// is kept).
-pub fn all_figures(files: &StudyFiles) -> Vec<Figure> {
+/// is kept), with a progress bar of the figures on a terminal unless `quiet`.
+pub fn all_figures(files: &StudyFiles, quiet: bool) -> Vec<Figure> {
     use rayon::prelude::*;
     let plots: Vec<Plot> = KINDS
         .par_iter()
@@ -93,10 +93,12 @@ pub fn all_figures(files: &StudyFiles) -> Vec<Figure> {
         .into_iter()
         .flatten()
         .collect();
-    plots
+    let progress = crate::progress::Progress::figures(plots.len(), quiet);
+    let figures = plots
         .into_par_iter()
         .map(|p| {
             let (svg, png) = rayon::join(|| p.chart.svg(), || p.chart.png());
+            progress.tick();
             Figure {
                 svg,
                 png,
@@ -106,7 +108,9 @@ pub fn all_figures(files: &StudyFiles) -> Vec<Figure> {
                 section: p.section,
             }
         })
-        .collect()
+        .collect();
+    progress.finish();
+    figures
 }
 
 /// A chart of `series` with the scenario as subtitle and numeric axes.
