@@ -175,10 +175,11 @@ fn study(path: Option<&Path>, out: &Path, json: bool, quiet: bool) -> Result<(),
         &summary_json,
         quiet,
     )?);
-    write_file(&summary_path, &summary_json)?;
+    // Files an earlier study wrote into `out` and this one did not go; others stay. The
+    // manifest lists summary.json, which is still written last.
     written.push(SUMMARY_JSON.to_string());
-    // Files an earlier study wrote into `out` and this one did not go; others stay.
     crate::output::update_manifest(out, &written, |_| true)?;
+    write_file(&summary_path, &summary_json)?;
     if json {
         println(&summary_json)
     } else {

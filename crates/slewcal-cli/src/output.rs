@@ -164,7 +164,7 @@ mod tests {
 /// The manifest a study leaves in its output directory: the files (relative paths) that run
 /// wrote, so that the next run into the same directory can remove the ones it does not write
 /// again, and never a file slewcal did not write.
-pub const MANIFEST: &str = ".slewcal-manifest.json";
+pub const MANIFEST: &str = "slewcal-manifest.json";
 
 #[derive(serde::Serialize, serde::Deserialize)]
 struct Manifest {

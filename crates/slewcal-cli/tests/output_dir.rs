@@ -1,5 +1,5 @@
 //! A study into a reused `--out`: the files an earlier slewcal run wrote and this one did not
-//! are removed, files slewcal did not write stay, and `.slewcal-manifest.json` lists exactly
+//! are removed, files slewcal did not write stay, and `slewcal-manifest.json` lists exactly
 //! what the directory holds from slewcal.
 
 use assert_cmd::Command;
@@ -31,7 +31,7 @@ fn files(dir: &Path) -> BTreeSet<String> {
 
 fn manifest(dir: &Path) -> BTreeSet<String> {
     let v: serde_json::Value =
-        serde_json::from_str(&fs::read_to_string(dir.join(".slewcal-manifest.json")).unwrap())
+        serde_json::from_str(&fs::read_to_string(dir.join("slewcal-manifest.json")).unwrap())
             .unwrap();
     v["files"]
         .as_array()
@@ -73,7 +73,7 @@ fn a_rerun_with_fewer_calibrations_leaves_only_its_files_and_foreign_ones() {
     assert!(first.contains("sigma_six_position.csv"));
     // The manifest lists every file of the run, and nothing else is there.
     let mut listed = manifest(&out);
-    listed.insert(".slewcal-manifest.json".into());
+    listed.insert("slewcal-manifest.json".into());
     assert_eq!(listed, first);
     // Files slewcal did not write, beside and among its own.
     fs::write(out.join("notes.txt"), "mine").unwrap();
