@@ -25,7 +25,7 @@ pub fn run(cli: Cli) -> Result<(), CliError> {
             out,
             json,
         } => study(scenario.as_deref(), &out, json, quiet),
-        Command::Report { dir } => crate::report_cmd::run(&dir),
+        Command::Report { dir } => crate::report_cmd::run(&dir, quiet),
         Command::Mission { scenario, json } => mission(scenario.as_deref(), json),
         Command::Observe {
             scenario,
@@ -163,12 +163,22 @@ fn study(path: Option<&Path>, out: &Path, json: bool, quiet: bool) -> Result<(),
     // written, and the new one is written last.
     let summary_path = out.join(SUMMARY_JSON);
     remove_file(&summary_path)?;
+    let mut written = Vec::new();
     for (name, text) in data_files(&study) {
-        write_file(&out.join(name), text)?;
+        write_file(&out.join(&name), text)?;
+        written.push(name);
     }
     // Figures and report from the files just written and the summary's text: the code path
     // of `slewcal report`, which reads the same text from summary.json.
-    crate::report_cmd::write_report_with_summary(out, &summary_json)?;
+    written.extend(crate::report_cmd::write_report_with_summary(
+        out,
+        &summary_json,
+        quiet,
+    )?);
+    // Files an earlier study wrote into `out` and this one did not go; others stay. The
+    // manifest lists summary.json, which is still written last.
+    written.push(SUMMARY_JSON.to_string());
+    crate::output::update_manifest(out, &written, |_| true)?;
     write_file(&summary_path, &summary_json)?;
     if json {
         println(&summary_json)

@@ -157,10 +157,13 @@ fn assert_points(svg: &Svg, what: &str, pixels: &[(f64, f64)], values: &[(f64, f
     }
 }
 
+/// The one polyline of the series named `name` (or `name` followed by a note in parentheses).
 fn single_line<'a>(svg: &'a Svg, name: &str) -> &'a [(f64, f64)] {
     let l = svg
         .lines
-        .get(name)
+        .iter()
+        .find(|(n, _)| *n == name || n.starts_with(&format!("{name} (")))
+        .map(|(_, l)| l)
         .unwrap_or_else(|| panic!("no series {name}"));
     assert_eq!(l.len(), 1, "{name}: one polyline");
     &l[0]
@@ -237,8 +240,9 @@ fn every_svg_is_well_formed_with_axes_and_series() {
         );
         n += 1;
     }
-    // 8 blocks × (pair + 4 other runs) + 4 index + flight + 4 × 2 slews + 4 budgets + spectrum.
-    assert_eq!(n, 40 + 4 + 1 + 8 + 4 + 1);
+    // The headline + 8 blocks × (pair + 4 other runs) + 4 index + flight + 4 × 2 slews
+    // + 4 budgets + spectrum.
+    assert_eq!(n, 1 + 40 + 4 + 1 + 8 + 4 + 1);
 }
 
 /// Figures 6-1 … 6-8 and the other runs' block figures plot log10 of the sigma CSVs.
@@ -263,6 +267,11 @@ fn sigma_figures_plot_the_sigma_csv() {
             let svg = figure(&file);
             assert_eq!(svg.lines.len(), 3 * runs.len(), "{file}: series");
             for r in &runs {
+                // Three equal histories: the legend says they coincide.
+                let col = |a: &str| &sigma[r][&format!("{block}_{a}")];
+                let same = col("x") == col("y") && col("x") == col("z");
+                let noted = svg.lines.contains_key(&format!("{r} x (x, y, z coincide)"));
+                assert_eq!(same, noted, "{file} {r}: coincide note");
                 let t = &sigma[r]["time_s"];
                 for axis in ["x", "y", "z"] {
                     let v = &sigma[r][&format!("{block}_{axis}")];
@@ -415,6 +424,34 @@ fn budget_figures_are_bars_of_the_summary_budget() {
     }
 }
 
+/// The headline figure: one bar per mission and calibration at the summary's index.
+#[test]
+fn headline_figure_is_bars_of_every_mission_index() {
+    let s = summary();
+    let svg = figure("summary_index.svg");
+    assert!(svg.y.log);
+    let mut want: BTreeMap<String, Vec<f64>> = BTreeMap::new();
+    for m in s["missions"].as_array().unwrap() {
+        for r in std::iter::once(&m["uncalibrated"]).chain(m["results"].as_array().unwrap()) {
+            want.entry(r["calibration"].as_str().unwrap().to_string())
+                .or_default()
+                .push(r["index_m2"].as_f64().unwrap());
+        }
+    }
+    assert_eq!(svg.rects.len(), want.len());
+    for (name, values) in &want {
+        let bars = &svg.rects[name];
+        assert_eq!(bars.len(), values.len(), "{name}");
+        for (bar, v) in bars.iter().zip(values) {
+            assert!(
+                (svg.y.pixel(*v) - bar.1).abs() <= 1.01,
+                "{name}: {} vs {v}",
+                bar.1
+            );
+        }
+    }
+}
+
 #[test]
 fn spectrum_figure_plots_the_normalized_spectrum() {
     let s = summary();
@@ -422,6 +459,19 @@ fn spectrum_figure_plots_the_normalized_spectrum() {
     let cals = s["calibrations"].as_array().unwrap();
     assert_eq!(svg.lines.len(), cals.len());
     for c in cals {
+        let spectrum = c["observability"]["normalized_spectrum"]
+            .as_array()
+            .unwrap();
+        let hidden = spectrum
+            .iter()
+            .filter(|v| v.as_f64().unwrap() < 1e-12)
+            .count();
+        let named = svg.lines.keys().find(|n| n.starts_with(&stem(c))).unwrap();
+        assert_eq!(
+            hidden > 0,
+            named.contains(&format!("({hidden} of {} μ", spectrum.len())),
+            "{named}"
+        );
         let values: Vec<(f64, f64)> = c["observability"]["normalized_spectrum"]
             .as_array()
             .unwrap()
@@ -710,4 +760,56 @@ fn progress_stays_off_stderr_when_not_a_terminal() {
     assert!(o.stderr.is_empty());
     let v: Value = serde_json::from_slice(&o.stdout).unwrap();
     assert_eq!(v, summary());
+}
+
+/// The index tables end with the CSV's last row; the scenario table left-aligns its values;
+/// every table sits in a box that scrolls sideways; the summary opens the report with the
+/// headline figure and the first mission's index figure.
+#[test]
+fn report_reads_top_down_and_tables_fit() {
+    let html = report();
+    let s = summary();
+    for m in s["missions"].as_array().unwrap() {
+        let st = index_stem(m);
+        let t_end = *csv(&run().out.join(format!("index_{st}.csv")))["time_s"]
+            .last()
+            .unwrap();
+        let table = html
+            .select(&sel(&format!("table[data-table=\"index-index_{st}\"]")))
+            .next()
+            .unwrap();
+        let last: String = table
+            .select(&sel("tbody tr:last-child th"))
+            .next()
+            .unwrap()
+            .text()
+            .collect();
+        assert_eq!(last, format!("{t_end:.2}"), "index_{st}: last row");
+    }
+    let text: String = html.root_element().text().collect();
+    assert!(!text.contains("(es)"), "a do(es) construction");
+    for t in html.select(&sel("table[data-table]")) {
+        let parent = scraper::ElementRef::wrap(t.parent().unwrap()).unwrap();
+        assert_eq!(parent.value().attr("class"), Some("scroll"));
+    }
+    let scenario = html
+        .select(&sel("table[data-table=\"scenario\"]"))
+        .next()
+        .unwrap();
+    assert!(scenario.value().attr("class").unwrap().contains("kv"));
+    // The summary comes first and holds the headline and index figures.
+    let first = html.select(&sel("body > section")).next().unwrap();
+    assert_eq!(first.value().attr("id"), Some("summary"));
+    let opening: Vec<&str> = first
+        .select(&sel("figure[data-figure]"))
+        .map(|f| f.value().attr("data-figure").unwrap())
+        .collect();
+    let m0 = &s["missions"][0];
+    assert_eq!(
+        opening,
+        [
+            "summary_index.svg".to_string(),
+            format!("index_{}.svg", index_stem(m0))
+        ]
+    );
 }

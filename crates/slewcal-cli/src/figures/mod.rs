@@ -5,6 +5,8 @@
 //!
 //! One kind of figure is one function `fn(&StudyFiles) -> Vec<Plot>` in the module of its
 //! subject, registered by one line in [`KINDS`]:
+//! - [`mission::headline_figure`]: the report's headline, every mission's index after each
+//!   calibration;
 //! - [`sigma`]: the thesis's Figures 6-1 to 6-8 (log10 1σ of each instrument-error block
 //!   against time, six-position against baseball stitch) and the same for every other run;
 //! - [`mission`]: Figures 6-9, 6-10 (mission index against time, per mission and covector
@@ -28,6 +30,8 @@ use slewcal::study::Summary;
 /// Where a figure stands in the report.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Section {
+    /// The report's opening summary.
+    Summary,
     InstrumentErrors,
     Observability,
     Flight,
@@ -68,6 +72,7 @@ impl Figure {
 
 /// Every kind of figure, in report order.
 const KINDS: &[fn(&StudyFiles) -> Vec<Plot>] = &[
+    mission::headline_figure,
     sigma::figures,
     mission::index_figures,
     mission::flight_figure,
@@ -76,20 +81,36 @@ const KINDS: &[fn(&StudyFiles) -> Vec<Plot>] = &[
     spectrum::figure,
 ];
 
-/// Every figure of a study, in report order, drawn as SVG and PNG.
-pub fn all_figures(files: &StudyFiles) -> Vec<Figure> {
-    KINDS
-        .iter()
-        .flat_map(|kind| kind(files))
-        .map(|p| Figure {
-            svg: p.chart.svg(),
-            png: p.chart.png(),
-            title: p.chart.title,
-            file: p.file,
-            caption: p.caption,
-            section: p.section,
+/// Every figure of a study, in report order, drawn as SVG and PNG: the kinds' plots are
+/// described in parallel, then every figure's SVG and PNG drawn in parallel (rayon; the order
+/// is kept), with a progress bar of the figures on a terminal unless `quiet`.
+pub fn all_figures(files: &StudyFiles, quiet: bool) -> Vec<Figure> {
+    use rayon::prelude::*;
+    let plots: Vec<Plot> = KINDS
+        .par_iter()
+        .map(|kind| kind(files))
+        .collect::<Vec<_>>()
+        .into_iter()
+        .flatten()
+        .collect();
+    let progress = crate::progress::Progress::figures(plots.len(), quiet);
+    let figures = plots
+        .into_par_iter()
+        .map(|p| {
+            let (svg, png) = rayon::join(|| p.chart.svg(), || p.chart.png());
+            progress.tick();
+            Figure {
+                svg,
+                png,
+                title: p.chart.title,
+                file: p.file,
+                caption: p.caption,
+                section: p.section,
+            }
         })
-        .collect()
+        .collect();
+    progress.finish();
+    figures
 }
 
 /// A chart of `series` with the scenario as subtitle and numeric axes.
