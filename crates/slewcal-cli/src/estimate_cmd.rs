@@ -5,6 +5,7 @@ use crate::input::load_scenario;
 use crate::output::write_json_report;
 use crate::output::{prepare_dir, print};
 use crate::tables::state_table;
+use slewcal::sim::calibration_file::{CalibrationFile, CALIBRATION_JSON};
 use slewcal::sim::estimate::estimate_passes;
 use slewcal::sim::files::{
     load_recorded, load_static_intervals, EstimateReport, EstimateSource, RecordedFile,
@@ -159,6 +160,19 @@ pub fn run(
         &source,
     );
     let file = write_json_report(out, ESTIMATE_JSON, &report, json)?;
+    // The compensation an IMU applies, beside it (a singular I + A is no calibration: exit 1).
+    let calibration_file = CalibrationFile::new(
+        &system.model,
+        &est.theta,
+        &est.p_final,
+        &name,
+        scenario.model.platform_frame,
+    )
+    .map_err(|e| CliError::Write {
+        path: out.join(CALIBRATION_JSON),
+        source: std::io::Error::new(std::io::ErrorKind::InvalidData, e),
+    })?;
+    let cal_path = write_json_report(out, CALIBRATION_JSON, &calibration_file, false)?;
     let verdict = inconsistency(&report, data.imu.span_s().0, &file);
     if json {
         return verdict;
@@ -210,7 +224,7 @@ pub fn run(
          {residual} {:.3e} {unit} RMS (second half; {:.3e} {unit} expected), mean NIS {:.2} (3 expected, 99% interval [{:.2}, {:.2}]){}\n\
          consistency: {}\n\n{}\n\
          1σ cov-only: the covariance analysis of the same calibration (the filter's own 1σ should agree)\n\
-         wrote {}\n",
+         wrote {} and {}\n",
         imu.display(),
         data.imu.times_s.len(),
         data.imu.format.as_str(),
@@ -231,6 +245,7 @@ pub fn run(
         },
         table,
         file.display(),
+        cal_path.display(),
         unit = est.residual_unit,
     ));
     // An inconsistent result says so (exit 3) even when stdout has gone.

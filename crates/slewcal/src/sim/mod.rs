@@ -3,6 +3,7 @@
 //! (`truth.json`, `estimate.json`), static intervals and zero-velocity updates, the estimator,
 //! its consistency tests and the Monte Carlo.
 
+pub mod calibration_file;
 pub mod consistency;
 mod csv;
 pub mod estimate;

@@ -143,6 +143,24 @@ impl<'a> Compensation<'a> {
         i_plus_j.try_inverse()
     }
 
+    /// The affine part of a triad's reading model, inverted: `((I + A)⁻¹, c)` with
+    /// `ũ = (I + A) u + c + N(u)`, where A and c sum the triad's terms affine in its own input
+    /// and N the others (zero where every term is affine); `None` if `I + A` is singular.
+    /// A calibration file's `u = M (ũ − b − N(u))` takes `M = (I + A)⁻¹`, `b = c`.
+    pub fn affine_inverse(&self, triad: Triad) -> Option<(Matrix3<f64>, Vector3<f64>)> {
+        let b = triad_row(triad);
+        let zero = SensorInput::new(Vector3::zeros(), Vector3::zeros());
+        let c = (0..self.model.terms().len())
+            .filter(|k| {
+                let t = &self.model.terms()[*k].term;
+                t.triad() == triad && t.is_affine_in_input()
+            })
+            .map(|k| self.model.term_reading_error(k, &zero, &self.theta))
+            .sum();
+        let i_plus_a: Matrix3<f64> = self.i_plus_j_affine.fixed_view::<3, 3>(b, b).into_owned();
+        i_plus_a.try_inverse().map(|m| (m, c))
+    }
+
     pub fn apply(&self, raw: &SensorInput) -> SensorInput {
         match &self.affine {
             [Some((mg, cg)), Some((ma, ca))] => SensorInput {
