@@ -194,6 +194,25 @@ pub enum Command {
         #[arg(long)]
         json: bool,
     },
+    /// Apply a calibration (the calibration.json `estimate` writes) to recorded IMU data:
+    /// per triad u = M (ũ − b − N(u)). Reads and writes the IMU CSV forms `simulate` writes
+    /// (rates or increments; the output keeps the input's form and times).
+    Compensate {
+        /// The calibration file (calibration.json).
+        #[arg(long, value_name = "FILE")]
+        calibration: PathBuf,
+        /// IMU CSV: rates (time_s, gyro_*_rad_s, accel_*_m_s2) or increments (time_s,
+        /// dtheta_*_rad, dv_*_m_s).
+        #[arg(long, value_name = "FILE")]
+        imu: PathBuf,
+        /// The compensated IMU CSV to write.
+        #[arg(long, value_name = "FILE")]
+        out: PathBuf,
+        /// Accept gaps in the IMU samples up to this length in seconds (as `estimate
+        /// --max-gap-s`); 0: every gap is an error.
+        #[arg(long, default_value_t = 0.0, value_name = "SECONDS")]
+        max_gap_s: f64,
+    },
     /// Monte Carlo of one calibration on the nonlinear system: each run draws a truth,
     /// simulates, estimates; compares the sample errors and mission misses with the covariance
     /// analysis. Writes montecarlo_<calibration>.json; exits 3 if the mean NEES is outside its

@@ -113,6 +113,12 @@ pub fn run(cli: Cli) -> Result<(), CliError> {
             &out,
             json,
         ),
+        Command::Compensate {
+            calibration,
+            imu,
+            out,
+            max_gap_s,
+        } => crate::compensate_cmd::run(&calibration, &imu, &out, max_gap_s, quiet),
         Command::Montecarlo {
             scenario,
             calibration,

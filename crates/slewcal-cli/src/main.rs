@@ -11,6 +11,7 @@
 mod args;
 mod chart;
 mod commands;
+mod compensate_cmd;
 mod design_cmd;
 mod error;
 mod estimate_cmd;
