@@ -213,9 +213,9 @@ fn increments_are_compensated_per_interval() {
     };
     let out = compensate_record(&comp, &imu);
     assert_eq!(out.gyro[0], Vector3::zeros());
-    for k in 1..4 {
-        assert!((out.gyro[k] - u.omega_ip_p * dts[k]).norm() < 1e-16);
-        assert!((out.accel[k] - u.f_p * dts[k]).norm() < 1e-13);
+    for (k, h) in dts.iter().enumerate().skip(1) {
+        assert!((out.gyro[k] - u.omega_ip_p * *h).norm() < 1e-16);
+        assert!((out.accel[k] - u.f_p * *h).norm() < 1e-13);
     }
 }
 
