@@ -3,10 +3,13 @@
 use crate::error::{bad_arg, CliError};
 use crate::input::load_scenario;
 use crate::output::write_json_report;
-use crate::output::{prepare_dir, print};
+use crate::output::{prepare_dir, print, write_file};
 use crate::tables::state_table;
 use slewcal::sim::calibration_file::{CalibrationFile, CALIBRATION_JSON};
 use slewcal::sim::estimate::estimate_passes;
+use slewcal::sim::exports::{
+    kalibr_imu_yaml, ImuNoise, ImucalCalibration, IMUCAL_JSON, KALIBR_IMU_YAML,
+};
 use slewcal::sim::files::{
     load_recorded, load_static_intervals, EstimateReport, EstimateSource, RecordedFile,
     RecordedFileError, ESTIMATE_JSON,
@@ -173,6 +176,16 @@ pub fn run(
         source: std::io::Error::new(std::io::ErrorKind::InvalidData, e),
     })?;
     let cal_path = write_json_report(out, CALIBRATION_JSON, &calibration_file, false)?;
+    // The neighbours' formats: Kalibr's noise model, imucal's matrices and biases.
+    let noise = ImuNoise {
+        vrw_m_s_sqrt_s: scenario.noise.vrw_m_s_sqrt_s,
+        arw_rad_sqrt_s: scenario.noise.arw_rad_sqrt_s,
+        rate_hz: scenario.sensor.rate_hz,
+    };
+    write_file(&out.join(KALIBR_IMU_YAML), kalibr_imu_yaml(&noise, "/imu0"))?;
+    if let Some(imucal) = ImucalCalibration::from_calibration(&calibration_file, noise.rate_hz) {
+        write_json_report(out, IMUCAL_JSON, &imucal, false)?;
+    }
     let verdict = inconsistency(&report, data.imu.span_s().0, &file);
     if json {
         return verdict;
@@ -224,7 +237,7 @@ pub fn run(
          {residual} {:.3e} {unit} RMS (second half; {:.3e} {unit} expected), mean NIS {:.2} (3 expected, 99% interval [{:.2}, {:.2}]){}\n\
          consistency: {}\n\n{}\n\
          1σ cov-only: the covariance analysis of the same calibration (the filter's own 1σ should agree)\n\
-         wrote {} and {}\n",
+         wrote {} and {} (with imu.yaml, imucal.json)\n",
         imu.display(),
         data.imu.times_s.len(),
         data.imu.format.as_str(),

@@ -95,6 +95,9 @@ fn compensate_round_trip_leaves_errors_within_3_sigma() {
         .arg("--out")
         .arg(d.join("est")));
     assert!(stdout.contains("calibration.json"), "{stdout}");
+    for f in ["imu.yaml", "imucal.json"] {
+        assert!(d.join("est").join(f).exists(), "{f}");
+    }
     let cal_path = d.join("est/calibration.json");
     let cal = read_json(&cal_path);
     assert_eq!(cal["format"], "slewcal-calibration/1");

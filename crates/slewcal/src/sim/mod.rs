@@ -7,6 +7,7 @@ pub mod calibration_file;
 pub mod consistency;
 mod csv;
 pub mod estimate;
+pub mod exports;
 pub mod files;
 pub mod impact;
 pub mod montecarlo;
