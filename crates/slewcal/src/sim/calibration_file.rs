@@ -38,7 +38,7 @@ pub const COMPENSATION_TEXT: &str = "per triad u = M (ũ − b − N(u)), ũ the
      then u = M (ũ − b) exactly), solved by fixed point from u = M (ũ − b)";
 
 /// One triad's compensation `u = M (ũ − b − N(u))`.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct TriadCompensation {
     /// What the triad reads: `omega_ip_p` (gyro, the angular rate of P relative to inertial
@@ -58,7 +58,7 @@ pub struct TriadCompensation {
 }
 
 /// A term of the model that is not affine in its triad's input: its part of N.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct NonlinearTerm {
     /// The block (`accel_quadratic`, `accel_lever_arm`, `gyro_accel_time_offset`,
@@ -77,7 +77,7 @@ pub struct NonlinearTerm {
 }
 
 /// One estimated instrument state.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct CalibratedState {
     pub name: String,
@@ -87,7 +87,7 @@ pub struct CalibratedState {
 }
 
 /// The covariance of the estimated instrument states.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct StateCovariance {
     /// Row and column order (the names of [`CalibrationFile::states`]).
@@ -97,7 +97,7 @@ pub struct StateCovariance {
 }
 
 /// The frame of the compensated inputs.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct FrameDoc {
     /// `platform` (an abstract platform frame P, both triads misaligned from it) or
@@ -107,7 +107,7 @@ pub struct FrameDoc {
 }
 
 /// `calibration.json`.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct CalibrationFile {
     /// [`CALIBRATION_FORMAT`].
@@ -489,6 +489,12 @@ pub fn compensate_record(comp: &Compensator, imu: &ImuRecord) -> ImuRecord {
         out.accel[k] = u.f_p * h;
     }
     out
+}
+
+/// The JSON Schema of `calibration.json`, generated from [`CalibrationFile`] (committed as
+/// `docs/schemas/calibration.schema.json`; a test keeps the two equal).
+pub fn calibration_schema() -> serde_json::Value {
+    serde_json::to_value(schemars::schema_for!(CalibrationFile)).expect("a schema serializes")
 }
 
 #[cfg(test)]

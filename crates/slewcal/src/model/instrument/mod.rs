@@ -628,7 +628,17 @@ mod tests {
 }
 
 /// Which axes define the platform frame P.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
+#[derive(
+    Debug,
+    Clone,
+    Copy,
+    PartialEq,
+    Eq,
+    Default,
+    serde::Serialize,
+    serde::Deserialize,
+    schemars::JsonSchema,
+)]
 #[serde(rename_all = "snake_case")]
 pub enum PlatformFrame {
     /// An abstract platform frame; both triads are misaligned from it (the thesis, 33 states).

@@ -260,3 +260,29 @@ fn bad_files_name_the_field() {
         "{e}"
     );
 }
+
+/// The committed schema is the one the types generate (regenerate with
+/// `SLEWCAL_BLESS=1 cargo test -p slewcal --lib calibration_file`), and a written file has
+/// every field the schema requires.
+#[test]
+fn regress_committed_schema_is_the_generated_one() {
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../../docs/schemas/calibration.schema.json");
+    let generated = calibration_schema();
+    let text = format!("{}\n", serde_json::to_string_pretty(&generated).unwrap());
+    if std::env::var_os("SLEWCAL_BLESS").is_some() {
+        std::fs::create_dir_all(path.parent().unwrap()).unwrap();
+        std::fs::write(&path, &text).unwrap();
+    }
+    let committed = std::fs::read_to_string(&path).expect("docs/schemas/calibration.schema.json");
+    assert_eq!(
+        committed, text,
+        "the schema drifted from the types: regenerate it"
+    );
+    let model = ErrorModel::thesis();
+    let file = file_of(&model, &errors(&model, 1e-4));
+    let value = serde_json::to_value(&file).unwrap();
+    for key in generated["required"].as_array().unwrap() {
+        assert!(value.get(key.as_str().unwrap()).is_some(), "{key}");
+    }
+}
