@@ -101,6 +101,15 @@ fn compensate_round_trip_leaves_errors_within_3_sigma() {
     let cal_path = d.join("est/calibration.json");
     let cal = read_json(&cal_path);
     assert_eq!(cal["format"], "slewcal-calibration/1");
+    // The written file validates against the committed schema.
+    let schema = read_json(
+        &Path::new(env!("CARGO_MANIFEST_DIR")).join("../../docs/schemas/calibration.schema.json"),
+    );
+    let validator = jsonschema::JSONSchema::compile(&schema).unwrap();
+    assert!(validator.is_valid(&cal));
+    let mut broken = cal.clone();
+    broken["gyroscope"]["bias"] = serde_json::json!("none");
+    assert!(!validator.is_valid(&broken));
     let stdout = run(slewcal()
         .arg("compensate")
         .arg("--calibration")
