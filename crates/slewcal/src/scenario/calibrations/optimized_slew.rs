@@ -113,7 +113,7 @@ pub fn optimized_slew_for(s: &Scenario, system: &System, missions: Vec<DesignMis
             start_designers.push((format!("optimized_slew/{}", m.name), own));
         }
     }
-    let mut designed = Designed::new(
+    Designed::new(
         system.fixture.c_site_to_i(),
         missions,
         SlewSettings {
@@ -128,11 +128,12 @@ pub fn optimized_slew_for(s: &Scenario, system: &System, missions: Vec<DesignMis
         },
         start_designers,
         vec![("baseball_stitch".into(), stitch)],
-    );
-    if let Some(six) = SixPositionKind.profile(s, system) {
-        designed.dwell_starts.push(("six_position".into(), six));
-    }
-    designed
+        SixPositionKind
+            .profile(s, system)
+            .map(|six| ("six_position".to_string(), six))
+            .into_iter()
+            .collect(),
+    )
 }
 
 /// `optimized_slew`.

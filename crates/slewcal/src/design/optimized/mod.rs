@@ -40,8 +40,13 @@ use argmin::solver::quasinewton::LBFGS;
 use nalgebra::{DMatrix, DVector, Matrix3, Vector3};
 use rand::{Rng, SeedableRng};
 use rayon::prelude::*;
-use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::Mutex;
+
+mod designer;
+mod times;
+
+pub use designer::{dwell_start, DesignSummary, OptimizedSlew, SlewSettings};
+pub use times::SHIFT_ITERS;
 
 /// The acceleration-limit penalty weight (per (rad/s)² of excess).
 pub const ACCEL_PENALTY: f64 = 1e3;
@@ -555,72 +560,16 @@ pub fn optimize_slew_with_progress(
             ));
         }
     }
-    let Some((best_index, mut best)) = best else {
+    let Some((best_index, best)) = best else {
         return Err(match first_error {
             Some(e) => OptimizeError::Filter(e),
             None => OptimizeError::Settings("no start to descend from".into()),
         });
     };
-    let mut best_cost = starts_out[best_index].final_objective;
-    // The jump times (module doc): shift each jump to a nearby knot while that lowers the
-    // objective of the best motion, then descend again from it with the new times.
-    let mut times = settings.reorient_times_s.clone();
-    let mut rounds = Vec::new();
-    let trial_evaluations = AtomicUsize::new(0);
-    for round in 0..settings.time_rounds {
-        // A trial's cost: a short descent of the best motion with the jumps at the trial's
-        // times (an unchanged motion would be tuned to the old times).
-        let from = Start {
-            label: String::new(),
-            rates: best.rates.clone(),
-            rotations: best.rotations.clone(),
-        };
-        let trial_cost = |trial: &[f64]| -> Result<f64, OptimizeError> {
-            let s = OptimizeSettings {
-                reorient_times_s: trial.to_vec(),
-                max_iters: SHIFT_ITERS.min(settings.max_iters),
-                ..settings.clone()
-            };
-            // Times at which the best motion's covariance fails cannot win.
-            match descend(&problem(&s), &from) {
-                Ok(r) => {
-                    trial_evaluations.fetch_add(r.outcome.evaluations, Ordering::Relaxed);
-                    Ok(r.outcome.final_objective)
-                }
-                Err(OptimizeError::Filter(e)) if e.is_numerical() => Ok(f64::INFINITY),
-                Err(e) => Err(e),
-            }
-        };
-        let Some(moved) = shifted_times(&times, &settings.knot_times_s, trial_cost, best_cost)?
-        else {
-            break;
-        };
-        let s = OptimizeSettings {
-            reorient_times_s: moved.clone(),
-            ..settings.clone()
-        };
-        let r = descend(
-            &problem(&s),
-            &Start {
-                label: format!("jump times, round {}", round + 1),
-                rates: best.rates.clone(),
-                rotations: best.rotations.clone(),
-            },
-        )?;
-        let improved = r.outcome.final_objective < best_cost;
-        let cost = r.outcome.final_objective;
-        rounds.push(r.outcome);
-        if !improved {
-            break;
-        }
-        best_cost = cost;
-        times = moved;
-        best = Best {
-            rates: r.rates,
-            rotations: r.rotations,
-            index_m2: r.index_m2,
-        };
-    }
+    let best_cost = starts_out[best_index].final_objective;
+    let searched = times::search_jump_times(&problem, settings, best, best_cost)?;
+    let best = searched.best;
+    let times = searched.times;
     let Best {
         rates: knot_rates,
         rotations,
@@ -641,83 +590,9 @@ pub fn optimize_slew_with_progress(
         index_m2,
         starts: starts_out,
         best: best_index,
-        time_rounds: rounds,
-        time_trial_evaluations: trial_evaluations.into_inner(),
+        time_rounds: searched.rounds,
+        time_trial_evaluations: searched.trial_evaluations,
     })
-}
-
-/// L-BFGS iterations of the short descent that scores a trial of jump times.
-pub const SHIFT_ITERS: u64 = 60;
-
-/// Pattern search over the jump times on the knot grid `knots`: each jump in turn is tried one
-/// knot earlier and one later (the two scored in parallel); if the lower of them is below the
-/// current `cost`, the jump moves there and is tried once more one knot further the same way
-/// (so a jump moves at most 2 knots a round). A jump stays strictly between its neighbours,
-/// after t = 0 and before the last knot. Returns the new times, or `None` if no jump moved.
-fn shifted_times(
-    times: &[f64],
-    knots: &[f64],
-    cost: impl Fn(&[f64]) -> Result<f64, OptimizeError> + Sync,
-    mut current: f64,
-) -> Result<Option<Vec<f64>>, OptimizeError> {
-    let slot = |t: f64| {
-        knots
-            .iter()
-            .position(|k| (k - t).abs() < 1e-9)
-            .expect("jumps are at knots")
-    };
-    let mut slots: Vec<usize> = times.iter().map(|t| slot(*t)).collect();
-    let mut moved = false;
-    for j in 0..slots.len() {
-        let lo = if j == 0 { 0 } else { slots[j - 1] };
-        let hi = slots.get(j + 1).copied().unwrap_or(knots.len() - 1);
-        let inside = |k: &usize| *k > lo && *k < hi;
-        // The cost with jump j at knot k.
-        let at = |slots: &[usize], k: usize| -> Result<f64, OptimizeError> {
-            let mut trial = slots.to_vec();
-            trial[j] = k;
-            let t: Vec<f64> = trial.iter().map(|k| knots[*k]).collect();
-            cost(&t)
-        };
-        let mut direction = 0isize;
-        let trials: Vec<usize> = [-1isize, 1]
-            .iter()
-            .filter_map(|d| slots[j].checked_add_signed(*d))
-            .filter(inside)
-            .collect();
-        let costs: Vec<f64> = trials
-            .par_iter()
-            .map(|k| at(&slots, *k))
-            .collect::<Result<_, _>>()?;
-        // The lower (the earlier of equals), if below the current cost.
-        let best = trials
-            .iter()
-            .zip(&costs)
-            .fold(None::<(usize, f64)>, |b, (k, c)| match b {
-                Some(b) if b.1 <= *c => Some(b),
-                _ => Some((*k, *c)),
-            })
-            .filter(|(_, c)| *c < current);
-        if let Some((k, c)) = best {
-            direction = if k > slots[j] { 1 } else { -1 };
-            slots[j] = k;
-            current = c;
-            moved = true;
-        }
-        // One knot further the same way.
-        if let Some(k) = (direction != 0)
-            .then(|| slots[j].checked_add_signed(direction))
-            .flatten()
-            .filter(inside)
-        {
-            let c = at(&slots, k)?;
-            if c < current {
-                slots[j] = k;
-                current = c;
-            }
-        }
-    }
-    Ok(moved.then(|| slots.iter().map(|k| knots[*k]).collect()))
 }
 
 /// One start's descent: L-BFGS from its rates and rotations (repaired into the bounds first),
@@ -780,282 +655,7 @@ fn descend(own: &Problem<'_>, start: &Start) -> Result<StartResult, OptimizeErro
     })
 }
 
-/// A dwell motion (such as the six-position dwell) as a start with jumps at `reorient_times_s`:
-/// its rates at the `knots`, and as jump j's rotation the attitude change `C(m_j)ᵀ C(m_{j+1})`
-/// between the midpoints m of the slots either side of it (the slots run from 0 through the
-/// jump times to `duration_s`). Where the dwell switches at exactly those times, the start is
-/// the dwell itself.
-pub fn dwell_start(
-    label: &str,
-    profile: &dyn crate::maneuver::AttitudeProfile,
-    knots: &[f64],
-    reorient_times_s: &[f64],
-    duration_s: f64,
-) -> SlewStart {
-    let mid = |j: usize| -> f64 {
-        let before = if j == 0 { 0.0 } else { reorient_times_s[j - 1] };
-        let after = reorient_times_s.get(j).copied().unwrap_or(duration_s);
-        0.5 * (before + after)
-    };
-    let c = |t: f64| profile.sample(t).c_p_to_i;
-    let rotations = (0..reorient_times_s.len())
-        .map(|j| {
-            // A product of rotation matrices: orthonormal already (`from_matrix`'s iteration
-            // from the identity does not converge for the dwell's 180° turns).
-            let r = c(mid(j)).transpose() * c(mid(j + 1));
-            nalgebra::UnitQuaternion::from_rotation_matrix(
-                &nalgebra::Rotation3::from_matrix_unchecked(r),
-            )
-            .scaled_axis()
-        })
-        .collect();
-    SlewStart {
-        label: label.to_string(),
-        rates: knots
-            .iter()
-            .map(|t| profile.sample(*t).omega_ip_p)
-            .collect(),
-        rotations: Some(rotations),
-    }
-}
-
 /// The rotation vector of the same rotation with its angle in [0, π].
 pub fn principal_rotation(r: &Vector3<f64>) -> Vector3<f64> {
     nalgebra::Rotation3::new(*r).scaled_axis()
-}
-
-/// The settings of [`OptimizedSlew`] that do not depend on the run (the knots are laid at
-/// design time, on the run's fixture and length).
-#[derive(Debug, Clone, PartialEq)]
-pub struct SlewSettings {
-    pub rate_limit_rad_s: f64,
-    pub accel_limit_rad_s2: f64,
-    /// Knot spacing (s); 0: a knot at t = 0 and at every measurement.
-    pub knot_interval_s: f64,
-    pub random_starts: usize,
-    pub seed: u64,
-    pub max_iters: u64,
-    /// Ideal reorientations (known jumps), first at knots spread evenly over the run; their
-    /// rotations are designed, and their times by `time_rounds` rounds of the jump-time search.
-    pub reorientations: usize,
-    pub time_rounds: usize,
-}
-
-/// What a design reports besides its motion (summary.json, the `design` command).
-#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
-pub struct DesignSummary {
-    /// Ideal reorientations the motion applies.
-    pub reorientations: usize,
-    /// The index of each mission designed for (m²), in order, and their names.
-    pub missions: Vec<String>,
-    pub index_m2: Vec<f64>,
-    /// Starts, rounds of the jump-time search that moved a jump, and objective-and-gradient
-    /// evaluations over all of them.
-    pub starts: usize,
-    #[serde(default)]
-    pub time_rounds: usize,
-    pub evaluations: usize,
-    /// The start the design came from.
-    pub best_start: String,
-    /// The starts whose descent stopped early because an evaluation failed
-    /// ([`StartOutcome::stopped`]), as `label: reason`.
-    #[serde(default, skip_serializing_if = "Vec::is_empty")]
-    pub stopped: Vec<String>,
-}
-
-/// The optimized slew as a [`super::Designer`] (the calibration `optimized_slew`): the knot
-/// rates of [`optimize_slew`] from the starts' motions sampled at the knots (the greedy
-/// slew, designed first, and fixed profiles such as the baseball stitch), then one covariance
-/// run of the motion found, which the observer sees.
-pub struct OptimizedSlew {
-    pub c0_p_to_i: Matrix3<f64>,
-    pub missions: Vec<DesignMission>,
-    pub settings: SlewSettings,
-    /// Designers whose motions are starts (each designed first, from the same prior; the
-    /// greedy slew, and for a joint design each mission's own optimized slew).
-    pub start_designers: Vec<(String, Box<dyn super::Designer>)>,
-    /// Fixed motions that are starts.
-    pub start_profiles: Vec<(String, Box<dyn crate::maneuver::AttitudeProfile>)>,
-    /// Dwell motions that are starts with their jumps (the six-position dwell): their rates at
-    /// the knots, and as each reorientation's rotation the attitude change `C(t⁻)ᵀ C(t⁺)`
-    /// between the midpoints of the slots either side of its time.
-    pub dwell_starts: Vec<(String, Box<dyn crate::maneuver::AttitudeProfile>)>,
-    motion: RateHistory,
-    summary: Option<DesignSummary>,
-    progress: Option<super::EvaluationProgress>,
-}
-
-impl OptimizedSlew {
-    pub fn new(
-        c0_p_to_i: Matrix3<f64>,
-        missions: Vec<DesignMission>,
-        settings: SlewSettings,
-        start_designers: Vec<(String, Box<dyn super::Designer>)>,
-        start_profiles: Vec<(String, Box<dyn crate::maneuver::AttitudeProfile>)>,
-    ) -> Self {
-        Self {
-            c0_p_to_i,
-            missions,
-            settings,
-            start_designers,
-            start_profiles,
-            dwell_starts: Vec::new(),
-            motion: RateHistory::new(0.0, c0_p_to_i, Vector3::zeros(), None),
-            summary: None,
-            progress: None,
-        }
-    }
-
-    /// The knot times of a run: every `knot_interval_s` from 0 past the end, or t = 0 and every
-    /// measurement of the fixture's schedule.
-    pub fn knot_times(&self, system: &System, config: &FilterConfig) -> Vec<f64> {
-        let d = config.duration_s;
-        let dt = self.settings.knot_interval_s;
-        if dt > 0.0 {
-            let n = (d / dt - 1e-9).ceil() as usize;
-            (0..=n).map(|k| k as f64 * dt).collect()
-        } else {
-            let mut t = vec![0.0];
-            for m in system.fixture.measurement_times(d) {
-                if m > t.last().copied().unwrap_or(0.0) + 1e-9 {
-                    t.push(m);
-                }
-            }
-            t
-        }
-    }
-
-    /// What the design reported (after [`super::Designer::design`]).
-    pub fn summary(&self) -> Option<&DesignSummary> {
-        self.summary.as_ref()
-    }
-}
-
-impl super::Designer for OptimizedSlew {
-    fn design(
-        &mut self,
-        system: &System,
-        config: &FilterConfig,
-        p0: DMatrix<f64>,
-        observer: &mut dyn crate::filter::FilterObserver,
-    ) -> Result<crate::filter::CalibrationRecord, FilterError> {
-        let knots = self.knot_times(system, config);
-        let sample = |p: &dyn crate::maneuver::AttitudeProfile| -> Vec<Vector3<f64>> {
-            knots.iter().map(|t| p.sample(*t).omega_ip_p).collect()
-        };
-        // The reorientations at the knots nearest (j + 1)/(N + 1) of the run.
-        let n = self.settings.reorientations;
-        let reorient_times_s: Vec<f64> = (0..n)
-            .map(|j| {
-                let target = config.duration_s * (j + 1) as f64 / (n + 1) as f64;
-                knots
-                    .iter()
-                    .copied()
-                    .min_by(|a, b| (a - target).abs().total_cmp(&(b - target).abs()))
-                    .unwrap_or(target)
-            })
-            .collect();
-        // The designed starts, designed side by side (for a joint design, each mission's own
-        // optimized slew: their starts share the cores).
-        let designed: Vec<SlewStart> = self
-            .start_designers
-            .par_iter_mut()
-            .map(|(label, d)| -> Result<SlewStart, FilterError> {
-                d.design(system, config, p0.clone(), &mut crate::filter::NoObserver)?;
-                // A designed start's own ideal jumps, where they fall at the same times.
-                let jumps: Vec<(f64, Vector3<f64>)> = d
-                    .motion()
-                    .reorientations()
-                    .iter()
-                    .filter(|r| r.kind == crate::maneuver::SwitchKind::Ideal)
-                    .map(|r| (r.t_s, r.rotation_p))
-                    .collect();
-                let same_times = jumps.len() == n
-                    && jumps
-                        .iter()
-                        .zip(&reorient_times_s)
-                        .all(|((t, _), u)| (t - u).abs() < 1e-9);
-                Ok(SlewStart {
-                    label: label.clone(),
-                    rates: sample(d.motion()),
-                    rotations: same_times.then(|| jumps.iter().map(|(_, r)| *r).collect()),
-                })
-            })
-            .collect::<Result<_, _>>()?;
-        let mut starts = designed;
-        for (label, p) in &self.start_profiles {
-            starts.push(SlewStart::rates(label, sample(p.as_ref())));
-        }
-        for (label, p) in &self.dwell_starts {
-            starts.push(dwell_start(
-                label,
-                p.as_ref(),
-                &knots,
-                &reorient_times_s,
-                config.duration_s,
-            ));
-        }
-        let settings = OptimizeSettings {
-            rate_limit_rad_s: self.settings.rate_limit_rad_s,
-            accel_limit_rad_s2: self.settings.accel_limit_rad_s2,
-            reorient_times_s,
-            knot_times_s: knots,
-            random_starts: self.settings.random_starts,
-            seed: self.settings.seed,
-            max_iters: self.settings.max_iters,
-            time_rounds: self.settings.time_rounds,
-        };
-        let progress = self.progress.clone();
-        let design = optimize_slew_with_progress(
-            system,
-            config,
-            p0.clone(),
-            self.c0_p_to_i,
-            &self.missions,
-            &starts,
-            &settings,
-            &|| {
-                if let Some(p) = &progress {
-                    p();
-                }
-            },
-        )
-        .map_err(|e| match e {
-            OptimizeError::Filter(f) => f,
-            OptimizeError::Settings(s) => FilterError::Config(s),
-        })?;
-        self.motion = design.motion.clone();
-        let record = crate::filter::run_calibration(system, &self.motion, config, p0, observer)?;
-        self.summary = Some(DesignSummary {
-            reorientations: design.reorientations.len(),
-            missions: self.missions.iter().map(|m| m.name.clone()).collect(),
-            index_m2: design.index_m2.clone(),
-            starts: design.starts.len(),
-            time_rounds: design.time_rounds.len(),
-            evaluations: design.evaluations(),
-            best_start: design.starts[design.best].label.clone(),
-            stopped: design
-                .starts
-                .iter()
-                .filter_map(|s| s.stopped.as_ref().map(|why| format!("{}: {why}", s.label)))
-                .collect(),
-        });
-        Ok(record)
-    }
-
-    fn motion(&self) -> &RateHistory {
-        &self.motion
-    }
-
-    fn design_summary(&self) -> Option<DesignSummary> {
-        self.summary.clone()
-    }
-
-    /// Every evaluation, of this design's starts and of the designs that are its starts.
-    fn set_progress(&mut self, on_evaluation: super::EvaluationProgress) {
-        for (_, d) in &mut self.start_designers {
-            d.set_progress(on_evaluation.clone());
-        }
-        self.progress = Some(on_evaluation);
-    }
 }
