@@ -314,7 +314,9 @@ impl Problem<'_> {
         })
     }
 
-    fn evaluate(&self, y: &[f64]) -> Result<(f64, Vec<f64>), argmin::core::Error> {
+    /// The cost (objective plus the acceleration penalty) and its gradient with respect to the
+    /// free parameters y, counted and cached (argmin asks for the two separately).
+    fn evaluate(&self, y: &[f64]) -> Result<(f64, Vec<f64>), FilterError> {
         if let Some(e) = self.cache.lock().expect("not poisoned").as_ref() {
             if e.y.as_slice() == y {
                 return Ok((e.cost, e.gradient.clone()));
@@ -325,9 +327,7 @@ impl Problem<'_> {
         let l = self.settings.rate_limit_rad_s;
         let rates = self.rates(y);
         let rotations = self.rotations(y);
-        let value = self
-            .objective(&rates, &rotations, true)
-            .map_err(|e| argmin::core::Error::msg(e.to_string()))?;
+        let value = self.objective(&rates, &rotations, true)?;
         let mut cost = value.cost;
         let mut grad_rates = value.gradient;
         // The acceleration penalty on consecutive knots.
@@ -378,7 +378,8 @@ impl CostFunction for &Problem<'_> {
     type Param = Vec<f64>;
     type Output = f64;
     fn cost(&self, y: &Self::Param) -> Result<f64, argmin::core::Error> {
-        Ok(self.evaluate(y)?.0)
+        let (cost, _) = self.evaluate(y).map_err(argmin::core::Error::msg)?;
+        Ok(cost)
     }
 }
 
@@ -386,7 +387,8 @@ impl Gradient for &Problem<'_> {
     type Param = Vec<f64>;
     type Gradient = Vec<f64>;
     fn gradient(&self, y: &Self::Param) -> Result<Vec<f64>, argmin::core::Error> {
-        Ok(self.evaluate(y)?.1)
+        let (_, gradient) = self.evaluate(y).map_err(argmin::core::Error::msg)?;
+        Ok(gradient)
     }
 }
 
@@ -609,9 +611,9 @@ fn descend(own: &Problem<'_>, start: &Start) -> Result<StartResult, OptimizeErro
         .flat_map(|w| (0..3).map(move |a| (w[a] / l).clamp(-START_LIMIT, START_LIMIT).atanh()))
         .chain(start.rotations.iter().flat_map(|r| r.iter().copied()))
         .collect();
-    let initial = own
-        .objective(&own.rates(&y0), &own.rotations(&y0), false)?
-        .cost;
+    // Through the cache: L-BFGS's first evaluation, at y0, is this one (the repaired start
+    // has no acceleration penalty, so this is its objective).
+    let (initial, _) = own.evaluate(&y0)?;
     let solver = LBFGS::new(MoreThuenteLineSearch::new(), 10)
         .with_tolerance_cost(1e-10)
         .map_err(|e| OptimizeError::Settings(e.to_string()))?;
