@@ -188,6 +188,36 @@ impl RateTableSection {
         }
     }
 
+    /// The fastest of the table's measurement rates: ZUPTs, attitude and position fixes (Hz).
+    pub fn fastest_rate_hz(&self) -> f64 {
+        [
+            self.zupt_rate_hz,
+            self.attitude_fix_rate_hz,
+            self.position_fix_rate_hz,
+        ]
+        .into_iter()
+        .fold(0.0, f64::max)
+    }
+
+    /// An integration step `step_s` given by `key` is at most the table's shortest
+    /// measurement interval (`1 / fastest_rate_hz`), or an error naming `key` and that range.
+    pub fn check_step(&self, key: &str, step_s: f64) -> Result<(), ScenarioError> {
+        let fastest = self.fastest_rate_hz();
+        if step_s > 1.0 / fastest {
+            let short = key.rsplit('.').next().unwrap_or(key);
+            return Err(ScenarioError::range(
+                key,
+                show(step_s),
+                format!(
+                    "{short} ≤ the table's shortest measurement interval, 1/{} Hz = {} s",
+                    show(fastest),
+                    show(1.0 / fastest)
+                ),
+            ));
+        }
+        Ok(())
+    }
+
     /// The length of the rows laid end to end (s).
     pub fn total_s(&self) -> f64 {
         self.rotations
@@ -350,36 +380,7 @@ impl FixtureKind for RateTableKind {
                 ),
             });
         }
-        let fastest = [
-            t.zupt_rate_hz,
-            t.attitude_fix_rate_hz,
-            t.position_fix_rate_hz,
-        ]
-        .into_iter()
-        .fold(0.0, f64::max);
-        if c.step_s > 1.0 / fastest {
-            return Err(ScenarioError::range(
-                "calibration.step_s",
-                show(c.step_s),
-                format!(
-                    "step_s ≤ the table's shortest measurement interval, 1/{} Hz = {} s",
-                    show(fastest),
-                    show(1.0 / fastest)
-                ),
-            ));
-        }
-        let search = s.table_design.search_step_s;
-        if search > 1.0 / fastest {
-            return Err(ScenarioError::range(
-                "table_design.search_step_s",
-                show(search),
-                format!(
-                    "search_step_s ≤ the table's shortest measurement interval, 1/{} Hz = {} s",
-                    show(fastest),
-                    show(1.0 / fastest)
-                ),
-            ));
-        }
+        t.check_step("calibration.step_s", c.step_s)?;
         // "static" is judged on the table's own sequence, so only the calibration that flies
         // it may use it.
         if t.zupt_when == ZuptWhen::Static {

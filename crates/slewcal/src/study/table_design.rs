@@ -156,6 +156,12 @@ pub fn design_table(
         scenario.table_design.random_starts = n;
     }
     scenario.validate()?;
+    // Only a design runs at the search's step, so only a design needs it to fit the table's
+    // measurements (a study of the same scenario does not).
+    scenario.rate_table.check_step(
+        "table_design.search_step_s",
+        scenario.table_design.search_step_s,
+    )?;
     let reference_total_s = scenario.rate_table.total_s();
     let reference = with_rows(
         &scenario,
@@ -370,4 +376,50 @@ fn information_floors(
         floors.push((label, budget_floor(&r, &p, per_q2 / (q * q))));
     }
     floors
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::scenario::ScenarioError;
+
+    /// The 6-position example with zero-velocity updates at 20 Hz (every 0.05 s, finer than
+    /// the default search step of 0.1 s) and a step that fits them.
+    fn fast_zupt_table() -> Scenario {
+        let text = include_str!("../../../../examples/rate_table_6_position.toml");
+        let mut s = Scenario::from_toml_str(text).unwrap();
+        s.rate_table.zupt_rate_hz = 20.0;
+        s.calibration.step_s = 0.05;
+        s
+    }
+
+    /// `table_design.search_step_s` binds only a design: a study of a table whose ZUPTs come
+    /// faster than the search step runs, and its design is refused naming the key and range.
+    #[test]
+    fn search_step_is_checked_by_the_design_not_by_the_study() {
+        let s = fast_zupt_table();
+        assert_eq!(s.table_design.search_step_s, 0.1);
+        let study = crate::study::run_study(&s).expect("a study does not search");
+        assert_eq!(study.calibrations.len(), 1);
+        let e = design_table(&s, &TableDesignRequest::default(), &|| {}).unwrap_err();
+        match e {
+            StudyError::Scenario(ScenarioError::Range {
+                key,
+                value,
+                allowed,
+            }) => {
+                assert_eq!(key, "table_design.search_step_s");
+                assert_eq!(value, "0.1");
+                assert!(allowed.contains("1/20 Hz = 0.05 s"), "{allowed}");
+            }
+            e => panic!("{e}"),
+        }
+        // calibration.step_s stays checked on every rate-table scenario.
+        let mut s = fast_zupt_table();
+        s.calibration.step_s = 0.1;
+        match s.validate().unwrap_err() {
+            ScenarioError::Range { key, .. } => assert_eq!(key, "calibration.step_s"),
+            e => panic!("{e}"),
+        }
+    }
 }
