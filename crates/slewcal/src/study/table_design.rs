@@ -9,9 +9,9 @@ use crate::design::table::{
     budget_floor, design_table_sequence, LaidSequence, TableCandidate, TableDesign,
     TableDesignError, TableDesignSettings, TableTurn,
 };
-use crate::filter::{prior_covariance, run_calibration, NoObserver};
 use crate::scenario::rate_table::RotationRow;
 use crate::scenario::{Scenario, ScenarioError};
+use crate::study::prepare::prepare_calibration_alone;
 use nalgebra::DVector;
 
 /// The design and what it is judged against.
@@ -114,23 +114,9 @@ fn with_rows(scenario: &Scenario, rows: Vec<RotationRow>, total_s: f64) -> Scena
 
 /// Final 1σ of every state of one covariance run of `table_sequence` on `scenario`.
 fn final_sigma(scenario: &Scenario) -> Result<DVector<f64>, StudyError> {
-    scenario.validate()?;
     let system = scenario.system()?;
-    let profile = scenario
-        .profile("table_sequence", &system)
-        .expect("table_sequence always has a profile");
-    let record = run_calibration(
-        &system,
-        profile.as_ref(),
-        &scenario.filter_config(),
-        prior_covariance(&system),
-        &mut NoObserver,
-    )
-    .map_err(|source| StudyError::Filter {
-        name: "table_sequence".into(),
-        source,
-    })?;
-    Ok(record.final_sigma())
+    let prepared = prepare_calibration_alone(scenario, &system, "table_sequence", None)?;
+    Ok(prepared.record.final_sigma())
 }
 
 /// Design the sequence of `scenario` (a rate-table scenario) under its `[table_design]`;
