@@ -228,7 +228,7 @@ impl RateTableSection {
 }
 
 /// The unit body axis of `+x` … `-z`.
-fn axis_of(name: &str) -> Option<Unit<Vector3<f64>>> {
+pub(crate) fn axis_of(name: &str) -> Option<Unit<Vector3<f64>>> {
     let a = match name {
         "+x" | "x" => Vector3::x_axis(),
         "-x" => -Vector3::x_axis(),
@@ -242,7 +242,7 @@ fn axis_of(name: &str) -> Option<Unit<Vector3<f64>>> {
 }
 
 /// The site and Earth of a scenario.
-pub fn site_and_earth(s: &Scenario) -> (Geodetic, Earth) {
+pub(crate) fn site_and_earth(s: &Scenario) -> (Geodetic, Earth) {
     (
         Geodetic::from_degrees(s.site.latitude_deg, s.site.longitude_deg, s.site.height_m),
         Earth {

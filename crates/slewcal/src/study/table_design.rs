@@ -9,7 +9,7 @@ use crate::design::table::{
     budget_floor, design_table_sequence, LaidSequence, TableCandidate, TableDesign,
     TableDesignError, TableDesignSettings, TableTurn,
 };
-use crate::scenario::rate_table::RotationRow;
+use crate::scenario::rate_table::{axis_of, site_and_earth, RotationRow};
 use crate::scenario::{Scenario, ScenarioError};
 use crate::study::prepare::prepare_calibration_alone;
 use nalgebra::DVector;
@@ -86,13 +86,9 @@ pub fn rows_of(laid: &LaidSequence) -> Vec<RotationRow> {
 
 /// The turn a row makes, if it is ±90° or 180° about a body axis.
 fn turn_of(row: &RotationRow) -> Option<TableTurn> {
-    let axis = match row.axis.trim_start_matches(['+', '-']) {
-        "x" => 0,
-        "y" => 1,
-        "z" => 2,
-        _ => return None,
-    };
-    let sign = if row.axis.starts_with('-') { -1.0 } else { 1.0 };
+    let a = axis_of(&row.axis)?;
+    let axis = a.iamax();
+    let sign = a[axis];
     let quarters = match (sign * row.angle_deg).round() as i64 {
         90 => 1,
         -90 => -1,
@@ -305,7 +301,7 @@ fn information_floors(
     turn_rate_deg_s: f64,
     turned_deg: f64,
 ) -> Vec<(String, f64)> {
-    let (site, earth) = crate::scenario::rate_table::site_and_earth(scenario);
+    let (site, earth) = site_and_earth(scenario);
     let zero = nalgebra::Vector3::zeros();
     let g = earth.specific_force_e(&site.to_ecef(), &zero, &zero).norm();
     let q_v = scenario.noise.vrw_m_s_sqrt_s;
