@@ -243,7 +243,7 @@ fn table_scenario_text(o: &TableDesignOutcome, origin: &str) -> String {
          # 1σ to the reference's: {worst:.3} ({}).\n\n{}",
         env!("CARGO_PKG_VERSION"),
         o.design.laid.turns.len(),
-        o.design_total_s,
+        o.design_total_s(),
         o.reference_total_s,
         o.states[worst_i],
         o.scenario.to_toml_string()
@@ -283,7 +283,7 @@ fn table_report(o: &TableDesignOutcome, origin: &str, file: &str) -> String {
     s.push_str(&format!(
         "designed: {} turns in {:.1} s (reference: {} rotations in {:.1} s)\n  {}\n\n",
         d.laid.turns.len(),
-        o.design_total_s,
+        o.design_total_s(),
         o.reference_rotations,
         o.reference_total_s,
         sequence_text(o)
@@ -315,7 +315,7 @@ fn table_report(o: &TableDesignOutcome, origin: &str, file: &str) -> String {
         s.push_str(&format!(
             "floor: no sequence of {:.1} s reaches a worst ratio below {floor:.3} ({group}: its \
              information budget)\n",
-            o.design_total_s
+            o.design_total_s()
         ));
     }
     s.push_str(&format!("wrote {file}\n"));
@@ -328,7 +328,7 @@ fn table_json(o: &TableDesignOutcome) -> serde_json::Value {
     serde_json::json!({
         "fixture": "rate_table",
         "reference_total_s": o.reference_total_s,
-        "design_total_s": o.design_total_s,
+        "design_total_s": o.design_total_s(),
         "worst_ratio": worst,
         "sequence": o.design.laid.turns.iter().map(|t| serde_json::json!({
             "axis": t.turn.axis_name(),

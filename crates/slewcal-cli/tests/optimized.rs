@@ -21,6 +21,18 @@ fn write(dir: &Path, name: &str, text: &str) -> PathBuf {
 /// A small design (one random start, 40 iterations) so that the test stays quick.
 const SMALL: &str = "[optimized_slew]\nrandom_starts = 1\nmax_iters = 40\n";
 
+/// `slewcal study SCENARIO --out OUT` (which must succeed) and the summary.json it writes.
+fn study_summary(scenario: &Path, out: &Path) -> Value {
+    slewcal()
+        .arg("study")
+        .arg(scenario)
+        .args(["--quiet", "--out"])
+        .arg(out)
+        .assert()
+        .success();
+    serde_json::from_str(&fs::read_to_string(out.join("summary.json")).unwrap()).unwrap()
+}
+
 fn index_of(summary: &Value, mission: &str, calibration: &str) -> f64 {
     summary["missions"]
         .as_array()
@@ -52,16 +64,7 @@ fn replayed_index(dir: &Path, slew: &Path, reorient: Option<&Path>) -> f64 {
             slew.to_str().unwrap()
         ),
     );
-    let rout = dir.join("replay");
-    slewcal()
-        .arg("study")
-        .arg(&replay)
-        .args(["--quiet", "--out"])
-        .arg(&rout)
-        .assert()
-        .success();
-    let rsum: Value =
-        serde_json::from_str(&fs::read_to_string(rout.join("summary.json")).unwrap()).unwrap();
+    let rsum = study_summary(&replay, &dir.join("replay"));
     index_of(&rsum, "slewing", "replay")
 }
 
@@ -77,15 +80,7 @@ fn optimized_slew_study_replay_and_montecarlo() {
         ),
     );
     let out = dir.path().join("out");
-    slewcal()
-        .arg("study")
-        .arg(&sc)
-        .args(["--quiet", "--out"])
-        .arg(&out)
-        .assert()
-        .success();
-    let summary: Value =
-        serde_json::from_str(&fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    let summary = study_summary(&sc, &out);
     let design = summary["calibrations"]
         .as_array()
         .unwrap()
@@ -316,15 +311,7 @@ fn joint_design_in_a_study_is_one_run_for_every_mission() {
                  random_starts = 0\nmax_iters = 25\n{extra}"
             ),
         );
-        let out = dir.path().join(name);
-        slewcal()
-            .arg("study")
-            .arg(&sc)
-            .args(["--quiet", "--out"])
-            .arg(&out)
-            .assert()
-            .success();
-        serde_json::from_str(&fs::read_to_string(out.join("summary.json")).unwrap()).unwrap()
+        study_summary(&sc, &dir.path().join(name))
     };
     let each = run("each", "");
     assert_eq!(each["calibrations"].as_array().unwrap().len(), 2);

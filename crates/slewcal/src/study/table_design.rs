@@ -23,10 +23,9 @@ pub struct TableDesignOutcome {
     /// Final 1σ of each instrument state: the reference rotations' and the design's.
     pub reference_sigma: Vec<f64>,
     pub design_sigma: Vec<f64>,
-    /// How many rotations the reference makes, its length and the design's (s).
+    /// How many rotations the reference makes, and its length (s).
     pub reference_rotations: usize,
     pub reference_total_s: f64,
-    pub design_total_s: f64,
     pub design: TableDesign,
     /// The information-budget floors ([`crate::design::table::budget_floor`]) of the groups
     /// of states the model has: `(group, least worst ratio any sequence of the design's class
@@ -53,6 +52,11 @@ impl TableDesignOutcome {
     /// The worst ratio's state index and value.
     pub fn worst(&self) -> (usize, f64) {
         crate::design::table::worst_of(&self.ratios())
+    }
+
+    /// The design's length (s).
+    pub fn design_total_s(&self) -> f64 {
+        self.design.laid.total_s()
     }
 
     /// The largest information-budget floor, `(group, floor)`.
@@ -281,7 +285,6 @@ pub fn design_table(
         design_sigma,
         reference_rotations: scenario.rate_table.rotations.len(),
         reference_total_s,
-        design_total_s,
         design,
         floors,
         reference_floors,
