@@ -344,6 +344,8 @@ fn table_json(o: &TableDesignOutcome) -> serde_json::Value {
         "ratio": ratios,
         "starts": o.design.starts.iter().map(|s| serde_json::json!({
             "label": s.label,
+            "initial_merit": s.initial_merit,
+            "final_merit": s.final_merit,
             "initial_worst_ratio": s.initial_worst,
             "final_worst_ratio": s.final_worst,
             "sweeps": s.sweeps,

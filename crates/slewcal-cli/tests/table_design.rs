@@ -87,6 +87,16 @@ fn prop_table_design_keeps_its_constraints_and_writes_the_sequence_it_scored() {
         .unwrap()
         .starts_with("polish of"));
     for s in starts {
+        // The merit (the soft maximum of the log ratios) is what the search lowers: it moves
+        // only to a lower one, so this holds by construction.
+        let (a, b) = (
+            s["initial_merit"].as_f64().unwrap(),
+            s["final_merit"].as_f64().unwrap(),
+        );
+        assert!(b <= a, "start {}'s merit went from {a} to {b}", s["label"]);
+        // The worst ratio is not guaranteed to fall (a move that lowers the soft maximum may
+        // raise the largest ratio a little); it does for these starts, and is checked so that
+        // a change of the search that trades it away is seen.
         let (a, b) = (
             s["initial_worst_ratio"].as_f64().unwrap(),
             s["final_worst_ratio"].as_f64().unwrap(),

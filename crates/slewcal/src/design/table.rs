@@ -207,7 +207,12 @@ pub fn worst_of(ratios: &[f64]) -> (usize, f64) {
 #[derive(Debug, Clone, PartialEq)]
 pub struct TableStartOutcome {
     pub label: String,
-    /// The worst ratio at the start and at the end.
+    /// The merit ([`merit`]) at the start and at the end: the search moves only to lower
+    /// merits, so the end's is at most the start's.
+    pub initial_merit: f64,
+    pub final_merit: f64,
+    /// The worst ratio at the start and at the end (the merit is a soft maximum, so a move
+    /// that lowers it may raise the worst ratio).
     pub initial_worst: f64,
     pub final_worst: f64,
     pub sweeps: usize,
@@ -362,7 +367,7 @@ pub fn design_table_sequence<E: std::error::Error + Send + 'static>(
         let Some(mut current) = evaluate(start).map_err(TableDesignError::Score)? else {
             continue;
         };
-        let initial_worst = current.worst().1;
+        let (initial_merit, initial_worst) = (current.merit, current.worst().1);
         let mut evaluations = 1;
         let mut step = 0.5;
         let mut sweeps = 0;
@@ -401,6 +406,8 @@ pub fn design_table_sequence<E: std::error::Error + Send + 'static>(
         }
         outcomes.push(TableStartOutcome {
             label: label.clone(),
+            initial_merit,
+            final_merit: current.merit,
             initial_worst,
             final_worst: current.worst().1,
             sweeps,
