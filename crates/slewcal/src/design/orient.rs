@@ -387,14 +387,8 @@ pub fn minimize_over_rotations_with_progress(
                     r0 = Rotation3::new(r).into_inner() * r0;
                 }
             }
-            // Re-orthonormalize the product of rotations: the nearest rotation, iterated from
-            // the quaternion's (from the identity, `from_matrix` stays at the identity for a
-            // 180° turn, whose cross terms vanish).
-            let guess = nalgebra::UnitQuaternion::from_rotation_matrix(
-                &Rotation3::from_matrix_unchecked(r0),
-            )
-            .to_rotation_matrix();
-            let rotation = Rotation3::from_matrix_eps(&r0, f64::EPSILON, 100, guess).into_inner();
+            // Re-orthonormalize the product of rotations (a half turn included).
+            let rotation = crate::maneuver::nearest_rotation(&r0);
             on_start();
             LocalMinimum {
                 start: *start,

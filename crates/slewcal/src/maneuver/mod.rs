@@ -161,9 +161,22 @@ impl SixPosition {
     }
 }
 
+/// The unit quaternion of `r` (nalgebra's `from_rotation_matrix`, Shepperd's method, then
+/// normalized): exact half turns included, where `Rotation3::from_matrix` iterated from the
+/// identity stalls (a 180° turn's cross terms vanish).
+fn quaternion_of(r: &Matrix3<f64>) -> UnitQuaternion<f64> {
+    UnitQuaternion::from_rotation_matrix(&Rotation3::from_matrix_unchecked(*r))
+}
+
+/// The rotation nearest `r`, a product of rotation matrices (orthonormal to rounding): the
+/// matrix of its quaternion ([`quaternion_of`]), orthonormal to rounding again.
+pub fn nearest_rotation(r: &Matrix3<f64>) -> Matrix3<f64> {
+    quaternion_of(r).to_rotation_matrix().into_inner()
+}
+
 /// Rotation vector θa of the shortest rotation equal to `r` (angle in [0, π]).
 pub fn shortest_rotation_vector(r: &Matrix3<f64>) -> Vector3<f64> {
-    let q = UnitQuaternion::from_rotation_matrix(&Rotation3::from_matrix_unchecked(*r));
+    let q = quaternion_of(r);
     // Pick the hemisphere with w ≥ 0 so the angle is at most π.
     let q = if q.w < 0.0 {
         UnitQuaternion::new_unchecked(-q.into_inner())

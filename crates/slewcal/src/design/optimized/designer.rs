@@ -32,13 +32,8 @@ pub fn dwell_start(
     let c = |t: f64| profile.sample(t).c_p_to_i;
     let rotations = (0..reorient_times_s.len())
         .map(|j| {
-            // A product of rotation matrices: orthonormal already (`from_matrix`'s iteration
-            // from the identity does not converge for the dwell's 180° turns).
-            let r = c(mid(j)).transpose() * c(mid(j + 1));
-            nalgebra::UnitQuaternion::from_rotation_matrix(
-                &nalgebra::Rotation3::from_matrix_unchecked(r),
-            )
-            .scaled_axis()
+            // A product of rotation matrices, the dwell's 180° turns among them.
+            crate::maneuver::shortest_rotation_vector(&(c(mid(j)).transpose() * c(mid(j + 1))))
         })
         .collect();
     SlewStart {
