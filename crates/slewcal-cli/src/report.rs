@@ -211,11 +211,7 @@ fn winner_text(summary: &Summary, m: &MissionSummary) -> String {
             .calibrations
             .iter()
             .enumerate()
-            .filter(|(_, c)| {
-                c.mission
-                    .as_deref()
-                    .is_none_or(|x| x == m.name || x == slewcal::study::JOINT)
-            })
+            .filter(|(_, c)| slewcal::study::judges_mission(c.mission.as_deref(), &m.name))
             .filter(|(k, _)| {
                 block_improvement(summary, *k)
                     .iter()

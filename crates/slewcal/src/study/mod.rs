@@ -79,6 +79,13 @@ pub enum StudyError {
 /// The mission of a run designed for every mission together (`design_for = "joint"`).
 pub const JOINT: &str = "joint";
 
+/// Whether `mission` judges a run designed for `designed_for` (the run's
+/// [`CalibrationRun::mission`]): every undesigned run (`None`), a run designed for that
+/// mission, and a run designed for every mission together ([`JOINT`]).
+pub fn judges_mission(designed_for: Option<&str>, mission: &str) -> bool {
+    designed_for.is_none_or(|m| m == mission || m == JOINT)
+}
+
 /// One calibration's run.
 #[derive(Debug, Clone)]
 pub struct CalibrationRun {
@@ -330,18 +337,16 @@ impl Study {
         }
     }
 
-    /// The runs that judge a mission, in the order of the scenario: every undesigned run, and
-    /// of each designed slew the one designed for that mission or the one designed for every
-    /// mission ([`JOINT`]).
+    /// The runs a mission judges ([`judges_mission`]), in the order of the scenario: every
+    /// undesigned run, and of each designed slew the one designed for that mission or the one
+    /// designed for every mission ([`JOINT`]).
     pub fn runs_for_mission<'a>(
         &'a self,
         mission: &'a str,
     ) -> impl Iterator<Item = &'a CalibrationRun> {
-        self.calibrations.iter().filter(move |c| {
-            c.mission
-                .as_deref()
-                .is_none_or(|m| m == mission || m == JOINT)
-        })
+        self.calibrations
+            .iter()
+            .filter(move |c| judges_mission(c.mission.as_deref(), mission))
     }
 
     /// (mission, covectors) in the order of [`CalibrationRun::index_history`].
