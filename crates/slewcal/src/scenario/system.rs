@@ -195,6 +195,17 @@ impl Scenario {
         calibration(name)?.designer(self, system, covectors)
     }
 
+    /// The designer of a calibration designed for every one of `missions` together (where
+    /// [`Scenario::designs_jointly`]).
+    pub fn joint_designer(
+        &self,
+        name: &str,
+        system: &System,
+        missions: Vec<crate::design::optimized::DesignMission>,
+    ) -> Option<Box<dyn Designer>> {
+        calibration(name)?.joint_designer(self, system, missions)
+    }
+
     /// The greedy slew of a designed calibration (its designer as the concrete type, with its
     /// scores; [`Scenario::designer`] is the general form).
     pub fn designed_profile(

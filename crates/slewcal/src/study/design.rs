@@ -4,20 +4,21 @@
 //! mission), with the floor of the design's class ([`crate::design::floor`]).
 
 use super::run::{
-    calibration_for_missions, designed_calibration, designed_mission, joint_calibration,
-    solve_missions,
+    calibration_for_missions, designed_calibration, designed_run, run_designer, solve_missions,
 };
 use super::{CalibrationRun, StudyError};
 use crate::design::EvaluationProgress;
 use crate::mission::MissionRun;
+use crate::scenario::calibrations::DesignFor;
 use crate::scenario::Scenario;
 
 /// What to design.
 #[derive(Debug, Clone, PartialEq)]
 pub struct DesignRequest {
-    /// The mission to design for (default: the first listed); ignored for a joint design.
+    /// The mission to design for (default: the first listed); none for a joint design.
     pub mission: Option<String>,
-    /// One slew for every mission in `study.missions` (`Σ_m ln J_m`).
+    /// One slew for every mission in `study.missions` (`Σ_m w_m ln J_m`, the weights
+    /// `optimized_slew.mission_weights`), as `optimized_slew.design_for = "joint"` asks too.
     pub joint: bool,
     /// Ideal reorientations the slew makes (0: flown motion only).
     pub reorientations: usize,
@@ -63,28 +64,29 @@ pub fn design_slew(
     if let Some(n) = request.random_starts {
         o.random_starts = override_key("starts", "random_starts", n)?;
     }
+    if request.joint {
+        o.design_for = DesignFor::Joint;
+    }
     scenario.study.calibrations = vec!["optimized_slew".into()];
     scenario.validate()?;
     let system = scenario.system()?;
     let (_, missions) = solve_missions(&scenario, &system)?;
-    let designed_for: Vec<&MissionRun> = if request.joint {
-        missions.iter().collect()
-    } else {
-        vec![designed_mission(&missions, request.mission.as_deref())?]
-    };
-    let design = if request.joint {
-        joint_calibration(&scenario, &system, &missions, &|| {}, on_evaluation)?
-    } else {
-        designed_calibration(
-            &scenario,
-            &system,
-            "optimized_slew",
-            designed_for[0],
-            &missions,
-            &|| {},
-            on_evaluation,
-        )?
-    };
+    let designed = designed_run(
+        &scenario,
+        &system,
+        "optimized_slew",
+        request.mission.as_deref(),
+        &missions,
+    )?;
+    let designed_for: Vec<&MissionRun> = designed.judged.clone();
+    let design = run_designer(
+        &scenario,
+        &system,
+        designed,
+        &missions,
+        &|| {},
+        on_evaluation,
+    )?;
     let mut others = Vec::new();
     for name in COMPARED {
         if Scenario::is_designed(name) {
@@ -93,7 +95,7 @@ pub fn design_slew(
                     &scenario,
                     &system,
                     name,
-                    m,
+                    Some(&m.name),
                     &missions,
                     &|| {},
                     None,

@@ -6,15 +6,16 @@ use crate::filter::{prior_covariance, run_calibration, CalibrationRecord, NoObse
 use crate::maneuver::{AttitudeProfile, RateHistory};
 use crate::mission::MissionRun;
 use crate::scenario::Scenario;
-use crate::study::run::{calibration_kind, designer_for, solve_missions};
-use crate::study::{designed_mission, StudyError};
+use crate::study::run::{calibration_kind, designed_run, solve_missions};
+use crate::study::StudyError;
 use nalgebra::Vector3;
 
 /// A calibration ready to simulate and estimate: its profile with every decision made (a
 /// designed slew is replayed from its rate history), and its covariance-only run.
 pub struct PreparedCalibration {
     pub name: String,
-    /// The mission a designed slew was designed for.
+    /// The mission a designed slew was designed for ([`crate::study::JOINT`] for every
+    /// mission together).
     pub mission: Option<String>,
     pub profile: Box<dyn AttitudeProfile>,
     pub record: CalibrationRecord,
@@ -42,8 +43,10 @@ pub fn prepare_calibration_alone(
     prepare_validated(scenario, system, name, mission, &missions)
 }
 
-/// Prepare calibration `name` of `scenario` (designed slews for `mission`, default the first
-/// listed): validate the scenario, fix its profile and run the covariance filter on it.
+/// Prepare calibration `name` of `scenario` (a designed slew designed as
+/// [`crate::study::run`] chooses: for `mission`, default the first listed, or for every
+/// mission jointly): validate the scenario, fix its profile and run the covariance filter on
+/// it.
 pub fn prepare_calibration(
     scenario: &Scenario,
     system: &System,
@@ -66,9 +69,9 @@ pub(super) fn prepare_validated(
     let kind = calibration_kind(name)?;
     let mut own_reorientations = Vec::new();
     let (profile, designed_for, slew): (Box<dyn AttitudeProfile>, _, _) = if kind.designed() {
-        let m = designed_mission(missions, mission)?;
+        let designed = designed_run(scenario, system, name, mission, missions)?;
+        let mut designer = designed.designer;
         // Designed without observers (nothing of the design run is kept but its rates).
-        let mut designer = designer_for(scenario, system, name, m)?;
         designer
             .design(
                 system,
@@ -99,7 +102,7 @@ pub(super) fn prepare_validated(
             replay.ramp_to(t, w);
         }
         replay.hold();
-        (Box::new(replay), Some(m.name.clone()), Some(rates))
+        (Box::new(replay), Some(designed.mission), Some(rates))
     } else {
         let p = kind
             .profile(scenario, system)

@@ -168,8 +168,9 @@ pub(crate) fn calibration_kind(
 }
 
 /// Calibration `name` of `scenario`, judged by every mission it lists: a designed kind is
-/// designed for `mission` (default the first listed), any other flies its profile. An unknown
-/// name is [`StudyError::Argument`] naming `calibration`, before any mission is solved.
+/// designed as [`designed_run`] chooses (for `mission`, default the first listed, or for every
+/// mission jointly), any other flies its profile. An unknown name is [`StudyError::Argument`]
+/// naming `calibration`, before any mission is solved.
 pub fn run_calibration_judged(
     scenario: &Scenario,
     system: &System,
@@ -180,8 +181,7 @@ pub fn run_calibration_judged(
     scenario.validate()?;
     let (_, missions) = solve_missions(scenario, system)?;
     if kind.designed() {
-        let m = designed_mission(&missions, mission)?;
-        designed_calibration(scenario, system, name, m, &missions, &|| {}, None)
+        designed_calibration(scenario, system, name, mission, &missions, &|| {}, None)
     } else {
         calibration_for_missions(scenario, system, name, &missions, &|| {})
     }
@@ -211,8 +211,10 @@ pub fn designed_mission<'a>(
     })
 }
 
-/// Design a calibration (`optimal_slew`, `improved_optimal_slew`) for one mission with the
-/// covectors of the scenario's design form, and run it.
+/// Design a calibration (`optimal_slew`, `improved_optimal_slew`, `optimized_slew`) for
+/// `mission`, one of `missions`, with the covectors of the scenario's design form, and run it
+/// observed for every one of `missions`. A calibration the scenario designs for every mission
+/// jointly is [`StudyError::Argument`] naming `mission` ([`designed_run`]).
 pub fn run_designed_calibration(
     scenario: &Scenario,
     system: &System,
@@ -221,118 +223,160 @@ pub fn run_designed_calibration(
     missions: &[MissionRun],
 ) -> Result<CalibrationRun, StudyError> {
     scenario.validate()?;
-    designed_calibration(scenario, system, name, mission, missions, &|| {}, None)
+    designed_calibration(
+        scenario,
+        system,
+        name,
+        Some(&mission.name),
+        missions,
+        &|| {},
+        None,
+    )
 }
 
+/// Designed calibration `name`, designed as [`designed_run`] chooses and run observed for
+/// every one of `missions`.
 pub(super) fn designed_calibration(
     scenario: &Scenario,
     system: &System,
     name: &str,
-    mission: &MissionRun,
+    mission: Option<&str>,
     missions: &[MissionRun],
     on_fix: &(dyn Fn() + Sync),
     on_evaluation: Option<EvaluationProgress>,
 ) -> Result<CalibrationRun, StudyError> {
-    let designer = designer_for(scenario, system, name, mission)?;
-    let designed = Designed {
-        name,
-        mission: &mission.name,
-        judged: vec![mission],
-    };
-    run_designer(
-        scenario,
-        system,
-        designer,
-        designed,
-        missions,
-        on_fix,
-        on_evaluation,
-    )
+    let designed = designed_run(scenario, system, name, mission, missions)?;
+    run_designer(scenario, system, designed, missions, on_fix, on_evaluation)
 }
 
-/// What a designed run is: its calibration, the mission it is written under, and the
+/// A designed calibration ready to run: its designer, the mission it is written under and the
 /// missions its design report (and floor) is for.
-struct Designed<'a> {
-    name: &'a str,
-    mission: &'a str,
-    judged: Vec<&'a MissionRun>,
+pub(super) struct DesignedRun<'a> {
+    pub name: String,
+    pub designer: Box<dyn Designer>,
+    /// The mission designed for, or [`super::JOINT`].
+    pub mission: String,
+    pub judged: Vec<&'a MissionRun>,
 }
 
-/// Run `designer` observed for every mission, and keep its motion, reorientations and report.
-fn run_designer(
+/// The covectors of `mission` in the scenario's design form (`optimal_slew.design_covector`),
+/// which every designed slew is designed with, or an error naming that key when the mission
+/// was not solved for that form.
+pub(super) fn design_covector<'a>(
+    scenario: &Scenario,
+    mission: &'a MissionRun,
+) -> Result<&'a MissCovectors, StudyError> {
+    let form = scenario.optimal_slew.design_covector;
+    mission
+        .covectors
+        .iter()
+        .find(|c| c.form == form)
+        .ok_or_else(|| {
+            ScenarioError::range(
+                "optimal_slew.design_covector",
+                form.as_str(),
+                format!("a form mission `{}` was solved for", mission.name),
+            )
+            .into()
+        })
+}
+
+/// How designed calibration `name` is designed — the one place that chooses, for a study, a
+/// design, an observation and a prepared run alike: when the scenario designs it jointly
+/// ([`Scenario::designs_jointly`]: the optimized slew with `design_for = "joint"`), once for
+/// every one of `missions`, its objective `Σ_m w_m ln J_m` with the weights
+/// `optimized_slew.mission_weights` and its mission [`super::JOINT`]; else for `mission` by
+/// name (default the first listed). Each mission is designed with its covectors of the design
+/// form ([`design_covector`]; a mission without them is an error, never left out). A
+/// calibration that is not designed is [`StudyError::Argument`] naming `calibration`, and a
+/// mission named for a joint design one naming `mission`.
+pub(super) fn designed_run<'a>(
     scenario: &Scenario,
     system: &System,
-    mut designer: Box<dyn Designer>,
-    designed: Designed<'_>,
+    name: &str,
+    mission: Option<&str>,
+    missions: &'a [MissionRun],
+) -> Result<DesignedRun<'a>, StudyError> {
+    let not_designed = || StudyError::Argument {
+        name: "calibration".into(),
+        value: format!("\"{name}\""),
+        allowed: "a designed calibration (optimal_slew, improved_optimal_slew)".into(),
+    };
+    if !Scenario::is_designed(name) {
+        return Err(not_designed());
+    }
+    if scenario.designs_jointly(name) {
+        if let Some(m) = mission {
+            return Err(StudyError::Argument {
+                name: "mission".into(),
+                value: format!("\"{m}\""),
+                allowed: format!(
+                    "none: the scenario designs `{name}` once for every mission of \
+                     study.missions (design_for = \"joint\")"
+                ),
+            });
+        }
+        let weights = crate::scenario::calibrations::joint_weights(scenario);
+        let design_missions = missions
+            .iter()
+            .zip(weights)
+            .map(|(m, w)| Ok(DesignMission::of(&m.name, design_covector(scenario, m)?, w)))
+            .collect::<Result<Vec<_>, StudyError>>()?;
+        let designer = scenario
+            .joint_designer(name, system, design_missions)
+            .ok_or_else(not_designed)?;
+        return Ok(DesignedRun {
+            name: name.to_string(),
+            designer,
+            mission: super::JOINT.to_string(),
+            judged: missions.iter().collect(),
+        });
+    }
+    let m = designed_mission(missions, mission)?;
+    let cov = design_covector(scenario, m)?;
+    let covectors = vec![cov.downrange_t0.clone(), cov.crossrange_t0.clone()];
+    let designer = scenario
+        .designer(name, system, covectors)
+        .ok_or_else(not_designed)?;
+    Ok(DesignedRun {
+        name: name.to_string(),
+        designer,
+        mission: m.name.clone(),
+        judged: vec![m],
+    })
+}
+
+/// Run a designed calibration observed for every mission, and keep its motion,
+/// reorientations and report.
+pub(super) fn run_designer(
+    scenario: &Scenario,
+    system: &System,
+    designed: DesignedRun<'_>,
     missions: &[MissionRun],
     on_fix: &(dyn Fn() + Sync),
     on_evaluation: Option<EvaluationProgress>,
 ) -> Result<CalibrationRun, StudyError> {
+    let DesignedRun {
+        name,
+        mut designer,
+        mission,
+        judged,
+    } = designed;
     if let Some(p) = on_evaluation {
         designer.set_progress(p);
     }
     let config = scenario.filter_config();
-    let name = designed.name;
-    let mut run = run_observed(scenario, system, name, missions, on_fix, &mut |p0, obs| {
+    let mut run = run_observed(scenario, system, &name, missions, on_fix, &mut |p0, obs| {
         designer.design(system, &config, p0, obs)
     })?;
-    run.mission = Some(designed.mission.to_string());
+    run.mission = Some(mission);
     run.slew = Some(designer.motion().rows().to_vec());
     run.reorientations = super::ideal_reorientations(designer.motion());
     if let Some(mut summary) = designer.design_summary() {
-        summary.missions = designed.judged.iter().map(|m| m.name.clone()).collect();
-        run.design = Some(design_report(
-            scenario,
-            system,
-            name,
-            summary,
-            &designed.judged,
-        )?);
+        summary.missions = judged.iter().map(|m| m.name.clone()).collect();
+        run.design = Some(design_report(scenario, system, &name, summary, &judged)?);
     }
     Ok(run)
-}
-
-/// Designed calibration `name` (the optimized slew) designed once for every mission, its
-/// objective `Σ_m w_m ln J_m` with the weights `optimized_slew.mission_weights`; its mission
-/// is `joint`.
-pub(super) fn joint_calibration(
-    scenario: &Scenario,
-    system: &System,
-    missions: &[MissionRun],
-    on_fix: &(dyn Fn() + Sync),
-    on_evaluation: Option<EvaluationProgress>,
-) -> Result<CalibrationRun, StudyError> {
-    let form = scenario.optimal_slew.design_covector;
-    let weights = crate::scenario::calibrations::joint_weights(scenario);
-    let design_missions: Vec<DesignMission> = missions
-        .iter()
-        .zip(weights)
-        .filter_map(|(m, w)| {
-            m.covectors
-                .iter()
-                .find(|c| c.form == form)
-                .map(|c| DesignMission::of(&m.name, c, w))
-        })
-        .collect();
-    let designer = Box::new(crate::scenario::calibrations::optimized_slew_for(
-        scenario,
-        system,
-        design_missions,
-    ));
-    let designed = Designed {
-        name: "optimized_slew",
-        mission: super::JOINT,
-        judged: missions.iter().collect(),
-    };
-    run_designer(
-        scenario,
-        system,
-        designer,
-        designed,
-        missions,
-        on_fix,
-        on_evaluation,
-    )
 }
 
 /// An optimizing designer's report with the floor of its class (flown motion, or with its
@@ -344,11 +388,10 @@ pub(super) fn design_report(
     summary: crate::design::optimized::DesignSummary,
     missions: &[&MissionRun],
 ) -> Result<super::DesignReport, StudyError> {
-    let form = scenario.optimal_slew.design_covector;
-    let cov: Vec<&MissCovectors> = missions
+    let cov = missions
         .iter()
-        .flat_map(|m| m.covectors.iter().filter(|c| c.form == form))
-        .collect();
+        .map(|m| design_covector(scenario, m))
+        .collect::<Result<Vec<&MissCovectors>, StudyError>>()?;
     let class = match summary.reorientations {
         0 => crate::design::floor::ManeuverClass::flown(),
         n => crate::design::floor::ManeuverClass::with_reorientations(n),
@@ -363,36 +406,6 @@ pub(super) fn design_report(
         summary,
         floor_index_m2: floor.index_m2,
     })
-}
-
-/// The designer of calibration `name` for `mission`, with that mission's covectors of the
-/// scenario's design form.
-pub(super) fn designer_for(
-    scenario: &Scenario,
-    system: &System,
-    name: &str,
-    mission: &MissionRun,
-) -> Result<Box<dyn crate::design::Designer>, StudyError> {
-    let form = scenario.optimal_slew.design_covector;
-    let cov = mission
-        .covectors
-        .iter()
-        .find(|c| c.form == form)
-        .ok_or_else(|| {
-            ScenarioError::range(
-                "optimal_slew.design_covector",
-                form.as_str(),
-                format!("a form mission `{}` was solved for", mission.name),
-            )
-        })?;
-    let covectors = vec![cov.downrange_t0.clone(), cov.crossrange_t0.clone()];
-    scenario
-        .designer(name, system, covectors)
-        .ok_or_else(|| StudyError::Argument {
-            name: "calibration".into(),
-            value: format!("\"{name}\""),
-            allowed: "a designed calibration (optimal_slew, improved_optimal_slew)".into(),
-        })
 }
 
 /// How [`run_observed`] runs a calibration: from the prior, told to the observer.
@@ -487,7 +500,8 @@ pub(super) fn run_observed(
 }
 
 /// Validate the scenario and run every calibration it lists, in order; a designed slew once
-/// per mission.
+/// per mission, or once for all of them when the scenario designs it jointly
+/// ([`designed_run`]).
 pub fn run_study(scenario: &Scenario) -> Result<Study, StudyError> {
     run_study_with_progress(scenario, &|| {})
 }
@@ -531,13 +545,19 @@ pub fn run_study_with_progress(
     let mut calibrations = Vec::new();
     for name in &scenario.study.calibrations {
         if scenario.designs_jointly(name) {
-            calibrations.push(joint_calibration(
-                scenario, &system, &missions, on_unit, None,
+            calibrations.push(designed_calibration(
+                scenario, &system, name, None, &missions, on_unit, None,
             )?);
         } else if Scenario::is_designed(name) {
             for m in &missions {
                 calibrations.push(designed_calibration(
-                    scenario, &system, name, m, &missions, on_unit, None,
+                    scenario,
+                    &system,
+                    name,
+                    Some(&m.name),
+                    &missions,
+                    on_unit,
+                    None,
                 )?);
             }
         } else {
@@ -728,6 +748,90 @@ mod tests {
             matches!(&e, StudyError::Argument { name, .. } if name == "calibration"),
             "{e}"
         );
+    }
+
+    /// A short two-mission scenario whose optimized slew is designed jointly.
+    fn joint_scenario() -> Scenario {
+        let mut s = Scenario::default();
+        s.study.missions = vec!["slewing".into(), "stabilized".into()];
+        s.study.covectors = vec![CovectorForm::FixedTime];
+        s.study.calibrations = vec!["optimized_slew".into()];
+        s.calibration.duration_s = 10.0;
+        s.improved_optimal_slew.reorient_at_s = 5.0;
+        s.optimized_slew.random_starts = 0;
+        s.optimized_slew.max_iters = 5;
+        s.optimized_slew.design_for = crate::scenario::calibrations::DesignFor::Joint;
+        s
+    }
+
+    /// `design_for = "joint"` is honoured by every route that designs (an observation, a
+    /// prepared run, `design_slew` without its `joint` flag), not only by a study: one design
+    /// for both missions, written `joint`; naming a mission for it is an error naming
+    /// `mission`, and a kind designed per mission still takes the mission named.
+    #[test]
+    fn every_route_designs_a_joint_slew_jointly() {
+        let s = joint_scenario();
+        let system = s.system().unwrap();
+        let observed = run_calibration_judged(&s, &system, "optimized_slew", None).unwrap();
+        assert_eq!(observed.mission.as_deref(), Some(crate::study::JOINT));
+        let report = observed.design.as_ref().unwrap();
+        assert_eq!(report.summary.missions, ["slewing", "stabilized"]);
+        assert_eq!(report.floor_index_m2.len(), 2);
+        let prepared =
+            crate::study::prepare::prepare_calibration_alone(&s, &system, "optimized_slew", None)
+                .map_err(|e| e.to_string())
+                .unwrap();
+        assert_eq!(prepared.mission.as_deref(), Some(crate::study::JOINT));
+        // The same design: its replay leaves the observed run's final 1σ.
+        let (a, b) = (prepared.record.final_sigma(), observed.record.final_sigma());
+        for (x, y) in a.iter().zip(b.iter()) {
+            assert!((x / y - 1.0).abs() < 1e-6, "replayed {x} vs designed {y}");
+        }
+        let request = crate::study::design::DesignRequest {
+            mission: None,
+            joint: false,
+            reorientations: 0,
+            seed: None,
+            random_starts: None,
+        };
+        let outcome = crate::study::design::design_slew(&s, &request, None).unwrap();
+        assert_eq!(outcome.design.mission.as_deref(), Some(crate::study::JOINT));
+        assert_eq!(
+            outcome.design.record.final_sigma(),
+            observed.record.final_sigma()
+        );
+        // The six-position dwell, the stitch, and the greedy and improved slews for each
+        // mission.
+        assert_eq!(outcome.others.len(), 6);
+        let e = run_calibration_judged(&s, &system, "optimized_slew", Some("slewing")).unwrap_err();
+        assert!(
+            matches!(&e, StudyError::Argument { name, .. } if name == "mission"),
+            "{e}"
+        );
+        let greedy =
+            run_calibration_judged(&s, &system, "optimal_slew", Some("stabilized")).unwrap();
+        assert_eq!(greedy.mission.as_deref(), Some("stabilized"));
+    }
+
+    /// A mission without covectors of the design form is an error naming the key, never a
+    /// mission left out of a joint design.
+    #[test]
+    fn a_joint_design_refuses_a_mission_without_the_design_form() {
+        let mut s = joint_scenario();
+        s.study.covectors = vec![CovectorForm::GroundImpact];
+        s.study.calibrations = vec!["six_position".into()];
+        let system = s.system().unwrap();
+        let e =
+            crate::study::prepare::prepare_calibration_alone(&s, &system, "optimized_slew", None)
+                .err()
+                .expect("refused");
+        match e {
+            StudyError::Scenario(ScenarioError::Range { key, allowed, .. }) => {
+                assert_eq!(key, "optimal_slew.design_covector");
+                assert!(allowed.contains("slewing"), "{allowed}");
+            }
+            e => panic!("{e}"),
+        }
     }
 
     #[test]

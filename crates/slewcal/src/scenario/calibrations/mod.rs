@@ -72,6 +72,15 @@ pub trait CalibrationKind: Sync {
     fn designs_jointly(&self, _scenario: &Scenario) -> bool {
         false
     }
+    /// A jointly designed kind's designer, for every one of `missions` together.
+    fn joint_designer(
+        &self,
+        _scenario: &Scenario,
+        _system: &System,
+        _missions: Vec<crate::design::optimized::DesignMission>,
+    ) -> Option<Box<dyn Designer>> {
+        None
+    }
     /// Its keys' checks that depend on other keys (whether it is listed or not).
     fn validate(&self, _scenario: &Scenario) -> Result<(), ScenarioError> {
         Ok(())

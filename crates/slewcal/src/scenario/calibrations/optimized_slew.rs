@@ -194,4 +194,13 @@ impl CalibrationKind for OptimizedSlew {
     ) -> Option<Box<dyn Designer>> {
         Some(Box::new(optimized_slew(s, system, covectors)))
     }
+
+    fn joint_designer(
+        &self,
+        s: &Scenario,
+        system: &System,
+        missions: Vec<DesignMission>,
+    ) -> Option<Box<dyn Designer>> {
+        Some(Box::new(optimized_slew_for(s, system, missions)))
+    }
 }
