@@ -208,19 +208,9 @@ fn table(
     quiet: bool,
 ) -> Result<(), CliError> {
     refuse_slew_flags(request)?;
-    let to_u32 = |flag: &str, v: u64| {
-        u32::try_from(v).map_err(|_| CliError::BadArgument {
-            flag: flag.into(),
-            value: v.to_string(),
-            allowed: "0 … 4294967295".into(),
-        })
-    };
     let table_request = TableDesignRequest {
-        seed: request.seed.map(|s| to_u32("--seed", s)).transpose()?,
-        random_starts: request
-            .random_starts
-            .map(|n| to_u32("--starts", n as u64))
-            .transpose()?,
+        seed: request.seed,
+        random_starts: request.random_starts,
     };
     let progress = Progress::counter("table design", "covariance runs", quiet);
     let outcome =

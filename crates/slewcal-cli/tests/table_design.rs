@@ -166,6 +166,26 @@ fn table_design_refuses_the_slew_flags_naming_the_flag() {
         let err = String::from_utf8_lossy(&out.stderr);
         assert!(err.contains(flag) && err.contains("rate-table"), "{err}");
     }
+    // --seed and --starts within table_design.seed's and table_design.random_starts' ranges.
+    for (flag, value, range) in [
+        ("--seed", "5000000000", "0 ≤ seed ≤ 1e8"),
+        ("--seed", "100000001", "0 ≤ seed ≤ 1e8"),
+        ("--starts", "65", "0 ≤ starts ≤ 64"),
+    ] {
+        let out = slewcal()
+            .arg("design")
+            .arg(&scenario)
+            .args(["--quiet", flag, value, "--out"])
+            .arg(dir.path().join("o"))
+            .output()
+            .unwrap();
+        assert_eq!(out.status.code(), Some(2), "{flag} {value}");
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(
+            err.contains(&format!("{flag} {value}")) && err.contains(range),
+            "{err}"
+        );
+    }
 }
 
 /// examples/rate_table_designed.toml, the sequence `slewcal design` found for PSINS's table

@@ -57,12 +57,18 @@ pub fn design_slew(
 ) -> Result<DesignOutcome, StudyError> {
     let mut scenario = scenario.clone();
     let o = &mut scenario.optimized_slew;
-    o.reorientations = override_key("reorientations", "reorientations", request.reorientations)?;
+    let section = "optimized_slew";
+    o.reorientations = override_key(
+        "reorientations",
+        section,
+        "reorientations",
+        request.reorientations as u64,
+    )?;
     if let Some(seed) = request.seed {
-        o.seed = override_key("seed", "seed", seed as usize)?;
+        o.seed = override_key("seed", section, "seed", seed)?;
     }
     if let Some(n) = request.random_starts {
-        o.random_starts = override_key("starts", "random_starts", n)?;
+        o.random_starts = override_key("starts", section, "random_starts", n as u64)?;
     }
     if request.joint {
         o.design_for = DesignFor::Joint;
@@ -118,17 +124,22 @@ pub fn design_slew(
     })
 }
 
-/// The value of argument `name` for key `optimized_slew.<key>`, within the key's declared
-/// range (the scenario's one declaration of it), or [`StudyError::Argument`] naming the
-/// argument and that range.
-fn override_key(name: &str, key: &str, value: usize) -> Result<u32, StudyError> {
-    let full = format!("optimized_slew.{key}");
+/// The value of argument `name` for key `<section>.<key>`, within the key's declared range
+/// (the scenario's one declaration of it), or [`StudyError::Argument`] naming the argument and
+/// that range.
+pub(super) fn override_key(
+    name: &str,
+    section: &str,
+    key: &str,
+    value: u64,
+) -> Result<u32, StudyError> {
+    let full = format!("{section}.{key}");
     let range = Scenario::default()
         .numeric_ranges()
         .into_iter()
         .find(|(k, _)| *k == full)
         .map(|(_, r)| r)
-        .expect("optimized_slew declares the key with a range");
+        .expect("the section declares the key with a range");
     u32::try_from(value)
         .ok()
         .filter(|v| range.contains(f64::from(*v)))

@@ -4,6 +4,7 @@
 //! `rate_table.rotations`, judged against the same run of the scenario's own rotations (the
 //! reference: PSINS's 19-position sequence by default).
 
+use super::design::override_key;
 use super::StudyError;
 use crate::design::table::{
     budget_floor, design_table_sequence, LaidSequence, TableCandidate, TableDesign,
@@ -65,11 +66,12 @@ impl TableDesignOutcome {
     }
 }
 
-/// Overrides of `[table_design]` (the `design` command's flags).
+/// Overrides of `table_design.seed` and `table_design.random_starts`, each within its key's
+/// range or [`StudyError::Argument`] naming `seed` or `starts` and that range.
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct TableDesignRequest {
-    pub seed: Option<u32>,
-    pub random_starts: Option<u32>,
+    pub seed: Option<u64>,
+    pub random_starts: Option<usize>,
 }
 
 /// The rows of a laid sequence for `rate_table.rotations`.
@@ -136,10 +138,11 @@ pub fn design_table(
     }
     let mut scenario = scenario.clone();
     if let Some(seed) = request.seed {
-        scenario.table_design.seed = seed;
+        scenario.table_design.seed = override_key("seed", "table_design", "seed", seed)?;
     }
     if let Some(n) = request.random_starts {
-        scenario.table_design.random_starts = n;
+        scenario.table_design.random_starts =
+            override_key("starts", "table_design", "random_starts", n as u64)?;
     }
     scenario.validate()?;
     // Only a design runs at the search's step, so only a design needs it to fit the table's
