@@ -14,8 +14,9 @@
 //!
 //! **Method.** Local search from each start: the neighbours of the current candidate, in a
 //! seeded random order, are scored [`BATCH`] at a time (in parallel, rayon), and the best
-//! improving one of the first batch that has one replaces it. A sweep is one such move; the
-//! search stops when no neighbour improves (at the least dwell step) or after `max_sweeps`.
+//! improving one of the first batch that has one replaces it. A sweep is one such move, or
+//! a halving of the dwell step when no neighbour improves; the search stops when none improves
+//! at the least dwell step, or after `max_sweeps` sweeps (halvings included).
 //! The neighbours are: each turn replaced by each of the other eight; each pair of
 //! adjacent turns swapped; each turn deleted (its dwell after merged into the one before); a
 //! turn of each kind inserted at each place (while fewer than `max_turns`); and each dwell's
@@ -169,7 +170,7 @@ pub struct TableDesignSettings {
     pub total_s: f64,
     /// The table's rate (deg/s): a quarter turn takes 90/rate s.
     pub turn_rate_deg_s: f64,
-    /// Moves (sweeps) per start, at most.
+    /// Sweeps per start, at most (moves and halvings of the dwell step; the module doc).
     pub max_sweeps: usize,
     /// Seeded random starts besides the caller's.
     pub random_starts: usize,

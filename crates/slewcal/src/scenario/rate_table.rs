@@ -141,8 +141,9 @@ section! {
         pub total_s: f64 = 0.0, range closed(0.0, 1e6);
         /// the table's rate during a turn (deg/s; a quarter turn takes 90/rate s)
         pub turn_rate_deg_s: f64 = 10.0, range above(0.0, 1000.0);
-        /// moves of the local search per start, at most (each the best of the first batch of
-        /// neighbours that improves), an integer
+        /// sweeps of the local search per start, at most (each a move to the best improving
+        /// neighbour of the first batch that has one, or a halving of the dwell step when none
+        /// improves), an integer
         pub max_sweeps: u32 = 60, range closed(1.0, 10000.0);
         /// seeded random starts besides rate_table.rotations (its first max_turns), an integer
         pub random_starts: u32 = 1, range closed(0.0, 64.0);
@@ -153,8 +154,8 @@ section! {
         /// reported, at calibration.step_s; 0: calibration.step_s throughout
         pub search_step_s: f64 = 0.1, range closed(0.0, 10.0),
             note "and ≤ the table's shortest measurement interval";
-        /// moves of the polish at calibration.step_s from the search's best, at most, an
-        /// integer
+        /// sweeps of the polish at calibration.step_s from the search's best, at most (as
+        /// max_sweeps), an integer
         pub polish_sweeps: u32 = 20, range closed(0.0, 10000.0);
     }
 }

@@ -92,7 +92,7 @@ pub struct CalibrationRun {
     pub name: String,
     /// How the orientation changes, for calibrations with switches.
     pub switches: Option<SwitchKind>,
-    /// The mission a designed slew was designed for.
+    /// The mission a designed slew was designed for ([`JOINT`] for every mission together).
     pub mission: Option<String>,
     /// The rate history `(t, ω)` of a designed slew.
     pub slew: Option<Vec<(f64, nalgebra::Vector3<f64>)>>,
@@ -123,7 +123,7 @@ pub fn ideal_reorientations(
 }
 
 /// An optimized design's report (summary.json `design`): the designer's summary and the floor
-/// of its maneuver class for the mission designed for ([`crate::design::floor`]).
+/// of its maneuver class for each mission designed for ([`crate::design::floor`]).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct DesignReport {
     #[serde(flatten)]
@@ -244,7 +244,8 @@ pub struct CalibrationSummary {
     pub name: String,
     /// `ideal` or `flown` for calibrations with switches, else null.
     pub switches: Option<SwitchKind>,
-    /// The mission a designed slew was designed for, else null.
+    /// The mission a designed slew was designed for (`joint` for every mission together),
+    /// else null.
     pub mission: Option<String>,
     pub duration_s: f64,
     pub fixes: usize,

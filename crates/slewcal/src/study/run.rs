@@ -1,6 +1,7 @@
 //! Running a study: the scenario's missions solved ([`run_missions`]: the flight and the miss
 //! covectors λ(t₀), thesis eq. 2.19–2.31), each calibration run through the covariance filter
-//! (a fixed profile, or a designed slew's greedy design for one mission), observed after every
+//! (a fixed profile, or a designed slew's design for one mission or for all of them jointly,
+//! chosen in one place, [`designed_run`]), observed after every
 //! fix for the mission index `Σ_k λ_kᵀ P_ii λ_k` (§6.2, Figures 6-9 and 6-10) and for the
 //! information analysis, with the prior-free `λᵀ J⁺ λ` of every mission covector (eq. 4.15;
 //! [`crate::analysis`]). Every `run_` function validates the scenario first.

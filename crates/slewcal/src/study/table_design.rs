@@ -35,8 +35,9 @@ pub struct TableDesignOutcome {
     /// The same floors at the reference's own length: the reference rotations' worst ratio
     /// (1) is at or above each (a check of the bound).
     pub reference_floors: Vec<(String, f64)>,
-    /// The scenario with the designed sequence as `rate_table.rotations` (and its length as
-    /// `calibration.duration_s`): the file a user keeps.
+    /// The scenario with the designed sequence as `rate_table.rotations`, its length as
+    /// `calibration.duration_s`, `study.calibrations = ["table_sequence"]` and no
+    /// `study.missions`: the file a user keeps.
     pub scenario: Scenario,
 }
 

@@ -88,8 +88,9 @@ pub fn optimized_slew(s: &Scenario, system: &System, covectors: Vec<DVector<f64>
 /// The optimized slew of the scenario's `[optimized_slew]` for `missions` jointly
 /// (`Σ_m w_m ln J_m`). Its starts: the greedy slew designed for the first mission, the
 /// baseball stitch, the six-position dwell (its jumps as the reorientations' rotations), the
-/// random starts and, for more than one mission, each mission's own
-/// optimized slew (so a joint design starts where each single design ends).
+/// random starts and, for more than one mission, each mission's own optimized slew without
+/// the jump-time rounds (its jumps stay at the laid times, where the joint design's start
+/// keeps them; with reorientations that is not the single design, which moves its jumps).
 pub fn optimized_slew_for(s: &Scenario, system: &System, missions: Vec<DesignMission>) -> Designed {
     let o = &s.optimized_slew;
     let stitch: Box<dyn AttitudeProfile> = Box::new(BaseballStitchKind::stitch(s, system));
