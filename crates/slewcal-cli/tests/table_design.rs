@@ -182,7 +182,7 @@ fn table_design_refuses_the_slew_flags_naming_the_flag() {
         assert_eq!(out.status.code(), Some(2), "{flag} {value}");
         let err = String::from_utf8_lossy(&out.stderr);
         assert!(
-            err.contains(&format!("{flag} {value}")) && err.contains(range),
+            err.contains(&format!("{flag} = {value}")) && err.contains(range),
             "{err}"
         );
     }
