@@ -208,19 +208,9 @@ fn table(
     quiet: bool,
 ) -> Result<(), CliError> {
     refuse_slew_flags(request)?;
-    let to_u32 = |flag: &str, v: u64| {
-        u32::try_from(v).map_err(|_| CliError::BadArgument {
-            flag: flag.into(),
-            value: v.to_string(),
-            allowed: "0 … 4294967295".into(),
-        })
-    };
     let table_request = TableDesignRequest {
-        seed: request.seed.map(|s| to_u32("--seed", s)).transpose()?,
-        random_starts: request
-            .random_starts
-            .map(|n| to_u32("--starts", n as u64))
-            .transpose()?,
+        seed: request.seed,
+        random_starts: request.random_starts,
     };
     let progress = Progress::counter("table design", "covariance runs", quiet);
     let outcome =
@@ -243,7 +233,7 @@ fn table_scenario_text(o: &TableDesignOutcome, origin: &str) -> String {
          # 1σ to the reference's: {worst:.3} ({}).\n\n{}",
         env!("CARGO_PKG_VERSION"),
         o.design.laid.turns.len(),
-        o.design_total_s,
+        o.design_total_s(),
         o.reference_total_s,
         o.states[worst_i],
         o.scenario.to_toml_string()
@@ -283,7 +273,7 @@ fn table_report(o: &TableDesignOutcome, origin: &str, file: &str) -> String {
     s.push_str(&format!(
         "designed: {} turns in {:.1} s (reference: {} rotations in {:.1} s)\n  {}\n\n",
         d.laid.turns.len(),
-        o.design_total_s,
+        o.design_total_s(),
         o.reference_rotations,
         o.reference_total_s,
         sequence_text(o)
@@ -315,7 +305,7 @@ fn table_report(o: &TableDesignOutcome, origin: &str, file: &str) -> String {
         s.push_str(&format!(
             "floor: no sequence of {:.1} s reaches a worst ratio below {floor:.3} ({group}: its \
              information budget)\n",
-            o.design_total_s
+            o.design_total_s()
         ));
     }
     s.push_str(&format!("wrote {file}\n"));
@@ -328,7 +318,7 @@ fn table_json(o: &TableDesignOutcome) -> serde_json::Value {
     serde_json::json!({
         "fixture": "rate_table",
         "reference_total_s": o.reference_total_s,
-        "design_total_s": o.design_total_s,
+        "design_total_s": o.design_total_s(),
         "worst_ratio": worst,
         "sequence": o.design.laid.turns.iter().map(|t| serde_json::json!({
             "axis": t.turn.axis_name(),
@@ -344,6 +334,8 @@ fn table_json(o: &TableDesignOutcome) -> serde_json::Value {
         "ratio": ratios,
         "starts": o.design.starts.iter().map(|s| serde_json::json!({
             "label": s.label,
+            "initial_merit": s.initial_merit,
+            "final_merit": s.final_merit,
             "initial_worst_ratio": s.initial_worst,
             "final_worst_ratio": s.final_worst,
             "sweeps": s.sweeps,

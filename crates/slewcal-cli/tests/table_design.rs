@@ -87,6 +87,16 @@ fn prop_table_design_keeps_its_constraints_and_writes_the_sequence_it_scored() {
         .unwrap()
         .starts_with("polish of"));
     for s in starts {
+        // The merit (the soft maximum of the log ratios) is what the search lowers: it moves
+        // only to a lower one, so this holds by construction.
+        let (a, b) = (
+            s["initial_merit"].as_f64().unwrap(),
+            s["final_merit"].as_f64().unwrap(),
+        );
+        assert!(b <= a, "start {}'s merit went from {a} to {b}", s["label"]);
+        // The worst ratio is not guaranteed to fall (a move that lowers the soft maximum may
+        // raise the largest ratio a little); it does for these starts, and is checked so that
+        // a change of the search that trades it away is seen.
         let (a, b) = (
             s["initial_worst_ratio"].as_f64().unwrap(),
             s["final_worst_ratio"].as_f64().unwrap(),
@@ -155,6 +165,26 @@ fn table_design_refuses_the_slew_flags_naming_the_flag() {
         assert_eq!(out.status.code(), Some(2));
         let err = String::from_utf8_lossy(&out.stderr);
         assert!(err.contains(flag) && err.contains("rate-table"), "{err}");
+    }
+    // --seed and --starts within table_design.seed's and table_design.random_starts' ranges.
+    for (flag, value, range) in [
+        ("--seed", "5000000000", "0 ≤ seed ≤ 1e8"),
+        ("--seed", "100000001", "0 ≤ seed ≤ 1e8"),
+        ("--starts", "65", "0 ≤ starts ≤ 64"),
+    ] {
+        let out = slewcal()
+            .arg("design")
+            .arg(&scenario)
+            .args(["--quiet", flag, value, "--out"])
+            .arg(dir.path().join("o"))
+            .output()
+            .unwrap();
+        assert_eq!(out.status.code(), Some(2), "{flag} {value}");
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(
+            err.contains(&format!("{flag} = {value}")) && err.contains(range),
+            "{err}"
+        );
     }
 }
 

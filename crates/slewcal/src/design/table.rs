@@ -14,8 +14,9 @@
 //!
 //! **Method.** Local search from each start: the neighbours of the current candidate, in a
 //! seeded random order, are scored [`BATCH`] at a time (in parallel, rayon), and the best
-//! improving one of the first batch that has one replaces it. A sweep is one such move; the
-//! search stops when no neighbour improves (at the least dwell step) or after `max_sweeps`.
+//! improving one of the first batch that has one replaces it. A sweep is one such move, or
+//! a halving of the dwell step when no neighbour improves; the search stops when none improves
+//! at the least dwell step, or after `max_sweeps` sweeps (halvings included).
 //! The neighbours are: each turn replaced by each of the other eight; each pair of
 //! adjacent turns swapped; each turn deleted (its dwell after merged into the one before); a
 //! turn of each kind inserted at each place (while fewer than `max_turns`); and each dwell's
@@ -169,7 +170,7 @@ pub struct TableDesignSettings {
     pub total_s: f64,
     /// The table's rate (deg/s): a quarter turn takes 90/rate s.
     pub turn_rate_deg_s: f64,
-    /// Moves (sweeps) per start, at most.
+    /// Sweeps per start, at most (moves and halvings of the dwell step; the module doc).
     pub max_sweeps: usize,
     /// Seeded random starts besides the caller's.
     pub random_starts: usize,
@@ -207,7 +208,12 @@ pub fn worst_of(ratios: &[f64]) -> (usize, f64) {
 #[derive(Debug, Clone, PartialEq)]
 pub struct TableStartOutcome {
     pub label: String,
-    /// The worst ratio at the start and at the end.
+    /// The merit ([`merit`]) at the start and at the end: the search moves only to lower
+    /// merits, so the end's is at most the start's.
+    pub initial_merit: f64,
+    pub final_merit: f64,
+    /// The worst ratio at the start and at the end (the merit is a soft maximum, so a move
+    /// that lowers it may raise the worst ratio).
     pub initial_worst: f64,
     pub final_worst: f64,
     pub sweeps: usize,
@@ -362,7 +368,7 @@ pub fn design_table_sequence<E: std::error::Error + Send + 'static>(
         let Some(mut current) = evaluate(start).map_err(TableDesignError::Score)? else {
             continue;
         };
-        let initial_worst = current.worst().1;
+        let (initial_merit, initial_worst) = (current.merit, current.worst().1);
         let mut evaluations = 1;
         let mut step = 0.5;
         let mut sweeps = 0;
@@ -401,6 +407,8 @@ pub fn design_table_sequence<E: std::error::Error + Send + 'static>(
         }
         outcomes.push(TableStartOutcome {
             label: label.clone(),
+            initial_merit,
+            final_merit: current.merit,
             initial_worst,
             final_worst: current.worst().1,
             sweeps,

@@ -141,8 +141,9 @@ section! {
         pub total_s: f64 = 0.0, range closed(0.0, 1e6);
         /// the table's rate during a turn (deg/s; a quarter turn takes 90/rate s)
         pub turn_rate_deg_s: f64 = 10.0, range above(0.0, 1000.0);
-        /// moves of the local search per start, at most (each the best of the first batch of
-        /// neighbours that improves), an integer
+        /// sweeps of the local search per start, at most (each a move to the best improving
+        /// neighbour of the first batch that has one, or a halving of the dwell step when none
+        /// improves), an integer
         pub max_sweeps: u32 = 60, range closed(1.0, 10000.0);
         /// seeded random starts besides rate_table.rotations (its first max_turns), an integer
         pub random_starts: u32 = 1, range closed(0.0, 64.0);
@@ -153,8 +154,8 @@ section! {
         /// reported, at calibration.step_s; 0: calibration.step_s throughout
         pub search_step_s: f64 = 0.1, range closed(0.0, 10.0),
             note "and ≤ the table's shortest measurement interval";
-        /// moves of the polish at calibration.step_s from the search's best, at most, an
-        /// integer
+        /// sweeps of the polish at calibration.step_s from the search's best, at most (as
+        /// max_sweeps), an integer
         pub polish_sweeps: u32 = 20, range closed(0.0, 10000.0);
     }
 }
@@ -188,6 +189,36 @@ impl RateTableSection {
         }
     }
 
+    /// The fastest of the table's measurement rates: ZUPTs, attitude and position fixes (Hz).
+    pub fn fastest_rate_hz(&self) -> f64 {
+        [
+            self.zupt_rate_hz,
+            self.attitude_fix_rate_hz,
+            self.position_fix_rate_hz,
+        ]
+        .into_iter()
+        .fold(0.0, f64::max)
+    }
+
+    /// An integration step `step_s` given by `key` is at most the table's shortest
+    /// measurement interval (`1 / fastest_rate_hz`), or an error naming `key` and that range.
+    pub fn check_step(&self, key: &str, step_s: f64) -> Result<(), ScenarioError> {
+        let fastest = self.fastest_rate_hz();
+        if step_s > 1.0 / fastest {
+            let short = key.rsplit('.').next().unwrap_or(key);
+            return Err(ScenarioError::range(
+                key,
+                show(step_s),
+                format!(
+                    "{short} ≤ the table's shortest measurement interval, 1/{} Hz = {} s",
+                    show(fastest),
+                    show(1.0 / fastest)
+                ),
+            ));
+        }
+        Ok(())
+    }
+
     /// The length of the rows laid end to end (s).
     pub fn total_s(&self) -> f64 {
         self.rotations
@@ -198,7 +229,7 @@ impl RateTableSection {
 }
 
 /// The unit body axis of `+x` … `-z`.
-fn axis_of(name: &str) -> Option<Unit<Vector3<f64>>> {
+pub(crate) fn axis_of(name: &str) -> Option<Unit<Vector3<f64>>> {
     let a = match name {
         "+x" | "x" => Vector3::x_axis(),
         "-x" => -Vector3::x_axis(),
@@ -212,7 +243,7 @@ fn axis_of(name: &str) -> Option<Unit<Vector3<f64>>> {
 }
 
 /// The site and Earth of a scenario.
-pub fn site_and_earth(s: &Scenario) -> (Geodetic, Earth) {
+pub(crate) fn site_and_earth(s: &Scenario) -> (Geodetic, Earth) {
     (
         Geodetic::from_degrees(s.site.latitude_deg, s.site.longitude_deg, s.site.height_m),
         Earth {
@@ -350,36 +381,7 @@ impl FixtureKind for RateTableKind {
                 ),
             });
         }
-        let fastest = [
-            t.zupt_rate_hz,
-            t.attitude_fix_rate_hz,
-            t.position_fix_rate_hz,
-        ]
-        .into_iter()
-        .fold(0.0, f64::max);
-        if c.step_s > 1.0 / fastest {
-            return Err(ScenarioError::range(
-                "calibration.step_s",
-                show(c.step_s),
-                format!(
-                    "step_s ≤ the table's shortest measurement interval, 1/{} Hz = {} s",
-                    show(fastest),
-                    show(1.0 / fastest)
-                ),
-            ));
-        }
-        let search = s.table_design.search_step_s;
-        if search > 1.0 / fastest {
-            return Err(ScenarioError::range(
-                "table_design.search_step_s",
-                show(search),
-                format!(
-                    "search_step_s ≤ the table's shortest measurement interval, 1/{} Hz = {} s",
-                    show(fastest),
-                    show(1.0 / fastest)
-                ),
-            ));
-        }
+        t.check_step("calibration.step_s", c.step_s)?;
         // "static" is judged on the table's own sequence, so only the calibration that flies
         // it may use it.
         if t.zupt_when == ZuptWhen::Static {

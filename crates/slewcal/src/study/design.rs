@@ -4,20 +4,21 @@
 //! mission), with the floor of the design's class ([`crate::design::floor`]).
 
 use super::run::{
-    calibration_for_missions, designed_calibration, designed_mission, joint_calibration,
-    solve_missions,
+    calibration_for_missions, designed_calibration, designed_run, run_designer, solve_missions,
 };
 use super::{CalibrationRun, StudyError};
 use crate::design::EvaluationProgress;
 use crate::mission::MissionRun;
+use crate::scenario::calibrations::DesignFor;
 use crate::scenario::Scenario;
 
 /// What to design.
 #[derive(Debug, Clone, PartialEq)]
 pub struct DesignRequest {
-    /// The mission to design for (default: the first listed); ignored for a joint design.
+    /// The mission to design for (default: the first listed); none for a joint design.
     pub mission: Option<String>,
-    /// One slew for every mission in `study.missions` (`Σ_m ln J_m`).
+    /// One slew for every mission in `study.missions` (`Σ_m w_m ln J_m`, the weights
+    /// `optimized_slew.mission_weights`), as `optimized_slew.design_for = "joint"` asks too.
     pub joint: bool,
     /// Ideal reorientations the slew makes (0: flown motion only).
     pub reorientations: usize,
@@ -56,35 +57,42 @@ pub fn design_slew(
 ) -> Result<DesignOutcome, StudyError> {
     let mut scenario = scenario.clone();
     let o = &mut scenario.optimized_slew;
-    o.reorientations = override_key("reorientations", "reorientations", request.reorientations)?;
+    let section = "optimized_slew";
+    o.reorientations = override_key(
+        "reorientations",
+        section,
+        "reorientations",
+        request.reorientations as u64,
+    )?;
     if let Some(seed) = request.seed {
-        o.seed = override_key("seed", "seed", seed as usize)?;
+        o.seed = override_key("seed", section, "seed", seed)?;
     }
     if let Some(n) = request.random_starts {
-        o.random_starts = override_key("starts", "random_starts", n)?;
+        o.random_starts = override_key("starts", section, "random_starts", n as u64)?;
+    }
+    if request.joint {
+        o.design_for = DesignFor::Joint;
     }
     scenario.study.calibrations = vec!["optimized_slew".into()];
     scenario.validate()?;
     let system = scenario.system()?;
     let (_, missions) = solve_missions(&scenario, &system)?;
-    let designed_for: Vec<&MissionRun> = if request.joint {
-        missions.iter().collect()
-    } else {
-        vec![designed_mission(&missions, request.mission.as_deref())?]
-    };
-    let design = if request.joint {
-        joint_calibration(&scenario, &system, &missions, &|| {}, on_evaluation)?
-    } else {
-        designed_calibration(
-            &scenario,
-            &system,
-            "optimized_slew",
-            designed_for[0],
-            &missions,
-            &|| {},
-            on_evaluation,
-        )?
-    };
+    let designed = designed_run(
+        &scenario,
+        &system,
+        "optimized_slew",
+        request.mission.as_deref(),
+        &missions,
+    )?;
+    let designed_for: Vec<&MissionRun> = designed.judged.clone();
+    let design = run_designer(
+        &scenario,
+        &system,
+        designed,
+        &missions,
+        &|| {},
+        on_evaluation,
+    )?;
     let mut others = Vec::new();
     for name in COMPARED {
         if Scenario::is_designed(name) {
@@ -93,7 +101,7 @@ pub fn design_slew(
                     &scenario,
                     &system,
                     name,
-                    m,
+                    Some(&m.name),
                     &missions,
                     &|| {},
                     None,
@@ -116,17 +124,22 @@ pub fn design_slew(
     })
 }
 
-/// The value of argument `name` for key `optimized_slew.<key>`, within the key's declared
-/// range (the scenario's one declaration of it), or [`StudyError::Argument`] naming the
-/// argument and that range.
-fn override_key(name: &str, key: &str, value: usize) -> Result<u32, StudyError> {
-    let full = format!("optimized_slew.{key}");
+/// The value of argument `name` for key `<section>.<key>`, within the key's declared range
+/// (the scenario's one declaration of it), or [`StudyError::Argument`] naming the argument and
+/// that range.
+pub(super) fn override_key(
+    name: &str,
+    section: &str,
+    key: &str,
+    value: u64,
+) -> Result<u32, StudyError> {
+    let full = format!("{section}.{key}");
     let range = Scenario::default()
         .numeric_ranges()
         .into_iter()
         .find(|(k, _)| *k == full)
         .map(|(_, r)| r)
-        .expect("optimized_slew declares the key with a range");
+        .expect("the section declares the key with a range");
     u32::try_from(value)
         .ok()
         .filter(|v| range.contains(f64::from(*v)))

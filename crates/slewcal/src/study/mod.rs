@@ -79,13 +79,20 @@ pub enum StudyError {
 /// The mission of a run designed for every mission together (`design_for = "joint"`).
 pub const JOINT: &str = "joint";
 
+/// Whether `mission` judges a run designed for `designed_for` (the run's
+/// [`CalibrationRun::mission`]): every undesigned run (`None`), a run designed for that
+/// mission, and a run designed for every mission together ([`JOINT`]).
+pub fn judges_mission(designed_for: Option<&str>, mission: &str) -> bool {
+    designed_for.is_none_or(|m| m == mission || m == JOINT)
+}
+
 /// One calibration's run.
 #[derive(Debug, Clone)]
 pub struct CalibrationRun {
     pub name: String,
     /// How the orientation changes, for calibrations with switches.
     pub switches: Option<SwitchKind>,
-    /// The mission a designed slew was designed for.
+    /// The mission a designed slew was designed for ([`JOINT`] for every mission together).
     pub mission: Option<String>,
     /// The rate history `(t, ω)` of a designed slew.
     pub slew: Option<Vec<(f64, nalgebra::Vector3<f64>)>>,
@@ -116,7 +123,7 @@ pub fn ideal_reorientations(
 }
 
 /// An optimized design's report (summary.json `design`): the designer's summary and the floor
-/// of its maneuver class for the mission designed for ([`crate::design::floor`]).
+/// of its maneuver class for each mission designed for ([`crate::design::floor`]).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct DesignReport {
     #[serde(flatten)]
@@ -237,7 +244,8 @@ pub struct CalibrationSummary {
     pub name: String,
     /// `ideal` or `flown` for calibrations with switches, else null.
     pub switches: Option<SwitchKind>,
-    /// The mission a designed slew was designed for, else null.
+    /// The mission a designed slew was designed for (`joint` for every mission together),
+    /// else null.
     pub mission: Option<String>,
     pub duration_s: f64,
     pub fixes: usize,
@@ -330,18 +338,16 @@ impl Study {
         }
     }
 
-    /// The runs that judge a mission, in the order of the scenario: every undesigned run, and
-    /// of each designed slew the one designed for that mission or the one designed for every
-    /// mission ([`JOINT`]).
+    /// The runs a mission judges ([`judges_mission`]), in the order of the scenario: every
+    /// undesigned run, and of each designed slew the one designed for that mission or the one
+    /// designed for every mission ([`JOINT`]).
     pub fn runs_for_mission<'a>(
         &'a self,
         mission: &'a str,
     ) -> impl Iterator<Item = &'a CalibrationRun> {
-        self.calibrations.iter().filter(move |c| {
-            c.mission
-                .as_deref()
-                .is_none_or(|m| m == mission || m == JOINT)
-        })
+        self.calibrations
+            .iter()
+            .filter(move |c| judges_mission(c.mission.as_deref(), mission))
     }
 
     /// (mission, covectors) in the order of [`CalibrationRun::index_history`].

@@ -4,14 +4,15 @@
 //! `rate_table.rotations`, judged against the same run of the scenario's own rotations (the
 //! reference: PSINS's 19-position sequence by default).
 
+use super::design::override_key;
 use super::StudyError;
 use crate::design::table::{
     budget_floor, design_table_sequence, LaidSequence, TableCandidate, TableDesign,
     TableDesignError, TableDesignSettings, TableTurn,
 };
-use crate::filter::{prior_covariance, run_calibration, NoObserver};
-use crate::scenario::rate_table::RotationRow;
+use crate::scenario::rate_table::{axis_of, site_and_earth, RotationRow};
 use crate::scenario::{Scenario, ScenarioError};
+use crate::study::prepare::prepare_calibration_alone;
 use nalgebra::DVector;
 
 /// The design and what it is judged against.
@@ -23,10 +24,9 @@ pub struct TableDesignOutcome {
     /// Final 1σ of each instrument state: the reference rotations' and the design's.
     pub reference_sigma: Vec<f64>,
     pub design_sigma: Vec<f64>,
-    /// How many rotations the reference makes, its length and the design's (s).
+    /// How many rotations the reference makes, and its length (s).
     pub reference_rotations: usize,
     pub reference_total_s: f64,
-    pub design_total_s: f64,
     pub design: TableDesign,
     /// The information-budget floors ([`crate::design::table::budget_floor`]) of the groups
     /// of states the model has: `(group, least worst ratio any sequence of the design's class
@@ -35,8 +35,9 @@ pub struct TableDesignOutcome {
     /// The same floors at the reference's own length: the reference rotations' worst ratio
     /// (1) is at or above each (a check of the bound).
     pub reference_floors: Vec<(String, f64)>,
-    /// The scenario with the designed sequence as `rate_table.rotations` (and its length as
-    /// `calibration.duration_s`): the file a user keeps.
+    /// The scenario with the designed sequence as `rate_table.rotations`, its length as
+    /// `calibration.duration_s`, `study.calibrations = ["table_sequence"]` and no
+    /// `study.missions`: the file a user keeps.
     pub scenario: Scenario,
 }
 
@@ -55,17 +56,23 @@ impl TableDesignOutcome {
         crate::design::table::worst_of(&self.ratios())
     }
 
+    /// The design's length (s).
+    pub fn design_total_s(&self) -> f64 {
+        self.design.laid.total_s()
+    }
+
     /// The largest information-budget floor, `(group, floor)`.
     pub fn floor(&self) -> Option<&(String, f64)> {
         self.floors.iter().max_by(|a, b| a.1.total_cmp(&b.1))
     }
 }
 
-/// Overrides of `[table_design]` (the `design` command's flags).
+/// Overrides of `table_design.seed` and `table_design.random_starts`, each within its key's
+/// range or [`StudyError::Argument`] naming `seed` or `starts` and that range.
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct TableDesignRequest {
-    pub seed: Option<u32>,
-    pub random_starts: Option<u32>,
+    pub seed: Option<u64>,
+    pub random_starts: Option<usize>,
 }
 
 /// The rows of a laid sequence for `rate_table.rotations`.
@@ -86,13 +93,9 @@ pub fn rows_of(laid: &LaidSequence) -> Vec<RotationRow> {
 
 /// The turn a row makes, if it is ±90° or 180° about a body axis.
 fn turn_of(row: &RotationRow) -> Option<TableTurn> {
-    let axis = match row.axis.trim_start_matches(['+', '-']) {
-        "x" => 0,
-        "y" => 1,
-        "z" => 2,
-        _ => return None,
-    };
-    let sign = if row.axis.starts_with('-') { -1.0 } else { 1.0 };
+    let a = axis_of(&row.axis)?;
+    let axis = a.iamax();
+    let sign = a[axis];
     let quarters = match (sign * row.angle_deg).round() as i64 {
         90 => 1,
         -90 => -1,
@@ -114,23 +117,9 @@ fn with_rows(scenario: &Scenario, rows: Vec<RotationRow>, total_s: f64) -> Scena
 
 /// Final 1σ of every state of one covariance run of `table_sequence` on `scenario`.
 fn final_sigma(scenario: &Scenario) -> Result<DVector<f64>, StudyError> {
-    scenario.validate()?;
     let system = scenario.system()?;
-    let profile = scenario
-        .profile("table_sequence", &system)
-        .expect("table_sequence always has a profile");
-    let record = run_calibration(
-        &system,
-        profile.as_ref(),
-        &scenario.filter_config(),
-        prior_covariance(&system),
-        &mut NoObserver,
-    )
-    .map_err(|source| StudyError::Filter {
-        name: "table_sequence".into(),
-        source,
-    })?;
-    Ok(record.final_sigma())
+    let prepared = prepare_calibration_alone(scenario, &system, "table_sequence", None)?;
+    Ok(prepared.record.final_sigma())
 }
 
 /// Design the sequence of `scenario` (a rate-table scenario) under its `[table_design]`;
@@ -150,12 +139,19 @@ pub fn design_table(
     }
     let mut scenario = scenario.clone();
     if let Some(seed) = request.seed {
-        scenario.table_design.seed = seed;
+        scenario.table_design.seed = override_key("seed", "table_design", "seed", seed)?;
     }
     if let Some(n) = request.random_starts {
-        scenario.table_design.random_starts = n;
+        scenario.table_design.random_starts =
+            override_key("starts", "table_design", "random_starts", n as u64)?;
     }
     scenario.validate()?;
+    // Only a design runs at the search's step, so only a design needs it to fit the table's
+    // measurements (a study of the same scenario does not).
+    scenario.rate_table.check_step(
+        "table_design.search_step_s",
+        scenario.table_design.search_step_s,
+    )?;
     let reference_total_s = scenario.rate_table.total_s();
     let reference = with_rows(
         &scenario,
@@ -293,7 +289,6 @@ pub fn design_table(
         design_sigma,
         reference_rotations: scenario.rate_table.rotations.len(),
         reference_total_s,
-        design_total_s,
         design,
         floors,
         reference_floors,
@@ -313,7 +308,7 @@ fn information_floors(
     turn_rate_deg_s: f64,
     turned_deg: f64,
 ) -> Vec<(String, f64)> {
-    let (site, earth) = crate::scenario::rate_table::site_and_earth(scenario);
+    let (site, earth) = site_and_earth(scenario);
     let zero = nalgebra::Vector3::zeros();
     let g = earth.specific_force_e(&site.to_ecef(), &zero, &zero).norm();
     let q_v = scenario.noise.vrw_m_s_sqrt_s;
@@ -370,4 +365,50 @@ fn information_floors(
         floors.push((label, budget_floor(&r, &p, per_q2 / (q * q))));
     }
     floors
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::scenario::ScenarioError;
+
+    /// The 6-position example with zero-velocity updates at 20 Hz (every 0.05 s, finer than
+    /// the default search step of 0.1 s) and a step that fits them.
+    fn fast_zupt_table() -> Scenario {
+        let text = include_str!("../../../../examples/rate_table_6_position.toml");
+        let mut s = Scenario::from_toml_str(text).unwrap();
+        s.rate_table.zupt_rate_hz = 20.0;
+        s.calibration.step_s = 0.05;
+        s
+    }
+
+    /// `table_design.search_step_s` binds only a design: a study of a table whose ZUPTs come
+    /// faster than the search step runs, and its design is refused naming the key and range.
+    #[test]
+    fn search_step_is_checked_by_the_design_not_by_the_study() {
+        let s = fast_zupt_table();
+        assert_eq!(s.table_design.search_step_s, 0.1);
+        let study = crate::study::run_study(&s).expect("a study does not search");
+        assert_eq!(study.calibrations.len(), 1);
+        let e = design_table(&s, &TableDesignRequest::default(), &|| {}).unwrap_err();
+        match e {
+            StudyError::Scenario(ScenarioError::Range {
+                key,
+                value,
+                allowed,
+            }) => {
+                assert_eq!(key, "table_design.search_step_s");
+                assert_eq!(value, "0.1");
+                assert!(allowed.contains("1/20 Hz = 0.05 s"), "{allowed}");
+            }
+            e => panic!("{e}"),
+        }
+        // calibration.step_s stays checked on every rate-table scenario.
+        let mut s = fast_zupt_table();
+        s.calibration.step_s = 0.1;
+        match s.validate().unwrap_err() {
+            ScenarioError::Range { key, .. } => assert_eq!(key, "calibration.step_s"),
+            e => panic!("{e}"),
+        }
+    }
 }
