@@ -221,3 +221,32 @@ fn regress_designed_table_example_keeps_its_worst_ratio() {
     assert!((worst - 1.6873).abs() < 1e-4, "{worst} ({state})");
     assert_eq!(state, "gyro_scale_matrix_zy");
 }
+
+/// Settings no sequence can meet (least dwells longer than the sequence) are refused as the
+/// scenario keys they are, exit 2, named as keys (not as a `--table_design` flag).
+#[test]
+fn table_design_refuses_settings_no_sequence_meets_naming_the_keys() {
+    let dir = tempfile::tempdir().unwrap();
+    let scenario = small_scenario(dir.path());
+    let text = fs::read_to_string(&scenario).unwrap().replace(
+        "[table_design]\n",
+        "[table_design]\nmin_dwell_s = 100\ntotal_s = 50\n",
+    );
+    fs::write(&scenario, text).unwrap();
+    let out = slewcal()
+        .arg("design")
+        .arg(&scenario)
+        .arg("--out")
+        .arg(dir.path().join("out"))
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{stderr}");
+    assert!(
+        stderr.contains("`table_design.min_dwell_s`")
+            && stderr.contains("`table_design.total_s`")
+            && stderr.contains("min_dwell_s = 100")
+            && !stderr.contains("--table_design"),
+        "{stderr}"
+    );
+}

@@ -220,14 +220,16 @@ pub fn design_table(
     }
     let settings_error = |e: TableDesignError<StudyError>| match e {
         TableDesignError::Score(e) => e,
-        TableDesignError::Settings(m) => StudyError::Argument {
-            name: "table_design".into(),
-            value: format!(
-                "max_turns = {}, min_dwell_s = {}, total_s = {}",
+        // The settings are scenario keys, not arguments: the error names them.
+        TableDesignError::Settings(m) => StudyError::Scenario(ScenarioError::Keys {
+            keys: ["max_turns", "min_dwell_s", "total_s"]
+                .map(|k| format!("table_design.{k}"))
+                .to_vec(),
+            message: format!(
+                "max_turns = {}, min_dwell_s = {}, total_s = {}: {m}",
                 settings.max_turns, settings.min_dwell_s, settings.total_s
             ),
-            allowed: m,
-        },
+        }),
     };
     let mut design =
         design_table_sequence(&coarse, &starts, &settings, progress).map_err(settings_error)?;
