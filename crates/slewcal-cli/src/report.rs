@@ -460,43 +460,44 @@ pub fn report_html(files: &StudyFiles, figures: &[Figure]) -> String {
             } else {
                 h.figure(f);
             }
-            let results: Vec<&MissionResult> =
-                std::iter::once(&m.uncalibrated).chain(&m.results).collect();
-            let mut header = vec!["block".to_string()];
-            for r in &results {
-                header.push(format!("DR {}", r.calibration));
-                header.push(format!("CR {}", r.calibration));
-            }
-            let rows: Vec<Vec<String>> = m
-                .uncalibrated
-                .budget_m2
-                .downrange
-                .keys()
-                .map(|b| {
-                    let mut row = vec![b.clone()];
-                    for r in &results {
-                        row.push(format!("{:.3e}", r.budget_m2.downrange[b]));
-                        row.push(format!("{:.3e}", r.budget_m2.crossrange[b]));
-                    }
-                    row
-                })
-                .collect();
-            h.table(
-                &format!("budget-{id}"),
-                &format!(
-                    "Error budget, {} mission, {} covector: miss variance by block (m²)",
-                    m.name,
-                    m.covector.as_str()
-                ),
-                &header,
-                &rows,
-            );
-            let mut header = vec!["t s".to_string()];
-            header.extend(table.header.iter().skip(1).cloned());
-            h.table(
+        }
+        let results: Vec<&MissionResult> =
+            std::iter::once(&m.uncalibrated).chain(&m.results).collect();
+        let mut header = vec!["block".to_string()];
+        for r in &results {
+            header.push(format!("DR {}", r.calibration));
+            header.push(format!("CR {}", r.calibration));
+        }
+        let rows: Vec<Vec<String>> = m
+            .uncalibrated
+            .budget_m2
+            .downrange
+            .keys()
+            .map(|b| {
+                let mut row = vec![b.clone()];
+                for r in &results {
+                    row.push(format!("{:.3e}", r.budget_m2.downrange[b]));
+                    row.push(format!("{:.3e}", r.budget_m2.crossrange[b]));
+                }
+                row
+            })
+            .collect();
+        h.table(
+            &format!("budget-{id}"),
+            &format!(
+                "Error budget, {} mission, {} covector: miss variance by block (m²)",
+                m.name,
+                m.covector.as_str()
+            ),
+            &header,
+            &rows,
+        );
+        let mut header = vec!["t s".to_string()];
+        header.extend(table.header.iter().skip(1).cloned());
+        h.table(
             &format!("index-{id}"),
             &format!(
-                "Mission index (m²) against calibration time, {} mission, {} covector ({}, every 5 s)",
+                "Mission index (m²) against calibration time, {} mission, {} covector ({}, every 5 s, and the final time)",
                 m.name,
                 m.covector.as_str(),
                 m.index_file_name()
@@ -504,7 +505,6 @@ pub fn report_html(files: &StudyFiles, figures: &[Figure]) -> String {
             &header,
             &index_rows(table),
         );
-        }
     }
 
     // Instrument errors.

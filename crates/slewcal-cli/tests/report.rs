@@ -601,6 +601,45 @@ fn report_holds_every_figure_and_table() {
     }
 }
 
+/// Every table is named once (a table emitted inside a loop over the figures would repeat its
+/// name), and the default study has exactly its expected tables: six reference tables, one
+/// observability table per calibration, and per mission the miss, budget and index tables.
+/// The index tables' caption says which rows they hold.
+#[test]
+fn report_names_each_table_once() {
+    let html = report();
+    let s = summary();
+    let names: Vec<String> = html
+        .select(&sel("table[data-table]"))
+        .map(|t| t.value().attr("data-table").unwrap().to_string())
+        .collect();
+    let mut seen = std::collections::BTreeSet::new();
+    for n in &names {
+        assert!(seen.insert(n.as_str()), "table {n} appears more than once");
+    }
+    let (cals, missions) = (
+        s["calibrations"].as_array().unwrap().len(),
+        s["missions"].as_array().unwrap().len(),
+    );
+    assert!(cals > 0 && missions > 0);
+    assert_eq!(names.len(), 6 + cals + 3 * missions, "{names:?}");
+    for m in s["missions"].as_array().unwrap() {
+        let caption: String = html
+            .select(&sel(&format!(
+                "table[data-table=\"index-index_{}\"] caption",
+                index_stem(m)
+            )))
+            .next()
+            .unwrap()
+            .text()
+            .collect();
+        assert!(
+            caption.contains("every 5 s, and the final time"),
+            "{caption}"
+        );
+    }
+}
+
 /// The explanations are computed from the results: the winner of each mission, the blocks
 /// a calibration does not observe, its unobservable combinations.
 #[test]
