@@ -12,7 +12,7 @@ use assert_cmd::Command;
 use serde_json::Value;
 use std::fs;
 use std::path::{Path, PathBuf};
-use std::time::{Duration, Instant};
+use std::time::Duration;
 
 fn chromium() -> Option<PathBuf> {
     if let Some(p) = std::env::var_os("SLEWCAL_CHROMIUM") {
@@ -62,7 +62,7 @@ fn measure(chromium: &Path, dir: &Path, html: &Path, width: u32) -> Value {
     text.push_str(PROBE);
     fs::write(&page, text).unwrap();
     let profile = tempfile::tempdir().unwrap();
-    let mut child = std::process::Command::new(chromium)
+    let o = Command::new(chromium)
         .args([
             "--headless",
             "--no-sandbox",
@@ -79,28 +79,17 @@ fn measure(chromium: &Path, dir: &Path, html: &Path, width: u32) -> Value {
         .arg(format!("--user-data-dir={}", profile.path().display()))
         .arg(format!("--window-size={width},2000"))
         .arg(format!("file://{}", page.display()))
-        .stdout(std::process::Stdio::piped())
-        .stderr(std::process::Stdio::null())
-        .spawn()
+        // Chromium is killed after 120 s; its status then is not success.
+        .timeout(Duration::from_secs(120))
+        .output()
         .unwrap_or_else(|e| panic!("cannot start {}: {e}", chromium.display()));
-    let start = Instant::now();
-    let mut stdout = child.stdout.take().unwrap();
-    let reader = std::thread::spawn(move || {
-        let mut s = String::new();
-        std::io::Read::read_to_string(&mut stdout, &mut s).unwrap();
-        s
-    });
-    loop {
-        if child.try_wait().unwrap().is_some() {
-            break;
-        }
-        if start.elapsed() > Duration::from_secs(120) {
-            child.kill().unwrap();
-            panic!("Chromium did not finish within 120 s");
-        }
-        std::thread::sleep(Duration::from_millis(50));
-    }
-    let dom = reader.join().unwrap();
+    assert!(
+        o.status.success(),
+        "Chromium failed or did not finish within 120 s ({}): {}",
+        o.status,
+        String::from_utf8_lossy(&o.stderr)
+    );
+    let dom = String::from_utf8(o.stdout).expect("Chromium's DOM dump is UTF-8");
     let start = dom
         .find("<pre id=\"probe\">")
         .unwrap_or_else(|| panic!("no probe output in Chromium's DOM dump:\n{dom:.2000}"))
