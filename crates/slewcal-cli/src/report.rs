@@ -3,7 +3,7 @@
 //! each result in the thesis's terms, all computed from a study directory read back
 //! ([`StudyFiles`]).
 
-use crate::figures::{Figure, Section};
+use crate::figures::{index_figure_file, Figure, Section};
 use crate::study_files::{
     block_variance, budget_blocks, calibration_label, instrument_blocks, scenario_line, CsvTable,
     StudyFiles, FIGURES_DIR,
@@ -321,7 +321,7 @@ pub fn report_html(files: &StudyFiles, figures: &[Figure]) -> String {
     };
     // The first mission's index figure (Figure 6-9 of the default study) opens the report.
     let headline_index: Option<&Figure> = summary.missions.first().and_then(|m| {
-        let file = m.index_file_name().replace(".csv", ".svg");
+        let file = index_figure_file(m);
         figures
             .iter()
             .find(|f| f.section == Section::Mission(0) && f.file == file)

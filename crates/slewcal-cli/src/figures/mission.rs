@@ -2,7 +2,7 @@
 //! calibration against time, per mission and covector form, from the `index_` CSVs), the
 //! flight (from `flight.csv`) and each mission's error budget by block (from summary.json).
 
-use super::{chart, time_axis, Plot, Section};
+use super::{chart, index_figure_file, time_axis, Plot, Section};
 use crate::chart::{data_ranges, nice_range, y_values, Axis, Chart, Legend, Scale, Series};
 use crate::study_files::{block_variance, budget_blocks, StudyFiles};
 use slewcal::study::{FlightPoint, Summary};
@@ -44,7 +44,7 @@ pub(super) fn index_figures(files: &StudyFiles) -> Vec<Plot> {
             );
             let (x, y) = data_ranges(&series, Scale::Log);
             Plot {
-                file: m.index_file_name().replace(".csv", ".svg"),
+                file: index_figure_file(m),
                 caption: format!(
                     "Index λ_DRᵀP_iiλ_DR + λ_CRᵀP_iiλ_CR (m², log scale) of every calibration \
                      after every fix, from {}; designed slews are the ones designed for this \

@@ -25,7 +25,13 @@ mod spectrum;
 
 use crate::chart::{Axis, Chart, Legend, Series};
 use crate::study_files::{scenario_line, StudyFiles};
-use slewcal::study::Summary;
+use slewcal::study::{MissionSummary, Summary};
+
+/// The file name under `figures/` of a mission's index figure (Figures 6-9 and 6-10): its
+/// index CSV's stem with `.svg`.
+pub fn index_figure_file(m: &MissionSummary) -> String {
+    m.index_file_name().replace(".csv", ".svg")
+}
 
 /// Where a figure stands in the report.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
