@@ -139,6 +139,26 @@ pub(super) fn flight_figure(files: &StudyFiles) -> Vec<Plot> {
     }]
 }
 
+/// Bars of one group fill this much of the unit slot of their category.
+const GROUP_SPAN: f64 = 0.8;
+
+/// The width of one bar when `bars` bars share a category's group.
+fn bar_width(bars: usize) -> f64 {
+    GROUP_SPAN / bars as f64
+}
+
+/// The x centre of bar `j` of category `k`'s group of bars `width` wide (the group is centred
+/// on `k`).
+fn bar_x(k: usize, j: usize, width: f64) -> f64 {
+    k as f64 - GROUP_SPAN / 2.0 + width * (j as f64 + 0.5)
+}
+
+/// The log y range of bar series with two decades of headroom above the bars for the legend.
+fn bars_log_range(series: &[Series]) -> (f64, f64) {
+    let (lo, hi) = nice_range(y_values(series), Scale::Log);
+    (lo, hi * 100.0)
+}
+
 /// The headline figure: every mission's index after each calibration, uncalibrated first (the
 /// lowest bar of a group wins that mission), one group per mission and covector form.
 pub(super) fn headline_figure(files: &StudyFiles) -> Vec<Plot> {
@@ -155,7 +175,7 @@ pub(super) fn headline_figure(files: &StudyFiles) -> Vec<Plot> {
             }
         }
     }
-    let width = 0.8 / names.len() as f64;
+    let width = bar_width(names.len());
     let series: Vec<Series> = names
         .iter()
         .enumerate()
@@ -169,16 +189,14 @@ pub(super) fn headline_figure(files: &StudyFiles) -> Vec<Plot> {
                     std::iter::once(&m.uncalibrated)
                         .chain(&m.results)
                         .find(|r| &r.calibration == name)
-                        .map(|r| (k as f64 - 0.4 + width * (j as f64 + 0.5), r.miss.index_m2))
+                        .map(|r| (bar_x(k, j, width), r.miss.index_m2))
                 })
                 .filter(|(_, v)| *v > 0.0)
                 .collect(),
             width,
         })
         .collect();
-    let (lo, hi) = nice_range(y_values(&series), Scale::Log);
-    // Two decades of headroom above the bars for the legend.
-    let y = (lo, hi * 100.0);
+    let y = bars_log_range(&series);
     let n = summary.missions.len();
     vec![Plot {
         file: "summary_index.svg".into(),
@@ -228,8 +246,7 @@ pub(super) fn budget_figures(files: &StudyFiles) -> Vec<Plot> {
         .map(|(i, m)| {
             let blocks = budget_blocks(m);
             let results: Vec<_> = std::iter::once(&m.uncalibrated).chain(&m.results).collect();
-            let n = results.len() as f64;
-            let width = 0.8 / n;
+            let width = bar_width(results.len());
             let series: Vec<Series> = results
                 .iter()
                 .enumerate()
@@ -238,20 +255,13 @@ pub(super) fn budget_figures(files: &StudyFiles) -> Vec<Plot> {
                     bars: blocks
                         .iter()
                         .enumerate()
-                        .map(|(k, b)| {
-                            (
-                                k as f64 - 0.4 + width * (j as f64 + 0.5),
-                                block_variance(r, b),
-                            )
-                        })
+                        .map(|(k, b)| (bar_x(k, j, width), block_variance(r, b)))
                         .filter(|(_, v)| *v > 0.0)
                         .collect(),
                     width,
                 })
                 .collect();
-            let (lo, hi) = nice_range(y_values(&series), Scale::Log);
-            // Two decades of headroom above the bars for the legend.
-            let y = (lo, hi * 100.0);
+            let y = bars_log_range(&series);
             let title = format!(
                 "Error budget, {} mission, {} covector: miss variance by block",
                 m.name,
