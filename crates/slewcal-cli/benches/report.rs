@@ -3,22 +3,17 @@
 //! (`slewcal report DIR` on that study: read the files back, draw every SVG and PNG, write
 //! them and report.html). Each is run `RUNS` times; the best and the median are printed.
 //!
-//! `cargo bench -p slewcal-cli --bench report` (builds the release binary first).
+//! `cargo bench -p slewcal-cli --bench report` (Cargo builds the release binary with it).
 
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 use std::process::Command;
 use std::time::{Duration, Instant};
 
 const RUNS: usize = 7;
 
+/// The CLI binary Cargo built for this bench.
 fn slewcal() -> PathBuf {
-    // The bench binary lives in target/<profile>/deps; the CLI beside target/<profile>.
-    let exe = std::env::current_exe().expect("the bench's path");
-    let dir = exe
-        .parent()
-        .and_then(Path::parent)
-        .expect("target/<profile>/deps");
-    dir.join(format!("slewcal{}", std::env::consts::EXE_SUFFIX))
+    PathBuf::from(env!("CARGO_BIN_EXE_slewcal"))
 }
 
 fn time(mut f: impl FnMut()) -> (Duration, Duration) {
@@ -37,17 +32,13 @@ fn run(args: &[&std::ffi::OsStr]) {
     let o = Command::new(slewcal())
         .args(args)
         .output()
-        .expect("run slewcal (cargo build --release -p slewcal-cli first)");
+        .expect("run slewcal");
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
 }
 
 fn main() {
     let bin = slewcal();
-    assert!(
-        bin.is_file(),
-        "{} missing: cargo build --release -p slewcal-cli",
-        bin.display()
-    );
+    assert!(bin.is_file(), "{} missing", bin.display());
     let dir = tempfile::tempdir().expect("a temporary directory");
     let out = dir.path().join("out");
     let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
