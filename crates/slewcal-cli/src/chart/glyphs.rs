@@ -122,29 +122,31 @@ impl<'a> DrawingBackend for GlyphBackend<'a> {
         };
         let (dx, dy) = (dx.round() as i32, dy.round() as i32);
         let trans = style.transform();
-        let mut pixels = Vec::new();
+        let inner = &mut self.inner;
+        // Each covered pixel is drawn as the outline yields it; the first error stops the rest.
+        let mut drawn = Ok(());
         for g in glyphs {
             if let Some(o) = font.outline_glyph(g) {
                 let b = o.px_bounds();
                 let (x0, y0) = (b.min.x as i32 + dx, b.min.y as i32 + dy);
                 o.draw(|gx, gy, cov| {
-                    if cov > 0.0 {
-                        pixels.push((x0 + gx as i32, y0 + gy as i32, cov.min(1.0)));
+                    if cov > 0.0 && drawn.is_ok() {
+                        let (tx, ty) = trans.transform(x0 + gx as i32, y0 + gy as i32);
+                        drawn = inner.draw_pixel(
+                            (pos.0 + tx, pos.1 + ty),
+                            BackendColor {
+                                alpha: color.alpha * f64::from(cov.min(1.0)),
+                                rgb: color.rgb,
+                            },
+                        );
                     }
                 });
+                if drawn.is_err() {
+                    break;
+                }
             }
         }
-        for (px, py, cov) in pixels {
-            let (tx, ty) = trans.transform(px, py);
-            self.inner.draw_pixel(
-                (pos.0 + tx, pos.1 + ty),
-                BackendColor {
-                    alpha: color.alpha * f64::from(cov),
-                    rgb: color.rgb,
-                },
-            )?;
-        }
-        Ok(())
+        drawn
     }
 }
 
