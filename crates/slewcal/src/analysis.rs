@@ -170,7 +170,7 @@ impl FilterObserver for InformationObserver {
 }
 
 /// A combination of states, `Σ cᵢ·stateᵢ`, in physical units of each state.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 pub struct Combination {
     /// (state, coefficient); the largest |coefficient| is 1.
     pub terms: Vec<(String, f64)>,
@@ -210,7 +210,7 @@ fn format_coefficient(c: f64) -> String {
 }
 
 /// A pair of strongly correlated states after calibration.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 pub struct CorrelatedPair {
     pub a: String,
     pub b: String,
@@ -218,7 +218,7 @@ pub struct CorrelatedPair {
 }
 
 /// The prior-free and information figures of a schedule.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 pub struct Observability {
     /// Eigenvalues of the prior-normalized information `DJD`, largest first (the
     /// observability spectrum).

@@ -23,6 +23,7 @@
 //! | 5 | [`sim`] | the nonlinear truth: strapdown navigation, the simulator, recorded-data files and data sets ([`sim::files`]: names, `truth.json`, `estimate.json`), static intervals and ZUPTs, the estimator on recorded data (closed loop or iterated passes), consistency tests, Monte Carlo |
 //! | 6 | [`scenario`] | the scenario file: every key declared once with its doc, default and range; the typed catalogues of fixtures, calibrations and missions (of error terms: `model::instrument::terms`); the factory of the system; a scenario read from its file ([`scenario::file`]) |
 //! | 7 | [`study`] | running a scenario's calibrations and missions and summarizing them; the study directory's file names and CSV texts ([`study::files`]) |
+//! | 8 | [`schemas`] | the JSON Schemas of `calibration.json`, `summary.json`, `estimate.json` and the Monte Carlo report, generated from their types (`docs/schemas/`) |
 //!
 //! ```
 //! use slewcal::scenario::Scenario;
@@ -45,5 +46,6 @@ pub mod mission;
 pub mod model;
 pub mod numerics;
 pub mod scenario;
+pub mod schemas;
 pub mod sim;
 pub mod study;

@@ -71,7 +71,7 @@ use crate::maneuver::rate_history::{build_knots, knot_slots};
 use crate::maneuver::{RateHistory, Reorientation};
 
 /// How a designed slew scores a candidate.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(rename_all = "snake_case")]
 pub enum SlewCriterion {
     /// Eq. 5.9: `Σ_k |H P⁻ λ_k|²`.

@@ -50,7 +50,9 @@ pub trait AttitudeProfile: Send + Sync {
 }
 
 /// How a six-position dwell changes orientation.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[derive(
+    Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize, schemars::JsonSchema,
+)]
 #[serde(rename_all = "snake_case")]
 pub enum SwitchKind {
     /// An instantaneous jump of C known exactly to the navigation (the thesis).

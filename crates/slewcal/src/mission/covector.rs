@@ -44,7 +44,7 @@ pub struct MissAxes {
 }
 
 /// Which miss is measured.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(rename_all = "snake_case")]
 pub enum CovectorForm {
     /// Position error at the nominal impact time, projected (eq. 2.22–2.23).

@@ -16,7 +16,9 @@ use std::convert::Infallible;
 
 /// The miss that an instrument covariance leaves (serialized flat into the miss entries of
 /// `summary.json` and of the orientation design, in this field order).
-#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+#[derive(
+    Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize, schemars::JsonSchema,
+)]
 pub struct MissStatistics {
     /// `λ_DRᵀ P_ii λ_DR + λ_CRᵀ P_ii λ_CR` (m²), the index of Figures 6-9 and 6-10.
     pub index_m2: f64,

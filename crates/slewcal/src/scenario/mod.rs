@@ -166,7 +166,7 @@ impl ScenarioSection for PriorSection {
 macro_rules! scenario_sections {
     ($($(#[$doc:meta])* $field:ident: $section:ty,)*) => {
         /// A whole scenario.
-        #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
+        #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default, schemars::JsonSchema)]
         #[serde(deny_unknown_fields, default)]
         pub struct Scenario {
             $($(#[$doc])* pub $field: $section,)*

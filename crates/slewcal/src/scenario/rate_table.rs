@@ -20,7 +20,7 @@ use nalgebra::{Unit, Vector3};
 use serde::{Deserialize, Serialize};
 
 /// How `rate_table.initial_rpy_deg` reads.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(rename_all = "snake_case")]
 pub enum AttitudeConvention {
     /// `C_P^S = R_z(yaw) R_y(pitch) R_x(roll)`, S the site's NED (slewcal's orientations).
@@ -30,7 +30,7 @@ pub enum AttitudeConvention {
 }
 
 /// One row of `rate_table.rotations`.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct RotationRow {
     /// The body axis, `+x`, `-x`, `+y`, `-y`, `+z` or `-z`.

@@ -132,7 +132,17 @@ section! {
 }
 
 /// The axes in which `prior.attitude_rad` gives its three 1σ.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
+#[derive(
+    Debug,
+    Clone,
+    Copy,
+    PartialEq,
+    Eq,
+    Default,
+    serde::Serialize,
+    serde::Deserialize,
+    schemars::JsonSchema,
+)]
 #[serde(rename_all = "snake_case")]
 pub enum AttitudePriorFrame {
     /// ECEF x, y, z.

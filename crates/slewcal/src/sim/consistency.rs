@@ -43,7 +43,7 @@ pub fn chi2_mean_interval(n: usize, dof: usize, z: f64) -> [f64; 2] {
 }
 
 /// The mean-NIS test.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 pub struct NisTest {
     pub mean: f64,
     /// 3, the dimension of a fix.
@@ -56,7 +56,7 @@ pub struct NisTest {
 }
 
 /// The residual test.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 pub struct ResidualTest {
     /// RMS of the position residuals per axis over the second half of the fixes (m).
     pub rms_m: f64,
@@ -68,7 +68,7 @@ pub struct ResidualTest {
 }
 
 /// An estimate beyond the prior's limit.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 pub struct BeyondPrior {
     pub name: String,
     pub unit: String,
@@ -79,7 +79,7 @@ pub struct BeyondPrior {
 }
 
 /// The prior test.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 pub struct PriorTest {
     /// The limit in prior 1σ (5).
     pub limit_sigma: f64,
@@ -88,7 +88,7 @@ pub struct PriorTest {
 }
 
 /// The consistency of an estimate on recorded data (see the module doc).
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 pub struct Consistency {
     pub nis: NisTest,
     pub residual: ResidualTest,

@@ -169,7 +169,7 @@ impl Truth {
 pub const ERROR_MODEL_TEXT: &str = "reading = u + b + (diag(s) + [m×] + ñ) u, ñ = [[0,n3,n2],[n3,0,n1],[n2,n1,0]]; with the rate-table terms also + δK_g ω + G f (gyro), + δK_a f + K2 f² + row_a([ω̇×] + [ω×]²) r_a + τ ω × f (accelerometer); compensate by solving for u";
 
 /// `estimate.json`.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 pub struct EstimateReport {
     pub slewcal_version: String,
     pub imu_file: String,
@@ -221,7 +221,7 @@ pub struct EstimateReport {
 }
 
 /// One instrument state of an estimate.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 pub struct StateEstimate {
     pub name: String,
     pub unit: String,

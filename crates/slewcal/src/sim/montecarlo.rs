@@ -88,7 +88,7 @@ impl Default for MonteCarloConfig {
 }
 
 /// NEES of the instrument states.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 pub struct Nees {
     /// Mean over the runs of `εᵀ P_ii⁻¹ ε`.
     pub instrument_mean: f64,
@@ -106,7 +106,7 @@ pub struct Nees {
 }
 
 /// One state's statistics over the runs.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 pub struct StateStatistics {
     pub name: String,
     pub unit: String,
@@ -123,7 +123,7 @@ pub struct StateStatistics {
 }
 
 /// One mission's miss over the runs.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 pub struct MissionMiss {
     pub mission: String,
     pub covector: CovectorForm,
@@ -139,7 +139,7 @@ pub struct MissionMiss {
 }
 
 /// Everything a Monte Carlo reports (`montecarlo_<calibration>.json`).
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 pub struct MonteCarloReport {
     pub calibration: String,
     /// The mission a designed slew was designed for.

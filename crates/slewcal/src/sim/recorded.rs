@@ -50,7 +50,7 @@ pub const MAX_ABS_SPECIFIC_FORCE_M_S2: f64 = 1e6;
 pub const MAX_ABS_POSITION_M: f64 = 1e9;
 
 /// What the IMU rows hold.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(rename_all = "snake_case")]
 pub enum ImuFormat {
     /// Rates sampled at the row's time: ω (rad/s), f (m/s²).

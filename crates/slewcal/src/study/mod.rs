@@ -117,7 +117,7 @@ pub fn ideal_reorientations(
 
 /// An optimized design's report (summary.json `design`): the designer's summary and the floor
 /// of its maneuver class for the mission designed for ([`crate::design::floor`]).
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 pub struct DesignReport {
     #[serde(flatten)]
     pub summary: crate::design::optimized::DesignSummary,
@@ -145,7 +145,7 @@ pub struct Study {
 pub type StateMap = IndexMap<String, f64>;
 
 /// `summary.json`.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 pub struct Summary {
     pub slewcal_version: String,
     /// Every resolved scenario value.
@@ -170,14 +170,14 @@ pub struct Summary {
 }
 
 /// A display unit in `summary.json` ([`crate::model::instrument::DisplayUnit`]).
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 pub struct ShownUnit {
     pub name: String,
     pub per_si: f64,
 }
 
 /// One measurement the fixture offers.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 pub struct MeasurementSummary {
     pub kind: String,
     pub sigma: f64,
@@ -185,14 +185,14 @@ pub struct MeasurementSummary {
 }
 
 /// A downrange/crossrange pair.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 pub struct MissPair<T> {
     pub downrange: T,
     pub crossrange: T,
 }
 
 /// What an instrument covariance leaves of one mission's miss.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 pub struct MissionResult {
     /// The calibration, or `uncalibrated` for the prior.
     pub calibration: String,
@@ -205,7 +205,7 @@ pub struct MissionResult {
 }
 
 /// One mission and covector form in `summary.json`.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 pub struct MissionSummary {
     /// `slewing` or `stabilized`.
     pub name: String,
@@ -232,7 +232,7 @@ pub struct MissionSummary {
 pub type StateMapStr = IndexMap<String, String>;
 
 /// One calibration in `summary.json`.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 pub struct CalibrationSummary {
     pub name: String,
     /// `ideal` or `flown` for calibrations with switches, else null.

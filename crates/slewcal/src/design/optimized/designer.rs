@@ -69,7 +69,7 @@ pub struct SlewSettings {
 }
 
 /// What a design reports besides its motion (summary.json, the `design` command).
-#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize, schemars::JsonSchema)]
 pub struct DesignSummary {
     /// Ideal reorientations the motion applies.
     pub reorientations: usize,

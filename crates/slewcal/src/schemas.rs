@@ -1,0 +1,101 @@
+//! The JSON Schemas of the JSON files the library defines, generated from their types with
+//! schemars (`schema_for!`, draft-07) and committed under `docs/schemas/`: `calibration.json`
+//! ([`crate::sim::calibration_file::CalibrationFile`]), `summary.json`
+//! ([`crate::study::Summary`]), `estimate.json` ([`crate::sim::files::EstimateReport`]) and the
+//! Monte Carlo report `montecarlo_<stem>.json` ([`crate::sim::montecarlo::MonteCarloReport`]).
+//! A test keeps each committed file equal to what its type generates.
+
+use schemars::{schema_for, JsonSchema};
+
+/// The schema of `T` as JSON.
+fn schema_of<T: JsonSchema>() -> serde_json::Value {
+    serde_json::to_value(schema_for!(T)).expect("a schema serializes")
+}
+
+/// The JSON Schema of `summary.json` ([`crate::study::Summary`]).
+pub fn summary_schema() -> serde_json::Value {
+    schema_of::<crate::study::Summary>()
+}
+
+/// The JSON Schema of `estimate.json` ([`crate::sim::files::EstimateReport`]).
+pub fn estimate_schema() -> serde_json::Value {
+    schema_of::<crate::sim::files::EstimateReport>()
+}
+
+/// The JSON Schema of a Monte Carlo report ([`crate::sim::montecarlo::MonteCarloReport`]).
+pub fn montecarlo_schema() -> serde_json::Value {
+    schema_of::<crate::sim::montecarlo::MonteCarloReport>()
+}
+
+/// Every schema: its file name under `docs/schemas/` and the schema.
+pub fn all() -> Vec<(&'static str, serde_json::Value)> {
+    vec![
+        (
+            "calibration.schema.json",
+            crate::sim::calibration_file::calibration_schema(),
+        ),
+        ("summary.schema.json", summary_schema()),
+        ("estimate.schema.json", estimate_schema()),
+        ("montecarlo.schema.json", montecarlo_schema()),
+    ]
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Each committed schema is the one its type generates (regenerate them with
+    /// `SLEWCAL_BLESS=1 cargo test -p slewcal --lib schemas`).
+    #[test]
+    fn regress_committed_schemas_are_the_generated_ones() {
+        let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../docs/schemas");
+        for (name, schema) in all() {
+            let path = dir.join(name);
+            let text = format!("{}\n", serde_json::to_string_pretty(&schema).unwrap());
+            if std::env::var_os("SLEWCAL_BLESS").is_some() {
+                std::fs::create_dir_all(&dir).unwrap();
+                std::fs::write(&path, &text).unwrap();
+            }
+            let committed = std::fs::read_to_string(&path)
+                .unwrap_or_else(|e| panic!("docs/schemas/{name}: {e}"));
+            assert_eq!(
+                committed, text,
+                "docs/schemas/{name} drifted from its type: regenerate it"
+            );
+        }
+    }
+
+    /// The schemas describe the types' JSON: each names its top-level type and requires the
+    /// fields a file always has.
+    #[test]
+    fn schemas_require_the_files_fields() {
+        for (schema, title, fields) in [
+            (
+                summary_schema(),
+                "Summary",
+                &["slewcal_version", "scenario", "calibrations", "missions"][..],
+            ),
+            (
+                estimate_schema(),
+                "EstimateReport",
+                &["slewcal_version", "states", "consistency", "compensation"][..],
+            ),
+            (
+                montecarlo_schema(),
+                "MonteCarloReport",
+                &["calibration", "runs", "nees", "states", "missions"][..],
+            ),
+        ] {
+            assert_eq!(schema["title"], title);
+            let required: Vec<&str> = schema["required"]
+                .as_array()
+                .unwrap()
+                .iter()
+                .map(|v| v.as_str().unwrap())
+                .collect();
+            for f in fields {
+                assert!(required.contains(f), "{title}: {f} not required");
+            }
+        }
+    }
+}
