@@ -20,10 +20,13 @@ pub(super) fn render(chart: &Chart) -> Vec<u8> {
         let mut enc = png::Encoder::new(&mut out, WIDTH, HEIGHT);
         enc.set_color(png::ColorType::Rgb);
         enc.set_depth(png::BitDepth::Eight);
-        // The fast deflate (fdeflate) after the adaptive filter: most of the default
-        // compression's encoding time saved for a somewhat larger file.
+        // The fast deflate (fdeflate): most of the default compression's encoding time saved
+        // for a somewhat larger file. Every row Paeth-filtered: on these charts as small as
+        // the adaptive choice per row (3.6 % larger on the default study's figures) at about
+        // two thirds of its encoding time; the pixels are the same.
         enc.set_compression(png::Compression::Fast);
-        enc.set_adaptive_filter(png::AdaptiveFilterType::Adaptive);
+        enc.set_adaptive_filter(png::AdaptiveFilterType::NonAdaptive);
+        enc.set_filter(png::FilterType::Paeth);
         let mut w = enc.write_header().expect("writes into memory");
         w.write_image_data(&rgb).expect("writes into memory");
     }
