@@ -2,7 +2,8 @@
 //! except text, which it lays out on the font's baseline with `ab_glyph` and draws with
 //! anti-aliased coverage. Plotters' own ab_glyph text placed each glyph by the top of its
 //! pixel box, rounded toward zero, so a small glyph such as `.` or `,` stood up to 2 px above
-//! the baseline of the digits beside it and read as a mid-dot.
+//! the baseline of the digits beside it and read as a mid-dot. Each glyph at each position
+//! within its text is rasterized once per thread and its coverage reused.
 
 use plotters::prelude::{BitMapBackend, DrawingBackend};
 use plotters_backend::text_anchor::{HPos, VPos};
@@ -10,7 +11,69 @@ use plotters_backend::{
     BackendColor, BackendCoord, BackendStyle, BackendTextStyle, DrawingErrorKind,
 };
 
-use ab_glyph::{point, Font, FontRef, ScaleFont};
+use ab_glyph::{point, Font, FontRef, Glyph, ScaleFont};
+use std::cell::RefCell;
+use std::collections::HashMap;
+use std::rc::Rc;
+
+/// A rasterized glyph: the top-left corner of its pixel box (relative to its text's origin)
+/// and its covered pixels within the box, with their coverage in (0, 1], in the order the
+/// outline yields them.
+struct Coverage {
+    x0: i32,
+    y0: i32,
+    pixels: Vec<(i32, i32, f32)>,
+}
+
+/// Which rasterization a glyph is: the font's data (address, length), the glyph id, and the
+/// bits of its scale and of its position within its text.
+type GlyphKey = (usize, usize, u16, [u32; 4]);
+
+thread_local! {
+    /// The glyphs this thread rasterized. A text's glyph positions start at 0 in every text,
+    /// so a label drawn again (tick values, axis names, legends, in this figure or another)
+    /// reuses the same coverage; keys are exact bit patterns, so a hit is the same
+    /// rasterization.
+    static RASTERIZED: RefCell<HashMap<GlyphKey, Rc<Coverage>>> = RefCell::new(HashMap::new());
+}
+
+/// The coverage of glyph `g` of `font`, rasterized once per thread.
+fn coverage<F: Font>(font: &F, g: Glyph) -> Rc<Coverage> {
+    let data = font.font_data();
+    let key = (
+        data.as_ptr() as usize,
+        data.len(),
+        g.id.0,
+        [
+            g.scale.x.to_bits(),
+            g.scale.y.to_bits(),
+            g.position.x.to_bits(),
+            g.position.y.to_bits(),
+        ],
+    );
+    RASTERIZED.with(|cache| {
+        if let Some(c) = cache.borrow().get(&key) {
+            return Rc::clone(c);
+        }
+        let mut c = Coverage {
+            x0: 0,
+            y0: 0,
+            pixels: Vec::new(),
+        };
+        if let Some(o) = font.outline_glyph(g) {
+            let b = o.px_bounds();
+            (c.x0, c.y0) = (b.min.x as i32, b.min.y as i32);
+            o.draw(|gx, gy, cov| {
+                if cov > 0.0 {
+                    c.pixels.push((gx as i32, gy as i32, cov.min(1.0)));
+                }
+            });
+        }
+        let c = Rc::new(c);
+        cache.borrow_mut().insert(key, Rc::clone(&c));
+        c
+    })
+}
 
 /// A [`BitMapBackend`] whose text is drawn on a common baseline.
 pub(super) struct GlyphBackend<'a> {
@@ -122,31 +185,20 @@ impl<'a> DrawingBackend for GlyphBackend<'a> {
         };
         let (dx, dy) = (dx.round() as i32, dy.round() as i32);
         let trans = style.transform();
-        let inner = &mut self.inner;
-        // Each covered pixel is drawn as the outline yields it; the first error stops the rest.
-        let mut drawn = Ok(());
         for g in glyphs {
-            if let Some(o) = font.outline_glyph(g) {
-                let b = o.px_bounds();
-                let (x0, y0) = (b.min.x as i32 + dx, b.min.y as i32 + dy);
-                o.draw(|gx, gy, cov| {
-                    if cov > 0.0 && drawn.is_ok() {
-                        let (tx, ty) = trans.transform(x0 + gx as i32, y0 + gy as i32);
-                        drawn = inner.draw_pixel(
-                            (pos.0 + tx, pos.1 + ty),
-                            BackendColor {
-                                alpha: color.alpha * f64::from(cov.min(1.0)),
-                                rgb: color.rgb,
-                            },
-                        );
-                    }
-                });
-                if drawn.is_err() {
-                    break;
-                }
+            let c = coverage(&self.font, g);
+            for &(gx, gy, cov) in &c.pixels {
+                let (tx, ty) = trans.transform(c.x0 + dx + gx, c.y0 + dy + gy);
+                self.inner.draw_pixel(
+                    (pos.0 + tx, pos.1 + ty),
+                    BackendColor {
+                        alpha: color.alpha * f64::from(cov),
+                        rgb: color.rgb,
+                    },
+                )?;
             }
         }
-        drawn
+        Ok(())
     }
 }
 
