@@ -3,7 +3,7 @@
 //! each result in the thesis's terms, all computed from a study directory read back
 //! ([`StudyFiles`]).
 
-use crate::figures::{Figure, Section};
+use crate::figures::{index_figure_file, Figure, Section};
 use crate::study_files::{
     block_variance, budget_blocks, calibration_label, instrument_blocks, scenario_line, CsvTable,
     StudyFiles, FIGURES_DIR,
@@ -317,7 +317,7 @@ pub fn report_html(files: &StudyFiles, figures: &[Figure]) -> String {
     };
     // The first mission's index figure (Figure 6-9 of the default study) opens the report.
     let headline_index: Option<&Figure> = summary.missions.first().and_then(|m| {
-        let file = m.index_file_name().replace(".csv", ".svg");
+        let file = index_figure_file(m);
         figures
             .iter()
             .find(|f| f.section == Section::Mission(0) && f.file == file)
@@ -456,43 +456,44 @@ pub fn report_html(files: &StudyFiles, figures: &[Figure]) -> String {
             } else {
                 h.figure(f);
             }
-            let results: Vec<&MissionResult> =
-                std::iter::once(&m.uncalibrated).chain(&m.results).collect();
-            let mut header = vec!["block".to_string()];
-            for r in &results {
-                header.push(format!("DR {}", r.calibration));
-                header.push(format!("CR {}", r.calibration));
-            }
-            let rows: Vec<Vec<String>> = m
-                .uncalibrated
-                .budget_m2
-                .downrange
-                .keys()
-                .map(|b| {
-                    let mut row = vec![b.clone()];
-                    for r in &results {
-                        row.push(format!("{:.3e}", r.budget_m2.downrange[b]));
-                        row.push(format!("{:.3e}", r.budget_m2.crossrange[b]));
-                    }
-                    row
-                })
-                .collect();
-            h.table(
-                &format!("budget-{id}"),
-                &format!(
-                    "Error budget, {} mission, {} covector: miss variance by block (m²)",
-                    m.name,
-                    m.covector.as_str()
-                ),
-                &header,
-                &rows,
-            );
-            let mut header = vec!["t s".to_string()];
-            header.extend(table.header.iter().skip(1).cloned());
-            h.table(
+        }
+        let results: Vec<&MissionResult> =
+            std::iter::once(&m.uncalibrated).chain(&m.results).collect();
+        let mut header = vec!["block".to_string()];
+        for r in &results {
+            header.push(format!("DR {}", r.calibration));
+            header.push(format!("CR {}", r.calibration));
+        }
+        let rows: Vec<Vec<String>> = m
+            .uncalibrated
+            .budget_m2
+            .downrange
+            .keys()
+            .map(|b| {
+                let mut row = vec![b.clone()];
+                for r in &results {
+                    row.push(format!("{:.3e}", r.budget_m2.downrange[b]));
+                    row.push(format!("{:.3e}", r.budget_m2.crossrange[b]));
+                }
+                row
+            })
+            .collect();
+        h.table(
+            &format!("budget-{id}"),
+            &format!(
+                "Error budget, {} mission, {} covector: miss variance by block (m²)",
+                m.name,
+                m.covector.as_str()
+            ),
+            &header,
+            &rows,
+        );
+        let mut header = vec!["t s".to_string()];
+        header.extend(table.header.iter().skip(1).cloned());
+        h.table(
             &format!("index-{id}"),
             &format!(
-                "Mission index (m²) against calibration time, {} mission, {} covector ({}, every 5 s)",
+                "Mission index (m²) against calibration time, {} mission, {} covector ({}, every 5 s, and the final time)",
                 m.name,
                 m.covector.as_str(),
                 m.index_file_name()
@@ -500,7 +501,6 @@ pub fn report_html(files: &StudyFiles, figures: &[Figure]) -> String {
             &header,
             &index_rows(table),
         );
-        }
     }
 
     // Instrument errors.
