@@ -377,7 +377,7 @@ pub fn missions_report(summary: &Summary) -> String {
 
 /// The mission index against calibration time (thesis Figures 6-9 and 6-10, as a table): for
 /// each mission with the fixed-time covector (or the first form), the index of every
-/// calibration at t = 0 and at the fix nearest every 5 s.
+/// calibration at t = 0, at the fix nearest every 5 s, and at the final fix.
 pub fn index_history_report(study: &Study) -> String {
     let mut out = String::new();
     let entries = study.mission_covectors();
