@@ -6,7 +6,6 @@ use crate::output::write_json_report;
 use crate::output::{prepare_dir, print, write_file};
 use crate::tables::state_table;
 use slewcal::sim::calibration_file::{CalibrationFile, CALIBRATION_JSON};
-use slewcal::sim::estimate::estimate_passes;
 use slewcal::sim::exports::{
     kalibr_imu_yaml, ImuNoise, ImucalCalibration, IMUCAL_JSON, KALIBR_IMU_YAML,
 };
@@ -14,9 +13,11 @@ use slewcal::sim::files::{
     load_recorded, load_static_intervals, EstimateReport, EstimateSource, RecordedFile,
     RecordedFileError, ESTIMATE_JSON,
 };
+use slewcal::sim::pipeline::{
+    add_zero_velocity_updates, estimate_calibration, EstimateOutcome, EstimateRunError,
+    ReferencesError, ZuptSource,
+};
 use slewcal::sim::recorded::{ImuReadOptions, ImuReadReport, RecordedData};
-use slewcal::sim::static_intervals::{detect_static, zupts_in};
-use slewcal::study::prepare::prepare_calibration_alone;
 use std::path::Path;
 
 /// The recorded-data set of an IMU file and a fixes file ([`load_recorded`]), with the
@@ -94,56 +95,36 @@ pub fn run(
     data.shift_time_s(inputs.time_offset_s);
     // Zero-velocity updates, on a fixture that has them: in the given static intervals, or in
     // those the detector finds.
-    let static_source = match (scenario.zupt_spec(), inputs.static_intervals) {
-        (None, Some(_)) => {
-            return Err(bad_arg(
-                "--static",
-                &inputs.static_intervals.unwrap().display().to_string(),
-                "a fixture with zero-velocity updates (fixture.kind = \"rate_table\")",
-            ))
+    let given = match inputs.static_intervals {
+        Some(path) if scenario.zupt_spec().is_some() => {
+            Some(load_static_intervals(path).map_err(|e| file_error(e, &options))?)
         }
-        (None, None) => String::new(),
-        (Some(spec), given) => {
-            let (intervals, source) = match given {
-                Some(path) => (
-                    load_static_intervals(path).map_err(|e| file_error(e, &options))?,
-                    path.display().to_string(),
-                ),
-                None => (
-                    detect_static(
-                        &data.imu,
-                        spec.detector_window_s,
-                        spec.detector_rate_limit_rad_s,
-                    ),
-                    "detector".to_string(),
-                ),
-            };
-            data.zupts = zupts_in(&intervals, spec.rate_hz, data.imu.span_s());
-            source
-        }
+        // Refused below: the fixture has no zero-velocity updates.
+        Some(_) => Some(Vec::new()),
+        None => None,
     };
-    if data.fixes.is_empty() && data.zupts.is_empty() {
-        return Err(bad_arg(
+    let zupt_source =
+        add_zero_velocity_updates(&scenario, &mut data, given.as_deref()).map_err(|e| {
+            match e {
+        ReferencesError::StaticWithoutZupts => bad_arg(
+            "--static",
+            &inputs.static_intervals.unwrap().display().to_string(),
+            "a fixture with zero-velocity updates (fixture.kind = \"rate_table\")",
+        ),
+        ReferencesError::NoReferences => bad_arg(
             "--fixes",
             "(none)",
             "a fixes file, or on a rate table static intervals (--static) or a record in which \
              the detector finds some",
-        ));
+        ),
     }
+        })?;
+    let static_source = match (zupt_source, inputs.static_intervals) {
+        (ZuptSource::Given, Some(path)) => path.display().to_string(),
+        (ZuptSource::Detector, _) => "detector".to_string(),
+        _ => String::new(),
+    };
     let system = scenario.system().map_err(CliError::scenario)?;
-    let name = calibration
-        .map(str::to_string)
-        .unwrap_or_else(|| scenario.study.calibrations[0].clone());
-    let prepared =
-        prepare_calibration_alone(&scenario, &system, &name, mission).map_err(CliError::study)?;
-    let est = estimate_passes(
-        &system,
-        prepared.profile.as_ref(),
-        &data,
-        None,
-        inputs.passes,
-    )
-    .map_err(CliError::Estimate)?;
     let fixes_file = fixes.map(|f| f.display().to_string()).unwrap_or_default();
     let source = EstimateSource {
         imu_file: imu.display().to_string(),
@@ -154,14 +135,16 @@ pub fn run(
         read: read_report,
         time_offset_s: inputs.time_offset_s,
     };
-    let report = EstimateReport::new(
-        &system,
-        &name,
-        &est,
-        &prepared.record.final_sigma(),
-        &data,
-        &source,
-    );
+    let EstimateOutcome {
+        calibration: name,
+        estimate: est,
+        report,
+    } = estimate_calibration(&scenario, &system, &data, calibration, mission, &source).map_err(
+        |e| match e {
+            EstimateRunError::Study(e) => CliError::study(e),
+            EstimateRunError::Estimate(e) => CliError::Estimate(e),
+        },
+    )?;
     let file = write_json_report(out, ESTIMATE_JSON, &report, json)?;
     // The compensation an IMU applies, beside it (a singular I + A is no calibration: exit 1).
     let calibration_file = CalibrationFile::new(

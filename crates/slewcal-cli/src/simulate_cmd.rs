@@ -5,13 +5,11 @@ use crate::input::load_scenario;
 use crate::output::write_json_report;
 use crate::output::{prepare_dir, println, write_file};
 use slewcal::sim::files::{
-    draw_injected_errors, injected_errors_from_toml, Truth, FIXES_CSV, IMU_CSV, REORIENT_CSV,
-    SCENARIO_TOML, SLEW_CSV, STATIC_CSV, TRUTH_JSON,
+    FIXES_CSV, IMU_CSV, REORIENT_CSV, SCENARIO_TOML, SLEW_CSV, STATIC_CSV, TRUTH_JSON,
 };
+use slewcal::sim::pipeline::{simulate_calibration, SimulateError, SimulateRequest, Simulation};
 use slewcal::sim::recorded::{format_fixes_csv, format_imu_csv, format_rate_csv};
-use slewcal::sim::sensor::{run_rng, simulate};
-use slewcal::sim::static_intervals::{format_static_csv, intervals_of};
-use slewcal::study::prepare::prepare_calibration_alone;
+use slewcal::sim::static_intervals::format_static_csv;
 use std::path::Path;
 
 #[allow(clippy::too_many_arguments)]
@@ -28,45 +26,44 @@ pub fn run(
     let (scenario, origin) = load_scenario(path)?;
     prepare_dir("--out", out)?;
     let system = scenario.system().map_err(CliError::scenario)?;
-    let prepared = prepare_calibration_alone(&scenario, &system, calibration, mission)
-        .map_err(CliError::study)?;
-    let mut rng = run_rng(seed, 0);
-    // The draw is made even when a file gives the errors, so the noise stream is the same.
-    let mut theta = draw_injected_errors(&system.model, &mut rng, zero_errors);
-    if let Some(path) = errors {
-        let text = std::fs::read_to_string(path).map_err(|source| CliError::ReadData {
-            path: path.to_path_buf(),
-            source,
-        })?;
-        theta = injected_errors_from_toml(&system.model, &text).map_err(|source| {
-            CliError::ErrorsFile {
+    let errors_toml = match errors {
+        Some(path) => Some(
+            std::fs::read_to_string(path).map_err(|source| CliError::ReadData {
                 path: path.to_path_buf(),
                 source,
-            }
-        })?;
-    }
-    let mut opts = scenario.sim_options();
-    opts.noise = !no_noise;
-    let data = simulate(
-        &system,
-        prepared.profile.as_ref(),
-        scenario.calibration.duration_s,
-        &theta,
-        &opts,
-        &mut rng,
-    );
+            })?,
+        ),
+        None => None,
+    };
+    let request = SimulateRequest {
+        calibration,
+        mission,
+        seed,
+        zero_errors,
+        errors_toml: errors_toml.as_deref(),
+        noise: !no_noise,
+    };
+    let Simulation {
+        prepared,
+        data,
+        static_intervals,
+        options: opts,
+        truth,
+    } = simulate_calibration(&scenario, &system, &request).map_err(|e| match e {
+        SimulateError::Study(e) => CliError::study(e),
+        SimulateError::Errors(source) => CliError::ErrorsFile {
+            path: errors.expect("errors come from a file").to_path_buf(),
+            source,
+        },
+    })?;
     write_file(&out.join(IMU_CSV), format_imu_csv(&data.imu))?;
     let mut written = vec![out.join(IMU_CSV)];
     if !data.fixes.is_empty() {
         write_file(&out.join(FIXES_CSV), format_fixes_csv(&data.fixes))?;
         written.push(out.join(FIXES_CSV));
     }
-    if let (false, Some(spec)) = (data.zupts.is_empty(), scenario.zupt_spec()) {
-        let times: Vec<f64> = data.zupts.iter().map(|z| z.t_s).collect();
-        write_file(
-            &out.join(STATIC_CSV),
-            format_static_csv(&intervals_of(&times, spec.rate_hz)),
-        )?;
+    if !static_intervals.is_empty() {
+        write_file(&out.join(STATIC_CSV), format_static_csv(&static_intervals))?;
         written.push(out.join(STATIC_CSV));
     }
     if let Some(rates) = &prepared.slew {
@@ -86,14 +83,6 @@ pub fn run(
             s.to_toml_string()
         ),
     )?;
-    let truth = Truth::new(
-        system.model.layout(),
-        calibration,
-        prepared.mission.clone(),
-        seed,
-        &opts,
-        &theta,
-    );
     // truth.json last: the record it describes is complete.
     write_json_report(out, TRUTH_JSON, &truth, false)?;
     written.push(out.join(TRUTH_JSON));

@@ -372,6 +372,51 @@ pub fn parse_fixes_csv(text: &str, imu_span_s: Option<(f64, f64)>) -> Result<Vec
     read_fixes_csv(text.as_bytes(), imu_span_s)
 }
 
+/// IMU samples given as rows `(time_s, gyro xyz, accel xyz)` in `format` (the columns of its
+/// header), read exactly as the rows of an IMU file ([`read_imu_csv`]): the rows are written
+/// with round-trip precision and read back, so every check and every number is the file's. An
+/// error's line is the row's index + 2 (the header is line 1).
+pub fn read_imu_rows(
+    format: ImuFormat,
+    rows: &[[f64; 7]],
+    options: &ImuReadOptions,
+) -> Result<(ImuRecord, ImuReadReport), DataError> {
+    let mut text = String::with_capacity(rows.len() * 140 + 100);
+    text.push_str(format.header());
+    text.push('\n');
+    for r in rows {
+        push_row(&mut text, r);
+    }
+    read_imu_csv(text.as_bytes(), options)
+}
+
+/// Position fixes given as rows `(time_s, x_m, y_m, z_m)`, read exactly as the rows of a fixes
+/// file ([`read_fixes_csv`], within `imu_span_s` when given); an error's line is the row's
+/// index + 2.
+pub fn read_fixes_rows(
+    rows: &[[f64; 4]],
+    imu_span_s: Option<(f64, f64)>,
+) -> Result<Vec<Fix>, DataError> {
+    let mut text = String::from(FIXES_HEADER);
+    text.push('\n');
+    for r in rows {
+        push_row(&mut text, r);
+    }
+    read_fixes_csv(text.as_bytes(), imu_span_s)
+}
+
+/// One CSV row of `values` with round-trip precision (a non-finite value is written as Rust
+/// prints it, `NaN` or `inf`, which the readers refuse as not finite).
+pub(crate) fn push_row(out: &mut String, values: &[f64]) {
+    for (k, v) in values.iter().enumerate() {
+        if k > 0 {
+            out.push(',');
+        }
+        out.push_str(&format!("{v:?}"));
+    }
+    out.push('\n');
+}
+
 /// The IMU samples as CSV, with round-trip precision.
 pub fn format_imu_csv(imu: &ImuRecord) -> String {
     let mut out = String::with_capacity(imu.times_s.len() * 140);

@@ -33,6 +33,17 @@ pub struct StaticInterval {
     pub end_s: f64,
 }
 
+/// Static intervals given as rows `(start_s, end_s)`, read exactly as the rows of a
+/// static-intervals file ([`read_static_csv`]); an error's line is the row's index + 2.
+pub fn read_static_rows(rows: &[[f64; 2]]) -> Result<Vec<StaticInterval>, DataError> {
+    let mut text = String::from(STATIC_HEADER);
+    text.push('\n');
+    for r in rows {
+        super::recorded::push_row(&mut text, r);
+    }
+    read_static_csv(text.as_bytes())
+}
+
 /// Read a static-intervals file (see the module doc).
 pub fn read_static_csv(reader: impl BufRead) -> Result<Vec<StaticInterval>, DataError> {
     let mut r = TableReader::new(reader, &[STATIC_HEADER])?;
