@@ -160,7 +160,7 @@ fn study(path: Option<&Path>, out: &Path, json: bool, quiet: bool) -> Result<(),
     scenario.validate().map_err(CliError::scenario)?;
     prepare_dir("--out", out)?;
     let progress = Progress::new(study_units(&scenario), "study", quiet);
-    let study = run_study_with_progress(&scenario, &|| progress.tick());
+    let study = run_study_with_progress(&scenario, &|| progress.tick_on());
     progress.finish();
     let study = study.map_err(CliError::study)?;
     let summary = study.summary();

@@ -224,7 +224,7 @@ fn table(
     };
     let progress = Progress::counter("table design", "covariance runs", quiet);
     let outcome =
-        design_table(scenario, &table_request, &|| progress.tick()).map_err(CliError::study)?;
+        design_table(scenario, &table_request, &|| progress.tick_on()).map_err(CliError::study)?;
     progress.finish();
     let file = out.join(TABLE_DESIGN_TOML);
     write_file(&file, table_scenario_text(&outcome, origin))?;

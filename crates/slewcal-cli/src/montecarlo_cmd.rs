@@ -34,7 +34,7 @@ pub fn run(
     };
     let progress = Progress::new(runs as u64, "montecarlo", quiet);
     let result = run_montecarlo(&scenario, calibration, mission, &config, &|| {
-        progress.tick()
+        progress.tick_on()
     });
     progress.finish();
     let report = result.map_err(CliError::study)?;

@@ -1,8 +1,9 @@
 //! Progress on long commands: a bar on stderr when stderr is a terminal and `--quiet` is not
 //! given; nothing otherwise (so pipes, CI logs and `--json` output stay clean).
 //!
-//! The library never prints; long library calls take a `&(dyn Fn() + Sync)` "one unit done"
-//! callback, and the CLI passes [`Progress::tick`] through it.
+//! The library never prints; long library calls take a "one unit done" callback that returns
+//! whether to go on (`slewcal::progress`), and the CLI passes [`Progress::tick_on`] through
+//! it: the command line never stops a run (Ctrl-C ends the process).
 
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use std::io::IsTerminal;
@@ -84,11 +85,20 @@ impl Progress {
         self.bar.inc(1);
     }
 
-    /// A shared "one unit done" callback for a library call that keeps it
+    /// One unit done, and go on: the library's callback (safe to call from rayon workers).
+    pub fn tick_on(&self) -> std::ops::ControlFlow<()> {
+        self.tick();
+        std::ops::ControlFlow::Continue(())
+    }
+
+    /// A shared "one unit done, go on" callback for a library call that keeps it
     /// (`slewcal::design::EvaluationProgress`).
-    pub fn ticker(&self) -> std::sync::Arc<dyn Fn() + Send + Sync> {
+    pub fn ticker(&self) -> slewcal::design::EvaluationProgress {
         let bar = self.bar.clone();
-        std::sync::Arc::new(move || bar.inc(1))
+        std::sync::Arc::new(move || {
+            bar.inc(1);
+            std::ops::ControlFlow::Continue(())
+        })
     }
 
     /// Remove the bar from the terminal.

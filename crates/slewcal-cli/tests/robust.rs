@@ -491,7 +491,7 @@ fn messages_name_flags_keys_lines_and_columns() {
         "baseball_stitch",
         None,
         &config,
-        &|| {},
+        &slewcal::progress::go_on,
     )
     .unwrap_err()
     .to_string();

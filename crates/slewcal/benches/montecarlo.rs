@@ -73,7 +73,16 @@ fn montecarlo(scenario: &Scenario, pool: &rayon::ThreadPool, runs: usize, missio
         ..MonteCarloConfig::default()
     };
     pool.install(|| {
-        black_box(run_montecarlo(scenario, "baseball_stitch", None, &config, &|| {}).unwrap())
+        black_box(
+            run_montecarlo(
+                scenario,
+                "baseball_stitch",
+                None,
+                &config,
+                &slewcal::progress::go_on,
+            )
+            .unwrap(),
+        )
     });
 }
 

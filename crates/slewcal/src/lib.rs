@@ -44,6 +44,7 @@ pub mod maneuver;
 pub mod mission;
 pub mod model;
 pub mod numerics;
+pub mod progress;
 pub mod scenario;
 pub mod sim;
 pub mod study;

@@ -29,7 +29,7 @@ fn baseball_stitch_seed_2005() -> &'static MonteCarloReport {
             "baseball_stitch",
             None,
             &config,
-            &|| {},
+            &slewcal::progress::go_on,
         )
         .unwrap()
     })
@@ -224,7 +224,14 @@ fn prop_montecarlo_is_the_same_on_one_and_two_threads() {
             .build()
             .unwrap()
             .install(|| {
-                run_montecarlo(&scenario, "baseball_stitch", None, &config, &|| {}).unwrap()
+                run_montecarlo(
+                    &scenario,
+                    "baseball_stitch",
+                    None,
+                    &config,
+                    &slewcal::progress::go_on,
+                )
+                .unwrap()
             })
     };
     let one = run(1);
@@ -247,7 +254,14 @@ fn xval_montecarlo_improved_optimal_slew_increments_is_consistent() {
         flight_step_s: 0.05,
         passes: 1,
     };
-    let r = run_montecarlo(&scenario, "improved_optimal_slew", None, &config, &|| {}).unwrap();
+    let r = run_montecarlo(
+        &scenario,
+        "improved_optimal_slew",
+        None,
+        &config,
+        &slewcal::progress::go_on,
+    )
+    .unwrap();
     let [lo, hi] = r.nees.interval_999;
     eprintln!(
         "improved_optimal_slew (increments): NEES mean {:.3}, 99.9% [{lo:.3}, {hi:.3}]",

@@ -193,7 +193,14 @@ fn xval_rate_table_montecarlo_is_consistent() {
         passes: 1,
         ..MonteCarloConfig::default()
     };
-    let r = run_montecarlo(&example(), "table_sequence", None, &config, &|| {}).unwrap();
+    let r = run_montecarlo(
+        &example(),
+        "table_sequence",
+        None,
+        &config,
+        &slewcal::progress::go_on,
+    )
+    .unwrap();
     let [lo, hi] = r.nees.interval_999;
     println!(
         "rate table Monte Carlo: NEES mean {:.2} (dof {}), 99.9% [{lo:.2}, {hi:.2}], NIS {:.3}",

@@ -91,8 +91,9 @@ pub struct Greedy {
     pub levels: usize,
 }
 
-/// What a designer calls after every objective evaluation (the caller's progress bar).
-pub type EvaluationProgress = std::sync::Arc<dyn Fn() + Send + Sync>;
+/// What a designer calls after every objective evaluation (the caller's progress bar); a
+/// `Break` stops the design ([`crate::filter::FilterError::Cancelled`]).
+pub type EvaluationProgress = std::sync::Arc<dyn Fn() -> std::ops::ControlFlow<()> + Send + Sync>;
 
 /// A maneuver designer: it designs a calibration's motion by running the covariance filter
 /// (once, as the greedy slew decides while it runs, or many times, as an optimizer would) and

@@ -329,23 +329,35 @@ pub enum TableDesignError<E: std::error::Error + 'static> {
     Score(E),
     #[error("{0}")]
     Settings(String),
+    /// The progress callback stopped the design ([`crate::progress`]).
+    #[error("{}", crate::progress::CANCELLED)]
+    Cancelled,
 }
 
 /// Design the sequence: local search (the module doc) from each of `starts` (label,
 /// candidate) and the settings' random starts. `score` runs the laid sequence and returns
-/// every state's `σ / σ_ref`; `progress` is told after every evaluation.
+/// every state's `σ / σ_ref`; `progress` is told after every evaluation, and a `Break` stops
+/// the design ([`TableDesignError::Cancelled`]: evaluations under way finish, the others are
+/// skipped).
 pub fn design_table_sequence<E: std::error::Error + Send + 'static>(
     score: &(dyn Fn(&LaidSequence) -> Result<Vec<f64>, E> + Sync),
     starts: &[(String, TableCandidate)],
     settings: &TableDesignSettings,
-    progress: &(dyn Fn() + Sync),
+    progress: &(dyn Fn() -> std::ops::ControlFlow<()> + Sync),
 ) -> Result<TableDesign, TableDesignError<E>> {
-    let evaluate = |c: &TableCandidate| -> Result<Option<Scored>, E> {
+    let stop = std::sync::atomic::AtomicBool::new(false);
+    let evaluate = |c: &TableCandidate| -> Result<Option<Scored>, TableDesignError<E>> {
+        if stop.load(std::sync::atomic::Ordering::Relaxed) {
+            return Err(TableDesignError::Cancelled);
+        }
         let Some(laid) = c.laid(settings) else {
             return Ok(None);
         };
-        let ratios = score(&laid)?;
-        progress();
+        let ratios = score(&laid).map_err(TableDesignError::Score)?;
+        if progress().is_break() {
+            stop.store(true, std::sync::atomic::Ordering::Relaxed);
+            return Err(TableDesignError::Cancelled);
+        }
         Ok(Some(Scored {
             candidate: c.clone(),
             merit: merit(&ratios),
@@ -359,7 +371,7 @@ pub fn design_table_sequence<E: std::error::Error + Send + 'static>(
     let mut outcomes = Vec::new();
     let mut best: Option<(usize, Scored)> = None;
     for (label, start) in &all {
-        let Some(mut current) = evaluate(start).map_err(TableDesignError::Score)? else {
+        let Some(mut current) = evaluate(start)? else {
             continue;
         };
         let initial_worst = current.worst().1;
@@ -376,11 +388,8 @@ pub fn design_table_sequence<E: std::error::Error + Send + 'static>(
             let mut next: Option<Scored> = None;
             for batch in candidates.chunks(BATCH) {
                 evaluations += batch.len();
-                let scored: Vec<Option<Scored>> = batch
-                    .par_iter()
-                    .map(evaluate)
-                    .collect::<Result<_, E>>()
-                    .map_err(TableDesignError::Score)?;
+                let scored: Vec<Option<Scored>> =
+                    batch.par_iter().map(evaluate).collect::<Result<_, _>>()?;
                 next = scored
                     .into_iter()
                     .flatten()
@@ -492,6 +501,44 @@ mod tests {
         assert!(m >= 1.2f64.ln() && m <= 1.2f64.ln() + (4f64).ln() / SOFT_MAX_BETA);
     }
 
+    /// A `Break` from the progress stops the search: `Cancelled`, after fewer evaluations
+    /// than the whole search makes (those begun in the batch of the `Break` finish).
+    #[test]
+    fn prop_a_break_stops_the_table_design() {
+        let s = settings();
+        let score = |l: &LaidSequence| -> Result<Vec<f64>, std::fmt::Error> {
+            Ok(l.turns.iter().map(|t| 1.0 + t.dwell_before_s).collect())
+        };
+        let start = TableCandidate::even(vec![TableTurn {
+            axis: 0,
+            quarters: 1,
+        }]);
+        let starts = [("one".to_string(), start)];
+        let all = std::sync::atomic::AtomicUsize::new(0);
+        design_table_sequence(&score, &starts, &s, &|| {
+            all.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+            std::ops::ControlFlow::Continue(())
+        })
+        .unwrap();
+        let all = all.into_inner();
+        let told = std::sync::atomic::AtomicUsize::new(0);
+        let e = design_table_sequence(&score, &starts, &s, &|| {
+            let n = told.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1;
+            if n >= 3 {
+                std::ops::ControlFlow::Break(())
+            } else {
+                std::ops::ControlFlow::Continue(())
+            }
+        })
+        .unwrap_err();
+        assert!(matches!(e, TableDesignError::Cancelled), "{e}");
+        let told = told.into_inner();
+        assert!(
+            (3..=3 + BATCH).contains(&told) && told < all,
+            "{told} of {all}"
+        );
+    }
+
     /// A separable score whose best sequence is known: each axis wants exactly one half turn
     /// (a quarter turn counts 0.3 of one), and a longer first dwell lowers a ratio that stays
     /// below the others. The search must find three half
@@ -512,7 +559,13 @@ mod tests {
             axis: 0,
             quarters: 1,
         }]);
-        let d = design_table_sequence(&score, &[("one".into(), start)], &s, &|| {}).unwrap();
+        let d = design_table_sequence(
+            &score,
+            &[("one".into(), start)],
+            &s,
+            &crate::progress::go_on,
+        )
+        .unwrap();
         let mut axes: Vec<usize> = d.laid.turns.iter().map(|t| t.turn.axis).collect();
         axes.sort_unstable();
         assert_eq!(axes, vec![0, 1, 2]);
@@ -531,7 +584,7 @@ mod tests {
                 }]),
             )],
             &s,
-            &|| {},
+            &crate::progress::go_on,
         )
         .unwrap();
         assert_eq!(again.best, d.best);

@@ -46,6 +46,9 @@ pub enum FilterError {
     NonFinite { t_s: f64 },
     #[error("invalid filter configuration: {0}")]
     Config(String),
+    /// The observer asked the run to stop ([`FilterObserver::stop_requested`]).
+    #[error("{}", crate::progress::CANCELLED)]
+    Cancelled,
 }
 
 impl FilterError {

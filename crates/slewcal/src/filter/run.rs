@@ -31,6 +31,11 @@ pub trait FilterObserver: Send {
         _p_post: &DMatrix<f64>,
     ) {
     }
+    /// Whether the run should stop: asked after every update, a `true` ends the run with
+    /// [`FilterError::Cancelled`].
+    fn stop_requested(&self) -> bool {
+        false
+    }
 }
 
 /// An observer that does nothing.
@@ -123,7 +128,8 @@ impl CovarianceLoop {
     }
 
     /// Propagate over the interval since the last measurement (told to `observer` first) and
-    /// update with `meas` at `t_s` (told to `observer` after).
+    /// update with `meas` at `t_s` (told to `observer` after; [`FilterError::Cancelled`] if it
+    /// then asks to stop).
     pub fn measure(
         &mut self,
         meas: &dyn Measurement,
@@ -137,6 +143,9 @@ impl CovarianceLoop {
         self.p_prior.copy_from(&self.p);
         let u = update(&mut self.p, meas, t_s, &mut self.upd)?;
         observer.on_update(t_s, meas, &self.p_prior, &self.p);
+        if observer.stop_requested() {
+            return Err(FilterError::Cancelled);
+        }
         Ok(u)
     }
 

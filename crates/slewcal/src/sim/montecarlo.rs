@@ -42,6 +42,9 @@ pub enum MonteCarloError {
         #[source]
         source: crate::sim::estimate::EstimateError,
     },
+    /// The progress callback stopped the Monte Carlo ([`crate::progress`]).
+    #[error("{}", crate::progress::CANCELLED)]
+    Cancelled,
 }
 
 /// What a Monte Carlo runs on, prepared by the caller (see `crate::study::montecarlo` for a
@@ -187,11 +190,12 @@ pub fn instrument_nees(
 }
 
 /// Run a Monte Carlo of `setup`. `progress` is called once per finished run (from worker
-/// threads).
+/// threads); a `Break` stops it ([`MonteCarloError::Cancelled`]: runs begun finish, the
+/// others are skipped).
 pub fn run_montecarlo(
     setup: &MonteCarloSetup<'_>,
     config: &MonteCarloConfig,
-    progress: &(dyn Fn() + Sync),
+    progress: &(dyn Fn() -> std::ops::ControlFlow<()> + Sync),
 ) -> Result<MonteCarloReport, MonteCarloError> {
     if config.runs == 0 {
         return Err(MonteCarloError::NoRuns);
@@ -227,7 +231,11 @@ pub fn run_montecarlo(
     };
     let axes = flight.map(|f| f.miss_axes());
     let profile = setup.profile;
+    let stop = std::sync::atomic::AtomicBool::new(false);
     let one_run = |k: usize| -> Result<RunResult, MonteCarloError> {
+        if stop.load(std::sync::atomic::Ordering::Relaxed) {
+            return Err(MonteCarloError::Cancelled);
+        }
         let mut rng = run_rng(config.seed, k as u64);
         let truth = draw_truth(model, &mut rng);
         let data = simulate(system, profile, duration, &truth, &opts, &mut rng);
@@ -264,7 +272,10 @@ pub fn run_montecarlo(
                 }
             }
         }
-        progress();
+        if progress().is_break() {
+            stop.store(true, std::sync::atomic::Ordering::Relaxed);
+            return Err(MonteCarloError::Cancelled);
+        }
         Ok(RunResult {
             error,
             variance: est.p_final.diagonal(),

@@ -73,7 +73,13 @@ pub fn design_slew(
         vec![designed_mission(&missions, request.mission.as_deref())?]
     };
     let design = if request.joint {
-        joint_calibration(&scenario, &system, &missions, &|| {}, on_evaluation)?
+        joint_calibration(
+            &scenario,
+            &system,
+            &missions,
+            &crate::progress::go_on,
+            on_evaluation,
+        )?
     } else {
         designed_calibration(
             &scenario,
@@ -81,7 +87,7 @@ pub fn design_slew(
             "optimized_slew",
             designed_for[0],
             &missions,
-            &|| {},
+            &crate::progress::go_on,
             on_evaluation,
         )?
     };
@@ -95,7 +101,7 @@ pub fn design_slew(
                     name,
                     m,
                     &missions,
-                    &|| {},
+                    &crate::progress::go_on,
                     None,
                 )?);
             }
@@ -105,7 +111,7 @@ pub fn design_slew(
                 &system,
                 name,
                 &missions,
-                &|| {},
+                &crate::progress::go_on,
             )?);
         }
     }

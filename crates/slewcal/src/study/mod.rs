@@ -74,6 +74,9 @@ pub enum StudyError {
     /// A designed calibration's run kept no rate history (a designer that decided nothing).
     #[error("calibration `{name}`: the designer returned no rate history")]
     NoDesignedSlew { name: String },
+    /// The progress callback stopped the run ([`crate::progress`]).
+    #[error("{}", crate::progress::CANCELLED)]
+    Cancelled,
 }
 
 /// The mission of a run designed for every mission together (`design_for = "joint"`).

@@ -9,13 +9,13 @@ use crate::study::StudyError;
 
 /// Run a Monte Carlo of calibration `name` of `scenario` (a designed slew for `mission`,
 /// default the first listed). `progress` is called once per finished run (from worker
-/// threads).
+/// threads); a `Break` stops it ([`StudyError::Cancelled`]).
 pub fn run_montecarlo(
     scenario: &Scenario,
     name: &str,
     mission: Option<&str>,
     config: &MonteCarloConfig,
-    progress: &(dyn Fn() + Sync),
+    progress: &(dyn Fn() -> std::ops::ControlFlow<()> + Sync),
 ) -> Result<MonteCarloReport, StudyError> {
     scenario.validate()?;
     if config.runs == 0 {
@@ -43,7 +43,47 @@ pub fn run_montecarlo(
         flight: flight.as_ref(),
         missions: &missions,
     };
-    Ok(crate::sim::montecarlo::run_montecarlo(
-        &setup, config, progress,
-    )?)
+    crate::sim::montecarlo::run_montecarlo(&setup, config, progress).map_err(|e| match e {
+        crate::sim::montecarlo::MonteCarloError::Cancelled => StudyError::Cancelled,
+        e => e.into(),
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::ops::ControlFlow;
+    use std::sync::atomic::{AtomicUsize, Ordering};
+
+    /// A `Break` from the progress stops the Monte Carlo: `Cancelled`; the runs under way
+    /// finish (one per worker at most), the others are skipped.
+    #[test]
+    fn prop_a_break_stops_the_montecarlo_before_its_other_runs() {
+        let config = MonteCarloConfig {
+            runs: 200,
+            missions: false,
+            ..MonteCarloConfig::default()
+        };
+        let told = AtomicUsize::new(0);
+        let e = run_montecarlo(
+            &Scenario::default(),
+            "baseball_stitch",
+            None,
+            &config,
+            &|| {
+                if told.fetch_add(1, Ordering::Relaxed) + 1 >= 2 {
+                    ControlFlow::Break(())
+                } else {
+                    ControlFlow::Continue(())
+                }
+            },
+        )
+        .unwrap_err();
+        assert!(matches!(e, StudyError::Cancelled), "{e}");
+        let told = told.into_inner();
+        assert!(
+            (2..=2 + rayon::current_num_threads()).contains(&told),
+            "{told} runs told"
+        );
+    }
 }

@@ -13,6 +13,7 @@ use crate::filter::{prior_covariance, CalibrationRecord, FilterError, FilterObse
 use crate::mission::{miss_covectors, solve_for_range, Flight, MissCovectors, MissionRun};
 use crate::model::instrument::ErrorModel;
 use crate::model::measurement::Measurement;
+use crate::progress::{go_on, ControlFlow};
 use crate::scenario::{Scenario, ScenarioError};
 use nalgebra::DMatrix;
 
@@ -132,7 +133,7 @@ pub fn run_calibration_for_missions(
     missions: &[MissionRun],
 ) -> Result<CalibrationRun, StudyError> {
     scenario.validate()?;
-    calibration_for_missions(scenario, system, name, missions, &|| {})
+    calibration_for_missions(scenario, system, name, missions, &go_on)
 }
 
 pub(super) fn calibration_for_missions(
@@ -140,7 +141,7 @@ pub(super) fn calibration_for_missions(
     system: &System,
     name: &str,
     missions: &[MissionRun],
-    on_fix: &(dyn Fn() + Sync),
+    on_fix: &(dyn Fn() -> ControlFlow<()> + Sync),
 ) -> Result<CalibrationRun, StudyError> {
     let profile = scenario
         .profile(name, system)
@@ -181,9 +182,9 @@ pub fn run_calibration_judged(
     let (_, missions) = solve_missions(scenario, system)?;
     if kind.designed() {
         let m = designed_mission(&missions, mission)?;
-        designed_calibration(scenario, system, name, m, &missions, &|| {}, None)
+        designed_calibration(scenario, system, name, m, &missions, &go_on, None)
     } else {
-        calibration_for_missions(scenario, system, name, &missions, &|| {})
+        calibration_for_missions(scenario, system, name, &missions, &go_on)
     }
 }
 
@@ -221,7 +222,7 @@ pub fn run_designed_calibration(
     missions: &[MissionRun],
 ) -> Result<CalibrationRun, StudyError> {
     scenario.validate()?;
-    designed_calibration(scenario, system, name, mission, missions, &|| {}, None)
+    designed_calibration(scenario, system, name, mission, missions, &go_on, None)
 }
 
 pub(super) fn designed_calibration(
@@ -230,7 +231,7 @@ pub(super) fn designed_calibration(
     name: &str,
     mission: &MissionRun,
     missions: &[MissionRun],
-    on_fix: &(dyn Fn() + Sync),
+    on_fix: &(dyn Fn() -> ControlFlow<()> + Sync),
     on_evaluation: Option<EvaluationProgress>,
 ) -> Result<CalibrationRun, StudyError> {
     let designer = designer_for(scenario, system, name, mission)?;
@@ -265,7 +266,7 @@ fn run_designer(
     mut designer: Box<dyn Designer>,
     designed: Designed<'_>,
     missions: &[MissionRun],
-    on_fix: &(dyn Fn() + Sync),
+    on_fix: &(dyn Fn() -> ControlFlow<()> + Sync),
     on_evaluation: Option<EvaluationProgress>,
 ) -> Result<CalibrationRun, StudyError> {
     if let Some(p) = on_evaluation {
@@ -299,7 +300,7 @@ pub(super) fn joint_calibration(
     scenario: &Scenario,
     system: &System,
     missions: &[MissionRun],
-    on_fix: &(dyn Fn() + Sync),
+    on_fix: &(dyn Fn() -> ControlFlow<()> + Sync),
     on_evaluation: Option<EvaluationProgress>,
 ) -> Result<CalibrationRun, StudyError> {
     let form = scenario.optimal_slew.design_covector;
@@ -405,8 +406,9 @@ type RunFn<'a> = &'a mut dyn FnMut(
 struct RunObserver<'a> {
     index: IndexObserver<'a>,
     info: InformationObserver,
-    /// Told after every fix (progress).
-    on_fix: &'a (dyn Fn() + Sync),
+    /// Told after every fix (progress); a `Break` stops the run at once.
+    on_fix: &'a (dyn Fn() -> ControlFlow<()> + Sync),
+    stop: bool,
 }
 
 impl FilterObserver for RunObserver<'_> {
@@ -422,7 +424,10 @@ impl FilterObserver for RunObserver<'_> {
     ) {
         self.index.on_update(t_s, meas, prior, post);
         self.info.on_update(t_s, meas, prior, post);
-        (self.on_fix)();
+        self.stop = (self.on_fix)().is_break();
+    }
+    fn stop_requested(&self) -> bool {
+        self.stop
     }
 }
 
@@ -433,7 +438,7 @@ pub(super) fn run_observed(
     system: &System,
     name: &str,
     missions: &[MissionRun],
-    on_fix: &(dyn Fn() + Sync),
+    on_fix: &(dyn Fn() -> ControlFlow<()> + Sync),
     run: RunFn<'_>,
 ) -> Result<CalibrationRun, StudyError> {
     let p0 = prior_covariance(system);
@@ -449,10 +454,14 @@ pub(super) fn run_observed(
         },
         info: InformationObserver::new(system.model.prior_sigma()),
         on_fix,
+        stop: false,
     };
-    let record = run(p0, &mut observer).map_err(|source| StudyError::Filter {
-        name: name.to_string(),
-        source,
+    let record = run(p0, &mut observer).map_err(|source| match source {
+        FilterError::Cancelled => StudyError::Cancelled,
+        source => StudyError::Filter {
+            name: name.to_string(),
+            source,
+        },
     })?;
     // λᵀ J⁺ λ (eq. 4.15) for every mission covector, instrument part only (§6.2).
     let mut named = Vec::new();
@@ -489,7 +498,7 @@ pub(super) fn run_observed(
 /// Validate the scenario and run every calibration it lists, in order; a designed slew once
 /// per mission.
 pub fn run_study(scenario: &Scenario) -> Result<Study, StudyError> {
-    run_study_with_progress(scenario, &|| {})
+    run_study_with_progress(scenario, &go_on)
 }
 
 /// How many units [`run_study_with_progress`] reports for a valid scenario: one per fix of
@@ -520,10 +529,11 @@ pub fn study_units(scenario: &Scenario) -> u64 {
 }
 
 /// [`run_study`], calling `on_unit` after every fix of every calibration run (see
-/// [`study_units`]); the caller shows progress, the library never prints.
+/// [`study_units`]); the caller shows progress, the library never prints. A `Break` from
+/// `on_unit` stops the study at that fix: [`StudyError::Cancelled`] ([`crate::progress`]).
 pub fn run_study_with_progress(
     scenario: &Scenario,
-    on_unit: &(dyn Fn() + Sync),
+    on_unit: &(dyn Fn() -> ControlFlow<()> + Sync),
 ) -> Result<Study, StudyError> {
     scenario.validate()?;
     let system = scenario.system()?;
@@ -730,12 +740,33 @@ mod tests {
         );
     }
 
+    /// A `Break` from the progress stops the study at that fix: `Cancelled`, no fix after it.
+    #[test]
+    fn prop_a_break_stops_the_study_at_that_fix() {
+        let mut scenario = Scenario::default();
+        scenario.study.calibrations = vec!["baseball_stitch".into(), "six_position".into()];
+        let told = std::sync::atomic::AtomicU64::new(0);
+        let e = run_study_with_progress(&scenario, &|| {
+            let n = told.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1;
+            if n == 5 {
+                ControlFlow::Break(())
+            } else {
+                ControlFlow::Continue(())
+            }
+        })
+        .unwrap_err();
+        assert!(matches!(e, StudyError::Cancelled), "{e}");
+        assert_eq!(told.into_inner(), 5);
+        assert!(study_units(&scenario) > 100);
+    }
+
     #[test]
     fn study_units_count_every_fix_of_every_run() {
         let scenario = Scenario::default();
         let count = std::sync::atomic::AtomicU64::new(0);
         run_study_with_progress(&scenario, &|| {
             count.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+            ControlFlow::Continue(())
         })
         .unwrap();
         assert_eq!(count.into_inner(), study_units(&scenario));

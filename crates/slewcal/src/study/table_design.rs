@@ -134,11 +134,12 @@ fn final_sigma(scenario: &Scenario) -> Result<DVector<f64>, StudyError> {
 }
 
 /// Design the sequence of `scenario` (a rate-table scenario) under its `[table_design]`;
-/// `progress` is told after every covariance run.
+/// `progress` is told after every covariance run; a `Break` stops the design
+/// ([`StudyError::Cancelled`]).
 pub fn design_table(
     scenario: &Scenario,
     request: &TableDesignRequest,
-    progress: &(dyn Fn() + Sync),
+    progress: &(dyn Fn() -> std::ops::ControlFlow<()> + Sync),
 ) -> Result<TableDesignOutcome, StudyError> {
     if scenario.fixture.kind != "rate_table" {
         return Err(ScenarioError::range(
@@ -224,6 +225,7 @@ pub fn design_table(
     }
     let settings_error = |e: TableDesignError<StudyError>| match e {
         TableDesignError::Score(e) => e,
+        TableDesignError::Cancelled => StudyError::Cancelled,
         TableDesignError::Settings(m) => StudyError::Argument {
             name: "table_design".into(),
             value: format!(

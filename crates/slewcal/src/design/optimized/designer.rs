@@ -240,10 +240,9 @@ impl Designer for OptimizedSlew {
             &self.missions,
             &starts,
             &settings,
-            &|| {
-                if let Some(p) = &progress {
-                    p();
-                }
+            &|| match &progress {
+                Some(p) => p(),
+                None => std::ops::ControlFlow::Continue(()),
             },
         )
         .map_err(|e| match e {

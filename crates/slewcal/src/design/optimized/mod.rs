@@ -40,6 +40,7 @@ use argmin::solver::quasinewton::LBFGS;
 use nalgebra::{DMatrix, DVector, Matrix3, Vector3};
 use rand::{Rng, SeedableRng};
 use rayon::prelude::*;
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Mutex;
 
 mod designer;
@@ -223,8 +224,11 @@ struct Problem<'a> {
     /// The lowest cost evaluated so far and its parameters (kept if a later evaluation fails).
     lowest: Mutex<Option<(f64, Vec<f64>)>>,
     evaluations: Mutex<usize>,
-    /// Told after every evaluation.
-    progress: &'a (dyn Fn() + Sync),
+    /// Told at every evaluation; a `Break` sets `stop`.
+    progress: &'a (dyn Fn() -> std::ops::ControlFlow<()> + Sync),
+    /// Set once the progress asked the design to stop: every evaluation of every problem
+    /// of the design fails with [`FilterError::Cancelled`] from then on.
+    stop: &'a AtomicBool,
 }
 
 impl Problem<'_> {
@@ -317,13 +321,19 @@ impl Problem<'_> {
     /// The cost (objective plus the acceleration penalty) and its gradient with respect to the
     /// free parameters y, counted and cached (argmin asks for the two separately).
     fn evaluate(&self, y: &[f64]) -> Result<(f64, Vec<f64>), FilterError> {
+        if self.stop.load(Ordering::Relaxed) {
+            return Err(FilterError::Cancelled);
+        }
         if let Some(e) = self.cache.lock().expect("not poisoned").as_ref() {
             if e.y.as_slice() == y {
                 return Ok((e.cost, e.gradient.clone()));
             }
         }
         *self.evaluations.lock().expect("not poisoned") += 1;
-        (self.progress)();
+        if (self.progress)().is_break() {
+            self.stop.store(true, Ordering::Relaxed);
+            return Err(FilterError::Cancelled);
+        }
         let l = self.settings.rate_limit_rad_s;
         let rates = self.rates(y);
         let rotations = self.rotations(y);
@@ -439,11 +449,13 @@ pub fn optimize_slew(
         missions,
         starts,
         settings,
-        &|| {},
+        &crate::progress::go_on,
     )
 }
 
-/// [`optimize_slew`], telling `progress` after every objective-and-gradient evaluation.
+/// [`optimize_slew`], telling `progress` at every objective-and-gradient evaluation; a
+/// `Break` stops the design (`OptimizeError::Filter(FilterError::Cancelled)`: descents
+/// under way stop at their next evaluation, starts not begun are skipped).
 #[allow(clippy::too_many_arguments)]
 pub fn optimize_slew_with_progress(
     system: &System,
@@ -453,7 +465,7 @@ pub fn optimize_slew_with_progress(
     missions: &[DesignMission],
     starts: &[SlewStart],
     settings: &OptimizeSettings,
-    progress: &(dyn Fn() + Sync),
+    progress: &(dyn Fn() -> std::ops::ControlFlow<()> + Sync),
 ) -> Result<OptimizedDesign, OptimizeError> {
     let k = settings.knot_times_s.len();
     if k < 2 || settings.knot_times_s[0] != 0.0 {
@@ -468,6 +480,11 @@ pub fn optimize_slew_with_progress(
         .iter()
         .map(|m| (m.weight_matrix(system), m.weight))
         .collect();
+    let stop = AtomicBool::new(false);
+    let cancelled = || {
+        stop.load(Ordering::Relaxed)
+            .then_some(OptimizeError::Filter(FilterError::Cancelled))
+    };
     // A problem with its own cache and count (one per start and per set of jump times,
     // sharing the system).
     let problem = |settings: &OptimizeSettings| Problem {
@@ -481,6 +498,7 @@ pub fn optimize_slew_with_progress(
         lowest: Mutex::new(None),
         evaluations: Mutex::new(0),
         progress,
+        stop: &stop,
     };
     let l = settings.rate_limit_rad_s;
     let nj = settings.reorient_times_s.len();
@@ -526,6 +544,9 @@ pub fn optimize_slew_with_progress(
         .par_iter()
         .map(|start| descend(&problem(settings), start))
         .collect();
+    if let Some(e) = cancelled() {
+        return Err(e);
+    }
     let mut starts_out: Vec<StartOutcome> = Vec::new();
     let mut best: Option<(usize, Best)> = None;
     let mut first_error = None;
@@ -569,7 +590,11 @@ pub fn optimize_slew_with_progress(
         });
     };
     let best_cost = starts_out[best_index].final_objective;
-    let searched = times::search_jump_times(&problem, settings, best, best_cost)?;
+    let searched = times::search_jump_times(&problem, settings, best, best_cost);
+    if let Some(e) = cancelled() {
+        return Err(e);
+    }
+    let searched = searched?;
     let best = searched.best;
     let times = searched.times;
     let Best {
@@ -637,6 +662,9 @@ fn descend(own: &Problem<'_>, start: &Start) -> Result<StartResult, OptimizeErro
             (y, 0, Some(why))
         }
     };
+    if own.stop.load(Ordering::Relaxed) {
+        return Err(FilterError::Cancelled.into());
+    }
     let mut rates = own.rates(&best_y);
     repair(&mut rates, settings);
     let rotations = own.rotations(&best_y);
