@@ -1,14 +1,17 @@
 """The Python package against the command line: the same numbers, from the same library.
 
-The CLI is found as $SLEWCAL_CLI, else `slewcal` on PATH, else the workspace's
-target/{release,debug}/slewcal (built by `cargo build -p slewcal-cli`).
+The CLI is found as $SLEWCAL_CLI, else the workspace's target/release/slewcal, else its
+target/debug/slewcal (built by `cargo build -p slewcal-cli`), else `slewcal` on PATH.
 """
 
 import csv
 import json
 import os
 import shutil
+import signal
 import subprocess
+import threading
+import time
 from pathlib import Path
 
 import numpy as np
@@ -124,18 +127,88 @@ def test_mission_is_the_cli_mission():
     assert slewcal.mission(slewcal.Scenario.default()) == json.loads(run.stdout)
 
 
-def test_progress_callback_is_called_and_can_stop_the_run():
+def test_progress_counts_every_fix_and_its_exception_stops_the_study():
     s = slewcal.Scenario.default()
     s["study.calibrations"] = ["baseball_stitch"]
     calls = []
     slewcal.run_study(s, progress=calls.append)
-    assert calls and calls == list(range(1, len(calls) + 1))
+    # One tick per fix of the 30 s stitch (the CLI's sigma CSV has the same rows, less t = 0).
+    assert len(calls) > 50 and calls == list(range(1, len(calls) + 1))
+
+    seen = []
 
     def stop(n):
-        raise RuntimeError(f"stopped at {n}")
+        seen.append(n)
+        if n == 3:
+            raise RuntimeError(f"stopped at {n}")
 
-    with pytest.raises(RuntimeError, match="stopped at 1"):
+    with pytest.raises(RuntimeError, match="stopped at 3"):
         slewcal.run_study(s, progress=stop)
+    assert seen == [1, 2, 3]  # never called after its exception
+
+
+def montecarlo_seconds_per_run(s):
+    """Time of a 4-run Monte Carlo over 4 (an overestimate: it includes the fixed setup)."""
+    t = time.perf_counter()
+    slewcal.montecarlo(s, "baseball_stitch", runs=4, seed=2)
+    return (time.perf_counter() - t) / 4
+
+
+def test_an_exception_in_progress_stops_the_montecarlo_early():
+    s = slewcal.Scenario.default()
+    runs = 400
+    full_s = runs * montecarlo_seconds_per_run(s)
+    seen = []
+
+    def stop(n):
+        seen.append(n)
+        if n == 2:
+            raise ValueError("enough")
+
+    t = time.perf_counter()
+    with pytest.raises(ValueError, match="enough"):
+        slewcal.montecarlo(s, "baseball_stitch", runs=runs, seed=2, progress=stop)
+    elapsed = time.perf_counter() - t
+    assert seen == [1, 2]
+    # The runs under way finish, the others are skipped: far less than the whole run.
+    assert elapsed < 0.2 * full_s, (elapsed, full_s)
+
+
+def test_ctrl_c_stops_a_montecarlo_without_a_callback():
+    s = slewcal.Scenario.default()
+    runs = 400
+    full_s = runs * montecarlo_seconds_per_run(s)
+    # SIGINT from another thread: Python runs its handler on the main thread, which waits
+    # in the library call and polls for it.
+    timer = threading.Timer(0.2, os.kill, (os.getpid(), signal.SIGINT))
+    t = time.perf_counter()
+    timer.start()
+    try:
+        with pytest.raises(KeyboardInterrupt):
+            slewcal.montecarlo(s, "baseball_stitch", runs=runs, seed=2)
+    finally:
+        timer.cancel()
+    elapsed = time.perf_counter() - t
+    assert elapsed < 0.2 * full_s + 0.2, (elapsed, full_s)
+
+
+def test_an_exception_in_progress_stops_the_design_at_its_next_evaluation():
+    s = slewcal.Scenario.default()
+    seen = []
+
+    def stop(n):
+        seen.append(n)
+        if n == 3:
+            raise RuntimeError("design stopped")
+
+    t = time.perf_counter()
+    with pytest.raises(RuntimeError, match="design stopped"):
+        slewcal.design(s, mission="slewing", progress=stop)
+    elapsed = time.perf_counter() - t
+    assert seen == [1, 2, 3]
+    # The whole design makes about a thousand evaluations (`slewcal design --mission
+    # slewing`, several seconds); a stopped one ends after the evaluations under way.
+    assert elapsed < 3.0, elapsed
 
 
 def test_readme_python_session_runs():
@@ -145,3 +218,176 @@ def test_readme_python_session_runs():
     exec(compile(session, "README.md", "exec"), namespace)
     assert namespace["d"]["slew"].shape[1] == 4
     assert namespace["sigma"].shape[1] == len(namespace["study"].states)
+
+
+def run_cli(*args, ok=(0,)):
+    run = subprocess.run([cli(), "--quiet", *args], capture_output=True, text=True)
+    assert run.returncode in ok, run.stderr
+    return run
+
+
+def read_csv(path):
+    with open(path) as f:
+        rows = list(csv.reader(f))
+    # float() reads the CSV's round-trip digits back to the same doubles.
+    return rows[0], np.array(rows[1:], dtype=float)
+
+
+def test_observe_is_the_cli_observe():
+    run = run_cli("observe", "--calibration", "baseball_stitch", "--json")
+    got = slewcal.observe(slewcal.Scenario.default(), "baseball_stitch")
+    assert got == json.loads(run.stdout)
+    assert got["rank"] > 0
+
+
+@pytest.fixture(scope="module")
+def simulated(tmp_path_factory):
+    """The CLI's data set of the default scenario's baseball stitch, seed 7, and the package's."""
+    out = tmp_path_factory.mktemp("sim")
+    run_cli("simulate", "--calibration", "baseball_stitch", "--seed", "7", "--out", str(out))
+    sim = slewcal.simulate(slewcal.Scenario.default(), "baseball_stitch", seed=7)
+    return out, sim
+
+
+def test_simulate_is_the_cli_simulate(simulated):
+    out, sim = simulated
+    header, imu = read_csv(out / "imu.csv")
+    assert sim["imu_columns"] == header and sim["imu_format"] == "rates"
+    assert sim["imu"].shape == imu.shape and imu.shape[1] == 7
+    np.testing.assert_array_equal(sim["imu"], imu)
+    header, fixes = read_csv(out / "fixes.csv")
+    assert sim["fixes_columns"] == header
+    np.testing.assert_array_equal(sim["fixes"], fixes)
+    assert sim["truth"] == json.loads((out / "truth.json").read_text())
+    assert sim["static_intervals"].shape == (0, 2)  # the centrifuge has no static intervals
+    # Another seed is another record.
+    other = slewcal.simulate(slewcal.Scenario.default(), "baseball_stitch", seed=8)
+    assert not np.array_equal(other["imu"], sim["imu"])
+
+
+def test_estimate_is_the_cli_estimate_of_the_same_record(simulated, tmp_path):
+    out, sim = simulated
+    run = run_cli(
+        "estimate", "--imu", str(out / "imu.csv"), "--fixes", str(out / "fixes.csv"),
+        "--calibration", "baseball_stitch", "--out", str(tmp_path), "--json",
+        ok=(0, 3),
+    )
+    cli_estimate = json.loads(run.stdout)
+    got = slewcal.estimate(
+        slewcal.Scenario.default(), sim["imu"], fixes=sim["fixes"], calibration="baseball_stitch"
+    )
+    # Only the sources' names differ: files for the CLI, arrays for the package.
+    for key, cli_value, py_value in (
+        ("imu_file", str(out / "imu.csv"), "(array)"),
+        ("fixes_file", str(out / "fixes.csv"), "(array)"),
+    ):
+        assert cli_estimate.pop(key) == cli_value
+        assert got["estimate"].pop(key) == py_value
+    assert got["estimate"] == cli_estimate
+    assert got["calibration"] == json.loads((tmp_path / "calibration.json").read_text())
+    assert len(got["estimate"]["states"]) > 0
+
+
+def test_estimate_names_the_bad_row_and_column(simulated):
+    _, sim = simulated
+    s = slewcal.Scenario.default()
+    imu = sim["imu"].copy()
+    imu[5, 0] = imu[4, 0]  # a repeated time
+    with pytest.raises(ValueError, match=r"imu row 5, column `time_s`: time .* repeats"):
+        slewcal.estimate(s, imu, fixes=sim["fixes"])
+    imu = sim["imu"].copy()
+    imu[3, 2] = np.nan
+    with pytest.raises(ValueError, match=r"imu row 3, column `gyro_y_rad_s`.*not a finite"):
+        slewcal.estimate(s, imu, fixes=sim["fixes"])
+    with pytest.raises(ValueError, match=r"imu: an array of shape \(n, 7\)"):
+        slewcal.estimate(s, sim["imu"][:, :6], fixes=sim["fixes"])
+    with pytest.raises(ValueError, match=r"fixes row 0, column `time_s`.*outside the IMU"):
+        slewcal.estimate(s, sim["imu"], fixes=sim["fixes"] - [1e4, 0, 0, 0])
+    with pytest.raises(ValueError, match="^fixes: no fixes"):
+        slewcal.estimate(s, sim["imu"])
+    with pytest.raises(ValueError, match="static_intervals: .*rate_table"):
+        slewcal.estimate(s, sim["imu"], fixes=sim["fixes"], static_intervals=[(1.0, 2.0)])
+    with pytest.raises(ValueError, match="imu_format"):
+        slewcal.estimate(s, sim["imu"], fixes=sim["fixes"], imu_format="rate")
+
+
+def test_rate_table_static_intervals_are_the_cli_static_csv(tmp_path):
+    s = slewcal.Scenario.from_toml(
+        '[study]\ncalibrations = ["table_sequence"]\n[fixture]\nkind = "rate_table"\n'
+    )
+    path = tmp_path / "s.toml"
+    path.write_text(s.to_toml())
+    out = tmp_path / "sim"
+    run_cli("simulate", str(path), "--calibration", "table_sequence", "--seed", "3", "--out", str(out))
+    sim = slewcal.simulate(s, "table_sequence", seed=3)
+    header, static = read_csv(out / "static.csv")
+    assert sim["static_columns"] == header
+    np.testing.assert_array_equal(sim["static_intervals"], static)
+    np.testing.assert_array_equal(sim["imu"], read_csv(out / "imu.csv")[1])
+    assert sim["fixes"].shape == (0, 4) and len(sim["static_intervals"]) > 0
+    # The estimate on the static intervals given, and on those the detector finds.
+    for given in (True, False):
+        args = ["--static", str(out / "static.csv")] if given else []
+        run = run_cli(
+            "estimate", str(path), "--imu", str(out / "imu.csv"), *args,
+            "--out", str(tmp_path / "est"), "--json", ok=(0, 3),
+        )
+        cli_estimate = json.loads(run.stdout)
+        got = slewcal.estimate(
+            s, sim["imu"], static_intervals=sim["static_intervals"] if given else None
+        )["estimate"]
+        assert cli_estimate.pop("imu_file") == str(out / "imu.csv")
+        assert got.pop("imu_file") == "(array)"
+        if given:
+            assert cli_estimate.pop("static_source") == str(out / "static.csv")
+            assert got.pop("static_source") == "(array)"
+        else:
+            assert got["static_source"] == "detector"
+        assert got["zupts"] > 0
+        assert got == cli_estimate
+
+
+def test_montecarlo_is_the_cli_montecarlo(tmp_path):
+    run = run_cli(
+        "montecarlo", "--calibration", "baseball_stitch", "--runs", "3", "--seed", "5",
+        "--out", str(tmp_path), "--json", ok=(0, 3),
+    )
+    calls = []
+    got = slewcal.montecarlo(
+        slewcal.Scenario.default(), "baseball_stitch", runs=3, seed=5, progress=calls.append
+    )
+    assert got == json.loads(run.stdout)
+    assert got["runs"] == 3 and calls == [1, 2, 3]
+
+
+def test_every_export_has_a_stub_and_a_docstring():
+    import ast
+
+    stub = ast.parse((Path(slewcal.__file__).parent / "__init__.pyi").read_text())
+    stubbed = {
+        n.name: n for n in stub.body if isinstance(n, (ast.FunctionDef, ast.ClassDef))
+    }
+    for name in slewcal.__all__:
+        if name == "__version__":
+            continue
+        assert name in stubbed, f"{name} has no stub"
+        assert ast.get_docstring(stubbed[name]), f"{name}'s stub has no docstring"
+        assert getattr(slewcal, name).__doc__, f"{name} has no docstring"
+
+
+def test_numpy_integers_stay_integers_and_a_dict_is_refused():
+    s = slewcal.Scenario.default()
+    key = "centrifuge.fixes_per_revolution"
+    assert isinstance(s[key], int)
+    s[key] = np.int64(4)
+    assert s[key] == 4 and isinstance(s[key], int)
+    assert "fixes_per_revolution = 4\n" in s.to_toml()
+    s["centrifuge.arm_length_m"] = np.float64(7.5)
+    assert s["centrifuge.arm_length_m"] == 7.5
+    s["study.calibrations"] = ("baseball_stitch",)
+    assert s["study.calibrations"] == ["baseball_stitch"]
+    with pytest.raises(ValueError, match=r"scenario key `study\.calibrations`.*not dict"):
+        s["study.calibrations"] = {"baseball_stitch": 1}
+    assert s["study.calibrations"] == ["baseball_stitch"]
+    with pytest.raises(ValueError, match=r"scenario key `centrifuge\.arm_length_m`.*not set"):
+        s["centrifuge.arm_length_m"] = {1.0}

@@ -1,8 +1,11 @@
 """slewcal: design, judge and fit IMU calibrations (centrifuge, rate table).
 
 The Python layer over the slewcal Rust library; the physics, and every number, are the
-library's (the same as the `slewcal` command line prints). Long runs release the GIL, take an
-optional ``progress(n)`` callback, and stop with KeyboardInterrupt on Ctrl-C.
+library's (the same as the `slewcal` command line prints). Every call releases the GIL. The
+long ones (run_study, design, montecarlo) take an optional ``progress(n)`` callback, told
+after every fix, design evaluation or Monte Carlo run: an exception it raises, or the
+KeyboardInterrupt of Ctrl-C, stops the run at its next unit and is raised. observe, simulate
+and estimate take no callback and run to their end.
 
     >>> import slewcal
     >>> s = slewcal.Scenario.default()
@@ -11,6 +14,28 @@ optional ``progress(n)`` callback, and stop with KeyboardInterrupt on Ctrl-C.
     >>> study.sigma("baseball_stitch").shape        # (times, states)
 """
 
-from ._slewcal import Scenario, Study, run_study, mission, design, __version__
+from ._slewcal import (
+    Scenario,
+    Study,
+    run_study,
+    mission,
+    design,
+    observe,
+    simulate,
+    estimate,
+    montecarlo,
+    __version__,
+)
 
-__all__ = ["Scenario", "Study", "run_study", "mission", "design", "__version__"]
+__all__ = [
+    "Scenario",
+    "Study",
+    "run_study",
+    "mission",
+    "design",
+    "observe",
+    "simulate",
+    "estimate",
+    "montecarlo",
+    "__version__",
+]

@@ -1,4 +1,4 @@
-from typing import Any, Callable, Optional
+from typing import Any, Callable, Optional, TypedDict
 import os
 
 import numpy as np
@@ -46,8 +46,14 @@ class Study:
     def index_columns(self, mission: str) -> list[str]:
         """The calibration of every column of `index(mission)`."""
 
-def run_study(scenario: Scenario, progress: Optional[Callable[[int], Any]] = None) -> Study:
-    """Run every calibration the scenario lists and judge them by its missions."""
+Progress = Optional[Callable[[int], Any]]
+"""``progress(n)``: called with n = 1, 2, … after every unit of work (from worker threads,
+one call at a time). An exception it raises, or the KeyboardInterrupt of Ctrl-C, stops the
+run at its next unit and is raised; it is not called again after that."""
+
+def run_study(scenario: Scenario, progress: Progress = None) -> Study:
+    """Run every calibration the scenario lists and judge them by its missions
+    (`slewcal study`); `progress` after every fix of every run."""
 
 def mission(scenario: Scenario) -> list[dict[str, Any]]:
     """Solve and fly the scenario's missions (`slewcal mission --json`)."""
@@ -59,6 +65,75 @@ def design(
     reorientations: int = 0,
     seed: Optional[int] = None,
     starts: Optional[int] = None,
-    progress: Optional[Callable[[int], Any]] = None,
+    progress: Progress = None,
 ) -> dict[str, Any]:
-    """Design one optimized slew (`slewcal design`): index_m2, design, slew, reorientations."""
+    """Design one optimized slew (`slewcal design`): index_m2, design, slew (rows time_s,
+    ω xyz rad/s), reorientations (rows time_s, rotation vector rad); `progress` after every
+    design evaluation (the comparison runs after the design are not interrupted)."""
+
+def observe(
+    scenario: Scenario, calibration: str, mission: Optional[str] = None
+) -> dict[str, Any]:
+    """Prior-free and information analysis of one calibration (`slewcal observe --json`)."""
+
+class Simulation(TypedDict):
+    imu: npt.NDArray[np.float64]
+    imu_columns: list[str]
+    imu_format: str
+    fixes: npt.NDArray[np.float64]
+    fixes_columns: list[str]
+    static_intervals: npt.NDArray[np.float64]
+    static_columns: list[str]
+    truth: dict[str, Any]
+    slew: npt.NDArray[np.float64]
+    reorientations: npt.NDArray[np.float64]
+
+def simulate(
+    scenario: Scenario,
+    calibration: str,
+    seed: int = 1,
+    mission: Optional[str] = None,
+    zero_errors: bool = False,
+    errors: Optional[dict[str, float]] = None,
+    noise: bool = True,
+) -> Simulation:
+    """Simulate a calibration on the nonlinear system (`slewcal simulate`): the IMU record
+    (columns `imu_columns`, as imu.csv), the fixes (as fixes.csv), a rate table's static
+    intervals (as static.csv), truth.json's content, a designed slew's rates and
+    reorientations. `errors` injects these instrument errors (by state name, the others
+    zero) instead of the prior's draw."""
+
+class EstimateResult(TypedDict):
+    estimate: dict[str, Any]
+    calibration: dict[str, Any]
+
+def estimate(
+    scenario: Scenario,
+    imu: npt.ArrayLike,
+    fixes: Optional[npt.ArrayLike] = None,
+    static_intervals: Optional[npt.ArrayLike] = None,
+    calibration: Optional[str] = None,
+    mission: Optional[str] = None,
+    imu_format: str = "rates",
+    passes: int = 1,
+    time_offset_s: float = 0.0,
+    max_gap_s: float = 0.0,
+) -> EstimateResult:
+    """Estimate every instrument error from recorded data (`slewcal estimate`): `imu` rows
+    as imu.csv's in `imu_format` ("rates" or "increments"), `fixes` rows (time_s, x_m, y_m,
+    z_m), `static_intervals` rows (start_s, end_s; on a rate table, else its detector).
+    ValueError names the argument, row and column of bad data. Returns estimate.json's and
+    calibration.json's content (`estimate["consistent"]` is False when the data do not fit
+    the model)."""
+
+def montecarlo(
+    scenario: Scenario,
+    calibration: str,
+    runs: int = 50,
+    seed: int = 1,
+    mission: Optional[str] = None,
+    passes: int = 1,
+    progress: Progress = None,
+) -> dict[str, Any]:
+    """Simulate and estimate `runs` times against the covariance analysis (`slewcal
+    montecarlo`): montecarlo_<calibration>.json's content; `progress` after every run."""
