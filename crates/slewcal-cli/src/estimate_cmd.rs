@@ -13,11 +13,11 @@ use slewcal::sim::files::{
     load_recorded, load_static_intervals, EstimateReport, EstimateSource, RecordedFile,
     RecordedFileError, ESTIMATE_JSON,
 };
-use slewcal::sim::pipeline::{
+use slewcal::sim::recorded::{ImuReadOptions, ImuReadReport, RecordedData};
+use slewcal::study::pipeline::{
     add_zero_velocity_updates, estimate_calibration, EstimateOutcome, EstimateRunError,
     ReferencesError, ZuptSource,
 };
-use slewcal::sim::recorded::{ImuReadOptions, ImuReadReport, RecordedData};
 use std::path::Path;
 
 /// The recorded-data set of an IMU file and a fixes file ([`load_recorded`]), with the

@@ -7,9 +7,9 @@ use crate::output::{prepare_dir, println, write_file};
 use slewcal::sim::files::{
     FIXES_CSV, IMU_CSV, REORIENT_CSV, SCENARIO_TOML, SLEW_CSV, STATIC_CSV, TRUTH_JSON,
 };
-use slewcal::sim::pipeline::{simulate_calibration, SimulateError, SimulateRequest, Simulation};
 use slewcal::sim::recorded::{format_fixes_csv, format_imu_csv, format_rate_csv};
 use slewcal::sim::static_intervals::format_static_csv;
+use slewcal::study::pipeline::{simulate_calibration, SimulateError, SimulateRequest, Simulation};
 use std::path::Path;
 
 #[allow(clippy::too_many_arguments)]

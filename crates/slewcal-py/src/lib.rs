@@ -677,7 +677,7 @@ fn simulate(
     let sim = py
         .allow_threads(move || {
             let system = s.system().map_err(|e| e.to_string())?;
-            let request = slewcal::sim::pipeline::SimulateRequest {
+            let request = slewcal::study::pipeline::SimulateRequest {
                 calibration: &calibration,
                 mission: mission.as_deref(),
                 seed,
@@ -685,9 +685,9 @@ fn simulate(
                 errors_toml: errors_toml.as_deref(),
                 noise,
             };
-            slewcal::sim::pipeline::simulate_calibration(&s, &system, &request).map_err(|e| match e
+            slewcal::study::pipeline::simulate_calibration(&s, &system, &request).map_err(|e| match e
             {
-                slewcal::sim::pipeline::SimulateError::Errors(e) => format!("errors: {e}"),
+                slewcal::study::pipeline::SimulateError::Errors(e) => format!("errors: {e}"),
                 e => e.to_string(),
             })
         })
@@ -797,7 +797,7 @@ fn estimate(
         .transpose()?;
     let s = scenario.inner.clone();
     let (report, calibration_file) = py.allow_threads(move || -> PyResult<_> {
-        use slewcal::sim::pipeline::{add_zero_velocity_updates, estimate_calibration, ZuptSource};
+        use slewcal::study::pipeline::{add_zero_velocity_updates, estimate_calibration, ZuptSource};
         let (imu, read) = slewcal::sim::recorded::read_imu_rows(format, &imu_rows, &options)
             .map_err(|e| rows_error("imu", imu_rows.len(), e))?;
         let fixes = match &fix_rows {
@@ -820,7 +820,7 @@ fn estimate(
         data.shift_time_s(time_offset_s);
         let zupts =
             add_zero_velocity_updates(&s, &mut data, given.as_deref()).map_err(|e| match e {
-                slewcal::sim::pipeline::ReferencesError::StaticWithoutZupts => {
+                slewcal::study::pipeline::ReferencesError::StaticWithoutZupts => {
                     PyValueError::new_err(format!("static_intervals: {e}"))
                 }
                 e => PyValueError::new_err(format!(

@@ -11,7 +11,6 @@ pub mod exports;
 pub mod files;
 pub mod impact;
 pub mod montecarlo;
-pub mod pipeline;
 pub mod recorded;
 pub mod sensor;
 pub mod static_intervals;

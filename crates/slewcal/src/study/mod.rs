@@ -10,7 +10,8 @@
 //! improvement, the miss statistics and budget of every mission and calibration). The rest by
 //! concern: running the calibrations and missions in [`run`] (re-exported here), the files a
 //! study writes in [`files`], a calibration made ready to fly again in [`prepare`], the Monte
-//! Carlo in [`montecarlo`] and the §3.3 orientation design in [`orient`].
+//! Carlo in [`montecarlo`], the §3.3 orientation design in [`orient`], and one calibration's
+//! simulated data set and its estimate from recorded data in [`pipeline`].
 
 use crate::analysis::Observability;
 use crate::filter::{CalibrationRecord, FilterError};
@@ -30,6 +31,7 @@ pub mod design;
 pub mod files;
 pub mod montecarlo;
 pub mod orient;
+pub mod pipeline;
 pub mod prepare;
 pub mod run;
 pub mod table_design;

@@ -2,18 +2,19 @@
 //! whole steps for the front ends (the command line's `simulate` and `estimate`, the Python
 //! package): what they do between reading their inputs and writing their outputs. No
 //! equations; the pieces are [`crate::sim::sensor`], [`crate::sim::static_intervals`],
-//! [`crate::sim::estimate`] and [`crate::study::prepare`].
+//! [`crate::sim::estimate`] and [`crate::study::prepare`] (hence here, on the study's floor,
+//! above `sim`).
 
-use super::estimate::{estimate_passes, Estimate, EstimateError};
-use super::files::{
+use crate::filter::System;
+use crate::scenario::Scenario;
+use crate::sim::estimate::{estimate_passes, Estimate, EstimateError};
+use crate::sim::files::{
     draw_injected_errors, injected_errors_from_toml, EstimateReport, EstimateSource,
     InjectedErrorsError, Truth,
 };
-use super::recorded::RecordedData;
-use super::sensor::{run_rng, simulate, SimOptions};
-use super::static_intervals::{detect_static, intervals_of, zupts_in, StaticInterval};
-use crate::filter::System;
-use crate::scenario::Scenario;
+use crate::sim::recorded::RecordedData;
+use crate::sim::sensor::{run_rng, simulate, SimOptions};
+use crate::sim::static_intervals::{detect_static, intervals_of, zupts_in, StaticInterval};
 use crate::study::prepare::{prepare_calibration_alone, PreparedCalibration};
 use crate::study::StudyError;
 
