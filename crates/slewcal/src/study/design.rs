@@ -90,7 +90,7 @@ pub fn design_slew(
         &system,
         designed,
         &missions,
-        &|| {},
+        &crate::progress::go_on,
         on_evaluation,
     )?;
     let mut others = Vec::new();
@@ -103,7 +103,7 @@ pub fn design_slew(
                     name,
                     Some(&m.name),
                     &missions,
-                    &|| {},
+                    &crate::progress::go_on,
                     None,
                 )?);
             }
@@ -113,7 +113,7 @@ pub fn design_slew(
                 &system,
                 name,
                 &missions,
-                &|| {},
+                &crate::progress::go_on,
             )?);
         }
     }

@@ -14,6 +14,7 @@ use crate::filter::{prior_covariance, CalibrationRecord, FilterError, FilterObse
 use crate::mission::{miss_covectors, solve_for_range, Flight, MissCovectors, MissionRun};
 use crate::model::instrument::ErrorModel;
 use crate::model::measurement::Measurement;
+use crate::progress::{go_on, ControlFlow};
 use crate::scenario::{Scenario, ScenarioError};
 use nalgebra::DMatrix;
 
@@ -133,7 +134,7 @@ pub fn run_calibration_for_missions(
     missions: &[MissionRun],
 ) -> Result<CalibrationRun, StudyError> {
     scenario.validate()?;
-    calibration_for_missions(scenario, system, name, missions, &|| {})
+    calibration_for_missions(scenario, system, name, missions, &go_on)
 }
 
 pub(super) fn calibration_for_missions(
@@ -141,7 +142,7 @@ pub(super) fn calibration_for_missions(
     system: &System,
     name: &str,
     missions: &[MissionRun],
-    on_fix: &(dyn Fn() + Sync),
+    on_fix: &(dyn Fn() -> ControlFlow<()> + Sync),
 ) -> Result<CalibrationRun, StudyError> {
     let profile = scenario
         .profile(name, system)
@@ -182,9 +183,9 @@ pub fn run_calibration_judged(
     scenario.validate()?;
     let (_, missions) = solve_missions(scenario, system)?;
     if kind.designed() {
-        designed_calibration(scenario, system, name, mission, &missions, &|| {}, None)
+        designed_calibration(scenario, system, name, mission, &missions, &go_on, None)
     } else {
-        calibration_for_missions(scenario, system, name, &missions, &|| {})
+        calibration_for_missions(scenario, system, name, &missions, &go_on)
     }
 }
 
@@ -230,7 +231,7 @@ pub fn run_designed_calibration(
         name,
         Some(&mission.name),
         missions,
-        &|| {},
+        &go_on,
         None,
     )
 }
@@ -243,7 +244,7 @@ pub(super) fn designed_calibration(
     name: &str,
     mission: Option<&str>,
     missions: &[MissionRun],
-    on_fix: &(dyn Fn() + Sync),
+    on_fix: &(dyn Fn() -> ControlFlow<()> + Sync),
     on_evaluation: Option<EvaluationProgress>,
 ) -> Result<CalibrationRun, StudyError> {
     let designed = designed_run(scenario, system, name, mission, missions)?;
@@ -354,7 +355,7 @@ pub(super) fn run_designer(
     system: &System,
     designed: DesignedRun<'_>,
     missions: &[MissionRun],
-    on_fix: &(dyn Fn() + Sync),
+    on_fix: &(dyn Fn() -> ControlFlow<()> + Sync),
     on_evaluation: Option<EvaluationProgress>,
 ) -> Result<CalibrationRun, StudyError> {
     let DesignedRun {
@@ -419,8 +420,9 @@ type RunFn<'a> = &'a mut dyn FnMut(
 struct RunObserver<'a> {
     index: IndexObserver<'a>,
     info: InformationObserver,
-    /// Told after every fix (progress).
-    on_fix: &'a (dyn Fn() + Sync),
+    /// Told after every fix (progress); a `Break` stops the run at once.
+    on_fix: &'a (dyn Fn() -> ControlFlow<()> + Sync),
+    stop: bool,
 }
 
 impl FilterObserver for RunObserver<'_> {
@@ -436,7 +438,10 @@ impl FilterObserver for RunObserver<'_> {
     ) {
         self.index.on_update(t_s, meas, prior, post);
         self.info.on_update(t_s, meas, prior, post);
-        (self.on_fix)();
+        self.stop = (self.on_fix)().is_break();
+    }
+    fn stop_requested(&self) -> bool {
+        self.stop
     }
 }
 
@@ -447,7 +452,7 @@ pub(super) fn run_observed(
     system: &System,
     name: &str,
     missions: &[MissionRun],
-    on_fix: &(dyn Fn() + Sync),
+    on_fix: &(dyn Fn() -> ControlFlow<()> + Sync),
     run: RunFn<'_>,
 ) -> Result<CalibrationRun, StudyError> {
     let p0 = prior_covariance(system);
@@ -463,10 +468,14 @@ pub(super) fn run_observed(
         },
         info: InformationObserver::new(system.model.prior_sigma()),
         on_fix,
+        stop: false,
     };
-    let record = run(p0, &mut observer).map_err(|source| StudyError::Filter {
-        name: name.to_string(),
-        source,
+    let record = run(p0, &mut observer).map_err(|source| match source {
+        FilterError::Cancelled => StudyError::Cancelled,
+        source => StudyError::Filter {
+            name: name.to_string(),
+            source,
+        },
     })?;
     // λᵀ J⁺ λ (eq. 4.15) for every mission covector, instrument part only (§6.2).
     let mut named = Vec::new();
@@ -504,7 +513,7 @@ pub(super) fn run_observed(
 /// per mission, or once for all of them when the scenario designs it jointly
 /// ([`designed_run`]).
 pub fn run_study(scenario: &Scenario) -> Result<Study, StudyError> {
-    run_study_with_progress(scenario, &|| {})
+    run_study_with_progress(scenario, &go_on)
 }
 
 /// How many units [`run_study_with_progress`] reports for a valid scenario: one per fix of
@@ -535,10 +544,11 @@ pub fn study_units(scenario: &Scenario) -> u64 {
 }
 
 /// [`run_study`], calling `on_unit` after every fix of every calibration run (see
-/// [`study_units`]); the caller shows progress, the library never prints.
+/// [`study_units`]); the caller shows progress, the library never prints. A `Break` from
+/// `on_unit` stops the study at that fix: [`StudyError::Cancelled`] ([`crate::progress`]).
 pub fn run_study_with_progress(
     scenario: &Scenario,
-    on_unit: &(dyn Fn() + Sync),
+    on_unit: &(dyn Fn() -> ControlFlow<()> + Sync),
 ) -> Result<Study, StudyError> {
     scenario.validate()?;
     let system = scenario.system()?;
@@ -841,6 +851,7 @@ mod tests {
         let count = std::sync::atomic::AtomicU64::new(0);
         run_study_with_progress(&scenario, &|| {
             count.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+            ControlFlow::Continue(())
         })
         .unwrap();
         assert_eq!(count.into_inner(), study_units(&scenario));

@@ -123,11 +123,12 @@ fn final_sigma(scenario: &Scenario) -> Result<DVector<f64>, StudyError> {
 }
 
 /// Design the sequence of `scenario` (a rate-table scenario) under its `[table_design]`;
-/// `progress` is told after every covariance run.
+/// `progress` is told after every covariance run; a `Break` stops the design
+/// ([`StudyError::Cancelled`]).
 pub fn design_table(
     scenario: &Scenario,
     request: &TableDesignRequest,
-    progress: &(dyn Fn() + Sync),
+    progress: &(dyn Fn() -> std::ops::ControlFlow<()> + Sync),
 ) -> Result<TableDesignOutcome, StudyError> {
     if scenario.fixture.kind != "rate_table" {
         return Err(ScenarioError::range(
@@ -220,6 +221,7 @@ pub fn design_table(
     }
     let settings_error = |e: TableDesignError<StudyError>| match e {
         TableDesignError::Score(e) => e,
+        TableDesignError::Cancelled => StudyError::Cancelled,
         // The settings are scenario keys, not arguments: the error names them.
         TableDesignError::Settings(m) => StudyError::Scenario(ScenarioError::Keys {
             keys: ["max_turns", "min_dwell_s", "total_s"]
@@ -392,7 +394,7 @@ mod tests {
         assert_eq!(s.table_design.search_step_s, 0.1);
         let study = crate::study::run_study(&s).expect("a study does not search");
         assert_eq!(study.calibrations.len(), 1);
-        let e = design_table(&s, &TableDesignRequest::default(), &|| {}).unwrap_err();
+        let e = design_table(&s, &TableDesignRequest::default(), &crate::progress::go_on).unwrap_err();
         match e {
             StudyError::Scenario(ScenarioError::Range {
                 key,
