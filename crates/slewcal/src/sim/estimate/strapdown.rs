@@ -27,9 +27,10 @@ pub fn compensate(model: &ErrorModel, raw: &SensorInput, theta: &DVector<f64>) -
     u
 }
 
-/// The compensation for one θ̂, prepared once per fix interval: where every term of a triad is
-/// affine in that triad's input, `ũ = (I + A) u + c`, so `u = (I + A)⁻¹ (ũ − c)` exactly;
-/// otherwise [`compensate`].
+/// The compensation for one θ̂, prepared once per fix interval: each triad's affine part
+/// `ũ = (I + A) u + c + N(u)` inverted once ([`Compensation::affine_inverse`]); where every
+/// term is affine in its triad's input (`N = 0`), `u = (I + A)⁻¹ (ũ − c)` exactly, otherwise
+/// [`compensate`].
 ///
 /// It also gives the map from the reading error of the errors left, `S(u) ε` with
 /// `ε = θ − θ̂`, to the error of the compensated input ([`Compensation::input_error_map`]):
@@ -41,7 +42,8 @@ pub fn compensate(model: &ErrorModel, raw: &SensorInput, theta: &DVector<f64>) -
 pub struct Compensation<'a> {
     model: &'a ErrorModel,
     theta: DVector<f64>,
-    /// `((I + A)⁻¹, c)` of the gyro and the accelerometer triad, where affine.
+    /// `((I + A)⁻¹, c)` of the affine part of the gyro and the accelerometer triad (all of
+    /// it where `varying` is empty); `None` where that `I + A` is singular.
     affine: [Option<(Matrix3<f64>, Vector3<f64>)>; 2],
     /// `I + J` of the terms affine in their triad's input (constant; block diagonal).
     i_plus_j_affine: Matrix6<f64>,
@@ -73,18 +75,18 @@ impl<'a> Compensation<'a> {
                 col += at(e) - c;
             }
         }
-        // A triad whose terms are all affine: `ũ = (I + A) u + c`, I + A its block of I + J.
+        // Each triad's affine part, `ũ = (I + A) u + c + N(u)`: I + A its block of I + J, c the
+        // sum of its affine terms at zero input.
+        let zero_input = SensorInput::new(Vector3::zeros(), Vector3::zeros());
         let affine = [Triad::Gyro, Triad::Accel].map(|triad| {
-            let mut terms = model.terms().iter().filter(|t| t.term.triad() == triad);
-            if !terms.all(|t| t.term.is_affine_in_input()) {
-                return None;
-            }
             let b = triad_row(triad);
-            let c = model.reading_error(
-                triad,
-                &SensorInput::new(Vector3::zeros(), Vector3::zeros()),
-                theta,
-            );
+            let c = (0..model.terms().len())
+                .filter(|k| {
+                    let t = &model.terms()[*k].term;
+                    t.triad() == triad && t.is_affine_in_input()
+                })
+                .map(|k| model.term_reading_error(k, &zero_input, theta))
+                .sum();
             let m: Matrix3<f64> = i_plus_j_affine.fixed_view::<3, 3>(b, b).into_owned();
             m.try_inverse().map(|inv| (inv, c))
         });
@@ -148,22 +150,13 @@ impl<'a> Compensation<'a> {
     /// and N the others (zero where every term is affine); `None` if `I + A` is singular.
     /// A calibration file's `u = M (ũ − b − N(u))` takes `M = (I + A)⁻¹`, `b = c`.
     pub fn affine_inverse(&self, triad: Triad) -> Option<(Matrix3<f64>, Vector3<f64>)> {
-        let b = triad_row(triad);
-        let zero = SensorInput::new(Vector3::zeros(), Vector3::zeros());
-        let c = (0..self.model.terms().len())
-            .filter(|k| {
-                let t = &self.model.terms()[*k].term;
-                t.triad() == triad && t.is_affine_in_input()
-            })
-            .map(|k| self.model.term_reading_error(k, &zero, &self.theta))
-            .sum();
-        let i_plus_a: Matrix3<f64> = self.i_plus_j_affine.fixed_view::<3, 3>(b, b).into_owned();
-        i_plus_a.try_inverse().map(|m| (m, c))
+        self.affine[triad_row(triad) / 3]
     }
 
     pub fn apply(&self, raw: &SensorInput) -> SensorInput {
-        match &self.affine {
-            [Some((mg, cg)), Some((ma, ca))] => SensorInput {
+        // Exact where every term is affine (no varying term); otherwise the fixed point.
+        match (&self.affine, self.varying.is_empty()) {
+            ([Some((mg, cg)), Some((ma, ca))], true) => SensorInput {
                 omega_ip_p: mg * (raw.omega_ip_p - cg),
                 f_p: ma * (raw.f_p - ca),
                 omega_dot_ip_p: raw.omega_dot_ip_p,
