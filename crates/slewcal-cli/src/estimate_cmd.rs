@@ -183,7 +183,7 @@ pub fn run(
         rate_hz: scenario.sensor.rate_hz,
     };
     write_file(&out.join(KALIBR_IMU_YAML), kalibr_imu_yaml(&noise, "/imu0"))?;
-    if let Some(imucal) = ImucalCalibration::from_calibration(&calibration_file, noise.rate_hz) {
+    if let Some(imucal) = ImucalCalibration::from_calibration(&calibration_file) {
         write_json_report(out, IMUCAL_JSON, &imucal, false)?;
     }
     let verdict = inconsistency(&report, data.imu.span_s().0, &file);

@@ -41,19 +41,22 @@ pub fn kalibr_imu_yaml(noise: &ImuNoise, rostopic: &str) -> String {
     )
 }
 
-/// imucal's Ferraris-style calibration: `a = R_a⁻¹ K_a⁻¹ (ã − b_a)`,
-/// `ω = R_g⁻¹ K_g⁻¹ (ω̃ − K_ga a − b_g)`, with K diagonal (scale) and R of unit diagonal
-/// (misalignment). From slewcal's `M = (I + A)⁻¹`: `K = diag(I + A)`, `R = K⁻¹ (I + A)`, so
-/// `R⁻¹ K⁻¹ = M`; K_ga is the gyro g-sensitivity G where the model has it (else 0). Units
+/// imucal's Ferraris calibration (`FerrarisCalibrationInfo`, written by its `to_json`):
+/// `a = R_a⁻¹ K_a⁻¹ (ã − b_a)`, `ω = R_g⁻¹ K_g⁻¹ (ω̃ − K_ga a − b_g)`, with K diagonal (scale)
+/// and R of unit diagonal (misalignment). From slewcal's `M = (I + A)⁻¹`: `K = diag(I + A)`,
+/// `R = K⁻¹ (I + A)`, so `R⁻¹ K⁻¹ = M`; K_ga is the gyro g-sensitivity G where the model has
+/// it (else 0). The fields are exactly imucal's (its `from_json` passes every key but
+/// `cal_type` and `_format_version` to the constructor, so any other key is refused). Units
 /// are SI (rad/s, m/s²), not imucal's default deg/s.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 #[allow(non_snake_case)]
 pub struct ImucalCalibration {
-    pub calibration_type: String,
     pub acc_unit: String,
     pub gyr_unit: String,
     pub from_acc_unit: String,
     pub from_gyr_unit: String,
+    pub comment: String,
     pub K_a: [[f64; 3]; 3],
     pub R_a: [[f64; 3]; 3],
     pub b_a: [f64; 3],
@@ -61,9 +64,17 @@ pub struct ImucalCalibration {
     pub R_g: [[f64; 3]; 3],
     pub K_ga: [[f64; 3]; 3],
     pub b_g: [f64; 3],
-    pub sampling_rate_hz: f64,
-    pub comment: String,
+    /// [`IMUCAL_CAL_TYPE`].
+    pub cal_type: String,
+    /// [`IMUCAL_FORMAT_VERSION`].
+    #[serde(rename = "_format_version")]
+    pub format_version: String,
 }
+
+/// imucal's `CAL_TYPE` of a Ferraris calibration.
+pub const IMUCAL_CAL_TYPE: &str = "Ferraris";
+/// The imucal file format this export follows (imucal's `_CAL_FORMAT_VERSION`).
+pub const IMUCAL_FORMAT_VERSION: &str = "2.0.0";
 
 /// A 3 × 3 matrix, row-major.
 type Rows = [[f64; 3]; 3];
@@ -82,8 +93,8 @@ fn scale_and_misalignment(t: &TriadCompensation) -> Option<(Rows, Rows)> {
 }
 
 impl ImucalCalibration {
-    /// The imucal form of `cal`, sampled at `rate_hz`; `None` if a triad's M is singular.
-    pub fn from_calibration(cal: &CalibrationFile, rate_hz: f64) -> Option<Self> {
+    /// The imucal form of `cal`; `None` if a triad's M is singular.
+    pub fn from_calibration(cal: &CalibrationFile) -> Option<Self> {
         let (k_a, r_a) = scale_and_misalignment(&cal.accelerometer)?;
         let (k_g, r_g) = scale_and_misalignment(&cal.gyroscope)?;
         let k_ga = cal
@@ -100,7 +111,6 @@ impl ImucalCalibration {
             .map(|t| t.block.as_str())
             .collect();
         Some(ImucalCalibration {
-            calibration_type: "FerrarisCalibration".into(),
             acc_unit: "m/s^2".into(),
             gyr_unit: "rad/s".into(),
             from_acc_unit: "m/s^2".into(),
@@ -112,7 +122,8 @@ impl ImucalCalibration {
             R_g: r_g,
             K_ga: k_ga,
             b_g: cal.gyroscope.bias,
-            sampling_rate_hz: rate_hz,
+            cal_type: IMUCAL_CAL_TYPE.into(),
+            format_version: IMUCAL_FORMAT_VERSION.into(),
             comment: format!(
                 "slewcal {} calibration `{}`, frame {}{}",
                 cal.slewcal_version,
@@ -185,9 +196,38 @@ mod tests {
             PlatformFrame::Platform,
         )
         .unwrap();
-        let ex = ImucalCalibration::from_calibration(&cal, 100.0).unwrap();
-        let text = serde_json::to_string(&ex).unwrap();
-        assert!(text.contains("\"K_ga\"") && text.contains("FerrarisCalibration"));
+        let ex = ImucalCalibration::from_calibration(&cal).unwrap();
+        // The keys imucal's `FerrarisCalibrationInfo.to_json` writes, and no other
+        // (imucal/calibration_info.py, imucal/ferraris_calibration_info.py).
+        let value = serde_json::to_value(&ex).unwrap();
+        let mut keys: Vec<&str> = value
+            .as_object()
+            .unwrap()
+            .keys()
+            .map(|k| k.as_str())
+            .collect();
+        keys.sort_unstable();
+        let mut imucal = [
+            "acc_unit",
+            "gyr_unit",
+            "from_acc_unit",
+            "from_gyr_unit",
+            "comment",
+            "K_a",
+            "R_a",
+            "b_a",
+            "K_g",
+            "R_g",
+            "K_ga",
+            "b_g",
+            "cal_type",
+            "_format_version",
+        ];
+        imucal.sort_unstable();
+        assert_eq!(keys, imucal);
+        assert_eq!(value["cal_type"], "Ferraris");
+        assert_eq!(value["_format_version"], "2.0.0");
+        assert_eq!(value["from_gyr_unit"], "rad/s");
         for (i, row) in ex.R_a.iter().enumerate() {
             assert!((row[i] - 1.0).abs() < 1e-15, "{}", row[i]);
             assert_eq!(ex.K_a[i][(i + 1) % 3], 0.0);
