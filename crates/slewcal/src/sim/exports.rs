@@ -228,8 +228,19 @@ mod tests {
         assert_eq!(value["cal_type"], "Ferraris");
         assert_eq!(value["_format_version"], "2.0.0");
         assert_eq!(value["from_gyr_unit"], "rad/s");
+        // K_a is diag(I + A): 1 + the change of δf_i with a unit of f_i (from the model's
+        // reading error, not from M), and 0 off the diagonal; R_a has a unit diagonal.
+        let zero = SensorInput::new(Vector3::zeros(), Vector3::zeros());
         for (i, row) in ex.R_a.iter().enumerate() {
             assert!((row[i] - 1.0).abs() < 1e-15, "{}", row[i]);
+            let mut e = Vector3::zeros();
+            e[i] = 1.0;
+            let slope = model.reading_error(Triad::Accel, &SensorInput::new(e, e), &theta)
+                - model.reading_error(Triad::Accel, &zero, &theta);
+            for j in 0..3 {
+                let expected = if i == j { 1.0 + slope[i] } else { 0.0 };
+                assert!((ex.K_a[i][j] - expected).abs() < 1e-14, "K_a[{i}][{j}]");
+            }
             assert_eq!(ex.K_a[i][(i + 1) % 3], 0.0);
         }
         let u = SensorInput::new(Vector3::new(0.9, -1.2, 0.4), Vector3::new(5.0, -2.0, -9.8));

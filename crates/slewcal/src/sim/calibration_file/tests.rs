@@ -195,7 +195,8 @@ fn xval_nonlinear_terms_are_compensated_by_fixed_point() {
 }
 
 /// Increments are compensated as their interval's mean rate: for constant inputs the affine
-/// compensation of `Δũ = ((I + A) u + c) Δt` is `u Δt` exactly; the first row is left alone.
+/// compensation of `Δũ = ((I + A) u + c) Δt` is `u Δt` exactly; the first row (which holds
+/// no interval, here given values a reader ignores) is left as it is.
 #[test]
 fn increments_are_compensated_per_interval() {
     let model = ErrorModel::thesis();
@@ -205,14 +206,16 @@ fn increments_are_compensated_per_interval() {
     let raw = erroneous(&model, &u, &theta);
     let times: Vec<f64> = vec![0.0, 0.01, 0.02, 0.035];
     let dts = [0.0, 0.01, 0.01, 0.015];
-    let imu = ImuRecord {
+    let mut imu = ImuRecord {
         format: ImuFormat::Increments,
         times_s: times,
         gyro: dts.iter().map(|h| raw.omega_ip_p * *h).collect(),
         accel: dts.iter().map(|h| raw.f_p * *h).collect(),
     };
+    let (g0, a0) = (Vector3::new(0.3, -0.2, 0.1), Vector3::new(-0.5, 0.4, 9.0));
+    (imu.gyro[0], imu.accel[0]) = (g0, a0);
     let out = compensate_record(&comp, &imu);
-    assert_eq!(out.gyro[0], Vector3::zeros());
+    assert_eq!((out.gyro[0], out.accel[0]), (g0, a0));
     for (k, h) in dts.iter().enumerate().skip(1) {
         assert!((out.gyro[k] - u.omega_ip_p * *h).norm() < 1e-16);
         assert!((out.accel[k] - u.f_p * *h).norm() < 1e-13);
