@@ -151,8 +151,16 @@ fn reading_error_text(block: &str) -> &'static str {
     }
 }
 
-fn rows(m: &Matrix3<f64>) -> [[f64; 3]; 3] {
+/// A 3 × 3 matrix as row-major arrays (the files' form).
+pub(crate) fn rows(m: &Matrix3<f64>) -> [[f64; 3]; 3] {
     std::array::from_fn(|i| std::array::from_fn(|j| m[(i, j)]))
+}
+
+impl TriadCompensation {
+    /// M as a matrix.
+    pub fn m(&self) -> Matrix3<f64> {
+        Matrix3::from_fn(|i, j| self.matrix[i][j])
+    }
 }
 
 impl CalibrationFile {
@@ -337,9 +345,8 @@ impl CalibrationFile {
                 .copy_from_slice(&values);
             Some((model, theta))
         };
-        let m = |t: &TriadCompensation| Matrix3::from_fn(|i, j| t.matrix[i][j]);
         Ok(Compensator {
-            m: [m(&self.gyroscope), m(&self.accelerometer)],
+            m: [self.gyroscope.m(), self.accelerometer.m()],
             b: [
                 Vector3::from(self.gyroscope.bias),
                 Vector3::from(self.accelerometer.bias),
@@ -498,4 +505,4 @@ pub fn calibration_schema() -> serde_json::Value {
 }
 
 #[cfg(test)]
-mod tests;
+pub(crate) mod tests;

@@ -2,7 +2,7 @@
 //! model: [`kalibr_imu_yaml`]) and an imucal-style JSON of the matrices and biases
 //! ([`ImucalCalibration`]). The mapping of every field is in `docs/calibration-file.md`.
 
-use crate::sim::calibration_file::{CalibrationFile, TriadCompensation};
+use crate::sim::calibration_file::{rows, CalibrationFile, TriadCompensation};
 use nalgebra::Matrix3;
 use serde::{Deserialize, Serialize};
 
@@ -79,14 +79,9 @@ pub const IMUCAL_FORMAT_VERSION: &str = "2.0.0";
 /// A 3 × 3 matrix, row-major.
 type Rows = [[f64; 3]; 3];
 
-fn rows(m: &Matrix3<f64>) -> Rows {
-    std::array::from_fn(|i| std::array::from_fn(|j| m[(i, j)]))
-}
-
 /// `(K, R)` of a triad: `K R = M⁻¹`, K diagonal, R of unit diagonal.
 fn scale_and_misalignment(t: &TriadCompensation) -> Option<(Rows, Rows)> {
-    let m = Matrix3::from_fn(|i, j| t.matrix[i][j]);
-    let i_plus_a = m.try_inverse()?;
+    let i_plus_a = t.m().try_inverse()?;
     let k = Matrix3::from_diagonal(&i_plus_a.diagonal());
     let r = k.try_inverse()? * i_plus_a;
     Some((rows(&k), rows(&r)))
@@ -145,9 +140,9 @@ impl ImucalCalibration {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::model::instrument::{term, ErrorModel, ErrorTerm, NavPrior, SensorInput};
-    use crate::model::instrument::{PlatformFrame, Triad};
+    use crate::model::instrument::{PlatformFrame, SensorInput, Triad, THESIS_TERMS};
     use crate::model::state::NAV_DIM;
+    use crate::sim::calibration_file::tests::model_of;
     use crate::sim::sensor::erroneous;
     use nalgebra::{DVector, Vector3};
 
@@ -161,29 +156,12 @@ mod tests {
     /// accelerometer reading, as imucal does).
     #[test]
     fn xval_imucal_formula_recovers_the_true_input() {
-        let names = [
-            "gyro_misalignment",
-            "gyro_scale_factor",
-            "gyro_bias",
-            "gyro_nonorthogonality",
-            "accel_misalignment",
-            "accel_scale_factor",
-            "accel_bias",
-            "accel_nonorthogonality",
-            "gyro_g_sensitivity",
-        ];
-        let model = ErrorModel::new(
-            NavPrior::THESIS,
-            names
-                .iter()
-                .map(|n| {
-                    let t: Box<dyn ErrorTerm> = term(n).unwrap();
-                    let d = t.dim();
-                    (t, vec![1e-3; d])
-                })
-                .collect(),
-        )
-        .unwrap();
+        let names: Vec<&str> = THESIS_TERMS
+            .iter()
+            .copied()
+            .chain(["gyro_g_sensitivity"])
+            .collect();
+        let model = model_of(&names);
         let mut theta = DVector::from_fn(model.layout().dim(), |i, _| {
             1e-3 * (0.3 + 0.9 * i as f64).cos()
         });

@@ -2,7 +2,8 @@ use super::*;
 use crate::model::instrument::{term, ErrorTerm, PSINS_TERMS};
 use crate::sim::sensor::erroneous;
 
-fn model_of(names: &[&str]) -> ErrorModel {
+/// A model of the named terms, each state with a prior 1σ of 1e-3.
+pub(crate) fn model_of(names: &[&str]) -> ErrorModel {
     ErrorModel::new(
         NavPrior::THESIS,
         names
