@@ -279,9 +279,10 @@ impl CalibrationFile {
         })
     }
 
-    /// The compensation this file describes: M and b of each triad, and the nonlinear terms
-    /// (checked against the catalogue of terms: each block known, on its triad, with one value
-    /// per state).
+    /// The compensation this file describes: M and b of each triad, and the nonlinear terms,
+    /// each checked against the catalogue of terms (a known nonlinear block, its `triad` the
+    /// block's own, one value per state); a block listed twice is refused by
+    /// [`ErrorModel::new`] (its error under `nonlinear_terms`).
     pub fn compensator(&self) -> Result<Compensator, CalibrationFileError> {
         let mut terms = Vec::new();
         let mut values = Vec::new();
@@ -316,14 +317,14 @@ impl CalibrationFile {
                     ),
                 });
             }
-            if terms.iter().any(
-                |(u, _): &(Box<dyn crate::model::instrument::ErrorTerm>, _)| {
-                    u.block_name() == nl.block
-                },
-            ) {
+            let triad = triad_name(t.triad());
+            if nl.triad != triad {
                 return Err(CalibrationFileError::Field {
-                    field: field("block"),
-                    message: format!("`{}` is listed twice; allowed: once", nl.block),
+                    field: field("triad"),
+                    message: format!(
+                        "`{}`; allowed: `{triad}` (the triad `{}` corrupts)",
+                        nl.triad, nl.block
+                    ),
                 });
             }
             values.extend_from_slice(&nl.value);

@@ -263,6 +263,21 @@ fn bad_files_name_the_field() {
         e.contains("nonlinear_terms[0].value") && e.contains("exactly 3"),
         "{e}"
     );
+    // A term on the wrong triad, and a term listed twice (ErrorModel's own refusal).
+    let mut f = file.clone();
+    f.nonlinear_terms[0].triad = "gyroscope".into();
+    let e = f.compensator().unwrap_err().to_string();
+    assert!(
+        e.contains("nonlinear_terms[0].triad") && e.contains("allowed: `accelerometer`"),
+        "{e}"
+    );
+    let mut f = file.clone();
+    f.nonlinear_terms.push(f.nonlinear_terms[0].clone());
+    let e = f.compensator().unwrap_err().to_string();
+    assert!(
+        e.contains("`nonlinear_terms`") && e.contains("`accel_quadratic` twice"),
+        "{e}"
+    );
 }
 
 /// The committed schema is the one the types generate (regenerate with
