@@ -7,9 +7,7 @@ use crate::output::{prepare_dir, print, write_file};
 use crate::tables::state_table;
 use slewcal::sim::calibration_file::{CalibrationFile, CALIBRATION_JSON};
 use slewcal::sim::estimate::estimate_passes;
-use slewcal::sim::exports::{
-    kalibr_imu_yaml, ImuNoise, ImucalCalibration, IMUCAL_JSON, KALIBR_IMU_YAML,
-};
+use slewcal::sim::exports::{kalibr_imu_yaml, ImucalCalibration, IMUCAL_JSON, KALIBR_IMU_YAML};
 use slewcal::sim::files::{
     load_recorded, load_static_intervals, EstimateReport, EstimateSource, RecordedFile,
     RecordedFileError, ESTIMATE_JSON,
@@ -177,12 +175,10 @@ pub fn run(
     })?;
     let cal_path = write_json_report(out, CALIBRATION_JSON, &calibration_file, false)?;
     // The neighbours' formats: Kalibr's noise model, imucal's matrices and biases.
-    let noise = ImuNoise {
-        vrw_m_s_sqrt_s: scenario.noise.vrw_m_s_sqrt_s,
-        arw_rad_sqrt_s: scenario.noise.arw_rad_sqrt_s,
-        rate_hz: scenario.sensor.rate_hz,
-    };
-    write_file(&out.join(KALIBR_IMU_YAML), kalibr_imu_yaml(&noise, "/imu0"))?;
+    write_file(
+        &out.join(KALIBR_IMU_YAML),
+        kalibr_imu_yaml(&system.noise, scenario.sensor.rate_hz, "/imu0"),
+    )?;
     if let Some(imucal) = ImucalCalibration::from_calibration(&calibration_file) {
         write_json_report(out, IMUCAL_JSON, &imucal, false)?;
     }

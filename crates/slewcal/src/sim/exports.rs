@@ -2,6 +2,7 @@
 //! model: [`kalibr_imu_yaml`]) and an imucal-style JSON of the matrices and biases
 //! ([`ImucalCalibration`]). The mapping of every field is in `docs/calibration-file.md`.
 
+use crate::model::dynamics::ProcessNoise;
 use crate::sim::calibration_file::{rows, CalibrationFile, TriadCompensation};
 use nalgebra::Matrix3;
 use serde::{Deserialize, Serialize};
@@ -11,20 +12,12 @@ pub const KALIBR_IMU_YAML: &str = "imu.yaml";
 /// The imucal-style calibration's name.
 pub const IMUCAL_JSON: &str = "imucal.json";
 
-/// The white-noise model of the scenario, as Kalibr names it.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct ImuNoise {
-    /// Velocity random walk q_v (m/s/√s = m/s²/√Hz): Kalibr's accelerometer_noise_density.
-    pub vrw_m_s_sqrt_s: f64,
-    /// Angle random walk q_a (rad/√s = rad/s/√Hz): Kalibr's gyroscope_noise_density.
-    pub arw_rad_sqrt_s: f64,
-    /// The IMU's sample rate (Hz): update_rate.
-    pub rate_hz: f64,
-}
-
-/// Kalibr's `imu.yaml` (flat `key: value`). slewcal's instrument errors are random constants,
-/// so the bias random walks are 0 (no bias instability is modelled), and said so in a comment.
-pub fn kalibr_imu_yaml(noise: &ImuNoise, rostopic: &str) -> String {
+/// Kalibr's `imu.yaml` (flat `key: value`) of the white noise `noise` (the velocity random
+/// walk is Kalibr's accelerometer_noise_density, m/s/√s = m/s²/√Hz; the angle random walk
+/// its gyroscope_noise_density, rad/√s = rad/s/√Hz) of an IMU sampled at `rate_hz`
+/// (update_rate). slewcal's instrument errors are random constants, so the bias random walks
+/// are 0 (no bias instability is modelled), and said so in a comment.
+pub fn kalibr_imu_yaml(noise: &ProcessNoise, rate_hz: f64, rostopic: &str) -> String {
     format!(
         "# Kalibr IMU noise model, written by slewcal {} from the scenario's [noise] and [sensor]\n\
          # slewcal models instrument errors as random constants: no bias random walk (0 below)\n\
@@ -37,7 +30,7 @@ pub fn kalibr_imu_yaml(noise: &ImuNoise, rostopic: &str) -> String {
         env!("CARGO_PKG_VERSION"),
         noise.vrw_m_s_sqrt_s,
         noise.arw_rad_sqrt_s,
-        noise.rate_hz,
+        rate_hz,
     )
 }
 
@@ -241,11 +234,11 @@ mod tests {
     #[test]
     fn kalibr_yaml_is_flat_key_value_of_the_noise() {
         let y = kalibr_imu_yaml(
-            &ImuNoise {
+            &ProcessNoise {
                 vrw_m_s_sqrt_s: 2e-5,
                 arw_rad_sqrt_s: 1e-6,
-                rate_hz: 200.0,
             },
+            200.0,
             "/imu0",
         );
         let mut keys = Vec::new();
