@@ -23,7 +23,7 @@
 use crate::model::instrument::{term, ErrorModel, NavPrior, PlatformFrame, SensorInput, Triad};
 use crate::model::state::NAV_DIM;
 use crate::sim::csv::data_err;
-use crate::sim::estimate::Compensation;
+use crate::sim::estimate::{Compensation, Readings};
 use crate::sim::recorded::{DataError, ImuFormat, ImuRecord};
 use nalgebra::{DMatrix, DVector, Matrix3, Vector3};
 use serde::{Deserialize, Serialize};
@@ -440,7 +440,8 @@ impl Compensator {
 /// sample by sample; increments as their interval's mean rate (`Δθ/Δt`, `Δv/Δt`), which is
 /// exact for the affine part (`M (Δũ − b Δt)`) and of the interval's mean for the nonlinear
 /// terms (the first row, whose increment no reader integrates, is left as it is). Where
-/// the size effect reads ω̇, it is the central difference of the rates (one-sided at the ends).
+/// the size effect reads ω̇, it is the estimator's: the derivative of the interpolated raw
+/// gyro reading ([`Readings::raw`], no breaks), at the sample or the interval's midpoint.
 pub fn compensate_record(comp: &Compensator, imu: &ImuRecord) -> ImuRecord {
     let t = &imu.times_s;
     let n = t.len();
@@ -451,47 +452,26 @@ pub fn compensate_record(comp: &Compensator, imu: &ImuRecord) -> ImuRecord {
             (ImuFormat::Increments, _) => t[k] - t[k - 1],
         }
     };
-    let rate = |k: usize| -> (Vector3<f64>, Vector3<f64>) {
-        let h = dt(k);
-        if h > 0.0 {
-            (imu.gyro[k] / h, imu.accel[k] / h)
-        } else {
-            (imu.gyro[k], imu.accel[k])
-        }
-    };
-    // The time of a rate: the sample's, or the interval's midpoint.
-    let time = |k: usize| match imu.format {
-        ImuFormat::Rates => t[k],
-        ImuFormat::Increments => t[k] - 0.5 * dt(k),
-    };
-    let omega_dot = |k: usize| -> Vector3<f64> {
-        if !comp.reads_angular_acceleration() || n < 2 {
-            return Vector3::zeros();
-        }
-        // Increments' first row holds no interval.
-        let first = usize::from(imu.format == ImuFormat::Increments);
-        let (a, b) = (
-            k.saturating_sub(1).max(first),
-            (k + 1).min(n - 1).max(first),
-        );
-        let span = time(b) - time(a);
-        if span > 0.0 {
-            (rate(b).0 - rate(a).0) / span
-        } else {
-            Vector3::zeros()
-        }
-    };
+    let readings = (comp.reads_angular_acceleration() && n >= 2)
+        .then(|| Readings::new(imu, &[]).with_angular_acceleration(true));
     let mut out = imu.clone();
     for k in 0..n {
         let h = dt(k);
         if imu.format == ImuFormat::Increments && h <= 0.0 {
             continue;
         }
-        let (w, f) = rate(k);
+        // The time of the rate: the sample's, or the interval's midpoint.
+        let time = match imu.format {
+            ImuFormat::Rates => t[k],
+            ImuFormat::Increments => t[k] - 0.5 * h,
+        };
+        let omega_dot = readings.as_ref().map_or(Vector3::zeros(), |r| {
+            r.raw(time, r.locate(time)).omega_dot_ip_p
+        });
         let u = comp.apply(&SensorInput {
-            omega_ip_p: w,
-            f_p: f,
-            omega_dot_ip_p: omega_dot(k),
+            omega_ip_p: imu.gyro[k] / h,
+            f_p: imu.accel[k] / h,
+            omega_dot_ip_p: omega_dot,
         });
         out.gyro[k] = u.omega_ip_p * h;
         out.accel[k] = u.f_p * h;

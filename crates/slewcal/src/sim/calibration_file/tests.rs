@@ -305,3 +305,78 @@ fn regress_committed_schema_is_the_generated_one() {
         assert!(value.get(key.as_str().unwrap()).is_some(), "{key}");
     }
 }
+
+/// The lever-arm (size-effect) path: a rates record simulated with the model's erroneous
+/// readings along a smooth motion (ω̇ up to 2.6 rad/s², lever arms of 5–8 cm: the size effect
+/// reads up to 0.44 m/s²) is compensated back to the true specific force at every sample,
+/// ends included, with ω̇ from the estimator's interpolation (`Readings`): measured 1.1e-10
+/// m/s² at worst, asserted < 1e-8. A central difference of the samples would make the size
+/// effect wrong by 3.4e-5 m/s² inside and 5.7e-4 m/s² at the ends (measured once with a
+/// temporary print). Without N the size effect is left in full. Only a gyro bias on the
+/// gyros, so the raw ω̇ is the true one.
+#[test]
+fn xval_lever_arm_is_compensated_along_a_run() {
+    let model = model_of(&[
+        "gyro_bias",
+        "accel_scale_factor",
+        "accel_bias",
+        "accel_misalignment",
+        "accel_lever_arm",
+    ]);
+    let mut theta = errors(&model, 1e-3);
+    let lever = model
+        .terms()
+        .iter()
+        .find(|b| b.term.block_name() == "accel_lever_arm")
+        .unwrap()
+        .range
+        .clone();
+    for (k, i) in lever.enumerate() {
+        theta[i] = 0.05 + 0.006 * k as f64;
+    }
+    let tau = std::f64::consts::TAU;
+    let truth = |t: f64| SensorInput {
+        omega_ip_p: Vector3::new(
+            0.8 * (tau * 0.5 * t).sin(),
+            0.5 * (tau * 0.3 * t).cos(),
+            1.2 + 0.4 * (tau * 0.2 * t).sin(),
+        ),
+        f_p: Vector3::new(2.0 * t.sin(), -1.0 + (0.7 * t).cos(), -9.8),
+        omega_dot_ip_p: Vector3::new(
+            0.8 * tau * 0.5 * (tau * 0.5 * t).cos(),
+            -0.5 * tau * 0.3 * (tau * 0.3 * t).sin(),
+            0.4 * tau * 0.2 * (tau * 0.2 * t).cos(),
+        ),
+    };
+    let times: Vec<f64> = (0..301).map(|k| k as f64 * 0.01).collect();
+    let raw: Vec<SensorInput> = times
+        .iter()
+        .map(|t| erroneous(&model, &truth(*t), &theta))
+        .collect();
+    let imu = ImuRecord {
+        format: ImuFormat::Rates,
+        times_s: times.clone(),
+        gyro: raw.iter().map(|r| r.omega_ip_p).collect(),
+        accel: raw.iter().map(|r| r.f_p).collect(),
+    };
+    let file = file_of(&model, &theta);
+    let comp = file.compensator().unwrap();
+    assert!(comp.reads_angular_acceleration());
+    let out = compensate_record(&comp, &imu);
+    let affine_only = CalibrationFile {
+        nonlinear_terms: Vec::new(),
+        ..file
+    }
+    .compensator()
+    .unwrap();
+    let left = compensate_record(&affine_only, &imu);
+    let (mut worst, mut size) = (0.0_f64, 0.0_f64);
+    for (k, t) in times.iter().enumerate() {
+        let u = truth(*t);
+        worst = worst.max((out.accel[k] - u.f_p).norm());
+        assert!((out.gyro[k] - u.omega_ip_p).norm() < 1e-15 * (1.0 + u.omega_ip_p.norm()));
+        size = size.max((left.accel[k] - u.f_p).norm());
+    }
+    assert!(worst < 1e-8, "{worst}");
+    assert!(size > 0.1, "{size}");
+}
