@@ -455,15 +455,15 @@ pub fn compensate_record(comp: &Compensator, imu: &ImuRecord) -> ImuRecord {
     let readings = (comp.reads_angular_acceleration() && n >= 2)
         .then(|| Readings::new(imu, &[]).with_angular_acceleration(true));
     let mut out = imu.clone();
-    for k in 0..n {
+    for (k, &tk) in t.iter().enumerate() {
         let h = dt(k);
         if imu.format == ImuFormat::Increments && h <= 0.0 {
             continue;
         }
         // The time of the rate: the sample's, or the interval's midpoint.
         let time = match imu.format {
-            ImuFormat::Rates => t[k],
-            ImuFormat::Increments => t[k] - 0.5 * h,
+            ImuFormat::Rates => tk,
+            ImuFormat::Increments => tk - 0.5 * h,
         };
         let omega_dot = readings.as_ref().map_or(Vector3::zeros(), |r| {
             r.raw(time, r.locate(time)).omega_dot_ip_p
