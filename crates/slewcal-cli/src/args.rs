@@ -182,11 +182,8 @@ pub enum Command {
         /// and fix time, so that data stamped by another clock line up with the profile.
         #[arg(long, default_value_t = 0.0, allow_hyphen_values = true)]
         time_offset_s: f64,
-        /// Accept gaps in the IMU samples (intervals longer than 1.5 median intervals, e.g.
-        /// dropped samples) up to this length in seconds, and integrate across them; the
-        /// number bridged is printed and written to estimate.json. 0: every gap is an error.
-        #[arg(long, default_value_t = 0.0, value_name = "SECONDS")]
-        max_gap_s: f64,
+        #[command(flatten)]
+        gaps: crate::input::ImuGapArgs,
         /// Output directory for estimate.json.
         #[arg(long, default_value = "slewcal-out")]
         out: PathBuf,
@@ -208,10 +205,8 @@ pub enum Command {
         /// The compensated IMU CSV to write.
         #[arg(long, value_name = "FILE")]
         out: PathBuf,
-        /// Accept gaps in the IMU samples up to this length in seconds (as `estimate
-        /// --max-gap-s`); 0: every gap is an error.
-        #[arg(long, default_value_t = 0.0, value_name = "SECONDS")]
-        max_gap_s: f64,
+        #[command(flatten)]
+        gaps: crate::input::ImuGapArgs,
     },
     /// Monte Carlo of one calibration on the nonlinear system: each run draws a truth,
     /// simulates, estimates; compares the sample errors and mission misses with the covariance

@@ -1,35 +1,26 @@
 //! `slewcal compensate`: a calibration.json applied to recorded IMU data.
 
-use crate::error::{bad_arg, CliError};
+use crate::error::CliError;
+use crate::input::{load_data, ImuGapArgs};
 use crate::output::{print, write_file};
 use slewcal::sim::calibration_file::{
     compensate_record, parse_calibration_json, CalibrationFileError,
 };
-use slewcal::sim::recorded::{format_imu_csv, read_imu_csv, ImuReadOptions};
+use slewcal::sim::recorded::format_imu_csv;
 use std::path::Path;
 
 pub fn run(
     calibration: &Path,
     imu: &Path,
     out: &Path,
-    max_gap_s: f64,
+    gaps: &ImuGapArgs,
     quiet: bool,
 ) -> Result<(), CliError> {
-    let options = ImuReadOptions::bridging(max_gap_s).map_err(|e| {
-        bad_arg(
-            "--max-gap-s",
-            &e.value,
-            &format!(
-                "0 ≤ seconds ≤ {} (0: no gap is bridged)",
-                ImuReadOptions::MAX_GAP_LIMIT_S
-            ),
-        )
+    let options = gaps.options()?;
+    let text = std::fs::read_to_string(calibration).map_err(|source| CliError::ReadData {
+        path: calibration.to_path_buf(),
+        source,
     })?;
-    let read_err = |path: &Path| {
-        let path = path.to_path_buf();
-        move |source| CliError::ReadData { path, source }
-    };
-    let text = std::fs::read_to_string(calibration).map_err(read_err(calibration))?;
     let file = parse_calibration_json(&text)
         .and_then(|f| f.compensator().map(|c| (f, c)))
         .map_err(|e| match e {
@@ -43,13 +34,7 @@ pub fn run(
             },
         });
     let (file, comp) = file?;
-    let reader = std::fs::File::open(imu)
-        .map(std::io::BufReader::new)
-        .map_err(read_err(imu))?;
-    let (record, _) = read_imu_csv(reader, &options).map_err(|source| CliError::DataFile {
-        path: imu.to_path_buf(),
-        source,
-    })?;
+    let record = load_data(imu, None, &options)?.0.imu;
     let corrected = compensate_record(&comp, &record);
     write_file(out, format_imu_csv(&corrected))?;
     if quiet {

@@ -1,49 +1,17 @@
 //! `slewcal estimate`: instrument errors from recorded data.
 
 use crate::error::{bad_arg, CliError};
-use crate::input::load_scenario;
+use crate::input::{data_file_error, load_data, load_scenario, ImuGapArgs};
 use crate::output::write_json_report;
 use crate::output::{prepare_dir, print, write_file};
 use crate::tables::state_table;
 use slewcal::sim::calibration_file::{CalibrationFile, CALIBRATION_JSON};
 use slewcal::sim::estimate::estimate_passes;
 use slewcal::sim::exports::{kalibr_imu_yaml, ImucalCalibration, IMUCAL_JSON, KALIBR_IMU_YAML};
-use slewcal::sim::files::{
-    load_recorded, load_static_intervals, EstimateReport, EstimateSource, RecordedFile,
-    RecordedFileError, ESTIMATE_JSON,
-};
-use slewcal::sim::recorded::{ImuReadOptions, ImuReadReport, RecordedData};
+use slewcal::sim::files::{load_static_intervals, EstimateReport, EstimateSource, ESTIMATE_JSON};
 use slewcal::sim::static_intervals::{detect_static, zupts_in};
 use slewcal::study::prepare::prepare_calibration_alone;
 use std::path::Path;
-
-/// The recorded-data set of an IMU file and a fixes file ([`load_recorded`]), with the
-/// library's errors in the terms of the command line (a gap says how to bridge it).
-fn load(
-    imu: &Path,
-    fixes: Option<&Path>,
-    options: &ImuReadOptions,
-) -> Result<(RecordedData, ImuReadReport), CliError> {
-    load_recorded(imu, fixes, options).map_err(|e| file_error(e, options))
-}
-
-/// A data file's error in the terms of the command line.
-fn file_error(e: RecordedFileError, options: &ImuReadOptions) -> CliError {
-    match e {
-        RecordedFileError::Read { path, source, .. } => CliError::ReadData { path, source },
-        RecordedFileError::Data {
-            path,
-            file: RecordedFile::Imu,
-            source,
-        } if source.is_gap() && options.max_gap_s() == 0.0 => CliError::DataFileHint {
-            path,
-            source,
-            hint: "--max-gap-s SECONDS accepts gaps up to SECONDS and integrates across them"
-                .into(),
-        },
-        RecordedFileError::Data { path, source, .. } => CliError::DataFile { path, source },
-    }
-}
 
 /// The recorded data `estimate` reads, and how.
 pub struct Inputs<'a> {
@@ -56,8 +24,8 @@ pub struct Inputs<'a> {
     pub passes: usize,
     /// Subtracted from every recorded time (s).
     pub time_offset_s: f64,
-    /// Gaps in the IMU samples up to this length (s) are bridged; 0: none.
-    pub max_gap_s: f64,
+    /// Gaps in the IMU samples up to `max_gap_s` (s) are bridged; 0: none.
+    pub gaps: ImuGapArgs,
 }
 
 pub fn run(
@@ -68,7 +36,7 @@ pub fn run(
     out: &Path,
     json: bool,
 ) -> Result<(), CliError> {
-    let (imu, fixes, max_gap_s) = (inputs.imu, inputs.fixes, inputs.max_gap_s);
+    let (imu, fixes, max_gap_s) = (inputs.imu, inputs.fixes, inputs.gaps.max_gap_s);
     if !inputs.time_offset_s.is_finite() {
         return Err(bad_arg(
             "--time-offset-s",
@@ -76,19 +44,10 @@ pub fn run(
             "a finite time (s)",
         ));
     }
-    let options = ImuReadOptions::bridging(max_gap_s).map_err(|e| {
-        bad_arg(
-            "--max-gap-s",
-            &e.value,
-            &format!(
-                "0 ≤ seconds ≤ {} (0: no gap is bridged)",
-                ImuReadOptions::MAX_GAP_LIMIT_S
-            ),
-        )
-    })?;
+    let options = inputs.gaps.options()?;
     let (scenario, origin) = load_scenario(path)?;
     prepare_dir("--out", out)?;
-    let (mut data, read_report) = load(imu, fixes, &options)?;
+    let (mut data, read_report) = load_data(imu, fixes, &options)?;
     data.shift_time_s(inputs.time_offset_s);
     // Zero-velocity updates, on a fixture that has them: in the given static intervals, or in
     // those the detector finds.
@@ -104,7 +63,7 @@ pub fn run(
         (Some(spec), given) => {
             let (intervals, source) = match given {
                 Some(path) => (
-                    load_static_intervals(path).map_err(|e| file_error(e, &options))?,
+                    load_static_intervals(path).map_err(|e| data_file_error(e, &options))?,
                     path.display().to_string(),
                 ),
                 None => (

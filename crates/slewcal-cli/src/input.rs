@@ -1,9 +1,66 @@
 //! What the binary reads from the paths it is given: the scenario file (or the embedded
-//! default), through the library's `Scenario::from_file`.
+//! default), through the library's `Scenario::from_file`; and recorded IMU data (with fixes,
+//! for `estimate`), through the library's `load_recorded`, with the `--max-gap-s` option
+//! `estimate` and `compensate` share ([`ImuGapArgs`]).
 
-use crate::error::CliError;
+use crate::error::{bad_arg, CliError};
 use slewcal::scenario::Scenario;
+use slewcal::sim::files::{load_recorded, RecordedFile, RecordedFileError};
+use slewcal::sim::recorded::{ImuReadOptions, ImuReadReport, RecordedData};
 use std::path::Path;
+
+/// How an IMU file's gaps are read: one declaration for every command that reads one.
+#[derive(Debug, Clone, Copy, clap::Args)]
+pub struct ImuGapArgs {
+    /// Accept gaps in the IMU samples (intervals longer than 1.5 median intervals, e.g.
+    /// dropped samples) up to this length in seconds; `estimate` integrates across them and
+    /// prints the number bridged (and writes it to estimate.json). 0: every gap is an error.
+    #[arg(long, default_value_t = 0.0, value_name = "SECONDS")]
+    pub max_gap_s: f64,
+}
+
+impl ImuGapArgs {
+    /// The reader's options, or the flag's error (exit 2).
+    pub fn options(&self) -> Result<ImuReadOptions, CliError> {
+        ImuReadOptions::bridging(self.max_gap_s).map_err(|e| {
+            bad_arg(
+                "--max-gap-s",
+                &e.value,
+                &format!(
+                    "0 ≤ seconds ≤ {} (0: no gap is bridged)",
+                    ImuReadOptions::MAX_GAP_LIMIT_S
+                ),
+            )
+        })
+    }
+}
+
+/// The recorded-data set of an IMU file and, if given, a fixes file ([`load_recorded`]),
+/// with the library's errors in the terms of the command line (a gap says how to bridge it).
+pub fn load_data(
+    imu: &Path,
+    fixes: Option<&Path>,
+    options: &ImuReadOptions,
+) -> Result<(RecordedData, ImuReadReport), CliError> {
+    load_recorded(imu, fixes, options).map_err(|e| data_file_error(e, options))
+}
+
+/// A data file's error in the terms of the command line.
+pub fn data_file_error(e: RecordedFileError, options: &ImuReadOptions) -> CliError {
+    match e {
+        RecordedFileError::Read { path, source, .. } => CliError::ReadData { path, source },
+        RecordedFileError::Data {
+            path,
+            file: RecordedFile::Imu,
+            source,
+        } if source.is_gap() && options.max_gap_s() == 0.0 => CliError::DataFileHint {
+            path,
+            source,
+            hint: "--max-gap-s SECONDS accepts gaps up to SECONDS".into(),
+        },
+        RecordedFileError::Data { path, source, .. } => CliError::DataFile { path, source },
+    }
+}
 
 /// The scenario from a file, or the embedded default; with a label saying which.
 pub fn load_scenario(path: Option<&Path>) -> Result<(Scenario, String), CliError> {
