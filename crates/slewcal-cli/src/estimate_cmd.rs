@@ -120,7 +120,8 @@ pub fn run(
         &source,
     );
     let file = write_json_report(out, ESTIMATE_JSON, &report, json)?;
-    // The compensation an IMU applies, beside it (a singular I + A is no calibration: exit 1).
+    // The compensation an IMU applies, beside it. A singular I + A is no calibration: the
+    // fitted result is written (estimate.json) and flagged, exit 3.
     let calibration_file = CalibrationFile::new(
         &system.model,
         &est.theta,
@@ -128,9 +129,13 @@ pub fn run(
         &name,
         scenario.model.platform_frame,
     )
-    .map_err(|e| CliError::Write {
-        path: out.join(CALIBRATION_JSON),
-        source: std::io::Error::new(std::io::ErrorKind::InvalidData, e),
+    .map_err(|e| {
+        CliError::Inconsistent(format!(
+            "{e}; results written to {} (no {CALIBRATION_JSON}, {KALIBR_IMU_YAML} or \
+             {IMUCAL_JSON}): the estimate of that triad's scale and misalignment errors is far \
+             outside any prior",
+            file.display()
+        ))
     })?;
     let cal_path = write_json_report(out, CALIBRATION_JSON, &calibration_file, false)?;
     // The neighbours' formats: Kalibr's noise model, imucal's matrices and biases.
@@ -138,9 +143,15 @@ pub fn run(
         &out.join(KALIBR_IMU_YAML),
         kalibr_imu_yaml(&system.noise, scenario.sensor.rate_hz, "/imu0"),
     )?;
-    if let Some(imucal) = ImucalCalibration::from_calibration(&calibration_file) {
-        write_json_report(out, IMUCAL_JSON, &imucal, false)?;
-    }
+    let exports = match ImucalCalibration::from_calibration(&calibration_file) {
+        Some(imucal) => {
+            write_json_report(out, IMUCAL_JSON, &imucal, false)?;
+            format!("{KALIBR_IMU_YAML}, {IMUCAL_JSON}")
+        }
+        None => format!(
+            "{KALIBR_IMU_YAML}; no {IMUCAL_JSON}: a triad's diag(M⁻¹) has a zero, imucal's K"
+        ),
+    };
     let verdict = inconsistency(&report, data.imu.span_s().0, &file);
     if json {
         return verdict;
@@ -192,7 +203,7 @@ pub fn run(
          {residual} {:.3e} {unit} RMS (second half; {:.3e} {unit} expected), mean NIS {:.2} (3 expected, 99% interval [{:.2}, {:.2}]){}\n\
          consistency: {}\n\n{}\n\
          1σ cov-only: the covariance analysis of the same calibration (the filter's own 1σ should agree)\n\
-         wrote {} and {} (with imu.yaml, imucal.json)\n",
+         wrote {} and {} (with {exports})\n",
         imu.display(),
         data.imu.times_s.len(),
         data.imu.format.as_str(),
