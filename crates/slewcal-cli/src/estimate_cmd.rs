@@ -1,52 +1,18 @@
 //! `slewcal estimate`: instrument errors from recorded data.
 
 use crate::error::{bad_arg, CliError};
-use crate::input::load_scenario;
+use crate::input::{data_file_error, load_data, load_scenario, ImuGapArgs};
 use crate::output::write_json_report;
 use crate::output::{prepare_dir, print, write_file};
 use crate::tables::state_table;
 use slewcal::sim::calibration_file::{CalibrationFile, CALIBRATION_JSON};
-use slewcal::sim::exports::{
-    kalibr_imu_yaml, ImuNoise, ImucalCalibration, IMUCAL_JSON, KALIBR_IMU_YAML,
-};
-use slewcal::sim::files::{
-    load_recorded, load_static_intervals, EstimateReport, EstimateSource, RecordedFile,
-    RecordedFileError, ESTIMATE_JSON,
-};
-use slewcal::sim::recorded::{ImuReadOptions, ImuReadReport, RecordedData};
+use slewcal::sim::exports::{kalibr_imu_yaml, ImucalCalibration, IMUCAL_JSON, KALIBR_IMU_YAML};
+use slewcal::sim::files::{load_static_intervals, EstimateReport, EstimateSource, ESTIMATE_JSON};
 use slewcal::study::pipeline::{
     add_zero_velocity_updates, estimate_calibration, EstimateOutcome, EstimateRunError,
     ReferencesError, ZuptSource,
 };
 use std::path::Path;
-
-/// The recorded-data set of an IMU file and a fixes file ([`load_recorded`]), with the
-/// library's errors in the terms of the command line (a gap says how to bridge it).
-fn load(
-    imu: &Path,
-    fixes: Option<&Path>,
-    options: &ImuReadOptions,
-) -> Result<(RecordedData, ImuReadReport), CliError> {
-    load_recorded(imu, fixes, options).map_err(|e| file_error(e, options))
-}
-
-/// A data file's error in the terms of the command line.
-fn file_error(e: RecordedFileError, options: &ImuReadOptions) -> CliError {
-    match e {
-        RecordedFileError::Read { path, source, .. } => CliError::ReadData { path, source },
-        RecordedFileError::Data {
-            path,
-            file: RecordedFile::Imu,
-            source,
-        } if source.is_gap() && options.max_gap_s() == 0.0 => CliError::DataFileHint {
-            path,
-            source,
-            hint: "--max-gap-s SECONDS accepts gaps up to SECONDS and integrates across them"
-                .into(),
-        },
-        RecordedFileError::Data { path, source, .. } => CliError::DataFile { path, source },
-    }
-}
 
 /// The recorded data `estimate` reads, and how.
 pub struct Inputs<'a> {
@@ -59,8 +25,8 @@ pub struct Inputs<'a> {
     pub passes: usize,
     /// Subtracted from every recorded time (s).
     pub time_offset_s: f64,
-    /// Gaps in the IMU samples up to this length (s) are bridged; 0: none.
-    pub max_gap_s: f64,
+    /// Gaps in the IMU samples up to `max_gap_s` (s) are bridged; 0: none.
+    pub gaps: ImuGapArgs,
 }
 
 pub fn run(
@@ -71,7 +37,7 @@ pub fn run(
     out: &Path,
     json: bool,
 ) -> Result<(), CliError> {
-    let (imu, fixes, max_gap_s) = (inputs.imu, inputs.fixes, inputs.max_gap_s);
+    let (imu, fixes, max_gap_s) = (inputs.imu, inputs.fixes, inputs.gaps.max_gap_s);
     if !inputs.time_offset_s.is_finite() {
         return Err(bad_arg(
             "--time-offset-s",
@@ -79,25 +45,16 @@ pub fn run(
             "a finite time (s)",
         ));
     }
-    let options = ImuReadOptions::bridging(max_gap_s).map_err(|e| {
-        bad_arg(
-            "--max-gap-s",
-            &e.value,
-            &format!(
-                "0 ≤ seconds ≤ {} (0: no gap is bridged)",
-                ImuReadOptions::MAX_GAP_LIMIT_S
-            ),
-        )
-    })?;
+    let options = inputs.gaps.options()?;
     let (scenario, origin) = load_scenario(path)?;
     prepare_dir("--out", out)?;
-    let (mut data, read_report) = load(imu, fixes, &options)?;
+    let (mut data, read_report) = load_data(imu, fixes, &options)?;
     data.shift_time_s(inputs.time_offset_s);
     // Zero-velocity updates, on a fixture that has them: in the given static intervals, or in
     // those the detector finds.
     let given = match inputs.static_intervals {
         Some(path) if scenario.zupt_spec().is_some() => {
-            Some(load_static_intervals(path).map_err(|e| file_error(e, &options))?)
+            Some(load_static_intervals(path).map_err(|e| data_file_error(e, &options))?)
         }
         // Refused below: the fixture has no zero-velocity updates.
         Some(_) => Some(Vec::new()),
@@ -146,7 +103,8 @@ pub fn run(
         },
     )?;
     let file = write_json_report(out, ESTIMATE_JSON, &report, json)?;
-    // The compensation an IMU applies, beside it (a singular I + A is no calibration: exit 1).
+    // The compensation an IMU applies, beside it. A singular I + A is no calibration: the
+    // fitted result is written (estimate.json) and flagged, exit 3.
     let calibration_file = CalibrationFile::new(
         &system.model,
         &est.theta,
@@ -154,21 +112,29 @@ pub fn run(
         &name,
         scenario.model.platform_frame,
     )
-    .map_err(|e| CliError::Write {
-        path: out.join(CALIBRATION_JSON),
-        source: std::io::Error::new(std::io::ErrorKind::InvalidData, e),
+    .map_err(|e| {
+        CliError::Inconsistent(format!(
+            "{e}; results written to {} (no {CALIBRATION_JSON}, {KALIBR_IMU_YAML} or \
+             {IMUCAL_JSON}): the estimate of that triad's scale and misalignment errors is far \
+             outside any prior",
+            file.display()
+        ))
     })?;
     let cal_path = write_json_report(out, CALIBRATION_JSON, &calibration_file, false)?;
     // The neighbours' formats: Kalibr's noise model, imucal's matrices and biases.
-    let noise = ImuNoise {
-        vrw_m_s_sqrt_s: scenario.noise.vrw_m_s_sqrt_s,
-        arw_rad_sqrt_s: scenario.noise.arw_rad_sqrt_s,
-        rate_hz: scenario.sensor.rate_hz,
+    write_file(
+        &out.join(KALIBR_IMU_YAML),
+        kalibr_imu_yaml(&system.noise, scenario.sensor.rate_hz, "/imu0"),
+    )?;
+    let exports = match ImucalCalibration::from_calibration(&calibration_file) {
+        Some(imucal) => {
+            write_json_report(out, IMUCAL_JSON, &imucal, false)?;
+            format!("{KALIBR_IMU_YAML}, {IMUCAL_JSON}")
+        }
+        None => format!(
+            "{KALIBR_IMU_YAML}; no {IMUCAL_JSON}: a triad's diag(M⁻¹) has a zero, imucal's K"
+        ),
     };
-    write_file(&out.join(KALIBR_IMU_YAML), kalibr_imu_yaml(&noise, "/imu0"))?;
-    if let Some(imucal) = ImucalCalibration::from_calibration(&calibration_file, noise.rate_hz) {
-        write_json_report(out, IMUCAL_JSON, &imucal, false)?;
-    }
     let verdict = inconsistency(&report, data.imu.span_s().0, &file);
     if json {
         return verdict;
@@ -220,7 +186,7 @@ pub fn run(
          {residual} {:.3e} {unit} RMS (second half; {:.3e} {unit} expected), mean NIS {:.2} (3 expected, 99% interval [{:.2}, {:.2}]){}\n\
          consistency: {}\n\n{}\n\
          1σ cov-only: the covariance analysis of the same calibration (the filter's own 1σ should agree)\n\
-         wrote {} and {} (with imu.yaml, imucal.json)\n",
+         wrote {} and {} (with {exports})\n",
         imu.display(),
         data.imu.times_s.len(),
         data.imu.format.as_str(),

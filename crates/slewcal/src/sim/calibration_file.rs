@@ -23,7 +23,7 @@
 use crate::model::instrument::{term, ErrorModel, NavPrior, PlatformFrame, SensorInput, Triad};
 use crate::model::state::NAV_DIM;
 use crate::sim::csv::data_err;
-use crate::sim::estimate::Compensation;
+use crate::sim::estimate::{Compensation, Readings};
 use crate::sim::recorded::{DataError, ImuFormat, ImuRecord};
 use nalgebra::{DMatrix, DVector, Matrix3, Vector3};
 use serde::{Deserialize, Serialize};
@@ -151,8 +151,16 @@ fn reading_error_text(block: &str) -> &'static str {
     }
 }
 
-fn rows(m: &Matrix3<f64>) -> [[f64; 3]; 3] {
+/// A 3 × 3 matrix as row-major arrays (the files' form).
+pub(crate) fn rows(m: &Matrix3<f64>) -> [[f64; 3]; 3] {
     std::array::from_fn(|i| std::array::from_fn(|j| m[(i, j)]))
+}
+
+impl TriadCompensation {
+    /// M as a matrix.
+    pub fn m(&self) -> Matrix3<f64> {
+        Matrix3::from_fn(|i, j| self.matrix[i][j])
+    }
 }
 
 impl CalibrationFile {
@@ -271,9 +279,10 @@ impl CalibrationFile {
         })
     }
 
-    /// The compensation this file describes: M and b of each triad, and the nonlinear terms
-    /// (checked against the catalogue of terms: each block known, on its triad, with one value
-    /// per state).
+    /// The compensation this file describes: M and b of each triad, and the nonlinear terms,
+    /// each checked against the catalogue of terms (a known nonlinear block, its `triad` the
+    /// block's own, one value per state); a block listed twice is refused by
+    /// [`ErrorModel::new`] (its error under `nonlinear_terms`).
     pub fn compensator(&self) -> Result<Compensator, CalibrationFileError> {
         let mut terms = Vec::new();
         let mut values = Vec::new();
@@ -308,14 +317,14 @@ impl CalibrationFile {
                     ),
                 });
             }
-            if terms.iter().any(
-                |(u, _): &(Box<dyn crate::model::instrument::ErrorTerm>, _)| {
-                    u.block_name() == nl.block
-                },
-            ) {
+            let triad = triad_name(t.triad());
+            if nl.triad != triad {
                 return Err(CalibrationFileError::Field {
-                    field: field("block"),
-                    message: format!("`{}` is listed twice; allowed: once", nl.block),
+                    field: field("triad"),
+                    message: format!(
+                        "`{}`; allowed: `{triad}` (the triad `{}` corrupts)",
+                        nl.triad, nl.block
+                    ),
                 });
             }
             values.extend_from_slice(&nl.value);
@@ -337,9 +346,8 @@ impl CalibrationFile {
                 .copy_from_slice(&values);
             Some((model, theta))
         };
-        let m = |t: &TriadCompensation| Matrix3::from_fn(|i, j| t.matrix[i][j]);
         Ok(Compensator {
-            m: [m(&self.gyroscope), m(&self.accelerometer)],
+            m: [self.gyroscope.m(), self.accelerometer.m()],
             b: [
                 Vector3::from(self.gyroscope.bias),
                 Vector3::from(self.accelerometer.bias),
@@ -432,7 +440,8 @@ impl Compensator {
 /// sample by sample; increments as their interval's mean rate (`Δθ/Δt`, `Δv/Δt`), which is
 /// exact for the affine part (`M (Δũ − b Δt)`) and of the interval's mean for the nonlinear
 /// terms (the first row, whose increment no reader integrates, is left as it is). Where
-/// the size effect reads ω̇, it is the central difference of the rates (one-sided at the ends).
+/// the size effect reads ω̇, it is the estimator's: the derivative of the interpolated raw
+/// gyro reading ([`Readings::raw`], no breaks), at the sample or the interval's midpoint.
 pub fn compensate_record(comp: &Compensator, imu: &ImuRecord) -> ImuRecord {
     let t = &imu.times_s;
     let n = t.len();
@@ -443,47 +452,26 @@ pub fn compensate_record(comp: &Compensator, imu: &ImuRecord) -> ImuRecord {
             (ImuFormat::Increments, _) => t[k] - t[k - 1],
         }
     };
-    let rate = |k: usize| -> (Vector3<f64>, Vector3<f64>) {
-        let h = dt(k);
-        if h > 0.0 {
-            (imu.gyro[k] / h, imu.accel[k] / h)
-        } else {
-            (imu.gyro[k], imu.accel[k])
-        }
-    };
-    // The time of a rate: the sample's, or the interval's midpoint.
-    let time = |k: usize| match imu.format {
-        ImuFormat::Rates => t[k],
-        ImuFormat::Increments => t[k] - 0.5 * dt(k),
-    };
-    let omega_dot = |k: usize| -> Vector3<f64> {
-        if !comp.reads_angular_acceleration() || n < 2 {
-            return Vector3::zeros();
-        }
-        // Increments' first row holds no interval.
-        let first = usize::from(imu.format == ImuFormat::Increments);
-        let (a, b) = (
-            k.saturating_sub(1).max(first),
-            (k + 1).min(n - 1).max(first),
-        );
-        let span = time(b) - time(a);
-        if span > 0.0 {
-            (rate(b).0 - rate(a).0) / span
-        } else {
-            Vector3::zeros()
-        }
-    };
+    let readings = (comp.reads_angular_acceleration() && n >= 2)
+        .then(|| Readings::new(imu, &[]).with_angular_acceleration(true));
     let mut out = imu.clone();
-    for k in 0..n {
+    for (k, &tk) in t.iter().enumerate() {
         let h = dt(k);
         if imu.format == ImuFormat::Increments && h <= 0.0 {
             continue;
         }
-        let (w, f) = rate(k);
+        // The time of the rate: the sample's, or the interval's midpoint.
+        let time = match imu.format {
+            ImuFormat::Rates => tk,
+            ImuFormat::Increments => tk - 0.5 * h,
+        };
+        let omega_dot = readings.as_ref().map_or(Vector3::zeros(), |r| {
+            r.raw(time, r.locate(time)).omega_dot_ip_p
+        });
         let u = comp.apply(&SensorInput {
-            omega_ip_p: w,
-            f_p: f,
-            omega_dot_ip_p: omega_dot(k),
+            omega_ip_p: imu.gyro[k] / h,
+            f_p: imu.accel[k] / h,
+            omega_dot_ip_p: omega_dot,
         });
         out.gyro[k] = u.omega_ip_p * h;
         out.accel[k] = u.f_p * h;
@@ -498,4 +486,4 @@ pub fn calibration_schema() -> serde_json::Value {
 }
 
 #[cfg(test)]
-mod tests;
+pub(crate) mod tests;

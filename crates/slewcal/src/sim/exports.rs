@@ -2,7 +2,8 @@
 //! model: [`kalibr_imu_yaml`]) and an imucal-style JSON of the matrices and biases
 //! ([`ImucalCalibration`]). The mapping of every field is in `docs/calibration-file.md`.
 
-use crate::sim::calibration_file::{CalibrationFile, TriadCompensation};
+use crate::model::dynamics::ProcessNoise;
+use crate::sim::calibration_file::{rows, CalibrationFile, TriadCompensation};
 use nalgebra::Matrix3;
 use serde::{Deserialize, Serialize};
 
@@ -11,20 +12,12 @@ pub const KALIBR_IMU_YAML: &str = "imu.yaml";
 /// The imucal-style calibration's name.
 pub const IMUCAL_JSON: &str = "imucal.json";
 
-/// The white-noise model of the scenario, as Kalibr names it.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct ImuNoise {
-    /// Velocity random walk q_v (m/s/√s = m/s²/√Hz): Kalibr's accelerometer_noise_density.
-    pub vrw_m_s_sqrt_s: f64,
-    /// Angle random walk q_a (rad/√s = rad/s/√Hz): Kalibr's gyroscope_noise_density.
-    pub arw_rad_sqrt_s: f64,
-    /// The IMU's sample rate (Hz): update_rate.
-    pub rate_hz: f64,
-}
-
-/// Kalibr's `imu.yaml` (flat `key: value`). slewcal's instrument errors are random constants,
-/// so the bias random walks are 0 (no bias instability is modelled), and said so in a comment.
-pub fn kalibr_imu_yaml(noise: &ImuNoise, rostopic: &str) -> String {
+/// Kalibr's `imu.yaml` (flat `key: value`) of the white noise `noise` (the velocity random
+/// walk is Kalibr's accelerometer_noise_density, m/s/√s = m/s²/√Hz; the angle random walk
+/// its gyroscope_noise_density, rad/√s = rad/s/√Hz) of an IMU sampled at `rate_hz`
+/// (update_rate). slewcal's instrument errors are random constants, so the bias random walks
+/// are 0 (no bias instability is modelled), and said so in a comment.
+pub fn kalibr_imu_yaml(noise: &ProcessNoise, rate_hz: f64, rostopic: &str) -> String {
     format!(
         "# Kalibr IMU noise model, written by slewcal {} from the scenario's [noise] and [sensor]\n\
          # slewcal models instrument errors as random constants: no bias random walk (0 below)\n\
@@ -37,23 +30,26 @@ pub fn kalibr_imu_yaml(noise: &ImuNoise, rostopic: &str) -> String {
         env!("CARGO_PKG_VERSION"),
         noise.vrw_m_s_sqrt_s,
         noise.arw_rad_sqrt_s,
-        noise.rate_hz,
+        rate_hz,
     )
 }
 
-/// imucal's Ferraris-style calibration: `a = R_a⁻¹ K_a⁻¹ (ã − b_a)`,
-/// `ω = R_g⁻¹ K_g⁻¹ (ω̃ − K_ga a − b_g)`, with K diagonal (scale) and R of unit diagonal
-/// (misalignment). From slewcal's `M = (I + A)⁻¹`: `K = diag(I + A)`, `R = K⁻¹ (I + A)`, so
-/// `R⁻¹ K⁻¹ = M`; K_ga is the gyro g-sensitivity G where the model has it (else 0). Units
+/// imucal's Ferraris calibration (`FerrarisCalibrationInfo`, written by its `to_json`):
+/// `a = R_a⁻¹ K_a⁻¹ (ã − b_a)`, `ω = R_g⁻¹ K_g⁻¹ (ω̃ − K_ga a − b_g)`, with K diagonal (scale)
+/// and R of unit diagonal (misalignment). From slewcal's `M = (I + A)⁻¹`: `K = diag(I + A)`,
+/// `R = K⁻¹ (I + A)`, so `R⁻¹ K⁻¹ = M`; K_ga is the gyro g-sensitivity G where the model has
+/// it (else 0). The fields are exactly imucal's (its `from_json` passes every key but
+/// `cal_type` and `_format_version` to the constructor, so any other key is refused). Units
 /// are SI (rad/s, m/s²), not imucal's default deg/s.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 #[allow(non_snake_case)]
 pub struct ImucalCalibration {
-    pub calibration_type: String,
     pub acc_unit: String,
     pub gyr_unit: String,
     pub from_acc_unit: String,
     pub from_gyr_unit: String,
+    pub comment: String,
     pub K_a: [[f64; 3]; 3],
     pub R_a: [[f64; 3]; 3],
     pub b_a: [f64; 3],
@@ -61,29 +57,32 @@ pub struct ImucalCalibration {
     pub R_g: [[f64; 3]; 3],
     pub K_ga: [[f64; 3]; 3],
     pub b_g: [f64; 3],
-    pub sampling_rate_hz: f64,
-    pub comment: String,
+    /// [`IMUCAL_CAL_TYPE`].
+    pub cal_type: String,
+    /// [`IMUCAL_FORMAT_VERSION`].
+    #[serde(rename = "_format_version")]
+    pub format_version: String,
 }
+
+/// imucal's `CAL_TYPE` of a Ferraris calibration.
+pub const IMUCAL_CAL_TYPE: &str = "Ferraris";
+/// The imucal file format this export follows (imucal's `_CAL_FORMAT_VERSION`).
+pub const IMUCAL_FORMAT_VERSION: &str = "2.0.0";
 
 /// A 3 × 3 matrix, row-major.
 type Rows = [[f64; 3]; 3];
 
-fn rows(m: &Matrix3<f64>) -> Rows {
-    std::array::from_fn(|i| std::array::from_fn(|j| m[(i, j)]))
-}
-
 /// `(K, R)` of a triad: `K R = M⁻¹`, K diagonal, R of unit diagonal.
 fn scale_and_misalignment(t: &TriadCompensation) -> Option<(Rows, Rows)> {
-    let m = Matrix3::from_fn(|i, j| t.matrix[i][j]);
-    let i_plus_a = m.try_inverse()?;
+    let i_plus_a = t.m().try_inverse()?;
     let k = Matrix3::from_diagonal(&i_plus_a.diagonal());
     let r = k.try_inverse()? * i_plus_a;
     Some((rows(&k), rows(&r)))
 }
 
 impl ImucalCalibration {
-    /// The imucal form of `cal`, sampled at `rate_hz`; `None` if a triad's M is singular.
-    pub fn from_calibration(cal: &CalibrationFile, rate_hz: f64) -> Option<Self> {
+    /// The imucal form of `cal`; `None` if a triad's M is singular.
+    pub fn from_calibration(cal: &CalibrationFile) -> Option<Self> {
         let (k_a, r_a) = scale_and_misalignment(&cal.accelerometer)?;
         let (k_g, r_g) = scale_and_misalignment(&cal.gyroscope)?;
         let k_ga = cal
@@ -100,7 +99,6 @@ impl ImucalCalibration {
             .map(|t| t.block.as_str())
             .collect();
         Some(ImucalCalibration {
-            calibration_type: "FerrarisCalibration".into(),
             acc_unit: "m/s^2".into(),
             gyr_unit: "rad/s".into(),
             from_acc_unit: "m/s^2".into(),
@@ -112,7 +110,8 @@ impl ImucalCalibration {
             R_g: r_g,
             K_ga: k_ga,
             b_g: cal.gyroscope.bias,
-            sampling_rate_hz: rate_hz,
+            cal_type: IMUCAL_CAL_TYPE.into(),
+            format_version: IMUCAL_FORMAT_VERSION.into(),
             comment: format!(
                 "slewcal {} calibration `{}`, frame {}{}",
                 cal.slewcal_version,
@@ -134,9 +133,9 @@ impl ImucalCalibration {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::model::instrument::{term, ErrorModel, ErrorTerm, NavPrior, SensorInput};
-    use crate::model::instrument::{PlatformFrame, Triad};
+    use crate::model::instrument::{PlatformFrame, SensorInput, Triad, THESIS_TERMS};
     use crate::model::state::NAV_DIM;
+    use crate::sim::calibration_file::tests::model_of;
     use crate::sim::sensor::erroneous;
     use nalgebra::{DVector, Vector3};
 
@@ -150,29 +149,12 @@ mod tests {
     /// accelerometer reading, as imucal does).
     #[test]
     fn xval_imucal_formula_recovers_the_true_input() {
-        let names = [
-            "gyro_misalignment",
-            "gyro_scale_factor",
-            "gyro_bias",
-            "gyro_nonorthogonality",
-            "accel_misalignment",
-            "accel_scale_factor",
-            "accel_bias",
-            "accel_nonorthogonality",
-            "gyro_g_sensitivity",
-        ];
-        let model = ErrorModel::new(
-            NavPrior::THESIS,
-            names
-                .iter()
-                .map(|n| {
-                    let t: Box<dyn ErrorTerm> = term(n).unwrap();
-                    let d = t.dim();
-                    (t, vec![1e-3; d])
-                })
-                .collect(),
-        )
-        .unwrap();
+        let names: Vec<&str> = THESIS_TERMS
+            .iter()
+            .copied()
+            .chain(["gyro_g_sensitivity"])
+            .collect();
+        let model = model_of(&names);
         let mut theta = DVector::from_fn(model.layout().dim(), |i, _| {
             1e-3 * (0.3 + 0.9 * i as f64).cos()
         });
@@ -185,11 +167,51 @@ mod tests {
             PlatformFrame::Platform,
         )
         .unwrap();
-        let ex = ImucalCalibration::from_calibration(&cal, 100.0).unwrap();
-        let text = serde_json::to_string(&ex).unwrap();
-        assert!(text.contains("\"K_ga\"") && text.contains("FerrarisCalibration"));
+        let ex = ImucalCalibration::from_calibration(&cal).unwrap();
+        // The keys imucal's `FerrarisCalibrationInfo.to_json` writes, and no other
+        // (imucal/calibration_info.py, imucal/ferraris_calibration_info.py).
+        let value = serde_json::to_value(&ex).unwrap();
+        let mut keys: Vec<&str> = value
+            .as_object()
+            .unwrap()
+            .keys()
+            .map(|k| k.as_str())
+            .collect();
+        keys.sort_unstable();
+        let mut imucal = [
+            "acc_unit",
+            "gyr_unit",
+            "from_acc_unit",
+            "from_gyr_unit",
+            "comment",
+            "K_a",
+            "R_a",
+            "b_a",
+            "K_g",
+            "R_g",
+            "K_ga",
+            "b_g",
+            "cal_type",
+            "_format_version",
+        ];
+        imucal.sort_unstable();
+        assert_eq!(keys, imucal);
+        assert_eq!(value["cal_type"], "Ferraris");
+        assert_eq!(value["_format_version"], "2.0.0");
+        assert_eq!(value["from_gyr_unit"], "rad/s");
+        // K_a is diag(I + A): 1 + the change of δf_i with a unit of f_i (from the model's
+        // reading error, not from M), and 0 off the diagonal; R_a has a unit diagonal.
+        let zero = SensorInput::new(Vector3::zeros(), Vector3::zeros());
         for (i, row) in ex.R_a.iter().enumerate() {
             assert!((row[i] - 1.0).abs() < 1e-15, "{}", row[i]);
+            let mut e = Vector3::zeros();
+            e[i] = 1.0;
+            let slope = model.reading_error(Triad::Accel, &SensorInput::new(e, e), &theta)
+                - model.reading_error(Triad::Accel, &zero, &theta);
+            for j in 0..3 {
+                let expected = if i == j { 1.0 + slope[i] } else { 0.0 };
+                assert!((ex.K_a[i][j] - expected).abs() < 1e-14, "K_a[{i}][{j}]");
+            }
             assert_eq!(ex.K_a[i][(i + 1) % 3], 0.0);
         }
         let u = SensorInput::new(Vector3::new(0.9, -1.2, 0.4), Vector3::new(5.0, -2.0, -9.8));
@@ -212,11 +234,11 @@ mod tests {
     #[test]
     fn kalibr_yaml_is_flat_key_value_of_the_noise() {
         let y = kalibr_imu_yaml(
-            &ImuNoise {
+            &ProcessNoise {
                 vrw_m_s_sqrt_s: 2e-5,
                 arw_rad_sqrt_s: 1e-6,
-                rate_hz: 200.0,
             },
+            200.0,
             "/imu0",
         );
         let mut keys = Vec::new();

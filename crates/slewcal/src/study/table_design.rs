@@ -394,7 +394,8 @@ mod tests {
         assert_eq!(s.table_design.search_step_s, 0.1);
         let study = crate::study::run_study(&s).expect("a study does not search");
         assert_eq!(study.calibrations.len(), 1);
-        let e = design_table(&s, &TableDesignRequest::default(), &crate::progress::go_on).unwrap_err();
+        let e =
+            design_table(&s, &TableDesignRequest::default(), &crate::progress::go_on).unwrap_err();
         match e {
             StudyError::Scenario(ScenarioError::Range {
                 key,

@@ -2,7 +2,8 @@ use super::*;
 use crate::model::instrument::{term, ErrorTerm, PSINS_TERMS};
 use crate::sim::sensor::erroneous;
 
-fn model_of(names: &[&str]) -> ErrorModel {
+/// A model of the named terms, each state with a prior 1σ of 1e-3.
+pub(crate) fn model_of(names: &[&str]) -> ErrorModel {
     ErrorModel::new(
         NavPrior::THESIS,
         names
@@ -195,7 +196,8 @@ fn xval_nonlinear_terms_are_compensated_by_fixed_point() {
 }
 
 /// Increments are compensated as their interval's mean rate: for constant inputs the affine
-/// compensation of `Δũ = ((I + A) u + c) Δt` is `u Δt` exactly; the first row is left alone.
+/// compensation of `Δũ = ((I + A) u + c) Δt` is `u Δt` exactly; the first row (which holds
+/// no interval, here given values a reader ignores) is left as it is.
 #[test]
 fn increments_are_compensated_per_interval() {
     let model = ErrorModel::thesis();
@@ -205,14 +207,16 @@ fn increments_are_compensated_per_interval() {
     let raw = erroneous(&model, &u, &theta);
     let times: Vec<f64> = vec![0.0, 0.01, 0.02, 0.035];
     let dts = [0.0, 0.01, 0.01, 0.015];
-    let imu = ImuRecord {
+    let mut imu = ImuRecord {
         format: ImuFormat::Increments,
         times_s: times,
         gyro: dts.iter().map(|h| raw.omega_ip_p * *h).collect(),
         accel: dts.iter().map(|h| raw.f_p * *h).collect(),
     };
+    let (g0, a0) = (Vector3::new(0.3, -0.2, 0.1), Vector3::new(-0.5, 0.4, 9.0));
+    (imu.gyro[0], imu.accel[0]) = (g0, a0);
     let out = compensate_record(&comp, &imu);
-    assert_eq!(out.gyro[0], Vector3::zeros());
+    assert_eq!((out.gyro[0], out.accel[0]), (g0, a0));
     for (k, h) in dts.iter().enumerate().skip(1) {
         assert!((out.gyro[k] - u.omega_ip_p * *h).norm() < 1e-16);
         assert!((out.accel[k] - u.f_p * *h).norm() < 1e-13);
@@ -259,6 +263,21 @@ fn bad_files_name_the_field() {
         e.contains("nonlinear_terms[0].value") && e.contains("exactly 3"),
         "{e}"
     );
+    // A term on the wrong triad, and a term listed twice (ErrorModel's own refusal).
+    let mut f = file.clone();
+    f.nonlinear_terms[0].triad = "gyroscope".into();
+    let e = f.compensator().unwrap_err().to_string();
+    assert!(
+        e.contains("nonlinear_terms[0].triad") && e.contains("allowed: `accelerometer`"),
+        "{e}"
+    );
+    let mut f = file.clone();
+    f.nonlinear_terms.push(f.nonlinear_terms[0].clone());
+    let e = f.compensator().unwrap_err().to_string();
+    assert!(
+        e.contains("`nonlinear_terms`") && e.contains("`accel_quadratic` twice"),
+        "{e}"
+    );
 }
 
 /// The committed schema is the one the types generate (regenerate with
@@ -285,4 +304,79 @@ fn regress_committed_schema_is_the_generated_one() {
     for key in generated["required"].as_array().unwrap() {
         assert!(value.get(key.as_str().unwrap()).is_some(), "{key}");
     }
+}
+
+/// The lever-arm (size-effect) path: a rates record simulated with the model's erroneous
+/// readings along a smooth motion (ω̇ up to 2.6 rad/s², lever arms of 5–8 cm: the size effect
+/// reads up to 0.44 m/s²) is compensated back to the true specific force at every sample,
+/// ends included, with ω̇ from the estimator's interpolation (`Readings`): measured 1.1e-10
+/// m/s² at worst, asserted < 1e-8. A central difference of the samples would make the size
+/// effect wrong by 3.4e-5 m/s² inside and 5.7e-4 m/s² at the ends (measured once with a
+/// temporary print). Without N the size effect is left in full. Only a gyro bias on the
+/// gyros, so the raw ω̇ is the true one.
+#[test]
+fn xval_lever_arm_is_compensated_along_a_run() {
+    let model = model_of(&[
+        "gyro_bias",
+        "accel_scale_factor",
+        "accel_bias",
+        "accel_misalignment",
+        "accel_lever_arm",
+    ]);
+    let mut theta = errors(&model, 1e-3);
+    let lever = model
+        .terms()
+        .iter()
+        .find(|b| b.term.block_name() == "accel_lever_arm")
+        .unwrap()
+        .range
+        .clone();
+    for (k, i) in lever.enumerate() {
+        theta[i] = 0.05 + 0.006 * k as f64;
+    }
+    let tau = std::f64::consts::TAU;
+    let truth = |t: f64| SensorInput {
+        omega_ip_p: Vector3::new(
+            0.8 * (tau * 0.5 * t).sin(),
+            0.5 * (tau * 0.3 * t).cos(),
+            1.2 + 0.4 * (tau * 0.2 * t).sin(),
+        ),
+        f_p: Vector3::new(2.0 * t.sin(), -1.0 + (0.7 * t).cos(), -9.8),
+        omega_dot_ip_p: Vector3::new(
+            0.8 * tau * 0.5 * (tau * 0.5 * t).cos(),
+            -0.5 * tau * 0.3 * (tau * 0.3 * t).sin(),
+            0.4 * tau * 0.2 * (tau * 0.2 * t).cos(),
+        ),
+    };
+    let times: Vec<f64> = (0..301).map(|k| k as f64 * 0.01).collect();
+    let raw: Vec<SensorInput> = times
+        .iter()
+        .map(|t| erroneous(&model, &truth(*t), &theta))
+        .collect();
+    let imu = ImuRecord {
+        format: ImuFormat::Rates,
+        times_s: times.clone(),
+        gyro: raw.iter().map(|r| r.omega_ip_p).collect(),
+        accel: raw.iter().map(|r| r.f_p).collect(),
+    };
+    let file = file_of(&model, &theta);
+    let comp = file.compensator().unwrap();
+    assert!(comp.reads_angular_acceleration());
+    let out = compensate_record(&comp, &imu);
+    let affine_only = CalibrationFile {
+        nonlinear_terms: Vec::new(),
+        ..file
+    }
+    .compensator()
+    .unwrap();
+    let left = compensate_record(&affine_only, &imu);
+    let (mut worst, mut size) = (0.0_f64, 0.0_f64);
+    for (k, t) in times.iter().enumerate() {
+        let u = truth(*t);
+        worst = worst.max((out.accel[k] - u.f_p).norm());
+        assert!((out.gyro[k] - u.omega_ip_p).norm() < 1e-15 * (1.0 + u.omega_ip_p.norm()));
+        size = size.max((left.accel[k] - u.f_p).norm());
+    }
+    assert!(worst < 1e-8, "{worst}");
+    assert!(size > 0.1, "{size}");
 }
