@@ -3,9 +3,8 @@
 //! greedy optimal and improved slews designed for the mission (for a joint design, for each
 //! mission), with the floor of the design's class ([`crate::design::floor`]).
 
-use super::run::{
-    calibration_for_missions, designed_calibration, designed_run, run_designer, solve_missions,
-};
+use super::designed::designed_run;
+use super::run::{calibration_for_missions, designed_calibration, run_designer, solve_missions};
 use super::{CalibrationRun, StudyError};
 use crate::design::EvaluationProgress;
 use crate::mission::MissionRun;

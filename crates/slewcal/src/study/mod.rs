@@ -28,6 +28,7 @@ use nalgebra::DMatrix;
 use serde::{Deserialize, Serialize};
 
 pub mod design;
+pub mod designed;
 pub mod files;
 pub mod montecarlo;
 pub mod orient;
@@ -36,8 +37,9 @@ pub mod prepare;
 pub mod run;
 pub mod table_design;
 
+pub use designed::designed_mission;
 pub use run::{
-    designed_mission, replayed_slew_attitude, run_calibration_for_missions, run_calibration_judged,
+    replayed_slew_attitude, run_calibration_for_missions, run_calibration_judged,
     run_designed_calibration, run_missions, run_missions_study, run_named_calibration, run_study,
     run_study_with_progress, study_units,
 };

@@ -6,7 +6,8 @@ use crate::filter::{prior_covariance, run_calibration, CalibrationRecord, NoObse
 use crate::maneuver::{AttitudeProfile, RateHistory};
 use crate::mission::MissionRun;
 use crate::scenario::Scenario;
-use crate::study::run::{calibration_kind, designed_run, solve_missions};
+use crate::study::designed::designed_run;
+use crate::study::run::{calibration_kind, solve_missions};
 use crate::study::StudyError;
 use nalgebra::Vector3;
 

@@ -1,15 +1,15 @@
 //! Running a study: the scenario's missions solved ([`run_missions`]: the flight and the miss
 //! covectors λ(t₀), thesis eq. 2.19–2.31), each calibration run through the covariance filter
 //! (a fixed profile, or a designed slew's design for one mission or for all of them jointly,
-//! chosen in one place, [`designed_run`]), observed after every
+//! chosen in one place, [`designed_run`] of [`super::designed`]), observed after every
 //! fix for the mission index `Σ_k λ_kᵀ P_ii λ_k` (§6.2, Figures 6-9 and 6-10) and for the
 //! information analysis, with the prior-free `λᵀ J⁺ λ` of every mission covector (eq. 4.15;
 //! [`crate::analysis`]). Every `run_` function validates the scenario first.
 
+use super::designed::{design_report, designed_run, DesignedRun};
 use super::{CalibrationRun, Study, StudyError};
 use crate::analysis::InformationObserver;
-use crate::design::optimized::DesignMission;
-use crate::design::{Designer, EvaluationProgress};
+use crate::design::EvaluationProgress;
 use crate::filter::{prior_covariance, CalibrationRecord, FilterError, FilterObserver, System};
 use crate::mission::{miss_covectors, solve_for_range, Flight, MissCovectors, MissionRun};
 use crate::model::instrument::ErrorModel;
@@ -189,30 +189,6 @@ pub fn run_calibration_judged(
     }
 }
 
-/// The mission a designed slew is designed for: `mission` by name, or the first listed.
-pub fn designed_mission<'a>(
-    missions: &'a [MissionRun],
-    mission: Option<&str>,
-) -> Result<&'a MissionRun, StudyError> {
-    match mission {
-        Some(name) => missions.iter().find(|m| m.name == name),
-        None => missions.first(),
-    }
-    .ok_or_else(|| {
-        let listed: Vec<&str> = missions.iter().map(|m| m.name.as_str()).collect();
-        StudyError::Argument {
-            name: "mission".into(),
-            value: mission.map_or_else(|| "(none)".into(), |m| format!("\"{m}\"")),
-            allowed: if listed.is_empty() {
-                "a mission listed in study.missions, which lists none (a designed slew needs one)"
-                    .into()
-            } else {
-                format!("a mission listed in study.missions: {}", listed.join(", "))
-            },
-        }
-    })
-}
-
 /// Design a calibration (`optimal_slew`, `improved_optimal_slew`, `optimized_slew`) for
 /// `mission`, one of `missions`, with the covectors of the scenario's design form, and run it
 /// observed for every one of `missions`. A calibration the scenario designs for every mission
@@ -251,103 +227,6 @@ pub(super) fn designed_calibration(
     run_designer(scenario, system, designed, missions, on_fix, on_evaluation)
 }
 
-/// A designed calibration ready to run: its designer, the mission it is written under and the
-/// missions its design report (and floor) is for.
-pub(super) struct DesignedRun<'a> {
-    pub name: String,
-    pub designer: Box<dyn Designer>,
-    /// The mission designed for, or [`super::JOINT`].
-    pub mission: String,
-    pub judged: Vec<&'a MissionRun>,
-}
-
-/// The covectors of `mission` in the scenario's design form (`optimal_slew.design_covector`),
-/// which every designed slew is designed with, or an error naming that key when the mission
-/// was not solved for that form.
-pub(super) fn design_covector<'a>(
-    scenario: &Scenario,
-    mission: &'a MissionRun,
-) -> Result<&'a MissCovectors, StudyError> {
-    let form = scenario.optimal_slew.design_covector;
-    mission
-        .covectors
-        .iter()
-        .find(|c| c.form == form)
-        .ok_or_else(|| {
-            ScenarioError::range(
-                "optimal_slew.design_covector",
-                form.as_str(),
-                format!("a form mission `{}` was solved for", mission.name),
-            )
-            .into()
-        })
-}
-
-/// How designed calibration `name` is designed — the one place that chooses, for a study, a
-/// design, an observation and a prepared run alike: when the scenario designs it jointly
-/// ([`Scenario::designs_jointly`]: the optimized slew with `design_for = "joint"`), once for
-/// every one of `missions`, its objective `Σ_m w_m ln J_m` with the weights
-/// `optimized_slew.mission_weights` and its mission [`super::JOINT`]; else for `mission` by
-/// name (default the first listed). Each mission is designed with its covectors of the design
-/// form ([`design_covector`]; a mission without them is an error, never left out). A
-/// calibration that is not designed is [`StudyError::Argument`] naming `calibration`, and a
-/// mission named for a joint design one naming `mission`.
-pub(super) fn designed_run<'a>(
-    scenario: &Scenario,
-    system: &System,
-    name: &str,
-    mission: Option<&str>,
-    missions: &'a [MissionRun],
-) -> Result<DesignedRun<'a>, StudyError> {
-    let not_designed = || StudyError::Argument {
-        name: "calibration".into(),
-        value: format!("\"{name}\""),
-        allowed: "a designed calibration (optimal_slew, improved_optimal_slew)".into(),
-    };
-    if !Scenario::is_designed(name) {
-        return Err(not_designed());
-    }
-    if scenario.designs_jointly(name) {
-        if let Some(m) = mission {
-            return Err(StudyError::Argument {
-                name: "mission".into(),
-                value: format!("\"{m}\""),
-                allowed: format!(
-                    "none: the scenario designs `{name}` once for every mission of \
-                     study.missions (design_for = \"joint\")"
-                ),
-            });
-        }
-        let weights = crate::scenario::calibrations::joint_weights(scenario);
-        let design_missions = missions
-            .iter()
-            .zip(weights)
-            .map(|(m, w)| Ok(DesignMission::of(&m.name, design_covector(scenario, m)?, w)))
-            .collect::<Result<Vec<_>, StudyError>>()?;
-        let designer = scenario
-            .joint_designer(name, system, design_missions)
-            .ok_or_else(not_designed)?;
-        return Ok(DesignedRun {
-            name: name.to_string(),
-            designer,
-            mission: super::JOINT.to_string(),
-            judged: missions.iter().collect(),
-        });
-    }
-    let m = designed_mission(missions, mission)?;
-    let cov = design_covector(scenario, m)?;
-    let covectors = vec![cov.downrange_t0.clone(), cov.crossrange_t0.clone()];
-    let designer = scenario
-        .designer(name, system, covectors)
-        .ok_or_else(not_designed)?;
-    Ok(DesignedRun {
-        name: name.to_string(),
-        designer,
-        mission: m.name.clone(),
-        judged: vec![m],
-    })
-}
-
 /// Run a designed calibration observed for every mission, and keep its motion,
 /// reorientations and report.
 pub(super) fn run_designer(
@@ -379,35 +258,6 @@ pub(super) fn run_designer(
         run.design = Some(design_report(scenario, system, &name, summary, &judged)?);
     }
     Ok(run)
-}
-
-/// An optimizing designer's report with the floor of its class (flown motion, or with its
-/// number of ideal reorientations) for the design covector form of each of `missions`.
-pub(super) fn design_report(
-    scenario: &Scenario,
-    system: &System,
-    name: &str,
-    summary: crate::design::optimized::DesignSummary,
-    missions: &[&MissionRun],
-) -> Result<super::DesignReport, StudyError> {
-    let cov = missions
-        .iter()
-        .map(|m| design_covector(scenario, m))
-        .collect::<Result<Vec<&MissCovectors>, StudyError>>()?;
-    let class = match summary.reorientations {
-        0 => crate::design::floor::ManeuverClass::flown(),
-        n => crate::design::floor::ManeuverClass::with_reorientations(n),
-    };
-    let floor =
-        crate::design::floor::floor_index_m2(system, &scenario.filter_config(), &cov, &class)
-            .map_err(|source| StudyError::Floor {
-                name: name.to_string(),
-                source,
-            })?;
-    Ok(super::DesignReport {
-        summary,
-        floor_index_m2: floor.index_m2,
-    })
 }
 
 /// How [`run_observed`] runs a calibration: from the prior, told to the observer.
