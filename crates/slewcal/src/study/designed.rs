@@ -87,7 +87,15 @@ pub(super) fn designed_run<'a>(
     let not_designed = || StudyError::Argument {
         name: "calibration".into(),
         value: format!("\"{name}\""),
-        allowed: "a designed calibration (optimal_slew, improved_optimal_slew)".into(),
+        allowed: format!(
+            "a designed calibration: {}",
+            crate::scenario::calibrations::CALIBRATIONS
+                .iter()
+                .filter(|c| c.designed())
+                .map(|c| c.name())
+                .collect::<Vec<_>>()
+                .join(", ")
+        ),
     };
     if !Scenario::is_designed(name) {
         return Err(not_designed());

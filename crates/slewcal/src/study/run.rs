@@ -609,6 +609,17 @@ mod tests {
             matches!(&e, StudyError::Argument { name, .. } if name == "calibration"),
             "{e}"
         );
+        // The allowed names are every designed kind of the catalogue, the optimized slew too.
+        let StudyError::Argument { allowed, .. } = &e else {
+            unreachable!()
+        };
+        assert!(
+            ["optimal_slew", "improved_optimal_slew", "optimized_slew"]
+                .iter()
+                .all(|n| allowed.contains(n))
+                && !allowed.contains("six_position"),
+            "{allowed}"
+        );
     }
 
     /// A short two-mission scenario whose optimized slew is designed jointly.
