@@ -197,32 +197,26 @@ fn compensate_bad_input_exits_2() {
         "{\"format\": \"slewcal-calibration/1\", \"gyroscope\": 3}",
     )
     .unwrap();
-    let out = slewcal()
-        .arg("compensate")
-        .arg("--calibration")
-        .arg(&cal)
-        .arg("--imu")
-        .arg(&imu)
-        .arg("--out")
-        .arg(d.join("out.csv"))
-        .assert()
-        .code(2);
-    let err = String::from_utf8_lossy(&out.get_output().stderr).to_string();
+    // `compensate` of `calibration` on the IMU file: its exit 2 and its stderr.
+    let refused = |calibration: &std::path::Path| {
+        let out = slewcal()
+            .arg("compensate")
+            .arg("--calibration")
+            .arg(calibration)
+            .arg("--imu")
+            .arg(&imu)
+            .arg("--out")
+            .arg(d.join("out.csv"))
+            .assert()
+            .code(2);
+        String::from_utf8_lossy(&out.get_output().stderr).to_string()
+    };
+    let err = refused(&cal);
     assert!(
         err.contains("calibration.json") && err.contains("line 1") && err.contains("gyroscope"),
         "{err}"
     );
     assert!(!err.contains("panicked"), "{err}");
-    let out = slewcal()
-        .arg("compensate")
-        .arg("--calibration")
-        .arg(d.join("none.json"))
-        .arg("--imu")
-        .arg(&imu)
-        .arg("--out")
-        .arg(d.join("out.csv"))
-        .assert()
-        .code(2);
-    let err = String::from_utf8_lossy(&out.get_output().stderr).to_string();
+    let err = refused(&d.join("none.json"));
     assert!(err.contains("none.json"), "{err}");
 }

@@ -46,6 +46,17 @@ fn broken(value: &Value, pointer: &str, by: Value) -> Value {
     v
 }
 
+/// Run `cmd`, which writes its files whether or not the result passes its consistency check:
+/// exit 0, or exit 3 for an inconsistent estimate (or a Monte Carlo NEES outside its interval).
+fn run_written(cmd: &mut Command) {
+    let o = cmd.output().unwrap();
+    assert!(
+        matches!(o.status.code(), Some(0 | 3)),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+}
+
 fn study(scenario: Option<&Path>, out: &Path) -> Value {
     let mut cmd = slewcal();
     cmd.args(["--quiet", "study"]);
@@ -118,22 +129,17 @@ fn estimate_and_calibration_json_of_an_estimate_validate() {
         .arg(d.join("sim"))
         .assert()
         .success();
-    let o = slewcal()
-        .args(["--quiet", "estimate"])
-        .arg(d.join("sim/scenario.toml"))
-        .arg("--imu")
-        .arg(d.join("sim/imu.csv"))
-        .arg("--fixes")
-        .arg(d.join("sim/fixes.csv"))
-        .arg("--out")
-        .arg(d.join("est"))
-        .output()
-        .unwrap();
     // Exit 3 says the estimate is inconsistent; its files are written all the same.
-    assert!(
-        matches!(o.status.code(), Some(0 | 3)),
-        "{}",
-        String::from_utf8_lossy(&o.stderr)
+    run_written(
+        slewcal()
+            .args(["--quiet", "estimate"])
+            .arg(d.join("sim/scenario.toml"))
+            .arg("--imu")
+            .arg(d.join("sim/imu.csv"))
+            .arg("--fixes")
+            .arg(d.join("sim/fixes.csv"))
+            .arg("--out")
+            .arg(d.join("est")),
     );
     let estimate = read_json(&d.join("est/estimate.json"));
     let schema = validator("estimate.schema.json");
@@ -159,17 +165,12 @@ fn estimate_and_calibration_json_of_an_estimate_validate() {
 fn montecarlo_report_validates() {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("mc");
-    let o = slewcal()
-        .args(["--quiet", "montecarlo", "--calibration", "six_position"])
-        .args(["--runs", "3", "--seed", "2", "--out"])
-        .arg(&out)
-        .output()
-        .unwrap();
     // Exit 3: the NEES of so few runs may fall outside its interval; the report is written.
-    assert!(
-        matches!(o.status.code(), Some(0 | 3)),
-        "{}",
-        String::from_utf8_lossy(&o.stderr)
+    run_written(
+        slewcal()
+            .args(["--quiet", "montecarlo", "--calibration", "six_position"])
+            .args(["--runs", "3", "--seed", "2", "--out"])
+            .arg(&out),
     );
     let report = read_json(&out.join("montecarlo_six_position.json"));
     assert_eq!(report["runs"], 3);
