@@ -95,16 +95,15 @@ pub(crate) fn to_py(py: Python<'_>, v: &impl serde::Serialize) -> PyResult<PyObj
 }
 
 /// Rows as a numpy array of `columns` columns (an empty array keeps its column count).
-pub(crate) fn array2(py: Python<'_>, rows: Vec<Vec<f64>>, columns: usize) -> PyResult<PyObject> {
+pub(crate) fn array2<'py>(
+    py: Python<'py>,
+    rows: Vec<Vec<f64>>,
+    columns: usize,
+) -> PyResult<Bound<'py, PyArray2<f64>>> {
     if rows.is_empty() {
-        return Ok(PyArray2::<f64>::zeros(py, [0, columns], false)
-            .into_any()
-            .unbind());
+        return Ok(PyArray2::zeros(py, [0, columns], false));
     }
-    Ok(PyArray2::from_vec2(py, &rows)
-        .map_err(runtime_error)?
-        .into_any()
-        .unbind())
+    PyArray2::from_vec2(py, &rows).map_err(runtime_error)
 }
 
 /// `(t, v)` rows as `[t, v_x, v_y, v_z]`.

@@ -1,7 +1,7 @@
 //! The covariance study from Python: the `Study` pyclass (summary, σ and index histories as
 //! numpy arrays) that `run_study` returns, and `mission` and `design`.
 
-use crate::convert::{json_to_py, runtime_error, value_error};
+use crate::convert::{array2, json_to_py, runtime_error, time_vectors, to_py, value_error};
 use crate::progress::Callback;
 use crate::scenario::Scenario;
 use numpy::{PyArray1, PyArray2};
@@ -147,10 +147,7 @@ impl Study {
                     .collect()
             })
             .collect();
-        if rows.is_empty() {
-            return Ok(PyArray2::zeros(py, [0, runs.len()], false));
-        }
-        PyArray2::from_vec2(py, &rows).map_err(runtime_error)
+        array2(py, rows, runs.len())
     }
 
     /// The calibration of every column of `index(mission)`.
@@ -210,8 +207,7 @@ pub(crate) fn mission(py: Python<'_>, scenario: &Scenario) -> PyResult<PyObject>
     let study = py
         .allow_threads(move || slewcal::study::run_missions_study(&s))
         .map_err(value_error)?;
-    let v = serde_json::to_value(study.summary().missions).map_err(runtime_error)?;
-    json_to_py(py, &v)
+    to_py(py, &study.summary().missions)
 }
 
 /// Design one optimized slew (`slewcal design`): a dict with its index per mission, its
@@ -265,37 +261,12 @@ pub(crate) fn design(
         k += m.covectors.len();
     }
     d.set_item("index_m2", index)?;
+    d.set_item("design", to_py(py, &run.design)?)?;
+    let slew = run.slew.as_deref().map(time_vectors);
+    d.set_item("slew", array2(py, slew.unwrap_or_default(), 4)?)?;
     d.set_item(
-        "design",
-        json_to_py(
-            py,
-            &serde_json::to_value(&run.design).map_err(runtime_error)?,
-        )?,
+        "reorientations",
+        array2(py, time_vectors(&run.reorientations), 4)?,
     )?;
-    let slew: Vec<Vec<f64>> = run
-        .slew
-        .as_deref()
-        .unwrap_or_default()
-        .iter()
-        .map(|(t, w)| vec![*t, w[0], w[1], w[2]])
-        .collect();
-    let rows = |v: Vec<Vec<f64>>| -> PyResult<PyObject> {
-        if v.is_empty() {
-            return Ok(PyArray2::<f64>::zeros(py, [0, 4], false)
-                .into_any()
-                .unbind());
-        }
-        Ok(PyArray2::from_vec2(py, &v)
-            .map_err(runtime_error)?
-            .into_any()
-            .unbind())
-    };
-    d.set_item("slew", rows(slew)?)?;
-    let jumps: Vec<Vec<f64>> = run
-        .reorientations
-        .iter()
-        .map(|(t, r)| vec![*t, r[0], r[1], r[2]])
-        .collect();
-    d.set_item("reorientations", rows(jumps)?)?;
     Ok(d.into_any().unbind())
 }
