@@ -1,6 +1,7 @@
 //! Progress callbacks and Ctrl-C: [`Callback`] turns a Python `progress(n)` into the
 //! library's tick, and runs the library call on a thread of its own while the calling thread
-//! polls Python's signal handlers.
+//! polls Python's signal handlers; [`run_with_progress`] is that sequence for one library
+//! call.
 
 use pyo3::prelude::*;
 use std::ops::ControlFlow;
@@ -31,7 +32,7 @@ pub(crate) struct Callback {
 const SIGNAL_POLL: std::time::Duration = std::time::Duration::from_millis(20);
 
 impl Callback {
-    pub(crate) fn new(callback: Option<PyObject>) -> Arc<Self> {
+    fn new(callback: Option<PyObject>) -> Arc<Self> {
         Arc::new(Callback {
             callback,
             failed: AtomicBool::new(false),
@@ -78,7 +79,7 @@ impl Callback {
     /// thread, without the GIL, waits for it and every [`SIGNAL_POLL`] runs Python's signal
     /// handlers (they run only on Python's main thread): a KeyboardInterrupt stops the run at
     /// its next tick.
-    pub(crate) fn run<T: Send>(&self, py: Python<'_>, work: impl FnOnce() -> T + Send) -> T {
+    fn run<T: Send>(&self, py: Python<'_>, work: impl FnOnce() -> T + Send) -> T {
         let done = (Mutex::new(false), std::sync::Condvar::new());
         std::thread::scope(|scope| {
             let worker = scope.spawn(|| {
@@ -111,10 +112,24 @@ impl Callback {
         })
     }
 
-    pub(crate) fn raise(&self) -> PyResult<()> {
+    fn raise(&self) -> PyResult<()> {
         match self.error.lock().expect("not poisoned").take() {
             Some(e) => Err(e),
             None => Ok(()),
         }
     }
+}
+
+/// Run the library call `work` (it gets the callback to tick) with [`Callback::run`], then
+/// raise the callback's kept error if there is one (the exception of `progress`, or the
+/// KeyboardInterrupt), else the call's own error as a ValueError.
+pub(crate) fn run_with_progress<T: Send, E: std::fmt::Display + Send>(
+    py: Python<'_>,
+    progress: Option<PyObject>,
+    work: impl FnOnce(&Arc<Callback>) -> Result<T, E> + Send,
+) -> PyResult<T> {
+    let cb = Callback::new(progress);
+    let result = cb.run(py, || work(&cb));
+    cb.raise()?;
+    result.map_err(crate::convert::value_error)
 }

@@ -5,7 +5,7 @@
 use crate::convert::{
     array2, rows_error, rows_of, runtime_error, time_vectors, to_py, value_error,
 };
-use crate::progress::Callback;
+use crate::progress::run_with_progress;
 use crate::scenario::Scenario;
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
@@ -298,8 +298,7 @@ pub(crate) fn montecarlo(
         passes,
         ..slewcal::sim::montecarlo::MonteCarloConfig::default()
     };
-    let cb = Callback::new(progress);
-    let result = cb.run(py, || {
+    let report = run_with_progress(py, progress, |cb| {
         slewcal::study::montecarlo::run_montecarlo(
             &s,
             &calibration,
@@ -307,8 +306,6 @@ pub(crate) fn montecarlo(
             &config,
             &|| cb.tick(),
         )
-    });
-    cb.raise()?;
-    let report = result.map_err(value_error)?;
+    })?;
     to_py(py, &report)
 }

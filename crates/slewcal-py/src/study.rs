@@ -2,7 +2,7 @@
 //! numpy arrays) that `run_study` returns, and `mission` and `design`.
 
 use crate::convert::{array2, json_to_py, runtime_error, time_vectors, to_py, value_error};
-use crate::progress::Callback;
+use crate::progress::run_with_progress;
 use crate::scenario::Scenario;
 use numpy::{PyArray1, PyArray2};
 use pyo3::exceptions::PyValueError;
@@ -187,12 +187,9 @@ pub(crate) fn run_study(
     progress: Option<PyObject>,
 ) -> PyResult<Study> {
     let s = scenario.inner.clone();
-    let cb = Callback::new(progress);
-    let result = cb.run(py, || {
+    let inner = run_with_progress(py, progress, |cb| {
         slewcal::study::run_study_with_progress(&s, &|| cb.tick())
-    });
-    cb.raise()?;
-    let inner = result.map_err(value_error)?;
+    })?;
     let summary_json = serde_json::to_value(inner.summary()).map_err(runtime_error)?;
     Ok(Study {
         inner,
@@ -239,14 +236,11 @@ pub(crate) fn design(
         seed,
         random_starts: starts,
     };
-    let cb = Callback::new(progress);
-    let tick = cb.clone();
-    let on_evaluation: slewcal::design::EvaluationProgress = Arc::new(move || tick.tick());
-    let outcome = cb.run(py, move || {
+    let outcome = run_with_progress(py, progress, move |cb| {
+        let tick = cb.clone();
+        let on_evaluation: slewcal::design::EvaluationProgress = Arc::new(move || tick.tick());
         slewcal::study::design::design_slew(&s, &request, Some(on_evaluation))
-    });
-    cb.raise()?;
-    let outcome = outcome.map_err(value_error)?;
+    })?;
     let run = &outcome.design;
     let d = PyDict::new(py);
     d.set_item("calibration", &run.name)?;
