@@ -136,6 +136,16 @@ pub(crate) fn simulate(
     Ok(d.into_any().unbind())
 }
 
+/// The `passes` argument of `estimate` and `montecarlo`: 1 to 100, else a ValueError.
+fn check_passes(passes: usize) -> PyResult<()> {
+    if !(1..=100).contains(&passes) {
+        return Err(PyValueError::new_err(format!(
+            "passes = {passes}; allowed: 1 ≤ passes ≤ 100"
+        )));
+    }
+    Ok(())
+}
+
 /// What a recorded array is called in `estimate.json` (`imu_file`, `fixes_file`,
 /// `static_source`).
 const ARRAY_SOURCE: &str = "(array)";
@@ -173,11 +183,7 @@ pub(crate) fn estimate(
             )))
         }
     };
-    if !(1..=100).contains(&passes) {
-        return Err(PyValueError::new_err(format!(
-            "passes = {passes}; allowed: 1 ≤ passes ≤ 100"
-        )));
-    }
+    check_passes(passes)?;
     if !time_offset_s.is_finite() {
         return Err(PyValueError::new_err(format!(
             "time_offset_s = {time_offset_s}; allowed: a finite time (s)"
@@ -285,11 +291,7 @@ pub(crate) fn montecarlo(
     passes: usize,
     progress: Option<PyObject>,
 ) -> PyResult<PyObject> {
-    if !(1..=100).contains(&passes) {
-        return Err(PyValueError::new_err(format!(
-            "passes = {passes}; allowed: 1 ≤ passes ≤ 100"
-        )));
-    }
+    check_passes(passes)?;
     let s = scenario.inner.clone();
     let config = slewcal::sim::montecarlo::MonteCarloConfig {
         runs,
