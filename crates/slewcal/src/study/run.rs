@@ -67,27 +67,39 @@ pub(super) fn solve_missions(
         scenario.mission.range_m,
         scenario.mission.range_tolerance_m,
     )?;
-    let mut missions = Vec::new();
-    for (i, name) in scenario.study.missions.iter().enumerate() {
-        let platform = scenario.mission_platform(name).ok_or_else(|| {
-            ScenarioError::range(
-                format!("study.missions[{i}]"),
-                format!("\"{name}\""),
-                format!("one of {}", crate::scenario::mission_names().join(", ")),
-            )
-        })?;
-        missions.push(MissionRun {
-            name: name.clone(),
-            platform,
-            covectors: miss_covectors(
-                &system.model,
-                &flight,
-                &platform,
-                &scenario.study.covectors,
-                &scenario.covector_config(),
-            )?,
-        });
-    }
+    // Each mission's covectors are independent of the others': computed in parallel (rayon),
+    // kept in the listed order; the first failing mission in that order is the error.
+    let missions = {
+        use rayon::prelude::*;
+        scenario
+            .study
+            .missions
+            .par_iter()
+            .enumerate()
+            .map(|(i, name)| {
+                let platform = scenario.mission_platform(name).ok_or_else(|| {
+                    ScenarioError::range(
+                        format!("study.missions[{i}]"),
+                        format!("\"{name}\""),
+                        format!("one of {}", crate::scenario::mission_names().join(", ")),
+                    )
+                })?;
+                Ok(MissionRun {
+                    name: name.clone(),
+                    platform,
+                    covectors: miss_covectors(
+                        &system.model,
+                        &flight,
+                        &platform,
+                        &scenario.study.covectors,
+                        &scenario.covector_config(),
+                    )?,
+                })
+            })
+            .collect::<Vec<Result<MissionRun, StudyError>>>()
+            .into_iter()
+            .collect::<Result<Vec<_>, _>>()?
+    };
     Ok((Some(flight), missions))
 }
 
@@ -403,30 +415,40 @@ pub fn run_study_with_progress(
     scenario.validate()?;
     let system = scenario.system()?;
     let (flight, missions) = solve_missions(scenario, &system)?;
-    let mut calibrations = Vec::new();
-    for name in &scenario.study.calibrations {
-        if scenario.designs_jointly(name) {
-            calibrations.push(designed_calibration(
-                scenario, &system, name, None, &missions, on_unit, None,
-            )?);
-        } else if Scenario::is_designed(name) {
-            for m in &missions {
-                calibrations.push(designed_calibration(
-                    scenario,
-                    &system,
-                    name,
-                    Some(&m.name),
-                    &missions,
-                    on_unit,
-                    None,
-                )?);
+    // Every run the study makes, in report order: a designed slew once per mission, or once
+    // for every mission when the scenario designs it jointly. The runs are independent, so
+    // they run in parallel (rayon); the results keep this order, and the first failing run in
+    // it is the error returned.
+    let runs: Vec<(&str, Option<&str>)> = scenario
+        .study
+        .calibrations
+        .iter()
+        .flat_map(|name| {
+            let name = name.as_str();
+            if Scenario::is_designed(name) && !scenario.designs_jointly(name) {
+                missions
+                    .iter()
+                    .map(|m| (name, Some(m.name.as_str())))
+                    .collect::<Vec<_>>()
+            } else {
+                vec![(name, None)]
             }
-        } else {
-            calibrations.push(calibration_for_missions(
-                scenario, &system, name, &missions, on_unit,
-            )?);
-        }
-    }
+        })
+        .collect();
+    let calibrations = {
+        use rayon::prelude::*;
+        runs.par_iter()
+            .map(|&(name, mission)| {
+                if Scenario::is_designed(name) {
+                    designed_calibration(scenario, &system, name, mission, &missions, on_unit, None)
+                } else {
+                    calibration_for_missions(scenario, &system, name, &missions, on_unit)
+                }
+            })
+            .collect::<Vec<_>>()
+            .into_iter()
+            .collect::<Result<Vec<_>, _>>()?
+    };
     Ok(Study {
         scenario: scenario.clone(),
         layout: system.model.layout().clone(),
@@ -480,6 +502,39 @@ mod tests {
     use crate::filter::NoObserver;
     use crate::maneuver::AttitudeProfile;
     use crate::mission::CovectorForm;
+
+    /// The study's runs go in parallel, and a `Break` still stops them all: every run makes
+    /// at most one callback after the first `Break` (the fix at which it hears it), so a break
+    /// at fix 5 of the default study's 6 × 74 fixes ends after at most 5 + 6, and the caller
+    /// gets `Cancelled`. Without a break every fix is counted once.
+    #[test]
+    fn prop_a_break_stops_every_run_of_the_study() {
+        use std::sync::atomic::{AtomicU64, Ordering};
+        let scenario = Scenario::default();
+        let units = study_units(&scenario);
+        let runs = 6;
+        assert_eq!(units, runs * 74, "the default study's runs × fixes");
+        let counted = AtomicU64::new(0);
+        run_study_with_progress(&scenario, &|| {
+            counted.fetch_add(1, Ordering::Relaxed);
+            ControlFlow::Continue(())
+        })
+        .unwrap();
+        assert_eq!(counted.load(Ordering::Relaxed), units);
+
+        let calls = AtomicU64::new(0);
+        let e = run_study_with_progress(&scenario, &|| {
+            if calls.fetch_add(1, Ordering::Relaxed) + 1 >= 5 {
+                ControlFlow::Break(())
+            } else {
+                ControlFlow::Continue(())
+            }
+        })
+        .unwrap_err();
+        assert!(matches!(e, StudyError::Cancelled), "{e}");
+        let told = calls.load(Ordering::Relaxed);
+        assert!((5..=5 + runs).contains(&told), "{told} callbacks");
+    }
 
     /// Replaying a designed slew's rate history flies the attitude the greedy design flew,
     /// through the reorientation of the improved slew too.
