@@ -3,9 +3,9 @@
 use crate::args::{Cli, Command};
 use crate::error::CliError;
 use crate::input::load_scenario;
-use crate::output::{prepare_dir, print, println, remove_file, write_file};
+use crate::output::{prepare_dir, print, println, remove_file, write_file, write_marked_file};
 use crate::progress::Progress;
-use crate::study_files::REPORT_HTML;
+use crate::study_files::{StudyFiles, REPORT_HTML};
 use crate::tables;
 use slewcal::scenario::Scenario;
 use slewcal::study::files::{data_files, SUMMARY_JSON};
@@ -169,18 +169,21 @@ fn study(path: Option<&Path>, out: &Path, json: bool, quiet: bool) -> Result<(),
     // written, and the new one is written last.
     let summary_path = out.join(SUMMARY_JSON);
     remove_file(&summary_path)?;
-    let mut written = Vec::new();
-    for (name, text) in data_files(&study) {
-        write_file(&out.join(&name), text)?;
-        written.push(name);
-    }
-    // Figures and report from the files just written and the summary's text: the code path
-    // of `slewcal report`, which reads the same text from summary.json.
-    written.extend(crate::report_cmd::write_report_with_summary(
-        out,
-        &summary_json,
-        quiet,
-    )?);
+    // The data files are written while the figures and the report are drawn from their
+    // texts: the parser and checks of `slewcal report`, which reads the same texts back.
+    let data = data_files(&study);
+    let files = StudyFiles::from_texts(out, &summary_json, &data)?;
+    let (data_written, report_written) = rayon::join(
+        || {
+            use rayon::prelude::*;
+            data.par_iter()
+                .try_for_each(|(name, text)| write_marked_file(&out.join(name), text))
+        },
+        || crate::report_cmd::write_report(out, &files, quiet),
+    );
+    data_written?;
+    let mut written: Vec<String> = data.into_iter().map(|(name, _)| name).collect();
+    written.extend(report_written?);
     // Files an earlier study wrote into `out` and this one did not go; others stay. The
     // manifest lists summary.json, which is still written last.
     written.push(SUMMARY_JSON.to_string());

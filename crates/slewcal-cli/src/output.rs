@@ -9,7 +9,8 @@
 //! * **Files**: [`write_file`] writes to a temporary name in the target's directory
 //!   (`.<name>.<random>.tmp`) and renames it over the target, so a killed run leaves either the
 //!   old file, the complete new one, or a dot-named temporary, never a truncated file under the
-//!   real name.
+//!   real name. [`write_marked_file`] does the same for the files of a directory whose
+//!   completeness another file marks (a study's `summary.json`), removing the old file first.
 //! * **Output directories**: [`prepare_dir`] creates the directory and proves it writable
 //!   before a command starts its work, so a bad `--out` fails at once (exit 2).
 //! * **JSON reports**: [`write_json_report`] writes one atomically and prints it too on `--json`.
@@ -56,8 +57,24 @@ pub fn prepare_dir(flag: &str, dir: &Path) -> Result<(), CliError> {
 /// Write `contents` to `path` atomically: into a temporary file in the same directory, then
 /// renamed over `path`. On an error the temporary file is removed. The file gets the
 /// permissions a plain create gives (0666 less the umask on Unix), not the temporary file's
-/// private 0600.
+/// private 0600. A killed run leaves the old file or the complete new one.
 pub fn write_file(path: &Path, contents: impl AsRef<[u8]>) -> Result<(), CliError> {
+    write_atomic(path, contents.as_ref(), false)
+}
+
+/// [`write_file`] for a file of a directory whose completeness another file marks: a study's
+/// data files and figures (its `summary.json` is removed before the first of them and written
+/// after the last) and a report's figures (`report.html` is written after them). The old file
+/// is removed just before the new one is renamed into place, so a killed run leaves no file
+/// or the complete new one, still never a truncated one. Why: ext4 writes a file back at once
+/// when it is renamed over another (its `auto_da_alloc`, against zero-length files after a
+/// crash), and that made rewriting a study's 118 figures in a reused `--out` about a fifth
+/// slower (`cargo bench -p slewcal-cli --bench report`).
+pub fn write_marked_file(path: &Path, contents: impl AsRef<[u8]>) -> Result<(), CliError> {
+    write_atomic(path, contents.as_ref(), true)
+}
+
+fn write_atomic(path: &Path, contents: &[u8], remove_old: bool) -> Result<(), CliError> {
     let err = |source: std::io::Error| CliError::Write {
         path: path.to_path_buf(),
         source,
@@ -79,7 +96,10 @@ pub fn write_file(path: &Path, contents: impl AsRef<[u8]>) -> Result<(), CliErro
         builder.permissions(std::fs::Permissions::from_mode(0o666));
     }
     let mut tmp = builder.tempfile_in(dir).map_err(err)?;
-    tmp.write_all(contents.as_ref()).map_err(err)?;
+    tmp.write_all(contents).map_err(err)?;
+    if remove_old {
+        remove_file(path)?;
+    }
     tmp.persist(path).map_err(|e| err(e.error))?;
     Ok(())
 }

@@ -1,7 +1,7 @@
 //! A study directory read back into typed data: `summary.json`, the `sigma_`, `slew_`,
-//! `index_` CSVs and `flight.csv`. `slewcal study` builds its figures and report from what
-//! this reads after writing the files, and `slewcal report DIR` from the same files alone, so
-//! the two reports are the same bytes.
+//! `index_` CSVs and `flight.csv`. `slewcal report DIR` reads the files from disk; `slewcal
+//! study` parses the same texts it is writing into its directory ([`StudyFiles::from_texts`]),
+//! with the same parser and checks, so the two reports are the same bytes.
 //!
 //! The data files' names and texts are the library's ([`slewcal::study::files`]); this module
 //! owns the report's own names ([`REPORT_HTML`], [`FIGURES_DIR`]), the checks the figures rely
@@ -16,7 +16,7 @@ use slewcal::study::files::{
 };
 use slewcal::study::{CalibrationSummary, FlightPoint, MissionResult, MissionSummary, Summary};
 use std::fs;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 /// A numeric CSV: a header and rows of numbers (an empty field reads as NaN).
 #[derive(Debug, Clone, PartialEq)]
@@ -202,30 +202,54 @@ fn read(path: &Path) -> Result<String, CliError> {
     fs::read_to_string(path).map_err(|e| bad(path, e.to_string()))
 }
 
-fn table(path: PathBuf) -> Result<CsvTable, CliError> {
-    CsvTable::parse(&read(&path)?).map_err(|m| bad(&path, m))
-}
-
 impl StudyFiles {
     /// Read a directory written by `slewcal study`.
     pub fn read(dir: &Path) -> Result<StudyFiles, CliError> {
-        Self::read_with_summary(dir, &read(&dir.join(SUMMARY_JSON))?)
+        Self::parse(dir, &read(&dir.join(SUMMARY_JSON))?, &|name| {
+            read(&dir.join(name))
+        })
     }
 
-    /// Read a study directory, with `summary_json` as the text of its `summary.json` (for
-    /// `slewcal study`, which writes that file last, after the report).
-    pub fn read_with_summary(dir: &Path, summary_json: &str) -> Result<StudyFiles, CliError> {
+    /// The study directory `dir` from the texts of its files: `summary_json` is its
+    /// `summary.json` and `texts` its data files by name (what
+    /// [`slewcal::study::files::data_files`] gives), for `slewcal study`, which draws the
+    /// report while it writes them. Errors name the file in `dir`, as [`StudyFiles::read`]'s do.
+    pub fn from_texts(
+        dir: &Path,
+        summary_json: &str,
+        texts: &[(String, String)],
+    ) -> Result<StudyFiles, CliError> {
+        Self::parse(dir, summary_json, &|name| {
+            texts
+                .iter()
+                .find(|(n, _)| n == name)
+                .map(|(_, text)| text.clone())
+                .ok_or_else(|| bad(&dir.join(name), "not among the files the study wrote"))
+        })
+    }
+
+    /// Parse and check a study directory: `summary_json` is the text of its summary.json,
+    /// `text(name)` gives the text of its data file `name`.
+    fn parse(
+        dir: &Path,
+        summary_json: &str,
+        text: &dyn Fn(&str) -> Result<String, CliError>,
+    ) -> Result<StudyFiles, CliError> {
         let path = dir.join(SUMMARY_JSON);
         let summary: Summary =
             serde_json::from_str(summary_json).map_err(|e| bad(&path, e.to_string()))?;
+        let table = |name: String| -> Result<CsvTable, CliError> {
+            CsvTable::parse(&text(&name)?).map_err(|m| bad(&dir.join(&name), m))
+        };
         let mut sigma = Vec::new();
         let mut slews = Vec::new();
         for (k, c) in summary.calibrations.iter().enumerate() {
             let stem = c.file_stem();
-            sigma.push(table(dir.join(sigma_file_name(&stem)))?);
+            sigma.push(table(sigma_file_name(&stem))?);
             if c.mission.is_some() {
-                let path = dir.join(slew_file_name(&stem));
-                let rates = parse_rate_csv(&read(&path)?).map_err(|e| bad(&path, e.to_string()))?;
+                let name = slew_file_name(&stem);
+                let rates = parse_rate_csv(&text(&name)?)
+                    .map_err(|e| bad(&dir.join(&name), e.to_string()))?;
                 slews.push(SlewFile {
                     calibration: k,
                     rates,
@@ -235,14 +259,16 @@ impl StudyFiles {
         let index = summary
             .missions
             .iter()
-            .map(|m| table(dir.join(m.index_file_name())))
+            .map(|m| table(m.index_file_name()))
             .collect::<Result<_, _>>()?;
         let mut flight = Vec::new();
         if !summary.missions.is_empty() {
-            let path = dir.join(FLIGHT_CSV);
-            let t = table(path.clone())?;
+            let t = table(FLIGHT_CSV.to_string())?;
             if t.header.join(",") != FLIGHT_CSV_HEADER {
-                return Err(bad(&path, format!("header must be `{FLIGHT_CSV_HEADER}`")));
+                return Err(bad(
+                    &dir.join(FLIGHT_CSV),
+                    format!("header must be `{FLIGHT_CSV_HEADER}`"),
+                ));
             }
             flight = t
                 .rows

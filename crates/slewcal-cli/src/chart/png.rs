@@ -7,15 +7,30 @@ use super::glyphs::GlyphBackend;
 use super::Chart;
 use plotters::prelude::{BitMapBackend, IntoDrawingArea};
 
+thread_local! {
+    /// Each drawing thread's RGB canvas, reused from chart to chart: a fresh 1.4 MB buffer per
+    /// chart cost a page fault per 4 kB page, about a tenth of the PNG path's time.
+    static CANVAS: std::cell::RefCell<Vec<u8>> = const { std::cell::RefCell::new(Vec::new()) };
+}
+
 /// Draw a chart as PNG bytes.
 pub(super) fn render(chart: &Chart) -> Vec<u8> {
-    let mut rgb = vec![0u8; (WIDTH * HEIGHT * 3) as usize];
+    CANVAS.with_borrow_mut(|rgb| {
+        rgb.clear();
+        rgb.resize((WIDTH * HEIGHT * 3) as usize, 0);
+        encode(chart, rgb)
+    })
+}
+
+/// Draw `chart` on `rgb` (zeroed, WIDTH × HEIGHT × 3) and encode it.
+fn encode(chart: &Chart, rgb: &mut [u8]) -> Vec<u8> {
     let backend = GlyphBackend {
-        inner: BitMapBackend::with_buffer(&mut rgb, (WIDTH, HEIGHT)),
+        inner: BitMapBackend::with_buffer(rgb, (WIDTH, HEIGHT)),
         font: ab_glyph::FontRef::try_from_slice(FONT).expect("the embedded font parses"),
     };
     draw_any(backend.into_drawing_area(), chart, false);
-    let mut out = Vec::new();
+    // The default study's PNGs are 60–300 kB.
+    let mut out = Vec::with_capacity(256 << 10);
     {
         let mut enc = png::Encoder::new(&mut out, WIDTH, HEIGHT);
         enc.set_color(png::ColorType::Rgb);
@@ -28,7 +43,7 @@ pub(super) fn render(chart: &Chart) -> Vec<u8> {
         enc.set_adaptive_filter(png::AdaptiveFilterType::NonAdaptive);
         enc.set_filter(png::FilterType::Paeth);
         let mut w = enc.write_header().expect("writes into memory");
-        w.write_image_data(&rgb).expect("writes into memory");
+        w.write_image_data(rgb).expect("writes into memory");
     }
     out
 }
