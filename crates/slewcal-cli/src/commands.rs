@@ -163,21 +163,42 @@ fn study(path: Option<&Path>, out: &Path, json: bool, quiet: bool) -> Result<(),
     let study = run_study_with_progress(&scenario, &|| progress.tick_on());
     progress.finish();
     let study = study.map_err(CliError::study)?;
-    let summary = study.summary();
-    let summary_json = serde_json::to_string_pretty(&summary).expect("summary serializes");
+    let ((summary, summary_json), data) = rayon::join(
+        || {
+            let summary = study.summary();
+            let json = serde_json::to_string_pretty(&summary).expect("summary serializes");
+            (summary, json)
+        },
+        || data_files(&study),
+    );
     // summary.json marks a complete study: an old one goes before the first new file is
     // written, and the new one is written last.
     let summary_path = out.join(SUMMARY_JSON);
     remove_file(&summary_path)?;
     // The data files are written while the figures and the report are drawn from their
     // texts: the parser and checks of `slewcal report`, which reads the same texts back.
-    let data = data_files(&study);
     let files = StudyFiles::from_texts(out, &summary_json, &data)?;
-    let (data_written, report_written) = rayon::join(
+    // The tables printed at the end, made meanwhile.
+    let text = || {
+        format!(
+            "{}{}{}\nwrote {} and {}\n",
+            tables::study_report(&study, &summary, &origin),
+            tables::missions_report(&summary),
+            tables::index_history_report(&study),
+            summary_path.display(),
+            out.join(REPORT_HTML).display()
+        )
+    };
+    let ((data_written, text), report_written) = rayon::join(
         || {
             use rayon::prelude::*;
-            data.par_iter()
-                .try_for_each(|(name, text)| write_marked_file(&out.join(name), text))
+            rayon::join(
+                || {
+                    data.par_iter()
+                        .try_for_each(|(name, text)| write_marked_file(&out.join(name), text))
+                },
+                || (!json).then(text),
+            )
         },
         || crate::report_cmd::write_report(out, &files, quiet),
     );
@@ -189,16 +210,8 @@ fn study(path: Option<&Path>, out: &Path, json: bool, quiet: bool) -> Result<(),
     written.push(SUMMARY_JSON.to_string());
     crate::output::update_manifest(out, &written, |_| true)?;
     write_file(&summary_path, &summary_json)?;
-    if json {
-        println(&summary_json)
-    } else {
-        print(&format!(
-            "{}{}{}\nwrote {} and {}\n",
-            tables::study_report(&study, &summary, &origin),
-            tables::missions_report(&summary),
-            tables::index_history_report(&study),
-            summary_path.display(),
-            out.join(REPORT_HTML).display()
-        ))
+    match text {
+        Some(text) => print(&text),
+        None => println(&summary_json),
     }
 }
