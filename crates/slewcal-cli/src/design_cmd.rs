@@ -6,6 +6,10 @@
 //! On a rate-table scenario (`fixture.kind = "rate_table"`) it designs the table's sequence
 //! instead (`slewcal::study::table_design`): every instrument state's 1σ beside the scenario's
 //! own rotations', their ratio and the worst, and the designed scenario `table_design.toml`.
+//!
+//! `--json` prints the library's [`slewcal::study::design::DesignResult`] (or, on a rate
+//! table, [`slewcal::study::table_design::TableDesignResult`]; schemas in `docs/schemas/`)
+//! through a `serde_json::Value`, whose objects keep their keys in sorted order.
 
 use crate::error::CliError;
 use crate::input::load_scenario;
@@ -51,24 +55,15 @@ pub fn run(
         )?;
     }
     if json {
-        return println(&serde_json::to_string_pretty(&json_of(&outcome)).expect("serializes"));
+        return println(&json_text(&outcome.result()));
     }
     print(&report(&outcome, &origin, &file.display().to_string()))
 }
 
-/// The final index of `run` for mission `m` in the design covector form (its index history's
-/// last entry).
-fn final_index(outcome: &DesignOutcome, run: &CalibrationRun, m: &str, form: &str) -> Option<f64> {
-    let k = outcome
-        .missions
-        .iter()
-        .flat_map(|mr| {
-            mr.covectors
-                .iter()
-                .map(move |c| (mr.name.as_str(), c.form.as_str()))
-        })
-        .position(|(n, f)| n == m && f == form)?;
-    run.index_history.get(k).and_then(|h| h.last().copied())
+/// `result` as pretty JSON, through a `serde_json::Value` (its objects' keys sorted).
+fn json_text<T: serde::Serialize>(result: &T) -> String {
+    let value = serde_json::to_value(result).expect("a design result serializes");
+    serde_json::to_string_pretty(&value).expect("a JSON value serializes")
 }
 
 fn label(run: &CalibrationRun) -> String {
@@ -78,23 +73,9 @@ fn label(run: &CalibrationRun) -> String {
     }
 }
 
-fn designed_for(outcome: &DesignOutcome) -> Vec<String> {
-    outcome
-        .design
-        .design
-        .as_ref()
-        .map(|d| d.summary.missions.clone())
-        .unwrap_or_default()
-}
-
 fn report(outcome: &DesignOutcome, origin: &str, file: &str) -> String {
     let d = &outcome.design;
-    let form = "fixed_time";
-    let form = outcome
-        .missions
-        .first()
-        .and_then(|m| m.covectors.first())
-        .map_or(form, |c| c.form.as_str());
+    let form = outcome.form();
     let mut s = format!("slewcal design — scenario: {origin}\n");
     if let Some(r) = &d.design {
         s.push_str(&format!(
@@ -113,14 +94,18 @@ fn report(outcome: &DesignOutcome, origin: &str, file: &str) -> String {
             s.push('\n');
         }
     }
-    let missions = designed_for(outcome);
+    let missions = outcome.designed_for();
     let mut header = vec!["maneuver".to_string()];
     header.extend(missions.iter().map(|m| format!("{m} index m²")));
     let mut rows = Vec::new();
     let index_row = |name: String, run: &CalibrationRun| -> Vec<String> {
         let mut row = vec![name];
         for m in &missions {
-            row.push(final_index(outcome, run, m, form).map_or("—".into(), |v| format!("{v:.1}")));
+            row.push(
+                outcome
+                    .final_index(run, m, form)
+                    .map_or("—".into(), |v| format!("{v:.1}")),
+            );
         }
         row
     };
@@ -137,44 +122,12 @@ fn report(outcome: &DesignOutcome, origin: &str, file: &str) -> String {
         rows.push(index_row(label(o), o));
     }
     s.push_str(&format!(
-        "Mission index ({form} covector) at the end of the calibration\n\n"
+        "Mission index ({} covector) at the end of the calibration\n\n",
+        form.as_str()
     ));
     s.push_str(&render(&header, &rows));
     s.push_str(&format!("\nwrote {file}\n"));
     s
-}
-
-fn json_of(outcome: &DesignOutcome) -> serde_json::Value {
-    let form = outcome
-        .missions
-        .first()
-        .and_then(|m| m.covectors.first())
-        .map_or("fixed_time", |c| c.form.as_str());
-    let missions = designed_for(outcome);
-    let indices = |run: &CalibrationRun| -> serde_json::Value {
-        missions
-            .iter()
-            .map(|m| {
-                (
-                    m.clone(),
-                    serde_json::json!(final_index(outcome, run, m, form)),
-                )
-            })
-            .collect::<serde_json::Map<_, _>>()
-            .into()
-    };
-    serde_json::json!({
-        "calibration": outcome.design.name,
-        "mission": outcome.design.mission,
-        "covector": form,
-        "design": outcome.design.design,
-        "index_m2": indices(&outcome.design),
-        "compared": outcome.others.iter().map(|o| serde_json::json!({
-            "calibration": o.name,
-            "mission": o.mission,
-            "index_m2": indices(o),
-        })).collect::<Vec<_>>(),
-    })
 }
 
 /// The flags of a slew design that a table design has no use for.
@@ -219,7 +172,7 @@ fn table(
     let file = out.join(TABLE_DESIGN_TOML);
     write_file(&file, table_scenario_text(&outcome, origin))?;
     if json {
-        return println(&serde_json::to_string_pretty(&table_json(&outcome)).expect("serializes"));
+        return println(&json_text(&outcome.result()));
     }
     print(&table_report(&outcome, origin, &file.display().to_string()))
 }
@@ -310,45 +263,4 @@ fn table_report(o: &TableDesignOutcome, origin: &str, file: &str) -> String {
     }
     s.push_str(&format!("wrote {file}\n"));
     s
-}
-
-fn table_json(o: &TableDesignOutcome) -> serde_json::Value {
-    let ratios = o.ratios();
-    let worst = o.worst().1;
-    serde_json::json!({
-        "fixture": "rate_table",
-        "reference_total_s": o.reference_total_s,
-        "design_total_s": o.design_total_s(),
-        "worst_ratio": worst,
-        "sequence": o.design.laid.turns.iter().map(|t| serde_json::json!({
-            "axis": t.turn.axis_name(),
-            "angle_deg": t.turn.angle_deg(),
-            "dwell_before_s": t.dwell_before_s,
-            "duration_s": t.duration_s,
-        })).collect::<Vec<_>>(),
-        "dwell_after_s": o.design.laid.dwell_after_s,
-        "states": o.states,
-        "units": o.units,
-        "reference_sigma": o.reference_sigma,
-        "design_sigma": o.design_sigma,
-        "ratio": ratios,
-        "starts": o.design.starts.iter().map(|s| serde_json::json!({
-            "label": s.label,
-            "initial_merit": s.initial_merit,
-            "final_merit": s.final_merit,
-            "initial_worst_ratio": s.initial_worst,
-            "final_worst_ratio": s.final_worst,
-            "sweeps": s.sweeps,
-            "evaluations": s.evaluations,
-        })).collect::<Vec<_>>(),
-        "evaluations": o.design.evaluations(),
-        "floors": o.floors.iter().map(|(g, f)| serde_json::json!({
-            "group": g,
-            "worst_ratio_floor": f,
-        })).collect::<Vec<_>>(),
-        "reference_floors": o.reference_floors.iter().map(|(g, f)| serde_json::json!({
-            "group": g,
-            "worst_ratio_floor": f,
-        })).collect::<Vec<_>>(),
-    })
 }

@@ -2,7 +2,9 @@
 //! library generates them from the types, `slewcal::schemas`; its `regress_` test keeps the
 //! committed files equal to them): summary.json of the default study and of a study with an
 //! optimized slew (its `design` report), estimate.json and calibration.json of a short
-//! simulate → estimate, and the report of a small Monte Carlo. A broken copy of each fails.
+//! simulate → estimate, the report of a small Monte Carlo, and what `design --json` prints
+//! for a slew (a joint design on the default scenario with a one-start search) and for a rate
+//! table's sequence (the 6-position example with a small search). A broken copy of each fails.
 
 use assert_cmd::Command;
 use serde_json::{json, Value};
@@ -188,4 +190,102 @@ fn montecarlo_report_validates() {
             "the Monte Carlo report with {pointer} = {by} validates"
         );
     }
+}
+
+/// `slewcal --quiet design ARGS --json`'s stdout as JSON (the command must succeed).
+fn design_json(args: &[&std::ffi::OsStr]) -> Value {
+    let o = slewcal()
+        .args(["--quiet", "design", "--json"])
+        .args(args)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    serde_json::from_slice(&o.stdout).unwrap()
+}
+
+/// A joint slew design (both default missions) on the default scenario, its search cut to one
+/// random start of 40 iterations and no extra starts (`--starts 0`).
+#[test]
+fn design_json_of_a_slew_validates() {
+    let dir = tempfile::tempdir().unwrap();
+    let sc = dir.path().join("small.toml");
+    fs::write(&sc, "[optimized_slew]\nrandom_starts = 1\nmax_iters = 40\n").unwrap();
+    let out = dir.path().join("out");
+    let design = design_json(&[
+        sc.as_os_str(),
+        "--joint".as_ref(),
+        "--starts".as_ref(),
+        "0".as_ref(),
+        "--out".as_ref(),
+        out.as_os_str(),
+    ]);
+    assert_eq!(design["mission"], "joint");
+    let missions: Vec<&String> = design["index_m2"].as_object().unwrap().keys().collect();
+    assert_eq!(missions, ["slewing", "stabilized"]);
+    assert!(design["design"]["floor_index_m2"].is_array(), "{design}");
+    let schema = validator("design.schema.json");
+    assert_valid(&schema, &design, "design --json (slew)");
+    for (pointer, by) in [
+        ("/covector", json!("sideways")),
+        ("/index_m2/slewing", json!("far")),
+        ("/compared/0/calibration", json!(3)),
+        ("/design/floor_index_m2", json!("low")),
+        ("/design/reorientations", json!(-1)),
+    ] {
+        assert!(
+            !schema.is_valid(&broken(&design, pointer, by.clone())),
+            "design --json with {pointer} = {by} validates"
+        );
+    }
+    let mut missing = design.clone();
+    missing.as_object_mut().unwrap().remove("compared");
+    assert!(!schema.is_valid(&missing), "design --json without compared");
+}
+
+/// A rate table's designed sequence: the 6-position example at a coarser step, its search cut
+/// to one random start of 4 sweeps at most 5 turns.
+#[test]
+fn design_json_of_a_rate_table_validates() {
+    let dir = tempfile::tempdir().unwrap();
+    let example = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../../examples/rate_table_6_position.toml"
+    );
+    let text = fs::read_to_string(example).unwrap();
+    assert!(text.contains("step_s = 0.02"), "the example's step changed");
+    let sc = dir.path().join("table.toml");
+    fs::write(
+        &sc,
+        format!(
+            "[table_design]\nmax_turns = 5\nmax_sweeps = 4\nrandom_starts = 1\n\
+             search_step_s = 0.2\npolish_sweeps = 2\n\n{}",
+            text.replace("step_s = 0.02", "step_s = 0.1")
+        ),
+    )
+    .unwrap();
+    let out = dir.path().join("out");
+    let design = design_json(&[sc.as_os_str(), "--out".as_ref(), out.as_os_str()]);
+    assert_eq!(design["fixture"], "rate_table");
+    assert!(!design["sequence"].as_array().unwrap().is_empty());
+    assert!(!design["floors"].as_array().unwrap().is_empty(), "{design}");
+    let schema = validator("table_design.schema.json");
+    assert_valid(&schema, &design, "design --json (rate table)");
+    for (pointer, by) in [
+        ("/fixture", json!("centrifuge")),
+        ("/sequence/0/angle_deg", json!("90")),
+        ("/starts/0/sweeps", json!(-1)),
+        ("/floors/0/worst_ratio_floor", json!(null)),
+        ("/ratio", json!({})),
+    ] {
+        assert!(
+            !schema.is_valid(&broken(&design, pointer, by.clone())),
+            "design --json (rate table) with {pointer} = {by} validates"
+        );
+    }
+    let mut missing = design.clone();
+    missing.as_object_mut().unwrap().remove("states");
+    assert!(
+        !schema.is_valid(&missing),
+        "design --json (rate table) without states"
+    );
 }

@@ -2,7 +2,9 @@
 //! schemars (`schema_for!`, draft-07) and committed under `docs/schemas/`: `calibration.json`
 //! ([`crate::sim::calibration_file::CalibrationFile`]), `summary.json`
 //! ([`crate::study::Summary`]), `estimate.json` ([`crate::sim::files::EstimateReport`]) and the
-//! Monte Carlo report `montecarlo_<stem>.json` ([`crate::sim::montecarlo::MonteCarloReport`]).
+//! Monte Carlo report `montecarlo_<stem>.json` ([`crate::sim::montecarlo::MonteCarloReport`]),
+//! and the JSON a design prints: of a slew ([`crate::study::design::DesignResult`]) and of a
+//! rate table's sequence ([`crate::study::table_design::TableDesignResult`]).
 //! A test keeps each committed file equal to what its type generates.
 
 use schemars::{schema_for, JsonSchema};
@@ -27,6 +29,17 @@ pub fn montecarlo_schema() -> serde_json::Value {
     schema_of::<crate::sim::montecarlo::MonteCarloReport>()
 }
 
+/// The JSON Schema of a slew design's JSON ([`crate::study::design::DesignResult`]).
+pub fn design_schema() -> serde_json::Value {
+    schema_of::<crate::study::design::DesignResult>()
+}
+
+/// The JSON Schema of a rate table design's JSON
+/// ([`crate::study::table_design::TableDesignResult`]).
+pub fn table_design_schema() -> serde_json::Value {
+    schema_of::<crate::study::table_design::TableDesignResult>()
+}
+
 /// Every schema: its file name under `docs/schemas/` and the schema.
 pub fn all() -> Vec<(&'static str, serde_json::Value)> {
     vec![
@@ -37,6 +50,8 @@ pub fn all() -> Vec<(&'static str, serde_json::Value)> {
         ("summary.schema.json", summary_schema()),
         ("estimate.schema.json", estimate_schema()),
         ("montecarlo.schema.json", montecarlo_schema()),
+        ("design.schema.json", design_schema()),
+        ("table_design.schema.json", table_design_schema()),
     ]
 }
 
@@ -84,6 +99,16 @@ mod tests {
                 montecarlo_schema(),
                 "MonteCarloReport",
                 &["calibration", "runs", "nees", "states", "missions"][..],
+            ),
+            (
+                design_schema(),
+                "DesignResult",
+                &["calibration", "covector", "index_m2", "compared"][..],
+            ),
+            (
+                table_design_schema(),
+                "TableDesignResult",
+                &["fixture", "sequence", "states", "ratio", "starts", "floors"][..],
             ),
         ] {
             assert_eq!(schema["title"], title);

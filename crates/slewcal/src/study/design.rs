@@ -1,15 +1,18 @@
 //! One optimized maneuver designed on request (`slewcal design`, issue 13), beside the thesis's
 //! maneuvers for the same missions: the six-position dwell and the baseball stitch, and the
 //! greedy optimal and improved slews designed for the mission (for a joint design, for each
-//! mission), with the floor of the design's class ([`crate::design::floor`]).
+//! mission), with the floor of the design's class ([`crate::design::floor`]); and
+//! [`DesignResult`], the outcome's final indices as the JSON `slewcal design --json` prints
+//! (its schema `docs/schemas/design.schema.json`).
 
 use super::designed::designed_run;
 use super::run::{calibration_for_missions, designed_calibration, run_designer, solve_missions};
-use super::{CalibrationRun, StudyError};
+use super::{CalibrationRun, DesignReport, StudyError};
 use crate::design::EvaluationProgress;
-use crate::mission::MissionRun;
+use crate::mission::{CovectorForm, MissionRun};
 use crate::scenario::calibrations::DesignFor;
 use crate::scenario::Scenario;
+use std::collections::BTreeMap;
 
 /// What to design.
 #[derive(Debug, Clone, PartialEq)]
@@ -36,6 +39,104 @@ pub struct DesignOutcome {
     /// The thesis's maneuvers, run for the same missions (designed ones for each mission
     /// designed for).
     pub others: Vec<CalibrationRun>,
+}
+
+impl DesignOutcome {
+    /// The covector form the design is judged in: the first mission's first (`fixed_time`
+    /// when there is none).
+    pub fn form(&self) -> CovectorForm {
+        self.missions
+            .first()
+            .and_then(|m| m.covectors.first())
+            .map_or(CovectorForm::FixedTime, |c| c.form)
+    }
+
+    /// The missions designed for (the design report's; none without one).
+    pub fn designed_for(&self) -> Vec<String> {
+        self.design
+            .design
+            .as_ref()
+            .map(|d| d.summary.missions.clone())
+            .unwrap_or_default()
+    }
+
+    /// The final index (m²) of `run` for mission `mission` in covector form `form`: the last
+    /// entry of its index history (none where the study has no such mission and form).
+    pub fn final_index(
+        &self,
+        run: &CalibrationRun,
+        mission: &str,
+        form: CovectorForm,
+    ) -> Option<f64> {
+        let k = self
+            .missions
+            .iter()
+            .flat_map(|mr| mr.covectors.iter().map(move |c| (mr.name.as_str(), c.form)))
+            .position(|(n, f)| n == mission && f == form)?;
+        run.index_history.get(k).and_then(|h| h.last().copied())
+    }
+
+    /// The final index of `run` for each mission designed for, in [`Self::form`].
+    fn indices(&self, run: &CalibrationRun) -> BTreeMap<String, Option<f64>> {
+        let form = self.form();
+        self.designed_for()
+            .into_iter()
+            .map(|m| {
+                let v = self.final_index(run, &m, form);
+                (m, v)
+            })
+            .collect()
+    }
+
+    /// The design's and the compared maneuvers' final indices, with the design report.
+    pub fn result(&self) -> DesignResult {
+        DesignResult {
+            calibration: self.design.name.clone(),
+            mission: self.design.mission.clone(),
+            covector: self.form(),
+            design: self.design.design.clone(),
+            index_m2: self.indices(&self.design),
+            compared: self
+                .others
+                .iter()
+                .map(|o| ComparedIndex {
+                    calibration: o.name.clone(),
+                    mission: o.mission.clone(),
+                    index_m2: self.indices(o),
+                })
+                .collect(),
+        }
+    }
+}
+
+/// A designed slew's final indices beside the maneuvers it is compared with
+/// ([`DesignOutcome::result`]): what `slewcal design --json` prints.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize, schemars::JsonSchema)]
+pub struct DesignResult {
+    /// The designed calibration (`optimized_slew`).
+    pub calibration: String,
+    /// The mission designed for, or `joint` for one slew for every mission.
+    pub mission: Option<String>,
+    /// The covector form of every index here.
+    pub covector: CovectorForm,
+    /// The designer's report and the floor of the design's class.
+    pub design: Option<DesignReport>,
+    /// The design's final index (m²) for each mission designed for, by mission name (null
+    /// where the study has no index of that mission in `covector`).
+    pub index_m2: BTreeMap<String, Option<f64>>,
+    /// The thesis's maneuvers, in [`COMPARED`]'s order (the designed ones once per mission
+    /// designed for).
+    pub compared: Vec<ComparedIndex>,
+}
+
+/// A compared maneuver's final indices.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize, schemars::JsonSchema)]
+pub struct ComparedIndex {
+    pub calibration: String,
+    /// The mission it was designed for (designed maneuvers only).
+    pub mission: Option<String>,
+    /// Final index (m²) for each mission designed for, as [`DesignResult::index_m2`].
+    pub index_m2: BTreeMap<String, Option<f64>>,
 }
 
 /// The thesis's maneuvers the design is compared with.

@@ -2,7 +2,9 @@
 //! issue 13): the search of [`crate::design::table`] under the scenario's `[table_design]`,
 //! each candidate a covariance run of the calibration `table_sequence` with the candidate as
 //! `rate_table.rotations`, judged against the same run of the scenario's own rotations (the
-//! reference: PSINS's 19-position sequence by default).
+//! reference: PSINS's 19-position sequence by default); and [`TableDesignResult`], the
+//! outcome as the JSON `slewcal design --json` prints on a rate table (its schema
+//! `docs/schemas/table_design.schema.json`).
 
 use super::design::override_key;
 use super::StudyError;
@@ -65,6 +67,134 @@ impl TableDesignOutcome {
     pub fn floor(&self) -> Option<&(String, f64)> {
         self.floors.iter().max_by(|a, b| a.1.total_cmp(&b.1))
     }
+
+    /// The design, its 1σ beside the reference's, its starts and the floors.
+    pub fn result(&self) -> TableDesignResult {
+        let floors = |f: &[(String, f64)]| {
+            f.iter()
+                .map(|(g, f)| GroupFloor {
+                    group: g.clone(),
+                    worst_ratio_floor: *f,
+                })
+                .collect()
+        };
+        TableDesignResult {
+            fixture: TableFixture::RateTable,
+            reference_total_s: self.reference_total_s,
+            design_total_s: self.design_total_s(),
+            worst_ratio: self.worst().1,
+            sequence: self
+                .design
+                .laid
+                .turns
+                .iter()
+                .map(|t| TurnResult {
+                    axis: t.turn.axis_name().into(),
+                    angle_deg: t.turn.angle_deg(),
+                    dwell_before_s: t.dwell_before_s,
+                    duration_s: t.duration_s,
+                })
+                .collect(),
+            dwell_after_s: self.design.laid.dwell_after_s,
+            states: self.states.clone(),
+            units: self.units.clone(),
+            reference_sigma: self.reference_sigma.clone(),
+            design_sigma: self.design_sigma.clone(),
+            ratio: self.ratios(),
+            starts: self
+                .design
+                .starts
+                .iter()
+                .map(|s| StartResult {
+                    label: s.label.clone(),
+                    initial_merit: s.initial_merit,
+                    final_merit: s.final_merit,
+                    initial_worst_ratio: s.initial_worst,
+                    final_worst_ratio: s.final_worst,
+                    sweeps: s.sweeps,
+                    evaluations: s.evaluations,
+                })
+                .collect(),
+            evaluations: self.design.evaluations(),
+            floors: floors(&self.floors),
+            reference_floors: floors(&self.reference_floors),
+        }
+    }
+}
+
+/// A rate table's designed sequence ([`TableDesignOutcome::result`]): what `slewcal design
+/// --json` prints on a rate-table scenario.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize, schemars::JsonSchema)]
+pub struct TableDesignResult {
+    /// The fixture designed for: always `rate_table`.
+    pub fixture: TableFixture,
+    /// The length (s) of the scenario's own rotations and of the design.
+    pub reference_total_s: f64,
+    pub design_total_s: f64,
+    /// The largest ratio of a state's final 1σ to the reference's.
+    pub worst_ratio: f64,
+    /// The designed turns, in order.
+    pub sequence: Vec<TurnResult>,
+    /// The dwell after the last turn (s).
+    pub dwell_after_s: f64,
+    /// The instrument states and their units, in the layout's order.
+    pub states: Vec<String>,
+    pub units: Vec<String>,
+    /// Final 1σ of each state: the reference's and the design's, and their ratio.
+    pub reference_sigma: Vec<f64>,
+    pub design_sigma: Vec<f64>,
+    pub ratio: Vec<f64>,
+    /// Each start of the search.
+    pub starts: Vec<StartResult>,
+    /// Covariance runs over all starts.
+    pub evaluations: usize,
+    /// The information-budget floors of the groups of states at the design's length, and at
+    /// the reference's ([`TableDesignOutcome::floors`], [`TableDesignOutcome::reference_floors`]).
+    pub floors: Vec<GroupFloor>,
+    pub reference_floors: Vec<GroupFloor>,
+}
+
+/// The fixture a table design is for.
+#[derive(
+    Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize, schemars::JsonSchema,
+)]
+#[serde(rename_all = "snake_case")]
+pub enum TableFixture {
+    RateTable,
+}
+
+/// One turn of a designed sequence, as `rate_table.rotations` gives it.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize, schemars::JsonSchema)]
+pub struct TurnResult {
+    /// `+x`, `+y` or `+z` (the sign is the angle's).
+    pub axis: String,
+    /// ±90 or 180 (°).
+    pub angle_deg: f64,
+    /// The dwell before the turn and the turn's length (s).
+    pub dwell_before_s: f64,
+    pub duration_s: f64,
+}
+
+/// One start of the table search ([`crate::design::table::TableStartOutcome`]).
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize, schemars::JsonSchema)]
+pub struct StartResult {
+    pub label: String,
+    /// The merit (a soft maximum of the log ratios) at the start and at the end.
+    pub initial_merit: f64,
+    pub final_merit: f64,
+    /// The worst ratio at the start and at the end.
+    pub initial_worst_ratio: f64,
+    pub final_worst_ratio: f64,
+    pub sweeps: usize,
+    pub evaluations: usize,
+}
+
+/// A group of states' information-budget floor: the least worst ratio any sequence of the
+/// design's class and length can reach.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize, schemars::JsonSchema)]
+pub struct GroupFloor {
+    pub group: String,
+    pub worst_ratio_floor: f64,
 }
 
 /// Overrides of `table_design.seed` and `table_design.random_starts`, each within its key's
