@@ -4,7 +4,7 @@ use crate::error::CliError;
 use crate::input::{load_data, ImuGapArgs};
 use crate::output::{print, write_file};
 use slewcal::sim::calibration_file::{
-    compensate_record, parse_calibration_json, CalibrationFileError,
+    compensate_record, read_calibration_json, CalibrationFileError,
 };
 use slewcal::sim::recorded::format_imu_csv;
 use std::path::Path;
@@ -21,18 +21,16 @@ pub fn run(
         path: calibration.to_path_buf(),
         source,
     })?;
-    let file = parse_calibration_json(&text)
-        .and_then(|f| f.compensator().map(|c| (f, c)))
-        .map_err(|e| match e {
-            CalibrationFileError::Parse(source) => CliError::DataFile {
-                path: calibration.to_path_buf(),
-                source,
-            },
-            e => CliError::ReadData {
-                path: calibration.to_path_buf(),
-                source: std::io::Error::new(std::io::ErrorKind::InvalidData, e),
-            },
-        });
+    let file = read_calibration_json(&text).map_err(|e| match e {
+        CalibrationFileError::At(source) => CliError::DataFile {
+            path: calibration.to_path_buf(),
+            source,
+        },
+        e => CliError::ReadData {
+            path: calibration.to_path_buf(),
+            source: std::io::Error::new(std::io::ErrorKind::InvalidData, e),
+        },
+    });
     let (file, comp) = file?;
     let record = load_data(imu, None, &options)?.0.imu;
     let corrected = compensate_record(&comp, &record);

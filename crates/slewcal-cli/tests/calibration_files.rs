@@ -177,8 +177,8 @@ fn compensate_round_trip_leaves_errors_within_3_sigma() {
     assert!(raw_worst[0] > 10.0, "gyro raw {:.2}σ", raw_worst[0]);
 }
 
-/// A calibration file that cannot be used exits 2 naming the file, the line and the field; a
-/// missing one exits 2 naming it.
+/// A calibration file that cannot be used exits 2 naming the file, the line and the field (for
+/// a value out of range too, with the range); a missing one exits 2 naming it.
 #[test]
 fn compensate_bad_input_exits_2() {
     let dir = tempfile::tempdir().unwrap();
@@ -219,4 +219,48 @@ fn compensate_bad_input_exits_2() {
     assert!(!err.contains("panicked"), "{err}");
     let err = refused(&d.join("none.json"));
     assert!(err.contains("none.json"), "{err}");
+
+    // A whole file, one value a line, with a negative 1σ on line 28 (the accelerometer's
+    // bias_sigma[1], column 7): refused after parsing, named with its line and the range.
+    let triad = |input: &str, unit: &str, bias_sigma: &str| {
+        format!(
+            "{{\n    \"input\": \"{input}\",\n    \"unit\": \"{unit}\",\n    \
+             \"matrix\": [[1, 0, 0], [0, 1, 0], [0, 0, 1]],\n    \
+             \"matrix_sigma\": [[0, 0, 0], [0, 0, 0], [0, 0, 0]],\n    \
+             \"bias\": [0, 0, 0],\n    \"bias_sigma\": [\n{bias_sigma}\n    ]\n  }}"
+        )
+    };
+    let text = format!(
+        "{{\n  \"format\": \"slewcal-calibration/1\",\n  \"slewcal_version\": \"0.1.0\",\n  \
+         \"calibration\": \"six_position\",\n  \
+         \"frame\": {{\"platform_frame\": \"platform\", \"description\": \"P\"}},\n  \
+         \"compensation\": \"u = M (ũ − b)\",\n  \"model_terms\": [],\n  \
+         \"gyroscope\": {},\n  \"accelerometer\": {},\n  \"nonlinear_terms\": [],\n  \
+         \"states\": [],\n  \"covariance\": {{\"states\": [], \"matrix\": []}}\n}}\n",
+        triad("omega_ip_p", "rad/s", "      0,\n      0,\n      0"),
+        triad("f_p", "m/s^2", "      0,\n      -0.002,\n      0"),
+    );
+    assert_eq!(text.lines().nth(27), Some("      -0.002,"), "{text}");
+    let bad = d.join("negative_sigma.json");
+    fs::write(&bad, &text).unwrap();
+    let err = refused(&bad);
+    assert!(
+        err.contains("negative_sigma.json")
+            && err.contains("line 28, column 7")
+            && err.contains("accelerometer.bias_sigma[1]")
+            && err.contains("allowed: ≥ 0"),
+        "{err}"
+    );
+    // The same file with the 1σ at 0 is used (the refusal is the value's).
+    fs::write(&bad, text.replace("-0.002", "0.002")).unwrap();
+    slewcal()
+        .arg("compensate")
+        .arg("--calibration")
+        .arg(&bad)
+        .arg("--imu")
+        .arg(&imu)
+        .arg("--out")
+        .arg(d.join("out.csv"))
+        .assert()
+        .success();
 }

@@ -1,6 +1,8 @@
 //! `calibration.json`: a fitted calibration as the compensation an IMU applies, for other
 //! tools to read ([`CalibrationFile`]), and that compensation applied to recorded readings
-//! ([`Compensator`], [`compensate_record`]).
+//! ([`Compensator`], [`compensate_record`]). A file read from text ([`read_calibration_json`])
+//! that cannot be used is refused naming the field, the line and column of its value in the
+//! text ([`field::FieldPath::position_in`]) and what is allowed.
 //!
 //! The error model reads `ũ = u + δ(u, θ)` (MODEL.md "Instrument errors"; `δ` summed over the
 //! model's terms, [`crate::model::instrument`]). Split per triad into the terms affine in the
@@ -20,9 +22,12 @@
 //! inversion, `σ² = Σ_kl J_k P_kl J_l` with P the filter's final covariance of the instrument
 //! states, which the file gives in full with the state names.
 
+mod field;
+pub use field::{FieldPath, FieldStep};
+
 use crate::model::instrument::{term, ErrorModel, NavPrior, PlatformFrame, SensorInput, Triad};
 use crate::model::state::NAV_DIM;
-use crate::sim::csv::data_err;
+use crate::sim::csv::{data_err, short_number};
 use crate::sim::estimate::{Compensation, Readings};
 use crate::sim::recorded::{DataError, ImuFormat, ImuRecord};
 use nalgebra::{DMatrix, DVector, Matrix3, Vector3};
@@ -287,7 +292,7 @@ impl CalibrationFile {
         let mut terms = Vec::new();
         let mut values = Vec::new();
         for (k, nl) in self.nonlinear_terms.iter().enumerate() {
-            let field = |f: &str| format!("nonlinear_terms[{k}].{f}");
+            let field = |f: &'static str| FieldPath::key("nonlinear_terms").at(k).then(f);
             let allowed = || {
                 crate::model::instrument::catalogue()
                     .iter()
@@ -336,7 +341,7 @@ impl CalibrationFile {
         } else {
             let model = ErrorModel::new(NavPrior::THESIS, terms).map_err(|e| {
                 CalibrationFileError::Field {
-                    field: "nonlinear_terms".into(),
+                    field: FieldPath::key("nonlinear_terms"),
                     message: e.to_string(),
                 }
             })?;
@@ -360,33 +365,135 @@ impl CalibrationFile {
 /// A `calibration.json` that cannot be used.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum CalibrationFileError {
-    /// Not JSON of the file's form: where, and what.
+    /// Where in the text (line, column and field), and what: text that is not JSON of the
+    /// file's form, or a field's value that cannot be used.
     #[error("{0}")]
-    Parse(DataError),
-    /// A field of a valid form whose value cannot be used.
+    At(DataError),
+    /// A field's value that cannot be used, with no text to place it in (a file built in
+    /// memory: [`CalibrationFile::compensator`]).
     #[error("`{field}`: {message}")]
-    Field { field: String, message: String },
+    Field { field: FieldPath, message: String },
 }
 
-/// Parse a `calibration.json` text: an error names the line, the column and the field.
+impl CalibrationFileError {
+    /// This error placed in `text`, the file it came from: a [`Self::Field`] becomes
+    /// [`Self::At`] the line and column where the field's value starts (unchanged where the
+    /// text has no such field).
+    pub fn located_in(self, text: &str) -> Self {
+        match self {
+            CalibrationFileError::Field { field, message } => match field.position_in(text) {
+                Some((line, column)) => CalibrationFileError::At(data_err(
+                    line,
+                    column,
+                    Some(&field.to_string()),
+                    message,
+                )),
+                None => CalibrationFileError::Field { field, message },
+            },
+            e => e,
+        }
+    }
+}
+
+/// `value`, a 1σ at `field`, if it is at least 0.
+fn check_sigma(field: FieldPath, value: f64) -> Result<(), CalibrationFileError> {
+    if value >= 0.0 {
+        return Ok(());
+    }
+    Err(CalibrationFileError::Field {
+        field,
+        message: format!("{}; allowed: ≥ 0 (a 1σ)", short_number(value)),
+    })
+}
+
+impl CalibrationFile {
+    /// The checks of the file's values that do not need the compensation: its `format`,
+    /// every 1σ at least 0, and the covariance square, one row and column per name of
+    /// `covariance.states`.
+    pub fn check(&self) -> Result<(), CalibrationFileError> {
+        if self.format != CALIBRATION_FORMAT {
+            return Err(CalibrationFileError::Field {
+                field: FieldPath::key("format"),
+                message: format!("`{}`; allowed: `{CALIBRATION_FORMAT}`", self.format),
+            });
+        }
+        for (name, triad) in [
+            ("gyroscope", &self.gyroscope),
+            ("accelerometer", &self.accelerometer),
+        ] {
+            let at = FieldPath::key(name);
+            for (i, row) in triad.matrix_sigma.iter().enumerate() {
+                for (j, v) in row.iter().enumerate() {
+                    check_sigma(at.then("matrix_sigma").at(i).at(j), *v)?;
+                }
+            }
+            for (i, v) in triad.bias_sigma.iter().enumerate() {
+                check_sigma(at.then("bias_sigma").at(i), *v)?;
+            }
+        }
+        for (k, nl) in self.nonlinear_terms.iter().enumerate() {
+            for (i, v) in nl.sigma.iter().enumerate() {
+                check_sigma(
+                    FieldPath::key("nonlinear_terms").at(k).then("sigma").at(i),
+                    *v,
+                )?;
+            }
+        }
+        for (k, st) in self.states.iter().enumerate() {
+            check_sigma(FieldPath::key("states").at(k).then("sigma"), st.sigma)?;
+        }
+        let n = self.covariance.states.len();
+        let matrix = FieldPath::key("covariance").then("matrix");
+        if self.covariance.matrix.len() != n {
+            return Err(CalibrationFileError::Field {
+                field: matrix,
+                message: format!(
+                    "{} rows; allowed: exactly {n} (one per name of `covariance.states`)",
+                    self.covariance.matrix.len()
+                ),
+            });
+        }
+        for (i, row) in self.covariance.matrix.iter().enumerate() {
+            if row.len() != n {
+                return Err(CalibrationFileError::Field {
+                    field: matrix.at(i),
+                    message: format!(
+                        "{} entries; allowed: exactly {n} (one per name of `covariance.states`)",
+                        row.len()
+                    ),
+                });
+            }
+        }
+        Ok(())
+    }
+}
+
+/// Read a `calibration.json` text and form its compensation ([`parse_calibration_json`], then
+/// [`CalibrationFile::compensator`]): an error names the field, its line and column, and what
+/// is allowed.
+pub fn read_calibration_json(
+    text: &str,
+) -> Result<(CalibrationFile, Compensator), CalibrationFileError> {
+    let file = parse_calibration_json(text)?;
+    let compensator = file.compensator().map_err(|e| e.located_in(text))?;
+    Ok((file, compensator))
+}
+
+/// Parse a `calibration.json` text and [`CalibrationFile::check`] it: an error names the line,
+/// the column and the field.
 pub fn parse_calibration_json(text: &str) -> Result<CalibrationFile, CalibrationFileError> {
     let de = &mut serde_json::Deserializer::from_str(text);
     let file: CalibrationFile = serde_path_to_error::deserialize(de).map_err(|e| {
         let path = e.path().to_string();
         let inner = e.into_inner();
-        CalibrationFileError::Parse(data_err(
+        CalibrationFileError::At(data_err(
             inner.line(),
             inner.column(),
             (path != ".").then_some(path.as_str()),
             inner.to_string(),
         ))
     })?;
-    if file.format != CALIBRATION_FORMAT {
-        return Err(CalibrationFileError::Field {
-            field: "format".into(),
-            message: format!("`{}`; allowed: `{CALIBRATION_FORMAT}`", file.format),
-        });
-    }
+    file.check().map_err(|e| e.located_in(text))?;
     Ok(file)
 }
 

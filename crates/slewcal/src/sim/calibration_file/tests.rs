@@ -232,7 +232,7 @@ fn bad_files_name_the_field() {
     // An unknown field: its line and path.
     let bad = text.replacen("\"unit\": \"rad/s\"", "\"units\": \"rad/s\"", 1);
     match parse_calibration_json(&bad).unwrap_err() {
-        CalibrationFileError::Parse(e) => {
+        CalibrationFileError::At(e) => {
             assert_eq!(e.column_name.as_deref(), Some("gyroscope.units"), "{e}");
             assert!(e.line > 1 && e.column > 1, "{e}");
         }
@@ -278,6 +278,95 @@ fn bad_files_name_the_field() {
         e.contains("`nonlinear_terms`") && e.contains("`accel_quadratic` twice"),
         "{e}"
     );
+}
+
+/// A value out of range in a written (multi-line) file is refused naming the field, the line
+/// and column where its value starts, and the allowed range: the line found independently as
+/// the only line holding the value's distinctive literal.
+#[test]
+fn values_out_of_range_name_their_line() {
+    let model = model_of(&["gyro_bias", "accel_bias", "accel_quadratic"]);
+    let file = file_of(&model, &errors(&model, 1e-4));
+    // `text` with `literal` on exactly one line: that line (1-based) and the literal's column.
+    let place = |text: &str, literal: &str| -> (usize, usize) {
+        let hits: Vec<(usize, usize)> = text
+            .lines()
+            .enumerate()
+            .filter_map(|(i, l)| l.find(literal).map(|c| (i + 1, c + 1)))
+            .collect();
+        assert_eq!(hits.len(), 1, "{literal} on {} lines", hits.len());
+        hits[0]
+    };
+    let located = |e: CalibrationFileError| match e {
+        CalibrationFileError::At(e) => e,
+        e => panic!("not located: {e}"),
+    };
+    // A negative 1σ of a state (after parsing: serde accepts any number).
+    let mut f = file.clone();
+    f.states[4].sigma = -1234.5;
+    let text = serde_json::to_string_pretty(&f).unwrap();
+    let e = located(read_calibration_json(&text).unwrap_err());
+    assert_eq!((e.line, e.column), place(&text, "-1234.5"), "{e}");
+    assert_eq!(e.column_name.as_deref(), Some("states[4].sigma"));
+    let shown = e.to_string();
+    assert!(
+        shown.contains(&format!("line {}", e.line)) && shown.contains("allowed: ≥ 0"),
+        "{shown}"
+    );
+    // A negative entry of the gyro triad's matrix_sigma (a 3 × 3 array of arrays).
+    let mut f = file.clone();
+    f.gyroscope.matrix_sigma[2][1] = -0.0625;
+    let text = serde_json::to_string_pretty(&f).unwrap();
+    let e = located(read_calibration_json(&text).unwrap_err());
+    assert_eq!((e.line, e.column), place(&text, "-0.0625"));
+    assert_eq!(
+        e.column_name.as_deref(),
+        Some("gyroscope.matrix_sigma[2][1]")
+    );
+    // A covariance row one entry short: the row's line, and the size allowed.
+    let mut f = file.clone();
+    let n = f.covariance.states.len();
+    f.covariance.matrix[2].pop();
+    f.covariance.matrix[2][0] = 7654.25;
+    let text = serde_json::to_string_pretty(&f).unwrap();
+    let e = located(read_calibration_json(&text).unwrap_err());
+    // The row's `[` is on the line before its first entry.
+    assert_eq!(e.line + 1, place(&text, "7654.25").0, "{e}");
+    assert_eq!(e.column_name.as_deref(), Some("covariance.matrix[2]"));
+    assert!(
+        e.message.contains(&format!("allowed: exactly {n}")),
+        "{}",
+        e.message
+    );
+    // A nonlinear term with a value too few (the compensator's check), and an unknown block.
+    let mut f = file.clone();
+    f.nonlinear_terms[0].value = vec![0.5, 2468.75];
+    let text = serde_json::to_string_pretty(&f).unwrap();
+    let e = located(read_calibration_json(&text).unwrap_err());
+    assert_eq!(e.line + 1, place(&text, "0.5,").0, "{e}");
+    assert_eq!(e.column_name.as_deref(), Some("nonlinear_terms[0].value"));
+    assert!(e.message.contains("exactly 3"), "{}", e.message);
+    let mut f = file.clone();
+    f.nonlinear_terms[0].block = "accel_cubic".into();
+    let text = serde_json::to_string_pretty(&f).unwrap();
+    let e = located(read_calibration_json(&text).unwrap_err());
+    assert_eq!((e.line, e.column), place(&text, "\"accel_cubic\""));
+    // The format, on one line of its own.
+    let text =
+        serde_json::to_string_pretty(&file)
+            .unwrap()
+            .replacen(CALIBRATION_FORMAT, "other/2", 1);
+    let e = located(read_calibration_json(&text).unwrap_err());
+    assert_eq!((e.line, e.column), place(&text, "\"other/2\""));
+    // A file built in memory has no text: its error names the field only.
+    let mut f = file.clone();
+    f.states[0].sigma = -1.0;
+    match f.check().unwrap_err() {
+        CalibrationFileError::Field { field, .. } => {
+            assert_eq!(field.to_string(), "states[0].sigma")
+        }
+        e => panic!("{e}"),
+    }
 }
 
 /// The committed schema is the one the types generate (regenerate with
