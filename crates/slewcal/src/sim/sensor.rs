@@ -21,12 +21,17 @@
 //!
 //! Random numbers come from a ChaCha stream chosen by (seed, run index), [`run_rng`], so a run
 //! is reproducible on its own, whatever thread computes it.
+//!
+//! **Progress.** [`simulate_with_progress`] tells its callback after every
+//! [`SIMULATE_UNIT_SAMPLES`] IMU samples and after the last one ([`simulate_units`] of them),
+//! and stops at a `Break` ([`crate::progress`]).
 
 use crate::filter::System;
 use crate::maneuver::AttitudeProfile;
 use crate::model::instrument::{ErrorModel, SensorInput, Triad};
 use crate::model::measurement::{PositionFix, ZeroVelocity};
 use crate::model::state::nav;
+use crate::progress::{go_on, Cancelled, ControlFlow};
 use crate::sim::recorded::{Fix, ImuFormat, ImuRecord, RecordedData, Zupt};
 use nalgebra::{DVector, Vector3};
 use rand::{Rng, SeedableRng};
@@ -90,6 +95,22 @@ pub fn erroneous(model: &ErrorModel, u: &SensorInput, theta: &DVector<f64>) -> S
 /// 4-point Gauss–Legendre nodes and weights on [−1, 1].
 const GL4: [(f64, f64); 4] = crate::numerics::gauss_legendre_rule::<4>();
 
+/// The IMU samples of a progress unit of [`simulate_with_progress`].
+pub const SIMULATE_UNIT_SAMPLES: usize = 100;
+
+/// The index of the last IMU sample of a record of `duration_s` sampled every `h` s (the
+/// first sample is index 0, at t = 0).
+fn last_sample(duration_s: f64, h: f64) -> usize {
+    ((duration_s / h) - 1e-9).ceil().max(3.0) as usize
+}
+
+/// How many units [`simulate_with_progress`] reports for a record of `duration_s` sampled at
+/// `opts.rate_hz`: one per [`SIMULATE_UNIT_SAMPLES`] IMU samples, the last block counted even
+/// when shorter.
+pub fn simulate_units(duration_s: f64, opts: &SimOptions) -> u64 {
+    (last_sample(duration_s, 1.0 / opts.rate_hz) + 1).div_ceil(SIMULATE_UNIT_SAMPLES) as u64
+}
+
 /// Simulate a calibration of `duration_s`: IMU samples from t = 0 to the first sample time at
 /// or after `duration_s`, and the fixture's fixes up to `duration_s`.
 pub fn simulate(
@@ -100,8 +121,26 @@ pub fn simulate(
     opts: &SimOptions,
     rng: &mut impl Rng,
 ) -> RecordedData {
+    match simulate_with_progress(system, profile, duration_s, theta, opts, rng, &go_on) {
+        Ok(data) => data,
+        Err(Cancelled) => unreachable!("go_on never stops a run"),
+    }
+}
+
+/// [`simulate`], calling `on_unit` after every [`SIMULATE_UNIT_SAMPLES`] IMU samples and after
+/// the last sample ([`simulate_units`] calls); a `Break` stops the simulation there
+/// ([`Cancelled`]). The callback draws no random numbers: the record is [`simulate`]'s.
+pub fn simulate_with_progress(
+    system: &System,
+    profile: &dyn AttitudeProfile,
+    duration_s: f64,
+    theta: &DVector<f64>,
+    opts: &SimOptions,
+    rng: &mut impl Rng,
+    on_unit: &(dyn Fn() -> ControlFlow<()> + Sync),
+) -> Result<RecordedData, Cancelled> {
     let h = 1.0 / opts.rate_hz;
-    let n = ((duration_s / h) - 1e-9).ceil().max(3.0) as usize;
+    let n = last_sample(duration_s, h);
     let model = &system.model;
     let reading = |t: f64| erroneous(model, &true_input(system, profile, t), theta);
     let noise = if opts.noise {
@@ -155,6 +194,9 @@ pub fn simulate(
         };
         gyro.push(g);
         accel.push(a);
+        if ((i + 1) % SIMULATE_UNIT_SAMPLES == 0 || i == n) && on_unit().is_break() {
+            return Err(Cancelled);
+        }
     }
     // The fixture's references within the record, each its ideal value plus N(0, σ²) per
     // axis (so that the filter's R is the truth's): the position fixes, then the zero-velocity
@@ -184,7 +226,7 @@ pub fn simulate(
         .into_iter()
         .map(|(t_s, v_e)| Zupt { t_s, v_e })
         .collect();
-    RecordedData {
+    Ok(RecordedData {
         imu: ImuRecord {
             format: opts.format,
             times_s,
@@ -193,5 +235,81 @@ pub fn simulate(
         },
         fixes,
         zupts,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::scenario::Scenario;
+    use std::sync::atomic::{AtomicU64, Ordering};
+
+    /// Simulate the default scenario's baseball stitch, seed 3, telling `on_unit`.
+    fn stitch(
+        on_unit: &(dyn Fn() -> ControlFlow<()> + Sync),
+    ) -> (u64, Result<RecordedData, Cancelled>) {
+        let scenario = Scenario::default();
+        let system = scenario.system().unwrap();
+        let profile = scenario.profile("baseball_stitch", &system).unwrap();
+        let opts = scenario.sim_options();
+        let theta = draw_truth(&system.model, &mut run_rng(3, 0));
+        let units = simulate_units(scenario.calibration.duration_s, &opts);
+        let data = simulate_with_progress(
+            &system,
+            profile.as_ref(),
+            scenario.calibration.duration_s,
+            &theta,
+            &opts,
+            &mut run_rng(3, 1),
+            on_unit,
+        );
+        (units, data)
+    }
+
+    /// Without a break every block of samples is told once, and the record is `simulate`'s.
+    #[test]
+    fn prop_simulate_tells_every_block_of_samples() {
+        let count = AtomicU64::new(0);
+        let (units, data) = stitch(&|| {
+            count.fetch_add(1, Ordering::Relaxed);
+            ControlFlow::Continue(())
+        });
+        let data = data.unwrap();
+        assert_eq!(count.into_inner(), units);
+        // The default 30 s at its sample rate: 3001 samples, 31 blocks (the last of one).
+        assert_eq!(data.imu.times_s.len(), 3001);
+        assert_eq!(units, 31);
+        let scenario = Scenario::default();
+        let system = scenario.system().unwrap();
+        let profile = scenario.profile("baseball_stitch", &system).unwrap();
+        let theta = draw_truth(&system.model, &mut run_rng(3, 0));
+        let plain = simulate(
+            &system,
+            profile.as_ref(),
+            scenario.calibration.duration_s,
+            &theta,
+            &scenario.sim_options(),
+            &mut run_rng(3, 1),
+        );
+        assert!(
+            plain == data,
+            "the record told its progress differs from simulate's"
+        );
+    }
+
+    /// A `Break` at the fifth block stops the simulation there: no callback after it.
+    #[test]
+    fn prop_a_break_stops_the_simulation_at_its_block() {
+        let calls = AtomicU64::new(0);
+        let (units, data) = stitch(&|| {
+            if calls.fetch_add(1, Ordering::Relaxed) + 1 >= 5 {
+                ControlFlow::Break(())
+            } else {
+                ControlFlow::Continue(())
+            }
+        });
+        assert_eq!(data.err(), Some(Cancelled));
+        assert_eq!(calls.into_inner(), 5);
+        assert!(units > 5);
     }
 }

@@ -40,8 +40,8 @@ pub mod table_design;
 pub use designed::designed_mission;
 pub use run::{
     replayed_slew_attitude, run_calibration_for_missions, run_calibration_judged,
-    run_designed_calibration, run_missions, run_missions_study, run_named_calibration, run_study,
-    run_study_with_progress, study_units,
+    run_calibration_judged_with_progress, run_designed_calibration, run_missions,
+    run_missions_study, run_named_calibration, run_study, run_study_with_progress, study_units,
 };
 
 /// Why a study failed.

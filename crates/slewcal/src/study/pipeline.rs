@@ -3,17 +3,20 @@
 //! package): what they do between reading their inputs and writing their outputs. No
 //! equations; the pieces are [`crate::sim::sensor`], [`crate::sim::static_intervals`],
 //! [`crate::sim::estimate`] and [`crate::study::prepare`] (hence here, on the study's floor,
-//! above `sim`).
+//! above `sim`). The `_with_progress` forms tell a callback after every unit of the long part
+//! (a block of simulated samples, a measurement update of the estimate's filter) and stop at
+//! its `Break` with [`StudyError::Cancelled`] ([`crate::progress`]).
 
-use crate::filter::System;
+use crate::filter::{FilterError, System};
+use crate::progress::{go_on, ControlFlow};
 use crate::scenario::Scenario;
-use crate::sim::estimate::{estimate_passes, Estimate, EstimateError};
+use crate::sim::estimate::{estimate_passes_with_progress, Estimate, EstimateError};
 use crate::sim::files::{
     draw_injected_errors, injected_errors_from_toml, EstimateReport, EstimateSource,
     InjectedErrorsError, Truth,
 };
 use crate::sim::recorded::RecordedData;
-use crate::sim::sensor::{run_rng, simulate, SimOptions};
+use crate::sim::sensor::{run_rng, simulate_with_progress, SimOptions};
 use crate::sim::static_intervals::{detect_static, intervals_of, zupts_in, StaticInterval};
 use crate::study::prepare::{prepare_calibration_alone, PreparedCalibration};
 use crate::study::StudyError;
@@ -51,7 +54,8 @@ pub struct Simulation {
 /// Why a simulation could not be made.
 #[derive(Debug, thiserror::Error)]
 pub enum SimulateError {
-    /// The scenario, the calibration or the mission.
+    /// The scenario, the calibration or the mission; or the progress callback stopped the
+    /// simulation ([`StudyError::Cancelled`]).
     #[error(transparent)]
     Study(#[from] StudyError),
     /// [`SimulateRequest::errors_toml`].
@@ -66,6 +70,26 @@ pub fn simulate_calibration(
     system: &System,
     request: &SimulateRequest<'_>,
 ) -> Result<Simulation, SimulateError> {
+    simulate_calibration_with_progress(scenario, system, request, &go_on)
+}
+
+/// How many units [`simulate_calibration_with_progress`] reports: one per
+/// [`crate::sim::sensor::SIMULATE_UNIT_SAMPLES`] IMU samples of the record, the last block
+/// counted even when shorter ([`crate::sim::sensor::simulate_units`]).
+pub fn simulate_units(scenario: &Scenario) -> u64 {
+    crate::sim::sensor::simulate_units(scenario.calibration.duration_s, &scenario.sim_options())
+}
+
+/// [`simulate_calibration`], calling `on_unit` after every block of samples of the truth
+/// simulation ([`simulate_units`] calls; the covariance run and a designed slew's design that
+/// prepare the calibration are not told); a `Break` stops it there:
+/// [`StudyError::Cancelled`].
+pub fn simulate_calibration_with_progress(
+    scenario: &Scenario,
+    system: &System,
+    request: &SimulateRequest<'_>,
+    on_unit: &(dyn Fn() -> ControlFlow<()> + Sync),
+) -> Result<Simulation, SimulateError> {
     let prepared =
         prepare_calibration_alone(scenario, system, request.calibration, request.mission)?;
     let mut rng = run_rng(request.seed, 0);
@@ -76,14 +100,16 @@ pub fn simulate_calibration(
     }
     let mut options = scenario.sim_options();
     options.noise = request.noise;
-    let data = simulate(
+    let data = simulate_with_progress(
         system,
         prepared.profile.as_ref(),
         scenario.calibration.duration_s,
         &theta,
         &options,
         &mut rng,
-    );
+        on_unit,
+    )
+    .map_err(|_| StudyError::Cancelled)?;
     let static_intervals = match (data.zupts.is_empty(), scenario.zupt_spec()) {
         (false, Some(spec)) => {
             let times: Vec<f64> = data.zupts.iter().map(|z| z.t_s).collect();
@@ -176,7 +202,8 @@ pub struct EstimateOutcome {
 /// Why an estimate could not be made.
 #[derive(Debug, thiserror::Error)]
 pub enum EstimateRunError {
-    /// The scenario, the calibration or the mission.
+    /// The scenario, the calibration or the mission; or the progress callback stopped the
+    /// estimate ([`StudyError::Cancelled`]).
     #[error(transparent)]
     Study(#[from] StudyError),
     #[error(transparent)]
@@ -196,11 +223,38 @@ pub fn estimate_calibration(
     mission: Option<&str>,
     source: &EstimateSource,
 ) -> Result<EstimateOutcome, EstimateRunError> {
+    estimate_calibration_with_progress(scenario, system, data, calibration, mission, source, &go_on)
+}
+
+/// [`estimate_calibration`], calling `on_unit` after every measurement update of every
+/// filter pass ([`crate::sim::estimate::estimate_units`] of `data` and `source.passes`; the
+/// covariance run and a designed slew's design that prepare the calibration are not told); a
+/// `Break` stops it there: [`StudyError::Cancelled`].
+pub fn estimate_calibration_with_progress(
+    scenario: &Scenario,
+    system: &System,
+    data: &RecordedData,
+    calibration: Option<&str>,
+    mission: Option<&str>,
+    source: &EstimateSource,
+    on_unit: &(dyn Fn() -> ControlFlow<()> + Sync),
+) -> Result<EstimateOutcome, EstimateRunError> {
     let name = calibration
         .map(str::to_string)
         .unwrap_or_else(|| scenario.study.calibrations[0].clone());
     let prepared = prepare_calibration_alone(scenario, system, &name, mission)?;
-    let estimate = estimate_passes(system, prepared.profile.as_ref(), data, None, source.passes)?;
+    let estimate = estimate_passes_with_progress(
+        system,
+        prepared.profile.as_ref(),
+        data,
+        None,
+        source.passes,
+        on_unit,
+    )
+    .map_err(|e| match e {
+        EstimateError::Filter(FilterError::Cancelled) => StudyError::Cancelled.into(),
+        e => EstimateRunError::Estimate(e),
+    })?;
     let report = EstimateReport::new(
         system,
         &name,
@@ -214,4 +268,138 @@ pub fn estimate_calibration(
         estimate,
         report,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::sim::estimate::estimate_units;
+    use crate::sim::recorded::ImuReadReport;
+    use std::sync::atomic::{AtomicU64, Ordering};
+
+    const STITCH: SimulateRequest<'static> = SimulateRequest {
+        calibration: "baseball_stitch",
+        mission: None,
+        seed: 7,
+        zero_errors: false,
+        errors_toml: None,
+        noise: true,
+    };
+
+    fn source(passes: usize) -> EstimateSource {
+        EstimateSource {
+            imu_file: "imu.csv".into(),
+            fixes_file: "fixes.csv".into(),
+            static_source: String::new(),
+            passes,
+            max_gap_s: 0.0,
+            read: ImuReadReport {
+                median_interval_s: 0.01,
+                gaps_bridged: 0,
+                longest_gap_s: 0.0,
+            },
+            time_offset_s: 0.0,
+        }
+    }
+
+    /// A callback that counts its calls and asks to stop from call `stop_at` on.
+    fn counter(calls: &AtomicU64, stop_at: u64) -> impl Fn() -> ControlFlow<()> + Sync + '_ {
+        move || {
+            if calls.fetch_add(1, Ordering::Relaxed) + 1 >= stop_at {
+                ControlFlow::Break(())
+            } else {
+                ControlFlow::Continue(())
+            }
+        }
+    }
+
+    /// Without a break the simulation tells every block of samples once and the estimate every
+    /// update of every pass once, and both give what the calls without progress give.
+    #[test]
+    fn prop_the_progress_counts_every_unit_and_changes_nothing() {
+        let scenario = Scenario::default();
+        let system = scenario.system().unwrap();
+        let calls = AtomicU64::new(0);
+        let sim = simulate_calibration_with_progress(
+            &scenario,
+            &system,
+            &STITCH,
+            &counter(&calls, u64::MAX),
+        )
+        .unwrap();
+        assert_eq!(calls.swap(0, Ordering::Relaxed), simulate_units(&scenario));
+        // 3001 samples of the default 30 s at 100 Hz: 30 blocks of 100 and one of 1.
+        assert_eq!(simulate_units(&scenario), 31);
+        let plain = simulate_calibration(&scenario, &system, &STITCH).unwrap();
+        assert!(plain.data == sim.data && plain.truth == sim.truth);
+
+        let passes = 2;
+        let told = estimate_calibration_with_progress(
+            &scenario,
+            &system,
+            &sim.data,
+            Some("baseball_stitch"),
+            None,
+            &source(passes),
+            &counter(&calls, u64::MAX),
+        )
+        .unwrap();
+        // The default stitch's 74 fixes, in each of the two passes.
+        assert_eq!(estimate_units(&sim.data, passes), 2 * 74);
+        assert_eq!(calls.into_inner(), estimate_units(&sim.data, passes));
+        let plain = estimate_calibration(
+            &scenario,
+            &system,
+            &sim.data,
+            Some("baseball_stitch"),
+            None,
+            &source(passes),
+        )
+        .unwrap();
+        assert_eq!(
+            serde_json::to_string(&plain.report).unwrap(),
+            serde_json::to_string(&told.report).unwrap()
+        );
+    }
+
+    /// A `Break` stops the simulation at its block and the estimate at its update (in the
+    /// first pass or in a later one): no callback after it, and the caller gets `Cancelled`.
+    #[test]
+    fn prop_a_break_stops_the_simulation_and_the_estimate_at_their_unit() {
+        let scenario = Scenario::default();
+        let system = scenario.system().unwrap();
+        let calls = AtomicU64::new(0);
+        let e =
+            simulate_calibration_with_progress(&scenario, &system, &STITCH, &counter(&calls, 5))
+                .err()
+                .expect("stopped");
+        assert!(
+            matches!(e, SimulateError::Study(StudyError::Cancelled)),
+            "{e}"
+        );
+        assert_eq!(calls.swap(0, Ordering::Relaxed), 5);
+
+        let data = simulate_calibration(&scenario, &system, &STITCH)
+            .unwrap()
+            .data;
+        // At the 5th update of the first pass, and at the 3rd of the second (74 + 3).
+        for stop_at in [5, 77] {
+            let e = estimate_calibration_with_progress(
+                &scenario,
+                &system,
+                &data,
+                Some("baseball_stitch"),
+                None,
+                &source(2),
+                &counter(&calls, stop_at),
+            )
+            .err()
+            .expect("stopped");
+            assert!(
+                matches!(e, EstimateRunError::Study(StudyError::Cancelled)),
+                "{e}"
+            );
+            assert_eq!(calls.swap(0, Ordering::Relaxed), stop_at);
+        }
+    }
 }

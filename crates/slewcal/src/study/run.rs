@@ -179,13 +179,26 @@ pub fn run_calibration_judged(
     name: &str,
     mission: Option<&str>,
 ) -> Result<CalibrationRun, StudyError> {
+    run_calibration_judged_with_progress(scenario, system, name, mission, &go_on)
+}
+
+/// [`run_calibration_judged`], calling `on_unit` after every fix of the calibration's run (one
+/// per time of the fixture's schedule; a designed slew's design decides once per fix); a
+/// `Break` stops the run at that fix: [`StudyError::Cancelled`].
+pub fn run_calibration_judged_with_progress(
+    scenario: &Scenario,
+    system: &System,
+    name: &str,
+    mission: Option<&str>,
+    on_unit: &(dyn Fn() -> ControlFlow<()> + Sync),
+) -> Result<CalibrationRun, StudyError> {
     let kind = calibration_kind(name)?;
     scenario.validate()?;
     let (_, missions) = solve_missions(scenario, system)?;
     if kind.designed() {
-        designed_calibration(scenario, system, name, mission, &missions, &go_on, None)
+        designed_calibration(scenario, system, name, mission, &missions, on_unit, None)
     } else {
-        calibration_for_missions(scenario, system, name, &missions, &go_on)
+        calibration_for_missions(scenario, system, name, &missions, on_unit)
     }
 }
 
@@ -716,5 +729,47 @@ mod tests {
         })
         .unwrap();
         assert_eq!(count.into_inner(), study_units(&scenario));
+    }
+
+    /// An observed calibration, fixed or designed, tells every fix once (its result is the
+    /// run without progress), and a `Break` stops it at that fix: no callback after it, and
+    /// `Cancelled`.
+    #[test]
+    fn prop_a_break_stops_the_observed_run_at_its_fix() {
+        use std::sync::atomic::{AtomicU64, Ordering};
+        let mut scenario = Scenario::default();
+        scenario.study.missions = vec!["slewing".into()];
+        let system = scenario.system().unwrap();
+        let fixes = system
+            .fixture
+            .measurement_times(scenario.calibration.duration_s)
+            .len() as u64;
+        assert_eq!(fixes, 74, "the default 30 s run's fixes");
+        for name in ["baseball_stitch", "optimal_slew"] {
+            let calls = AtomicU64::new(0);
+            let told =
+                run_calibration_judged_with_progress(&scenario, &system, name, None, &|| {
+                    calls.fetch_add(1, Ordering::Relaxed);
+                    ControlFlow::Continue(())
+                })
+                .unwrap();
+            assert_eq!(calls.swap(0, Ordering::Relaxed), fixes, "{name}");
+            let plain = run_calibration_judged(&scenario, &system, name, None).unwrap();
+            assert_eq!(
+                serde_json::to_string(&plain.observability).unwrap(),
+                serde_json::to_string(&told.observability).unwrap(),
+                "{name}"
+            );
+            let e = run_calibration_judged_with_progress(&scenario, &system, name, None, &|| {
+                if calls.fetch_add(1, Ordering::Relaxed) + 1 >= 5 {
+                    ControlFlow::Break(())
+                } else {
+                    ControlFlow::Continue(())
+                }
+            })
+            .unwrap_err();
+            assert!(matches!(e, StudyError::Cancelled), "{name}: {e}");
+            assert_eq!(calls.into_inner(), 5, "{name}");
+        }
     }
 }

@@ -58,6 +58,10 @@
 //! instead of 24.8 in the case above after three passes.) The last pass's P is the
 //! estimate's.
 //!
+//! **Progress.** [`estimate_passes_with_progress`] tells its callback after every measurement
+//! update (a position fix or a zero-velocity update) of every pass, [`estimate_units`] of them,
+//! and stops at a `Break` ([`FilterError::Cancelled`]; [`crate::progress`]).
+//!
 //! **Angular acceleration.** Where the model has a term that reads ω̇ (the accelerometers' size
 //! effect), the readings' ω̇ is the derivative of the interpolated gyro rate.
 //!
@@ -70,6 +74,7 @@ use crate::maneuver::AttitudeProfile;
 use crate::model::kinematics::NavState;
 use crate::model::measurement::{Measurement, PositionFix, ZeroVelocity};
 use crate::model::state::{nav, NAV_DIM};
+use crate::progress::{go_on, ControlFlow};
 use crate::sim::recorded::{ImuRecord, RecordedData};
 use nalgebra::{DMatrix, DVector, Matrix3, Rotation3, UnitQuaternion, Vector3};
 
@@ -372,10 +377,31 @@ pub fn estimate_passes(
     initial_error: Option<&[f64]>,
     passes: usize,
 ) -> Result<Estimate, EstimateError> {
+    estimate_passes_with_progress(system, profile, data, initial_error, passes, &go_on)
+}
+
+/// How many units [`estimate_passes_with_progress`] reports for `data` in `passes` passes:
+/// one per measurement update (every position fix and every zero-velocity update) of every
+/// pass.
+pub fn estimate_units(data: &RecordedData, passes: usize) -> u64 {
+    (passes.max(1) * (data.fixes.len() + data.zupts.len())) as u64
+}
+
+/// [`estimate_passes`], calling `on_unit` after every measurement update of every pass
+/// ([`estimate_units`] calls); a `Break` stops the estimate at that update
+/// ([`FilterError::Cancelled`]).
+pub fn estimate_passes_with_progress(
+    system: &System,
+    profile: &dyn AttitudeProfile,
+    data: &RecordedData,
+    initial_error: Option<&[f64]>,
+    passes: usize,
+    on_unit: &(dyn Fn() -> ControlFlow<()> + Sync),
+) -> Result<Estimate, EstimateError> {
     let record = prepare(system, profile, data, initial_error)?;
-    let mut e = one_pass(system, &record, None)?;
+    let mut e = one_pass(system, &record, None, on_unit)?;
     for _ in 1..passes.max(1) {
-        e = one_pass(system, &record, Some(&e.theta))?;
+        e = one_pass(system, &record, Some(&e.theta), on_unit)?;
     }
     Ok(e)
 }
@@ -542,11 +568,12 @@ fn prepare<'a>(
 }
 
 /// One pass of the filter over the record: closed loop (`about = None`), or iterated about the
-/// linearization point `about` (see the module doc).
+/// linearization point `about` (see the module doc); `on_unit` after every update.
 fn one_pass(
     system: &System,
     record: &Record<'_>,
     about: Option<&DVector<f64>>,
+    on_unit: &(dyn Fn() -> ControlFlow<()> + Sync),
 ) -> Result<Estimate, EstimateError> {
     let model = &system.model;
     let n = model.layout().dim();
@@ -624,6 +651,9 @@ fn one_pass(
                         }
                     }
                     sigma_at_fixes.push(run.p.diagonal().map(f64::sqrt));
+                    if on_unit().is_break() {
+                        return Err(FilterError::Cancelled.into());
+                    }
                 }
             }
         }
