@@ -128,8 +128,20 @@ pub(crate) fn run_with_progress<T: Send, E: std::fmt::Display + Send>(
     progress: Option<PyObject>,
     work: impl FnOnce(&Arc<Callback>) -> Result<T, E> + Send,
 ) -> PyResult<T> {
+    run_with_progress_raising(py, progress, |cb| {
+        work(cb).map_err(crate::convert::value_error)
+    })
+}
+
+/// [`run_with_progress`] for a `work` that makes its own Python errors: the callback's kept
+/// error first, else `work`'s error as it is.
+pub(crate) fn run_with_progress_raising<T: Send>(
+    py: Python<'_>,
+    progress: Option<PyObject>,
+    work: impl FnOnce(&Arc<Callback>) -> PyResult<T> + Send,
+) -> PyResult<T> {
     let cb = Callback::new(progress);
     let result = cb.run(py, || work(&cb));
     cb.raise()?;
-    result.map_err(crate::convert::value_error)
+    result
 }

@@ -5,7 +5,7 @@
 use crate::convert::{
     array2, rows_error, rows_of, runtime_error, time_vectors, to_py, value_error,
 };
-use crate::progress::run_with_progress;
+use crate::progress::{run_with_progress, run_with_progress_raising};
 use crate::scenario::Scenario;
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
@@ -13,22 +13,30 @@ use pyo3::types::PyDict;
 
 /// The prior-free and information analysis of one calibration (`slewcal observe --json`):
 /// rank, unobservable and weakest combinations, spectrum, λᵀPλ, correlated pairs. A designed
-/// slew is designed for `mission` (default the first listed).
+/// slew is designed for `mission` (default the first listed). `progress(n)` is called after
+/// every fix of the calibration's covariance run (one per time of the fixture's schedule); an
+/// exception it raises, or the KeyboardInterrupt of Ctrl-C, stops the run at its next fix and
+/// is raised.
 #[pyfunction]
-#[pyo3(signature = (scenario, calibration, mission=None))]
+#[pyo3(signature = (scenario, calibration, mission=None, progress=None))]
 pub(crate) fn observe(
     py: Python<'_>,
     scenario: &Scenario,
     calibration: String,
     mission: Option<String>,
+    progress: Option<PyObject>,
 ) -> PyResult<PyObject> {
     let s = scenario.inner.clone();
-    let run = py
-        .allow_threads(move || {
-            let system = s.system()?;
-            slewcal::study::run_calibration_judged(&s, &system, &calibration, mission.as_deref())
-        })
-        .map_err(value_error)?;
+    let run = run_with_progress(py, progress, |cb| {
+        let system = s.system()?;
+        slewcal::study::run_calibration_judged_with_progress(
+            &s,
+            &system,
+            &calibration,
+            mission.as_deref(),
+            &|| cb.tick(),
+        )
+    })?;
     to_py(py, &run.observability)
 }
 
@@ -38,9 +46,13 @@ pub(crate) fn observe(
 /// (truth.json's content), and a designed slew's `slew` (rows time_s, ω in rad/s) and
 /// `reorientations` (rows time_s, rotation vector in rad), as numpy arrays. `errors` gives
 /// the injected instrument errors by state name (the others zero), instead of the prior's
-/// draw; the noise is the seed's either way.
+/// draw; the noise is the seed's either way. `progress(n)` is called after every 100 IMU
+/// samples of the simulated record and after its last sample (the covariance run, or a
+/// designed slew's design, that prepares the calibration is not counted); an exception it
+/// raises, or the KeyboardInterrupt of Ctrl-C, stops the simulation at its next block and is
+/// raised.
 #[pyfunction]
-#[pyo3(signature = (scenario, calibration, seed=1, mission=None, zero_errors=false, errors=None, noise=true))]
+#[pyo3(signature = (scenario, calibration, seed=1, mission=None, zero_errors=false, errors=None, noise=true, progress=None))]
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn simulate(
     py: Python<'_>,
@@ -51,6 +63,7 @@ pub(crate) fn simulate(
     zero_errors: bool,
     errors: Option<&Bound<'_, PyDict>>,
     noise: bool,
+    progress: Option<PyObject>,
 ) -> PyResult<PyObject> {
     let errors_toml = match errors {
         Some(d) => {
@@ -67,25 +80,24 @@ pub(crate) fn simulate(
         None => None,
     };
     let s = scenario.inner.clone();
-    let sim = py
-        .allow_threads(move || {
-            let system = s.system().map_err(|e| e.to_string())?;
-            let request = slewcal::study::pipeline::SimulateRequest {
-                calibration: &calibration,
-                mission: mission.as_deref(),
-                seed,
-                zero_errors,
-                errors_toml: errors_toml.as_deref(),
-                noise,
-            };
-            slewcal::study::pipeline::simulate_calibration(&s, &system, &request).map_err(|e| {
-                match e {
-                    slewcal::study::pipeline::SimulateError::Errors(e) => format!("errors: {e}"),
-                    e => e.to_string(),
-                }
-            })
+    let sim = run_with_progress(py, progress, |cb| {
+        let system = s.system().map_err(|e| e.to_string())?;
+        let request = slewcal::study::pipeline::SimulateRequest {
+            calibration: &calibration,
+            mission: mission.as_deref(),
+            seed,
+            zero_errors,
+            errors_toml: errors_toml.as_deref(),
+            noise,
+        };
+        slewcal::study::pipeline::simulate_calibration_with_progress(&s, &system, &request, &|| {
+            cb.tick()
         })
-        .map_err(PyValueError::new_err)?;
+        .map_err(|e| match e {
+            slewcal::study::pipeline::SimulateError::Errors(e) => format!("errors: {e}"),
+            e => e.to_string(),
+        })
+    })?;
     let imu = &sim.data.imu;
     let imu_rows: Vec<Vec<f64>> = imu
         .times_s
@@ -157,8 +169,13 @@ const ARRAY_SOURCE: &str = "(array)";
 /// finds them). The rows are checked as the files' rows are (ValueError naming the argument,
 /// row and column). Returns a dict: `estimate` (estimate.json's content, `consistent` false
 /// when the data do not fit the model) and `calibration` (calibration.json's).
+/// `progress(n)` is called after every measurement update (each fix and each zero-velocity
+/// update) of every pass, `passes × (fixes + zero-velocity updates)` calls (the covariance
+/// run, or a designed slew's design, that prepares the calibration is not counted); an
+/// exception it raises, or the KeyboardInterrupt of Ctrl-C, stops the estimate at its next
+/// update and is raised.
 #[pyfunction]
-#[pyo3(signature = (scenario, imu, fixes=None, static_intervals=None, calibration=None, mission=None, imu_format="rates", passes=1, time_offset_s=0.0, max_gap_s=0.0))]
+#[pyo3(signature = (scenario, imu, fixes=None, static_intervals=None, calibration=None, mission=None, imu_format="rates", passes=1, time_offset_s=0.0, max_gap_s=0.0, progress=None))]
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn estimate(
     py: Python<'_>,
@@ -172,6 +189,7 @@ pub(crate) fn estimate(
     passes: usize,
     time_offset_s: f64,
     max_gap_s: f64,
+    progress: Option<PyObject>,
 ) -> PyResult<PyObject> {
     use slewcal::sim::recorded::{ImuFormat, ImuReadOptions, RecordedData};
     let format = match imu_format {
@@ -196,9 +214,9 @@ pub(crate) fn estimate(
         .map(|s| rows_of::<2>("static_intervals", s))
         .transpose()?;
     let s = scenario.inner.clone();
-    let (report, calibration_file) = py.allow_threads(move || -> PyResult<_> {
+    let (report, calibration_file) = run_with_progress_raising(py, progress, |cb| {
         use slewcal::study::pipeline::{
-            add_zero_velocity_updates, estimate_calibration, ZuptSource,
+            add_zero_velocity_updates, estimate_calibration_with_progress, ZuptSource,
         };
         let (imu, read) = slewcal::sim::recorded::read_imu_rows(format, &imu_rows, &options)
             .map_err(|e| rows_error("imu", imu_rows.len(), e))?;
@@ -248,13 +266,14 @@ pub(crate) fn estimate(
             read,
             time_offset_s,
         };
-        let outcome = estimate_calibration(
+        let outcome = estimate_calibration_with_progress(
             &s,
             &system,
             &data,
             calibration.as_deref(),
             mission.as_deref(),
             &source,
+            &|| cb.tick(),
         )
         .map_err(value_error)?;
         let calibration_file = slewcal::sim::calibration_file::CalibrationFile::new(

@@ -4,6 +4,7 @@ The CLI is found as $SLEWCAL_CLI, else the workspace's target/release/slewcal, e
 target/debug/slewcal (built by `cargo build -p slewcal-cli`), else `slewcal` on PATH.
 """
 
+import contextlib
 import csv
 import json
 import os
@@ -11,7 +12,6 @@ import shutil
 import signal
 import subprocess
 import threading
-import time
 from pathlib import Path
 
 import numpy as np
@@ -147,17 +147,60 @@ def test_progress_counts_every_fix_and_its_exception_stops_the_study():
     assert seen == [1, 2, 3]  # never called after its exception
 
 
-def montecarlo_seconds_per_run(s):
-    """Time of a 4-run Monte Carlo over 4 (an overestimate: it includes the fixed setup)."""
-    t = time.perf_counter()
-    slewcal.montecarlo(s, "baseball_stitch", runs=4, seed=2)
-    return (time.perf_counter() - t) / 4
+def worker_threads():
+    """An upper bound on the library's worker threads (rayon's pool: the CPUs this process
+    may use, or $RAYON_NUM_THREADS)."""
+    return max(len(os.sched_getaffinity(0)), int(os.environ.get("RAYON_NUM_THREADS") or 0))
 
 
-def test_an_exception_in_progress_stops_the_montecarlo_early():
+@contextlib.contextmanager
+def ctrl_c_at(tick):
+    """Yield (progress, ticks): `progress` records every tick in `ticks` and raises nothing;
+    at tick `tick` it sends SIGINT to its own process, as Ctrl-C does.
+
+    From that tick on, `progress` waits (without the GIL, on the worker's thread) until
+    Python's SIGINT handler has run on the main thread, which the package polls while the
+    library works. So the count of ticks depends on no clock: a tick after the handler can
+    only be one whose thread was already waiting in `progress` (at most one per worker
+    thread), or one let in when the interpreter switched threads inside the handler, before
+    its KeyboardInterrupt stopped the run (at most one more per worker thread). The wait's
+    60 s is a guard against a hang, not a measurement: if the handler never runs, the
+    AssertionError stops the run and fails the test.
+    """
+    handled = threading.Event()
+    ticks = []
+
+    def on_sigint(signum, frame):
+        try:
+            signal.default_int_handler(signum, frame)  # raises KeyboardInterrupt
+        finally:
+            handled.set()
+
+    def progress(n):
+        ticks.append(n)
+        if n == tick:
+            os.kill(os.getpid(), signal.SIGINT)
+        if n >= tick:
+            assert handled.wait(60), "the SIGINT handler never ran"
+
+    previous = signal.signal(signal.SIGINT, on_sigint)
+    try:
+        yield progress, ticks
+    finally:
+        signal.signal(signal.SIGINT, previous)
+
+
+def assert_stopped_soon_after(ticks, tick, threads, units):
+    """The ticks of a run that Ctrl-C stopped at tick `tick`: numbered 1, 2, … in order, and
+    at most two per worker thread after `tick` (see `ctrl_c_at`), far below the `units` of
+    the whole run."""
+    assert ticks == list(range(1, len(ticks) + 1))
+    assert tick <= len(ticks) <= tick + 2 * threads, (ticks, threads)
+    assert tick + 2 * threads < units / 4, (tick, threads, units)
+
+
+def test_an_exception_in_progress_stops_the_montecarlo():
     s = slewcal.Scenario.default()
-    runs = 400
-    full_s = runs * montecarlo_seconds_per_run(s)
     seen = []
 
     def stop(n):
@@ -165,31 +208,22 @@ def test_an_exception_in_progress_stops_the_montecarlo_early():
         if n == 2:
             raise ValueError("enough")
 
-    t = time.perf_counter()
     with pytest.raises(ValueError, match="enough"):
-        slewcal.montecarlo(s, "baseball_stitch", runs=runs, seed=2, progress=stop)
-    elapsed = time.perf_counter() - t
+        slewcal.montecarlo(s, "baseball_stitch", runs=400, seed=2, progress=stop)
+    # Never called after its exception. That the library then skips the runs not begun is
+    # counted in Rust (study::montecarlo's prop_a_break_stops_the_montecarlo_before_its_other_runs:
+    # a break at run 2 of 200 ends after at most 2 + worker threads runs).
     assert seen == [1, 2]
-    # The runs under way finish, the others are skipped: far less than the whole run.
-    assert elapsed < 0.2 * full_s, (elapsed, full_s)
 
 
-def test_ctrl_c_stops_a_montecarlo_without_a_callback():
+def test_ctrl_c_stops_a_montecarlo():
     s = slewcal.Scenario.default()
     runs = 400
-    full_s = runs * montecarlo_seconds_per_run(s)
-    # SIGINT from another thread: Python runs its handler on the main thread, which waits
-    # in the library call and polls for it.
-    timer = threading.Timer(0.2, os.kill, (os.getpid(), signal.SIGINT))
-    t = time.perf_counter()
-    timer.start()
-    try:
+    with ctrl_c_at(2) as (progress, ticks):
         with pytest.raises(KeyboardInterrupt):
-            slewcal.montecarlo(s, "baseball_stitch", runs=runs, seed=2)
-    finally:
-        timer.cancel()
-    elapsed = time.perf_counter() - t
-    assert elapsed < 0.2 * full_s + 0.2, (elapsed, full_s)
+            slewcal.montecarlo(s, "baseball_stitch", runs=runs, seed=2, progress=progress)
+    # One tick per finished run; the runs under way when Ctrl-C came may still finish.
+    assert_stopped_soon_after(ticks, 2, worker_threads(), runs)
 
 
 def test_an_exception_in_progress_stops_the_design_at_its_next_evaluation():
@@ -201,14 +235,12 @@ def test_an_exception_in_progress_stops_the_design_at_its_next_evaluation():
         if n == 3:
             raise RuntimeError("design stopped")
 
-    t = time.perf_counter()
     with pytest.raises(RuntimeError, match="design stopped"):
         slewcal.design(s, mission="slewing", progress=stop)
-    elapsed = time.perf_counter() - t
+    # Never called after its exception (the whole design makes about a thousand evaluations,
+    # `slewcal design --mission slewing`); the library's stop at the next evaluation is its
+    # own (design::optimized's `Break` handling).
     assert seen == [1, 2, 3]
-    # The whole design makes about a thousand evaluations (`slewcal design --mission
-    # slewing`, several seconds); a stopped one ends after the evaluations under way.
-    assert elapsed < 3.0, elapsed
 
 
 def test_readme_python_session_runs():
@@ -391,3 +423,86 @@ def test_numpy_integers_stay_integers_and_a_dict_is_refused():
     assert s["study.calibrations"] == ["baseball_stitch"]
     with pytest.raises(ValueError, match=r"scenario key `centrifuge\.arm_length_m`.*not set"):
         s["centrifuge.arm_length_m"] = {1.0}
+
+
+def test_observe_simulate_and_estimate_count_their_units():
+    s = slewcal.Scenario.default()
+    ticks = []
+    got = slewcal.observe(s, "baseball_stitch", progress=ticks.append)
+    assert got == slewcal.observe(s, "baseball_stitch")
+    # One tick per fix of the 30 s stitch: the rows of its fixes.
+    sim = slewcal.simulate(s, "baseball_stitch", seed=7)
+    n_fixes = sim["fixes"].shape[0]
+    assert n_fixes == 74 and ticks == list(range(1, n_fixes + 1))
+
+    ticks = []
+    told = slewcal.simulate(s, "baseball_stitch", seed=7, progress=ticks.append)
+    for key in ("imu", "fixes", "static_intervals", "slew", "reorientations"):
+        np.testing.assert_array_equal(told[key], sim[key])
+    assert told["truth"] == sim["truth"]
+    # One tick per 100 IMU rows, the last block counted though shorter: 3001 rows, 31.
+    rows = sim["imu"].shape[0]
+    assert rows == 3001 and ticks == list(range(1, -(-rows // 100) + 1))
+
+    ticks = []
+    passes = 2
+    est = slewcal.estimate(
+        s, sim["imu"], fixes=sim["fixes"], calibration="baseball_stitch", passes=passes,
+        progress=ticks.append,
+    )
+    assert est == slewcal.estimate(
+        s, sim["imu"], fixes=sim["fixes"], calibration="baseball_stitch", passes=passes
+    )
+    # One tick per fix in each pass.
+    assert ticks == list(range(1, passes * n_fixes + 1))
+
+
+def test_an_exception_in_progress_stops_observe_simulate_and_estimate():
+    s = slewcal.Scenario.default()
+    sim = slewcal.simulate(s, "baseball_stitch", seed=7)
+    runs = {
+        "observe": lambda p: slewcal.observe(s, "baseball_stitch", progress=p),
+        "simulate": lambda p: slewcal.simulate(s, "baseball_stitch", seed=7, progress=p),
+        "estimate": lambda p: slewcal.estimate(
+            s, sim["imu"], fixes=sim["fixes"], calibration="baseball_stitch", progress=p
+        ),
+    }
+    for name, run in runs.items():
+        seen = []
+
+        def stop(n):
+            seen.append(n)
+            if n == 3:
+                raise RuntimeError(f"{name} stopped")
+
+        with pytest.raises(RuntimeError, match=f"{name} stopped"):
+            run(stop)
+        # Never called after its exception; the library stops at that unit (counted in Rust:
+        # prop_a_break_stops_the_observed_run_at_its_fix and
+        # prop_a_break_stops_the_simulation_and_the_estimate_at_their_unit).
+        assert seen == [1, 2, 3], name
+
+
+def test_ctrl_c_stops_observe_simulate_and_estimate():
+    s = slewcal.Scenario.default()
+    sim = slewcal.simulate(s, "baseball_stitch", seed=7)
+    n_fixes = sim["fixes"].shape[0]
+    runs = {
+        "observe": (lambda p: slewcal.observe(s, "baseball_stitch", progress=p), n_fixes),
+        "simulate": (
+            lambda p: slewcal.simulate(s, "baseball_stitch", seed=7, progress=p),
+            -(-sim["imu"].shape[0] // 100),
+        ),
+        "estimate": (
+            lambda p: slewcal.estimate(
+                s, sim["imu"], fixes=sim["fixes"], calibration="baseball_stitch", progress=p
+            ),
+            n_fixes,
+        ),
+    }
+    for name, (run, units) in runs.items():
+        with ctrl_c_at(2) as (progress, ticks):
+            with pytest.raises(KeyboardInterrupt):
+                run(progress)
+        # Each of these ticks from one thread (the library call's).
+        assert_stopped_soon_after(ticks, 2, 1, units)

@@ -2,10 +2,11 @@
 
 The Python layer over the slewcal Rust library; the physics, and every number, are the
 library's (the same as the `slewcal` command line prints). Every call releases the GIL. The
-long ones (run_study, design, montecarlo) take an optional ``progress(n)`` callback, told
-after every fix, design evaluation or Monte Carlo run: an exception it raises, or the
-KeyboardInterrupt of Ctrl-C, stops the run at its next unit and is raised. observe, simulate
-and estimate take no callback and run to their end.
+long ones (run_study, design, montecarlo, observe, simulate, estimate) take an optional
+``progress(n)`` callback, told after every unit: a fix of a covariance run, a design
+evaluation, a Monte Carlo run, 100 IMU samples of a simulated record (and its last ones), a
+measurement update of an estimate's pass. An exception it raises, or the KeyboardInterrupt
+of Ctrl-C, stops the run at its next unit and is raised.
 
     >>> import slewcal
     >>> s = slewcal.Scenario.default()

@@ -72,9 +72,13 @@ def design(
     design evaluation (the comparison runs after the design are not interrupted)."""
 
 def observe(
-    scenario: Scenario, calibration: str, mission: Optional[str] = None
+    scenario: Scenario,
+    calibration: str,
+    mission: Optional[str] = None,
+    progress: Progress = None,
 ) -> dict[str, Any]:
-    """Prior-free and information analysis of one calibration (`slewcal observe --json`)."""
+    """Prior-free and information analysis of one calibration (`slewcal observe --json`);
+    `progress` after every fix of its covariance run."""
 
 class Simulation(TypedDict):
     imu: npt.NDArray[np.float64]
@@ -96,12 +100,15 @@ def simulate(
     zero_errors: bool = False,
     errors: Optional[dict[str, float]] = None,
     noise: bool = True,
+    progress: Progress = None,
 ) -> Simulation:
     """Simulate a calibration on the nonlinear system (`slewcal simulate`): the IMU record
     (columns `imu_columns`, as imu.csv), the fixes (as fixes.csv), a rate table's static
     intervals (as static.csv), truth.json's content, a designed slew's rates and
     reorientations. `errors` injects these instrument errors (by state name, the others
-    zero) instead of the prior's draw."""
+    zero) instead of the prior's draw. `progress` after every 100 IMU samples and after the
+    last one (ceil(rows / 100) calls; the covariance run that prepares the calibration is
+    not counted)."""
 
 class EstimateResult(TypedDict):
     estimate: dict[str, Any]
@@ -118,13 +125,16 @@ def estimate(
     passes: int = 1,
     time_offset_s: float = 0.0,
     max_gap_s: float = 0.0,
+    progress: Progress = None,
 ) -> EstimateResult:
     """Estimate every instrument error from recorded data (`slewcal estimate`): `imu` rows
     as imu.csv's in `imu_format` ("rates" or "increments"), `fixes` rows (time_s, x_m, y_m,
     z_m), `static_intervals` rows (start_s, end_s; on a rate table, else its detector).
     ValueError names the argument, row and column of bad data. Returns estimate.json's and
     calibration.json's content (`estimate["consistent"]` is False when the data do not fit
-    the model)."""
+    the model). `progress` after every measurement update (fix or zero-velocity update) of
+    every pass: passes × updates calls (the covariance run that prepares the calibration is
+    not counted)."""
 
 def montecarlo(
     scenario: Scenario,
