@@ -238,8 +238,9 @@ def test_an_exception_in_progress_stops_the_design_at_its_next_evaluation():
     with pytest.raises(RuntimeError, match="design stopped"):
         slewcal.design(s, mission="slewing", progress=stop)
     # Never called after its exception (the whole design makes about a thousand evaluations,
-    # `slewcal design --mission slewing`); the library's stop at the next evaluation is its
-    # own (design::optimized's `Break` handling).
+    # `slewcal design --mission slewing`). That the library then stops at its next evaluation
+    # is counted in Rust (study::design's prop_a_break_stops_the_design_at_its_next_evaluation:
+    # a break at evaluation 3 ends with fewer than 3 + worker threads told).
     assert seen == [1, 2, 3]
 
 

@@ -148,3 +148,42 @@ pub(super) fn override_key(
             allowed: range.text(name),
         })
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::sync::atomic::{AtomicU64, Ordering};
+    use std::sync::Arc;
+
+    /// A `Break` at the third objective evaluation stops the design: the starts evaluate in
+    /// parallel, and each evaluation checks the stop before it tells the progress, so at most
+    /// one evaluation per other worker thread is told after the `Break`; the caller gets
+    /// `Cancelled`, not a design (the whole design makes about a thousand evaluations).
+    #[test]
+    fn prop_a_break_stops_the_design_at_its_next_evaluation() {
+        let calls = Arc::new(AtomicU64::new(0));
+        let counted = calls.clone();
+        let on_evaluation: EvaluationProgress = Arc::new(move || {
+            if counted.fetch_add(1, Ordering::Relaxed) + 1 >= 3 {
+                std::ops::ControlFlow::Break(())
+            } else {
+                std::ops::ControlFlow::Continue(())
+            }
+        });
+        let request = DesignRequest {
+            mission: Some("slewing".into()),
+            joint: false,
+            reorientations: 0,
+            seed: None,
+            random_starts: None,
+        };
+        let e =
+            design_slew(&Scenario::default(), &request, Some(on_evaluation)).expect_err("stopped");
+        assert!(matches!(e, StudyError::Cancelled), "{e}");
+        let told = calls.load(Ordering::Relaxed);
+        assert!(
+            (3..3 + rayon::current_num_threads() as u64).contains(&told),
+            "{told} evaluations told"
+        );
+    }
+}
