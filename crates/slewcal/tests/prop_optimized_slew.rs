@@ -17,7 +17,7 @@ use slewcal::design::optimized::{
 use slewcal::filter::FilterConfig;
 use slewcal::mission::{CovectorForm, MissCovectors};
 use slewcal::scenario::Scenario;
-use slewcal::study::run::run_missions;
+use slewcal::study::run_missions;
 
 /// Knots at t = 0 and every fix of the default centrifuge (2π/(6 · 2.6) s apart) to `t_end`.
 fn knots(t_end: f64) -> Vec<f64> {

@@ -18,7 +18,7 @@ use slewcal::filter::{prior_covariance, FilterConfig};
 use slewcal::maneuver::RateHistory;
 use slewcal::mission::MissCovectors;
 use slewcal::scenario::Scenario;
-use slewcal::study::run::run_missions;
+use slewcal::study::run_missions;
 
 /// Deterministic values in [−1, 1) (ChaCha8, seeded).
 fn uniform(seed: u64) -> impl FnMut() -> f64 {

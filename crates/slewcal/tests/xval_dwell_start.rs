@@ -14,7 +14,7 @@ use slewcal::design::optimized::{dwell_start, optimize_slew, DesignMission, Opti
 use slewcal::mission::CovectorForm;
 use slewcal::scenario::calibrations::{CalibrationKind, SixPositionKind};
 use slewcal::scenario::Scenario;
-use slewcal::study::run::{run_missions, run_study};
+use slewcal::study::{run_missions, run_study};
 
 #[test]
 fn xval_six_position_start_is_the_six_position_dwell() {

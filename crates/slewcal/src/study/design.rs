@@ -6,7 +6,8 @@
 //! (its schema `docs/schemas/design.schema.json`).
 
 use super::designed::designed_run;
-use super::run::{calibration_for_missions, designed_calibration, run_designer, solve_missions};
+use super::missions::solve_missions;
+use super::run::{calibration_for_missions, designed_calibration, run_designer};
 use super::{CalibrationRun, DesignReport, StudyError};
 use crate::design::EvaluationProgress;
 use crate::mission::{CovectorForm, MissionRun};

@@ -30,6 +30,7 @@ use serde::{Deserialize, Serialize};
 pub mod design;
 pub mod designed;
 pub mod files;
+pub mod missions;
 pub mod montecarlo;
 pub mod orient;
 pub mod pipeline;
@@ -38,10 +39,11 @@ pub mod run;
 pub mod table_design;
 
 pub use designed::designed_mission;
+pub use missions::{run_missions, run_missions_study};
 pub use run::{
     replayed_slew_attitude, run_calibration_for_missions, run_calibration_judged,
-    run_calibration_judged_with_progress, run_designed_calibration, run_missions,
-    run_missions_study, run_named_calibration, run_study, run_study_with_progress, study_units,
+    run_calibration_judged_with_progress, run_designed_calibration, run_named_calibration,
+    run_study, run_study_with_progress, study_units,
 };
 
 /// Why a study failed.
@@ -272,6 +274,37 @@ pub struct CalibrationSummary {
 }
 
 impl Study {
+    /// The study of `scenario` on its `system`: the flight and missions solved, the
+    /// calibrations run.
+    pub fn new(
+        scenario: Scenario,
+        system: crate::filter::System,
+        flight: Option<Flight>,
+        missions: Vec<MissionRun>,
+        calibrations: Vec<CalibrationRun>,
+    ) -> Study {
+        // The fixture's measurements as `summary.json` lists them.
+        let measurements = system
+            .fixture
+            .measurements()
+            .iter()
+            .map(|m| MeasurementSummary {
+                kind: m.kind().to_string(),
+                sigma: m.sigma(),
+                unit: m.unit().to_string(),
+            })
+            .collect();
+        Study {
+            scenario,
+            layout: system.model.layout().clone(),
+            model: std::sync::Arc::new(system.model),
+            flight,
+            missions,
+            calibrations,
+            measurements,
+        }
+    }
+
     pub fn summary(&self) -> Summary {
         let names = self.layout.state_names();
         let units = (0..self.layout.dim())

@@ -3,8 +3,8 @@
 
 use crate::scenario::Scenario;
 use crate::sim::montecarlo::{MonteCarloConfig, MonteCarloReport, MonteCarloSetup};
+use crate::study::missions::solve_missions;
 use crate::study::prepare::prepare_validated;
-use crate::study::run::solve_missions;
 use crate::study::StudyError;
 
 /// Run a Monte Carlo of calibration `name` of `scenario` (a designed slew for `mission`,

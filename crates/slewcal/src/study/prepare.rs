@@ -7,7 +7,8 @@ use crate::maneuver::{AttitudeProfile, RateHistory};
 use crate::mission::MissionRun;
 use crate::scenario::Scenario;
 use crate::study::designed::designed_run;
-use crate::study::run::{calibration_kind, solve_missions};
+use crate::study::missions::solve_missions;
+use crate::study::run::calibration_kind;
 use crate::study::StudyError;
 use nalgebra::Vector3;
 

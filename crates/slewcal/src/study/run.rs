@@ -1,17 +1,17 @@
-//! Running a study: the scenario's missions solved ([`run_missions`]: the flight and the miss
-//! covectors λ(t₀), thesis eq. 2.19–2.31), each calibration run through the covariance filter
-//! (a fixed profile, or a designed slew's design for one mission or for all of them jointly,
-//! chosen in one place, [`designed_run`] of [`super::designed`]), observed after every
-//! fix for the mission index `Σ_k λ_kᵀ P_ii λ_k` (§6.2, Figures 6-9 and 6-10) and for the
+//! Running a study: the scenario's missions solved ([`super::missions`]), each calibration run
+//! through the covariance filter (a fixed profile, or a designed slew's design for one mission
+//! or for all of them jointly, chosen in one place, [`designed_run`] of [`super::designed`]),
+//! observed after every fix for the mission index `Σ_k λ_kᵀ P_ii λ_k` (§6.2, Figures 6-9 and 6-10) and for the
 //! information analysis, with the prior-free `λᵀ J⁺ λ` of every mission covector (eq. 4.15;
 //! [`crate::analysis`]). Every `run_` function validates the scenario first.
 
 use super::designed::{design_report, designed_run, DesignedRun};
+use super::missions::solve_missions;
 use super::{CalibrationRun, Study, StudyError};
 use crate::analysis::InformationObserver;
 use crate::design::EvaluationProgress;
 use crate::filter::{prior_covariance, CalibrationRecord, FilterError, FilterObserver, System};
-use crate::mission::{miss_covectors, solve_for_range, Flight, MissCovectors, MissionRun};
+use crate::mission::{MissCovectors, MissionRun};
 use crate::model::instrument::ErrorModel;
 use crate::model::measurement::Measurement;
 use crate::progress::{go_on, ControlFlow};
@@ -37,95 +37,6 @@ impl FilterObserver for IndexObserver<'_> {
             h.push(c.index_m2(self.model, post));
         }
     }
-}
-
-/// Solve the scenario's flight and compute the covectors of every mission it lists. What the
-/// missions need of the scenario is validated first ([`Scenario::validate_missions`]; the
-/// calibrations need not be listed).
-pub fn run_missions(
-    scenario: &Scenario,
-    system: &System,
-) -> Result<(Option<Flight>, Vec<MissionRun>), StudyError> {
-    if scenario.study.missions.is_empty() {
-        return Ok((None, Vec::new()));
-    }
-    scenario.validate_missions()?;
-    solve_missions(scenario, system)
-}
-
-/// [`run_missions`] on a scenario already validated.
-pub(super) fn solve_missions(
-    scenario: &Scenario,
-    system: &System,
-) -> Result<(Option<Flight>, Vec<MissionRun>), StudyError> {
-    if scenario.study.missions.is_empty() {
-        return Ok((None, Vec::new()));
-    }
-    let flight = solve_for_range(
-        &system.earth,
-        &scenario.flight_spec(),
-        scenario.mission.range_m,
-        scenario.mission.range_tolerance_m,
-    )?;
-    // Each mission's covectors are independent of the others': computed in parallel (rayon),
-    // kept in the listed order; the first failing mission in that order is the error.
-    let missions = {
-        use rayon::prelude::*;
-        scenario
-            .study
-            .missions
-            .par_iter()
-            .enumerate()
-            .map(|(i, name)| {
-                let platform = scenario.mission_platform(name).ok_or_else(|| {
-                    ScenarioError::range(
-                        format!("study.missions[{i}]"),
-                        format!("\"{name}\""),
-                        format!("one of {}", crate::scenario::mission_names().join(", ")),
-                    )
-                })?;
-                Ok(MissionRun {
-                    name: name.clone(),
-                    platform,
-                    covectors: miss_covectors(
-                        &system.model,
-                        &flight,
-                        &platform,
-                        &scenario.study.covectors,
-                        &scenario.covector_config(),
-                    )?,
-                })
-            })
-            .collect::<Vec<Result<MissionRun, StudyError>>>()
-            .into_iter()
-            .collect::<Result<Vec<_>, _>>()?
-    };
-    Ok((Some(flight), missions))
-}
-
-/// A study of the scenario's missions alone: the flight and the covectors of every mission it
-/// lists ([`run_missions`]), or of every mission the catalogue knows when it lists none; no
-/// calibration is run (the calibrations need not be listed, and are not kept).
-pub fn run_missions_study(scenario: &Scenario) -> Result<Study, StudyError> {
-    let mut scenario = scenario.clone();
-    if scenario.study.missions.is_empty() {
-        scenario.study.missions = crate::scenario::mission_names()
-            .iter()
-            .map(|m| m.to_string())
-            .collect();
-    }
-    scenario.study.calibrations.clear();
-    let system = scenario.system()?;
-    let (flight, missions) = run_missions(&scenario, &system)?;
-    Ok(Study {
-        scenario,
-        layout: system.model.layout().clone(),
-        measurements: measurement_summaries(&system),
-        model: std::sync::Arc::new(system.model),
-        flight,
-        missions,
-        calibrations: Vec::new(),
-    })
 }
 
 /// Run one named calibration of a scenario on its system (no mission index). The scenario is
@@ -462,29 +373,13 @@ pub fn run_study_with_progress(
             .into_iter()
             .collect::<Result<Vec<_>, _>>()?
     };
-    Ok(Study {
-        scenario: scenario.clone(),
-        layout: system.model.layout().clone(),
-        measurements: measurement_summaries(&system),
-        model: std::sync::Arc::new(system.model),
+    Ok(Study::new(
+        scenario.clone(),
+        system,
         flight,
         missions,
         calibrations,
-    })
-}
-
-/// The fixture's measurements as `summary.json` lists them.
-fn measurement_summaries(system: &System) -> Vec<super::MeasurementSummary> {
-    system
-        .fixture
-        .measurements()
-        .iter()
-        .map(|m| super::MeasurementSummary {
-            kind: m.kind().to_string(),
-            sigma: m.sigma(),
-            unit: m.unit().to_string(),
-        })
-        .collect()
+    ))
 }
 
 /// The platform attitude `C_P^I` of designed calibration `name` (`optimal_slew` or
@@ -515,6 +410,7 @@ mod tests {
     use crate::filter::NoObserver;
     use crate::maneuver::AttitudeProfile;
     use crate::mission::CovectorForm;
+    use crate::study::missions::run_missions;
 
     /// The study's runs go in parallel, and a `Break` still stops them all: every run makes
     /// at most one callback after the first `Break` (the fix at which it hears it), so a break
