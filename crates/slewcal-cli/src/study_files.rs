@@ -15,6 +15,7 @@ use slewcal::study::files::{
     sigma_file_name, slew_file_name, FLIGHT_CSV, FLIGHT_CSV_HEADER, SUMMARY_JSON,
 };
 use slewcal::study::{CalibrationSummary, FlightPoint, MissionResult, MissionSummary, Summary};
+use std::borrow::Cow;
 use std::fs;
 use std::path::Path;
 
@@ -206,7 +207,7 @@ impl StudyFiles {
     /// Read a directory written by `slewcal study`.
     pub fn read(dir: &Path) -> Result<StudyFiles, CliError> {
         Self::parse(dir, &read(&dir.join(SUMMARY_JSON))?, &|name| {
-            read(&dir.join(name))
+            read(&dir.join(name)).map(Cow::Owned)
         })
     }
 
@@ -223,17 +224,18 @@ impl StudyFiles {
             texts
                 .iter()
                 .find(|(n, _)| n == name)
-                .map(|(_, text)| text.clone())
+                .map(|(_, text)| Cow::Borrowed(text.as_str()))
                 .ok_or_else(|| bad(&dir.join(name), "not among the files the study wrote"))
         })
     }
 
     /// Parse and check a study directory: `summary_json` is the text of its summary.json,
-    /// `text(name)` gives the text of its data file `name`.
-    fn parse(
+    /// `text(name)` gives the text of its data file `name` (read from disk, or borrowed from
+    /// the texts `study` is writing).
+    fn parse<'t>(
         dir: &Path,
         summary_json: &str,
-        text: &dyn Fn(&str) -> Result<String, CliError>,
+        text: &dyn Fn(&str) -> Result<Cow<'t, str>, CliError>,
     ) -> Result<StudyFiles, CliError> {
         let path = dir.join(SUMMARY_JSON);
         let summary: Summary =
