@@ -57,7 +57,7 @@
 //! observe every other direction with μ ≳ 3e2. (The same leak lets a long covariance run at
 //! 10 ms "observe" the common rotation a little and go below the floor: an artifact of the
 //! step, not information: 1e-2 of the floor's headroom at 600 s and 2.5 ms, ~2e-6 of the floor at
-//! 1.25 ms, the step `tests/xval_floor.rs` flies its long run at.)
+//! 1.25 ms, the step `tests/it/xval_floor.rs` flies its long run at.)
 //!
 //! **Floor.** With `N` a basis of the unobservable subspace and `O` one of the observable
 //! directions (`O N = 0`), exact knowledge of `O x` leaves

@@ -1,7 +1,7 @@
 //! The floor of a maneuver class (issue 13, "The bound"; `slewcal::design::floor`): its null
 //! space on the default centrifuge, the conditioning formula against independent computations,
 //! and a long calibration approaching it from above. Every test prints its figures
-//! (`cargo test --release -p slewcal --test xval_floor -- --nocapture`).
+//! (`cargo test --release -p slewcal --test it xval_floor -- --nocapture`).
 
 use nalgebra::{DMatrix, DVector, Vector3};
 use rand::{Rng, SeedableRng};

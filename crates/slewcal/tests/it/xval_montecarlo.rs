@@ -117,7 +117,7 @@ fn xval_montecarlo_baseball_stitch_is_consistent() {
 #[test]
 fn regress_montecarlo_baseball_stitch_seed_2005() {
     let pinned: serde_json::Value = serde_json::from_str(include_str!(
-        "fixtures/montecarlo_baseball_stitch_seed_2005.json"
+        "../fixtures/montecarlo_baseball_stitch_seed_2005.json"
     ))
     .unwrap();
     let r = baseball_stitch_seed_2005();

@@ -2,30 +2,9 @@
 //! adds allocations only in proportion to the extra fixes (the recorded 1σ vectors, gemm
 //! packing buffers of the once-per-fix propagation and update), never to the extra steps.
 
+use crate::alloc_count::Counting;
 use slewcal::filter::{prior_covariance, run_calibration, NoObserver};
 use slewcal::scenario::Scenario;
-use std::alloc::{GlobalAlloc, Layout, System as SysAlloc};
-use std::sync::atomic::{AtomicUsize, Ordering};
-
-struct Counting;
-static ALLOCS: AtomicUsize = AtomicUsize::new(0);
-
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, l: Layout) -> *mut u8 {
-        ALLOCS.fetch_add(1, Ordering::Relaxed);
-        SysAlloc.alloc(l)
-    }
-    unsafe fn dealloc(&self, p: *mut u8, l: Layout) {
-        SysAlloc.dealloc(p, l)
-    }
-    unsafe fn realloc(&self, p: *mut u8, l: Layout, n: usize) -> *mut u8 {
-        ALLOCS.fetch_add(1, Ordering::Relaxed);
-        SysAlloc.realloc(p, l, n)
-    }
-}
-
-#[global_allocator]
-static GLOBAL: Counting = Counting;
 
 fn allocations(name: &str, duration_s: f64) -> (usize, usize, usize) {
     let mut scenario = Scenario::default();
@@ -34,10 +13,9 @@ fn allocations(name: &str, duration_s: f64) -> (usize, usize, usize) {
     let mut profile = scenario.profile(name, &system).unwrap();
     let p0 = prior_covariance(&system);
     let cfg = scenario.filter_config();
-    let before = ALLOCS.load(Ordering::Relaxed);
+    let counting = Counting::start();
     let rec = run_calibration(&system, profile.as_mut(), &cfg, p0, &mut NoObserver).unwrap();
-    let after = ALLOCS.load(Ordering::Relaxed);
-    (after - before, rec.n_steps, rec.n_fixes)
+    (counting.allocations(), rec.n_steps, rec.n_fixes)
 }
 
 #[test]

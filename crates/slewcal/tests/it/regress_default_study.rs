@@ -26,7 +26,7 @@ fn summary() -> &'static Summary {
 fn fixture() -> &'static Value {
     static F: OnceLock<Value> = OnceLock::new();
     F.get_or_init(|| {
-        serde_json::from_str(include_str!("fixtures/default_study.json")).expect("valid JSON")
+        serde_json::from_str(include_str!("../fixtures/default_study.json")).expect("valid JSON")
     })
 }
 

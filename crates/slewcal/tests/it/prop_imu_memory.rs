@@ -1,42 +1,13 @@
 //! Reading a recorded IMU file streams it: the heap's peak while `read_imu_csv` reads N rows
 //! (generated as they are read; no file) stays within 150 bytes per sample, the budget that
-//! lets a one-hour 1 kHz recording (3.6e6 rows) fit in 540 MB. A counting global allocator
-//! measures it; a copying `realloc` is counted as holding both blocks. `cargo bench -p slewcal
+//! lets a one-hour 1 kHz recording (3.6e6 rows) fit in 540 MB. The test binary's counting
+//! allocator ([`crate::alloc_count`]) measures it on this test's thread; a copying `realloc`
+//! is counted as holding both blocks. `cargo bench -p slewcal
 //! --bench imu_memory` reports the figure for 3.6e6 rows.
 
+use crate::alloc_count::Counting;
 use slewcal::sim::recorded::{read_imu_csv, ImuReadOptions};
-use std::alloc::{GlobalAlloc, Layout, System};
 use std::io::{BufReader, Read};
-use std::sync::atomic::{AtomicUsize, Ordering};
-
-struct Counting;
-static CURRENT: AtomicUsize = AtomicUsize::new(0);
-static PEAK: AtomicUsize = AtomicUsize::new(0);
-
-fn grew(n: usize) {
-    let now = CURRENT.fetch_add(n, Ordering::Relaxed) + n;
-    PEAK.fetch_max(now, Ordering::Relaxed);
-}
-
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, l: Layout) -> *mut u8 {
-        grew(l.size());
-        System.alloc(l)
-    }
-    unsafe fn dealloc(&self, p: *mut u8, l: Layout) {
-        CURRENT.fetch_sub(l.size(), Ordering::Relaxed);
-        System.dealloc(p, l)
-    }
-    unsafe fn realloc(&self, p: *mut u8, l: Layout, n: usize) -> *mut u8 {
-        grew(n);
-        let q = System.realloc(p, l, n);
-        CURRENT.fetch_sub(l.size(), Ordering::Relaxed);
-        q
-    }
-}
-
-#[global_allocator]
-static GLOBAL: Counting = Counting;
 
 /// An IMU increments file of `n` rows at 1 kHz, produced as it is read.
 struct Rows {
@@ -75,7 +46,7 @@ impl Read for Rows {
     }
 }
 
-/// The one test of this binary (the allocator is global, so nothing runs beside it).
+/// The allocator counts this test's thread alone ([`crate::alloc_count`]).
 #[test]
 fn prop_imu_reading_holds_at_most_150_bytes_per_sample() {
     // Just past a power of two, where growing vectors hold the most slack.
@@ -86,11 +57,11 @@ fn prop_imu_reading_holds_at_most_150_bytes_per_sample() {
         line: Vec::new(),
         pos: 0,
     });
-    let base = CURRENT.load(Ordering::Relaxed);
-    PEAK.store(base, Ordering::Relaxed);
+    let counting = Counting::start();
     let (rec, _) = read_imu_csv(reader, &ImuReadOptions::default()).unwrap();
-    let peak = (PEAK.load(Ordering::Relaxed) - base) as f64 / n as f64;
-    let kept = (CURRENT.load(Ordering::Relaxed) - base) as f64 / n as f64;
+    let peak = counting.peak_bytes() as f64 / n as f64;
+    let kept = counting.current_bytes() as f64 / n as f64;
+    drop(counting);
     assert_eq!(rec.times_s.len(), n);
     assert!(peak <= 150.0, "peak {peak:.1} bytes per sample");
     // The record itself: a time and six readings, 56 bytes.
