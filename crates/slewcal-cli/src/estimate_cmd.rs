@@ -91,6 +91,7 @@ pub fn run(
         max_gap_s,
         read: read_report,
         time_offset_s: inputs.time_offset_s,
+        gravity: scenario.site_gravity(),
     };
     let EstimateOutcome {
         calibration: name,
@@ -111,6 +112,7 @@ pub fn run(
         &est.p_final,
         &name,
         scenario.model.platform_frame,
+        Some(report.gravity),
     )
     .map_err(|e| {
         CliError::Inconsistent(format!(
@@ -181,11 +183,15 @@ pub fn run(
         "zero_velocity" => "velocity residuals at the ZUPTs",
         _ => "position residuals",
     };
+    let gravity = gravity_line(&report.gravity);
+    let missions = fitted_missions_table(&report.missions);
     let printed = print(&format!(
         "slewcal estimate — {} ({} samples, {}{gaps}) and {references}, calibration `{name}`{passes}, scenario: {origin}\n\
+         gravity: {gravity}\n\
          {residual} {:.3e} {unit} RMS (second half; {:.3e} {unit} expected), mean NIS {:.2} (3 expected, 99% interval [{:.2}, {:.2}]){}\n\
          consistency: {}\n\n{}\n\
          1σ cov-only: the covariance analysis of the same calibration (the filter's own 1σ should agree)\n\
+         {missions}\
          wrote {} and {} (with {exports})\n",
         imu.display(),
         data.imu.times_s.len(),
@@ -212,6 +218,65 @@ pub fn run(
     ));
     // An inconsistent result says so (exit 3) even when stdout has gone.
     verdict.and(printed)
+}
+
+/// The gravity the estimate navigated in; with the thesis's point mass, what it costs at the
+/// site against normal gravity (the magnitude goes into the accelerometer scale factors, the
+/// tilt into the gyro biases).
+fn gravity_line(g: &slewcal::model::earth::SiteGravity) -> String {
+    let mut line = g.describe();
+    if g.model == slewcal::model::gravity::GravityModel::PointMass {
+        let [n, e] = g.tilt_vs_normal_arcsec;
+        line.push_str(&format!(
+            "\n  warning: a record of the real Earth sees normal gravity: point_mass puts about {:+.0} ppm into every \
+             accelerometer scale factor sensing it and explains its {:.0}″ tilt by gyro biases (set earth.gravity = \"normal\")",
+            -g.magnitude_vs_normal_ppm,
+            n.hypot(e)
+        ));
+    }
+    line
+}
+
+/// What the fitted calibration leaves of each mission's miss, beside the covariance analysis
+/// and the prior (thesis §6.2), or nothing when the scenario has no mission.
+fn fitted_missions_table(missions: &[slewcal::sim::files::FittedMission]) -> String {
+    if missions.is_empty() {
+        return String::new();
+    }
+    let mut out =
+        String::from("\nWhat the fitted calibration buys each mission (index = σ²_DR + σ²_CR):\n");
+    let header: Vec<String> = [
+        "mission",
+        "covector",
+        "",
+        "index m²",
+        "σ_DR m",
+        "σ_CR m",
+        "CEP m",
+    ]
+    .map(String::from)
+    .to_vec();
+    let mut rows = Vec::new();
+    for m in missions {
+        for (what, s) in [
+            ("fitted", &m.fitted),
+            ("covariance analysis", &m.covariance_analysis),
+            ("uncalibrated", &m.uncalibrated),
+        ] {
+            rows.push(vec![
+                m.mission.clone(),
+                m.covector.as_str().to_string(),
+                what.to_string(),
+                format!("{:.4e}", s.index_m2),
+                format!("{:.3}", s.sigma_downrange_m),
+                format!("{:.3}", s.sigma_crossrange_m),
+                format!("{:.3}", s.cep_m),
+            ]);
+        }
+    }
+    out.push_str(&crate::tables::render(&header, &rows));
+    out.push('\n');
+    out
 }
 
 /// `Err(Inconsistent)` naming the failed tests and the likely causes when the estimate fails

@@ -81,6 +81,7 @@ pub fn study_report(study: &Study, summary: &Summary, origin: &str) -> String {
         summary.calibrations.first().map(|c| c.fixes).unwrap_or(0),
         measured.join(", "),
     );
+    out.push_str(&format!("gravity: {}\n", summary.gravity.describe()));
     out.push_str(&format!(
         "error model: {} states, platform frame `{}` ({})\n",
         study.layout.dim(),

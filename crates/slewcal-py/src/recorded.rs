@@ -265,6 +265,7 @@ pub(crate) fn estimate(
             max_gap_s,
             read,
             time_offset_s,
+            gravity: s.site_gravity(),
         };
         let outcome = estimate_calibration_with_progress(
             &s,
@@ -282,6 +283,7 @@ pub(crate) fn estimate(
             &outcome.estimate.p_final,
             &outcome.calibration,
             s.model.platform_frame,
+            Some(outcome.report.gravity),
         )
         .map_err(runtime_error)?;
         Ok((outcome.report, calibration_file))

@@ -149,12 +149,19 @@ fn run_readme(examples: &Path, readme: &Path) -> Vec<String> {
     failures
 }
 
-/// The thesis_default example is the embedded default scenario itself.
+/// The thesis_default example is the embedded default scenario with the thesis's point-mass
+/// gravity, the one key where the default differs from the thesis.
 #[test]
-fn thesis_default_example_is_the_default_scenario() {
+fn thesis_default_example_is_the_default_scenario_with_point_mass_gravity() {
     let text = fs::read_to_string(examples_dir().join("thesis_default.toml")).unwrap();
     let scenario = slewcal::scenario::Scenario::from_toml_str(&text).unwrap();
-    assert_eq!(scenario, slewcal::scenario::Scenario::default());
+    let mut default = slewcal::scenario::Scenario::default();
+    assert_eq!(
+        default.earth.gravity,
+        slewcal::model::gravity::GravityModel::Normal
+    );
+    default.earth.gravity = slewcal::model::gravity::GravityModel::PointMass;
+    assert_eq!(scenario, default);
 }
 
 #[test]

@@ -425,8 +425,9 @@ fn rate_table_simulate_and_estimate_from_the_command_line() {
     assert!(sim.join("static.csv").exists() && !sim.join("fixes.csv").exists());
     let truth: Value =
         serde_json::from_str(&fs::read_to_string(sim.join("truth.json")).unwrap()).unwrap();
+    // PSINS's eb = 0.1 °/h is what its calibration removes: b_g = −eb in slewcal's terms.
     let gyro_bias_x = truth["instrument_errors"][0]["value"].as_f64().unwrap();
-    assert!((gyro_bias_x - 0.1f64.to_radians() / 3600.0).abs() < 1e-15);
+    assert!((gyro_bias_x + 0.1f64.to_radians() / 3600.0).abs() < 1e-15);
     for (label, with_static) in [("static", true), ("detector", false)] {
         let est = estimate_recovers(
             &sim,

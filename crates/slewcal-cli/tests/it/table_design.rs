@@ -190,8 +190,9 @@ fn table_design_refuses_the_slew_flags_naming_the_flag() {
 
 /// examples/rate_table_designed.toml, the sequence `slewcal design` found for PSINS's table
 /// (`[table_design] random_starts = 6, max_sweeps = 80`, seed 1; recorded 2026-12-21): its
-/// worst ratio of a final 1σ to the 19-position sequence's was 1.6873 (gyro_scale_matrix_zy),
-/// above the accelerometer scale diagonals' information-budget floor of 1.289.
+/// worst ratio of a final 1σ to the 19-position sequence's is 1.6867 (gyro_scale_matrix_zy)
+/// under WGS-84 normal gravity (re-recorded when it became the default; 1.6873 under the
+/// point mass), above the accelerometer scale diagonals' information-budget floor of 1.289.
 #[test]
 fn regress_designed_table_example_keeps_its_worst_ratio() {
     let dir = tempfile::tempdir().unwrap();
@@ -218,7 +219,7 @@ fn regress_designed_table_example_keeps_its_worst_ratio() {
         .filter(|(k, _)| !nav.iter().any(|n| k.starts_with(n)))
         .map(|(k, v)| (v.as_f64().unwrap() / r[k].as_f64().unwrap(), k.clone()))
         .fold((0.0, String::new()), |b, x| if x.0 > b.0 { x } else { b });
-    assert!((worst - 1.6873).abs() < 1e-4, "{worst} ({state})");
+    assert!((worst - 1.68675).abs() < 1e-4, "{worst} ({state})");
     assert_eq!(state, "gyro_scale_matrix_zy");
 }
 

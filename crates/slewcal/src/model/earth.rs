@@ -1,13 +1,15 @@
 //! Earth model and frames: WGS-84 geodetic ↔ ECEF, the local north-east-down (L) basis,
-//! Earth rate, point-mass gravity and its gradient, the specific force of a reference motion
+//! Earth rate, the gravitation of [`super::gravity`] (the WGS-84 normal field or the thesis's
+//! point mass) with a site's surveyed correction, the specific force of a reference motion
 //! and its inverse, the navigation equation's acceleration (MODEL.md "Frames and
-//! conventions", thesis eq. 2.1–2.3).
+//! conventions" and "Gravity", thesis eq. 2.1–2.3).
 //!
 //! Frames: I is inertial and equals E (ECEF) at t = 0 (of the calibration, or of the
 //! mission's launch: [`crate::mission`]); E rotates at Ω_E about its z-axis, so
-//! `C_E^I(t) = R_z(Ω_E t)`. Gravity is the point mass `g(x) = −μ x/|x|³` of MODEL.md, whose
-//! gradient is `G = ∂g/∂x = −(μ/|x|³)(I − 3 u uᵀ)`, `u = x/|x|`.
+//! `C_E^I(t) = R_z(Ω_E t)`. Gravity, what a level accelerometer at rest reads reversed, is
+//! the gravitation g(x) plus the centrifugal term: `g(x) − Ω×(Ω×x)`.
 
+pub use super::gravity::GravityModel;
 use nalgebra::{Matrix3, Rotation3, Vector3};
 
 /// WGS-84 semi-major axis (m).
@@ -109,39 +111,96 @@ pub fn c_ned_to_ecef(latitude_rad: f64, longitude_rad: f64) -> Matrix3<f64> {
     Matrix3::from_columns(&[u_n, u_e, u_d])
 }
 
-/// The Earth: gravity and rotation. Values are settable so that a scenario can change them.
+/// The Earth: gravitation and rotation. Values are settable so that a scenario can change
+/// them ([`crate::scenario::Scenario::earth`]).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Earth {
     pub mu_m3_s2: f64,
     pub omega_e_rad_s: f64,
+    /// The gravitation's model.
+    pub gravity: GravityModel,
+    /// A constant added to the model's gravitation (m/s², E): the difference between a site's
+    /// surveyed gravity and the model's there ([`Earth::surveyed_at`]); zero unless surveyed.
+    /// It holds near the site (a fixture moves metres), not along a mission's flight.
+    pub survey_correction_e: Vector3<f64>,
 }
 
 impl Default for Earth {
+    /// WGS-84: normal gravity, μ and Ω_E of MODEL.md, no survey.
     fn default() -> Self {
         Self {
             mu_m3_s2: MU_M3_S2,
             omega_e_rad_s: OMEGA_E_RAD_S,
+            gravity: GravityModel::Normal,
+            survey_correction_e: Vector3::zeros(),
         }
     }
 }
 
+/// What a site's survey says of its gravity: its magnitude, and the deflection of its plumb line.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct GravitySurvey {
+    /// The surveyed magnitude of gravity (m/s²); `None` keeps the model's.
+    pub magnitude_m_s2: Option<f64>,
+    /// The plumb line's deflection `[ξ, η]` (rad): north, east, as astronomic minus geodetic
+    /// latitude and (longitude) × cos φ, so that the zenith tilts north by ξ and east by η.
+    pub deflection_rad: [f64; 2],
+}
+
 impl Earth {
+    /// The thesis's Earth: point-mass gravitation, μ and Ω_E of MODEL.md.
+    pub fn point_mass() -> Self {
+        Self {
+            gravity: GravityModel::PointMass,
+            ..Self::default()
+        }
+    }
+
+    /// This Earth with its gravity at `site` set to the survey's: the model's magnitude there
+    /// scaled to the surveyed one, its direction kept and then tilted by the deflection (with
+    /// normal gravity: the deflection from the ellipsoid normal), as a constant correction of
+    /// the gravitation.
+    pub fn surveyed_at(self, site: &Geodetic, survey: &GravitySurvey) -> Self {
+        let base = Self {
+            survey_correction_e: Vector3::zeros(),
+            ..self
+        };
+        let x = site.to_ecef();
+        let model = base.gravity_at_rest_e(&x);
+        let c = site.c_ned_to_ecef();
+        let down = model.normalize();
+        // Tilt the plumb line: the zenith north by ξ, east by η, in the site's NED basis.
+        let [xi, eta] = survey.deflection_rad;
+        let tilted = (down - xi.tan() * c.column(0) - eta.tan() * c.column(1)).normalize();
+        let magnitude = survey.magnitude_m_s2.unwrap_or(model.norm());
+        Self {
+            survey_correction_e: magnitude * tilted - model,
+            ..base
+        }
+    }
+
     /// Ω_IE^E, the Earth rate vector in E (and in I: it is the common z-axis).
     pub fn omega_ie_e(&self) -> Vector3<f64> {
         Vector3::new(0.0, 0.0, self.omega_e_rad_s)
     }
 
-    /// Point-mass gravitation `g(x) = −μ x/|x|³` (m/s²).
+    /// The gravitation g(x) (m/s²): the model's, plus the survey's correction.
     pub fn gravity_e(&self, x_e: &Vector3<f64>) -> Vector3<f64> {
-        let r = x_e.norm();
-        -self.mu_m3_s2 / (r * r * r) * x_e
+        self.gravity.gravitation_e(self.mu_m3_s2, x_e) + self.survey_correction_e
     }
 
-    /// Gravity gradient `G = −(μ/|x|³)(I − 3 u uᵀ)` (1/s²).
+    /// The gravitation's gradient `G = ∂g/∂x` (1/s²; the survey's correction is constant).
     pub fn gravity_gradient_e(&self, x_e: &Vector3<f64>) -> Matrix3<f64> {
-        let r = x_e.norm();
-        let u = x_e / r;
-        -self.mu_m3_s2 / (r * r * r) * (Matrix3::identity() - 3.0 * u * u.transpose())
+        self.gravity
+            .gravitation_and_gradient_e(self.mu_m3_s2, x_e)
+            .1
+    }
+
+    /// Gravity at rest on the Earth at `x_e`: gravitation plus the centrifugal term,
+    /// `g(x) − Ω×(Ω×x)` (m/s², E), what a static accelerometer reads reversed.
+    pub fn gravity_at_rest_e(&self, x_e: &Vector3<f64>) -> Vector3<f64> {
+        let w = self.omega_ie_e();
+        self.gravity_e(x_e) - w.cross(&w.cross(x_e))
     }
 
     /// `C_E^I(t) = R_z(Ω_E t)`: maps E-frame vectors to I at time t.
@@ -178,6 +237,79 @@ impl Earth {
     ) -> Vector3<f64> {
         let w = self.omega_ie_e();
         self.gravity_e(x_e) - 2.0 * w.cross(v_e) - w.cross(&w.cross(x_e)) + f_e
+    }
+}
+
+/// A scenario's gravity at its site set beside WGS-84 normal gravity there (what
+/// `summary.json`, `estimate.json` and `calibration.json` record, and the study's header shows).
+#[derive(
+    Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize, schemars::JsonSchema,
+)]
+pub struct SiteGravity {
+    /// The gravitation's model (`earth.gravity`).
+    pub model: GravityModel,
+    /// Whether a survey (`site.gravity_m_s2`, `site.vertical_deflection_arcsec`) sets it at
+    /// the site.
+    pub surveyed: bool,
+    /// The magnitude of gravity (gravitation and centrifugal term) at the site (m/s²).
+    pub magnitude_m_s2: f64,
+    /// WGS-84 normal gravity at the site (m/s²).
+    pub normal_magnitude_m_s2: f64,
+    /// `(magnitude − normal)/normal` (ppm): what a static accelerometer's scale factor absorbs
+    /// when the model's gravity is not the site's.
+    pub magnitude_vs_normal_ppm: f64,
+    /// How far the zenith of this gravity is from normal gravity's, [north, east] (arcsec).
+    pub tilt_vs_normal_arcsec: [f64; 2],
+}
+
+impl SiteGravity {
+    /// `earth`'s gravity at `site`, beside WGS-84 normal gravity of the same μ and rate.
+    pub fn of(earth: &Earth, site: &Geodetic) -> Self {
+        let x = site.to_ecef();
+        let normal = Earth {
+            gravity: GravityModel::Normal,
+            survey_correction_e: Vector3::zeros(),
+            ..*earth
+        };
+        let (g, g_n) = (earth.gravity_at_rest_e(&x), normal.gravity_at_rest_e(&x));
+        let c = site.c_ned_to_ecef();
+        let (d, d_n) = (c.transpose() * g, c.transpose() * g_n);
+        // The zenith tilts north by ξ where the plumb line (down) leans south: −d_N / d_D.
+        let zenith = |d: &Vector3<f64>| [(-d.x).atan2(d.z), (-d.y).atan2(d.z)];
+        let (z, z_n) = (zenith(&d), zenith(&d_n));
+        let arcsec = 180.0 * 3600.0 / std::f64::consts::PI;
+        Self {
+            model: earth.gravity,
+            surveyed: earth.survey_correction_e != Vector3::zeros(),
+            magnitude_m_s2: g.norm(),
+            normal_magnitude_m_s2: g_n.norm(),
+            magnitude_vs_normal_ppm: (g.norm() - g_n.norm()) / g_n.norm() * 1e6,
+            tilt_vs_normal_arcsec: [(z[0] - z_n[0]) * arcsec, (z[1] - z_n[1]) * arcsec],
+        }
+    }
+
+    /// One line: the model, the magnitude, and how far it is from normal gravity (where it is).
+    pub fn describe(&self) -> String {
+        let what = match self.model {
+            GravityModel::Normal => "normal (WGS-84)",
+            GravityModel::PointMass => "point_mass (the thesis's μ/r²)",
+        };
+        let surveyed = if self.surveyed { ", surveyed" } else { "" };
+        let [n, e] = self.tilt_vs_normal_arcsec;
+        let mut line = format!(
+            "{what}{surveyed}: {:.6} m/s² at the site",
+            self.magnitude_m_s2
+        );
+        if self.magnitude_vs_normal_ppm.abs() >= 0.05 || n.hypot(e) >= 0.05 {
+            line.push_str(&format!(
+                ", {:+.1} ppm and {:.1}″ (north {:+.1}″, east {:+.1}″) from normal gravity",
+                self.magnitude_vs_normal_ppm,
+                n.hypot(e),
+                n,
+                e
+            ));
+        }
+        line
     }
 }
 

@@ -2,6 +2,7 @@
 //! "Error state", "Linearized error dynamics"; thesis ch. 2):
 //!
 //! * [`earth`]: WGS-84, the NED basis, Earth rate, gravity and the navigation acceleration;
+//! * [`gravity`]: the gravitation and its gradient, WGS-84 normal or the thesis's point mass;
 //! * [`notation`]: the thesis's `[a×]`, `û`, `ũ` (eq. 2.16–2.18);
 //! * [`state`]: the error-state layout of named blocks;
 //! * [`instrument`]: the error terms behind [`instrument::ErrorTerm`] and the model they compose;
@@ -11,6 +12,7 @@
 
 pub mod dynamics;
 pub mod earth;
+pub mod gravity;
 pub mod instrument;
 pub mod kinematics;
 pub mod measurement;

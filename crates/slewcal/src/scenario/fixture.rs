@@ -6,7 +6,6 @@
 
 use super::{show, Scenario, ScenarioError};
 use crate::fixture::{Centrifuge, Fixture};
-use crate::model::earth::Geodetic;
 use crate::section;
 
 section! {
@@ -131,10 +130,9 @@ impl FixtureKind for CentrifugeKind {
     }
 
     fn build(&self, s: &Scenario) -> Box<dyn Fixture> {
-        let site = &s.site;
         let f = &s.centrifuge;
         Box::new(Centrifuge::new(
-            Geodetic::from_degrees(site.latitude_deg, site.longitude_deg, site.height_m),
+            s.site_geodetic(),
             f.arm_length_m,
             f.arm_rate_rad_s,
             f.fixes_per_revolution,

@@ -244,13 +244,7 @@ pub(crate) fn axis_of(name: &str) -> Option<Unit<Vector3<f64>>> {
 
 /// The site and Earth of a scenario.
 pub(crate) fn site_and_earth(s: &Scenario) -> (Geodetic, Earth) {
-    (
-        Geodetic::from_degrees(s.site.latitude_deg, s.site.longitude_deg, s.site.height_m),
-        Earth {
-            mu_m3_s2: s.earth.mu_m3_s2,
-            omega_e_rad_s: s.earth.rate_rad_s,
-        },
-    )
+    (s.site_geodetic(), s.earth())
 }
 
 /// The rate table (`[rate_table]`, `[site]`).

@@ -84,6 +84,10 @@ impl Scenario {
                 };
                 out.push_str(&format!("| `{full}` | {shown} | {doc} |\n"));
             }
+            for k in unset_keys(section, body) {
+                let doc = with_names(&k.text()).replace('|', "\\|");
+                out.push_str(&format!("| `{section}.{}` | not set | {doc} |\n", k.name));
+            }
         }
         out
     }
@@ -118,9 +122,24 @@ impl Scenario {
                     None => out.push_str(&format!("# {doc}\n{key} = {v}\n")),
                 }
             }
+            for k in unset_keys(section, body) {
+                let doc = with_names(&k.text());
+                out.push_str(&format!("# {doc} (not set)\n# {} =\n", k.name));
+            }
         }
         out
     }
+}
+
+/// The declared keys of `section` that its serialized `body` leaves out: the optional keys not
+/// set (`site.gravity_m_s2`).
+fn unset_keys(section: &str, body: &toml::Value) -> Vec<&'static key::KeyDecl> {
+    Scenario::declared_sections()
+        .into_iter()
+        .filter(|(name, _)| *name == section)
+        .flat_map(|(_, keys)| keys.iter())
+        .filter(|k| body.get(k.name).is_none())
+        .collect()
 }
 
 /// The rows of a value that is a non-empty list of tables (`rate_table.rotations`).

@@ -5,7 +5,7 @@
 //! [`super::calibrations`], the prior in [`super::prior`].
 
 use crate::mission::CovectorForm;
-use crate::model::earth::{MU_M3_S2, OMEGA_E_RAD_S};
+use crate::model::earth::{GravityModel, MU_M3_S2, OMEGA_E_RAD_S};
 use crate::section;
 
 section! {
@@ -46,6 +46,15 @@ section! {
         pub longitude_deg: f64 = -71.09, range closed(-180.0, 180.0);
         /// height above the WGS-84 ellipsoid (m)
         pub height_m: f64 = 0.0, range closed(-11_000.0, 1e5);
+        /// surveyed magnitude of gravity at the site (m/s²; a lab's survey, e.g. to µGal): the
+        /// model's magnitude there (earth.gravity) is scaled to it, its direction kept; not
+        /// set: the model's
+        pub gravity_m_s2: Option<f64> = None, range closed(9.0, 10.0),
+            note "and within 0.1 % of the model's magnitude at the site";
+        /// deflection of the plumb line from the ellipsoid normal [north ξ, east η] (arcsec; ξ
+        /// = astronomic − geodetic latitude, η = (astronomic − geodetic longitude) · cos φ):
+        /// the model's direction at the site is tilted by it
+        pub vertical_deflection_arcsec: [f64; 2] = [0.0, 0.0], range each(-300.0, 300.0);
     }
 }
 
@@ -60,9 +69,13 @@ section! {
 }
 
 section! {
-    /// The Earth's constants (MODEL.md).
+    /// The Earth's constants and gravity (MODEL.md "Gravity").
     pub struct EarthSection = "earth" {
-        /// gravitational parameter μ of the point-mass Earth (m³/s²)
+        /// gravitation: "normal" (the WGS-84 normal gravity field, what real records agree
+        /// with) or "point_mass" (μ/r², the thesis's; at 34° N 114 ppm below normal gravity,
+        /// its plumb line 5.2′ off the ellipsoid normal)
+        pub gravity: GravityModel = GravityModel::Normal;
+        /// gravitational parameter μ = GM of the Earth (m³/s²), of either model
         pub mu_m3_s2: f64 = MU_M3_S2, range closed(1e12, 1e16);
         /// Earth rate Ω_E (rad/s)
         pub rate_rad_s: f64 = OMEGA_E_RAD_S, range closed(0.0, 1e-3);

@@ -11,7 +11,7 @@ use crate::filter::{FilterConfig, System};
 use crate::maneuver::{AttitudeProfile, BaseballStitch, SwitchKind};
 use crate::mission::{CovectorConfig, FlightSpec, MissionPlatform};
 use crate::model::dynamics::ProcessNoise;
-use crate::model::earth::{Earth, Geodetic};
+use crate::model::earth::{Earth, Geodetic, GravitySurvey, SiteGravity};
 use crate::model::instrument::{term, ErrorModel, NavPrior};
 use crate::scenario::sections::AttitudePriorFrame;
 
@@ -46,14 +46,7 @@ impl Scenario {
             attitude_rad: nav[2],
             attitude_axes_e: match self.model.attitude_prior_frame {
                 AttitudePriorFrame::Earth => None,
-                AttitudePriorFrame::Site => Some(
-                    Geodetic::from_degrees(
-                        self.site.latitude_deg,
-                        self.site.longitude_deg,
-                        self.site.height_m,
-                    )
-                    .c_ned_to_ecef(),
-                ),
+                AttitudePriorFrame::Site => Some(self.site_geodetic().c_ned_to_ecef()),
             },
         };
         let mut terms = Vec::new();
@@ -74,6 +67,50 @@ impl Scenario {
         })
     }
 
+    /// The calibration site.
+    pub fn site_geodetic(&self) -> Geodetic {
+        let s = &self.site;
+        Geodetic::from_degrees(s.latitude_deg, s.longitude_deg, s.height_m)
+    }
+
+    /// The Earth of `[earth]`: its gravity model, μ and rate, without the site's survey (what
+    /// the mission flies: the survey holds at the site, not along the flight).
+    pub fn earth_model(&self) -> Earth {
+        Earth {
+            mu_m3_s2: self.earth.mu_m3_s2,
+            omega_e_rad_s: self.earth.rate_rad_s,
+            gravity: self.earth.gravity,
+            survey_correction_e: nalgebra::Vector3::zeros(),
+        }
+    }
+
+    /// What `[site]` says of the site's gravity: `site.gravity_m_s2` and
+    /// `site.vertical_deflection_arcsec`.
+    pub fn gravity_survey(&self) -> GravitySurvey {
+        let [xi, eta] = self.site.vertical_deflection_arcsec;
+        let arcsec = std::f64::consts::PI / (180.0 * 3600.0);
+        GravitySurvey {
+            magnitude_m_s2: self.site.gravity_m_s2,
+            deflection_rad: [xi * arcsec, eta * arcsec],
+        }
+    }
+
+    /// The Earth of the calibration: [`Scenario::earth_model`] with its gravity at the site
+    /// set to the survey's ([`Earth::surveyed_at`]; unchanged where nothing is surveyed).
+    pub fn earth(&self) -> Earth {
+        let survey = self.gravity_survey();
+        if survey == GravitySurvey::default() {
+            return self.earth_model();
+        }
+        self.earth_model()
+            .surveyed_at(&self.site_geodetic(), &survey)
+    }
+
+    /// The calibration's gravity at the site, beside WGS-84 normal gravity.
+    pub fn site_gravity(&self) -> SiteGravity {
+        SiteGravity::of(&self.earth(), &self.site_geodetic())
+    }
+
     /// The physical system: Earth, fixture, error model, process noise. An invalid fixture
     /// kind or error model is an error (the rest of an unvalidated scenario is used as is).
     pub fn system(&self) -> Result<System, ScenarioError> {
@@ -85,10 +122,7 @@ impl Scenario {
             )
         })?;
         Ok(System {
-            earth: Earth {
-                mu_m3_s2: self.earth.mu_m3_s2,
-                omega_e_rad_s: self.earth.rate_rad_s,
-            },
+            earth: self.earth(),
             fixture: kind.build(self),
             model: self.error_model()?,
             noise: ProcessNoise {
@@ -124,8 +158,7 @@ impl Scenario {
     pub fn launch_site(&self) -> Geodetic {
         let m = &self.mission;
         if m.launch_at_site {
-            let s = &self.site;
-            Geodetic::from_degrees(s.latitude_deg, s.longitude_deg, s.height_m)
+            self.site_geodetic()
         } else {
             Geodetic::from_degrees(
                 m.launch_latitude_deg,

@@ -24,7 +24,7 @@ fn default_round_trips_through_commented_toml() {
 
 #[test]
 fn every_key_is_documented_once() {
-    let scenario = Scenario::default();
+    let scenario = with_every_key();
     let value = toml::Value::try_from(&scenario).unwrap();
     let mut keys = Vec::new();
     for (s, body) in value.as_table().unwrap() {
@@ -43,10 +43,17 @@ fn err(text: &str) -> ScenarioError {
     Scenario::from_toml_str(text).unwrap_err()
 }
 
+/// The default with its optional keys set, so that every key serializes.
+fn with_every_key() -> Scenario {
+    let mut scenario = Scenario::default();
+    scenario.site.gravity_m_s2 = Some(9.8038);
+    scenario
+}
+
 /// Every key whose value holds numbers, with whether they are integers, and its range as
 /// declared (the prior's from the model's declarations).
 fn numeric_keys() -> Vec<(String, bool, Range)> {
-    let scenario = Scenario::default();
+    let scenario = with_every_key();
     let value = toml::Value::try_from(&scenario).unwrap();
     let mut keys = Vec::new();
     for (s, body) in value.as_table().unwrap() {
@@ -114,7 +121,7 @@ fn list_docs_name_every_allowed_name() {
 
 /// The default with one number replaced (the first of a list), validated.
 fn with_value(key: &str, int: bool, x: f64) -> Result<(), ScenarioError> {
-    let mut value = toml::Value::try_from(Scenario::default()).unwrap();
+    let mut value = toml::Value::try_from(with_every_key()).unwrap();
     let (s, k) = key.split_once('.').unwrap();
     let mut slot = value.get_mut(s).unwrap().get_mut(k).unwrap();
     while let toml::Value::Array(a) = slot {

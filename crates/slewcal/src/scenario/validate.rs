@@ -52,6 +52,7 @@ impl Scenario {
             )
         })?;
         kind.validate(self)?;
+        self.validate_site_gravity()?;
         for c in CALIBRATIONS {
             c.validate(self)?;
         }
@@ -92,6 +93,28 @@ impl Scenario {
     pub fn validate_missions(&self) -> Result<(), ScenarioError> {
         self.validate_sections()?;
         self.validate_mission()
+    }
+
+    /// A surveyed gravity within 0.1 % of the model's at the site: real anomalies are below
+    /// 0.05 %, so a value further off is a unit or a typing error (Gal for m/s², a digit).
+    fn validate_site_gravity(&self) -> Result<(), ScenarioError> {
+        let Some(g) = self.site.gravity_m_s2 else {
+            return Ok(());
+        };
+        let site = self.site_geodetic();
+        let model = self.earth_model().gravity_at_rest_e(&site.to_ecef()).norm();
+        if (g - model).abs() > 1e-3 * model {
+            return Err(ScenarioError::range(
+                "site.gravity_m_s2",
+                show(g),
+                format!(
+                    "within 0.1 % of the {} model's {} m/s² at the site",
+                    self.earth.gravity.name(),
+                    show(model)
+                ),
+            ));
+        }
+        Ok(())
     }
 
     fn validate_model(&self) -> Result<(), ScenarioError> {

@@ -25,6 +25,7 @@
 mod field;
 pub use field::{FieldPath, FieldStep};
 
+use crate::model::earth::SiteGravity;
 use crate::model::instrument::{term, ErrorModel, NavPrior, PlatformFrame, SensorInput, Triad};
 use crate::model::state::NAV_DIM;
 use crate::sim::csv::{data_err, short_number};
@@ -120,6 +121,10 @@ pub struct CalibrationFile {
     pub slewcal_version: String,
     /// The calibration profile the estimate came from.
     pub calibration: String,
+    /// The gravity the estimate navigated in, beside WGS-84 normal gravity at the site (files
+    /// written before slewcal recorded it have none).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub gravity: Option<SiteGravity>,
     pub frame: FrameDoc,
     /// [`COMPENSATION_TEXT`].
     pub compensation: String,
@@ -170,13 +175,15 @@ impl TriadCompensation {
 
 impl CalibrationFile {
     /// The calibration of estimate `theta` (full layout) with covariance `p` (full layout) of
-    /// `model`, from the profile `calibration`, in platform frame `frame`.
+    /// `model`, from the profile `calibration`, in platform frame `frame`, estimated in
+    /// `gravity`.
     pub fn new(
         model: &ErrorModel,
         theta: &DVector<f64>,
         p: &DMatrix<f64>,
         calibration: &str,
         frame: PlatformFrame,
+        gravity: Option<SiteGravity>,
     ) -> Result<CalibrationFile, SingularTriad> {
         let layout = model.layout();
         let range = layout.instrument_range();
@@ -257,6 +264,7 @@ impl CalibrationFile {
             format: CALIBRATION_FORMAT.into(),
             slewcal_version: env!("CARGO_PKG_VERSION").into(),
             calibration: calibration.into(),
+            gravity,
             frame: FrameDoc {
                 platform_frame: frame,
                 description: match frame {

@@ -165,6 +165,7 @@ mod tests {
             &model.prior_covariance(),
             "baseball_stitch",
             PlatformFrame::Platform,
+            None,
         )
         .unwrap();
         let ex = ImucalCalibration::from_calibration(&cal).unwrap();

@@ -9,6 +9,8 @@
 //! the caller serializes these and writes them.
 
 use crate::filter::System;
+use crate::mission::{CovectorForm, MissStatistics};
+use crate::model::earth::SiteGravity;
 use crate::model::instrument::ErrorModel;
 use crate::model::state::{StateLayout, NAV_DIM};
 use crate::sim::consistency::{estimate_consistency, Consistency};
@@ -181,6 +183,10 @@ pub struct EstimateReport {
     pub static_source: String,
     pub imu_format: ImuFormat,
     pub calibration: String,
+    /// The gravity the estimate navigated in (`earth.gravity`, the site's survey), beside
+    /// WGS-84 normal gravity at the site: a model off the site's gravity is absorbed by the
+    /// accelerometer scale factors (its magnitude) and the gyro biases (its tilt).
+    pub gravity: SiteGravity,
     /// Every reference used: position fixes and zero-velocity updates.
     pub fixes: usize,
     /// Of them, zero-velocity updates.
@@ -218,6 +224,25 @@ pub struct EstimateReport {
     /// Block name (`gyro_bias`, …) → the estimates of its states, in its order (`[x, y, z]`
     /// for a vector block).
     pub compensation: BTreeMap<String, Vec<f64>>,
+    /// What the fitted calibration buys each mission of the scenario (thesis §6.2, for the
+    /// calibration obtained): per mission and covector form, the miss its fitted instrument
+    /// covariance leaves, beside the covariance analysis's and the prior's. Empty when the
+    /// scenario lists no mission.
+    #[serde(default)]
+    pub missions: Vec<FittedMission>,
+}
+
+/// The miss one mission keeps after the fitted calibration.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
+pub struct FittedMission {
+    pub mission: String,
+    pub covector: CovectorForm,
+    /// Of the estimate's instrument covariance (its final P).
+    pub fitted: MissStatistics,
+    /// Of the covariance analysis of the same calibration (what the design promised).
+    pub covariance_analysis: MissStatistics,
+    /// Of the prior (no calibration).
+    pub uncalibrated: MissStatistics,
 }
 
 /// One instrument state of an estimate.
@@ -251,6 +276,8 @@ pub struct EstimateSource {
     pub read: ImuReadReport,
     /// Subtracted from every recorded time ([`RecordedData::shift_time_s`], s).
     pub time_offset_s: f64,
+    /// The gravity at the site the estimate navigates in ([`crate::scenario::Scenario::site_gravity`]).
+    pub gravity: SiteGravity,
 }
 
 impl EstimateReport {
@@ -298,6 +325,7 @@ impl EstimateReport {
             static_source: source.static_source.clone(),
             imu_format: data.imu.format,
             calibration: calibration.to_string(),
+            gravity: source.gravity,
             fixes: est.n_fixes,
             zupts: data.zupts.len(),
             passes: source.passes,
@@ -314,6 +342,7 @@ impl EstimateReport {
             error_model: ERROR_MODEL_TEXT.into(),
             states,
             compensation,
+            missions: Vec::new(),
         }
     }
 }

@@ -29,8 +29,9 @@ pub(super) fn solve_missions(
     if scenario.study.missions.is_empty() {
         return Ok((None, Vec::new()));
     }
+    // The flight's Earth is the model's: the site's survey holds at the site alone.
     let flight = solve_for_range(
-        &system.earth,
+        &scenario.earth_model(),
         &scenario.flight_spec(),
         scenario.mission.range_m,
         scenario.mission.range_tolerance_m,

@@ -20,6 +20,7 @@ use crate::mission::{
     budget_m2, instrument_part, CovectorForm, Flight, MissCovectors, MissStatistics, MissionError,
     MissionRun,
 };
+use crate::model::earth::SiteGravity;
 use crate::model::instrument::ErrorModel;
 use crate::model::state::{BlockKind, StateLayout};
 use crate::scenario::{Scenario, ScenarioError};
@@ -166,6 +167,9 @@ pub struct Summary {
     pub slewcal_version: String,
     /// Every resolved scenario value.
     pub scenario: Scenario,
+    /// The calibration's gravity at the site (`earth.gravity`, the survey), beside WGS-84
+    /// normal gravity.
+    pub gravity: SiteGravity,
     /// State names in layout order.
     pub states: Vec<String>,
     /// Unit of each state (`1` = dimensionless).
@@ -350,6 +354,7 @@ impl Study {
         Summary {
             slewcal_version: env!("CARGO_PKG_VERSION").to_string(),
             scenario: self.scenario.clone(),
+            gravity: self.scenario.site_gravity(),
             states: names,
             units,
             display_unit: (0..self.layout.dim())

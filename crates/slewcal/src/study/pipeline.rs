@@ -12,12 +12,13 @@ use crate::progress::{go_on, ControlFlow};
 use crate::scenario::Scenario;
 use crate::sim::estimate::{estimate_passes_with_progress, Estimate, EstimateError};
 use crate::sim::files::{
-    draw_injected_errors, injected_errors_from_toml, EstimateReport, EstimateSource,
+    draw_injected_errors, injected_errors_from_toml, EstimateReport, EstimateSource, FittedMission,
     InjectedErrorsError, Truth,
 };
 use crate::sim::recorded::RecordedData;
 use crate::sim::sensor::{run_rng, simulate_with_progress, SimOptions};
 use crate::sim::static_intervals::{detect_static, intervals_of, zupts_in, StaticInterval};
+use crate::study::missions::run_missions;
 use crate::study::prepare::{prepare_calibration_alone, PreparedCalibration};
 use crate::study::StudyError;
 
@@ -255,7 +256,7 @@ pub fn estimate_calibration_with_progress(
         EstimateError::Filter(FilterError::Cancelled) => StudyError::Cancelled.into(),
         e => EstimateRunError::Estimate(e),
     })?;
-    let report = EstimateReport::new(
+    let mut report = EstimateReport::new(
         system,
         &name,
         &estimate,
@@ -263,11 +264,38 @@ pub fn estimate_calibration_with_progress(
         data,
         source,
     );
+    report.missions = fitted_missions(scenario, system, &estimate, &prepared)?;
     Ok(EstimateOutcome {
         calibration: name,
         estimate,
         report,
     })
+}
+
+/// What the fitted instrument covariance of `estimate` leaves of the miss of every mission of
+/// the scenario (per covector form), beside the covariance analysis's (`prepared`) and the
+/// prior's.
+fn fitted_missions(
+    scenario: &Scenario,
+    system: &System,
+    estimate: &Estimate,
+    prepared: &PreparedCalibration,
+) -> Result<Vec<FittedMission>, StudyError> {
+    let (_, missions) = run_missions(scenario, system)?;
+    let model = &system.model;
+    let p0 = crate::filter::prior_covariance(system);
+    Ok(missions
+        .iter()
+        .flat_map(|m| {
+            m.covectors.iter().map(|c| FittedMission {
+                mission: m.name.clone(),
+                covector: c.form,
+                fitted: c.statistics(model, &estimate.p_final),
+                covariance_analysis: c.statistics(model, &prepared.record.p_final),
+                uncalibrated: c.statistics(model, &p0),
+            })
+        })
+        .collect())
 }
 
 #[cfg(test)]
@@ -299,6 +327,7 @@ mod tests {
                 longest_gap_s: 0.0,
             },
             time_offset_s: 0.0,
+            gravity: Scenario::default().site_gravity(),
         }
     }
 
@@ -360,6 +389,55 @@ mod tests {
             serde_json::to_string(&plain.report).unwrap(),
             serde_json::to_string(&told.report).unwrap()
         );
+    }
+
+    /// The estimate reports what its fitted covariance leaves of every mission and covector
+    /// form: on data the model fits, close to the covariance analysis of the same calibration
+    /// (the same linear filter, linearized about the estimate instead of the truth), far below
+    /// the prior's, whose figure is the study's own `uncalibrated` result (computed there from
+    /// the prior, not from the estimate).
+    #[test]
+    fn prop_the_estimate_reports_each_missions_fitted_miss() {
+        let scenario = Scenario::default();
+        let system = scenario.system().unwrap();
+        let data = simulate_calibration(&scenario, &system, &STITCH)
+            .unwrap()
+            .data;
+        let out = estimate_calibration(
+            &scenario,
+            &system,
+            &data,
+            Some("baseball_stitch"),
+            None,
+            &source(1),
+        )
+        .unwrap();
+        let study = crate::study::run_missions_study(&scenario)
+            .unwrap()
+            .summary();
+        assert_eq!(out.report.missions.len(), 4);
+        for (m, s) in out.report.missions.iter().zip(&study.missions) {
+            assert_eq!(
+                (m.mission.as_str(), m.covector),
+                (s.name.as_str(), s.covector)
+            );
+            let rel = |a: f64, b: f64| (a - b).abs() / b;
+            assert!(
+                rel(m.uncalibrated.index_m2, s.uncalibrated.miss.index_m2) < 1e-12,
+                "{} {:?}",
+                m.mission,
+                m.covector
+            );
+            assert!(
+                rel(m.fitted.index_m2, m.covariance_analysis.index_m2) < 0.05,
+                "{} {:?}: fitted {} vs covariance {}",
+                m.mission,
+                m.covector,
+                m.fitted.index_m2,
+                m.covariance_analysis.index_m2
+            );
+            assert!(m.fitted.index_m2 < 0.5 * m.uncalibrated.index_m2);
+        }
     }
 
     /// A `Break` stops the simulation at its block and the estimate at its update (in the

@@ -1,32 +1,55 @@
-//! The headline figures of the default study, pinned to 1e-6 relative: the solved flight, every
+//! The headline figures of two studies, pinned to 1e-6 relative: the solved flight, every
 //! mission's miss per calibration and covector form, and the final 1σ of every state after each
 //! calibration.
 //!
-//! The pinned values are in `tests/fixtures/default_study.json`, recorded from slewcal
-//! 33ae57813e0d75e68084a24c1b373edfd60c4585 (`slewcal study --json` on the embedded default,
-//! release build). They are the program's own output, so they guard against change, not
-//! against error; each test says what independent check the same figures also pass. A change
-//! of these figures must be deliberate: re-record the fixture and say why in the commit.
+//! * `regress_thesis_default_*`: the thesis's study, `examples/thesis_default.toml` (point-mass
+//!   gravity), pinned in `tests/fixtures/thesis_default_study.json`, recorded from slewcal
+//!   33ae57813e0d75e68084a24c1b373edfd60c4585 (`slewcal study --json` on the embedded default,
+//!   which was then the thesis's, release build). The figures are unchanged since.
+//! * `regress_default_study_*`: the embedded default (WGS-84 normal gravity), pinned in
+//!   `tests/fixtures/default_study.json`; its `recorded_from` names the commit and command
+//!   (`tests/fixtures/pin_study.py` turns `slewcal study --json` into the file).
 //!
-//! One study is computed for the whole binary (the designed slews cost most of it).
+//! The pinned values are the program's own output, so they guard against change, not against
+//! error; each test says what independent check the same figures also pass. A change of these
+//! figures must be deliberate: re-record the fixture and say why in the commit.
+//!
+//! Each study is computed once for the whole binary (the designed slews cost most of it).
 
 use serde_json::Value;
 use slewcal::scenario::Scenario;
 use slewcal::study::{run_study, Summary};
+use std::path::Path;
 use std::sync::OnceLock;
 
 /// Relative tolerance of every pin.
 const REL: f64 = 1e-6;
 
-fn summary() -> &'static Summary {
-    static S: OnceLock<Summary> = OnceLock::new();
-    S.get_or_init(|| run_study(&Scenario::default()).unwrap().summary())
+/// A study and its pins.
+struct Pinned {
+    summary: Summary,
+    fixture: Value,
 }
 
-fn fixture() -> &'static Value {
-    static F: OnceLock<Value> = OnceLock::new();
-    F.get_or_init(|| {
-        serde_json::from_str(include_str!("../fixtures/default_study.json")).expect("valid JSON")
+fn thesis_default() -> &'static Pinned {
+    static S: OnceLock<Pinned> = OnceLock::new();
+    S.get_or_init(|| {
+        let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../examples/thesis_default.toml");
+        let scenario = Scenario::from_file(&path).unwrap();
+        Pinned {
+            summary: run_study(&scenario).unwrap().summary(),
+            fixture: serde_json::from_str(include_str!("../fixtures/thesis_default_study.json"))
+                .expect("valid JSON"),
+        }
+    })
+}
+
+fn default_study() -> &'static Pinned {
+    static S: OnceLock<Pinned> = OnceLock::new();
+    S.get_or_init(|| Pinned {
+        summary: run_study(&Scenario::default()).unwrap().summary(),
+        fixture: serde_json::from_str(include_str!("../fixtures/default_study.json"))
+            .expect("valid JSON"),
     })
 }
 
@@ -80,10 +103,9 @@ impl Pins {
 /// Cross-checked against MODEL.md: elevation near 75°, impact near 444 s (to the precision it
 /// states; `xval_mission_flight::xval_default_mission_matches_model_md`), and the range is the
 /// requested 650 km within the solve's 0.1 m tolerance.
-#[test]
-fn regress_default_study_flight() {
-    let f = &fixture()["flight"];
-    let s = summary();
+fn flight(study: &Pinned) {
+    let f = &study.fixture["flight"];
+    let s = &study.summary;
     assert_eq!(s.missions.len(), 4);
     let mut pins = Pins::default();
     for m in &s.missions {
@@ -109,10 +131,9 @@ fn regress_default_study_flight() {
 /// (`xval_miss_statistics`); the orderings (a slew wins the slewing mission, the dwell the
 /// stabilized one) are thesis §6.2–6.3's. The thesis's absolute values are not reproducible
 /// (MODEL.md), so no figure here is checked against it.
-#[test]
-fn regress_default_study_mission_miss() {
-    let missions = fixture()["missions"].as_array().unwrap();
-    let s = summary();
+fn mission_miss(study: &Pinned) {
+    let missions = study.fixture["missions"].as_array().unwrap();
+    let s = &study.summary;
     assert_eq!(missions.len(), s.missions.len());
     let mut pins = Pins::default();
     for (want, got) in missions.iter().zip(&s.missions) {
@@ -161,10 +182,9 @@ fn regress_default_study_mission_miss() {
 /// (`xval_observability`); the stitch's 1σ against the sample RMS of a 50-run Monte Carlo
 /// (`xval_montecarlo`). The designed slews' 1σ have no check beyond the brute-force check of
 /// their decision rule (`xval_greedy_slew`).
-#[test]
-fn regress_default_study_final_sigma() {
-    let pinned = fixture()["final_sigma"].as_array().unwrap();
-    let s = summary();
+fn final_sigma(study: &Pinned) {
+    let pinned = study.fixture["final_sigma"].as_array().unwrap();
+    let s = &study.summary;
     assert_eq!(pinned.len(), s.calibrations.len());
     let mut pins = Pins::default();
     for (p, c) in pinned.iter().zip(&s.calibrations) {
@@ -188,4 +208,34 @@ fn regress_default_study_final_sigma() {
         }
     }
     pins.finish(6 * 33);
+}
+
+#[test]
+fn regress_thesis_default_flight() {
+    flight(thesis_default());
+}
+
+#[test]
+fn regress_thesis_default_mission_miss() {
+    mission_miss(thesis_default());
+}
+
+#[test]
+fn regress_thesis_default_final_sigma() {
+    final_sigma(thesis_default());
+}
+
+#[test]
+fn regress_default_study_flight() {
+    flight(default_study());
+}
+
+#[test]
+fn regress_default_study_mission_miss() {
+    mission_miss(default_study());
+}
+
+#[test]
+fn regress_default_study_final_sigma() {
+    final_sigma(default_study());
 }

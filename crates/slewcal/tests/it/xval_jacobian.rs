@@ -32,6 +32,7 @@ use nalgebra::{DMatrix, DVector, Matrix3, Rotation3, UnitQuaternion, Vector3};
 use slewcal::filter::System;
 use slewcal::maneuver::{AttitudeProfile, SwitchKind};
 use slewcal::model::dynamics::Mat9xN;
+use slewcal::model::gravity::GravityModel;
 use slewcal::model::instrument::{SensorInput, Triad};
 use slewcal::model::kinematics::Kinematics;
 use slewcal::scenario::Scenario;
@@ -136,6 +137,7 @@ struct Truth {
     /// Ω_IE^E.
     big_omega: Vector3<f64>,
     mu: f64,
+    gravity: GravityModel,
 }
 
 impl Truth {
@@ -150,6 +152,7 @@ impl Truth {
             (w_at(-2.0 * h) - 8.0 * w_at(-h) + 8.0 * w_at(h) - w_at(2.0 * h)) / (12.0 * h);
         let w_e = sys.earth.omega_e_rad_s;
         let mu = sys.earth.mu_m3_s2;
+        let gravity = sys.earth.gravity;
         let big_omega = Vector3::new(0.0, 0.0, w_e);
         // C_I^E = R_z(−Ω_E t): I = E at t = 0, E turns eastward about z.
         let c_i_to_e = Rotation3::from_axis_angle(&Vector3::z_axis(), -w_e * t).into_inner();
@@ -157,7 +160,7 @@ impl Truth {
         let c_dot = c * cross_matrix(&att.omega_ip_p) - cross_matrix(&big_omega) * c;
         let f_e =
             fx.a_e + 2.0 * big_omega.cross(&fx.v_e) + big_omega.cross(&big_omega.cross(&fx.x_e))
-                - point_mass_gravity(mu, &fx.x_e);
+                - gravitation(gravity, mu, &fx.x_e);
         Self {
             x: fx.x_e,
             v: fx.v_e,
@@ -170,6 +173,7 @@ impl Truth {
             f_p: c.transpose() * f_e,
             big_omega,
             mu,
+            gravity,
         }
     }
 
@@ -187,7 +191,7 @@ impl Truth {
         [
             self.v.norm(),
             self.f_e.norm()
-                + point_mass_gravity(self.mu, &self.x).norm()
+                + gravitation(self.gravity, self.mu, &self.x).norm()
                 + self.a.norm()
                 + 2.0 * w * self.v.norm()
                 + w * w * self.x.norm(),
@@ -200,6 +204,17 @@ impl Truth {
 fn point_mass_gravity(mu: f64, x: &Vector3<f64>) -> Vector3<f64> {
     let r = x.norm();
     -mu / (r * r * r) * x
+}
+
+/// The gravitation of the system's model: the point mass written out above, or the WGS-84
+/// normal field, whose own checks are against Somigliana's closed form, the free-air series
+/// and a central difference of its gradient (`slewcal::model::gravity`). The numerical
+/// Jacobian differentiates it here, so G in F is checked either way.
+fn gravitation(model: GravityModel, mu: f64, x: &Vector3<f64>) -> Vector3<f64> {
+    match model {
+        GravityModel::PointMass => point_mass_gravity(mu, x),
+        GravityModel::Normal => GravityModel::Normal.gravitation_e(mu, x),
+    }
 }
 
 // ---------------------------------------------------------------------------------------
@@ -321,7 +336,7 @@ fn nav_acceleration(
     f_read_p: &Vector3<f64>,
 ) -> Vector3<f64> {
     let w = &tr.big_omega;
-    c_hat * f_read_p + point_mass_gravity(tr.mu, x_hat)
+    c_hat * f_read_p + gravitation(tr.gravity, tr.mu, x_hat)
         - 2.0 * w.cross(v_hat)
         - w.cross(&w.cross(x_hat))
 }
@@ -575,8 +590,22 @@ fn assert_kinematics_match(k: &Kinematics, tr: &Truth, label: &str) {
     }
 }
 
-/// Check F against the numerical Jacobian of one profile at the given times.
+/// Check F against the numerical Jacobian of one profile at the given times, under the
+/// scenario's gravity and under the other model.
 fn check_profile(label: &str, scenario: &Scenario, name: &str, times: &[f64]) {
+    for gravity in [GravityModel::Normal, GravityModel::PointMass] {
+        let mut scenario = scenario.clone();
+        scenario.earth.gravity = gravity;
+        check_profile_in(
+            &format!("{label}, {}", gravity.name()),
+            &scenario,
+            name,
+            times,
+        );
+    }
+}
+
+fn check_profile_in(label: &str, scenario: &Scenario, name: &str, times: &[f64]) {
     let sys = scenario.system().unwrap();
     let profile = scenario.profile(name, &sys).expect("known profile");
     let duration = scenario.calibration.duration_s;
@@ -736,6 +765,14 @@ fn xval_specific_force_consistency() {
         (flown, "six_position"),
         (Scenario::default(), "baseball_stitch"),
     ];
+    let point_mass = |mut s: Scenario| {
+        s.earth.gravity = GravityModel::PointMass;
+        s
+    };
+    let cases: Vec<(Scenario, &str)> = cases
+        .iter()
+        .flat_map(|(s, n)| [(s.clone(), *n), (point_mass(s.clone()), *n)])
+        .collect();
     for (scenario, name) in &cases {
         let sys = scenario.system().unwrap();
         let profile = scenario.profile(name, &sys).unwrap();
@@ -746,7 +783,7 @@ fn xval_specific_force_consistency() {
             let fx = sys.fixture.sample(t);
 
             // v̂' of the nonlinear mechanization with the library's f^P and C, error-free.
-            let g = point_mass_gravity(sys.earth.mu_m3_s2, &k.x_e);
+            let g = gravitation(sys.earth.gravity, sys.earth.mu_m3_s2, &k.x_e);
             let v_dot =
                 k.c_p_to_e * k.input.f_p + g - 2.0 * w.cross(&k.v_e) - w.cross(&w.cross(&k.x_e));
             let scale = fx.a_e.norm() + g.norm() + k.f_e.norm();
@@ -755,7 +792,8 @@ fn xval_specific_force_consistency() {
                 "{name} t={t}: v̂' = {v_dot} vs a = {}",
                 fx.a_e
             );
-            // The library's gravity and frame rotation are the ones used here.
+            // The library's gravity and frame rotation are the ones used here (the point
+            // mass is written out above).
             assert!((sys.earth.gravity_e(&k.x_e) - g).norm() <= 1e-14 * g.norm());
             let c_i_to_e =
                 Rotation3::from_axis_angle(&Vector3::z_axis(), -sys.earth.omega_e_rad_s * t);

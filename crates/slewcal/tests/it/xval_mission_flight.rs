@@ -4,46 +4,59 @@
 use nalgebra::Vector3;
 use slewcal::mission::{fly, solve_for_range, FlightSpec, MissionError};
 use slewcal::model::earth::{Earth, Geodetic};
+use slewcal::model::gravity::GravityModel;
 use slewcal::scenario::Scenario;
 
 fn spec() -> FlightSpec {
     Scenario::default().flight_spec()
 }
 
-/// During the coast only point-mass gravity acts, so in the inertial frame the energy
-/// `½|v_I|² − μ/|x|` and the angular momentum `x × v_I` (about the Earth's axis, and in
-/// fact as a vector) are conserved; `v_I = v_E + Ω×x` and at a fixed time the I and E
+/// During the coast only gravity acts, so in the inertial frame the energy `½|v_I|² − W(x)`
+/// (`W = μ/|x|` for the point mass) and the angular momentum `x × v_I` about the Earth's axis
+/// are conserved (for the point mass the whole vector); `v_I = v_E + Ω×x` and at a fixed time the I and E
 /// components differ by one rotation, which leaves |·| and the z-component unchanged.
 #[test]
 fn xval_coast_conserves_inertial_energy_and_angular_momentum() {
-    let earth = Earth::default();
-    let flight = fly(&earth, &spec(), 75.0).unwrap();
-    let w = earth.omega_ie_e();
-    let invariants = |t: f64| {
-        let s = flight.sample(t);
-        let v_i = s.v_e + w.cross(&s.x_e);
-        let energy = 0.5 * v_i.norm_squared() - earth.mu_m3_s2 / s.x_e.norm();
-        let h = s.x_e.cross(&v_i);
-        (energy, h.z, h.norm())
-    };
-    let t_bo = flight.burnout().t_s;
-    let t_f = flight.flight_time_s();
-    let (e0, hz0, h0) = invariants(t_bo + 1e-6);
-    let mut worst = (0.0f64, 0.0f64, 0.0f64);
-    for k in 0..=200 {
-        // Nodes and points between them (the dense output is checked too).
-        let t = t_bo + 1e-6 + (t_f - t_bo - 2e-6) * k as f64 / 200.0;
-        let (e, hz, h) = invariants(t);
-        worst.0 = worst.0.max(((e - e0) / e0).abs());
-        worst.1 = worst.1.max(((hz - hz0) / hz0).abs());
-        worst.2 = worst.2.max(((h - h0) / h0).abs());
+    // The point mass conserves the energy and the whole angular momentum; the normal field,
+    // symmetric about the polar axis, the energy and its polar component h_z (its J₂ turns h).
+    for earth in [Earth::point_mass(), Earth::default()] {
+        let flight = fly(&earth, &spec(), 75.0).unwrap();
+        let w = earth.omega_ie_e();
+        let invariants = |t: f64| {
+            let s = flight.sample(t);
+            let v_i = s.v_e + w.cross(&s.x_e);
+            let energy =
+                0.5 * v_i.norm_squared() - earth.gravity.potential_m2_s2(earth.mu_m3_s2, &s.x_e);
+            let h = s.x_e.cross(&v_i);
+            (energy, h.z, h.norm())
+        };
+        let t_bo = flight.burnout().t_s;
+        let t_f = flight.flight_time_s();
+        let (e0, hz0, h0) = invariants(t_bo + 1e-6);
+        let mut worst = (0.0f64, 0.0f64, 0.0f64);
+        for k in 0..=200 {
+            // Nodes and points between them (the dense output is checked too).
+            let t = t_bo + 1e-6 + (t_f - t_bo - 2e-6) * k as f64 / 200.0;
+            let (e, hz, h) = invariants(t);
+            worst.0 = worst.0.max(((e - e0) / e0).abs());
+            worst.1 = worst.1.max(((hz - hz0) / hz0).abs());
+            worst.2 = worst.2.max(((h - h0) / h0).abs());
+        }
+        let what = earth.gravity.name();
+        assert!(worst.0 < 1e-10, "{what}: energy drift {:e}", worst.0);
+        assert!(worst.1 < 1e-10, "{what}: h_z drift {:e}", worst.1);
+        match earth.gravity {
+            GravityModel::PointMass => {
+                assert!(worst.2 < 1e-10, "{what}: |h| drift {:e}", worst.2)
+            }
+            // J₂'s torque turns the orbit plane: |h| moves, by far more than the integration's
+            // error.
+            GravityModel::Normal => assert!(worst.2 > 1e-7, "{what}: |h| drift {:e}", worst.2),
+        }
+        // ... while during the boost the thrust does work.
+        let (e_mid, _, _) = invariants(0.5 * t_bo);
+        assert!(e0 - e_mid > 1e6, "thrust adds energy");
     }
-    assert!(worst.0 < 1e-10, "energy drift {:e}", worst.0);
-    assert!(worst.1 < 1e-10, "h_z drift {:e}", worst.1);
-    assert!(worst.2 < 1e-10, "|h| drift {:e}", worst.2);
-    // ... while during the boost the thrust does work.
-    let (e_mid, _, _) = invariants(0.5 * t_bo);
-    assert!(e0 - e_mid > 1e6, "thrust adds energy");
 }
 
 /// MODEL.md: with the defaults the solved launch elevation is near 75° and the flight lasts

@@ -106,10 +106,10 @@ fn xval_montecarlo_baseball_stitch_is_consistent() {
 /// Monte Carlo": mean NEES, the RMS/σ range, mean NIS, the missions' σ and sample miss), to
 /// 1e-6 relative, with every state's sample RMS and predicted 1σ.
 ///
-/// Recorded from slewcal 2d31a70 plus the estimator's compensated-input map (the commit that adds
-/// it; first recorded at 33ae578, mean NEES 25.2808, before the map) (`slewcal montecarlo
-/// --calibration baseball_stitch --runs 50 --seed 2005`, release build), in
-/// `tests/fixtures/montecarlo_baseball_stitch_seed_2005.json`. They are the program's own
+/// Recorded on the embedded default with WGS-84 normal gravity, at the commit that makes it the
+/// default (`slewcal montecarlo --calibration baseball_stitch --runs 50 --seed 2005 --json`,
+/// release build; the earlier point-mass records, mean NEES 25.2406 and 25.2808, are named in
+/// the file), in `tests/fixtures/montecarlo_baseball_stitch_seed_2005.json`. They are the program's own
 /// output; what checks them independently is the consistency test above (NEES in its χ²
 /// interval, every RMS/σ within its sampling band). The predicted mission σ are also the
 /// study's for the baseball stitch (pinned in `regress_default_study`); the README rounds all

@@ -49,6 +49,7 @@ fn file_of(model: &ErrorModel, theta: &DVector<f64>) -> CalibrationFile {
         &model.prior_covariance(),
         "six_position",
         PlatformFrame::Platform,
+        Some(crate::scenario::Scenario::default().site_gravity()),
     )
     .unwrap();
     // What a reader gets back from the file's text.
