@@ -168,10 +168,8 @@ pub enum Command {
         /// finds them (rate_table.detector_window_s, rate_table.detector_rate_limit_rad_s).
         #[arg(long = "static", value_name = "FILE")]
         static_intervals: Option<PathBuf>,
-        /// Passes over the record: each compensates with the previous pass's estimate and
-        /// estimates what is left (for errors too large for one linearization).
-        #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u64).range(1..=100))]
-        passes: u64,
+        #[command(flatten)]
+        passes: crate::input::PassArgs,
         /// The calibration profile the platform flew (default: the scenario's first).
         #[arg(long)]
         calibration: Option<String>,
@@ -227,9 +225,9 @@ pub enum Command {
         /// Seed; run k draws from the stream (seed, k), whatever the number of threads.
         #[arg(long, default_value_t = 1)]
         seed: u64,
-        /// Passes of each run's estimate (as `estimate --passes`).
-        #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u64).range(1..=100))]
-        passes: u64,
+        /// Passes of each run's estimate, as `estimate`'s.
+        #[command(flatten)]
+        passes: crate::input::PassArgs,
         /// Output directory for montecarlo_<calibration>.json.
         #[arg(long, default_value = "slewcal-out")]
         out: PathBuf,

@@ -104,7 +104,7 @@ pub fn run(cli: Cli) -> Result<(), CliError> {
                 imu: &imu,
                 fixes: fixes.as_deref(),
                 static_intervals: static_intervals.as_deref(),
-                passes: passes as usize,
+                passes,
                 time_offset_s,
                 gaps,
             },
@@ -135,7 +135,7 @@ pub fn run(cli: Cli) -> Result<(), CliError> {
             // At most 1e6 (the flag's range), so the conversion is exact.
             runs as usize,
             seed,
-            passes as usize,
+            passes,
             &out,
             json,
             quiet,

@@ -21,8 +21,8 @@ pub struct Inputs<'a> {
     /// The static intervals' file; `None`: the detector, on a fixture with zero-velocity
     /// updates.
     pub static_intervals: Option<&'a Path>,
-    /// Passes over the record (≥ 1).
-    pub passes: usize,
+    /// Passes over the record (≥ 1), and what the later ones do with the prior.
+    pub passes: crate::input::PassArgs,
     /// Subtracted from every recorded time (s).
     pub time_offset_s: f64,
     /// Gaps in the IMU samples up to `max_gap_s` (s) are bridged; 0: none.
@@ -87,7 +87,8 @@ pub fn run(
         imu_file: imu.display().to_string(),
         fixes_file: fixes_file.clone(),
         static_source: static_source.clone(),
-        passes: inputs.passes,
+        passes: inputs.passes.count(),
+        pass_prior: inputs.passes.prior(),
         max_gap_s,
         read: read_report,
         time_offset_s: inputs.time_offset_s,
@@ -175,9 +176,15 @@ pub fn run(
             data.fixes.len()
         ),
     };
-    let passes = match inputs.passes {
+    let passes = match inputs.passes.count() {
         1 => String::new(),
-        n => format!(", {n} passes"),
+        n => format!(
+            ", {n} passes (prior {})",
+            match inputs.passes.prior() {
+                slewcal::sim::estimate::PassPrior::Once => "counted once",
+                slewcal::sim::estimate::PassPrior::Each => "restarted at each pass",
+            }
+        ),
     };
     let residual = match est.residual_kind {
         "zero_velocity" => "velocity residuals at the ZUPTs",

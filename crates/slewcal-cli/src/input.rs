@@ -9,6 +9,43 @@ use slewcal::sim::files::{load_recorded, RecordedFile, RecordedFileError};
 use slewcal::sim::recorded::{ImuReadOptions, ImuReadReport, RecordedData};
 use std::path::Path;
 
+/// How an estimate passes over its record: one declaration for `estimate` and `montecarlo`.
+#[derive(Debug, Clone, Copy, clap::Args)]
+pub struct PassArgs {
+    /// Passes over the record: each compensates with the previous pass's estimate and
+    /// estimates what is left (for errors too large for one linearization).
+    #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u64).range(1..=100))]
+    pub passes: u64,
+    /// What the passes after the first do with the prior N(0, P₀): `once` counts it once (the
+    /// Bayesian estimate, which keeps the prior's pull on weakly observed errors); `each`
+    /// restarts every pass from P₀ about the last estimate, as PSINS's sysclbt does, so the
+    /// passes converge to the data's own fit (on a noise-free record, to the true errors).
+    #[arg(long, value_enum, default_value_t = PassPriorArg::Once)]
+    pub pass_prior: PassPriorArg,
+}
+
+/// `--pass-prior`'s values ([`slewcal::sim::estimate::PassPrior`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum PassPriorArg {
+    Once,
+    Each,
+}
+
+impl PassArgs {
+    /// The passes (the flag's range makes the count exact).
+    pub fn count(&self) -> usize {
+        self.passes as usize
+    }
+
+    /// The library's pass prior.
+    pub fn prior(&self) -> slewcal::sim::estimate::PassPrior {
+        match self.pass_prior {
+            PassPriorArg::Once => slewcal::sim::estimate::PassPrior::Once,
+            PassPriorArg::Each => slewcal::sim::estimate::PassPrior::Each,
+        }
+    }
+}
+
 /// How an IMU file's gaps are read: one declaration for every command that reads one.
 #[derive(Debug, Clone, Copy, clap::Args)]
 pub struct ImuGapArgs {

@@ -18,7 +18,7 @@ pub fn run(
     mission: Option<&str>,
     runs: usize,
     seed: u64,
-    passes: usize,
+    passes: crate::input::PassArgs,
     out: &Path,
     json: bool,
     quiet: bool,
@@ -29,7 +29,8 @@ pub fn run(
         runs,
         seed,
         missions: !scenario.study.missions.is_empty(),
-        passes,
+        passes: passes.count(),
+        pass_prior: passes.prior(),
         ..MonteCarloConfig::default()
     };
     let progress = Progress::new(runs as u64, "montecarlo", quiet);

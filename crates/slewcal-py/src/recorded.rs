@@ -148,14 +148,25 @@ pub(crate) fn simulate(
     Ok(d.into_any().unbind())
 }
 
-/// The `passes` argument of `estimate` and `montecarlo`: 1 to 100, else a ValueError.
-fn check_passes(passes: usize) -> PyResult<()> {
+/// The `passes` (1 to 100) and `pass_prior` ("once" or "each") arguments of `estimate` and
+/// `montecarlo`, else a ValueError naming the argument.
+fn passes_of(passes: usize, pass_prior: &str) -> PyResult<(usize, slewcal::sim::estimate::PassPrior)> {
+    use slewcal::sim::estimate::PassPrior;
     if !(1..=100).contains(&passes) {
         return Err(PyValueError::new_err(format!(
             "passes = {passes}; allowed: 1 ≤ passes ≤ 100"
         )));
     }
-    Ok(())
+    let prior = match pass_prior {
+        "once" => PassPrior::Once,
+        "each" => PassPrior::Each,
+        other => {
+            return Err(PyValueError::new_err(format!(
+                "pass_prior = {other:?}; allowed: \"once\" or \"each\""
+            )))
+        }
+    };
+    Ok((passes, prior))
 }
 
 /// What a recorded array is called in `estimate.json` (`imu_file`, `fixes_file`,
@@ -175,7 +186,7 @@ const ARRAY_SOURCE: &str = "(array)";
 /// exception it raises, or the KeyboardInterrupt of Ctrl-C, stops the estimate at its next
 /// update and is raised.
 #[pyfunction]
-#[pyo3(signature = (scenario, imu, fixes=None, static_intervals=None, calibration=None, mission=None, imu_format="rates", passes=1, time_offset_s=0.0, max_gap_s=0.0, progress=None))]
+#[pyo3(signature = (scenario, imu, fixes=None, static_intervals=None, calibration=None, mission=None, imu_format="rates", passes=1, time_offset_s=0.0, max_gap_s=0.0, progress=None, pass_prior="once"))]
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn estimate(
     py: Python<'_>,
@@ -190,6 +201,7 @@ pub(crate) fn estimate(
     time_offset_s: f64,
     max_gap_s: f64,
     progress: Option<PyObject>,
+    pass_prior: &str,
 ) -> PyResult<PyObject> {
     use slewcal::sim::recorded::{ImuFormat, ImuReadOptions, RecordedData};
     let format = match imu_format {
@@ -201,7 +213,7 @@ pub(crate) fn estimate(
             )))
         }
     };
-    check_passes(passes)?;
+    let (passes, pass_prior) = passes_of(passes, pass_prior)?;
     if !time_offset_s.is_finite() {
         return Err(PyValueError::new_err(format!(
             "time_offset_s = {time_offset_s}; allowed: a finite time (s)"
@@ -262,6 +274,7 @@ pub(crate) fn estimate(
                 ZuptSource::None => String::new(),
             },
             passes,
+            pass_prior,
             max_gap_s,
             read,
             time_offset_s,
@@ -300,7 +313,7 @@ pub(crate) fn estimate(
 /// an exception it raises, or the KeyboardInterrupt of Ctrl-C, stops the Monte Carlo (runs
 /// under way finish, the others are skipped) and is raised.
 #[pyfunction]
-#[pyo3(signature = (scenario, calibration, runs=50, seed=1, mission=None, passes=1, progress=None))]
+#[pyo3(signature = (scenario, calibration, runs=50, seed=1, mission=None, passes=1, progress=None, pass_prior="once"))]
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn montecarlo(
     py: Python<'_>,
@@ -311,14 +324,16 @@ pub(crate) fn montecarlo(
     mission: Option<String>,
     passes: usize,
     progress: Option<PyObject>,
+    pass_prior: &str,
 ) -> PyResult<PyObject> {
-    check_passes(passes)?;
+    let (passes, pass_prior) = passes_of(passes, pass_prior)?;
     let s = scenario.inner.clone();
     let config = slewcal::sim::montecarlo::MonteCarloConfig {
         runs,
         seed,
         missions: !s.study.missions.is_empty(),
         passes,
+        pass_prior,
         ..slewcal::sim::montecarlo::MonteCarloConfig::default()
     };
     let report = run_with_progress(py, progress, |cb| {

@@ -321,6 +321,30 @@ def test_estimate_is_the_cli_estimate_of_the_same_record(simulated, tmp_path):
     assert len(got["estimate"]["states"]) > 0
 
 
+def test_pass_prior_each_is_the_cli_estimate_with_pass_prior_each(simulated, tmp_path):
+    out, sim = simulated
+    run = run_cli(
+        "estimate", "--imu", str(out / "imu.csv"), "--fixes", str(out / "fixes.csv"),
+        "--calibration", "baseball_stitch", "--passes", "3", "--pass-prior", "each",
+        "--out", str(tmp_path), "--json",
+        ok=(0, 3),
+    )
+    cli_estimate = json.loads(run.stdout)
+    args = dict(fixes=sim["fixes"], calibration="baseball_stitch", passes=3)
+    s = slewcal.Scenario.default()
+    got = slewcal.estimate(s, sim["imu"], pass_prior="each", **args)["estimate"]
+    for key in ("imu_file", "fixes_file"):
+        cli_estimate.pop(key)
+        got.pop(key)
+    assert got == cli_estimate
+    assert got["pass_prior"] == "each" and got["passes"] == 3
+    # `once`, the default, is another estimate.
+    once = slewcal.estimate(s, sim["imu"], **args)["estimate"]
+    assert once["pass_prior"] == "once" and once["states"] != got["states"]
+    with pytest.raises(ValueError, match=r'pass_prior = "every"; allowed: "once" or "each"'):
+        slewcal.estimate(s, sim["imu"], pass_prior="every", **args)
+
+
 def test_estimate_names_the_bad_row_and_column(simulated):
     _, sim = simulated
     s = slewcal.Scenario.default()

@@ -126,6 +126,7 @@ def estimate(
     time_offset_s: float = 0.0,
     max_gap_s: float = 0.0,
     progress: Progress = None,
+    pass_prior: str = "once",
 ) -> EstimateResult:
     """Estimate every instrument error from recorded data (`slewcal estimate`): `imu` rows
     as imu.csv's in `imu_format` ("rates" or "increments"), `fixes` rows (time_s, x_m, y_m,
@@ -134,7 +135,9 @@ def estimate(
     calibration.json's content (`estimate["consistent"]` is False when the data do not fit
     the model). `progress` after every measurement update (fix or zero-velocity update) of
     every pass: passes × updates calls (the covariance run that prepares the calibration is
-    not counted)."""
+    not counted). `pass_prior` ("once" or "each") is `--pass-prior`: what the passes after the
+    first do with the prior (counted once: the Bayesian estimate; restarted at each pass, as
+    PSINS does: the data's own fit)."""
 
 def montecarlo(
     scenario: Scenario,
@@ -144,6 +147,7 @@ def montecarlo(
     mission: Optional[str] = None,
     passes: int = 1,
     progress: Progress = None,
+    pass_prior: str = "once",
 ) -> dict[str, Any]:
     """Simulate and estimate `runs` times against the covariance analysis (`slewcal
     montecarlo`): montecarlo_<calibration>.json's content; `progress` after every run."""

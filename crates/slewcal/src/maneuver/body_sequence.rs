@@ -17,6 +17,13 @@
 //! `θ_j = (Θ_j/T_j) (r_τ(t − t_j) − r_τ(t − t_j − T_j))`: twice continuously differentiable,
 //! the same total angle, centred on the same instant, and no rate breaks.
 //!
+//! **Settled rotations.** A rotation whose smoothed ramp is more than [`SETTLED_TAUS`] time
+//! constants past its end has turned its whole angle at rest, and one that many before its
+//! start has not begun (its angle and rates are within `e^{−40}` ≈ 4e-18 of the ramp's ends,
+//! below the rounding of the angle): [`BodySequence::new`] keeps the products
+//! `C₀ R(a_1, Θ_1) ⋯ R(a_k, Θ_k)` of the whole angles, so that an attitude multiplies only
+//! the rotations still moving.
+//!
 //! PSINS gives attitudes as `(pitch, roll, yaw)` in east-north-up ([`psins_attitude_to_ned`]
 //! turns one into `C₀` for a NED site).
 
@@ -38,19 +45,25 @@ pub struct BodyRotation {
     pub duration_s: f64,
 }
 
-/// Rotations about body axes from an initial attitude relative to a site fixed in E.
+/// How many smoothing time constants past its end a rotation counts as settled, and before
+/// its start as not begun (module doc, "Settled rotations").
+pub const SETTLED_TAUS: f64 = 40.0;
+
+/// Rotations about body axes from an initial attitude relative to a site fixed in E
+/// ([`BodySequence::new`]).
 #[derive(Debug, Clone, PartialEq)]
 pub struct BodySequence {
     /// `C_S^E`: the site's frame in E.
-    pub c_site_to_e: Matrix3<f64>,
-    /// `C₀ = C_P^S(0)`.
-    pub c0_p_to_site: Matrix3<f64>,
+    c_site_to_e: Matrix3<f64>,
     /// The rotations, in time order.
-    pub rotations: Vec<BodyRotation>,
+    rotations: Vec<BodyRotation>,
     /// Zero-phase smoothing time constant τ (s); 0: plain ramps.
-    pub smoothing_s: f64,
+    smoothing_s: f64,
     /// Earth rate and `C_E^I(t)`.
-    pub earth: Earth,
+    earth: Earth,
+    /// `settled[k] = C₀ R(a_1, Θ_1) ⋯ R(a_k, Θ_k)`, the first k rotations turned through their
+    /// whole angles (`settled[0] = C₀ = C_P^S(0)`).
+    settled: Vec<Matrix3<f64>>,
 }
 
 /// The unit ramp `max(s, 0)` smoothed with time constant `tau` (see the module doc), and its
@@ -88,12 +101,57 @@ impl BodyRotation {
 }
 
 impl BodySequence {
-    /// `C_P^S(t)`, `ω_SP^P(t)` and `ω̇_SP^P(t)`.
+    /// The sequence `rotations` (in time order) from `C₀ = c0_p_to_site`, smoothed with time
+    /// constant `smoothing_s` (0: plain ramps), at the site `c_site_to_e` of `earth`.
+    pub fn new(
+        c_site_to_e: Matrix3<f64>,
+        c0_p_to_site: Matrix3<f64>,
+        rotations: Vec<BodyRotation>,
+        smoothing_s: f64,
+        earth: Earth,
+    ) -> Self {
+        let mut settled = Vec::with_capacity(rotations.len() + 1);
+        let mut c = c0_p_to_site;
+        settled.push(c);
+        for r in &rotations {
+            c *= Rotation3::from_axis_angle(&r.axis_p, r.angle_rad).into_inner();
+            settled.push(c);
+        }
+        Self {
+            c_site_to_e,
+            rotations,
+            smoothing_s,
+            earth,
+            settled,
+        }
+    }
+
+    /// `C_S^E`: the site's frame in E.
+    pub fn c_site_to_e(&self) -> Matrix3<f64> {
+        self.c_site_to_e
+    }
+
+    /// The rotations, in time order.
+    pub fn rotations(&self) -> &[BodyRotation] {
+        &self.rotations
+    }
+
+    /// `C_P^S(t)`, `ω_SP^P(t)` and `ω̇_SP^P(t)`: the settled rotations' product
+    /// ([`SETTLED_TAUS`]), then the rotations still moving; those not begun are the identity.
     pub fn relative_to_site(&self, t_s: f64) -> (Matrix3<f64>, Vector3<f64>, Vector3<f64>) {
-        let mut c = self.c0_p_to_site;
+        let margin_s = SETTLED_TAUS * self.smoothing_s;
+        let done = self
+            .rotations
+            .iter()
+            .take_while(|r| t_s - r.end_s() > margin_s)
+            .count();
+        let mut c = self.settled[done];
         let mut w = Vector3::zeros();
         let mut w_dot = Vector3::zeros();
-        for r in &self.rotations {
+        for r in &self.rotations[done..] {
+            if r.start_s - t_s > margin_s {
+                continue;
+            }
             let (theta, rate, accel) = r.angle(t_s, self.smoothing_s);
             let a = r.axis_p.into_inner();
             let step = Rotation3::from_axis_angle(&r.axis_p, theta).into_inner();
@@ -214,13 +272,13 @@ mod tests {
         let (rotations, total_s) = psins_19_position();
         let site = crate::model::earth::Geodetic::from_degrees(34.0, 0.0, 0.0);
         (
-            BodySequence {
-                c_site_to_e: site.c_ned_to_ecef(),
-                c0_p_to_site: Rotation3::from_euler_angles(0.3, -0.2, 1.1).into_inner(),
+            BodySequence::new(
+                site.c_ned_to_ecef(),
+                Rotation3::from_euler_angles(0.3, -0.2, 1.1).into_inner(),
                 rotations,
                 smoothing_s,
-                earth: Earth::default(),
-            },
+                Earth::default(),
+            ),
             total_s,
         )
     }
@@ -274,13 +332,55 @@ mod tests {
             let (s, _) = sequence(tau);
             for k in 0..s.rotations.len() {
                 let t = s.rotations[k].end_s() + 15.0;
-                let mut want = s.c0_p_to_site;
+                let mut want = s.settled[0];
                 for r in &s.rotations[..=k] {
                     want *= Rotation3::from_axis_angle(&r.axis_p, r.angle_rad).into_inner();
                 }
                 let (c, w, _) = s.relative_to_site(t);
                 assert!((c - want).norm() < 1e-12, "tau {tau}, after turn {k}");
                 assert!(w.norm() < 1e-12, "tau {tau}, after turn {k}: {w}");
+            }
+        }
+    }
+
+    /// The settled rotations' shortcut changes nothing: at times across the whole sequence
+    /// (in turns, at their smoothed edges, in dwells, 40 τ either side of each end), the
+    /// attitude and rates equal the product over every rotation, written out here, to 1e-15.
+    #[test]
+    fn prop_settled_rotations_change_nothing() {
+        for tau in [0.0, 0.1] {
+            let (s, total_s) = sequence(tau);
+            let full = |t: f64| {
+                let (mut c, mut w, mut w_dot) = (s.settled[0], Vector3::zeros(), Vector3::zeros());
+                for r in &s.rotations {
+                    let (theta, rate, accel) = r.angle(t, tau);
+                    let a = r.axis_p.into_inner();
+                    let step = Rotation3::from_axis_angle(&r.axis_p, theta).into_inner();
+                    let w_turned = step.transpose() * w;
+                    w_dot = step.transpose() * w_dot - a.cross(&w_turned) * rate + a * accel;
+                    w = w_turned + a * rate;
+                    c *= step;
+                }
+                (c, w, w_dot)
+            };
+            let edges = s.rotations.iter().flat_map(|r| {
+                [-1e-3, 0.0, 1e-3, 0.05, 4.0, 4.001]
+                    .into_iter()
+                    .flat_map(move |d| [r.start_s - d, r.end_s() + d, r.start_s + d])
+            });
+            let grid = (0..=2000).map(|k| k as f64 * total_s / 2000.0);
+            for t in grid.chain(edges) {
+                let (c, w, w_dot) = s.relative_to_site(t);
+                let (c_ref, w_ref, w_dot_ref) = full(t);
+                assert!((c - c_ref).norm() <= 1e-15, "tau {tau}, t {t}: C");
+                assert!(
+                    (w - w_ref).norm() <= 1e-15 * (1.0 + w_ref.norm()),
+                    "tau {tau}, t {t}: ω"
+                );
+                assert!(
+                    (w_dot - w_dot_ref).norm() <= 1e-15 * (1.0 + w_dot_ref.norm()),
+                    "tau {tau}, t {t}: ω̇"
+                );
             }
         }
     }
@@ -316,8 +416,8 @@ mod tests {
     /// composes through the later turns, against central differences of the attitude.
     #[test]
     fn xval_overlapping_turns_compose_their_rates() {
-        let (mut s, _) = sequence(0.05);
-        s.rotations = vec![
+        let (s0, _) = sequence(0.05);
+        let rotations = vec![
             BodyRotation {
                 axis_p: Vector3::x_axis(),
                 angle_rad: 1.2,
@@ -337,6 +437,13 @@ mod tests {
                 duration_s: 3.0,
             },
         ];
+        let s = BodySequence::new(
+            s0.c_site_to_e,
+            s0.settled[0],
+            rotations,
+            s0.smoothing_s,
+            s0.earth,
+        );
         for t in [2.5, 3.2, 4.1, 4.9] {
             let h = 1e-5;
             let (a, b) = (s.sample(t - h).c_p_to_i, s.sample(t + h).c_p_to_i);

@@ -2,7 +2,8 @@
 //! Earth rate, the gravitation of [`super::gravity`] (the WGS-84 normal field or the thesis's
 //! point mass) with a site's surveyed correction, the specific force of a reference motion
 //! and its inverse, the navigation equation's acceleration (MODEL.md "Frames and
-//! conventions" and "Gravity", thesis eq. 2.1–2.3).
+//! conventions" and "Gravity", thesis eq. 2.1–2.3), and gravity near a point for a navigator
+//! that stays near one ([`LocalGravity`]).
 //!
 //! Frames: I is inertial and equals E (ECEF) at t = 0 (of the calibration, or of the
 //! mission's launch: [`crate::mission`]); E rotates at Ω_E about its z-axis, so
@@ -238,6 +239,58 @@ impl Earth {
         let w = self.omega_ie_e();
         self.gravity_e(x_e) - 2.0 * w.cross(v_e) - w.cross(&w.cross(x_e)) + f_e
     }
+
+    /// [`Earth::nav_acceleration_e`] with its gravity from `local` ([`LocalGravity`]).
+    pub fn nav_acceleration_near_e(
+        &self,
+        local: &mut LocalGravity,
+        x_e: &Vector3<f64>,
+        v_e: &Vector3<f64>,
+        f_e: &Vector3<f64>,
+    ) -> Vector3<f64> {
+        let w = self.omega_ie_e();
+        local.gravity_e(self, x_e) - 2.0 * w.cross(v_e) - w.cross(&w.cross(x_e)) + f_e
+    }
+}
+
+/// Gravity near a point, for a navigator that stays within centimetres of one (a fixture's
+/// strapdown, four evaluations per step): `g(x) = g(c) + G(c)(x − c)` about a centre c where
+/// the field and its gradient were summed, used within [`LocalGravity::RADIUS_M`] of c. A
+/// point beyond it gets the field itself, and becomes the centre when the next point is
+/// within the radius of it too (so a navigator that moves metres, on a centrifuge arm, pays
+/// no gradients). The error is `½ |∂G| |x − c|²`, with `|∂G| ≈ 9μ/|x|⁴ ≈ 2.2e-12 /(m s²)` at
+/// the surface: at most 1.1e-16 m/s², 1e-17 of g, below the rounding of g.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct LocalGravity {
+    /// `(c, g(c), G(c))`, gravitation with the survey's correction (E).
+    centre: Option<(Vector3<f64>, Vector3<f64>, Matrix3<f64>)>,
+    /// The last point that got the field itself.
+    last_far: Option<Vector3<f64>>,
+}
+
+impl LocalGravity {
+    /// How far from its centre the linear field is used (m).
+    pub const RADIUS_M: f64 = 0.01;
+
+    /// [`Earth::gravity_e`] at `x_e` (see the type's doc).
+    pub fn gravity_e(&mut self, earth: &Earth, x_e: &Vector3<f64>) -> Vector3<f64> {
+        let near = |c: &Vector3<f64>| (x_e - c).norm() <= Self::RADIUS_M;
+        match (self.centre, self.last_far) {
+            (Some((c, g, gradient)), _) if near(&c) => g + gradient * (x_e - c),
+            (_, Some(p)) if near(&p) => {
+                let (g, gradient) = earth
+                    .gravity
+                    .gravitation_and_gradient_e(earth.mu_m3_s2, x_e);
+                let g = g + earth.survey_correction_e;
+                self.centre = Some((*x_e, g, gradient));
+                g
+            }
+            _ => {
+                self.last_far = Some(*x_e);
+                earth.gravity_e(x_e)
+            }
+        }
+    }
 }
 
 /// A scenario's gravity at its site set beside WGS-84 normal gravity there (what
@@ -315,6 +368,49 @@ impl SiteGravity {
 
 #[cfg(test)]
 mod tests {
+    /// The local linear field equals the field to 1e-15 of g within its radius (both models,
+    /// a surveyed site), and re-centres beyond it.
+    #[test]
+    fn prop_local_gravity_is_the_field_within_its_radius() {
+        use super::*;
+        let site = Geodetic::from_degrees(34.0, 108.9, 450.0).to_ecef();
+        for gravity in [GravityModel::Normal, GravityModel::PointMass] {
+            let earth = Earth {
+                gravity,
+                survey_correction_e: Vector3::new(1e-5, -2e-5, 3e-5),
+                ..Earth::default()
+            };
+            let mut local = LocalGravity::default();
+            // The first point gets the field; the second, near it, becomes the centre.
+            assert_eq!(local.gravity_e(&earth, &site), earth.gravity_e(&site));
+            let g0 = local.gravity_e(&earth, &site);
+            assert!((g0 - earth.gravity_e(&site)).norm() <= 1e-15 * g0.norm());
+            for k in 0..200 {
+                let u = Vector3::new(
+                    (k as f64).sin(),
+                    (1.3 * k as f64).cos(),
+                    (0.7 * k as f64).sin(),
+                );
+                let x = site + u.normalize() * (LocalGravity::RADIUS_M * (k as f64 / 200.0));
+                let want = earth.gravity_e(&x);
+                let got = local.gravity_e(&earth, &x);
+                assert!(
+                    (got - want).norm() <= 1e-15 * want.norm(),
+                    "{gravity:?} {k}: {}",
+                    (got - want).norm()
+                );
+            }
+            // Beyond the radius it sums the field there, exactly.
+            let far = site + Vector3::new(0.0, 0.0, 2.0 * LocalGravity::RADIUS_M);
+            assert_eq!(local.gravity_e(&earth, &far), earth.gravity_e(&far));
+            // A navigator moving metres between points always gets the field itself.
+            for k in 0..20 {
+                let x = site + Vector3::new(0.3 * k as f64, 0.0, 0.0);
+                assert_eq!(local.gravity_e(&earth, &x), earth.gravity_e(&x));
+            }
+        }
+    }
+
     use super::*;
 
     #[test]

@@ -16,6 +16,10 @@
 //!   it reproduces Somigliana's normal gravity on the ellipsoid to ~1e-11 (the `xval_` tests
 //!   below check it against the closed form).
 //!
+//! The normal field with its gradient is remembered for the last point asked on each thread
+//! (a fixture's reference position is the same at every step of a covariance run); the memo
+//! returns the bits it stored.
+//!
 //! With `W(r, s)`, `s = z/r`, `e = x/r`, `m = ∇s = (k − s e)/r` (k the polar axis):
 //! `g = W_r e + W_s m` and
 //! `G = W_rr e eᵀ + W_rs (e mᵀ + m eᵀ) + W_ss m mᵀ + W_r (I − e eᵀ)/r
@@ -97,9 +101,27 @@ impl GravityModel {
                     -k * (Matrix3::identity() - 3.0 * u * u.transpose()),
                 )
             }
-            GravityModel::Normal => NormalField::new(mu_m3_s2).at(x_e, true),
+            GravityModel::Normal => normal_with_gradient_memo(mu_m3_s2, x_e),
         }
     }
+}
+
+/// The normal field and its gradient at `x_e`, remembered for the last point asked on this
+/// thread: a fixture's reference position is the same at every step of a covariance run, so
+/// the series is summed once (the memo returns the bits it stored, so results are unchanged).
+fn normal_with_gradient_memo(mu_m3_s2: f64, x_e: &Vector3<f64>) -> (Vector3<f64>, Matrix3<f64>) {
+    type Memo = Option<(f64, Vector3<f64>, Vector3<f64>, Matrix3<f64>)>;
+    thread_local! {
+        static LAST: std::cell::Cell<Memo> = const { std::cell::Cell::new(None) };
+    }
+    LAST.with(|last| match last.get() {
+        Some((mu, x, g, gradient)) if mu == mu_m3_s2 && x == *x_e => (g, gradient),
+        _ => {
+            let (g, gradient) = NormalField::new(mu_m3_s2).at(x_e, true);
+            last.set(Some((mu_m3_s2, *x_e, g, gradient)));
+            (g, gradient)
+        }
+    })
 }
 
 /// The WGS-84 normal field's zonal coefficients `A₀ = μ`, `Aₙ = −μ Jₙ aⁿ` (odd ones zero).
@@ -119,14 +141,26 @@ pub fn wgs84_normal_zonal(k: usize) -> f64 {
         * (1.0 - kf + 5.0 * kf * WGS84_J2 / e2)
 }
 
-impl NormalField {
-    fn new(mu_m3_s2: f64) -> Self {
-        let mut a = [0.0; DEGREES + 1];
-        a[0] = mu_m3_s2;
+/// `Jₙ aⁿ` of the normal field's zonal degrees (odd ones zero), computed once.
+fn zonal_scaled() -> &'static [f64; DEGREES + 1] {
+    static Z: std::sync::OnceLock<[f64; DEGREES + 1]> = std::sync::OnceLock::new();
+    Z.get_or_init(|| {
+        let mut z = [0.0; DEGREES + 1];
         let r_ref = super::earth::WGS84_A_M;
         for k in 1..=DEGREES / 2 {
-            let n = 2 * k;
-            a[n] = -mu_m3_s2 * wgs84_normal_zonal(k) * r_ref.powi(n as i32);
+            z[2 * k] = wgs84_normal_zonal(k) * r_ref.powi(2 * k as i32);
+        }
+        z
+    })
+}
+
+impl NormalField {
+    fn new(mu_m3_s2: f64) -> Self {
+        let z = zonal_scaled();
+        let mut a = [0.0; DEGREES + 1];
+        a[0] = mu_m3_s2;
+        for n in (2..=DEGREES).step_by(2) {
+            a[n] = -mu_m3_s2 * z[n];
         }
         Self { a }
     }
@@ -169,10 +203,17 @@ impl NormalField {
         // W and its partial derivatives in r and s, summed from the highest degree down.
         let (mut w_r, mut w_s, mut w_rr, mut w_rs, mut w_ss) = (0.0, 0.0, 0.0, 0.0, 0.0);
         let inv_r = 1.0 / r;
+        let inv_r2 = inv_r * inv_r;
+        // r^−(n+1) for the even n, from the top degree down.
+        let mut inv_r_pow = [0.0; DEGREES / 2 + 1];
+        inv_r_pow[0] = inv_r;
+        for k in 1..inv_r_pow.len() {
+            inv_r_pow[k] = inv_r_pow[k - 1] * inv_r2;
+        }
         for n in (0..DEGREES / 2 + 1).rev().map(|k| 2 * k) {
             let nf = n as f64;
             // Aₙ r^−(n+1)
-            let c = self.a[n] * inv_r.powi(n as i32 + 1);
+            let c = self.a[n] * inv_r_pow[n / 2];
             w_r -= (nf + 1.0) * c * inv_r * p[n];
             w_s += c * dp[n];
             if gradient {

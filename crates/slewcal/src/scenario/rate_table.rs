@@ -180,13 +180,13 @@ impl RateTableSection {
             AttitudeConvention::Ned => rpy_deg_to_matrix(&self.initial_rpy_deg),
             AttitudeConvention::Psins => psins_attitude_to_ned(pitch, roll, yaw),
         };
-        BodySequence {
-            c_site_to_e: site.c_ned_to_ecef(),
+        BodySequence::new(
+            site.c_ned_to_ecef(),
             c0_p_to_site,
             rotations,
-            smoothing_s: self.smoothing_s,
+            self.smoothing_s,
             earth,
-        }
+        )
     }
 
     /// The fastest of the table's measurement rates: ZUPTs, attitude and position fixes (Hz).
@@ -424,7 +424,7 @@ mod tests {
         let (site, earth) = site_and_earth(&Scenario::default());
         let seq = section.sequence(&site, earth);
         let (want, _) = psins_19_position();
-        for (a, b) in seq.rotations.iter().zip(&want) {
+        for (a, b) in seq.rotations().iter().zip(&want) {
             assert!((a.start_s - b.start_s).abs() < 1e-9);
             assert!((a.axis_p.into_inner() - b.axis_p.into_inner()).norm() < 1e-15);
             assert!((a.angle_rad - b.angle_rad).abs() < 1e-15);
@@ -437,7 +437,7 @@ mod tests {
         let rows: Vec<&str> = section.rotations.iter().map(|r| r.axis.as_str()).collect();
         assert_eq!(rows.join(" "), axes);
         let mut start = 70.0;
-        for (k, (row, rot)) in section.rotations.iter().zip(&seq.rotations).enumerate() {
+        for (k, (row, rot)) in section.rotations.iter().zip(seq.rotations()).enumerate() {
             assert_eq!((row.angle_deg, row.duration_s), (90.0, 9.0), "row {k}");
             assert!(
                 (rot.start_s - start).abs() < 1e-9,

@@ -14,7 +14,7 @@ use crate::model::earth::SiteGravity;
 use crate::model::instrument::ErrorModel;
 use crate::model::state::{StateLayout, NAV_DIM};
 use crate::sim::consistency::{estimate_consistency, Consistency};
-use crate::sim::estimate::Estimate;
+use crate::sim::estimate::{Estimate, PassPrior};
 use crate::sim::recorded::{
     read_fixes_csv, read_imu_csv, DataError, ImuFormat, ImuReadOptions, ImuReadReport, RecordedData,
 };
@@ -195,6 +195,11 @@ pub struct EstimateReport {
     /// Passes over the record ([`crate::sim::estimate::estimate_passes`]).
     #[serde(default = "one")]
     pub passes: usize,
+    /// What the passes after the first did with the prior's mean: `once` (counted once, the
+    /// Bayesian estimate) or `each` (each pass restarts from the prior about the last
+    /// estimate, PSINS's).
+    #[serde(default)]
+    pub pass_prior: PassPrior,
     pub steps: usize,
     /// The largest gap in the IMU samples that was accepted (s; 0: none).
     pub max_gap_s: f64,
@@ -270,6 +275,8 @@ pub struct EstimateSource {
     pub static_source: String,
     /// Passes over the record.
     pub passes: usize,
+    /// What the later passes do with the prior's mean.
+    pub pass_prior: PassPrior,
     /// The longest gap accepted ([`ImuReadOptions::max_gap_s`], s).
     pub max_gap_s: f64,
     /// What reading the IMU file found.
@@ -329,6 +336,7 @@ impl EstimateReport {
             fixes: est.n_fixes,
             zupts: data.zupts.len(),
             passes: source.passes,
+            pass_prior: source.pass_prior,
             steps: est.n_steps,
             max_gap_s: source.max_gap_s,
             gaps_bridged: source.read.gaps_bridged,

@@ -22,7 +22,7 @@ use crate::filter::{CalibrationRecord, System};
 use crate::maneuver::AttitudeProfile;
 use crate::mission::{CovectorForm, Flight, MissionRun};
 use crate::sim::consistency::{chi2_mean_interval, Z_995, Z_9995};
-use crate::sim::estimate::estimate_passes;
+use crate::sim::estimate::{estimate_passes, EstimateOptions, PassPrior};
 use crate::sim::impact::navigated_impact;
 use crate::sim::recorded::ImuFormat;
 use crate::sim::sensor::{draw_truth, run_rng, simulate, SimOptions};
@@ -59,6 +59,10 @@ pub struct MonteCarloSetup<'a> {
     /// The covariance-only calibration of `profile`.
     pub record: &'a CalibrationRecord,
     pub duration_s: f64,
+    /// The longest covariance step of each run's estimate
+    /// ([`crate::sim::estimate::EstimateOptions::covariance_step_s`]; the scenario's
+    /// `calibration.step_s`).
+    pub covariance_step_s: f64,
     pub sim: SimOptions,
     /// The solved flight and the missions flown on it (empty: no mission is flown).
     pub flight: Option<&'a Flight>,
@@ -76,6 +80,8 @@ pub struct MonteCarloConfig {
     pub flight_step_s: f64,
     /// Passes of each run's estimate ([`crate::sim::estimate::estimate_passes`]).
     pub passes: usize,
+    /// What the later passes do with the prior's mean.
+    pub pass_prior: PassPrior,
 }
 
 impl Default for MonteCarloConfig {
@@ -86,6 +92,7 @@ impl Default for MonteCarloConfig {
             missions: true,
             flight_step_s: 0.05,
             passes: 1,
+            pass_prior: PassPrior::Once,
         }
     }
 }
@@ -244,7 +251,9 @@ pub fn run_montecarlo(
             profile,
             &data,
             Some(&truth.as_slice()[..crate::model::state::NAV_DIM]),
-            config.passes,
+            EstimateOptions::passes(config.passes)
+                .with_pass_prior(config.pass_prior)
+                .with_covariance_step_s(setup.covariance_step_s),
         )
         .map_err(|source| MonteCarloError::Estimate { run: k, source })?;
         let mut error = DVector::zeros(n);

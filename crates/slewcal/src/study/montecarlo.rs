@@ -39,6 +39,7 @@ pub fn run_montecarlo(
         profile: prepared.profile.as_ref(),
         record: &prepared.record,
         duration_s: scenario.calibration.duration_s,
+        covariance_step_s: scenario.calibration.step_s,
         sim: scenario.sim_options(),
         flight: flight.as_ref(),
         missions: &missions,

@@ -249,7 +249,9 @@ pub fn estimate_calibration_with_progress(
         prepared.profile.as_ref(),
         data,
         None,
-        source.passes,
+        crate::sim::estimate::EstimateOptions::passes(source.passes)
+            .with_pass_prior(source.pass_prior)
+            .with_covariance_step_s(scenario.calibration.step_s),
         on_unit,
     )
     .map_err(|e| match e {
@@ -320,6 +322,7 @@ mod tests {
             fixes_file: "fixes.csv".into(),
             static_source: String::new(),
             passes,
+            pass_prior: crate::sim::estimate::PassPrior::Once,
             max_gap_s: 0.0,
             read: ImuReadReport {
                 median_interval_s: 0.01,

@@ -31,6 +31,7 @@ mod xval_mission_flight;
 mod xval_montecarlo;
 mod xval_observability;
 mod xval_orient;
+mod xval_psins_accuracy;
 mod xval_rate_table;
 mod xval_replay;
 mod xval_step_transition;

@@ -19,6 +19,7 @@ fn baseball_stitch_seed_2005() -> &'static MonteCarloReport {
             missions: true,
             flight_step_s: 0.05,
             passes: 1,
+            pass_prior: slewcal::sim::estimate::PassPrior::Once,
         };
         assert_eq!(
             config.flight_step_s,
@@ -106,10 +107,11 @@ fn xval_montecarlo_baseball_stitch_is_consistent() {
 /// Monte Carlo": mean NEES, the RMS/σ range, mean NIS, the missions' σ and sample miss), to
 /// 1e-6 relative, with every state's sample RMS and predicted 1σ.
 ///
-/// Recorded on the embedded default with WGS-84 normal gravity, at the commit that makes it the
-/// default (`slewcal montecarlo --calibration baseball_stitch --runs 50 --seed 2005 --json`,
-/// release build; the earlier point-mass records, mean NEES 25.2406 and 25.2808, are named in
-/// the file), in `tests/fixtures/montecarlo_baseball_stitch_seed_2005.json`. They are the program's own
+/// Recorded on the embedded default with WGS-84 normal gravity, at the commit that steps each
+/// run's estimate covariance at `calibration.step_s` (issue 23; `slewcal montecarlo
+/// --calibration baseball_stitch --runs 50 --seed 2005 --json`; the earlier records, mean NEES
+/// 25.2334 under normal gravity and 25.2406 and 25.2808 under point mass, are named in the
+/// file), in `tests/fixtures/montecarlo_baseball_stitch_seed_2005.json`. They are the program's own
 /// output; what checks them independently is the consistency test above (NEES in its χ²
 /// interval, every RMS/σ within its sampling band). The predicted mission σ are also the
 /// study's for the baseball stitch (pinned in `regress_default_study`); the README rounds all
@@ -217,6 +219,7 @@ fn prop_montecarlo_is_the_same_on_one_and_two_threads() {
         missions: true,
         flight_step_s: 0.05,
         passes: 1,
+        pass_prior: slewcal::sim::estimate::PassPrior::Once,
     };
     let run = |threads: usize| {
         rayon::ThreadPoolBuilder::new()
@@ -253,6 +256,7 @@ fn xval_montecarlo_improved_optimal_slew_increments_is_consistent() {
         missions: false,
         flight_step_s: 0.05,
         passes: 1,
+        pass_prior: slewcal::sim::estimate::PassPrior::Once,
     };
     let r = run_montecarlo(
         &scenario,

@@ -121,7 +121,7 @@ fn xval_rate_table_without_noise_is_the_information_form() {
 /// and its static intervals: every injected value within 3σ, in one pass and in two.
 #[test]
 fn xval_rate_table_recovers_psins_injected_errors() {
-    use slewcal::sim::estimate::estimate_passes;
+    use slewcal::sim::estimate::{estimate_passes, EstimateOptions};
     use slewcal::sim::files::injected_errors_from_toml;
     use slewcal::sim::recorded::ImuFormat;
     use slewcal::sim::sensor::{run_rng, simulate};
@@ -158,7 +158,9 @@ fn xval_rate_table_recovers_psins_injected_errors() {
     assert_eq!(data.zupts.len(), 3974);
     let names = system.model.layout().state_names();
     for passes in [1, 2] {
-        let est = estimate_passes(&system, &*profile, &data, None, passes).unwrap();
+        let options =
+            EstimateOptions::passes(passes).with_covariance_step_s(scenario.calibration.step_s);
+        let est = estimate_passes(&system, &*profile, &data, None, options).unwrap();
         let mut worst = (0.0, 0);
         for i in system.model.layout().instrument_range() {
             let r = ((est.theta[i] - theta[i]) / est.p_final[(i, i)].sqrt()).abs();
@@ -191,6 +193,7 @@ fn xval_rate_table_montecarlo_is_consistent() {
         seed: 12,
         missions: false,
         passes: 1,
+        pass_prior: slewcal::sim::estimate::PassPrior::Once,
         ..MonteCarloConfig::default()
     };
     let r = run_montecarlo(
@@ -204,6 +207,44 @@ fn xval_rate_table_montecarlo_is_consistent() {
     let [lo, hi] = r.nees.interval_999;
     println!(
         "rate table Monte Carlo: NEES mean {:.2} (dof {}), 99.9% [{lo:.2}, {hi:.2}], NIS {:.3}",
+        r.nees.instrument_mean, r.nees.dof, r.nis_mean
+    );
+    assert_eq!(r.nees.dof, 31);
+    assert!(r.nees.instrument_mean > lo && r.nees.instrument_mean < hi);
+    assert!((r.nis_mean - 3.0).abs() < 0.2, "NIS {}", r.nis_mean);
+}
+
+/// The same Monte Carlo estimated as PSINS does (issue 23): three passes, each restarting from
+/// the prior about the last estimate (`--pass-prior each`). Counting P₀ at every pass makes P
+/// slightly optimistic for weakly observed states in principle; on PSINS's 19 positions every
+/// state is observed far beyond its prior, and the mean NEES of the 31 instrument states stays
+/// in its χ² 99 % interval (31.06 in [25.46, 37.17] when recorded, 12 runs of seed 12; the
+/// test profile takes about 15 s).
+#[test]
+fn xval_rate_table_montecarlo_three_passes_each_is_consistent() {
+    use slewcal::sim::estimate::PassPrior;
+    use slewcal::sim::montecarlo::MonteCarloConfig;
+    use slewcal::study::montecarlo::run_montecarlo;
+    let config = MonteCarloConfig {
+        runs: 12,
+        seed: 12,
+        missions: false,
+        passes: 3,
+        pass_prior: PassPrior::Each,
+        ..MonteCarloConfig::default()
+    };
+    let r = run_montecarlo(
+        &example(),
+        "table_sequence",
+        None,
+        &config,
+        &slewcal::progress::go_on,
+    )
+    .unwrap();
+    let [lo, hi] = r.nees.interval_99;
+    println!(
+        "rate table Monte Carlo, 3 passes each: NEES mean {:.2} (dof {}), 99% [{lo:.2}, {hi:.2}], \
+         NIS {:.3}",
         r.nees.instrument_mean, r.nees.dof, r.nis_mean
     );
     assert_eq!(r.nees.dof, 31);

@@ -77,7 +77,7 @@ pub use table_terms::{
 pub use terms::{catalogue, term, Bias, Misalignment, NonOrthogonality, ScaleFactor, THESIS_TERMS};
 
 use crate::model::state::{nav, BlockDecl, StateLayout, AXES};
-use nalgebra::{DMatrix, DVector, Matrix3, Vector3};
+use nalgebra::{DMatrix, DVector, Matrix3, Matrix3x6, Vector3};
 use std::fmt::Debug;
 use std::ops::Range;
 
@@ -176,6 +176,20 @@ pub trait ErrorTerm: Debug + Send + Sync {
         self.jacobian_into(input, cols);
         cols
     }
+    /// The reading error it makes, `S(u) θ` with `theta` its own states: the columns summed
+    /// (a term whose sensitivity costs more than its error may write the error directly; the
+    /// compensation of every sample evaluates the terms not affine in their input).
+    fn reading_error(&self, input: &SensorInput, theta: &[f64]) -> Vector3<f64> {
+        if self.dim() == 3 {
+            return self.sensitivity(input) * Vector3::new(theta[0], theta[1], theta[2]);
+        }
+        let mut buf = [Vector3::zeros(); MAX_TERM_DIM];
+        self.columns(input, &mut buf)
+            .iter()
+            .zip(theta)
+            .map(|(c, th)| c * *th)
+            .sum()
+    }
     /// `∂δ/∂θ` of a three-state term as one matrix (a term may override it with fewer
     /// operations). Panics for a term of another size: callers branch on [`ErrorTerm::dim`].
     fn sensitivity(&self, input: &SensorInput) -> Matrix3<f64> {
@@ -250,6 +264,36 @@ pub trait ErrorTerm: Debug + Send + Sync {
         acc: &mut Vector3<f64>,
     ) {
         *acc += self.sensitivity(input).tr_mul(mu);
+    }
+    /// `∂δ/∂(ω, f)` of this term's reading error `δ = S(u) θ` at the input `u`, for its states'
+    /// values `theta` (`theta.len() == dim()`): 3 × 6, the columns ω then f (ω̇ held fixed).
+    /// What the estimator's compensated-input map needs for a term that is not affine in its
+    /// input. The default is the central difference over ±1e-3 (1 + |u_k|), exact for a term of
+    /// at most second degree in ω and f (all of this crate's); a term may give it in closed
+    /// form (checked against the default by `closed_form_input_jacobians_match_the_difference`).
+    fn input_jacobian(&self, input: &SensorInput, theta: &[f64]) -> Matrix3x6<f64> {
+        let error = |v: &SensorInput| -> Vector3<f64> {
+            let mut buf = [Vector3::zeros(); MAX_TERM_DIM];
+            self.columns(v, &mut buf)
+                .iter()
+                .zip(theta)
+                .map(|(c, th)| c * *th)
+                .sum()
+        };
+        let mut j = Matrix3x6::zeros();
+        for k in 0..6 {
+            let x = if k < 3 {
+                input.omega_ip_p[k]
+            } else {
+                input.f_p[k - 3]
+            };
+            let h = 1e-3 * (1.0 + x.abs());
+            j.set_column(
+                k,
+                &((error(&input.moved(k, h)) - error(&input.moved(k, -h))) / (2.0 * h)),
+            );
+        }
+        j
     }
     /// `out[k] += (∂δ/∂θ_k) · μ` for a term of any size (`out.len() == dim()`).
     fn add_transpose_product_into(&self, mu: &Vector3<f64>, input: &SensorInput, out: &mut [f64]) {
@@ -525,6 +569,19 @@ impl ErrorModel {
             .sum()
     }
 
+    /// `∂δ_k/∂(ω, f)` of term `k`'s reading error at `input` for the instrument values in
+    /// `theta` (full state vector): [`ErrorTerm::input_jacobian`].
+    pub fn term_input_jacobian(
+        &self,
+        k: usize,
+        input: &SensorInput,
+        theta: &DVector<f64>,
+    ) -> Matrix3x6<f64> {
+        let t = &self.terms[k];
+        t.term
+            .input_jacobian(input, &theta.as_slice()[t.range.clone()])
+    }
+
     /// The part of its triad's reading error that term `k` (of [`ErrorModel::terms`]) makes:
     /// `S_k(u) θ_k`.
     pub fn term_reading_error(
@@ -534,17 +591,8 @@ impl ErrorModel {
         theta: &DVector<f64>,
     ) -> Vector3<f64> {
         let t = &self.terms[k];
-        if t.term.dim() == 3 {
-            t.term.sensitivity(input) * theta.fixed_rows::<3>(t.range.start)
-        } else {
-            let mut buf = [Vector3::zeros(); MAX_TERM_DIM];
-            t.term
-                .columns(input, &mut buf)
-                .iter()
-                .zip(theta.rows(t.range.start, t.range.len()).iter())
-                .map(|(c, th)| c * *th)
-                .sum()
-        }
+        t.term
+            .reading_error(input, &theta.as_slice()[t.range.clone()])
     }
 }
 
@@ -571,6 +619,36 @@ mod tests {
                 "{}",
                 t.kind()
             );
+        }
+    }
+
+    /// Every term's reading error is its sensitivity's columns times its states (the terms
+    /// that write the error directly agree with their Jacobian), to 1e-15 of the largest
+    /// column, at inputs with ω̇.
+    #[test]
+    fn prop_reading_error_is_the_columns_times_the_states() {
+        for term in super::terms::catalogue() {
+            for k in 0..20 {
+                let x = k as f64;
+                let mut input = SensorInput::new(
+                    Vector3::new((0.3 * x).sin(), (0.7 * x).cos(), 0.2 * x - 1.0),
+                    Vector3::new(2.0 * (1.1 * x).cos(), -9.8 + 0.1 * x, (0.5 * x).sin()),
+                );
+                input.omega_dot_ip_p = Vector3::new(0.1 * x, -(0.4 * x).sin(), 0.3);
+                let theta: Vec<f64> = (0..term.dim())
+                    .map(|i| 1e-3 * (i as f64 + 1.0 - x))
+                    .collect();
+                let mut buf = [Vector3::zeros(); MAX_TERM_DIM];
+                let cols = term.columns(&input, &mut buf);
+                let want: Vector3<f64> = cols.iter().zip(&theta).map(|(c, t)| c * *t).sum();
+                let scale = cols.iter().map(|c| c.norm()).fold(1.0, f64::max) * 1e-3 * 25.0;
+                let got = term.reading_error(&input, &theta);
+                assert!(
+                    (got - want).norm() <= 1e-15 * scale,
+                    "{:?} {k}: {got} vs {want}",
+                    term.kind()
+                );
+            }
         }
     }
 

@@ -21,7 +21,7 @@
 
 use super::{DisplayUnit, ErrorTerm, PriorDecl, SensorInput, Triad};
 use crate::model::notation::skew;
-use nalgebra::Vector3;
+use nalgebra::{Matrix3x6, Vector3};
 
 /// The terms of PSINS's 19-position systematic calibration, in its state order (`eb, db, dKg,
 /// dKa, Ka2, rx ry, tGA`).
@@ -168,6 +168,22 @@ impl ErrorTerm for AccelQuadratic {
             o[k] = input.f_p[k] * input.f_p[k];
         }
     }
+    fn reading_error(&self, input: &SensorInput, theta: &[f64]) -> Vector3<f64> {
+        let f = &input.f_p;
+        Vector3::new(
+            theta[0] * f[0] * f[0],
+            theta[1] * f[1] * f[1],
+            theta[2] * f[2] * f[2],
+        )
+    }
+    /// `∂(K2_i f_i²)/∂f_i = 2 K2_i f_i`.
+    fn input_jacobian(&self, input: &SensorInput, theta: &[f64]) -> Matrix3x6<f64> {
+        let mut j = Matrix3x6::zeros();
+        for i in 0..3 {
+            j[(i, 3 + i)] = 2.0 * theta[i] * input.f_p[i];
+        }
+        j
+    }
     fn prior(&self) -> PriorDecl {
         PriorDecl {
             key: "accel_quadratic_s2_m",
@@ -212,6 +228,31 @@ impl ErrorTerm for AccelLeverArm {
     fn reads_angular_acceleration(&self) -> bool {
         true
     }
+    /// `δ_a = e_aᵀ(ω̇ × r_a + ω (ω·r_a) − r_a |ω|²)` for a = x, y (`[ω×]² r = ω (ω·r) − r |ω|²`).
+    fn reading_error(&self, input: &SensorInput, theta: &[f64]) -> Vector3<f64> {
+        let (w, w_dot) = (&input.omega_ip_p, &input.omega_dot_ip_p);
+        let w2 = w.norm_squared();
+        let row = |a: usize| {
+            let r = Vector3::new(theta[3 * a], theta[3 * a + 1], theta[3 * a + 2]);
+            w_dot.cross(&r)[a] + w[a] * w.dot(&r) - r[a] * w2
+        };
+        Vector3::new(row(0), row(1), 0.0)
+    }
+    /// Of `δ_i = e_iᵀ([ω̇×] + [ω×]²) r_i` (ω̇ held): `[ω×]² r = ω (ω·r) − r |ω|²`, so
+    /// `∂/∂ω = e_iᵀ((ω·r) I + ω rᵀ − 2 r ωᵀ)`; nothing in f.
+    fn input_jacobian(&self, input: &SensorInput, theta: &[f64]) -> Matrix3x6<f64> {
+        let w = &input.omega_ip_p;
+        let mut j = Matrix3x6::zeros();
+        for row in 0..2 {
+            let r = Vector3::new(theta[3 * row], theta[3 * row + 1], theta[3 * row + 2]);
+            let d = w.dot(&r) * nalgebra::Matrix3::identity() + w * r.transpose()
+                - 2.0 * r * w.transpose();
+            for c in 0..3 {
+                j[(row, c)] = d[(row, c)];
+            }
+        }
+        j
+    }
     fn prior(&self) -> PriorDecl {
         PriorDecl {
             key: "accel_lever_arm_m",
@@ -247,6 +288,18 @@ impl ErrorTerm for GyroAccelTimeOffset {
     fn jacobian_into(&self, input: &SensorInput, out: &mut [Vector3<f64>]) {
         out[0] = input.omega_ip_p.cross(&input.f_p);
     }
+    fn reading_error(&self, input: &SensorInput, theta: &[f64]) -> Vector3<f64> {
+        input.omega_ip_p.cross(&input.f_p) * theta[0]
+    }
+    /// Of `δ = τ ω × f`: `∂/∂ω = −τ [f×]`, `∂/∂f = τ [ω×]`.
+    fn input_jacobian(&self, input: &SensorInput, theta: &[f64]) -> Matrix3x6<f64> {
+        let mut j = Matrix3x6::zeros();
+        j.fixed_view_mut::<3, 3>(0, 0)
+            .copy_from(&(-theta[0] * skew(&input.f_p)));
+        j.fixed_view_mut::<3, 3>(0, 3)
+            .copy_from(&(theta[0] * skew(&input.omega_ip_p)));
+        j
+    }
     fn prior(&self) -> PriorDecl {
         PriorDecl {
             key: "gyro_accel_time_offset_s",
@@ -277,6 +330,14 @@ impl ErrorTerm for GyroGSensitivity {
     }
     fn jacobian_into(&self, input: &SensorInput, out: &mut [Vector3<f64>]) {
         matrix_columns(&FULL, &input.f_p, out);
+    }
+    /// Of `δω = G f`: `∂/∂f = G` (its states `_ij` in column order), nothing in ω.
+    fn input_jacobian(&self, _input: &SensorInput, theta: &[f64]) -> Matrix3x6<f64> {
+        let mut j = Matrix3x6::zeros();
+        for (k, &(i, c)) in FULL.iter().enumerate() {
+            j[(i, 3 + c)] = theta[k];
+        }
+        j
     }
     fn prior(&self) -> PriorDecl {
         PriorDecl {
@@ -364,5 +425,42 @@ mod tests {
         assert_eq!(AccelLeverArm.display_unit(5).name, "cm");
         assert_eq!(GyroAccelTimeOffset.display_unit(0).name, "ms");
         assert_eq!(AccelQuadratic.display_unit(0).name, "µg/g²");
+    }
+
+    /// Each closed-form `input_jacobian` against a central difference of the term's reading
+    /// error written here (`Σ_k columns_k(u) θ_k` at u ± h), at a rotating, accelerating input.
+    #[test]
+    fn closed_form_input_jacobians_match_the_difference() {
+        let u = SensorInput {
+            omega_ip_p: Vector3::new(0.7, -1.3, 0.4),
+            f_p: Vector3::new(-3.1, 9.7, 1.2),
+            omega_dot_ip_p: Vector3::new(2.0, 0.5, -1.1),
+        };
+        let terms: [&dyn ErrorTerm; 4] = [
+            &AccelQuadratic,
+            &AccelLeverArm,
+            &GyroAccelTimeOffset,
+            &GyroGSensitivity,
+        ];
+        for t in terms {
+            let theta: Vec<f64> = (0..t.dim())
+                .map(|k| 0.01 * (1.0 + k as f64).sin())
+                .collect();
+            let error = |v: &SensorInput| -> Vector3<f64> {
+                let mut buf = [Vector3::zeros(); super::super::MAX_TERM_DIM];
+                t.columns(v, &mut buf)
+                    .iter()
+                    .zip(&theta)
+                    .map(|(c, th)| c * *th)
+                    .sum()
+            };
+            let got = t.input_jacobian(&u, &theta);
+            for k in 0..6 {
+                let h = 1e-4;
+                let num = (error(&u.moved(k, h)) - error(&u.moved(k, -h))) / (2.0 * h);
+                let err = (num - got.column(k)).norm();
+                assert!(err < 1e-9, "{} column {k}: {err:e}", t.block_name());
+            }
+        }
     }
 }

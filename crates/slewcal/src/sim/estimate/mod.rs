@@ -41,22 +41,35 @@
 //! Joseph update, then the closed-loop reset: `x̂ ← x̂ − δx̂`, `v̂ ← v̂ − δv̂`,
 //! `Ĉ ← exp([φ̂×]) Ĉ`, `θ̂ ← θ̂ + ε̂`. The predicted 1σ is the filter's own P.
 //!
-//! **Passes.** With `passes = N > 1` ([`estimate_passes`]) the record is run N times, so that
-//! errors too large for one linearization converge (as PSINS iterates its systematic
-//! calibration). The first pass is the closed-loop filter above. Every later pass is an
-//! iterated filter about the previous pass's θ̂ₖ₋₁: the readings are compensated with θ̂ₖ₋₁
+//! **Passes.** With `passes = N > 1` ([`estimate_passes`], [`EstimateOptions`]) the record is run N
+//! times, so that errors too large for one linearization converge (as PSINS iterates its
+//! systematic calibration). The first pass is the closed-loop filter above. Every later pass is
+//! an iterated filter about the previous pass's θ̂ₖ₋₁: the readings are compensated with θ̂ₖ₋₁
 //! throughout (the linearization point stays), and the filter carries the instrument estimate
 //! `ε̂ = θ − θ̂ₖ₋₁` as a mean, predicting the navigation error it causes over each interval,
 //! `δx̂⁻ = Φ_ni ε̂` (the navigation is reset at every update, so nothing else carries over);
 //! at an update the innovation is `z − H δx̂⁻`. The pass runs with its prior re-centred on
-//! θ̂ₖ₋₁ (`ε̂₀ = 0`), so that the navigation is never moved by the prior's mean alone, and the
-//! prior's pull is shifted back at the end: in the linear model every state's estimate moves
-//! with the prior mean by `Cov(x, θ | data) P₀,θθ⁻¹`, so `θ̂ₖ = θ̂ₖ₋₁ + ε̂ − P_θθ P₀,θθ⁻¹ θ̂ₖ₋₁`
-//! (and the navigation likewise), the estimate of the prior N(0, P₀) counted once. (Keeping
-//! the prior at its own centre instead, `ε̂₀ = −θ̂ₖ₋₁`, moves the navigation by `Φ_ni ε̂₀` at
-//! the first updates, as far as one pass did, and leaves the same nonlinearity: NEES 26.3
-//! instead of 24.8 in the case above after three passes.) The last pass's P is the
-//! estimate's.
+//! θ̂ₖ₋₁ (`ε̂₀ = 0`), so that the navigation is never moved by the prior's mean alone. What
+//! happens to the prior's mean then is [`PassPrior`]:
+//!
+//! * `once` (the default): the prior's pull is shifted back at the end. In the linear model
+//!   every state's estimate moves with the prior mean by `Cov(x, θ | data) P₀,θθ⁻¹`, so
+//!   `θ̂ₖ = θ̂ₖ₋₁ + ε̂ − P_θθ P₀,θθ⁻¹ θ̂ₖ₋₁` (and the navigation likewise): the estimate of the
+//!   prior N(0, P₀) counted once, the Bayesian (MAP) estimate, which keeps the prior's pull on
+//!   what the data observe weakly. (Keeping the prior at its own centre instead, `ε̂₀ = −θ̂ₖ₋₁`,
+//!   moves the navigation by `Φ_ni ε̂₀` at the first updates, as far as one pass did, and
+//!   leaves the same nonlinearity: NEES 26.3 instead of 24.8 in the case above after three
+//!   passes.)
+//! * `each`: no shift. Each pass restarts from N(θ̂ₖ₋₁, P₀), as PSINS's `sysclbt` passes do, so
+//!   the passes converge to where the data alone put the estimate (the prior only damps each
+//!   step): on a noise-free record, to the injected errors, however weakly a direction is
+//!   observed. On PSINS's noise-free 19-position record three passes leave every state within
+//!   0.15 of PSINS's own residual, where `once` leaves the gyro biases 16–24 % of their prior
+//!   from the truth (`xval_psins_accuracy`).
+//!
+//! The last pass's P is the estimate's. With `each`, P is the posterior of a prior the data
+//! have moved, so it is slightly optimistic for weakly observed states (P₀ counted at every
+//! pass): the Monte Carlo tests show how much.
 //!
 //! **Progress.** [`estimate_passes_with_progress`] tells its callback after every measurement
 //! update (a position fix or a zero-velocity update) of every pass, [`estimate_units`] of them,
@@ -71,6 +84,7 @@
 use crate::filter::update::symmetrize;
 use crate::filter::{CovarianceLoop, FilterError, NoObserver, System};
 use crate::maneuver::AttitudeProfile;
+use crate::model::earth::LocalGravity;
 use crate::model::kinematics::NavState;
 use crate::model::measurement::{Measurement, PositionFix, ZeroVelocity};
 use crate::model::state::{nav, NAV_DIM};
@@ -82,7 +96,7 @@ mod readings;
 mod strapdown;
 
 pub use readings::{Readings, STENCIL};
-pub use strapdown::{compensate, displaced, strapdown_step, Compensation, StepMid};
+pub use strapdown::{compensate, displaced, strapdown_step, Compensation, StepPoint, StepResult};
 
 /// Why an estimate failed.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -296,8 +310,19 @@ pub fn navigate_recorded(
     let mut walk = GridWalk::new(&readings, &breaks, &[]);
     let comp = Compensation::new(&system.model, theta);
     let mut marks = Vec::new();
+    let mut gravity = LocalGravity::default();
     while let Some(step) = walk.step(&mut marks) {
-        s = strapdown_step(system, &readings, &comp, &s, step.a, step.b, step.at).0;
+        s = strapdown_step(
+            system,
+            &readings,
+            &comp,
+            &mut gravity,
+            &s,
+            step.a,
+            step.b,
+            step.at,
+        )
+        .next;
         for mark in &marks {
             if let Mark::Jump(d) = mark {
                 s.q_p_to_e *= jump_quaternion(d);
@@ -312,6 +337,59 @@ pub fn navigate_recorded(
 
 fn jump_quaternion(d: &Matrix3<f64>) -> UnitQuaternion<f64> {
     UnitQuaternion::from_rotation_matrix(&Rotation3::from_matrix_unchecked(*d))
+}
+
+/// The sample intervals gathered into one covariance step ([`EstimateOptions::covariance_step_s`]):
+/// their span, and the midpoint and end of each, so that the step's kinematics are those at
+/// the middle of its span (an odd count: the middle interval's midpoint; an even count: the
+/// end of the interval before the middle).
+struct CovarianceWindow {
+    max_s: f64,
+    a: f64,
+    b: f64,
+    points: Vec<(StepPoint, StepPoint)>,
+}
+
+impl CovarianceWindow {
+    fn new(max_s: f64) -> Self {
+        Self {
+            max_s,
+            a: 0.0,
+            b: 0.0,
+            points: Vec::new(),
+        }
+    }
+
+    /// Add the strapdown step `[a, b]`.
+    fn push(&mut self, a: f64, b: f64, step: &StepResult) {
+        if self.points.is_empty() {
+            self.a = a;
+        }
+        self.b = b;
+        self.points.push((step.mid, step.end));
+    }
+
+    /// Whether another interval of the length of the last would exceed the longest step.
+    fn full(&self) -> bool {
+        let n = self.points.len() as f64;
+        let span = self.b - self.a;
+        span * (n + 1.0) / n > self.max_s * (1.0 + 1e-9)
+    }
+
+    /// Propagate the covariance over the gathered intervals as one step (nothing if none).
+    fn flush(&mut self, system: &System, comp: &Compensation<'_>, run: &mut CovarianceLoop) {
+        let n = self.points.len();
+        if n == 0 {
+            return;
+        }
+        let point = if n % 2 == 1 {
+            &self.points[n / 2].0
+        } else {
+            &self.points[n / 2 - 1].1
+        };
+        run.step(system, &point.kinematics(comp), self.b - self.a);
+        self.points.clear();
+    }
 }
 
 /// One recorded reference as the filter met it, before its update.
@@ -356,6 +434,77 @@ pub struct Estimate {
     pub innovations: Vec<FixInnovation>,
 }
 
+/// What the later passes of an iterated estimate do with the prior's mean (module doc).
+#[derive(
+    Debug,
+    Clone,
+    Copy,
+    PartialEq,
+    Eq,
+    Default,
+    serde::Serialize,
+    serde::Deserialize,
+    schemars::JsonSchema,
+)]
+#[serde(rename_all = "snake_case")]
+pub enum PassPrior {
+    /// The prior N(0, P₀) counted once: the passes converge to the Bayesian (MAP) estimate.
+    #[default]
+    Once,
+    /// Each pass restarts from N(θ̂ₖ₋₁, P₀) (PSINS's `sysclbt`): the passes converge to the
+    /// data's own fit.
+    Each,
+}
+
+impl PassPrior {
+    /// Its name (`once`, `each`).
+    pub fn as_str(&self) -> &'static str {
+        match self {
+            PassPrior::Once => "once",
+            PassPrior::Each => "each",
+        }
+    }
+}
+
+/// How an estimate runs: its passes over the record, what the later ones do with the prior
+/// (module doc), and the covariance's step.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct EstimateOptions {
+    /// Passes over the record, at least one (0 counts as 1).
+    pub passes: usize,
+    pub pass_prior: PassPrior,
+    /// The longest step of the covariance propagation (s): consecutive sample intervals are
+    /// joined into one step of Φ and Q, evaluated at its midpoint, up to this length, never
+    /// across a measurement or a break of the profile. The scenario's `calibration.step_s`
+    /// makes it the covariance analysis's step; 0: one step per sample interval. (The
+    /// navigation is integrated sample interval by sample interval either way.)
+    pub covariance_step_s: f64,
+}
+
+impl EstimateOptions {
+    /// `passes` passes with the prior counted once, one covariance step per sample interval.
+    pub fn passes(passes: usize) -> Self {
+        Self {
+            passes,
+            pass_prior: PassPrior::Once,
+            covariance_step_s: 0.0,
+        }
+    }
+
+    /// With the later passes' prior `pass_prior`.
+    pub fn with_pass_prior(self, pass_prior: PassPrior) -> Self {
+        Self { pass_prior, ..self }
+    }
+
+    /// With covariance steps of up to `covariance_step_s`.
+    pub fn with_covariance_step_s(self, covariance_step_s: f64) -> Self {
+        Self {
+            covariance_step_s,
+            ..self
+        }
+    }
+}
+
 /// Estimate the instrument errors from recorded data in one pass (see [`estimate_passes`]).
 pub fn estimate(
     system: &System,
@@ -363,21 +512,27 @@ pub fn estimate(
     data: &RecordedData,
     initial_error: Option<&[f64]>,
 ) -> Result<Estimate, EstimateError> {
-    estimate_passes(system, profile, data, initial_error, 1)
+    estimate_passes(
+        system,
+        profile,
+        data,
+        initial_error,
+        EstimateOptions::passes(1),
+    )
 }
 
-/// Estimate the instrument errors from recorded data, in `passes` passes (at least one; see
-/// the module doc). The navigation of every pass starts at the nominal state of the scenario
-/// (fixture and `profile`) at the first sample time, displaced by `initial_error` (δx, δv, φ;
-/// nine values) when given, with the prior covariance of the system's model.
+/// Estimate the instrument errors from recorded data, in `options.passes` passes (at least
+/// one; see the module doc). The navigation of every pass starts at the nominal state of the
+/// scenario (fixture and `profile`) at the first sample time, displaced by `initial_error`
+/// (δx, δv, φ; nine values) when given, with the prior covariance of the system's model.
 pub fn estimate_passes(
     system: &System,
     profile: &dyn AttitudeProfile,
     data: &RecordedData,
     initial_error: Option<&[f64]>,
-    passes: usize,
+    options: EstimateOptions,
 ) -> Result<Estimate, EstimateError> {
-    estimate_passes_with_progress(system, profile, data, initial_error, passes, &go_on)
+    estimate_passes_with_progress(system, profile, data, initial_error, options, &go_on)
 }
 
 /// How many units [`estimate_passes_with_progress`] reports for `data` in `passes` passes:
@@ -395,13 +550,14 @@ pub fn estimate_passes_with_progress(
     profile: &dyn AttitudeProfile,
     data: &RecordedData,
     initial_error: Option<&[f64]>,
-    passes: usize,
+    options: EstimateOptions,
     on_unit: &(dyn Fn() -> ControlFlow<()> + Sync),
 ) -> Result<Estimate, EstimateError> {
-    let record = prepare(system, profile, data, initial_error)?;
-    let mut e = one_pass(system, &record, None, on_unit)?;
-    for _ in 1..passes.max(1) {
-        e = one_pass(system, &record, Some(&e.theta), on_unit)?;
+    let mut record = prepare(system, profile, data, initial_error)?;
+    record.covariance_step_s = options.covariance_step_s;
+    let mut e = one_pass(system, &record, None, options.pass_prior, on_unit)?;
+    for _ in 1..options.passes.max(1) {
+        e = one_pass(system, &record, Some(&e.theta), options.pass_prior, on_unit)?;
     }
     Ok(e)
 }
@@ -477,6 +633,8 @@ struct Record<'a> {
     t_end_s: f64,
     /// The most numerous reference (the residual statistic's).
     primary: &'a dyn Measurement,
+    /// The longest covariance step ([`EstimateOptions::covariance_step_s`]; set by the caller).
+    covariance_step_s: f64,
 }
 
 /// Check a record against the fixture and lay it out for the passes.
@@ -564,15 +722,18 @@ fn prepare<'a>(
         start,
         t_end_s: t1,
         primary,
+        covariance_step_s: 0.0,
     })
 }
 
 /// One pass of the filter over the record: closed loop (`about = None`), or iterated about the
-/// linearization point `about` (see the module doc); `on_unit` after every update.
+/// linearization point `about` with the prior's mean treated as `prior` says (see the module
+/// doc); `on_unit` after every update.
 fn one_pass(
     system: &System,
     record: &Record<'_>,
     about: Option<&DVector<f64>>,
+    prior: PassPrior,
     on_unit: &(dyn Fn() -> ControlFlow<()> + Sync),
 ) -> Result<Estimate, EstimateError> {
     let model = &system.model;
@@ -592,10 +753,15 @@ fn one_pass(
     let mut walk = GridWalk::new(readings, &record.breaks, &record.times);
     let mut marks = Vec::new();
     let mut comp = Compensation::new(model, &theta);
+    let mut window = CovarianceWindow::new(record.covariance_step_s);
+    let mut gravity = LocalGravity::default();
     while let Some(GridStep { a, b, at, .. }) = walk.step(&mut marks) {
-        let (next, mid) = strapdown_step(system, readings, &comp, &s, a, b, at);
-        s = next;
-        run.step(system, &mid.kinematics, b - a);
+        let step = strapdown_step(system, readings, &comp, &mut gravity, &s, a, b, at);
+        s = step.next;
+        window.push(a, b, &step);
+        if !marks.is_empty() || window.full() {
+            window.flush(system, &comp, &mut run);
+        }
         n_steps += 1;
         for mark in &marks {
             match *mark {
@@ -658,15 +824,18 @@ fn one_pass(
             }
         }
     }
+    window.flush(system, &comp, &mut run);
     let mut p = run.finish();
     symmetrize(&mut p);
-    if let (Some(e), Some(m)) = (&eps, about) {
+    if let Some(e) = &eps {
+        theta += e;
+    }
+    if let (Some(m), PassPrior::Once) = (about, prior) {
         // The pass ran with the prior N(θ̂ₖ₋₁, P₀) in θ; the prior is N(0, P₀). In the linear
         // model the estimate of every state moves with the prior's mean by
         // `Cov(x, θ | data) P₀,θθ⁻¹`, exactly (θ is constant and the prior has no
         // navigation–instrument correlation), so shift by `−P[·, θ] P₀,θθ⁻¹ θ̂ₖ₋₁`.
         let shift = prior_shift(system, &p, m)?;
-        theta += e;
         for i in NAV_DIM..n {
             theta[i] -= shift[i];
         }

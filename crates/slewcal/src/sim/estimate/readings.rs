@@ -1,9 +1,11 @@
 //! The readings of a recording as functions of time (MODEL.md "Recorded data"): each channel
-//! is reconstructed by local Lagrange interpolation over [`STENCIL`] neighbouring samples,
+//! is reconstructed by local polynomial interpolation over [`STENCIL`] neighbouring samples,
 //! rates directly, increments through their running sum (the interpolated integral passes
 //! through every recorded sum, so each increment is kept exactly and the rate is its
-//! derivative). Stencils never cross a break of the profile; see [`super`] for how breaks
-//! are served.
+//! derivative); ω̇ is the derivative of the interpolated rate. Stencils never cross a break
+//! of the profile; see [`super`] for how breaks are served. A step of the estimator reads its
+//! stencil's polynomials many times: [`StepReadings`] forms them once (Newton form), the
+//! Lagrange weights serve the single readings at the breaks.
 
 use crate::model::instrument::SensorInput;
 use crate::sim::recorded::{ImuFormat, ImuRecord};
@@ -168,51 +170,59 @@ impl<'a> Readings<'a> {
     }
 
     /// Raw (uncompensated) readings at `t`, interpolated with the stencil of a step at `at`
-    /// ([`Readings::locate`]), with ω̇ where asked for: the central difference of the
-    /// interpolating polynomial over ±1e-3 of a sample interval (exact to O(δ²) for the
-    /// polynomial; its rounding, ε|ω|/δ, is ~1e-11 of the rate at 100 Hz).
+    /// ([`Readings::locate`]), with ω̇ where asked for: the derivative of the interpolating
+    /// polynomial of the rate. One reading; a step that reads many builds its
+    /// [`StepReadings`] once.
     pub fn raw(&self, t: f64, at: (usize, usize)) -> SensorInput {
-        let (g, a) = self.interpolate(t, at);
-        let mut out = SensorInput::new(g, a);
-        if self.omega_dot {
-            let d = 1e-3 * self.stencil(at).4;
-            let (gp, _) = self.interpolate(t + d, at);
-            let (gm, _) = self.interpolate(t - d, at);
-            out.omega_dot_ip_p = (gp - gm) / (2.0 * d);
-        }
-        out
+        self.at_step(at).raw(t)
     }
 
-    /// The interpolated gyro and accelerometer readings at `t` with the stencil at `at`.
-    fn interpolate(&self, t: f64, at: (usize, usize)) -> GyroAccel {
+    /// The readings of the step at `at`: its stencil located and its polynomials formed once,
+    /// for every reading the step takes.
+    pub fn at_step(&self, at: (usize, usize)) -> StepReadings {
         let (start, k, xs, t0, h) = self.stencil(at);
-        let x = &xs[..k];
-        let s = (t - t0) / h;
-        let mut g = Vector3::zeros();
-        let mut a = Vector3::zeros();
-        let mut w = [0.0; STENCIL];
-        match &self.sums {
-            None => {
-                lagrange(x, s, &mut w);
-                for (m, w) in w[..k].iter().enumerate() {
-                    g += self.imu.gyro[start + m] * *w;
-                    a += self.imu.accel[start + m] * *w;
-                }
-            }
-            Some((sg, sa)) => {
-                lagrange_derivative(x, s, &mut w);
-                for (m, w) in w[..k].iter().enumerate() {
-                    g += sg[start + m] * (w / h);
-                    a += sa[start + m] * (w / h);
-                }
-                let k = self.straddle.partition_point(|x| x.0 < at.1);
-                if let Some((_, (kg, ka))) = self.straddle.get(k).filter(|x| x.0 == at.1) {
-                    g += kg;
-                    a += ka;
-                }
+        let mut gyro = [[0.0; STENCIL]; 3];
+        let mut accel = [[0.0; STENCIL]; 3];
+        let (g_nodes, a_nodes): (&[Vector3<f64>], &[Vector3<f64>]) = match &self.sums {
+            None => (
+                &self.imu.gyro[start..start + k],
+                &self.imu.accel[start..start + k],
+            ),
+            Some((sg, sa)) => (&sg[start..start + k], &sa[start..start + k]),
+        };
+        // The reciprocals of the node differences each level of the table divides by.
+        let mut inv = [[0.0; STENCIL]; STENCIL];
+        for level in 1..k {
+            for j in level..k {
+                inv[level][j] = 1.0 / (xs[j] - xs[j - level]);
             }
         }
-        (g, a)
+        for axis in 0..3 {
+            for m in 0..k {
+                gyro[axis][m] = g_nodes[m][axis];
+                accel[axis][m] = a_nodes[m][axis];
+            }
+            divided_differences(&inv, k, &mut gyro[axis]);
+            divided_differences(&inv, k, &mut accel[axis]);
+        }
+        let straddle = match &self.sums {
+            None => None,
+            Some(_) => {
+                let i = self.straddle.partition_point(|x| x.0 < at.1);
+                self.straddle.get(i).filter(|x| x.0 == at.1).map(|x| x.1)
+            }
+        };
+        StepReadings {
+            xs,
+            k,
+            t0,
+            h,
+            gyro,
+            accel,
+            increments: self.sums.is_some(),
+            straddle,
+            omega_dot: self.omega_dot,
+        }
     }
 }
 
@@ -228,19 +238,102 @@ fn lagrange(x: &[f64], s: f64, w: &mut [f64]) {
     }
 }
 
-/// Weights of the derivative of the Lagrange interpolant at `s`, into `w`.
-fn lagrange_derivative(x: &[f64], s: f64, w: &mut [f64]) {
-    let n = x.len();
-    for (k, wk) in w.iter_mut().enumerate().take(n) {
-        *wk = (0..n)
-            .filter(|l| *l != k)
-            .map(|l| {
-                let rest: f64 = (0..n)
-                    .filter(|m| *m != k && *m != l)
-                    .map(|m| (s - x[m]) / (x[k] - x[m]))
-                    .product();
-                rest / (x[k] - x[l])
-            })
-            .sum();
+/// The readings of one step ([`Readings::at_step`]): each channel's interpolating polynomial
+/// over the step's stencil in Newton form (divided differences at the normalized nodes), so
+/// that a value and its derivatives cost a few multiplications each.
+pub struct StepReadings {
+    xs: [f64; STENCIL],
+    k: usize,
+    t0: f64,
+    h: f64,
+    /// Newton coefficients per axis: of the rates, or for increments of the running sums.
+    gyro: [[f64; STENCIL]; 3],
+    accel: [[f64; STENCIL]; 3],
+    increments: bool,
+    /// For increments, the constant rates added on an interval with a break inside.
+    straddle: Option<GyroAccel>,
+    omega_dot: bool,
+}
+
+impl StepReadings {
+    /// Value, first and second derivative in the normalized time `s` of a Newton polynomial.
+    fn newton(&self, c: &[f64; STENCIL], s: f64) -> (f64, f64, f64) {
+        let k = self.k;
+        let (mut p, mut dp, mut ddp) = (c[k - 1], 0.0, 0.0);
+        for j in (0..k - 1).rev() {
+            let d = s - self.xs[j];
+            ddp = ddp * d + 2.0 * dp;
+            dp = dp * d + p;
+            p = p * d + c[j];
+        }
+        (p, dp, ddp)
+    }
+
+    /// A triad's reading at `s` and its rate of change (per second).
+    fn channel(&self, c: &[[f64; STENCIL]; 3], s: f64) -> (Vector3<f64>, Vector3<f64>) {
+        let mut value = Vector3::zeros();
+        let mut rate = Vector3::zeros();
+        for axis in 0..3 {
+            let (p, dp, ddp) = self.newton(&c[axis], s);
+            if self.increments {
+                // The running sum's derivative is the rate; its second, the rate's change.
+                value[axis] = dp / self.h;
+                rate[axis] = ddp / (self.h * self.h);
+            } else {
+                value[axis] = p;
+                rate[axis] = dp / self.h;
+            }
+        }
+        (value, rate)
+    }
+
+    /// The raw gyro rate at `t` (the value alone: for rates the polynomial, for increments
+    /// the running sum's derivative).
+    pub fn gyro(&self, t: f64) -> Vector3<f64> {
+        let s = (t - self.t0) / self.h;
+        let k = self.k;
+        let mut g = Vector3::zeros();
+        for axis in 0..3 {
+            let c = &self.gyro[axis];
+            let (mut p, mut dp) = (c[k - 1], 0.0);
+            for j in (0..k - 1).rev() {
+                let d = s - self.xs[j];
+                dp = dp * d + p;
+                p = p * d + c[j];
+            }
+            g[axis] = if self.increments { dp / self.h } else { p };
+        }
+        if let Some((kg, _)) = &self.straddle {
+            g += kg;
+        }
+        g
+    }
+
+    /// The raw readings at `t`, with ω̇ (the derivative of the interpolated rate) where the
+    /// readings give it.
+    pub fn raw(&self, t: f64) -> SensorInput {
+        let s = (t - self.t0) / self.h;
+        let (mut g, g_dot) = self.channel(&self.gyro, s);
+        let (mut a, _) = self.channel(&self.accel, s);
+        if let Some((kg, ka)) = &self.straddle {
+            g += kg;
+            a += ka;
+        }
+        let mut out = SensorInput::new(g, a);
+        if self.omega_dot {
+            out.omega_dot_ip_p = g_dot;
+        }
+        out
+    }
+}
+
+/// The divided differences of the first `n` values `y` at nodes `x`, in place:
+/// `y[j] = f[x₀ … x_j]`, the coefficients of the Newton form `f[x₀] + f[x₀, x₁](s − x₀) + …`;
+/// `inv[level][j] = 1/(x_j − x_{j−level})`.
+fn divided_differences(inv: &[[f64; STENCIL]; STENCIL], n: usize, y: &mut [f64; STENCIL]) {
+    for (level, inv_level) in inv.iter().enumerate().take(n).skip(1) {
+        for j in (level..n).rev() {
+            y[j] = (y[j] - y[j - 1]) * inv_level[j];
+        }
     }
 }

@@ -2,11 +2,13 @@
 //! compensation of the raw readings by the current instrument estimate ([`compensate`],
 //! [`Compensation`]), the coning attitude update and one [`crate::numerics::rk4_step`] of
 //! position and velocity with [`crate::model::earth::Earth::nav_acceleration_e`]
-//! ([`strapdown_step`]), and the closed-loop displacement of a navigation state
+//! ([`strapdown_step`], its gravity from a [`LocalGravity`] about the navigator's position),
+//! and the closed-loop displacement of a navigation state
 //! ([`displaced`]).
 
 use super::readings::Readings;
 use crate::filter::System;
+use crate::model::earth::LocalGravity;
 use crate::model::instrument::{ErrorModel, SensorInput, Triad};
 use crate::model::kinematics::{Kinematics, NavState, Translation};
 use crate::model::state::nav;
@@ -49,6 +51,8 @@ pub struct Compensation<'a> {
     i_plus_j_affine: Matrix6<f64>,
     /// The other terms (indices into [`ErrorModel::terms`]), whose J depends on the input.
     varying: Vec<usize>,
+    /// Whether one of them is a gyro term (the gyro reading then depends on f or ω̇).
+    gyro_varies: bool,
     /// `(I + J)⁻¹` where J is constant (no varying term); `None` where θ̂ = 0 (identity).
     constant_map: Option<Matrix6<f64>>,
     /// θ̂ has no instrument error at all (the map is the identity).
@@ -101,12 +105,16 @@ impl<'a> Compensation<'a> {
             }
             _ => None,
         };
+        let gyro_varies = varying
+            .iter()
+            .any(|&k| model.terms()[k].term.triad() == Triad::Gyro);
         Self {
             model,
             theta: theta.clone(),
             affine,
             i_plus_j_affine,
             varying,
+            gyro_varies,
             constant_map,
             zero,
         }
@@ -114,8 +122,8 @@ impl<'a> Compensation<'a> {
 
     /// `(I + J)⁻¹` at the compensated input `u` (see the type's doc), `None` where θ̂ = 0
     /// (the identity). J of the terms affine in their triad's input is constant; the other
-    /// terms' J is their central difference at `u` over ω and f, exact for any term of at
-    /// most second degree in the inputs (all of this crate's; ω̇ is held fixed).
+    /// terms' J is their [`crate::model::instrument::ErrorTerm::input_jacobian`] at `u` over
+    /// ω and f (ω̇ is held fixed).
     pub fn input_error_map(&self, u: &SensorInput) -> Option<Matrix6<f64>> {
         if self.zero {
             return None;
@@ -123,23 +131,12 @@ impl<'a> Compensation<'a> {
         if self.constant_map.is_some() {
             return self.constant_map;
         }
-        let error = |v: &SensorInput| -> Vector6<f64> {
-            let mut d = Vector6::zeros();
-            for &k in &self.varying {
-                let e = self.model.term_reading_error(k, v, &self.theta);
-                let row = triad_row(self.model.terms()[k].term.triad());
-                let mut part = d.fixed_rows_mut::<3>(row);
-                part += e;
-            }
-            d
-        };
         let mut i_plus_j = self.i_plus_j_affine;
-        for k in 0..6 {
-            let x = if k < 3 { u.omega_ip_p[k] } else { u.f_p[k - 3] };
-            let h = 1e-3 * (1.0 + x.abs());
-            let col = (error(&u.moved(k, h)) - error(&u.moved(k, -h))) / (2.0 * h);
-            let mut c = i_plus_j.column_mut(k);
-            c += col;
+        for &k in &self.varying {
+            let j = self.model.term_input_jacobian(k, u, &self.theta);
+            let row = triad_row(self.model.terms()[k].term.triad());
+            let mut rows = i_plus_j.fixed_rows_mut::<3>(row);
+            rows += j;
         }
         // I + J is within |J| ≪ 1 of the identity for any error the priors allow.
         i_plus_j.try_inverse()
@@ -153,16 +150,48 @@ impl<'a> Compensation<'a> {
         self.affine[triad_row(triad) / 3]
     }
 
+    /// The compensated input of raw readings: exact where every term is affine in its
+    /// triad's input (no varying term); otherwise the fixed point of
+    /// `u = (I + A)⁻¹ (ũ − c − N(u))` per triad, in which only the varying terms N are
+    /// evaluated (three iterations: N is of the order of the errors, so the error after them
+    /// is of order |N′|³ ≪ 1e-12), or, where an `I + A` is singular, [`compensate`].
     pub fn apply(&self, raw: &SensorInput) -> SensorInput {
-        // Exact where every term is affine (no varying term); otherwise the fixed point.
-        match (&self.affine, self.varying.is_empty()) {
-            ([Some((mg, cg)), Some((ma, ca))], true) => SensorInput {
-                omega_ip_p: mg * (raw.omega_ip_p - cg),
-                f_p: ma * (raw.f_p - ca),
-                omega_dot_ip_p: raw.omega_dot_ip_p,
-            },
-            _ => compensate(self.model, raw, &self.theta),
+        let [Some((mg, cg)), Some((ma, ca))] = &self.affine else {
+            return compensate(self.model, raw, &self.theta);
+        };
+        let mut u = SensorInput {
+            omega_ip_p: mg * (raw.omega_ip_p - cg),
+            f_p: ma * (raw.f_p - ca),
+            omega_dot_ip_p: raw.omega_dot_ip_p,
+        };
+        if self.varying.is_empty() {
+            return u;
         }
+        for _ in 0..3 {
+            let n = self.varying_error(&u);
+            u.omega_ip_p = mg * (raw.omega_ip_p - cg - n.fixed_rows::<3>(0));
+            u.f_p = ma * (raw.f_p - ca - n.fixed_rows::<3>(3));
+        }
+        u
+    }
+
+    /// The compensated gyro rate of a raw rate alone, where no varying term reads into the
+    /// gyro (then ω does not depend on f or ω̇): `(I + A_g)⁻¹ (ω̃ − c_g)`; `None` otherwise.
+    pub fn gyro_alone(&self, raw_omega: &Vector3<f64>) -> Option<Vector3<f64>> {
+        let (mg, cg) = self.affine[0].as_ref()?;
+        (!self.gyro_varies).then(|| mg * (raw_omega - cg))
+    }
+
+    /// `N(u)` of both triads: the varying terms' reading error at `u`.
+    fn varying_error(&self, u: &SensorInput) -> Vector6<f64> {
+        let mut d = Vector6::zeros();
+        for &k in &self.varying {
+            let e = self.model.term_reading_error(k, u, &self.theta);
+            let row = triad_row(self.model.terms()[k].term.triad());
+            let mut part = d.fixed_rows_mut::<3>(row);
+            part += e;
+        }
+        d
     }
 }
 
@@ -177,30 +206,70 @@ fn triad_row(triad: Triad) -> usize {
 /// 2-point Gauss–Legendre nodes on [−1, 1] (weights 1).
 const GL2: [f64; 2] = crate::numerics::gauss_legendre_nodes::<2>();
 
-/// The midpoint of a strapdown step: what the linear model's F needs.
-pub struct StepMid {
-    pub kinematics: Kinematics,
+/// A point of a strapdown step, its midpoint or its end: what the linear model's F needs there
+/// ([`StepPoint::kinematics`]).
+#[derive(Debug, Clone, Copy)]
+pub struct StepPoint {
+    pub t_s: f64,
+    pub x_e: Vector3<f64>,
+    pub v_e: Vector3<f64>,
+    pub c_p_to_e: Matrix3<f64>,
+    /// The compensated input there.
+    pub input: SensorInput,
+}
+
+impl StepPoint {
+    /// The kinematics F is evaluated at, with the compensated input's error map `comp` gives
+    /// ([`Compensation::input_error_map`]).
+    pub fn kinematics(&self, comp: &Compensation<'_>) -> Kinematics {
+        Kinematics {
+            t_s: self.t_s,
+            x_e: self.x_e,
+            v_e: self.v_e,
+            f_e: self.c_p_to_e * self.input.f_p,
+            c_p_to_e: self.c_p_to_e,
+            input: self.input,
+            input_error_map: comp.input_error_map(&self.input),
+        }
+    }
+}
+
+/// What a strapdown step leaves: the state at its end, and its midpoint and end as
+/// [`StepPoint`]s.
+pub struct StepResult {
+    pub next: NavState,
+    pub mid: StepPoint,
+    pub end: StepPoint,
 }
 
 /// One strapdown step from `a` to `b` (within one sample interval and one segment of the
-/// readings, located by `at`), compensating with `comp`.
+/// readings, located by `at`), compensating with `comp`, with the gravity of `gravity`.
+#[allow(clippy::too_many_arguments)]
 pub fn strapdown_step(
     system: &System,
     readings: &Readings<'_>,
     comp: &Compensation<'_>,
+    gravity: &mut LocalGravity,
     s: &NavState,
     a: f64,
     b: f64,
     at: (usize, usize),
-) -> (NavState, StepMid) {
+) -> StepResult {
     let earth = &system.earth;
-    let reading = |t: f64| comp.apply(&readings.raw(t, at));
+    let step = readings.at_step(at);
+    let reading = |t: f64| comp.apply(&step.raw(t));
+    // The gyro alone where it needs nothing of the accelerometers.
+    let rate = |t: f64| {
+        let raw = step.gyro(t);
+        comp.gyro_alone(&raw)
+            .unwrap_or_else(|| reading(t).omega_ip_p)
+    };
     let h = b - a;
     let m = 0.5 * (a + b);
     // Rotation vector of each quarter, by 2-point Gauss–Legendre.
     let quarter = |k: usize| -> Vector3<f64> {
         let (c, r) = (a + (k as f64 + 0.5) * 0.25 * h, 0.125 * h);
-        GL2.iter().map(|x| reading(c + r * x).omega_ip_p * r).sum()
+        GL2.iter().map(|x| rate(c + r * x) * r).sum()
     };
     let q: [Vector3<f64>; 4] = std::array::from_fn(quarter);
     let half = |p: &Vector3<f64>, r: &Vector3<f64>| p + r + p.cross(r) * (2.0 / 3.0);
@@ -228,7 +297,7 @@ pub fn strapdown_step(
         };
         Translation {
             x_e: y.v_e,
-            v_e: earth.nav_acceleration_e(&y.x_e, &y.v_e, &(c * r.f_p)),
+            v_e: earth.nav_acceleration_near_e(gravity, &y.x_e, &y.v_e, &(c * r.f_p)),
         }
     });
     let next = NavState {
@@ -236,19 +305,23 @@ pub fn strapdown_step(
         v_e: y.v_e,
         q_p_to_e: q_b,
     };
-    let c_m = q_m.to_rotation_matrix().into_inner();
-    let mid = StepMid {
-        kinematics: Kinematics {
+    StepResult {
+        next,
+        mid: StepPoint {
             t_s: m,
             x_e: mid_state.x_e,
             v_e: mid_state.v_e,
-            f_e: c_m * r_m.f_p,
-            c_p_to_e: c_m,
+            c_p_to_e: q_m.to_rotation_matrix().into_inner(),
             input: r_m,
-            input_error_map: comp.input_error_map(&r_m),
         },
-    };
-    (next, mid)
+        end: StepPoint {
+            t_s: b,
+            x_e: y.x_e,
+            v_e: y.v_e,
+            c_p_to_e: q_b.to_rotation_matrix().into_inner(),
+            input: r_b,
+        },
+    }
 }
 
 /// `state` displaced by the navigation error `e = (δx, δv, φ)`: `x + δx`, `v + δv`,
