@@ -94,6 +94,7 @@ fn every_example_has_a_readme_and_is_listed() {
 
 /// Runs every README's commands; the examples run side by side.
 #[test]
+#[ignore = "slow (about 25 s on 2 cores): CI runs it, `cargo test --workspace --tests -- --ignored`"]
 fn every_example_runs_as_its_readme_says() {
     let dir = examples_dir().canonicalize().unwrap();
     let mut readmes: Vec<PathBuf> = fs::read_dir(&dir)

@@ -136,6 +136,7 @@ fn optimized_slew_study_replay_and_montecarlo() {
 /// `slewcal design`: the table (the design, its floor, the thesis maneuvers), the slew file,
 /// the JSON; a joint design lists both missions; bad flags exit 2 naming the flag.
 #[test]
+#[ignore = "slow (about 20 s on 2 cores): CI runs it, `cargo test --workspace --tests -- --ignored`"]
 fn design_command() {
     let dir = tempfile::tempdir().unwrap();
     let sc = write(dir.path(), "small.toml", SMALL);
@@ -216,6 +217,7 @@ fn design_command() {
 /// `replay.reorient_file` replays (with the slew file) to the same index; the Monte Carlo of
 /// the reorienting design (the estimator applies the known jump) agrees with its covariance.
 #[test]
+#[ignore = "slow (about 90 s on 2 cores): CI runs it, `cargo test --workspace --tests -- --ignored`"]
 fn optimized_slew_with_one_reorientation() {
     let dir = tempfile::tempdir().unwrap();
     let sc = write(
