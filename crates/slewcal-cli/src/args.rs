@@ -184,6 +184,10 @@ pub enum Command {
         time_offset_s: f64,
         #[command(flatten)]
         gaps: crate::input::ImuGapArgs,
+        /// The noise measured by `slewcal allan` (its allan.json): its [noise] section replaces
+        /// the scenario's, for the filter's Q (white noise) and the consistency tests.
+        #[arg(long, value_name = "ALLAN_JSON")]
+        noise: Option<PathBuf>,
         /// Output directory for estimate.json.
         #[arg(long, default_value = "slewcal-out")]
         out: PathBuf,
@@ -207,6 +211,21 @@ pub enum Command {
         out: PathBuf,
         #[command(flatten)]
         gaps: crate::input::ImuGapArgs,
+    },
+    /// The noise of a record at rest: the overlapping Allan deviation of the six channels
+    /// (τ from one sample to a ninth of the record, 10 points per decade, each with its 68.3 %
+    /// interval from its EDF) and the IEEE Std 952 terms Q, N, B, K, R, by a weighted
+    /// nonnegative least-squares fit of the whole curve (reported) and by slope lines. Writes
+    /// allan.json, allan.csv, allan.svg/.png, noise.toml (a [noise] section) and imu.yaml
+    /// (Kalibr's noise model). A record with a gap, a value that is not a number, a saturated
+    /// channel or fewer than 100 samples is refused (exit 2).
+    Allan {
+        /// IMU CSV: rates (time_s, gyro_*_rad_s, accel_*_m_s2) or increments (time_s,
+        /// dtheta_*_rad, dv_*_m_s), recorded at rest.
+        imu_file: PathBuf,
+        /// Output directory.
+        #[arg(long, default_value = "slewcal-out")]
+        out: PathBuf,
     },
     /// Monte Carlo of one calibration on the nonlinear system: each run draws a truth,
     /// simulates, estimates; compares the sample errors and mission misses with the covariance

@@ -96,6 +96,7 @@ pub fn run(cli: Cli) -> Result<(), CliError> {
             mission,
             time_offset_s,
             gaps,
+            noise,
             out,
             json,
         } => crate::estimate_cmd::run(
@@ -107,12 +108,14 @@ pub fn run(cli: Cli) -> Result<(), CliError> {
                 passes: passes as usize,
                 time_offset_s,
                 gaps,
+                noise: noise.as_deref(),
             },
             calibration.as_deref(),
             mission.as_deref(),
             &out,
             json,
         ),
+        Command::Allan { imu_file, out } => crate::allan_cmd::run(&imu_file, &out, quiet),
         Command::Compensate {
             calibration,
             imu,

@@ -27,6 +27,8 @@ pub struct Inputs<'a> {
     pub time_offset_s: f64,
     /// Gaps in the IMU samples up to `max_gap_s` (s) are bridged; 0: none.
     pub gaps: ImuGapArgs,
+    /// `slewcal allan`'s allan.json, whose [noise] replaces the scenario's.
+    pub noise: Option<&'a Path>,
 }
 
 pub fn run(
@@ -46,7 +48,12 @@ pub fn run(
         ));
     }
     let options = inputs.gaps.options()?;
-    let (scenario, origin) = load_scenario(path)?;
+    let (mut scenario, mut origin) = load_scenario(path)?;
+    if let Some(allan) = inputs.noise {
+        scenario.noise = crate::input::load_measured_noise(allan)?;
+        scenario.validate().map_err(CliError::scenario)?;
+        origin = format!("{origin}, [noise] from {}", allan.display());
+    }
     prepare_dir("--out", out)?;
     let (mut data, read_report) = load_data(imu, fixes, &options)?;
     data.shift_time_s(inputs.time_offset_s);

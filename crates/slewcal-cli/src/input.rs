@@ -72,3 +72,22 @@ pub fn load_scenario(path: Option<&Path>) -> Result<(Scenario, String), CliError
         )),
     }
 }
+
+/// The `[noise]` section measured by `slewcal allan` (its allan.json), for `estimate --noise`;
+/// a file that cannot be read or is not an allan.json is exit 2, naming it.
+pub fn load_measured_noise(
+    path: &Path,
+) -> Result<slewcal::scenario::sections::NoiseSection, CliError> {
+    let text = std::fs::read_to_string(path).map_err(|source| CliError::ReadData {
+        path: path.to_path_buf(),
+        source,
+    })?;
+    let report: slewcal::noise::AllanReport = serde_json::from_str(&text).map_err(|e| {
+        bad_arg(
+            "--noise",
+            &path.display().to_string(),
+            &format!("the allan.json `slewcal allan` writes ({e})"),
+        )
+    })?;
+    Ok(report.noise_section())
+}

@@ -8,6 +8,7 @@
 //! and `eprint!`/`eprintln!` (which panic on a closed stream) are denied.
 #![deny(clippy::print_stdout, clippy::print_stderr)]
 
+mod allan_cmd;
 mod args;
 mod chart;
 mod commands;

@@ -138,6 +138,7 @@ fn estimate_memory(n: usize) {
             rate_hz: 1000.0,
             format,
             noise: false,
+            instrument: slewcal::sim::instrument_noise::InstrumentNoise::NONE,
         };
         let data = slewcal::sim::sensor::simulate(
             &system,

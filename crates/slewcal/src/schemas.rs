@@ -4,7 +4,8 @@
 //! ([`crate::study::Summary`]), `estimate.json` ([`crate::sim::files::EstimateReport`]) and the
 //! Monte Carlo report `montecarlo_<stem>.json` ([`crate::sim::montecarlo::MonteCarloReport`]),
 //! and the JSON a design prints: of a slew ([`crate::study::design::DesignResult`]) and of a
-//! rate table's sequence ([`crate::study::table_design::TableDesignResult`]).
+//! rate table's sequence ([`crate::study::table_design::TableDesignResult`]), and `allan.json`
+//! ([`crate::noise::AllanReport`]).
 //! A test keeps each committed file equal to what its type generates.
 
 use schemars::{schema_for, JsonSchema};
@@ -40,6 +41,11 @@ pub fn table_design_schema() -> serde_json::Value {
     schema_of::<crate::study::table_design::TableDesignResult>()
 }
 
+/// The JSON Schema of `allan.json` ([`crate::noise::AllanReport`]).
+pub fn allan_schema() -> serde_json::Value {
+    schema_of::<crate::noise::AllanReport>()
+}
+
 /// Every schema: its file name under `docs/schemas/` and the schema.
 pub fn all() -> Vec<(&'static str, serde_json::Value)> {
     vec![
@@ -52,6 +58,7 @@ pub fn all() -> Vec<(&'static str, serde_json::Value)> {
         ("montecarlo.schema.json", montecarlo_schema()),
         ("design.schema.json", design_schema()),
         ("table_design.schema.json", table_design_schema()),
+        ("allan.schema.json", allan_schema()),
     ]
 }
 
@@ -109,6 +116,13 @@ mod tests {
                 table_design_schema(),
                 "TableDesignResult",
                 &["fixture", "sequence", "states", "ratio", "starts", "floors"][..],
+            ),
+            (
+                allan_schema(),
+                "AllanReport",
+                &[
+                    "samples", "tau_s", "channels", "noise", "kalibr", "reported",
+                ][..],
             ),
         ] {
             assert_eq!(schema["title"], title);

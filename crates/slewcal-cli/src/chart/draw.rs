@@ -195,6 +195,21 @@ where
                         Rectangle::new([(x, y - 5), (x + 18, y + 5)], color.filled())
                     });
                 }
+                Series::Band { points, color, .. } => {
+                    let tint = PALETTE[color % PALETTE.len()].mix(0.15);
+                    let outline: Vec<(f64, f64)> = points
+                        .iter()
+                        .map(|p| (p.0, p.1))
+                        .chain(points.iter().rev().map(|p| (p.0, p.2)))
+                        .collect();
+                    ctx.draw_series(std::iter::once(Polygon::new(outline, tint.filled())))
+                        .expect("draws into memory");
+                }
+                Series::Fit { points, color, .. } => {
+                    let c = PALETTE[color % PALETTE.len()];
+                    ctx.draw_series(LineSeries::new(points.iter().copied(), c.stroke_width(1)))
+                        .expect("draws into memory");
+                }
             }
             if markers {
                 ctx.plotting_area()

@@ -8,7 +8,7 @@
 //! metadata ([`svg`]) and the PNG encoding ([`png`]).
 //!
 //! Every SVG says how to read it back: each plotted quantity is one `<polyline>` (or one set of
-//! `<rect>` bars / `<circle>` markers) carrying `class="series" data-series="NAME"`, and one
+//! `<rect>` bars / `<circle>` markers, or one `<polygon>` band) carrying `class="series" data-series="NAME"`, and one
 //! `<g class="axes">` element gives each axis's value range, the pixels those values map to and
 //! whether the axis is `linear` or `log` (base 10). Text is plain SVG `<text>` in the generic
 //! `sans-serif` family, so the SVGs render with whatever fonts the viewer has; the PNGs draw
@@ -83,6 +83,21 @@ pub enum Series {
         bars: Vec<(f64, f64)>,
         width: f64,
     },
+    /// A shaded band between a lower and an upper value at each x, `(x, lower, upper)` (a
+    /// confidence interval), drawn as one `<polygon>` in a light tint of the colour of series
+    /// number `color`, without a legend entry.
+    Band {
+        name: String,
+        points: Vec<(f64, f64, f64)>,
+        color: usize,
+    },
+    /// A thin line in the colour of series number `color` (a fit beside its data), without a
+    /// legend entry.
+    Fit {
+        name: String,
+        points: Vec<(f64, f64)>,
+        color: usize,
+    },
 }
 
 impl Series {
@@ -96,18 +111,25 @@ impl Series {
 
     pub fn name(&self) -> &str {
         match self {
-            Series::Line { name, .. } | Series::Points { name, .. } | Series::Bars { name, .. } => {
-                name
-            }
+            Series::Line { name, .. }
+            | Series::Points { name, .. }
+            | Series::Bars { name, .. }
+            | Series::Band { name, .. }
+            | Series::Fit { name, .. } => name,
         }
     }
 
-    /// Every (x, y) the series plots: line vertices, marked points or bar tops.
+    /// Every (x, y) the series plots: line vertices, marked points, bar tops or a band's
+    /// lower and upper values.
     pub fn points(&self) -> Vec<(f64, f64)> {
         match self {
             Series::Line { segments, .. } => segments.iter().flatten().copied().collect(),
-            Series::Points { points, .. } => points.clone(),
+            Series::Points { points, .. } | Series::Fit { points, .. } => points.clone(),
             Series::Bars { bars, .. } => bars.clone(),
+            Series::Band { points, .. } => points
+                .iter()
+                .flat_map(|&(x, lo, hi)| [(x, lo), (x, hi)])
+                .collect(),
         }
     }
 }

@@ -63,7 +63,7 @@ fn tag_series(svg: &str, axes: &str) -> String {
         match &current {
             Some(name) => {
                 let mut tagged = false;
-                for tag in ["<polyline", "<rect", "<circle"] {
+                for tag in ["<polyline", "<polygon", "<rect", "<circle"] {
                     if let Some(body) = line.strip_prefix(tag) {
                         out.push_str(tag);
                         out.push_str(&format!(" class=\"series\" data-series=\"{name}\""));

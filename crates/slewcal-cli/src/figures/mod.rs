@@ -14,10 +14,14 @@
 //! - [`slew`]: each greedy slew's rates and the path of its platform axes;
 //! - [`spectrum`]: the observability spectra.
 //!
+//! Outside the study: [`allan`], the figure `slewcal allan` draws of a record's Allan
+//! deviations.
+//!
 //! To add a figure: write `fn my_figure(files: &StudyFiles) -> Vec<Plot>` (return no plot when
 //! the study lacks its data), building its [`Chart`] with [`chart`] and naming its report
 //! [`Section`], and add it to [`KINDS`] where it goes in the report's order.
 
+pub mod allan;
 mod mission;
 mod sigma;
 mod slew;

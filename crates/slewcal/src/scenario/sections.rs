@@ -59,12 +59,41 @@ section! {
 }
 
 section! {
-    /// White process noise of the navigation states (MODEL.md "Linearized error dynamics").
+    /// The IMU's noise: the white noise of the navigation states (MODEL.md "Linearized error
+    /// dynamics"), which the filter's Q carries, and the correlated noise and quantization
+    /// the truth simulator adds (IEEE Std 952 terms; what `slewcal allan` measures).
     pub struct NoiseSection = "noise" {
         /// velocity random walk q_v (m/s/√s)
         pub vrw_m_s_sqrt_s: f64 = 2e-5, range closed(0.0, 1.0);
         /// angle random walk q_a (rad/√s)
         pub arw_rad_sqrt_s: f64 = 0.0, range closed(0.0, 0.1);
+        /// gyro bias instability B (rad/s): a first-order Gauss–Markov bias on each gyro, its
+        /// σ_b = 0.664 B/0.6174 so that its Allan deviation peaks at 0.664 B (at 1.89 τ_c);
+        /// simulated only, not in the filter's Q: the filter's instrument errors are random
+        /// constants (Φ = I on them, no Q), and a Markov bias would need its own states
+        pub gyro_bias_instability_rad_s: f64 = 0.0, range closed(0.0, 0.1);
+        /// correlation time τ_c of the gyro bias instability (s)
+        pub gyro_bias_correlation_time_s: f64 = 100.0, range above(0.0, 1e6);
+        /// accelerometer bias instability B (m/s²), as the gyro's; simulated only, not in the
+        /// filter's Q, for the same reason
+        pub accel_bias_instability_m_s2: f64 = 0.0, range closed(0.0, 1.0);
+        /// correlation time τ_c of the accelerometer bias instability (s)
+        pub accel_bias_correlation_time_s: f64 = 100.0, range above(0.0, 1e6);
+        /// gyro rate random walk K (rad/s/√s): the gyro bias a random walk of K² per s;
+        /// simulated only, not in the filter's Q: the filter's instrument errors are random
+        /// constants (P's instrument block is never propagated with noise)
+        pub gyro_rate_random_walk_rad_s_sqrt_s: f64 = 0.0, range closed(0.0, 1e-2);
+        /// accelerometer random walk K (m/s²/√s), as the gyro's; simulated only, not in the
+        /// filter's Q, for the same reason
+        pub accel_random_walk_m_s2_sqrt_s: f64 = 0.0, range closed(0.0, 1.0);
+        /// LSB of the gyro's angle count (rad; 0: not quantized): the simulated increments
+        /// are those of a counter of LSBs (the rounded running angle less what was output, so
+        /// that the rounding does not accumulate; rates: the count's increment over the
+        /// sample interval), IEEE quantization Q = LSB/√12; not in the filter's Q, which
+        /// has no measurement noise on the readings
+        pub gyro_quantization_rad: f64 = 0.0, range closed(0.0, 1e-2);
+        /// LSB of the accelerometer's velocity count (m/s; 0: not quantized), as the gyro's
+        pub accel_quantization_m_s: f64 = 0.0, range closed(0.0, 1.0);
     }
 }
 

@@ -151,6 +151,27 @@ impl Scenario {
             rate_hz: self.sensor.rate_hz,
             format: self.sensor.format,
             noise: true,
+            instrument: self.instrument_noise(),
+        }
+    }
+
+    /// The readings' correlated noise and quantization (`[noise]`), for the truth simulator.
+    pub fn instrument_noise(&self) -> crate::sim::instrument_noise::InstrumentNoise {
+        use crate::sim::instrument_noise::{InstrumentNoise, TriadNoise};
+        let n = &self.noise;
+        InstrumentNoise {
+            gyro: TriadNoise {
+                bias_instability: n.gyro_bias_instability_rad_s,
+                correlation_time_s: n.gyro_bias_correlation_time_s,
+                random_walk: n.gyro_rate_random_walk_rad_s_sqrt_s,
+                lsb: n.gyro_quantization_rad,
+            },
+            accel: TriadNoise {
+                bias_instability: n.accel_bias_instability_m_s2,
+                correlation_time_s: n.accel_bias_correlation_time_s,
+                random_walk: n.accel_random_walk_m_s2_sqrt_s,
+                lsb: n.accel_quantization_m_s,
+            },
         }
     }
 

@@ -10,6 +10,7 @@ pub mod estimate;
 pub mod exports;
 pub mod files;
 pub mod impact;
+pub mod instrument_noise;
 pub mod montecarlo;
 pub mod recorded;
 pub mod sensor;

@@ -194,28 +194,23 @@ impl RecordedData {
     }
 }
 
-/// Read an IMU file (rates or increments, by the header) from `reader`, one line at a time.
-pub fn read_imu_csv(
+/// The rows of an IMU file (rates or increments, by the header) from `reader`, one line at a
+/// time, each checked as [`read_imu_csv`] checks it (finite numbers, increasing time, the
+/// plausible bounds) and handed to `on_row(format, line, [time_s, gyro xyz, accel xyz])`; an
+/// error of `on_row` stops the reading and is returned. Nothing is kept: the caller keeps what
+/// it needs. Returns the file's form.
+pub fn stream_imu_csv(
     reader: impl BufRead,
-    options: &ImuReadOptions,
-) -> Result<(ImuRecord, ImuReadReport), DataError> {
+    mut on_row: impl FnMut(ImuFormat, usize, &[f64; 7]) -> Result<(), DataError>,
+) -> Result<ImuFormat, DataError> {
     let mut r = TableReader::new(reader, &[IMU_RATES_HEADER, IMU_INCREMENTS_HEADER])?;
     let format = [ImuFormat::Rates, ImuFormat::Increments][r.choice];
     let names = r.columns.clone();
-    let mut rec = ImuRecord {
-        format,
-        times_s: Vec::new(),
-        gyro: Vec::new(),
-        accel: Vec::new(),
-    };
     let mut v = [0.0; 7];
-    // Where the line numbers of the samples jump (blank lines): (sample index, its line), so
-    // that an error found after the reading can still name a line.
-    let mut line_jumps: Vec<(usize, usize)> = Vec::new();
-    let mut last_line = 1;
+    let mut prev_t: Option<f64> = None;
     while let Some(line) = r.next_row(&mut v)? {
         // An increment covers the interval since the previous row; the first row's is unused.
-        let scale = match (format, rec.times_s.last()) {
+        let scale = match (format, prev_t) {
             (ImuFormat::Rates, _) => Some((1.0, "per sample")),
             (ImuFormat::Increments, Some(prev)) => Some((v[0] - prev, "times the interval")),
             (ImuFormat::Increments, None) => None,
@@ -238,6 +233,29 @@ pub fn read_imu_csv(
                 &format!("{MAX_ABS_SPECIFIC_FORCE_M_S2:e} m/s² {how}"),
             )?;
         }
+        prev_t = Some(v[0]);
+        on_row(format, line, &v)?;
+    }
+    Ok(format)
+}
+
+/// Read an IMU file (rates or increments, by the header) from `reader`, one line at a time
+/// ([`stream_imu_csv`]).
+pub fn read_imu_csv(
+    reader: impl BufRead,
+    options: &ImuReadOptions,
+) -> Result<(ImuRecord, ImuReadReport), DataError> {
+    let mut rec = ImuRecord {
+        format: ImuFormat::Rates,
+        times_s: Vec::new(),
+        gyro: Vec::new(),
+        accel: Vec::new(),
+    };
+    // Where the line numbers of the samples jump (blank lines): (sample index, its line), so
+    // that an error found after the reading can still name a line.
+    let mut line_jumps: Vec<(usize, usize)> = Vec::new();
+    let mut last_line = 1;
+    rec.format = stream_imu_csv(reader, |_, line, v| {
         if rec.times_s.is_empty() || line != last_line + 1 {
             line_jumps.push((rec.times_s.len(), line));
         }
@@ -245,7 +263,8 @@ pub fn read_imu_csv(
         rec.gyro.push(Vector3::new(v[1], v[2], v[3]));
         rec.accel.push(Vector3::new(v[4], v[5], v[6]));
         last_line = line;
-    }
+        Ok(())
+    })?;
     let n = rec.times_s.len();
     if n < 4 {
         return Err(data_err(

@@ -11,6 +11,9 @@
 //! * **White noise** of the scenario's velocity and angle random walks q_v (m/s/√s) and q_a
 //!   (rad/√s): per sample of interval h, N(0, q²h) on an increment, N(0, q²/h) on a rate
 //!   sample, so both integrate to the random walk of the covariance model's Q = q² h.
+//! * **Correlated noise and quantization** ([`crate::sim::instrument_noise`]): a Gauss–Markov
+//!   bias instability, a rate random walk and the rounding to an LSB of a counter, after the
+//!   white noise (drawing nothing when their keys are 0).
 //! * **Samples** at `sensor.rate_hz`, independent of the filter step: rates are the reading at
 //!   the sample time (after an attitude jump at that time); increments are the integral of the
 //!   reading over the sample interval, by 4-point Gauss–Legendre quadrature on each piece
@@ -32,6 +35,7 @@ use crate::model::instrument::{ErrorModel, SensorInput, Triad};
 use crate::model::measurement::{PositionFix, ZeroVelocity};
 use crate::model::state::nav;
 use crate::progress::{go_on, Cancelled, ControlFlow};
+use crate::sim::instrument_noise::{InstrumentNoise, NoiseState};
 use crate::sim::recorded::{Fix, ImuFormat, ImuRecord, RecordedData, Zupt};
 use nalgebra::{DVector, Vector3};
 use rand::{Rng, SeedableRng};
@@ -45,6 +49,9 @@ pub struct SimOptions {
     pub format: ImuFormat,
     /// White noise on the readings (q_v, q_a of the system) and on the fixes (σ_p).
     pub noise: bool,
+    /// The readings' correlated noise and quantization ([`crate::sim::instrument_noise`]),
+    /// added when `noise` is set.
+    pub instrument: InstrumentNoise,
 }
 
 /// The random stream of run `run` of seed `seed`: ChaCha12 seeded from `seed`, stream `run`.
@@ -152,6 +159,7 @@ pub fn simulate_with_progress(
     let mut times_s = Vec::with_capacity(n + 1);
     let mut gyro = Vec::with_capacity(n + 1);
     let mut accel = Vec::with_capacity(n + 1);
+    let mut state = NoiseState::default();
     for i in 0..=n {
         let t = i as f64 * h;
         times_s.push(t);
@@ -185,10 +193,15 @@ pub fn simulate_with_progress(
             }
         };
         let (g, a) = if opts.noise && scale > 0.0 {
-            (
+            let (g, a) = (
                 g + normal3(rng) * (noise.0 * scale),
                 a + normal3(rng) * (noise.1 * scale),
-            )
+            );
+            if opts.instrument.is_none() {
+                (g, a)
+            } else {
+                state.apply(&opts.instrument, h, opts.format, g, a, rng)
+            }
         } else {
             (g, a)
         };

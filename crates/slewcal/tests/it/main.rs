@@ -16,6 +16,7 @@ mod prop_readers;
 mod prop_scenario_bounds;
 mod regress_default_study;
 mod xval_adjoint_gradient;
+mod xval_allan;
 mod xval_compensated_jacobian;
 mod xval_dwell_start;
 mod xval_estimate;

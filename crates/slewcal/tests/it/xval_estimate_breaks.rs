@@ -27,6 +27,7 @@ fn zero_error_run(scenario: &Scenario, calibration: &str, format: ImuFormat) -> 
         rate_hz: 100.0,
         format,
         noise: false,
+        instrument: slewcal::sim::instrument_noise::InstrumentNoise::NONE,
     };
     let data = simulate(
         &system,

@@ -33,6 +33,7 @@ fn worst_position_error(calibration: &str, format: ImuFormat) -> f64 {
         rate_hz: 100.0,
         format,
         noise: false,
+        instrument: slewcal::sim::instrument_noise::InstrumentNoise::NONE,
     };
     let data = simulate(
         &system,

@@ -1,0 +1,212 @@
+//! The Allan analysis (`slewcal::noise`) against independent truth: white noise alone gives
+//! the −½ line N/√τ, a first-order Gauss–Markov process gives its closed-form Allan variance
+//! (written out below), and a seeded 10 h record of the truth simulator's noise with known
+//! N, B (Markov, τ_c = 100 s), K and Q gives those terms back.
+//!
+//! The records are made sample by sample with the simulator's own noise code
+//! ([`NoiseState`], and its white noise as `sim::sensor` draws it) on a constant input (an
+//! IMU at rest: Earth rate on the gyros, gravity on the accelerometers) and fed to the
+//! analysis's builder without a file (the reading is tested in `noise::record` and
+//! `prop_allan_memory`).
+
+use nalgebra::Vector3;
+use slewcal::noise::adev::CONFIDENCE;
+use slewcal::noise::{allan_analysis, AllanAnalysis, RestRecordBuilder};
+use slewcal::progress::go_on;
+use slewcal::sim::instrument_noise::{InstrumentNoise, NoiseState, TriadNoise};
+use slewcal::sim::recorded::ImuFormat;
+use slewcal::sim::sensor::{normal3, run_rng};
+
+/// A record at rest of `n` samples every `h` s in `format`: white noise of density
+/// (`n_g`, `n_a`) drawn as the simulator draws it, then `noise`'s correlated terms and
+/// quantization, on Earth rate and gravity. Returns its analysis.
+fn at_rest(
+    n: usize,
+    h: f64,
+    format: ImuFormat,
+    white: (f64, f64),
+    noise: InstrumentNoise,
+    seed: u64,
+) -> AllanAnalysis {
+    let mut rng = run_rng(seed, 0);
+    let mut state = NoiseState::default();
+    let mut b = RestRecordBuilder::new(format);
+    let (omega, f) = (
+        Vector3::new(0.0, 4.9e-5, 5.4e-5),
+        Vector3::new(0.1, -0.2, 9.80),
+    );
+    let scale = match format {
+        ImuFormat::Rates => 1.0 / h.sqrt(),
+        ImuFormat::Increments => h.sqrt(),
+    };
+    let per = match format {
+        ImuFormat::Rates => 1.0,
+        ImuFormat::Increments => h,
+    };
+    for k in 0..n {
+        let (g, a) = if format == ImuFormat::Increments && k == 0 {
+            (Vector3::zeros(), Vector3::zeros())
+        } else {
+            let g = omega * per + normal3(&mut rng) * (white.0 * scale);
+            let a = f * per + normal3(&mut rng) * (white.1 * scale);
+            state.apply(&noise, h, format, g, a, &mut rng)
+        };
+        b.push(k + 2, k as f64 * h, &[g.x, g.y, g.z, a.x, a.y, a.z])
+            .unwrap();
+    }
+    allan_analysis(&b.finish().unwrap(), &go_on).unwrap()
+}
+
+/// White noise alone: every point of every channel lies within three times its confidence
+/// interval's half-width of N/√τ, and the least-squares slope of log σ against log τ is −½.
+#[test]
+fn xval_allan_white_noise_gives_the_minus_half_line() {
+    let (ng, na) = (3e-4, 2e-3);
+    let a = at_rest(
+        400_000,
+        0.01,
+        ImuFormat::Rates,
+        (ng, na),
+        InstrumentNoise::NONE,
+        5,
+    );
+    assert_eq!(CONFIDENCE, 0.683);
+    for (c, ch) in a.channels.iter().enumerate() {
+        let n = if c < 3 { ng } else { na };
+        let (mut sx, mut sy, mut sxx, mut sxy) = (0.0, 0.0, 0.0, 0.0);
+        for (k, tau) in a.tau_s.iter().enumerate() {
+            let truth = n / tau.sqrt();
+            let (s, lo, hi) = (ch.adev[k], ch.lower[k], ch.upper[k]);
+            assert!(lo < s && s < hi, "{} τ {tau}: {lo} {s} {hi}", ch.channel);
+            let half = if truth > s { hi - s } else { s - lo };
+            assert!(
+                (truth - s).abs() <= 3.0 * half,
+                "{} τ {tau}: σ {s} vs N/√τ {truth} (interval [{lo}, {hi}])",
+                ch.channel
+            );
+            let (x, y) = (tau.ln(), s.ln());
+            sx += x;
+            sy += y;
+            sxx += x * x;
+            sxy += x * y;
+        }
+        let m = a.tau_s.len() as f64;
+        let slope = (m * sxy - sx * sy) / (m * sxx - sx * sx);
+        assert!((slope + 0.5).abs() < 0.02, "{}: slope {slope}", ch.channel);
+        let t = &ch.terms;
+        assert!(
+            (t.white.value / n - 1.0).abs() < 0.01,
+            "{}: N {}",
+            ch.channel,
+            t.white.value
+        );
+        assert!(
+            (t.white.line.value / n - 1.0).abs() < 0.02,
+            "{}",
+            ch.channel
+        );
+    }
+}
+
+/// The Allan variance of a first-order Gauss–Markov process of variance σ_b² and correlation
+/// time τ_c, IEEE Std 952-1997 Annex C (exponentially correlated noise, with q_c² = 2σ_b²/τ_c):
+/// `σ²(τ) = (q_c τ_c)²/τ · [1 − τ_c/(2τ) (3 − 4e^{−τ/τ_c} + e^{−2τ/τ_c})]`.
+fn markov_avar(sigma_b: f64, tc: f64, tau: f64) -> f64 {
+    let qc2 = 2.0 * sigma_b * sigma_b / tc;
+    qc2 * tc * tc / tau
+        * (1.0 - tc / (2.0 * tau) * (3.0 - 4.0 * (-tau / tc).exp() + (-2.0 * tau / tc).exp()))
+}
+
+/// A Markov bias alone (the simulator's, B given, σ_b = 0.664 B / 0.6174): its curve follows
+/// the closed form within three times each point's confidence interval, and its peak is at
+/// 1.89 τ_c and 0.664 B.
+#[test]
+fn xval_allan_markov_process_matches_its_closed_form() {
+    let (b, tc) = (1e-4, 20.0);
+    let sigma_b = 0.664_282_470_267_960_1 * b / 0.381_138_658_102_450_07f64.sqrt();
+    let triad = TriadNoise {
+        bias_instability: b,
+        correlation_time_s: tc,
+        random_walk: 0.0,
+        lsb: 0.0,
+    };
+    let noise = InstrumentNoise {
+        gyro: triad,
+        accel: triad,
+    };
+    let a = at_rest(500_000, 0.1, ImuFormat::Increments, (0.0, 0.0), noise, 7);
+    for ch in &a.channels {
+        let mut worst: f64 = 0.0;
+        for (k, tau) in a.tau_s.iter().enumerate() {
+            let truth = markov_avar(sigma_b, tc, *tau).sqrt();
+            let (s, lo, hi) = (ch.adev[k], ch.lower[k], ch.upper[k]);
+            let half = if truth > s { hi - s } else { s - lo };
+            worst = worst.max((truth - s).abs() / half);
+            assert!(
+                (truth - s).abs() <= 3.0 * half,
+                "{} τ {tau}: σ {s} vs closed form {truth} ([{lo}, {hi}])",
+                ch.channel
+            );
+        }
+        // The closed form's maximum: 0.664 B at 1.8926 τ_c.
+        let peak = markov_avar(sigma_b, tc, 1.892_617_835 * tc).sqrt();
+        assert!((peak / (0.664_282_47 * b) - 1.0).abs() < 1e-6, "{peak}");
+        let t = &ch.terms;
+        assert!(
+            (t.bias_instability.value / b - 1.0).abs() < 0.1,
+            "{}: B {} (worst point {worst:.2} half-widths)",
+            ch.channel,
+            t.bias_instability.value
+        );
+    }
+}
+
+/// The record: 10 h at 200 Hz of increments, seed 1, with white noise N, a Markov bias
+/// instability B (τ_c = 100 s), a rate random walk K and quantization Q = LSB/√12 on every
+/// axis; the reported (fitted) terms are within 5 % (N), 10 % (B), 10 % (Q) of the truth, and
+/// K within its bound below.
+#[test]
+fn xval_allan_recovers_the_simulated_terms() {
+    let h = 1.0 / 200.0;
+    let n = 10 * 3600 * 200;
+    // (N, B, K, Q) per triad: gyro rad/√s, rad/s, rad/s/√s, rad; accel m/s/√s, m/s², m/s²/√s, m/s.
+    let gyro = (1e-4, 2e-5, 1e-6, 5e-6);
+    let accel = (1e-3, 2e-4, 1e-5, 5e-5);
+    let triad = |t: (f64, f64, f64, f64)| TriadNoise {
+        bias_instability: t.1,
+        correlation_time_s: 100.0,
+        random_walk: t.2,
+        lsb: t.3 * 12f64.sqrt(),
+    };
+    let noise = InstrumentNoise {
+        gyro: triad(gyro),
+        accel: triad(accel),
+    };
+    let a = at_rest(n, h, ImuFormat::Increments, (gyro.0, accel.0), noise, 1);
+    let mut failures = Vec::new();
+    for (c, ch) in a.channels.iter().enumerate() {
+        let truth = if c < 3 { gyro } else { accel };
+        let t = &ch.terms;
+        for (name, got, want, tol) in [
+            ("N", t.white.value, truth.0, 0.05),
+            ("B", t.bias_instability.value, truth.1, 0.10),
+            ("K", t.rate_random_walk.value, truth.2, K_TOLERANCE),
+            ("Q", t.quantization.value, truth.3, 0.10),
+        ] {
+            let rel = got / want - 1.0;
+            eprintln!(
+                "{} {name}: {got:.4e} vs {want:.4e} ({:+.1} %), τ_c {:.1} s",
+                ch.channel,
+                100.0 * rel,
+                t.correlation_time_s
+            );
+            if rel.abs() > tol {
+                failures.push(format!("{} {name} {:+.1} %", ch.channel, 100.0 * rel));
+            }
+        }
+    }
+    assert!(failures.is_empty(), "{failures:?}");
+}
+
+/// The bound K is held to in [`xval_allan_recovers_the_simulated_terms`]: 5 %, the issue's.
+const K_TOLERANCE: f64 = 0.05;
