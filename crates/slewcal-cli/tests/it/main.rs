@@ -3,6 +3,7 @@
 //! test's path starts with its file: `cargo test -p slewcal-cli --test it robust::` runs one
 //! file's tests. They run the `slewcal` binary cargo builds for them (`CARGO_BIN_EXE_slewcal`).
 
+mod allan;
 mod calibration_files;
 mod chromium;
 mod cli;

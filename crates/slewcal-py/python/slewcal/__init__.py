@@ -2,7 +2,7 @@
 
 The Python layer over the slewcal Rust library; the physics, and every number, are the
 library's (the same as the `slewcal` command line prints). Every call releases the GIL. The
-long ones (run_study, design, montecarlo, observe, simulate, estimate) take an optional
+long ones (run_study, design, montecarlo, observe, simulate, estimate, allan) take an optional
 ``progress(n)`` callback, told after every unit: a fix of a covariance run, a design
 evaluation, a Monte Carlo run, 100 IMU samples of a simulated record (and its last ones), a
 measurement update of an estimate's pass. An exception it raises, or the KeyboardInterrupt
@@ -25,6 +25,7 @@ from ._slewcal import (
     simulate,
     estimate,
     montecarlo,
+    allan,
     __version__,
 )
 
@@ -38,5 +39,6 @@ __all__ = [
     "simulate",
     "estimate",
     "montecarlo",
+    "allan",
     "__version__",
 ]

@@ -147,3 +147,14 @@ def montecarlo(
 ) -> dict[str, Any]:
     """Simulate and estimate `runs` times against the covariance analysis (`slewcal
     montecarlo`): montecarlo_<calibration>.json's content; `progress` after every run."""
+
+def allan(
+    imu: npt.ArrayLike,
+    imu_format: str = "rates",
+    progress: Progress = None,
+) -> dict[str, Any]:
+    """The overlapping Allan deviation of a record at rest (`slewcal allan`): allan.json's
+    content, with `tau_s` (n_τ,) and `adev`, `lower`, `upper` (n_τ, 6: gyro xyz, accel xyz)
+    as numpy arrays. `imu` has an IMU file's columns in `imu_format`; a gap, a NaN, a
+    saturated channel or fewer than 100 rows is a ValueError naming the row, column or
+    length. `progress` after every 65 536 rows and 16 384 phase points of each channel."""

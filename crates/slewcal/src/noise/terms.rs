@@ -11,11 +11,15 @@
 //! | rate random walk K | `K²τ/3` | +½ | τ = 3 s |
 //! | rate ramp R | `R²τ²/2` | +1 | τ = √2 s |
 //!
-//! * **Slope lines** ([`LineReading`]): the line of a term's slope that touches the curve from
-//!   below, at the point where `σ(τ)·g(τ)` is least (`g = τ/√3, √τ, 1/0.664, √(3/τ), √2/τ`):
-//!   the value read there, with that point's confidence interval. Since every term's σ lies
-//!   below the total curve, the reading is an upper bound of the term, and equal to it where
-//!   the term alone makes the curve; where terms overlap it reads high.
+//! * **Slope lines** ([`LineReading`]): the line of a term's slope through the points where the
+//!   curve has that slope (its local log-log slope over ±0.2 decade within ±0.1 of the
+//!   term's), read at the table's τ: `σ(τ)·g(τ)` (`g = τ/√3, √τ, 1/0.664, √(3/τ), √2/τ`)
+//!   averaged over those points in log, weighted by their EDF, with the interval of the point
+//!   of most EDF (the points share data, so their intervals do not shrink together). Where no
+//!   point has the slope, the line that touches the curve from below (the least `σ·g`; for B
+//!   that is the IEEE flat minimum rule). Since every term's σ lies below the total curve, the
+//!   reading is an upper bound of the term, equal to it where the term alone makes the curve;
+//!   where terms overlap it reads high.
 //! * **Fit** of the whole curve: `σ²(τ) = Σ_j c_j φ_j(τ)` with `c_j = Q², N², B², K², R² ≥ 0`,
 //!   weighted by the variance of each point's Allan variance, `2σ⁴/edf` (with σ² of the
 //!   fitted model, iterated), by nonnegative least squares solved exactly over every subset
@@ -146,10 +150,13 @@ pub struct LineReading {
     /// The value read on the bounds of the point's confidence interval.
     pub lower: f64,
     pub upper: f64,
-    /// The τ of the point (s).
+    /// The τ of the reading (s): the geometric mean of the points on the line, or the
+    /// tangent's point.
     pub tau_s: f64,
     /// The curve's own log-log slope there (the term's slope where the term alone makes it).
     pub curve_slope: f64,
+    /// The points on the line (0: none, the tangent from below).
+    pub points: usize,
 }
 
 /// One term: the fitted value (reported) with its 1σ, and the slope-line reading.
@@ -310,8 +317,47 @@ fn fit_curve(taus: &[f64], avar: &[f64], sd: &[f64]) -> Option<(f64, Solution)> 
 }
 
 /// The slope-line reading of `kind` from the curve (module doc).
-fn line_reading(kind: TermKind, taus: &[f64], adev: &[f64], ci: &[[f64; 2]]) -> LineReading {
-    let k = (0..taus.len()).filter(|&k| adev[k] > 0.0).min_by(|&a, &b| {
+fn line_reading(
+    kind: TermKind,
+    taus: &[f64],
+    adev: &[f64],
+    ci: &[[f64; 2]],
+    edfs: &[f64],
+) -> LineReading {
+    let n = taus.len();
+    let slope_at = |k: usize, reach: usize| {
+        let (a, b) = (
+            k.saturating_sub(reach),
+            (k + reach).min(n.saturating_sub(1)),
+        );
+        if b > a && adev[a] > 0.0 && adev[b] > 0.0 {
+            (adev[b] / adev[a]).ln() / (taus[b] / taus[a]).ln()
+        } else {
+            f64::NAN
+        }
+    };
+    let on_line: Vec<usize> = (0..n)
+        .filter(|&k| adev[k] > 0.0 && (slope_at(k, LINE_REACH) - kind.slope()).abs() <= LINE_SLOPE)
+        .collect();
+    if let Some(&best) = on_line
+        .iter()
+        .max_by(|&&a, &&b| edfs[a].total_cmp(&edfs[b]))
+    {
+        // The EDF-weighted mean of ln(σ g) over the points on the line (var ln σ ≈ 1/(2 edf)).
+        let w: f64 = on_line.iter().map(|&k| edfs[k]).sum();
+        let mean =
+            |f: &dyn Fn(usize) -> f64| on_line.iter().map(|&k| edfs[k] * f(k)).sum::<f64>() / w;
+        let value = mean(&|k| (adev[k] * kind.line_factor(taus[k])).ln()).exp();
+        return LineReading {
+            value,
+            lower: value * ci[best][0] / adev[best],
+            upper: value * ci[best][1] / adev[best],
+            tau_s: mean(&|k| taus[k].ln()).exp(),
+            curve_slope: mean(&|k| slope_at(k, LINE_REACH)),
+            points: on_line.len(),
+        };
+    }
+    let k = (0..n).filter(|&k| adev[k] > 0.0).min_by(|&a, &b| {
         (adev[a] * kind.line_factor(taus[a])).total_cmp(&(adev[b] * kind.line_factor(taus[b])))
     });
     let Some(k) = k else {
@@ -321,23 +367,30 @@ fn line_reading(kind: TermKind, taus: &[f64], adev: &[f64], ci: &[[f64; 2]]) -> 
             upper: 0.0,
             tau_s: taus.first().copied().unwrap_or(0.0),
             curve_slope: 0.0,
+            points: 0,
         };
     };
     let g = kind.line_factor(taus[k]);
-    let (a, b) = (k.saturating_sub(1), (k + 1).min(taus.len() - 1));
-    let curve_slope = if b > a && adev[a] > 0.0 && adev[b] > 0.0 {
-        (adev[b] / adev[a]).ln() / (taus[b] / taus[a]).ln()
-    } else {
-        0.0
-    };
+    let curve_slope = slope_at(k, 1);
     LineReading {
         value: adev[k] * g,
         lower: ci[k][0] * g,
         upper: ci[k][1] * g,
         tau_s: taus[k],
-        curve_slope,
+        curve_slope: if curve_slope.is_finite() {
+            curve_slope
+        } else {
+            0.0
+        },
+        points: 0,
     }
 }
+
+/// Grid points either side of a point over which the curve's local slope is taken (0.2
+/// decade each way).
+const LINE_REACH: usize = 2;
+/// How far from a term's slope the local slope of a point on its line may be.
+const LINE_SLOPE: f64 = 0.1;
 
 /// The terms of one channel's curve: Allan deviations `adev` at `taus` (s) of averaging
 /// factors `ms` of a phase of `n_phase` points, with the confidence interval of each point
@@ -428,7 +481,7 @@ pub fn channel_terms(
     let term = |j: usize| Term {
         value: value[j],
         sigma: sigma[j],
-        line: line_reading(TERMS[j], taus, adev, &ci),
+        line: line_reading(TERMS[j], taus, adev, &ci, &edfs),
     };
     (
         ChannelTerms {

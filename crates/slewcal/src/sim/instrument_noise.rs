@@ -7,7 +7,11 @@
 //!   σ_b from the bias instability B by
 //!   [`markov_sigma_for_bias_instability`] (its Allan deviation peaks at 0.664 B);
 //! * **rate random walk** r per axis: `r ← r + K √h w`, from 0;
-//! * the sample carries `b + r` at its time: added to a rate, or times h to an increment;
+//! * a rate sample carries `b + r` at its time; an increment carries their exact integral over
+//!   its interval, drawn jointly with the step of each (the Markov's moments
+//!   [`markov_step_moments`]; the walk's: `∫W` of variance K²h³/3 and covariance K²h²/2 with
+//!   the step), so that increments have the Allan variance of the continuous processes at
+//!   every τ;
 //! * **quantization** to an LSB: the readings are those of a counter, `count_k =
 //!   round(Σ_{j≤k} u_j / LSB)` of the running sum of the increments u (rates: rate × h), and
 //!   the sample is `(count_k − count_{k−1}) LSB` (rates: over h), so the rounding error stays
@@ -51,6 +55,28 @@ pub fn markov_shape(x: f64) -> f64 {
 /// `0.664 B` (IEEE Std 952-1997 Annex C, exponentially correlated (Markov) noise): `σ_b = 0.664 B / √f_max`.
 pub fn markov_sigma_for_bias_instability(b: f64) -> f64 {
     FLICKER_FACTOR * b / MARKOV_PEAK.sqrt()
+}
+
+/// The moments of one step h of a Gauss–Markov process of σ_b and τ_c given its start b₀:
+/// the variance of the step's innovation `b(h) − φb₀`, σ_b²(1 − φ²); of the integral's,
+/// `∫b − τ_c(1 − φ)b₀`, σ_b²τ_c²(2x − 3 + 4φ − φ²) with x = h/τ_c (its series 2x³/3 − x⁴/2 +
+/// 7x⁵/30 below x = 0.01, where the closed form cancels); and their covariance
+/// σ_b²τ_c(1 − φ)².
+pub fn markov_step_moments(sigma_b: f64, tc: f64, h: f64) -> (f64, f64, f64) {
+    let x = h / tc;
+    let phi = (-x).exp();
+    let s2 = sigma_b * sigma_b;
+    let g = if x < 0.01 {
+        x * x * x * (2.0 / 3.0 - x / 2.0 + 7.0 * x * x / 30.0)
+    } else {
+        2.0 * x - 3.0 + 4.0 * phi - phi * phi
+    };
+    let one_minus_phi = -(-x).exp_m1();
+    (
+        s2 * (1.0 - phi * phi),
+        s2 * tc * tc * g,
+        s2 * tc * one_minus_phi * one_minus_phi,
+    )
 }
 
 /// One triad's correlated noise and quantization, in the units of its readings.
@@ -123,14 +149,34 @@ impl TriadState {
         let mut u = u;
         if n.bias_instability > 0.0 {
             let sigma = markov_sigma_for_bias_instability(n.bias_instability);
+            let tc = n.correlation_time_s;
             let b = *self.bias.get_or_insert_with(|| normal3(rng) * sigma);
-            u += b * per;
-            let phi = (-h / n.correlation_time_s).exp();
-            self.bias = Some(b * phi + normal3(rng) * (sigma * (1.0 - phi * phi).sqrt()));
+            let phi = (-h / tc).exp();
+            let (z1, z2) = (normal3(rng), normal3(rng));
+            let w1 = z1 * (sigma * (1.0 - phi * phi).sqrt());
+            match format {
+                ImuFormat::Rates => u += b,
+                ImuFormat::Increments => {
+                    // The integral over the interval, jointly Gaussian with the bias's step.
+                    let (v1, v2, c) = markov_step_moments(sigma, tc, h);
+                    let w2 = z1 * (c / v1.sqrt()) + z2 * (v2 - c * c / v1).max(0.0).sqrt();
+                    u += b * (tc * (1.0 - phi)) + w2;
+                }
+            }
+            self.bias = Some(b * phi + w1);
         }
         if n.random_walk > 0.0 {
-            u += self.walk * per;
-            self.walk += normal3(rng) * (n.random_walk * h.sqrt());
+            let k = n.random_walk;
+            let (z1, z2) = (normal3(rng), normal3(rng));
+            match format {
+                ImuFormat::Rates => u += self.walk,
+                ImuFormat::Increments => {
+                    // ∫W over the interval: var K²h³/3, covariance K²h²/2 with the step.
+                    let w2 = z1 * (k * h.powf(1.5) / 2.0) + z2 * (k * h.powf(1.5) / 12f64.sqrt());
+                    u += self.walk * h + w2;
+                }
+            }
+            self.walk += z1 * (k * h.sqrt());
         }
         if n.lsb > 0.0 {
             // The running sum of the increments, counted in LSBs.
