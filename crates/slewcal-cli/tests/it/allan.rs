@@ -82,9 +82,9 @@ fn allan_writes_its_files_and_estimate_takes_its_noise() {
         panic!("allan.json does not validate: {e:?}");
     }
     let tau = json["tau_s"].as_array().unwrap();
-    // 10 points a decade from 0.01 s to a ninth of 200 s (22.2 s): m = 1 … 2000.
-    assert_eq!(tau[0].as_f64().unwrap(), 0.01);
-    assert!((tau.last().unwrap().as_f64().unwrap() - 20.0).abs() < 1e-9);
+    // 10 points a decade from 0.01 s to a ninth of 200 s (22.2 s): m = 1 … 1995 (10^3.3).
+    assert!((tau[0].as_f64().unwrap() - 0.01).abs() < 1e-12);
+    assert!((tau.last().unwrap().as_f64().unwrap() - 19.95).abs() < 1e-9);
     // White uniform noise of amplitude a at 100 Hz: N = a/√12 · √τ₀ = a · 0.02887.
     let n = json["channels"][0]["terms"]["white"]["value"]
         .as_f64()
