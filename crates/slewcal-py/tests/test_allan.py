@@ -37,7 +37,7 @@ def test_xval_oadev_of_rates_equals_allantools():
     assert tau[0] == pytest.approx(1.0 / RATE_HZ)
     for c in range(6):
         taus, adev, _, _ = allantools.oadev(imu[:, 1 + c], rate=RATE_HZ, data_type="freq", taus=tau)
-        np.testing.assert_array_equal(taus, tau)
+        np.testing.assert_allclose(taus, tau, rtol=1e-12)  # m / rate against m τ₀
         np.testing.assert_allclose(r["adev"][:, c], adev, rtol=1e-9, atol=0)
         assert np.all(r["lower"][:, c] < r["adev"][:, c])
         assert np.all(r["adev"][:, c] < r["upper"][:, c])
@@ -51,7 +51,7 @@ def test_xval_oadev_of_increments_equals_allantools_on_their_phase():
         # The first row's increment covers an unknown interval: the phase starts at that row.
         phase = np.concatenate([[0.0], np.cumsum(imu[1:, 1 + c])])
         taus, adev, _, _ = allantools.oadev(phase, rate=RATE_HZ, data_type="phase", taus=tau)
-        np.testing.assert_array_equal(taus, tau)
+        np.testing.assert_allclose(taus, tau, rtol=1e-12)  # m / rate against m τ₀
         np.testing.assert_allclose(r["adev"][:, c], adev, rtol=1e-9, atol=0)
 
 
