@@ -45,7 +45,7 @@ pub(crate) fn allan(
         let mut t_prev = f64::NEG_INFINITY;
         for (k, r) in rows.iter().enumerate() {
             let line = k + 2;
-            if !(r[0] > t_prev) {
+            if r[0] <= t_prev || r[0].is_nan() {
                 return Err(PyValueError::new_err(format!(
                     "imu row {k}, column `time_s`: {} is not after the previous row's {}",
                     r[0], t_prev

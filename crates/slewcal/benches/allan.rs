@@ -86,8 +86,8 @@ impl Read for Rows {
                 let mean = [0.0, 4.9e-5, 5.4e-5, 0.1, -0.2, 9.8];
                 let amp = [1e-3, 1e-3, 1e-3, 1e-2, 1e-2, 1e-2];
                 write!(self.line, "{t:?}").expect("in memory");
-                for c in 0..6 {
-                    let v = (mean[c] + amp[c] * self.uniform()) * h;
+                for (m, a) in mean.iter().zip(amp) {
+                    let v = (m + a * self.uniform()) * h;
                     write!(self.line, ",{v:?}").expect("in memory");
                 }
                 self.line.push(b'\n');
