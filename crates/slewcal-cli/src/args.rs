@@ -155,8 +155,9 @@ pub enum Command {
         /// Scenario file (TOML) describing the fixture and the nominal platform attitude; the
         /// embedded thesis default when omitted.
         scenario: Option<PathBuf>,
-        /// IMU CSV: rates (time_s, gyro_*_rad_s, accel_*_m_s2) or increments (time_s,
-        /// dtheta_*_rad, dv_*_m_s).
+        /// IMU file: slewcal's CSV, rates (time_s, gyro_*_rad_s, accel_*_m_s2) or increments
+        /// (time_s, dtheta_*_rad, dv_*_m_s); an EuRoC / TUM-VI / Kalibr CSV; a ROS 2 bag in MCAP;
+        /// a ROS 1 bag; imu_tk's accelerometer file (with --imu-gyro). See --format.
         #[arg(long)]
         imu: PathBuf,
         /// Fixes CSV: time_s, x_m, y_m, z_m (ECEF reference position of the IMU); optional on
@@ -183,7 +184,7 @@ pub enum Command {
         #[arg(long, default_value_t = 0.0, allow_hyphen_values = true)]
         time_offset_s: f64,
         #[command(flatten)]
-        gaps: crate::input::ImuGapArgs,
+        imu_args: crate::input::ImuFileArgs,
         /// Output directory for estimate.json.
         #[arg(long, default_value = "slewcal-out")]
         out: PathBuf,
@@ -192,21 +193,21 @@ pub enum Command {
         json: bool,
     },
     /// Apply a calibration (the calibration.json `estimate` writes) to recorded IMU data:
-    /// per triad u = M (ũ − b − N(u)). Reads and writes the IMU CSV forms `simulate` writes
-    /// (rates or increments; the output keeps the input's form and times).
+    /// per triad u = M (ũ − b − N(u)). Reads any IMU file `estimate` reads; writes the IMU CSV
+    /// forms `simulate` writes (rates or increments; the output keeps the input's form and
+    /// times).
     Compensate {
         /// The calibration file (calibration.json).
         #[arg(long, value_name = "FILE")]
         calibration: PathBuf,
-        /// IMU CSV: rates (time_s, gyro_*_rad_s, accel_*_m_s2) or increments (time_s,
-        /// dtheta_*_rad, dv_*_m_s).
+        /// IMU file, in any of the formats `estimate --imu` reads (see --format).
         #[arg(long, value_name = "FILE")]
         imu: PathBuf,
         /// The compensated IMU CSV to write.
         #[arg(long, value_name = "FILE")]
         out: PathBuf,
         #[command(flatten)]
-        gaps: crate::input::ImuGapArgs,
+        imu_args: crate::input::ImuFileArgs,
     },
     /// Monte Carlo of one calibration on the nonlinear system: each run draws a truth,
     /// simulates, estimates; compares the sample errors and mission misses with the covariance

@@ -95,7 +95,7 @@ pub fn run(cli: Cli) -> Result<(), CliError> {
             calibration,
             mission,
             time_offset_s,
-            gaps,
+            imu_args,
             out,
             json,
         } => crate::estimate_cmd::run(
@@ -106,7 +106,7 @@ pub fn run(cli: Cli) -> Result<(), CliError> {
                 static_intervals: static_intervals.as_deref(),
                 passes: passes as usize,
                 time_offset_s,
-                gaps,
+                imu_args,
             },
             calibration.as_deref(),
             mission.as_deref(),
@@ -117,8 +117,8 @@ pub fn run(cli: Cli) -> Result<(), CliError> {
             calibration,
             imu,
             out,
-            gaps,
-        } => crate::compensate_cmd::run(&calibration, &imu, &out, &gaps, quiet),
+            imu_args,
+        } => crate::compensate_cmd::run(&calibration, &imu, &out, &imu_args, quiet),
         Command::Montecarlo {
             scenario,
             calibration,

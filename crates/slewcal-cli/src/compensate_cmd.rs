@@ -1,7 +1,7 @@
 //! `slewcal compensate`: a calibration.json applied to recorded IMU data.
 
 use crate::error::CliError;
-use crate::input::{load_data, ImuGapArgs};
+use crate::input::ImuFileArgs;
 use crate::output::{print, write_file};
 use slewcal::sim::calibration_file::{
     compensate_record, read_calibration_json, CalibrationFileError,
@@ -13,10 +13,12 @@ pub fn run(
     calibration: &Path,
     imu: &Path,
     out: &Path,
-    gaps: &ImuGapArgs,
+    imu_args: &ImuFileArgs,
     quiet: bool,
 ) -> Result<(), CliError> {
-    let options = gaps.options()?;
+    // No scenario: raw counts only by --counts.
+    let sensor = slewcal::scenario::SensorSection::default();
+    imu_args.options(&sensor)?;
     let text = std::fs::read_to_string(calibration).map_err(|source| CliError::ReadData {
         path: calibration.to_path_buf(),
         source,
@@ -32,17 +34,22 @@ pub fn run(
         },
     });
     let (file, comp) = file?;
-    let record = load_data(imu, None, &options)?.0.imu;
+    let (record, read) = imu_args.read(imu, &sensor)?;
     let corrected = compensate_record(&comp, &record);
     write_file(out, format_imu_csv(&corrected))?;
     if quiet {
         return Ok(());
     }
     print(&format!(
-        "slewcal compensate — {} ({} samples, {}) with {} (calibration `{}`{})\nwrote {}\n",
+        "slewcal compensate — {} ({}, {} samples, {}{}) with {} (calibration `{}`{})\nwrote {}\n",
         imu.display(),
+        read.file_format,
         record.times_s.len(),
         record.format.as_str(),
+        match read.duplicates_dropped {
+            0 => String::new(),
+            n => format!(", {n} exact duplicates dropped"),
+        },
         calibration.display(),
         file.calibration,
         match file.nonlinear_terms.len() {

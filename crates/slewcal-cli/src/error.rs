@@ -52,6 +52,13 @@ pub enum CliError {
         source: slewcal::sim::recorded::DataError,
         hint: String,
     },
+    /// An IMU log (a bag, or an option it needs): the library's error names the file and the
+    /// message; `hint` names the flag.
+    #[error("{error}{hint}")]
+    ImuFile {
+        error: slewcal::sim::imu_file::ImuFileError,
+        hint: String,
+    },
     #[error("cannot use injected-errors file {path}")]
     ErrorsFile {
         path: PathBuf,
@@ -93,6 +100,7 @@ impl CliError {
             | CliError::ReadData { .. }
             | CliError::DataFile { .. }
             | CliError::DataFileHint { .. }
+            | CliError::ImuFile { .. }
             | CliError::ErrorsFile { .. } => 2,
             CliError::Estimate(slewcal::sim::estimate::EstimateError::Data(_)) => 2,
             CliError::Study(StudyError::Scenario(_) | StudyError::Mission(_)) => 2,

@@ -1,7 +1,7 @@
 //! `slewcal estimate`: instrument errors from recorded data.
 
 use crate::error::{bad_arg, CliError};
-use crate::input::{data_file_error, load_data, load_scenario, ImuGapArgs};
+use crate::input::{data_file_error, load_data, load_scenario, ImuFileArgs};
 use crate::output::write_json_report;
 use crate::output::{prepare_dir, print, write_file};
 use crate::tables::state_table;
@@ -25,8 +25,9 @@ pub struct Inputs<'a> {
     pub passes: usize,
     /// Subtracted from every recorded time (s).
     pub time_offset_s: f64,
-    /// Gaps in the IMU samples up to `max_gap_s` (s) are bridged; 0: none.
-    pub gaps: ImuGapArgs,
+    /// How the IMU file is read (its format, topic, stamps, counts; gaps up to `max_gap_s`
+    /// bridged).
+    pub imu_args: ImuFileArgs,
 }
 
 pub fn run(
@@ -37,7 +38,7 @@ pub fn run(
     out: &Path,
     json: bool,
 ) -> Result<(), CliError> {
-    let (imu, fixes, max_gap_s) = (inputs.imu, inputs.fixes, inputs.gaps.max_gap_s);
+    let (imu, fixes, max_gap_s) = (inputs.imu, inputs.fixes, inputs.imu_args.gaps.max_gap_s);
     if !inputs.time_offset_s.is_finite() {
         return Err(bad_arg(
             "--time-offset-s",
@@ -45,10 +46,11 @@ pub fn run(
             "a finite time (s)",
         ));
     }
-    let options = inputs.gaps.options()?;
     let (scenario, origin) = load_scenario(path)?;
+    let file_options = inputs.imu_args.options(&scenario.sensor)?;
+    let options = file_options.read;
     prepare_dir("--out", out)?;
-    let (mut data, read_report) = load_data(imu, fixes, &options)?;
+    let (mut data, read_report) = load_data(imu, fixes, &file_options)?;
     data.shift_time_s(inputs.time_offset_s);
     // Zero-velocity updates, on a fixture that has them: in the given static intervals, or in
     // those the detector finds.
@@ -156,7 +158,7 @@ pub fn run(
             )
         }),
     );
-    let gaps = match read_report.gaps_bridged {
+    let mut gaps = match read_report.gaps_bridged {
         0 => String::new(),
         n => format!(
             "; {n} gap{} bridged (the longest {:.6} s; sample interval {:.6} s)",
@@ -165,6 +167,17 @@ pub fn run(
             read_report.median_interval_s
         ),
     };
+    if read_report.duplicates_dropped > 0 {
+        gaps.push_str(&format!(
+            "; {} exact duplicate{} dropped",
+            read_report.duplicates_dropped,
+            if read_report.duplicates_dropped == 1 {
+                ""
+            } else {
+                "s"
+            }
+        ));
+    }
     let c = &report.consistency;
     let references = match (fixes, data.zupts.len()) {
         (Some(f), 0) => format!("{} ({} fixes)", f.display(), data.fixes.len()),
@@ -186,7 +199,7 @@ pub fn run(
     let gravity = gravity_line(&report.gravity);
     let missions = fitted_missions_table(&report.missions);
     let printed = print(&format!(
-        "slewcal estimate — {} ({} samples, {}{gaps}) and {references}, calibration `{name}`{passes}, scenario: {origin}\n\
+        "slewcal estimate — {} ({}, {} samples, {}{gaps}) and {references}, calibration `{name}`{passes}, scenario: {origin}\n\
          gravity: {gravity}\n\
          {residual} {:.3e} {unit} RMS (second half; {:.3e} {unit} expected), mean NIS {:.2} (3 expected, 99% interval [{:.2}, {:.2}]){}\n\
          consistency: {}\n\n{}\n\
@@ -194,6 +207,7 @@ pub fn run(
          {missions}\
          wrote {} and {} (with {exports})\n",
         imu.display(),
+        read_report.file_format,
         data.imu.times_s.len(),
         data.imu.format.as_str(),
         est.residual_rms_m,
@@ -293,7 +307,11 @@ fn inconsistency(report: &EstimateReport, t0: f64, file: &Path) -> Result<(), Cl
         msg.push_str(&format!("\n  failed: {f}"));
     }
     msg.push_str("\n  likely causes:");
-    if t0.abs() > 1.0 {
+    if t0.abs() > 1e8 {
+        msg.push_str(&format!(
+            "\n  - absolute time stamps: the IMU record starts at t = {t0} s (Unix time, as a bag's stamps are), but recorded times must count from the profile's t = 0 (pass --time-zero first to count from the first sample, with --time-offset-s for where the profile starts after it)"
+        ));
+    } else if t0.abs() > 1.0 {
         msg.push_str(&format!(
             "\n  - a time offset: the IMU record starts at t = {t0} s, but recorded times must count from the profile's t = 0 (pass --time-offset-s {t0} if the recording's clock starts elsewhere)"
         ));

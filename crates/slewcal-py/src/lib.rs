@@ -8,9 +8,11 @@
 //! - [`scenario`]: the `Scenario` class;
 //! - [`study`]: the `Study` class, `run_study`, `mission`, `design`;
 //! - [`recorded`]: `observe`, `simulate`, `estimate`, `montecarlo`;
+//! - [`imu_file`]: `read_imu` (IMU logs in every format the library reads);
 //! - this file: the module's registration.
 
 mod convert;
+mod imu_file;
 mod progress;
 mod recorded;
 mod scenario;
@@ -33,6 +35,7 @@ fn _slewcal(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(simulate, m)?)?;
     m.add_function(wrap_pyfunction!(estimate, m)?)?;
     m.add_function(wrap_pyfunction!(montecarlo, m)?)?;
+    m.add_function(wrap_pyfunction!(imu_file::read_imu, m)?)?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     Ok(())
 }

@@ -164,7 +164,9 @@ const ARRAY_SOURCE: &str = "(array)";
 
 /// Estimate every instrument error, with its 1σ, from recorded data (`slewcal estimate`):
 /// `imu` has the columns of an IMU file in `imu_format` ("rates": time_s, ω xyz rad/s, f xyz
-/// m/s²; "increments": time_s, Δθ xyz rad, Δv xyz m/s), `fixes` the rows time_s, x_m, y_m,
+/// m/s²; "increments": time_s, Δθ xyz rad, Δv xyz m/s), or is the path (str or os.PathLike) of
+/// an IMU log in any format `read_imu` reads, read with `imu_options` (a dict of `read_imu`'s
+/// keywords; raw counts also from the scenario's sensor.counts), `fixes` the rows time_s, x_m, y_m,
 /// z_m, `static_intervals` the rows start_s, end_s (a rate table; without them its detector
 /// finds them). The rows are checked as the files' rows are (ValueError naming the argument,
 /// row and column). Returns a dict: `estimate` (estimate.json's content, `consistent` false
@@ -175,7 +177,7 @@ const ARRAY_SOURCE: &str = "(array)";
 /// exception it raises, or the KeyboardInterrupt of Ctrl-C, stops the estimate at its next
 /// update and is raised.
 #[pyfunction]
-#[pyo3(signature = (scenario, imu, fixes=None, static_intervals=None, calibration=None, mission=None, imu_format="rates", passes=1, time_offset_s=0.0, max_gap_s=0.0, progress=None))]
+#[pyo3(signature = (scenario, imu, fixes=None, static_intervals=None, calibration=None, mission=None, imu_format="rates", passes=1, time_offset_s=0.0, max_gap_s=0.0, progress=None, imu_options=None))]
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn estimate(
     py: Python<'_>,
@@ -190,8 +192,29 @@ pub(crate) fn estimate(
     time_offset_s: f64,
     max_gap_s: f64,
     progress: Option<PyObject>,
+    imu_options: Option<&Bound<'_, PyDict>>,
 ) -> PyResult<PyObject> {
     use slewcal::sim::recorded::{ImuFormat, ImuReadOptions, RecordedData};
+    // A path (str or os.PathLike): an IMU log; anything else: rows.
+    let imu_path: Option<std::path::PathBuf> =
+        if imu.is_instance_of::<pyo3::types::PyString>() || imu.hasattr("__fspath__")? {
+            Some(imu.extract()?)
+        } else {
+            if imu_options.is_some() {
+                return Err(PyValueError::new_err(
+                    "imu_options: they apply to a path of an IMU log, not to rows",
+                ));
+            }
+            None
+        };
+    let file_options = match &imu_path {
+        Some(_) => Some(crate::imu_file::FileArgs::from_dict(imu_options)?.options(
+            py,
+            max_gap_s,
+            &scenario.inner.sensor,
+        )?),
+        None => None,
+    };
     let format = match imu_format {
         "rates" => ImuFormat::Rates,
         "increments" => ImuFormat::Increments,
@@ -208,7 +231,10 @@ pub(crate) fn estimate(
         )));
     }
     let options = ImuReadOptions::bridging(max_gap_s).map_err(value_error)?;
-    let imu_rows = rows_of::<7>("imu", imu)?;
+    let imu_rows = match imu_path {
+        Some(_) => Vec::new(),
+        None => rows_of::<7>("imu", imu)?,
+    };
     let fix_rows = fixes.map(|f| rows_of::<4>("fixes", f)).transpose()?;
     let static_rows = static_intervals
         .map(|s| rows_of::<2>("static_intervals", s))
@@ -218,8 +244,12 @@ pub(crate) fn estimate(
         use slewcal::study::pipeline::{
             add_zero_velocity_updates, estimate_calibration_with_progress, ZuptSource,
         };
-        let (imu, read) = slewcal::sim::recorded::read_imu_rows(format, &imu_rows, &options)
-            .map_err(|e| rows_error("imu", imu_rows.len(), e))?;
+        let (imu, read) = match (&imu_path, &file_options) {
+            (Some(path), Some(o)) => slewcal::sim::imu_file::read_imu_file(path, o)
+                .map_err(crate::imu_file::file_error)?,
+            _ => slewcal::sim::recorded::read_imu_rows(format, &imu_rows, &options)
+                .map_err(|e| rows_error("imu", imu_rows.len(), e))?,
+        };
         let fixes = match &fix_rows {
             Some(rows) => slewcal::sim::recorded::read_fixes_rows(rows, Some(imu.span_s()))
                 .map_err(|e| rows_error("fixes", rows.len(), e))?,
@@ -250,7 +280,9 @@ pub(crate) fn estimate(
             })?;
         let system = s.system().map_err(value_error)?;
         let source = slewcal::sim::files::EstimateSource {
-            imu_file: ARRAY_SOURCE.into(),
+            imu_file: imu_path
+                .as_ref()
+                .map_or(ARRAY_SOURCE.into(), |p| p.display().to_string()),
             fixes_file: if fix_rows.is_some() {
                 ARRAY_SOURCE.into()
             } else {

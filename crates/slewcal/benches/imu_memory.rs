@@ -2,6 +2,9 @@
 //! allocator:
 //! * reading it: the peak of the heap while `read_imu_csv` streams a generated file of rate
 //!   rows (generated on the fly, so no file is written), and what the record keeps;
+//! * reading a ROS 2 bag in MCAP of the same N samples (`sensor_msgs/msg/Imu` in CDR, written
+//!   first to a temporary file by the `mcap` crate's writer, zstd chunks): the peak of the heap
+//!   while `read_imu_file` streams it, and what the record keeps;
 //! * estimating from it: the peak of the heap while `estimate` runs on a simulated record of
 //!   the baseball stitch (rates and increments), the record itself included.
 //!
@@ -117,7 +120,87 @@ fn main() {
         kept as f64 / n as f64
     );
     drop(rec);
+    mcap_memory(n);
     estimate_memory(n);
+}
+
+/// A ROS 2 `sensor_msgs/msg/Imu` in little-endian CDR (encapsulation header, header with a
+/// 4-byte frame_id, orientation and covariances zero, the rates and forces).
+fn cdr_imu(ns: i64, v: [f64; 6]) -> Vec<u8> {
+    let mut b = vec![0x00, 0x01, 0x00, 0x00];
+    b.extend_from_slice(&(ns.div_euclid(1_000_000_000) as i32).to_le_bytes());
+    b.extend_from_slice(&(ns.rem_euclid(1_000_000_000) as u32).to_le_bytes());
+    b.extend_from_slice(&4u32.to_le_bytes());
+    b.extend_from_slice(b"imu\0");
+    let mut f = [0.0f64; 37];
+    f[3] = 1.0;
+    f[13..16].copy_from_slice(&v[..3]);
+    f[25..28].copy_from_slice(&v[3..]);
+    for x in f {
+        b.extend_from_slice(&x.to_le_bytes());
+    }
+    b
+}
+
+/// The heap's peak while `read_imu_file` reads an MCAP bag of `n` IMU messages at 1 kHz.
+fn mcap_memory(n: usize) {
+    use slewcal::sim::imu_file::{read_imu_file, ImuFileOptions};
+    let dir = tempfile::tempdir().expect("a temporary directory");
+    let path = dir.path().join("imu.mcap");
+    {
+        let file = std::io::BufWriter::new(std::fs::File::create(&path).expect("a file"));
+        let mut w = mcap::Writer::new(file).expect("a writer");
+        let schema = w
+            .add_schema("sensor_msgs/msg/Imu", "ros2msg", b"")
+            .expect("a schema");
+        let ch = w
+            .add_channel(schema, "/imu", "cdr", &Default::default())
+            .expect("a channel");
+        for k in 0..n {
+            let ns = k as i64 * 1_000_000;
+            let t = k as f64 * 1e-3;
+            let v = [
+                0.8 * t.sin(),
+                -1.6 * t.cos(),
+                1.234567e-4,
+                -67.59999812 + 1e-3 * t.sin(),
+                0.123456789,
+                -9.80412345,
+            ];
+            let header = mcap::records::MessageHeader {
+                channel_id: ch,
+                sequence: k as u32,
+                log_time: ns as u64,
+                publish_time: ns as u64,
+            };
+            w.write_to_known_channel(&header, &cdr_imu(ns, v))
+                .expect("a message");
+        }
+        w.finish().expect("the summary");
+    }
+    let size = std::fs::metadata(&path).map(|m| m.len()).unwrap_or(0);
+    let base = CURRENT.load(Ordering::Relaxed);
+    PEAK.store(base, Ordering::Relaxed);
+    let started = std::time::Instant::now();
+    let (rec, _) = read_imu_file(&path, &ImuFileOptions::default()).expect("a valid bag");
+    let took = started.elapsed().as_secs_f64();
+    let peak = PEAK.load(Ordering::Relaxed) - base;
+    let kept = CURRENT.load(Ordering::Relaxed) - base;
+    assert_eq!(rec.times_s.len(), n);
+    println!(
+        "read_imu_file, a ROS 2 bag in MCAP of {n} sensor_msgs/msg/Imu at 1 kHz ({:.1} MB on disk, read in {took:.2} s):",
+        size as f64 / 1e6
+    );
+    println!(
+        "  peak heap while reading {:.1} MB = {:.1} bytes per sample (target ≤ 150)",
+        peak as f64 / 1e6,
+        peak as f64 / n as f64
+    );
+    println!(
+        "  the record keeps        {:.1} MB = {:.1} bytes per sample",
+        kept as f64 / 1e6,
+        kept as f64 / n as f64
+    );
 }
 
 /// The heap's peak while `estimate` runs on a simulated record of `n` samples at 1 kHz, per

@@ -8,6 +8,7 @@ mod chromium;
 mod cli;
 mod consistency;
 mod examples;
+mod imu_formats;
 mod optimized;
 mod output_dir;
 mod recorded_data;

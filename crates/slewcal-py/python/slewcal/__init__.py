@@ -25,6 +25,7 @@ from ._slewcal import (
     simulate,
     estimate,
     montecarlo,
+    read_imu,
     __version__,
 )
 
@@ -38,5 +39,6 @@ __all__ = [
     "simulate",
     "estimate",
     "montecarlo",
+    "read_imu",
     "__version__",
 ]

@@ -1,4 +1,4 @@
-from typing import Any, Callable, Optional, TypedDict
+from typing import Any, Callable, Optional, TypedDict, Union
 import os
 
 import numpy as np
@@ -116,7 +116,7 @@ class EstimateResult(TypedDict):
 
 def estimate(
     scenario: Scenario,
-    imu: npt.ArrayLike,
+    imu: Union[npt.ArrayLike, str, os.PathLike[str]],
     fixes: Optional[npt.ArrayLike] = None,
     static_intervals: Optional[npt.ArrayLike] = None,
     calibration: Optional[str] = None,
@@ -126,15 +126,44 @@ def estimate(
     time_offset_s: float = 0.0,
     max_gap_s: float = 0.0,
     progress: Progress = None,
+    imu_options: Optional[dict[str, Any]] = None,
 ) -> EstimateResult:
     """Estimate every instrument error from recorded data (`slewcal estimate`): `imu` rows
-    as imu.csv's in `imu_format` ("rates" or "increments"), `fixes` rows (time_s, x_m, y_m,
+    as imu.csv's in `imu_format` ("rates" or "increments"), or the path of an IMU log in any
+    format `read_imu` reads (read with `imu_options`, a dict of `read_imu`'s keywords; raw
+    counts also by the scenario's sensor.counts), `fixes` rows (time_s, x_m, y_m,
     z_m), `static_intervals` rows (start_s, end_s; on a rate table, else its detector).
     ValueError names the argument, row and column of bad data. Returns estimate.json's and
     calibration.json's content (`estimate["consistent"]` is False when the data do not fit
     the model). `progress` after every measurement update (fix or zero-velocity update) of
     every pass: passes × updates calls (the covariance run that prepares the calibration is
     not counted)."""
+
+class ImuLog(TypedDict):
+    imu: npt.NDArray[np.float64]
+    imu_columns: list[str]
+    imu_format: str
+    read: dict[str, Any]
+
+def read_imu(
+    path: Union[str, os.PathLike[str]],
+    format: Optional[str] = None,
+    topic: Optional[str] = None,
+    stamp: str = "header",
+    time_zero: str = "stamp",
+    counts: Optional[dict[str, float]] = None,
+    imu_gyro: Optional[Union[str, os.PathLike[str]]] = None,
+    max_gap_s: float = 0.0,
+) -> ImuLog:
+    """Read an IMU log as `slewcal estimate --imu` does: `format` "slewcal_csv", "euroc"
+    (EuRoC / TUM-VI / Kalibr CSV), "mcap_ros2" (ROS 2 bag in MCAP), "rosbag1" (ROS 1 bag),
+    "imu_tk" (two ASCII files of raw counts, `imu_gyro` the gyro's), detected by content
+    when None; a bag's `topic` (its only IMU topic when None) and `stamp` ("header" or
+    "log"); `time_zero` "stamp" (the file's stamps) or "first" (t = 0 at the first sample,
+    exact to the ns); `counts` the scale and offset of raw counts (gyro_scale_rad_s,
+    gyro_offset_counts, accel_scale_m_s2, accel_offset_counts). Returns the rows (time_s,
+    gyro xyz, accel xyz) and the read report (duplicates_dropped, file_format, gaps).
+    ValueError names the file and the line or message of bad data."""
 
 def montecarlo(
     scenario: Scenario,

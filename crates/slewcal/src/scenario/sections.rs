@@ -175,6 +175,32 @@ section! {
         /// what `simulate` writes: "rates" (gyro rad/s, accel m/s²) or "increments" (Δθ rad,
         /// Δv m/s per sample); `estimate` reads either
         pub format: crate::sim::recorded::ImuFormat = crate::sim::recorded::ImuFormat::Rates;
+        /// whether the IMU file `estimate` reads holds raw counts, each reading then
+        /// scale × (count − offset) with the four keys below (imu_tk's files always hold
+        /// counts; `--counts` gives them on the command line)
+        pub counts: bool = false;
+        /// nominal gyro scale of a raw count (rad/s per count)
+        pub gyro_scale_rad_s: f64 = 1.0, range abs_above(0.0, 1e6);
+        /// gyro reading of zero rate (counts)
+        pub gyro_offset_counts: f64 = 0.0, range closed(-1e12, 1e12);
+        /// nominal accelerometer scale of a raw count (m/s² per count)
+        pub accel_scale_m_s2: f64 = 1.0, range abs_above(0.0, 1e6);
+        /// accelerometer reading of zero specific force (counts)
+        pub accel_offset_counts: f64 = 0.0, range closed(-1e12, 1e12);
+    }
+}
+
+impl SensorSection {
+    /// The nominal scale and offset of raw counts these keys give.
+    pub fn counts_scale(
+        &self,
+    ) -> Result<crate::sim::recorded::CountsScale, crate::sim::recorded::OptionError> {
+        crate::sim::recorded::CountsScale::new(
+            self.gyro_scale_rad_s,
+            self.gyro_offset_counts,
+            self.accel_scale_m_s2,
+            self.accel_offset_counts,
+        )
     }
 }
 

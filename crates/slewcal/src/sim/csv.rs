@@ -75,6 +75,9 @@ pub(crate) struct TableReader<'h, R> {
     pub columns: Vec<&'h str>,
     /// Line and time of the previous row.
     prev: Option<(usize, f64)>,
+    /// Pass a row whose time equals the previous row's on to the caller (who decides between
+    /// an exact duplicate and an error); false: it is an error here.
+    pub allow_repeats: bool,
 }
 
 impl<'h, R: BufRead> TableReader<'h, R> {
@@ -87,6 +90,7 @@ impl<'h, R: BufRead> TableReader<'h, R> {
             choice: 0,
             columns: Vec::new(),
             prev: None,
+            allow_repeats: false,
         };
         if !r.next_line()? {
             return Err(data_err(
@@ -213,7 +217,7 @@ impl<'h, R: BufRead> TableReader<'h, R> {
             ));
         }
         if let Some((pl, prev)) = self.prev {
-            if t == prev {
+            if t == prev && !self.allow_repeats {
                 return Err(data_err(
                     line,
                     1,

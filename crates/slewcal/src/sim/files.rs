@@ -15,9 +15,8 @@ use crate::model::instrument::ErrorModel;
 use crate::model::state::{StateLayout, NAV_DIM};
 use crate::sim::consistency::{estimate_consistency, Consistency};
 use crate::sim::estimate::Estimate;
-use crate::sim::recorded::{
-    read_fixes_csv, read_imu_csv, DataError, ImuFormat, ImuReadOptions, ImuReadReport, RecordedData,
-};
+use crate::sim::imu_file::{read_imu_file, ImuFileError, ImuFileOptions};
+use crate::sim::recorded::{read_fixes_csv, DataError, ImuFormat, ImuReadReport, RecordedData};
 use crate::sim::sensor::{draw_truth, SimOptions};
 use crate::sim::static_intervals::{read_static_csv, StaticInterval};
 use nalgebra::DVector;
@@ -182,6 +181,14 @@ pub struct EstimateReport {
     #[serde(default)]
     pub static_source: String,
     pub imu_format: ImuFormat,
+    /// The IMU file's format ([`crate::sim::imu_file::FORMATS`]: `slewcal_csv`, `euroc`,
+    /// `mcap_ros2`, `rosbag1`, `imu_tk`).
+    #[serde(default = "slewcal_csv")]
+    pub imu_file_format: String,
+    /// Exact duplicates among the IMU samples (the same stamp and readings as the sample
+    /// before), dropped.
+    #[serde(default)]
+    pub duplicates_dropped: usize,
     pub calibration: String,
     /// The gravity the estimate navigated in (`earth.gravity`, the site's survey), beside
     /// WGS-84 normal gravity at the site: a model off the site's gravity is absorbed by the
@@ -260,6 +267,10 @@ fn one() -> usize {
     1
 }
 
+fn slewcal_csv() -> String {
+    crate::sim::recorded::SLEWCAL_CSV.into()
+}
+
 /// Where the data of an estimate came from, and how they were read.
 #[derive(Debug, Clone, PartialEq)]
 pub struct EstimateSource {
@@ -270,7 +281,7 @@ pub struct EstimateSource {
     pub static_source: String,
     /// Passes over the record.
     pub passes: usize,
-    /// The longest gap accepted ([`ImuReadOptions::max_gap_s`], s).
+    /// The longest gap accepted ([`crate::sim::recorded::ImuReadOptions::max_gap_s`], s).
     pub max_gap_s: f64,
     /// What reading the IMU file found.
     pub read: ImuReadReport,
@@ -324,6 +335,8 @@ impl EstimateReport {
             fixes_file: source.fixes_file.clone(),
             static_source: source.static_source.clone(),
             imu_format: data.imu.format,
+            imu_file_format: source.read.file_format.to_string(),
+            duplicates_dropped: source.read.duplicates_dropped,
             calibration: calibration.to_string(),
             gravity: source.gravity,
             fixes: est.n_fixes,
@@ -374,16 +387,19 @@ pub enum RecordedFileError {
         #[source]
         source: DataError,
     },
+    /// The IMU log could not be read or used ([`read_imu_file`]).
+    #[error(transparent)]
+    Imu(ImuFileError),
 }
 
 /// Read the recorded-data set of IMU file `imu` and fixes file `fixes`, if any (each streamed,
-/// see [`read_imu_csv`] and [`read_fixes_csv`]; every fix within the IMU's time span), and
+/// see [`read_imu_file`], in any of its formats, and [`read_fixes_csv`]; every fix within the IMU's time span), and
 /// what reading the IMU file found. The set holds no zero-velocity updates yet (see
 /// [`load_static_intervals`] and [`crate::sim::static_intervals::zupts_in`]).
 pub fn load_recorded(
     imu: &Path,
     fixes: Option<&Path>,
-    options: &ImuReadOptions,
+    options: &ImuFileOptions,
 ) -> Result<(RecordedData, ImuReadReport), RecordedFileError> {
     let open = |path: &Path, file: RecordedFile| {
         std::fs::File::open(path)
@@ -399,8 +415,7 @@ pub fn load_recorded(
         file,
         source,
     };
-    let (imu_rec, report) = read_imu_csv(open(imu, RecordedFile::Imu)?, options)
-        .map_err(|e| data_err(imu, RecordedFile::Imu, e))?;
+    let (imu_rec, report) = read_imu_file(imu, options).map_err(RecordedFileError::Imu)?;
     let fixes_rec = match fixes {
         Some(fixes) => read_fixes_csv(open(fixes, RecordedFile::Fixes)?, Some(imu_rec.span_s()))
             .map_err(|e| data_err(fixes, RecordedFile::Fixes, e))?,
@@ -447,7 +462,7 @@ mod tests {
         }
         std::fs::write(&imu, &text).unwrap();
         std::fs::write(&fixes, format!("{FIXES_HEADER}\n0.02,1,2,3\n")).unwrap();
-        let options = ImuReadOptions::default();
+        let options = ImuFileOptions::default();
         let (data, report) = load_recorded(&imu, Some(&fixes), &options).unwrap();
         assert_eq!(data.imu.times_s.len(), 5);
         assert_eq!(data.fixes.len(), 1);
@@ -467,13 +482,7 @@ mod tests {
         let none = dir.join("none.csv");
         let e = load_recorded(&none, Some(&fixes), &options).unwrap_err();
         assert!(
-            matches!(
-                &e,
-                RecordedFileError::Read {
-                    file: RecordedFile::Imu,
-                    ..
-                }
-            ),
+            matches!(&e, RecordedFileError::Imu(ImuFileError::Read { .. })),
             "{e}"
         );
         assert!(e.to_string().contains("none.csv"), "{e}");

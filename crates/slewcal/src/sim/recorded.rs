@@ -14,7 +14,8 @@
 //! Parsing is strict and never panics: a missing or unknown column, a value that is not a
 //! finite number or lies outside its plausible range ([`MAX_ABS_TIME_S`], [`MAX_ABS_RATE_RAD_S`],
 //! [`MAX_ABS_SPECIFIC_FORCE_M_S2`], [`MAX_ABS_POSITION_M`]), a time that does not increase
-//! (equal times included), a gap in the samples (an interval longer than 1.5 times the median
+//! (equal times included; in the IMU file a row that repeats the row before exactly is dropped
+//! and counted instead), a gap in the samples (an interval longer than 1.5 times the median
 //! interval) longer than [`ImuReadOptions::max_gap_s`], too few rows, or a fix outside the
 //! IMU's time span is a [`DataError`] naming the line and column (1-based, as an editor shows
 //! them).
@@ -22,13 +23,19 @@
 //! The readers stream: [`read_imu_csv`] and [`read_fixes_csv`] take any [`BufRead`] and hold
 //! one line at a time (the strict line reader is `sim/csv.rs`), and the samples are
 //! stored as plain `f64` (56 bytes per IMU sample). Rate files (`replay.file`, a designed
-//! slew's `slew_` file) are [`parse_rate_csv`] and [`format_rate_csv`]. No equations.
+//! slew's `slew_` file) are [`parse_rate_csv`] and [`format_rate_csv`]. The IMU samples' own
+//! checks are [`crate::sim::samples`]'s, shared with the logs of other tools
+//! ([`crate::sim::imu_file`]). No equations.
 
 pub use super::csv::{short_number, DataError, MAX_ABS_TIME_S};
+pub use super::samples::{
+    CountsScale, ImuFormat, ImuReadOptions, ImuReadReport, ImuRecord, OptionError, TimeZero,
+    MAX_ABS_RATE_RAD_S, MAX_ABS_SPECIFIC_FORCE_M_S2,
+};
 
-use super::csv::{check_bound, data_err, parse_table, TableReader, GAP_MESSAGE};
+use super::csv::{check_bound, data_err, parse_table, TableReader};
+use super::samples::{SampleError, SampleSink, Stamp};
 use nalgebra::Vector3;
-use serde::{Deserialize, Serialize};
 use std::io::BufRead;
 
 /// Header of an IMU file of rates.
@@ -40,24 +47,8 @@ pub const IMU_INCREMENTS_HEADER: &str =
 /// Header of a fixes file.
 pub const FIXES_HEADER: &str = "time_s,x_m,y_m,z_m";
 
-/// Largest |gyro rate| per axis (rad/s); an increment may turn at most this rate times its
-/// interval.
-pub const MAX_ABS_RATE_RAD_S: f64 = 1e4;
-/// Largest |specific force| per axis (m/s², about 100 000 g); an increment may hold at most
-/// this times its interval.
-pub const MAX_ABS_SPECIFIC_FORCE_M_S2: f64 = 1e6;
 /// Largest |ECEF coordinate| of a fix (m), well beyond geostationary orbit.
 pub const MAX_ABS_POSITION_M: f64 = 1e9;
-
-/// What the IMU rows hold.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, schemars::JsonSchema)]
-#[serde(rename_all = "snake_case")]
-pub enum ImuFormat {
-    /// Rates sampled at the row's time: ω (rad/s), f (m/s²).
-    Rates,
-    /// Integrals over the interval ending at the row's time: Δθ (rad), Δv (m/s).
-    Increments,
-}
 
 impl ImuFormat {
     pub fn header(self) -> &'static str {
@@ -72,84 +63,6 @@ impl ImuFormat {
             ImuFormat::Increments => "increments",
         }
     }
-}
-
-/// The IMU samples of a recording.
-#[derive(Debug, Clone, PartialEq)]
-pub struct ImuRecord {
-    pub format: ImuFormat,
-    /// Sample times (s), increasing.
-    pub times_s: Vec<f64>,
-    /// Gyro: ω (rad/s) or Δθ (rad), per row.
-    pub gyro: Vec<Vector3<f64>>,
-    /// Accelerometer: f (m/s²) or Δv (m/s), per row.
-    pub accel: Vec<Vector3<f64>>,
-}
-
-impl ImuRecord {
-    /// Start and end time of the samples.
-    pub fn span_s(&self) -> (f64, f64) {
-        (
-            self.times_s.first().copied().unwrap_or(0.0),
-            self.times_s.last().copied().unwrap_or(0.0),
-        )
-    }
-}
-
-/// How an IMU file is read.
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
-pub struct ImuReadOptions {
-    /// The longest gap (an interval longer than 1.5 median intervals) that is accepted (s);
-    /// the estimator integrates across it as across any interval (the readings are
-    /// interpolated over the neighbouring samples). 0, the default: every gap is an error.
-    max_gap_s: f64,
-}
-
-/// An option of a reader outside its allowed range.
-#[derive(Debug, Clone, PartialEq, thiserror::Error)]
-#[error("{name} = {value} is out of range; allowed: {allowed}")]
-pub struct OptionError {
-    pub name: &'static str,
-    pub value: String,
-    pub allowed: String,
-}
-
-impl ImuReadOptions {
-    /// The longest gap a reader may be told to bridge (s).
-    pub const MAX_GAP_LIMIT_S: f64 = 1e3;
-
-    /// Read bridging gaps up to `max_gap_s` (0 … [`Self::MAX_GAP_LIMIT_S`] s; 0: none). A
-    /// value outside, or not a number, is an [`OptionError`] naming `max_gap_s`.
-    pub fn bridging(max_gap_s: f64) -> Result<Self, OptionError> {
-        if (0.0..=Self::MAX_GAP_LIMIT_S).contains(&max_gap_s) {
-            Ok(ImuReadOptions { max_gap_s })
-        } else {
-            Err(OptionError {
-                name: "max_gap_s",
-                value: max_gap_s.to_string(),
-                allowed: format!(
-                    "0 ≤ max_gap_s ≤ {} s (0: no gap is bridged)",
-                    Self::MAX_GAP_LIMIT_S
-                ),
-            })
-        }
-    }
-
-    /// The longest gap accepted (s).
-    pub fn max_gap_s(&self) -> f64 {
-        self.max_gap_s
-    }
-}
-
-/// What reading an IMU file found, besides the samples.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
-pub struct ImuReadReport {
-    /// The median sample interval (s).
-    pub median_interval_s: f64,
-    /// Gaps accepted under [`ImuReadOptions::max_gap_s`].
-    pub gaps_bridged: usize,
-    /// The longest of them (s), 0 without gaps.
-    pub longest_gap_s: f64,
 }
 
 /// One position fix: the ECEF reference position of the IMU at a time.
@@ -195,127 +108,46 @@ impl RecordedData {
 }
 
 /// Read an IMU file (rates or increments, by the header) from `reader`, one line at a time.
+/// A row that repeats the stamp and the six readings of the row before is dropped and counted
+/// ([`ImuReadReport::duplicates_dropped`]); the same time with other readings is an error.
 pub fn read_imu_csv(
     reader: impl BufRead,
     options: &ImuReadOptions,
 ) -> Result<(ImuRecord, ImuReadReport), DataError> {
-    let mut r = TableReader::new(reader, &[IMU_RATES_HEADER, IMU_INCREMENTS_HEADER])?;
-    let format = [ImuFormat::Rates, ImuFormat::Increments][r.choice];
-    let names = r.columns.clone();
-    let mut rec = ImuRecord {
-        format,
-        times_s: Vec::new(),
-        gyro: Vec::new(),
-        accel: Vec::new(),
-    };
-    let mut v = [0.0; 7];
-    // Where the line numbers of the samples jump (blank lines): (sample index, its line), so
-    // that an error found after the reading can still name a line.
-    let mut line_jumps: Vec<(usize, usize)> = Vec::new();
-    let mut last_line = 1;
-    while let Some(line) = r.next_row(&mut v)? {
-        // An increment covers the interval since the previous row; the first row's is unused.
-        let scale = match (format, rec.times_s.last()) {
-            (ImuFormat::Rates, _) => Some((1.0, "per sample")),
-            (ImuFormat::Increments, Some(prev)) => Some((v[0] - prev, "times the interval")),
-            (ImuFormat::Increments, None) => None,
-        };
-        if let Some((h, how)) = scale {
-            check_bound(
-                line,
-                &names,
-                &v,
-                1..4,
-                MAX_ABS_RATE_RAD_S * h,
-                &format!("{MAX_ABS_RATE_RAD_S:e} rad/s {how}"),
-            )?;
-            check_bound(
-                line,
-                &names,
-                &v,
-                4..7,
-                MAX_ABS_SPECIFIC_FORCE_M_S2 * h,
-                &format!("{MAX_ABS_SPECIFIC_FORCE_M_S2:e} m/s² {how}"),
-            )?;
-        }
-        if rec.times_s.is_empty() || line != last_line + 1 {
-            line_jumps.push((rec.times_s.len(), line));
-        }
-        rec.times_s.push(v[0]);
-        rec.gyro.push(Vector3::new(v[1], v[2], v[3]));
-        rec.accel.push(Vector3::new(v[4], v[5], v[6]));
-        last_line = line;
-    }
-    let n = rec.times_s.len();
-    if n < 4 {
-        return Err(data_err(
-            last_line + 1,
-            1,
-            None,
-            format!("{n} samples; at least 4 are needed"),
-        ));
-    }
-    rec.times_s.shrink_to_fit();
-    rec.gyro.shrink_to_fit();
-    rec.accel.shrink_to_fit();
-    let line_of = |k: usize| {
-        let j = line_jumps.partition_point(|(i, _)| *i <= k) - 1;
-        line_jumps[j].1 + (k - line_jumps[j].0)
-    };
-    let report = check_gaps(&rec.times_s, options, line_of)?;
-    Ok((rec, report))
+    read_imu_csv_with(reader, options, TimeZero::Stamp, None)
 }
 
-/// The median interval of increasing `times` and its gaps: every interval longer than 1.5
-/// median intervals; one longer than `options.max_gap_s` is an error at `line_of(k)`, the
-/// line of the sample after it.
-fn check_gaps(
-    times: &[f64],
+/// [`read_imu_csv`], with t = 0 where `time_zero` puts it and the readings converted from
+/// raw counts by `counts`.
+pub fn read_imu_csv_with(
+    reader: impl BufRead,
     options: &ImuReadOptions,
-    line_of: impl Fn(usize) -> usize,
-) -> Result<ImuReadReport, DataError> {
-    let mut dt: Vec<f64> = times.windows(2).map(|w| w[1] - w[0]).collect();
-    let mid = dt.len() / 2;
-    let median = *dt.select_nth_unstable_by(mid, f64::total_cmp).1;
-    drop(dt);
-    let mut report = ImuReadReport {
-        median_interval_s: median,
-        gaps_bridged: 0,
-        longest_gap_s: 0.0,
+    time_zero: TimeZero,
+    counts: Option<CountsScale>,
+) -> Result<(ImuRecord, ImuReadReport), DataError> {
+    let mut r = TableReader::new(reader, &[IMU_RATES_HEADER, IMU_INCREMENTS_HEADER])?;
+    r.allow_repeats = true;
+    let format = [ImuFormat::Rates, ImuFormat::Increments][r.choice];
+    let names = r.columns.clone();
+    let at = |line: usize, e: SampleError| {
+        let column = e.field.map_or(1, |f| f + 1);
+        data_err(line, column, e.field.map(|f| names[f]), e.message)
     };
-    for (k, w) in times.windows(2).enumerate() {
-        let h = w[1] - w[0];
-        if h <= 1.5 * median {
-            continue;
-        }
-        if h > options.max_gap_s {
-            let bridged = if options.max_gap_s > 0.0 {
-                format!(
-                    "gaps are bridged up to {} s",
-                    short_number(options.max_gap_s)
-                )
-            } else {
-                "gaps are not bridged".into()
-            };
-            return Err(data_err(
-                line_of(k + 1),
-                1,
-                Some("time_s"),
-                format!(
-                    "{GAP_MESSAGE}{} s after t = {} s (line {}); the sample interval is {} s \
-                     (a gap is an interval longer than 1.5 of them), and {bridged}",
-                    short_number(h),
-                    short_number(w[0]),
-                    line_of(k),
-                    short_number(median)
-                ),
-            ));
-        }
-        report.gaps_bridged += 1;
-        report.longest_gap_s = report.longest_gap_s.max(h);
+    let mut sink = SampleSink::new(format, "line", time_zero, counts);
+    let mut v = [0.0; 7];
+    let mut last_line = 1;
+    while let Some(line) = r.next_row(&mut v)? {
+        let raw = [v[1], v[2], v[3], v[4], v[5], v[6]];
+        sink.push(line, Stamp::Seconds(v[0]), raw)
+            .map_err(|e| at(line, e))?;
+        last_line = line;
     }
-    Ok(report)
+    sink.finish(options, SLEWCAL_CSV, last_line + 1)
+        .map_err(|(line, e)| at(line, e))
 }
+
+/// The name of slewcal's own IMU CSV among the formats ([`crate::sim::imu_file::FORMATS`]).
+pub const SLEWCAL_CSV: &str = "slewcal_csv";
 
 /// Parse an IMU file's text with the strict default options (every gap is an error).
 pub fn parse_imu_csv(text: &str) -> Result<ImuRecord, DataError> {

@@ -325,6 +325,8 @@ mod tests {
                 median_interval_s: 0.01,
                 gaps_bridged: 0,
                 longest_gap_s: 0.0,
+                duplicates_dropped: 0,
+                file_format: crate::sim::recorded::SLEWCAL_CSV,
             },
             time_offset_s: 0.0,
             gravity: Scenario::default().site_gravity(),

@@ -22,6 +22,7 @@ mod xval_estimate;
 mod xval_estimate_breaks;
 mod xval_floor;
 mod xval_greedy_slew;
+mod xval_imu_formats;
 mod xval_information_form;
 mod xval_jacobian;
 mod xval_measurement_kinds;

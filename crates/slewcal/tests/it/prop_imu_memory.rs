@@ -67,3 +67,32 @@ fn prop_imu_reading_holds_at_most_150_bytes_per_sample() {
     // The record itself: a time and six readings, 56 bytes.
     assert!(kept <= 57.0, "kept {kept:.1} bytes per sample");
 }
+
+/// A ROS 2 bag in MCAP streams as the CSV does: the heap's peak while `read_imu_file` reads
+/// N messages (written by the `mcap` crate's writer, zstd chunks) stays within the same 150
+/// bytes per sample; what it holds besides the record is one chunk and the reader's buffers.
+/// `cargo bench -p slewcal --bench imu_memory` reports the figure for a 1 h, 1 kHz bag.
+#[test]
+fn prop_mcap_reading_holds_at_most_150_bytes_per_sample() {
+    use crate::xval_imu_formats::{samples, write_mcap};
+    use slewcal::sim::imu_file::{read_imu_file, ImuFileOptions};
+    let n = (1 << 17) + 1;
+    let dir = tempfile::tempdir().unwrap();
+    let bag = dir.path().join("imu.mcap");
+    // 1 kHz stamps: samples() is 100 Hz, so stretch its stamps by 1/10.
+    let s: Vec<_> = samples(n, 0)
+        .into_iter()
+        .map(|(ns, v)| (ns / 10, v))
+        .collect();
+    write_mcap(&bag, "/imu", &s, 0, None);
+    drop(s);
+    let counting = Counting::start();
+    let (rec, report) = read_imu_file(&bag, &ImuFileOptions::default()).unwrap();
+    let peak = counting.peak_bytes() as f64 / n as f64;
+    let kept = counting.current_bytes() as f64 / n as f64;
+    drop(counting);
+    assert_eq!(rec.times_s.len(), n);
+    assert_eq!(report.file_format, "mcap_ros2");
+    assert!(peak <= 150.0, "peak {peak:.1} bytes per sample");
+    assert!(kept <= 57.0, "kept {kept:.1} bytes per sample");
+}
