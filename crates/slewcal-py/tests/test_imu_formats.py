@@ -58,8 +58,12 @@ def record():
     sim = slewcal.simulate(s, "baseball_stitch", seed=5)
     imu = sim["imu"]
     ns = np.round(imu[:, 0] * 1e9).astype(np.int64)
-    # Each simulated time is a whole ns, so every format can hold it exactly.
-    assert np.array_equal(ns / 1e9, imu[:, 0])
+    # The simulated times are k·dt, within an ulp of whole ns: the rows take the ns stamps'
+    # seconds (ns / 1e9, as every reader makes them), so that every format holds them exactly.
+    assert np.max(np.abs(ns / 1e9 - imu[:, 0])) < 1e-12
+    imu = imu.copy()
+    imu[:, 0] = ns / 1e9
+    sim = dict(sim, imu=imu)
     return s, sim, ns
 
 
