@@ -391,10 +391,19 @@ mod tests {
         s
     }
 
-    /// A repeated time is refused, naming its line and column, like a decreasing one.
+    /// A repeated time with other readings is refused, naming its line and column, like a
+    /// decreasing one; a row that repeats the row before exactly is dropped and counted.
     #[test]
     fn equal_and_decreasing_times_name_line_and_column() {
-        let e = parse_imu_csv(&imu_text(&[0.0, 0.01, 0.02, 0.02, 0.03])).unwrap_err();
+        let (rec, report) = read_imu_csv(
+            imu_text(&[0.0, 0.01, 0.02, 0.02, 0.03]).as_bytes(),
+            &ImuReadOptions::default(),
+        )
+        .unwrap();
+        assert_eq!(rec.times_s, [0.0, 0.01, 0.02, 0.03]);
+        assert_eq!(report.duplicates_dropped, 1);
+        let text = imu_text(&[0.0, 0.01, 0.02, 0.02, 0.03]).replacen("0.02,0.1", "0.02,0.2", 1);
+        let e = parse_imu_csv(&text).unwrap_err();
         assert_eq!((e.line, e.column), (5, 1), "{e}");
         assert!(e.to_string().contains("repeats the time of line 4"), "{e}");
         let e = parse_imu_csv(&imu_text(&[0.0, 0.01, 0.02, 0.015, 0.03])).unwrap_err();
