@@ -46,7 +46,6 @@ fn samples(imu_csv: &Path) -> Vec<(i64, Vec<f64>)> {
         .map(|l| {
             let v: Vec<f64> = l.split(',').map(|x| x.parse().unwrap()).collect();
             let ns = (v[0] * 1e9).round() as i64;
-            assert_eq!(ns as f64 / 1e9, v[0], "a time that is not a whole ns");
             (ns, v[1..].to_vec())
         })
         .collect()
@@ -114,6 +113,25 @@ fn every_imu_format_estimates_and_compensates_the_same_calibration() {
         .assert()
         .success();
     let s = samples(&sim.join("imu.csv"));
+    // simulate's times are k·dt, within an ulp of whole ns: every format gets the ns stamps'
+    // seconds (ns / 1e9, as every reader makes them), slewcal's CSV too.
+    let csv = d.join("imu.csv");
+    let mut f = BufWriter::new(fs::File::create(&csv).unwrap());
+    writeln!(
+        f,
+        "{}",
+        fs::read_to_string(sim.join("imu.csv"))
+            .unwrap()
+            .lines()
+            .next()
+            .unwrap()
+    )
+    .unwrap();
+    for (ns, v) in &s {
+        let v: Vec<String> = v.iter().map(|x| format!("{x:?}")).collect();
+        writeln!(f, "{:?},{}", *ns as f64 / 1e9, v.join(",")).unwrap();
+    }
+    drop(f);
     // EuRoC's layout, stamps from 0.
     let euroc = d.join("data.csv");
     let mut f = BufWriter::new(fs::File::create(&euroc).unwrap());
@@ -129,7 +147,7 @@ fn every_imu_format_estimates_and_compensates_the_same_calibration() {
     let bag = d.join("imu.mcap");
     write_mcap(&bag, &["/imu/data"], &dup, UNIX_NS);
 
-    let (csv_est, _) = estimate(&sim, &sim.join("imu.csv"), &[], &d.join("e_csv"));
+    let (csv_est, _) = estimate(&sim, &csv, &[], &d.join("e_csv"));
     let (euroc_est, _) = estimate(&sim, &euroc, &[], &d.join("e_euroc"));
     let (bag_est, printed) = estimate(&sim, &bag, &["--time-zero", "first"], &d.join("e_bag"));
     for (est, format) in [
@@ -173,7 +191,7 @@ fn every_imu_format_estimates_and_compensates_the_same_calibration() {
     };
     assert_eq!(
         comp(&bag, &["--time-zero", "first"], "c_bag.csv"),
-        comp(&sim.join("imu.csv"), &[], "c_csv.csv")
+        comp(&csv, &[], "c_csv.csv")
     );
 
     // Unix stamps without --time-zero first: the fixes lie outside the record (exit 2).
@@ -207,6 +225,7 @@ fn bad_imu_logs_exit_2_naming_the_place_and_the_flag() {
         )
     };
     let cal = d.join("none.json");
+    let out_path = d.join("x.csv");
     let compensate = |imu: &Path, extra: &[&str]| {
         let mut args = vec![
             "compensate",
@@ -257,15 +276,7 @@ fn bad_imu_logs_exit_2_naming_the_place_and_the_flag() {
         err.contains("two.mcap") && err.contains("`/imu0`, `/imu1`") && err.contains("(--topic)"),
         "{err}"
     );
-    let (code, err) = compensate(
-        &two,
-        &[
-            "--topic",
-            "/imu1",
-            "--out",
-            d.join("ok.csv").to_str().unwrap(),
-        ],
-    );
+    let (code, err) = compensate(&two, &["--topic", "/imu1"]);
     assert_eq!(code, Some(0), "{err}");
 
     let mut swapped = s.clone();
