@@ -234,7 +234,7 @@ fn bad_imu_logs_exit_2_naming_the_place_and_the_flag() {
             "--imu",
             imu.to_str().unwrap(),
             "--out",
-            "x.csv",
+            out_path.to_str().unwrap(),
         ];
         args.extend_from_slice(extra);
         run(&args)
