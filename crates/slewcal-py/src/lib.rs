@@ -9,9 +9,11 @@
 //! - [`study`]: the `Study` class, `run_study`, `mission`, `design`;
 //! - [`recorded`]: `observe`, `simulate`, `estimate`, `montecarlo`;
 //! - [`noise`]: `allan`;
+//! - [`imu_file`]: `read_imu` (IMU logs in every format the library reads);
 //! - this file: the module's registration.
 
 mod convert;
+mod imu_file;
 mod noise;
 mod progress;
 mod recorded;
@@ -36,6 +38,7 @@ fn _slewcal(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(estimate, m)?)?;
     m.add_function(wrap_pyfunction!(montecarlo, m)?)?;
     m.add_function(wrap_pyfunction!(noise::allan, m)?)?;
+    m.add_function(wrap_pyfunction!(imu_file::read_imu, m)?)?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     Ok(())
 }

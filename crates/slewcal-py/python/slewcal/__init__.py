@@ -26,6 +26,7 @@ from ._slewcal import (
     estimate,
     montecarlo,
     allan,
+    read_imu,
     __version__,
 )
 
@@ -40,5 +41,6 @@ __all__ = [
     "estimate",
     "montecarlo",
     "allan",
+    "read_imu",
     "__version__",
 ]
