@@ -237,4 +237,55 @@ pub enum Command {
         #[arg(long)]
         json: bool,
     },
+    /// Run one job (a study, a design, a Monte Carlo) at every point of a grid of scenario
+    /// overrides, in parallel: the Cartesian grid of the --vary keys (the first slowest), or one
+    /// point per row of --points. Every key is checked against its declared range before
+    /// anything runs. Writes sweep.csv (one row per point: its overrides, then per calibration
+    /// and mission index_m2, sigma_dr_m, sigma_cr_m, cep_m, and per state the final 1σ; kept up
+    /// to date while the sweep runs, so --resume can go on from it), figures/, report.html and,
+    /// last, sweep.json. A failed point is recorded with its error and the others go on; exits
+    /// 3 if any point failed.
+    Sweep {
+        /// Scenario file (TOML); the embedded thesis default when omitted.
+        scenario: Option<PathBuf>,
+        /// A varied key and its values: KEY=V1,V2,… (TOML values) or KEY=LO:HI:N[:log] (N values
+        /// from LO to HI, evenly spaced, or evenly in log10). Repeat it for a grid.
+        #[arg(
+            long = "vary",
+            value_name = "KEY=VALUES",
+            required_unless_present = "points"
+        )]
+        vary: Vec<String>,
+        /// One point per row instead: a CSV whose header names the keys (section.key).
+        #[arg(long, value_name = "FILE", conflicts_with = "vary")]
+        points: Option<PathBuf>,
+        /// The job run at each point.
+        #[arg(long, default_value = "study", value_parser = ["study", "design", "montecarlo"])]
+        what: String,
+        /// The Monte Carlo's calibration (default: the scenario's first).
+        #[arg(long)]
+        calibration: Option<String>,
+        /// The mission a designed slew is designed for (default: the first listed).
+        #[arg(long)]
+        mission: Option<String>,
+        /// Monte Carlo runs per point.
+        #[arg(long, default_value_t = 50, value_parser = clap::value_parser!(u64).range(1..=1_000_000))]
+        runs: u64,
+        /// Monte Carlo seed; run k of every point draws from the stream (seed, k).
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+        /// Passes of each Monte Carlo run's estimate.
+        #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u64).range(1..=100))]
+        passes: u64,
+        /// Output directory for sweep.csv, sweep.json, figures/ and report.html.
+        #[arg(long, default_value = "slewcal-out")]
+        out: PathBuf,
+        /// Go on with an interrupted sweep of the same scenario, job and points: skip the
+        /// points whose results are in DIR/sweep.csv.
+        #[arg(long)]
+        resume: bool,
+        /// Print sweep.json to stdout instead of the table.
+        #[arg(long)]
+        json: bool,
+    },
 }

@@ -140,6 +140,39 @@ pub fn run(cli: Cli) -> Result<(), CliError> {
             json,
             quiet,
         ),
+        Command::Sweep {
+            scenario,
+            vary,
+            points,
+            what,
+            calibration,
+            mission,
+            runs,
+            seed,
+            passes,
+            out,
+            resume,
+            json,
+        } => crate::sweep_cmd::run(
+            scenario.as_deref(),
+            &crate::sweep_cmd::Grid {
+                vary: &vary,
+                points: points.as_deref(),
+            },
+            slewcal::study::sweep::Job::from_name(&what).expect("clap checked the name"),
+            slewcal::study::sweep::JobOptions {
+                calibration,
+                mission,
+                // At most 1e6 and 100 (the flags' ranges), so the conversions are exact.
+                runs: runs as usize,
+                seed,
+                passes: passes as usize,
+            },
+            &out,
+            resume,
+            json,
+            quiet,
+        ),
     }
 }
 

@@ -78,6 +78,14 @@ pub enum CliError {
     },
     #[error("cannot write to standard output")]
     Stdout(#[source] std::io::Error),
+    /// A sweep's grid, points or resumed table could not be used; `source` names the key, the
+    /// line or the point and, for a point's key, the allowed range.
+    #[error("{context}")]
+    Sweep {
+        context: String,
+        #[source]
+        source: slewcal::study::sweep::SweepError,
+    },
     /// The reader of standard output has gone (a closed pipe): `main` ends quietly.
     #[error("standard output was closed")]
     StdoutClosed,
@@ -93,7 +101,8 @@ impl CliError {
             | CliError::ReadData { .. }
             | CliError::DataFile { .. }
             | CliError::DataFileHint { .. }
-            | CliError::ErrorsFile { .. } => 2,
+            | CliError::ErrorsFile { .. }
+            | CliError::Sweep { .. } => 2,
             CliError::Estimate(slewcal::sim::estimate::EstimateError::Data(_)) => 2,
             CliError::Study(StudyError::Scenario(_) | StudyError::Mission(_)) => 2,
             CliError::Inconsistent(_) => 3,

@@ -26,6 +26,7 @@ mod report;
 mod report_cmd;
 mod simulate_cmd;
 mod study_files;
+mod sweep_cmd;
 mod tables;
 
 use clap::Parser;

@@ -28,6 +28,44 @@ const PALETTE: [RGBColor; 10] = [
     RGBColor(23, 190, 207),
 ];
 
+/// The colour of fraction `f` (0 low, 1 high) of a heat map's range: a ramp through
+/// viridis's dark blue, teal, green and yellow.
+pub(super) fn ramp(f: f64) -> RGBColor {
+    const STOPS: [(f64, [f64; 3]); 5] = [
+        (0.0, [68.0, 1.0, 84.0]),
+        (0.25, [59.0, 82.0, 139.0]),
+        (0.5, [33.0, 145.0, 140.0]),
+        (0.75, [94.0, 201.0, 98.0]),
+        (1.0, [253.0, 231.0, 37.0]),
+    ];
+    let f = if f.is_finite() {
+        f.clamp(0.0, 1.0)
+    } else {
+        0.0
+    };
+    let k = STOPS
+        .windows(2)
+        .position(|w| f <= w[1].0)
+        .unwrap_or(STOPS.len() - 2);
+    let ((a, ca), (b, cb)) = (STOPS[k], STOPS[k + 1]);
+    let t = (f - a) / (b - a);
+    let c = |i: usize| (ca[i] + t * (cb[i] - ca[i])).round() as u8;
+    RGBColor(c(0), c(1), c(2))
+}
+
+/// Where `v` lies in `range` on `scale`, as a fraction.
+fn fraction(v: f64, range: (f64, f64), scale: Scale) -> f64 {
+    let (a, b, x) = match scale {
+        Scale::Linear => (range.0, range.1, v),
+        Scale::Log => (range.0.log10(), range.1.log10(), v.log10()),
+    };
+    if b > a {
+        (x - a) / (b - a)
+    } else {
+        0.5
+    }
+}
+
 /// The embedded font (DejaVu Sans, subset; `assets/LICENSE-DejaVu.txt`): plotters lays out all
 /// text with it, and the PNGs draw it. SVG text names only the generic `sans-serif` family.
 pub(super) static FONT: &[u8] = include_bytes!("../../assets/DejaVuSans-subset.ttf");
@@ -183,6 +221,25 @@ where
                         .expect("draws into memory")
                         .label(name.as_str())
                         .legend(move |(x, y)| Circle::new((x + 11, y), 5, color.filled()));
+                }
+                Series::Cells {
+                    name,
+                    cells,
+                    range,
+                    scale,
+                } => {
+                    let (range, scale) = (*range, *scale);
+                    ctx.draw_series(cells.iter().map(|c| {
+                        Rectangle::new(
+                            [(c.x.0, c.y.0), (c.x.1, c.y.1)],
+                            ramp(fraction(c.value, range, scale)).filled(),
+                        )
+                    }))
+                    .expect("draws into memory")
+                    .label(name.as_str())
+                    .legend(move |(x, y)| {
+                        Rectangle::new([(x, y - 5), (x + 18, y + 5)], ramp(0.5).filled())
+                    });
                 }
                 Series::Bars { name, bars, width } => {
                     let w = *width;

@@ -83,6 +83,22 @@ pub enum Series {
         bars: Vec<(f64, f64)>,
         width: f64,
     },
+    /// A heat map: rectangles `[x0, x1] × [y0, y1]`, each filled by where its value lies in
+    /// `range` (on `scale`), from dark blue (low) through green to yellow (high).
+    Cells {
+        name: String,
+        cells: Vec<Cell>,
+        range: (f64, f64),
+        scale: Scale,
+    },
+}
+
+/// One rectangle of a heat map and its value.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Cell {
+    pub x: (f64, f64),
+    pub y: (f64, f64),
+    pub value: f64,
 }
 
 impl Series {
@@ -96,9 +112,10 @@ impl Series {
 
     pub fn name(&self) -> &str {
         match self {
-            Series::Line { name, .. } | Series::Points { name, .. } | Series::Bars { name, .. } => {
-                name
-            }
+            Series::Line { name, .. }
+            | Series::Points { name, .. }
+            | Series::Bars { name, .. }
+            | Series::Cells { name, .. } => name,
         }
     }
 
@@ -108,6 +125,10 @@ impl Series {
             Series::Line { segments, .. } => segments.iter().flatten().copied().collect(),
             Series::Points { points, .. } => points.clone(),
             Series::Bars { bars, .. } => bars.clone(),
+            Series::Cells { cells, .. } => cells
+                .iter()
+                .flat_map(|c| [(c.x.0, c.y.0), (c.x.1, c.y.1)])
+                .collect(),
         }
     }
 }

@@ -22,6 +22,7 @@ mod mission;
 mod sigma;
 mod slew;
 mod spectrum;
+pub mod sweep;
 
 use crate::chart::{Axis, Chart, Legend, Series};
 use crate::study_files::{scenario_line, StudyFiles};
@@ -44,6 +45,8 @@ pub enum Section {
     /// With the mission of this index in `summary.missions`.
     Mission(usize),
     Slews,
+    /// A sweep's report ([`sweep`]).
+    Sweep,
 }
 
 /// A figure described, before drawing: its SVG file name under `figures/`, what it shows (for
@@ -99,6 +102,13 @@ pub fn all_figures(files: &StudyFiles, quiet: bool) -> Vec<Figure> {
         .into_iter()
         .flatten()
         .collect();
+    draw(plots, quiet)
+}
+
+/// Every plot drawn as SVG and PNG in parallel (rayon; the order is kept), with a progress
+/// bar of the figures on a terminal unless `quiet`.
+pub fn draw(plots: Vec<Plot>, quiet: bool) -> Vec<Figure> {
+    use rayon::prelude::*;
     let progress = crate::progress::Progress::figures(plots.len(), quiet);
     let figures = plots
         .into_par_iter()

@@ -296,22 +296,39 @@ impl Scenario {
     /// be (an error names the key and its allowed range). Files a key names (`replay.file`)
     /// are not read: [`Scenario::resolve_files`] does that.
     pub fn with_key(&self, key: &str, value: toml::Value) -> Result<Scenario, ScenarioError> {
+        self.with_keys(&[(key.to_string(), value)])
+    }
+
+    /// The scenario with every `(section.key, value)` set, then validated once as a whole (so
+    /// keys that must fit together can change together). The rates and reorientations read
+    /// for `replay` stay, unless a `replay.*` key is set (then [`Scenario::resolve_files`]
+    /// reads them again).
+    pub fn with_keys(&self, keys: &[(String, toml::Value)]) -> Result<Scenario, ScenarioError> {
         let mut table = toml::Table::try_from(self).expect("a scenario always serializes");
-        let (section, name) = split_key(key)?;
-        let known = Self::declared_sections()
-            .iter()
-            .any(|(s, keys)| *s == section && keys.iter().any(|k| k.name == name))
-            || section == "prior";
-        if !known {
-            return Err(unknown_key(key));
+        for (key, value) in keys {
+            let (section, name) = split_key(key)?;
+            let known = Self::declared_sections()
+                .iter()
+                .any(|(s, keys)| *s == section && keys.iter().any(|k| k.name == name))
+                || section == "prior";
+            if !known {
+                return Err(unknown_key(key));
+            }
+            table
+                .entry(section.to_string())
+                .or_insert_with(|| toml::Value::Table(toml::Table::new()))
+                .as_table_mut()
+                .ok_or_else(|| unknown_key(key))?
+                .insert(name.to_string(), value.clone());
         }
-        table
-            .entry(section.to_string())
-            .or_insert_with(|| toml::Value::Table(toml::Table::new()))
-            .as_table_mut()
-            .ok_or_else(|| unknown_key(key))?
-            .insert(name.to_string(), value);
-        Scenario::from_toml_str(&toml::to_string(&table).expect("a table serializes"))
+        let mut out =
+            Scenario::from_toml_str(&toml::to_string(&table).expect("a table serializes"))?;
+        if !keys.iter().any(|(k, _)| k.starts_with("replay.")) {
+            out.replay_rates.clone_from(&self.replay_rates);
+            out.replay_reorientations
+                .clone_from(&self.replay_reorientations);
+        }
+        Ok(out)
     }
 }
 

@@ -45,6 +45,9 @@ pub enum MonteCarloError {
     /// The progress callback stopped the Monte Carlo ([`crate::progress`]).
     #[error("{}", crate::progress::CANCELLED)]
     Cancelled,
+    /// The runs given to [`MonteCarloRuns::report`] are not every run once, in order.
+    #[error("the Monte Carlo's runs are incomplete: {0}")]
+    Runs(String),
 }
 
 /// What a Monte Carlo runs on, prepared by the caller (see `crate::study::montecarlo` for a
@@ -161,14 +164,22 @@ pub struct MonteCarloReport {
     pub missions: Vec<MissionMiss>,
 }
 
-/// What one run leaves.
-struct RunResult {
-    error: DVector<f64>,
-    variance: DVector<f64>,
-    nees: f64,
-    nis: f64,
-    /// Per mission × form: (downrange, crossrange) nonlinear miss and its linear prediction.
-    misses: Vec<([f64; 2], [f64; 2])>,
+/// What one run leaves: plain numbers, so that a block of runs can be run elsewhere (another
+/// process, another machine) and its runs gathered into the same report
+/// ([`MonteCarloRuns::report`]).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct RunResult {
+    /// The run's index `k` (its stream `(seed, k)`).
+    pub run: usize,
+    /// `θ − θ̂` of every state (zero outside the instrument states), in layout order.
+    pub error: Vec<f64>,
+    /// The estimate's final variance of every state.
+    pub variance: Vec<f64>,
+    pub nees: f64,
+    pub nis: f64,
+    /// Per mission × form: `[downrange, crossrange]` nonlinear miss, then its linear
+    /// prediction `λᵀε` `[downrange, crossrange]` (m).
+    pub misses: Vec<[f64; 4]>,
 }
 
 /// The NEES `εᵀ P_ii⁻¹ ε` of the instrument part, scaled by the prior for conditioning.
@@ -189,56 +200,73 @@ pub fn instrument_nees(
     }
 }
 
-/// Run a Monte Carlo of `setup`. `progress` is called once per finished run (from worker
-/// threads); a `Break` stops it ([`MonteCarloError::Cancelled`]: runs begun finish, the
-/// others are skipped).
-pub fn run_montecarlo(
-    setup: &MonteCarloSetup<'_>,
-    config: &MonteCarloConfig,
-    progress: &(dyn Fn() -> std::ops::ControlFlow<()> + Sync),
-) -> Result<MonteCarloReport, MonteCarloError> {
-    if config.runs == 0 {
-        return Err(MonteCarloError::NoRuns);
-    }
-    let system = setup.system;
-    let flight = setup.flight;
-    let missions = setup.missions;
-    let model = &system.model;
-    let layout = model.layout();
-    let n = layout.dim();
-    let inst = layout.instrument_range();
-    let prior = model.prior_sigma();
-    let opts = setup.sim;
-    let duration = setup.duration_s;
-    // (mission index, covector index) of every mission × form, and the error-free impact.
-    let flights: Vec<(&MissionRun, Vector3<f64>)> = match (flight, config.missions) {
-        (Some(f), true) => missions
-            .iter()
-            .map(|m| {
-                let zero = DVector::zeros(n);
-                let x0 = navigated_impact(
-                    &system.earth,
-                    model,
-                    f,
-                    &m.platform,
-                    &zero,
-                    config.flight_step_s,
-                );
-                (m, x0)
-            })
-            .collect(),
-        _ => Vec::new(),
-    };
-    let axes = flight.map(|f| f.miss_axes());
-    let profile = setup.profile;
-    let stop = std::sync::atomic::AtomicBool::new(false);
-    let one_run = |k: usize| -> Result<RunResult, MonteCarloError> {
-        if stop.load(std::sync::atomic::Ordering::Relaxed) {
-            return Err(MonteCarloError::Cancelled);
+/// A Monte Carlo made ready to run: `setup`, `config` and the error-free impact of every
+/// mission. Any run, or block of runs, can be run on its own ([`MonteCarloRuns::run`],
+/// [`MonteCarloRuns::block`]); the report is made from every run gathered in run order
+/// ([`MonteCarloRuns::report`]), so that runs made anywhere give the report of runs made here.
+pub struct MonteCarloRuns<'a> {
+    setup: &'a MonteCarloSetup<'a>,
+    config: MonteCarloConfig,
+    /// The mission × form flights and each mission's error-free impact.
+    flights: Vec<(&'a MissionRun, Vector3<f64>)>,
+    /// The flight's miss axes (where missions are flown).
+    axes: Option<crate::mission::MissAxes>,
+}
+
+impl<'a> MonteCarloRuns<'a> {
+    /// The runs of `setup` under `config` (the error-free impacts flown here).
+    pub fn new(setup: &'a MonteCarloSetup<'a>, config: &MonteCarloConfig) -> Self {
+        let system = setup.system;
+        let n = system.model.layout().dim();
+        let flights = match (setup.flight, config.missions) {
+            (Some(f), true) => setup
+                .missions
+                .iter()
+                .map(|m| {
+                    let zero = DVector::zeros(n);
+                    let x0 = navigated_impact(
+                        &system.earth,
+                        &system.model,
+                        f,
+                        &m.platform,
+                        &zero,
+                        config.flight_step_s,
+                    );
+                    (m, x0)
+                })
+                .collect(),
+            _ => Vec::new(),
+        };
+        MonteCarloRuns {
+            setup,
+            config: *config,
+            axes: setup.flight.map(|f| f.miss_axes()),
+            flights,
         }
+    }
+
+    /// Run `k`: a truth drawn from the stream `(seed, k)`, simulated, estimated, and each
+    /// mission flown with the residual errors.
+    pub fn run(&self, k: usize) -> Result<RunResult, MonteCarloError> {
+        let setup = self.setup;
+        let config = &self.config;
+        let system = setup.system;
+        let model = &system.model;
+        let layout = model.layout();
+        let n = layout.dim();
+        let inst = layout.instrument_range();
+        let prior = model.prior_sigma();
+        let profile = setup.profile;
         let mut rng = run_rng(config.seed, k as u64);
         let truth = draw_truth(model, &mut rng);
-        let data = simulate(system, profile, duration, &truth, &opts, &mut rng);
+        let data = simulate(
+            system,
+            profile,
+            setup.duration_s,
+            &truth,
+            &setup.sim,
+            &mut rng,
+        );
         let est = estimate_passes(
             system,
             profile,
@@ -253,8 +281,8 @@ pub fn run_montecarlo(
         }
         let nees = instrument_nees(&error, &est.p_final, inst.clone(), &prior);
         let mut misses = Vec::new();
-        if let (Some(f), Some(ax)) = (flight, &axes) {
-            for (m, x0) in &flights {
+        if let (Some(f), Some(ax)) = (setup.flight, &self.axes) {
+            for (m, x0) in &self.flights {
                 let x = navigated_impact(
                     &system.earth,
                     model,
@@ -267,28 +295,97 @@ pub fn run_montecarlo(
                 for c in &m.covectors {
                     // The miss of an impact-point error dx in this covector form.
                     let [dr, cr] = ax.position_covectors(c.form);
-                    let lin = [c.downrange_t0.dot(&error), c.crossrange_t0.dot(&error)];
-                    misses.push(([dr.dot(&dx), cr.dot(&dx)], lin));
+                    misses.push([
+                        dr.dot(&dx),
+                        cr.dot(&dx),
+                        c.downrange_t0.dot(&error),
+                        c.crossrange_t0.dot(&error),
+                    ]);
                 }
             }
         }
-        if progress().is_break() {
-            stop.store(true, std::sync::atomic::Ordering::Relaxed);
-            return Err(MonteCarloError::Cancelled);
-        }
         Ok(RunResult {
-            error,
-            variance: est.p_final.diagonal(),
+            run: k,
+            error: error.iter().copied().collect(),
+            variance: est.p_final.diagonal().iter().copied().collect(),
             nees,
             nis: est.nis_mean,
             misses,
         })
-    };
-    let results: Vec<RunResult> = (0..config.runs)
-        .into_par_iter()
-        .map(one_run)
-        .collect::<Result<_, _>>()?;
-    Ok(summarize(setup, &flights, &results, config))
+    }
+
+    /// Runs `runs` in parallel (rayon), in run order. `progress` is called once per finished
+    /// run (from worker threads); a `Break` stops the block ([`MonteCarloError::Cancelled`]:
+    /// runs begun finish, the others are skipped).
+    pub fn block(
+        &self,
+        runs: std::ops::Range<usize>,
+        progress: &(dyn Fn() -> std::ops::ControlFlow<()> + Sync),
+    ) -> Result<Vec<RunResult>, MonteCarloError> {
+        let stop = std::sync::atomic::AtomicBool::new(false);
+        runs.into_par_iter()
+            .map(|k| {
+                if stop.load(std::sync::atomic::Ordering::Relaxed) {
+                    return Err(MonteCarloError::Cancelled);
+                }
+                let r = self.run(k)?;
+                if progress().is_break() {
+                    stop.store(true, std::sync::atomic::Ordering::Relaxed);
+                    return Err(MonteCarloError::Cancelled);
+                }
+                Ok(r)
+            })
+            .collect()
+    }
+
+    /// The report of `results`: every run `0..config.runs` exactly once, in run order, each of
+    /// this setup's shape ([`MonteCarloError::Runs`] otherwise: a missing, repeated or foreign
+    /// run is never summarized into a shorter report).
+    pub fn report(&self, results: &[RunResult]) -> Result<MonteCarloReport, MonteCarloError> {
+        let n = self.setup.system.model.layout().dim();
+        let forms: usize = self.flights.iter().map(|(m, _)| m.covectors.len()).sum();
+        if results.len() != self.config.runs {
+            return Err(MonteCarloError::Runs(format!(
+                "{} runs gathered, {} asked for",
+                results.len(),
+                self.config.runs
+            )));
+        }
+        for (k, r) in results.iter().enumerate() {
+            if r.run != k {
+                return Err(MonteCarloError::Runs(format!(
+                    "run {} gathered where run {k} belongs",
+                    r.run
+                )));
+            }
+            if r.error.len() != n || r.variance.len() != n || r.misses.len() != forms {
+                return Err(MonteCarloError::Runs(format!(
+                    "run {k} has {} errors, {} variances and {} misses; this Monte Carlo \
+                     has {n} states and {forms} mission covectors",
+                    r.error.len(),
+                    r.variance.len(),
+                    r.misses.len()
+                )));
+            }
+        }
+        Ok(summarize(self.setup, &self.flights, results, &self.config))
+    }
+}
+
+/// Run a Monte Carlo of `setup`: every run ([`MonteCarloRuns::block`]) and their report.
+/// `progress` is called once per finished run (from worker threads); a `Break` stops it
+/// ([`MonteCarloError::Cancelled`]: runs begun finish, the others are skipped).
+pub fn run_montecarlo(
+    setup: &MonteCarloSetup<'_>,
+    config: &MonteCarloConfig,
+    progress: &(dyn Fn() -> std::ops::ControlFlow<()> + Sync),
+) -> Result<MonteCarloReport, MonteCarloError> {
+    if config.runs == 0 {
+        return Err(MonteCarloError::NoRuns);
+    }
+    let runs = MonteCarloRuns::new(setup, config);
+    let results = runs.block(0..config.runs, progress)?;
+    runs.report(&results)
 }
 
 fn summarize(
@@ -334,14 +431,14 @@ fn summarize(
             let rms = |axis: usize| {
                 (results
                     .iter()
-                    .map(|r| r.misses[col].0[axis].powi(2))
+                    .map(|r| r.misses[col][axis].powi(2))
                     .sum::<f64>()
                     / runs)
                     .sqrt()
             };
             let lin = results
                 .iter()
-                .flat_map(|r| (0..2).map(move |a| (r.misses[col].0[a] - r.misses[col].1[a]).abs()))
+                .flat_map(|r| (0..2).map(move |a| (r.misses[col][a] - r.misses[col][2 + a]).abs()))
                 .fold(0.0, f64::max);
             missions.push(MissionMiss {
                 mission: m.name.clone(),

@@ -33,6 +33,11 @@ pub struct DesignRequest {
 /// The design and what it is compared with.
 #[derive(Debug, Clone)]
 pub struct DesignOutcome {
+    /// The scenario designed on: the one asked for with the request's keys set
+    /// (`optimized_slew.*`) and `study.calibrations = ["optimized_slew"]`.
+    pub scenario: Scenario,
+    /// The solved flight of the missions.
+    pub flight: Option<crate::mission::Flight>,
     /// The missions of the study (each with its covectors).
     pub missions: Vec<MissionRun>,
     /// The optimized slew's run (`mission` its mission, or `joint`; `design` its report).
@@ -177,7 +182,7 @@ pub fn design_slew(
     scenario.study.calibrations = vec!["optimized_slew".into()];
     scenario.validate()?;
     let system = scenario.system()?;
-    let (_, missions) = solve_missions(&scenario, &system)?;
+    let (flight, missions) = solve_missions(&scenario, &system)?;
     let designed = designed_run(
         &scenario,
         &system,
@@ -219,6 +224,8 @@ pub fn design_slew(
         }
     }
     Ok(DesignOutcome {
+        scenario,
+        flight,
         missions,
         design,
         others,

@@ -37,6 +37,7 @@ pub mod orient;
 pub mod pipeline;
 pub mod prepare;
 pub mod run;
+pub mod sweep;
 pub mod table_design;
 
 pub use designed::designed_mission;
