@@ -8,6 +8,8 @@
 //! - [`scenario`]: the `Scenario` class;
 //! - [`study`]: the `Study` class, `run_study`, `mission`, `design`;
 //! - [`recorded`]: `observe`, `simulate`, `estimate`, `montecarlo`;
+//! - [`sweep`]: a sweep's plan and result, and the tasks an executor's workers run (one
+//!   point, one block of Monte Carlo runs) with the report gathered from their results;
 //! - this file: the module's registration.
 
 mod convert;
@@ -15,6 +17,7 @@ mod progress;
 mod recorded;
 mod scenario;
 mod study;
+mod sweep;
 
 use pyo3::prelude::*;
 use recorded::{estimate, montecarlo, observe, simulate};
@@ -33,6 +36,13 @@ fn _slewcal(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(simulate, m)?)?;
     m.add_function(wrap_pyfunction!(estimate, m)?)?;
     m.add_function(wrap_pyfunction!(montecarlo, m)?)?;
+    m.add_class::<sweep::SweepPlan>()?;
+    m.add_class::<sweep::SweepResult>()?;
+    m.add_function(wrap_pyfunction!(sweep::run_point_task, m)?)?;
+    m.add_function(wrap_pyfunction!(sweep::parse_scenario_task, m)?)?;
+    m.add_function(wrap_pyfunction!(sweep::montecarlo_block_task, m)?)?;
+    m.add_function(wrap_pyfunction!(sweep::montecarlo_report, m)?)?;
+    m.add_function(wrap_pyfunction!(sweep::montecarlo_prepare, m)?)?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     Ok(())
 }

@@ -13,6 +13,9 @@ of Ctrl-C, stops the run at its next unit and is raised.
     >>> s["centrifuge.arm_length_m"] = 5.0
     >>> study = slewcal.run_study(s)
     >>> study.sigma("baseball_stitch").shape        # (times, states)
+
+``sweep`` and ``montecarlo`` take any ``concurrent.futures.Executor`` (a
+ProcessPoolExecutor, Dask's ``client.get_executor()``, Ray's RayExecutor); see ``_executor``.
 """
 
 from ._slewcal import (
@@ -24,9 +27,10 @@ from ._slewcal import (
     observe,
     simulate,
     estimate,
-    montecarlo,
+    SweepResult,
     __version__,
 )
+from ._executor import sweep, montecarlo
 
 __all__ = [
     "Scenario",
@@ -38,5 +42,7 @@ __all__ = [
     "simulate",
     "estimate",
     "montecarlo",
+    "sweep",
+    "SweepResult",
     "__version__",
 ]

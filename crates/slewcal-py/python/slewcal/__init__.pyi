@@ -1,4 +1,5 @@
 from typing import Any, Callable, Optional, TypedDict
+import concurrent.futures
 import os
 
 import numpy as np
@@ -144,6 +145,69 @@ def montecarlo(
     mission: Optional[str] = None,
     passes: int = 1,
     progress: Progress = None,
+    executor: Optional[concurrent.futures.Executor] = None,
+    *,
+    block_runs: Optional[int] = None,
+    threads_per_task: int = 1,
 ) -> dict[str, Any]:
     """Simulate and estimate `runs` times against the covariance analysis (`slewcal
-    montecarlo`): montecarlo_<calibration>.json's content; `progress` after every run."""
+    montecarlo`): montecarlo_<calibration>.json's content; `progress` after every run. With
+    an `executor` (any concurrent.futures.Executor: ProcessPoolExecutor, Dask's
+    client.get_executor(), Ray's RayExecutor) the runs go out in blocks of `block_runs`, one
+    task each; run k draws from the stream (seed, k) wherever it runs, so the result is the
+    local one bit for bit. A lost block raises RuntimeError naming its runs."""
+
+class SweepResult:
+    """What `sweep` returns: numpy arrays and their names."""
+
+    @property
+    def keys(self) -> list[str]:
+        """The varied keys (the columns of `overrides`)."""
+    @property
+    def overrides(self) -> npt.NDArray[np.object_]:
+        """Every point's value of each key (points × keys)."""
+    @property
+    def columns(self) -> list[str]:
+        """The result columns (of `values`), as sweep.csv names them."""
+    @property
+    def values(self) -> npt.NDArray[np.float64]:
+        """Every point's value of each column (points × columns; NaN where none)."""
+    @property
+    def errors(self) -> list[Optional[str]]:
+        """Every point's error (None where it ran)."""
+    @property
+    def failed(self) -> list[int]:
+        """The points that failed."""
+    @property
+    def best(self) -> Optional[dict[str, Any]]:
+        """The point of the smallest index (sweep.json's `best`)."""
+    @property
+    def report(self) -> dict[str, Any]:
+        """sweep.json's content."""
+    def to_csv(self) -> str:
+        """sweep.csv's text, as `slewcal sweep` writes it."""
+    def to_json(self) -> str:
+        """sweep.json's text, as `slewcal sweep` writes it."""
+    def to_pandas(self) -> Any:
+        """A pandas DataFrame of the keys, `error` and the columns (needs pandas)."""
+    def __len__(self) -> int: ...
+
+def sweep(
+    scenario: Scenario,
+    grid: "dict[str, Any] | list[dict[str, Any]]",
+    what: str = "study",
+    executor: Optional[concurrent.futures.Executor] = None,
+    *,
+    calibration: Optional[str] = None,
+    mission: Optional[str] = None,
+    runs: int = 50,
+    seed: int = 1,
+    passes: int = 1,
+    threads_per_task: int = 1,
+    progress: Progress = None,
+) -> SweepResult:
+    """Run `what` ("study", "design", "montecarlo") at every point of `grid` (`slewcal
+    sweep`): a dict {key: values} is a Cartesian grid (values a list or "V1,V2,…" or
+    "LO:HI:N[:log]"), a list of dicts one point each. Keys are checked before anything runs
+    (ValueError naming the point, key and range). With an `executor` each point is one task;
+    else the points run here on every core. A failed point is recorded, the others go on."""
