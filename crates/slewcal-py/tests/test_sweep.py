@@ -45,7 +45,7 @@ def small():
     return slewcal.Scenario.from_toml(SMALL)
 
 
-def cli_sweep(tmp_path, *extra, vary=VARY):
+def cli_sweep(tmp_path, *extra, vary=VARY, ok=(0,)):
     scenario = tmp_path / "small.toml"
     scenario.write_text(SMALL)
     out = tmp_path / "cli"
@@ -53,7 +53,7 @@ def cli_sweep(tmp_path, *extra, vary=VARY):
     for k, v in vary.items():
         args += ["--vary", f"{k}={v}"]
     run = subprocess.run(args, capture_output=True, text=True)
-    assert run.returncode == 0, run.stderr
+    assert run.returncode in ok, run.stderr
     return (out / "sweep.csv").read_text(), (out / "sweep.json").read_text()
 
 
@@ -138,6 +138,16 @@ def test_a_bad_key_is_named_with_its_range_before_anything_runs(pool):
         slewcal.sweep(small(), VARY, what="studdy")
     with pytest.raises(ValueError, match="no_such"):
         slewcal.sweep(small(), {"centrifuge.no_such_key": [1.0]})
+
+
+def test_a_failed_point_on_a_pool_is_recorded_as_the_cli_records_it(pool, tmp_path):
+    vary = {"mission.range_m": "1000,650000"}  # 1 km is out of the vehicle's reach
+    csv_text, json_text = cli_sweep(tmp_path, vary=vary, ok=(3,))
+    got = slewcal.sweep(small(), vary, executor=pool)
+    assert got.failed == [0] and got.errors[1] is None
+    assert "cannot be reached" in got.errors[0]
+    assert np.isnan(got.values[0]).all() and np.isfinite(got.values[1]).all()
+    assert got.to_csv() == csv_text and got.to_json() == json_text
 
 
 def test_to_pandas_has_the_keys_error_and_columns():

@@ -1,0 +1,113 @@
+"""Bench: a sweep on worker processes, as ratios measured in one run (no timed assertion).
+
+    python crates/slewcal-py/benches/sweep_executor.py [--dask]
+
+1. Speed-up: a 64-point study sweep (8 arm lengths × 8 fix σ of the default scenario, every
+   calibration and mission) on a ProcessPoolExecutor of 2 worker processes against 1, each
+   task on one thread (threads_per_task=1). Issue 26 asks for ≥ 1.8×; a machine whose 2 cores
+   are shared with other work gives less.
+2. Overhead per task: what a task costs beyond its job — the scenario serialized (TOML), the
+   task pickled and shipped to a worker, the scenario parsed there, the answer shipped back —
+   as the mean of sequential `parse_scenario` tasks on the same executor, against the mean of
+   sequential tasks running one default covariance run (the default scenario's baseball stitch,
+   judged by both missions) on one thread. Issue 26 asks for ≤ 5 %. Also the part done in
+   this process alone (serialize, pickle, unpickle, parse).
+
+With --dask the same on a dask.distributed LocalCluster (1 worker, then 2; processes=True).
+"""
+
+import argparse
+import concurrent.futures as cf
+import multiprocessing
+import pickle
+import statistics
+import sys
+import time
+
+import slewcal
+from slewcal import _executor
+
+GRID = {
+    "centrifuge.arm_length_m": "1:15:8",
+    "centrifuge.fix_sigma_m": "1e-4:1e-2:8:log",
+}
+
+
+def timed(f):
+    t = time.perf_counter()
+    r = f()
+    return time.perf_counter() - t, r
+
+
+def pools(use_dask):
+    if use_dask:
+        from dask.distributed import Client, LocalCluster
+
+        for n in (1, 2):
+            cluster = LocalCluster(
+                n_workers=n, threads_per_worker=1, processes=True, dashboard_address=None
+            )
+            client = Client(cluster)
+            try:
+                yield n, client.get_executor()
+            finally:
+                client.close()
+                cluster.close()
+    else:
+        ctx = multiprocessing.get_context("spawn")
+        for n in (1, 2):
+            with cf.ProcessPoolExecutor(n, mp_context=ctx) as ex:
+                yield n, ex
+
+
+def warm(ex, n):
+    # Start every worker and import slewcal there before timing.
+    list(cf.as_completed([ex.submit(_executor.parse_scenario, slewcal.__version__, "") for _ in range(4 * n)]))
+
+
+def main():
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--dask", action="store_true")
+    args = ap.parse_args()
+    scenario = slewcal.Scenario.default()
+    text = scenario.to_toml()
+    v = slewcal.__version__
+    # One default covariance run: the default scenario's baseball stitch, both missions.
+    single = slewcal.Scenario.default()
+    single["study.calibrations"] = ["baseball_stitch"]
+    one = slewcal._slewcal.SweepPlan(single, {"centrifuge.arm_length_m": [10.0]}).task(0)
+    cov_task = (v, *one, 1)
+    times = {}
+    csv = {}
+    overhead = None
+    for n, ex in pools(args.dask):
+        warm(ex, n)
+        t, r = timed(lambda: slewcal.sweep(scenario, GRID, executor=ex, threads_per_task=1))
+        assert len(r) == 64 and r.failed == []
+        times[n], csv[n] = t, r.to_csv()
+        if n == 1:
+            ship = [timed(lambda: ex.submit(_executor.parse_scenario, v, text).result())[0]
+                    for _ in range(40)]
+            run = [timed(lambda: ex.submit(_executor.run_point, *cov_task).result())[0]
+                   for _ in range(8)]
+            overhead = (statistics.mean(ship), statistics.mean(run))
+    assert csv[1] == csv[2]
+
+    def local():
+        t = pickle.loads(pickle.dumps((v, scenario.to_toml())))
+        return slewcal._slewcal.parse_scenario_task(t[1])
+
+    here = statistics.mean(timed(local)[0] for _ in range(40))
+    kind = "Dask LocalCluster" if args.dask else "ProcessPoolExecutor"
+    print(f"{kind}, threads_per_task=1, 64-point study sweep (8 arm lengths x 8 fix sigma):")
+    print(f"  1 worker {times[1]:.2f} s, 2 workers {times[2]:.2f} s: speed-up {times[1] / times[2]:.2f}x"
+          " (issue 26: >= 1.8x); the two sweep.csv texts identical")
+    ship, run = overhead
+    print(f"  per task: serialize+ship+parse+return {ship * 1e3:.2f} ms, a default covariance run"
+          f" task {run * 1e3:.1f} ms: overhead {100 * ship / run:.2f} % (issue 26: <= 5 %)")
+    print(f"  of which in this process alone (serialize, pickle, unpickle, parse): {here * 1e3:.3f} ms"
+          f" = {100 * here / run:.2f} %")
+
+
+if __name__ == "__main__":
+    sys.exit(main())
