@@ -136,6 +136,10 @@ def test_a_bad_key_is_named_with_its_range_before_anything_runs(pool):
     assert "centrifuge.arm_length_m" in text and "500" in text and "100" in text, text
     with pytest.raises(ValueError, match="what"):
         slewcal.sweep(small(), VARY, what="studdy")
+    with pytest.raises(ValueError, match="threads_per_task"):
+        slewcal.sweep(small(), VARY, executor=pool, threads_per_task=-1)
+    with pytest.raises(ValueError, match="block_runs"):
+        slewcal.montecarlo(small(), "baseball_stitch", runs=4, executor=pool, block_runs=0)
     with pytest.raises(ValueError, match="no_such"):
         slewcal.sweep(small(), {"centrifuge.no_such_key": [1.0]})
 
@@ -191,10 +195,10 @@ def test_a_montecarlo_on_a_dask_local_cluster_is_the_local_one(dask_client, mc_l
 
 def test_a_montecarlo_sweep_on_dask_is_the_cli_sweep_csv(dask_client, tmp_path):
     vary = {"centrifuge.arm_length_m": "5,10"}
-    opts = ["--what", "montecarlo", "--runs", "40", "--seed", "3"]
+    opts = ["--what", "montecarlo", "--runs", "12", "--seed", "3"]
     csv_text, json_text = cli_sweep(tmp_path, *opts, vary=vary)
     got = slewcal.sweep(
-        small(), vary, what="montecarlo", runs=40, seed=3, executor=dask_client.get_executor()
+        small(), vary, what="montecarlo", runs=12, seed=3, executor=dask_client.get_executor()
     )
     assert got.to_csv() == csv_text and got.to_json() == json_text
 

@@ -56,6 +56,14 @@ def parse_scenario(version, scenario_toml):
     return _slewcal.parse_scenario_task(scenario_toml)
 
 
+def _check_threads(threads_per_task):
+    if not isinstance(threads_per_task, int) or isinstance(threads_per_task, bool) or threads_per_task < 0:
+        raise ValueError(
+            f"threads_per_task = {threads_per_task!r}: an integer ≥ 0 is needed "
+            "(0: all of a worker's cores)"
+        )
+
+
 def _gather(executor, fn, tasks, name, progress, units):
     """Submit every task, wait for them all, and return their results in task order.
     A task that raises (or a worker lost for good) cancels the others and raises
@@ -121,6 +129,7 @@ def sweep(
     point is recorded with its error; the others go on.
     """
     plan = _slewcal.SweepPlan(scenario, grid, what, calibration, mission, runs, seed, passes)
+    _check_threads(threads_per_task)
     if executor is None:
         return plan.run_local(progress)
     version = _slewcal.__version__
@@ -155,6 +164,7 @@ def montecarlo(
     """
     if executor is None:
         return _slewcal.montecarlo(scenario, calibration, runs, seed, mission, passes, progress)
+    _check_threads(threads_per_task)
     text = scenario.to_toml()
     # The plan here first: a bad calibration, mission or setting is raised before any task.
     _slewcal.montecarlo_prepare(text, calibration, mission, runs, seed, passes)
