@@ -98,6 +98,17 @@ def main():
         return slewcal._slewcal.parse_scenario_task(t[1])
 
     here = statistics.mean(timed(local)[0] for _ in range(40))
+
+    # The same in CPU time (every thread of this process), which other work on the machine
+    # does not stretch: the task's own part against the covariance run on one thread.
+    def cpu(f, n):
+        t = time.process_time()
+        for _ in range(n):
+            f()
+        return (time.process_time() - t) / n
+
+    here_cpu = cpu(local, 200)
+    run_cpu = cpu(lambda: _executor.run_point(*cov_task), 10)
     kind = "Dask LocalCluster" if args.dask else "ProcessPoolExecutor"
     print(f"{kind}, threads_per_task=1, 64-point study sweep (8 arm lengths x 8 fix sigma):")
     print(f"  1 worker {times[1]:.2f} s, 2 workers {times[2]:.2f} s: speed-up {times[1] / times[2]:.2f}x"
@@ -107,6 +118,13 @@ def main():
           f" task {run * 1e3:.1f} ms: overhead {100 * ship / run:.2f} % (issue 26: <= 5 %)")
     print(f"  of which in this process alone (serialize, pickle, unpickle, parse): {here * 1e3:.3f} ms"
           f" = {100 * here / run:.2f} %")
+    print(f"  in CPU time: serialize+pickle+unpickle+parse {here_cpu * 1e3:.3f} ms, the covariance run"
+          f" on one thread {run_cpu * 1e3:.1f} ms: {100 * here_cpu / run_cpu:.2f} %")
+    try:
+        import os
+        print(f"  load average during the run: {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores")
+    except OSError:
+        pass
 
 
 if __name__ == "__main__":
