@@ -35,5 +35,6 @@ mod xval_rate_table;
 mod xval_replay;
 mod xval_step_transition;
 mod xval_strapdown;
+mod xval_sweep;
 mod xval_unobservable;
 mod xval_update_stress;
