@@ -2,7 +2,7 @@
 
     python crates/slewcal-py/benches/sweep_executor.py [--dask]
 
-1. Speed-up: a 64-point study sweep (8 arm lengths × 8 fix σ of the default scenario, every
+1. Speed-up (the fastest of 3 alternating runs each): a 64-point study sweep (8 arm lengths × 8 fix σ of the default scenario, every
    calibration and mission) on a ProcessPoolExecutor of 2 worker processes against 1, each
    task on one thread (threads_per_task=1). Issue 26 asks for ≥ 1.8×; a machine whose 2 cores
    are shared with other work gives less.
@@ -37,6 +37,14 @@ def timed(f):
     t = time.perf_counter()
     r = f()
     return time.perf_counter() - t, r
+
+
+def burn(n):
+    """The control: a pure-Python CPU loop, no slewcal."""
+    s = 0
+    for i in range(n):
+        s += i * i
+    return s
 
 
 def pools(use_dask):
@@ -79,13 +87,20 @@ def main():
     cov_task = (v, *one, 1)
     times = {}
     csv = {}
+    control = {}
     overhead = None
-    for n, ex in pools(args.dask):
+    # 1 and 2 workers alternately, 3 times, the fastest of each: the load of a shared machine
+    # changes within seconds, and one pair measured once compares two different machines.
+    for n, ex in (p for _ in range(3) for p in pools(args.dask)):
         warm(ex, n)
         t, r = timed(lambda: slewcal.sweep(scenario, GRID, executor=ex, threads_per_task=1))
         assert len(r) == 64 and r.failed == []
-        times[n], csv[n] = t, r.to_csv()
-        if n == 1:
+        times[n], csv[n] = min(t, times.get(n, t)), r.to_csv()
+        # The control on the same workers: what 2 processes can get from this machine now.
+        list(ex.map(burn, [1] * (2 * n)))
+        c = timed(lambda: list(ex.map(burn, [1_000_000] * 16)))[0]
+        control[n] = min(c, control.get(n, c))
+        if n == 1 and overhead is None:
             ship = [timed(lambda: ex.submit(_executor.parse_scenario, v, text).result())[0]
                     for _ in range(40)]
             run = [timed(lambda: ex.submit(_executor.run_point, *cov_task).result())[0]
@@ -113,6 +128,9 @@ def main():
     print(f"{kind}, threads_per_task=1, 64-point study sweep (8 arm lengths x 8 fix sigma):")
     print(f"  1 worker {times[1]:.2f} s, 2 workers {times[2]:.2f} s: speed-up {times[1] / times[2]:.2f}x"
           " (issue 26: >= 1.8x); the two sweep.csv texts identical")
+    print(f"  control, 16 pure-Python CPU loops on the same workers: 1 worker {control[1]:.2f} s,"
+          f" 2 workers {control[2]:.2f} s: {control[1] / control[2]:.2f}x (what a second"
+          " process gets from the machine now; ~2x on 2 free cores)")
     ship, run = overhead
     print(f"  per task: serialize+ship+parse+return {ship * 1e3:.2f} ms, a default covariance run"
           f" task {run * 1e3:.1f} ms: overhead {100 * ship / run:.2f} % (issue 26: <= 5 %)")
