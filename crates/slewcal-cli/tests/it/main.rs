@@ -14,4 +14,5 @@ mod recorded_data;
 mod report;
 mod robust;
 mod schemas;
+mod sweep;
 mod table_design;
