@@ -33,7 +33,7 @@ pub struct Grid<'a> {
 
 fn sweep_err(context: impl Into<String>, source: SweepError) -> CliError {
     match source {
-        SweepError::Argument(e) => CliError::study(e),
+        SweepError::Argument(e) => CliError::study(*e),
         source => CliError::Sweep {
             context: context.into(),
             source,

@@ -271,7 +271,7 @@ impl SweepGrid {
                 base.with_keys(&o).map_err(|source| SweepError::Point {
                     point: i,
                     overrides: overrides_text(&o),
-                    source,
+                    source: Box::new(source),
                 })
             })
             .collect()

@@ -111,11 +111,11 @@ pub enum SweepError {
         point: usize,
         overrides: String,
         #[source]
-        source: ScenarioError,
+        source: Box<ScenarioError>,
     },
     /// An option of the job (`runs`, `calibration`, `mission`) out of its range.
     #[error(transparent)]
-    Argument(StudyError),
+    Argument(Box<StudyError>),
     /// A results table read back for a resumed sweep is not of this sweep.
     #[error("cannot resume from the sweep's table: {0}")]
     Resume(String),
@@ -141,8 +141,8 @@ impl SweepPlan {
         options: JobOptions,
     ) -> Result<SweepPlan, SweepError> {
         base.validate()
-            .map_err(|e| SweepError::Argument(StudyError::Scenario(e)))?;
-        check_options(base, job, &options).map_err(SweepError::Argument)?;
+            .map_err(|e| SweepError::Argument(Box::new(StudyError::Scenario(e))))?;
+        check_options(base, job, &options).map_err(|e| SweepError::Argument(Box::new(e)))?;
         let scenarios = grid.scenarios(base)?;
         Ok(SweepPlan {
             base: base.clone(),
