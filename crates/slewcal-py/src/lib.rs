@@ -10,6 +10,8 @@
 //! - [`recorded`]: `observe`, `simulate`, `estimate`, `montecarlo`;
 //! - [`noise`]: `allan`;
 //! - [`imu_file`]: `read_imu` (IMU logs in every format the library reads);
+//! - [`sweep`]: a sweep's plan and result, and the tasks an executor's workers run (one
+//!   point, one block of Monte Carlo runs) with the report gathered from their results;
 //! - this file: the module's registration.
 
 mod convert;
@@ -19,6 +21,7 @@ mod progress;
 mod recorded;
 mod scenario;
 mod study;
+mod sweep;
 
 use pyo3::prelude::*;
 use recorded::{estimate, montecarlo, observe, simulate};
@@ -39,6 +42,13 @@ fn _slewcal(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(montecarlo, m)?)?;
     m.add_function(wrap_pyfunction!(noise::allan, m)?)?;
     m.add_function(wrap_pyfunction!(imu_file::read_imu, m)?)?;
+    m.add_class::<sweep::SweepPlan>()?;
+    m.add_class::<sweep::SweepResult>()?;
+    m.add_function(wrap_pyfunction!(sweep::run_point_task, m)?)?;
+    m.add_function(wrap_pyfunction!(sweep::parse_scenario_task, m)?)?;
+    m.add_function(wrap_pyfunction!(sweep::montecarlo_block_task, m)?)?;
+    m.add_function(wrap_pyfunction!(sweep::montecarlo_report, m)?)?;
+    m.add_function(wrap_pyfunction!(sweep::montecarlo_prepare, m)?)?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     Ok(())
 }

@@ -98,6 +98,22 @@ pub enum Series {
         points: Vec<(f64, f64)>,
         color: usize,
     },
+    /// A heat map: rectangles `[x0, x1] × [y0, y1]`, each filled by where its value lies in
+    /// `range` (on `scale`), from dark blue (low) through green to yellow (high).
+    Cells {
+        name: String,
+        cells: Vec<Cell>,
+        range: (f64, f64),
+        scale: Scale,
+    },
+}
+
+/// One rectangle of a heat map and its value.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Cell {
+    pub x: (f64, f64),
+    pub y: (f64, f64),
+    pub value: f64,
 }
 
 impl Series {
@@ -115,7 +131,8 @@ impl Series {
             | Series::Points { name, .. }
             | Series::Bars { name, .. }
             | Series::Band { name, .. }
-            | Series::Fit { name, .. } => name,
+            | Series::Fit { name, .. }
+            | Series::Cells { name, .. } => name,
         }
     }
 
@@ -129,6 +146,10 @@ impl Series {
             Series::Band { points, .. } => points
                 .iter()
                 .flat_map(|&(x, lo, hi)| [(x, lo), (x, hi)])
+                .collect(),
+            Series::Cells { cells, .. } => cells
+                .iter()
+                .flat_map(|c| [(c.x.0, c.y.0), (c.x.1, c.y.1)])
                 .collect(),
         }
     }
