@@ -257,9 +257,9 @@ impl RestRecordBuilder {
             }
         }
         if adds {
-            for c in 0..6 {
+            for (c, phase) in self.phase.iter_mut().enumerate() {
                 self.sum[c] += v[c] - self.offset[c];
-                self.phase[c].push(self.sum[c]);
+                phase.push(self.sum[c]);
             }
         }
         self.samples += 1;
@@ -340,7 +340,7 @@ pub fn read_rest_record(
     stream_imu_csv(reader, |format, line, v| {
         let b = builder.get_or_insert_with(|| RestRecordBuilder::new(format));
         b.push(line, v[0], &[v[1], v[2], v[3], v[4], v[5], v[6]])?;
-        if b.samples() % READ_UNIT_SAMPLES == 0 && on_unit().is_break() {
+        if b.samples().is_multiple_of(READ_UNIT_SAMPLES) && on_unit().is_break() {
             return Err(DataError {
                 line,
                 column: 1,

@@ -299,7 +299,8 @@ impl SampleSink {
             }
             _ => unreachable!("one kind of stamp per file"),
         };
-        if !(t.abs() <= MAX_ABS_TIME_S) {
+        // NaN is out of range too.
+        if t.is_nan() || t.abs() > MAX_ABS_TIME_S {
             return Err(refused(
                 Some(0),
                 format!(
@@ -517,7 +518,7 @@ mod tests {
         }
         assert_eq!(ns_to_s(-1_500_000_000), -1.5);
         let unix = 1_700_000_000_123_456_789_i64;
-        assert!((ns_to_s(unix) - 1_700_000_000.123_456_789).abs() < 3e-7);
+        assert!((ns_to_s(unix) - 1_700_000_000.123_456_7).abs() < 3e-7);
         let mut s = SampleSink::new(ImuFormat::Rates, "message", TimeZero::FirstSample, None);
         for k in 0..4 {
             s.push(k, Stamp::Nanos(unix + k as i64 * 1_000_001), [0.0; 6])

@@ -40,7 +40,7 @@ pub fn samples(n: usize, t0_ns: i64) -> Vec<Sample> {
 pub fn cdr_imu(ns: i64, v: &[f64; 6], frame_id: &str) -> Vec<u8> {
     let mut b = vec![0x00, 0x01, 0x00, 0x00];
     let align = |b: &mut Vec<u8>, n: usize| {
-        while (b.len() - 4) % n != 0 {
+        while !(b.len() - 4).is_multiple_of(n) {
             b.push(0);
         }
     };
@@ -237,7 +237,7 @@ fn xval_unix_stamps_from_the_first_sample_are_the_samples_from_zero() {
         assert!(same_bits(&read(path, &first).0, &truth));
         // As Unix seconds the f64 resolves only 0.24 µs: not the same record.
         let (rec, _) = read(path, &ImuFileOptions::default());
-        assert!((rec.times_s[0] - 1_700_000_000.123_456_789).abs() < 3e-7);
+        assert!((rec.times_s[0] - 1_700_000_000.123_456_7).abs() < 3e-7);
     }
 }
 

@@ -63,14 +63,12 @@ impl ImuFileReader for McapRos2 {
             options.counts,
         );
         let mut index = 0;
-        let mut read = 0usize;
-        for m in reader {
+        for (read, m) in reader.enumerate() {
             let m = m.map_err(|e| ImuFileError::Log {
                 path: path.to_path_buf(),
                 place: format!("after {read} messages ({index} of them IMU samples)"),
                 message: format!("not a readable MCAP file: {e}"),
             })?;
-            read += 1;
             let channel = &m.channel;
             let schema = channel
                 .schema

@@ -4,8 +4,14 @@
 
 /// The fields of one CSV line.
 pub fn fields(line: &str) -> Vec<String> {
+    quoted_fields(line).into_iter().map(|(f, _)| f).collect()
+}
+
+/// The fields of one CSV line, each with whether it was quoted (in part or whole).
+pub fn quoted_fields(line: &str) -> Vec<(String, bool)> {
     let mut out = Vec::new();
     let mut cur = String::new();
+    let mut was_quoted = false;
     let mut quoted = false;
     let mut chars = line.chars().peekable();
     while let Some(c) = chars.next() {
@@ -22,13 +28,15 @@ pub fn fields(line: &str) -> Vec<String> {
             }
         } else if c == '"' {
             quoted = true;
+            was_quoted = true;
         } else if c == ',' {
-            out.push(std::mem::take(&mut cur));
+            out.push((std::mem::take(&mut cur), was_quoted));
+            was_quoted = false;
         } else {
             cur.push(c);
         }
     }
-    out.push(cur);
+    out.push((cur, was_quoted));
     out
 }
 

@@ -203,7 +203,7 @@ impl SweepGrid {
 
     /// One point per row of a points CSV: a header of `section.key` names, then per row a value
     /// of each (blank lines and lines starting with `#` skipped; a field may be quoted with
-    /// `"`, `""` inside for a quote).
+    /// `"`, `""` inside for a quote; a quoted cell that is not a TOML value is a string).
     pub fn from_points_csv(text: &str) -> Result<SweepGrid, SweepError> {
         let mut lines = text
             .lines()
@@ -219,7 +219,7 @@ impl SweepGrid {
         check_keys(&keys)?;
         let mut points = Vec::new();
         for (i, line) in lines {
-            let cells = super::csv::fields(line);
+            let cells = super::csv::quoted_fields(line);
             if cells.len() != keys.len() {
                 return Err(SweepError::Points {
                     line: i + 1,
@@ -230,8 +230,15 @@ impl SweepGrid {
                 .iter()
                 .zip(&keys)
                 .enumerate()
-                .map(|(c, (v, k))| {
-                    parse_value(v).map_err(|m| SweepError::Points {
+                .map(|(c, ((v, quoted), k))| {
+                    // A quoted cell that is not a TOML value is the text it quotes.
+                    let value = match parse_value(v) {
+                        Err(_) if *quoted && !v.trim().is_empty() => {
+                            Ok(toml::Value::String(v.trim().to_string()))
+                        }
+                        other => other,
+                    };
+                    value.map_err(|m| SweepError::Points {
                         line: i + 1,
                         message: format!("column {} (`{k}`): {m}", c + 1),
                     })
