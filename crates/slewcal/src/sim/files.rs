@@ -294,7 +294,7 @@ pub struct EstimateSource {
     pub read: ImuReadReport,
     /// Subtracted from every recorded time ([`RecordedData::shift_time_s`], s).
     pub time_offset_s: f64,
-    /// The gravity at the site the estimate navigates in ([`crate::scenario::Scenario::site_gravity`]).
+    /// The gravity at the site the estimate navigates in (`Scenario::site_gravity`, set by the caller).
     pub gravity: SiteGravity,
 }
 

@@ -49,7 +49,11 @@ fn file_of(model: &ErrorModel, theta: &DVector<f64>) -> CalibrationFile {
         &model.prior_covariance(),
         "six_position",
         PlatformFrame::Platform,
-        Some(crate::scenario::Scenario::default().site_gravity()),
+        // The default site (42.36° N, 71.09° W, 0 m) in the default Earth.
+        Some(crate::model::earth::SiteGravity::of(
+            &crate::model::earth::Earth::default(),
+            &crate::model::earth::Geodetic::from_degrees(42.36, -71.09, 0.0),
+        )),
     )
     .unwrap();
     // What a reader gets back from the file's text.
