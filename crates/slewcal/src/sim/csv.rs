@@ -1,5 +1,6 @@
 //! The strict reader behind every recorded-data file ([`crate::sim::recorded`]): a CSV with a
-//! fixed header read one line at a time ([`TableReader`]), every field a finite number, the
+//! fixed header read one line at a time ([`TableReader`], over [`TextLines`], which the other
+//! tools' text logs use too), every field a finite number, the
 //! first column (time) strictly increasing, blank lines skipped; and its error, [`DataError`],
 //! naming the line and column (1-based, as an editor shows them) and the column's name. No
 //! equations.
@@ -66,10 +67,8 @@ pub(crate) type Row = (usize, Vec<f64>);
 /// `headers` (the closest one names the error), every field must be a finite number, and the
 /// first column (time) must increase strictly. Blank lines are skipped.
 pub(crate) struct TableReader<'h, R> {
-    reader: R,
-    /// The 1-based number of the last line read.
-    pub line: usize,
-    buf: String,
+    /// The file's lines (`lines.line`: the 1-based number of the last line read).
+    pub lines: TextLines<R>,
     /// Which of the headers the file has, and its column names.
     pub choice: usize,
     pub columns: Vec<&'h str>,
@@ -84,15 +83,13 @@ impl<'h, R: BufRead> TableReader<'h, R> {
     /// Read the header.
     pub fn new(reader: R, headers: &[&'h str]) -> Result<Self, DataError> {
         let mut r = TableReader {
-            reader,
-            line: 0,
-            buf: String::new(),
+            lines: TextLines::new(reader),
             choice: 0,
             columns: Vec::new(),
             prev: None,
             allow_repeats: false,
         };
-        if !r.next_line()? {
+        if !r.lines.next_line()? {
             return Err(data_err(
                 1,
                 1,
@@ -100,8 +97,8 @@ impl<'h, R: BufRead> TableReader<'h, R> {
                 "empty file (expected a header)".into(),
             ));
         }
-        let hline = r.line;
-        let cols: Vec<&str> = r.buf.split(',').map(str::trim).collect();
+        let hline = r.lines.line;
+        let cols: Vec<&str> = r.lines.buf.split(',').map(str::trim).collect();
         let (k, want) = headers
             .iter()
             .enumerate()
@@ -136,45 +133,17 @@ impl<'h, R: BufRead> TableReader<'h, R> {
         Ok(r)
     }
 
-    /// The next non-blank line into `buf`, without its line end; false at the end.
-    fn next_line(&mut self) -> Result<bool, DataError> {
-        loop {
-            self.buf.clear();
-            self.line += 1;
-            let n = self.reader.read_line(&mut self.buf).map_err(|e| {
-                data_err(
-                    self.line,
-                    1,
-                    None,
-                    if e.kind() == std::io::ErrorKind::InvalidData {
-                        "not UTF-8 text".into()
-                    } else {
-                        format!("cannot read: {e}")
-                    },
-                )
-            })?;
-            if n == 0 {
-                return Ok(false);
-            }
-            if !self.buf.trim().is_empty() {
-                let end = self.buf.trim_end_matches(['\n', '\r']).len();
-                self.buf.truncate(end);
-                return Ok(true);
-            }
-        }
-    }
-
     /// The next row's values into `values` (one per column); its line number, or `None` at
     /// the end of the file.
     pub fn next_row(&mut self, values: &mut [f64]) -> Result<Option<usize>, DataError> {
-        if !self.next_line()? {
+        if !self.lines.next_line()? {
             return Ok(None);
         }
-        let (line, want) = (self.line, &self.columns);
+        let (line, want) = (self.lines.line, &self.columns);
         let mut n = 0;
-        for (c, f) in self.buf.split(',').map(str::trim).enumerate() {
+        for (c, f) in self.lines.buf.split(',').map(str::trim).enumerate() {
             if c >= want.len() {
-                let count = self.buf.split(',').count();
+                let count = self.lines.buf.split(',').count();
                 return Err(data_err(
                     line,
                     want.len() + 1,
@@ -282,6 +251,56 @@ pub(crate) fn check_bound(
         }
     }
     Ok(())
+}
+
+/// A text file read one line at a time: blank lines skipped, a UTF-8 byte-order mark on the
+/// first line dropped, line numbers 1-based (the CSV tables here and the other tools' text logs,
+/// [`crate::sim::imu_file`]).
+pub(crate) struct TextLines<R> {
+    reader: R,
+    pub line: usize,
+    pub buf: String,
+}
+
+impl<R: BufRead> TextLines<R> {
+    pub fn new(reader: R) -> Self {
+        TextLines {
+            reader,
+            line: 0,
+            buf: String::new(),
+        }
+    }
+
+    /// The next non-blank line into `buf`, without its line end; false at the end.
+    pub fn next_line(&mut self) -> Result<bool, DataError> {
+        loop {
+            self.buf.clear();
+            self.line += 1;
+            let n = self.reader.read_line(&mut self.buf).map_err(|e| {
+                data_err(
+                    self.line,
+                    1,
+                    None,
+                    if e.kind() == std::io::ErrorKind::InvalidData {
+                        "not UTF-8 text".into()
+                    } else {
+                        format!("cannot read: {e}")
+                    },
+                )
+            })?;
+            if n == 0 {
+                return Ok(false);
+            }
+            if self.line == 1 && self.buf.starts_with('\u{feff}') {
+                self.buf.drain(..3);
+            }
+            if !self.buf.trim().is_empty() {
+                let end = self.buf.trim_end_matches(['\n', '\r']).len();
+                self.buf.truncate(end);
+                return Ok(true);
+            }
+        }
+    }
 }
 
 #[cfg(test)]

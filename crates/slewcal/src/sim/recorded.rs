@@ -239,7 +239,7 @@ pub fn read_fixes_csv(
         });
     }
     if fixes.is_empty() {
-        return Err(data_err(r.line, 1, None, "no fixes".into()));
+        return Err(data_err(r.lines.line, 1, None, "no fixes".into()));
     }
     Ok(fixes)
 }

@@ -85,7 +85,12 @@ pub fn read_static_csv(reader: impl BufRead) -> Result<Vec<StaticInterval>, Data
         });
     }
     if out.is_empty() {
-        return Err(data_err(r.line, 1, None, "no static intervals".into()));
+        return Err(data_err(
+            r.lines.line,
+            1,
+            None,
+            "no static intervals".into(),
+        ));
     }
     Ok(out)
 }

@@ -29,7 +29,7 @@ mod slewcal_csv;
 use super::csv::{data_err, DataError};
 use super::samples::{ImuReadOptions, ImuReadReport, ImuRecord, SampleError};
 use crate::sim::recorded::{CountsScale, TimeZero};
-use std::io::{BufRead, Read};
+use std::io::Read;
 use std::path::{Path, PathBuf};
 
 /// A format of IMU log: how it is recognized and read.
@@ -232,58 +232,12 @@ fn first_line(head: &[u8]) -> Option<&str> {
         .map(|l| l.trim_end_matches('\r'))
 }
 
-/// A text file read one line at a time: blank lines skipped, line numbers 1-based.
-struct TextLines<R> {
-    reader: R,
-    pub line: usize,
-    pub buf: String,
-}
-
-impl<R: BufRead> TextLines<R> {
-    fn new(reader: R) -> Self {
-        TextLines {
-            reader,
-            line: 0,
-            buf: String::new(),
-        }
-    }
-
-    /// The next non-blank line into `buf`, without its line end; false at the end.
-    fn next_line(&mut self) -> Result<bool, DataError> {
-        loop {
-            self.buf.clear();
-            self.line += 1;
-            let n = self.reader.read_line(&mut self.buf).map_err(|e| {
-                data_err(
-                    self.line,
-                    1,
-                    None,
-                    if e.kind() == std::io::ErrorKind::InvalidData {
-                        "not UTF-8 text".into()
-                    } else {
-                        format!("cannot read: {e}")
-                    },
-                )
-            })?;
-            if n == 0 {
-                return Ok(false);
-            }
-            if self.line == 1 && self.buf.starts_with('\u{feff}') {
-                self.buf.drain(..3);
-            }
-            if !self.buf.trim().is_empty() {
-                let end = self.buf.trim_end_matches(['\n', '\r']).len();
-                self.buf.truncate(end);
-                return Ok(true);
-            }
-        }
-    }
-}
-
 /// Open `path` for reading line by line.
-fn open_text(path: &Path) -> Result<TextLines<std::io::BufReader<std::fs::File>>, ImuFileError> {
+fn open_text(
+    path: &Path,
+) -> Result<crate::sim::csv::TextLines<std::io::BufReader<std::fs::File>>, ImuFileError> {
     std::fs::File::open(path)
-        .map(|f| TextLines::new(std::io::BufReader::new(f)))
+        .map(|f| crate::sim::csv::TextLines::new(std::io::BufReader::new(f)))
         .map_err(|source| ImuFileError::Read {
             path: path.to_path_buf(),
             source,
