@@ -94,6 +94,8 @@ use nalgebra::{DMatrix, DVector, Matrix3, Rotation3, UnitQuaternion, Vector3};
 
 mod readings;
 mod strapdown;
+mod window;
+use window::CovarianceWindow;
 
 pub use readings::{Readings, STENCIL};
 pub use strapdown::{compensate, displaced, strapdown_step, Compensation, StepPoint, StepResult};
@@ -337,59 +339,6 @@ pub fn navigate_recorded(
 
 fn jump_quaternion(d: &Matrix3<f64>) -> UnitQuaternion<f64> {
     UnitQuaternion::from_rotation_matrix(&Rotation3::from_matrix_unchecked(*d))
-}
-
-/// The sample intervals gathered into one covariance step ([`EstimateOptions::covariance_step_s`]):
-/// their span, and the midpoint and end of each, so that the step's kinematics are those at
-/// the middle of its span (an odd count: the middle interval's midpoint; an even count: the
-/// end of the interval before the middle).
-struct CovarianceWindow {
-    max_s: f64,
-    a: f64,
-    b: f64,
-    points: Vec<(StepPoint, StepPoint)>,
-}
-
-impl CovarianceWindow {
-    fn new(max_s: f64) -> Self {
-        Self {
-            max_s,
-            a: 0.0,
-            b: 0.0,
-            points: Vec::new(),
-        }
-    }
-
-    /// Add the strapdown step `[a, b]`.
-    fn push(&mut self, a: f64, b: f64, step: &StepResult) {
-        if self.points.is_empty() {
-            self.a = a;
-        }
-        self.b = b;
-        self.points.push((step.mid, step.end));
-    }
-
-    /// Whether another interval of the length of the last would exceed the longest step.
-    fn full(&self) -> bool {
-        let n = self.points.len() as f64;
-        let span = self.b - self.a;
-        span * (n + 1.0) / n > self.max_s * (1.0 + 1e-9)
-    }
-
-    /// Propagate the covariance over the gathered intervals as one step (nothing if none).
-    fn flush(&mut self, system: &System, comp: &Compensation<'_>, run: &mut CovarianceLoop) {
-        let n = self.points.len();
-        if n == 0 {
-            return;
-        }
-        let point = if n % 2 == 1 {
-            &self.points[n / 2].0
-        } else {
-            &self.points[n / 2 - 1].1
-        };
-        run.step(system, &point.kinematics(comp), self.b - self.a);
-        self.points.clear();
-    }
 }
 
 /// One recorded reference as the filter met it, before its update.
