@@ -57,7 +57,10 @@ def pools(use_dask):
             )
             client = Client(cluster)
             try:
-                yield n, client.get_executor()
+                # pure=False: Dask's default (pure=True) keys a task by its arguments and gives
+                # the repeated identical tasks of the overhead and control measurements the
+                # first one's result without running them.
+                yield n, client.get_executor(pure=False)
             finally:
                 client.close()
                 cluster.close()

@@ -150,7 +150,10 @@ pub(crate) fn simulate(
 
 /// The `passes` (1 to 100) and `pass_prior` ("once" or "each") arguments of `estimate` and
 /// `montecarlo`, else a ValueError naming the argument.
-fn passes_of(passes: usize, pass_prior: &str) -> PyResult<(usize, slewcal::sim::estimate::PassPrior)> {
+pub(crate) fn passes_of(
+    passes: usize,
+    pass_prior: &str,
+) -> PyResult<(usize, slewcal::sim::estimate::PassPrior)> {
     use slewcal::sim::estimate::PassPrior;
     if !(1..=100).contains(&passes) {
         return Err(PyValueError::new_err(format!(

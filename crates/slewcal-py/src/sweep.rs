@@ -8,11 +8,13 @@
 
 use crate::convert::{json_to_py, py_to_toml, runtime_error, to_py, value_error};
 use crate::progress::run_with_progress;
+use crate::recorded::passes_of;
 use crate::scenario::Scenario;
 use numpy::{PyArray1, PyArray2, PyArrayMethods, PyUntypedArrayMethods};
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList, PyString};
+use slewcal::sim::estimate::PassPrior;
 use slewcal::sim::montecarlo::{MonteCarloConfig, RunResult};
 use slewcal::study::montecarlo::MonteCarloPlan;
 use slewcal::study::sweep::{
@@ -431,8 +433,9 @@ pub(crate) fn parse_scenario_task(py: Python<'_>, scenario_toml: &str) -> PyResu
     Ok(s.study.calibrations.len())
 }
 
-/// The key of a Monte Carlo plan: the scenario's text, the calibration, mission and settings.
-type PlanKey = (String, String, Option<String>, usize, u64, usize);
+/// The key of a Monte Carlo plan: the scenario's text, the calibration, mission and settings
+/// (runs, seed, passes, pass prior).
+type PlanKey = (String, String, Option<String>, usize, u64, usize, PassPrior);
 
 /// The plans this process made, kept so that a worker's blocks of one Monte Carlo prepare its
 /// calibration (its design, its covariance run, the missions) once: the last few.
@@ -450,13 +453,14 @@ fn montecarlo_plan(key: &PlanKey) -> Result<Arc<MonteCarloPlan>, slewcal::study:
     {
         return Ok(p.clone());
     }
-    let (text, calibration, mission, runs, seed, passes) = key;
+    let (text, calibration, mission, runs, seed, passes, pass_prior) = key;
     let scenario = slewcal::scenario::Scenario::from_toml_str(text)?;
     let config = MonteCarloConfig {
         runs: *runs,
         seed: *seed,
         missions: !scenario.study.missions.is_empty(),
         passes: *passes,
+        pass_prior: *pass_prior,
         ..MonteCarloConfig::default()
     };
     let plan = Arc::new(MonteCarloPlan::new(
@@ -478,7 +482,7 @@ fn montecarlo_plan(key: &PlanKey) -> Result<Arc<MonteCarloPlan>, slewcal::study:
 /// arrays: `run` (n), `error` and `variance` (n × states), `nees`, `nis` (n), `misses`
 /// (n × mission covectors × 4: downrange, crossrange nonlinear, then linear).
 #[pyfunction]
-#[pyo3(signature = (scenario_toml, calibration, mission, runs, seed, passes, start, stop, threads=1))]
+#[pyo3(signature = (scenario_toml, calibration, mission, runs, seed, passes, start, stop, threads=1, pass_prior="once"))]
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn montecarlo_block_task<'py>(
     py: Python<'py>,
@@ -491,8 +495,18 @@ pub(crate) fn montecarlo_block_task<'py>(
     start: usize,
     stop: usize,
     threads: usize,
+    pass_prior: &str,
 ) -> PyResult<Bound<'py, PyDict>> {
-    let key: PlanKey = (scenario_toml, calibration, mission, runs, seed, passes);
+    let (passes, pass_prior) = passes_of(passes, pass_prior)?;
+    let key: PlanKey = (
+        scenario_toml,
+        calibration,
+        mission,
+        runs,
+        seed,
+        passes,
+        pass_prior,
+    );
     let results = py
         .allow_threads(|| {
             with_threads(threads, || {
@@ -556,7 +570,7 @@ fn f64_col(d: &Bound<'_, PyDict>, name: &str) -> PyResult<Vec<f64>> {
 /// (ValueError otherwise: never a report of fewer runs), then the report the library makes of
 /// them — montecarlo_<calibration>.json's content.
 #[pyfunction]
-#[pyo3(signature = (scenario_toml, calibration, mission, runs, seed, passes, blocks))]
+#[pyo3(signature = (scenario_toml, calibration, mission, runs, seed, passes, blocks, pass_prior="once"))]
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn montecarlo_report(
     py: Python<'_>,
@@ -567,7 +581,9 @@ pub(crate) fn montecarlo_report(
     seed: u64,
     passes: usize,
     blocks: &Bound<'_, PyList>,
+    pass_prior: &str,
 ) -> PyResult<PyObject> {
+    let (passes, pass_prior) = passes_of(passes, pass_prior)?;
     let mut results = Vec::with_capacity(runs);
     for b in blocks.iter() {
         let d = b.downcast::<PyDict>()?;
@@ -603,7 +619,15 @@ pub(crate) fn montecarlo_report(
             });
         }
     }
-    let key: PlanKey = (scenario_toml, calibration, mission, runs, seed, passes);
+    let key: PlanKey = (
+        scenario_toml,
+        calibration,
+        mission,
+        runs,
+        seed,
+        passes,
+        pass_prior,
+    );
     let report = py
         .allow_threads(|| montecarlo_plan(&key).and_then(|p| p.report(&results)))
         .map_err(|e| PyValueError::new_err(error_text(&e)))?;
@@ -613,7 +637,8 @@ pub(crate) fn montecarlo_report(
 /// Prepare (and keep, for [`montecarlo_report`]) a Monte Carlo's plan here: its errors
 /// (a bad calibration, mission or setting) raised before any task is shipped.
 #[pyfunction]
-#[pyo3(signature = (scenario_toml, calibration, mission, runs, seed, passes))]
+#[pyo3(signature = (scenario_toml, calibration, mission, runs, seed, passes, pass_prior="once"))]
+#[allow(clippy::too_many_arguments)]
 pub(crate) fn montecarlo_prepare(
     py: Python<'_>,
     scenario_toml: String,
@@ -622,8 +647,18 @@ pub(crate) fn montecarlo_prepare(
     runs: usize,
     seed: u64,
     passes: usize,
+    pass_prior: &str,
 ) -> PyResult<()> {
-    let key: PlanKey = (scenario_toml, calibration, mission, runs, seed, passes);
+    let (passes, pass_prior) = passes_of(passes, pass_prior)?;
+    let key: PlanKey = (
+        scenario_toml,
+        calibration,
+        mission,
+        runs,
+        seed,
+        passes,
+        pass_prior,
+    );
     py.allow_threads(|| montecarlo_plan(&key).map(|_| ()))
         .map_err(|e| PyValueError::new_err(error_text(&e)))
 }

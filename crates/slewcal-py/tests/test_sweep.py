@@ -188,6 +188,21 @@ def test_a_montecarlo_on_a_process_pool_is_the_cli_montecarlo(pool, mc_local, tm
     assert got["runs"] == 40 and told == list(range(1, 41))
 
 
+def test_a_montecarlo_with_pass_prior_each_on_a_pool_is_the_local_one(pool):
+    # 3 passes that restore the prior's mean at each pass (PSINS's), in blocks on workers:
+    # the local run bit for bit, and not the "once" Monte Carlo (so the setting reached them).
+    kw = dict(runs=6, seed=5, passes=3)
+    local = slewcal.montecarlo(small(), "baseball_stitch", pass_prior="each", **kw)
+    got = slewcal.montecarlo(
+        small(), "baseball_stitch", executor=pool, block_runs=2, pass_prior="each", **kw
+    )
+    assert got == local
+    once = slewcal.montecarlo(small(), "baseball_stitch", executor=pool, block_runs=2, **kw)
+    assert once != local and once["runs"] == local["runs"] == 6
+    with pytest.raises(ValueError, match=r'pass_prior = "every"; allowed: "once" or "each"'):
+        slewcal.montecarlo(small(), "baseball_stitch", executor=pool, pass_prior="every", **kw)
+
+
 def test_a_montecarlo_on_a_dask_local_cluster_is_the_local_one(dask_client, mc_local):
     got = mc(executor=dask_client.get_executor(), block_runs=5)
     assert got == mc_local

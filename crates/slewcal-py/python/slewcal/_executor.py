@@ -41,12 +41,14 @@ def run_point(version, scenario_toml, overrides_toml, what, options_json, thread
 
 
 def run_montecarlo_block(
-    version, scenario_toml, calibration, mission, runs, seed, passes, start, stop, threads
+    version, scenario_toml, calibration, mission, runs, seed, passes, start, stop, threads,
+    pass_prior="once",
 ):
     """Runs ``start..stop`` of a Monte Carlo on a worker: a dict of numpy arrays."""
     _check_version(version)
     return _slewcal.montecarlo_block_task(
-        scenario_toml, calibration, mission, runs, seed, passes, start, stop, threads
+        scenario_toml, calibration, mission, runs, seed, passes, start, stop, threads,
+        pass_prior=pass_prior,
     )
 
 
@@ -156,8 +158,7 @@ def montecarlo(
 ):
     """Simulate and estimate `runs` times against the covariance analysis (`slewcal
     montecarlo`): montecarlo_<calibration>.json's content. `progress(n)` after every run.
-    `pass_prior` is `montecarlo --pass-prior` ("once" or "each"); an executor's blocks run
-    "once" only, so "each" with an executor is a ValueError.
+    `pass_prior` is `montecarlo --pass-prior` ("once" or "each"), on an executor as here.
 
     With ``executor=None`` the runs run here on every core; else in blocks of `block_runs`
     runs (default: about an eighth of them, at most 25), one task each, submitted to
@@ -169,15 +170,12 @@ def montecarlo(
         return _slewcal.montecarlo(
             scenario, calibration, runs, seed, mission, passes, progress, pass_prior=pass_prior
         )
-    if pass_prior != "once":
-        raise ValueError(
-            f"pass_prior = {pass_prior!r} with an executor; allowed there: \"once\" "
-            "(run pass_prior=\"each\" with executor=None)"
-        )
     _check_threads(threads_per_task)
     text = scenario.to_toml()
     # The plan here first: a bad calibration, mission or setting is raised before any task.
-    _slewcal.montecarlo_prepare(text, calibration, mission, runs, seed, passes)
+    _slewcal.montecarlo_prepare(
+        text, calibration, mission, runs, seed, passes, pass_prior=pass_prior
+    )
     if block_runs is None:
         block_runs = max(1, min(25, _math.ceil(runs / 8)))
     if not isinstance(block_runs, int) or block_runs < 1:
@@ -185,7 +183,7 @@ def montecarlo(
     blocks = [(a, min(a + block_runs, runs)) for a in range(0, runs, block_runs)]
     version = _slewcal.__version__
     tasks = [
-        (version, text, calibration, mission, runs, seed, passes, a, b, threads_per_task)
+        (version, text, calibration, mission, runs, seed, passes, a, b, threads_per_task, pass_prior)
         for a, b in blocks
     ]
     results = _gather(
@@ -196,4 +194,6 @@ def montecarlo(
         progress,
         lambda i: blocks[i][1] - blocks[i][0],
     )
-    return _slewcal.montecarlo_report(text, calibration, mission, runs, seed, passes, results)
+    return _slewcal.montecarlo_report(
+        text, calibration, mission, runs, seed, passes, results, pass_prior=pass_prior
+    )
