@@ -3,30 +3,25 @@
 
 use crate::error::CliError;
 use crate::figures::allan::{allan_chart, ALLAN_SVG};
+use crate::input::{imu_file_option_error, ImuFileArgs};
 use crate::output::{prepare_dir, print, write_file, write_json_report};
 use crate::progress::Progress;
 use slewcal::noise::record::READ_UNIT_SAMPLES;
 use slewcal::noise::report::{
     allan_csv, kalibr_yaml, noise_toml, ALLAN_CSV, ALLAN_JSON, ALLAN_KALIBR_YAML, NOISE_TOML,
 };
-use slewcal::noise::{allan_analysis, analysis_units, read_rest_record, AllanReport};
+use slewcal::noise::{allan_analysis, analysis_units, read_rest_file, AllanReport};
+use slewcal::scenario::SensorSection;
 use std::path::Path;
 
-pub fn run(imu: &Path, out: &Path, quiet: bool) -> Result<(), CliError> {
+pub fn run(imu: &Path, imu_args: &ImuFileArgs, out: &Path, quiet: bool) -> Result<(), CliError> {
     prepare_dir("--out", out)?;
-    let file = std::fs::File::open(imu).map_err(|source| CliError::ReadData {
-        path: imu.to_path_buf(),
-        source,
-    })?;
+    // No scenario: raw counts need every scale and offset in --counts.
+    let options = imu_args.options(&SensorSection::default())?;
     let reading = Progress::counter("reading", &format!("× {READ_UNIT_SAMPLES} samples"), quiet);
-    let record = read_rest_record(std::io::BufReader::with_capacity(1 << 20, file), &|| {
-        reading.tick_on()
-    });
+    let record = read_rest_file(imu, &options, &|| reading.tick_on());
     reading.finish();
-    let record = record.map_err(|source| CliError::DataFile {
-        path: imu.to_path_buf(),
-        source,
-    })?;
+    let record = record.map_err(imu_file_option_error)?;
     let progress = Progress::new(analysis_units(&record), "allan", quiet);
     let analysis = allan_analysis(&record, &|| progress.tick_on())
         .expect("the command line never stops a run");

@@ -219,9 +219,16 @@ pub enum Command {
     /// (Kalibr's noise model). A record with a gap, a value that is not a number, a saturated
     /// channel or fewer than 100 samples is refused (exit 2).
     Allan {
-        /// IMU CSV: rates (time_s, gyro_*_rad_s, accel_*_m_s2) or increments (time_s,
-        /// dtheta_*_rad, dv_*_m_s), recorded at rest.
-        imu_file: PathBuf,
+        /// The IMU file recorded at rest, in any of the formats `estimate --imu` reads (see
+        /// --format): slewcal's CSV of rates (time_s, gyro_*_rad_s, accel_*_m_s2) or increments
+        /// (time_s, dtheta_*_rad, dv_*_m_s) streams; the others are read whole first.
+        #[arg(required_unless_present = "imu", conflicts_with = "imu")]
+        imu_file: Option<PathBuf>,
+        /// The IMU file, as `estimate --imu` names it (the same as IMU_FILE).
+        #[arg(long, value_name = "FILE")]
+        imu: Option<PathBuf>,
+        #[command(flatten)]
+        imu_args: crate::input::ImuFileArgs,
         /// Output directory.
         #[arg(long, default_value = "slewcal-out")]
         out: PathBuf,

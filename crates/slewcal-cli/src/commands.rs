@@ -115,7 +115,15 @@ pub fn run(cli: Cli) -> Result<(), CliError> {
             &out,
             json,
         ),
-        Command::Allan { imu_file, out } => crate::allan_cmd::run(&imu_file, &out, quiet),
+        Command::Allan {
+            imu_file,
+            imu,
+            imu_args,
+            out,
+        } => {
+            let path = imu_file.or(imu).expect("clap requires IMU_FILE or --imu");
+            crate::allan_cmd::run(&path, &imu_args, &out, quiet)
+        }
         Command::Compensate {
             calibration,
             imu,

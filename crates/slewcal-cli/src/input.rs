@@ -36,7 +36,7 @@ pub enum TimeZeroArg {
 }
 
 /// How an IMU log is read: one declaration for every command that reads one (`estimate`,
-/// `compensate`; flattened with `#[command(flatten)]`). [`ImuFileArgs::read`] reads a path
+/// `compensate`, `allan`; flattened with `#[command(flatten)]`). [`ImuFileArgs::read`] reads a path
 /// with them.
 #[derive(Debug, Clone, clap::Args)]
 pub struct ImuFileArgs {
@@ -144,16 +144,7 @@ fn counts_spec(spec: &str, sensor: &SensorSection) -> Result<CountsScale, CliErr
 /// An IMU log's error in the terms of the command line: the option it needs or refuses named
 /// by its flag, a gap saying how to bridge it.
 pub fn imu_file_error(e: ImuFileError, options: &ImuReadOptions) -> CliError {
-    let flag = |option: &str| match option {
-        "format" => "--format",
-        "topic" => "--topic",
-        "stamp" => "--stamp",
-        "counts" => "--counts SPEC (or sensor.counts = true in the scenario)",
-        "gyro_file" => "--imu-gyro",
-        _ => "",
-    };
     match e {
-        ImuFileError::Read { path, source } => CliError::ReadData { path, source },
         ImuFileError::Data { path, source } if source.is_gap() && options.max_gap_s() == 0.0 => {
             CliError::DataFileHint {
                 path,
@@ -161,17 +152,31 @@ pub fn imu_file_error(e: ImuFileError, options: &ImuReadOptions) -> CliError {
                 hint: "--max-gap-s SECONDS accepts gaps up to SECONDS".into(),
             }
         }
-        ImuFileError::Data { path, source } => CliError::DataFile { path, source },
         e @ ImuFileError::Log { .. } if e.is_gap() && options.max_gap_s() == 0.0 => {
             CliError::ImuFile {
                 error: e,
                 hint: "; --max-gap-s SECONDS accepts gaps up to SECONDS".into(),
             }
         }
-        e @ ImuFileError::Log { .. } => CliError::ImuFile {
-            error: e,
-            hint: String::new(),
-        },
+        e => imu_file_option_error(e),
+    }
+}
+
+/// An IMU log's error in the terms of the command line, without a hint on gaps (for a
+/// command that bridges none): an option it needs or refuses named by its flag.
+pub fn imu_file_option_error(e: ImuFileError) -> CliError {
+    let flag = |option: &str| match option {
+        "format" => "--format",
+        "topic" => "--topic",
+        "stamp" => "--stamp",
+        "counts" => "--counts SPEC (or sensor.counts = true in the scenario)",
+        "gyro_file" => "--imu-gyro",
+        "max_gap_s" => "--max-gap-s",
+        _ => "",
+    };
+    match e {
+        ImuFileError::Read { path, source } => CliError::ReadData { path, source },
+        ImuFileError::Data { path, source } => CliError::DataFile { path, source },
         ImuFileError::Option {
             path,
             option,
@@ -183,6 +188,10 @@ pub fn imu_file_error(e: ImuFileError, options: &ImuReadOptions) -> CliError {
                 option,
                 message,
             },
+        },
+        e => CliError::ImuFile {
+            error: e,
+            hint: String::new(),
         },
     }
 }
@@ -229,7 +238,8 @@ impl PassArgs {
 pub struct ImuGapArgs {
     /// Accept gaps in the IMU samples (intervals longer than 1.5 median intervals, e.g.
     /// dropped samples) up to this length in seconds; `estimate` integrates across them and
-    /// prints the number bridged (and writes it to estimate.json). 0: every gap is an error.
+    /// prints the number bridged (and writes it to estimate.json). 0: every gap is an error
+    /// (`allan` takes only 0: the Allan deviation needs evenly spaced samples).
     #[arg(long, default_value_t = 0.0, value_name = "SECONDS")]
     pub max_gap_s: f64,
 }

@@ -20,15 +20,45 @@ const ROW_UNIT: usize = slewcal::noise::record::READ_UNIT_SAMPLES;
 /// accel xyz) as numpy arrays. `progress(n)` is called after every 65 536 rows taken and
 /// every 16 384 phase points of each channel summed; an exception it raises, or the
 /// KeyboardInterrupt of Ctrl-C, stops the analysis and is raised.
+///
+/// `imu` may instead be the path (str or os.PathLike) of an IMU log in any format `read_imu`
+/// reads, read with `imu_options` (a dict of `read_imu`'s keywords but max_gap_s, which the
+/// analysis refuses): slewcal's CSV streams, the others are read whole first.
 #[pyfunction]
-#[pyo3(signature = (imu, imu_format="rates", progress=None))]
+#[pyo3(signature = (imu, imu_format="rates", progress=None, imu_options=None))]
 pub(crate) fn allan(
     py: Python<'_>,
     imu: &Bound<'_, PyAny>,
     imu_format: &str,
     progress: Option<PyObject>,
+    imu_options: Option<&Bound<'_, PyDict>>,
 ) -> PyResult<PyObject> {
     use slewcal::sim::recorded::ImuFormat;
+    if imu.is_instance_of::<pyo3::types::PyString>() || imu.hasattr("__fspath__")? {
+        let path: std::path::PathBuf = imu.extract()?;
+        let options = crate::imu_file::FileArgs::from_dict(imu_options)?.options(
+            py,
+            0.0,
+            &slewcal::scenario::SensorSection::default(),
+        )?;
+        let report = run_with_progress_raising(py, progress, |cb| {
+            let record = slewcal::noise::read_rest_file(&path, &options, &|| cb.tick())
+                .map_err(crate::imu_file::file_error)?;
+            let analysis = slewcal::noise::allan_analysis(&record, &|| cb.tick())
+                .map_err(crate::convert::value_error)?;
+            Ok(slewcal::noise::AllanReport::new(
+                &path.display().to_string(),
+                &record,
+                analysis,
+            ))
+        })?;
+        return report_to_py(py, &report);
+    }
+    if imu_options.is_some() {
+        return Err(PyValueError::new_err(
+            "imu_options: they apply to a path of an IMU log, not to rows",
+        ));
+    }
     let format = match imu_format {
         "rates" => ImuFormat::Rates,
         "increments" => ImuFormat::Increments,
@@ -62,9 +92,16 @@ pub(crate) fn allan(
         let record = b.finish().map_err(|e| rows_error("imu", n_rows, e))?;
         let analysis = slewcal::noise::allan_analysis(&record, &|| cb.tick())
             .map_err(crate::convert::value_error)?;
-        Ok(slewcal::noise::AllanReport::new("(array)", &record, analysis))
+        Ok(slewcal::noise::AllanReport::new(
+            "(array)", &record, analysis,
+        ))
     })?;
-    let out = to_py(py, &report)?;
+    report_to_py(py, &report)
+}
+
+/// allan.json's content as a dict, with the curves as numpy arrays.
+fn report_to_py(py: Python<'_>, report: &slewcal::noise::AllanReport) -> PyResult<PyObject> {
+    let out = to_py(py, report)?;
     let dict = out.downcast_bound::<PyDict>(py)?;
     dict.set_item("tau_s", PyArray1::from_slice(py, &report.tau_s))?;
     let table = |f: &dyn Fn(&slewcal::noise::report::ChannelAllan) -> &Vec<f64>| {

@@ -83,3 +83,33 @@ def test_allan_refuses_a_gap_a_nan_and_a_saturated_channel(spoil, message):
 def test_allan_refuses_a_short_record():
     with pytest.raises(ValueError, match="has 99 samples"):
         slewcal.allan(record(5)[:99])
+
+
+def test_allan_of_a_file_is_the_allan_of_its_rows(tmp_path):
+    # The same record as slewcal's CSV (streamed) and as an EuRoC CSV (read whole, ns stamps):
+    # the Allan deviation of the rows, and allantools' to 1e-9.
+    imu = record(3)
+    ns = np.round(imu[:, 0] * 1e9).astype(np.int64)
+    csv = tmp_path / "rest.csv"
+    rows = "\n".join(",".join(repr(float(x)) for x in r) for r in imu)
+    csv.write_text("time_s,gyro_x_rad_s,gyro_y_rad_s,gyro_z_rad_s,accel_x_m_s2,accel_y_m_s2,accel_z_m_s2\n" + rows + "\n")
+    euroc = tmp_path / "data.csv"
+    euroc.write_text(
+        "#timestamp [ns],w_RS_S_x [rad s^-1],w_RS_S_y [rad s^-1],w_RS_S_z [rad s^-1],"
+        "a_RS_S_x [m s^-2],a_RS_S_y [m s^-2],a_RS_S_z [m s^-2]\n"
+        + "\n".join(f"{n}," + ",".join(repr(float(x)) for x in r[1:]) for n, r in zip(ns, imu))
+        + "\n"
+    )
+    want = slewcal.allan(imu)
+    for path, options in [(str(csv), None), (euroc, {"format": "euroc"}), (euroc, None)]:
+        got = slewcal.allan(path, imu_options=options)
+        np.testing.assert_allclose(got["tau_s"], want["tau_s"], rtol=1e-12)
+        np.testing.assert_allclose(got["adev"], want["adev"], rtol=1e-9)
+        assert got["samples"] == N
+    for c in range(6):
+        _, adev, _, _ = allantools.oadev(imu[:, 1 + c], rate=RATE_HZ, data_type="freq", taus=want["tau_s"])
+        np.testing.assert_allclose(got["adev"][:, c], adev, rtol=1e-9)
+    with pytest.raises(ValueError, match="imu_options"):
+        slewcal.allan(imu, imu_options={"format": "euroc"})
+    with pytest.raises(ValueError, match="allowed keys"):
+        slewcal.allan(euroc, imu_options={"max_gap_s": 1.0})

@@ -2,7 +2,8 @@
 //! its schema, allan.csv, noise.toml as a scenario's `[noise]`, Kalibr's imu.yaml keys, the
 //! figure), `estimate --noise allan.json`, and its refusals (exit 2) of a record with a gap, a
 //! NaN, a saturated channel or fewer than 100 samples, naming the line, the channel or the
-//! length.
+//! length; the same record as an EuRoC CSV and as a ROS 2 bag (MCAP) gives the same Allan
+//! deviation, and bridging gaps is refused.
 
 use assert_cmd::Command;
 use std::fs;
@@ -243,4 +244,108 @@ fn allan_refuses_a_gap_a_nan_a_saturated_channel_and_a_short_record() {
         }
         assert!(!stderr.contains("panicked"), "{stderr}");
     }
+}
+
+/// The Allan deviation of the file `imu` (`slewcal allan` with `extra` arguments), or the
+/// exit code and stderr.
+fn allan_of(imu: &Path, extra: &[&str], out: &Path) -> Result<serde_json::Value, (i32, String)> {
+    let o = slewcal()
+        .arg("--quiet")
+        .arg("allan")
+        .arg("--imu")
+        .arg(imu)
+        .args(extra)
+        .arg("--out")
+        .arg(out)
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&o.stderr).to_string();
+    assert!(!stderr.contains("panicked"), "{stderr}");
+    if o.status.code() != Some(0) {
+        return Err((o.status.code().unwrap_or(-1), stderr));
+    }
+    Ok(serde_json::from_str(&fs::read_to_string(out.join("allan.json")).unwrap()).unwrap())
+}
+
+#[test]
+fn allan_reads_an_euroc_csv_and_a_ros2_bag_as_the_same_record() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let csv = d.join("rest.csv");
+    rest_file(&csv, 3000, |_, _| {});
+    let rows = super::imu_formats::samples(&csv);
+    let euroc = d.join("data.csv");
+    let mut text = String::from(
+        "#timestamp [ns],w_RS_S_x [rad s^-1],w_RS_S_y [rad s^-1],w_RS_S_z [rad s^-1],\
+         a_RS_S_x [m s^-2],a_RS_S_y [m s^-2],a_RS_S_z [m s^-2]\n",
+    );
+    for (ns, v) in &rows {
+        let v: Vec<String> = v.iter().map(|x| format!("{x:?}")).collect();
+        text.push_str(&format!("{ns},{}\n", v.join(",")));
+    }
+    fs::write(&euroc, text).unwrap();
+    let bag = d.join("rest.mcap");
+    super::imu_formats::write_mcap(&bag, &["/imu0"], &rows, 1_700_000_000_000_000_000);
+    let want = allan_of(&csv, &[], &d.join("a_csv")).unwrap();
+    for (file, extra, format) in [
+        (&euroc, &[][..], "euroc"),
+        (&bag, &[][..], "mcap_ros2"),
+        (
+            &bag,
+            &[
+                "--format",
+                "mcap_ros2",
+                "--topic",
+                "/imu0",
+                "--stamp",
+                "log",
+            ][..],
+            "mcap_ros2",
+        ),
+    ] {
+        let got = allan_of(file, extra, &d.join(format!("a_{format}_{}", extra.len()))).unwrap();
+        assert_eq!(got["samples"], want["samples"], "{format}");
+        for (g, w) in got["channels"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .zip(want["channels"].as_array().unwrap())
+        {
+            for (a, b) in g["adev"]
+                .as_array()
+                .unwrap()
+                .iter()
+                .zip(w["adev"].as_array().unwrap())
+            {
+                let (a, b) = (a.as_f64().unwrap(), b.as_f64().unwrap());
+                // The times differ in their last bits (ns stamps), the readings not at all.
+                assert!(
+                    (a / b - 1.0).abs() < 1e-9,
+                    "{format} {}: {a} vs {b}",
+                    g["channel"]
+                );
+            }
+        }
+    }
+    // Bridging gaps is refused (the Allan deviation needs evenly spaced samples), and a gap
+    // in a bag names its message.
+    let (code, stderr) = allan_of(&bag, &["--max-gap-s", "1"], &d.join("a_gap")).unwrap_err();
+    assert_eq!(code, 2, "{stderr}");
+    assert!(
+        stderr.contains("--max-gap-s") && stderr.contains("allowed: 0"),
+        "{stderr}"
+    );
+    let mut gappy = rows.clone();
+    for r in gappy.iter_mut().skip(1500) {
+        r.0 += 500_000_000;
+    }
+    let bag_gap = d.join("gap.mcap");
+    super::imu_formats::write_mcap(&bag_gap, &["/imu0"], &gappy, 1_700_000_000_000_000_000);
+    let (code, stderr) = allan_of(&bag_gap, &[], &d.join("a_gap2")).unwrap_err();
+    assert_eq!(code, 2, "{stderr}");
+    assert!(
+        stderr.contains("1500") && stderr.contains("gap of"),
+        "{stderr}"
+    );
+    assert!(!stderr.contains("--max-gap-s SECONDS accepts"), "{stderr}");
 }

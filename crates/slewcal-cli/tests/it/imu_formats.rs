@@ -39,7 +39,7 @@ fn cdr_imu(ns: i64, v: &[f64]) -> Vec<u8> {
 
 /// The samples of `imu.csv` as (stamp in ns, six readings), checking that each time is its
 /// ns stamp exactly (so that every format can hold it).
-fn samples(imu_csv: &Path) -> Vec<(i64, Vec<f64>)> {
+pub(crate) fn samples(imu_csv: &Path) -> Vec<(i64, Vec<f64>)> {
     let text = fs::read_to_string(imu_csv).unwrap();
     text.lines()
         .skip(1)
@@ -52,7 +52,7 @@ fn samples(imu_csv: &Path) -> Vec<(i64, Vec<f64>)> {
 }
 
 /// A bag of `samples` on `topics` (each gets every sample), stamped from `t0_ns`.
-fn write_mcap(path: &Path, topics: &[&str], samples: &[(i64, Vec<f64>)], t0_ns: i64) {
+pub(crate) fn write_mcap(path: &Path, topics: &[&str], samples: &[(i64, Vec<f64>)], t0_ns: i64) {
     let mut w = mcap::Writer::new(BufWriter::new(fs::File::create(path).unwrap())).unwrap();
     let schema = w
         .add_schema("sensor_msgs/msg/Imu", "ros2msg", b"# sensor_msgs/msg/Imu\n")

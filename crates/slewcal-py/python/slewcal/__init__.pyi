@@ -191,15 +191,18 @@ def montecarlo(
     local one bit for bit. A lost block raises RuntimeError naming its runs."""
 
 def allan(
-    imu: npt.ArrayLike,
+    imu: Union[npt.ArrayLike, str, os.PathLike[str]],
     imu_format: str = "rates",
     progress: Progress = None,
+    imu_options: Optional[dict[str, Any]] = None,
 ) -> dict[str, Any]:
     """The overlapping Allan deviation of a record at rest (`slewcal allan`): allan.json's
     content, with `tau_s` (n_τ,) and `adev`, `lower`, `upper` (n_τ, 6: gyro xyz, accel xyz)
-    as numpy arrays. `imu` has an IMU file's columns in `imu_format`; a gap, a NaN, a
-    saturated channel or fewer than 100 rows is a ValueError naming the row, column or
-    length. `progress` after every 65 536 rows and 16 384 phase points of each channel."""
+    as numpy arrays. `imu` has an IMU file's columns in `imu_format`, or is the path of an IMU
+    log in any format `read_imu` reads (read with `imu_options`, a dict of `read_imu`'s
+    keywords but max_gap_s); a gap, a NaN, a saturated channel or fewer than 100 rows is a
+    ValueError naming the row (or line, or message), column or length. `progress` after every
+    65 536 rows and 16 384 phase points of each channel."""
 
 class SweepResult:
     """What `sweep` returns: numpy arrays and their names."""

@@ -24,5 +24,5 @@ pub mod record;
 pub mod report;
 pub mod terms;
 
-pub use record::{read_rest_record, RestRecord, RestRecordBuilder};
+pub use record::{read_rest_file, read_rest_record, RestRecord, RestRecordBuilder};
 pub use report::{allan_analysis, analysis_units, AllanAnalysis, AllanReport};

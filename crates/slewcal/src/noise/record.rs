@@ -17,13 +17,20 @@
 //!     clipped at full scale); the line where that run starts;
 //!   - fewer than [`MIN_SAMPLES`] samples: the length.
 //!
-//! [`read_rest_record`] is the one function that reads a record file for the analysis; other
-//! formats plug in there.
+//! [`read_rest_file`] reads a record at rest in any format [`crate::sim::imu_file`] reads:
+//! slewcal's CSV streams through [`read_rest_record`] (only the phases are kept); any other
+//! format (a bag, EuRoC's CSV, imu_tk's files, or a slewcal CSV of raw counts) is read whole by
+//! [`crate::sim::imu_file::read_imu_file`] (56 bytes per sample), then its phases are built and
+//! the samples dropped, so that its peak is about 104 bytes per sample.
 
 use super::adev::Chunked;
 use crate::progress::{ControlFlow, CANCELLED};
-use crate::sim::recorded::{short_number, stream_imu_csv, DataError, ImuFormat};
+use crate::sim::imu_file::{detect_format, read_imu_file, ImuFileError, ImuFileOptions};
+use crate::sim::recorded::{
+    short_number, stream_imu_csv, DataError, ImuFormat, TimeZero, SLEWCAL_CSV,
+};
 use std::io::BufRead;
+use std::path::Path;
 
 /// The fewest samples the analysis takes.
 pub const MIN_SAMPLES: usize = 100;
@@ -305,7 +312,7 @@ impl RestRecordBuilder {
                     column_name: Some(self.columns[c + 1].into()),
                     message: format!(
                         "channel {} is saturated: it holds its {} value {} for {run} samples in \
-                         a row from this line (a reading clipped at full scale; at most {} in a \
+                         a row from here (a reading clipped at full scale; at most {} in a \
                          row are taken)",
                         CHANNELS[c],
                         if value == s.max.value {
@@ -354,6 +361,80 @@ pub fn read_rest_record(
         Some(b) => b.finish(),
         None => RestRecordBuilder::new(ImuFormat::Rates).finish(),
     }
+}
+
+/// Read a record at rest for the Allan analysis from `path`, in the format `options.format`
+/// names or the one its content shows (module doc: slewcal's CSV streams, any other format is
+/// read whole first). `on_unit` is told after every [`READ_UNIT_SAMPLES`] samples of a
+/// streamed file. The analysis needs evenly spaced samples, so no gap is bridged: options
+/// that bridge gaps are refused (`max_gap_s`). A record the analysis cannot use names the line
+/// and column (a text file) or the sample, counted from 0 (a file read whole).
+pub fn read_rest_file(
+    path: &Path,
+    options: &ImuFileOptions,
+    on_unit: &(dyn Fn() -> ControlFlow<()> + Sync),
+) -> Result<RestRecord, ImuFileError> {
+    if options.read.max_gap_s() > 0.0 {
+        return Err(ImuFileError::Option {
+            path: path.to_path_buf(),
+            option: "max_gap_s",
+            message: format!(
+                "gaps bridged up to {} s; the Allan deviation needs evenly spaced samples, so \
+                 none is bridged (allowed: 0)",
+                short_number(options.read.max_gap_s())
+            ),
+        });
+    }
+    let streams = options.counts.is_none()
+        && options.gyro_file.is_none()
+        && match &options.format {
+            Some(name) => name == SLEWCAL_CSV,
+            None => detect_format(path)?.name() == SLEWCAL_CSV,
+        };
+    if streams {
+        let file = std::fs::File::open(path).map_err(|source| ImuFileError::Read {
+            path: path.to_path_buf(),
+            source,
+        })?;
+        return read_rest_record(std::io::BufReader::with_capacity(1 << 20, file), on_unit)
+            .map_err(|source| ImuFileError::Data {
+                path: path.to_path_buf(),
+                source,
+            });
+    }
+    // Only the intervals matter: times from the first sample, its stamp subtracted in the
+    // stamps' own units (a bag's Unix ns), keep them exact.
+    let options = ImuFileOptions {
+        time_zero: TimeZero::FirstSample,
+        ..options.clone()
+    };
+    let (record, _) = read_imu_file(path, &options)?;
+    let sample_error = |e: DataError, k: usize| ImuFileError::Log {
+        path: path.to_path_buf(),
+        place: match e.column_name {
+            Some(c) => format!("sample {k} (counted from 0), {c}"),
+            None => format!("sample {k} (counted from 0)"),
+        },
+        message: e.message,
+    };
+    let mut b = RestRecordBuilder::new(record.format);
+    for (k, ((t, g), a)) in record
+        .times_s
+        .iter()
+        .zip(&record.gyro)
+        .zip(&record.accel)
+        .enumerate()
+    {
+        // The builder's "line" is the sample's index here, so its errors name the sample.
+        b.push(k, *t, &[g.x, g.y, g.z, a.x, a.y, a.z])
+            .map_err(|e| sample_error(e, k))?;
+    }
+    let n = record.times_s.len();
+    drop(record);
+    b.finish().map_err(|e| {
+        let k = e.line.min(n);
+        sample_error(e, k)
+    })
 }
 
 #[cfg(test)]

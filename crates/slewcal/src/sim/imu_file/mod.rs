@@ -164,7 +164,7 @@ pub fn read_imu_file(
                     ),
                 })?
         }
-        None => detect(path)?,
+        None => detect_format(path)?,
     };
     if options.stamp == StampSource::Log && !reader.has_log_time() {
         return Err(ImuFileError::Option {
@@ -196,7 +196,7 @@ pub fn read_imu_file(
 }
 
 /// The format whose [`ImuFileReader::detect`] knows the first bytes of `path`.
-fn detect(path: &Path) -> Result<&'static dyn ImuFileReader, ImuFileError> {
+pub fn detect_format(path: &Path) -> Result<&'static dyn ImuFileReader, ImuFileError> {
     let mut head = Vec::with_capacity(4096);
     std::fs::File::open(path)
         .and_then(|f| f.take(4096).read_to_end(&mut head))
