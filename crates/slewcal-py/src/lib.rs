@@ -8,7 +8,7 @@
 //! - [`scenario`]: the `Scenario` class;
 //! - [`study`]: the `Study` class, `run_study`, `mission`, `design`;
 //! - [`recorded`]: `observe`, `simulate`, `estimate`, `montecarlo`;
-//! - [`noise`]: `allan`;
+//! - [`noise`]: the function `allan`;
 //! - [`imu_file`]: `read_imu` (IMU logs in every format the library reads);
 //! - [`sweep`]: a sweep's plan and result, and the tasks an executor's workers run (one
 //!   point, one block of Monte Carlo runs) with the report gathered from their results;

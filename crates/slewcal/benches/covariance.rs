@@ -1,4 +1,4 @@
-//! Cost of the covariance filter (`cargo bench -p slewcal --bench covariance`).
+//! Cost of the covariance filter (`cargo bench -p slewcal --features bench --bench covariance`).
 //!
 //! Everything runs on the default scenario; the components use the `baseball_stitch` profile.
 //! Inputs are realistic: P is the covariance right after a fix a quarter into a calibration

@@ -1,4 +1,4 @@
-//! Cost of one Monte Carlo run (`cargo bench -p slewcal --bench montecarlo`): simulate the
+//! Cost of one Monte Carlo run (`cargo bench -p slewcal --features bench --bench montecarlo`): simulate the
 //! recorded data of a 30 s baseball stitch at 100 Hz and estimate it with the closed-loop
 //! filter, against one covariance-only 30 s calibration (issue target: one run ≤ 10×), and
 //! the scaling of N runs across threads (target: they scale across both cores).
