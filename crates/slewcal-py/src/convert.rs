@@ -113,14 +113,22 @@ pub(crate) fn time_vectors(rows: &[(f64, nalgebra::Vector3<f64>)]) -> Vec<Vec<f6
 
 /// Argument `name` as rows of `N` floats: anything `numpy.asarray(x, dtype=float64)` takes
 /// of shape (n, N) (an empty sequence is no rows). ValueError naming `name` otherwise.
+/// `value` as a numpy array of `dtype`, C-contiguous and aligned (`numpy.require(value, dtype,
+/// "AC")`, which copies only when needed): what a slice of its data needs. A view of a buffer
+/// (`np.frombuffer` at an odd offset), or an array that came back from another process in
+/// Dask's frames, may be unaligned, and a slice of it would be undefined behaviour.
+pub(crate) fn aligned<'py>(value: &Bound<'py, PyAny>, dtype: &str) -> PyResult<Bound<'py, PyAny>> {
+    value
+        .py()
+        .import("numpy")?
+        .call_method1("require", (value, dtype, "AC"))
+}
+
 pub(crate) fn rows_of<const N: usize>(
     name: &str,
     value: &Bound<'_, PyAny>,
 ) -> PyResult<Vec<[f64; N]>> {
-    let py = value.py();
-    let array = py
-        .import("numpy")?
-        .call_method1("ascontiguousarray", (value, "float64"))
+    let array = aligned(value, "float64")
         .map_err(|e| PyValueError::new_err(format!("{name}: not an array of numbers ({e})")))?;
     let shape: Vec<usize> = array.getattr("shape")?.extract()?;
     if shape.iter().product::<usize>() == 0 && shape.len() <= 2 {

@@ -6,7 +6,7 @@
 //! table ([`SweepResult`]: `sweep.csv`'s and `sweep.json`'s text are the CLI's) or report.
 //! Where the tasks run is the Python layer's business (`python/slewcal/_executor.py`).
 
-use crate::convert::{json_to_py, py_to_toml, runtime_error, to_py, value_error};
+use crate::convert::{aligned, json_to_py, py_to_toml, runtime_error, to_py, value_error};
 use crate::progress::run_with_progress;
 use crate::recorded::passes_of;
 use crate::scenario::Scenario;
@@ -233,13 +233,14 @@ impl SweepPlan {
             table.points[i].outcome = if let Ok(e) = o.extract::<String>() {
                 Outcome::Failed(e)
             } else {
-                let (columns, values): (Vec<String>, Bound<'_, PyArray1<f64>>) =
+                let (columns, values): (Vec<String>, Bound<'_, PyAny>) =
                     o.extract().map_err(|_| {
                         PyValueError::new_err(format!(
                             "point {i}: a task result (columns, values) or an error text is needed"
                         ))
                     })?;
-                let values = values.readonly();
+                let values = aligned(&values, "float64")?;
+                let values = values.downcast::<PyArray1<f64>>()?.readonly();
                 let values = values.as_slice().map_err(runtime_error)?;
                 if values.len() != columns.len() {
                     return Err(PyValueError::new_err(format!(
@@ -437,10 +438,13 @@ pub(crate) fn parse_scenario_task(py: Python<'_>, scenario_toml: &str) -> PyResu
 /// (runs, seed, passes, pass prior).
 type PlanKey = (String, String, Option<String>, usize, u64, usize, PassPrior);
 
+/// The plans this process made, with their keys.
+type PlanCache = Mutex<Vec<(PlanKey, Arc<MonteCarloPlan>)>>;
+
 /// The plans this process made, kept so that a worker's blocks of one Monte Carlo prepare its
 /// calibration (its design, its covariance run, the missions) once: the last few.
-fn plan_cache() -> &'static Mutex<Vec<(PlanKey, Arc<MonteCarloPlan>)>> {
-    static CACHE: OnceLock<Mutex<Vec<(PlanKey, Arc<MonteCarloPlan>)>>> = OnceLock::new();
+fn plan_cache() -> &'static PlanCache {
+    static CACHE: OnceLock<PlanCache> = OnceLock::new();
     CACHE.get_or_init(Default::default)
 }
 
@@ -548,6 +552,7 @@ fn f64_rows(d: &Bound<'_, PyDict>, name: &str) -> PyResult<(Vec<f64>, usize, usi
     let a = d
         .get_item(name)?
         .ok_or_else(|| PyValueError::new_err(format!("a block without `{name}`")))?;
+    let a = aligned(&a, "float64")?;
     let a = a.downcast::<PyArray2<f64>>()?.readonly();
     let shape = a.shape().to_vec();
     Ok((
@@ -561,6 +566,7 @@ fn f64_col(d: &Bound<'_, PyDict>, name: &str) -> PyResult<Vec<f64>> {
     let a = d
         .get_item(name)?
         .ok_or_else(|| PyValueError::new_err(format!("a block without `{name}`")))?;
+    let a = aligned(&a, "float64")?;
     let a = a.downcast::<PyArray1<f64>>()?.readonly();
     Ok(a.as_slice().map_err(runtime_error)?.to_vec())
 }
@@ -591,6 +597,7 @@ pub(crate) fn montecarlo_report(
             let a = d
                 .get_item("run")?
                 .ok_or_else(|| PyValueError::new_err("a block without `run`"))?;
+            let a = aligned(&a, "uint64")?;
             let a = a.downcast::<PyArray1<u64>>()?.readonly();
             a.as_slice().map_err(runtime_error)?.to_vec()
         };

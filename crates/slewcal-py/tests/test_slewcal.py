@@ -531,3 +531,18 @@ def test_ctrl_c_stops_observe_simulate_and_estimate():
                 run(progress)
         # Each of these ticks from one thread (the library call's).
         assert_stopped_soon_after(ticks, 2, 1, units)
+
+
+def test_an_unaligned_array_is_read_as_its_values():
+    # A view of a buffer at an odd offset (as arrays come back from other processes): its
+    # values are read (copied to aligned memory), never sliced where they lie.
+    s = slewcal.Scenario.default()
+    sim = slewcal.simulate(s, "baseball_stitch", seed=7)
+    imu = sim["imu"]
+    buf = bytearray(imu.nbytes + 1)
+    odd = np.frombuffer(buf, dtype=np.float64, offset=1, count=imu.size).reshape(imu.shape)
+    odd[:] = imu
+    assert not odd.flags.aligned
+    want = slewcal.allan(imu)
+    got = slewcal.allan(odd)
+    np.testing.assert_array_equal(got["adev"], want["adev"])
