@@ -191,52 +191,61 @@ fn prop_earth_at_its_bounds_keeps_the_calibrations_finite() {
 /// panic or a non-finite number.
 #[test]
 fn prop_mission_keys_at_their_bounds_fly_or_say_why() {
+    use rayon::prelude::*;
     use slewcal::study::{run_missions, StudyError};
-    for max in [true, false] {
-        for (key, value) in at_bounds("mission", max) {
-            // The launch_* keys matter only off the site.
-            let mut keys = vec![(key, value.clone())];
-            if key.starts_with("mission.launch_") {
-                keys.push(("mission.launch_at_site", "false".into()));
-                if key == "mission.launch_height_m" {
-                    // The burnout above it, the impact at most at it.
-                    keys.push(("mission.burnout_altitude_m", "2e5".into()));
-                    keys.push(("mission.impact_altitude_m", "-1.1e4".into()));
-                }
-            }
-            if key == "mission.impact_altitude_m" && max {
-                continue; // above the launch height: refused by the scenario (unit test)
-            }
-            if key == "mission.burnout_altitude_m" && !max {
-                continue; // below the launch height: likewise
-            }
-            let s = scenario(&keys);
-            let system = s.system().unwrap();
-            match run_missions(&s, &system) {
-                Ok((flight, missions)) => {
-                    let f = flight.unwrap();
-                    assert!(f.ground_range_m().is_finite(), "{key} = {value}");
-                    for m in &missions {
-                        for c in &m.covectors {
-                            assert!(
-                                c.downrange_t0
-                                    .iter()
-                                    .chain(c.crossrange_t0.iter())
-                                    .all(|x| x.is_finite()),
-                                "{key} = {value}: covector not finite"
-                            );
-                        }
-                    }
-                }
-                Err(StudyError::Mission(e)) => {
-                    let text = e.to_string();
-                    assert!(
-                        !text.is_empty() && !text.contains("NaN"),
-                        "{key} = {value}: {text}"
-                    );
-                }
-                Err(e) => panic!("{key} = {value}: {e}"),
+    // The cases in parallel: each flies its missions alone (a few seconds at the step bounds).
+    let cases: Vec<(bool, &str, String)> = [true, false]
+        .into_iter()
+        .flat_map(|max| {
+            at_bounds("mission", max)
+                .into_iter()
+                .map(move |(k, v)| (max, k, v))
+        })
+        .collect();
+    cases.par_iter().for_each(|(max, key, value)| {
+        let (max, key) = (*max, *key);
+        // The launch_* keys matter only off the site.
+        let mut keys = vec![(key, value.clone())];
+        if key.starts_with("mission.launch_") {
+            keys.push(("mission.launch_at_site", "false".into()));
+            if key == "mission.launch_height_m" {
+                // The burnout above it, the impact at most at it.
+                keys.push(("mission.burnout_altitude_m", "2e5".into()));
+                keys.push(("mission.impact_altitude_m", "-1.1e4".into()));
             }
         }
-    }
+        if key == "mission.impact_altitude_m" && max {
+            return; // above the launch height: refused by the scenario (unit test)
+        }
+        if key == "mission.burnout_altitude_m" && !max {
+            return; // below the launch height: likewise
+        }
+        let s = scenario(&keys);
+        let system = s.system().unwrap();
+        match run_missions(&s, &system) {
+            Ok((flight, missions)) => {
+                let f = flight.unwrap();
+                assert!(f.ground_range_m().is_finite(), "{key} = {value}");
+                for m in &missions {
+                    for c in &m.covectors {
+                        assert!(
+                            c.downrange_t0
+                                .iter()
+                                .chain(c.crossrange_t0.iter())
+                                .all(|x| x.is_finite()),
+                            "{key} = {value}: covector not finite"
+                        );
+                    }
+                }
+            }
+            Err(StudyError::Mission(e)) => {
+                let text = e.to_string();
+                assert!(
+                    !text.is_empty() && !text.contains("NaN"),
+                    "{key} = {value}: {text}"
+                );
+            }
+            Err(e) => panic!("{key} = {value}: {e}"),
+        }
+    });
 }
