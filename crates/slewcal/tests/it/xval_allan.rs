@@ -181,8 +181,75 @@ fn xval_allan_recovers_the_simulated_terms() {
     assert!(failures.is_empty(), "{failures:?}");
 }
 
+/// What any estimator can do on the record of [`xval_allan_recovers_the_simulated_terms`]: the
+/// Cramér–Rao bound of (N, σ_b, τ_c, K, Q) from the record's spectrum, by Whittle's
+/// approximation of the likelihood of the periodogram (independent Fourier bins, each an
+/// exponential variable of mean S(f_k), so that the Fisher information is
+/// `I_ij = Σ_k ∂_i ln S(f_k) ∂_j ln S(f_k)`), with the one-sided PSD of the rate
+/// (IEEE Std 952-1997 Annex C):
+/// `S(f) = N² + 4σ_b²τ_c / (1 + (2πfτ_c)²) + K² / (2πf)² + 4Q² sin²(πfτ₀) / τ₀`
+/// at the bins f_k = k/T, k = 1 … n/2 − 1.
+///
+/// Asserted: one σ of the bound on K is above the issue's 5 % on both triads (so that 5 % on
+/// one record is luck, whatever the estimator), and the bound on N is far below its 5 %. With
+/// these terms (N 0.22 %, σ_b and B 7.1 %, τ_c 18 %, K 18 %, Q 1.2 %) the issue's 10 % on B is
+/// 1.4 σ per channel. No choice of the terms does better on 10 h with τ_c = 100 s: over B
+/// 1e-6 … 1e-3 and K 1e-8 … 1e-4 (N 1e-4 rad/√s) no pair has both bounds within the issue's
+/// (the best: K 12 % with B 23 %; with τ_c known, K 8.3 % with B 18 %; the scan of the closing
+/// note of issue 24).
+#[test]
+fn xval_allan_cramer_rao_bound_of_the_issue_record() {
+    let (h, n) = (1.0 / 10.0, 10 * 3600 * 10);
+    let t_s = n as f64 * h;
+    for (name, (nn, b, k, q)) in [
+        ("gyro", (1e-4, 2e-5, 1e-6, 9e-6)),
+        ("accel", (1e-3, 2e-4, 1e-5, 9e-5)),
+    ] {
+        let sigma_b = 0.664_282_470_267_960_1 * b / 0.381_138_658_102_450_07f64.sqrt();
+        let theta = [nn, sigma_b, 100.0, k, q];
+        let ln_s = |th: &[f64; 5], f: f64| {
+            let w = 2.0 * std::f64::consts::PI * f;
+            let (s_pi, tc) = ((std::f64::consts::PI * f * h).sin(), th[2]);
+            (th[0] * th[0]
+                + 4.0 * th[1] * th[1] * tc / (1.0 + (w * tc).powi(2))
+                + th[3] * th[3] / (w * w)
+                + 4.0 * th[4] * th[4] * s_pi * s_pi / h)
+                .ln()
+        };
+        let mut info = nalgebra::Matrix5::<f64>::zeros();
+        for bin in 1..n / 2 {
+            let f = bin as f64 / t_s;
+            let mut g = [0.0; 5];
+            for (i, gi) in g.iter_mut().enumerate() {
+                let d = theta[i] * 1e-6;
+                let (mut up, mut down) = (theta, theta);
+                up[i] += d;
+                down[i] -= d;
+                // Relative sensitivities: ∂ ln S / ∂ ln θ_i.
+                *gi = (ln_s(&up, f) - ln_s(&down, f)) / (2.0 * d) * theta[i];
+            }
+            let g = nalgebra::Vector5::from(g);
+            info += g * g.transpose();
+        }
+        let cov = info.try_inverse().expect("the terms are identifiable");
+        let rel: Vec<f64> = (0..5).map(|i| cov[(i, i)].sqrt()).collect();
+        eprintln!(
+            "{name}: Cramér–Rao 1σ, relative: N {:.2} %, σ_b (and B) {:.1} %, τ_c {:.1} %, K {:.1} %, Q {:.1} %",
+            100.0 * rel[0],
+            100.0 * rel[1],
+            100.0 * rel[2],
+            100.0 * rel[3],
+            100.0 * rel[4]
+        );
+        assert!(rel[3] > 0.05, "{name}: K's bound {:.3}", rel[3]);
+        assert!(rel[0] < 0.01, "{name}: N's bound {:.4}", rel[0]);
+    }
+}
+
 /// The issue's bounds on every term (N 5 %, B 10 %, K 5 %, Q 10 %) on the record of
-/// [`xval_allan_recovers_the_simulated_terms`]: not met (see there); `--ignored` runs it.
+/// [`xval_allan_recovers_the_simulated_terms`]: not met (see there; K's 5 % is below one σ of
+/// the Cramér–Rao bound of the record, [`xval_allan_cramer_rao_bound_of_the_issue_record`]);
+/// `--ignored` runs it.
 #[test]
 #[ignore = "the issue's B and K bounds are not met on one 10 h record (see xval_allan_recovers_the_simulated_terms)"]
 fn xval_allan_recovers_b_and_k_to_the_issue_bounds() {
