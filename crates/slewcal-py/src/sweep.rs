@@ -438,6 +438,28 @@ pub(crate) fn parse_scenario_task(py: Python<'_>, scenario_toml: &str) -> PyResu
 /// (runs, seed, passes, pass prior).
 type PlanKey = (String, String, Option<String>, usize, u64, usize, PassPrior);
 
+/// A plan's key from a task's arguments (`passes` and `pass_prior` checked as `montecarlo`'s).
+fn plan_key(
+    scenario_toml: String,
+    calibration: String,
+    mission: Option<String>,
+    runs: usize,
+    seed: u64,
+    passes: usize,
+    pass_prior: &str,
+) -> PyResult<PlanKey> {
+    let (passes, pass_prior) = passes_of(passes, pass_prior)?;
+    Ok((
+        scenario_toml,
+        calibration,
+        mission,
+        runs,
+        seed,
+        passes,
+        pass_prior,
+    ))
+}
+
 /// The plans this process made, with their keys.
 type PlanCache = Mutex<Vec<(PlanKey, Arc<MonteCarloPlan>)>>;
 
@@ -501,8 +523,7 @@ pub(crate) fn montecarlo_block_task<'py>(
     threads: usize,
     pass_prior: &str,
 ) -> PyResult<Bound<'py, PyDict>> {
-    let (passes, pass_prior) = passes_of(passes, pass_prior)?;
-    let key: PlanKey = (
+    let key = plan_key(
         scenario_toml,
         calibration,
         mission,
@@ -510,7 +531,7 @@ pub(crate) fn montecarlo_block_task<'py>(
         seed,
         passes,
         pass_prior,
-    );
+    )?;
     let results = py
         .allow_threads(|| {
             with_threads(threads, || {
@@ -589,7 +610,15 @@ pub(crate) fn montecarlo_report(
     blocks: &Bound<'_, PyList>,
     pass_prior: &str,
 ) -> PyResult<PyObject> {
-    let (passes, pass_prior) = passes_of(passes, pass_prior)?;
+    let key = plan_key(
+        scenario_toml,
+        calibration,
+        mission,
+        runs,
+        seed,
+        passes,
+        pass_prior,
+    )?;
     let mut results = Vec::with_capacity(runs);
     for b in blocks.iter() {
         let d = b.downcast::<PyDict>()?;
@@ -626,15 +655,6 @@ pub(crate) fn montecarlo_report(
             });
         }
     }
-    let key: PlanKey = (
-        scenario_toml,
-        calibration,
-        mission,
-        runs,
-        seed,
-        passes,
-        pass_prior,
-    );
     let report = py
         .allow_threads(|| montecarlo_plan(&key).and_then(|p| p.report(&results)))
         .map_err(|e| PyValueError::new_err(error_text(&e)))?;
@@ -656,8 +676,7 @@ pub(crate) fn montecarlo_prepare(
     passes: usize,
     pass_prior: &str,
 ) -> PyResult<()> {
-    let (passes, pass_prior) = passes_of(passes, pass_prior)?;
-    let key: PlanKey = (
+    let key = plan_key(
         scenario_toml,
         calibration,
         mission,
@@ -665,7 +684,7 @@ pub(crate) fn montecarlo_prepare(
         seed,
         passes,
         pass_prior,
-    );
+    )?;
     py.allow_threads(|| montecarlo_plan(&key).map(|_| ()))
         .map_err(|e| PyValueError::new_err(error_text(&e)))
 }
