@@ -1,7 +1,8 @@
 //! `report.html`: one self-contained file (inline CSS and SVG, no script, no external font or
 //! image) with the scenario, every table of the study, every figure, and an explanation of
 //! each result in the thesis's terms, all computed from a study directory read back
-//! ([`StudyFiles`]).
+//! ([`StudyFiles`]). The page and its tables are built by [`html`]; a sweep's report is
+//! [`sweep`]'s.
 
 use crate::figures::{index_figure_file, Figure, Section};
 use crate::study_files::{
@@ -9,124 +10,18 @@ use crate::study_files::{
     StudyFiles, FIGURES_DIR,
 };
 use crate::tables::{miss_cells, shown};
+use html::{g, Html};
 use slewcal::study::{MissionResult, MissionSummary, Summary};
+
+mod html;
+mod sweep;
+
+pub use sweep::sweep_report_html;
 
 /// Mean log10 improvement of a block at or above which the report calls it observed.
 pub const OBSERVED: f64 = 0.5;
 /// Mean log10 improvement below which the report calls a block not observed.
 pub const NOT_OBSERVED: f64 = 0.1;
-
-fn esc(s: &str) -> String {
-    s.replace('&', "&amp;")
-        .replace('<', "&lt;")
-        .replace('>', "&gt;")
-        .replace('"', "&quot;")
-}
-
-/// A header cell's text, escaped, with a line-break opportunity after every underscore (the
-/// calibration names are long `snake_case`).
-fn esc_header(s: &str) -> String {
-    esc(s).replace('_', "_<wbr>")
-}
-
-/// How a table is laid out.
-#[derive(Clone, Copy, PartialEq, Eq)]
-enum Layout {
-    /// Numbers in columns: right-aligned, compact.
-    Numbers,
-    /// Quantity and value: values left-aligned and wrapped.
-    KeyValue,
-}
-
-/// One HTML table with a name (`data-table`) the tests and readers can find.
-struct Html {
-    out: String,
-    tables: usize,
-}
-
-impl Html {
-    /// A table of numbers (in a box that scrolls sideways should it be wider than the page).
-    fn table(&mut self, name: &str, caption: &str, header: &[String], rows: &[Vec<String>]) {
-        self.table_as(Layout::Numbers, name, caption, header, rows);
-    }
-
-    /// A table of quantities and their values.
-    fn kv_table(&mut self, name: &str, caption: &str, header: &[String], rows: &[Vec<String>]) {
-        self.table_as(Layout::KeyValue, name, caption, header, rows);
-    }
-
-    fn table_as(
-        &mut self,
-        layout: Layout,
-        name: &str,
-        caption: &str,
-        header: &[String],
-        rows: &[Vec<String>],
-    ) {
-        self.tables += 1;
-        let class = match layout {
-            Layout::Numbers => "data",
-            Layout::KeyValue => "data kv",
-        };
-        self.out.push_str(&format!(
-            "<div class=\"scroll\">\n<table class=\"{class}\" data-table=\"{}\">\n<caption>{}</caption>\n<thead><tr>",
-            esc(name),
-            esc(caption)
-        ));
-        for h in header {
-            self.out.push_str(&format!("<th>{}</th>", esc_header(h)));
-        }
-        self.out.push_str("</tr></thead>\n<tbody>\n");
-        for r in rows {
-            self.out.push_str("<tr>");
-            for (i, c) in r.iter().enumerate() {
-                if i == 0 {
-                    self.out
-                        .push_str(&format!("<th scope=\"row\">{}</th>", esc(c)));
-                } else {
-                    self.out.push_str(&format!("<td>{}</td>", esc(c)));
-                }
-            }
-            self.out.push_str("</tr>\n");
-        }
-        self.out.push_str("</tbody>\n</table>\n</div>\n");
-    }
-
-    fn figure(&mut self, f: &Figure) {
-        self.out.push_str(&format!(
-            "<figure data-figure=\"{}\">\n{}<figcaption><b>{}</b>. {} <code>{FIGURES_DIR}/{}</code></figcaption>\n</figure>\n",
-            esc(&f.file),
-            f.svg,
-            esc(&f.title),
-            esc(&f.caption),
-            esc(&f.file)
-        ));
-    }
-
-    fn p(&mut self, text: &str) {
-        self.out.push_str(&format!("<p>{}</p>\n", esc(text)));
-    }
-
-    fn h(&mut self, level: u8, id: &str, text: &str) {
-        self.out.push_str(&format!(
-            "<h{level} id=\"{}\">{}</h{level}>\n",
-            esc(id),
-            esc(text)
-        ));
-    }
-
-    fn list(&mut self, items: &[String]) {
-        self.out.push_str("<ul>\n");
-        for i in items {
-            self.out.push_str(&format!("<li>{}</li>\n", esc(i)));
-        }
-        self.out.push_str("</ul>\n");
-    }
-}
-
-fn g(v: f64) -> String {
-    format!("{v:.4e}")
-}
 
 /// The scenario's values as (key path, value), flattened from its JSON form.
 fn flatten(prefix: &str, v: &serde_json::Value, out: &mut Vec<Vec<String>>) {
@@ -294,18 +189,6 @@ fn index_rows(table: &CsvTable) -> Vec<Vec<String>> {
         .collect()
 }
 
-const STYLE: &str =
-    "body{font-family:sans-serif;max-width:1200px;margin:1em auto;padding:0 1em;color:#222}\
-table.data{border-collapse:collapse;margin:0.8em 0;font-size:0.8em}\
-table.data td,table.data th{border:1px solid #bbb;padding:2px 5px;text-align:right;white-space:nowrap}\
-table.data th[scope=row]{text-align:left}table.data thead th{text-align:center;white-space:normal;vertical-align:bottom}\
-table.kv td{text-align:left;white-space:normal;overflow-wrap:anywhere}table.kv th[scope=row]{white-space:normal}\
-caption{text-align:left;font-weight:bold;padding:4px 0;white-space:normal}\
-figure{margin:1em 0}figure svg{max-width:100%;height:auto}figcaption{font-size:0.85em}\
-.scroll{overflow-x:auto;max-width:100%}\
-.pair{display:flex;flex-wrap:wrap;gap:1em}.pair figure{flex:1 1 480px;min-width:0;margin:0}\
-.summary{border-bottom:1px solid #bbb;padding-bottom:0.5em}";
-
 /// The whole report: a one-screen summary (the winner of each mission, the headline figure and
 /// the first mission's index figure), then the missions, the instrument errors, the
 /// observability and the slews with their tables and figures, and last the reference tables
@@ -322,16 +205,7 @@ pub fn report_html(files: &StudyFiles, figures: &[Figure]) -> String {
             .iter()
             .find(|f| f.section == Section::Mission(0) && f.file == file)
     });
-    let mut h = Html {
-        out: String::new(),
-        tables: 0,
-    };
-    h.out.push_str(&format!(
-        "<!DOCTYPE html>\n<html lang=\"en\">\n<head>\n<meta charset=\"utf-8\">\n\
-         <meta name=\"viewport\" content=\"width=device-width, initial-scale=1\">\n\
-         <title>slewcal study report</title>\n<style>{STYLE}</style>\n</head>\n<body>\n"
-    ));
-    h.h(1, "top", "slewcal study report");
+    let mut h = Html::page("slewcal study report");
     h.out
         .push_str("<section class=\"summary\" id=\"summary\">\n");
     h.p(&format!(
@@ -754,114 +628,5 @@ pub fn report_html(files: &StudyFiles, figures: &[Figure]) -> String {
         figures.len()
     ));
     h.list(&files_list);
-    h.out.push_str("</body>\n</html>\n");
-    h.out
-}
-
-/// A sweep's `report.html`: its Sweep section — what ran where, the best point, the figures,
-/// the index of every calibration at every point, and the failed points with their errors —
-/// then the base scenario, from `sweep.json`'s content.
-pub fn sweep_report_html(
-    report: &slewcal::study::sweep::SweepReport,
-    figures: &[Figure],
-) -> String {
-    let mut h = Html {
-        out: String::new(),
-        tables: 0,
-    };
-    h.out.push_str(&format!(
-        "<!DOCTYPE html>\n<html lang=\"en\">\n<head>\n<meta charset=\"utf-8\">\n\
-         <meta name=\"viewport\" content=\"width=device-width, initial-scale=1\">\n\
-         <title>slewcal sweep report</title>\n<style>{STYLE}</style>\n</head>\n<body>\n"
-    ));
-    h.h(1, "top", "slewcal sweep report");
-    h.out.push_str("<section class=\"sweep\" id=\"sweep\">\n");
-    h.h(2, "sweep-section", "Sweep");
-    h.p(&format!(
-        "slewcal {} ran `{}` at {} points of {} (written to sweep.csv and sweep.json beside \
-         this report); {} failed.",
-        report.slewcal_version,
-        report.what.as_str(),
-        report.points.len(),
-        report.keys.join(" × "),
-        report.failed.len()
-    ));
-    if let Some(b) = &report.best {
-        let p = &report.points[b.point];
-        let set: Vec<String> = p
-            .overrides
-            .iter()
-            .map(|(k, v)| format!("{k} = {v}"))
-            .collect();
-        h.p(&format!(
-            "Best point: {} ({}), {} with index {} m² (column {}).",
-            b.point,
-            set.join(", "),
-            b.line,
-            g(b.value),
-            b.column
-        ));
-    }
-    if !report.inconsistent.is_empty() {
-        h.p(&format!(
-            "The Monte Carlo of points {:?} disagrees with the filter's covariance (NEES \
-             outside its χ² 99 % interval).",
-            report.inconsistent
-        ));
-    }
-    for f in figures.iter().filter(|f| f.section == Section::Sweep) {
-        h.figure(f);
-    }
-    let mut header: Vec<String> = vec!["point".into()];
-    header.extend(report.keys.iter().cloned());
-    header.extend(report.index_lines.iter().map(|(l, _)| l.clone()));
-    header.push("error".into());
-    let cols: Vec<Option<usize>> = report
-        .index_lines
-        .iter()
-        .map(|(_, c)| report.columns.iter().position(|x| x == c))
-        .collect();
-    let rows: Vec<Vec<String>> = report
-        .points
-        .iter()
-        .map(|p| {
-            let mut r = vec![p.point.to_string()];
-            r.extend(p.overrides.values().map(|v| v.to_string()));
-            r.extend(cols.iter().map(|c| {
-                c.and_then(|c| p.values[c])
-                    .map(g)
-                    .unwrap_or_else(|| "—".into())
-            }));
-            r.push(p.error.clone().unwrap_or_default());
-            r
-        })
-        .collect();
-    h.table(
-        "sweep-points",
-        "The final mission index (m²) of every calibration at every point (the figure's lines)",
-        &header,
-        &rows,
-    );
-    if !report.failed.is_empty() {
-        let items: Vec<String> = report
-            .failed
-            .iter()
-            .map(|&i| {
-                format!(
-                    "point {i}: {}",
-                    report.points[i].error.clone().unwrap_or_default()
-                )
-            })
-            .collect();
-        h.h(3, "sweep-failed", "Failed points");
-        h.list(&items);
-    }
-    h.out.push_str("</section>\n");
-    h.h(2, "scenario", "Base scenario");
-    h.out.push_str(&format!(
-        "<pre>{}</pre>\n",
-        esc(&report.scenario.to_toml_string())
-    ));
-    h.out.push_str("</body>\n</html>\n");
-    h.out
+    h.finish()
 }
