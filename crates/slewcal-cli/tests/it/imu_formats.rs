@@ -77,6 +77,19 @@ pub(crate) fn write_mcap(path: &Path, topics: &[&str], samples: &[(i64, Vec<f64>
 }
 
 fn estimate(sim: &Path, imu: &Path, extra: &[&str], out: &Path) -> (Value, String) {
+    estimate_exiting(sim, imu, extra, out, &[0, 3])
+}
+
+/// `slewcal estimate` of `imu` against the simulation directory `sim` (its scenario and
+/// fixes) with `extra` arguments into `out`, which must exit with one of `codes`: estimate.json
+/// and the printed table.
+pub(crate) fn estimate_exiting(
+    sim: &Path,
+    imu: &Path,
+    extra: &[&str],
+    out: &Path,
+    codes: &[i32],
+) -> (Value, String) {
     let run = slewcal()
         .arg("estimate")
         .arg(sim.join("scenario.toml"))
@@ -91,8 +104,9 @@ fn estimate(sim: &Path, imu: &Path, extra: &[&str], out: &Path) -> (Value, Strin
         .unwrap();
     let stdout = String::from_utf8_lossy(&run.stdout).to_string();
     assert!(
-        matches!(run.status.code(), Some(0) | Some(3)),
-        "{stdout}\n{}",
+        run.status.code().is_some_and(|c| codes.contains(&c)),
+        "exit {:?}, expected one of {codes:?}\n{stdout}\n{}",
+        run.status.code(),
         String::from_utf8_lossy(&run.stderr)
     );
     let json = fs::read_to_string(out.join("estimate.json")).unwrap();

@@ -569,26 +569,7 @@ fn noise_free(dir: &Path, scenario: &str, calibration: &str) -> PathBuf {
 }
 
 fn estimate_json(sim: &Path, imu: &Path, extra: &[&str], out: &Path) -> (Value, String) {
-    let run = slewcal()
-        .arg("estimate")
-        .arg(sim.join("scenario.toml"))
-        .arg("--imu")
-        .arg(imu)
-        .arg("--fixes")
-        .arg(sim.join("fixes.csv"))
-        .args(extra)
-        .arg("--out")
-        .arg(out)
-        .output()
-        .unwrap();
-    let stdout = String::from_utf8_lossy(&run.stdout).into_owned();
-    assert!(
-        run.status.success(),
-        "{}",
-        String::from_utf8_lossy(&run.stderr)
-    );
-    let v = serde_json::from_str(&fs::read_to_string(out.join("estimate.json")).unwrap()).unwrap();
-    (v, stdout)
+    super::imu_formats::estimate_exiting(sim, imu, extra, out, &[0])
 }
 
 /// Drop samples from a noise-free record (for increments, merging each dropped increment
