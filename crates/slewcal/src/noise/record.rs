@@ -385,12 +385,12 @@ pub fn read_rest_file(
             ),
         });
     }
-    let streams = options.counts.is_none()
-        && options.gyro_file.is_none()
-        && match &options.format {
-            Some(name) => name == SLEWCAL_CSV,
-            None => detect_format(path)?.name() == SLEWCAL_CSV,
-        };
+    // The format detected once, and named to the reader below.
+    let format = match &options.format {
+        Some(name) => name.clone(),
+        None => detect_format(path)?.name().to_string(),
+    };
+    let streams = options.counts.is_none() && options.gyro_file.is_none() && format == SLEWCAL_CSV;
     if streams {
         let file = std::fs::File::open(path).map_err(|source| ImuFileError::Read {
             path: path.to_path_buf(),
@@ -405,6 +405,7 @@ pub fn read_rest_file(
     // Only the intervals matter: times from the first sample, its stamp subtracted in the
     // stamps' own units (a bag's Unix ns), keep them exact.
     let options = ImuFileOptions {
+        format: Some(format),
         time_zero: TimeZero::FirstSample,
         ..options.clone()
     };
