@@ -21,10 +21,11 @@
 //! | 5 | [`analysis`] | prior-free information and unobservable combinations (eq. 4.8, 4.11, 4.15, 4.17–4.21) |
 //! | 5 | [`design`] | maneuver designers behind [`design::Designer`] (the greedy optimal slew, §5.1), the public mission-index objective, the §3.3 orientation design |
 //! | 5 | [`sim`] | the nonlinear truth: strapdown navigation, the simulator, recorded-data files and data sets ([`sim::files`]: names, `truth.json`, `estimate.json`), static intervals and ZUPTs, the estimator on recorded data (closed loop or iterated passes), consistency tests, Monte Carlo |
-//! | 6 | [`scenario`] | the scenario file: every key declared once with its doc, default and range; the typed catalogues of fixtures, calibrations and missions (of error terms: `model::instrument::terms`); the factory of the system; a scenario read from its file ([`scenario::file`]) |
-//! | 7 | [`noise`] | noise identification of a record at rest: the overlapping Allan deviation of the six channels, its confidence intervals, the IEEE Std 952 terms (Q, N, B, K, R) by slope lines and by a nonnegative least-squares fit, `allan.json`, the `[noise]` snippet and Kalibr's `imu.yaml` |
-//! | 7 | [`study`] | running a scenario's calibrations and missions and summarizing them; the study directory's file names and CSV texts ([`study::files`]) |
-//! | 8 | [`schemas`] | the JSON Schemas of `calibration.json`, `summary.json`, `estimate.json` and the Monte Carlo report, generated from their types (`docs/schemas/`) |
+//! | 6 | [`handheld`] | calibration without a fixture (issue 25): imu_tk's static detector, the batch fit of its two costs by Levenberg–Marquardt with a Gauss–Newton covariance, its `.calib` files, hand-held sequences |
+//! | 7 | [`scenario`] | the scenario file: every key declared once with its doc, default and range; the typed catalogues of fixtures, calibrations and missions (of error terms: `model::instrument::terms`); the factory of the system; a scenario read from its file ([`scenario::file`]) |
+//! | 8 | [`noise`] | noise identification of a record at rest: the overlapping Allan deviation of the six channels, its confidence intervals, the IEEE Std 952 terms (Q, N, B, K, R) by slope lines and by a nonnegative least-squares fit, `allan.json`, the `[noise]` snippet and Kalibr's `imu.yaml` |
+//! | 8 | [`study`] | running a scenario's calibrations and missions and summarizing them; the study directory's file names and CSV texts ([`study::files`]) |
+//! | 9 | [`schemas`] | the JSON Schemas of `calibration.json`, `summary.json`, `estimate.json` and the Monte Carlo report, generated from their types (`docs/schemas/`) |
 //!
 //! ```
 //! use slewcal::scenario::Scenario;
@@ -42,6 +43,7 @@ pub mod analysis;
 pub mod design;
 pub mod filter;
 pub mod fixture;
+pub mod handheld;
 pub mod maneuver;
 pub mod mission;
 pub mod model;

@@ -1,0 +1,932 @@
+//! The batch fit of a hand-held record: imu_tk's two costs (Tedaldi, Pretto and Menegatti,
+//! ICRA 2014, eq. 9–10 and 14–16; imu_tk's `MultiPosCalibration`), minimized by
+//! Levenberg–Marquardt ([`levenberg_marquardt`], MINPACK's algorithm), with a Gauss–Newton
+//! covariance. It is the independent check of the filter on the same record.
+//!
+//! **Model** (slewcal's, in its state names: the blocks `accel_scale_matrix` (lower triangle),
+//! `accel_bias`, `gyro_scale_matrix` (full), `gyro_bias` of
+//! [`crate::model::instrument::PSINS_TERMS`]): each triad reads `ũ = (I + δK) u + b`, so the
+//! compensation is `u = (I + δK)⁻¹ (ũ − b)`, imu_tk's `T K (ũ − b)` with `T K = (I + δK)⁻¹`.
+//! The accelerometer's δK is lower triangular (the platform frame is the accelerometer triad's:
+//! x along its x axis, y in its x–y plane); imu_tk's T is upper triangular (z along the
+//! accelerometer's z axis), a different choice of the same frame freedom
+//! ([`super::imu_tk`] turns one into the other).
+//!
+//! **Accelerometer cost** (imu_tk's `MultiPosAccResidual`): over every sample k of every static
+//! interval, `r_k = (|g| − |a_k|) / σ_f`, `a_k = (I + δK_a)⁻¹ (f̃_k − b_a)`, with |g| the site's
+//! gravity magnitude (gravitation and centrifugal term, [`crate::model::earth::SiteGravity`])
+//! and σ_f the spread of `|f̃|` in the initial rest. (The paper writes the cost with squared
+//! norms, `|g|² − |a|²`; imu_tk's code and this one use the norms, which weighs every sample
+//! alike. The Jacobian is analytic.) The threshold multiple whose fit leaves the least RMS of
+//! `|a| − |g|` is kept ([`super::detect`]).
+//!
+//! **Gyro cost** (imu_tk's `MultiPosGyroResidual`, with what imu_tk leaves out): `v_i` is the
+//! unit specific force of static i, the mean of its calibrated accelerometer samples. The gyro
+//! is integrated across each motion, from the last sample of static i to the first of static
+//! i + 1, by imu_tk's quaternion RK4 on the compensated rate relative to the site,
+//! `ω_nb = (I + δK_g)⁻¹ (ω̃ − b_g) − C_bⁿᵀ ω_ieⁿ`, giving the rotation `ΔC`; the residual is
+//! `(ΔCᵀ v_i − v_{i+1}) / σ_i`. imu_tk ignores the Earth rate and takes the gyro bias from the
+//! initial rest; here the bias is a parameter, every static adds the residual of its mean rate,
+//! `(ω̄_i − (I + δK_g) C_iᵀ ω_ieⁿ − b_g) √n_i / σ_ω`, and the attitude `C_i = C_{b_i}ⁿ` that the
+//! Earth rate needs is levelled from `v_i` with the heading carried across the motions from a
+//! nuisance parameter, the initial heading ψ₀ (Earth rate is 15 °/h, a MEMS bias is degrees per
+//! second: what it changes is the bias of a good gyro). σ_i² = σ_{v,i}² + σ_{v,i+1}² + n h² σ_ω²,
+//! the directions' noise and the angle random walk over the motion's n samples.
+//!
+//! **Covariance.** The two stages are solved one after the other, as imu_tk does. The
+//! accelerometer's is `P_a = (J_aᵀ J_a)⁻¹` (residuals in units of their σ); the gyro's adds what
+//! the accelerometer's uncertainty does to it through the directions: with `N_g = J_gᵀ J_g` and
+//! `D = −N_g⁻¹ J_gᵀ ∂r_g/∂p_a`, `P_g = N_g⁻¹ + D P_a Dᵀ`, `P_ga = D P_a`. Both are scaled by
+//! their stage's χ²/dof when it is above 1 (the noise read from the record is then too small
+//! for the fit), never below.
+
+use super::detect::{detect, rates_of, DetectError, DetectorOptions, Static, VarianceSeries};
+use crate::sim::recorded::ImuRecord;
+use levenberg_marquardt::{LeastSquaresProblem, LevenbergMarquardt, TerminationReason};
+use nalgebra::{
+    DMatrix, DVector, Dyn, Matrix3, Owned, Quaternion, Rotation3, UnitQuaternion, Vector3,
+};
+
+/// The accelerometer stage's states, in the order of its parameters.
+pub const ACCEL_STATES: [&str; 9] = [
+    "accel_scale_matrix_xx",
+    "accel_scale_matrix_yx",
+    "accel_scale_matrix_zx",
+    "accel_scale_matrix_yy",
+    "accel_scale_matrix_zy",
+    "accel_scale_matrix_zz",
+    "accel_bias_x",
+    "accel_bias_y",
+    "accel_bias_z",
+];
+
+/// The gyro stage's states (the scale matrix column-major), then the nuisance heading.
+pub const GYRO_STATES: [&str; 13] = [
+    "gyro_scale_matrix_xx",
+    "gyro_scale_matrix_yx",
+    "gyro_scale_matrix_zx",
+    "gyro_scale_matrix_xy",
+    "gyro_scale_matrix_yy",
+    "gyro_scale_matrix_zy",
+    "gyro_scale_matrix_xz",
+    "gyro_scale_matrix_yz",
+    "gyro_scale_matrix_zz",
+    "gyro_bias_x",
+    "gyro_bias_y",
+    "gyro_bias_z",
+    INITIAL_HEADING,
+];
+
+/// The nuisance parameter of the gyro stage: the heading of the first static (rad).
+pub const INITIAL_HEADING: &str = "initial_heading";
+
+/// The fewest statics a fit takes (9 accelerometer parameters, one magnitude per static).
+pub const MIN_STATICS: usize = 9;
+
+/// The least spread of the statics' gravity directions: the smallest eigenvalue of
+/// `mean(v vᵀ)`. Below it the directions lie in a plane (the IMU was turned about one axis).
+pub const MIN_DIRECTION_SPREAD: f64 = 0.01;
+
+/// A calibration of the hand-held model: both triads' scale matrices and biases.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct HandheldCalibration {
+    /// δK_a (lower triangular).
+    pub k_a: Matrix3<f64>,
+    /// b_a (m/s²).
+    pub b_a: Vector3<f64>,
+    /// δK_g.
+    pub k_g: Matrix3<f64>,
+    /// b_g (rad/s).
+    pub b_g: Vector3<f64>,
+}
+
+impl Default for HandheldCalibration {
+    fn default() -> Self {
+        Self {
+            k_a: Matrix3::zeros(),
+            b_a: Vector3::zeros(),
+            k_g: Matrix3::zeros(),
+            b_g: Vector3::zeros(),
+        }
+    }
+}
+
+const LOWER: [(usize, usize); 6] = [(0, 0), (1, 0), (2, 0), (1, 1), (2, 1), (2, 2)];
+
+impl HandheldCalibration {
+    /// From the accelerometer stage's 9 and the gyro stage's first 12 parameters.
+    pub fn from_params(p_a: &[f64], p_g: &[f64]) -> Self {
+        let mut k_a = Matrix3::zeros();
+        for (k, &(i, j)) in LOWER.iter().enumerate() {
+            k_a[(i, j)] = p_a[k];
+        }
+        Self {
+            k_a,
+            b_a: Vector3::new(p_a[6], p_a[7], p_a[8]),
+            k_g: Matrix3::from_column_slice(&p_g[..9]),
+            b_g: Vector3::new(p_g[9], p_g[10], p_g[11]),
+        }
+    }
+
+    /// The accelerometer compensation `(I + δK_a)⁻¹`.
+    pub fn m_a(&self) -> Matrix3<f64> {
+        inverse(&(Matrix3::identity() + self.k_a))
+    }
+
+    /// The gyro compensation `(I + δK_g)⁻¹`.
+    pub fn m_g(&self) -> Matrix3<f64> {
+        inverse(&(Matrix3::identity() + self.k_g))
+    }
+}
+
+fn inverse(m: &Matrix3<f64>) -> Matrix3<f64> {
+    m.try_inverse()
+        .unwrap_or_else(|| Matrix3::from_element(f64::NAN))
+}
+
+/// What the fit needs of the site.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Site {
+    /// |g| at the site: the specific force at rest (m/s²).
+    pub gravity_m_s2: f64,
+    /// The Earth rate in the site's NED frame, `Ω (cos L, 0, −sin L)` (rad/s).
+    pub omega_ie_n: Vector3<f64>,
+}
+
+/// One threshold multiple the detector tried.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, schemars::JsonSchema)]
+pub struct ThresholdTrial {
+    pub multiple: u32,
+    /// The threshold on the window variance norm ((m/s²)²).
+    pub threshold: f64,
+    /// Statics of at least `min_static_s`.
+    pub statics: usize,
+    /// The RMS of `|a| − |g|` over the statics' samples after the accelerometer fit (m/s²);
+    /// `None` with fewer than [`MIN_STATICS`] statics.
+    pub accel_rms_m_s2: Option<f64>,
+}
+
+/// Why a record cannot be fitted (the CLI's exit 2).
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum BatchError {
+    #[error(transparent)]
+    Detect(#[from] DetectError),
+    #[error(
+        "no initial rest: the first {rest_s} s of the record are not static ({first}, at \
+         threshold multiple {multiple}); allowed: a record that starts with \
+         handheld.initial_rest_s = {rest_s} s at rest"
+    )]
+    NoInitialRest {
+        rest_s: f64,
+        multiple: u32,
+        first: String,
+    },
+    #[error(
+        "{found} static intervals found (at the best of threshold multiples {min}..={max}: \
+         {tried}); allowed: at least {MIN_STATICS} statics of handheld.min_static_s"
+    )]
+    TooFewStatics {
+        found: usize,
+        min: u32,
+        max: u32,
+        tried: String,
+    },
+    #[error(
+        "all {statics} statics are about one axis: their gravity directions lie in a plane \
+         (smallest eigenvalue of mean(v vᵀ) = {spread:.2e}, normal ≈ [{:.2}, {:.2}, {:.2}]); \
+         allowed: ≥ {MIN_DIRECTION_SPREAD} — add orientations with gravity out of that plane",
+        normal[0], normal[1], normal[2]
+    )]
+    OneAxis {
+        statics: usize,
+        spread: f64,
+        normal: [f64; 3],
+    },
+}
+
+/// A stage's end.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, schemars::JsonSchema)]
+pub struct StageReport {
+    /// Whether Levenberg–Marquardt converged (its ftol/xtol/gtol tests).
+    pub converged: bool,
+    /// MINPACK's reason for stopping.
+    pub termination: String,
+    pub evaluations: usize,
+    /// χ² per degree of freedom of the residuals in units of their σ (≈ 1 when the record's
+    /// own noise explains them).
+    pub chi2_per_dof: f64,
+    pub residuals: usize,
+}
+
+/// The batch fit of a record.
+#[derive(Debug, Clone, PartialEq)]
+pub struct BatchFit {
+    pub calibration: HandheldCalibration,
+    /// [`ACCEL_STATES`] then [`GYRO_STATES`] (22).
+    pub names: Vec<&'static str>,
+    pub value: DVector<f64>,
+    /// Their covariance (module doc).
+    pub covariance: DMatrix<f64>,
+    /// The statics of the kept threshold.
+    pub statics: Vec<Static>,
+    pub threshold_multiple: u32,
+    pub trials: Vec<ThresholdTrial>,
+    /// imu_tk's two residuals: RMS of `|a| − |g|` over the static samples (m/s²), and RMS of
+    /// the angle between the predicted and the measured gravity direction after each motion
+    /// (rad).
+    pub accel_rms_m_s2: f64,
+    pub gyro_rms_rad: f64,
+    pub accel: StageReport,
+    pub gyro: StageReport,
+}
+
+impl BatchFit {
+    pub fn converged(&self) -> bool {
+        self.accel.converged && self.gyro.converged
+    }
+
+    /// The 1σ of every parameter.
+    pub fn sigma(&self) -> DVector<f64> {
+        self.covariance.diagonal().map(|v| v.max(0.0).sqrt())
+    }
+}
+
+/// The record's readings as rates, with the noise read from its initial rest: the samples of
+/// the first static interval (which ends before the first motion begins, where the first
+/// `initial_rest_s` of the record may already hold its start).
+struct Data {
+    times_s: Vec<f64>,
+    w: Vec<Vector3<f64>>,
+    f: Vec<Vector3<f64>>,
+    dt: f64,
+    /// Per-axis 1σ of a gyro sample (rad/s), and its mean square over the axes.
+    sigma_w: Vector3<f64>,
+    /// 1σ of `|f̃|` of a sample (m/s²).
+    sigma_f: f64,
+}
+
+impl Data {
+    fn new(imu: &ImuRecord, rest: &Static) -> Self {
+        let (w, f) = rates_of(imu);
+        let n = imu.times_s.len();
+        let dt = (imu.times_s[n - 1] - imu.times_s[0]) / (n - 1) as f64;
+        let rest = rest.start_index..rest.end_index + 1;
+        let r = rest.len();
+        let mean_w: Vector3<f64> = w[rest.clone()].iter().sum::<Vector3<f64>>() / r as f64;
+        let sigma_w = (w[rest.clone()]
+            .iter()
+            .map(|x| (x - mean_w).component_mul(&(x - mean_w)))
+            .sum::<Vector3<f64>>()
+            / (r as f64 - 1.0))
+            .map(f64::sqrt);
+        let norms: Vec<f64> = f[rest].iter().map(|x| x.norm()).collect();
+        let mean_f = norms.iter().sum::<f64>() / r as f64;
+        let sigma_f =
+            (norms.iter().map(|x| (x - mean_f).powi(2)).sum::<f64>() / (r as f64 - 1.0)).sqrt();
+        Self {
+            times_s: imu.times_s.clone(),
+            w,
+            f,
+            dt,
+            // A noise-free record still needs weights: floor them far below any sensor's.
+            sigma_w: sigma_w.map(|s| s.max(1e-9)),
+            sigma_f: sigma_f.max(1e-9),
+        }
+    }
+}
+
+// ---------------------------------------------------------------------------------------------
+// The accelerometer stage.
+
+struct AccelProblem<'a> {
+    samples: &'a [Vector3<f64>],
+    g: f64,
+    weight: f64,
+    p: DVector<f64>,
+}
+
+impl AccelProblem<'_> {
+    fn calibration(&self) -> HandheldCalibration {
+        HandheldCalibration::from_params(self.p.as_slice(), &[0.0; 12])
+    }
+}
+
+impl LeastSquaresProblem<f64, Dyn, Dyn> for AccelProblem<'_> {
+    type ResidualStorage = Owned<f64, Dyn>;
+    type JacobianStorage = Owned<f64, Dyn, Dyn>;
+    type ParameterStorage = Owned<f64, Dyn>;
+
+    fn set_params(&mut self, x: &DVector<f64>) {
+        self.p.copy_from(x);
+    }
+
+    fn params(&self) -> DVector<f64> {
+        self.p.clone()
+    }
+
+    fn residuals(&self) -> Option<DVector<f64>> {
+        let c = self.calibration();
+        let m = c.m_a();
+        Some(DVector::from_iterator(
+            self.samples.len(),
+            self.samples
+                .iter()
+                .map(|f| self.weight * (self.g - (m * (f - c.b_a)).norm())),
+        ))
+    }
+
+    fn jacobian(&self) -> Option<DMatrix<f64>> {
+        let c = self.calibration();
+        let m = c.m_a();
+        let mut j = DMatrix::zeros(self.samples.len(), 9);
+        for (row, f) in self.samples.iter().enumerate() {
+            let a = m * (f - c.b_a);
+            let u = a / a.norm();
+            // r = w (g − |a|): ∂r = −w uᵀ ∂a; ∂a/∂δK_ij = −M e_i a_j; ∂a/∂b = −M.
+            let ut_m = m.transpose() * u;
+            for (k, &(i, jj)) in LOWER.iter().enumerate() {
+                j[(row, k)] = self.weight * ut_m[i] * a[jj];
+            }
+            for i in 0..3 {
+                j[(row, 6 + i)] = self.weight * ut_m[i];
+            }
+        }
+        Some(j)
+    }
+}
+
+fn static_samples(f: &[Vector3<f64>], statics: &[Static]) -> Vec<Vector3<f64>> {
+    statics
+        .iter()
+        .flat_map(|s| f[s.start_index..=s.end_index].iter().copied())
+        .collect()
+}
+
+fn termination_text(t: &TerminationReason) -> String {
+    format!("{t:?}")
+}
+
+fn solve<P: LeastSquaresProblem<f64, Dyn, Dyn, ParameterStorage = Owned<f64, Dyn>>>(
+    problem: P,
+) -> (P, StageReport) {
+    let (problem, report) = LevenbergMarquardt::new()
+        .with_patience(200)
+        .minimize(problem);
+    let converged = report.termination.was_successful();
+    let stage = StageReport {
+        converged,
+        termination: termination_text(&report.termination),
+        evaluations: report.number_of_evaluations,
+        chi2_per_dof: 0.0,
+        residuals: 0,
+    };
+    (problem, stage)
+}
+
+/// RMS of `|a| − |g|` over `samples` compensated with `c`.
+fn accel_rms(c: &HandheldCalibration, samples: &[Vector3<f64>], g: f64) -> f64 {
+    let m = c.m_a();
+    (samples
+        .iter()
+        .map(|f| ((m * (f - c.b_a)).norm() - g).powi(2))
+        .sum::<f64>()
+        / samples.len().max(1) as f64)
+        .sqrt()
+}
+
+// ---------------------------------------------------------------------------------------------
+// The gyro stage.
+
+/// `C_bⁿ` of a body whose unit specific force is `v` (NED: f at rest points up, −D), with
+/// heading ψ.
+fn level(v: &Vector3<f64>, psi: f64) -> Matrix3<f64> {
+    let pitch = v.x.clamp(-1.0, 1.0).asin();
+    let roll = (-v.y).atan2(-v.z);
+    Rotation3::from_euler_angles(roll, pitch, psi).into_inner()
+}
+
+fn heading(c: &Matrix3<f64>) -> f64 {
+    c[(1, 0)].atan2(c[(0, 0)])
+}
+
+/// imu_tk's quaternion RK4 step (`quatIntegrationStepRK4`) of `q̇ = ½ q ⊗ (0, ω)` with the
+/// rate linear from `w0` to `w1` over `dt`.
+fn rk4_step(q: &Quaternion<f64>, w0: &Vector3<f64>, w1: &Vector3<f64>, dt: f64) -> Quaternion<f64> {
+    let d = |q: &Quaternion<f64>, w: &Vector3<f64>| q * Quaternion::from_imag(*w) * 0.5;
+    let wm = (w0 + w1) * 0.5;
+    let k1 = d(q, w0);
+    let k2 = d(&(q + k1 * (0.5 * dt)), &wm);
+    let k3 = d(&(q + k2 * (0.5 * dt)), &wm);
+    let k4 = d(&(q + k3 * dt), w1);
+    let r = q + (k1 + k2 * 2.0 + k3 * 2.0 + k4) * (dt / 6.0);
+    r / r.norm()
+}
+
+/// The statics' unit specific forces, their mean gyro rates, and their sample counts.
+struct StaticMeans {
+    v: Vec<Vector3<f64>>,
+    w: Vec<Vector3<f64>>,
+    n: Vec<f64>,
+}
+
+fn static_means(data: &Data, statics: &[Static], c: &HandheldCalibration) -> StaticMeans {
+    let m = c.m_a();
+    let mut out = StaticMeans {
+        v: Vec::new(),
+        w: Vec::new(),
+        n: Vec::new(),
+    };
+    for s in statics {
+        let r = s.start_index..=s.end_index;
+        let n = s.samples() as f64;
+        let f: Vector3<f64> = data.f[r.clone()]
+            .iter()
+            .map(|f| m * (f - c.b_a))
+            .sum::<Vector3<f64>>()
+            / n;
+        out.v.push(f / f.norm());
+        out.w.push(data.w[r].iter().sum::<Vector3<f64>>() / n);
+        out.n.push(n);
+    }
+    out
+}
+
+/// The gyro residuals (module doc) for gyro parameters `q` (13) and accelerometer parameters
+/// `p_a` (9); with `angles`, also the angle of each motion's direction residual.
+fn gyro_residuals(
+    data: &Data,
+    statics: &[Static],
+    site: &Site,
+    p_a: &[f64],
+    q: &[f64],
+    mut angles: Option<&mut Vec<f64>>,
+) -> DVector<f64> {
+    let c = HandheldCalibration::from_params(p_a, q);
+    let means = static_means(data, statics, &c);
+    let m_g = c.m_g();
+    let k_g = Matrix3::identity() + c.k_g;
+    let n_s = statics.len();
+    let mut out = DVector::zeros(3 * n_s + 3 * (n_s - 1));
+    let sigma_w2 = data.sigma_w.norm_squared() / 3.0;
+    let sigma_v = |i: usize| data.sigma_f / (site.gravity_m_s2 * means.n[i].sqrt());
+    let mut c_bn = level(&means.v[0], q[12]);
+    for i in 0..n_s {
+        // The static's mean rate against the Earth rate it reads.
+        let predicted = k_g * (c_bn.transpose() * site.omega_ie_n) + c.b_g;
+        let r = (means.w[i] - predicted).component_div(&data.sigma_w) * means.n[i].sqrt();
+        out.fixed_rows_mut::<3>(3 * i).copy_from(&r);
+        if i + 1 == n_s {
+            break;
+        }
+        // The motion to the next static.
+        let (a, b) = (statics[i].end_index, statics[i + 1].start_index);
+        let mut dq = Quaternion::identity();
+        let rate = |k: usize, c_now: &Matrix3<f64>| {
+            m_g * (data.w[k] - c.b_g) - c_now.transpose() * site.omega_ie_n
+        };
+        for k in a..b {
+            let c_now = c_bn
+                * UnitQuaternion::new_unchecked(dq)
+                    .to_rotation_matrix()
+                    .into_inner();
+            let dt = data.times_s[k + 1] - data.times_s[k];
+            dq = rk4_step(&dq, &rate(k, &c_now), &rate(k + 1, &c_now), dt);
+        }
+        let delta = UnitQuaternion::new_unchecked(dq)
+            .to_rotation_matrix()
+            .into_inner();
+        let v_hat = delta.transpose() * means.v[i];
+        let n_motion = (b - a) as f64;
+        let sigma =
+            (sigma_v(i).powi(2) + sigma_v(i + 1).powi(2) + n_motion * data.dt.powi(2) * sigma_w2)
+                .sqrt();
+        let d = v_hat - means.v[i + 1];
+        out.fixed_rows_mut::<3>(3 * n_s + 3 * i)
+            .copy_from(&(d / sigma));
+        if let Some(angles) = angles.as_deref_mut() {
+            angles.push(
+                v_hat
+                    .cross(&means.v[i + 1])
+                    .norm()
+                    .atan2(v_hat.dot(&means.v[i + 1])),
+            );
+        }
+        c_bn = level(&means.v[i + 1], heading(&(c_bn * delta)));
+    }
+    out
+}
+
+/// Central-difference steps of the gyro parameters: scale matrix, bias (rad/s), heading (rad).
+fn gyro_step(k: usize) -> f64 {
+    match k {
+        0..=8 => 1e-6,
+        9..=11 => 1e-7,
+        _ => 1e-5,
+    }
+}
+
+/// The central-difference step of the accelerometer parameters (scale matrix; bias, m/s²).
+const ACCEL_STEP: f64 = 1e-6;
+
+struct GyroProblem<'a> {
+    data: &'a Data,
+    statics: &'a [Static],
+    site: &'a Site,
+    p_a: &'a [f64],
+    q: DVector<f64>,
+}
+
+impl GyroProblem<'_> {
+    fn residuals_at(&self, q: &[f64]) -> DVector<f64> {
+        gyro_residuals(self.data, self.statics, self.site, self.p_a, q, None)
+    }
+}
+
+impl LeastSquaresProblem<f64, Dyn, Dyn> for GyroProblem<'_> {
+    type ResidualStorage = Owned<f64, Dyn>;
+    type JacobianStorage = Owned<f64, Dyn, Dyn>;
+    type ParameterStorage = Owned<f64, Dyn>;
+
+    fn set_params(&mut self, x: &DVector<f64>) {
+        self.q.copy_from(x);
+    }
+
+    fn params(&self) -> DVector<f64> {
+        self.q.clone()
+    }
+
+    fn residuals(&self) -> Option<DVector<f64>> {
+        Some(self.residuals_at(self.q.as_slice()))
+    }
+
+    fn jacobian(&self) -> Option<DMatrix<f64>> {
+        let q0 = self.q.as_slice().to_vec();
+        let columns: Vec<DVector<f64>> = (0..q0.len())
+            .map(|k| {
+                let h = gyro_step(k);
+                let (mut qp, mut qm) = (q0.clone(), q0.clone());
+                qp[k] += h;
+                qm[k] -= h;
+                (self.residuals_at(&qp) - self.residuals_at(&qm)) / (2.0 * h)
+            })
+            .collect();
+        Some(DMatrix::from_columns(&columns))
+    }
+}
+
+/// `∂r_g/∂p_a` by central differences.
+fn gyro_wrt_accel(
+    data: &Data,
+    statics: &[Static],
+    site: &Site,
+    p_a: &[f64],
+    q: &[f64],
+) -> DMatrix<f64> {
+    let columns: Vec<DVector<f64>> = (0..p_a.len())
+        .map(|k| {
+            let h = ACCEL_STEP;
+            let (mut pp, mut pm) = (p_a.to_vec(), p_a.to_vec());
+            pp[k] += h;
+            pm[k] -= h;
+            (gyro_residuals(data, statics, site, &pp, q, None)
+                - gyro_residuals(data, statics, site, &pm, q, None))
+                / (2.0 * h)
+        })
+        .collect();
+    DMatrix::from_columns(&columns)
+}
+
+fn inverse_normal(j: &DMatrix<f64>) -> DMatrix<f64> {
+    let n = j.transpose() * j;
+    let dim = n.nrows();
+    n.clone()
+        .cholesky()
+        .map(|c| c.inverse())
+        .unwrap_or_else(|| {
+            n.pseudo_inverse(1e-300)
+                .unwrap_or_else(|_| DMatrix::from_element(dim, dim, f64::NAN))
+        })
+}
+
+/// The smallest eigenvalue of `mean(v vᵀ)` and its eigenvector.
+fn direction_spread(v: &[Vector3<f64>]) -> (f64, Vector3<f64>) {
+    let s = v.iter().map(|v| v * v.transpose()).sum::<Matrix3<f64>>() / v.len() as f64;
+    let e = s.symmetric_eigen();
+    let k = e.eigenvalues.imin();
+    (e.eigenvalues[k], e.eigenvectors.column(k).into_owned())
+}
+
+/// The threshold multiple kept so far: its accelerometer RMS, multiple, statics, parameters
+/// and stage report.
+type BestThreshold = (f64, u32, Vec<Static>, DVector<f64>, StageReport);
+
+/// Fit a hand-held record (module doc): detect the statics at every threshold multiple, fit
+/// the accelerometers at each and keep the best, then fit the gyros.
+pub fn fit(imu: &ImuRecord, site: &Site, opts: &DetectorOptions) -> Result<BatchFit, BatchError> {
+    let n = imu.times_s.len();
+    let dt = if n > 1 {
+        (imu.times_s[n - 1] - imu.times_s[0]) / (n - 1) as f64
+    } else {
+        1.0
+    };
+    let (_, f_rates) = rates_of(imu);
+    let series = VarianceSeries::new(&imu.times_s, &f_rates, opts)?;
+    let min_samples = ((opts.min_static_s / dt).round() as usize).max(2);
+
+    // The initial rest sets the thresholds: it must be as quiet as the record's quietest
+    // windows (its variance no more than the strictest multiple of their tenth percentile)
+    // and static by the strictest threshold throughout.
+    let mut sorted = series.norm.clone();
+    sorted.sort_by(f64::total_cmp);
+    let floor = sorted[sorted.len() / 10];
+    if series.initial > opts.multiple_min as f64 * floor {
+        return Err(BatchError::NoInitialRest {
+            rest_s: opts.initial_rest_s,
+            multiple: opts.multiple_min,
+            first: format!(
+                "their variance is {:.1} times that of the record's quietest windows",
+                series.initial / floor
+            ),
+        });
+    }
+    let rest_end = series
+        .initial_samples
+        .saturating_sub(2 * series.half_window + 1);
+    if let Some((k, &peak)) = series.norm[..rest_end.max(1).min(series.norm.len())]
+        .iter()
+        .enumerate()
+        .max_by(|a, b| a.1.total_cmp(b.1))
+    {
+        if peak >= opts.multiple_min as f64 * series.initial {
+            let t = imu.times_s[k + series.half_window] - imu.times_s[0];
+            return Err(BatchError::NoInitialRest {
+                rest_s: opts.initial_rest_s,
+                multiple: opts.multiple_min,
+                first: format!(
+                    "the rest moves at {t:.2} s, its window variance {:.1} times the rest's",
+                    peak / series.initial
+                ),
+            });
+        }
+    }
+    let mut trials = Vec::new();
+    let mut best: Option<BestThreshold> = None;
+    for multiple in opts.multiple_min..=opts.multiple_max {
+        let threshold = multiple as f64 * series.initial;
+        let statics = detect(&imu.times_s, &series, threshold, min_samples);
+        let mut trial = ThresholdTrial {
+            multiple,
+            threshold,
+            statics: statics.len(),
+            accel_rms_m_s2: None,
+        };
+        if statics.len() >= MIN_STATICS {
+            let samples = static_samples(&f_rates, &statics);
+            // The weight does not move the minimum; the covariance below weighs by the noise.
+            let problem = AccelProblem {
+                samples: &samples,
+                g: site.gravity_m_s2,
+                weight: 1.0,
+                p: DVector::zeros(9),
+            };
+            let (problem, stage) = solve(problem);
+            let rms = accel_rms(&problem.calibration(), &samples, site.gravity_m_s2);
+            trial.accel_rms_m_s2 = Some(rms);
+            if best.as_ref().is_none_or(|b| rms < b.0) {
+                best = Some((rms, multiple, statics, problem.p.clone(), stage));
+            }
+        }
+        trials.push(trial);
+    }
+    let Some((accel_rms_m_s2, threshold_multiple, statics, p_a, mut accel)) = best else {
+        let tried = trials
+            .iter()
+            .map(|t| format!("{}× → {}", t.multiple, t.statics))
+            .collect::<Vec<_>>()
+            .join(", ");
+        return Err(BatchError::TooFewStatics {
+            found: trials.iter().map(|t| t.statics).max().unwrap_or(0),
+            min: opts.multiple_min,
+            max: opts.multiple_max,
+            tried,
+        });
+    };
+    // The first static must be the initial rest.
+    let first = statics[0];
+    let t0 = imu.times_s[0];
+    if first.start_index > series.half_window + 1 || first.end_s - t0 < 0.9 * opts.initial_rest_s {
+        return Err(BatchError::NoInitialRest {
+            rest_s: opts.initial_rest_s,
+            multiple: threshold_multiple,
+            first: format!(
+                "the first static interval is {:.2} s to {:.2} s",
+                first.start_s - t0,
+                first.end_s - t0
+            ),
+        });
+    }
+    let data = Data::new(imu, &first);
+    // The directions as read (the fit of a record turned about one axis leaves that axis's
+    // scale free, so its calibrated directions mean nothing).
+    let raw = HandheldCalibration::default();
+    let (spread, normal) = direction_spread(&static_means(&data, &statics, &raw).v);
+    if spread < MIN_DIRECTION_SPREAD {
+        return Err(BatchError::OneAxis {
+            statics: statics.len(),
+            spread,
+            normal: [normal.x, normal.y, normal.z],
+        });
+    }
+
+    // The accelerometer stage's covariance.
+    let samples = static_samples(&data.f, &statics);
+    let a_problem = AccelProblem {
+        samples: &samples,
+        g: site.gravity_m_s2,
+        weight: 1.0 / data.sigma_f,
+        p: p_a.clone(),
+    };
+    let j_a = a_problem.jacobian().expect("analytic");
+    let r_a = a_problem.residuals().expect("analytic");
+    let dof_a = (samples.len() as f64 - 9.0).max(1.0);
+    accel.chi2_per_dof = r_a.norm_squared() / dof_a;
+    accel.residuals = samples.len();
+    let p_aa = inverse_normal(&j_a) * accel.chi2_per_dof.max(1.0);
+
+    // The gyro stage.
+    let g_problem = GyroProblem {
+        data: &data,
+        statics: &statics,
+        site,
+        p_a: p_a.as_slice(),
+        q: DVector::zeros(13),
+    };
+    let (g_problem, mut gyro) = solve(g_problem);
+    let q = g_problem.q.clone();
+    let mut angles = Vec::new();
+    let r_g = gyro_residuals(
+        &data,
+        &statics,
+        site,
+        p_a.as_slice(),
+        q.as_slice(),
+        Some(&mut angles),
+    );
+    // Each direction residual carries two degrees of freedom (it is nearly tangent).
+    let m_g = 3 * statics.len() + 2 * (statics.len() - 1);
+    let dof_g = (m_g as f64 - 13.0).max(1.0);
+    gyro.chi2_per_dof = r_g.norm_squared() / dof_g;
+    gyro.residuals = m_g;
+    let j_g = g_problem.jacobian().expect("differences");
+    let n_g_inv = inverse_normal(&j_g);
+    let j_ga = gyro_wrt_accel(&data, &statics, site, p_a.as_slice(), q.as_slice());
+    let d = -(&n_g_inv * j_g.transpose() * j_ga);
+    let scale_g = gyro.chi2_per_dof.max(1.0);
+    let p_gg = &n_g_inv * scale_g + &d * &p_aa * d.transpose();
+    let p_ga = &d * &p_aa;
+    let mut covariance = DMatrix::zeros(22, 22);
+    covariance.view_mut((0, 0), (9, 9)).copy_from(&p_aa);
+    covariance.view_mut((9, 9), (13, 13)).copy_from(&p_gg);
+    covariance.view_mut((9, 0), (13, 9)).copy_from(&p_ga);
+    covariance
+        .view_mut((0, 9), (9, 13))
+        .copy_from(&p_ga.transpose());
+
+    let gyro_rms_rad =
+        (angles.iter().map(|a| a * a).sum::<f64>() / angles.len().max(1) as f64).sqrt();
+    let mut value = DVector::zeros(22);
+    value.rows_mut(0, 9).copy_from(&p_a);
+    value.rows_mut(9, 13).copy_from(&q);
+    Ok(BatchFit {
+        calibration: HandheldCalibration::from_params(p_a.as_slice(), q.as_slice()),
+        names: ACCEL_STATES
+            .iter()
+            .chain(GYRO_STATES.iter())
+            .copied()
+            .collect(),
+        value,
+        covariance,
+        statics,
+        threshold_multiple,
+        trials,
+        accel_rms_m_s2,
+        gyro_rms_rad,
+        accel,
+        gyro,
+    })
+}
+
+/// imu_tk's two residuals of any calibration `c` on a record's statics (the batch fit's, or
+/// the filter's): the RMS of `|a| − |g|` (m/s²) and of the direction angle after each motion
+/// (rad), the motions integrated from the initial heading `psi0_rad`; `statics[0]` is the
+/// initial rest.
+pub fn residuals_of(
+    imu: &ImuRecord,
+    statics: &[Static],
+    site: &Site,
+    c: &HandheldCalibration,
+    psi0_rad: f64,
+) -> (f64, f64) {
+    let data = Data::new(imu, &statics[0]);
+    let samples = static_samples(&data.f, statics);
+    let accel = accel_rms(c, &samples, site.gravity_m_s2);
+    let mut p_a = [0.0; 9];
+    for (k, &(i, j)) in LOWER.iter().enumerate() {
+        p_a[k] = c.k_a[(i, j)];
+    }
+    p_a[6..].copy_from_slice(c.b_a.as_slice());
+    let mut q = [0.0; 13];
+    q[..9].copy_from_slice(c.k_g.as_slice());
+    q[9..12].copy_from_slice(c.b_g.as_slice());
+    q[12] = psi0_rad;
+    let mut angles = Vec::new();
+    gyro_residuals(&data, statics, site, &p_a, &q, Some(&mut angles));
+    let gyro = (angles.iter().map(|a| a * a).sum::<f64>() / angles.len().max(1) as f64).sqrt();
+    (accel, gyro)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn levelling_puts_the_specific_force_up() {
+        for (v, psi) in [
+            (Vector3::new(0.0, 0.0, -1.0), 0.3),
+            (Vector3::new(0.6, 0.0, -0.8), -1.0),
+            (Vector3::new(0.1, 0.7, 0.5).normalize(), 2.0),
+        ] {
+            let c = level(&v, psi);
+            // f at rest in NED is (0, 0, −g): in the body, −C_bⁿᵀ e_D.
+            let f_b = c.transpose() * Vector3::new(0.0, 0.0, -1.0);
+            assert!((f_b - v).norm() < 1e-12, "{f_b} vs {v}");
+            assert!((heading(&c) - psi).abs() < 1e-12);
+        }
+    }
+
+    #[test]
+    fn the_accelerometer_jacobian_is_the_residuals_derivative() {
+        let samples: Vec<Vector3<f64>> = (0..12)
+            .map(|k| {
+                let a = k as f64;
+                Vector3::new(a.sin(), (1.3 * a).cos(), (0.7 * a).sin() - 0.5).normalize() * 9.81
+            })
+            .collect();
+        let p = DVector::from_vec(vec![
+            0.01, -0.002, 0.003, -0.01, 0.004, 0.02, 0.05, -0.03, 0.1,
+        ]);
+        let mut problem = AccelProblem {
+            samples: &samples,
+            g: 9.8,
+            weight: 3.0,
+            p: p.clone(),
+        };
+        let j = problem.jacobian().unwrap();
+        for k in 0..9 {
+            let h = 1e-6;
+            let mut pp = p.clone();
+            pp[k] += h;
+            problem.set_params(&pp);
+            let rp = problem.residuals().unwrap();
+            pp[k] -= 2.0 * h;
+            problem.set_params(&pp);
+            let rm = problem.residuals().unwrap();
+            let col = (rp - rm) / (2.0 * h);
+            assert!(
+                (col - j.column(k)).norm() < 1e-6 * j.column(k).norm().max(1.0),
+                "column {k}"
+            );
+        }
+    }
+
+    #[test]
+    fn rk4_turns_a_constant_rate_by_its_angle() {
+        let w = Vector3::new(0.3, -1.2, 2.0);
+        let mut q = Quaternion::identity();
+        for _ in 0..100 {
+            q = rk4_step(&q, &w, &w, 0.01);
+        }
+        let exact = UnitQuaternion::from_scaled_axis(w * 1.0);
+        assert!(UnitQuaternion::new_unchecked(q).angle_to(&exact) < 1e-9);
+    }
+}
+
+#[cfg(test)]
+mod spread_tests {
+    use super::*;
+
+    #[test]
+    fn directions_in_a_plane_have_its_normal() {
+        let v: Vec<Vector3<f64>> = (0..12)
+            .map(|k| {
+                let a = (70.0 * k as f64).to_radians();
+                Vector3::new(0.0, -a.sin(), -a.cos())
+            })
+            .collect();
+        let (spread, normal) = direction_spread(&v);
+        assert!(
+            spread < 1e-12 && normal.x.abs() > 0.999,
+            "{spread} {normal}"
+        );
+    }
+}
