@@ -11,10 +11,8 @@
 
 use slewcal::filter::System;
 use slewcal::handheld::sequence::{random_sequence, SequenceOptions};
-use slewcal::handheld::{fit, DetectorOptions, Site, HANDHELD_TERMS};
-use slewcal::model::dynamics::ProcessNoise;
+use slewcal::handheld::{fit, mems_model, mems_noise, DetectorOptions, Site};
 use slewcal::model::earth::{Earth, Geodetic};
-use slewcal::model::instrument::{term, ErrorModel, NavPrior};
 use slewcal::sim::instrument_noise::InstrumentNoise;
 use slewcal::sim::recorded::ImuFormat;
 use slewcal::sim::sensor::{draw_truth, run_rng, simulate, SimOptions};
@@ -24,23 +22,7 @@ const DEG: f64 = std::f64::consts::PI / 180.0;
 
 fn main() {
     let smoke = std::env::args().any(|a| a == "--test");
-    let scale = |diag: &[usize], n: usize| -> Vec<f64> {
-        (0..n)
-            .map(|k| if diag.contains(&k) { 0.01 } else { DEG })
-            .collect()
-    };
-    let sigmas = [
-        vec![0.5 * DEG; 3],
-        vec![1e-3 * 9.80665; 3],
-        scale(&[0, 4, 8], 9),
-        scale(&[0, 3, 5], 6),
-    ];
-    let terms = HANDHELD_TERMS
-        .iter()
-        .zip(sigmas)
-        .map(|(name, s)| (term(name).unwrap(), s))
-        .collect();
-    let model = ErrorModel::new(NavPrior::THESIS, terms).unwrap();
+    let model = mems_model();
     let site = Geodetic::from_degrees(45.4, 11.9, 20.0);
     let earth = Earth::default();
     let opts = SequenceOptions {
@@ -54,10 +36,7 @@ fn main() {
         earth,
         fixture: Box::new(sequence.fixture(&site, earth, 10.0, 1e-3, 20.0 * DEG / 3600.0)),
         model,
-        noise: ProcessNoise {
-            arw_rad_sqrt_s: 0.3 * DEG / 60.0,
-            vrw_m_s_sqrt_s: 0.1 / 60.0,
-        },
+        noise: mems_noise(),
     };
     let profile = sequence.profile(&site, earth);
     let sim = SimOptions {

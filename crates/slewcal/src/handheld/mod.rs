@@ -22,8 +22,43 @@ pub mod sequence;
 pub use batch::{fit, BatchError, BatchFit, HandheldCalibration, Site};
 pub use detect::{DetectorOptions, Static};
 
+use crate::model::dynamics::ProcessNoise;
 use crate::model::earth::{Earth, Geodetic, SiteGravity};
+use crate::model::instrument::{term, ErrorModel, NavPrior};
 use nalgebra::Vector3;
+
+const DEG: f64 = std::f64::consts::PI / 180.0;
+
+/// A MEMS IMU of the hand-held class, the errors of issue 25's checks as the prior of
+/// [`HANDHELD_TERMS`]: 0.5 °/s gyro and 1 mg accelerometer biases, 1 % scale factors (the
+/// scale matrices' diagonals), 1° misalignments (their other entries).
+pub fn mems_model() -> ErrorModel {
+    let scale = |diag: &[usize], n: usize| -> Vec<f64> {
+        (0..n)
+            .map(|k| if diag.contains(&k) { 0.01 } else { DEG })
+            .collect()
+    };
+    let sigmas = [
+        vec![0.5 * DEG; 3],
+        vec![1e-3 * crate::model::instrument::STANDARD_GRAVITY_M_S2; 3],
+        scale(&[0, 4, 8], 9),
+        scale(&[0, 3, 5], 6),
+    ];
+    let terms = HANDHELD_TERMS
+        .iter()
+        .zip(sigmas)
+        .map(|(name, s)| (term(name).expect("a catalogued term"), s))
+        .collect();
+    ErrorModel::new(NavPrior::THESIS, terms).expect("four distinct blocks")
+}
+
+/// The white noise of [`mems_model`]'s IMU: ARW 0.3 °/√h, VRW 0.1 m/s/√h.
+pub fn mems_noise() -> ProcessNoise {
+    ProcessNoise {
+        arw_rad_sqrt_s: 0.3 * DEG / 60.0,
+        vrw_m_s_sqrt_s: 0.1 / 60.0,
+    }
+}
 
 /// The error terms of a hand-held calibration, in the model's state order.
 pub const HANDHELD_TERMS: [&str; 4] = [

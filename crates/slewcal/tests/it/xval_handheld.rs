@@ -12,48 +12,17 @@ use slewcal::fixture::HandMove;
 use slewcal::handheld::batch::{fit, residuals_of, BatchError, ACCEL_STATES, GYRO_STATES};
 use slewcal::handheld::imu_tk::{format_calib, from_compensation, parse_calib};
 use slewcal::handheld::sequence::{random_sequence, HandheldSequence, SequenceOptions};
-use slewcal::handheld::{DetectorOptions, Site, HANDHELD_TERMS};
+use slewcal::handheld::{mems_model, mems_noise, DetectorOptions, Site};
 use slewcal::maneuver::BodyRotation;
-use slewcal::model::dynamics::ProcessNoise;
 use slewcal::model::earth::{Earth, Geodetic};
-use slewcal::model::instrument::{term, ErrorModel, NavPrior};
 use slewcal::sim::instrument_noise::InstrumentNoise;
 use slewcal::sim::recorded::{ImuFormat, ImuRecord};
 use slewcal::sim::sensor::{draw_truth, run_rng, simulate, SimOptions};
 
 const DEG: f64 = std::f64::consts::PI / 180.0;
 
-/// The MEMS: 0.5 °/s and 1 mg biases, 1 % scale factors, 1° misalignments.
-fn mems_model() -> ErrorModel {
-    let scale = |diag: &[usize], n: usize| -> Vec<f64> {
-        (0..n)
-            .map(|k| if diag.contains(&k) { 0.01 } else { DEG })
-            .collect()
-    };
-    let sigmas = [
-        vec![0.5 * DEG; 3],
-        vec![1e-3 * 9.80665; 3],
-        scale(&[0, 4, 8], 9),
-        scale(&[0, 3, 5], 6),
-    ];
-    let terms = HANDHELD_TERMS
-        .iter()
-        .zip(sigmas)
-        .map(|(name, s)| (term(name).unwrap(), s))
-        .collect();
-    ErrorModel::new(NavPrior::THESIS, terms).unwrap()
-}
-
 fn site() -> Geodetic {
     Geodetic::from_degrees(45.4, 11.9, 20.0)
-}
-
-/// ARW 0.3 °/√h, VRW 0.1 m/s/√h.
-fn mems_noise() -> ProcessNoise {
-    ProcessNoise {
-        arw_rad_sqrt_s: 0.3 * DEG / 60.0,
-        vrw_m_s_sqrt_s: 0.1 / 60.0,
-    }
 }
 
 struct Record {
