@@ -18,7 +18,10 @@
 //! and σ_f the spread of `|f̃|` in the initial rest. (The paper writes the cost with squared
 //! norms, `|g|² − |a|²`; imu_tk's code and this one use the norms, which weighs every sample
 //! alike. The Jacobian is analytic.) The threshold multiple whose fit leaves the least RMS of
-//! `|a| − |g|` is kept ([`super::detect`]).
+//! `|a| − |g|` is kept ([`super::detect`]); each threshold's fit takes the first
+//! `min_static_s` of samples of every static, as imu_tk's takes its first
+//! `interval_n_samples`, so that every static weighs alike; the kept threshold's fit is then
+//! redone on every sample of its statics.
 //!
 //! **Gyro cost** (imu_tk's `MultiPosGyroResidual`, with what imu_tk leaves out): `v_i` is the
 //! unit specific force of static i, the mean of its calibrated accelerometer samples. The gyro
@@ -355,6 +358,14 @@ impl LeastSquaresProblem<f64, Dyn, Dyn> for AccelProblem<'_> {
     }
 }
 
+/// The first `n` samples of every static (imu_tk's `extractIntervalsSamples`).
+fn first_samples(f: &[Vector3<f64>], statics: &[Static], n: usize) -> Vec<Vector3<f64>> {
+    statics
+        .iter()
+        .flat_map(|s| f[s.start_index..=s.end_index].iter().take(n).copied())
+        .collect()
+}
+
 fn static_samples(f: &[Vector3<f64>], statics: &[Static]) -> Vec<Vector3<f64>> {
     statics
         .iter()
@@ -681,7 +692,7 @@ pub fn fit(imu: &ImuRecord, site: &Site, opts: &DetectorOptions) -> Result<Batch
             accel_rms_m_s2: None,
         };
         if statics.len() >= MIN_STATICS {
-            let samples = static_samples(&f_rates, &statics);
+            let samples = first_samples(&f_rates, &statics, min_samples);
             // The weight does not move the minimum; the covariance below weighs by the noise.
             let problem = AccelProblem {
                 samples: &samples,
@@ -698,7 +709,7 @@ pub fn fit(imu: &ImuRecord, site: &Site, opts: &DetectorOptions) -> Result<Batch
         }
         trials.push(trial);
     }
-    let Some((accel_rms_m_s2, threshold_multiple, statics, p_a, mut accel)) = best else {
+    let Some((_, threshold_multiple, statics, p_a, _)) = best else {
         let tried = trials
             .iter()
             .map(|t| format!("{}× → {}", t.multiple, t.statics))
@@ -738,14 +749,17 @@ pub fn fit(imu: &ImuRecord, site: &Site, opts: &DetectorOptions) -> Result<Batch
         });
     }
 
-    // The accelerometer stage's covariance.
+    // The accelerometer stage on every sample of the kept statics, from the trial's fit, and
+    // its covariance.
     let samples = static_samples(&data.f, &statics);
-    let a_problem = AccelProblem {
+    let (a_problem, mut accel) = solve(AccelProblem {
         samples: &samples,
         g: site.gravity_m_s2,
         weight: 1.0 / data.sigma_f,
-        p: p_a.clone(),
-    };
+        p: p_a,
+    });
+    let p_a = a_problem.p.clone();
+    let accel_rms_m_s2 = accel_rms(&a_problem.calibration(), &samples, site.gravity_m_s2);
     let j_a = a_problem.jacobian().expect("analytic");
     let r_a = a_problem.residuals().expect("analytic");
     let dof_a = (samples.len() as f64 - 9.0).max(1.0);
