@@ -187,6 +187,12 @@ pub enum Command {
         /// the scenario's, for the filter's Q (white noise) and the consistency tests.
         #[arg(long, value_name = "ALLAN_JSON")]
         noise: Option<PathBuf>,
+        /// How to estimate: `filter` (strapdown navigation and the Kalman filter on the
+        /// references) or `batch` (a hand-held record, fixture.kind = "handheld": imu_tk's two
+        /// costs by Levenberg–Marquardt, with a Gauss–Newton 1σ; writes imu_tk's .calib files
+        /// too).
+        #[arg(long, value_enum, default_value_t = EstimateMethod::Filter)]
+        method: EstimateMethod,
         /// Output directory for estimate.json.
         #[arg(long, default_value = "slewcal-out")]
         out: PathBuf,
@@ -313,4 +319,13 @@ pub enum Command {
         #[arg(long)]
         json: bool,
     },
+}
+
+/// How `estimate` fits the record.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum EstimateMethod {
+    /// Strapdown navigation and the closed-loop Kalman filter on the references.
+    Filter,
+    /// imu_tk's two costs on a hand-held record, by Levenberg–Marquardt.
+    Batch,
 }

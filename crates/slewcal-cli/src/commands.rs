@@ -91,12 +91,42 @@ pub fn run(cli: Cli) -> Result<(), CliError> {
             imu,
             fixes,
             static_intervals,
+            imu_args,
+            noise,
+            method: crate::args::EstimateMethod::Batch,
+            out,
+            json,
+            ..
+        } => {
+            if fixes.is_some() || static_intervals.is_some() || noise.is_some() {
+                let flag = if fixes.is_some() {
+                    "--fixes"
+                } else if static_intervals.is_some() {
+                    "--static"
+                } else {
+                    "--noise"
+                };
+                return Err(crate::error::bad_arg(
+                    flag,
+                    "(given)",
+                    "no references with --method batch: the fit finds the statics itself and \
+                     reads the noise from the initial rest",
+                ));
+            }
+            crate::estimate_batch_cmd::run(scenario.as_deref(), &imu, &imu_args, &out, json)
+        }
+        Command::Estimate {
+            scenario,
+            imu,
+            fixes,
+            static_intervals,
             passes,
             calibration,
             mission,
             time_offset_s,
             imu_args,
             noise,
+            method: crate::args::EstimateMethod::Filter,
             out,
             json,
         } => crate::estimate_cmd::run(

@@ -15,6 +15,7 @@ mod commands;
 mod compensate_cmd;
 mod design_cmd;
 mod error;
+mod estimate_batch_cmd;
 mod estimate_cmd;
 mod figures;
 mod input;

@@ -1,7 +1,8 @@
 //! The JSON Schemas of the JSON files the library defines, generated from their types with
 //! schemars (`schema_for!`, draft-07) and committed under `docs/schemas/`: `calibration.json`
 //! ([`crate::sim::calibration_file::CalibrationFile`]), `summary.json`
-//! ([`crate::study::Summary`]), `estimate.json` ([`crate::sim::files::EstimateReport`]) and the
+//! ([`crate::study::Summary`]), `estimate.json` ([`crate::sim::files::EstimateReport`]; of a
+//! hand-held batch fit, [`crate::handheld::report::BatchReport`]) and the
 //! Monte Carlo report `montecarlo_<stem>.json` ([`crate::sim::montecarlo::MonteCarloReport`]),
 //! and the JSON a design prints: of a slew ([`crate::study::design::DesignResult`]) and of a
 //! rate table's sequence ([`crate::study::table_design::TableDesignResult`]), and `allan.json`
@@ -23,6 +24,12 @@ pub fn summary_schema() -> serde_json::Value {
 /// The JSON Schema of `estimate.json` ([`crate::sim::files::EstimateReport`]).
 pub fn estimate_schema() -> serde_json::Value {
     schema_of::<crate::sim::files::EstimateReport>()
+}
+
+/// The JSON Schema of `estimate.json` of a hand-held batch fit
+/// ([`crate::handheld::report::BatchReport`]).
+pub fn estimate_batch_schema() -> serde_json::Value {
+    schema_of::<crate::handheld::report::BatchReport>()
 }
 
 /// The JSON Schema of a Monte Carlo report ([`crate::sim::montecarlo::MonteCarloReport`]).
@@ -55,6 +62,7 @@ pub fn all() -> Vec<(&'static str, serde_json::Value)> {
         ),
         ("summary.schema.json", summary_schema()),
         ("estimate.schema.json", estimate_schema()),
+        ("estimate_batch.schema.json", estimate_batch_schema()),
         ("montecarlo.schema.json", montecarlo_schema()),
         ("design.schema.json", design_schema()),
         ("table_design.schema.json", table_design_schema()),

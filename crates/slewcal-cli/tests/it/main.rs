@@ -9,6 +9,7 @@ mod chromium;
 mod cli;
 mod consistency;
 mod examples;
+mod handheld;
 mod imu_formats;
 mod optimized;
 mod output_dir;

@@ -379,6 +379,10 @@ fn every_numeric_key_has_an_upper_bound() {
         "table_design.random_starts",
         "table_design.seed",
         "table_design.polish_sweeps",
+        "handheld.threshold_multiple_min",
+        "handheld.threshold_multiple_max",
+        "handheld.orientations",
+        "handheld.seed",
     ];
     for (full, b) in slewcal::scenario::Scenario::default().numeric_ranges() {
         let (section, key) = full.split_once('.').unwrap();

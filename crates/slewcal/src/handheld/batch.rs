@@ -157,7 +157,7 @@ pub struct Site {
 }
 
 /// One threshold multiple the detector tried.
-#[derive(Debug, Clone, PartialEq, serde::Serialize, schemars::JsonSchema)]
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize, schemars::JsonSchema)]
 pub struct ThresholdTrial {
     pub multiple: u32,
     /// The threshold on the window variance norm ((m/s²)²).
@@ -208,7 +208,7 @@ pub enum BatchError {
 }
 
 /// A stage's end.
-#[derive(Debug, Clone, PartialEq, serde::Serialize, schemars::JsonSchema)]
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize, schemars::JsonSchema)]
 pub struct StageReport {
     /// Whether Levenberg–Marquardt converged (its ftol/xtol/gtol tests).
     pub converged: bool,
@@ -619,6 +619,59 @@ fn inverse_normal(j: &DMatrix<f64>) -> DMatrix<f64> {
         })
 }
 
+/// The statics trimmed to where the gyros have settled: a hand that puts the IMU down lets it
+/// turn on slowly (tenths of a degree per second) for a while, which the accelerometer's
+/// variance cannot see but the motion's integration must include. From each end of a static
+/// the samples whose centred `2h + 1`-sample gyro mean (within the static) is farther than
+/// `max(4 σ_ω/√(2h+1), 3 Ω_E)` from the initial rest's mean are moved to the motions (the
+/// Earth rate's projection changes with the orientation by at most 2 Ω_E). Statics left
+/// shorter than `min_samples` are dropped.
+fn settled(data: &Data, statics: &[Static], h: usize, min_samples: usize) -> Vec<Static> {
+    let rest = &statics[0];
+    let n_rest = rest.samples() as f64;
+    let w0: Vector3<f64> = data.w[rest.start_index..=rest.end_index]
+        .iter()
+        .sum::<Vector3<f64>>()
+        / n_rest;
+    let mut sums = Vec::with_capacity(data.w.len() + 1);
+    let mut acc = Vector3::zeros();
+    sums.push(acc);
+    for w in &data.w {
+        acc += w - w0;
+        sums.push(acc);
+    }
+    let sigma_w = data.sigma_w.max();
+    let limit =
+        (4.0 * sigma_w / ((2 * h + 1) as f64).sqrt()).max(3.0 * crate::model::earth::OMEGA_E_RAD_S);
+    let off = |k: usize, s: &Static| {
+        let (a, b) = (
+            k.saturating_sub(h).max(s.start_index),
+            (k + h).min(s.end_index),
+        );
+        ((sums[b + 1] - sums[a]) / (b + 1 - a) as f64).norm() > limit
+    };
+    statics
+        .iter()
+        .enumerate()
+        .filter_map(|(i, s)| {
+            let (mut a, mut b) = (s.start_index, s.end_index);
+            // The initial rest keeps its start (it has no motion before it).
+            while i > 0 && a < b && off(a, s) {
+                a += 1;
+            }
+            while b > a && off(b, s) {
+                b -= 1;
+            }
+            (b + 1 - a >= min_samples).then(|| Static {
+                start_index: a,
+                end_index: b,
+                start_s: data.times_s[a],
+                end_s: data.times_s[b],
+            })
+        })
+        .collect()
+}
+
 /// The smallest eigenvalue of `mean(v vᵀ)` and its eigenvector.
 fn direction_spread(v: &[Vector3<f64>]) -> (f64, Vector3<f64>) {
     let s = v.iter().map(|v| v * v.transpose()).sum::<Matrix3<f64>>() / v.len() as f64;
@@ -737,6 +790,15 @@ pub fn fit(imu: &ImuRecord, site: &Site, opts: &DetectorOptions) -> Result<Batch
         });
     }
     let data = Data::new(imu, &first);
+    let statics = settled(&data, &statics, series.half_window, min_samples);
+    if statics.len() < MIN_STATICS {
+        return Err(BatchError::TooFewStatics {
+            found: statics.len(),
+            min: threshold_multiple,
+            max: threshold_multiple,
+            tried: "after trimming the statics to where the gyros have settled".into(),
+        });
+    }
     // The directions as read (the fit of a record turned about one axis leaves that axis's
     // scale free, so its calibrated directions mean nothing).
     let raw = HandheldCalibration::default();
@@ -775,7 +837,10 @@ pub fn fit(imu: &ImuRecord, site: &Site, opts: &DetectorOptions) -> Result<Batch
         p_a: p_a.as_slice(),
         q: DVector::zeros(13),
     };
-    let (g_problem, mut gyro) = solve(g_problem);
+    let (mut g_problem, mut gyro) = solve(g_problem);
+    // The heading wrapped to (−π, π] (the costs are periodic in it).
+    let psi = g_problem.q[12];
+    g_problem.q[12] = psi.sin().atan2(psi.cos());
     let q = g_problem.q.clone();
     let mut angles = Vec::new();
     let r_g = gyro_residuals(

@@ -8,7 +8,8 @@
 //!   Levenberg–Marquardt, with a Gauss–Newton covariance, in slewcal's state names;
 //! * [`imu_tk`]: imu_tk's `.calib` files, and the change of frame they need;
 //! * [`sequence`]: random and planned hand-held sequences, as a fixture and a profile for the
-//!   truth simulator and the covariance analysis.
+//!   truth simulator and the covariance analysis;
+//! * [`report`]: the batch fit as `estimate.json` and in the model's full state layout.
 //!
 //! The model fitted is that of a hand-held scenario's default `model.terms`, [`HANDHELD_TERMS`]:
 //! both biases, the gyro's full scale matrix and the accelerometer's lower-triangular one (the
@@ -17,6 +18,7 @@
 pub mod batch;
 pub mod detect;
 pub mod imu_tk;
+pub mod report;
 pub mod sequence;
 
 pub use batch::{fit, BatchError, BatchFit, HandheldCalibration, Site};

@@ -47,7 +47,11 @@ pub trait FixtureKind: Sync {
 }
 
 /// Every fixture kind, one line each.
-pub static FIXTURES: &[&dyn FixtureKind] = &[&CentrifugeKind, &super::rate_table::RateTableKind];
+pub static FIXTURES: &[&dyn FixtureKind] = &[
+    &CentrifugeKind,
+    &super::rate_table::RateTableKind,
+    &super::handheld::HandheldKind,
+];
 
 /// The fixture kind of that name.
 pub fn fixture_kind(name: &str) -> Option<&'static dyn FixtureKind> {

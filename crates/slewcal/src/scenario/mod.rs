@@ -28,6 +28,7 @@
 pub mod calibrations;
 pub mod file;
 pub mod fixture;
+pub mod handheld;
 pub mod key;
 pub mod missions;
 pub mod prior;
@@ -206,6 +207,7 @@ scenario_sections! {
     centrifuge: CentrifugeSection,
     rate_table: rate_table::RateTableSection,
     table_design: rate_table::TableDesignSection,
+    handheld: handheld::HandheldSection,
     noise: NoiseSection,
     prior: PriorSection,
     earth: EarthSection,

@@ -8,6 +8,7 @@
 //! `mod` line here and its section's line in `scenario_sections!`, [`super::Scenario`]).
 
 mod baseball_stitch;
+mod handheld_sequence;
 mod improved_optimal_slew;
 mod optimal_slew;
 mod optimized_slew;
@@ -134,6 +135,7 @@ pub static CALIBRATIONS: &[&dyn CalibrationKind] = &[
     &Replay,
     &StabilizedKind,
     &TableSequence,
+    &handheld_sequence::HandheldSequence,
 ];
 
 /// The calibration kind of that name.

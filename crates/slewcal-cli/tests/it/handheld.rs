@@ -1,0 +1,198 @@
+//! `slewcal estimate --method batch` on a hand-held record (issue 25): the example scenario
+//! simulated by the truth simulator, fitted, and judged against the injected errors of
+//! `truth.json`; imu_tk's `.calib` files read back with the library's reader; and the
+//! records and arguments it refuses (exit 2, with the reason).
+
+use assert_cmd::Command;
+use serde_json::Value;
+use std::fs;
+use std::path::{Path, PathBuf};
+
+fn slewcal() -> Command {
+    Command::cargo_bin("slewcal").unwrap()
+}
+
+fn example() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../../examples/handheld.toml")
+}
+
+fn simulate(scenario: &Path, dir: &Path, seed: u64) -> PathBuf {
+    let sim = dir.join("sim");
+    let out = slewcal()
+        .arg("simulate")
+        .arg(scenario)
+        .args([
+            "--calibration",
+            "handheld_sequence",
+            "--seed",
+            &seed.to_string(),
+            "--out",
+        ])
+        .arg(&sim)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    sim
+}
+
+#[test]
+fn a_hand_held_record_is_fitted_within_3_sigma_and_written_in_every_format() {
+    let dir = tempfile::tempdir().unwrap();
+    let sim = simulate(&example(), dir.path(), 1);
+    let est = dir.path().join("est");
+    let out = slewcal()
+        .arg("estimate")
+        .arg(example())
+        .arg("--imu")
+        .arg(sim.join("imu.csv"))
+        .args(["--method", "batch", "--out"])
+        .arg(&est)
+        .output()
+        .unwrap();
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        out.status.success(),
+        "{}\n{stdout}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(stdout.contains("statics: 36 found"), "{stdout}");
+    let report: Value =
+        serde_json::from_str(&fs::read_to_string(est.join("estimate.json")).unwrap()).unwrap();
+    assert_eq!(report["method"], "batch");
+    assert_eq!(report["statics"].as_array().unwrap().len(), 36);
+    assert_eq!(report["consistent"], true);
+    let truth: Value =
+        serde_json::from_str(&fs::read_to_string(sim.join("truth.json")).unwrap()).unwrap();
+    let injected = truth["instrument_errors"].as_array().unwrap();
+    let states = report["states"].as_array().unwrap();
+    assert_eq!(states.len(), 21);
+    for s in states {
+        let name = s["name"].as_str().unwrap();
+        let t = injected
+            .iter()
+            .find(|e| e["name"] == name)
+            .unwrap_or_else(|| panic!("{name} not in truth.json"))["value"]
+            .as_f64()
+            .unwrap();
+        let z = (s["estimate"].as_f64().unwrap() - t) / s["sigma"].as_f64().unwrap();
+        assert!(z.abs() < 3.0, "{name}: {z:.2}σ from the truth");
+    }
+    // calibration.json carries the fit; imu_tk's files read back as imu_tk's load reads them.
+    let cal: Value =
+        serde_json::from_str(&fs::read_to_string(est.join("calibration.json")).unwrap()).unwrap();
+    assert_eq!(cal["calibration"], "handheld_batch");
+    for name in ["imu_tk_acc.calib", "imu_tk_gyro.calib"] {
+        let t =
+            slewcal::handheld::imu_tk::parse_calib(&fs::read_to_string(est.join(name)).unwrap())
+                .unwrap();
+        for i in 0..3 {
+            assert_eq!(t.misalignment[(i, i)], 1.0, "{name}");
+        }
+    }
+    let acc = slewcal::handheld::imu_tk::parse_calib(
+        &fs::read_to_string(est.join("imu_tk_acc.calib")).unwrap(),
+    )
+    .unwrap();
+    assert_eq!(acc.misalignment[(1, 0)], 0.0);
+    assert!(est.join("imu.yaml").exists());
+}
+
+#[test]
+fn records_and_arguments_the_batch_fit_cannot_take_exit_2_with_the_reason() {
+    let dir = tempfile::tempdir().unwrap();
+    let text = fs::read_to_string(example()).unwrap();
+    // Eight orientations: fewer than the nine statics the fit needs.
+    let few = dir.path().join("few.toml");
+    fs::write(&few, format!("{text}\n[handheld]\norientations = 8\n")).unwrap();
+    let sim = simulate(&few, dir.path(), 2);
+    let run = |scenario: &Path, extra: &[&str]| {
+        let out = slewcal()
+            .arg("estimate")
+            .arg(scenario)
+            .arg("--imu")
+            .arg(sim.join("imu.csv"))
+            .args(["--method", "batch", "--out"])
+            .arg(dir.path().join("est"))
+            .args(extra)
+            .output()
+            .unwrap();
+        (
+            out.status.code(),
+            String::from_utf8_lossy(&out.stderr).into_owned(),
+        )
+    };
+    let (code, err) = run(&few, &[]);
+    assert_eq!(code, Some(2), "{err}");
+    assert!(
+        err.contains("8 static intervals found") && err.contains("at least 9 statics"),
+        "{err}"
+    );
+    // The batch fit is for hand-held scenarios.
+    let centrifuge = dir.path().join("centrifuge.toml");
+    fs::write(&centrifuge, "[study]\ncalibrations = [\"six_position\"]\n").unwrap();
+    let (code, err) = run(&centrifuge, &[]);
+    assert_eq!(code, Some(2), "{err}");
+    assert!(
+        err.contains("--method") && err.contains("fixture.kind = \"handheld\""),
+        "{err}"
+    );
+    // It takes no references.
+    let (code, err) = run(&few, &["--static", "x.csv"]);
+    assert_eq!(code, Some(2), "{err}");
+    assert!(err.contains("--static"), "{err}");
+}
+
+/// An IMU with an accelerometer K2 of 1e-3 s²/m (0.1 m/s² at 1 g), which the hand-held
+/// model lacks: the residuals are far above the record's noise, so the
+/// fit is written and flagged, exit 3.
+#[test]
+fn a_fit_the_record_s_noise_does_not_explain_is_written_and_flagged() {
+    let dir = tempfile::tempdir().unwrap();
+    let text = fs::read_to_string(example()).unwrap().replace(
+        "terms = [\"gyro_bias\", \"accel_bias\", \"gyro_scale_matrix\", \"accel_scale_matrix\"]",
+        "terms = [\"gyro_bias\", \"accel_bias\", \"gyro_scale_matrix\", \"accel_scale_matrix\", \"accel_quadratic\"]",
+    );
+    let k2 = dir.path().join("k2.toml");
+    fs::write(
+        &k2,
+        text.replace("[prior]\n", "[prior]\naccel_quadratic_s2_m = 1e-3\n"),
+    )
+    .unwrap();
+    let sim = simulate(&k2, dir.path(), 3);
+    let est = dir.path().join("est");
+    let out = slewcal()
+        .arg("estimate")
+        .arg(&k2)
+        .arg("--imu")
+        .arg(sim.join("imu.csv"))
+        .args(["--method", "batch", "--out"])
+        .arg(&est)
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(3), "{err}");
+    // K2 at 1 g looks much like scale factors to the magnitude cost; the directions it bends
+    // show in the gyro cost.
+    assert!(err.contains("stage: χ²/dof"), "{err}");
+    let report: Value =
+        serde_json::from_str(&fs::read_to_string(est.join("estimate.json")).unwrap()).unwrap();
+    assert_eq!(report["consistent"], false);
+    let chi2 = |stage: &str| report[stage]["chi2_per_dof"].as_f64().unwrap();
+    assert!(chi2("accel").max(chi2("gyro")) > 2.0);
+    // calibration.json keeps K2 at its prior: the fit told nothing of it.
+    let cal: Value =
+        serde_json::from_str(&fs::read_to_string(est.join("calibration.json")).unwrap()).unwrap();
+    let k2_state = cal["states"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|s| s["name"] == "accel_quadratic_x")
+        .unwrap()
+        .clone();
+    assert_eq!(k2_state["value"], 0.0);
+    assert!((k2_state["sigma"].as_f64().unwrap() - 1e-3).abs() < 1e-12);
+}
