@@ -196,3 +196,64 @@ fn a_fit_the_record_s_noise_does_not_explain_is_written_and_flagged() {
     assert_eq!(k2_state["value"], 0.0);
     assert!((k2_state["sigma"].as_f64().unwrap() - 1e-3).abs() < 1e-12);
 }
+
+/// `slewcal study` of the planned sequence runs the filter's covariance analysis (ZUPTs in the
+/// statics, gyro-propagated attitude between them, the wide heading prior). The filter uses
+/// every reading the batch fit uses and the full specific-force vector besides, so its 1σ is
+/// at most the batch fit's on the record of the same plan, state by state — except the gyro
+/// biases: the batch fit reads them directly from each static's mean rate (the IMU does not
+/// turn relative to the Earth there), a zero-rate constraint the filter's ZUPTs do not make.
+#[test]
+fn the_study_of_the_plan_bounds_the_batch_fit_of_its_record() {
+    let dir = tempfile::tempdir().unwrap();
+    let sim = simulate(&example(), dir.path(), 1);
+    let est = dir.path().join("est");
+    let out = slewcal()
+        .arg("estimate")
+        .arg(example())
+        .arg("--imu")
+        .arg(sim.join("imu.csv"))
+        .args(["--method", "batch", "--out"])
+        .arg(&est)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let study = dir.path().join("study");
+    let out = slewcal()
+        .arg("study")
+        .arg(example())
+        .arg("--out")
+        .arg(&study)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let summary: Value =
+        serde_json::from_str(&fs::read_to_string(study.join("summary.json")).unwrap()).unwrap();
+    let filter = &summary["calibrations"][0]["final_sigma"];
+    let report: Value =
+        serde_json::from_str(&fs::read_to_string(est.join("estimate.json")).unwrap()).unwrap();
+    let mut compared = 0;
+    for s in report["states"].as_array().unwrap() {
+        let name = s["name"].as_str().unwrap();
+        let (batch, cov) = (s["sigma"].as_f64().unwrap(), filter[name].as_f64().unwrap());
+        if name.starts_with("gyro_bias") {
+            // Both read the bias to about the white noise over the statics.
+            assert!(
+                cov / batch < 1.5 && batch / cov < 1.5,
+                "{name}: filter {cov:.3e}, batch {batch:.3e}"
+            );
+            continue;
+        }
+        assert!(cov <= batch, "{name}: filter {cov:.3e} > batch {batch:.3e}");
+        compared += 1;
+    }
+    assert_eq!(compared, 18);
+}
