@@ -14,6 +14,7 @@ use slewcal::handheld::imu_tk::{
     format_calib, from_compensation, IMU_TK_ACC_CALIB, IMU_TK_GYRO_CALIB,
 };
 use slewcal::handheld::report::{full_layout, BatchReport, MAX_CHI2_PER_DOF};
+use slewcal::handheld::suggest::suggest;
 use slewcal::handheld::{fit, Site};
 use slewcal::sim::calibration_file::{CalibrationFile, CALIBRATION_JSON};
 use slewcal::sim::estimate::EstimateError;
@@ -55,6 +56,11 @@ pub fn run(
             &format!("{e}; set model.terms = [\"gyro_bias\", \"accel_bias\", \"gyro_scale_matrix\", \"accel_scale_matrix\"]"),
         )
     })?;
+    let batch_site = Site::of(&scenario.earth(), &site);
+    let names = system.model.layout().state_names();
+    let prior = system.model.prior_sigma();
+    let prior_of = |n: &str| names.iter().position(|m| m == n).map(|i| prior[i]);
+    let suggestion = suggest(&fitted, &batch_site, &prior_of);
     let report = BatchReport::new(
         &fitted,
         &system.model,
@@ -64,6 +70,7 @@ pub fn run(
         data.imu.format,
         data.imu.times_s.len(),
         scenario.site_gravity(),
+        suggestion,
     );
     let file = write_json_report(out, ESTIMATE_JSON, &report, json)?;
     let calibration = CalibrationFile::new(
@@ -114,6 +121,7 @@ pub fn run(
          imu_tk's residuals: accelerometer |a| − |g| {:.3e} m/s² RMS, gyro {:.3e} rad RMS after each motion\n\
          stages: accelerometer χ²/dof {:.2} ({}), gyro χ²/dof {:.2} ({})\n\n{}\n\
          initial heading {:+.3} rad ± {:.3} (a nuisance of the gyro fit)\n\
+         {}\
          wrote {}, {}, {KALIBR_IMU_YAML}, {IMU_TK_ACC_CALIB} and {IMU_TK_GYRO_CALIB} (imu_tk's frame B = R P, R rows [{:+.6} {:+.6} {:+.6}; {:+.6} {:+.6} {:+.6}; {:+.6} {:+.6} {:+.6}])\n",
         imu.display(),
         read_report.file_format,
@@ -131,11 +139,42 @@ pub fn run(
         table,
         report.initial_heading_rad,
         report.initial_heading_sigma_rad,
+        suggestion_text(&report),
         file.display(),
         cal_path.display(),
         r[(0, 0)], r[(0, 1)], r[(0, 2)], r[(1, 0)], r[(1, 1)], r[(1, 2)], r[(2, 0)], r[(2, 1)], r[(2, 2)],
     ));
     verdict.and(printed)
+}
+
+/// The worst-observed states and the orientation to add, as a person reads them.
+fn suggestion_text(report: &BatchReport) -> String {
+    let Some(s) = &report.suggestion else {
+        return "no suggestion: the fit's covariance is singular\n".into();
+    };
+    let worst: Vec<String> = s
+        .worst
+        .iter()
+        .map(|w| {
+            format!(
+                "{} (1σ {:.3e}, {:.0} % of its prior)",
+                w.name,
+                w.sigma,
+                100.0 * w.fraction_of_prior
+            )
+        })
+        .collect();
+    let after: Vec<String> = s
+        .worst
+        .iter()
+        .map(|w| format!("{:.3e}", w.sigma_with_suggestion))
+        .collect();
+    format!(
+        "worst observed: {}\nadd an orientation: {} (their 1σ would become {})\n",
+        worst.join(", "),
+        s.suggested.orientation,
+        after.join(", ")
+    )
 }
 
 /// Exit 3 (written, flagged) when a stage did not converge or its residuals are more than the

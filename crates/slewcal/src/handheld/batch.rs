@@ -114,7 +114,7 @@ impl Default for HandheldCalibration {
     }
 }
 
-const LOWER: [(usize, usize); 6] = [(0, 0), (1, 0), (2, 0), (1, 1), (2, 1), (2, 2)];
+pub(super) const LOWER: [(usize, usize); 6] = [(0, 0), (1, 0), (2, 0), (1, 1), (2, 1), (2, 2)];
 
 impl HandheldCalibration {
     /// From the accelerometer stage's 9 and the gyro stage's first 12 parameters.
@@ -241,11 +241,24 @@ pub struct BatchFit {
     pub gyro_rms_rad: f64,
     pub accel: StageReport,
     pub gyro: StageReport,
+    /// The noise read from the initial rest: per-axis 1σ of a gyro sample (rad/s), 1σ of
+    /// `|f̃|` of a sample (m/s²), and the sample interval (s).
+    pub sigma_gyro_rad_s: [f64; 3],
+    pub sigma_accel_m_s2: f64,
+    pub dt_s: f64,
+    /// Each static's up direction in the calibrated body frame.
+    pub static_up: Vec<(Static, Vector3<f64>)>,
 }
 
 impl BatchFit {
     pub fn converged(&self) -> bool {
         self.accel.converged && self.gyro.converged
+    }
+
+    /// The unit specific force of a static in the calibrated body frame (its up direction),
+    /// or `None` for a static outside the fit's record.
+    pub fn up_in_body(&self, s: &Static) -> Option<Vector3<f64>> {
+        self.static_up.iter().find(|(t, _)| t == s).map(|(_, v)| *v)
     }
 
     /// The 1σ of every parameter.
@@ -257,15 +270,15 @@ impl BatchFit {
 /// The record's readings as rates, with the noise read from its initial rest: the samples of
 /// the first static interval (which ends before the first motion begins, where the first
 /// `initial_rest_s` of the record may already hold its start).
-struct Data {
-    times_s: Vec<f64>,
-    w: Vec<Vector3<f64>>,
-    f: Vec<Vector3<f64>>,
-    dt: f64,
-    /// Per-axis 1σ of a gyro sample (rad/s), and its mean square over the axes.
-    sigma_w: Vector3<f64>,
+pub(super) struct Data {
+    pub(super) times_s: Vec<f64>,
+    pub(super) w: Vec<Vector3<f64>>,
+    pub(super) f: Vec<Vector3<f64>>,
+    pub(super) dt: f64,
+    /// Per-axis 1σ of a gyro sample (rad/s).
+    pub(super) sigma_w: Vector3<f64>,
     /// 1σ of `|f̃|` of a sample (m/s²).
-    sigma_f: f64,
+    pub(super) sigma_f: f64,
 }
 
 impl Data {
@@ -301,11 +314,11 @@ impl Data {
 // ---------------------------------------------------------------------------------------------
 // The accelerometer stage.
 
-struct AccelProblem<'a> {
-    samples: &'a [Vector3<f64>],
-    g: f64,
-    weight: f64,
-    p: DVector<f64>,
+pub(super) struct AccelProblem<'a> {
+    pub(super) samples: &'a [Vector3<f64>],
+    pub(super) g: f64,
+    pub(super) weight: f64,
+    pub(super) p: DVector<f64>,
 }
 
 impl AccelProblem<'_> {
@@ -464,7 +477,7 @@ fn static_means(data: &Data, statics: &[Static], c: &HandheldCalibration) -> Sta
 
 /// The gyro residuals (module doc) for gyro parameters `q` (13) and accelerometer parameters
 /// `p_a` (9); with `angles`, also the angle of each motion's direction residual.
-fn gyro_residuals(
+pub(super) fn gyro_residuals(
     data: &Data,
     statics: &[Static],
     site: &Site,
@@ -528,7 +541,7 @@ fn gyro_residuals(
 }
 
 /// Central-difference steps of the gyro parameters: scale matrix, bias (rad/s), heading (rad).
-fn gyro_step(k: usize) -> f64 {
+pub(super) fn gyro_step(k: usize) -> f64 {
     match k {
         0..=8 => 1e-6,
         9..=11 => 1e-7,
@@ -537,7 +550,7 @@ fn gyro_step(k: usize) -> f64 {
 }
 
 /// The central-difference step of the accelerometer parameters (scale matrix; bias, m/s²).
-const ACCEL_STEP: f64 = 1e-6;
+pub(super) const ACCEL_STEP: f64 = 1e-6;
 
 struct GyroProblem<'a> {
     data: &'a Data,
@@ -871,6 +884,12 @@ pub fn fit(imu: &ImuRecord, site: &Site, opts: &DetectorOptions) -> Result<Batch
         .view_mut((0, 9), (9, 13))
         .copy_from(&p_ga.transpose());
 
+    let final_cal = HandheldCalibration::from_params(p_a.as_slice(), q.as_slice());
+    let static_up = statics
+        .iter()
+        .copied()
+        .zip(static_means(&data, &statics, &final_cal).v)
+        .collect();
     let gyro_rms_rad =
         (angles.iter().map(|a| a * a).sum::<f64>() / angles.len().max(1) as f64).sqrt();
     let mut value = DVector::zeros(22);
@@ -892,6 +911,10 @@ pub fn fit(imu: &ImuRecord, site: &Site, opts: &DetectorOptions) -> Result<Batch
         gyro_rms_rad,
         accel,
         gyro,
+        sigma_gyro_rad_s: [data.sigma_w.x, data.sigma_w.y, data.sigma_w.z],
+        sigma_accel_m_s2: data.sigma_f,
+        dt_s: data.dt,
+        static_up,
     })
 }
 

@@ -9,7 +9,8 @@
 //! * [`imu_tk`]: imu_tk's `.calib` files, and the change of frame they need;
 //! * [`sequence`]: random and planned hand-held sequences, as a fixture and a profile for the
 //!   truth simulator and the covariance analysis;
-//! * [`report`]: the batch fit as `estimate.json` and in the model's full state layout.
+//! * [`report`]: the batch fit as `estimate.json` and in the model's full state layout;
+//! * [`suggest`]: the worst-observed states of a fitted record and the orientation to add.
 //!
 //! The model fitted is that of a hand-held scenario's default `model.terms`, [`HANDHELD_TERMS`]:
 //! both biases, the gyro's full scale matrix and the accelerometer's lower-triangular one (the
@@ -20,6 +21,7 @@ pub mod detect;
 pub mod imu_tk;
 pub mod report;
 pub mod sequence;
+pub mod suggest;
 
 pub use batch::{fit, BatchError, BatchFit, HandheldCalibration, Site};
 pub use detect::{DetectorOptions, Static};

@@ -5,6 +5,7 @@
 
 use super::batch::{BatchFit, StageReport, ThresholdTrial, INITIAL_HEADING};
 use super::detect::{DetectorOptions, Static};
+use super::suggest::Suggestion;
 use crate::model::earth::SiteGravity;
 use crate::model::instrument::ErrorModel;
 use crate::sim::recorded::ImuFormat;
@@ -76,6 +77,9 @@ pub struct BatchReport {
     pub gyro_rms_rad: f64,
     pub accel: StageReport,
     pub gyro: StageReport,
+    /// The worst-observed states and the orientation to add ([`super::suggest`]); `None` when
+    /// the fit's covariance cannot be inverted.
+    pub suggestion: Option<Suggestion>,
     /// Both stages converged.
     pub converged: bool,
     /// Converged, and each stage's χ²/dof at most [`MAX_CHI2_PER_DOF`].
@@ -94,6 +98,7 @@ impl BatchReport {
         imu_format: ImuFormat,
         samples: usize,
         gravity: SiteGravity,
+        suggestion: Option<Suggestion>,
     ) -> Self {
         let layout = model.layout();
         let names = layout.state_names();
@@ -139,6 +144,7 @@ impl BatchReport {
             gyro_rms_rad: fit.gyro_rms_rad,
             accel: fit.accel.clone(),
             gyro: fit.gyro.clone(),
+            suggestion,
             converged,
             consistent: converged
                 && fit.accel.chi2_per_dof <= MAX_CHI2_PER_DOF

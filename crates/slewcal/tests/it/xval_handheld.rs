@@ -333,3 +333,92 @@ fn xval_imu_tk_calib_layout_reads_back() {
         assert_eq!(parse_calib(&text).unwrap(), triad);
     }
 }
+
+/// A record turned about the body z and x axes only (after one quarter turn about y) leaves
+/// the gyro's y-input column (`gyro_scale_matrix_{x,y,z}y`) unobserved: those are the worst
+/// states; the suggested orientation is reached by a turn with a body-y component, and
+/// appending that turn to the record and fitting again brings their 1σ to what the suggestion
+/// predicted, within a factor of 2.
+#[test]
+fn xval_handheld_suggestion_adds_what_the_record_lacks() {
+    use slewcal::handheld::suggest::{suggest, CANDIDATE_RATE_DEG_S};
+    let rot = |axis: Vector3<f64>, rad: f64, start_s: f64, duration_s: f64| BodyRotation {
+        axis_p: Unit::new_normalize(axis),
+        angle_rad: rad,
+        start_s,
+        duration_s,
+    };
+    let build = |extra: Option<(Vector3<f64>, f64)>| {
+        let mut t = 55.0;
+        let mut rotations = vec![rot(Vector3::y(), 90.0 * DEG, t, 1.5)];
+        t += 4.5;
+        for k in 0..14 {
+            let (axis, deg) = if k % 3 == 2 {
+                (Vector3::x(), if k % 2 == 0 { 25.0 } else { -25.0 })
+            } else {
+                (Vector3::z(), 50.0)
+            };
+            rotations.push(rot(axis, deg * DEG, t, 1.5));
+            t += 4.5;
+        }
+        if let Some((axis, angle)) = extra {
+            let d = angle.to_degrees() / CANDIDATE_RATE_DEG_S;
+            rotations.push(rot(axis, angle, t, d));
+            t += d + 3.0;
+        }
+        let moves = rotations
+            .iter()
+            .map(|r| HandMove {
+                start_s: r.start_s,
+                duration_s: r.duration_s,
+                from_m: Vector3::zeros(),
+                to_m: Vector3::zeros(),
+            })
+            .collect();
+        HandheldSequence {
+            c0_p_to_site: Matrix3::identity(),
+            rotations,
+            moves,
+            duration_s: t,
+            smoothing_s: 0.02,
+        }
+    };
+    let r = record_of(build(None), 11, 100.0);
+    let f = fit(&r.imu, &batch_site(), &DetectorOptions::default()).unwrap();
+    let model = mems_model();
+    let names = model.layout().state_names();
+    let prior = model.prior_sigma();
+    let prior_of = |n: &str| names.iter().position(|m| m == n).map(|i| prior[i]);
+    let s = suggest(&f, &batch_site(), &prior_of).unwrap();
+    for w in &s.worst {
+        assert!(
+            w.name.starts_with("gyro_scale_matrix_") && w.name.ends_with('y'),
+            "{:?}",
+            s.worst
+        );
+        assert!(w.fraction_of_prior > 0.5, "{w:?}");
+    }
+    // The turn from the last static to the suggestion, as the suggestion makes it.
+    let up_last = f.up_in_body(f.statics.last().unwrap()).unwrap();
+    let up = Vector3::from(s.suggested.up_in_body);
+    let cross = up.cross(&up_last);
+    let (axis, angle) = (cross.normalize(), cross.norm().atan2(up_last.dot(&up)));
+    assert!(axis.y.abs() > 0.3, "{:?}: turn about {axis}", s.suggested);
+    let r2 = record_of(build(Some((axis, angle))), 11, 100.0);
+    let f2 = fit(&r2.imu, &batch_site(), &DetectorOptions::default()).unwrap();
+    assert_eq!(f2.statics.len(), f.statics.len() + 1);
+    let sigma2 = f2.sigma();
+    for w in &s.worst {
+        let k = f2.names.iter().position(|n| *n == w.name).unwrap();
+        let after = sigma2[k];
+        assert!(
+            after < 0.1 * w.sigma
+                && after / w.sigma_with_suggestion < 2.0
+                && w.sigma_with_suggestion / after < 2.0,
+            "{}: σ before {:.3e}, predicted {:.3e}, after {after:.3e}",
+            w.name,
+            w.sigma,
+            w.sigma_with_suggestion
+        );
+    }
+}

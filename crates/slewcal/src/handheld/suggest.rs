@@ -1,0 +1,314 @@
+//! What a hand-held record leaves worst observed, and which orientation to add (issue 25,
+//! item 3): the greedy measure of the designers ([`crate::design`]) over candidate
+//! orientations, in the information form of the batch fit.
+//!
+//! * **Worst observed**: the states whose 1σ keeps the largest fraction of its prior 1σ.
+//! * **A candidate** is one more static with gravity along a body direction: the six axes, the
+//!   twelve directions halfway between two axes (an axis down, turned 45° about a third), the
+//!   eight corners. Its information is that of the residuals it would add to the batch fit,
+//!   on a noise-free synthetic piece of record made with the fitted calibration: a static of
+//!   the record's median length at the candidate (its accelerometer magnitude residuals and its
+//!   mean-rate residual), reached from the record's last static by the shortest rotation at
+//!   100 °/s (its direction residual). Their Jacobians (the accelerometer's analytic, the
+//!   gyro's by central differences, both with the fit's own weights, the record's noise) give
+//!   `ΔI = Jᵀ J`, and the 1σ after it `P' = (P⁻¹ + ΔI)⁻¹` with P the fit's covariance.
+//! * **The measure**: the sum over the three worst states of `log(σ'/σ)`; the candidate with
+//!   the most negative sum is suggested. (The Earth rate is left out of the synthetic piece:
+//!   it changes the information by parts in 10⁴.)
+
+use super::batch::{gyro_residuals, gyro_step, AccelProblem, BatchFit, Data, Site, ACCEL_STEP};
+use super::detect::Static;
+use levenberg_marquardt::LeastSquaresProblem;
+use nalgebra::{DMatrix, DVector, Rotation3, Unit, Vector3};
+
+/// The rate of the synthetic rotation to a candidate (°/s).
+pub const CANDIDATE_RATE_DEG_S: f64 = 100.0;
+
+/// How many worst states the measure sums over.
+pub const WORST: usize = 3;
+
+/// A state of the fit and how much of its prior is left.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize, schemars::JsonSchema)]
+pub struct WorstState {
+    pub name: String,
+    pub sigma: f64,
+    pub prior_sigma: f64,
+    /// σ / prior σ.
+    pub fraction_of_prior: f64,
+    /// The 1σ with the suggested orientation added.
+    pub sigma_with_suggestion: f64,
+}
+
+/// A candidate orientation and its measure.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize, schemars::JsonSchema)]
+pub struct Candidate {
+    /// How to put the IMU down, e.g. "+z down, turned 45° about x toward +y down".
+    pub orientation: String,
+    /// The unit specific force in the body (the up direction), which the candidate gives.
+    pub up_in_body: [f64; 3],
+    /// `Σ log(σ'/σ)` over the worst states (more negative is better).
+    pub measure: f64,
+}
+
+/// The judgement of a record.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize, schemars::JsonSchema)]
+pub struct Suggestion {
+    /// The worst-observed states, worst first.
+    pub worst: Vec<WorstState>,
+    /// The orientation to add.
+    pub suggested: Candidate,
+    /// Every candidate, best first.
+    pub candidates: Vec<Candidate>,
+}
+
+const AXES: [&str; 3] = ["x", "y", "z"];
+
+fn axis_name(k: usize, sign: f64) -> String {
+    format!("{}{}", if sign > 0.0 { "+" } else { "-" }, AXES[k])
+}
+
+/// The 26 candidates: (name, the down direction in the body).
+pub fn candidates() -> Vec<(String, Vector3<f64>)> {
+    let mut out = Vec::new();
+    for k in 0..3 {
+        for sign in [1.0, -1.0] {
+            let mut d = Vector3::zeros();
+            d[k] = sign;
+            out.push((format!("{} down", axis_name(k, sign)), d));
+        }
+    }
+    for a in 0..3 {
+        for b in a + 1..3 {
+            let c = 3 - a - b;
+            for sa in [1.0, -1.0] {
+                for sb in [1.0, -1.0] {
+                    let mut d = Vector3::zeros();
+                    d[a] = sa;
+                    d[b] = sb;
+                    out.push((
+                        format!(
+                            "{} down, turned 45° about {} toward {} down",
+                            axis_name(a, sa),
+                            AXES[c],
+                            axis_name(b, sb)
+                        ),
+                        d.normalize(),
+                    ));
+                }
+            }
+        }
+    }
+    for sx in [1.0, -1.0] {
+        for sy in [1.0, -1.0] {
+            for sz in [1.0, -1.0] {
+                out.push((
+                    format!(
+                        "a corner down: {}, {} and {} equally down",
+                        axis_name(0, sx),
+                        axis_name(1, sy),
+                        axis_name(2, sz)
+                    ),
+                    Vector3::new(sx, sy, sz).normalize(),
+                ));
+            }
+        }
+    }
+    out
+}
+
+/// The synthetic piece of record for a candidate (module doc): static at `up_a`, the shortest
+/// rotation at [`CANDIDATE_RATE_DEG_S`], static at `up_b`, read through the fit's calibration.
+fn synthetic(
+    fit: &BatchFit,
+    site: &Site,
+    up_a: &Vector3<f64>,
+    up_b: &Vector3<f64>,
+    n: usize,
+) -> (Data, Vec<Static>) {
+    let dt = fit.dt_s;
+    let c = &fit.calibration;
+    let cross = up_b.cross(up_a);
+    let angle = cross.norm().atan2(up_a.dot(up_b));
+    let axis = if cross.norm() > 1e-9 {
+        Unit::new_normalize(cross)
+    } else {
+        // Opposite (or equal) directions: any axis normal to them.
+        let t = if up_a.x.abs() < 0.9 {
+            Vector3::x()
+        } else {
+            Vector3::y()
+        };
+        Unit::new_normalize(up_a.cross(&t))
+    };
+    let rate = CANDIDATE_RATE_DEG_S.to_radians();
+    let m = ((angle / rate / dt).ceil() as usize).max(2);
+    let omega = angle / (m as f64 * dt);
+    let g = site.gravity_m_s2;
+    let k_g = nalgebra::Matrix3::identity() + c.k_g;
+    let k_a = nalgebra::Matrix3::identity() + c.k_a;
+    let total = 2 * n + m;
+    let (mut times, mut w, mut f) = (Vec::new(), Vec::new(), Vec::new());
+    for k in 0..total {
+        let turned = (k.saturating_sub(n - 1)).min(m) as f64 * dt * omega;
+        let moving = k >= n && k < n + m;
+        let w_body = if moving {
+            axis.into_inner() * omega
+        } else {
+            Vector3::zeros()
+        };
+        let f_body = Rotation3::from_axis_angle(&axis, turned).transpose() * up_a * g;
+        times.push(k as f64 * dt);
+        w.push(k_g * w_body + c.b_g);
+        f.push(k_a * f_body + c.b_a);
+    }
+    let sigma_w = Vector3::from(fit.sigma_gyro_rad_s);
+    let data = Data {
+        times_s: times.clone(),
+        w,
+        f,
+        dt,
+        sigma_w,
+        sigma_f: fit.sigma_accel_m_s2,
+    };
+    let statics = vec![
+        Static {
+            start_index: 0,
+            end_index: n - 1,
+            start_s: times[0],
+            end_s: times[n - 1],
+        },
+        Static {
+            start_index: n + m,
+            end_index: total - 1,
+            start_s: times[n + m],
+            end_s: times[total - 1],
+        },
+    ];
+    (data, statics)
+}
+
+/// The information `ΔI` (22 × 22, the fit's parameter order) a candidate adds.
+fn information(
+    fit: &BatchFit,
+    site: &Site,
+    up_last: &Vector3<f64>,
+    up: &Vector3<f64>,
+    n: usize,
+) -> DMatrix<f64> {
+    let quiet = Site {
+        omega_ie_n: Vector3::zeros(),
+        ..*site
+    };
+    let (data, statics) = synthetic(fit, &quiet, up_last, up, n);
+    let p_a: Vec<f64> = fit.value.as_slice()[..9].to_vec();
+    let q: Vec<f64> = fit.value.as_slice()[9..22].to_vec();
+    // The accelerometer rows: the new static's n samples (all alike, noise-free): one row × √n.
+    let sample = [data.f[statics[1].start_index]];
+    let problem = AccelProblem {
+        samples: &sample,
+        g: site.gravity_m_s2,
+        weight: 1.0 / data.sigma_f,
+        p: DVector::from_vec(p_a.clone()),
+    };
+    let row_a = problem.jacobian().expect("analytic") * (n as f64).sqrt();
+    // The gyro rows of the new static and the motion to it: rows 3..6 (its mean rate) and
+    // 6..9 (the direction), of both parameter sets.
+    let rows = |p: &[f64], q: &[f64]| {
+        let r = gyro_residuals(&data, &statics, &quiet, p, q, None);
+        r.rows(3, 6).into_owned()
+    };
+    let mut j = DMatrix::zeros(7, 22);
+    j.view_mut((0, 0), (1, 9)).copy_from(&row_a);
+    for k in 0..9 {
+        let (mut pp, mut pm) = (p_a.clone(), p_a.clone());
+        pp[k] += ACCEL_STEP;
+        pm[k] -= ACCEL_STEP;
+        let col = (rows(&pp, &q) - rows(&pm, &q)) / (2.0 * ACCEL_STEP);
+        j.view_mut((1, k), (6, 1)).copy_from(&col);
+    }
+    for k in 0..13 {
+        let h = gyro_step(k);
+        let (mut qp, mut qm) = (q.clone(), q.clone());
+        qp[k] += h;
+        qm[k] -= h;
+        let col = (rows(&p_a, &qp) - rows(&p_a, &qm)) / (2.0 * h);
+        j.view_mut((1, 9 + k), (6, 1)).copy_from(&col);
+    }
+    j.transpose() * j
+}
+
+/// The judgement of a fitted record (module doc); `prior_sigma` is each state's prior 1σ by
+/// name (the heading has none and is never among the worst).
+pub fn suggest(
+    fit: &BatchFit,
+    site: &Site,
+    prior_sigma: &dyn Fn(&str) -> Option<f64>,
+) -> Option<Suggestion> {
+    let sigma = fit.sigma();
+    let mut ranked: Vec<(usize, f64, f64)> = fit
+        .names
+        .iter()
+        .enumerate()
+        .filter_map(|(k, n)| prior_sigma(n).map(|p| (k, sigma[k], p)))
+        .collect();
+    ranked.sort_by(|a, b| (b.1 / b.2).total_cmp(&(a.1 / a.2)));
+    ranked.truncate(WORST);
+    let info = fit.covariance.clone().try_inverse()?;
+    let mut lengths: Vec<usize> = fit.statics.iter().map(Static::samples).collect();
+    lengths.sort_unstable();
+    let n = lengths[lengths.len() / 2].max(2);
+    // The record's last static's up direction, with the fitted calibration.
+    let last = fit.statics.last()?;
+    let up_last = fit.up_in_body(last)?;
+    let mut scored: Vec<(Candidate, DVector<f64>)> = candidates()
+        .into_iter()
+        .filter_map(|(name, down)| {
+            let up = -down;
+            let p_new = (&info + information(fit, site, &up_last, &up, n)).try_inverse()?;
+            let s_new = p_new.diagonal().map(|v| v.max(0.0).sqrt());
+            let measure = ranked.iter().map(|&(k, s, _)| (s_new[k] / s).ln()).sum();
+            Some((
+                Candidate {
+                    orientation: name,
+                    up_in_body: [up.x, up.y, up.z],
+                    measure,
+                },
+                s_new,
+            ))
+        })
+        .collect();
+    scored.sort_by(|a, b| a.0.measure.total_cmp(&b.0.measure));
+    let (best, s_best) = scored.first()?.clone();
+    Some(Suggestion {
+        worst: ranked
+            .iter()
+            .map(|&(k, s, p)| WorstState {
+                name: fit.names[k].to_string(),
+                sigma: s,
+                prior_sigma: p,
+                fraction_of_prior: s / p,
+                sigma_with_suggestion: s_best[k],
+            })
+            .collect(),
+        suggested: best,
+        candidates: scored.into_iter().map(|(c, _)| c).collect(),
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn there_are_26_distinct_unit_candidates() {
+        let c = candidates();
+        assert_eq!(c.len(), 26);
+        for (i, (_, a)) in c.iter().enumerate() {
+            assert!((a.norm() - 1.0).abs() < 1e-15);
+            for (_, b) in &c[i + 1..] {
+                assert!((a - b).norm() > 0.1);
+            }
+        }
+        assert_eq!(c[5].0, "-z down");
+    }
+}
