@@ -166,19 +166,20 @@ fn xval_handheld_batch_fit_finds_the_injected_errors_within_3_sigma() {
     );
 }
 
-/// 20 records: the normalized errors of the 21 states are standard normal when the fit's 1σ
-/// is honest. Their NEES summed over all records is χ² with 420 degrees of freedom: its 99 %
-/// interval is [350.1, 496.0] (Wilson–Hilferty).
+/// 50 records (the Monte Carlo): the normalized errors of the 21 states are standard
+/// normal when the fit's 1σ is honest. Their NEES summed over all records is χ² with 1050
+/// degrees of freedom: its 99 % interval is [935.7, 1171.8] (Wilson–Hilferty).
 #[test]
-fn xval_handheld_batch_covariance_is_consistent_over_20_records() {
-    let errors: Vec<Vec<(&'static str, f64)>> = (100..120)
+fn xval_handheld_batch_covariance_is_consistent_over_50_records() {
+    let errors: Vec<Vec<(&'static str, f64)>> = (100..150)
         .into_par_iter()
         .map(|seed| normalized_errors(&random_record(seed)))
         .collect();
     let nees: f64 = errors.iter().flatten().map(|(_, e)| e * e).sum();
     let dof = errors.iter().map(|e| e.len()).sum::<usize>() as f64;
-    assert_eq!(dof, 420.0);
-    let (lo, hi) = (350.1, 496.0);
+    assert_eq!(dof, 1050.0);
+    eprintln!("NEES {nees:.1} over {dof} degrees of freedom");
+    let (lo, hi) = (935.7, 1171.8);
     let worst = errors
         .iter()
         .flatten()
