@@ -257,3 +257,101 @@ fn the_study_of_the_plan_bounds_the_batch_fit_of_its_record() {
     }
     assert_eq!(compared, 18);
 }
+
+/// The same record in raw counts, as imu_tk's two ASCII files (`time x y z`), read through
+/// nominal scales that are 2 % (gyro) and 3 % (accelerometer) off and offsets 40 and 25
+/// counts off, so the fit starts from count-level errors (a 0.04 rad/s gyro bias): what it
+/// finds are the injected errors seen through the nominal conversion, each within 3σ.
+#[test]
+fn a_hand_held_record_in_raw_counts_is_fitted_through_its_nominal_scales() {
+    let dir = tempfile::tempdir().unwrap();
+    let sim = simulate(&example(), dir.path(), 4);
+    let (gyro_scale, accel_scale) = (1e-3 * 1.02, 1e-3 * 0.97);
+    let (gyro_offset, accel_offset) = (32768.0 + 40.0, 32768.0 - 25.0);
+    let (mut acc, mut gyr) = (String::new(), String::new());
+    for line in fs::read_to_string(sim.join("imu.csv"))
+        .unwrap()
+        .lines()
+        .skip(1)
+    {
+        let v: Vec<f64> = line.split(',').map(|x| x.parse().unwrap()).collect();
+        let count = |x: f64, scale: f64, offset: f64| (offset + x / scale).round();
+        gyr.push_str(&format!(
+            "{} {} {} {}\n",
+            v[0],
+            count(v[1], gyro_scale, gyro_offset),
+            count(v[2], gyro_scale, gyro_offset),
+            count(v[3], gyro_scale, gyro_offset)
+        ));
+        acc.push_str(&format!(
+            "{} {} {} {}\n",
+            v[0],
+            count(v[4], accel_scale, accel_offset),
+            count(v[5], accel_scale, accel_offset),
+            count(v[6], accel_scale, accel_offset)
+        ));
+    }
+    fs::write(dir.path().join("acc.txt"), acc).unwrap();
+    fs::write(dir.path().join("gyro.txt"), gyr).unwrap();
+    let est = dir.path().join("est");
+    let out = slewcal()
+        .arg("estimate")
+        .arg(example())
+        .arg("--imu")
+        .arg(dir.path().join("acc.txt"))
+        .arg("--imu-gyro")
+        .arg(dir.path().join("gyro.txt"))
+        .args([
+            "--counts",
+            "gyro_scale_rad_s=0.001,gyro_offset_counts=32768,accel_scale_m_s2=0.001,accel_offset_counts=32768",
+            "--method",
+            "batch",
+            "--out",
+        ])
+        .arg(&est)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let report: Value =
+        serde_json::from_str(&fs::read_to_string(est.join("estimate.json")).unwrap()).unwrap();
+    assert_eq!(report["imu_file_format"], "imu_tk");
+    let truth: Value =
+        serde_json::from_str(&fs::read_to_string(sim.join("truth.json")).unwrap()).unwrap();
+    let injected = |name: &str| {
+        truth["instrument_errors"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .find(|e| e["name"] == name)
+            .unwrap()["value"]
+            .as_f64()
+            .unwrap()
+    };
+    for s in report["states"].as_array().unwrap() {
+        let name = s["name"].as_str().unwrap();
+        // Read = scale_nominal (count − offset_nominal) = ũ / c + scale_nominal Δoffset, with
+        // c the true scale over the nominal one: I + δK' = (I + δK)/c, b' = b/c + s Δo.
+        let (c, bias_shift) = if name.starts_with("gyro") {
+            (1.02, 40e-3)
+        } else {
+            (0.97, -25e-3)
+        };
+        let diagonal = ["xx", "yy", "zz"].iter().any(|d| name.ends_with(d));
+        let expected = if name.contains("bias") {
+            injected(name) / c + bias_shift
+        } else if diagonal {
+            (1.0 + injected(name)) / c - 1.0
+        } else {
+            injected(name) / c
+        };
+        let z = (s["estimate"].as_f64().unwrap() - expected) / s["sigma"].as_f64().unwrap();
+        assert!(
+            z.abs() < 3.0,
+            "{name}: {z:.2}σ from the truth seen through the counts"
+        );
+    }
+}
