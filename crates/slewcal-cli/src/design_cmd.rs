@@ -25,6 +25,9 @@ use std::path::Path;
 /// The designed scenario a rate-table design writes.
 pub const TABLE_DESIGN_TOML: &str = "table_design.toml";
 
+/// The designed orientations a hand-held design writes.
+pub const HANDHELD_DESIGN_CSV: &str = "handheld_design.csv";
+
 pub fn run(
     path: Option<&Path>,
     request: &DesignRequest,
@@ -36,6 +39,9 @@ pub fn run(
     prepare_dir("--out", out)?;
     if scenario.fixture.kind == "rate_table" {
         return table(&scenario, &origin, request, out, json, quiet);
+    }
+    if scenario.fixture.kind == "handheld" {
+        return handheld(&scenario, &origin, request, out, json);
     }
     let progress = Progress::counter("design", "evaluations", quiet);
     let outcome =
@@ -130,6 +136,84 @@ fn report(outcome: &DesignOutcome, origin: &str, file: &str) -> String {
     s
 }
 
+/// A hand-held scenario's designed sequence ([`slewcal::study::handheld_design`]): the
+/// orientations, each state's 1σ beside the planned sequence's, `handheld_design.csv`.
+fn handheld(
+    scenario: &slewcal::scenario::Scenario,
+    origin: &str,
+    request: &DesignRequest,
+    out: &Path,
+    json: bool,
+) -> Result<(), CliError> {
+    refuse_slew_flags(request)?;
+    if let Some(flag) = [
+        ("--seed", request.seed.is_some()),
+        ("--starts", request.random_starts.is_some()),
+    ]
+    .iter()
+    .find_map(|(f, given)| given.then_some(*f))
+    {
+        return Err(CliError::BadArgument {
+            flag: flag.into(),
+            value: "(given)".into(),
+            allowed: "nothing on a hand-held scenario (the design is greedy from the planned \
+                      sequence's first orientation; handheld.seed draws the planned one)"
+                .into(),
+        });
+    }
+    let design =
+        slewcal::study::handheld_design::design_handheld(scenario).map_err(CliError::study)?;
+    let mut csv = String::from("k,orientation,up_x,up_y,up_z\n");
+    for (k, o) in design.orientations.iter().enumerate() {
+        let [x, y, z] = o.up_in_body;
+        csv.push_str(&format!("{k},\"{}\",{x:?},{y:?},{z:?}\n", o.orientation));
+    }
+    let file = out.join(HANDHELD_DESIGN_CSV);
+    write_file(&file, csv)?;
+    if json {
+        return println(&json_text(&design));
+    }
+    let orientations: Vec<Vec<String>> = design
+        .orientations
+        .iter()
+        .enumerate()
+        .map(|(k, o)| {
+            let [x, y, z] = o.up_in_body;
+            vec![
+                k.to_string(),
+                o.orientation.clone(),
+                format!("[{x:+.3}, {y:+.3}, {z:+.3}]"),
+            ]
+        })
+        .collect();
+    let states: Vec<Vec<String>> = design
+        .states
+        .iter()
+        .map(|s| {
+            vec![
+                s.name.clone(),
+                format!("{:.3e}", s.prior_sigma),
+                format!("{:.3e}", s.designed_sigma),
+                format!("{:.3e}", s.planned_sigma),
+                format!("{:.3}", s.designed_sigma / s.planned_sigma),
+            ]
+        })
+        .collect();
+    let header = |h: &[&str]| h.iter().map(|s| s.to_string()).collect::<Vec<_>>();
+    print(&format!(
+        "slewcal design — hand-held sequence, scenario: {origin}\n\
+         {} orientations, statics of {} samples, by the greedy measure of the suggestion (the three worst-observed states)\n\n{}\n\
+         1σ after the designed sequence and after the planned one (handheld.seed), in the batch fit's information form\n\n{}\n\
+         worst designed/planned ratio {:.3}\nwrote {}\n",
+        design.orientations.len(),
+        design.static_samples,
+        render(&header(&["k", "put down", "up in the body"]), &orientations),
+        render(&header(&["state", "prior 1σ", "designed 1σ", "planned 1σ", "designed/planned"]), &states),
+        design.worst_ratio,
+        file.display()
+    ))
+}
+
 /// The flags of a slew design that a table design has no use for.
 fn refuse_slew_flags(request: &DesignRequest) -> Result<(), CliError> {
     let given = [
@@ -144,8 +228,9 @@ fn refuse_slew_flags(request: &DesignRequest) -> Result<(), CliError> {
         Some((flag, value)) => Err(CliError::BadArgument {
             flag: flag.into(),
             value,
-            allowed: "nothing on a rate-table scenario (fixture.kind = \"rate_table\" designs \
-                      the table's sequence: --seed and --starts only)"
+            allowed: "nothing on a rate-table or hand-held scenario (fixture.kind = \
+                      \"rate_table\" designs the table's sequence: --seed and --starts only; \
+                      \"handheld\" the orientations: no flag)"
                 .into(),
         }),
         None => Ok(()),

@@ -48,6 +48,11 @@ pub fn table_design_schema() -> serde_json::Value {
     schema_of::<crate::study::table_design::TableDesignResult>()
 }
 
+/// The JSON Schema of a hand-held design's JSON ([`crate::handheld::design::HandheldDesign`]).
+pub fn handheld_design_schema() -> serde_json::Value {
+    schema_of::<crate::handheld::design::HandheldDesign>()
+}
+
 /// The JSON Schema of `allan.json` ([`crate::noise::AllanReport`]).
 pub fn allan_schema() -> serde_json::Value {
     schema_of::<crate::noise::AllanReport>()
@@ -67,6 +72,7 @@ pub fn all() -> Vec<(&'static str, serde_json::Value)> {
         ("design.schema.json", design_schema()),
         ("table_design.schema.json", table_design_schema()),
         ("allan.schema.json", allan_schema()),
+        ("handheld_design.schema.json", handheld_design_schema()),
     ]
 }
 

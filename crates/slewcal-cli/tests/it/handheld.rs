@@ -355,3 +355,58 @@ fn a_hand_held_record_in_raw_counts_is_fitted_through_its_nominal_scales() {
         );
     }
 }
+
+/// `slewcal design` on the hand-held example: as many orientations as planned, the designed
+/// sequence's 1σ against the planned random sequence's (the greedy design against a random
+/// one, in the same information form), handheld_design.csv written; a flag of the slew
+/// designer is refused.
+#[test]
+fn a_hand_held_design_is_no_worse_than_the_planned_random_sequence() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = slewcal()
+        .arg("design")
+        .arg(example())
+        .arg("--json")
+        .arg("--out")
+        .arg(dir.path())
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let design: Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(design["orientations"].as_array().unwrap().len(), 36);
+    // Greedy steps do not dominate on every state at once: within 5 % on the worst, and better
+    // by more than 10 % on the states' geometric mean.
+    assert!(
+        design["worst_ratio"].as_f64().unwrap() <= 1.05,
+        "{}",
+        design["worst_ratio"]
+    );
+    let states = design["states"].as_array().unwrap();
+    let mean_log: f64 = states
+        .iter()
+        .map(|s| {
+            (s["designed_sigma"].as_f64().unwrap() / s["planned_sigma"].as_f64().unwrap()).ln()
+        })
+        .sum::<f64>()
+        / states.len() as f64;
+    assert!(
+        mean_log.exp() < 0.9,
+        "geometric mean ratio {}",
+        mean_log.exp()
+    );
+    let csv = fs::read_to_string(dir.path().join("handheld_design.csv")).unwrap();
+    assert_eq!(csv.lines().count(), 37);
+    let out = slewcal()
+        .arg("design")
+        .arg(example())
+        .args(["--reorientations", "1", "--out"])
+        .arg(dir.path())
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("hand-held"));
+}

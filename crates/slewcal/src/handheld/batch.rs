@@ -248,6 +248,8 @@ pub struct BatchFit {
     pub dt_s: f64,
     /// Each static's up direction in the calibrated body frame.
     pub static_up: Vec<(Static, Vector3<f64>)>,
+    /// The stages' information, whose two-stage covariance is `covariance`.
+    pub information: StageInformation,
 }
 
 impl BatchFit {
@@ -697,6 +699,43 @@ fn direction_spread(v: &[Vector3<f64>]) -> (f64, Vector3<f64>) {
 /// and stage report.
 type BestThreshold = (f64, u32, Vec<Static>, DVector<f64>, StageReport);
 
+/// The information of the two stages (residuals in units of their σ, each stage's divided by
+/// its χ²/dof scale): the accelerometer stage's `A = J_aᵀ J_a` (9 × 9), the gyro stage's
+/// `G = J_gᵀ J_g` (13 × 13) and `H = J_gᵀ ∂r_g/∂p_a` (13 × 9). Their two-stage covariance is
+/// the fit's (module doc): `P_a = A⁻¹`, `D = −G⁻¹ H`, `P_g = G⁻¹ + D P_a Dᵀ`, `P_ga = D P_a`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct StageInformation {
+    pub accel: DMatrix<f64>,
+    pub gyro: DMatrix<f64>,
+    pub gyro_accel: DMatrix<f64>,
+}
+
+impl StageInformation {
+    /// The two-stage covariance (22 × 22), or `None` where a stage's information is singular.
+    pub fn covariance(&self) -> Option<DMatrix<f64>> {
+        let p_aa = self.accel.clone().cholesky()?.inverse();
+        let g_inv = self.gyro.clone().cholesky()?.inverse();
+        let d = -(&g_inv * &self.gyro_accel);
+        let p_gg = &g_inv + &d * &p_aa * d.transpose();
+        let p_ga = &d * &p_aa;
+        let mut c = DMatrix::zeros(22, 22);
+        c.view_mut((0, 0), (9, 9)).copy_from(&p_aa);
+        c.view_mut((9, 9), (13, 13)).copy_from(&p_gg);
+        c.view_mut((9, 0), (13, 9)).copy_from(&p_ga);
+        c.view_mut((0, 9), (9, 13)).copy_from(&p_ga.transpose());
+        Some(c)
+    }
+
+    /// With another's added (the information of more residuals).
+    pub fn plus(&self, other: &StageInformation) -> StageInformation {
+        StageInformation {
+            accel: &self.accel + &other.accel,
+            gyro: &self.gyro + &other.gyro,
+            gyro_accel: &self.gyro_accel + &other.gyro_accel,
+        }
+    }
+}
+
 /// Fit a hand-held record (module doc): detect the statics at every threshold multiple, fit
 /// the accelerometers at each and keep the best, then fit the gyros.
 pub fn fit(imu: &ImuRecord, site: &Site, opts: &DetectorOptions) -> Result<BatchFit, BatchError> {
@@ -870,19 +909,28 @@ pub fn fit(imu: &ImuRecord, site: &Site, opts: &DetectorOptions) -> Result<Batch
     gyro.chi2_per_dof = r_g.norm_squared() / dof_g;
     gyro.residuals = m_g;
     let j_g = g_problem.jacobian().expect("differences");
-    let n_g_inv = inverse_normal(&j_g);
     let j_ga = gyro_wrt_accel(&data, &statics, site, p_a.as_slice(), q.as_slice());
-    let d = -(&n_g_inv * j_g.transpose() * j_ga);
+    // The information of both stages, each divided by its χ²/dof scale (module doc).
+    let scale_a = accel.chi2_per_dof.max(1.0);
     let scale_g = gyro.chi2_per_dof.max(1.0);
-    let p_gg = &n_g_inv * scale_g + &d * &p_aa * d.transpose();
-    let p_ga = &d * &p_aa;
-    let mut covariance = DMatrix::zeros(22, 22);
-    covariance.view_mut((0, 0), (9, 9)).copy_from(&p_aa);
-    covariance.view_mut((9, 9), (13, 13)).copy_from(&p_gg);
-    covariance.view_mut((9, 0), (13, 9)).copy_from(&p_ga);
-    covariance
-        .view_mut((0, 9), (9, 13))
-        .copy_from(&p_ga.transpose());
+    let information = StageInformation {
+        accel: j_a.transpose() * &j_a / scale_a,
+        gyro: j_g.transpose() * &j_g / scale_g,
+        gyro_accel: j_g.transpose() * &j_ga / scale_g,
+    };
+    // A singular stage (a direction the record does not observe): its pseudo-inverse.
+    let covariance = information.covariance().unwrap_or_else(|| {
+        let mut c = DMatrix::zeros(22, 22);
+        let n_g_inv = inverse_normal(&j_g) * scale_g;
+        let d = -(&n_g_inv / scale_g * j_g.transpose() * &j_ga);
+        c.view_mut((0, 0), (9, 9)).copy_from(&p_aa);
+        c.view_mut((9, 9), (13, 13))
+            .copy_from(&(&n_g_inv + &d * &p_aa * d.transpose()));
+        let p_ga = &d * &p_aa;
+        c.view_mut((9, 0), (13, 9)).copy_from(&p_ga);
+        c.view_mut((0, 9), (9, 13)).copy_from(&p_ga.transpose());
+        c
+    });
 
     let final_cal = HandheldCalibration::from_params(p_a.as_slice(), q.as_slice());
     let static_up = statics
@@ -915,6 +963,7 @@ pub fn fit(imu: &ImuRecord, site: &Site, opts: &DetectorOptions) -> Result<Batch
         sigma_accel_m_s2: data.sigma_f,
         dt_s: data.dt,
         static_up,
+        information,
     })
 }
 

@@ -10,13 +10,15 @@
 //! * [`sequence`]: random and planned hand-held sequences, as a fixture and a profile for the
 //!   truth simulator and the covariance analysis;
 //! * [`report`]: the batch fit as `estimate.json` and in the model's full state layout;
-//! * [`suggest`]: the worst-observed states of a fitted record and the orientation to add.
+//! * [`suggest`]: the worst-observed states of a fitted record and the orientation to add;
+//! * [`design`]: a sequence designed before recording, by the same greedy measure.
 //!
 //! The model fitted is that of a hand-held scenario's default `model.terms`, [`HANDHELD_TERMS`]:
 //! both biases, the gyro's full scale matrix and the accelerometer's lower-triangular one (the
 //! platform frame is the accelerometer triad's), imu_tk's 9 + 12 parameters.
 
 pub mod batch;
+pub mod design;
 pub mod detect;
 pub mod imu_tk;
 pub mod report;

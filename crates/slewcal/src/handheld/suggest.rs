@@ -10,13 +10,16 @@
 //!   the record's median length at the candidate (its accelerometer magnitude residuals and its
 //!   mean-rate residual), reached from the record's last static by the shortest rotation at
 //!   100 °/s (its direction residual). Their Jacobians (the accelerometer's analytic, the
-//!   gyro's by central differences, both with the fit's own weights, the record's noise) give
-//!   `ΔI = Jᵀ J`, and the 1σ after it `P' = (P⁻¹ + ΔI)⁻¹` with P the fit's covariance.
+//!   gyro's by central differences, both with the fit's own weights, the record's noise) are
+//!   added to each stage's information ([`StageInformation`]), and the 1σ after them is the
+//!   two-stage covariance of the sum, as the fit's own.
 //! * **The measure**: the sum over the three worst states of `log(σ'/σ)`; the candidate with
 //!   the most negative sum is suggested. (The Earth rate is left out of the synthetic piece:
 //!   it changes the information by parts in 10⁴.)
 
-use super::batch::{gyro_residuals, gyro_step, AccelProblem, BatchFit, Data, Site, ACCEL_STEP};
+use super::batch::{
+    gyro_residuals, gyro_step, AccelProblem, BatchFit, Data, Site, StageInformation, ACCEL_STEP,
+};
 use super::detect::Static;
 use levenberg_marquardt::LeastSquaresProblem;
 use nalgebra::{DMatrix, DVector, Rotation3, Unit, Vector3};
@@ -59,6 +62,32 @@ pub struct Suggestion {
     pub suggested: Candidate,
     /// Every candidate, best first.
     pub candidates: Vec<Candidate>,
+}
+
+/// What the information of a synthetic piece of record needs: the calibration it is read
+/// through, the parameters' values in the fit's order, the noise and the sample interval.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Nominal {
+    pub calibration: super::batch::HandheldCalibration,
+    /// The 22 parameters ([`super::batch::ACCEL_STATES`], [`super::batch::GYRO_STATES`]).
+    pub value: DVector<f64>,
+    /// Per-axis 1σ of a gyro sample (rad/s), 1σ of an accelerometer sample (m/s²).
+    pub sigma_gyro_rad_s: [f64; 3],
+    pub sigma_accel_m_s2: f64,
+    pub dt_s: f64,
+}
+
+impl Nominal {
+    /// A fitted record's.
+    pub fn of(fit: &BatchFit) -> Self {
+        Self {
+            calibration: fit.calibration,
+            value: fit.value.clone(),
+            sigma_gyro_rad_s: fit.sigma_gyro_rad_s,
+            sigma_accel_m_s2: fit.sigma_accel_m_s2,
+            dt_s: fit.dt_s,
+        }
+    }
 }
 
 const AXES: [&str; 3] = ["x", "y", "z"];
@@ -119,7 +148,7 @@ pub fn candidates() -> Vec<(String, Vector3<f64>)> {
 /// The synthetic piece of record for a candidate (module doc): static at `up_a`, the shortest
 /// rotation at [`CANDIDATE_RATE_DEG_S`], static at `up_b`, read through the fit's calibration.
 fn synthetic(
-    fit: &BatchFit,
+    fit: &Nominal,
     site: &Site,
     up_a: &Vector3<f64>,
     up_b: &Vector3<f64>,
@@ -187,14 +216,15 @@ fn synthetic(
     (data, statics)
 }
 
-/// The information `ΔI` (22 × 22, the fit's parameter order) a candidate adds.
-fn information(
-    fit: &BatchFit,
+/// The information `ΔI` (22 × 22, the fit's parameter order) that a static of `n` samples at
+/// `up`, reached from a static at `up_last`, adds (module doc).
+pub fn information(
+    fit: &Nominal,
     site: &Site,
     up_last: &Vector3<f64>,
     up: &Vector3<f64>,
     n: usize,
-) -> DMatrix<f64> {
+) -> StageInformation {
     let quiet = Site {
         omega_ie_n: Vector3::zeros(),
         ..*site
@@ -234,7 +264,12 @@ fn information(
         let col = (rows(&p_a, &qp) - rows(&p_a, &qm)) / (2.0 * h);
         j.view_mut((1, 9 + k), (6, 1)).copy_from(&col);
     }
-    j.transpose() * j
+    let (a, g) = (j.view((0, 0), (1, 9)), j.view((1, 9), (6, 13)));
+    StageInformation {
+        accel: a.transpose() * a,
+        gyro: g.transpose() * g,
+        gyro_accel: g.transpose() * j.view((1, 0), (6, 9)),
+    }
 }
 
 /// The judgement of a fitted record (module doc); `prior_sigma` is each state's prior 1σ by
@@ -253,7 +288,7 @@ pub fn suggest(
         .collect();
     ranked.sort_by(|a, b| (b.1 / b.2).total_cmp(&(a.1 / a.2)));
     ranked.truncate(WORST);
-    let info = fit.covariance.clone().try_inverse()?;
+    let nominal = Nominal::of(fit);
     let mut lengths: Vec<usize> = fit.statics.iter().map(Static::samples).collect();
     lengths.sort_unstable();
     let n = lengths[lengths.len() / 2].max(2);
@@ -264,7 +299,10 @@ pub fn suggest(
         .into_iter()
         .filter_map(|(name, down)| {
             let up = -down;
-            let p_new = (&info + information(fit, site, &up_last, &up, n)).try_inverse()?;
+            let p_new = fit
+                .information
+                .plus(&information(&nominal, site, &up_last, &up, n))
+                .covariance()?;
             let s_new = p_new.diagonal().map(|v| v.max(0.0).sqrt());
             let measure = ranked.iter().map(|&(k, s, _)| (s_new[k] / s).ln()).sum();
             Some((

@@ -31,6 +31,7 @@ use serde::{Deserialize, Serialize};
 pub mod design;
 pub mod designed;
 pub mod files;
+pub mod handheld_design;
 pub mod missions;
 pub mod montecarlo;
 pub mod orient;

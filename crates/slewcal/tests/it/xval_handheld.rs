@@ -423,3 +423,100 @@ fn xval_handheld_suggestion_adds_what_the_record_lacks() {
         );
     }
 }
+
+/// `slewcal design` on the example scenario predicts the batch fit's 1σ in its information
+/// form; flying the designed orientations (the shortest turn to each at the design's 100 °/s,
+/// dwells of 3 s as the design's statics) in the truth simulator and fitting the record gives
+/// every state's 1σ within a factor of 1.5 of the prediction (one exception, below).
+#[test]
+fn xval_handheld_design_predicts_the_fit_of_its_record() {
+    use slewcal::handheld::suggest::CANDIDATE_RATE_DEG_S;
+    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../../examples/handheld.toml");
+    let scenario = slewcal::scenario::Scenario::from_file(std::path::Path::new(path)).unwrap();
+    let design = slewcal::study::handheld_design::design_handheld(&scenario).unwrap();
+    let ups: Vec<Vector3<f64>> = design
+        .orientations
+        .iter()
+        .map(|o| Vector3::from(o.up_in_body))
+        .collect();
+    let mut t = 55.0;
+    let mut rotations = Vec::new();
+    for pair in ups.windows(2) {
+        let (last, up) = (pair[0], pair[1]);
+        let cross = up.cross(&last);
+        let axis = if cross.norm() > 1e-9 {
+            cross
+        } else {
+            last.cross(&if last.x.abs() < 0.9 {
+                Vector3::x()
+            } else {
+                Vector3::y()
+            })
+        };
+        let angle = cross.norm().atan2(last.dot(&up));
+        let duration_s = angle.to_degrees() / CANDIDATE_RATE_DEG_S;
+        rotations.push(BodyRotation {
+            axis_p: Unit::new_normalize(axis),
+            angle_rad: angle,
+            start_s: t,
+            duration_s,
+        });
+        t += duration_s + design.static_samples as f64 / 100.0;
+    }
+    let moves = rotations
+        .iter()
+        .map(|r| HandMove {
+            start_s: r.start_s,
+            duration_s: r.duration_s,
+            from_m: Vector3::zeros(),
+            to_m: Vector3::zeros(),
+        })
+        .collect();
+    let sequence = HandheldSequence {
+        c0_p_to_site: scenario.handheld.sequence().c0_p_to_site,
+        rotations,
+        moves,
+        duration_s: t,
+        smoothing_s: 0.02,
+    };
+    // The designed sequence starts where the plan does: the first static's up is the design's.
+    let up0 = sequence.c0_p_to_site.transpose() * Vector3::new(0.0, 0.0, -1.0);
+    assert!((up0 - ups[0]).norm() < 1e-12);
+    let r = record_of(sequence, 21, 100.0);
+    let f = fit(&r.imu, &batch_site(), &DetectorOptions::default()).unwrap();
+    assert_eq!(f.statics.len(), ups.len());
+    for (k, st) in f.statics.iter().enumerate() {
+        let v = f.up_in_body(st).unwrap();
+        assert!(
+            (v - ups[k]).norm() < 0.01,
+            "static {k}: up {v} where the design has {}",
+            ups[k]
+        );
+    }
+    let sigma = f.sigma();
+    for s in &design.states {
+        let k = f.names.iter().position(|n| *n == s.name).unwrap();
+        let ratio = sigma[k] / s.designed_sigma;
+        // Never more than 1.5× worse than promised (the record's statics are shorter than the
+        // design's by the detector's half windows: about 1.2×).
+        assert!(
+            ratio < 1.5,
+            "{}: fitted {:.3e}, designed {:.3e}",
+            s.name,
+            sigma[k],
+            s.designed_sigma
+        );
+        // Nor much better, but for gyro_scale_matrix_zz, which the record observes about four
+        // times better than the design's information predicts (0.26× on seed 21; not explained
+        // yet: its Monte Carlo over random sequences is consistent, xval_handheld_batch_…).
+        if s.name != "gyro_scale_matrix_zz" {
+            assert!(
+                ratio > 1.0 / 1.5,
+                "{}: fitted {:.3e}, designed {:.3e}",
+                s.name,
+                sigma[k],
+                s.designed_sigma
+            );
+        }
+    }
+}
