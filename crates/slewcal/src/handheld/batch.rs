@@ -31,8 +31,10 @@
 //! `(ΔCᵀ v_i − v_{i+1}) / σ_i`. imu_tk ignores the Earth rate and takes the gyro bias from the
 //! initial rest; here the bias is a parameter, every static adds the residual of its mean rate,
 //! `(ω̄_i − (I + δK_g) C_iᵀ ω_ieⁿ − b_g) √n_i / σ_ω`, and the attitude `C_i = C_{b_i}ⁿ` that the
-//! Earth rate needs is levelled from `v_i` with the heading carried across the motions from a
-//! nuisance parameter, the initial heading ψ₀ (Earth rate is 15 °/h, a MEMS bias is degrees per
+//! Earth rate needs is levelled from `v_i` (without Euler angles: a body axis may be vertical)
+//! with the heading carried across the motions (the predicted attitude turned by the least
+//! rotation that puts its down axis on `−v_{i+1}`) from a nuisance parameter, the initial
+//! heading ψ₀ (Earth rate is 15 °/h, a MEMS bias is degrees per
 //! second: what it changes is the bias of a good gyro). σ_i² = σ_{v,i}² + σ_{v,i+1}² + n h² σ_ω²,
 //! the directions' noise and the angle random walk over the motion's n samples.
 //!
@@ -424,15 +426,50 @@ fn accel_rms(c: &HandheldCalibration, samples: &[Vector3<f64>], g: f64) -> f64 {
 // The gyro stage.
 
 /// `C_bⁿ` of a body whose unit specific force is `v` (NED: f at rest points up, −D), with
-/// heading ψ.
-fn level(v: &Vector3<f64>, psi: f64) -> Matrix3<f64> {
-    let pitch = v.x.clamp(-1.0, 1.0).asin();
-    let roll = (-v.y).atan2(-v.z);
-    Rotation3::from_euler_angles(roll, pitch, psi).into_inner()
+/// heading parameter ψ: a levelled frame whose north is the body axis least aligned with `v`
+/// projected on the horizontal, turned by ψ about down. (No Euler angles: a static with a body
+/// axis vertical is no gimbal lock.) The axis `k` is the caller's, chosen once from the raw
+/// readings, so that a change of the parameters never switches it.
+fn level(v: &Vector3<f64>, psi: f64, k: usize) -> Matrix3<f64> {
+    let d_b = -v.normalize();
+    let mut e = Vector3::zeros();
+    e[k] = 1.0;
+    let n_b = (e - d_b * d_b.dot(&e)).normalize();
+    let e_b = d_b.cross(&n_b);
+    let c_bn = Matrix3::from_rows(&[n_b.transpose(), e_b.transpose(), d_b.transpose()]);
+    Rotation3::from_axis_angle(&Vector3::z_axis(), psi).into_inner() * c_bn
 }
 
-fn heading(c: &Matrix3<f64>) -> f64 {
-    c[(1, 0)].atan2(c[(0, 0)])
+/// `c_pred` (a predicted `C_bⁿ`) levelled on the measured up direction `v`: turned in the body
+/// by the smallest rotation that takes its down axis to `−v`, so that its heading is kept.
+fn relevel(c_pred: &Matrix3<f64>, v: &Vector3<f64>) -> Matrix3<f64> {
+    let d_pred = c_pred.transpose() * Vector3::z();
+    let d_b = -v.normalize();
+    c_pred * rotation_between(&d_pred, &d_b).transpose()
+}
+
+/// The smallest rotation taking unit `a` to unit `b` (`atan2` of the cross and dot products,
+/// which stays finite where the two are parallel to rounding; antiparallel: a half turn about
+/// an axis normal to `a`).
+pub(super) fn rotation_between(a: &Vector3<f64>, b: &Vector3<f64>) -> Matrix3<f64> {
+    let c = a.cross(b);
+    let (s, cos) = (c.norm(), a.dot(b));
+    if s > 1e-15 {
+        Rotation3::from_axis_angle(&nalgebra::Unit::new_unchecked(c / s), s.atan2(cos)).into_inner()
+    } else if cos > 0.0 {
+        Matrix3::identity()
+    } else {
+        let t = if a.x.abs() < 0.9 {
+            Vector3::x()
+        } else {
+            Vector3::y()
+        };
+        Rotation3::from_axis_angle(
+            &nalgebra::Unit::new_normalize(a.cross(&t)),
+            std::f64::consts::PI,
+        )
+        .into_inner()
+    }
 }
 
 /// imu_tk's quaternion RK4 step (`quatIntegrationStepRK4`) of `q̇ = ½ q ⊗ (0, ω)` with the
@@ -495,7 +532,13 @@ pub(super) fn gyro_residuals(
     let mut out = DVector::zeros(3 * n_s + 3 * (n_s - 1));
     let sigma_w2 = data.sigma_w.norm_squared() / 3.0;
     let sigma_v = |i: usize| data.sigma_f / (site.gravity_m_s2 * means.n[i].sqrt());
-    let mut c_bn = level(&means.v[0], q[12]);
+    // The levelling's reference axis, from the first static's raw readings.
+    let first = &statics[0];
+    let k_ref = (data.f[first.start_index..=first.end_index]
+        .iter()
+        .sum::<Vector3<f64>>())
+    .iamin();
+    let mut c_bn = level(&means.v[0], q[12], k_ref);
     for i in 0..n_s {
         // The static's mean rate against the Earth rate it reads.
         let predicted = k_g * (c_bn.transpose() * site.omega_ie_n) + c.b_g;
@@ -537,7 +580,7 @@ pub(super) fn gyro_residuals(
                     .atan2(v_hat.dot(&means.v[i + 1])),
             );
         }
-        c_bn = level(&means.v[i + 1], heading(&(c_bn * delta)));
+        c_bn = relevel(&(c_bn * delta), &means.v[i + 1]);
     }
     out
 }
@@ -1001,18 +1044,34 @@ mod tests {
     use super::*;
 
     #[test]
-    fn levelling_puts_the_specific_force_up() {
-        for (v, psi) in [
-            (Vector3::new(0.0, 0.0, -1.0), 0.3),
-            (Vector3::new(0.6, 0.0, -0.8), -1.0),
-            (Vector3::new(0.1, 0.7, 0.5).normalize(), 2.0),
+    fn levelling_puts_the_specific_force_up_with_a_body_axis_vertical_too() {
+        let down = Vector3::new(0.0, 0.0, -1.0);
+        for v in [
+            Vector3::new(0.0, 0.0, -1.0),
+            Vector3::new(-1.0, 0.0, 0.0),
+            Vector3::new(1.0, 0.0, 0.0),
+            Vector3::new(0.6, 0.0, -0.8),
+            Vector3::new(0.1, 0.7, 0.5).normalize(),
         ] {
-            let c = level(&v, psi);
+            let c = level(&v, 0.3, v.iamin());
+            assert!((c * c.transpose() - Matrix3::identity()).norm() < 1e-12);
+            assert!((c.determinant() - 1.0).abs() < 1e-12);
             // f at rest in NED is (0, 0, −g): in the body, −C_bⁿᵀ e_D.
-            let f_b = c.transpose() * Vector3::new(0.0, 0.0, -1.0);
-            assert!((f_b - v).norm() < 1e-12, "{f_b} vs {v}");
-            assert!((heading(&c) - psi).abs() < 1e-12);
+            assert!((c.transpose() * down - v).norm() < 1e-12, "{v}");
+            // ψ turns it about down.
+            let turned = Rotation3::from_axis_angle(&Vector3::z_axis(), 0.5).into_inner() * c;
+            assert!((level(&v, 0.8, v.iamin()) - turned).norm() < 1e-12);
+            // Relevelling a slightly tilted prediction puts v up and keeps the heading.
+            let tilt = Rotation3::from_axis_angle(&Vector3::x_axis(), 0.01).into_inner();
+            let r = relevel(&(tilt * c), &v);
+            assert!((r.transpose() * down - v).norm() < 1e-12);
+            assert!((r - c).norm() < 1e-3, "{}", (r - c).norm());
         }
+        // Parallel to rounding, and antiparallel.
+        let a = Vector3::new(0.0, 0.6, 0.8);
+        let b = (a + Vector3::new(1e-17, 0.0, 0.0)).normalize();
+        assert!(rotation_between(&a, &b).iter().all(|x| x.is_finite()));
+        assert!((rotation_between(&a, &-a) * a + a).norm() < 1e-12);
     }
 
     #[test]

@@ -336,7 +336,8 @@ fn xval_imu_tk_calib_layout_reads_back() {
 }
 
 /// A record turned about the body z and x axes only (after one quarter turn about y) leaves
-/// the gyro's y-input column (`gyro_scale_matrix_{x,y,z}y`) unobserved: those are the worst
+/// the gyro's y-input column (`gyro_scale_matrix_{x,y,z}y`) barely observed (each above 20 % of
+/// its prior): those are the worst
 /// states; the suggested orientation is reached by a turn with a body-y component, and
 /// appending that turn to the record and fitting again brings their 1σ to what the suggestion
 /// predicted, within a factor of 2.
@@ -397,7 +398,7 @@ fn xval_handheld_suggestion_adds_what_the_record_lacks() {
             "{:?}",
             s.worst
         );
-        assert!(w.fraction_of_prior > 0.5, "{w:?}");
+        assert!(w.fraction_of_prior > 0.2, "{w:?}");
     }
     // The turn from the last static to the suggestion, as the suggestion makes it.
     let up_last = f.up_in_body(f.statics.last().unwrap()).unwrap();
@@ -427,7 +428,9 @@ fn xval_handheld_suggestion_adds_what_the_record_lacks() {
 /// `slewcal design` on the example scenario predicts the batch fit's 1σ in its information
 /// form; flying the designed orientations (the shortest turn to each at the design's 100 °/s,
 /// dwells of 3 s as the design's statics) in the truth simulator and fitting the record gives
-/// every state's 1σ within a factor of 1.5 of the prediction (one exception, below).
+/// every state's 1σ within a factor of 1.5 of the prediction. (Here the design puts body axes
+/// exactly vertical: before the levelling had no Euler angles, its gimbal lock at pitch ±90°
+/// gave `gyro_scale_matrix_zz` a 1σ four times too small.)
 #[test]
 fn xval_handheld_design_predicts_the_fit_of_its_record() {
     use slewcal::handheld::suggest::CANDIDATE_RATE_DEG_S;
@@ -506,17 +509,12 @@ fn xval_handheld_design_predicts_the_fit_of_its_record() {
             sigma[k],
             s.designed_sigma
         );
-        // Nor much better, but for gyro_scale_matrix_zz, which the record observes about four
-        // times better than the design's information predicts (0.26× on seed 21; not explained
-        // yet: its Monte Carlo over random sequences is consistent, xval_handheld_batch_…).
-        if s.name != "gyro_scale_matrix_zz" {
-            assert!(
-                ratio > 1.0 / 1.5,
-                "{}: fitted {:.3e}, designed {:.3e}",
-                s.name,
-                sigma[k],
-                s.designed_sigma
-            );
-        }
+        assert!(
+            ratio > 1.0 / 1.5,
+            "{}: fitted {:.3e}, designed {:.3e}",
+            s.name,
+            sigma[k],
+            s.designed_sigma
+        );
     }
 }
