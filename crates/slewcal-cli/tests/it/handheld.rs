@@ -7,6 +7,7 @@ use assert_cmd::Command;
 use serde_json::Value;
 use std::fs;
 use std::path::{Path, PathBuf};
+use std::process::Output;
 
 fn slewcal() -> Command {
     Command::cargo_bin("slewcal").unwrap()
@@ -39,20 +40,26 @@ fn simulate(scenario: &Path, dir: &Path, seed: u64) -> PathBuf {
     sim
 }
 
+/// `slewcal estimate SCENARIO --imu IMU [EXTRA…] --method batch --out OUT`.
+fn estimate_batch(scenario: &Path, imu: &Path, extra: &[&str], out: &Path) -> Output {
+    slewcal()
+        .arg("estimate")
+        .arg(scenario)
+        .arg("--imu")
+        .arg(imu)
+        .args(extra)
+        .args(["--method", "batch", "--out"])
+        .arg(out)
+        .output()
+        .unwrap()
+}
+
 #[test]
 fn a_hand_held_record_is_fitted_within_3_sigma_and_written_in_every_format() {
     let dir = tempfile::tempdir().unwrap();
     let sim = simulate(&example(), dir.path(), 1);
     let est = dir.path().join("est");
-    let out = slewcal()
-        .arg("estimate")
-        .arg(example())
-        .arg("--imu")
-        .arg(sim.join("imu.csv"))
-        .args(["--method", "batch", "--out"])
-        .arg(&est)
-        .output()
-        .unwrap();
+    let out = estimate_batch(&example(), &sim.join("imu.csv"), &[], &est);
     let stdout = String::from_utf8_lossy(&out.stdout);
     assert!(
         out.status.success(),
@@ -110,16 +117,12 @@ fn records_and_arguments_the_batch_fit_cannot_take_exit_2_with_the_reason() {
     fs::write(&few, format!("{text}\n[handheld]\norientations = 8\n")).unwrap();
     let sim = simulate(&few, dir.path(), 2);
     let run = |scenario: &Path, extra: &[&str]| {
-        let out = slewcal()
-            .arg("estimate")
-            .arg(scenario)
-            .arg("--imu")
-            .arg(sim.join("imu.csv"))
-            .args(["--method", "batch", "--out"])
-            .arg(dir.path().join("est"))
-            .args(extra)
-            .output()
-            .unwrap();
+        let out = estimate_batch(
+            scenario,
+            &sim.join("imu.csv"),
+            extra,
+            &dir.path().join("est"),
+        );
         (
             out.status.code(),
             String::from_utf8_lossy(&out.stderr).into_owned(),
@@ -164,15 +167,7 @@ fn a_fit_the_record_s_noise_does_not_explain_is_written_and_flagged() {
     .unwrap();
     let sim = simulate(&k2, dir.path(), 3);
     let est = dir.path().join("est");
-    let out = slewcal()
-        .arg("estimate")
-        .arg(&k2)
-        .arg("--imu")
-        .arg(sim.join("imu.csv"))
-        .args(["--method", "batch", "--out"])
-        .arg(&est)
-        .output()
-        .unwrap();
+    let out = estimate_batch(&k2, &sim.join("imu.csv"), &[], &est);
     let err = String::from_utf8_lossy(&out.stderr);
     assert_eq!(out.status.code(), Some(3), "{err}");
     // K2 at 1 g looks much like scale factors to the magnitude cost; the directions it bends
@@ -208,15 +203,7 @@ fn the_study_of_the_plan_bounds_the_batch_fit_of_its_record() {
     let dir = tempfile::tempdir().unwrap();
     let sim = simulate(&example(), dir.path(), 1);
     let est = dir.path().join("est");
-    let out = slewcal()
-        .arg("estimate")
-        .arg(example())
-        .arg("--imu")
-        .arg(sim.join("imu.csv"))
-        .args(["--method", "batch", "--out"])
-        .arg(&est)
-        .output()
-        .unwrap();
+    let out = estimate_batch(&example(), &sim.join("imu.csv"), &[], &est);
     assert!(
         out.status.success(),
         "{}",
@@ -294,23 +281,10 @@ fn a_hand_held_record_in_raw_counts_is_fitted_through_its_nominal_scales() {
     fs::write(dir.path().join("acc.txt"), acc).unwrap();
     fs::write(dir.path().join("gyro.txt"), gyr).unwrap();
     let est = dir.path().join("est");
-    let out = slewcal()
-        .arg("estimate")
-        .arg(example())
-        .arg("--imu")
-        .arg(dir.path().join("acc.txt"))
-        .arg("--imu-gyro")
-        .arg(dir.path().join("gyro.txt"))
-        .args([
-            "--counts",
-            "gyro_scale_rad_s=0.001,gyro_offset_counts=32768,accel_scale_m_s2=0.001,accel_offset_counts=32768",
-            "--method",
-            "batch",
-            "--out",
-        ])
-        .arg(&est)
-        .output()
-        .unwrap();
+    let gyro = dir.path().join("gyro.txt");
+    let counts = "gyro_scale_rad_s=0.001,gyro_offset_counts=32768,accel_scale_m_s2=0.001,accel_offset_counts=32768";
+    let extra = ["--imu-gyro", gyro.to_str().unwrap(), "--counts", counts];
+    let out = estimate_batch(&example(), &dir.path().join("acc.txt"), &extra, &est);
     assert!(
         out.status.success(),
         "{}",
