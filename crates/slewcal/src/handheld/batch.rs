@@ -485,64 +485,66 @@ fn rk4_step(q: &Quaternion<f64>, w0: &Vector3<f64>, w1: &Vector3<f64>, dt: f64) 
     r / r.norm()
 }
 
-/// The statics' unit specific forces, their mean gyro rates, and their sample counts.
-struct StaticMeans {
-    v: Vec<Vector3<f64>>,
+/// The statics with their raw mean readings, computed once: the calibrated mean specific force
+/// of a static is `M_a (f̄ − b_a)` (the compensation is affine), so no parameter change needs
+/// the samples again.
+pub(super) struct StaticSet {
+    pub(super) list: Vec<Static>,
+    /// Mean raw specific force and gyro rate of each static, and its samples.
+    f: Vec<Vector3<f64>>,
     w: Vec<Vector3<f64>>,
     n: Vec<f64>,
 }
 
-fn static_means(data: &Data, statics: &[Static], c: &HandheldCalibration) -> StaticMeans {
-    let m = c.m_a();
-    let mut out = StaticMeans {
-        v: Vec::new(),
-        w: Vec::new(),
-        n: Vec::new(),
-    };
-    for s in statics {
-        let r = s.start_index..=s.end_index;
-        let n = s.samples() as f64;
-        let f: Vector3<f64> = data.f[r.clone()]
-            .iter()
-            .map(|f| m * (f - c.b_a))
-            .sum::<Vector3<f64>>()
-            / n;
-        out.v.push(f / f.norm());
-        out.w.push(data.w[r].iter().sum::<Vector3<f64>>() / n);
-        out.n.push(n);
+impl StaticSet {
+    pub(super) fn new(data: &Data, statics: &[Static]) -> Self {
+        let mean = |x: &[Vector3<f64>], s: &Static| {
+            x[s.start_index..=s.end_index].iter().sum::<Vector3<f64>>() / s.samples() as f64
+        };
+        Self {
+            list: statics.to_vec(),
+            f: statics.iter().map(|s| mean(&data.f, s)).collect(),
+            w: statics.iter().map(|s| mean(&data.w, s)).collect(),
+            n: statics.iter().map(|s| s.samples() as f64).collect(),
+        }
     }
-    out
+
+    /// Each static's unit specific force through calibration `c` (its up direction).
+    fn up(&self, c: &HandheldCalibration) -> Vec<Vector3<f64>> {
+        let m = c.m_a();
+        self.f
+            .iter()
+            .map(|f| (m * (f - c.b_a)).normalize())
+            .collect()
+    }
 }
 
 /// The gyro residuals (module doc) for gyro parameters `q` (13) and accelerometer parameters
 /// `p_a` (9); with `angles`, also the angle of each motion's direction residual.
 pub(super) fn gyro_residuals(
     data: &Data,
-    statics: &[Static],
+    set: &StaticSet,
     site: &Site,
     p_a: &[f64],
     q: &[f64],
     mut angles: Option<&mut Vec<f64>>,
 ) -> DVector<f64> {
     let c = HandheldCalibration::from_params(p_a, q);
-    let means = static_means(data, statics, &c);
+    let statics = &set.list;
+    let up = set.up(&c);
     let m_g = c.m_g();
     let k_g = Matrix3::identity() + c.k_g;
     let n_s = statics.len();
     let mut out = DVector::zeros(3 * n_s + 3 * (n_s - 1));
     let sigma_w2 = data.sigma_w.norm_squared() / 3.0;
-    let sigma_v = |i: usize| data.sigma_f / (site.gravity_m_s2 * means.n[i].sqrt());
+    let sigma_v = |i: usize| data.sigma_f / (site.gravity_m_s2 * set.n[i].sqrt());
     // The levelling's reference axis, from the first static's raw readings.
-    let first = &statics[0];
-    let k_ref = (data.f[first.start_index..=first.end_index]
-        .iter()
-        .sum::<Vector3<f64>>())
-    .iamin();
-    let mut c_bn = level(&means.v[0], q[12], k_ref);
+    let k_ref = set.f[0].iamin();
+    let mut c_bn = level(&up[0], q[12], k_ref);
     for i in 0..n_s {
         // The static's mean rate against the Earth rate it reads.
         let predicted = k_g * (c_bn.transpose() * site.omega_ie_n) + c.b_g;
-        let r = (means.w[i] - predicted).component_div(&data.sigma_w) * means.n[i].sqrt();
+        let r = (set.w[i] - predicted).component_div(&data.sigma_w) * set.n[i].sqrt();
         out.fixed_rows_mut::<3>(3 * i).copy_from(&r);
         if i + 1 == n_s {
             break;
@@ -564,23 +566,18 @@ pub(super) fn gyro_residuals(
         let delta = UnitQuaternion::new_unchecked(dq)
             .to_rotation_matrix()
             .into_inner();
-        let v_hat = delta.transpose() * means.v[i];
+        let v_hat = delta.transpose() * up[i];
         let n_motion = (b - a) as f64;
         let sigma =
             (sigma_v(i).powi(2) + sigma_v(i + 1).powi(2) + n_motion * data.dt.powi(2) * sigma_w2)
                 .sqrt();
-        let d = v_hat - means.v[i + 1];
+        let d = v_hat - up[i + 1];
         out.fixed_rows_mut::<3>(3 * n_s + 3 * i)
             .copy_from(&(d / sigma));
         if let Some(angles) = angles.as_deref_mut() {
-            angles.push(
-                v_hat
-                    .cross(&means.v[i + 1])
-                    .norm()
-                    .atan2(v_hat.dot(&means.v[i + 1])),
-            );
+            angles.push(v_hat.cross(&up[i + 1]).norm().atan2(v_hat.dot(&up[i + 1])));
         }
-        c_bn = relevel(&(c_bn * delta), &means.v[i + 1]);
+        c_bn = relevel(&(c_bn * delta), &up[i + 1]);
     }
     out
 }
@@ -599,7 +596,7 @@ pub(super) const ACCEL_STEP: f64 = 1e-6;
 
 struct GyroProblem<'a> {
     data: &'a Data,
-    statics: &'a [Static],
+    set: &'a StaticSet,
     site: &'a Site,
     p_a: &'a [f64],
     q: DVector<f64>,
@@ -607,7 +604,7 @@ struct GyroProblem<'a> {
 
 impl GyroProblem<'_> {
     fn residuals_at(&self, q: &[f64]) -> DVector<f64> {
-        gyro_residuals(self.data, self.statics, self.site, self.p_a, q, None)
+        gyro_residuals(self.data, self.set, self.site, self.p_a, q, None)
     }
 }
 
@@ -646,7 +643,7 @@ impl LeastSquaresProblem<f64, Dyn, Dyn> for GyroProblem<'_> {
 /// `∂r_g/∂p_a` by central differences.
 fn gyro_wrt_accel(
     data: &Data,
-    statics: &[Static],
+    set: &StaticSet,
     site: &Site,
     p_a: &[f64],
     q: &[f64],
@@ -657,8 +654,8 @@ fn gyro_wrt_accel(
             let (mut pp, mut pm) = (p_a.to_vec(), p_a.to_vec());
             pp[k] += h;
             pm[k] -= h;
-            (gyro_residuals(data, statics, site, &pp, q, None)
-                - gyro_residuals(data, statics, site, &pm, q, None))
+            (gyro_residuals(data, set, site, &pp, q, None)
+                - gyro_residuals(data, set, site, &pm, q, None))
                 / (2.0 * h)
         })
         .collect();
@@ -897,7 +894,7 @@ pub fn fit(imu: &ImuRecord, site: &Site, opts: &DetectorOptions) -> Result<Batch
     // The directions as read (the fit of a record turned about one axis leaves that axis's
     // scale free, so its calibrated directions mean nothing).
     let raw = HandheldCalibration::default();
-    let (spread, normal) = direction_spread(&static_means(&data, &statics, &raw).v);
+    let (spread, normal) = direction_spread(&StaticSet::new(&data, &statics).up(&raw));
     if spread < MIN_DIRECTION_SPREAD {
         return Err(BatchError::OneAxis {
             statics: statics.len(),
@@ -908,6 +905,7 @@ pub fn fit(imu: &ImuRecord, site: &Site, opts: &DetectorOptions) -> Result<Batch
 
     // The accelerometer stage on every sample of the kept statics, from the trial's fit, and
     // its covariance.
+    let set = StaticSet::new(&data, &statics);
     let samples = static_samples(&data.f, &statics);
     let (a_problem, mut accel) = solve(AccelProblem {
         samples: &samples,
@@ -927,7 +925,7 @@ pub fn fit(imu: &ImuRecord, site: &Site, opts: &DetectorOptions) -> Result<Batch
     // The gyro stage.
     let g_problem = GyroProblem {
         data: &data,
-        statics: &statics,
+        set: &set,
         site,
         p_a: p_a.as_slice(),
         q: DVector::zeros(13),
@@ -940,7 +938,7 @@ pub fn fit(imu: &ImuRecord, site: &Site, opts: &DetectorOptions) -> Result<Batch
     let mut angles = Vec::new();
     let r_g = gyro_residuals(
         &data,
-        &statics,
+        &set,
         site,
         p_a.as_slice(),
         q.as_slice(),
@@ -952,7 +950,7 @@ pub fn fit(imu: &ImuRecord, site: &Site, opts: &DetectorOptions) -> Result<Batch
     gyro.chi2_per_dof = r_g.norm_squared() / dof_g;
     gyro.residuals = m_g;
     let j_g = g_problem.jacobian().expect("differences");
-    let j_ga = gyro_wrt_accel(&data, &statics, site, p_a.as_slice(), q.as_slice());
+    let j_ga = gyro_wrt_accel(&data, &set, site, p_a.as_slice(), q.as_slice());
     // The information of both stages, each divided by its χ²/dof scale (module doc).
     let scale_a = accel.chi2_per_dof.max(1.0);
     let scale_g = gyro.chi2_per_dof.max(1.0);
@@ -976,11 +974,7 @@ pub fn fit(imu: &ImuRecord, site: &Site, opts: &DetectorOptions) -> Result<Batch
     });
 
     let final_cal = HandheldCalibration::from_params(p_a.as_slice(), q.as_slice());
-    let static_up = statics
-        .iter()
-        .copied()
-        .zip(static_means(&data, &statics, &final_cal).v)
-        .collect();
+    let static_up = statics.iter().copied().zip(set.up(&final_cal)).collect();
     let gyro_rms_rad =
         (angles.iter().map(|a| a * a).sum::<f64>() / angles.len().max(1) as f64).sqrt();
     let mut value = DVector::zeros(22);
@@ -1034,7 +1028,14 @@ pub fn residuals_of(
     q[9..12].copy_from_slice(c.b_g.as_slice());
     q[12] = psi0_rad;
     let mut angles = Vec::new();
-    gyro_residuals(&data, statics, site, &p_a, &q, Some(&mut angles));
+    gyro_residuals(
+        &data,
+        &StaticSet::new(&data, statics),
+        site,
+        &p_a,
+        &q,
+        Some(&mut angles),
+    );
     let gyro = (angles.iter().map(|a| a * a).sum::<f64>() / angles.len().max(1) as f64).sqrt();
     (accel, gyro)
 }

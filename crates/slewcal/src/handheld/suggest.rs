@@ -18,7 +18,8 @@
 //!   it changes the information by parts in 10⁴.)
 
 use super::batch::{
-    gyro_residuals, gyro_step, AccelProblem, BatchFit, Data, Site, StageInformation, ACCEL_STEP,
+    gyro_residuals, gyro_step, AccelProblem, BatchFit, Data, Site, StageInformation, StaticSet,
+    ACCEL_STEP,
 };
 use super::detect::Static;
 use levenberg_marquardt::LeastSquaresProblem;
@@ -233,6 +234,7 @@ pub fn information(
     let p_a: Vec<f64> = fit.value.as_slice()[..9].to_vec();
     let q: Vec<f64> = fit.value.as_slice()[9..22].to_vec();
     // The accelerometer rows: the new static's n samples (all alike, noise-free): one row × √n.
+    let set = StaticSet::new(&data, &statics);
     let sample = [data.f[statics[1].start_index]];
     let problem = AccelProblem {
         samples: &sample,
@@ -244,7 +246,7 @@ pub fn information(
     // The gyro rows of the new static and the motion to it: rows 3..6 (its mean rate) and
     // 6..9 (the direction), of both parameter sets.
     let rows = |p: &[f64], q: &[f64]| {
-        let r = gyro_residuals(&data, &statics, &quiet, p, q, None);
+        let r = gyro_residuals(&data, &set, &quiet, p, q, None);
         r.rows(3, 6).into_owned()
     };
     let mut j = DMatrix::zeros(7, 22);
