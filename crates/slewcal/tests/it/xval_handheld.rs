@@ -191,11 +191,31 @@ fn xval_handheld_batch_covariance_is_consistent_over_50_records() {
     );
 }
 
+/// A hand-held sequence of these rotations from `c0`, the hand never translating, lasting
+/// `duration_s`.
+fn still(c0: Matrix3<f64>, rotations: Vec<BodyRotation>, duration_s: f64) -> HandheldSequence {
+    let moves = rotations
+        .iter()
+        .map(|r| HandMove {
+            start_s: r.start_s,
+            duration_s: r.duration_s,
+            from_m: Vector3::zeros(),
+            to_m: Vector3::zeros(),
+        })
+        .collect();
+    HandheldSequence {
+        c0_p_to_site: c0,
+        rotations,
+        moves,
+        duration_s,
+        smoothing_s: 0.02,
+    }
+}
+
 /// A sequence of `n` orientations turning about the body axes `axes` in turn.
 fn turns(n: usize, axes: &[Vector3<f64>], angle_rad: f64) -> HandheldSequence {
     let mut t = 55.0;
     let mut rotations = Vec::new();
-    let mut moves = Vec::new();
     for k in 1..n {
         rotations.push(BodyRotation {
             axis_p: Unit::new_normalize(axes[k % axes.len()]),
@@ -203,21 +223,9 @@ fn turns(n: usize, axes: &[Vector3<f64>], angle_rad: f64) -> HandheldSequence {
             start_s: t,
             duration_s: 1.5,
         });
-        moves.push(HandMove {
-            start_s: t,
-            duration_s: 1.5,
-            from_m: Vector3::zeros(),
-            to_m: Vector3::zeros(),
-        });
         t += 1.5 + 3.0;
     }
-    HandheldSequence {
-        c0_p_to_site: Matrix3::identity(),
-        rotations,
-        moves,
-        duration_s: t,
-        smoothing_s: 0.02,
-    }
+    still(Matrix3::identity(), rotations, t)
 }
 
 #[test]
@@ -368,22 +376,7 @@ fn xval_handheld_suggestion_adds_what_the_record_lacks() {
             rotations.push(rot(axis, angle, t, d));
             t += d + 3.0;
         }
-        let moves = rotations
-            .iter()
-            .map(|r| HandMove {
-                start_s: r.start_s,
-                duration_s: r.duration_s,
-                from_m: Vector3::zeros(),
-                to_m: Vector3::zeros(),
-            })
-            .collect();
-        HandheldSequence {
-            c0_p_to_site: Matrix3::identity(),
-            rotations,
-            moves,
-            duration_s: t,
-            smoothing_s: 0.02,
-        }
+        still(Matrix3::identity(), rotations, t)
     };
     let r = record_of(build(None), 11, 100.0);
     let f = fit(&r.imu, &batch_site(), &DetectorOptions::default()).unwrap();
@@ -466,22 +459,7 @@ fn xval_handheld_design_predicts_the_fit_of_its_record() {
         });
         t += duration_s + design.static_samples as f64 / 100.0;
     }
-    let moves = rotations
-        .iter()
-        .map(|r| HandMove {
-            start_s: r.start_s,
-            duration_s: r.duration_s,
-            from_m: Vector3::zeros(),
-            to_m: Vector3::zeros(),
-        })
-        .collect();
-    let sequence = HandheldSequence {
-        c0_p_to_site: scenario.handheld.sequence().c0_p_to_site,
-        rotations,
-        moves,
-        duration_s: t,
-        smoothing_s: 0.02,
-    };
+    let sequence = still(scenario.handheld.sequence().c0_p_to_site, rotations, t);
     // The designed sequence starts where the plan does: the first static's up is the design's.
     let up0 = sequence.c0_p_to_site.transpose() * Vector3::new(0.0, 0.0, -1.0);
     assert!((up0 - ups[0]).norm() < 1e-12);
