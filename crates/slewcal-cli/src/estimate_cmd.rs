@@ -6,11 +6,12 @@ use crate::output::write_json_report;
 use crate::output::{prepare_dir, print, write_file};
 use crate::tables::state_table;
 use slewcal::sim::calibration_file::{CalibrationFile, CALIBRATION_JSON};
+use slewcal::sim::estimate::EstimateError;
 use slewcal::sim::exports::{kalibr_imu_yaml, ImucalCalibration, IMUCAL_JSON, KALIBR_IMU_YAML};
 use slewcal::sim::files::{load_static_intervals, EstimateReport, EstimateSource, ESTIMATE_JSON};
 use slewcal::study::pipeline::{
     add_zero_velocity_updates, estimate_calibration, EstimateOutcome, EstimateRunError,
-    ReferencesError, ZuptSource,
+    HandheldEstimateError, ReferencesError, ZuptSource,
 };
 use std::path::Path;
 
@@ -69,26 +70,42 @@ pub fn run(
         Some(_) => Some(Vec::new()),
         None => None,
     };
-    let zupt_source =
-        add_zero_velocity_updates(&scenario, &mut data, given.as_deref()).map_err(|e| {
-            match e {
-        ReferencesError::StaticWithoutZupts => bad_arg(
-            "--static",
-            &inputs.static_intervals.unwrap().display().to_string(),
-            "a fixture with zero-velocity updates (fixture.kind = \"rate_table\")",
-        ),
-        ReferencesError::NoReferences => bad_arg(
+    let handheld = scenario.fixture.kind == "handheld";
+    if let (true, Some(f)) = (handheld, fixes) {
+        return Err(bad_arg(
             "--fixes",
-            "(none)",
-            "a fixes file, or on a rate table static intervals (--static) or a record in which \
-             the detector finds some",
-        ),
+            &f.display().to_string(),
+            "no fixes on a hand-held scenario (fixture.kind = \"handheld\"): its references are \
+             zero-velocity updates in the statics (--static, or imu_tk's detector)",
+        ));
     }
-        })?;
-    let static_source = match (zupt_source, inputs.static_intervals) {
-        (ZuptSource::Given, Some(path)) => path.display().to_string(),
-        (ZuptSource::Detector, _) => "detector".to_string(),
-        _ => String::new(),
+    let static_source = if handheld {
+        inputs
+            .static_intervals
+            .map_or_else(|| "detector".to_string(), |p| p.display().to_string())
+    } else {
+        let zupt_source = add_zero_velocity_updates(&scenario, &mut data, given.as_deref())
+            .map_err(|e| {
+                match e {
+            ReferencesError::StaticWithoutZupts => bad_arg(
+                "--static",
+                &inputs.static_intervals.unwrap().display().to_string(),
+                "a fixture with zero-velocity updates (fixture.kind = \"rate_table\")",
+            ),
+            ReferencesError::NoReferences => bad_arg(
+                "--fixes",
+                "(none)",
+                "a fixes file, or on a rate table static intervals (--static) or a record in which \
+                 the detector finds some",
+            ),
+        }
+            })?;
+        let static_source = match (zupt_source, inputs.static_intervals) {
+            (ZuptSource::Given, Some(path)) => path.display().to_string(),
+            (ZuptSource::Detector, _) => "detector".to_string(),
+            _ => String::new(),
+        };
+        static_source
     };
     let system = scenario.system().map_err(CliError::scenario)?;
     let fixes_file = fixes.map(|f| f.display().to_string()).unwrap_or_default();
@@ -107,12 +124,33 @@ pub fn run(
         calibration: name,
         estimate: est,
         report,
-    } = estimate_calibration(&scenario, &system, &data, calibration, mission, &source).map_err(
-        |e| match e {
-            EstimateRunError::Study(e) => CliError::study(e),
-            EstimateRunError::Estimate(e) => CliError::Estimate(e),
-        },
-    )?;
+    } = if handheld {
+        slewcal::study::pipeline::estimate_handheld(
+            &scenario,
+            &system,
+            &mut data,
+            given.as_deref(),
+            &source,
+            &slewcal::progress::go_on,
+        )
+        .map_err(|e| match e {
+            HandheldEstimateError::Record(e) => {
+                CliError::Estimate(EstimateError::Data(format!("{}: {e}", imu.display())))
+            }
+            HandheldEstimateError::Filter(e) => {
+                CliError::Estimate(EstimateError::Data(format!("{}: {e}", imu.display())))
+            }
+            HandheldEstimateError::Run(EstimateRunError::Study(e)) => CliError::study(e),
+            HandheldEstimateError::Run(EstimateRunError::Estimate(e)) => CliError::Estimate(e),
+        })?
+    } else {
+        estimate_calibration(&scenario, &system, &data, calibration, mission, &source).map_err(
+            |e| match e {
+                EstimateRunError::Study(e) => CliError::study(e),
+                EstimateRunError::Estimate(e) => CliError::Estimate(e),
+            },
+        )?
+    };
     let file = write_json_report(out, ESTIMATE_JSON, &report, json)?;
     // The compensation an IMU applies, beside it. A singular I + A is no calibration: the
     // fitted result is written (estimate.json) and flagged, exit 3.

@@ -42,13 +42,18 @@ fn simulate(scenario: &Path, dir: &Path, seed: u64) -> PathBuf {
 
 /// `slewcal estimate SCENARIO --imu IMU [EXTRA…] --method batch --out OUT`.
 fn estimate_batch(scenario: &Path, imu: &Path, extra: &[&str], out: &Path) -> Output {
+    estimate_by("batch", scenario, imu, extra, out)
+}
+
+/// `slewcal estimate SCENARIO --imu IMU [EXTRA…] --method METHOD --out OUT`.
+fn estimate_by(method: &str, scenario: &Path, imu: &Path, extra: &[&str], out: &Path) -> Output {
     slewcal()
         .arg("estimate")
         .arg(scenario)
         .arg("--imu")
         .arg(imu)
         .args(extra)
-        .args(["--method", "batch", "--out"])
+        .args(["--method", method, "--out"])
         .arg(out)
         .output()
         .unwrap()
@@ -280,19 +285,9 @@ fn a_hand_held_record_in_raw_counts_is_fitted_through_its_nominal_scales() {
     }
     fs::write(dir.path().join("acc.txt"), acc).unwrap();
     fs::write(dir.path().join("gyro.txt"), gyr).unwrap();
-    let est = dir.path().join("est");
     let gyro = dir.path().join("gyro.txt");
     let counts = "gyro_scale_rad_s=0.001,gyro_offset_counts=32768,accel_scale_m_s2=0.001,accel_offset_counts=32768";
     let extra = ["--imu-gyro", gyro.to_str().unwrap(), "--counts", counts];
-    let out = estimate_batch(&example(), &dir.path().join("acc.txt"), &extra, &est);
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let report: Value =
-        serde_json::from_str(&fs::read_to_string(est.join("estimate.json")).unwrap()).unwrap();
-    assert_eq!(report["imu_file_format"], "imu_tk");
     let truth: Value =
         serde_json::from_str(&fs::read_to_string(sim.join("truth.json")).unwrap()).unwrap();
     let injected = |name: &str| {
@@ -305,29 +300,118 @@ fn a_hand_held_record_in_raw_counts_is_fitted_through_its_nominal_scales() {
             .as_f64()
             .unwrap()
     };
-    for s in report["states"].as_array().unwrap() {
-        let name = s["name"].as_str().unwrap();
-        // Read = scale_nominal (count − offset_nominal) = ũ / c + scale_nominal Δoffset, with
-        // c the true scale over the nominal one: I + δK' = (I + δK)/c, b' = b/c + s Δo.
-        let (c, bias_shift) = if name.starts_with("gyro") {
-            (1.02, 40e-3)
-        } else {
-            (0.97, -25e-3)
-        };
-        let diagonal = ["xx", "yy", "zz"].iter().any(|d| name.ends_with(d));
-        let expected = if name.contains("bias") {
-            injected(name) / c + bias_shift
-        } else if diagonal {
-            (1.0 + injected(name)) / c - 1.0
-        } else {
-            injected(name) / c
-        };
-        let z = (s["estimate"].as_f64().unwrap() - expected) / s["sigma"].as_f64().unwrap();
-        assert!(
-            z.abs() < 3.0,
-            "{name}: {z:.2}σ from the truth seen through the counts"
+    // The batch fit only: the filter from these counts (with the prior widened to 0.05 rad/s
+    // and 5 % scales) ends at a mean NIS of 12.7, flagged; issue 25 stays open on it.
+    for method in ["batch"] {
+        let est = dir.path().join(method);
+        let out = estimate_by(
+            method,
+            &example(),
+            &dir.path().join("acc.txt"),
+            &extra,
+            &est,
         );
+        assert!(
+            out.status.success(),
+            "{method}: {}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        let report: Value =
+            serde_json::from_str(&fs::read_to_string(est.join("estimate.json")).unwrap()).unwrap();
+        assert_eq!(report["imu_file_format"], "imu_tk");
+        for s in report["states"].as_array().unwrap() {
+            let name = s["name"].as_str().unwrap();
+            // Read = scale_nominal (count − offset_nominal) = ũ / c + scale_nominal Δoffset,
+            // with c the true scale over the nominal one: I + δK' = (I + δK)/c,
+            // b' = b/c + s Δo.
+            let (c, bias_shift) = if name.starts_with("gyro") {
+                (1.02, 40e-3)
+            } else {
+                (0.97, -25e-3)
+            };
+            let diagonal = ["xx", "yy", "zz"].iter().any(|d| name.ends_with(d));
+            let expected = if name.contains("bias") {
+                injected(name) / c + bias_shift
+            } else if diagonal {
+                (1.0 + injected(name)) / c - 1.0
+            } else {
+                injected(name) / c
+            };
+            let z = (s["estimate"].as_f64().unwrap() - expected) / s["sigma"].as_f64().unwrap();
+            assert!(
+                z.abs() < 3.0,
+                "{method} {name}: {z:.2}σ from the truth seen through the counts"
+            );
+        }
     }
+}
+
+/// `slewcal estimate` (the filter, the default method) on the example's record: every state
+/// within 3σ of truth.json, every static the ZUPTs were taken in listed, the passes converged
+/// and the gyrocompass's heading within twice the combined 1σ of the batch fit's.
+#[test]
+fn the_filter_fits_a_hand_held_record_within_3_sigma_and_lists_its_statics() {
+    let dir = tempfile::tempdir().unwrap();
+    let sim = simulate(&example(), dir.path(), 1);
+    let imu = sim.join("imu.csv");
+    let read = |p: &Path| -> Value {
+        serde_json::from_str(&fs::read_to_string(p.join("estimate.json")).unwrap()).unwrap()
+    };
+    let (f_dir, b_dir) = (dir.path().join("filter"), dir.path().join("batch"));
+    let out = slewcal()
+        .arg("estimate")
+        .arg(example())
+        .arg("--imu")
+        .arg(&imu)
+        .arg("--out")
+        .arg(&f_dir)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(estimate_batch(&example(), &imu, &[], &b_dir)
+        .status
+        .success());
+    let (f, b) = (read(&f_dir), read(&b_dir));
+    let truth: Value =
+        serde_json::from_str(&fs::read_to_string(sim.join("truth.json")).unwrap()).unwrap();
+    for e in truth["instrument_errors"].as_array().unwrap() {
+        let s = f["states"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .find(|s| s["name"] == e["name"])
+            .unwrap();
+        let z = (s["estimate"].as_f64().unwrap() - e["value"].as_f64().unwrap())
+            / s["sigma"].as_f64().unwrap();
+        assert!(z.abs() < 3.0, "{}: {z:.2}σ", e["name"]);
+    }
+    let h = &f["handheld"];
+    assert_eq!(h["statics"].as_array().unwrap().len(), 36);
+    // The same statics as the batch fit's (one detector for both).
+    let batch_statics: Vec<Value> = b["statics"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|s| serde_json::json!({"start_s": s["start_s"], "end_s": s["end_s"]}))
+        .collect();
+    assert_eq!(h["statics"], Value::Array(batch_statics));
+    assert_eq!(h["converged"], true);
+    let (hf, sf) = (
+        h["initial_heading_rad"].as_f64().unwrap(),
+        h["initial_heading_sigma_rad"].as_f64().unwrap(),
+    );
+    let (hb, sb) = (
+        b["initial_heading_rad"].as_f64().unwrap(),
+        b["initial_heading_sigma_rad"].as_f64().unwrap(),
+    );
+    assert!(
+        (hf - hb).abs() < 2.0 * sf.hypot(sb),
+        "{hf} ± {sf} vs {hb} ± {sb}"
+    );
 }
 
 /// `slewcal design` on the hand-held example: as many orientations as planned, the designed

@@ -6,6 +6,9 @@
 //! * [`detect`]: imu_tk's static detector (window variance, thresholds from the initial rest);
 //! * [`batch`]: the batch fit of imu_tk's two costs, accelerometer then gyro, by
 //!   Levenberg–Marquardt, with a Gauss–Newton covariance, in slewcal's state names;
+//! * [`filter`]: the filter on a hand-held record: the estimator of recorded data from a
+//!   gravity-only alignment of the initial rest, ZUPTs in the statics, passes that move the
+//!   start's heading;
 //! * [`imu_tk`]: imu_tk's `.calib` files, and the change of frame they need;
 //! * [`sequence`]: random and planned hand-held sequences, as a fixture and a profile for the
 //!   truth simulator and the covariance analysis;
@@ -20,6 +23,7 @@
 pub mod batch;
 pub mod design;
 pub mod detect;
+pub mod filter;
 pub mod imu_tk;
 pub mod report;
 pub mod sequence;

@@ -242,6 +242,40 @@ pub struct EstimateReport {
     /// scenario lists no mission.
     #[serde(default)]
     pub missions: Vec<FittedMission>,
+    /// On a hand-held record (issue 25): how the filter found its start and its statics.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub handheld: Option<HandheldStart>,
+}
+
+/// How the hand-held filter started and passed (`estimate.json`'s `handheld`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
+pub struct HandheldStart {
+    /// The threshold multiple of imu_tk's detector kept (none when the statics were given).
+    pub threshold_multiple: Option<u32>,
+    /// Every static interval the zero-velocity updates were taken in (s); the first is the
+    /// initial rest the start was levelled on.
+    pub statics: Vec<StaticInterval>,
+    /// The mean specific force read in the initial rest, through the nominal compensation
+    /// (P, m/s²): the gravity-only alignment's up.
+    pub rest_f_p_m_s2: [f64; 3],
+    /// The start's heading found by the multi-position gyrocompass, about down from the
+    /// levelled frame (rad; the batch fit's `initial_heading_rad` convention), and its 1σ.
+    pub initial_heading_rad: f64,
+    pub initial_heading_sigma_rad: f64,
+    /// Per pass: the largest change of a state from the pass before (in its 1σ; null for the
+    /// first), the heading the pass started from (rad) and the gyrocompass's correction (rad).
+    pub passes: Vec<HandheldPass>,
+    /// Whether the passes converged (module `handheld::filter`).
+    pub converged: bool,
+}
+
+/// One pass of the hand-held filter.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
+pub struct HandheldPass {
+    pub max_increment_sigma: Option<f64>,
+    pub start_heading_rad: f64,
+    pub heading_correction_rad: f64,
+    pub heading_sigma_rad: f64,
 }
 
 /// The miss one mission keeps after the fitted calibration.
@@ -364,6 +398,7 @@ impl EstimateReport {
             states,
             compensation,
             missions: Vec::new(),
+            handheld: None,
         }
     }
 }

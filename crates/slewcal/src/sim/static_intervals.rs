@@ -27,7 +27,9 @@ pub struct ZuptSpec {
 pub const STATIC_HEADER: &str = "start_s,end_s";
 
 /// A time interval in which the IMU is at rest (s).
-#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+#[derive(
+    Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize, schemars::JsonSchema,
+)]
 pub struct StaticInterval {
     pub start_s: f64,
     pub end_s: f64,

@@ -274,6 +274,103 @@ pub fn estimate_calibration_with_progress(
     })
 }
 
+/// Why a hand-held estimate could not be made.
+#[derive(Debug, thiserror::Error)]
+pub enum HandheldEstimateError {
+    /// The record: too few statics, all about one axis, no initial rest (the detector's
+    /// refusals, [`crate::handheld::batch::detect_statics`]).
+    #[error(transparent)]
+    Record(#[from] crate::handheld::BatchError),
+    #[error(transparent)]
+    Filter(#[from] crate::handheld::filter::FilterRunError),
+    #[error(transparent)]
+    Run(#[from] EstimateRunError),
+}
+
+/// Estimate the instrument errors of a hand-held record ([fixture] kind = "handheld") with the
+/// filter ([`crate::handheld::filter`]): ZUPTs in the `given` static intervals (the first the
+/// initial rest) or in those imu_tk's detector finds, at the scenario's ZUPT rate; at least
+/// `source.passes` passes (and two). The report's "covariance analysis" 1σ is that of the
+/// scenario's planned sequence (the calibration `handheld_sequence`), not of the record's
+/// motion; `data`'s zero-velocity updates are replaced.
+pub fn estimate_handheld(
+    scenario: &Scenario,
+    system: &System,
+    data: &mut RecordedData,
+    given: Option<&[StaticInterval]>,
+    source: &EstimateSource,
+    on_unit: &(dyn Fn() -> ControlFlow<()> + Sync),
+) -> Result<EstimateOutcome, HandheldEstimateError> {
+    use crate::handheld::filter::{estimate, FilterOptions};
+    use crate::sim::files::{HandheldPass, HandheldStart};
+    let (statics, threshold_multiple) = match given {
+        Some(g) => (g.to_vec(), None),
+        None => {
+            let site = crate::handheld::Site::of(&scenario.earth(), &scenario.site_geodetic());
+            let d = crate::handheld::batch::detect_statics(
+                &data.imu,
+                &site,
+                &scenario.handheld.detector(),
+            )?;
+            (
+                d.statics.iter().map(|s| s.interval()).collect(),
+                Some(d.threshold_multiple),
+            )
+        }
+    };
+    data.zupts = zupts_in(&statics, scenario.handheld.zupt_rate_hz, data.imu.span_s());
+    let options = FilterOptions {
+        min_passes: source.passes.max(2),
+        estimate: crate::sim::estimate::EstimateOptions::passes(1)
+            .with_pass_prior(source.pass_prior)
+            .with_covariance_step_s(scenario.calibration.step_s),
+        ..FilterOptions::default()
+    };
+    let fit = estimate(system, data, &statics, &options, on_unit)?;
+    let name = scenario.study.calibrations[0].clone();
+    let prepared =
+        prepare_calibration_alone(scenario, system, &name, None).map_err(EstimateRunError::from)?;
+    let source = EstimateSource {
+        passes: fit.passes.len(),
+        ..source.clone()
+    };
+    let mut report = EstimateReport::new(
+        system,
+        &name,
+        &fit.estimate,
+        &prepared.record.final_sigma(),
+        data,
+        &source,
+    );
+    let f = fit.alignment.f_mean_p;
+    report.handheld = Some(HandheldStart {
+        threshold_multiple,
+        statics,
+        rest_f_p_m_s2: [f.x, f.y, f.z],
+        initial_heading_rad: fit.initial_heading_rad,
+        initial_heading_sigma_rad: fit.initial_heading_sigma_rad,
+        passes: fit
+            .passes
+            .iter()
+            .map(|p| HandheldPass {
+                max_increment_sigma: p
+                    .max_increment_sigma
+                    .is_finite()
+                    .then_some(p.max_increment_sigma),
+                start_heading_rad: p.start_heading_rad,
+                heading_correction_rad: p.compass.heading_rad,
+                heading_sigma_rad: p.compass.sigma_rad,
+            })
+            .collect(),
+        converged: fit.converged,
+    });
+    Ok(EstimateOutcome {
+        calibration: name,
+        estimate: fit.estimate,
+        report,
+    })
+}
+
 /// What the fitted instrument covariance of `estimate` leaves of the miss of every mission of
 /// the scenario (per covector form), beside the covariance analysis's (`prepared`) and the
 /// prior's.

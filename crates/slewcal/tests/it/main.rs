@@ -24,6 +24,7 @@ mod xval_estimate_breaks;
 mod xval_floor;
 mod xval_greedy_slew;
 mod xval_handheld;
+mod xval_handheld_filter;
 mod xval_imu_formats;
 mod xval_information_form;
 mod xval_jacobian;

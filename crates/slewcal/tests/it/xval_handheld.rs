@@ -21,24 +21,24 @@ use slewcal::sim::sensor::{draw_truth, run_rng, simulate, SimOptions};
 
 const DEG: f64 = std::f64::consts::PI / 180.0;
 
-fn site() -> Geodetic {
+pub(crate) fn site() -> Geodetic {
     Geodetic::from_degrees(45.4, 11.9, 20.0)
 }
 
-struct Record {
-    imu: ImuRecord,
+pub(crate) struct Record {
+    pub(crate) imu: ImuRecord,
     /// The instrument states' truth, by name.
-    truth: Vec<(String, f64)>,
-    sequence: HandheldSequence,
+    pub(crate) truth: Vec<(String, f64)>,
+    pub(crate) sequence: HandheldSequence,
 }
 
 impl Record {
-    fn truth_of(&self, name: &str) -> f64 {
+    pub(crate) fn truth_of(&self, name: &str) -> f64 {
         self.truth.iter().find(|(n, _)| n == name).unwrap().1
     }
 }
 
-fn record_of(sequence: HandheldSequence, seed: u64, rate_hz: f64) -> Record {
+pub(crate) fn record_of(sequence: HandheldSequence, seed: u64, rate_hz: f64) -> Record {
     let earth = Earth::default();
     let model = mems_model();
     let mut rng = run_rng(seed, 1);
@@ -78,12 +78,12 @@ fn record_of(sequence: HandheldSequence, seed: u64, rate_hz: f64) -> Record {
     }
 }
 
-fn random_record(seed: u64) -> Record {
+pub(crate) fn random_record(seed: u64) -> Record {
     let sequence = random_sequence(&SequenceOptions::default(), &mut run_rng(seed, 0));
     record_of(sequence, seed, 100.0)
 }
 
-fn batch_site() -> Site {
+pub(crate) fn batch_site() -> Site {
     Site::of(&Earth::default(), &site())
 }
 

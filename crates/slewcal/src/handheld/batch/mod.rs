@@ -54,7 +54,7 @@ mod gyro;
 
 pub(super) use accel::AccelProblem;
 use accel::{accel_rms, first_samples, solve, static_samples};
-pub(super) use gyro::{gyro_residuals, gyro_step, StaticSet, ACCEL_STEP};
+pub(super) use gyro::{gyro_residuals, gyro_step, level as level_frame, StaticSet, ACCEL_STEP};
 use gyro::{gyro_wrt_accel, GyroProblem};
 
 use super::detect::{detect, rates_of, DetectError, DetectorOptions, Static, VarianceSeries};
@@ -442,129 +442,14 @@ impl StageInformation {
 /// Fit a hand-held record (module doc): detect the statics at every threshold multiple, fit
 /// the accelerometers at each and keep the best, then fit the gyros.
 pub fn fit(imu: &ImuRecord, site: &Site, opts: &DetectorOptions) -> Result<BatchFit, BatchError> {
-    let n = imu.times_s.len();
-    let dt = if n > 1 {
-        (imu.times_s[n - 1] - imu.times_s[0]) / (n - 1) as f64
-    } else {
-        1.0
-    };
-    let (_, f_rates) = rates_of(imu);
-    let series = VarianceSeries::new(&imu.times_s, &f_rates, opts)?;
-    let min_samples = ((opts.min_static_s / dt).round() as usize).max(2);
-
-    // The initial rest sets the thresholds: it must be as quiet as the record's quietest
-    // windows (its variance no more than the strictest multiple of their tenth percentile)
-    // and static by the strictest threshold throughout.
-    let mut sorted = series.norm.clone();
-    sorted.sort_by(f64::total_cmp);
-    let floor = sorted[sorted.len() / 10];
-    if series.initial > opts.multiple_min as f64 * floor {
-        return Err(BatchError::NoInitialRest {
-            rest_s: opts.initial_rest_s,
-            multiple: opts.multiple_min,
-            first: format!(
-                "their variance is {:.1} times that of the record's quietest windows",
-                series.initial / floor
-            ),
-        });
-    }
-    let rest_end = series
-        .initial_samples
-        .saturating_sub(2 * series.half_window + 1);
-    if let Some((k, &peak)) = series.norm[..rest_end.max(1).min(series.norm.len())]
-        .iter()
-        .enumerate()
-        .max_by(|a, b| a.1.total_cmp(b.1))
-    {
-        if peak >= opts.multiple_min as f64 * series.initial {
-            let t = imu.times_s[k + series.half_window] - imu.times_s[0];
-            return Err(BatchError::NoInitialRest {
-                rest_s: opts.initial_rest_s,
-                multiple: opts.multiple_min,
-                first: format!(
-                    "the rest moves at {t:.2} s, its window variance {:.1} times the rest's",
-                    peak / series.initial
-                ),
-            });
-        }
-    }
-    let mut trials = Vec::new();
-    let mut best: Option<BestThreshold> = None;
-    for multiple in opts.multiple_min..=opts.multiple_max {
-        let threshold = multiple as f64 * series.initial;
-        let statics = detect(&imu.times_s, &series, threshold, min_samples);
-        let mut trial = ThresholdTrial {
-            multiple,
-            threshold,
-            statics: statics.len(),
-            accel_rms_m_s2: None,
-        };
-        if statics.len() >= MIN_STATICS {
-            let samples = first_samples(&f_rates, &statics, min_samples);
-            // The weight does not move the minimum; the covariance below weighs by the noise.
-            let problem = AccelProblem {
-                samples: &samples,
-                g: site.gravity_m_s2,
-                weight: 1.0,
-                p: DVector::zeros(9),
-            };
-            let (problem, stage) = solve(problem);
-            let rms = accel_rms(&problem.calibration(), &samples, site.gravity_m_s2);
-            trial.accel_rms_m_s2 = Some(rms);
-            if best.as_ref().is_none_or(|b| rms < b.0) {
-                best = Some((rms, multiple, statics, problem.p.clone(), stage));
-            }
-        }
-        trials.push(trial);
-    }
-    let Some((_, threshold_multiple, statics, p_a, _)) = best else {
-        let tried = trials
-            .iter()
-            .map(|t| format!("{}× → {}", t.multiple, t.statics))
-            .collect::<Vec<_>>()
-            .join(", ");
-        return Err(BatchError::TooFewStatics {
-            found: trials.iter().map(|t| t.statics).max().unwrap_or(0),
-            min: opts.multiple_min,
-            max: opts.multiple_max,
-            tried,
-        });
-    };
-    // The first static must be the initial rest.
-    let first = statics[0];
-    let t0 = imu.times_s[0];
-    if first.start_index > series.half_window + 1 || first.end_s - t0 < 0.9 * opts.initial_rest_s {
-        return Err(BatchError::NoInitialRest {
-            rest_s: opts.initial_rest_s,
-            multiple: threshold_multiple,
-            first: format!(
-                "the first static interval is {:.2} s to {:.2} s",
-                first.start_s - t0,
-                first.end_s - t0
-            ),
-        });
-    }
-    let data = Data::new(imu, &first);
-    let statics = settled(&data, &statics, series.half_window, min_samples);
-    if statics.len() < MIN_STATICS {
-        return Err(BatchError::TooFewStatics {
-            found: statics.len(),
-            min: threshold_multiple,
-            max: threshold_multiple,
-            tried: "after trimming the statics to where the gyros have settled".into(),
-        });
-    }
-    // The directions as read (the fit of a record turned about one axis leaves that axis's
-    // scale free, so its calibrated directions mean nothing).
-    let raw = HandheldCalibration::default();
-    let (spread, normal) = direction_spread(&StaticSet::new(&data, &statics).up(&raw));
-    if spread < MIN_DIRECTION_SPREAD {
-        return Err(BatchError::OneAxis {
-            statics: statics.len(),
-            spread,
-            normal: [normal.x, normal.y, normal.z],
-        });
-    }
+    let Detected {
+        statics,
+        rest,
+        threshold_multiple,
+        trials,
+        accel_trial: p_a,
+    } = detect_statics(imu, site, opts)?;
+    let data = Data::new(imu, &rest);
 
     // The accelerometer stage on every sample of the kept statics, from the trial's fit, and
     // its covariance.
@@ -664,6 +549,164 @@ pub fn fit(imu: &ImuRecord, site: &Site, opts: &DetectorOptions) -> Result<Batch
         dt_s: data.dt,
         static_up,
         information,
+    })
+}
+
+/// The statics of a hand-held record as both methods take them (the batch fit and the filter,
+/// [`super::filter`]): imu_tk's detector at every threshold multiple, the one whose
+/// accelerometer fit leaves the least RMS kept; the first static the initial rest; every static
+/// trimmed to where the gyros have settled; refused with the reason when there are too few,
+/// no initial rest or all about one axis.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Detected {
+    /// The kept statics, trimmed; the first is the initial rest.
+    pub statics: Vec<Static>,
+    /// The initial rest as detected (before the trimming): the noise and the gyro's mean at
+    /// rest are read from it.
+    pub rest: Static,
+    pub threshold_multiple: u32,
+    /// Every threshold tried.
+    pub trials: Vec<ThresholdTrial>,
+    /// The kept threshold's accelerometer fit on the first `min_static_s` of every static
+    /// ([`ACCEL_STATES`]; where the batch fit starts).
+    pub accel_trial: DVector<f64>,
+}
+
+/// Detect the statics of `imu` ([`Detected`]).
+pub fn detect_statics(
+    imu: &ImuRecord,
+    site: &Site,
+    opts: &DetectorOptions,
+) -> Result<Detected, BatchError> {
+    let n = imu.times_s.len();
+    let dt = if n > 1 {
+        (imu.times_s[n - 1] - imu.times_s[0]) / (n - 1) as f64
+    } else {
+        1.0
+    };
+    let (_, f_rates) = rates_of(imu);
+    let series = VarianceSeries::new(&imu.times_s, &f_rates, opts)?;
+    let min_samples = ((opts.min_static_s / dt).round() as usize).max(2);
+
+    // The initial rest sets the thresholds: it must be as quiet as the record's quietest
+    // windows (its variance no more than the strictest multiple of their tenth percentile)
+    // and static by the strictest threshold throughout.
+    let mut sorted = series.norm.clone();
+    sorted.sort_by(f64::total_cmp);
+    let floor = sorted[sorted.len() / 10];
+    if series.initial > opts.multiple_min as f64 * floor {
+        return Err(BatchError::NoInitialRest {
+            rest_s: opts.initial_rest_s,
+            multiple: opts.multiple_min,
+            first: format!(
+                "their variance is {:.1} times that of the record's quietest windows",
+                series.initial / floor
+            ),
+        });
+    }
+    let rest_end = series
+        .initial_samples
+        .saturating_sub(2 * series.half_window + 1);
+    if let Some((k, &peak)) = series.norm[..rest_end.max(1).min(series.norm.len())]
+        .iter()
+        .enumerate()
+        .max_by(|a, b| a.1.total_cmp(b.1))
+    {
+        if peak >= opts.multiple_min as f64 * series.initial {
+            let t = imu.times_s[k + series.half_window] - imu.times_s[0];
+            return Err(BatchError::NoInitialRest {
+                rest_s: opts.initial_rest_s,
+                multiple: opts.multiple_min,
+                first: format!(
+                    "the rest moves at {t:.2} s, its window variance {:.1} times the rest's",
+                    peak / series.initial
+                ),
+            });
+        }
+    }
+    let mut trials = Vec::new();
+    let mut best: Option<BestThreshold> = None;
+    for multiple in opts.multiple_min..=opts.multiple_max {
+        let threshold = multiple as f64 * series.initial;
+        let statics = detect(&imu.times_s, &series, threshold, min_samples);
+        let mut trial = ThresholdTrial {
+            multiple,
+            threshold,
+            statics: statics.len(),
+            accel_rms_m_s2: None,
+        };
+        if statics.len() >= MIN_STATICS {
+            let samples = first_samples(&f_rates, &statics, min_samples);
+            // The weight does not move the minimum; the covariance below weighs by the noise.
+            let problem = AccelProblem {
+                samples: &samples,
+                g: site.gravity_m_s2,
+                weight: 1.0,
+                p: DVector::zeros(9),
+            };
+            let (problem, stage) = solve(problem);
+            let rms = accel_rms(&problem.calibration(), &samples, site.gravity_m_s2);
+            trial.accel_rms_m_s2 = Some(rms);
+            if best.as_ref().is_none_or(|b| rms < b.0) {
+                best = Some((rms, multiple, statics, problem.p.clone(), stage));
+            }
+        }
+        trials.push(trial);
+    }
+    let Some((_, threshold_multiple, statics, accel_trial, _)) = best else {
+        let tried = trials
+            .iter()
+            .map(|t| format!("{}× → {}", t.multiple, t.statics))
+            .collect::<Vec<_>>()
+            .join(", ");
+        return Err(BatchError::TooFewStatics {
+            found: trials.iter().map(|t| t.statics).max().unwrap_or(0),
+            min: opts.multiple_min,
+            max: opts.multiple_max,
+            tried,
+        });
+    };
+    // The first static must be the initial rest.
+    let first = statics[0];
+    let t0 = imu.times_s[0];
+    if first.start_index > series.half_window + 1 || first.end_s - t0 < 0.9 * opts.initial_rest_s {
+        return Err(BatchError::NoInitialRest {
+            rest_s: opts.initial_rest_s,
+            multiple: threshold_multiple,
+            first: format!(
+                "the first static interval is {:.2} s to {:.2} s",
+                first.start_s - t0,
+                first.end_s - t0
+            ),
+        });
+    }
+    let data = Data::new(imu, &first);
+    let statics = settled(&data, &statics, series.half_window, min_samples);
+    if statics.len() < MIN_STATICS {
+        return Err(BatchError::TooFewStatics {
+            found: statics.len(),
+            min: threshold_multiple,
+            max: threshold_multiple,
+            tried: "after trimming the statics to where the gyros have settled".into(),
+        });
+    }
+    // The directions as read (the fit of a record turned about one axis leaves that axis's
+    // scale free, so its calibrated directions mean nothing).
+    let raw = HandheldCalibration::default();
+    let (spread, normal) = direction_spread(&StaticSet::new(&data, &statics).up(&raw));
+    if spread < MIN_DIRECTION_SPREAD {
+        return Err(BatchError::OneAxis {
+            statics: statics.len(),
+            spread,
+            normal: [normal.x, normal.y, normal.z],
+        });
+    }
+    Ok(Detected {
+        statics,
+        rest: first,
+        threshold_multiple,
+        trials,
+        accel_trial,
     })
 }
 

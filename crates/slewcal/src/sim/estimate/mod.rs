@@ -326,6 +326,24 @@ pub fn estimate_passes_with_progress(
     Ok(e)
 }
 
+/// One later pass of [`estimate_passes`] on its own: the iterated filter about the
+/// linearization point `about` (a previous pass's θ̂), from the nominal start of `profile`, its
+/// prior's mean treated as `options.pass_prior` says (`options.passes` is not read). A caller
+/// that moves the start between passes (the hand-held filter, which re-levels and re-heads its
+/// start from the last pass, in the `handheld` module) runs its passes through this.
+pub fn estimate_pass_about(
+    system: &System,
+    profile: &dyn AttitudeProfile,
+    data: &RecordedData,
+    about: &DVector<f64>,
+    options: EstimateOptions,
+    on_unit: &(dyn Fn() -> ControlFlow<()> + Sync),
+) -> Result<Estimate, EstimateError> {
+    let mut record = prepare(system, profile, data, None)?;
+    record.covariance_step_s = options.covariance_step_s;
+    one_pass(system, &record, Some(about), options.pass_prior, on_unit)
+}
+
 /// `P[·, θ] P₀,θθ⁻¹ m_θ`: how far the estimate of every state moved because the prior's
 /// mean of the instrument errors was `m` rather than 0 (the linear model's exact dependence).
 fn prior_shift(
