@@ -1,11 +1,14 @@
-//! The hand-held batch fit's speed (issue 25, item 6) on a 20-minute record at 100 Hz with 36
-//! statics: the truth simulator flies a random hand-held sequence (dwells of 29–33 s after a
+//! The hand-held batch fit's and filter's speed (issue 25, item 6) on a 20-minute record at
+//! 100 Hz with 36 statics: the truth simulator flies a random hand-held sequence (dwells of 29–33 s after a
 //! 55 s rest, rotations of 1–2 s at up to 200 °/s, ±5 cm of translation) with the issue's MEMS
 //! errors and noise (0.5 °/s and 1 mg biases, 1 % scale factors, 1° misalignments, ARW
 //! 0.3 °/√h, VRW 0.1 m/s/√h), and `handheld::fit` (the detector at nine thresholds, the
-//! accelerometer fit at each, the gyro fit, both covariances) runs on it five times.
+//! accelerometer fit at each, the gyro fit, both covariances) runs on it five times; then the
+//! filter (`handheld::filter::estimate`: the same detector, ZUPTs at 10 Hz in its statics, the
+//! passes with their gyrocompass, covariance steps of 0.1 s as the example's) in the example
+//! scenario's model (its wide heading prior), five times.
 //!
-//! Target: the batch fit ≤ 1 s on 2 cores. Printed: the median time, the ratio of the target to
+//! Targets: the batch fit ≤ 1 s, the filter ≤ 2 s, on 2 cores. Printed: the median time, the ratio of the target to
 //! it, and the record's length over it (how much faster than the record lasts).
 //! Run: `cargo bench -p slewcal --bench handheld` (`-- --test`: one fit, a smoke run).
 
@@ -76,6 +79,52 @@ fn main() {
         "batch fit: median {median:.3} s of {runs} (all: {times:.3?}); target 1 s: {:.2}× inside \
          it; {:.0}× faster than the record lasts",
         1.0 / median,
+        sequence.duration_s / median
+    );
+
+    // The filter, in the example scenario's model (the wide heading prior; its fixture gives
+    // the site and the ZUPTs' σ).
+    let scenario =
+        slewcal::scenario::Scenario::from_toml_str(include_str!("../../../examples/handheld.toml"))
+            .expect("the example parses");
+    let filter_system = scenario.system().expect("the example builds");
+    let options = slewcal::handheld::filter::FilterOptions {
+        estimate: slewcal::sim::estimate::EstimateOptions::passes(1).with_covariance_step_s(0.1),
+        ..Default::default()
+    };
+    let mut times = Vec::new();
+    let mut passes = 0;
+    for _ in 0..runs {
+        let t = Instant::now();
+        let detected = slewcal::handheld::batch::detect_statics(
+            &imu,
+            &batch_site,
+            &DetectorOptions::default(),
+        )
+        .expect("the record has its statics");
+        let intervals: Vec<_> = detected.statics.iter().map(|s| s.interval()).collect();
+        let data = slewcal::sim::recorded::RecordedData {
+            zupts: slewcal::sim::static_intervals::zupts_in(&intervals, 10.0, imu.span_s()),
+            imu: imu.clone(),
+            fixes: Vec::new(),
+        };
+        let f = slewcal::handheld::filter::estimate(
+            &filter_system,
+            &data,
+            &intervals,
+            &options,
+            &slewcal::progress::go_on,
+        )
+        .expect("the filter runs");
+        times.push(t.elapsed().as_secs_f64());
+        passes = f.passes.len();
+    }
+    times.sort_by(f64::total_cmp);
+    let median = times[times.len() / 2];
+    println!(
+        "filter: median {median:.3} s of {runs} ({passes} passes; all: {times:.3?}); target 2 s: \
+         {:.2}× inside it; {:.0}× faster than the record lasts",
+        2.0 / median,
         sequence.duration_s / median
     );
 }

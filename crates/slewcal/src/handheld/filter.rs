@@ -18,12 +18,16 @@
 //! Earth rate, 15 °/h, and a start heading a radian off leaves a term of
 //! `(1 − cos δψ) |ω_ie,h|` the linear filter cannot explain (a few 1e-5 rad/s, several σ of the
 //! gyro biases). Worse, the filter linearized about its own navigation finds heading
-//! information where there is none: `[f̂_e×]` of F (thesis eq. 2.7) at the navigated specific
-//! force holds the navigation's tilt error times g, through which the heading appears
-//! observable (on the issue's record with the Earth rate switched off, its 1σ falls from 1 rad
-//! to 0.02 rad; the EKF's spurious information in an unobservable direction, as in Huang,
-//! Mourikis and Roumeliotis, IJRR 2010). So the heading is not left to the filter: after each
-//! pass a **multi-position gyrocompass** on that pass's calibrated gyros finds it. Every static
+//! information where there is none: on the issue's record with the Earth rate switched off in
+//! the filter's model, its heading 1σ at the end falls from the prior's 1 rad to 0.012 rad,
+//! where the covariance analysis of the true motion keeps 0.52 rad (the EKF's spurious
+//! information in an unobservable direction, as Huang, Mourikis and Roumeliotis analyse for
+//! SLAM, IJRR 2010). Its source is F's `[f̂_e×]` (thesis eq. 2.7) at the navigated specific
+//! force composed over the covariance steps: replacing that step sum over each ZUPT-to-ZUPT
+//! interval by the true `f_rest (b − a) + Δv` keeps the heading's 1σ at 0.96 rad, but the
+//! estimates then diverge (a first-order mismatch with the instrument columns at the navigated
+//! attitude), so it is not used. The heading is not left to the filter: after each pass a
+//! **multi-position gyrocompass** on that pass's calibrated gyros finds it. Every static
 //! i reads the mean compensated rate `ω̄_i = δb + C_iᵀ Ω_E`, and the record navigated with the
 //! pass's θ̂ and no updates from the pass's start gives `Ĉ_i` with the start's heading error ψ
 //! in it, `C_i = E_i R(ψ) E_iᵀ Ĉ_i` (`E_i = C_I^E(t_i) C_I^E(t₀)ᵀ`, R(ψ) about the site's
@@ -31,7 +35,10 @@
 //! mean, and ψ minimizes the weighted squares (a scan of the circle by 1°, then golden
 //! section; σ_ψ from the curvature with the rest's gyro noise). The statics turn the body, so
 //! the body-fixed δb and the Earth-fixed Ω_E separate: it is the batch fit's Earth-rate
-//! information, read with the filter's own calibration and attitudes.
+//! information, read with the filter's own calibration and attitudes. What remains (issue 25
+//! open): the filter keeps the gyrocompass's start heading (σ_ψ ≈ 0.15–0.22 rad) more firmly
+//! than the data allow, and over 50 records its NEES is 1401 over 1050, the gyro terms' mean
+//! z² 1.3–2.1; from the true start it is 263.9 over 252 on 12 records.
 //!
 //! **Passes.** From raw counts (nominal scales and offsets, errors of percent and hundredths of
 //! a rad/s) one linearization is not enough. The first pass is the closed-loop filter from
