@@ -23,10 +23,8 @@
 //! where the covariance analysis of the true motion keeps 0.52 rad (the EKF's spurious
 //! information in an unobservable direction, as Huang, Mourikis and Roumeliotis analyse for
 //! SLAM, IJRR 2010). Its source is F's `[f̂_e×]` (thesis eq. 2.7) at the navigated specific
-//! force composed over the covariance steps: replacing that step sum over each ZUPT-to-ZUPT
-//! interval by the true `f_rest (b − a) + Δv` keeps the heading's 1σ at 0.96 rad, but the
-//! estimates then diverge (a first-order mismatch with the instrument columns at the navigated
-//! attitude), so it is not used. The heading is not left to the filter: after each pass a
+//! force, whose horizontal part holds the navigation's own errors (see "What remains" for the
+//! attempts to take it out). The heading is not left to the filter: after each pass a
 //! **multi-position gyrocompass** on that pass's calibrated gyros finds it. Every static
 //! i reads the mean compensated rate `ω̄_i = δb + C_iᵀ Ω_E`, and the record navigated with the
 //! pass's θ̂ and no updates from the pass's start gives `Ĉ_i` with the start's heading error ψ
@@ -35,10 +33,21 @@
 //! mean, and ψ minimizes the weighted squares (a scan of the circle by 1°, then golden
 //! section; σ_ψ from the curvature with the rest's gyro noise). The statics turn the body, so
 //! the body-fixed δb and the Earth-fixed Ω_E separate: it is the batch fit's Earth-rate
-//! information, read with the filter's own calibration and attitudes. What remains (issue 25
-//! open): the filter keeps the gyrocompass's start heading (σ_ψ ≈ 0.15–0.22 rad) more firmly
-//! than the data allow, and over 50 records its NEES is 1401 over 1050, the gyro terms' mean
-//! z² 1.3–2.1; from the true start it is 263.9 over 252 on 12 records.
+//! information, read with the filter's own calibration and attitudes.
+//!
+//! **What remains** (issue 25 open): over 50 records the filter's NEES is 1401 over 1050, the
+//! gyro terms' mean z² 1.3–2.1, and started at the true attitude it is 1343 over the same
+//! records, so the excess is the filter's on these records, not its start's. The median
+//! record's NEES is 22.6 for 21 states; four records of 50–100 hold most of the excess, each
+//! with velocity innovations of NIS 25–144 at the first ZUPTs after a turn, where the IMU is
+//! truly at rest. Not the cause: the start's heading (0.2 rad off moves the NEES of 12 records
+//! from 264 to 270–274), the turns' sharpness (0.1 s smoothing), rates against increments.
+//! Covariance steps of 0.02 s instead of 0.1 s bring it to 1274. The spurious heading
+//! information above is the suspect: with the heading held by it, the Earth rate's projection
+//! moves the gyro biases. Taking the heading out of `[f̂_e×]` — at rest only, in every step,
+//! or by replacing its sum over each ZUPT-to-ZUPT interval with the true `f_rest (b − a) + Δv`
+//! — keeps the heading's 1σ honest (0.96–1.0 rad with the Earth rate off) but makes the
+//! estimates diverge (NEES 1.8e4 to 1e9), so none is used.
 //!
 //! **Passes.** From raw counts (nominal scales and offsets, errors of percent and hundredths of
 //! a rad/s) one linearization is not enough. The first pass is the closed-loop filter from

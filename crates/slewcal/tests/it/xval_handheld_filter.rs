@@ -115,10 +115,10 @@ fn xval_handheld_filter_finds_the_injected_errors_from_any_start_heading() {
 /// `√|σ_b² − σ_f²|` (printed: the issue's 0.2σ does not hold, see the closing note; the two
 /// read different information, imu_tk's accelerometer cost only the magnitude of gravity).
 #[test]
-#[ignore = "known failure, issue 25 open: NEES 1401 over 1050 (the gyro terms' mean z² 1.3–2.1; \
-            from the true start 263.9 over 252 on 12 records): the filter linearized at its \
-            navigated specific force believes heading information it does not have, and so keeps \
-            the gyrocompass's start heading too firmly (see handheld::filter); skipped in .ci/run"]
+#[ignore = "known failure, issue 25 open: NEES 1401 over 1050 (the gyro terms' mean z² 1.3–2.1); \
+            started at the true attitude the filter gives 1343 over the same 50 records, so it \
+            is the filter's on these records, not its start's (see handheld::filter); skipped in \
+            .ci/run"]
 fn xval_handheld_filter_covariance_is_consistent_over_50_records() {
     let system = system();
     let out: Vec<RecordOutcome> = (100..150u64)
