@@ -7,9 +7,9 @@
 use super::xval_handheld::{batch_site, random_record, Record};
 use rayon::prelude::*;
 use slewcal::filter::System;
-use slewcal::handheld::batch::{detect_statics, fit};
+use slewcal::handheld::batch::{detect_statics, fit, residuals_of, ACCEL_STATES, GYRO_STATES};
 use slewcal::handheld::filter::{estimate, FilterFit, FilterOptions};
-use slewcal::handheld::DetectorOptions;
+use slewcal::handheld::{DetectorOptions, HandheldCalibration};
 use slewcal::progress::go_on;
 use slewcal::scenario::Scenario;
 use slewcal::sim::estimate::EstimateOptions;
@@ -73,8 +73,9 @@ fn normalized(system: &System, f: &FilterFit, r: &Record) -> Vec<(String, f64)> 
 }
 
 /// The issue's record: every state within 3σ of the truth; from three start headings the
-/// passes converge to the same estimate, and the gyrocompass's heading agrees with the batch
-/// fit's nuisance heading within their combined 1σ twice over.
+/// passes converge to the same estimate, the gyrocompass's heading agrees with the batch
+/// fit's nuisance heading within their combined 1σ twice over, and imu_tk's residuals of the
+/// filter's calibration are no worse than those of the true calibration.
 #[test]
 fn xval_handheld_filter_finds_the_injected_errors_from_any_start_heading() {
     let system = system();
@@ -107,6 +108,25 @@ fn xval_handheld_filter_finds_the_injected_errors_from_any_start_heading() {
     eprintln!("heading: filter {hf:.3} ± {sf:.3}, batch {hb:.3} ± {sb:.3}");
     let d = (hf - hb).sin().atan2((hf - hb).cos());
     assert!(d.abs() < 2.0 * sf.hypot(sb), "{hf} vs {hb}");
+    // imu_tk's two residuals (the batch fit's costs, which it minimizes) of the filter's
+    // calibration: no worse than those of the true calibration, beside the batch fit's.
+    let names = system.model.layout().state_names();
+    let value = |n: &str| fits[0].estimate.theta[names.iter().position(|m| m == n).unwrap()];
+    let calibration = |v: &dyn Fn(&str) -> f64| {
+        let p_a: Vec<f64> = ACCEL_STATES.iter().map(|n| v(n)).collect();
+        let p_g: Vec<f64> = GYRO_STATES[..12].iter().map(|n| v(n)).collect();
+        HandheldCalibration::from_params(&p_a, &p_g)
+    };
+    let site = batch_site();
+    let (fa, fg) = residuals_of(&r.imu, &b.statics, &site, &calibration(&value), hf);
+    let truth = |n: &str| r.truth_of(n);
+    let (ta, tg) = residuals_of(&r.imu, &b.statics, &site, &calibration(&truth), hb);
+    eprintln!(
+        "imu_tk's residuals, |a| − |g| RMS (m/s²) and gyro angle RMS (rad): filter {fa:.4e}, \
+         {fg:.4e}; batch {:.4e}, {:.4e}; true calibration {ta:.4e}, {tg:.4e}",
+        b.accel_rms_m_s2, b.gyro_rms_rad
+    );
+    assert!(fa <= ta && fg <= tg, "filter {fa} {fg}, truth {ta} {tg}");
 }
 
 /// 50 records (seeds 100–149, those of the batch fit's Monte Carlo): the filter's NEES over
