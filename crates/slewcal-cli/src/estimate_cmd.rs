@@ -250,12 +250,36 @@ pub fn run(
     };
     let gravity = gravity_line(&report.gravity);
     let missions = fitted_missions_table(&report.missions);
+    // On a hand-held record: how the filter started, and what its covariance column is.
+    let (start, cov_only) = match &report.handheld {
+        Some(h) => (
+            format!(
+                "start: levelled on the initial rest, heading {:+.3} ± {:.3} rad by the \
+                 multi-position gyrocompass; {} statics{}; {} passes{}\n",
+                h.initial_heading_rad,
+                h.initial_heading_sigma_rad,
+                h.statics.len(),
+                h.threshold_multiple
+                    .map(|m| format!(" at threshold multiple {m}"))
+                    .unwrap_or_default(),
+                h.passes.len(),
+                if h.converged { "" } else { " (not converged)" }
+            ),
+            "the covariance analysis of the planned sequence of [handheld], not of the record's \
+             motion",
+        ),
+        None => (
+            String::new(),
+            "the covariance analysis of the same calibration (the filter's own 1σ should agree)",
+        ),
+    };
     let printed = print(&format!(
         "slewcal estimate — {} ({}, {} samples, {}{gaps}) and {references}, calibration `{name}`{passes}, scenario: {origin}\n\
          gravity: {gravity}\n\
+         {start}\
          {residual} {:.3e} {unit} RMS (second half; {:.3e} {unit} expected), mean NIS {:.2} (3 expected, 99% interval [{:.2}, {:.2}]){}\n\
          consistency: {}\n\n{}\n\
-         1σ cov-only: the covariance analysis of the same calibration (the filter's own 1σ should agree)\n\
+         1σ cov-only: {cov_only}\n\
          {missions}\
          wrote {} and {} (with {exports})\n",
         imu.display(),
