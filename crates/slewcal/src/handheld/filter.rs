@@ -43,8 +43,9 @@
 //! truly at rest. Not the cause: the start's heading (0.2 rad off moves the NEES of 12 records
 //! from 264 to 270–274), the turns' sharpness (0.1 s smoothing), rates against increments.
 //! Covariance steps of 0.02 s instead of 0.1 s bring it to 1274. The spurious heading
-//! information above is the suspect: with the heading held by it, the Earth rate's projection
-//! moves the gyro biases. Taking the heading out of `[f̂_e×]` — at rest only, in every step,
+//! information above explains a part (with the heading held by it, the Earth rate's
+//! projection moves the gyro biases): with the Earth rate off in both the records and the
+//! filter the NEES is 1252. Taking the heading out of `[f̂_e×]` — at rest only, in every step,
 //! or by replacing its sum over each ZUPT-to-ZUPT interval with the true `f_rest (b − a) + Δv`
 //! — keeps the heading's 1σ honest (0.96–1.0 rad with the Earth rate off) but makes the
 //! estimates diverge (NEES 1.8e4 to 1e9), so none is used.
@@ -55,7 +56,9 @@
 //! ([`estimate_pass_about`]), from the start turned by the last gyrocompass. The passes stop
 //! when a pass moved no state by more than `tolerance_sigma` of its 1σ and the gyrocompass
 //! moved the start by less than `tolerance_sigma` of its σ_ψ, after `min_passes`, or at
-//! `max_passes` (then not converged). The prior stays N(0, P₀) about each new start.
+//! `max_passes` (then not converged). The prior stays N(0, P₀) about each new start. Open:
+//! from the raw counts of the CLI's test (scales 2 % and 3 % off, a 0.04 rad/s gyro offset,
+//! with the prior widened to hold them) the passes end flagged, mean NIS 12.7.
 
 use super::detect::rates_of;
 use crate::filter::System;
