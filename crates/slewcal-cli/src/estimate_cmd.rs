@@ -255,7 +255,8 @@ pub fn run(
         Some(h) => (
             format!(
                 "start: levelled on the initial rest, heading {:+.3} ± {:.3} rad by the \
-                 multi-position gyrocompass; {} statics{}; {} passes{}\n",
+                 multi-position gyrocompass; {} statics{}; {} passes{}\n\
+                 worst observed: {} (the orientation to add: `estimate --method batch`)\n",
                 h.initial_heading_rad,
                 h.initial_heading_sigma_rad,
                 h.statics.len(),
@@ -263,7 +264,17 @@ pub fn run(
                     .map(|m| format!(" at threshold multiple {m}"))
                     .unwrap_or_default(),
                 h.passes.len(),
-                if h.converged { "" } else { " (not converged)" }
+                if h.converged { "" } else { " (not converged)" },
+                h.worst_observed
+                    .iter()
+                    .map(|w| format!(
+                        "{} (1σ {:.3e}, {:.0} % of its prior)",
+                        w.name,
+                        w.sigma,
+                        100.0 * w.fraction_of_prior
+                    ))
+                    .collect::<Vec<_>>()
+                    .join(", ")
             ),
             "the covariance analysis of the planned sequence of [handheld], not of the record's \
              motion",

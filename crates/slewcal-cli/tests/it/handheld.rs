@@ -400,6 +400,21 @@ fn the_filter_fits_a_hand_held_record_within_3_sigma_and_lists_its_statics() {
         .collect();
     assert_eq!(h["statics"], Value::Array(batch_statics));
     assert_eq!(h["converged"], true);
+    // The worst observed, by the fraction of their prior left, worst first.
+    let worst = h["worst_observed"].as_array().unwrap();
+    assert_eq!(worst.len(), 3);
+    let fraction = |w: &Value| w["fraction_of_prior"].as_f64().unwrap();
+    assert!(
+        fraction(&worst[0]) >= fraction(&worst[1]) && fraction(&worst[1]) >= fraction(&worst[2])
+    );
+    for s in f["states"].as_array().unwrap() {
+        let left = s["sigma"].as_f64().unwrap() / s["prior_sigma"].as_f64().unwrap();
+        assert!(left <= fraction(&worst[2]) || worst.iter().any(|w| w["name"] == s["name"]));
+    }
+    assert!(String::from_utf8_lossy(&out.stdout).contains(&format!(
+        "worst observed: {}",
+        worst[0]["name"].as_str().unwrap()
+    )));
     let (hf, sf) = (
         h["initial_heading_rad"].as_f64().unwrap(),
         h["initial_heading_sigma_rad"].as_f64().unwrap(),

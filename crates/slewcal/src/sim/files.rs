@@ -267,6 +267,19 @@ pub struct HandheldStart {
     pub passes: Vec<HandheldPass>,
     /// Whether the passes converged (module `handheld::filter`).
     pub converged: bool,
+    /// The worst-observed states: the largest fraction of their prior 1σ left, worst first.
+    #[serde(default)]
+    pub worst_observed: Vec<WorstObserved>,
+}
+
+/// A state of an estimate and how much of its prior 1σ it keeps.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
+pub struct WorstObserved {
+    pub name: String,
+    pub sigma: f64,
+    pub prior_sigma: f64,
+    /// σ / prior σ.
+    pub fraction_of_prior: f64,
 }
 
 /// One pass of the hand-held filter.

@@ -302,7 +302,7 @@ pub fn estimate_handheld(
     on_unit: &(dyn Fn() -> ControlFlow<()> + Sync),
 ) -> Result<EstimateOutcome, HandheldEstimateError> {
     use crate::handheld::filter::{estimate, FilterOptions};
-    use crate::sim::files::{HandheldPass, HandheldStart};
+    use crate::sim::files::{HandheldPass, HandheldStart, WorstObserved};
     let (statics, threshold_multiple) = match given {
         Some(g) => (g.to_vec(), None),
         None => {
@@ -343,6 +343,20 @@ pub fn estimate_handheld(
         &source,
     );
     let f = fit.alignment.f_mean_p;
+    // The worst observed, as the batch fit names them (handheld::suggest).
+    let mut worst: Vec<WorstObserved> = report
+        .states
+        .iter()
+        .filter(|s| s.prior_sigma > 0.0)
+        .map(|s| WorstObserved {
+            name: s.name.clone(),
+            sigma: s.sigma,
+            prior_sigma: s.prior_sigma,
+            fraction_of_prior: s.sigma / s.prior_sigma,
+        })
+        .collect();
+    worst.sort_by(|a, b| b.fraction_of_prior.total_cmp(&a.fraction_of_prior));
+    worst.truncate(crate::handheld::suggest::WORST);
     report.handheld = Some(HandheldStart {
         threshold_multiple,
         statics,
@@ -363,6 +377,7 @@ pub fn estimate_handheld(
             })
             .collect(),
         converged: fit.converged,
+        worst_observed: worst,
     });
     Ok(EstimateOutcome {
         calibration: name,
