@@ -103,6 +103,13 @@ impl Default for FilterOptions {
     }
 }
 
+/// The indices of the samples at times `times_s` (increasing) inside `interval`.
+fn samples_in(times_s: &[f64], interval: &StaticInterval) -> std::ops::Range<usize> {
+    let a = times_s.partition_point(|t| *t < interval.start_s - 1e-9);
+    let b = times_s.partition_point(|t| *t <= interval.end_s + 1e-9);
+    a..b.max(a)
+}
+
 /// The gravity-only alignment of the initial rest (module doc).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Alignment {
@@ -118,14 +125,7 @@ impl Alignment {
     /// sample).
     pub fn of(data: &RecordedData, rest: &StaticInterval) -> Option<Self> {
         let (_, f) = rates_of(&data.imu);
-        let inside: Vec<&Vector3<f64>> = data
-            .imu
-            .times_s
-            .iter()
-            .zip(&f)
-            .filter(|(t, _)| **t >= rest.start_s - 1e-9 && **t <= rest.end_s + 1e-9)
-            .map(|(_, f)| f)
-            .collect();
+        let inside: Vec<&Vector3<f64>> = f[samples_in(&data.imu.times_s, rest)].iter().collect();
         if inside.is_empty() {
             return None;
         }
@@ -229,9 +229,7 @@ pub fn gyrocompass(
     let mut spread = 0.0;
     let mut spread_n = 0usize;
     for (k, s) in statics.iter().enumerate() {
-        let idx: Vec<usize> = (0..imu.times_s.len())
-            .filter(|&i| imu.times_s[i] >= s.start_s - 1e-9 && imu.times_s[i] <= s.end_s + 1e-9)
-            .collect();
+        let idx: Vec<usize> = samples_in(&imu.times_s, s).collect();
         if idx.len() < 2 {
             continue;
         }
