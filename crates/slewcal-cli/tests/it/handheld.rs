@@ -1,6 +1,6 @@
-//! `slewcal estimate --method batch` on a hand-held record (issue 25): the example scenario
-//! simulated by the truth simulator, fitted, and judged against the injected errors of
-//! `truth.json`; imu_tk's `.calib` files read back with the library's reader; and the
+//! `slewcal estimate` on a hand-held record (issue 25), `--method batch` and the filter: the
+//! example scenario simulated by the truth simulator, fitted, and judged against the injected
+//! errors of `truth.json`; imu_tk's `.calib` files read back with the library's reader; and the
 //! records and arguments it refuses (exit 2, with the reason).
 
 use assert_cmd::Command;
@@ -11,6 +11,12 @@ use std::process::Output;
 
 fn slewcal() -> Command {
     Command::cargo_bin("slewcal").unwrap()
+}
+
+/// A JSON file the CLI wrote.
+fn read_json(path: &Path) -> Value {
+    let text = fs::read_to_string(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+    serde_json::from_str(&text).unwrap_or_else(|e| panic!("{}: {e}", path.display()))
 }
 
 fn example() -> PathBuf {
@@ -42,18 +48,13 @@ fn simulate(scenario: &Path, dir: &Path, seed: u64) -> PathBuf {
 
 /// `slewcal estimate SCENARIO --imu IMU [EXTRA…] --method batch --out OUT`.
 fn estimate_batch(scenario: &Path, imu: &Path, extra: &[&str], out: &Path) -> Output {
-    estimate_by("batch", scenario, imu, extra, out)
-}
-
-/// `slewcal estimate SCENARIO --imu IMU [EXTRA…] --method METHOD --out OUT`.
-fn estimate_by(method: &str, scenario: &Path, imu: &Path, extra: &[&str], out: &Path) -> Output {
     slewcal()
         .arg("estimate")
         .arg(scenario)
         .arg("--imu")
         .arg(imu)
         .args(extra)
-        .args(["--method", method, "--out"])
+        .args(["--method", "batch", "--out"])
         .arg(out)
         .output()
         .unwrap()
@@ -72,13 +73,11 @@ fn a_hand_held_record_is_fitted_within_3_sigma_and_written_in_every_format() {
         String::from_utf8_lossy(&out.stderr)
     );
     assert!(stdout.contains("statics: 36 found"), "{stdout}");
-    let report: Value =
-        serde_json::from_str(&fs::read_to_string(est.join("estimate.json")).unwrap()).unwrap();
+    let report: Value = read_json(&est.join("estimate.json"));
     assert_eq!(report["method"], "batch");
     assert_eq!(report["statics"].as_array().unwrap().len(), 36);
     assert_eq!(report["consistent"], true);
-    let truth: Value =
-        serde_json::from_str(&fs::read_to_string(sim.join("truth.json")).unwrap()).unwrap();
+    let truth: Value = read_json(&sim.join("truth.json"));
     let injected = truth["instrument_errors"].as_array().unwrap();
     let states = report["states"].as_array().unwrap();
     assert_eq!(states.len(), 21);
@@ -94,8 +93,7 @@ fn a_hand_held_record_is_fitted_within_3_sigma_and_written_in_every_format() {
         assert!(z.abs() < 3.0, "{name}: {z:.2}σ from the truth");
     }
     // calibration.json carries the fit; imu_tk's files read back as imu_tk's load reads them.
-    let cal: Value =
-        serde_json::from_str(&fs::read_to_string(est.join("calibration.json")).unwrap()).unwrap();
+    let cal: Value = read_json(&est.join("calibration.json"));
     assert_eq!(cal["calibration"], "handheld_batch");
     for name in ["imu_tk_acc.calib", "imu_tk_gyro.calib"] {
         let t =
@@ -178,14 +176,12 @@ fn a_fit_the_record_s_noise_does_not_explain_is_written_and_flagged() {
     // K2 at 1 g looks much like scale factors to the magnitude cost; the directions it bends
     // show in the gyro cost.
     assert!(err.contains("stage: χ²/dof"), "{err}");
-    let report: Value =
-        serde_json::from_str(&fs::read_to_string(est.join("estimate.json")).unwrap()).unwrap();
+    let report: Value = read_json(&est.join("estimate.json"));
     assert_eq!(report["consistent"], false);
     let chi2 = |stage: &str| report[stage]["chi2_per_dof"].as_f64().unwrap();
     assert!(chi2("accel").max(chi2("gyro")) > 2.0);
     // calibration.json keeps K2 at its prior: the fit told nothing of it.
-    let cal: Value =
-        serde_json::from_str(&fs::read_to_string(est.join("calibration.json")).unwrap()).unwrap();
+    let cal: Value = read_json(&est.join("calibration.json"));
     let k2_state = cal["states"]
         .as_array()
         .unwrap()
@@ -227,11 +223,9 @@ fn the_study_of_the_plan_bounds_the_batch_fit_of_its_record() {
         "{}",
         String::from_utf8_lossy(&out.stderr)
     );
-    let summary: Value =
-        serde_json::from_str(&fs::read_to_string(study.join("summary.json")).unwrap()).unwrap();
+    let summary: Value = read_json(&study.join("summary.json"));
     let filter = &summary["calibrations"][0]["final_sigma"];
-    let report: Value =
-        serde_json::from_str(&fs::read_to_string(est.join("estimate.json")).unwrap()).unwrap();
+    let report: Value = read_json(&est.join("estimate.json"));
     let mut compared = 0;
     for s in report["states"].as_array().unwrap() {
         let name = s["name"].as_str().unwrap();
@@ -288,8 +282,7 @@ fn a_hand_held_record_in_raw_counts_is_fitted_through_its_nominal_scales() {
     let gyro = dir.path().join("gyro.txt");
     let counts = "gyro_scale_rad_s=0.001,gyro_offset_counts=32768,accel_scale_m_s2=0.001,accel_offset_counts=32768";
     let extra = ["--imu-gyro", gyro.to_str().unwrap(), "--counts", counts];
-    let truth: Value =
-        serde_json::from_str(&fs::read_to_string(sim.join("truth.json")).unwrap()).unwrap();
+    let truth: Value = read_json(&sim.join("truth.json"));
     let injected = |name: &str| {
         truth["instrument_errors"]
             .as_array()
@@ -302,47 +295,38 @@ fn a_hand_held_record_in_raw_counts_is_fitted_through_its_nominal_scales() {
     };
     // The batch fit only: the filter from these counts (with the prior widened to 0.05 rad/s
     // and 5 % scales) ends at a mean NIS of 12.7, flagged; issue 25 stays open on it.
-    for method in ["batch"] {
-        let est = dir.path().join(method);
-        let out = estimate_by(
-            method,
-            &example(),
-            &dir.path().join("acc.txt"),
-            &extra,
-            &est,
-        );
+    let est = dir.path().join("batch");
+    let out = estimate_batch(&example(), &dir.path().join("acc.txt"), &extra, &est);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let report: Value = read_json(&est.join("estimate.json"));
+    assert_eq!(report["imu_file_format"], "imu_tk");
+    for s in report["states"].as_array().unwrap() {
+        let name = s["name"].as_str().unwrap();
+        // Read = scale_nominal (count − offset_nominal) = ũ / c + scale_nominal Δoffset,
+        // with c the true scale over the nominal one: I + δK' = (I + δK)/c,
+        // b' = b/c + s Δo.
+        let (c, bias_shift) = if name.starts_with("gyro") {
+            (1.02, 40e-3)
+        } else {
+            (0.97, -25e-3)
+        };
+        let diagonal = ["xx", "yy", "zz"].iter().any(|d| name.ends_with(d));
+        let expected = if name.contains("bias") {
+            injected(name) / c + bias_shift
+        } else if diagonal {
+            (1.0 + injected(name)) / c - 1.0
+        } else {
+            injected(name) / c
+        };
+        let z = (s["estimate"].as_f64().unwrap() - expected) / s["sigma"].as_f64().unwrap();
         assert!(
-            out.status.success(),
-            "{method}: {}",
-            String::from_utf8_lossy(&out.stderr)
+            z.abs() < 3.0,
+            "{name}: {z:.2}σ from the truth seen through the counts"
         );
-        let report: Value =
-            serde_json::from_str(&fs::read_to_string(est.join("estimate.json")).unwrap()).unwrap();
-        assert_eq!(report["imu_file_format"], "imu_tk");
-        for s in report["states"].as_array().unwrap() {
-            let name = s["name"].as_str().unwrap();
-            // Read = scale_nominal (count − offset_nominal) = ũ / c + scale_nominal Δoffset,
-            // with c the true scale over the nominal one: I + δK' = (I + δK)/c,
-            // b' = b/c + s Δo.
-            let (c, bias_shift) = if name.starts_with("gyro") {
-                (1.02, 40e-3)
-            } else {
-                (0.97, -25e-3)
-            };
-            let diagonal = ["xx", "yy", "zz"].iter().any(|d| name.ends_with(d));
-            let expected = if name.contains("bias") {
-                injected(name) / c + bias_shift
-            } else if diagonal {
-                (1.0 + injected(name)) / c - 1.0
-            } else {
-                injected(name) / c
-            };
-            let z = (s["estimate"].as_f64().unwrap() - expected) / s["sigma"].as_f64().unwrap();
-            assert!(
-                z.abs() < 3.0,
-                "{method} {name}: {z:.2}σ from the truth seen through the counts"
-            );
-        }
     }
 }
 
@@ -354,9 +338,6 @@ fn the_filter_fits_a_hand_held_record_within_3_sigma_and_lists_its_statics() {
     let dir = tempfile::tempdir().unwrap();
     let sim = simulate(&example(), dir.path(), 1);
     let imu = sim.join("imu.csv");
-    let read = |p: &Path| -> Value {
-        serde_json::from_str(&fs::read_to_string(p.join("estimate.json")).unwrap()).unwrap()
-    };
     let (f_dir, b_dir) = (dir.path().join("filter"), dir.path().join("batch"));
     let out = slewcal()
         .arg("estimate")
@@ -375,9 +356,11 @@ fn the_filter_fits_a_hand_held_record_within_3_sigma_and_lists_its_statics() {
     assert!(estimate_batch(&example(), &imu, &[], &b_dir)
         .status
         .success());
-    let (f, b) = (read(&f_dir), read(&b_dir));
-    let truth: Value =
-        serde_json::from_str(&fs::read_to_string(sim.join("truth.json")).unwrap()).unwrap();
+    let (f, b) = (
+        read_json(&f_dir.join("estimate.json")),
+        read_json(&b_dir.join("estimate.json")),
+    );
+    let truth: Value = read_json(&sim.join("truth.json"));
     for e in truth["instrument_errors"].as_array().unwrap() {
         let s = f["states"]
             .as_array()
