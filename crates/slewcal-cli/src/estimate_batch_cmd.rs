@@ -14,7 +14,7 @@ use slewcal::handheld::imu_tk::{
     format_calib, from_compensation, IMU_TK_ACC_CALIB, IMU_TK_GYRO_CALIB,
 };
 use slewcal::handheld::report::{full_layout, BatchReport, MAX_CHI2_PER_DOF};
-use slewcal::handheld::suggest::suggest;
+use slewcal::handheld::suggest::{suggest, Suggestion};
 use slewcal::handheld::{fit, Site};
 use slewcal::sim::calibration_file::{CalibrationFile, CALIBRATION_JSON};
 use slewcal::sim::estimate::EstimateError;
@@ -139,7 +139,10 @@ pub fn run(
         table,
         report.initial_heading_rad,
         report.initial_heading_sigma_rad,
-        suggestion_text(&report),
+        suggestion_text(
+            report.suggestion.as_ref(),
+            "the fit's covariance is singular"
+        ),
         file.display(),
         cal_path.display(),
         r[(0, 0)], r[(0, 1)], r[(0, 2)], r[(1, 0)], r[(1, 1)], r[(1, 2)], r[(2, 0)], r[(2, 1)], r[(2, 2)],
@@ -147,31 +150,37 @@ pub fn run(
     verdict.and(printed)
 }
 
-/// The worst-observed states and the orientation to add, as a person reads them.
-fn suggestion_text(report: &BatchReport) -> String {
-    let Some(s) = &report.suggestion else {
-        return "no suggestion: the fit's covariance is singular\n".into();
-    };
-    let worst: Vec<String> = s
-        .worst
-        .iter()
-        .map(|w| {
+/// The worst-observed states (name, 1σ, fraction of the prior 1σ), as a person reads them.
+pub(crate) fn worst_text<'a>(worst: impl Iterator<Item = (&'a str, f64, f64)>) -> String {
+    worst
+        .map(|(name, sigma, fraction)| {
             format!(
-                "{} (1σ {:.3e}, {:.0} % of its prior)",
-                w.name,
-                w.sigma,
-                100.0 * w.fraction_of_prior
+                "{name} (1σ {sigma:.3e}, {:.0} % of its prior)",
+                100.0 * fraction
             )
         })
-        .collect();
+        .collect::<Vec<_>>()
+        .join(", ")
+}
+
+/// The worst-observed states and the orientation to add, as a person reads them (`none`: why
+/// there is no suggestion).
+pub(crate) fn suggestion_text(suggestion: Option<&Suggestion>, none: &str) -> String {
+    let Some(s) = suggestion else {
+        return format!("no suggestion: {none}\n");
+    };
+    let worst = worst_text(
+        s.worst
+            .iter()
+            .map(|w| (w.name.as_str(), w.sigma, w.fraction_of_prior)),
+    );
     let after: Vec<String> = s
         .worst
         .iter()
         .map(|w| format!("{:.3e}", w.sigma_with_suggestion))
         .collect();
     format!(
-        "worst observed: {}\nadd an orientation: {} (their 1σ would become {})\n",
-        worst.join(", "),
+        "worst observed: {worst}\nadd an orientation: {} (their 1σ would become {})\n",
         s.suggested.orientation,
         after.join(", ")
     )

@@ -255,8 +255,7 @@ pub fn run(
         Some(h) => (
             format!(
                 "start: levelled on the initial rest, heading {:+.3} ± {:.3} rad by the \
-                 multi-position gyrocompass; {} statics{}; {} passes{}\n\
-                 worst observed: {} (the orientation to add: `estimate --method batch`)\n",
+                 multi-position gyrocompass; {} statics{}; {} passes{}\n{}",
                 h.initial_heading_rad,
                 h.initial_heading_sigma_rad,
                 h.statics.len(),
@@ -265,16 +264,7 @@ pub fn run(
                     .unwrap_or_default(),
                 h.passes.len(),
                 if h.converged { "" } else { " (not converged)" },
-                h.worst_observed
-                    .iter()
-                    .map(|w| format!(
-                        "{} (1σ {:.3e}, {:.0} % of its prior)",
-                        w.name,
-                        w.sigma,
-                        100.0 * w.fraction_of_prior
-                    ))
-                    .collect::<Vec<_>>()
-                    .join(", ")
+                handheld_judgement(h),
             ),
             "the covariance analysis of the planned sequence of [handheld], not of the record's \
              motion",
@@ -414,4 +404,22 @@ fn inconsistency(report: &EstimateReport, t0: f64, file: &Path) -> Result<(), Cl
         );
     }
     Err(CliError::Inconsistent(msg))
+}
+
+/// The worst-observed states of a hand-held record and the orientation to add, as the filter
+/// judged them (the worst alone where no candidate's covariance analysis ran).
+fn handheld_judgement(h: &slewcal::sim::files::HandheldStart) -> String {
+    use crate::estimate_batch_cmd::{suggestion_text, worst_text};
+    if h.suggestion.is_some() {
+        return suggestion_text(h.suggestion.as_ref(), "");
+    }
+    let worst = worst_text(
+        h.worst_observed
+            .iter()
+            .map(|w| (w.name.as_str(), w.sigma, w.fraction_of_prior)),
+    );
+    format!(
+        "worst observed: {worst}\n{}",
+        suggestion_text(None, "no candidate's covariance analysis ran")
+    )
 }

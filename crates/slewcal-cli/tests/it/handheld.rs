@@ -331,8 +331,9 @@ fn a_hand_held_record_in_raw_counts_is_fitted_through_its_nominal_scales() {
 }
 
 /// `slewcal estimate` (the filter, the default method) on the example's record: every state
-/// within 3σ of truth.json, every static the ZUPTs were taken in listed, the passes converged
-/// and the gyrocompass's heading within twice the combined 1σ of the batch fit's.
+/// within 3σ of truth.json, every static the ZUPTs were taken in listed, the passes converged,
+/// the gyrocompass's heading within twice the combined 1σ of the batch fit's, and the
+/// orientation to add named.
 #[test]
 fn the_filter_fits_a_hand_held_record_within_3_sigma_and_lists_its_statics() {
     let dir = tempfile::tempdir().unwrap();
@@ -398,6 +399,32 @@ fn the_filter_fits_a_hand_held_record_within_3_sigma_and_lists_its_statics() {
         "worst observed: {}",
         worst[0]["name"].as_str().unwrap()
     )));
+    // The orientation to add, judged on the filter's own covariance: the same worst, the
+    // suggestion printed, and among its three best the batch fit's own suggestion (a
+    // different estimator's information form of imu_tk's costs; the same corner on this
+    // record, measured).
+    let s = &h["suggestion"];
+    let names = |v: &Value| -> Vec<Value> {
+        v.as_array()
+            .unwrap()
+            .iter()
+            .map(|w| w["name"].clone())
+            .collect()
+    };
+    assert_eq!(names(&s["worst"]), names(&h["worst_observed"]));
+    let suggested = s["suggested"]["orientation"].as_str().unwrap();
+    assert!(String::from_utf8_lossy(&out.stdout).contains(&format!(
+        "add an orientation: {suggested} (their 1σ would become"
+    )));
+    let best3: Vec<&Value> = s["candidates"].as_array().unwrap()[..3]
+        .iter()
+        .map(|c| &c["orientation"])
+        .collect();
+    let batch_suggested = &b["suggestion"]["suggested"]["orientation"];
+    assert!(
+        best3.contains(&batch_suggested),
+        "{best3:?} vs {batch_suggested}"
+    );
     let (hf, sf) = (
         h["initial_heading_rad"].as_f64().unwrap(),
         h["initial_heading_sigma_rad"].as_f64().unwrap(),

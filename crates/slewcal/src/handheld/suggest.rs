@@ -1,69 +1,55 @@
 //! What a hand-held record leaves worst observed, and which orientation to add (issue 25,
 //! item 3): the greedy measure of the designers ([`crate::design`]) over candidate
-//! orientations, in the information form of the batch fit.
+//! orientations, judged on either estimate's own covariance.
 //!
 //! * **Worst observed**: the states whose 1σ keeps the largest fraction of its prior 1σ.
 //! * **A candidate** is one more static with gravity along a body direction: the six axes, the
 //!   twelve directions halfway between two axes (an axis down, turned 45° about a third), the
-//!   eight corners. Its information is that of the residuals it would add to the batch fit,
-//!   on a noise-free synthetic piece of record made with the fitted calibration: a static of
-//!   the record's median length at the candidate (its accelerometer magnitude residuals and its
-//!   mean-rate residual), reached from the record's last static by the shortest rotation at
-//!   100 °/s (its direction residual). Their Jacobians (the accelerometer's analytic, the
-//!   gyro's by central differences, both with the fit's own weights, the record's noise) are
-//!   added to each stage's information ([`StageInformation`]), and the 1σ after them is the
-//!   two-stage covariance of the sum, as the fit's own.
-//! * **The measure**: the sum over the three worst states of `log(σ'/σ)`; the candidate with
-//!   the most negative sum is suggested. (The Earth rate is left out of the synthetic piece:
-//!   it changes the information by parts in 10⁴.)
+//!   eight corners, reached from the record's last static by the shortest rotation at
+//!   100 °/s and held for the record's median static.
+//! * **The measure**: the sum over the three worst states of `log(σ'/σ)`, σ' their 1σ with
+//!   the candidate added; the candidate with the most negative sum is suggested
+//!   ([`judge`], shared by both).
+//! * **On the batch fit** ([`suggest`]), in its information form: the candidate's information
+//!   is that of the residuals it would add to the batch fit, on a noise-free synthetic piece of
+//!   record made with the fitted calibration: the static (its accelerometer magnitude
+//!   residuals and its mean-rate residual) and the rotation to it (its direction residual).
+//!   Their Jacobians (the accelerometer's analytic, the gyro's by central differences, both
+//!   with the fit's own weights, the record's noise) are added to each stage's information
+//!   ([`StageInformation`]), and the 1σ after them is the two-stage covariance of the sum, as
+//!   the fit's own. (The Earth rate is left out of the synthetic piece: it changes the
+//!   information by parts in 10⁴.)
+//! * **On the filter** ([`suggest_from_filter`]), in its covariance form: the covariance
+//!   analysis ([`crate::filter::run_calibration`], thesis eqs. 2.7 and 3.1–3.3) of the same
+//!   piece — the rotation from the attitude the filter navigated at the record's end, then the
+//!   static with its ZUPTs — started from the filter's covariance at the record's end
+//!   (navigation and instrument states and their correlations), so σ' is what the filter's
+//!   own model would keep after the candidate. The filter's end covariance carries its
+//!   spurious heading information (module [`super::filter`]); the heading enters the piece only
+//!   through the Earth rate's projection, 15 °/h beside the gyro biases.
 
 use super::batch::{
     gyro_residuals, gyro_step, AccelProblem, BatchFit, Data, Site, StageInformation, StaticSet,
     ACCEL_STEP,
 };
 use super::detect::Static;
+use super::filter::FilterFit;
+use super::sequence::HandheldSequence;
+use crate::filter::{run_calibration, FilterConfig, NoObserver, System};
+use crate::maneuver::BodyRotation;
+use crate::model::earth::Geodetic;
+use crate::model::state::NAV_DIM;
+use crate::sim::static_intervals::StaticInterval;
 use levenberg_marquardt::LeastSquaresProblem;
 use nalgebra::{DMatrix, DVector, Rotation3, Unit, Vector3};
+
+pub use crate::sim::files::{Candidate, Suggestion, WorstState};
 
 /// The rate of the synthetic rotation to a candidate (°/s).
 pub const CANDIDATE_RATE_DEG_S: f64 = 100.0;
 
 /// How many worst states the measure sums over.
 pub const WORST: usize = 3;
-
-/// A state of the fit and how much of its prior is left.
-#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize, schemars::JsonSchema)]
-pub struct WorstState {
-    pub name: String,
-    pub sigma: f64,
-    pub prior_sigma: f64,
-    /// σ / prior σ.
-    pub fraction_of_prior: f64,
-    /// The 1σ with the suggested orientation added.
-    pub sigma_with_suggestion: f64,
-}
-
-/// A candidate orientation and its measure.
-#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize, schemars::JsonSchema)]
-pub struct Candidate {
-    /// How to put the IMU down, e.g. "+z down, turned 45° about x toward +y down".
-    pub orientation: String,
-    /// The unit specific force in the body (the up direction), which the candidate gives.
-    pub up_in_body: [f64; 3],
-    /// `Σ log(σ'/σ)` over the worst states (more negative is better).
-    pub measure: f64,
-}
-
-/// The judgement of a record.
-#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize, schemars::JsonSchema)]
-pub struct Suggestion {
-    /// The worst-observed states, worst first.
-    pub worst: Vec<WorstState>,
-    /// The orientation to add.
-    pub suggested: Candidate,
-    /// Every candidate, best first.
-    pub candidates: Vec<Candidate>,
-}
 
 /// What the information of a synthetic piece of record needs: the calibration it is read
 /// through, the parameters' values in the fit's order, the noise and the sample interval.
@@ -157,19 +143,7 @@ fn synthetic(
 ) -> (Data, Vec<Static>) {
     let dt = fit.dt_s;
     let c = &fit.calibration;
-    let cross = up_b.cross(up_a);
-    let angle = cross.norm().atan2(up_a.dot(up_b));
-    let axis = if cross.norm() > 1e-9 {
-        Unit::new_normalize(cross)
-    } else {
-        // Opposite (or equal) directions: any axis normal to them.
-        let t = if up_a.x.abs() < 0.9 {
-            Vector3::x()
-        } else {
-            Vector3::y()
-        };
-        Unit::new_normalize(up_a.cross(&t))
-    };
+    let (axis, angle) = shortest_turn(up_a, up_b);
     let rate = CANDIDATE_RATE_DEG_S.to_radians();
     let m = ((angle / rate / dt).ceil() as usize).max(2);
     let omega = angle / (m as f64 * dt);
@@ -274,38 +248,48 @@ pub fn information(
     }
 }
 
-/// The judgement of a fitted record (module doc); `prior_sigma` is each state's prior 1σ by
-/// name (the heading has none and is never among the worst).
-pub fn suggest(
-    fit: &BatchFit,
-    site: &Site,
+/// The shortest rotation taking the up direction `up_a` to `up_b` (both in the body): axis
+/// (body) and angle, `up_b = R(axis, angle)ᵀ up_a`; for opposite directions any axis normal
+/// to them.
+fn shortest_turn(up_a: &Vector3<f64>, up_b: &Vector3<f64>) -> (Unit<Vector3<f64>>, f64) {
+    let cross = up_b.cross(up_a);
+    let angle = cross.norm().atan2(up_a.dot(up_b));
+    let axis = if cross.norm() > 1e-9 {
+        Unit::new_normalize(cross)
+    } else {
+        let t = if up_a.x.abs() < 0.9 {
+            Vector3::x()
+        } else {
+            Vector3::y()
+        };
+        Unit::new_normalize(up_a.cross(&t))
+    };
+    (axis, angle)
+}
+
+/// The judgement of a record (module doc) whose states `names` have 1σ `sigma`:
+/// `prior_sigma` names each state's prior 1σ (states without one are never among the worst),
+/// and `sigma_after` gives every state's 1σ with the candidate whose up direction in the
+/// body it is told added (`None`: that candidate is left out).
+pub fn judge(
+    names: &[String],
+    sigma: &DVector<f64>,
     prior_sigma: &dyn Fn(&str) -> Option<f64>,
+    sigma_after: &(dyn Fn(&Vector3<f64>) -> Option<DVector<f64>> + Sync),
 ) -> Option<Suggestion> {
-    let sigma = fit.sigma();
-    let mut ranked: Vec<(usize, f64, f64)> = fit
-        .names
+    use rayon::prelude::*;
+    let mut ranked: Vec<(usize, f64, f64)> = names
         .iter()
         .enumerate()
         .filter_map(|(k, n)| prior_sigma(n).map(|p| (k, sigma[k], p)))
         .collect();
     ranked.sort_by(|a, b| (b.1 / b.2).total_cmp(&(a.1 / a.2)));
     ranked.truncate(WORST);
-    let nominal = Nominal::of(fit);
-    let mut lengths: Vec<usize> = fit.statics.iter().map(Static::samples).collect();
-    lengths.sort_unstable();
-    let n = lengths[lengths.len() / 2].max(2);
-    // The record's last static's up direction, with the fitted calibration.
-    let last = fit.statics.last()?;
-    let up_last = fit.up_in_body(last)?;
     let mut scored: Vec<(Candidate, DVector<f64>)> = candidates()
-        .into_iter()
+        .into_par_iter()
         .filter_map(|(name, down)| {
             let up = -down;
-            let p_new = fit
-                .information
-                .plus(&information(&nominal, site, &up_last, &up, n))
-                .covariance()?;
-            let s_new = p_new.diagonal().map(|v| v.max(0.0).sqrt());
+            let s_new = sigma_after(&up)?;
             let measure = ranked.iter().map(|&(k, s, _)| (s_new[k] / s).ln()).sum();
             Some((
                 Candidate {
@@ -323,7 +307,7 @@ pub fn suggest(
         worst: ranked
             .iter()
             .map(|&(k, s, p)| WorstState {
-                name: fit.names[k].to_string(),
+                name: names[k].clone(),
                 sigma: s,
                 prior_sigma: p,
                 fraction_of_prior: s / p,
@@ -332,6 +316,129 @@ pub fn suggest(
             .collect(),
         suggested: best,
         candidates: scored.into_iter().map(|(c, _)| c).collect(),
+    })
+}
+
+/// The median number of samples of `statics` (at least 2).
+fn median_samples(statics: &[Static]) -> usize {
+    let mut lengths: Vec<usize> = statics.iter().map(Static::samples).collect();
+    lengths.sort_unstable();
+    lengths.get(lengths.len() / 2).copied().unwrap_or(2).max(2)
+}
+
+/// The judgement of a record the batch fit fitted (module doc); `prior_sigma` is each state's
+/// prior 1σ by name (the heading has none and is never among the worst).
+pub fn suggest(
+    fit: &BatchFit,
+    site: &Site,
+    prior_sigma: &dyn Fn(&str) -> Option<f64>,
+) -> Option<Suggestion> {
+    let nominal = Nominal::of(fit);
+    let n = median_samples(&fit.statics);
+    // The record's last static's up direction, with the fitted calibration.
+    let up_last = fit.up_in_body(fit.statics.last()?)?;
+    let names: Vec<String> = fit.names.iter().map(|n| n.to_string()).collect();
+    judge(&names, &fit.sigma(), prior_sigma, &|up| {
+        let p_new = fit
+            .information
+            .plus(&information(&nominal, site, &up_last, up, n))
+            .covariance()?;
+        Some(p_new.diagonal().map(|v| v.max(0.0).sqrt()))
+    })
+}
+
+/// How the filter's judgement makes a candidate's piece of record: the hand-held fixture's
+/// ZUPTs (rate, 1σ, the static rate limit), the rotations' smoothing, and the covariance's
+/// largest step.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct FilterPiece {
+    pub site: Geodetic,
+    pub zupt_rate_hz: f64,
+    pub zupt_sigma_m_s: f64,
+    pub static_rate_limit_rad_s: f64,
+    pub smoothing_s: f64,
+    pub step_s: f64,
+}
+
+/// The judgement of a record the hand-held filter fitted (module doc), its ZUPTs taken in
+/// `statics`: every candidate's piece is a [`HandheldSequence`] from the attitude navigated at
+/// the record's end, whose fixture `make_system` puts in a system like `system` (the
+/// record's), for the covariance analysis started from the filter's end covariance. The worst
+/// are ranked among the instrument states.
+pub fn suggest_from_filter(
+    system: &System,
+    make_system: &(dyn Fn(Box<dyn crate::fixture::Fixture>) -> Option<System> + Sync),
+    fit: &FilterFit,
+    statics: &[StaticInterval],
+    piece: &FilterPiece,
+) -> Option<Suggestion> {
+    let model = &system.model;
+    let names = model.layout().state_names();
+    let prior = model.prior_sigma();
+    let sigma = fit.estimate.p_final.diagonal().map(|v| v.max(0.0).sqrt());
+    let index: std::collections::HashMap<&str, usize> = names
+        .iter()
+        .enumerate()
+        .map(|(k, n)| (n.as_str(), k))
+        .collect();
+    let prior_of = |n: &str| {
+        let k = *index.get(n)?;
+        (k >= NAV_DIM && prior[k] > 0.0).then_some(prior[k])
+    };
+    // The attitude at the record's end, in the site's NED frame, and its up in the body.
+    let c_site_to_e = piece.site.c_ned_to_ecef();
+    let c_end_p_to_s = c_site_to_e.transpose()
+        * fit
+            .estimate
+            .nav_final
+            .q_p_to_e
+            .to_rotation_matrix()
+            .into_inner();
+    let up_last = c_end_p_to_s.transpose() * Vector3::new(0.0, 0.0, -1.0);
+    let mut dwells: Vec<f64> = statics.iter().map(|s| s.end_s - s.start_s).collect();
+    dwells.sort_by(f64::total_cmp);
+    let dwell_s = *dwells.get(dwells.len() / 2)?;
+    let earth = system.earth;
+    judge(&names, &sigma, &prior_of, &|up| {
+        let (axis, angle) = shortest_turn(&up_last, up);
+        let turn_s = angle.to_degrees() / CANDIDATE_RATE_DEG_S;
+        let rotations = if angle > 1e-9 {
+            vec![BodyRotation {
+                axis_p: axis,
+                angle_rad: angle,
+                start_s: 0.0,
+                duration_s: turn_s,
+            }]
+        } else {
+            Vec::new()
+        };
+        let sequence = HandheldSequence {
+            c0_p_to_site: c_end_p_to_s,
+            rotations,
+            moves: Vec::new(),
+            duration_s: turn_s + dwell_s,
+            smoothing_s: piece.smoothing_s,
+        };
+        let candidate_system = make_system(Box::new(sequence.fixture(
+            &piece.site,
+            earth,
+            piece.zupt_rate_hz,
+            piece.zupt_sigma_m_s,
+            piece.static_rate_limit_rad_s,
+        )))?;
+        let config = FilterConfig {
+            duration_s: sequence.duration_s,
+            step_s: piece.step_s,
+        };
+        let record = run_calibration(
+            &candidate_system,
+            &sequence.profile(&piece.site, earth),
+            &config,
+            fit.estimate.p_final.clone(),
+            &mut NoObserver,
+        )
+        .ok()?;
+        Some(record.final_sigma())
     })
 }
 

@@ -270,6 +270,11 @@ pub struct HandheldStart {
     /// The worst-observed states: the largest fraction of their prior 1σ left, worst first.
     #[serde(default)]
     pub worst_observed: Vec<WorstObserved>,
+    /// The orientation to add, by the greedy measure over the candidates on the filter's own
+    /// covariance (module `handheld::suggest`, [`Suggestion`]); none when no candidate's
+    /// covariance run succeeded.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub suggestion: Option<Suggestion>,
 }
 
 /// A state of an estimate and how much of its prior 1σ it keeps.
@@ -280,6 +285,42 @@ pub struct WorstObserved {
     pub prior_sigma: f64,
     /// σ / prior σ.
     pub fraction_of_prior: f64,
+}
+
+/// A state of a hand-held estimate (the batch fit's or the filter's) and how much of its prior
+/// is left (module `handheld::suggest`).
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize, schemars::JsonSchema)]
+pub struct WorstState {
+    pub name: String,
+    pub sigma: f64,
+    pub prior_sigma: f64,
+    /// σ / prior σ.
+    pub fraction_of_prior: f64,
+    /// The 1σ with the suggested orientation added.
+    pub sigma_with_suggestion: f64,
+}
+
+/// A candidate orientation and its measure.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize, schemars::JsonSchema)]
+pub struct Candidate {
+    /// How to put the IMU down, e.g. "+z down, turned 45° about x toward +y down".
+    pub orientation: String,
+    /// The unit specific force in the body (the up direction), which the candidate gives.
+    pub up_in_body: [f64; 3],
+    /// `Σ log(σ'/σ)` over the worst states (more negative is better).
+    pub measure: f64,
+}
+
+/// The judgement of a hand-held record: its worst-observed states and the orientation to add
+/// (module `handheld::suggest`).
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize, schemars::JsonSchema)]
+pub struct Suggestion {
+    /// The worst-observed states, worst first.
+    pub worst: Vec<WorstState>,
+    /// The orientation to add.
+    pub suggested: Candidate,
+    /// Every candidate, best first.
+    pub candidates: Vec<Candidate>,
 }
 
 /// One pass of the hand-held filter.

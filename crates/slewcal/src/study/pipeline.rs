@@ -302,6 +302,7 @@ pub fn estimate_handheld(
     on_unit: &(dyn Fn() -> ControlFlow<()> + Sync),
 ) -> Result<EstimateOutcome, HandheldEstimateError> {
     use crate::handheld::filter::{estimate, FilterOptions};
+    use crate::handheld::suggest::{suggest_from_filter, FilterPiece};
     use crate::sim::files::{HandheldPass, HandheldStart, WorstObserved};
     let (statics, threshold_multiple) = match given {
         Some(g) => (g.to_vec(), None),
@@ -357,6 +358,21 @@ pub fn estimate_handheld(
         .collect();
     worst.sort_by(|a, b| b.fraction_of_prior.total_cmp(&a.fraction_of_prior));
     worst.truncate(crate::handheld::suggest::WORST);
+    let h = &scenario.handheld;
+    let piece = FilterPiece {
+        site: scenario.site_geodetic(),
+        zupt_rate_hz: h.zupt_rate_hz,
+        zupt_sigma_m_s: h.zupt_sigma_m_s,
+        static_rate_limit_rad_s: h.static_rate_limit_rad_s,
+        smoothing_s: h.smoothing_s,
+        step_s: scenario.calibration.step_s,
+    };
+    let with_fixture = |fixture| {
+        let mut s = scenario.system().ok()?;
+        s.fixture = fixture;
+        Some(s)
+    };
+    let suggestion = suggest_from_filter(system, &with_fixture, &fit, &statics, &piece);
     report.handheld = Some(HandheldStart {
         threshold_multiple,
         statics,
@@ -378,6 +394,7 @@ pub fn estimate_handheld(
             .collect(),
         converged: fit.converged,
         worst_observed: worst,
+        suggestion,
     });
     Ok(EstimateOutcome {
         calibration: name,

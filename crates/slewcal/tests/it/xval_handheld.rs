@@ -193,7 +193,11 @@ fn xval_handheld_batch_covariance_is_consistent_over_50_records() {
 
 /// A hand-held sequence of these rotations from `c0`, the hand never translating, lasting
 /// `duration_s`.
-fn still(c0: Matrix3<f64>, rotations: Vec<BodyRotation>, duration_s: f64) -> HandheldSequence {
+pub(crate) fn still(
+    c0: Matrix3<f64>,
+    rotations: Vec<BodyRotation>,
+    duration_s: f64,
+) -> HandheldSequence {
     let moves = rotations
         .iter()
         .map(|r| HandMove {
@@ -343,6 +347,37 @@ fn xval_imu_tk_calib_layout_reads_back() {
     }
 }
 
+/// The sequence of the suggestion tests: after one quarter turn about the body y axis, 14 turns
+/// about z (50°) and x (±25°) only, 3 s dwells; `extra` (body axis, angle) appends one more
+/// turn at the suggestion's rate and a 3 s dwell.
+pub(crate) fn y_starved_sequence(extra: Option<(Vector3<f64>, f64)>) -> HandheldSequence {
+    use slewcal::handheld::suggest::CANDIDATE_RATE_DEG_S;
+    let rot = |axis: Vector3<f64>, rad: f64, start_s: f64, duration_s: f64| BodyRotation {
+        axis_p: Unit::new_normalize(axis),
+        angle_rad: rad,
+        start_s,
+        duration_s,
+    };
+    let mut t = 55.0;
+    let mut rotations = vec![rot(Vector3::y(), 90.0 * DEG, t, 1.5)];
+    t += 4.5;
+    for k in 0..14 {
+        let (axis, deg) = if k % 3 == 2 {
+            (Vector3::x(), if k % 2 == 0 { 25.0 } else { -25.0 })
+        } else {
+            (Vector3::z(), 50.0)
+        };
+        rotations.push(rot(axis, deg * DEG, t, 1.5));
+        t += 4.5;
+    }
+    if let Some((axis, angle)) = extra {
+        let d = angle.to_degrees() / CANDIDATE_RATE_DEG_S;
+        rotations.push(rot(axis, angle, t, d));
+        t += d + 3.0;
+    }
+    still(Matrix3::identity(), rotations, t)
+}
+
 /// A record turned about the body z and x axes only (after one quarter turn about y) leaves
 /// the gyro's y-input column (`gyro_scale_matrix_{x,y,z}y`) barely observed (each above 20 % of
 /// its prior): those are the worst
@@ -351,34 +386,8 @@ fn xval_imu_tk_calib_layout_reads_back() {
 /// predicted, within a factor of 2.
 #[test]
 fn xval_handheld_suggestion_adds_what_the_record_lacks() {
-    use slewcal::handheld::suggest::{suggest, CANDIDATE_RATE_DEG_S};
-    let rot = |axis: Vector3<f64>, rad: f64, start_s: f64, duration_s: f64| BodyRotation {
-        axis_p: Unit::new_normalize(axis),
-        angle_rad: rad,
-        start_s,
-        duration_s,
-    };
-    let build = |extra: Option<(Vector3<f64>, f64)>| {
-        let mut t = 55.0;
-        let mut rotations = vec![rot(Vector3::y(), 90.0 * DEG, t, 1.5)];
-        t += 4.5;
-        for k in 0..14 {
-            let (axis, deg) = if k % 3 == 2 {
-                (Vector3::x(), if k % 2 == 0 { 25.0 } else { -25.0 })
-            } else {
-                (Vector3::z(), 50.0)
-            };
-            rotations.push(rot(axis, deg * DEG, t, 1.5));
-            t += 4.5;
-        }
-        if let Some((axis, angle)) = extra {
-            let d = angle.to_degrees() / CANDIDATE_RATE_DEG_S;
-            rotations.push(rot(axis, angle, t, d));
-            t += d + 3.0;
-        }
-        still(Matrix3::identity(), rotations, t)
-    };
-    let r = record_of(build(None), 11, 100.0);
+    use slewcal::handheld::suggest::suggest;
+    let r = record_of(y_starved_sequence(None), 11, 100.0);
     let f = fit(&r.imu, &batch_site(), &DetectorOptions::default()).unwrap();
     let model = mems_model();
     let names = model.layout().state_names();
@@ -399,7 +408,7 @@ fn xval_handheld_suggestion_adds_what_the_record_lacks() {
     let cross = up.cross(&up_last);
     let (axis, angle) = (cross.normalize(), cross.norm().atan2(up_last.dot(&up)));
     assert!(axis.y.abs() > 0.3, "{:?}: turn about {axis}", s.suggested);
-    let r2 = record_of(build(Some((axis, angle))), 11, 100.0);
+    let r2 = record_of(y_starved_sequence(Some((axis, angle))), 11, 100.0);
     let f2 = fit(&r2.imu, &batch_site(), &DetectorOptions::default()).unwrap();
     assert_eq!(f2.statics.len(), f.statics.len() + 1);
     let sigma2 = f2.sigma();

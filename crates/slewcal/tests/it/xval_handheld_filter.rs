@@ -4,7 +4,7 @@
 //! records: the filter never sees the planned sequence, only the record (its start levelled on
 //! the initial rest, its heading found by its gyrocompass).
 
-use super::xval_handheld::{batch_site, random_record, Record};
+use super::xval_handheld::{batch_site, random_record, record_of, y_starved_sequence, Record};
 use rayon::prelude::*;
 use slewcal::filter::System;
 use slewcal::handheld::batch::{detect_statics, fit, residuals_of, ACCEL_STATES, GYRO_STATES};
@@ -186,4 +186,83 @@ fn median(v: &[f64]) -> f64 {
     let mut s = v.to_vec();
     s.sort_by(f64::total_cmp);
     s[s.len() / 2]
+}
+
+/// The filter's suggestion (`handheld::suggest::suggest_from_filter`) on the record of the
+/// batch fit's suggestion test: after a quarter turn about the body y axis that puts body x up,
+/// turns about z and x only, so every later static reads `+g` on x and nothing on y and z. Its
+/// worst observed are the three accelerometer biases (the batch fit's are the gyro's y-input
+/// column: it reads each rotation from the gravity of the static before it, and so loses the
+/// part of the one y turn's error about the vertical, which the filter carries across the turns
+/// and sees as tilt later). The suggested orientation puts body x down (a reading of the
+/// opposite sign on x), and appending the turn to it (the truth simulator flies it) and
+/// running the filter again brings the three biases' 1σ to within 10 % of what the suggestion
+/// predicted (1.5 % measured).
+#[test]
+fn xval_handheld_filter_suggestion_adds_what_the_record_lacks() {
+    use slewcal::handheld::suggest::{suggest_from_filter, FilterPiece};
+    let system = system();
+    let scenario =
+        Scenario::from_toml_str(include_str!("../../../../examples/handheld.toml")).unwrap();
+    let h = &scenario.handheld;
+    let piece = FilterPiece {
+        site: scenario.site_geodetic(),
+        zupt_rate_hz: 10.0,
+        zupt_sigma_m_s: h.zupt_sigma_m_s,
+        static_rate_limit_rad_s: h.static_rate_limit_rad_s,
+        smoothing_s: 0.02,
+        step_s: 0.1,
+    };
+    let with_fixture = |fixture| {
+        let mut s = scenario.system().ok()?;
+        s.fixture = fixture;
+        Some(s)
+    };
+    let r = record_of(y_starved_sequence(None), 11, 100.0);
+    let f = filter_of(&system, &r, 0.0);
+    assert!(f.converged, "{:?}", f.passes);
+    let (_, statics) = data_of(&r);
+    let s = suggest_from_filter(&system, &with_fixture, &f, &statics, &piece).unwrap();
+    let mut worst: Vec<&str> = s.worst.iter().map(|w| w.name.as_str()).collect();
+    worst.sort_unstable();
+    assert_eq!(
+        worst,
+        ["accel_bias_x", "accel_bias_y", "accel_bias_z"],
+        "{:?}",
+        s.worst
+    );
+    assert!(s.suggested.up_in_body[0] < -0.5, "{:?}", s.suggested);
+    // The turn from the attitude at the record's end to the suggestion, as the suggestion
+    // makes it (the end's up from the filter's navigation).
+    let c_p_to_s = piece.site.c_ned_to_ecef().transpose()
+        * f.estimate
+            .nav_final
+            .q_p_to_e
+            .to_rotation_matrix()
+            .into_inner();
+    let up_last = c_p_to_s.transpose() * nalgebra::Vector3::new(0.0, 0.0, -1.0);
+    let up = nalgebra::Vector3::from(s.suggested.up_in_body);
+    let cross = up.cross(&up_last);
+    let (axis, angle) = (cross.normalize(), cross.norm().atan2(up_last.dot(&up)));
+    let r2 = record_of(y_starved_sequence(Some((axis, angle))), 11, 100.0);
+    let f2 = filter_of(&system, &r2, 0.0);
+    assert_eq!(data_of(&r2).1.len(), statics.len() + 1);
+    let names = system.model.layout().state_names();
+    for w in &s.worst {
+        let k = names.iter().position(|n| *n == w.name).unwrap();
+        let after = f2.estimate.p_final[(k, k)].sqrt();
+        eprintln!(
+            "{}: σ before {:.3e}, predicted {:.3e}, after {after:.3e}",
+            w.name, w.sigma, w.sigma_with_suggestion
+        );
+        assert!(
+            after < w.sigma
+                && after / w.sigma_with_suggestion < 1.1
+                && w.sigma_with_suggestion / after < 1.1,
+            "{}: σ before {:.3e}, predicted {:.3e}, after {after:.3e}",
+            w.name,
+            w.sigma,
+            w.sigma_with_suggestion
+        );
+    }
 }
