@@ -35,20 +35,26 @@
 //! the body-fixed δb and the Earth-fixed Ω_E separate: it is the batch fit's Earth-rate
 //! information, read with the filter's own calibration and attitudes.
 //!
-//! **What remains** (issue 25 open): over 50 records the filter's NEES is 1401 over 1050, the
-//! gyro terms' mean z² 1.3–2.1, and started at the true attitude it is 1343 over the same
-//! records, so the excess is the filter's on these records, not its start's. The median
-//! record's NEES is 22.6 for 21 states; four records of 50–100 hold most of the excess, each
-//! with velocity innovations of NIS 25–144 at the first ZUPTs after a turn, where the IMU is
-//! truly at rest. Not the cause: the start's heading (0.2 rad off moves the NEES of 12 records
-//! from 264 to 270–274), the turns' sharpness (0.1 s smoothing), rates against increments.
-//! Covariance steps of 0.02 s instead of 0.1 s bring it to 1274. The spurious heading
-//! information above explains a part (with the heading held by it, the Earth rate's
-//! projection moves the gyro biases): with the Earth rate off in both the records and the
-//! filter the NEES is 1252. Taking the heading out of `[f̂_e×]` — at rest only, in every step,
-//! or by replacing its sum over each ZUPT-to-ZUPT interval with the true `f_rest (b − a) + Δv`
-//! — keeps the heading's 1σ honest (0.96–1.0 rad with the Earth rate off) but makes the
-//! estimates diverge (NEES 1.8e4 to 1e9), so none is used.
+//! **What remains** (issue 25 open): over 50 records the filter's NEES is 1461 over 1050 (the
+//! gyro terms' mean z² 1.1–2.1, the accelerometer's 0.7–1.7). It is not the start nor the
+//! linearization: filtered about the truth from the true start
+//! ([`estimate_pass_about`] at θ, the scenario's prior) the same records give 1466. It is tied
+//! to the level prior: with 1 mrad on the level instead of 0.03 rad (heading 1 rad) they give
+//! 1080, inside the 99 % interval [935.7, 1171.8]; 1 mrad on the heading too gives 1226, and
+//! 0.03 rad level with 1 mrad heading 2219. A tighter prior at the true value making the NEES
+//! worse is what a linear-Gaussian model forbids: a model error remains that the level's and
+//! the heading's freedom absorb in part. It shows as velocity innovations of 0.1–2 m/s at the
+//! first ZUPT after some turns (seed 118, about its truth: NIS 30–150), where the IMU is at
+//! rest and the filter expects a few 0.1 m/s. Not the cause: the covariance step (one step
+//! per sample interval gives 1452; the step's mean inputs, [`crate::sim::estimate`]'s window,
+//! are that discretization, `xval_covariance_steps_of_a_mems_record_agree_with_one_step_per_sample`),
+//! the start's heading (0.2 rad off moved 12 records' NEES from 264 to 270–274), the turns'
+//! sharpness (0.1 s smoothing), rates against increments. The spurious heading information
+//! above explains a part: with the Earth rate off in both the records and the filter the NEES
+//! was 1252 (before the window's mean inputs). Taking the heading out of `[f̂_e×]` — at rest
+//! only, in every step, or by replacing its sum over each ZUPT-to-ZUPT interval with the true
+//! `f_rest (b − a) + Δv` — keeps the heading's 1σ honest (0.96–1.0 rad with the Earth rate
+//! off) but makes the estimates diverge (NEES 1.8e4 to 1e9), so none is used.
 //!
 //! **Passes.** From raw counts (nominal scales and offsets, errors of percent and hundredths of
 //! a rad/s) one linearization is not enough. The first pass is the closed-loop filter from

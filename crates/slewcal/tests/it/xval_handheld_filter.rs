@@ -135,10 +135,10 @@ fn xval_handheld_filter_finds_the_injected_errors_from_any_start_heading() {
 /// `√|σ_b² − σ_f²|` (printed: the issue's 0.2σ does not hold, see the closing note; the two
 /// read different information, imu_tk's accelerometer cost only the magnitude of gravity).
 #[test]
-#[ignore = "known failure, issue 25 open: NEES 1401 over 1050 (the gyro terms' mean z² 1.3–2.1); \
-            started at the true attitude the filter gives 1343 over the same 50 records, so it \
-            is the filter's on these records, not its start's (see handheld::filter); skipped in \
-            .ci/run"]
+#[ignore = "known failure, issue 25 open: NEES 1461 over 1050 (the gyro terms' mean z² 1.1–2.1); \
+            filtered about the truth from the true start the same records give 1466, and 1080 \
+            with a 1 mrad level prior, so it is the model's, tied to the level (see \
+            handheld::filter); skipped in .ci/run"]
 fn xval_handheld_filter_covariance_is_consistent_over_50_records() {
     let system = system();
     let out: Vec<RecordOutcome> = (100..150u64)
@@ -160,6 +160,16 @@ fn xval_handheld_filter_covariance_is_consistent_over_50_records() {
         })
         .collect();
     let nees: f64 = out.iter().flat_map(|o| &o.0).map(|(_, z)| z * z).sum();
+    let mut per: Vec<(u64, f64)> = out
+        .iter()
+        .enumerate()
+        .map(|(k, o)| (100 + k as u64, o.0.iter().map(|(_, z)| z * z).sum()))
+        .collect();
+    per.sort_by(|a, b| b.1.total_cmp(&a.1));
+    eprintln!(
+        "the largest NEES (seed, NEES over 21 states): {:?}",
+        &per[..10]
+    );
     let dof = out.iter().map(|o| o.0.len()).sum::<usize>() as f64;
     assert_eq!(dof, 1050.0);
     let converged = out.iter().filter(|o| o.2).count();
@@ -265,4 +275,67 @@ fn xval_handheld_filter_suggestion_adds_what_the_record_lacks() {
             w.sigma_with_suggestion
         );
     }
+}
+
+/// The covariance steps of 0.1 s that the estimator gathers from the sample intervals
+/// (`sim::estimate::window`) against the exact discretization, one step per sample interval,
+/// on a MEMS hand-held record (seed 133, filtered about its truth from its true start, with a
+/// level and heading prior of 1 mrad, so that nothing but the covariance differs): every
+/// instrument state's 1σ within 2 % and the NEES of both below 42.8 (χ²(21), 99.9 %). With the
+/// step's kinematics read at one sample of its midpoint — the gyro's white noise there,
+/// 9e-4 rad/s, ten times the Earth rate, standing for the rate of the whole step — the gyro
+/// terms looked observed at rest: NEES 1155.3, against 21.0 with one step per sample and 20.5
+/// with the step's mean inputs.
+#[test]
+fn xval_covariance_steps_of_a_mems_record_agree_with_one_step_per_sample() {
+    use slewcal::maneuver::AttitudeProfile;
+    let text = include_str!("../../../../examples/handheld.toml").replace(
+        "attitude_rad = [0.03, 0.03, 1.0]",
+        "attitude_rad = [0.001, 0.001, 0.001]",
+    );
+    let system = Scenario::from_toml_str(&text).unwrap().system().unwrap();
+    let r = random_record(133);
+    let names = system.model.layout().state_names();
+    let mut theta = nalgebra::DVector::zeros(names.len());
+    for (i, n) in names.iter().enumerate().skip(9) {
+        theta[i] = r.truth_of(n);
+    }
+    let truth = r
+        .sequence
+        .profile(&super::xval_handheld::site(), system.earth);
+    let t0 = r.imu.span_s().0;
+    let start = slewcal::maneuver::Stabilized {
+        c_p_to_i: truth.sample(t0).c_p_to_i,
+    };
+    let (data, _) = data_of(&r);
+    let run = |step_s: f64| {
+        slewcal::sim::estimate::estimate_pass_about(
+            &system,
+            &start,
+            &data,
+            &theta,
+            EstimateOptions::passes(1).with_covariance_step_s(step_s),
+            &go_on,
+        )
+        .unwrap()
+    };
+    let (windowed, exact) = (run(0.1), run(0.0));
+    let nees = |e: &slewcal::sim::estimate::Estimate| -> f64 {
+        (9..names.len())
+            .map(|i| (e.theta[i] - theta[i]).powi(2) / e.p_final[(i, i)])
+            .sum()
+    };
+    eprintln!(
+        "NEES: 0.1 s steps {:.1}, one step per sample {:.1}",
+        nees(&windowed),
+        nees(&exact)
+    );
+    for (i, name) in names.iter().enumerate().skip(9) {
+        let (a, b) = (
+            windowed.p_final[(i, i)].sqrt(),
+            exact.p_final[(i, i)].sqrt(),
+        );
+        assert!((a / b - 1.0).abs() < 0.02, "{name}: {a:.4e} vs {b:.4e}");
+    }
+    assert!(nees(&windowed) < 42.8 && nees(&exact) < 42.8);
 }

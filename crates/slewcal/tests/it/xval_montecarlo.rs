@@ -107,11 +107,13 @@ fn xval_montecarlo_baseball_stitch_is_consistent() {
 /// Monte Carlo": mean NEES, the RMS/σ range, mean NIS, the missions' σ and sample miss), to
 /// 1e-6 relative, with every state's sample RMS and predicted 1σ.
 ///
-/// Recorded on the embedded default with WGS-84 normal gravity, at the commit that steps each
-/// run's estimate covariance at `calibration.step_s` (issue 23; `slewcal montecarlo
-/// --calibration baseball_stitch --runs 50 --seed 2005 --json`; the earlier records, mean NEES
-/// 25.2334 under normal gravity and 25.2406 and 25.2808 under point mass, are named in the
-/// file), in `tests/fixtures/montecarlo_baseball_stitch_seed_2005.json`. They are the program's own
+/// Recorded on the embedded default with WGS-84 normal gravity, at the commit that gives each
+/// covariance step of the estimator (`calibration.step_s`, issue 23) the mean of its sample
+/// intervals' inputs (issue 25; `slewcal montecarlo --calibration baseball_stitch --runs 50
+/// --seed 2005 --json`; the earlier records, mean NEES 25.2411 with one sample at the step's
+/// midpoint and 25.2334 stepped at every sample interval under normal gravity, 25.2406 and
+/// 25.2808 under point mass, are named in the file), in
+/// `tests/fixtures/montecarlo_baseball_stitch_seed_2005.json`. They are the program's own
 /// output; what checks them independently is the consistency test above (NEES in its χ²
 /// interval, every RMS/σ within its sampling band). The predicted mission σ are also the
 /// study's for the baseball stitch (pinned in `regress_default_study`); the README rounds all
