@@ -6,7 +6,7 @@
 
 use crate::filter::grid::breakpoints;
 use crate::filter::propagate::{propagate_structured, PropagateWorkspace};
-use crate::filter::update::{update, Update, UpdateWorkspace};
+use crate::filter::update::{update_considering, Update, UpdateWorkspace};
 use crate::filter::{CalibrationRecord, FilterConfig, FilterError, System};
 use crate::maneuver::AttitudeProfile;
 use crate::model::dynamics::{NavTransition, StepWorkspace};
@@ -101,6 +101,9 @@ pub struct CovarianceLoop {
     prop: PropagateWorkspace,
     upd: UpdateWorkspace,
     pending: bool,
+    /// A unit axis (E) about which the updates never correct the attitude (a Schmidt consider
+    /// state, [`update_considering`]); none by default.
+    pub consider_attitude_e: Option<nalgebra::Vector3<f64>>,
 }
 
 impl CovarianceLoop {
@@ -117,6 +120,7 @@ impl CovarianceLoop {
             prop: PropagateWorkspace::new(ni),
             upd: UpdateWorkspace::new(n),
             pending: false,
+            consider_attitude_e: None,
         }
     }
 
@@ -141,7 +145,13 @@ impl CovarianceLoop {
         self.interval.reset();
         self.pending = false;
         self.p_prior.copy_from(&self.p);
-        let u = update(&mut self.p, meas, t_s, &mut self.upd)?;
+        let u = update_considering(
+            &mut self.p,
+            meas,
+            t_s,
+            &mut self.upd,
+            self.consider_attitude_e.as_ref(),
+        )?;
         observer.on_update(t_s, meas, &self.p_prior, &self.p);
         if observer.stop_requested() {
             return Err(FilterError::Cancelled);

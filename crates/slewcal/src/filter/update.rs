@@ -109,6 +109,34 @@ pub fn update<'w>(
     t_s: f64,
     ws: &'w mut UpdateWorkspace,
 ) -> Result<Update<'w>, FilterError> {
+    update_considering(p, meas, t_s, ws, None)
+}
+
+/// [`update`] with the attitude error along the unit axis `consider` (E) a Schmidt consider
+/// state: the gain's attitude rows are projected off it, `K_φ ← (I − a aᵀ) K_φ`, so the update
+/// never corrects the attitude about that axis, and the Joseph form (valid for any gain) keeps
+/// `P⁺` the covariance of that suboptimal update. The correction [`Update::correction`] is
+/// the projected gain's.
+pub fn update_considering<'w>(
+    p: &mut DMatrix<f64>,
+    meas: &dyn Measurement,
+    t_s: f64,
+    ws: &'w mut UpdateWorkspace,
+    consider: Option<&Vector3<f64>>,
+) -> Result<Update<'w>, FilterError> {
+    use crate::model::state::nav::ATTITUDE_ROW;
+    // Project the attitude rows of a gain-like matrix off the consider axis.
+    macro_rules! project {
+        ($m:expr) => {
+            if let Some(a) = consider {
+                let mut att = $m.fixed_rows_mut::<3>(ATTITUDE_ROW);
+                for mut col in att.column_iter_mut() {
+                    let v = Vector3::new(col[0], col[1], col[2]);
+                    col -= a * a.dot(&v);
+                }
+            }
+        };
+    }
     let r = meas.sigma() * meas.sigma();
     let out = match meas.observation() {
         Observation::NavBlock { row } => {
@@ -120,6 +148,8 @@ pub fn update<'w>(
             ws.col.copy_from(&p.fixed_columns::<3>(row));
             ws.p_ht.copy_from(&ws.col);
             ws.k.gemm(1.0, &ws.col, &s_inv, 0.0);
+            project!(ws.k);
+            project!(ws.p_ht);
             ws.row.copy_from(&p.fixed_rows::<3>(row));
             p.gemm(-1.0, &ws.k, &ws.row, 1.0);
             // col ← σ² K − A Hᵀ ; P ← P + col Kᵀ
@@ -144,7 +174,10 @@ pub fn update<'w>(
                 .clone()
                 .cholesky()
                 .ok_or(FilterError::InnovationNotPositiveDefinite { t_s })?;
-            let k = &p_ht * chol.inverse();
+            let mut k = &p_ht * chol.inverse();
+            let mut p_ht = p_ht;
+            project!(k);
+            project!(p_ht);
             let ikh = DMatrix::identity(n, n) - &k * &h;
             *p = &ikh * &*p * ikh.transpose() + &k * k.transpose() * r;
             symmetrize(p);
@@ -179,6 +212,34 @@ mod tests {
     use crate::filter::propagate::tests::random_spd;
     use crate::model::measurement::{AttitudeFix, PositionFix, ZeroVelocity};
 
+    /// A measurement with a general H (the dense path), σ = 0.3.
+    #[derive(Debug)]
+    struct General(DMatrix<f64>);
+    impl Measurement for General {
+        fn kind(&self) -> &'static str {
+            "general"
+        }
+        fn unit(&self) -> &'static str {
+            "m"
+        }
+        fn observation(&self) -> Observation {
+            Observation::Dense(self.0.clone())
+        }
+        fn sigma(&self) -> f64 {
+            0.3
+        }
+        fn residual(
+            &self,
+            _: &crate::model::kinematics::NavState,
+            y: &DVector<f64>,
+        ) -> DVector<f64> {
+            y.clone()
+        }
+        fn ideal_value(&self, _: &crate::model::kinematics::NavState) -> DVector<f64> {
+            DVector::zeros(self.0.nrows())
+        }
+    }
+
     /// The textbook Kalman update `(I − KH) P (I − KH)ᵀ + K R Kᵀ` with the dense H of the
     /// measurement, against which every path is checked.
     fn textbook(p0: &DMatrix<f64>, h: &DMatrix<f64>, sigma: f64) -> DMatrix<f64> {
@@ -202,32 +263,6 @@ mod tests {
             Box::new(ZeroVelocity { sigma_m_s: sigma }),
             Box::new(AttitudeFix { sigma_rad: sigma }),
         ];
-        #[derive(Debug)]
-        struct General(DMatrix<f64>);
-        impl Measurement for General {
-            fn kind(&self) -> &'static str {
-                "general"
-            }
-            fn unit(&self) -> &'static str {
-                "m"
-            }
-            fn observation(&self) -> Observation {
-                Observation::Dense(self.0.clone())
-            }
-            fn sigma(&self) -> f64 {
-                0.3
-            }
-            fn residual(
-                &self,
-                _: &crate::model::kinematics::NavState,
-                y: &DVector<f64>,
-            ) -> DVector<f64> {
-                y.clone()
-            }
-            fn ideal_value(&self, _: &crate::model::kinematics::NavState) -> DVector<f64> {
-                DVector::zeros(self.0.nrows())
-            }
-        }
         let general = General(random_spd(n, 9).rows(0, 2).into_owned());
         let mut all = blocks;
         all.push(Box::new(general));
@@ -272,5 +307,64 @@ mod tests {
             e,
             Err(FilterError::InnovationNotPositiveDefinite { t_s }) if t_s == 2.5
         ));
+    }
+
+    /// The Schmidt update about a consider axis: for a ZUPT (the structured path) and a
+    /// general H (the dense path), `P⁺` is the textbook Joseph form `(I − K'H) P (I − K'H)ᵀ +
+    /// K' R K'ᵀ` of the projected gain `K'` (attitude rows `(I − a aᵀ) K`), the correction is
+    /// `K' z` and has no attitude component along the axis, and the attitude variance along it
+    /// is never reduced below what the unprojected update leaves.
+    #[test]
+    fn xval_schmidt_update_is_joseph_with_the_projected_gain() {
+        use crate::model::state::nav::ATTITUDE_ROW;
+        let n = 33;
+        let p0 = random_spd(n, 7);
+        let sigma = 0.3;
+        let a = Vector3::new(0.3, -0.5, 0.8).normalize();
+        let general = random_spd(n, 11).rows(0, 2).into_owned();
+        let all: Vec<Box<dyn Measurement>> = vec![
+            Box::new(ZeroVelocity { sigma_m_s: sigma }),
+            Box::new(General(general)),
+        ];
+        for m in &all {
+            let h = m.observation().matrix(n);
+            let r = DMatrix::identity(h.nrows(), h.nrows()) * sigma * sigma;
+            let s = &h * &p0 * h.transpose() + &r;
+            let mut k = &p0 * h.transpose() * s.try_inverse().unwrap();
+            for mut col in k.column_iter_mut() {
+                let v = Vector3::new(
+                    col[ATTITUDE_ROW],
+                    col[ATTITUDE_ROW + 1],
+                    col[ATTITUDE_ROW + 2],
+                );
+                let w = v - a * a.dot(&v);
+                for i in 0..3 {
+                    col[ATTITUDE_ROW + i] = w[i];
+                }
+            }
+            let ikh = DMatrix::identity(n, n) - &k * &h;
+            let want = &ikh * &p0 * ikh.transpose() + &k * &r * k.transpose();
+            let mut p = p0.clone();
+            let mut ws = UpdateWorkspace::new(n);
+            let u = update_considering(&mut p, m.as_ref(), 0.0, &mut ws, Some(&a)).unwrap();
+            let z = DVector::from_fn(h.nrows(), |i, _| 0.1 * (i as f64 + 1.0));
+            let d = u.correction(&z);
+            assert!((&d - &k * &z).norm() < 1e-12 * d.norm(), "{}", m.kind());
+            let d_att = Vector3::new(d[ATTITUDE_ROW], d[ATTITUDE_ROW + 1], d[ATTITUDE_ROW + 2]);
+            assert!(a.dot(&d_att).abs() < 1e-14, "{}", m.kind());
+            assert!(
+                (&p - &want).norm() < 1e-12 * want.norm(),
+                "{}: {}",
+                m.kind(),
+                (&p - &want).norm()
+            );
+            let mut p_opt = p0.clone();
+            update(&mut p_opt, m.as_ref(), 0.0, &mut UpdateWorkspace::new(n)).unwrap();
+            let along = |p: &DMatrix<f64>| {
+                let b = p.fixed_view::<3, 3>(ATTITUDE_ROW, ATTITUDE_ROW);
+                a.dot(&(b * a))
+            };
+            assert!(along(&p) >= along(&p_opt) - 1e-15, "{}", m.kind());
+        }
     }
 }

@@ -23,8 +23,16 @@
 //! where the covariance analysis of the true motion keeps 0.52 rad (the EKF's spurious
 //! information in an unobservable direction, as Huang, Mourikis and Roumeliotis analyse for
 //! SLAM, IJRR 2010). Its source is F's `[f̂_e×]` (thesis eq. 2.7) at the navigated specific
-//! force, whose horizontal part holds the navigation's own errors (see "What remains" for the
-//! attempts to take it out). The heading is not left to the filter: after each pass a
+//! force, whose horizontal part holds the navigation's own errors. Left to update its heading,
+//! the filter moves it on that information: on one record (seed 118) filtered about its truth
+//! from its true start, 0.73 rad by the end with a 1σ of 6 mrad, and the Earth rate projected
+//! through the wrong heading then pulls the gyro biases by several σ (50 records: NEES 1461
+//! over 1050). So in every pass the heading is a **Schmidt consider state**
+//! ([`crate::sim::estimate::EstimateOptions::consider_heading`]): P carries it and its
+//! correlations, the updates never correct it (the gain's attitude rows projected off the
+//! site's down, the Joseph form keeping P that update's covariance), and the gyro terms' 1σ
+//! keep the heading's uncertainty (the same records: 982.5). The heading is not left to the
+//! filter: after each pass a
 //! **multi-position gyrocompass** on that pass's calibrated gyros finds it. Every static
 //! i reads the mean compensated rate `ω̄_i = δb + C_iᵀ Ω_E`, and the record navigated with the
 //! pass's θ̂ and no updates from the pass's start gives `Ĉ_i` with the start's heading error ψ
@@ -35,26 +43,14 @@
 //! the body-fixed δb and the Earth-fixed Ω_E separate: it is the batch fit's Earth-rate
 //! information, read with the filter's own calibration and attitudes.
 //!
-//! **What remains** (issue 25 open): over 50 records the filter's NEES is 1461 over 1050 (the
-//! gyro terms' mean z² 1.1–2.1, the accelerometer's 0.7–1.7). It is not the start nor the
-//! linearization: filtered about the truth from the true start
-//! ([`estimate_pass_about`] at θ, the scenario's prior) the same records give 1466. It is tied
-//! to the level prior: with 1 mrad on the level instead of 0.03 rad (heading 1 rad) they give
-//! 1080, inside the 99 % interval [935.7, 1171.8]; 1 mrad on the heading too gives 1226, and
-//! 0.03 rad level with 1 mrad heading 2219. A tighter prior at the true value making the NEES
-//! worse is what a linear-Gaussian model forbids: a model error remains that the level's and
-//! the heading's freedom absorb in part. It shows as velocity innovations of 0.1–2 m/s at the
-//! first ZUPT after some turns (seed 118, about its truth: NIS 30–150), where the IMU is at
-//! rest and the filter expects a few 0.1 m/s. Not the cause: the covariance step (one step
-//! per sample interval gives 1452; the step's mean inputs, [`crate::sim::estimate`]'s window,
-//! are that discretization, `xval_covariance_steps_of_a_mems_record_agree_with_one_step_per_sample`),
-//! the start's heading (0.2 rad off moved 12 records' NEES from 264 to 270–274), the turns'
-//! sharpness (0.1 s smoothing), rates against increments. The spurious heading information
-//! above explains a part: with the Earth rate off in both the records and the filter the NEES
-//! was 1252 (before the window's mean inputs). Taking the heading out of `[f̂_e×]` — at rest
-//! only, in every step, or by replacing its sum over each ZUPT-to-ZUPT interval with the true
-//! `f_rest (b − a) + Δv` — keeps the heading's 1σ honest (0.96–1.0 rad with the Earth rate
-//! off) but makes the estimates diverge (NEES 1.8e4 to 1e9), so none is used.
+//! **What was tried before the consider state** (kept for the next reader): the covariance
+//! step does not matter once its inputs are the step's mean (one step per sample interval
+//! gives the same NEES; [`crate::sim::estimate`]'s window); neither do the start's heading,
+//! the turns' sharpness (0.1 s smoothing) nor rates against increments. Taking the heading out
+//! of `[f̂_e×]` — at rest only, in every step, or by replacing its sum over each ZUPT-to-ZUPT
+//! interval with the true `f_rest (b − a) + Δv` — kept the heading's 1σ honest but made the
+//! estimates diverge (NEES 1.8e4 to 1e9): it changes Φ, which the navigation does not follow;
+//! the consider state changes only the gain.
 //!
 //! **Passes.** From raw counts (nominal scales and offsets, errors of percent and hundredths of
 //! a rad/s) one linearization is not enough. The first pass is the closed-loop filter from
@@ -64,7 +60,8 @@
 //! moved the start by less than `tolerance_sigma` of its σ_ψ, after `min_passes`, or at
 //! `max_passes` (then not converged). The prior stays N(0, P₀) about each new start. Open:
 //! from the raw counts of the CLI's test (scales 2 % and 3 % off, a 0.04 rad/s gyro offset,
-//! with the prior widened to hold them) the passes end flagged, mean NIS 12.7.
+//! with the prior widened to hold them) the passes ended flagged, mean NIS 12.7 (measured
+//! before the consider state).
 
 use super::detect::rates_of;
 use crate::filter::System;
@@ -351,6 +348,8 @@ pub fn estimate(
         end_s: rest.end_s,
     })?;
     let t0 = data.imu.span_s().0;
+    // The heading a consider state in every pass (module doc, "Heading").
+    let pass_options = options.estimate.with_heading_considered();
     let mut c_start = alignment.c_p_to_s(options.initial_heading_rad);
     let mut profile = start_profile(system, &c_start, t0);
     let mut e = estimate_passes_with_progress(
@@ -360,7 +359,7 @@ pub fn estimate(
         None,
         EstimateOptions {
             passes: 1,
-            ..options.estimate
+            ..pass_options
         },
         on_unit,
     )?;
@@ -392,8 +391,7 @@ pub fn estimate(
             });
         }
         profile = start_profile(system, &c_start, t0);
-        let next =
-            estimate_pass_about(system, &profile, data, &e.theta, options.estimate, on_unit)?;
+        let next = estimate_pass_about(system, &profile, data, &e.theta, pass_options, on_unit)?;
         increment = max_increment(&next, &e);
         e = next;
     }

@@ -130,15 +130,13 @@ fn xval_handheld_filter_finds_the_injected_errors_from_any_start_heading() {
 }
 
 /// 50 records (seeds 100–149, those of the batch fit's Monte Carlo): the filter's NEES over
-/// the 21 instrument states of each, summed, inside the 99 % interval of χ²(1050); beside it,
+/// the 21 instrument states of each, summed, inside the 99 % interval of χ²(1050) (982.5
+/// measured; 1461 while the filter updated its heading on information that is not there, see
+/// `handheld::filter`, and 1401 before the covariance steps read their mean inputs); beside it,
 /// how far the two methods are apart on each record in the σ of their difference
 /// `√|σ_b² − σ_f²|` (printed: the issue's 0.2σ does not hold, see the closing note; the two
 /// read different information, imu_tk's accelerometer cost only the magnitude of gravity).
 #[test]
-#[ignore = "known failure, issue 25 open: NEES 1461 over 1050 (the gyro terms' mean z² 1.1–2.1); \
-            filtered about the truth from the true start the same records give 1466, and 1080 \
-            with a 1 mrad level prior, so it is the model's, tied to the level (see \
-            handheld::filter); skipped in .ci/run"]
 fn xval_handheld_filter_covariance_is_consistent_over_50_records() {
     let system = system();
     let out: Vec<RecordOutcome> = (100..150u64)

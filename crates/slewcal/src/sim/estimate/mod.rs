@@ -243,6 +243,12 @@ pub struct EstimateOptions {
     /// makes it the covariance analysis's step; 0: one step per sample interval. (The
     /// navigation is integrated sample interval by sample interval either way.)
     pub covariance_step_s: f64,
+    /// Whether the attitude error about the site's down (the heading) is a Schmidt consider
+    /// state: carried in P, never corrected by an update
+    /// ([`crate::filter::update::update_considering`]). For a record whose heading the
+    /// references do not observe (ZUPTs alone), where the filter linearized about its own
+    /// navigation would otherwise move its heading on information that is not there.
+    pub consider_heading: bool,
 }
 
 impl EstimateOptions {
@@ -252,12 +258,21 @@ impl EstimateOptions {
             passes,
             pass_prior: PassPrior::Once,
             covariance_step_s: 0.0,
+            consider_heading: false,
         }
     }
 
     /// With the later passes' prior `pass_prior`.
     pub fn with_pass_prior(self, pass_prior: PassPrior) -> Self {
         Self { pass_prior, ..self }
+    }
+
+    /// With the heading a consider state ([`EstimateOptions::consider_heading`]).
+    pub fn with_heading_considered(self) -> Self {
+        Self {
+            consider_heading: true,
+            ..self
+        }
     }
 
     /// With covariance steps of up to `covariance_step_s`.
@@ -319,6 +334,7 @@ pub fn estimate_passes_with_progress(
 ) -> Result<Estimate, EstimateError> {
     let mut record = prepare(system, profile, data, initial_error)?;
     record.covariance_step_s = options.covariance_step_s;
+    record.consider_heading = options.consider_heading;
     let mut e = one_pass(system, &record, None, options.pass_prior, on_unit)?;
     for _ in 1..options.passes.max(1) {
         e = one_pass(system, &record, Some(&e.theta), options.pass_prior, on_unit)?;
@@ -341,6 +357,7 @@ pub fn estimate_pass_about(
 ) -> Result<Estimate, EstimateError> {
     let mut record = prepare(system, profile, data, None)?;
     record.covariance_step_s = options.covariance_step_s;
+    record.consider_heading = options.consider_heading;
     one_pass(system, &record, Some(about), options.pass_prior, on_unit)
 }
 
@@ -415,8 +432,10 @@ struct Record<'a> {
     t_end_s: f64,
     /// The most numerous reference (the residual statistic's).
     primary: &'a dyn Measurement,
-    /// The longest covariance step ([`EstimateOptions::covariance_step_s`]; set by the caller).
+    /// The longest covariance step ([`EstimateOptions::covariance_step_s`]) and whether the
+    /// heading is a consider state ([`EstimateOptions::consider_heading`]); set by the caller.
     covariance_step_s: f64,
+    consider_heading: bool,
 }
 
 /// Check a record against the fixture and lay it out for the passes.
@@ -505,6 +524,7 @@ fn prepare<'a>(
         t_end_s: t1,
         primary,
         covariance_step_s: 0.0,
+        consider_heading: false,
     })
 }
 
@@ -529,6 +549,9 @@ fn one_pass(
     let mut eps = about.map(|_| DVector::zeros(n));
     let mut last_interval = LastInterval(None);
     let mut run = CovarianceLoop::new(crate::filter::prior_covariance(system));
+    if record.consider_heading {
+        run.consider_attitude_e = Some(system.fixture.c_site_to_e() * Vector3::z());
+    }
     let mut sigma_at_fixes = Vec::with_capacity(observed.len());
     let mut n_steps = 0;
     let mut innovations = Vec::with_capacity(observed.len());
