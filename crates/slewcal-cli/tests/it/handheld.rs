@@ -294,7 +294,8 @@ fn a_hand_held_record_in_raw_counts_is_fitted_through_its_nominal_scales() {
             .unwrap()
     };
     // The batch fit only: the filter from these counts (with the prior widened to 0.05 rad/s
-    // and 5 % scales) ends at a mean NIS of 12.7, flagged; issue 25 stays open on it.
+    // and 5 % scales) does not converge in 8 passes and ends at a mean NIS of 10.4, flagged;
+    // issue 25 stays open on it.
     let est = dir.path().join("batch");
     let out = estimate_batch(&example(), &dir.path().join("acc.txt"), &extra, &est);
     assert!(

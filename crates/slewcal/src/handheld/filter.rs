@@ -19,11 +19,13 @@
 //! `(1 − cos δψ) |ω_ie,h|` the linear filter cannot explain (a few 1e-5 rad/s, several σ of the
 //! gyro biases). Worse, the filter linearized about its own navigation finds heading
 //! information where there is none: on the record with the Earth rate switched off in
-//! the filter's model, its heading 1σ at the end falls from the prior's 1 rad to 0.012 rad,
+//! the filter's model, its heading 1σ at the end fell from the prior's 1 rad to 0.012 rad
+//! (measured before the consider state below, and before the covariance steps read their mean
+//! inputs, which removed one source of it),
 //! where the covariance analysis of the true motion keeps 0.52 rad (the EKF's spurious
 //! information in an unobservable direction, as Huang, Mourikis and Roumeliotis analyse for
 //! SLAM, IJRR 2010). Its source is F's `[f̂_e×]` (thesis eq. 2.7) at the navigated specific
-//! force, whose horizontal part holds the navigation's own errors. Left to update its heading,
+//! force, whose horizontal part holds the navigation's own errors and noise. Left to update its heading,
 //! the filter moves it on that information: on one record (seed 118) filtered about its truth
 //! from its true start, 0.73 rad by the end with a 1σ of 6 mrad, and the Earth rate projected
 //! through the wrong heading then pulls the gyro biases by several σ (50 records: NEES 1461
@@ -60,8 +62,8 @@
 //! moved the start by less than `tolerance_sigma` of its σ_ψ, after `min_passes`, or at
 //! `max_passes` (then not converged). The prior stays N(0, P₀) about each new start. Open:
 //! from the raw counts of the CLI's test (scales 2 % and 3 % off, a 0.04 rad/s gyro offset,
-//! with the prior widened to hold them) the passes ended flagged, mean NIS 12.7 (measured
-//! before the consider state).
+//! with the prior widened to hold them) the passes do not converge: their largest increments
+//! fall to 0.6–0.7σ and stay there, and after 8 passes the fit is flagged, mean NIS 10.4.
 
 use super::detect::rates_of;
 use crate::filter::System;
