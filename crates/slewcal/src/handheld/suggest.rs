@@ -267,6 +267,24 @@ fn shortest_turn(up_a: &Vector3<f64>, up_b: &Vector3<f64>) -> (Unit<Vector3<f64>
     (axis, angle)
 }
 
+/// The [`WORST`] worst-observed of the states `names` with 1σ `sigma` (module doc), worst
+/// first, as `(index, σ, prior σ)`; `prior_sigma` names each state's prior 1σ (states without
+/// one are never among them).
+pub fn worst_observed(
+    names: &[String],
+    sigma: &DVector<f64>,
+    prior_sigma: &dyn Fn(&str) -> Option<f64>,
+) -> Vec<(usize, f64, f64)> {
+    let mut ranked: Vec<(usize, f64, f64)> = names
+        .iter()
+        .enumerate()
+        .filter_map(|(k, n)| prior_sigma(n).map(|p| (k, sigma[k], p)))
+        .collect();
+    ranked.sort_by(|a, b| (b.1 / b.2).total_cmp(&(a.1 / a.2)));
+    ranked.truncate(WORST);
+    ranked
+}
+
 /// The judgement of a record (module doc) whose states `names` have 1σ `sigma`:
 /// `prior_sigma` names each state's prior 1σ (states without one are never among the worst),
 /// and `sigma_after` gives every state's 1σ with the candidate whose up direction in the
@@ -278,13 +296,7 @@ pub fn judge(
     sigma_after: &(dyn Fn(&Vector3<f64>) -> Option<DVector<f64>> + Sync),
 ) -> Option<Suggestion> {
     use rayon::prelude::*;
-    let mut ranked: Vec<(usize, f64, f64)> = names
-        .iter()
-        .enumerate()
-        .filter_map(|(k, n)| prior_sigma(n).map(|p| (k, sigma[k], p)))
-        .collect();
-    ranked.sort_by(|a, b| (b.1 / b.2).total_cmp(&(a.1 / a.2)));
-    ranked.truncate(WORST);
+    let ranked = worst_observed(names, sigma, prior_sigma);
     let mut scored: Vec<(Candidate, DVector<f64>)> = candidates()
         .into_par_iter()
         .filter_map(|(name, down)| {

@@ -302,7 +302,7 @@ pub fn estimate_handheld(
     on_unit: &(dyn Fn() -> ControlFlow<()> + Sync),
 ) -> Result<EstimateOutcome, HandheldEstimateError> {
     use crate::handheld::filter::{estimate, FilterOptions};
-    use crate::handheld::suggest::{suggest_from_filter, FilterPiece};
+    use crate::handheld::suggest::{suggest_from_filter, worst_observed, FilterPiece};
     use crate::sim::files::{HandheldPass, HandheldStart, WorstObserved};
     let (statics, threshold_multiple) = match given {
         Some(g) => (g.to_vec(), None),
@@ -344,20 +344,23 @@ pub fn estimate_handheld(
         &source,
     );
     let f = fit.alignment.f_mean_p;
-    // The worst observed, as the batch fit names them (handheld::suggest).
-    let mut worst: Vec<WorstObserved> = report
-        .states
-        .iter()
-        .filter(|s| s.prior_sigma > 0.0)
-        .map(|s| WorstObserved {
-            name: s.name.clone(),
-            sigma: s.sigma,
-            prior_sigma: s.prior_sigma,
-            fraction_of_prior: s.sigma / s.prior_sigma,
+    // The worst observed, ranked as the suggestion ranks them (handheld::suggest).
+    let names: Vec<String> = report.states.iter().map(|s| s.name.clone()).collect();
+    let sigma =
+        nalgebra::DVector::from_iterator(names.len(), report.states.iter().map(|s| s.sigma));
+    let prior_of = |n: &str| {
+        let s = report.states.iter().find(|s| s.name == n)?;
+        (s.prior_sigma > 0.0).then_some(s.prior_sigma)
+    };
+    let worst: Vec<WorstObserved> = worst_observed(&names, &sigma, &prior_of)
+        .into_iter()
+        .map(|(k, sigma, prior_sigma)| WorstObserved {
+            name: names[k].clone(),
+            sigma,
+            prior_sigma,
+            fraction_of_prior: sigma / prior_sigma,
         })
         .collect();
-    worst.sort_by(|a, b| b.fraction_of_prior.total_cmp(&a.fraction_of_prior));
-    worst.truncate(crate::handheld::suggest::WORST);
     let h = &scenario.handheld;
     let piece = FilterPiece {
         site: scenario.site_geodetic(),
