@@ -347,6 +347,25 @@ fn xval_imu_tk_calib_layout_reads_back() {
     }
 }
 
+/// A suggestion held on the record it was appended to: the worst state's 1σ `after` below
+/// `shrink` of its 1σ before, and within `factor` of the prediction either way.
+pub(crate) fn assert_suggestion_held(
+    w: &slewcal::handheld::suggest::WorstState,
+    after: f64,
+    shrink: f64,
+    factor: f64,
+) {
+    assert!(
+        after < shrink * w.sigma
+            && after / w.sigma_with_suggestion < factor
+            && w.sigma_with_suggestion / after < factor,
+        "{}: σ before {:.3e}, predicted {:.3e}, after {after:.3e}",
+        w.name,
+        w.sigma,
+        w.sigma_with_suggestion
+    );
+}
+
 /// The sequence of the suggestion tests: after one quarter turn about the body y axis, 14 turns
 /// about z (50°) and x (±25°) only, 3 s dwells; `extra` (body axis, angle) appends one more
 /// turn at the suggestion's rate and a 3 s dwell.
@@ -414,16 +433,7 @@ fn xval_handheld_suggestion_adds_what_the_record_lacks() {
     let sigma2 = f2.sigma();
     for w in &s.worst {
         let k = f2.names.iter().position(|n| *n == w.name).unwrap();
-        let after = sigma2[k];
-        assert!(
-            after < 0.1 * w.sigma
-                && after / w.sigma_with_suggestion < 2.0
-                && w.sigma_with_suggestion / after < 2.0,
-            "{}: σ before {:.3e}, predicted {:.3e}, after {after:.3e}",
-            w.name,
-            w.sigma,
-            w.sigma_with_suggestion
-        );
+        assert_suggestion_held(w, sigma2[k], 0.1, 2.0);
     }
 }
 

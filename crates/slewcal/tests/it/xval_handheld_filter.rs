@@ -4,7 +4,9 @@
 //! records: the filter never sees the planned sequence, only the record (its start levelled on
 //! the initial rest, its heading found by its gyrocompass).
 
-use super::xval_handheld::{batch_site, random_record, record_of, y_starved_sequence, Record};
+use super::xval_handheld::{
+    assert_suggestion_held, batch_site, random_record, record_of, y_starved_sequence, Record,
+};
 use rayon::prelude::*;
 use slewcal::filter::System;
 use slewcal::handheld::batch::{detect_statics, fit, residuals_of, ACCEL_STATES, GYRO_STATES};
@@ -263,15 +265,7 @@ fn xval_handheld_filter_suggestion_adds_what_the_record_lacks() {
             "{}: σ before {:.3e}, predicted {:.3e}, after {after:.3e}",
             w.name, w.sigma, w.sigma_with_suggestion
         );
-        assert!(
-            after < w.sigma
-                && after / w.sigma_with_suggestion < 1.1
-                && w.sigma_with_suggestion / after < 1.1,
-            "{}: σ before {:.3e}, predicted {:.3e}, after {after:.3e}",
-            w.name,
-            w.sigma,
-            w.sigma_with_suggestion
-        );
+        assert_suggestion_held(w, after, 1.0, 1.1);
     }
 }
 
