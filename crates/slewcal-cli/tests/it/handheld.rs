@@ -246,8 +246,11 @@ fn the_study_of_the_plan_bounds_the_batch_fit_of_its_record() {
 
 /// The same record in raw counts, as imu_tk's two ASCII files (`time x y z`), read through
 /// nominal scales that are 2 % (gyro) and 3 % (accelerometer) off and offsets 40 and 25
-/// counts off, so the fit starts from count-level errors (a 0.04 rad/s gyro bias): what it
-/// finds are the injected errors seen through the nominal conversion, each within 3σ.
+/// counts off, so the fit starts from count-level errors (a 0.04 rad/s gyro bias). Both
+/// methods find the injected errors seen through the nominal conversion, each within 3σ: the
+/// batch fit under the example's scenario, the filter (the default) under its prior widened to
+/// hold count-level errors (0.05 rad/s and 0.05 m/s² biases, 5 % scale factors), where its
+/// passes converge and the fit is consistent (exit 0).
 #[test]
 fn a_hand_held_record_in_raw_counts_is_fitted_through_its_nominal_scales() {
     let dir = tempfile::tempdir().unwrap();
@@ -293,41 +296,80 @@ fn a_hand_held_record_in_raw_counts_is_fitted_through_its_nominal_scales() {
             .as_f64()
             .unwrap()
     };
-    // The batch fit only: the filter from these counts (with the prior widened to 0.05 rad/s
-    // and 5 % scales) does not converge in 8 passes and ends at a mean NIS of 10.4, flagged;
-    // issue 25 stays open on it.
-    let est = dir.path().join("batch");
-    let out = estimate_batch(&example(), &dir.path().join("acc.txt"), &extra, &est);
+    let text = fs::read_to_string(example()).unwrap();
+    let wide = [
+        ("gyro_bias_rad_s = 0.0087266", "gyro_bias_rad_s = 0.05"),
+        ("accel_bias_m_s2 = 0.0098067", "accel_bias_m_s2 = 0.05"),
+        (
+            "gyro_scale_matrix = [0.01, 0.017453, 0.017453, 0.017453, 0.01, 0.017453, 0.017453, \
+             0.017453, 0.01]",
+            "gyro_scale_matrix = [0.05, 0.017453, 0.017453, 0.017453, 0.05, 0.017453, 0.017453, \
+             0.017453, 0.05]",
+        ),
+        (
+            "accel_scale_matrix = [0.01, 0.017453, 0.017453, 0.01, 0.017453, 0.01]",
+            "accel_scale_matrix = [0.05, 0.017453, 0.017453, 0.05, 0.017453, 0.05]",
+        ),
+    ]
+    .iter()
+    .fold(text, |t, (from, to)| {
+        assert!(t.contains(from), "the example no longer holds `{from}`");
+        t.replace(from, to)
+    });
+    let wide_scenario = dir.path().join("wide.toml");
+    fs::write(&wide_scenario, wide).unwrap();
+    let acc = dir.path().join("acc.txt");
+    let (b_dir, f_dir) = (dir.path().join("batch"), dir.path().join("filter"));
+    let out = estimate_batch(&example(), &acc, &extra, &b_dir);
     assert!(
         out.status.success(),
         "{}",
         String::from_utf8_lossy(&out.stderr)
     );
-    let report: Value = read_json(&est.join("estimate.json"));
-    assert_eq!(report["imu_file_format"], "imu_tk");
-    for s in report["states"].as_array().unwrap() {
-        let name = s["name"].as_str().unwrap();
-        // Read = scale_nominal (count − offset_nominal) = ũ / c + scale_nominal Δoffset,
-        // with c the true scale over the nominal one: I + δK' = (I + δK)/c,
-        // b' = b/c + s Δo.
-        let (c, bias_shift) = if name.starts_with("gyro") {
-            (1.02, 40e-3)
-        } else {
-            (0.97, -25e-3)
-        };
-        let diagonal = ["xx", "yy", "zz"].iter().any(|d| name.ends_with(d));
-        let expected = if name.contains("bias") {
-            injected(name) / c + bias_shift
-        } else if diagonal {
-            (1.0 + injected(name)) / c - 1.0
-        } else {
-            injected(name) / c
-        };
-        let z = (s["estimate"].as_f64().unwrap() - expected) / s["sigma"].as_f64().unwrap();
-        assert!(
-            z.abs() < 3.0,
-            "{name}: {z:.2}σ from the truth seen through the counts"
-        );
+    let out = slewcal()
+        .arg("estimate")
+        .arg(&wide_scenario)
+        .arg("--imu")
+        .arg(&acc)
+        .args(extra)
+        .arg("--out")
+        .arg(&f_dir)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let filter: Value = read_json(&f_dir.join("estimate.json"));
+    assert_eq!(filter["handheld"]["converged"], true);
+    assert_eq!(filter["consistent"], true);
+    for report in [read_json(&b_dir.join("estimate.json")), filter] {
+        assert_eq!(report["imu_file_format"], "imu_tk");
+        for s in report["states"].as_array().unwrap() {
+            let name = s["name"].as_str().unwrap();
+            // Read = scale_nominal (count − offset_nominal) = ũ / c + scale_nominal Δoffset,
+            // with c the true scale over the nominal one: I + δK' = (I + δK)/c,
+            // b' = b/c + s Δo.
+            let (c, bias_shift) = if name.starts_with("gyro") {
+                (1.02, 40e-3)
+            } else {
+                (0.97, -25e-3)
+            };
+            let diagonal = ["xx", "yy", "zz"].iter().any(|d| name.ends_with(d));
+            let expected = if name.contains("bias") {
+                injected(name) / c + bias_shift
+            } else if diagonal {
+                (1.0 + injected(name)) / c - 1.0
+            } else {
+                injected(name) / c
+            };
+            let z = (s["estimate"].as_f64().unwrap() - expected) / s["sigma"].as_f64().unwrap();
+            assert!(
+                z.abs() < 3.0,
+                "{name}: {z:.2}σ from the truth seen through the counts"
+            );
+        }
     }
 }
 

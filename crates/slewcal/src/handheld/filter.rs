@@ -14,6 +14,22 @@
 //! ZUPTs, no fixes). The start profile is [`Stabilized`], `C_P^I = C_E^I(t₀) C_S^E C_P^S`,
 //! with no breaks (the motion is smooth at the sample rate, and unknown).
 //!
+//! **The start's prior** ([`Alignment::start_prior`]). A start levelled on gravity is tilted
+//! by exactly the accelerometer errors that the levelling read through: its level error is
+//! `φ₀ = A ε + w`, with `A` the turn of the levelled start per unit of instrument error
+//! (central differences of the levelling) and `w` the noise of the rest's mean (its samples'
+//! spread over `√n |f̄|`, at least 1e-5 rad). So P₀'s level block is `A P₀,θθ Aᵀ + σ_w²` and
+//! its level–instrument block `A P₀,θθ`, not the scenario's independent level prior (which
+//! would let the filter trade tilt against accelerometer error in the rest). Every pass
+//! starts levelled on the rest's gravity compensated with the θ̂ it is linearized about.
+//!
+//! **Rests in F.** The ZUPTs' statics are passed to the estimator as
+//! [`RestReading`]s: there F's instrument columns read the static's mean input, not each
+//! covariance step's (module doc of [`crate::sim::estimate`]). With the prior of raw counts
+//! (5 % scale factors) the readings' white noise times a scale error otherwise reads as
+//! information: 50 records filtered about their truth, NEES 3373 over 1050 without, 976.8
+//! with (`xval_handheld_filter_model_about_the_truth_under_a_wide_prior_is_consistent`).
+//!
 //! **Heading.** With a MEMS bias of degrees per second the heading is seen only through the
 //! Earth rate, 15 °/h, and a start heading a radian off leaves a term of
 //! `(1 − cos δψ) |ω_ie,h|` the linear filter cannot explain (a few 1e-5 rad/s, several σ of the
@@ -33,7 +49,8 @@
 //! ([`crate::sim::estimate::EstimateOptions::consider_heading`]): P carries it and its
 //! correlations, the updates never correct it (the gain's attitude rows projected off the
 //! site's down, the Joseph form keeping P that update's covariance), and the gyro terms' 1σ
-//! keep the heading's uncertainty (the same records: 982.5). The heading is not left to the
+//! keep the heading's uncertainty (the same records: 982.5; 937.4 with the start's prior and
+//! the rests below). The heading is not left to the
 //! filter: after each pass a
 //! **multi-position gyrocompass** on that pass's calibrated gyros finds it. Every static
 //! i reads the mean compensated rate `ω̄_i = δb + C_iᵀ Ω_E`, and the record navigated with the
@@ -57,27 +74,33 @@
 //! **Passes.** From raw counts (nominal scales and offsets, errors of percent and hundredths of
 //! a rad/s) one linearization is not enough. The first pass is the closed-loop filter from
 //! θ̂ = 0; every later pass is the iterated filter about the previous θ̂
-//! ([`estimate_pass_about`]), from the start turned by the last gyrocompass. The passes stop
-//! when a pass moved no state by more than `tolerance_sigma` of its 1σ and the gyrocompass
-//! moved the start by less than `tolerance_sigma` of its σ_ψ, after `min_passes`, or at
-//! `max_passes` (then not converged). The prior stays N(0, P₀) about each new start. Open:
-//! from the raw counts of the CLI's test (scales 2 % and 3 % off, a 0.04 rad/s gyro offset,
-//! with the prior widened to hold them) the passes do not converge: their largest increments
-//! fall to 0.6–0.7σ and stay there, and after 8 passes the fit is flagged, mean NIS 10.4.
+//! ([`estimate_pass_from`]), from the start turned by the last gyrocompass and re-levelled
+//! with that θ̂. In an iterated pass the heading's mean is carried, not applied to the
+//! navigation ([`crate::sim::estimate`], "Passes"): with a vertical gyro bias prior of
+//! 0.05 rad/s the estimate wanders along that bias in the initial rest, where it is weakly
+//! observed, and a navigation turned by it ends with a heading far from linear (the same 50
+//! records about their truth: NEES 1617 over 1050 when applied). The passes stop when a pass
+//! moved no state by more than `tolerance_sigma` of its 1σ and the gyrocompass moved the start
+//! by less than `tolerance_sigma` of its σ_ψ, after `min_passes`, or at `max_passes` (then not
+//! converged). The prior stays N(0, P₀) about each new start. From raw counts with the prior
+//! widened to hold them (scales up to 3 % and offsets up to 40 counts off per axis, a prior of
+//! 0.05 rad/s, 0.05 m/s² and 5 %) 50 records converge in 4–6 passes, NEES 997.3 over 1050,
+//! every state within 3.6σ (`xval_handheld_filter_in_raw_counts_is_consistent_over_50_records`).
 
 use super::detect::rates_of;
 use crate::filter::System;
 use crate::maneuver::Stabilized;
 use crate::model::instrument::SensorInput;
+use crate::model::state::{nav, NAV_DIM};
 use crate::progress::ControlFlow;
-use crate::sim::estimate::compensate;
+use crate::sim::estimate::{compensate, Compensation};
 use crate::sim::estimate::{
-    estimate_pass_about, estimate_passes_with_progress, navigate_recorded, Estimate, EstimateError,
-    EstimateOptions,
+    estimate_pass_from, navigate_recorded, Estimate, EstimateError, EstimateOptions, PassStart,
+    RestReading,
 };
 use crate::sim::recorded::RecordedData;
 use crate::sim::static_intervals::StaticInterval;
-use nalgebra::{Matrix3, Rotation3, Vector3};
+use nalgebra::{DMatrix, DVector, Matrix3, Rotation3, Vector3};
 
 /// How the hand-held filter passes over its record (module doc).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -115,12 +138,40 @@ fn samples_in(times_s: &[f64], interval: &StaticInterval) -> std::ops::Range<usi
     a..b.max(a)
 }
 
+/// The statics of `data` with the mean raw reading over each one's samples (statics of fewer
+/// than two samples left out): where F's instrument columns read the static's mean input
+/// ([`RestReading`]).
+pub fn rest_readings(data: &RecordedData, statics: &[StaticInterval]) -> Vec<RestReading> {
+    let (w, f) = rates_of(&data.imu);
+    statics
+        .iter()
+        .filter_map(|s| {
+            let range = samples_in(&data.imu.times_s, s);
+            let n = range.len();
+            (n >= 2).then(|| RestReading {
+                start_s: s.start_s,
+                end_s: s.end_s,
+                raw_mean: SensorInput {
+                    omega_ip_p: w[range.clone()].iter().sum::<Vector3<f64>>() / n as f64,
+                    f_p: f[range].iter().sum::<Vector3<f64>>() / n as f64,
+                    omega_dot_ip_p: Vector3::zeros(),
+                },
+            })
+        })
+        .collect()
+}
+
 /// The gravity-only alignment of the initial rest (module doc).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Alignment {
     /// The mean specific force read in the initial rest, through the nominal compensation
     /// (P, m/s²).
     pub f_mean_p: Vector3<f64>,
+    /// The mean rate read there (P, rad/s): compensated with `f_mean_p` by each pass's θ̂.
+    pub omega_mean_p: Vector3<f64>,
+    /// The 1σ of the level that the noise of the rest's mean leaves (rad): the spread of
+    /// its specific-force samples over `√n |f̄|`, at least [`Alignment::LEVEL_FLOOR_RAD`].
+    pub level_sigma_rad: f64,
     /// The body axis whose horizontal projection is the levelled frame's north.
     pub north_axis: usize,
 }
@@ -134,14 +185,110 @@ impl Alignment {
         if inside.is_empty() {
             return None;
         }
-        let f_mean_p = inside.iter().copied().sum::<Vector3<f64>>() / inside.len() as f64;
+        let n = inside.len() as f64;
+        let f_mean_p = inside.iter().copied().sum::<Vector3<f64>>() / n;
         if f_mean_p.norm().is_nan() || f_mean_p.norm() <= 0.0 {
             return None;
         }
+        let range = samples_in(&data.imu.times_s, rest);
+        // Per axis, the samples' variance about the mean (the rest is still).
+        let spread = if inside.len() > 1 {
+            (inside
+                .iter()
+                .map(|f| (*f - f_mean_p).norm_squared())
+                .sum::<f64>()
+                / (3.0 * (n - 1.0)))
+                .sqrt()
+        } else {
+            0.0
+        };
         Some(Self {
             f_mean_p,
+            omega_mean_p: rates_of(&data.imu).0[range].iter().sum::<Vector3<f64>>() / n,
+            level_sigma_rad: (spread / (n.sqrt() * f_mean_p.norm())).max(Self::LEVEL_FLOOR_RAD),
             north_axis: f_mean_p.iamin(),
         })
+    }
+
+    /// The least level 1σ of the start (rad; 2 arc-seconds): what a rest of perfect
+    /// readings still leaves to vibration and the model's unmodelled terms.
+    pub const LEVEL_FLOOR_RAD: f64 = 1e-5;
+
+    /// The rest's mean specific force compensated with `theta` (P, m/s²).
+    fn f_compensated(&self, system: &System, theta: &DVector<f64>) -> Vector3<f64> {
+        Compensation::new(&system.model, theta)
+            .apply(&SensorInput {
+                omega_ip_p: self.omega_mean_p,
+                f_p: self.f_mean_p,
+                omega_dot_ip_p: Vector3::zeros(),
+            })
+            .f_p
+    }
+
+    /// `c_guess` levelled on the rest's specific force compensated with `theta`: turned in
+    /// the body by the smallest rotation that takes its down to that gravity's, its heading
+    /// kept.
+    pub fn level_with(
+        &self,
+        system: &System,
+        theta: &DVector<f64>,
+        c_guess: &Matrix3<f64>,
+    ) -> Matrix3<f64> {
+        super::batch::relevel(c_guess, &self.f_compensated(system, theta))
+    }
+
+    /// The prior P₀ of a start `c_p_to_s` levelled with `theta` ([`Alignment::level_with`]):
+    /// the model's, but for the attitude. Its level error is that of the compensated
+    /// gravity: `φ₀ = A ε + w`, with `A = ∂φ/∂θ` the turn of the levelled start per unit of
+    /// instrument error (central differences, in E, off the site's down), so that the
+    /// attitude block is `A P₀,θθ Aᵀ + σ_l² (I − d dᵀ) + σ_ψ² d dᵀ` and the cross block
+    /// `A P₀,θθ` (σ_l [`Alignment::level_sigma_rad`], σ_ψ the scenario's heading prior, the
+    /// variance of its attitude prior about the site's down d).
+    pub fn start_prior(
+        &self,
+        system: &System,
+        theta: &DVector<f64>,
+        c_p_to_s: &Matrix3<f64>,
+    ) -> DMatrix<f64> {
+        let mut p = crate::filter::prior_covariance(system);
+        let n = p.nrows();
+        let ni = n - NAV_DIM;
+        let c_s_to_e = system.fixture.c_site_to_e();
+        let down_e = c_s_to_e * Vector3::z();
+        let horizontal = Matrix3::identity() - down_e * down_e.transpose();
+        let mut a = nalgebra::Matrix3xX::<f64>::zeros(ni);
+        for j in 0..ni {
+            let h = 1e-4 * p[(NAV_DIM + j, NAV_DIM + j)].sqrt();
+            let turned = |sign: f64| {
+                let mut t = theta.clone();
+                t[NAV_DIM + j] += sign * h;
+                // The small turn's rotation vector, the axial vector of R's skew part (to
+                // O(|φ|³), which a turn of 1e-4 σ makes rounding).
+                let r = self.level_with(system, &t, c_p_to_s) * c_p_to_s.transpose();
+                let phi_s = Vector3::new(
+                    r[(2, 1)] - r[(1, 2)],
+                    r[(0, 2)] - r[(2, 0)],
+                    r[(1, 0)] - r[(0, 1)],
+                ) / 2.0;
+                c_s_to_e * phi_s
+            };
+            a.set_column(j, &(horizontal * (turned(1.0) - turned(-1.0)) / (2.0 * h)));
+        }
+        let p_ii = p.view((NAV_DIM, NAV_DIM), (ni, ni)).into_owned();
+        let cross = &a * &p_ii;
+        let heading_var = (down_e.transpose()
+            * p.fixed_view::<3, 3>(nav::ATTITUDE_ROW, nav::ATTITUDE_ROW)
+            * down_e)[(0, 0)];
+        let att = &cross * a.transpose()
+            + horizontal * self.level_sigma_rad.powi(2)
+            + down_e * down_e.transpose() * heading_var;
+        p.fixed_view_mut::<3, 3>(nav::ATTITUDE_ROW, nav::ATTITUDE_ROW)
+            .copy_from(&att);
+        p.view_mut((nav::ATTITUDE_ROW, NAV_DIM), (3, ni))
+            .copy_from(&cross);
+        p.view_mut((NAV_DIM, nav::ATTITUDE_ROW), (ni, 3))
+            .copy_from(&cross.transpose());
+        p
     }
 
     /// `C_P^S` at heading `psi_rad` (module doc).
@@ -352,22 +499,27 @@ pub fn estimate(
     let t0 = data.imu.span_s().0;
     // The heading a consider state in every pass (module doc, "Heading").
     let pass_options = options.estimate.with_heading_considered();
+    let zero = DVector::zeros(system.model.layout().dim());
+    let rests = rest_readings(data, statics);
     let mut c_start = alignment.c_p_to_s(options.initial_heading_rad);
-    let mut profile = start_profile(system, &c_start, t0);
-    let mut e = estimate_passes_with_progress(
-        system,
-        &profile,
-        data,
-        None,
-        EstimateOptions {
-            passes: 1,
-            ..pass_options
-        },
-        on_unit,
-    )?;
+    let mut previous: Option<Estimate> = None;
     let mut passes = Vec::new();
-    let mut increment = f64::INFINITY;
     loop {
+        // About the last pass's θ̂ (the first: closed loop from θ̂ = 0), from the start
+        // re-levelled on the rest's gravity compensated with it (heading kept).
+        let about = previous.as_ref().map(|p| &p.theta);
+        let theta = about.unwrap_or(&zero);
+        c_start = alignment.level_with(system, theta, &c_start);
+        let profile = start_profile(system, &c_start, t0);
+        let p0 = alignment.start_prior(system, theta, &c_start);
+        let start = PassStart {
+            p0: &p0,
+            rests: &rests,
+        };
+        let e = estimate_pass_from(system, &profile, data, about, start, pass_options, on_unit)?;
+        let increment = previous
+            .as_ref()
+            .map_or(f64::INFINITY, |p| max_increment(&e, p));
         let compass = gyrocompass(system, &profile, data, statics, &e.theta)
             .ok_or(FilterRunError::NoStatics)?;
         passes.push(PassStep {
@@ -392,9 +544,6 @@ pub fn estimate(
                 converged: done,
             });
         }
-        profile = start_profile(system, &c_start, t0);
-        let next = estimate_pass_about(system, &profile, data, &e.theta, pass_options, on_unit)?;
-        increment = max_increment(&next, &e);
-        e = next;
+        previous = Some(e);
     }
 }

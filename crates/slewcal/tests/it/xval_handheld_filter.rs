@@ -7,6 +7,8 @@
 use super::xval_handheld::{
     assert_suggestion_held, batch_site, random_record, record_of, y_starved_sequence, Record,
 };
+use nalgebra::{DVector, Vector3};
+use rand::Rng;
 use rayon::prelude::*;
 use slewcal::filter::System;
 use slewcal::handheld::batch::{detect_statics, fit, residuals_of, ACCEL_STATES, GYRO_STATES};
@@ -57,6 +59,15 @@ fn filter_of(system: &System, r: &Record, heading_rad: f64) -> FilterFit {
 
 /// (estimate − truth)/σ of every instrument state.
 fn normalized(system: &System, f: &FilterFit, r: &Record) -> Vec<(String, f64)> {
+    normalized_to(system, f, &|n| r.truth_of(n))
+}
+
+/// (estimate − `truth`)/σ of every instrument state.
+fn normalized_to(
+    system: &System,
+    f: &FilterFit,
+    truth: &dyn Fn(&str) -> f64,
+) -> Vec<(String, f64)> {
     let e = &f.estimate;
     system
         .model
@@ -68,10 +79,28 @@ fn normalized(system: &System, f: &FilterFit, r: &Record) -> Vec<(String, f64)> 
         .map(|(i, n)| {
             (
                 n.clone(),
-                (e.theta[i] - r.truth_of(n)) / e.p_final[(i, i)].sqrt(),
+                (e.theta[i] - truth(n)) / e.p_final[(i, i)].sqrt(),
             )
         })
         .collect()
+}
+
+/// The record's true instrument errors (the full layout, its navigation part zero) and its
+/// true start: what a pass filtered about the truth runs from.
+fn truth_and_start(system: &System, r: &Record) -> (DVector<f64>, slewcal::maneuver::Stabilized) {
+    use slewcal::maneuver::AttitudeProfile;
+    let names = system.model.layout().state_names();
+    let mut theta = DVector::zeros(names.len());
+    for (i, n) in names.iter().enumerate().skip(9) {
+        theta[i] = r.truth_of(n);
+    }
+    let truth = r
+        .sequence
+        .profile(&super::xval_handheld::site(), system.earth);
+    let start = slewcal::maneuver::Stabilized {
+        c_p_to_i: truth.sample(r.imu.span_s().0).c_p_to_i,
+    };
+    (theta, start)
 }
 
 /// The issue's record: every state within 3σ of the truth; from three start headings the
@@ -132,11 +161,13 @@ fn xval_handheld_filter_finds_the_injected_errors_from_any_start_heading() {
 }
 
 /// 50 records (seeds 100–149, those of the batch fit's Monte Carlo): the filter's NEES over
-/// the 21 instrument states of each, summed, inside the 99 % interval of χ²(1050) (982.5
-/// measured; 1461 while the filter updated its heading on information that is not there, see
-/// `handheld::filter`, and 1401 before the covariance steps read their mean inputs); beside it,
-/// how far the two methods are apart on each record in the σ of their difference
-/// `√|σ_b² − σ_f²|` (printed: the issue's 0.2σ does not hold, see the closing note; the two
+/// the 21 instrument states of each, summed, inside the 99 % interval of χ²(1050) (937.4
+/// measured, the gyro scale terms' mean z² 0.64–1.05: a little conservative; 982.5 before the
+/// start's prior and the rests of `handheld::filter`, 1461 while the filter updated its heading
+/// on information that is not there, and 1401 before the covariance steps read their mean
+/// inputs); beside it,
+/// how far the two methods are apart on each record, `|f − b| / max(σ_f, σ_b)` (printed: the
+/// issue's 0.2σ does not hold, see the closing note; the two
 /// read different information, imu_tk's accelerometer cost only the magnitude of gravity).
 #[test]
 fn xval_handheld_filter_covariance_is_consistent_over_50_records() {
@@ -153,8 +184,7 @@ fn xval_handheld_filter_covariance_is_consistent_over_50_records() {
             for (k, n) in b.names.iter().enumerate().take(21) {
                 let i = names.iter().position(|m| m == n).unwrap();
                 let sf = f.estimate.p_final[(i, i)].sqrt();
-                let sd = (sb[k] * sb[k] - sf * sf).abs().sqrt();
-                worst = worst.max((f.estimate.theta[i] - b.value[k]).abs() / sd);
+                worst = worst.max((f.estimate.theta[i] - b.value[k]).abs() / sb[k].max(sf));
             }
             (normalized(&system, &f, &r), worst, f.converged)
         })
@@ -176,7 +206,7 @@ fn xval_handheld_filter_covariance_is_consistent_over_50_records() {
     let apart: Vec<f64> = out.iter().map(|o| o.1).collect();
     eprintln!(
         "filter NEES {nees:.1} over {dof} dof; {converged} of 50 converged; filter − batch, \
-         the largest per record in σ of the difference: median {:.2}, max {:.2}",
+         the largest per record in the larger 1σ: median {:.2}, max {:.2}",
         median(&apart),
         apart.iter().cloned().fold(0.0, f64::max)
     );
@@ -189,7 +219,7 @@ fn xval_handheld_filter_covariance_is_consistent_over_50_records() {
 }
 
 /// Per record: each state's (estimate − truth)/σ, the largest filter − batch difference in
-/// the σ of the difference, and whether the passes converged.
+/// the larger of their two 1σ, and whether the passes converged.
 type RecordOutcome = (Vec<(String, f64)>, f64, bool);
 
 fn median(v: &[f64]) -> f64 {
@@ -280,7 +310,6 @@ fn xval_handheld_filter_suggestion_adds_what_the_record_lacks() {
 /// with the step's mean inputs.
 #[test]
 fn xval_covariance_steps_of_a_mems_record_agree_with_one_step_per_sample() {
-    use slewcal::maneuver::AttitudeProfile;
     let text = include_str!("../../../../examples/handheld.toml").replace(
         "attitude_rad = [0.03, 0.03, 1.0]",
         "attitude_rad = [0.001, 0.001, 0.001]",
@@ -288,17 +317,7 @@ fn xval_covariance_steps_of_a_mems_record_agree_with_one_step_per_sample() {
     let system = Scenario::from_toml_str(&text).unwrap().system().unwrap();
     let r = random_record(133);
     let names = system.model.layout().state_names();
-    let mut theta = nalgebra::DVector::zeros(names.len());
-    for (i, n) in names.iter().enumerate().skip(9) {
-        theta[i] = r.truth_of(n);
-    }
-    let truth = r
-        .sequence
-        .profile(&super::xval_handheld::site(), system.earth);
-    let t0 = r.imu.span_s().0;
-    let start = slewcal::maneuver::Stabilized {
-        c_p_to_i: truth.sample(t0).c_p_to_i,
-    };
+    let (theta, start) = truth_and_start(&system, &r);
     let (data, _) = data_of(&r);
     let run = |step_s: f64| {
         slewcal::sim::estimate::estimate_pass_about(
@@ -330,4 +349,198 @@ fn xval_covariance_steps_of_a_mems_record_agree_with_one_step_per_sample() {
         assert!((a / b - 1.0).abs() < 0.02, "{name}: {a:.4e} vs {b:.4e}");
     }
     assert!(nees(&windowed) < 42.8 && nees(&exact) < 42.8);
+}
+
+/// How a record's triads count (issue 25 §1, "raw counts"): axis i of a triad of nominal
+/// scale `s` (per count) counts `o + Δo_i + ũ_i / (c_i s)`, rounded to an integer, and is read
+/// back through the nominal `s (count − o)` ([`slewcal::sim::samples::CountsScale`]), so
+/// that the reading is `ũ_i / c_i + s Δo_i` with a quantization of `s`.
+struct Counts {
+    /// rad/s per count, and the true scales over it per axis.
+    gyro_scale: f64,
+    gyro_c: Vector3<f64>,
+    /// The true offsets less the nominal one per axis (counts).
+    gyro_offset_error: Vector3<f64>,
+    accel_scale: f64,
+    accel_c: Vector3<f64>,
+    accel_offset_error: Vector3<f64>,
+}
+
+impl Counts {
+    /// Scales 3 % and offsets 40 counts off at most, per axis, at 1e-3 rad/s and 1e-3 m/s²
+    /// per count (an MPU-6050's ±2000 °/s range counts 1.06e-3 rad/s).
+    fn draw(seed: u64) -> Self {
+        let mut rng = slewcal::sim::sensor::run_rng(seed, 7);
+        let mut v = |half: f64| Vector3::from_fn(|_, _| rng.gen_range(-half..half));
+        Self {
+            gyro_scale: 1e-3,
+            gyro_c: Vector3::repeat(1.0) + v(0.03),
+            gyro_offset_error: v(40.0),
+            accel_scale: 1e-3,
+            accel_c: Vector3::repeat(1.0) + v(0.03),
+            accel_offset_error: v(40.0),
+        }
+    }
+
+    /// The record as read from its counts (the nominal offset 32768 cancels).
+    fn read(&self, r: &Record) -> Record {
+        let triad = |u: &Vector3<f64>, s: f64, c: &Vector3<f64>, o: &Vector3<f64>| {
+            Vector3::from_fn(|i, _| s * (o[i] + u[i] / (c[i] * s)).round())
+        };
+        let mut imu = r.imu.clone();
+        for w in &mut imu.gyro {
+            *w = triad(w, self.gyro_scale, &self.gyro_c, &self.gyro_offset_error);
+        }
+        for f in &mut imu.accel {
+            *f = triad(f, self.accel_scale, &self.accel_c, &self.accel_offset_error);
+        }
+        Record {
+            imu,
+            truth: r
+                .truth
+                .iter()
+                .map(|(n, v)| (n.clone(), self.seen(n, *v)))
+                .collect(),
+            sequence: r.sequence.clone(),
+        }
+    }
+
+    /// The true value of state `name` seen through the counts: the reading
+    /// `D ((I + δK) u + b) + s Δo` with `D = diag(1/c_i)` is the model's with
+    /// `I + δK' = D (I + δK)` (row i divided by c_i, so the lower triangle stays) and
+    /// `b' = D b + s Δo`.
+    fn seen(&self, name: &str, value: f64) -> f64 {
+        let (s, c, o) = if name.starts_with("gyro") {
+            (self.gyro_scale, &self.gyro_c, &self.gyro_offset_error)
+        } else {
+            (self.accel_scale, &self.accel_c, &self.accel_offset_error)
+        };
+        let axis = |ch: char| (ch as usize) - ('x' as usize);
+        let tail: Vec<char> = name.rsplit('_').next().unwrap().chars().collect();
+        let row = axis(tail[0]);
+        if name.contains("bias") {
+            value / c[row] + s * o[row]
+        } else if tail[0] == tail[1] {
+            (1.0 + value) / c[row] - 1.0
+        } else {
+            value / c[row]
+        }
+    }
+}
+
+/// The example's scenario with its prior widened to hold the errors of raw counts (0.05 rad/s
+/// and 0.05 m/s² biases, 5 % scale factors).
+fn system_for_counts() -> System {
+    let float = toml::Value::Float;
+    let array = |v: &[f64]| toml::Value::Array(v.iter().map(|x| float(*x)).collect());
+    let m = 0.017453;
+    Scenario::from_toml_str(include_str!("../../../../examples/handheld.toml"))
+        .unwrap()
+        .with_keys(&[
+            ("prior.gyro_bias_rad_s".into(), float(0.05)),
+            ("prior.accel_bias_m_s2".into(), float(0.05)),
+            (
+                "prior.gyro_scale_matrix".into(),
+                array(&[0.05, m, m, m, 0.05, m, m, m, 0.05]),
+            ),
+            (
+                "prior.accel_scale_matrix".into(),
+                array(&[0.05, m, m, 0.05, m, 0.05]),
+            ),
+        ])
+        .unwrap()
+        .system()
+        .unwrap()
+}
+
+/// The issue's check in raw counts: 50 records (seeds 100–149), each counted with its own
+/// scales (up to 3 % off per axis) and offsets (up to 40 counts, 0.04 rad/s and 0.04 m/s²),
+/// read through the nominal conversion and filtered from θ̂ = 0 under the widened prior.
+/// Every record's passes converge, every state of every record is within 4σ of the truth seen
+/// through its counts (1050 normal draws: |z| > 4 has a chance of 7e-2), and the NEES over the
+/// 1050 states is inside the 99 % interval of χ²(1050). The counts' quantization (1e-3 rad/s,
+/// a σ of 2.9e-4 rad/s per sample beside the ARW's 8.7e-4) is not in the scenario's noise.
+#[test]
+fn xval_handheld_filter_in_raw_counts_is_consistent_over_50_records() {
+    let system = system_for_counts();
+    // Per record: each state's normalized error, whether it converged, its passes.
+    type CountsOutcome = (Vec<(String, f64)>, bool, usize);
+    let out: Vec<CountsOutcome> = (100..150u64)
+        .into_par_iter()
+        .map(|seed| {
+            let r = Counts::draw(seed).read(&random_record(seed));
+            let f = filter_of(&system, &r, 0.0);
+            (normalized(&system, &f, &r), f.converged, f.passes.len())
+        })
+        .collect();
+    let nees: f64 = out.iter().flat_map(|o| &o.0).map(|(_, z)| z * z).sum();
+    let worst = out
+        .iter()
+        .flat_map(|o| &o.0)
+        .map(|(_, z)| z.abs())
+        .fold(0.0, f64::max);
+    let passes: Vec<usize> = out.iter().map(|o| o.2).collect();
+    let per: Vec<(u64, f64)> = out
+        .iter()
+        .enumerate()
+        .map(|(k, o)| (100 + k as u64, o.0.iter().map(|(_, z)| z * z).sum()))
+        .collect();
+    eprintln!("NEES per record: {per:.1?}");
+    eprintln!(
+        "raw counts: NEES {nees:.1} over 1050; largest |z| {worst:.2}; passes {:?}",
+        passes
+    );
+    for (k, (n, _)) in out[0].0.iter().enumerate() {
+        let m: f64 = out.iter().map(|o| o.0[k].1 * o.0[k].1).sum::<f64>() / 50.0;
+        eprintln!("  {n}: mean z² {m:.2}");
+    }
+    assert_eq!(out.iter().filter(|o| o.1).count(), 50, "{passes:?}");
+    assert!(worst < 4.0, "largest |z| {worst}");
+    assert!((935.7..=1171.8).contains(&nees), "NEES {nees}");
+}
+
+/// The filter's model alone under the prior of raw counts ([`system_for_counts`]): 50 records
+/// (seeds 100–149) in physical units, each filtered in one iterated pass about its truth from
+/// its true start, so that neither the start, nor the linearization point, nor the gyrocompass
+/// plays a part. The NEES over the 1050 states is inside the 99 % interval of χ²(1050) (976.8
+/// measured). It was 3035.5 before the two changes it pins: F's instrument columns read each
+/// static's mean input (`sim::estimate::RestReading`; without it 3373.0: the readings' white
+/// noise times a scale-factor error of 5 % read as information), and the iterated pass carries
+/// its heading mean instead of turning the navigation by it (without it 1617.2: the heading
+/// followed ε̂'s wander along the vertical gyro bias in the initial rest).
+#[test]
+fn xval_handheld_filter_model_about_the_truth_under_a_wide_prior_is_consistent() {
+    use slewcal::handheld::filter::rest_readings;
+    let system = system_for_counts();
+    let names = system.model.layout().state_names();
+    let p0 = slewcal::filter::prior_covariance(&system);
+    let nees: Vec<f64> = (100..150u64)
+        .into_par_iter()
+        .map(|seed| {
+            let r = random_record(seed);
+            let (theta, start) = truth_and_start(&system, &r);
+            let (data, statics) = data_of(&r);
+            let e = slewcal::sim::estimate::estimate_pass_from(
+                &system,
+                &start,
+                &data,
+                Some(&theta),
+                slewcal::sim::estimate::PassStart {
+                    p0: &p0,
+                    rests: &rest_readings(&data, &statics),
+                },
+                EstimateOptions::passes(1)
+                    .with_covariance_step_s(0.1)
+                    .with_heading_considered(),
+                &go_on,
+            )
+            .unwrap();
+            (9..names.len())
+                .map(|i| (e.theta[i] - theta[i]).powi(2) / e.p_final[(i, i)])
+                .sum()
+        })
+        .collect();
+    let total: f64 = nees.iter().sum();
+    eprintln!("about the truth, the prior of raw counts: NEES {total:.1} over 1050");
+    assert!((935.7..=1171.8).contains(&total), "NEES {total}");
 }

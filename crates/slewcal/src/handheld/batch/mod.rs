@@ -54,7 +54,9 @@ mod gyro;
 
 pub(super) use accel::AccelProblem;
 use accel::{accel_rms, first_samples, solve, static_samples};
-pub(super) use gyro::{gyro_residuals, gyro_step, level as level_frame, StaticSet, ACCEL_STEP};
+pub(super) use gyro::{
+    gyro_residuals, gyro_step, level as level_frame, relevel, StaticSet, ACCEL_STEP,
+};
 use gyro::{gyro_wrt_accel, GyroProblem};
 
 use super::detect::{detect, rates_of, DetectError, DetectorOptions, Static, VarianceSeries};

@@ -41,6 +41,14 @@
 //! Joseph update, then the closed-loop reset: `x̂ ← x̂ − δx̂`, `v̂ ← v̂ − δv̂`,
 //! `Ĉ ← exp([φ̂×]) Ĉ`, `θ̂ ← θ̂ + ε̂`. The predicted 1σ is the filter's own P.
 //!
+//! **Rests.** Where the caller knows the platform at rest ([`RestReading`], the hand-held
+//! filter's statics), the covariance steps inside a rest evaluate the instrument columns
+//! `S(u)` (and their `(I + J)⁻¹`) at the rest's mean reading, compensated, not at the step's
+//! mean: a term's error is its coefficient times the *true* input, constant at rest, and the
+//! step's mean holds the sensor's white noise, which times a scale error of percent the
+//! filter would take for information about it. `f_E` in `[f_E×]φ` stays the step's (the
+//! navigation's error there is exactly that of the reading it integrates).
+//!
 //! **Passes.** With `passes = N > 1` ([`estimate_passes`], [`EstimateOptions`]) the record is run N
 //! times, so that errors too large for one linearization converge (as PSINS iterates its
 //! systematic calibration). The first pass is the closed-loop filter above. Every later pass is
@@ -66,6 +74,13 @@
 //!   observed. On PSINS's noise-free 19-position record three passes leave every state within
 //!   0.15 of PSINS's own residual, where `once` leaves the gyro biases 16–24 % of their prior
 //!   from the truth (`xval_psins_accuracy`).
+//!
+//! Where the heading is a consider state ([`EstimateOptions::consider_heading`]) an iterated
+//! pass carries the mean of the attitude error along its axis, propagated with the
+//! interval's `Φ_nn` into the next prediction, instead of applying it to the navigation, so
+//! that the navigation's heading stays that of the linearization point θ̂ₖ₋₁ rather than
+//! following ε̂ (a Schmidt consider state's mean moves with the dynamics, never with an
+//! update); it is applied to the final state.
 //!
 //! The last pass's P is the estimate's. With `each`, P is the posterior of a prior the data
 //! have moved, so it is slightly optimistic for weakly observed states (P₀ counted at every
@@ -103,6 +118,7 @@ use window::CovarianceWindow;
 
 pub use readings::{Readings, STENCIL};
 pub use strapdown::{compensate, displaced, strapdown_step, Compensation, StepPoint, StepResult};
+pub use window::RestReading;
 
 /// Why an estimate failed.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -247,7 +263,9 @@ pub struct EstimateOptions {
     /// state: carried in P, never corrected by an update
     /// ([`crate::filter::update::update_considering`]). For a record whose heading the
     /// references do not observe (ZUPTs alone), where the filter linearized about its own
-    /// navigation would otherwise move its heading on information that is not there.
+    /// navigation would otherwise move its heading on information that is not there. An
+    /// iterated pass then carries the heading's mean rather than turning the navigation
+    /// (module doc, "Passes").
     pub consider_heading: bool,
 }
 
@@ -344,9 +362,7 @@ pub fn estimate_passes_with_progress(
 
 /// One later pass of [`estimate_passes`] on its own: the iterated filter about the
 /// linearization point `about` (a previous pass's θ̂), from the nominal start of `profile`, its
-/// prior's mean treated as `options.pass_prior` says (`options.passes` is not read). A caller
-/// that moves the start between passes (the hand-held filter, which re-levels and re-heads its
-/// start from the last pass, in the `handheld` module) runs its passes through this.
+/// prior's mean treated as `options.pass_prior` says (`options.passes` is not read).
 pub fn estimate_pass_about(
     system: &System,
     profile: &dyn AttitudeProfile,
@@ -355,22 +371,83 @@ pub fn estimate_pass_about(
     options: EstimateOptions,
     on_unit: &(dyn Fn() -> ControlFlow<()> + Sync),
 ) -> Result<Estimate, EstimateError> {
+    let p0 = crate::filter::prior_covariance(system);
+    estimate_pass_from(
+        system,
+        profile,
+        data,
+        Some(about),
+        PassStart {
+            p0: &p0,
+            rests: &[],
+        },
+        options,
+        on_unit,
+    )
+}
+
+/// What a caller of [`estimate_pass_from`] knows beyond the model: the prior of its start and
+/// where the platform is at rest.
+#[derive(Debug, Clone, Copy)]
+pub struct PassStart<'a> {
+    /// P₀ of the whole state (navigation and instrument, n × n), its instrument block the
+    /// model's prior. A start derived from the readings, whose error is correlated with the
+    /// instrument errors, says so here: the hand-held filter's, levelled on the initial
+    /// rest's specific force and so tilted by the accelerometer errors there (the `handheld`
+    /// module). The shift of a `once` prior (module doc) stays exact when the navigation's
+    /// prior depends on the instrument errors by a linear regression, `φ₀ = A ε + w` with `w`
+    /// independent of `ε`.
+    pub p0: &'a DMatrix<f64>,
+    /// The rests (module doc, "Rests"); empty: none known.
+    pub rests: &'a [RestReading],
+}
+
+/// One pass from the nominal start of `profile` with what `start` gives: the closed-loop
+/// filter from θ̂ = 0 when `about` is `None`, else the iterated filter about `about` (as
+/// [`estimate_pass_about`]). The hand-held filter, which re-levels and re-heads its start
+/// from every pass, runs its passes through this.
+pub fn estimate_pass_from(
+    system: &System,
+    profile: &dyn AttitudeProfile,
+    data: &RecordedData,
+    about: Option<&DVector<f64>>,
+    start: PassStart<'_>,
+    options: EstimateOptions,
+    on_unit: &(dyn Fn() -> ControlFlow<()> + Sync),
+) -> Result<Estimate, EstimateError> {
+    let p0 = start.p0;
     let mut record = prepare(system, profile, data, None)?;
+    record.rests = start.rests.to_vec();
+    let model_p0 = crate::filter::prior_covariance(system);
+    let n = model_p0.nrows();
+    if p0.shape() != (n, n) || p0.iter().any(|v| !v.is_finite()) {
+        return Err(EstimateError::Data(format!(
+            "the prior covariance is {}×{} (finite entries needed), the state has {n} entries",
+            p0.nrows(),
+            p0.ncols()
+        )));
+    }
+    let ni = n - NAV_DIM;
+    if p0.view((NAV_DIM, NAV_DIM), (ni, ni)) != model_p0.view((NAV_DIM, NAV_DIM), (ni, ni)) {
+        return Err(EstimateError::Data(
+            "the prior covariance's instrument block differs from the model's prior".into(),
+        ));
+    }
+    record.prior = p0.clone();
     record.covariance_step_s = options.covariance_step_s;
     record.consider_heading = options.consider_heading;
-    one_pass(system, &record, Some(about), options.pass_prior, on_unit)
+    one_pass(system, &record, about, options.pass_prior, on_unit)
 }
 
 /// `P[·, θ] P₀,θθ⁻¹ m_θ`: how far the estimate of every state moved because the prior's
 /// mean of the instrument errors was `m` rather than 0 (the linear model's exact dependence).
 fn prior_shift(
-    system: &System,
+    p0: &DMatrix<f64>,
     p: &DMatrix<f64>,
     m: &DVector<f64>,
 ) -> Result<DVector<f64>, EstimateError> {
     let n = p.nrows();
     let ni = n - NAV_DIM;
-    let p0 = crate::filter::prior_covariance(system);
     let p0_ii = p0.view((NAV_DIM, NAV_DIM), (ni, ni)).into_owned();
     let m_i = m.rows(NAV_DIM, ni).into_owned();
     // Scaled by its diagonal for conditioning (validated priors are positive).
@@ -436,6 +513,10 @@ struct Record<'a> {
     /// heading is a consider state ([`EstimateOptions::consider_heading`]); set by the caller.
     covariance_step_s: f64,
     consider_heading: bool,
+    /// P₀ of every pass: the model's prior, or the caller's ([`estimate_pass_from`]).
+    prior: DMatrix<f64>,
+    /// Where the platform is known at rest ([`RestReading`]; the caller's).
+    rests: Vec<RestReading>,
 }
 
 /// Check a record against the fixture and lay it out for the passes.
@@ -525,6 +606,8 @@ fn prepare<'a>(
         primary,
         covariance_step_s: 0.0,
         consider_heading: false,
+        prior: crate::filter::prior_covariance(system),
+        rests: Vec::new(),
     })
 }
 
@@ -548,7 +631,7 @@ fn one_pass(
     let mut theta = about.cloned().unwrap_or_else(|| DVector::zeros(n));
     let mut eps = about.map(|_| DVector::zeros(n));
     let mut last_interval = LastInterval(None);
-    let mut run = CovarianceLoop::new(crate::filter::prior_covariance(system));
+    let mut run = CovarianceLoop::new(record.prior.clone());
     if record.consider_heading {
         run.consider_attitude_e = Some(system.fixture.c_site_to_e() * Vector3::z());
     }
@@ -560,12 +643,16 @@ fn one_pass(
     let mut comp = Compensation::new(model, &theta);
     let mut window = CovarianceWindow::new(record.covariance_step_s);
     let mut gravity = LocalGravity::default();
+    // The consider axis (E), where the heading is a consider state, and in an iterated pass
+    // the mean of the attitude error along it that the pass carries instead of applying.
+    let consider_axis = run.consider_attitude_e;
+    let mut heading_mean = Vector3::zeros();
     while let Some(GridStep { a, b, at, .. }) = walk.step(&mut marks) {
         let step = strapdown_step(system, readings, &comp, &mut gravity, &s, a, b, at);
         s = step.next;
         window.push(a, b, &step);
         if !marks.is_empty() || window.full() {
-            window.flush(system, &comp, &mut run);
+            window.flush(system, &comp, &record.rests, &mut run);
         }
         n_steps += 1;
         for mark in &marks {
@@ -579,10 +666,16 @@ fn one_pass(
                         Some(_) => run.measure(o.meas, b, &mut last_interval)?,
                     };
                     // An iterated pass predicts the navigation error of its mean ε̂ over the
-                    // interval, δx̂⁻ = Φ_ni ε̂, and updates with z − H δx̂⁻.
+                    // interval, δx̂⁻ = Φ_ni ε̂ (+ Φ_nn of the carried heading mean, below), and
+                    // updates with z − H δx̂⁻.
                     let predicted = match (eps.as_ref(), last_interval.0.as_ref()) {
                         (Some(e), Some(t)) => {
-                            let nav_pred = t.phi_ni() * e.rows(NAV_DIM, n - NAV_DIM);
+                            let mut nav_pred = t.phi_ni() * e.rows(NAV_DIM, n - NAV_DIM);
+                            if consider_axis.is_some() {
+                                nav_pred +=
+                                    t.phi_nav.fixed_view::<NAV_DIM, 3>(0, nav::ATTITUDE_ROW)
+                                        * heading_mean;
+                            }
                             z -= o.meas.observation().of_navigation(&nav_pred);
                             Some(nav_pred)
                         }
@@ -600,6 +693,18 @@ fn one_pass(
                     if let Some(p) = &predicted {
                         let mut nav_part = delta.rows_mut(0, NAV_DIM);
                         nav_part += p;
+                    }
+                    // Iterated, with the heading a consider state: the attitude error's mean
+                    // along the axis (the update never moves it, K's rows there are zero) is
+                    // carried, not applied, so that the navigation's heading stays that of
+                    // the linearization point θ̂ₖ₋₁. Applied, it would follow ε̂, which in a
+                    // rest wanders along the weakly observed vertical gyro bias (with a prior
+                    // of 0.05 rad/s, by 1e-2 rad/s for a minute: a heading off by a large
+                    // angle, where the Earth rate's projection is no longer linear in it).
+                    if let (Some(d), Some(_)) = (consider_axis, eps.as_ref()) {
+                        let mut att = delta.fixed_rows_mut::<3>(nav::ATTITUDE_ROW);
+                        heading_mean = d * d.dot(&att);
+                        att -= heading_mean;
                     }
                     let v3 = |i: usize| Vector3::new(delta[i], delta[i + 1], delta[i + 2]);
                     s.x_e -= v3(nav::POSITION_ROW);
@@ -629,7 +734,9 @@ fn one_pass(
             }
         }
     }
-    window.flush(system, &comp, &mut run);
+    window.flush(system, &comp, &record.rests, &mut run);
+    // The carried heading mean, applied at the end (it is the estimate's).
+    s.q_p_to_e = UnitQuaternion::from_scaled_axis(heading_mean) * s.q_p_to_e;
     let mut p = run.finish();
     symmetrize(&mut p);
     if let Some(e) = &eps {
@@ -638,9 +745,10 @@ fn one_pass(
     if let (Some(m), PassPrior::Once) = (about, prior) {
         // The pass ran with the prior N(θ̂ₖ₋₁, P₀) in θ; the prior is N(0, P₀). In the linear
         // model the estimate of every state moves with the prior's mean by
-        // `Cov(x, θ | data) P₀,θθ⁻¹`, exactly (θ is constant and the prior has no
-        // navigation–instrument correlation), so shift by `−P[·, θ] P₀,θθ⁻¹ θ̂ₖ₋₁`.
-        let shift = prior_shift(system, &p, m)?;
+        // `Cov(x, θ | data) P₀,θθ⁻¹`, exactly (θ is constant, and the navigation's prior
+        // depends on θ at most through a regression `A ε + w`, which the physics keeps when the
+        // mean moves), so shift by `−P[·, θ] P₀,θθ⁻¹ θ̂ₖ₋₁`.
+        let shift = prior_shift(&record.prior, &p, m)?;
         for i in NAV_DIM..n {
             theta[i] -= shift[i];
         }

@@ -8,6 +8,21 @@ use crate::filter::{CovarianceLoop, System};
 use crate::model::instrument::SensorInput;
 use nalgebra::Vector3;
 
+/// An interval in which the platform is known to be at rest, with the mean raw reading over
+/// its samples: F's instrument columns `S(u)` there read that mean, compensated, rather than
+/// each step's. The error a term makes is its coefficient times the *true* input, and at rest
+/// the true input is constant: a step's mean reading holds the sensor's white noise (a MEMS
+/// accelerometer's 0.1 m/s/√h is 5e-3 m/s² over 0.1 s), which times a scale-factor error of
+/// percent the filter would read as information about that error (a second-order term of
+/// the noise it treats as first-order signal).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RestReading {
+    pub start_s: f64,
+    pub end_s: f64,
+    /// The mean reading over the interval's samples (rates: ω in rad/s, f in m/s²), raw.
+    pub raw_mean: SensorInput,
+}
+
 /// The sample intervals gathered into one covariance step ([`EstimateOptions::covariance_step_s`]):
 /// their span, and the midpoint and end of each, so that the step's kinematics are those at
 /// the middle of its span (an odd count: the middle interval's midpoint; an even count: the
@@ -50,12 +65,16 @@ impl CovarianceWindow {
         &mut self,
         system: &System,
         comp: &Compensation<'_>,
+        rests: &[RestReading],
         run: &mut CovarianceLoop,
     ) {
         let n = self.points.len();
         if n == 0 {
             return;
         }
+        let rest = rests
+            .iter()
+            .find(|r| r.start_s <= self.a + 1e-9 && self.b <= r.end_s + 1e-9);
         let mut point = if n % 2 == 1 {
             self.points[n / 2].0
         } else {
@@ -83,7 +102,13 @@ impl CovarianceWindow {
                 omega_dot_ip_p: sum.omega_dot_ip_p / span,
             };
         }
-        run.step(system, &point.kinematics(comp), self.b - self.a);
+        let mut kinematics = point.kinematics(comp);
+        if let Some(r) = rest {
+            // At rest the instrument columns read the rest's mean input (see RestReading).
+            kinematics.input = comp.apply(&r.raw_mean);
+            kinematics.input_error_map = comp.input_error_map(&kinematics.input);
+        }
+        run.step(system, &kinematics, self.b - self.a);
         self.points.clear();
     }
 }
