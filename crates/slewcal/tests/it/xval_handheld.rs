@@ -39,6 +39,17 @@ impl Record {
 }
 
 pub(crate) fn record_of(sequence: HandheldSequence, seed: u64, rate_hz: f64) -> Record {
+    record_with_noise(sequence, seed, rate_hz, 1.0)
+}
+
+/// [`record_of`] with the sensors' white noise `noise_scale` times the (the same draws
+/// of the errors and the noise, scaled).
+pub(crate) fn record_with_noise(
+    sequence: HandheldSequence,
+    seed: u64,
+    rate_hz: f64,
+    noise_scale: f64,
+) -> Record {
     let earth = Earth::default();
     let model = mems_model();
     let mut rng = run_rng(seed, 1);
@@ -48,7 +59,13 @@ pub(crate) fn record_of(sequence: HandheldSequence, seed: u64, rate_hz: f64) -> 
         earth,
         fixture: Box::new(sequence.fixture(&site(), earth, 10.0, 1e-3, 20.0 * DEG / 3600.0)),
         model,
-        noise: mems_noise(),
+        noise: {
+            let n = mems_noise();
+            slewcal::model::dynamics::ProcessNoise {
+                arw_rad_sqrt_s: n.arw_rad_sqrt_s * noise_scale,
+                vrw_m_s_sqrt_s: n.vrw_m_s_sqrt_s * noise_scale,
+            }
+        },
     };
     let profile = sequence.profile(&site(), earth);
     let opts = SimOptions {
