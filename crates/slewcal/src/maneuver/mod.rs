@@ -171,7 +171,7 @@ fn quaternion_of(r: &Matrix3<f64>) -> UnitQuaternion<f64> {
 }
 
 /// The rotation nearest `r`, a product of rotation matrices (orthonormal to rounding): the
-/// matrix of its quaternion ([`quaternion_of`]), orthonormal to rounding again.
+/// matrix of its quaternion (`quaternion_of`), orthonormal to rounding again.
 pub fn nearest_rotation(r: &Matrix3<f64>) -> Matrix3<f64> {
     quaternion_of(r).to_rotation_matrix().into_inner()
 }

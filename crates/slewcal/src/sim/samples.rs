@@ -2,7 +2,7 @@
 //! six readings in the platform frame P), how they are read ([`ImuReadOptions`], and for the
 //! logs of other tools [`TimeZero`] and [`CountsScale`]), what reading found
 //! ([`ImuReadReport`]), and the one place that checks them as they arrive, whatever the file
-//! ([`SampleSink`], crate-internal): finite and plausible values ([`MAX_ABS_RATE_RAD_S`],
+//! (`SampleSink`, crate-internal): finite and plausible values ([`MAX_ABS_RATE_RAD_S`],
 //! [`MAX_ABS_SPECIFIC_FORCE_M_S2`]), times that increase, exact duplicates (same stamp, same
 //! six readings) dropped and counted, and at the end the gaps (an interval longer than 1.5
 //! median intervals) against [`ImuReadOptions::max_gap_s`].

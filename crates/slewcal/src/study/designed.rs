@@ -1,8 +1,8 @@
 //! Which design a designed calibration gets, and its report: the mission a slew is designed
 //! for ([`designed_mission`]), the covectors of the scenario's design form
-//! ([`design_covector`]; thesis §6.2's `λ(t₀)` of eq. 2.31), the one place that chooses a
-//! per-mission or a joint design ([`designed_run`]; the joint objective `Σ_m w_m ln J_m`), and
-//! the design's report with the floor of its maneuver class ([`design_report`],
+//! (`design_covector`; thesis §6.2's `λ(t₀)` of eq. 2.31), the one place that chooses a
+//! per-mission or a joint design (`designed_run`; the joint objective `Σ_m w_m ln J_m`), and
+//! the design's report with the floor of its maneuver class (`design_report`,
 //! [`crate::design::floor`]). Running the design is [`super::run`]'s.
 
 use super::StudyError;

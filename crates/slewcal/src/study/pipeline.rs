@@ -287,7 +287,7 @@ pub enum HandheldEstimateError {
     Run(#[from] EstimateRunError),
 }
 
-/// Estimate the instrument errors of a hand-held record ([fixture] kind = "handheld") with the
+/// Estimate the instrument errors of a hand-held record (`[fixture] kind = "handheld"`) with the
 /// filter ([`crate::handheld::filter`]): ZUPTs in the `given` static intervals (the first the
 /// initial rest) or in those imu_tk's detector finds, at the scenario's ZUPT rate; at least
 /// `source.passes` passes (and two). The report's "covariance analysis" 1σ is that of the

@@ -1,6 +1,6 @@
 //! Running a study: the scenario's missions solved ([`super::missions`]), each calibration run
 //! through the covariance filter (a fixed profile, or a designed slew's design for one mission
-//! or for all of them jointly, chosen in one place, [`designed_run`] of [`super::designed`]),
+//! or for all of them jointly, chosen in one place, `designed_run` of [`super::designed`]),
 //! observed after every fix for the mission index `Σ_k λ_kᵀ P_ii λ_k` (§6.2, Figures 6-9 and 6-10) and for the
 //! information analysis, with the prior-free `λᵀ J⁺ λ` of every mission covector (eq. 4.15;
 //! [`crate::analysis`]). Every `run_` function validates the scenario first.
@@ -93,7 +93,7 @@ pub(crate) fn calibration_kind(
 }
 
 /// Calibration `name` of `scenario`, judged by every mission it lists: a designed kind is
-/// designed as [`designed_run`] chooses (for `mission`, default the first listed, or for every
+/// designed as `designed_run` chooses (for `mission`, default the first listed, or for every
 /// mission jointly), any other flies its profile. An unknown name is [`StudyError::Argument`]
 /// naming `calibration`, before any mission is solved.
 pub fn run_calibration_judged(
@@ -128,7 +128,7 @@ pub fn run_calibration_judged_with_progress(
 /// Design a calibration (`optimal_slew`, `improved_optimal_slew`, `optimized_slew`) for
 /// `mission`, one of `missions`, with the covectors of the scenario's design form, and run it
 /// observed for every one of `missions`. A calibration the scenario designs for every mission
-/// jointly is [`StudyError::Argument`] naming `mission` ([`designed_run`]).
+/// jointly is [`StudyError::Argument`] naming `mission` (`designed_run`).
 pub fn run_designed_calibration(
     scenario: &Scenario,
     system: &System,
@@ -297,7 +297,7 @@ pub(super) fn run_observed(
 
 /// Validate the scenario and run every calibration it lists, in order; a designed slew once
 /// per mission, or once for all of them when the scenario designs it jointly
-/// ([`designed_run`]).
+/// (`designed_run`).
 pub fn run_study(scenario: &Scenario) -> Result<Study, StudyError> {
     run_study_with_progress(scenario, &go_on)
 }

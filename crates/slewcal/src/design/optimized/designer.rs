@@ -80,13 +80,13 @@ pub struct DesignSummary {
     /// The start the design came from.
     pub best_start: String,
     /// The starts whose descent stopped early because an evaluation failed
-    /// ([`StartOutcome::stopped`]), as `label: reason`.
+    /// ([`super::StartOutcome::stopped`]), as `label: reason`.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub stopped: Vec<String>,
 }
 
 /// The optimized slew as a [`Designer`] (the calibration `optimized_slew`): the knot
-/// rates of [`optimize_slew`] from the starts' motions sampled at the knots (the greedy
+/// rates of [`super::optimize_slew`] from the starts' motions sampled at the knots (the greedy
 /// slew, designed first, and fixed profiles such as the baseball stitch), then one covariance
 /// run of the motion found, which the observer sees.
 pub struct OptimizedSlew {

@@ -172,7 +172,7 @@ impl<'a> Readings<'a> {
     /// Raw (uncompensated) readings at `t`, interpolated with the stencil of a step at `at`
     /// ([`Readings::locate`]), with ω̇ where asked for: the derivative of the interpolating
     /// polynomial of the rate. One reading; a step that reads many builds its
-    /// [`StepReadings`] once.
+    /// `StepReadings` once.
     pub fn raw(&self, t: f64, at: (usize, usize)) -> SensorInput {
         self.at_step(at).raw(t)
     }

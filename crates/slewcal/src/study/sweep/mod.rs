@@ -11,9 +11,9 @@
 //! * [`table`]: the per-point results ([`SweepTable`]), `sweep.csv` (written and read back for
 //!   a resumed sweep), `sweep.json` ([`SweepReport`]) and the best point;
 //! * this file: the job ([`Job`], [`JobOptions`]), one point's run ([`run_point`]: its results
-//!   as named numbers, [`point_columns`]) and the sweep's ([`run_sweep`]: the points in
-//!   parallel with rayon, each point's result independent of the thread count and gathered in
-//!   point order).
+//!   as named numbers, [`PointValues`], by [`summary_columns`] and its kin) and the sweep's
+//!   ([`run_sweep`]: the points in parallel with rayon, each point's result independent of the
+//!   thread count and gathered in point order).
 //!
 //! A point is self-contained: its base scenario's TOML text, its overrides and the job's
 //! options are all it needs ([`run_point_text`]), so a caller may run points anywhere (other
@@ -219,7 +219,7 @@ fn montecarlo_calibration(scenario: &Scenario, o: &JobOptions) -> String {
 /// One point's results, as named numbers (the columns of `sweep.csv`).
 pub type PointValues = Vec<(String, f64)>;
 
-/// Run `job` on `scenario` (a point's): its results as named numbers ([`point_columns`]).
+/// Run `job` on `scenario` (a point's): its results as named numbers ([`PointValues`]).
 pub fn run_point(
     scenario: &Scenario,
     job: Job,
