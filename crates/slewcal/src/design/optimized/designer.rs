@@ -80,7 +80,7 @@ pub struct DesignSummary {
     /// The start the design came from.
     pub best_start: String,
     /// The starts whose descent stopped early because an evaluation failed
-    /// ([`super::StartOutcome::stopped`]), as `label: reason`.
+    /// (`StartOutcome::stopped`), as `label: reason`.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub stopped: Vec<String>,
 }
