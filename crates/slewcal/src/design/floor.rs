@@ -316,6 +316,7 @@ pub fn unobservable_subspace(
     let rich = FilterConfig {
         duration_s: config.duration_s.min(RICH_SET_MAX_DURATION_S),
         step_s: config.step_s.min(RICH_SET_MAX_STEP_S),
+        consider_attitude_e: None,
     };
     let set = rich_set(system, rich.duration_s, class)?;
     let scale = system.model.prior_sigma();

@@ -35,6 +35,11 @@ pub struct FilterConfig {
     pub duration_s: f64,
     /// Largest integration step (s).
     pub step_s: f64,
+    /// The attitude-error axis (E, unit) that is a Schmidt consider state, carried in P and
+    /// never corrected by an update ([`update::update_considering`]); `None`: none. The
+    /// hand-held filter's heading (about the site's down) is one, so a covariance analysis
+    /// that predicts that filter needs it too.
+    pub consider_attitude_e: Option<nalgebra::Vector3<f64>>,
 }
 
 /// Why a covariance run failed.

@@ -232,6 +232,7 @@ fn run_calibration_here(
     times_s.push(0.0);
     sigma.push(p0.diagonal().map(f64::sqrt));
     let mut run = CovarianceLoop::new(p0.clone());
+    run.consider_attitude_e = config.consider_attitude_e;
 
     let first = next_after(0);
     profile.decide(&DecisionContext {

@@ -24,9 +24,12 @@
 //!   piece — the rotation from the attitude the filter navigated at the record's end, then the
 //!   static with its ZUPTs — started from the filter's covariance at the record's end
 //!   (navigation and instrument states and their correlations), so σ' is what the filter's
-//!   own model would keep after the candidate. The filter's end covariance carries its
-//!   spurious heading information (module [`super::filter`]); the heading enters the piece only
-//!   through the Earth rate's projection, 15 °/h beside the gyro biases.
+//!   own model would keep after the candidate. The heading is a consider state there as in
+//!   the filter (`FilterConfig::consider_attitude_e`, the site's down; module
+//!   [`super::filter`]): carried, never corrected by the piece's ZUPTs. (On the test's record
+//!   it moves the accelerometer biases' predictions by less than 1e-3 of themselves; the
+//!   heading enters the piece only through the Earth rate's projection, 15 °/h beside the
+//!   gyro biases.)
 
 use super::batch::{
     gyro_residuals, gyro_step, AccelProblem, BatchFit, Data, Site, StageInformation, StaticSet,
@@ -438,9 +441,11 @@ pub fn suggest_from_filter(
             piece.zupt_sigma_m_s,
             piece.static_rate_limit_rad_s,
         )))?;
+        // The heading a consider state, as in the filter whose continuation this predicts.
         let config = FilterConfig {
             duration_s: sequence.duration_s,
             step_s: piece.step_s,
+            consider_attitude_e: Some(candidate_system.fixture.c_site_to_e() * Vector3::z()),
         };
         let record = run_calibration(
             &candidate_system,

@@ -142,6 +142,7 @@ impl Scenario {
         FilterConfig {
             duration_s: self.calibration.duration_s,
             step_s: self.calibration.step_s,
+            consider_attitude_e: None,
         }
     }
 

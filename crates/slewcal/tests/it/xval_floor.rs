@@ -382,6 +382,7 @@ fn xval_long_calibration_approaches_the_floor_from_above() {
     let long = FilterConfig {
         duration_s: 600.0,
         step_s: 0.00125,
+        consider_attitude_e: None,
     };
     let t = std::time::Instant::now();
     let slew_long = s.random_slew(2005, long.duration_s, None);

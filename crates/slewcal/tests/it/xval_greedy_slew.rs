@@ -61,6 +61,7 @@ fn check(criterion: SlewCriterion, reorient: Option<Reorientation>) {
     let cfg = FilterConfig {
         duration_s: *fixes.last().unwrap(),
         step_s: step,
+        consider_attitude_e: None,
     };
     run_decided_calibration(
         &system,
@@ -84,6 +85,7 @@ fn check(criterion: SlewCriterion, reorient: Option<Reorientation>) {
             let cfg = FilterConfig {
                 duration_s: t_next,
                 step_s: step,
+                consider_attitude_e: None,
             };
             run_calibration(&system, &replay, &cfg, p0.clone(), &mut obs).unwrap();
             let (_, prior, post) = obs.0.last().unwrap();
