@@ -237,7 +237,7 @@ fn median(v: &[f64]) -> f64 {
 /// and sees as tilt later). The suggested orientation puts body x down (a reading of the
 /// opposite sign on x), and appending the turn to it (the truth simulator flies it) and
 /// running the filter again brings the three biases' 1σ to within 10 % of what the suggestion
-/// predicted (1.5 % measured).
+/// predicted (1.4 % measured).
 #[test]
 fn xval_handheld_filter_suggestion_adds_what_the_record_lacks() {
     use slewcal::handheld::suggest::{suggest_from_filter, FilterPiece};
