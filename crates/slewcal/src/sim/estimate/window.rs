@@ -60,7 +60,8 @@ impl CovarianceWindow {
         span * (n + 1.0) / n > self.max_s * (1.0 + 1e-9)
     }
 
-    /// Propagate the covariance over the gathered intervals as one step (nothing if none).
+    /// Propagate the covariance over the gathered intervals as one step (nothing if none),
+    /// inside a rest of `rests` (disjoint, in time order) with its mean input.
     pub(super) fn flush(
         &mut self,
         system: &System,
@@ -72,9 +73,11 @@ impl CovarianceWindow {
         if n == 0 {
             return;
         }
-        let rest = rests
-            .iter()
-            .find(|r| r.start_s <= self.a + 1e-9 && self.b <= r.end_s + 1e-9);
+        // The rest holding the whole step, if any (`rests` in time order: the last to start by
+        // the step's start).
+        let rest = rests[..rests.partition_point(|r| r.start_s <= self.a + 1e-9)]
+            .last()
+            .filter(|r| self.b <= r.end_s + 1e-9);
         let mut point = if n % 2 == 1 {
             self.points[n / 2].0
         } else {
