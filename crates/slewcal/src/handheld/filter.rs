@@ -152,13 +152,19 @@ pub fn rest_readings(data: &RecordedData, statics: &[StaticInterval]) -> Vec<Res
                 start_s: s.start_s,
                 end_s: s.end_s,
                 raw_mean: SensorInput {
-                    omega_ip_p: w[range.clone()].iter().sum::<Vector3<f64>>() / n as f64,
-                    f_p: f[range].iter().sum::<Vector3<f64>>() / n as f64,
+                    omega_ip_p: mean_in(&w, range.clone()),
+                    f_p: mean_in(&f, range),
                     omega_dot_ip_p: Vector3::zeros(),
                 },
             })
         })
         .collect()
+}
+
+/// The mean of `v` over the indices `range` (non-empty).
+fn mean_in(v: &[Vector3<f64>], range: std::ops::Range<usize>) -> Vector3<f64> {
+    let n = range.len() as f64;
+    v[range].iter().sum::<Vector3<f64>>() / n
 }
 
 /// The gravity-only alignment of the initial rest (module doc).
@@ -180,20 +186,19 @@ impl Alignment {
     /// The alignment of the samples of `data` inside `rest` (the initial rest; at least one
     /// sample).
     pub fn of(data: &RecordedData, rest: &StaticInterval) -> Option<Self> {
-        let (_, f) = rates_of(&data.imu);
-        let inside: Vec<&Vector3<f64>> = f[samples_in(&data.imu.times_s, rest)].iter().collect();
-        if inside.is_empty() {
+        let (w, f) = rates_of(&data.imu);
+        let range = samples_in(&data.imu.times_s, rest);
+        if range.is_empty() {
             return None;
         }
-        let n = inside.len() as f64;
-        let f_mean_p = inside.iter().copied().sum::<Vector3<f64>>() / n;
+        let n = range.len() as f64;
+        let f_mean_p = mean_in(&f, range.clone());
         if f_mean_p.norm().is_nan() || f_mean_p.norm() <= 0.0 {
             return None;
         }
-        let range = samples_in(&data.imu.times_s, rest);
         // Per axis, the samples' variance about the mean (the rest is still).
-        let spread = if inside.len() > 1 {
-            (inside
+        let spread = if range.len() > 1 {
+            (f[range.clone()]
                 .iter()
                 .map(|f| (*f - f_mean_p).norm_squared())
                 .sum::<f64>()
@@ -204,7 +209,7 @@ impl Alignment {
         };
         Some(Self {
             f_mean_p,
-            omega_mean_p: rates_of(&data.imu).0[range].iter().sum::<Vector3<f64>>() / n,
+            omega_mean_p: mean_in(&w, range),
             level_sigma_rad: (spread / (n.sqrt() * f_mean_p.norm())).max(Self::LEVEL_FLOOR_RAD),
             north_axis: f_mean_p.iamin(),
         })
@@ -381,20 +386,19 @@ pub fn gyrocompass(
     let mut spread = 0.0;
     let mut spread_n = 0usize;
     for (k, s) in statics.iter().enumerate() {
-        let idx: Vec<usize> = samples_in(&imu.times_s, s).collect();
-        if idx.len() < 2 {
+        let range = samples_in(&imu.times_s, s);
+        if range.len() < 2 {
             continue;
         }
-        let n = idx.len() as f64;
-        let w_mean = idx.iter().map(|&i| w[i]).sum::<Vector3<f64>>() / n;
-        let f_mean = idx.iter().map(|&i| f[i]).sum::<Vector3<f64>>() / n;
+        let n = range.len() as f64;
+        let (w_mean, f_mean) = (mean_in(&w, range.clone()), mean_in(&f, range.clone()));
         if k == 0 {
-            spread = idx
+            spread = w[range.clone()]
                 .iter()
-                .map(|&i| (w[i] - w_mean).norm_squared())
+                .map(|wi| (wi - w_mean).norm_squared())
                 .sum::<f64>()
                 / 3.0;
-            spread_n = idx.len() - 1;
+            spread_n = range.len() - 1;
         }
         let u = compensate(
             &system.model,
@@ -405,7 +409,7 @@ pub fn gyrocompass(
             },
             theta,
         );
-        let mid = idx[idx.len() / 2];
+        let mid = range.start + range.len() / 2;
         let c_i = free[mid].1.q_p_to_e.to_rotation_matrix().into_inner();
         let e_i = system.earth.c_i_to_e(free[mid].0) * system.earth.c_i_to_e(t0).transpose();
         rows.push((n, u.omega_ip_p, c_i.transpose() * e_i));
@@ -545,5 +549,58 @@ pub fn estimate(
             });
         }
         previous = Some(e);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The start prior's level–instrument block against the levelling's first-order turn,
+    /// written out: compensating an accelerometer bias `h e_j` moves the rest's specific force
+    /// `f̂` by `−h e_j`, the body's down `d = −f̂/|f̂|` by `h (I − d dᵀ) e_j / |f̂|`, and
+    /// re-levelling turns the body by `ρ = d × δd`, i.e. the start by `φ_S = −C ρ` (`C_P^S`),
+    /// in E `φ_E = −C_S^E C (d × e_j) h / |f̂|`; a scale entry `K_ij` moves `f̂` by
+    /// `−h f_j e_i`, so its column is `f_j` times bias i's; the gyro terms do not tilt it.
+    /// With P₀,θθ diagonal, column j of `A` is the block's column over `P₀,jj`.
+    #[test]
+    fn xval_start_prior_tilts_the_start_as_the_levelling_does() {
+        let text = include_str!("../../../../examples/handheld.toml");
+        let system = crate::scenario::Scenario::from_toml_str(text)
+            .unwrap()
+            .system()
+            .unwrap();
+        let f_mean_p = Vector3::new(1.2, -2.0, -9.5);
+        let alignment = Alignment {
+            f_mean_p,
+            omega_mean_p: Vector3::new(3e-5, -4e-5, 5e-5),
+            level_sigma_rad: 2e-5,
+            north_axis: f_mean_p.iamin(),
+        };
+        let c = alignment.c_p_to_s(0.3);
+        let layout = system.model.layout();
+        let theta = DVector::zeros(layout.dim());
+        let p = alignment.start_prior(&system, &theta, &c);
+        let column = |name: &str| {
+            let j = layout.index_of(name).unwrap();
+            Vector3::from_fn(|r, _| p[(nav::ATTITUDE_ROW + r, j)] / p[(j, j)])
+        };
+        let d = -f_mean_p.normalize();
+        let bias = |i: usize| {
+            -system.fixture.c_site_to_e() * c * d.cross(&Vector3::ith(i, 1.0)) / f_mean_p.norm()
+        };
+        for (i, axis) in ["x", "y", "z"].iter().enumerate() {
+            let got = column(&format!("accel_bias_{axis}"));
+            assert!(
+                (got - bias(i)).norm() < 1e-7 * bias(i).norm().max(1e-3),
+                "{axis}: {got} vs {}",
+                bias(i)
+            );
+            assert!(column(&format!("gyro_bias_{axis}")).norm() < 1e-12);
+        }
+        // K_zx (row z, column x): f_x times bias z's column.
+        let want = bias(2) * f_mean_p.x;
+        let got = column("accel_scale_matrix_zx");
+        assert!((got - want).norm() < 1e-6 * want.norm(), "{got} vs {want}");
     }
 }
