@@ -38,26 +38,41 @@ fn simulate(scenario: &Path, dir: &Path, seed: u64) -> PathBuf {
         .arg(&sim)
         .output()
         .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    assert_success(&out);
     sim
 }
 
-/// `slewcal estimate SCENARIO --imu IMU [EXTRA…] --method batch --out OUT`.
-fn estimate_batch(scenario: &Path, imu: &Path, extra: &[&str], out: &Path) -> Output {
+/// `slewcal estimate SCENARIO --imu IMU [EXTRA…] --out OUT` (the filter, the default method).
+fn estimate(scenario: &Path, imu: &Path, extra: &[&str], out: &Path) -> Output {
     slewcal()
         .arg("estimate")
         .arg(scenario)
         .arg("--imu")
         .arg(imu)
         .args(extra)
-        .args(["--method", "batch", "--out"])
+        .arg("--out")
         .arg(out)
         .output()
         .unwrap()
+}
+
+/// [`estimate`] with `--method batch`.
+fn estimate_batch(scenario: &Path, imu: &Path, extra: &[&str], out: &Path) -> Output {
+    estimate(
+        scenario,
+        imu,
+        &[extra, &["--method", "batch"]].concat(),
+        out,
+    )
+}
+
+/// The command exited 0 (else its stderr is the failure's message).
+fn assert_success(out: &Output) {
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
 }
 
 #[test]
@@ -205,11 +220,7 @@ fn the_study_of_the_plan_bounds_the_batch_fit_of_its_record() {
     let sim = simulate(&example(), dir.path(), 1);
     let est = dir.path().join("est");
     let out = estimate_batch(&example(), &sim.join("imu.csv"), &[], &est);
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    assert_success(&out);
     let study = dir.path().join("study");
     let out = slewcal()
         .arg("study")
@@ -218,11 +229,7 @@ fn the_study_of_the_plan_bounds_the_batch_fit_of_its_record() {
         .arg(&study)
         .output()
         .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    assert_success(&out);
     let summary: Value = read_json(&study.join("summary.json"));
     let filter = &summary["calibrations"][0]["final_sigma"];
     let report: Value = read_json(&est.join("estimate.json"));
@@ -321,26 +328,9 @@ fn a_hand_held_record_in_raw_counts_is_fitted_through_its_nominal_scales() {
     let acc = dir.path().join("acc.txt");
     let (b_dir, f_dir) = (dir.path().join("batch"), dir.path().join("filter"));
     let out = estimate_batch(&example(), &acc, &extra, &b_dir);
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let out = slewcal()
-        .arg("estimate")
-        .arg(&wide_scenario)
-        .arg("--imu")
-        .arg(&acc)
-        .args(extra)
-        .arg("--out")
-        .arg(&f_dir)
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    assert_success(&out);
+    let out = estimate(&wide_scenario, &acc, &extra, &f_dir);
+    assert_success(&out);
     let filter: Value = read_json(&f_dir.join("estimate.json"));
     assert_eq!(filter["handheld"]["converged"], true);
     assert_eq!(filter["consistent"], true);
@@ -383,20 +373,8 @@ fn the_filter_fits_a_hand_held_record_within_3_sigma_and_lists_its_statics() {
     let sim = simulate(&example(), dir.path(), 1);
     let imu = sim.join("imu.csv");
     let (f_dir, b_dir) = (dir.path().join("filter"), dir.path().join("batch"));
-    let out = slewcal()
-        .arg("estimate")
-        .arg(example())
-        .arg("--imu")
-        .arg(&imu)
-        .arg("--out")
-        .arg(&f_dir)
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    let out = estimate(&example(), &imu, &[], &f_dir);
+    assert_success(&out);
     assert!(estimate_batch(&example(), &imu, &[], &b_dir)
         .status
         .success());
@@ -497,11 +475,7 @@ fn a_hand_held_design_is_no_worse_than_the_planned_random_sequence() {
         .arg(dir.path())
         .output()
         .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    assert_success(&out);
     let design: Value = serde_json::from_slice(&out.stdout).unwrap();
     assert_eq!(design["orientations"].as_array().unwrap().len(), 36);
     // Greedy steps do not dominate on every state at once: within 5 % on the worst, and better
